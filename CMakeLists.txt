@@ -1,0 +1,39 @@
+cmake_minimum_required(VERSION 3.22)
+project(pathformer VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cpp/cmake)
+
+option(PATHFORMER_BUILD_TESTS "Build the gtest suites" ON)
+set(PATHFORMER_SANITIZE "" CACHE STRING "Sanitizers for a CI build of the tests, e.g. address,undefined")
+set(PATHFORMER_PYTHON "" CACHE FILEPATH "Python of the project venv (tests that call the Python side)")
+set(ONNXRUNTIME_ROOT "${CMAKE_CURRENT_SOURCE_DIR}/third_party/onnxruntime" CACHE PATH "ONNX Runtime prefix")
+
+if(PATHFORMER_SANITIZE)
+  add_compile_options(-fsanitize=${PATHFORMER_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${PATHFORMER_SANITIZE})
+endif()
+add_compile_options(-Wall -Wextra)
+
+# Single sources of truth shared with Python.
+set(PATHFORMER_URDF "${CMAKE_CURRENT_SOURCE_DIR}/models/robots/lite6.urdf")
+set(PATHFORMER_MODEL "${CMAKE_CURRENT_SOURCE_DIR}/models/pathformer.onnx")
+
+find_package(Eigen3 REQUIRED NO_MODULE)
+find_package(nlohmann_json REQUIRED)
+find_package(PkgConfig REQUIRED)
+
+add_subdirectory(cpp)
+
+if(PATHFORMER_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+install(DIRECTORY models/ DESTINATION share/pathformer/models)

@@ -1,0 +1,67 @@
+# PathFormer: two commands do all the set-up on a fresh Debian bookworm machine:
+#   make demo   the main job on the embedded default model
+#   make test   every test (Python and C++)
+# Each installs what it needs on first use and is a quick no-op the second time.
+SHELL := /bin/bash
+ROOT := $(abspath .)
+PYTHON ?= python3
+VENV := $(ROOT)/.venv
+VPY := $(VENV)/bin/python
+BUILD := $(ROOT)/build
+ORT_PREFIX := $(ROOT)/third_party/onnxruntime
+STAMPS := $(ROOT)/.stamps
+JOBS ?= $(shell nproc)
+export PATHFORMER_CACHE ?= $(ROOT)/.cache/pathformer
+
+.PHONY: all setup apt venv ort build test test-python test-cpp demo clean corpus-full
+
+all: build
+
+$(STAMPS):
+	@mkdir -p $(STAMPS)
+
+# Debian packages (re-checked when the list changes).
+$(STAMPS)/apt: .ci/debian-packages.txt .ci/setup_apt.sh | $(STAMPS)
+	bash .ci/setup_apt.sh
+	@touch $@
+apt: $(STAMPS)/apt
+
+# Python venv with the training package installed editable.
+$(STAMPS)/venv: python_train/pyproject.toml $(STAMPS)/apt | $(STAMPS)
+	@test -x $(VPY) || $(PYTHON) -m venv $(VENV)
+	$(VPY) -m pip install -q --upgrade pip
+	$(VPY) -m pip install -q -e 'python_train[test]'
+	@touch $@
+venv: $(STAMPS)/venv
+
+# ONNX Runtime headers + shared library for the C++ side (see third_party_notes.md).
+$(STAMPS)/ort: .ci/setup_onnxruntime.sh $(STAMPS)/venv | $(STAMPS)
+	bash .ci/setup_onnxruntime.sh $(ORT_PREFIX) $(VPY)
+	@touch $@
+ort: $(STAMPS)/ort
+
+$(BUILD)/CMakeCache.txt: $(STAMPS)/ort $(STAMPS)/venv
+	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release -DPATHFORMER_PYTHON=$(VPY)
+
+build: $(BUILD)/CMakeCache.txt
+	cmake --build $(BUILD) -j$(JOBS)
+
+setup: build
+
+test-python: $(STAMPS)/venv
+	cd python_train && $(VPY) -m pytest -q ../tests/python
+
+test-cpp: build
+	cd $(BUILD) && ctest --output-on-failure -j$(JOBS)
+
+test: test-python test-cpp
+
+demo: build
+	$(VPY) -m pathformer.demo
+
+# The full D1 corpus (53,755 trajectories, seed 0).
+corpus-full: $(STAMPS)/venv
+	$(VPY) -m pathformer.cli corpus --n 53755 --seed 0 --workers 2 --out data/corpus-53755-s0 --force
+
+clean:
+	rm -rf $(BUILD) $(STAMPS)

@@ -1,0 +1,53 @@
+#include "pathformer/lattice/lattice_spec.h"
+
+#include <nlohmann/json.hpp>
+
+namespace pathformer {
+
+bool ParseLatticeSpec(const std::string& json_text, LatticeSpec* spec, std::string* error) {
+  nlohmann::json j = nlohmann::json::parse(json_text, nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded() || !j.is_object()) {
+    *error = "lattice spec is not a JSON object";
+    return false;
+  }
+  LatticeSpec s;
+  const char* int_keys[] = {"x_min", "x_max", "y_min", "y_max", "z_min", "z_max"};
+  int* int_fields[] = {&s.x_min, &s.x_max, &s.y_min, &s.y_max, &s.z_min, &s.z_max};
+  for (int i = 0; i < 6; ++i) {
+    auto it = j.find(int_keys[i]);
+    if (it == j.end() || !it->is_number_integer()) {
+      *error = std::string("lattice spec: missing integer '") + int_keys[i] + "'";
+      return false;
+    }
+    *int_fields[i] = it->get<int>();
+  }
+  auto r = j.find("resolution_m");
+  if (r == j.end() || !r->is_number() || !(r->get<double>() > 0.0)) {
+    *error = "lattice spec: 'resolution_m' must be a positive number";
+    return false;
+  }
+  s.resolution_m = r->get<double>();
+  if (s.sx() <= 0 || s.sy() <= 0 || s.sz() <= 0 || s.num_cells() > (1 << 24)) {
+    *error = "lattice spec: empty or oversized cell ranges";
+    return false;
+  }
+  auto m = j.find("moves");
+  if (m != j.end()) {
+    if (!m->is_array() || m->size() != kMoves.size()) {
+      *error = "lattice spec: move vocabulary differs from the runtime's";
+      return false;
+    }
+    for (size_t i = 0; i < kMoves.size(); ++i) {
+      const auto& mv = (*m)[i];
+      if (!mv.is_array() || mv.size() != 3 || mv[0] != kMoves[i][0] || mv[1] != kMoves[i][1] ||
+          mv[2] != kMoves[i][2]) {
+        *error = "lattice spec: move vocabulary differs from the runtime's";
+        return false;
+      }
+    }
+  }
+  *spec = s;
+  return true;
+}
+
+}  // namespace pathformer
