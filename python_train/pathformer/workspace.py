@@ -111,3 +111,24 @@ def inflate_obstacles(occupied: np.ndarray, cfg: WorkspaceConfig = DEFAULT_WORKS
 
 def free_cells(omega: np.ndarray, occupied: np.ndarray, cfg: WorkspaceConfig = DEFAULT_WORKSPACE) -> np.ndarray:
     return omega & ~inflate_obstacles(occupied, cfg)
+
+
+def main(argv=None) -> int:
+    """`python -m pathformer.workspace --dump-omega FILE [--dump-spec FILE]`: Omega as raw uint8
+    bytes in flat lattice order ((i*sy + j)*sz + k), for the C++ parity test; the spec as JSON."""
+    import argparse
+    p = argparse.ArgumentParser(prog="pathformer.workspace")
+    p.add_argument("--dump-omega", required=True)
+    p.add_argument("--dump-spec")
+    a = p.parse_args(argv)
+    m = omega_mask()
+    Path(a.dump_omega).write_bytes(np.ascontiguousarray(m, dtype=np.uint8).tobytes())
+    if a.dump_spec:
+        Path(a.dump_spec).write_text(json.dumps({"lattice": DEFAULT_SPEC.to_dict(),
+                                                 "workspace": DEFAULT_WORKSPACE.to_dict()}, indent=2))
+    print(f"omega: {int(m.sum())} cells -> {a.dump_omega}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
