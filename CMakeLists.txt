@@ -50,3 +50,8 @@ if(PATHFORMER_BUILD_TESTS)
 endif()
 
 install(DIRECTORY models/ DESTINATION share/pathformer/models)
+
+# LCM message types (proto_lcm/*.lcm), generated with lcm-gen at build time.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/proto_lcm/CMakeLists.txt)
+  add_subdirectory(proto_lcm)
+endif()
