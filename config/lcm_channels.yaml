@@ -1,0 +1,32 @@
+# The ONE definition of the PathFormer LCM bus: URL, channel names, rates, watchdog and queues.
+# Read by the Python twin (pathformer.sim.config) and the C++ daemon (yaml-cpp). Message types are
+# proto_lcm/*.lcm (package pathformer_lcm); see proto_lcm/README.md for the table.
+# Every key is optional: a missing key takes the default shown here; an unknown key is an error.
+
+# ttl=0: multicast never leaves the host (tests also run inside a private network namespace).
+lcm_url: "udpm://239.255.76.67:7667?ttl=0"
+
+channels:
+  depth_frame: PATHFORMER_DEPTH           # depth_frame_t    camera / twin -> daemon
+  joint_state: PATHFORMER_JOINT_STATE     # joint_state_t    robot / twin  -> daemon
+  joint_command: PATHFORMER_JOINT_COMMAND # joint_command_t  daemon -> robot / twin
+  task_request: PATHFORMER_TASK_REQUEST   # task_request_t   pathformer_cmd / UI -> daemon
+  detections: PATHFORMER_DETECTIONS       # detections_t     detector / twin -> daemon
+  plan: PATHFORMER_PLAN                   # plan_t           daemon -> anyone (twin, logger, UI)
+  status: PATHFORMER_STATUS               # status_t         daemon -> anyone
+  estop: PATHFORMER_ESTOP                 # estop_t          anyone -> daemon (and the twin)
+
+rates:
+  servo_hz: 100.0          # joint_command_t rate of the daemon while executing
+  joint_state_hz: 200.0    # joint_state_t rate of the twin (the real arm reports >= 100 Hz)
+  depth_hz: 10.0           # depth_frame_t rate of the twin's camera
+  detections_hz: 10.0      # detections_t rate of the twin's stand-in detector
+  status_hz: 2.0           # status_t heartbeat of the daemon
+
+watchdog:
+  joint_state_timeout_ms: 100.0   # daemon: no joint state for this long -> stopped_stale_state
+  command_timeout_ms: 100.0       # twin / robot: no command for this long while moving -> hold
+
+queue:
+  length: 4                # per-subscription receive queue (lcm_subscription_set_queue_capacity);
+                           # the oldest message is dropped when full, so consumers see fresh data

@@ -1,0 +1,153 @@
+// Collision checking of arm configurations and joint-space paths against the table plane, an
+// OctoMap occupancy tree, extra boxes and the arm itself, with FCL 0.7 (double precision).
+//
+// Arm geometry = the URDF <collision> primitives (cylinders/boxes), placed by LinkKinematics.
+// Conventions: everything is in the robot base frame (z = 0 the table plane unless
+// table_height_m says otherwise); q in radians, ordered joint1..joint6.
+// Not thread-safe: InCollision/CheckPath reuse a preallocated workspace (one checker per thread).
+#pragma once
+
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "pathformer/collision/link_kinematics.h"
+#include "pathformer/common/status.h"
+
+namespace octomap {
+class OcTree;
+}
+namespace fcl {
+template <typename S>
+class CollisionObject;
+template <typename S>
+struct CollisionRequest;
+template <typename S>
+struct CollisionResult;
+}  // namespace fcl
+
+namespace pathformer {
+
+struct CollisionReport {
+  enum class Kind { kNone, kTable, kOctree, kBox, kSelf, kInvalidInput };
+  bool in_collision = false;
+  Kind kind = Kind::kNone;
+  std::string link;   // arm link that hit something
+  std::string other;  // "table", "octree", the box name, or the other link (self collision)
+  bool has_point = false;
+  Eigen::Vector3d point_base_m = Eigen::Vector3d::Zero();  // a contact point, when FCL gives one
+  std::string ToString() const;
+};
+
+struct PathReport {
+  bool collision_free = true;
+  int num_configurations_checked = 0;
+  // First colliding configuration: on segment k (waypoint k -> k+1) at fraction in [0, 1];
+  // k = 0, fraction 0 means the first waypoint itself. -1 when collision free.
+  int segment_index = -1;
+  double segment_fraction = 0.0;
+  Vector6d q_collision = Vector6d::Zero();
+  CollisionReport collision;
+};
+
+class CollisionChecker {
+ public:
+  struct Config {
+    // URDF to load in Create(config, out); empty = PATHFORMER_DEFAULT_URDF (models/robots/lite6.urdf).
+    std::string urdf_path;
+    // Static links (no movable joint between them and the root: link_base) are never checked
+    // against the table, octree or boxes: no plan can move them, and what the map shows there is
+    // the table top or the robot itself. They still count for self collision.
+    //
+    // Table: the half-space z < table_height_m + table_margin_m is forbidden to every other
+    // checked link except table_exempt_links. Evaluated exactly from the primitives' lowest
+    // points; padding_m does not apply here (the margin is the table's own padding).
+    double table_height_m = 0.0;
+    double table_margin_m = 0.005;
+    std::vector<std::string> table_exempt_links;
+    // Inflation of every link primitive (radius / half extents) against the octree and boxes,
+    // covering map noise and the deviation of the timed trajectory from the checked polyline.
+    double padding_m = 0.01;
+    // CheckPath interpolates each segment linearly in joint space so that no joint moves more
+    // than this between two checked configurations. At 0.6 m reach, 0.02 rad ~ 12 mm of travel.
+    double max_joint_step_rad = 0.02;
+    // Links considered at all; empty = every link that has collision geometry.
+    std::vector<std::string> check_links;
+    // Links exempt from the octree and boxes (e.g. the gripper touching a grasped object);
+    // they still count for the table and self collision.
+    std::vector<std::string> ignore_links;
+    // Self collision between link pairs at least min_joint_distance_self joints apart on the
+    // kinematic tree (2 = skip only directly adjacent links). The URDF primitives are
+    // conservative and overlap in ordinary poses for close pairs: link4/link6 and link3/link5 at
+    // any wrist bend, link_base/link2 as soon as the upper arm dips below horizontal (that is the
+    // shoulder housing, not a collision), hence 3. For the same reason link3 (its forearm
+    // cylinder reaches the wrist centre) overlaps link6 and the gripper box whenever joint5 bends
+    // past ~75 deg, which tool-down poses at high z need: listed in self_disabled_pairs. Pairs
+    // touching at the home configuration q = 0 are disabled too. With these defaults every Omega
+    // cell's IK pose is free of self collision (tested against the Python IK).
+    bool check_self_collision = true;
+    int min_joint_distance_self = 3;
+    std::vector<std::pair<std::string, std::string>> self_disabled_pairs{{"link3", "link6"},
+                                                                      {"link3", "gripper"}};
+    bool disable_self_pairs_touching_at_home = true;
+    double self_padding_m = 0.0;
+  };
+
+  // Loads config.urdf_path (or the default URDF) and builds the checker.
+  static Status Create(const Config& config, std::unique_ptr<CollisionChecker>* out);
+  static Status Create(const LinkKinematics& kinematics, const Config& config,
+                       std::unique_ptr<CollisionChecker>* out);
+  ~CollisionChecker();
+  CollisionChecker(const CollisionChecker&) = delete;
+  CollisionChecker& operator=(const CollisionChecker&) = delete;
+
+  // Replaces the occupancy tree (null or empty = no octree obstacles). The tree's frame is
+  // T_base_map in the base frame. Occupied = log-odds >= the tree's occupancy threshold; unknown
+  // space is free. Inner nodes must be up to date (updateInnerOccupancy() after lazy updates).
+  // The tree must not be modified while it is set here.
+  Status SetEnvironment(std::shared_ptr<const octomap::OcTree> tree,
+                        const Eigen::Isometry3d& T_base_map = Eigen::Isometry3d::Identity());
+  // Extra static boxes (full extents size_m, centred at T_base_box).
+  Status AddBox(const std::string& name, const Eigen::Isometry3d& T_base_box,
+                const Eigen::Vector3d& size_m);
+  void ClearBoxes();
+
+  // True if q collides (or is not finite); *report (optional) says which link hit what.
+  bool InCollision(const Vector6d& q, CollisionReport* report = nullptr);
+
+  // Checks every segment densely (see max_joint_step_rad), in path order, and stops at the
+  // first collision. Ok when collision free; kCollision with the segment in the message when
+  // not; kInvalidArgument for an empty path or non-finite values. *report is optional.
+  Status CheckPath(const std::vector<Vector6d>& q_waypoints, PathReport* report = nullptr);
+
+  const Config& config() const { return config_; }
+  const LinkKinematics& kinematics() const { return kinematics_; }
+  // Link-name pairs checked for self collision.
+  std::vector<std::pair<std::string, std::string>> SelfCollisionPairs() const;
+
+ private:
+  struct ShapeSlot;
+  struct BoxSlot;
+  CollisionChecker();
+  Status Build();
+  void UpdateShapePoses(const Vector6d& q);
+  bool CheckCurrent(CollisionReport* report);
+  void FillContactPoint(const fcl::CollisionObject<double>* a, const fcl::CollisionObject<double>* b,
+                        CollisionReport* report);
+
+  Config config_;
+  LinkKinematics kinematics_;
+  std::vector<ShapeSlot> shapes_;
+  std::vector<std::pair<int, int>> self_pairs_;  // indices into shapes_
+  std::vector<BoxSlot> boxes_;
+  std::shared_ptr<const octomap::OcTree> tree_;
+  std::unique_ptr<fcl::CollisionObject<double>> octree_object_;
+  std::unique_ptr<fcl::CollisionRequest<double>> request_;
+  std::unique_ptr<fcl::CollisionResult<double>> result_;
+  std::vector<Eigen::Isometry3d> T_base_link_;  // workspace, one per link
+};
+
+}  // namespace pathformer

@@ -1,0 +1,371 @@
+#include "pathformer/collision/collision_checker.h"
+
+#include <algorithm>
+#include <cmath>
+#include <exception>
+#include <sstream>
+
+#include <fcl/fcl.h>
+#include <octomap/OcTree.h>
+
+#if !FCL_HAVE_OCTOMAP
+#error "FCL was built without OctoMap support; CollisionChecker needs fcl::OcTree"
+#endif
+
+namespace pathformer {
+
+// One URDF collision primitive of one link: a padded FCL object for the environment and an
+// unpadded one for self collision, both re-posed in place every check.
+struct CollisionChecker::ShapeSlot {
+  int link = -1;
+  LinkShape shape;
+  bool check_environment = true;  // octree + boxes
+  bool check_table = true;
+  std::unique_ptr<fcl::CollisionObjectd> env_object;
+  std::unique_ptr<fcl::CollisionObjectd> self_object;
+  Eigen::Isometry3d T_base_shape = Eigen::Isometry3d::Identity();
+};
+
+struct CollisionChecker::BoxSlot {
+  std::string name;
+  std::unique_ptr<fcl::CollisionObjectd> object;
+};
+
+namespace {
+
+std::shared_ptr<fcl::CollisionGeometryd> MakeGeometry(const LinkShape& shape, double padding_m) {
+  switch (shape.type) {
+    case LinkShape::Type::kSphere:
+      return std::make_shared<fcl::Sphered>(shape.radius_m + padding_m);
+    case LinkShape::Type::kCylinder:
+      return std::make_shared<fcl::Cylinderd>(shape.radius_m + padding_m, shape.length_m + 2.0 * padding_m);
+    case LinkShape::Type::kBox:
+    default: {
+      const Eigen::Vector3d size = shape.size_m + Eigen::Vector3d::Constant(2.0 * padding_m);
+      return std::make_shared<fcl::Boxd>(size.x(), size.y(), size.z());
+    }
+  }
+}
+
+// Lowest z (base frame) of a primitive posed at T_base_shape, unpadded.
+double LowestZ(const LinkShape& shape, const Eigen::Isometry3d& T_base_shape) {
+  const double cz = T_base_shape.translation().z();
+  const Eigen::Matrix3d& R = T_base_shape.linear();
+  switch (shape.type) {
+    case LinkShape::Type::kSphere:
+      return cz - shape.radius_m;
+    case LinkShape::Type::kCylinder: {
+      const double az = std::clamp(R(2, 2), -1.0, 1.0);  // cylinder axis z component
+      return cz - 0.5 * shape.length_m * std::abs(az) - shape.radius_m * std::sqrt(1.0 - az * az);
+    }
+    case LinkShape::Type::kBox:
+    default:
+      return cz - 0.5 * (std::abs(R(2, 0)) * shape.size_m.x() + std::abs(R(2, 1)) * shape.size_m.y() +
+                         std::abs(R(2, 2)) * shape.size_m.z());
+  }
+}
+
+bool AllFinite(const Vector6d& q) { return q.allFinite(); }
+
+bool Contains(const std::vector<std::string>& names, const std::string& name) {
+  return std::find(names.begin(), names.end(), name) != names.end();
+}
+
+}  // namespace
+
+std::string CollisionReport::ToString() const {
+  if (!in_collision) return "no collision";
+  std::ostringstream out;
+  if (kind == Kind::kInvalidInput) {
+    out << "invalid (non-finite) configuration";
+    return out.str();
+  }
+  out << "link '" << link << "' hits " << (kind == Kind::kSelf ? "link '" + other + "'" : other);
+  if (has_point) {
+    out << " at (" << point_base_m.x() << ", " << point_base_m.y() << ", " << point_base_m.z() << ") m";
+  }
+  return out.str();
+}
+
+CollisionChecker::CollisionChecker() = default;
+CollisionChecker::~CollisionChecker() = default;
+
+Status CollisionChecker::Create(const Config& config, std::unique_ptr<CollisionChecker>* out) {
+  const std::string path = config.urdf_path.empty() ? std::string(PATHFORMER_DEFAULT_URDF) : config.urdf_path;
+  LinkKinematics kinematics;
+  Status s = LinkKinematics::FromUrdfFile(path, &kinematics);
+  if (!s.ok()) return s;
+  return Create(kinematics, config, out);
+}
+
+Status CollisionChecker::Create(const LinkKinematics& kinematics, const Config& config,
+                                std::unique_ptr<CollisionChecker>* out) {
+  if (out == nullptr) return InvalidArgument("CollisionChecker: null output");
+  if (!std::isfinite(config.table_height_m) || !std::isfinite(config.table_margin_m))
+    return InvalidArgument("CollisionChecker: table height/margin must be finite");
+  if (!(config.padding_m >= 0.0) || !(config.self_padding_m >= 0.0))
+    return InvalidArgument("CollisionChecker: padding must be >= 0");
+  if (!(config.max_joint_step_rad > 0.0) || !std::isfinite(config.max_joint_step_rad))
+    return InvalidArgument("CollisionChecker: max_joint_step_rad must be > 0");
+  if (config.min_joint_distance_self < 2) return InvalidArgument("CollisionChecker: min_joint_distance_self must be >= 2 (adjacent links always touch)");
+  std::unique_ptr<CollisionChecker> checker(new CollisionChecker());
+  checker->config_ = config;
+  checker->kinematics_ = kinematics;
+  try {
+    Status s = checker->Build();
+    if (!s.ok()) return s;
+  } catch (const std::exception& e) {
+    return Internal(std::string("CollisionChecker: FCL setup failed: ") + e.what());
+  }
+  *out = std::move(checker);
+  return Status::Ok();
+}
+
+Status CollisionChecker::Build() {
+  for (const auto* names : {&config_.check_links, &config_.ignore_links, &config_.table_exempt_links}) {
+    for (const std::string& name : *names) {
+      if (kinematics_.FindLink(name) < 0) return InvalidArgument("CollisionChecker: unknown link '" + name + "'");
+    }
+  }
+  for (const auto& [a, b] : config_.self_disabled_pairs) {
+    if (kinematics_.FindLink(a) < 0 || kinematics_.FindLink(b) < 0)
+      return InvalidArgument("CollisionChecker: unknown link in self_disabled_pairs '" + a + "'/'" + b + "'");
+  }
+  for (int i = 0; i < kinematics_.num_links(); ++i) {
+    const LinkInfo& link = kinematics_.links()[i];
+    if (!config_.check_links.empty() && !Contains(config_.check_links, link.name)) continue;
+    for (const LinkShape& shape : link.shapes) {
+      ShapeSlot slot;
+      slot.link = i;
+      slot.shape = shape;
+      bool is_static = true;  // no movable joint up to the root
+      for (int l = i; l >= 0 && is_static; l = kinematics_.links()[l].parent) {
+        is_static = kinematics_.links()[l].joint_index < 0;
+      }
+      slot.check_environment = !is_static && !Contains(config_.ignore_links, link.name);
+      slot.check_table = !is_static && !Contains(config_.table_exempt_links, link.name);
+      slot.env_object = std::make_unique<fcl::CollisionObjectd>(MakeGeometry(shape, config_.padding_m));
+      slot.self_object = std::make_unique<fcl::CollisionObjectd>(MakeGeometry(shape, config_.self_padding_m));
+      shapes_.push_back(std::move(slot));
+    }
+  }
+  if (shapes_.empty()) return InvalidArgument("CollisionChecker: no link with collision geometry to check");
+  request_ = std::make_unique<fcl::CollisionRequestd>(1, false);
+  result_ = std::make_unique<fcl::CollisionResultd>();
+  T_base_link_.resize(kinematics_.num_links());
+
+  if (config_.check_self_collision) {
+    for (size_t a = 0; a < shapes_.size(); ++a) {
+      for (size_t b = a + 1; b < shapes_.size(); ++b) {
+        const int la = shapes_[a].link, lb = shapes_[b].link;
+        if (kinematics_.JointDistance(la, lb) < config_.min_joint_distance_self) continue;
+        const std::string& na = kinematics_.links()[la].name;
+        const std::string& nb = kinematics_.links()[lb].name;
+        const bool disabled = std::any_of(
+            config_.self_disabled_pairs.begin(), config_.self_disabled_pairs.end(),
+            [&](const auto& p) { return (p.first == na && p.second == nb) || (p.first == nb && p.second == na); });
+        if (disabled) continue;
+        self_pairs_.emplace_back(static_cast<int>(a), static_cast<int>(b));
+      }
+    }
+    if (config_.disable_self_pairs_touching_at_home) {
+      UpdateShapePoses(Vector6d::Zero());
+      std::vector<std::pair<int, int>> kept;
+      for (const auto& [a, b] : self_pairs_) {
+        result_->clear();
+        if (fcl::collide(shapes_[a].self_object.get(), shapes_[b].self_object.get(), *request_, *result_) == 0) {
+          kept.emplace_back(a, b);
+        }
+      }
+      self_pairs_ = std::move(kept);
+    }
+  }
+  return Status::Ok();
+}
+
+Status CollisionChecker::SetEnvironment(std::shared_ptr<const octomap::OcTree> tree,
+                                        const Eigen::Isometry3d& T_base_map) {
+  if (!T_base_map.matrix().allFinite()) return InvalidArgument("SetEnvironment: non-finite T_base_map");
+  octree_object_.reset();
+  tree_.reset();
+  if (!tree || tree->size() == 0) return Status::Ok();
+  try {
+    auto geometry = std::make_shared<fcl::OcTreed>(tree);
+    octree_object_ = std::make_unique<fcl::CollisionObjectd>(geometry, T_base_map);
+    octree_object_->computeAABB();
+  } catch (const std::exception& e) {
+    octree_object_.reset();
+    return Internal(std::string("SetEnvironment: FCL octree failed: ") + e.what());
+  }
+  tree_ = std::move(tree);
+  return Status::Ok();
+}
+
+Status CollisionChecker::AddBox(const std::string& name, const Eigen::Isometry3d& T_base_box,
+                                const Eigen::Vector3d& size_m) {
+  if (!T_base_box.matrix().allFinite() || !size_m.allFinite() || !(size_m.minCoeff() > 0.0))
+    return InvalidArgument("AddBox '" + name + "': non-finite pose or non-positive size");
+  BoxSlot slot;
+  slot.name = name.empty() ? "box" : name;
+  slot.object = std::make_unique<fcl::CollisionObjectd>(
+      std::make_shared<fcl::Boxd>(size_m.x(), size_m.y(), size_m.z()), T_base_box);
+  slot.object->computeAABB();
+  boxes_.push_back(std::move(slot));
+  return Status::Ok();
+}
+
+void CollisionChecker::ClearBoxes() { boxes_.clear(); }
+
+std::vector<std::pair<std::string, std::string>> CollisionChecker::SelfCollisionPairs() const {
+  std::vector<std::pair<std::string, std::string>> names;
+  for (const auto& [a, b] : self_pairs_) {
+    names.emplace_back(kinematics_.links()[shapes_[a].link].name, kinematics_.links()[shapes_[b].link].name);
+  }
+  return names;
+}
+
+void CollisionChecker::UpdateShapePoses(const Vector6d& q) {
+  kinematics_.ComputeLinkPoses(q, &T_base_link_);
+  for (ShapeSlot& slot : shapes_) {
+    slot.T_base_shape = T_base_link_[slot.link] * slot.shape.T_link_shape;
+    const fcl::Transform3d T(slot.T_base_shape.matrix());
+    slot.env_object->setTransform(T);
+    slot.env_object->computeAABB();
+    slot.self_object->setTransform(T);
+    slot.self_object->computeAABB();
+  }
+}
+
+void CollisionChecker::FillContactPoint(const fcl::CollisionObjectd* a, const fcl::CollisionObjectd* b,
+                                        CollisionReport* report) {
+  // Only after a hit: rerun the pair with contact generation to locate it.
+  fcl::CollisionRequestd request(1, true);
+  fcl::CollisionResultd result;
+  if (fcl::collide(a, b, request, result) > 0) {
+    report->has_point = true;
+    report->point_base_m = result.getContact(0).pos;
+  }
+}
+
+bool CollisionChecker::CheckCurrent(CollisionReport* report) {
+  auto hit = [&](const ShapeSlot& slot, CollisionReport::Kind kind, const std::string& other,
+                 const fcl::CollisionObjectd* a, const fcl::CollisionObjectd* b) {
+    if (report != nullptr) {
+      report->in_collision = true;
+      report->kind = kind;
+      report->link = kinematics_.links()[slot.link].name;
+      report->other = other;
+      report->has_point = false;
+      if (a != nullptr && b != nullptr) {
+        try {
+          FillContactPoint(a, b, report);
+        } catch (const std::exception&) {
+          report->has_point = false;
+        }
+      }
+    }
+    return true;
+  };
+
+  // Cheapest first: table (closed form), self, boxes, octree.
+  const double table_z = config_.table_height_m + config_.table_margin_m;
+  for (const ShapeSlot& slot : shapes_) {
+    if (slot.check_table && LowestZ(slot.shape, slot.T_base_shape) < table_z) {
+      if (report != nullptr) {
+        hit(slot, CollisionReport::Kind::kTable, "table", nullptr, nullptr);
+        report->has_point = true;
+        report->point_base_m = slot.T_base_shape.translation();
+        report->point_base_m.z() = config_.table_height_m;
+      }
+      return true;
+    }
+  }
+  for (const auto& [a, b] : self_pairs_) {
+    result_->clear();
+    if (fcl::collide(shapes_[a].self_object.get(), shapes_[b].self_object.get(), *request_, *result_) > 0) {
+      return hit(shapes_[a], CollisionReport::Kind::kSelf, kinematics_.links()[shapes_[b].link].name,
+                 shapes_[a].self_object.get(), shapes_[b].self_object.get());
+    }
+  }
+  for (const BoxSlot& box : boxes_) {
+    for (const ShapeSlot& slot : shapes_) {
+      if (!slot.check_environment) continue;
+      result_->clear();
+      if (fcl::collide(slot.env_object.get(), box.object.get(), *request_, *result_) > 0) {
+        return hit(slot, CollisionReport::Kind::kBox, box.name, slot.env_object.get(), box.object.get());
+      }
+    }
+  }
+  if (octree_object_) {
+    for (const ShapeSlot& slot : shapes_) {
+      if (!slot.check_environment) continue;
+      result_->clear();
+      if (fcl::collide(slot.env_object.get(), octree_object_.get(), *request_, *result_) > 0) {
+        return hit(slot, CollisionReport::Kind::kOctree, "octree", slot.env_object.get(), octree_object_.get());
+      }
+    }
+  }
+  return false;
+}
+
+bool CollisionChecker::InCollision(const Vector6d& q, CollisionReport* report) {
+  if (report != nullptr) *report = CollisionReport();
+  if (!AllFinite(q)) {
+    if (report != nullptr) {
+      report->in_collision = true;
+      report->kind = CollisionReport::Kind::kInvalidInput;
+    }
+    return true;  // conservative: an undefined configuration is never "free"
+  }
+  try {
+    UpdateShapePoses(q);
+    return CheckCurrent(report);
+  } catch (const std::exception& e) {
+    if (report != nullptr) {
+      report->in_collision = true;
+      report->kind = CollisionReport::Kind::kInvalidInput;
+      report->other = e.what();
+    }
+    return true;
+  }
+}
+
+Status CollisionChecker::CheckPath(const std::vector<Vector6d>& q_waypoints, PathReport* report) {
+  PathReport local;
+  PathReport& r = report != nullptr ? *report : local;
+  r = PathReport();
+  if (q_waypoints.empty()) return InvalidArgument("CheckPath: empty path");
+  for (size_t k = 0; k < q_waypoints.size(); ++k) {
+    if (!AllFinite(q_waypoints[k])) return InvalidArgument("CheckPath: waypoint " + std::to_string(k) + " is not finite");
+  }
+  auto fail = [&](int segment, double fraction, const Vector6d& q) {
+    r.collision_free = false;
+    r.segment_index = segment;
+    r.segment_fraction = fraction;
+    r.q_collision = q;
+    std::ostringstream msg;
+    msg << "segment " << segment << " (waypoint " << segment << " -> " << segment + 1 << ", fraction "
+        << fraction << "): " << r.collision.ToString();
+    return CollisionError(msg.str());
+  };
+
+  ++r.num_configurations_checked;
+  if (InCollision(q_waypoints[0], &r.collision)) return fail(0, 0.0, q_waypoints[0]);
+  Vector6d q;
+  for (size_t k = 0; k + 1 < q_waypoints.size(); ++k) {
+    const Vector6d& q0 = q_waypoints[k];
+    const Vector6d delta = q_waypoints[k + 1] - q0;
+    const int steps = std::max(1, static_cast<int>(std::ceil(delta.cwiseAbs().maxCoeff() / config_.max_joint_step_rad)));
+    // j = 0 is the previous segment's end (already checked); j = steps is waypoint k + 1.
+    for (int j = 1; j <= steps; ++j) {
+      const double fraction = static_cast<double>(j) / steps;
+      q = j == steps ? q_waypoints[k + 1] : Vector6d(q0 + fraction * delta);
+      ++r.num_configurations_checked;
+      if (InCollision(q, &r.collision)) return fail(static_cast<int>(k), fraction, q);
+    }
+  }
+  r.collision = CollisionReport();
+  return Status::Ok();
+}
+
+}  // namespace pathformer

@@ -1,0 +1,185 @@
+#include "pathformer/perception/occupancy_map.h"
+
+#include <cmath>
+#include <exception>
+#include <limits>
+#include <string>
+
+namespace pathformer {
+namespace {
+
+bool IsProbability(double p) { return std::isfinite(p) && p > 0.0 && p < 1.0; }
+
+DepthToPoints::Config DepthConfig(const OccupancyMap::Config& c) {
+  DepthToPoints::Config d;
+  d.min_range_m = c.min_range_m;
+  d.max_range_m = c.max_range_m;
+  d.stride = c.stride;
+  d.free_rays_beyond_range = c.free_rays_beyond_range;
+  d.no_return_is_free = c.no_return_is_free;
+  return d;
+}
+
+}  // namespace
+
+Status OccupancyMap::ValidateConfig(const Config& c) {
+  if (!std::isfinite(c.resolution_m) || c.resolution_m < 1e-3 || c.resolution_m > 1.0) {
+    return InvalidArgument("OccupancyMap: resolution_m must be in [0.001, 1], got " +
+                           std::to_string(c.resolution_m));
+  }
+  if (!c.map_origin_base_m.allFinite()) {
+    return InvalidArgument("OccupancyMap: map_origin_base_m must be finite");
+  }
+  if (Status s = DepthToPoints::ValidateConfig(DepthConfig(c)); !s.ok()) return s;
+  if (!IsProbability(c.prob_hit) || c.prob_hit <= 0.5) {
+    return InvalidArgument("OccupancyMap: prob_hit must be in (0.5, 1)");
+  }
+  if (!IsProbability(c.prob_miss) || c.prob_miss >= 0.5) {
+    return InvalidArgument("OccupancyMap: prob_miss must be in (0, 0.5)");
+  }
+  if (!IsProbability(c.clamping_thres_min) || !IsProbability(c.clamping_thres_max) ||
+      !IsProbability(c.occupancy_thres) || !(c.clamping_thres_min < c.occupancy_thres) ||
+      !(c.occupancy_thres < c.clamping_thres_max)) {
+    return InvalidArgument(
+        "OccupancyMap: need 0 < clamping_thres_min < occupancy_thres < clamping_thres_max < 1");
+  }
+  if (!std::isfinite(c.table_z_m) || !std::isfinite(c.table_margin_m) || c.table_margin_m < 0.0) {
+    return InvalidArgument("OccupancyMap: table_z_m must be finite and table_margin_m >= 0");
+  }
+  return Status::Ok();
+}
+
+Status OccupancyMap::Create(const Config& config, std::unique_ptr<OccupancyMap>* out) {
+  if (out == nullptr) return InvalidArgument("OccupancyMap::Create: null output");
+  if (Status s = ValidateConfig(config); !s.ok()) return s;
+  try {
+    out->reset(new OccupancyMap(config));
+  } catch (const std::exception& e) {
+    return Internal(std::string("OccupancyMap::Create: ") + e.what());
+  }
+  return Status::Ok();
+}
+
+OccupancyMap::OccupancyMap(const Config& config)
+    : config_(config),
+      tree_(std::make_shared<octomap::OcTree>(config.resolution_m)),
+      depth_to_points_(DepthConfig(config)),
+      hit_keys_(1 << 14),
+      free_target_keys_(1 << 14),
+      free_keys_(1 << 17) {
+  tree_->setProbHit(config.prob_hit);
+  tree_->setProbMiss(config.prob_miss);
+  tree_->setClampingThresMin(config.clamping_thres_min);
+  tree_->setClampingThresMax(config.clamping_thres_max);
+  tree_->setOccupancyThres(config.occupancy_thres);
+}
+
+Eigen::Isometry3d OccupancyMap::T_base_map() const {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = config_.map_origin_base_m;
+  return T;
+}
+
+void OccupancyMap::Clear() { tree_->clear(); }
+
+VoxelState OccupancyMap::Query(const Eigen::Vector3d& p_base) const {
+  if (!p_base.allFinite()) return VoxelState::kUnknown;
+  const Eigen::Vector3d p = p_base - config_.map_origin_base_m;
+  const octomap::OcTreeNode* node = tree_->search(p.x(), p.y(), p.z());
+  if (node == nullptr) return VoxelState::kUnknown;
+  return tree_->isNodeOccupied(node) ? VoxelState::kOccupied : VoxelState::kFree;
+}
+
+void OccupancyMap::CastRay(const octomap::point3d& origin_map, const octomap::point3d& end_map,
+                           bool end_is_free) {
+  ++stats_.num_rays;
+  // computeRayKeys excludes the end voxel; it fails only outside the tree's key range.
+  if (tree_->computeRayKeys(origin_map, end_map, ray_)) {
+    for (const octomap::OcTreeKey& k : ray_) free_keys_.Insert(k);
+  }
+  if (end_is_free) {
+    octomap::OcTreeKey end_key;
+    if (tree_->coordToKeyChecked(end_map, end_key)) free_keys_.Insert(end_key);
+  }
+}
+
+Status OccupancyMap::Integrate(const DepthFrame& frame) {
+  stats_ = IntegrationStats{};
+  if (Status s = depth_to_points_.Process(frame); !s.ok()) return s;
+  try {
+    const DepthPoints& pts = depth_to_points_.points();
+    const Eigen::Vector3f offset = config_.map_origin_base_m.cast<float>();
+    const Eigen::Vector3f o = pts.origin_base.cast<float>() - offset;
+    const octomap::point3d origin_map(o.x(), o.y(), o.z());
+    octomap::OcTreeKey key;
+    if (!tree_->coordToKeyChecked(origin_map, key)) {
+      return OutOfRange("camera origin outside the octree's extent");
+    }
+    const auto to_map = [&offset](const Eigen::Vector3f& p_base) {
+      const Eigen::Vector3f p = p_base - offset;
+      return octomap::point3d(p.x(), p.y(), p.z());
+    };
+    const float table_top_z =
+        config_.drop_table_returns
+            ? static_cast<float>(config_.table_z_m + config_.table_margin_m)
+            : -std::numeric_limits<float>::infinity();
+
+    hit_keys_.Clear();
+    free_target_keys_.Clear();
+    free_keys_.Clear();
+    // Sort the returns into hits and free targets; without discretization cast their rays now.
+    for (const Eigen::Vector3f& p_base : pts.points_base) {
+      const octomap::point3d p = to_map(p_base);
+      if (!tree_->coordToKeyChecked(p, key)) continue;
+      const bool is_table = p_base.z() < table_top_z;
+      if (is_table) {
+        ++stats_.num_free_targets;
+        if (config_.discretize) {
+          free_target_keys_.Insert(key);
+        } else {
+          CastRay(origin_map, p, /*end_is_free=*/true);
+        }
+      } else {
+        ++stats_.num_hits;
+        hit_keys_.Insert(key);
+        if (!config_.discretize) CastRay(origin_map, p, /*end_is_free=*/false);
+      }
+    }
+    for (const Eigen::Vector3f& p_base : pts.free_ends_base) {
+      const octomap::point3d p = to_map(p_base);
+      if (!tree_->coordToKeyChecked(p, key)) continue;
+      ++stats_.num_free_targets;
+      if (config_.discretize) {
+        free_target_keys_.Insert(key);
+      } else {
+        CastRay(origin_map, p, /*end_is_free=*/true);
+      }
+    }
+    if (config_.discretize) {
+      for (std::uint64_t k : hit_keys_.keys()) {
+        CastRay(origin_map, tree_->keyToCoord(VoxelKeySet::Unpack(k)), /*end_is_free=*/false);
+      }
+      for (std::uint64_t k : free_target_keys_.keys()) {
+        CastRay(origin_map, tree_->keyToCoord(VoxelKeySet::Unpack(k)), /*end_is_free=*/true);
+      }
+    }
+
+    // Hits win over misses within a frame. Lazy updates skip the inner-node bookkeeping per
+    // voxel; one updateInnerOccupancy pass restores it before the tree is read.
+    for (std::uint64_t k : free_keys_.keys()) {
+      if (hit_keys_.Contains(k)) continue;
+      tree_->updateNode(VoxelKeySet::Unpack(k), false, /*lazy_eval=*/true);
+      ++stats_.num_free_updates;
+    }
+    for (std::uint64_t k : hit_keys_.keys()) {
+      tree_->updateNode(VoxelKeySet::Unpack(k), true, /*lazy_eval=*/true);
+      ++stats_.num_hit_updates;
+    }
+    tree_->updateInnerOccupancy();
+  } catch (const std::exception& e) {
+    return Internal(std::string("OccupancyMap::Integrate: ") + e.what());
+  }
+  return Status::Ok();
+}
+
+}  // namespace pathformer

@@ -1,0 +1,60 @@
+"""Model subcommands of the `pathformer` console script: train, eval, export, plot."""
+from __future__ import annotations
+
+import json
+
+
+def cmd_train(a) -> int:
+    from .train import train
+    state = train(a.corpus, a.config, a.out, device=a.device, progress=not a.quiet)
+    print(json.dumps({"out": a.out, **state}))
+    return 0
+
+
+def cmd_eval(a) -> int:
+    from .evaluate import run_eval
+    m = run_eval(a.model, a.corpus, a.split, a.decoder, a.beam, a.out, limit=a.limit,
+                 baselines=not a.no_baselines, threads=a.threads)
+    keys = ("n", "stepwise_accuracy", "precision", "recall", "f1", "valid_rate", "success_rate", "length_ratio")
+    print(json.dumps({k: m["model"].get(k) for k in keys}))
+    return 0
+
+
+def cmd_export(a) -> int:
+    from .export import export
+    info = export(a.run, a.out, metrics=a.metrics)
+    print(json.dumps(info))
+    return 0
+
+
+def cmd_plot(a) -> int:
+    from .plot import plot_run
+    print(plot_run(a.run, a.out))
+    return 0
+
+
+def register(sub, commands: dict) -> None:
+    t = sub.add_parser("train", help="train a model on a corpus")
+    t.add_argument("--corpus", required=True)
+    t.add_argument("--config", required=True, help="YAML/JSON with model, train and loss sections")
+    t.add_argument("--out", required=True, help="run directory (resumes from its checkpoint)")
+    t.add_argument("--device", default="cpu", help="cpu | cuda")
+    t.add_argument("--quiet", action="store_true")
+    e = sub.add_parser("eval", help="evaluate a model (ONNX or checkpoint) with the paper's metrics")
+    e.add_argument("--model", required=True, help="models/pathformer.onnx or RUN/best.pt")
+    e.add_argument("--corpus", required=True)
+    e.add_argument("--split", default="val", choices=["val", "train", "all"])
+    e.add_argument("--decoder", default="beam", choices=["greedy", "beam"])
+    e.add_argument("--beam", type=int, default=5)
+    e.add_argument("--out", required=True)
+    e.add_argument("--limit", type=int, default=0, help="evaluate only the first N trajectories")
+    e.add_argument("--threads", type=int, default=1)
+    e.add_argument("--no-baselines", action="store_true")
+    x = sub.add_parser("export", help="export a run to ONNX with a KV cache and metadata")
+    x.add_argument("run")
+    x.add_argument("--out", required=True)
+    x.add_argument("--metrics", help="metrics.json files to record in the metadata", nargs="*", default=[])
+    p = sub.add_parser("plot", help="PNG of a run's training curves")
+    p.add_argument("run")
+    p.add_argument("--out")
+    commands.update({"train": cmd_train, "eval": cmd_eval, "export": cmd_export, "plot": cmd_plot})

@@ -1,0 +1,222 @@
+"""Constraint-masked decoding (paper Algorithm 1): greedy and beam search, one implementation.
+
+The network is reached through a *runner* with one method,
+  step(free_u8 [sx,sy,sz], n_prefix, feeds {name: int64 [B,1,...]}, past_k, past_v)
+      -> (logits [B,1,7] float32, present_k, present_v)
+implemented for torch (`TorchRunner`) and onnxruntime (`OrtRunner`, the graph the C++ runtime
+runs), so train-time validation, `pathformer eval` and the export checks share this decoder.
+
+Masking: move m is legal iff the neighbour is inside the lattice and free (free already excludes
+cells outside Omega and inflated obstacles); TERMINAL is legal only on the task's final waypoint.
+The sub-goal advances when the path reaches the current waypoint (the task graph's order).
+Beam search ranks finished hypotheses by  logp / lp(L) - beta * (waypoints not reached), with
+lp(L) = ((5 + L) / 6) ** alpha (length normalisation) and the coverage penalty beta against
+early truncation; hypotheses cut at T_max are ranked with the same score.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from .data import PHASE_ID, TASK_ID, advance_goal
+from .lattice import DEFAULT_SPEC, MOVES_NP, NUM_MOVES, TERMINAL, LatticeSpec
+
+FEED_NAMES = ("cell", "goal", "phase", "task", "final", "prev_move", "t")
+
+
+@dataclasses.dataclass(frozen=True)
+class DecodeConfig:
+    beam: int = 5
+    alpha: float = 0.0         # length normalisation exponent
+    beta: float = 5.0          # coverage penalty per waypoint not reached
+    t_max: int = 256
+    use_mask: bool = True      # False = validity ablation (raw argmax, no legality mask)
+
+
+@dataclasses.dataclass
+class Request:
+    free: np.ndarray           # bool [sx, sy, sz]
+    start: tuple
+    waypoints: list            # list of cells
+    phases: list               # phase id per waypoint
+    task: int
+
+    @classmethod
+    def from_record(cls, rec: dict, free: np.ndarray) -> "Request":
+        return cls(free, tuple(rec["start"]), [tuple(w["cell"]) for w in rec["waypoints"]],
+                   [PHASE_ID[w["phase"]] for w in rec["waypoints"]], TASK_ID[rec["task"]])
+
+
+def legal_moves(free: np.ndarray, cell, at_final: bool, spec: LatticeSpec = DEFAULT_SPEC) -> np.ndarray:
+    out = np.zeros(NUM_MOVES + 1, dtype=bool)
+    for m in range(NUM_MOVES):
+        v = (cell[0] + MOVES_NP[m, 0], cell[1] + MOVES_NP[m, 1], cell[2] + MOVES_NP[m, 2])
+        out[m] = spec.in_bounds(v) and bool(free[spec.index(v)])
+    out[TERMINAL] = at_final
+    return out
+
+
+def check_request(req: Request, spec: LatticeSpec = DEFAULT_SPEC) -> None:
+    """Clear errors for requests the decoder cannot serve."""
+    if req.free.shape != spec.shape:
+        raise ValueError(f"occupancy has shape {req.free.shape}, the model's lattice is {spec.shape}")
+    if not req.waypoints:
+        raise ValueError("request has no waypoints")
+    for name, c in [("start", req.start)] + [(f"waypoint {i}", w) for i, w in enumerate(req.waypoints)]:
+        if not spec.in_bounds(c):
+            raise ValueError(f"{name} {list(c)} is outside the lattice")
+        if not req.free[spec.index(c)]:
+            raise ValueError(f"{name} {list(c)} is not a free cell of the workspace (outside Omega or blocked)")
+
+
+class _State:
+    __slots__ = ("cell", "wp", "prev", "path", "logp")
+
+    def __init__(self, cell, wp, prev, path, logp):
+        self.cell, self.wp, self.prev, self.path, self.logp = cell, wp, prev, path, logp
+
+
+def _feeds(req: Request, states: list, t: int) -> dict:
+    last = len(req.waypoints) - 1
+    b = len(states)
+    f = {
+        "cell": np.array([[s.cell] for s in states], dtype=np.int64).reshape(b, 1, 3),
+        "goal": np.array([[req.waypoints[s.wp]] for s in states], dtype=np.int64).reshape(b, 1, 3),
+        "phase": np.array([[req.phases[s.wp]] for s in states], dtype=np.int64),
+        "task": np.full((b, 1), req.task, dtype=np.int64),
+        "final": np.array([[int(s.wp == last)] for s in states], dtype=np.int64),
+        "prev_move": np.array([[s.prev] for s in states], dtype=np.int64),
+        "t": np.full((b, 1), t, dtype=np.int64),
+    }
+    return f
+
+
+def _at_final(req, s) -> bool:
+    return s.wp == len(req.waypoints) - 1 and tuple(s.cell) == tuple(req.waypoints[-1])
+
+
+def greedy(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: LatticeSpec = DEFAULT_SPEC):
+    """Returns (path as list of [x,y,z], stopped_on_terminal)."""
+    free_u8 = np.ascontiguousarray(req.free, dtype=np.uint8)
+    s = _State(tuple(req.start), advance_goal(req.start, 0, req.waypoints), NUM_MOVES, [], 0.0)
+    past_k, past_v = runner.empty_cache(1)
+    n_prefix = runner.n_prefix
+    for t in range(cfg.t_max):
+        logits, past_k, past_v = runner.step(free_u8, n_prefix, _feeds(req, [s], t), past_k, past_v)
+        n_prefix = 0
+        z = logits[0, 0].astype(np.float64)
+        if cfg.use_mask:
+            z = np.where(legal_moves(req.free, s.cell, _at_final(req, s), spec), z, -np.inf)
+        a = int(np.argmax(z))
+        if a == TERMINAL:
+            return s.path, True
+        cell = tuple(int(v) for v in np.asarray(s.cell) + MOVES_NP[a])
+        s.path.append(list(cell))
+        if not spec.in_bounds(cell):   # only reachable without the mask
+            return s.path, False
+        s.cell, s.prev = cell, a
+        s.wp = advance_goal(cell, s.wp, req.waypoints)
+    return s.path, False
+
+
+def _final_score(req, s, cfg) -> float:
+    missing = len(req.waypoints) - s.wp - (1 if _at_final(req, s) else 0)
+    lp = ((5.0 + len(s.path)) / 6.0) ** cfg.alpha
+    return s.logp / lp - cfg.beta * missing
+
+
+def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: LatticeSpec = DEFAULT_SPEC):
+    """Returns (best path, finished_on_terminal)."""
+    free_u8 = np.ascontiguousarray(req.free, dtype=np.uint8)
+    live = [_State(tuple(req.start), advance_goal(req.start, 0, req.waypoints), NUM_MOVES, [], 0.0)]
+    finished: list[tuple[float, _State]] = []
+    past_k, past_v = runner.empty_cache(1)
+    n_prefix = runner.n_prefix
+    for t in range(cfg.t_max):
+        logits, past_k, past_v = runner.step(free_u8, n_prefix, _feeds(req, live, t), past_k, past_v)
+        n_prefix = 0
+        z = logits[:, 0].astype(np.float64)
+        cand = []  # (score, beam index, action)
+        for i, s in enumerate(live):
+            legal = legal_moves(req.free, s.cell, _at_final(req, s), spec)
+            zi = np.where(legal, z[i], -np.inf)
+            m = zi.max()
+            lse = m + np.log(np.exp(zi - m).sum())
+            for a in np.nonzero(legal)[0]:
+                cand.append((s.logp + zi[a] - lse, i, int(a)))
+        if not cand:
+            break
+        # deterministic order: score desc, then beam index, then action
+        cand.sort(key=lambda c: (-c[0], c[1], c[2]))
+        new_live, parents = [], []
+        for score, i, a in cand:
+            s = live[i]
+            if a == TERMINAL:
+                fs = _State(s.cell, s.wp, s.prev, s.path, score)
+                finished.append((_final_score(req, fs, cfg), fs))
+                continue
+            if len(new_live) < cfg.beam:
+                cell = tuple(int(v) for v in np.asarray(s.cell) + MOVES_NP[a])
+                new_live.append(_State(cell, advance_goal(cell, s.wp, req.waypoints), a, s.path + [list(cell)], score))
+                parents.append(i)
+            if len(new_live) >= cfg.beam and len(finished) >= cfg.beam:
+                break
+        if len(finished) >= cfg.beam or not new_live:
+            live = new_live
+            break
+        # stop once no live hypothesis can beat the best finished one (log-probs only decrease)
+        if finished and cfg.alpha == 0.0:
+            best_f = max(f[0] for f in finished)
+            if max(s.logp for s in new_live) <= best_f:
+                live = new_live
+                break
+        idx = np.asarray(parents, dtype=np.int64)
+        past_k, past_v = past_k[:, idx], past_v[:, idx]
+        live = new_live
+    if finished:
+        best = max(finished, key=lambda f: f[0])[1]
+        return best.path, True
+    if live:
+        best = max(live, key=lambda s: _final_score(req, s, cfg))
+        return best.path, False
+    return [], False
+
+
+class TorchRunner:
+    def __init__(self, model):
+        import torch
+        self.torch = torch
+        self.model = model.eval()
+        self.n_prefix = model.cfg.n_prefix
+
+    def empty_cache(self, b):
+        k, v = self.model.empty_cache(b)
+        return k.numpy(), v.numpy()
+
+    def step(self, free_u8, n_prefix, feeds, past_k, past_v):
+        T = self.torch
+        with T.no_grad():
+            lo, k, v = self.model.step(T.from_numpy(free_u8), T.tensor([n_prefix]),
+                                       *[T.from_numpy(feeds[n]) for n in FEED_NAMES],
+                                       T.from_numpy(np.ascontiguousarray(past_k)), T.from_numpy(np.ascontiguousarray(past_v)))
+        return lo.numpy(), k.numpy(), v.numpy()
+
+
+class OrtRunner:
+    def __init__(self, session, meta: dict):
+        self.sess = session
+        cfg = meta["model_config"]
+        self.n_prefix = int(meta["n_prefix"])
+        self.shape = (cfg["n_layers"], cfg["n_heads"], cfg["d_model"] // cfg["n_heads"])
+
+    def empty_cache(self, b):
+        l, h, dh = self.shape
+        z = np.zeros((l, b, h, 0, dh), dtype=np.float32)
+        return z, z.copy()
+
+    def step(self, free_u8, n_prefix, feeds, past_k, past_v):
+        inputs = {"free": free_u8, "n_prefix": np.array([n_prefix], dtype=np.int64),
+                  "past_k": np.ascontiguousarray(past_k), "past_v": np.ascontiguousarray(past_v)}
+        inputs.update(feeds)
+        return tuple(self.sess.run(["logits", "present_k", "present_v"], inputs))

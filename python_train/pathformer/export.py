@@ -1,0 +1,147 @@
+"""`pathformer export RUN --out models/pathformer.onnx`: the step graph with a KV cache.
+
+Graph inputs: free uint8 [45,45,35]; n_prefix int64 [1] (scene prefix tokens to emit: n at the
+first call, 0 afterwards); cell/goal int64 [B,N,3]; phase/task/final/prev_move/t int64 [B,N];
+past_k/past_v float32 [L,B,H,P,dh].  Outputs: logits [B,N,7] (raw; the decoder masks them),
+present_k/present_v [L,B,H,P+n+N,dh]. One decoding step therefore costs O(P), not O(P^2).
+metadata_props carry everything the runtime needs (no side file): lattice spec, move/phase/task
+vocabularies, T_max, model config, n_prefix, decoder defaults, workspace rule, URDF hash, corpus
+seed and the D1 metrics.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import warnings
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from . import __version__
+from .decode import FEED_NAMES, DecodeConfig
+from .lattice import DEFAULT_SPEC, MOVES
+from .robot import load_chain
+from .tasks import PHASES, TASKS
+from .workspace import DEFAULT_WORKSPACE
+
+INPUT_NAMES = ("free", "n_prefix") + FEED_NAMES + ("past_k", "past_v")
+OUTPUT_NAMES = ("logits", "present_k", "present_v")
+FORMAT = "pathformer-step-v1"
+
+
+class _Step(torch.nn.Module):
+    def __init__(self, m):
+        super().__init__()
+        self.m = m
+
+    def forward(self, free, n_prefix, cell, goal, phase, task, final, prev_move, t, past_k, past_v):
+        return self.m.step(free, n_prefix, cell, goal, phase, task, final, prev_move, t, past_k, past_v)
+
+
+def _example_inputs(model):
+    cfg = model.cfg
+    z = lambda: torch.zeros(1, 1, dtype=torch.long)  # noqa: E731
+    k, v = model.empty_cache(1)
+    return (torch.ones(cfg.lattice, dtype=torch.uint8), torch.tensor([cfg.n_prefix]),
+            torch.tensor([[[5, 0, 5]]]), torch.tensor([[[8, 2, 1]]]), z(), z(), z(),
+            torch.full((1, 1), 6), z(), k, v)
+
+
+def export_model(model, out_path, extra_meta: dict | None = None) -> dict:
+    from .train import load_checkpoint  # noqa: F401  (keeps import graph simple for callers)
+    out_path = Path(out_path)
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    model.eval()
+    dyn = {n: {0: "B", 1: "N"} for n in FEED_NAMES}
+    for n in ("past_k", "past_v"):
+        dyn[n] = {1: "B", 3: "P"}
+    dyn["logits"] = {0: "B", 1: "N"}
+    for n in ("present_k", "present_v"):
+        dyn[n] = {1: "B", 3: "P_out"}
+    tmp = out_path.with_suffix(".tmp.onnx")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        torch.onnx.export(_Step(model), _example_inputs(model), str(tmp), input_names=list(INPUT_NAMES),
+                          output_names=list(OUTPUT_NAMES), dynamic_axes=dyn, opset_version=17, dynamo=False)
+    import onnx
+    proto = onnx.load(str(tmp))
+    meta = {
+        "format": FORMAT,
+        "pathformer_version": __version__,
+        "lattice": json.dumps(DEFAULT_SPEC.to_dict(), sort_keys=True),
+        "moves": json.dumps([list(m) for m in MOVES]),
+        "phases": json.dumps(list(PHASES)),
+        "tasks": json.dumps(list(TASKS)),
+        "t_max": str(model.cfg.t_max),
+        "n_prefix": str(model.cfg.n_prefix),
+        "model_config": json.dumps(model.cfg.to_dict(), sort_keys=True),
+        "decode": json.dumps(dataclasses.asdict(DecodeConfig()), sort_keys=True),
+        "workspace": json.dumps(DEFAULT_WORKSPACE.to_dict(), sort_keys=True),
+        "urdf_sha256": load_chain().urdf_sha256,
+        "inputs": ",".join(INPUT_NAMES),
+        "outputs": ",".join(OUTPUT_NAMES),
+    }
+    for k, v in (extra_meta or {}).items():
+        meta[k] = v if isinstance(v, str) else json.dumps(v, sort_keys=True)
+    del proto.metadata_props[:]
+    for k in sorted(meta):
+        e = proto.metadata_props.add()
+        e.key, e.value = k, meta[k]
+    onnx.checker.check_model(proto)
+    onnx.save(proto, str(out_path))
+    tmp.unlink(missing_ok=True)
+    return meta
+
+
+def export(run, out, metrics=()) -> dict:
+    from .train import load_checkpoint
+    run = Path(run)
+    ckpt = run / "best.pt" if (run / "best.pt").exists() else run / "checkpoint.pt"
+    if run.suffix == ".pt":
+        ckpt = run
+    if not ckpt.exists():
+        raise ValueError(f"{run}: no best.pt or checkpoint.pt to export")
+    model = load_checkpoint(ckpt)
+    extra = {"corpus_seed": str(model.meta.get("corpus_seed", "")),
+             "train_meta": {k: model.meta.get(k) for k in ("train", "loss", "n_params", "n_train_packs", "corpus")}}
+    for mpath in metrics:
+        m = json.loads(Path(mpath).read_text())
+        extra[f"metrics_{m.get('decoder', 'unknown')}"] = m
+    meta = export_model(model, out, extra)
+    # parity on random steps: torch vs onnxruntime
+    err = parity_error(model, out)
+    if err > 1e-4:
+        raise RuntimeError(f"exported graph differs from torch by {err:.2e} (> 1e-4)")
+    return {"out": str(out), "checkpoint": str(ckpt), "max_abs_logit_diff": err, "bytes": Path(out).stat().st_size}
+
+
+def parity_error(model, onnx_path, n_steps: int = 6, seed: int = 0) -> float:
+    """Max |logit| difference between torch and onnxruntime over an incremental rollout (B=2)."""
+    import onnxruntime as ort
+    from .decode import OrtRunner, TorchRunner
+    from .model_io import read_metadata
+    sess = ort.InferenceSession(str(onnx_path), providers=["CPUExecutionProvider"])
+    ortr = OrtRunner(sess, read_metadata(sess))
+    tr = TorchRunner(model)
+    rng = np.random.default_rng(seed)
+    free = (rng.random(model.cfg.lattice) > 0.2).astype(np.uint8)
+    pk_t, pv_t = tr.empty_cache(1)
+    pk_o, pv_o = ortr.empty_cache(1)
+    worst = 0.0
+    b = 1
+    for t in range(n_steps):
+        feeds = {"cell": rng.integers(-10, 10, (b, 1, 3)), "goal": rng.integers(-10, 10, (b, 1, 3)),
+                 "phase": rng.integers(0, 7, (b, 1)), "task": rng.integers(0, 4, (b, 1)),
+                 "final": rng.integers(0, 2, (b, 1)), "prev_move": rng.integers(0, 7, (b, 1)),
+                 "t": np.full((b, 1), t)}
+        feeds = {k: v.astype(np.int64) for k, v in feeds.items()}
+        n_pre = model.cfg.n_prefix if t == 0 else 0
+        lt, pk_t, pv_t = tr.step(free, n_pre, feeds, pk_t, pv_t)
+        lo, pk_o, pv_o = ortr.step(free, n_pre, feeds, pk_o, pv_o)
+        worst = max(worst, float(np.abs(lt - lo).max()))
+        if t == 1:  # grow to a batch of 2 like a beam does
+            pk_t, pv_t = pk_t[:, [0, 0]], pv_t[:, [0, 0]]
+            pk_o, pv_o = pk_o[:, [0, 0]], pv_o[:, [0, 0]]
+            b = 2
+    return worst

@@ -1,0 +1,77 @@
+"""Frozen golden files for cross-language parity (tests/data/golden_*.json).
+
+`python -m pathformer.golden --model M.onnx --out tests/data/golden_X.json` records, for a fixed
+scene and a few requests: the free mask (string of '0'/'1' in flat lattice order), the requests,
+the first steps' raw logits of a greedy rollout, and the greedy and beam paths decoded through
+onnxruntime. The Python tests check the current decoder against it; the C++ runtime reuses it.
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .corpus import _init_worker, generate_scene_block
+from .decode import DecodeConfig, Request, beam_search, greedy, _feeds, _State
+from .data import advance_goal
+from .lattice import DEFAULT_SPEC, NUM_MOVES, move_index
+from .model_io import load_runner
+from .workspace import omega_mask
+
+N_LOGIT_STEPS = 4
+
+
+def golden_case(seed: int = 123, n_requests: int = 3):
+    _init_worker(omega_mask())
+    scene, occ, free, trajs = generate_scene_block((seed, 0, 0, n_requests))
+    return free, trajs[:n_requests]
+
+
+def make_golden(model_path, out, t_max: int = 64) -> dict:
+    runner, meta = load_runner(model_path)
+    free, trajs = golden_case()
+    cfg = DecodeConfig(t_max=t_max)
+    cases = []
+    for r in trajs:
+        req = Request.from_record(r, free)
+        g, g_term = greedy(runner, req, cfg)
+        b, b_term = beam_search(runner, req, cfg)
+        # raw logits of the first steps of the greedy rollout
+        pk, pv = runner.empty_cache(1)
+        s = _State(tuple(req.start), advance_goal(req.start, 0, req.waypoints), NUM_MOVES, [], 0.0)
+        logits = []
+        cells = [tuple(req.start)] + [tuple(c) for c in g]
+        for t in range(min(N_LOGIT_STEPS, len(g))):
+            lo, pk, pv = runner.step(free.astype(np.uint8), runner.n_prefix if t == 0 else 0, _feeds(req, [s], t), pk, pv)
+            logits.append([float(v) for v in lo[0, 0]])
+            nxt = cells[t + 1]
+            s.prev = move_index(s.cell, nxt)
+            s.cell = nxt
+            s.wp = advance_goal(nxt, s.wp, req.waypoints)
+        cases.append({"id": len(cases), "task": r["task"], "start": r["start"], "waypoints": r["waypoints"],
+                      "expert_path": r["path"], "greedy_path": g, "greedy_terminated": g_term,
+                      "beam_path": b, "beam_terminated": b_term, "greedy_logits": logits})
+    data = {"model": Path(model_path).name,
+            "model_sha256": hashlib.sha256(Path(model_path).read_bytes()).hexdigest(),
+            "lattice": DEFAULT_SPEC.to_dict(), "t_max": t_max, "decode": cfg.__dict__,
+            "free": "".join("1" if v else "0" for v in free.reshape(-1)), "cases": cases}
+    Path(out).write_text(json.dumps(data, indent=1))
+    return data
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="pathformer.golden")
+    p.add_argument("--model", required=True)
+    p.add_argument("--out", required=True)
+    p.add_argument("--t-max", type=int, default=64)
+    a = p.parse_args(argv)
+    d = make_golden(a.model, a.out, a.t_max)
+    print(f"golden: {len(d['cases'])} cases -> {a.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

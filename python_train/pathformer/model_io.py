@@ -1,0 +1,59 @@
+"""Loading a model for decoding: an exported ONNX file (preferred) or a training checkpoint.
+
+Every failure is a ValueError with a readable message: missing file, corrupt file, a graph that
+is not a PathFormer step graph, a model built for another lattice.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from .lattice import DEFAULT_SPEC, LatticeSpec
+
+REQUIRED_META = ("format", "lattice", "model_config", "n_prefix", "t_max")
+
+
+def read_metadata(sess) -> dict:
+    raw = sess.get_modelmeta().custom_metadata_map
+    missing = [k for k in REQUIRED_META if k not in raw]
+    if missing:
+        raise ValueError(f"model metadata lacks {', '.join(missing)}: not a PathFormer step graph")
+    meta = dict(raw)
+    for k in ("lattice", "model_config", "decode", "moves", "phases", "tasks", "workspace"):
+        if k in meta:
+            meta[k] = json.loads(meta[k])
+    meta["n_prefix"] = int(meta["n_prefix"])
+    meta["t_max"] = int(meta["t_max"])
+    return meta
+
+
+def load_runner(path, threads: int = 1):
+    """-> (runner, meta) for an .onnx or .pt file."""
+    p = Path(path)
+    if not p.exists():
+        raise ValueError(f"model file {p} does not exist")
+    if p.suffix == ".pt":
+        from .decode import TorchRunner
+        from .train import load_checkpoint
+        m = load_checkpoint(p)
+        meta = {"lattice": m.meta.get("lattice", DEFAULT_SPEC.to_dict()), "model_config": m.cfg.to_dict(),
+                "n_prefix": m.cfg.n_prefix, "t_max": m.cfg.t_max, "format": "checkpoint"}
+        return TorchRunner(m), meta
+    import onnxruntime as ort
+    from .decode import OrtRunner
+    so = ort.SessionOptions()
+    so.intra_op_num_threads = threads
+    so.inter_op_num_threads = 1
+    so.log_severity_level = 3
+    try:
+        sess = ort.InferenceSession(str(p), so, providers=["CPUExecutionProvider"])
+    except Exception as e:  # onnxruntime raises its own exception types
+        raise ValueError(f"cannot load model {p}: {str(e).splitlines()[0][:200]}") from e
+    meta = read_metadata(sess)
+    return OrtRunner(sess, meta), meta
+
+
+def check_lattice(meta: dict, other: dict, what: str) -> None:
+    a, b = LatticeSpec.from_dict(meta["lattice"]), LatticeSpec.from_dict(other)
+    if a != b:
+        raise ValueError(f"{what} uses lattice {b}, but the model was trained on {a}")

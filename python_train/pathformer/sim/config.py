@@ -1,0 +1,117 @@
+"""Loader of config/lcm_channels.yaml: the one definition of the LCM URL, channels, rates, watchdog
+and queue length (the C++ daemon reads the same file). Missing keys take the defaults below, which
+equal the file's; unknown keys and bad values are errors, so a typo cannot silently fall back.
+"""
+from __future__ import annotations
+
+import dataclasses
+import os
+from pathlib import Path
+
+import yaml
+
+REPO_ROOT = Path(__file__).resolve().parents[3]
+DEFAULT_CONFIG_PATH = REPO_ROOT / "config" / "lcm_channels.yaml"
+
+
+@dataclasses.dataclass(frozen=True)
+class Channels:
+    depth_frame: str = "PATHFORMER_DEPTH"
+    joint_state: str = "PATHFORMER_JOINT_STATE"
+    joint_command: str = "PATHFORMER_JOINT_COMMAND"
+    task_request: str = "PATHFORMER_TASK_REQUEST"
+    detections: str = "PATHFORMER_DETECTIONS"
+    plan: str = "PATHFORMER_PLAN"
+    status: str = "PATHFORMER_STATUS"
+    estop: str = "PATHFORMER_ESTOP"
+
+
+@dataclasses.dataclass(frozen=True)
+class Rates:
+    servo_hz: float = 100.0
+    joint_state_hz: float = 200.0
+    depth_hz: float = 10.0
+    detections_hz: float = 10.0
+    status_hz: float = 2.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Watchdog:
+    joint_state_timeout_ms: float = 100.0
+    command_timeout_ms: float = 100.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Queue:
+    length: int = 4
+
+
+@dataclasses.dataclass(frozen=True)
+class LcmConfig:
+    lcm_url: str = "udpm://239.255.76.67:7667?ttl=0"
+    channels: Channels = Channels()
+    rates: Rates = Rates()
+    watchdog: Watchdog = Watchdog()
+    queue: Queue = Queue()
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    def to_yaml(self) -> str:
+        return yaml.safe_dump(self.to_dict(), sort_keys=False)
+
+
+def _section(cls, raw, where: str):
+    if raw is None:
+        return cls()
+    if not isinstance(raw, dict):
+        raise ValueError(f"{where}: expected a mapping, got {type(raw).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(raw) - set(fields))
+    if unknown:
+        raise ValueError(f"{where}: unknown keys {unknown} (known: {sorted(fields)})")
+    values = {}
+    for name, value in raw.items():
+        default = getattr(cls(), name)
+        key = f"{where}.{name}"
+        if isinstance(default, str):
+            if not isinstance(value, str) or not value.strip():
+                raise ValueError(f"{key}: expected a non-empty string")
+        elif isinstance(default, bool) or isinstance(value, bool):
+            raise ValueError(f"{key}: expected a number")
+        elif isinstance(default, int):
+            if not isinstance(value, int) or value < 1:
+                raise ValueError(f"{key}: expected an integer >= 1")
+        else:
+            if not isinstance(value, (int, float)) or not value > 0:
+                raise ValueError(f"{key}: expected a number > 0")
+            value = float(value)
+        values[name] = value
+    return cls(**values)
+
+
+def load_config(path: str | os.PathLike | None = None) -> LcmConfig:
+    """Reads the channel config: `path`, else $PATHFORMER_LCM_CONFIG, else config/lcm_channels.yaml."""
+    p = Path(path or os.environ.get("PATHFORMER_LCM_CONFIG") or DEFAULT_CONFIG_PATH)
+    try:
+        raw = yaml.safe_load(p.read_text())
+    except OSError as e:
+        raise ValueError(f"cannot read LCM config {p}: {e}") from e
+    except yaml.YAMLError as e:
+        raise ValueError(f"LCM config {p} is not valid YAML: {e}") from e
+    raw = raw or {}
+    if not isinstance(raw, dict):
+        raise ValueError(f"LCM config {p}: expected a mapping at the top level")
+    known = {"lcm_url", "channels", "rates", "watchdog", "queue"}
+    unknown = sorted(set(raw) - known)
+    if unknown:
+        raise ValueError(f"LCM config {p}: unknown keys {unknown} (known: {sorted(known)})")
+    url = raw.get("lcm_url", LcmConfig.lcm_url)
+    if not isinstance(url, str) or "://" not in url:
+        raise ValueError(f"LCM config {p}: lcm_url must look like provider://address, got {url!r}")
+    cfg = LcmConfig(url, _section(Channels, raw.get("channels"), "channels"), _section(Rates, raw.get("rates"), "rates"),
+                    _section(Watchdog, raw.get("watchdog"), "watchdog"), _section(Queue, raw.get("queue"), "queue"))
+    names = list(dataclasses.asdict(cfg.channels).values())
+    if len(set(names)) != len(names):
+        raise ValueError(f"LCM config {p}: two messages share a channel name")
+    return cfg

@@ -1,0 +1,251 @@
+"""`pathformer train --corpus DIR --config CONFIG --out RUN`: deterministic training with
+checkpoints, resume, a per-epoch CSV log, optional DDP (torchrun, gloo on CPU).
+
+RUN/ holds config.json (the effective config), checkpoint.pt (latest, atomically replaced),
+best.pt (best val teacher-forced accuracy), log.csv (one row per evaluation), train_meta.json.
+Resume: running the same command again continues from RUN/checkpoint.pt (same seed, same data
+order: the epoch permutation is a function of (seed, epoch)).
+"""
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+import os
+import random
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from .corpus import check_spec, load_manifest, load_scenes, load_trajectories
+from .data import collate, pack_by_scene
+from .losses import LossWeights, composite_loss
+from .model import ModelConfig, PathFormer, count_parameters
+
+
+@dataclasses.dataclass
+class TrainConfig:
+    seed: int = 0
+    epochs: int = 10
+    batch_packs: int = 8             # scene packs per step
+    max_pack_tokens: int = 512
+    lr: float = 1e-3
+    min_lr: float = 5e-5
+    warmup_steps: int = 200
+    weight_decay: float = 0.01
+    grad_clip: float = 1.0
+    eval_every: int = 500            # steps between val evaluations + checkpoints
+    val_packs: int = 128
+    max_minutes: float = 0.0         # 0 = no time budget
+    threads: int = 0                 # 0 = torch default
+    extra_corpora: tuple = ()        # more training corpora (train+val splits used for training)
+
+    @classmethod
+    def from_dict(cls, d):
+        names = {f.name for f in dataclasses.fields(cls)}
+        return cls(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items() if k in names})
+
+
+def load_config(path) -> tuple[ModelConfig, TrainConfig, LossWeights]:
+    text = Path(path).read_text()
+    try:
+        if str(path).endswith((".yaml", ".yml")):
+            import yaml
+            d = yaml.safe_load(text)
+        else:
+            d = json.loads(text)
+    except Exception as e:  # yaml/json errors
+        raise ValueError(f"cannot parse config {path}: {e}") from e
+    if not isinstance(d, dict):
+        raise ValueError(f"config {path} must be a mapping")
+    return (ModelConfig.from_dict(d.get("model", {})), TrainConfig.from_dict(d.get("train", {})),
+            LossWeights(**d.get("loss", {})))
+
+
+def seed_everything(seed: int):
+    random.seed(seed)
+    np.random.seed(seed)
+    torch.manual_seed(seed)
+
+
+def lr_at(step: int, total: int, tc: TrainConfig) -> float:
+    if step < tc.warmup_steps:
+        return tc.lr * (step + 1) / tc.warmup_steps
+    p = min(1.0, (step - tc.warmup_steps) / max(1, total - tc.warmup_steps))
+    return tc.min_lr + 0.5 * (tc.lr - tc.min_lr) * (1 + math.cos(math.pi * p))
+
+
+def _load_packs(corpus_dir, splits, tc, offset_scenes=0):
+    free, _ = load_scenes(corpus_dir)
+    recs = [r for r in load_trajectories(corpus_dir, "all") if r["split"] in splits]
+    return pack_by_scene(recs, free, tc.max_pack_tokens), free
+
+
+def save_atomic(obj, path: Path):
+    tmp = path.with_suffix(path.suffix + f".tmp{os.getpid()}")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+@torch.no_grad()
+def evaluate_tf(model, packs, free, n_prefix, batch_packs, weights):
+    model.eval()
+    tot, stats = 0, {}
+    for i in range(0, len(packs), batch_packs):
+        b = collate(packs[i:i + batch_packs], free, n_prefix)
+        logits, rem = model(b["free"], b["cell"], b["goal"], b["phase"], b["task"], b["final"],
+                            b["prev_move"], b["t"], b["attn_mask"])
+        _, s = composite_loss(logits, rem, b, weights)
+        k = int(b["valid"].sum())
+        for key, v in s.items():
+            stats[key] = stats.get(key, 0.0) + v * k
+        tot += k
+    model.train()
+    return {k: v / max(tot, 1) for k, v in stats.items()}
+
+
+def train(corpus, config, out, device="cpu", progress=True) -> dict:
+    mc, tc, lw = load_config(config)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    ddp = int(os.environ.get("WORLD_SIZE", "1")) > 1
+    rank = 0
+    if ddp:
+        import torch.distributed as dist
+        dist.init_process_group("gloo" if device == "cpu" else "nccl")
+        rank = dist.get_rank()
+    if tc.threads:
+        torch.set_num_threads(tc.threads)
+    seed_everything(tc.seed)
+    manifest = load_manifest(corpus)
+    check_spec(manifest)
+    train_packs, free = _load_packs(corpus, ("train",), tc)
+    val_packs, _ = _load_packs(corpus, ("val",), tc)
+    rng = np.random.default_rng(tc.seed)
+    val_packs = [val_packs[i] for i in sorted(rng.choice(len(val_packs), min(tc.val_packs, len(val_packs)), replace=False))]
+    # Extra corpora: all their scenes are training scenes (disjoint seeds from the D1 corpus).
+    frees = [free]
+    n_trajs = sum(1 for _ in train_packs)
+    for extra in tc.extra_corpora:
+        m2 = load_manifest(extra)
+        check_spec(m2)
+        if m2["seed"] == manifest["seed"]:
+            raise ValueError(f"extra corpus {extra} has the same seed as the D1 corpus")
+        packs2, free2 = _load_packs(extra, ("train", "val"), tc)
+        base = sum(f.shape[0] for f in frees)
+        for p in packs2:
+            p.scene += base
+        frees.append(free2)
+        train_packs += packs2
+    free_all = np.concatenate(frees) if len(frees) > 1 else free
+    model = PathFormer(mc).to(device)
+    opt = torch.optim.AdamW(model.parameters(), lr=tc.lr, weight_decay=tc.weight_decay, betas=(0.9, 0.98))
+    steps_per_epoch = len(train_packs) // tc.batch_packs
+    total_steps = steps_per_epoch * tc.epochs
+    state = {"step": 0, "epoch": 0, "best_acc": -1.0, "elapsed_s": 0.0}
+    ckpt = out / "checkpoint.pt"
+    if ckpt.exists():
+        c = torch.load(ckpt, map_location=device, weights_only=False)
+        model.load_state_dict(c["model"])
+        opt.load_state_dict(c["opt"])
+        state = c["state"]
+        print(f"[train] resumed from {ckpt} at step {state['step']}", file=sys.stderr)
+    meta = {"model": mc.to_dict(), "train": dataclasses.asdict(tc), "loss": lw.to_dict(),
+            "corpus": str(corpus), "corpus_seed": manifest["seed"], "lattice": manifest["lattice"],
+            "n_train_packs": len(train_packs), "n_params": count_parameters(model),
+            "torch": torch.__version__, "threads": torch.get_num_threads()}
+    (out / "config.json").write_text(json.dumps(meta, indent=2))
+    net = model
+    if ddp:
+        from torch.nn.parallel import DistributedDataParallel
+        net = DistributedDataParallel(model)
+    log_path = out / "log.csv"
+    new_log = not log_path.exists()
+    logf = open(log_path, "a", newline="")
+    writer = csv.writer(logf)
+    if new_log:
+        writer.writerow(["step", "epoch", "elapsed_s", "lr", "train_loss", "train_acc", "val_loss", "val_acc",
+                         "val_seq", "val_coord", "val_valid", "val_cov", "val_len"])
+    bar = None
+    if progress and rank == 0:
+        try:
+            from tqdm import tqdm
+            bar = tqdm(total=total_steps, initial=state["step"], desc="train", file=sys.stderr, mininterval=5)
+        except ImportError:
+            pass
+    t_start = time.time() - state["elapsed_s"]
+    run_acc, run_loss, run_n = 0.0, 0.0, 0
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    stop = False
+    model.train()
+    while state["step"] < total_steps and not stop:
+        epoch = state["step"] // steps_per_epoch
+        perm = np.random.default_rng([tc.seed, epoch]).permutation(len(train_packs))
+        k0 = state["step"] - epoch * steps_per_epoch
+        for k in range(k0, steps_per_epoch):
+            idx = perm[k * tc.batch_packs:(k + 1) * tc.batch_packs][rank::world]
+            b = collate([train_packs[i] for i in idx], free_all, mc.n_prefix)
+            lr = lr_at(state["step"], total_steps, tc)
+            for g in opt.param_groups:
+                g["lr"] = lr
+            logits, rem = net(b["free"], b["cell"], b["goal"], b["phase"], b["task"], b["final"],
+                              b["prev_move"], b["t"], b["attn_mask"])
+            loss, s = composite_loss(logits, rem, b, lw)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(model.parameters(), tc.grad_clip)
+            opt.step()
+            state["step"] += 1
+            state["epoch"] = state["step"] / steps_per_epoch
+            run_acc += s["acc"]
+            run_loss += s["loss"]
+            run_n += 1
+            if bar:
+                bar.update(1)
+                bar.set_postfix(loss=f"{s['loss']:.3f}", acc=f"{s['acc']:.4f}")
+            timeout = tc.max_minutes and (time.time() - t_start) > tc.max_minutes * 60
+            if state["step"] % tc.eval_every == 0 or state["step"] == total_steps or timeout:
+                state["elapsed_s"] = time.time() - t_start
+                if rank == 0:
+                    v = evaluate_tf(model, val_packs, free, mc.n_prefix, tc.batch_packs, lw)
+                    writer.writerow([state["step"], f"{state['epoch']:.3f}", f"{state['elapsed_s']:.0f}", f"{lr:.2e}",
+                                     f"{run_loss / max(run_n, 1):.4f}", f"{run_acc / max(run_n, 1):.5f}",
+                                     f"{v['loss']:.4f}", f"{v['acc']:.5f}", f"{v['seq']:.4f}", f"{v['coord']:.4f}",
+                                     f"{v['valid']:.4f}", f"{v['cov']:.4f}", f"{v['len']:.4f}"])
+                    logf.flush()
+                    run_acc, run_loss, run_n = 0.0, 0.0, 0
+                    payload = {"model": model.state_dict(), "opt": opt.state_dict(), "state": state,
+                               "model_config": mc.to_dict(), "meta": meta}
+                    if v["acc"] > state["best_acc"]:
+                        state["best_acc"] = v["acc"]
+                        save_atomic({"model": model.state_dict(), "model_config": mc.to_dict(), "meta": meta,
+                                     "state": dict(state)}, out / "best.pt")
+                    save_atomic(payload, ckpt)
+            if timeout:
+                stop = True
+                break
+    if bar:
+        bar.close()
+    logf.close()
+    if ddp:
+        import torch.distributed as dist
+        dist.destroy_process_group()
+    return state
+
+
+def load_checkpoint(path, device="cpu") -> PathFormer:
+    try:
+        c = torch.load(path, map_location=device, weights_only=False)
+    except Exception as e:
+        raise ValueError(f"cannot load checkpoint {path}: {e}") from e
+    if not isinstance(c, dict) or "model" not in c or "model_config" not in c:
+        raise ValueError(f"{path} is not a PathFormer checkpoint")
+    m = PathFormer(ModelConfig.from_dict(c["model_config"]))
+    m.load_state_dict(c["model"])
+    m.eval()
+    m.meta = c.get("meta", {})
+    return m

@@ -1,0 +1,107 @@
+#include "pathformer/perception/extrinsics.h"
+
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+namespace pathformer {
+namespace {
+
+std::string TempPath(const std::string& name) {
+  return "/tmp/pathformer_extrinsics_test_" + std::to_string(::getpid()) + "_" + name;
+}
+
+Eigen::Isometry3d SomePose() {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(2.1, Eigen::Vector3d(0.3, -0.5, 0.8).normalized()).toRotationMatrix();
+  T.translation() = Eigen::Vector3d(0.712345678901234, -0.05, 0.6543210987654321);
+  return T;
+}
+
+TEST(ExtrinsicsTest, SaveLoadRoundTripIsExact) {
+  const std::string path = TempPath("roundtrip.yaml");
+  const Eigen::Isometry3d T = SomePose();
+  ASSERT_TRUE(SaveExtrinsics(path, T).ok());
+  Eigen::Isometry3d back;
+  const Status s = LoadExtrinsics(path, &back);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  EXPECT_LT((back.matrix() - T.matrix()).cwiseAbs().maxCoeff(), 1e-15);
+  std::remove(path.c_str());
+}
+
+TEST(ExtrinsicsTest, RpyAndQuaternionAgree) {
+  const std::string rpy =
+      "T_base_camera:\n  translation_m: [0.1, 0.2, 0.3]\n  rotation_rpy_rad: [0.1, -0.4, 2.0]\n";
+  Eigen::Isometry3d T;
+  ASSERT_TRUE(ParseExtrinsicsYaml(rpy, &T).ok());
+  const Eigen::Matrix3d R = (Eigen::AngleAxisd(2.0, Eigen::Vector3d::UnitZ()) *
+                             Eigen::AngleAxisd(-0.4, Eigen::Vector3d::UnitY()) *
+                             Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitX()))
+                                .toRotationMatrix();
+  EXPECT_TRUE(T.linear().isApprox(R, 1e-12));
+  EXPECT_TRUE(T.translation().isApprox(Eigen::Vector3d(0.1, 0.2, 0.3)));
+  // The writer's quaternion text parses to the same pose.
+  Eigen::Isometry3d again;
+  ASSERT_TRUE(ParseExtrinsicsYaml(ExtrinsicsToYaml(T), &again).ok());
+  EXPECT_TRUE(again.isApprox(T, 1e-12));
+  // Identity quaternion in xyzw order.
+  ASSERT_TRUE(ParseExtrinsicsYaml(
+      "T_base_camera: {translation_m: [0, 0, 0], rotation_xyzw: [0, 0, 0, 1]}", &T).ok());
+  EXPECT_TRUE(T.linear().isIdentity(1e-15));
+  // 90 deg about z: xyzw = (0, 0, s, s).
+  ASSERT_TRUE(ParseExtrinsicsYaml("T_base_camera: {translation_m: [0, 0, 0], rotation_xyzw: "
+                                  "[0, 0, 0.7071067811865476, 0.7071067811865476]}", &T).ok());
+  EXPECT_TRUE((T.linear() * Eigen::Vector3d::UnitX()).isApprox(Eigen::Vector3d::UnitY(), 1e-12));
+}
+
+TEST(ExtrinsicsTest, MissingFileIsNotFound) {
+  Eigen::Isometry3d T;
+  const Status s = LoadExtrinsics("/nonexistent/dir/extrinsics.yaml", &T);
+  EXPECT_EQ(s.code(), StatusCode::kNotFound);
+  EXPECT_NE(s.message().find("/nonexistent/dir/extrinsics.yaml"), std::string::npos);
+}
+
+TEST(ExtrinsicsTest, BadDocumentsGiveReadableErrors) {
+  struct Case {
+    const char* yaml;
+    const char* expect_in_message;
+  };
+  const Case cases[] = {
+      {"", "T_base_camera"},
+      {"something_else: 1\n", "T_base_camera"},
+      {"T_base_camera: 3\n", "mapping"},
+      {"T_base_camera: {rotation_xyzw: [0, 0, 0, 1]}", "translation_m"},
+      {"T_base_camera: {translation_m: [0, 0, 0]}", "rotation_xyzw"},
+      {"T_base_camera: {translation_m: [0, 0], rotation_xyzw: [0, 0, 0, 1]}", "3 numbers"},
+      {"T_base_camera: {translation_m: [0, a, 0], rotation_xyzw: [0, 0, 0, 1]}", "not a number"},
+      {"T_base_camera: {translation_m: [0, .nan, 0], rotation_xyzw: [0, 0, 0, 1]}", "not finite"},
+      {"T_base_camera: {translation_m: [0, 0, .inf], rotation_xyzw: [0, 0, 0, 1]}", "not finite"},
+      {"T_base_camera: {translation_m: [0, 0, 0], rotation_xyzw: [0, 0, 0, 2]}", "unit quaternion"},
+      {"T_base_camera: {translation_m: [0, 0, 0], rotation_xyzw: [0, 0, 0, 0]}", "unit quaternion"},
+      {"T_base_camera: {translation_m: [0, 0, 0], rotation_xyzw: [0, 0, 0, 1], "
+       "rotation_rpy_rad: [0, 0, 0]}", "not both"},
+      {"T_base_camera: {translation_m: [0, 0, 0], rotation_rpy_rad: [0, .nan, 0]}", "not finite"},
+      {"T_base_camera: [unclosed", "YAML"},
+  };
+  for (const Case& c : cases) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    const Status s = ParseExtrinsicsYaml(c.yaml, &T);
+    EXPECT_FALSE(s.ok()) << c.yaml;
+    EXPECT_NE(s.message().find(c.expect_in_message), std::string::npos)
+        << c.yaml << " -> " << s.ToString();
+  }
+}
+
+TEST(ExtrinsicsTest, SaveRejectsNonRigidPose) {
+  Eigen::Isometry3d T = SomePose();
+  T.linear() *= 1.5;
+  EXPECT_FALSE(SaveExtrinsics(TempPath("bad.yaml"), T).ok());
+  EXPECT_FALSE(std::ifstream(TempPath("bad.yaml")).good());
+  EXPECT_FALSE(SaveExtrinsics("/nonexistent/dir/x.yaml", SomePose()).ok());
+}
+
+}  // namespace
+}  // namespace pathformer

@@ -1,0 +1,166 @@
+"""Model pipeline on a tiny config: training, decoding (greedy/beam), ONNX export parity, eval files,
+bad input handling, and the committed golden file."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from pathformer.decode import DecodeConfig, OrtRunner, Request, TorchRunner, beam_search, check_request, greedy
+from pathformer.export import export, parity_error
+from pathformer.model import ModelConfig, PathFormer
+from pathformer.model_io import load_runner
+from pathformer.train import load_checkpoint, train
+
+ROOT = Path(__file__).resolve().parents[2]
+TINY = ROOT / "python_train" / "configs" / "tiny.yaml"
+
+
+@pytest.fixture(scope="module")
+def tiny_run(small_corpus, tmp_path_factory):
+    out = tmp_path_factory.mktemp("run") / "tiny"
+    train(small_corpus, TINY, out, progress=False)
+    return out
+
+
+@pytest.fixture(scope="module")
+def tiny_onnx(tiny_run, tmp_path_factory):
+    p = tmp_path_factory.mktemp("onnx") / "tiny.onnx"
+    info = export(tiny_run, p)
+    assert info["max_abs_logit_diff"] <= 1e-4
+    return p
+
+
+def test_training_writes_log_checkpoint_and_is_deterministic(tiny_run, small_corpus, tmp_path):
+    rows = (tiny_run / "log.csv").read_text().strip().splitlines()
+    assert len(rows) >= 2 and rows[0].startswith("step,")
+    assert (tiny_run / "checkpoint.pt").exists() and (tiny_run / "best.pt").exists()
+    again = tmp_path / "again"
+    train(small_corpus, TINY, again, progress=False)
+    a = torch.load(tiny_run / "checkpoint.pt", weights_only=False)["model"]
+    b = torch.load(again / "checkpoint.pt", weights_only=False)["model"]
+    assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_resume_continues_from_the_checkpoint(small_corpus, tmp_path):
+    import yaml
+    cfg = yaml.safe_load(TINY.read_text())
+    cfg["train"]["max_minutes"] = 1e-6  # stop after the first step
+    c = tmp_path / "c.yaml"
+    c.write_text(yaml.safe_dump(cfg))
+    s1 = train(small_corpus, c, tmp_path / "r", progress=False)
+    assert s1["step"] == 1
+    cfg["train"]["max_minutes"] = 0
+    c.write_text(yaml.safe_dump(cfg))
+    s2 = train(small_corpus, c, tmp_path / "r", progress=False)
+    assert s2["step"] > 1 and len((tmp_path / "r" / "log.csv").read_text().splitlines()) >= 3
+
+
+def test_incremental_kv_cache_equals_full_forward():
+    torch.manual_seed(0)
+    m = PathFormer(ModelConfig(d_model=32, n_layers=2, n_heads=2, d_ff=64)).eval()
+    free = (torch.rand(45, 45, 35) > 0.2).to(torch.uint8)
+    n = 5
+    cell = torch.randint(-10, 10, (1, n, 3))
+    goal = torch.randint(-10, 10, (1, n, 3))
+    z = torch.zeros(1, n, dtype=torch.long)
+    prev = torch.randint(0, 7, (1, n))
+    t = torch.arange(n)[None]
+    with torch.no_grad():
+        full, _ = m(free[None], cell, goal, z, z, z, prev, t)
+        pk, pv = m.empty_cache(1)
+        for i in range(n):
+            lo, pk, pv = m.step(free, torch.tensor([m.cfg.n_prefix if i == 0 else 0]), cell[:, i:i + 1],
+                                goal[:, i:i + 1], z[:, :1], z[:, :1], z[:, :1], prev[:, i:i + 1], t[:, i:i + 1], pk, pv)
+            assert torch.allclose(lo[0, 0], full[0, i], atol=1e-5)
+    assert pk.shape[3] == m.cfg.n_prefix + n
+
+
+def test_onnx_parity_and_same_paths(tiny_run, tiny_onnx, small_corpus):
+    from pathformer.corpus import load_scenes, load_trajectories
+    model = load_checkpoint(tiny_run / "best.pt")
+    assert parity_error(model, tiny_onnx) <= 1e-4
+    ort_runner, meta = load_runner(tiny_onnx)
+    torch_runner = TorchRunner(model)
+    free, _ = load_scenes(small_corpus)
+    for r in load_trajectories(small_corpus, "val")[:4]:
+        req = Request.from_record(r, free[r["scene"]])
+        cfg = DecodeConfig(t_max=40)
+        assert greedy(ort_runner, req, cfg) == greedy(torch_runner, req, cfg)
+        assert beam_search(ort_runner, req, cfg) == beam_search(torch_runner, req, cfg)
+
+
+def test_masked_decoding_is_always_legal(tiny_onnx, small_corpus):
+    from pathformer.corpus import load_scenes, load_trajectories
+    from pathformer.metrics import is_collision_free, is_valid
+    runner, _ = load_runner(tiny_onnx)
+    free, _ = load_scenes(small_corpus)
+    for r in load_trajectories(small_corpus, "val")[:6]:
+        req = Request.from_record(r, free[r["scene"]])
+        for dec in (greedy, beam_search):
+            path, _ = dec(runner, req, DecodeConfig(t_max=50))
+            assert is_valid(r["start"], path) and is_collision_free(path, free[r["scene"]])
+
+
+def test_metadata_carries_the_runtime_contract(tiny_onnx):
+    _, meta = load_runner(tiny_onnx)
+    assert meta["format"] == "pathformer-step-v1"
+    assert meta["lattice"]["shape"] == [45, 45, 35]
+    assert meta["n_prefix"] == 81 and meta["t_max"] == 256
+    assert meta["phases"][0] == "reach" and len(meta["moves"]) == 6
+    assert "urdf_sha256" in meta and "corpus_seed" in meta
+
+
+def test_eval_writes_metrics_and_predictions(tiny_onnx, small_corpus, tmp_path):
+    from pathformer.evaluate import run_eval
+    m = run_eval(tiny_onnx, small_corpus, "val", "greedy", 5, tmp_path / "ev", limit=5)
+    assert m["n"] == 5 and m["decoder"] == "greedy"
+    assert m["model"]["valid_rate"] == 1.0
+    assert m["baselines"]["expert"]["stepwise_accuracy"] == 1.0
+    assert 0.0 <= m["baselines"]["masked_greedy_heuristic"]["stepwise_accuracy"] <= 1.0
+    preds = [json.loads(l) for l in (tmp_path / "ev" / "predictions.jsonl").read_text().splitlines()]
+    assert len(preds) == 5 and {"id", "scene", "pred", "gt", "success"} <= set(preds[0])
+
+
+def run_cli(*args):
+    return subprocess.run([sys.executable, "-m", "pathformer.cli", *args], cwd=ROOT / "python_train",
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_bad_inputs_give_clear_errors(tmp_path, small_corpus, tiny_onnx):
+    r = run_cli("eval", "--model", str(tmp_path / "missing.onnx"), "--corpus", str(small_corpus), "--out", str(tmp_path / "o"))
+    assert r.returncode == 1 and "does not exist" in r.stderr and "Traceback" not in r.stderr
+    bad = tmp_path / "corrupt.onnx"
+    bad.write_bytes(b"\x00garbage" * 100)
+    r = run_cli("eval", "--model", str(bad), "--corpus", str(small_corpus), "--out", str(tmp_path / "o"))
+    assert r.returncode == 1 and "cannot load model" in r.stderr and "Traceback" not in r.stderr
+    # a corpus from another lattice spec
+    other = tmp_path / "other"
+    other.mkdir()
+    m = json.loads((small_corpus / "manifest.json").read_text())
+    m["lattice"]["resolution_m"] = 0.01
+    (other / "manifest.json").write_text(json.dumps(m))
+    r = run_cli("eval", "--model", str(tiny_onnx), "--corpus", str(other), "--out", str(tmp_path / "o"))
+    assert r.returncode == 1 and "lattice" in r.stderr and "Traceback" not in r.stderr
+    # a start outside Omega
+    free = np.ones((45, 45, 35), dtype=bool)
+    free[22, 22, :] = False   # the base axis is outside Omega
+    with pytest.raises(ValueError, match="not a free cell"):
+        check_request(Request(free, (0, 0, 3), [(5, 5, 3)], [0], 0))
+
+
+def test_committed_golden_file_still_holds():
+    """The decoder and the committed tiny model still reproduce the frozen golden paths."""
+    golden = json.loads((ROOT / "tests" / "data" / "golden_tiny.json").read_text())
+    runner, _ = load_runner(ROOT / "tests" / "data" / "tiny_model.onnx")
+    free = np.frombuffer(golden["free"].encode(), dtype=np.uint8).reshape(45, 45, 35) == ord("1")
+    from pathformer.data import PHASE_ID, TASK_ID
+    for c in golden["cases"]:
+        req = Request(free, tuple(c["start"]), [tuple(w["cell"]) for w in c["waypoints"]],
+                      [PHASE_ID[w["phase"]] for w in c["waypoints"]], TASK_ID[c["task"]])
+        cfg = DecodeConfig(t_max=golden["t_max"])
+        assert greedy(runner, req, cfg)[0] == c["greedy_path"]
+        assert beam_search(runner, req, cfg)[0] == c["beam_path"]
