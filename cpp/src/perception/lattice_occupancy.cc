@@ -163,17 +163,16 @@ void LatticeOccupancy::Rasterize(const octomap::OcTree& tree,
 void LatticeOccupancy::FillBelowOccupied() {
   const int sz = spec_.sz();
   const int columns = spec_.sx() * spec_.sy();
+  const bool all = config_.column_fill == ColumnFill::kBelowOccupied;
   for (int col = 0; col < columns; ++col) {
     std::uint8_t* occ = occupied_.data() + static_cast<std::size_t>(col) * sz;
     const std::uint8_t* seen = observed_.data() + static_cast<std::size_t>(col) * sz;
-    // Walking down: an unobserved cell is filled once any cell above it is occupied. Not only
-    // the nearest observed one: a hidden side face's cells are often "seen" free through the
-    // sliver of the cell outside the object, and the cells under them are still inside it.
+    // Walking down; `above` = some cell above is occupied.
     std::uint8_t above = 0;
     for (int k = sz - 1; k >= 0; --k) {
       if (occ[k]) {
         above = 1;
-      } else if (!seen[k]) {
+      } else if (all || !seen[k]) {
         occ[k] = above;
       }
     }
@@ -190,7 +189,7 @@ Status LatticeOccupancy::Update(const octomap::OcTree& tree, const Eigen::Isomet
   } catch (const std::exception& e) {
     return Internal(std::string("LatticeOccupancy::Update: ") + e.what());
   }
-  if (config_.fill_unobserved_below_occupied) FillBelowOccupied();
+  if (config_.column_fill != ColumnFill::kNone) FillBelowOccupied();
   InflateClearance(spec_, config_.clearance, occupied_.data(), blocked_.data(), &scratch_);
   for (std::size_t i = 0; i < free_.size(); ++i) free_[i] = omega_[i] & (blocked_[i] ^ 1);
   return Status::Ok();

@@ -150,19 +150,52 @@ TEST(LatticeOccupancyTest, BoxCellsBecomeOccupiedAndTheSpaceInFrontStaysFree) {
   }
 }
 
-TEST(LatticeOccupancyTest, FillingBelowOccupiedCoversTheHiddenInside) {
-  LatticeOccupancy::Config no_fill;
-  no_fill.fill_unobserved_below_occupied = false;
-  auto filled = MakeLattice();
-  auto hollow = MakeLattice(no_fill);
+TEST(LatticeOccupancyTest, ColumnFillCoversTheHiddenInside) {
+  using Fill = LatticeOccupancy::ColumnFill;
+  std::unique_ptr<LatticeOccupancy> lattices[3];
+  const Fill fills[3] = {Fill::kNone, Fill::kBelowUnobserved, Fill::kBelowOccupied};
+  for (int i = 0; i < 3; ++i) {
+    LatticeOccupancy::Config c;
+    c.column_fill = fills[i];
+    lattices[i] = MakeLattice(c);
+  }
   auto map = MakeMap();
   IntegrateBoxes(map.get(), {kBoxA}, 1);
-  ASSERT_TRUE(filled->Update(*map).ok());
-  ASSERT_TRUE(hollow->Update(*map).ok());
-  EXPECT_TRUE(filled->occupied()[CellFlat(12, 0, 3)]);
-  EXPECT_FALSE(hollow->occupied()[CellFlat(12, 0, 3)]);  // never seen
-  EXPECT_FALSE(hollow->observed()[CellFlat(12, 0, 3)]);
-  EXPECT_GT(Count(filled->occupied()), Count(hollow->occupied()));
+  for (auto& l : lattices) ASSERT_TRUE(l->Update(*map).ok());
+  EXPECT_FALSE(lattices[0]->occupied()[CellFlat(12, 0, 3)]);  // never seen
+  EXPECT_FALSE(lattices[0]->observed()[CellFlat(12, 0, 3)]);
+  EXPECT_TRUE(lattices[1]->occupied()[CellFlat(12, 0, 3)]);
+  EXPECT_TRUE(lattices[2]->occupied()[CellFlat(12, 0, 3)]);
+  const int n0 = Count(lattices[0]->occupied()), n1 = Count(lattices[1]->occupied()),
+            n2 = Count(lattices[2]->occupied());
+  EXPECT_LT(n0, n1);
+  EXPECT_LE(n1, n2);
+  // Filling only adds cells, and only below occupied ones.
+  for (int f = 0; f < DefaultSpec().num_cells(); ++f) {
+    ASSERT_TRUE(!lattices[0]->occupied()[f] || lattices[1]->occupied()[f]);
+    ASSERT_TRUE(!lattices[1]->occupied()[f] || lattices[2]->occupied()[f]);
+  }
+}
+
+TEST(LatticeOccupancyTest, ContainerInsideStaysFree) {
+  // Walls 1 cm thick, 10.5 cm high, floor 8 mm (its top inside cell z = 0), seen from the
+  // standard camera.
+  const double x0 = 0.165, x1 = 0.295, y0 = -0.065, y1 = 0.065, h = 0.105, w = 0.01;
+  const std::vector<SyntheticBox> container = {
+      {{x0, y0, 0.0}, {x1, y1, 0.008}},       // floor
+      {{x0, y0, 0.0}, {x0 + w, y1, h}},       // back wall
+      {{x1 - w, y0, 0.0}, {x1, y1, h}},       // front wall
+      {{x0, y0, 0.0}, {x1, y0 + w, h}},       // side walls
+      {{x0, y1 - w, 0.0}, {x1, y1, h}}};
+  auto lattice = MakeLattice();
+  auto map = MakeMap();
+  IntegrateBoxes(map.get(), container, 2);
+  ASSERT_TRUE(lattice->Update(*map).ok());
+  // The middle of the inside, one cell above the floor: not occupied (seen from above).
+  for (int z = 1; z <= 5; ++z) EXPECT_FALSE(lattice->occupied()[CellFlat(11, 0, z)]) << z;
+  EXPECT_TRUE(lattice->free()[CellFlat(11, 0, 3)]);
+  EXPECT_TRUE(lattice->occupied()[CellFlat(11, 0, 0)]);    // floor
+  EXPECT_TRUE(lattice->occupied()[CellFlat(14, 0, 4)]);    // front wall
 }
 
 TEST(LatticeOccupancyTest, MovedBoxLeavesItsOldCellsFree) {

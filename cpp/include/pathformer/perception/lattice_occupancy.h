@@ -1,15 +1,14 @@
 // From the octree to the lattice masks the planner consumes, all flat uint8 [sx * sy * sz] in
 // lattice order (flat = (i * sy + j) * sz + k, see LatticeSpec), 1 = true:
 //   occupied: an occupied octree leaf intersects the cell's cube (edge resolution_m, centred on
-//             the cell), plus, with fill_unobserved_below_occupied, the unobserved cells below any
-//             occupied cell of their column (objects are solids standing on the table: the inside of a box and its
-//             hidden underside are never seen, yet they are obstacles);
+//             the cell), then filled down each column (ColumnFill): objects are solids standing
+//             on the table (pathformer.scenes), whose inside and hidden faces are never seen;
 //   blocked:  occupied inflated by the tool clearance (pathformer.workspace.inflate_obstacles):
 //             blocked[x,y,z] = any occupied[x+dx, y+dy, z+dz], |dx|,|dy| <= xy, 0 <= dz <= up;
 //   free:     omega & ~blocked.
 // Cells below the lattice (z < z_min, the table and what is under it) are not represented, so the
 // table is never an obstacle of a z >= 0 cell; OccupancyMap already keeps table returns out of
-// the tree's hits. Unobserved cells that are not under an occupied one count as not occupied.
+// the tree's hits. Unobserved cells that are not filled count as not occupied.
 #pragma once
 
 #include <cstdint>
@@ -44,9 +43,18 @@ void InflateClearanceReference(const LatticeSpec& spec, const ToolClearance& cle
 
 class LatticeOccupancy {
  public:
+  enum class ColumnFill {
+    kNone,              // only cells that intersect an occupied leaf
+    kBelowUnobserved,   // + unobserved cells below an occupied cell of their column
+    // + every cell below an occupied cell of its column: the scene model of the training data
+    // (prisms from the table up, containers = full-height walls + floor). Also covers an object
+    // that arrived where the map still remembers free space (its hidden inside stays "free"
+    // until seen again, which it never is). Conservative under overhangs (blocks below them).
+    kBelowOccupied,
+  };
   struct Config {
     ToolClearance clearance;
-    bool fill_unobserved_below_occupied = true;
+    ColumnFill column_fill = ColumnFill::kBelowOccupied;
   };
 
   // Omega starts all ones (every lattice cell reachable) until SetOmega.

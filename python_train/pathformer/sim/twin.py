@@ -1,0 +1,274 @@
+"""pathformer-sim: the MuJoCo digital twin of the Lite 6 on the LCM bus.
+
+Publishes joint_state_t (joint_state_hz), depth_frame_t (depth_hz) and detections_t
+(detections_hz); executes joint_command_t; obeys estop_t; listens to plan_t (for the drift
+injection). Channels, URL and rates come from config/lcm_channels.yaml. Runs in real time until
+--duration-s, SIGINT or SIGTERM, then writes the monitor summary (--monitor-out).
+
+  python -m pathformer.sim.twin --scene-seed 3 --monitor-out out/monitor.json
+  python -m pathformer.sim.twin --dump-config
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import select
+import signal
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .. import robot as robot_mod
+from ..scenes import DENSITIES, Scene, SceneConfig, generate_scene
+from . import lcm_types, messages
+from .config import LcmConfig, load_config
+from .depth_camera import CameraConfig
+from .physics import INJECTIONS, InjectConfig, TwinConfig, TwinSim
+
+MAX_CATCH_UP_STEPS = 50   # beyond this the twin drops sim time rather than spiral (counted)
+
+
+class TwinNode:
+    """TwinSim on the bus. One thread: LCM handling, physics catch-up and publishing interleave."""
+
+    def __init__(self, sim: TwinSim, cfg: LcmConfig, lcm_url: str | None = None):
+        import lcm
+        self.sim = sim
+        self.cfg = cfg
+        self.lc = lcm.LCM(lcm_url or cfg.lcm_url)
+        ch = cfg.channels
+        self._subs = [self.lc.subscribe(ch.joint_command, self._on_command),
+                      self.lc.subscribe(ch.estop, self._on_estop),
+                      self.lc.subscribe(ch.plan, self._on_plan)]
+        for s in self._subs:
+            try:
+                s.set_queue_capacity(cfg.queue.length)
+            except AttributeError:  # older bindings
+                pass
+        self._last_seq: int | None = None
+        self.stop = False
+        self.published = {"joint_state": 0, "depth_frame": 0, "detections": 0}
+        self.dropped_sim_time_s = 0.0
+        self.max_joint_state_gap_s = 0.0
+
+    # ---- handlers: validate, count what is rejected, never raise
+    def _on_command(self, channel: str, data: bytes) -> None:
+        try:
+            msg, pos, vel = messages.decode_joint_command(data, self._last_seq)
+        except messages.MessageRejected as e:
+            self.sim.monitor.reject("joint_command", e.reason)
+            return
+        self._last_seq = msg.seq
+        self.sim.command(pos, vel, msg.gripper, msg.utime)
+
+    def _on_estop(self, channel: str, data: bytes) -> None:
+        try:
+            msg = messages.decode_estop(data)
+        except messages.MessageRejected as e:
+            self.sim.monitor.reject("estop", e.reason)
+            return
+        self.sim.set_estop(bool(msg.engage), msg.source)
+
+    def _on_plan(self, channel: str, data: bytes) -> None:
+        try:
+            _, w = messages.decode_plan(data)
+        except messages.MessageRejected as e:
+            self.sim.monitor.reject("plan", e.reason)
+            return
+        self.sim.set_plan(w)
+
+    # ---- publishers
+    def publish_joint_state(self) -> None:
+        s = self.sim
+        m = messages.joint_state(s.q, s.qd, s.gripper_closed, s.gripper_width_m, s.held_label)
+        self.lc.publish(self.cfg.channels.joint_state, m.encode())
+        self.published["joint_state"] += 1
+
+    def publish_depth(self) -> None:
+        s = self.sim
+        cam = s.camera
+        mm = cam.to_uint16_mm(s.render_depth())
+        m = messages.depth_frame(mm, cam.fx, cam.fy, cam.cx, cam.cy, cam.T_base_camera, cam.quaternion_xyzw)
+        self.lc.publish(self.cfg.channels.depth_frame, m.encode())
+        self.published["depth_frame"] += 1
+
+    def publish_detections(self) -> None:
+        self.lc.publish(self.cfg.channels.detections, messages.detections(self.sim.detections()).encode())
+        self.published["detections"] += 1
+
+    def _drain(self, timeout_s: float) -> None:
+        """Handles every pending message, waiting up to timeout_s for the first one."""
+        fd = self.lc.fileno()
+        while True:
+            r, _, _ = select.select([fd], [], [], max(timeout_s, 0.0))
+            if not r:
+                return
+            self.lc.handle()
+            timeout_s = 0.0
+
+    def run(self, duration_s: float | None = None) -> None:
+        r = self.cfg.rates
+        periods = {"js": 1.0 / r.joint_state_hz, "depth": 1.0 / r.depth_hz, "det": 1.0 / r.detections_hz}
+        dt = self.sim.cfg.timestep_s
+        t0 = time.monotonic()
+        sim_t0 = self.sim.time_s
+        next_due = {k: 0.0 for k in periods}
+        last_js = None
+        while not self.stop:
+            now = time.monotonic() - t0
+            if duration_s is not None and now >= duration_s:
+                break
+            self._drain(0.0)
+            behind = now - (self.sim.time_s - sim_t0 - self.dropped_sim_time_s)
+            n = int(behind / dt)
+            if n > MAX_CATCH_UP_STEPS:
+                self.dropped_sim_time_s += (n - MAX_CATCH_UP_STEPS) * dt
+                n = MAX_CATCH_UP_STEPS
+            if n > 0:
+                self.sim.step(n)
+            if now >= next_due["js"]:
+                self.publish_joint_state()
+                if last_js is not None:
+                    self.max_joint_state_gap_s = max(self.max_joint_state_gap_s, now - last_js)
+                last_js = now
+                next_due["js"] = max(next_due["js"] + periods["js"], now)
+            if now >= next_due["depth"]:
+                self.publish_depth()
+                next_due["depth"] = max(next_due["depth"] + periods["depth"], now)
+            if now >= next_due["det"]:
+                self.publish_detections()
+                next_due["det"] = max(next_due["det"] + periods["det"], now)
+            wake = min(min(next_due.values()), (self.sim.time_s - sim_t0 - self.dropped_sim_time_s) + dt)
+            self._drain(wake - (time.monotonic() - t0))
+
+    def close(self) -> None:
+        for s in self._subs:
+            try:
+                self.lc.unsubscribe(s)
+            except Exception:
+                pass
+
+
+def _parse_vector(text: str, n: int, what: str) -> np.ndarray:
+    try:
+        v = np.array([float(x) for x in text.replace(",", " ").split()])
+    except ValueError as e:
+        raise SystemExit(f"--{what}: {e}")
+    if v.shape != (n,) or not np.all(np.isfinite(v)):
+        raise SystemExit(f"--{what}: expected {n} finite numbers, got {text!r}")
+    return v
+
+
+def load_scene(args) -> Scene:
+    if args.scene_json:
+        p = Path(args.scene_json)
+        try:
+            lines = [l for l in p.read_text().splitlines() if l.strip()]
+            records = [json.loads(l) for l in lines] if p.suffix == ".jsonl" else [json.loads(p.read_text())]
+        except (OSError, json.JSONDecodeError) as e:
+            raise SystemExit(f"--scene-json {p}: {e}")
+        if not 0 <= args.scene_index < len(records):
+            raise SystemExit(f"--scene-index {args.scene_index}: {p} has {len(records)} scenes")
+        from ..scenes import SceneObject
+        rec = records[args.scene_index]
+        return Scene(rec.get("density", "custom"), tuple(SceneObject.from_dict(o) for o in rec["objects"]))
+    return generate_scene(np.random.default_rng(args.scene_seed), SceneConfig(), args.density)
+
+
+def home_pose(chain, p_m: np.ndarray) -> np.ndarray:
+    q, ok = robot_mod.ik_tool_down(chain, p_m[None], robot_mod.TOOL_DOWN_SEEDS)
+    if not ok[0]:
+        raise SystemExit(f"--home-m {p_m.tolist()}: no tool-down IK solution")
+    return q[0]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="pathformer-sim", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--config", help="LCM channel config (default: $PATHFORMER_LCM_CONFIG or config/lcm_channels.yaml)")
+    ap.add_argument("--lcm-url", help="override the config's lcm_url")
+    ap.add_argument("--dump-config", action="store_true", help="print the effective LCM config and exit")
+    ap.add_argument("--dump-mjcf", metavar="FILE", help="write the generated MJCF and exit")
+    g = ap.add_argument_group("scene")
+    g.add_argument("--scene-seed", type=int, default=0, help="generate_scene(default_rng(seed))")
+    g.add_argument("--density", choices=DENSITIES, help="clutter level of the generated scene")
+    g.add_argument("--scene-json", help="a scene dict (.json) or a corpus scenes.jsonl")
+    g.add_argument("--scene-index", type=int, default=0, help="line of --scene-json (.jsonl)")
+    g.add_argument("--urdf", help="robot URDF (default: models/robots/lite6.urdf)")
+    g.add_argument("--home-m", default="0.2 0 0.2", help="initial TCP position (tool down), metres")
+    g = ap.add_argument_group("camera")
+    g.add_argument("--width", type=int, default=CameraConfig.width)
+    g.add_argument("--height", type=int, default=CameraConfig.height)
+    g.add_argument("--hfov-deg", type=float, default=CameraConfig.hfov_deg)
+    g.add_argument("--camera-position-m", default=" ".join(map(str, CameraConfig.position_m)))
+    g.add_argument("--camera-look-at-m", default=" ".join(map(str, CameraConfig.look_at_m)))
+    g.add_argument("--camera-sees-robot", action="store_true", help="render the arm too (default: ideal self-filter)")
+    g.add_argument("--no-noise", action="store_true", help="exact depth and detections")
+    g = ap.add_argument_group("events and monitor")
+    g.add_argument("--inject", action="append", choices=INJECTIONS, default=[],
+                   help="inject an event (repeatable): slip at grasp, occlusion of the camera, drift of an obstacle")
+    g.add_argument("--inject-delay-s", type=float, default=InjectConfig.delay_s,
+                   help="seconds after the first joint command")
+    g.add_argument("--inject-duration-s", type=float, default=InjectConfig.duration_s)
+    g.add_argument("--monitor-out", help="write the monitor summary JSON here on exit")
+    g.add_argument("--duration-s", type=float, help="exit after this many seconds")
+    g.add_argument("--seed", type=int, default=0, help="noise seed")
+    return ap
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        cfg = load_config(args.config)
+    except ValueError as e:
+        print(f"pathformer-sim: {e}", file=sys.stderr)
+        return 2
+    if args.lcm_url:
+        cfg = LcmConfig(args.lcm_url, cfg.channels, cfg.rates, cfg.watchdog, cfg.queue)
+    if args.dump_config:
+        sys.stdout.write(cfg.to_yaml())
+        return 0
+    try:
+        camera = CameraConfig(width=args.width, height=args.height, hfov_deg=args.hfov_deg,
+                              position_m=tuple(_parse_vector(args.camera_position_m, 3, "camera-position-m")),
+                              look_at_m=tuple(_parse_vector(args.camera_look_at_m, 3, "camera-look-at-m")),
+                              sees_robot=args.camera_sees_robot)
+        twin_cfg = TwinConfig(noise=not args.no_noise, seed=args.seed, camera=camera,
+                              inject=InjectConfig(events=tuple(dict.fromkeys(args.inject)), delay_s=args.inject_delay_s,
+                                                  duration_s=args.inject_duration_s))
+        sim = TwinSim(load_scene(args), twin_cfg, args.urdf)
+    except ValueError as e:
+        print(f"pathformer-sim: {e}", file=sys.stderr)
+        return 2
+    if args.dump_mjcf:
+        Path(args.dump_mjcf).write_text(sim.mjcf)
+        return 0
+    sim.set_joint_positions(home_pose(sim.chain, _parse_vector(args.home_m, 3, "home-m")))
+    sim.settle()
+    lcm_types.load()
+    node = TwinNode(sim, cfg)
+
+    def on_signal(signum, frame):
+        node.stop = True
+    signal.signal(signal.SIGTERM, on_signal)
+    signal.signal(signal.SIGINT, on_signal)
+    t_start = time.monotonic()
+    print(f"pathformer-sim: {len(sim.scene.objects)} objects, camera {camera.width}x{camera.height}, "
+          f"url {cfg.lcm_url}, injections {list(twin_cfg.inject.events) or 'none'}", file=sys.stderr, flush=True)
+    try:
+        node.run(args.duration_s)
+    finally:
+        node.close()
+        if args.monitor_out:
+            sim.monitor.write(args.monitor_out, wall_time_s=round(time.monotonic() - t_start, 3),
+                              sim_time_s=round(sim.time_s, 4), published=node.published,
+                              dropped_sim_time_s=round(node.dropped_sim_time_s, 4),
+                              max_joint_state_gap_s=round(node.max_joint_state_gap_s, 4),
+                              scene=sim.scene.to_dict(), injections=list(twin_cfg.inject.events))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
