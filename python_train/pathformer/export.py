@@ -22,7 +22,7 @@ from . import __version__
 from .decode import FEED_NAMES, DecodeConfig
 from .lattice import DEFAULT_SPEC, MOVES
 from .robot import load_chain
-from .tasks import PHASES, TASKS
+from .tasks import PHASES, TASKS, TaskConfig
 from .workspace import DEFAULT_WORKSPACE
 
 INPUT_NAMES = ("free", "n_prefix") + FEED_NAMES + ("past_k", "past_v")
@@ -78,6 +78,8 @@ def export_model(model, out_path, extra_meta: dict | None = None) -> dict:
         "model_config": json.dumps(model.cfg.to_dict(), sort_keys=True),
         "decode": json.dumps(dataclasses.asdict(DecodeConfig()), sort_keys=True),
         "workspace": json.dumps(DEFAULT_WORKSPACE.to_dict(), sort_keys=True),
+        "task_config": json.dumps({k: v for k, v in dataclasses.asdict(TaskConfig()).items()
+                                   if k.endswith("_cells")}, sort_keys=True),
         "urdf_sha256": load_chain().urdf_sha256,
         "inputs": ",".join(INPUT_NAMES),
         "outputs": ",".join(OUTPUT_NAMES),

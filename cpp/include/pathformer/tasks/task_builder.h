@@ -1,0 +1,80 @@
+// Grounds a parsed instruction on detections and builds the lattice task request the decoder
+// executes: waypoints (cells) with their phases and gripper actions, in the task graph's order.
+// The waypoint rules are the corpus generator's (python_train/pathformer/tasks.py); their
+// constants come from the model metadata ("task_config"), not from copies in this file.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "pathformer/common/status.h"
+#include "pathformer/lattice/lattice_spec.h"
+#include "pathformer/tasks/instruction.h"
+
+namespace pathformer {
+
+// Phase ids: index in the model's "phases" vocabulary.
+enum Phase : int { kPhaseReach = 0, kPhaseApproach, kPhaseDescend, kPhaseLift, kPhaseTransport, kPhaseLower, kPhaseRetreat };
+// Task ids: index in the model's "tasks" vocabulary.
+int TaskId(const std::string& task_type);
+
+struct Detection {
+  std::string label;
+  std::array<double, 3> position_m{{0, 0, 0}};  // bounding-box centre, base frame
+  std::array<double, 3> size_m{{0, 0, 0}};      // bounding-box extents
+  double confidence = 1.0;
+};
+
+struct Waypoint {
+  Cell cell{{0, 0, 0}};
+  int phase = kPhaseReach;
+  std::string action;  // "", "grasp" or "release": happens on arrival
+};
+
+struct TaskRequest {
+  std::string task_type;  // reach | pick | place | pick_place
+  int task_id = 0;
+  std::vector<Waypoint> waypoints;
+  std::optional<std::array<double, 3>> exact_target_m;  // reach: the millimetre target itself
+  std::string target_label;
+  std::string destination;
+};
+
+struct TaskBuilderConfig {
+  int approach_up_cells = 3;  // overwritten from model metadata "task_config"
+  int lift_up_cells = 5;
+  int place_up_cells = 4;
+  double min_confidence = 0.5;  // detections below are ignored
+  double max_label_distance_m = 0.5;
+};
+
+class TaskBuilder {
+ public:
+  TaskBuilder(const LatticeSpec& spec, const TaskBuilderConfig& config) : spec_(spec), config_(config) {}
+
+  // Reads approach/lift/place_up_cells from the model's "task_config" JSON.
+  static Status ConfigFromMetadata(const std::string& task_config_json, TaskBuilderConfig* config);
+
+  // free: uint8 [num_cells] in flat lattice order (1 = free). held_label: what the gripper holds
+  // (for a place-only task), "" if nothing.
+  Status Build(const Instruction& instruction, const std::vector<Detection>& detections,
+               const std::vector<uint8_t>& free, const Cell& start, const std::string& held_label,
+               TaskRequest* out) const;
+
+  int TopCellZ(double top_m) const;
+  Cell CellOf(const std::array<double, 3>& p_m) const;
+
+ private:
+  Status Ground(const std::string& label, const std::vector<Detection>& detections, bool graspable_only,
+                const Detection** out) const;
+  bool Free(const std::vector<uint8_t>& free, const Cell& c) const;
+  bool ColumnFree(const std::vector<uint8_t>& free, int x, int y, int z0, int z1) const;
+
+  LatticeSpec spec_;
+  TaskBuilderConfig config_;
+};
+
+}  // namespace pathformer
