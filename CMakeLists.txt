@@ -55,3 +55,8 @@ install(DIRECTORY models/ DESTINATION share/pathformer/models)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/proto_lcm/CMakeLists.txt)
   add_subdirectory(proto_lcm)
 endif()
+
+# The LCM daemon and command tools (thin wrappers over pathformer_core).
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/apps/rt/CMakeLists.txt)
+  add_subdirectory(cpp/apps/rt)
+endif()
