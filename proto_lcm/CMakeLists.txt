@@ -68,6 +68,7 @@ endif()
 file(GLOB PATHFORMER_LCM_IO_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/cpp/lcm_io/*.cc)
 add_library(pathformer_lcm_io ${PATHFORMER_LCM_IO_SOURCES})
 target_link_libraries(pathformer_lcm_io PUBLIC pathformer_core pathformer_lcm_types PkgConfig::LCM)
+add_dependencies(pathformer_lcm_io pathformer_lcm_gen)  # explicit: headers exist before any compile
 
 if(PATHFORMER_BUILD_TESTS)
   find_package(GTest REQUIRED)

@@ -170,11 +170,14 @@ def object_body_name(index: int, obj: SceneObject) -> str:
     return f"obj{index}_{obj.label}"
 
 
-def _add_object(world: ET.Element, index: int, obj: SceneObject, density: float) -> None:
+def _add_object(world: ET.Element, index: int, obj: SceneObject, density: float, mocap: bool = False) -> None:
     name = object_body_name(index, obj)
     h = obj.height_m
     body = ET.SubElement(world, "body", name=name, pos=_fmt([obj.centre_m[0], obj.centre_m[1], h / 2]))
-    ET.SubElement(body, "freejoint", name=f"{name}_free")
+    if mocap:
+        body.set("mocap", "true")      # moved kinematically by the twin (the drift injection)
+    else:
+        ET.SubElement(body, "freejoint", name=f"{name}_free")
     common = dict(group=str(OBJECT_GROUP), contype="1", conaffinity="3", density=repr(density),
                   rgba="0.3 0.6 0.9 1" if obj.label in GRASPABLE else "0.7 0.5 0.3 1")
     if obj.shape == "box":
@@ -203,8 +206,9 @@ class MjcfConfig:
 
 
 def build_mjcf(scene: Scene | None = None, urdf: str | Path | None = None, cfg: MjcfConfig = MjcfConfig(),
-               tip_link: str = "tcp") -> str:
-    """MJCF XML text of robot + table + scene (+ a parked occluder mocap body)."""
+               tip_link: str = "tcp", mocap_objects: tuple[int, ...] = ()) -> str:
+    """MJCF XML text of robot + table + scene (+ a parked occluder mocap body). Scene objects are
+    free bodies except those listed in mocap_objects (kinematic, moved by the twin)."""
     model = parse_urdf(urdf)
     if tip_link not in model.links:
         raise ValueError(f"URDF has no link '{tip_link}' for the TCP site")
@@ -247,7 +251,7 @@ def build_mjcf(scene: Scene | None = None, urdf: str | Path | None = None, cfg: 
 
     add_link(world, model.root, np.eye(4), None)
     for i, obj in enumerate(scene.objects if scene is not None else ()):
-        _add_object(world, i, obj, cfg.object_density_kg_m3)
+        _add_object(world, i, obj, cfg.object_density_kg_m3, mocap=i in mocap_objects)
     occ = ET.SubElement(world, "body", name="occluder", mocap="true", pos="0 0 -5")
     ET.SubElement(occ, "geom", name="occluder_g", type="box", size=_fmt(cfg.occluder_size_m),
                   group=str(OCCLUDER_GROUP), contype="0", conaffinity="0", rgba="0.9 0.7 0.6 1")

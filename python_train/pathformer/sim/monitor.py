@@ -42,6 +42,10 @@ class Monitor:
         self.vmax = np.asarray(velocity_limits, float)
         self.is_arm_geom = model.geom_group == ARM_GROUP
         self.is_scene_geom = (model.geom_contype & 1).astype(bool) & ~self.is_arm_geom
+        self.is_table_geom = np.zeros(model.ngeom, dtype=bool)
+        table = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "table")
+        if table >= 0:
+            self.is_table_geom[table] = True
         self.geom_names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}"
                            for g in range(model.ngeom)]
         self.body_names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or f"body{b}"
@@ -72,19 +76,25 @@ class Monitor:
         now: dict[tuple[int, int], float] = {}
         carried_now: set[tuple[int, int]] = set()
         body = self.model.geom_bodyid
-        for i in range(data.ncon):
-            c = data.contact[i]
-            g1, g2 = int(c.geom1), int(c.geom2)
-            if self.is_arm_geom[g2] and not self.is_arm_geom[g1]:
-                g1, g2 = g2, g1
-            if self.is_arm_geom[g1] and self.is_scene_geom[g2]:
-                if held_body >= 0 and body[g2] == held_body:
-                    continue
-                now[(g1, g2)] = min(now.get((g1, g2), 0.0), float(c.dist))
-            elif held_body >= 0 and (body[g1] == held_body) != (body[g2] == held_body):
-                other = g2 if body[g1] == held_body else g1
-                if self.is_scene_geom[other] and self.geom_names[other] != "table":
-                    carried_now.add((min(g1, g2), max(g1, g2)))
+        n = data.ncon
+        if n:
+            geom = data.contact.geom[:n]
+            dist = data.contact.dist[:n]
+            arm = self.is_arm_geom[geom]                 # [n, 2]
+            swap = arm[:, 1] & ~arm[:, 0]
+            g1 = np.where(swap, geom[:, 1], geom[:, 0])  # the arm side first
+            g2 = np.where(swap, geom[:, 0], geom[:, 1])
+            hit = self.is_arm_geom[g1] & self.is_scene_geom[g2]
+            if held_body >= 0:
+                hit &= body[g2] != held_body
+                b1, b2 = body[geom[:, 0]] == held_body, body[geom[:, 1]] == held_body
+                other = np.where(b1, geom[:, 1], geom[:, 0])
+                carried = (b1 != b2) & self.is_scene_geom[other] & ~self.is_table_geom[other]
+                for a, b in np.sort(geom[carried], axis=1):
+                    carried_now.add((int(a), int(b)))
+            for k in np.nonzero(hit)[0]:
+                pair = (int(g1[k]), int(g2[k]))
+                now[pair] = min(now.get(pair, 0.0), float(dist[k]))
         for pair, dist in now.items():
             pen = max(0.0, -dist)
             self.max_penetration_m = max(self.max_penetration_m, pen)

@@ -98,7 +98,8 @@ class TwinSim:
             scene = _with_drifter(scene, self.rng, cfg.inject)
             self.drift_index = len(scene.objects) - 1
         self.scene = scene
-        self.mjcf = build_mjcf(scene, urdf, MjcfConfig(timestep_s=cfg.timestep_s))
+        self.mjcf = build_mjcf(scene, urdf, MjcfConfig(timestep_s=cfg.timestep_s),
+                               mocap_objects=(self.drift_index,) if self.drift_index >= 0 else ())
         self.model = mujoco.MjModel.from_xml_string(self.mjcf)
         self.data = mujoco.MjData(self.model)
         m = self.model
@@ -111,8 +112,10 @@ class TwinSim:
         self._tcp_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "tcp")
         self._obj_body = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, object_body_name(i, o))
                           for i, o in enumerate(scene.objects)]
-        self._obj_qadr = [m.jnt_qposadr[m.body_jntadr[b]] for b in self._obj_body]
-        self._obj_dadr = [m.jnt_dofadr[m.body_jntadr[b]] for b in self._obj_body]
+        # Free bodies have a joint; the drifting obstacle is a mocap body (no joint, -1).
+        self._obj_qadr = [m.jnt_qposadr[m.body_jntadr[b]] if m.body_jntadr[b] >= 0 else -1 for b in self._obj_body]
+        self._obj_dadr = [m.jnt_dofadr[m.body_jntadr[b]] if m.body_jntadr[b] >= 0 else -1 for b in self._obj_body]
+        self._drift_mocap = m.body_mocapid[self._obj_body[self.drift_index]] if self.drift_index >= 0 else -1
         self._obj_geoms = [np.nonzero(m.geom_bodyid == b)[0] for b in self._obj_body]
         self._occluder_mocap = m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "occluder")]
         self.camera = DepthCamera(m, cfg.camera, seed=cfg.seed + 1)
@@ -251,7 +254,8 @@ class TwinSim:
         self.monitor.event("release", self.time_s, object=self.scene.objects[i].label,
                            position_m=self.object_pose(i)[:3, 3].round(4).tolist())
 
-    def _set_free_pose(self, i: int, T: np.ndarray, lin_vel=None) -> None:
+    def _set_free_pose(self, i: int, T: np.ndarray) -> None:
+        """Pose of free object i, at rest (the kinematically carried object)."""
         a = self._obj_qadr[i]
         self.data.qpos[a:a + 3] = T[:3, 3]
         q = np.zeros(4)
@@ -259,8 +263,6 @@ class TwinSim:
         self.data.qpos[a + 3:a + 7] = q
         d = self._obj_dadr[i]
         self.data.qvel[d:d + 6] = 0
-        if lin_vel is not None:
-            self.data.qvel[d:d + 3] = lin_vel
 
     # ------------------------------------------------------------------ injections
     def _injection_active(self) -> bool:
@@ -281,23 +283,16 @@ class TwinSim:
                 self.monitor.event("inject_occlusion_end", self.time_s)
             self._occluding = active
         if "drift" in ev and self._injection_active():
-            i = self.drift_index
             if self._drift_target is None:
                 self._drift_target = self._path_midpoint()
                 self.monitor.event("inject_drift_start", self.time_s, target_m=self._drift_target.round(3).tolist())
-            T = self.object_pose(i)
-            delta = self._drift_target[:2] - T[:2, 3]
+            # A mocap body: kinematic, pushes the objects in its way, ignores the table.
+            pos = self.data.mocap_pos[self._drift_mocap]
+            delta = self._drift_target[:2] - pos[:2]
             dist = float(np.linalg.norm(delta))
             step = self.cfg.inject.drift_speed_m_s * self.cfg.timestep_s
-            T = np.eye(4)
-            T[:3, 3] = self.object_pose(i)[:3, 3]
-            T[2, 3] = self.scene.objects[i].height_m / 2
-            vel = np.zeros(3)
-            if dist > 1e-4:
-                move = delta * min(1.0, step / dist)
-                T[:2, 3] += move
-                vel[:2] = move / self.cfg.timestep_s
-            self._set_free_pose(i, T, vel)      # kinematic: it pushes what is in the way
+            if dist > 1e-9:
+                pos[:2] += delta * min(1.0, step / dist)
 
     def _occlusion_target(self) -> np.ndarray:
         for i, o in enumerate(self.scene.objects):
@@ -331,12 +326,17 @@ class TwinSim:
                                             self.cfg.gripper_speed_m_s * dt)
             if self.held >= 0 or self.cfg.inject.events:
                 mujoco.mj_kinematics(self.model, self.data)
+            T_held = None
             if self.held >= 0:
-                self._set_free_pose(self.held, self.tcp_pose() @ self._T_tcp_obj)
+                T_held = self.tcp_pose() @ self._T_tcp_obj
+                self._set_free_pose(self.held, T_held)
             self._update_injections()
             mujoco.mj_step(self.model, self.data)
-            # Undo the integrator's effect on the kinematic arm (gravity is compensated, contacts are not).
+            # Undo the integrator's effect on the kinematic parts (the arm is gravity-compensated but
+            # feels contacts; the carried object feels gravity).
             self.data.qpos[self._qadr] = self.q
+            if T_held is not None:
+                self._set_free_pose(self.held, T_held)
             self.monitor.check_contacts(self.data, self.time_s, self._obj_body[self.held] if self.held >= 0 else -1)
         mujoco.mj_kinematics(self.model, self.data)
 
@@ -362,7 +362,7 @@ class TwinSim:
         """Ground-truth axis-aligned boxes of the objects the camera can see (line of sight to the
         top centre not blocked by another body), with noise."""
         out = []
-        cam_body_ok = self.model.geom_bodyid
+        geom_body = self.model.geom_bodyid
         for i, obj in enumerate(self.scene.objects):
             T = self.object_pose(i)
             half = _local_half_extents(obj)
@@ -370,7 +370,7 @@ class TwinSim:
             centre = T[:3, 3].copy()
             top = centre + np.array([0.0, 0.0, extent[2] + 1e-3])
             g, frac = self.camera.first_hit(self.data, top)
-            if g >= 0 and frac < 0.98 and cam_body_ok[g] != self._obj_body[i]:
+            if g >= 0 and frac < 0.98 and geom_body[g] != self._obj_body[i]:
                 continue                                     # occluded
             size = 2 * extent
             conf = 0.95

@@ -53,31 +53,29 @@ class TwinNode:
         self.dropped_sim_time_s = 0.0
         self.max_joint_state_gap_s = 0.0
 
-    # ---- handlers: validate, count what is rejected, never raise
-    def _on_command(self, channel: str, data: bytes) -> None:
+    # ---- handlers: validate, count what is rejected, never raise into the LCM loop
+    def _guarded(self, name: str, fn, data: bytes) -> None:
         try:
-            msg, pos, vel = messages.decode_joint_command(data, self._last_seq)
+            fn(data)
         except messages.MessageRejected as e:
-            self.sim.monitor.reject("joint_command", e.reason)
-            return
-        self._last_seq = msg.seq
-        self.sim.command(pos, vel, msg.gripper, msg.utime)
+            self.sim.monitor.reject(name, e.reason)
+        except Exception as e:  # a bug must not take the twin down mid-run; it is counted and reported
+            self.sim.monitor.reject(name, f"internal_error: {type(e).__name__}")
+            print(f"pathformer-sim: error handling {name}: {e!r}", file=sys.stderr, flush=True)
+
+    def _on_command(self, channel: str, data: bytes) -> None:
+        self._guarded("joint_command", self._command, data)
 
     def _on_estop(self, channel: str, data: bytes) -> None:
-        try:
-            msg = messages.decode_estop(data)
-        except messages.MessageRejected as e:
-            self.sim.monitor.reject("estop", e.reason)
-            return
-        self.sim.set_estop(bool(msg.engage), msg.source)
+        self._guarded("estop", lambda d: self.sim.set_estop(bool((m := messages.decode_estop(d)).engage), m.source), data)
 
     def _on_plan(self, channel: str, data: bytes) -> None:
-        try:
-            _, w = messages.decode_plan(data)
-        except messages.MessageRejected as e:
-            self.sim.monitor.reject("plan", e.reason)
-            return
-        self.sim.set_plan(w)
+        self._guarded("plan", lambda d: self.sim.set_plan(messages.decode_plan(d)[1]), data)
+
+    def _command(self, data: bytes) -> None:
+        msg, pos, vel = messages.decode_joint_command(data, self._last_seq)
+        self._last_seq = msg.seq
+        self.sim.command(pos, vel, msg.gripper, msg.utime)
 
     # ---- publishers
     def publish_joint_state(self) -> None:
@@ -121,7 +119,7 @@ class TwinNode:
             if duration_s is not None and now >= duration_s:
                 break
             self._drain(0.0)
-            behind = now - (self.sim.time_s - sim_t0 - self.dropped_sim_time_s)
+            behind = now - (self.sim.time_s - sim_t0 + self.dropped_sim_time_s)
             n = int(behind / dt)
             if n > MAX_CATCH_UP_STEPS:
                 self.dropped_sim_time_s += (n - MAX_CATCH_UP_STEPS) * dt
@@ -140,8 +138,9 @@ class TwinNode:
             if now >= next_due["det"]:
                 self.publish_detections()
                 next_due["det"] = max(next_due["det"] + periods["det"], now)
-            wake = min(min(next_due.values()), (self.sim.time_s - sim_t0 - self.dropped_sim_time_s) + dt)
-            self._drain(wake - (time.monotonic() - t0))
+            # Sleep until the next publication (physics catches up in a batch then); a message
+            # arriving meanwhile is handled at once.
+            self._drain(min(next_due.values()) - (time.monotonic() - t0))
 
     def close(self) -> None:
         for s in self._subs:
@@ -218,8 +217,26 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+class _StopFlag:
+    """Set by SIGINT / SIGTERM; installed before the (slow) set-up so that a stop during it still
+    ends in a clean exit with the monitor summary."""
+
+    def __init__(self):
+        self.node: TwinNode | None = None
+        self.requested = False
+
+    def __call__(self, signum, frame):
+        self.requested = True
+        if self.node is not None:
+            self.node.stop = True
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    stop = _StopFlag()
+    if not (args.dump_config or args.dump_mjcf):
+        signal.signal(signal.SIGTERM, stop)
+        signal.signal(signal.SIGINT, stop)
     try:
         cfg = load_config(args.config)
     except ValueError as e:
@@ -247,13 +264,16 @@ def main(argv=None) -> int:
         return 0
     sim.set_joint_positions(home_pose(sim.chain, _parse_vector(args.home_m, 3, "home-m")))
     sim.settle()
-    lcm_types.load()
-    node = TwinNode(sim, cfg)
-
-    def on_signal(signum, frame):
-        node.stop = True
-    signal.signal(signal.SIGTERM, on_signal)
-    signal.signal(signal.SIGINT, on_signal)
+    try:
+        lcm_types.load()
+        node = TwinNode(sim, cfg)
+    except (RuntimeError, OSError) as e:   # lcm-gen missing, LCM cannot open the URL, ...
+        print(f"pathformer-sim: cannot join the LCM bus {cfg.lcm_url}: {e}", file=sys.stderr)
+        if args.monitor_out:
+            sim.monitor.write(args.monitor_out, error=str(e), scene=sim.scene.to_dict())
+        return 1
+    stop.node = node
+    node.stop = stop.requested
     t_start = time.monotonic()
     print(f"pathformer-sim: {len(sim.scene.objects)} objects, camera {camera.width}x{camera.height}, "
           f"url {cfg.lcm_url}, injections {list(twin_cfg.inject.events) or 'none'}", file=sys.stderr, flush=True)
