@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <memory>
 #include <vector>
 
@@ -10,6 +11,15 @@
 #include "pathformer/perception/synthetic_depth.h"
 
 namespace pathformer {
+namespace {
+
+double ThreadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+}  // namespace
 
 Status BenchmarkIntegration(int width, int height, int num_frames,
                             const OccupancyMap::Config& config, const LatticeSpec& spec,
@@ -43,12 +53,18 @@ Status BenchmarkIntegration(int width, int height, int num_frames,
 
   using Clock = std::chrono::steady_clock;
   double integrate_sum = 0.0, integrate_max = 0.0, lattice_sum = 0.0;
+  double integrate_cpu_sum = 0.0, lattice_cpu_sum = 0.0;
   for (const DepthFrame& frame : frames) {
+    const double c0 = ThreadCpuMs();
     const auto t0 = Clock::now();
     if (Status s = map->Integrate(frame); !s.ok()) return s;
     const auto t1 = Clock::now();
+    const double c1 = ThreadCpuMs();
     if (Status s = lattice->Update(*map); !s.ok()) return s;
     const auto t2 = Clock::now();
+    const double c2 = ThreadCpuMs();
+    integrate_cpu_sum += c1 - c0;
+    lattice_cpu_sum += c2 - c1;
     const double integrate_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
     integrate_sum += integrate_ms;
     integrate_max = std::max(integrate_max, integrate_ms);
@@ -58,6 +74,8 @@ Status BenchmarkIntegration(int width, int height, int num_frames,
   timing->integrate_mean_ms = integrate_sum / num_frames;
   timing->integrate_max_ms = integrate_max;
   timing->lattice_mean_ms = lattice_sum / num_frames;
+  timing->integrate_cpu_mean_ms = integrate_cpu_sum / num_frames;
+  timing->lattice_cpu_mean_ms = lattice_cpu_sum / num_frames;
   timing->last_stats = map->last_stats();
   return Status::Ok();
 }

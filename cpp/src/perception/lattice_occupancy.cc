@@ -9,6 +9,15 @@
 #include "pathformer/perception/occupancy_map.h"
 
 namespace pathformer {
+namespace {
+
+// floor for |x| < 2^31 without a libm call (hot in Rasterize on builds without SSE4.1).
+inline int FastFloor(double x) {
+  const int i = static_cast<int>(x);
+  return i - ((x < i) ? 1 : 0);
+}
+
+}  // namespace
 
 void InflateClearance(const LatticeSpec& spec, const ToolClearance& clearance,
                       const std::uint8_t* occupied, std::uint8_t* blocked,
@@ -114,6 +123,7 @@ void LatticeOccupancy::Rasterize(const octomap::OcTree& tree,
   std::fill(occupied_.begin(), occupied_.end(), std::uint8_t{0});
   std::fill(observed_.begin(), observed_.end(), std::uint8_t{0});
   const double r = spec_.resolution_m;
+  const double inv_r = 1.0 / r;
   // Lattice box (union of all cell cubes) in the map frame.
   const Eigen::Vector3d lo_base((spec_.x_min - 0.5) * r, (spec_.y_min - 0.5) * r,
                                 (spec_.z_min - 0.5) * r);
@@ -140,8 +150,9 @@ void LatticeOccupancy::Rasterize(const octomap::OcTree& tree,
     for (int a = 0; a < 3 && inside; ++a) {
       const double centre_base = tree.keyToCoord(key[a], depth) + map_origin_base_m[a];
       const double lo = centre_base - half, hi = centre_base + half;
-      first[a] = std::max(mins[a], static_cast<int>(std::floor((lo + kEps) / r - 0.5)) + 1);
-      last[a] = std::min(maxs[a], static_cast<int>(std::ceil((hi - kEps) / r + 0.5)) - 1);
+      // Cells c with (c + 1/2) r > lo and (c - 1/2) r < hi, strictly by more than kEps.
+      first[a] = std::max(mins[a], FastFloor((lo + kEps) * inv_r - 0.5) + 1);
+      last[a] = std::min(maxs[a], -FastFloor(-((hi - kEps) * inv_r + 0.5)) - 1);
       inside = first[a] <= last[a];
     }
     if (!inside) continue;

@@ -10,6 +10,20 @@ namespace {
 
 bool IsProbability(double p) { return std::isfinite(p) && p > 0.0 && p < 1.0; }
 
+// octomap's coordToKeyChecked (key = floor(c / res) + 2^15, in double, same rounding) without the
+// libm floor call, which is the largest per-pixel cost on x86-64 builds without SSE4.1.
+bool FastKey(const octomap::point3d& p, double inv_resolution, octomap::OcTreeKey* key) {
+  constexpr int kHalf = 32768;
+  for (int a = 0; a < 3; ++a) {
+    const double s = static_cast<double>(p(a)) * inv_resolution;
+    if (!(s >= -kHalf && s < kHalf)) return false;  // also rejects NaN
+    int i = static_cast<int>(s);
+    i -= (s < i) ? 1 : 0;
+    (*key)[a] = static_cast<octomap::key_type>(i + kHalf);
+  }
+  return true;
+}
+
 DepthToPoints::Config DepthConfig(const OccupancyMap::Config& c) {
   DepthToPoints::Config d;
   d.min_range_m = c.min_range_m;
@@ -128,26 +142,35 @@ Status OccupancyMap::Integrate(const DepthFrame& frame) {
     free_target_keys_.Clear();
     free_keys_.Clear();
     // Sort the returns into hits and free targets; without discretization cast their rays now.
+    // Neighbouring pixels mostly fall into the same voxel: remembering the last key of each kind
+    // skips most hash probes.
+    const double inv_res = 1.0 / tree_->getResolution();
+    std::uint64_t last_hit = ~std::uint64_t{0}, last_free = ~std::uint64_t{0};
     for (const Eigen::Vector3f& p_base : pts.points_base) {
       const octomap::point3d p = to_map(p_base);
-      if (!tree_->coordToKeyChecked(p, key)) continue;
+      if (!FastKey(p, inv_res, &key)) continue;
+      const std::uint64_t packed = VoxelKeySet::Pack(key);
       const bool is_table = p_base.z() < table_top_z;
       if (is_table) {
         ++stats_.num_free_targets;
-        if (config_.discretize) {
-          free_target_keys_.Insert(key);
-        } else {
+        if (!config_.discretize) {
           CastRay(origin_map, p, /*end_is_free=*/true);
+        } else if (packed != last_free) {
+          free_target_keys_.Insert(packed);
+          last_free = packed;
         }
       } else {
         ++stats_.num_hits;
-        hit_keys_.Insert(key);
+        if (packed != last_hit) {
+          hit_keys_.Insert(packed);
+          last_hit = packed;
+        }
         if (!config_.discretize) CastRay(origin_map, p, /*end_is_free=*/false);
       }
     }
     for (const Eigen::Vector3f& p_base : pts.free_ends_base) {
       const octomap::point3d p = to_map(p_base);
-      if (!tree_->coordToKeyChecked(p, key)) continue;
+      if (!FastKey(p, inv_res, &key)) continue;
       ++stats_.num_free_targets;
       if (config_.discretize) {
         free_target_keys_.Insert(key);

@@ -19,9 +19,11 @@ void Report(int w, int h, int stride, double resolution_m, int frames) {
   const Status s = BenchmarkIntegration(w, h, frames, config, test::DefaultSpec(), &t);
   ASSERT_TRUE(s.ok()) << s.ToString();
   std::printf("[perception timing] %4dx%-4d stride %d res %.3f m: integrate %.2f ms/frame "
-              "(max %.2f), lattice %.2f ms; hits %d rays %d free voxels %d hit voxels %d\n",
-              w, h, stride, resolution_m, t.integrate_mean_ms, t.integrate_max_ms,
-              t.lattice_mean_ms, t.last_stats.num_hits, t.last_stats.num_rays,
+              "(cpu %.2f, max wall %.2f), lattice %.2f ms (cpu %.2f); hits %d rays %d "
+              "free voxels %d hit voxels %d\n",
+              w, h, stride, resolution_m, t.integrate_mean_ms, t.integrate_cpu_mean_ms,
+              t.integrate_max_ms, t.lattice_mean_ms, t.lattice_cpu_mean_ms,
+              t.last_stats.num_hits, t.last_stats.num_rays,
               t.last_stats.num_free_updates, t.last_stats.num_hit_updates);
   EXPECT_GT(t.last_stats.num_hit_updates, 0);
   EXPECT_GT(t.last_stats.num_free_updates, 0);

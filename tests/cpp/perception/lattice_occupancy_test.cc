@@ -27,9 +27,10 @@ std::unique_ptr<LatticeOccupancy> MakeLattice(const LatticeOccupancy::Config& c 
   return l;
 }
 
-std::unique_ptr<OccupancyMap> MakeMap(double resolution_m = 0.02) {
+std::unique_ptr<OccupancyMap> MakeMap(double resolution_m = 0.02, int stride = 1) {
   OccupancyMap::Config c;
   c.resolution_m = resolution_m;
+  c.stride = stride;
   std::unique_ptr<OccupancyMap> map;
   EXPECT_TRUE(OccupancyMap::Create(c, &map).ok());
   return map;
@@ -106,10 +107,11 @@ TEST(LatticeOccupancyTest, EmptyTreeGivesOmega) {
 }
 
 TEST(LatticeOccupancyTest, BoxCellsBecomeOccupiedAndTheSpaceInFrontStaysFree) {
-  for (double resolution : {0.02, 0.01}) {
-    SCOPED_TRACE("resolution " + std::to_string(resolution));
+  const std::pair<double, int> variants[] = {{0.02, 1}, {0.01, 1}, {0.02, 2}};
+  for (const auto& [resolution, stride] : variants) {
+    SCOPED_TRACE("resolution " + std::to_string(resolution) + " stride " + std::to_string(stride));
     auto lattice = MakeLattice();
-    auto map = MakeMap(resolution);
+    auto map = MakeMap(resolution, stride);
     IntegrateBoxes(map.get(), {kBoxA}, 3);
     ASSERT_TRUE(lattice->Update(*map).ok());
     const std::vector<std::uint8_t> truth = BoxCells(DefaultSpec(), kBoxA);
@@ -194,7 +196,7 @@ TEST(LatticeOccupancyTest, ContainerInsideStaysFree) {
   // The middle of the inside, one cell above the floor: not occupied (seen from above).
   for (int z = 1; z <= 5; ++z) EXPECT_FALSE(lattice->occupied()[CellFlat(11, 0, z)]) << z;
   EXPECT_TRUE(lattice->free()[CellFlat(11, 0, 3)]);
-  EXPECT_TRUE(lattice->occupied()[CellFlat(11, 0, 0)]);    // floor
+  EXPECT_TRUE(lattice->occupied()[CellFlat(10, 0, 0)]);    // floor (its front part is hidden)
   EXPECT_TRUE(lattice->occupied()[CellFlat(14, 0, 4)]);    // front wall
 }
 

@@ -89,6 +89,15 @@ TEST(OccupancyMapTest, BoxIsOccupiedSpaceInFrontIsFreeTableIsNot) {
   EXPECT_EQ(map->Query({0.40, 0.0, 0.06}), VoxelState::kFree);
   EXPECT_EQ(map->Query({0.40, 0.20, 0.0}), VoxelState::kFree);
   EXPECT_EQ(map->Query({0.10, 0.30, 0.0}), VoxelState::kFree);
+  // Every non-table return lies in an occupied voxel (the map's own key computation agrees with
+  // octomap's search).
+  int checked = 0;
+  for (const Eigen::Vector3f& p : map->last_points().points_base) {
+    if (p.z() < 0.005f) continue;
+    ASSERT_EQ(map->Query(p.cast<double>()), VoxelState::kOccupied) << p.transpose();
+    ++checked;
+  }
+  EXPECT_EQ(checked, map->last_stats().num_hits);
   // The box's shadow on the table and its inside are never seen.
   EXPECT_EQ(map->Query({0.12, 0.0, 0.02}), VoxelState::kUnknown);
   EXPECT_EQ(map->Query({0.24, 0.0, 0.06}), VoxelState::kUnknown);

@@ -14,9 +14,13 @@ namespace pathformer {
 
 struct IntegrationTiming {
   int frames = 0;
-  double integrate_mean_ms = 0.0;  // OccupancyMap::Integrate per frame
+  // Wall-clock times per frame, and the calling thread's CPU time (less sensitive to a loaded
+  // machine: time waiting for a core is not counted).
+  double integrate_mean_ms = 0.0;      // OccupancyMap::Integrate
   double integrate_max_ms = 0.0;
-  double lattice_mean_ms = 0.0;    // LatticeOccupancy::Update per frame
+  double integrate_cpu_mean_ms = 0.0;
+  double lattice_mean_ms = 0.0;        // LatticeOccupancy::Update
+  double lattice_cpu_mean_ms = 0.0;
   OccupancyMap::IntegrationStats last_stats;
 };
 

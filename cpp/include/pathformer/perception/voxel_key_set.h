@@ -4,7 +4,6 @@
 // kept in keys() for iteration.
 #pragma once
 
-#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -28,7 +27,7 @@ class VoxelKeySet {
   void Clear() {
     keys_.clear();
     if (++generation_ == 0) {  // stamp wrapped: forget every slot explicitly, once per 2^32 clears
-      std::fill(stamps_.begin(), stamps_.end(), 0u);
+      for (Slot& s : slots_) s.stamp = 0;
       generation_ = 1;
     }
   }
@@ -36,22 +35,21 @@ class VoxelKeySet {
   // Returns true when `packed` was not in the set yet.
   bool Insert(std::uint64_t packed) {
     if (2 * (keys_.size() + 1) > slots_.size()) Grow();
-    std::size_t i = Slot(packed);
-    while (stamps_[i] == generation_) {
-      if (slots_[i] == packed) return false;
+    std::size_t i = Index(packed);
+    while (slots_[i].stamp == generation_) {
+      if (slots_[i].key == packed) return false;
       i = (i + 1) & mask_;
     }
-    stamps_[i] = generation_;
-    slots_[i] = packed;
+    slots_[i] = {packed, generation_};
     keys_.push_back(packed);
     return true;
   }
   bool Insert(const octomap::OcTreeKey& k) { return Insert(Pack(k)); }
 
   bool Contains(std::uint64_t packed) const {
-    std::size_t i = Slot(packed);
-    while (stamps_[i] == generation_) {
-      if (slots_[i] == packed) return true;
+    std::size_t i = Index(packed);
+    while (slots_[i].stamp == generation_) {
+      if (slots_[i].key == packed) return true;
       i = (i + 1) & mask_;
     }
     return false;
@@ -68,29 +66,32 @@ class VoxelKeySet {
     while (c < n) c <<= 1;
     return c;
   }
-  std::size_t Slot(std::uint64_t packed) const {
+  // Key and stamp side by side: one cache line per probe.
+  struct Slot {
+    std::uint64_t key;
+    std::uint32_t stamp;
+  };
+
+  std::size_t Index(std::uint64_t packed) const {
     // Fibonacci hashing: the three 16-bit key components are spread over the high bits.
     return static_cast<std::size_t>((packed * 0x9E3779B97F4A7C15ull) >> shift_) & mask_;
   }
   void Rehash(std::size_t capacity) {
-    slots_.assign(capacity, 0);
-    stamps_.assign(capacity, 0);
+    slots_.assign(capacity, Slot{0, 0});
     generation_ = 1;
     mask_ = capacity - 1;
     int bits = 0;
     while ((std::size_t{1} << bits) < capacity) ++bits;
     shift_ = 64 - bits;
     for (std::uint64_t k : keys_) {
-      std::size_t i = Slot(k);
-      while (stamps_[i] == generation_) i = (i + 1) & mask_;
-      stamps_[i] = generation_;
-      slots_[i] = k;
+      std::size_t i = Index(k);
+      while (slots_[i].stamp == generation_) i = (i + 1) & mask_;
+      slots_[i] = {k, generation_};
     }
   }
   void Grow() { Rehash(slots_.size() * 2); }
 
-  std::vector<std::uint64_t> slots_;
-  std::vector<std::uint32_t> stamps_;
+  std::vector<Slot> slots_;
   std::vector<std::uint64_t> keys_;
   std::uint32_t generation_ = 1;
   std::size_t mask_ = 0;
