@@ -69,7 +69,7 @@ class TrajectoryTimer {
     // needs the final uniform slow-down.
     double limit_margin = 0.01;
     // Consecutive waypoints closer than this (inf-norm) are merged.
-    double duplicate_tolerance_rad = 1e-9;
+    double duplicate_tolerance_rad = 1e-6;
     // Waypoints may exceed the joint limits by this much (round-off from IK).
     double joint_limit_tolerance_rad = 1e-9;
     double max_duration_s = 600.0;
