@@ -51,7 +51,8 @@ Status RobotModel::Load(const std::string& urdf_path, RobotModel* out) {
   return Load(urdf_path, kDefaultTipLink, out);
 }
 
-Status RobotModel::Load(const std::string& urdf_path, const std::string& tip_link, RobotModel* out) {
+Status RobotModel::Load(const std::string& urdf_path, const std::string& tip_link,
+                        RobotModel* out) {
   if (out == nullptr) return InvalidArgument("RobotModel::Load: out is null");
   std::ifstream in(urdf_path, std::ios::binary);
   if (!in) return NotFound("cannot open URDF '" + urdf_path + "'");
@@ -79,7 +80,8 @@ Status RobotModel::LoadFromXml(const std::string& urdf_xml, const std::string& s
   urdf::LinkConstSharedPtr link = tip;
   while (link->getParent()) {
     if (!link->parent_joint) {
-      return InvalidArgument("URDF '" + source + "': link '" + link->name + "' has no parent joint");
+      return InvalidArgument("URDF '" + source + "': link '" + link->name +
+                             "' has no parent joint");
     }
     joints.push_back(link->parent_joint);
     link = link->getParent();
@@ -112,7 +114,8 @@ Status RobotModel::LoadFromXml(const std::string& urdf_xml, const std::string& s
                                  "'");
         }
         // KDL joint: rotation about an axis through the joint origin, both in the parent frame;
-        // the segment's tip frame is the joint origin frame, so pose(q) = T_parent_joint * Rot(axis, q).
+        // the segment's tip frame is the joint origin frame, so
+        // pose(q) = T_parent_joint * Rot(axis, q).
         m.chain_.addSegment(KDL::Segment(
             j.child_link_name,
             KDL::Joint(j.name, T_parent_joint.p, T_parent_joint.M * axis, KDL::Joint::RotAxis),

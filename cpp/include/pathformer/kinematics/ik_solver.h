@@ -26,18 +26,29 @@ class IkSolver {
 
   struct Config {
     int max_iterations = 100;           // LM iterations per attempt
-    double pos_tol_m = 1e-4;            // success: |p_tcp - p_target| below this
-    double angle_tol_rad = 1e-3;        // success: orientation error below this (0.057 deg)
+    double pos_tol_m = 1e-4;            // target: |p_tcp - p_target| below this ends the search
+    double angle_tol_rad = 1e-3;        // target: orientation error below this (0.057 deg)
+    // When no attempt meets the targets, the best configuration found is still a success if it
+    // is within these: the tolerances Omega is defined with (pathformer.robot.IkConfig), so
+    // every Omega cell gets a solution, including the few on the reach boundary that no joint
+    // configuration inside the margin reaches to 0.1 mm. Set equal to the targets to disable.
+    double accept_pos_tol_m = 5e-4;
+    double accept_angle_tol_rad = 0.008726646259971648;  // 0.5 deg
     int restarts = 32;                  // attempts after the one from the seed
     unsigned seed = 1;                  // restart generator seed
     double limit_margin_rad = 0.017453292519943295;  // solutions keep 1 deg from every limit
     double rotation_weight_m = 0.2;     // metres of position error worth one radian in the cost
     double initial_damping = 1e-3;      // LM lambda at the start of an attempt (relative)
     double max_step_rad = 0.5;          // largest joint change of one iteration
+    // An attempt ends early after this many iterations in a row that lowered the cost by less
+    // than 0.1%: a local minimum with a non-zero residual (unreachable target, or joints pinned on
+    // their limits), where a restart is cheaper than waiting. 0 = never.
+    int stall_iterations = 6;
   };
 
   // Diagnostics of the last solve.
   struct Report {
+    bool met_targets = false; // within pos_tol_m / angle_tol_rad (else only the accept tolerances)
     int attempts = 0;         // 1 = converged from the seed
     int iterations = 0;       // over all attempts
     double pos_err_m = 0.0;   // of the returned (or best failed) configuration
@@ -50,7 +61,8 @@ class IkSolver {
   IkSolver(const RobotModel& model, const Config& config);
 
   // Tool down, yaw free. Non-finite target or seed: kInvalidArgument; unreachable within limits
-  // and tolerances: kNoSolution (q_out untouched). A seed outside the limits is clamped into them.
+  // and the accept tolerances: kNoSolution (q_out untouched). A seed outside the limits is
+  // clamped into them.
   Status SolveToolDown(const Eigen::Vector3d& p_base_tcp, const JointVector& q_seed,
                        JointVector* q_out, Report* report = nullptr);
   // Tool down with the tool x axis at heading yaw_rad (see ToolYaw / ToolDownRotation).
