@@ -60,3 +60,8 @@ endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/apps/rt/CMakeLists.txt)
   add_subdirectory(cpp/apps/rt)
 endif()
+
+# The benchmark binary (prints one JSON object).
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/apps/bench/CMakeLists.txt)
+  add_subdirectory(cpp/apps/bench)
+endif()
