@@ -16,3 +16,32 @@ target_compile_definitions(pathformer_core PUBLIC
 
 install(TARGETS pathformer_core ARCHIVE DESTINATION lib LIBRARY DESTINATION lib)
 install(DIRECTORY include/ DESTINATION include)
+
+# zlib: the evaluator's reader of deflate-compressed .npz corpus archives (planning/eval_corpus).
+find_package(ZLIB REQUIRED)
+target_link_libraries(pathformer_core PRIVATE ZLIB::ZLIB)
+
+# Embedded policy model: the bytes of models/pathformer.onnx (PATHFORMER_MODEL) are linked into
+# pathformer_core (pathformer::EmbeddedModelBytes(), policy/embedded_model.h) through an .incbin in
+# a generated source. OBJECT_DEPENDS recompiles it when the model file changes; while no trained
+# model exists the tiny test model stands in, and configure re-runs when models/ changes.
+if(EXISTS "${PATHFORMER_MODEL}")
+  set(PATHFORMER_EMBEDDED_MODEL "${PATHFORMER_MODEL}")
+else()
+  set(PATHFORMER_EMBEDDED_MODEL "${PROJECT_SOURCE_DIR}/tests/data/tiny_model.onnx")
+  message(WARNING "${PATHFORMER_MODEL} does not exist: embedding the tiny test model "
+                  "${PATHFORMER_EMBEDDED_MODEL} instead (run `pathformer export` to ship a real one)")
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/models")
+endif()
+set(PATHFORMER_EMBEDDED_SOURCE "${CMAKE_CURRENT_BINARY_DIR}/generated/embedded_model.cc")
+configure_file(cmake/embedded_model.cc.in "${PATHFORMER_EMBEDDED_SOURCE}" @ONLY)
+set_source_files_properties("${PATHFORMER_EMBEDDED_SOURCE}" PROPERTIES
+  OBJECT_DEPENDS "${PATHFORMER_EMBEDDED_MODEL}")
+target_sources(pathformer_core PRIVATE "${PATHFORMER_EMBEDDED_SOURCE}")
+
+# Thin mains over the core.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/apps/pathformer_eval.cc)
+  add_executable(pathformer_eval apps/pathformer_eval.cc)
+  target_link_libraries(pathformer_eval PRIVATE pathformer_core)
+  install(TARGETS pathformer_eval RUNTIME DESTINATION bin)
+endif()

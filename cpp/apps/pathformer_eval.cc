@@ -1,0 +1,246 @@
+// pathformer_eval: the D1 evaluation of the policy by the C++ runtime, model alone (no A*
+// fallback), in the file format of Python's `pathformer eval` (python_train/pathformer/
+// evaluate.py): OUT/predictions.jsonl ({"id", "scene", "pred", "gt", "success", "terminated"} per
+// line) and OUT/metrics.json ({"model": ..., "model_by_density": ..., "timing": ...}).
+//
+//   pathformer_eval --corpus DIR --split val|train|all --decoder greedy|beam [--beam 5]
+//                   [--model PATH] [--limit N] [--t-max N] --out OUT
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "pathformer/planning/eval_corpus.h"
+#include "pathformer/planning/lattice_decoder.h"
+#include "pathformer/planning/path_metrics.h"
+#include "pathformer/policy/embedded_model.h"
+#include "pathformer/policy/onnx_policy.h"
+
+namespace {
+
+using namespace pathformer;
+using Json = nlohmann::ordered_json;
+
+constexpr const char* kUsage =
+    "usage: pathformer_eval --corpus DIR --split val|train|all --decoder greedy|beam [--beam N]\n"
+    "                       [--model PATH] [--limit N] [--t-max N] --out OUT\n"
+    "Decodes every trajectory of the corpus split with the policy alone (no fallback) and writes\n"
+    "OUT/predictions.jsonl and OUT/metrics.json like `pathformer eval`. Without --model the\n"
+    "embedded model is used.\n";
+
+struct Args {
+  std::string corpus, split, decoder, model, out;
+  int beam = 5;
+  int limit = 0;
+  int t_max = 0;  // 0 = the model's
+};
+
+bool ParseNonNegative(const std::string& s, int* v) {
+  if (s.empty() || s.size() > 9 || s.find_first_not_of("0123456789") != std::string::npos) return false;
+  *v = std::atoi(s.c_str());
+  return true;
+}
+
+// Returns an empty string on success, else the error message.
+std::string ParseArgs(int argc, char** argv, Args* a) {
+  std::map<std::string, std::string> kv;
+  for (int i = 1; i < argc; ++i) {
+    const std::string flag = argv[i];
+    if (flag == "-h" || flag == "--help") return "help";
+    static const char* known[] = {"--corpus", "--split", "--decoder", "--beam", "--model",
+                                  "--limit", "--t-max", "--out"};
+    if (std::find(std::begin(known), std::end(known), flag) == std::end(known)) {
+      return "unknown argument '" + flag + "'";
+    }
+    if (i + 1 >= argc) return flag + " needs a value";
+    if (kv.count(flag)) return flag + " given twice";
+    kv[flag] = argv[++i];
+  }
+  for (const char* req : {"--corpus", "--split", "--decoder", "--out"}) {
+    if (!kv.count(req)) return std::string(req) + " is required";
+  }
+  a->corpus = kv["--corpus"];
+  a->split = kv["--split"];
+  a->decoder = kv["--decoder"];
+  a->out = kv["--out"];
+  if (kv.count("--model")) a->model = kv["--model"];
+  if (a->split != "val" && a->split != "train" && a->split != "all") {
+    return "--split must be val, train or all, got '" + a->split + "'";
+  }
+  if (a->decoder != "greedy" && a->decoder != "beam") {
+    return "--decoder must be greedy or beam, got '" + a->decoder + "'";
+  }
+  if (kv.count("--beam") && (!ParseNonNegative(kv["--beam"], &a->beam) || a->beam < 1)) {
+    return "--beam must be an integer >= 1, got '" + kv["--beam"] + "'";
+  }
+  if (kv.count("--limit") && !ParseNonNegative(kv["--limit"], &a->limit)) {
+    return "--limit must be an integer >= 0, got '" + kv["--limit"] + "'";
+  }
+  if (kv.count("--t-max") && (!ParseNonNegative(kv["--t-max"], &a->t_max) || a->t_max < 1)) {
+    return "--t-max must be an integer >= 1, got '" + kv["--t-max"] + "'";
+  }
+  if (a->out.empty() || a->corpus.empty()) return "--corpus and --out must not be empty";
+  return "";
+}
+
+Json CellsJson(const std::vector<Cell>& path) {
+  Json j = Json::array();
+  for (const Cell& c : path) j.push_back({c[0], c[1], c[2]});
+  return j;
+}
+
+int Fail(const std::string& msg) {
+  std::fprintf(stderr, "pathformer_eval: error: %s\n", msg.c_str());
+  return 1;
+}
+
+bool MakeDirs(const std::string& path) {
+  std::string cur;
+  for (std::size_t i = 0; i <= path.size(); ++i) {
+    if (i == path.size() || path[i] == '/') {
+      if (!cur.empty()) {
+        struct stat st;
+        if (stat(cur.c_str(), &st) != 0 && mkdir(cur.c_str(), 0755) != 0) return false;
+      }
+    }
+    if (i < path.size()) cur += path[i];
+  }
+  struct stat st;
+  return stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
+}
+
+double Median(std::vector<double> v) {  // numpy.median
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Args args;
+  const std::string err = ParseArgs(argc, argv, &args);
+  if (err == "help") {
+    std::fputs(kUsage, stdout);
+    return 0;
+  }
+  if (!err.empty()) {
+    std::fprintf(stderr, "pathformer_eval: error: %s\n%s", err.c_str(), kUsage);
+    return 2;
+  }
+
+  EvalCorpus corpus;
+  Status s = LoadEvalCorpus(args.corpus, args.split, &corpus);
+  if (!s.ok()) return Fail(s.ToString());
+  if (args.limit > 0 && static_cast<int>(corpus.trajectories.size()) > args.limit) {
+    corpus.trajectories.resize(args.limit);
+  }
+  if (corpus.trajectories.empty()) {
+    return Fail("corpus " + args.corpus + " has no " + args.split + " trajectories");
+  }
+
+  OnnxPolicy::Config pc;
+  pc.max_batch = args.decoder == "beam" ? args.beam : 1;
+  pc.max_steps = args.t_max;
+  pc.expected_lattice = corpus.lattice;  // the model must have been trained on the corpus's lattice
+  std::unique_ptr<OnnxPolicy> policy;
+  std::string model_name = args.model;
+  if (!args.model.empty()) {
+    s = OnnxPolicy::LoadFromFile(args.model, pc, &policy);
+  } else {
+    const EmbeddedBytes b = EmbeddedModelBytes();
+    model_name = std::string("embedded:") + EmbeddedModelSource();
+    s = OnnxPolicy::LoadFromBytes(b.data, b.size, pc, &policy);
+  }
+  if (!s.ok()) return Fail(s.ToString());
+
+  LatticeDecoder::Config dc;
+  dc.mode = args.decoder == "beam" ? LatticeDecoder::Mode::kBeam : LatticeDecoder::Mode::kGreedy;
+  dc.beam = args.beam;
+  if (args.t_max > 0) dc.t_max = args.t_max;
+  LatticeDecoder decoder(policy.get(), dc);
+
+  if (!MakeDirs(args.out)) return Fail("cannot create output directory " + args.out);
+  std::ofstream pred_file(args.out + "/predictions.jsonl");
+  if (!pred_file) return Fail("cannot write " + args.out + "/predictions.jsonl");
+
+  std::vector<TrajectoryScore> scores;
+  std::map<std::string, std::vector<TrajectoryScore>> by_density;
+  std::vector<double> dt_ms, per_step_ms;
+  const auto t0 = std::chrono::steady_clock::now();
+  DecodeRequest req;
+  DecodeResult res;
+  for (const CorpusTrajectory& t : corpus.trajectories) {
+    req.free = &corpus.free[t.scene];
+    req.start = t.start;
+    req.waypoints.clear();
+    req.phases.clear();
+    for (const CorpusWaypoint& w : t.waypoints) {
+      req.waypoints.push_back(w.cell);
+      req.phases.push_back(PhaseId(w.phase));
+      if (req.phases.back() < 0) return Fail("trajectory " + t.id.dump() + ": unknown phase '" + w.phase + "'");
+    }
+    req.task = TaskId(t.task);
+    if (req.task < 0) return Fail("trajectory " + t.id.dump() + ": unknown task '" + t.task + "'");
+    s = decoder.Decode(req, &res);
+    if (!s.ok()) return Fail("trajectory " + t.id.dump() + ": " + s.ToString());
+    const TrajectoryScore sc = ScoreTrajectory(t.start, req.waypoints, res.path, t.path, req.free,
+                                               corpus.lattice);
+    scores.push_back(sc);
+    auto d = corpus.density.find(t.scene);
+    by_density[d == corpus.density.end() ? "unknown" : d->second].push_back(sc);
+    dt_ms.push_back(res.wall_ms);
+    per_step_ms.push_back(res.wall_ms / std::max<std::size_t>(1, res.path.size()));
+    Json line;
+    line["id"] = t.id;
+    line["scene"] = t.scene;
+    line["pred"] = CellsJson(res.path);
+    line["gt"] = CellsJson(t.path);
+    line["success"] = sc.success;
+    line["terminated"] = res.terminated;
+    pred_file << line.dump() << "\n";
+  }
+  const double wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  pred_file.close();
+  if (!pred_file) return Fail("writing " + args.out + "/predictions.jsonl failed");
+
+  double step_sum = 0.0;
+  for (double v : per_step_ms) step_sum += v;
+  Json m;
+  m["n"] = scores.size();
+  m["split"] = args.split;
+  m["decoder"] = args.decoder;
+  m["beam"] = args.decoder == "beam" ? args.beam : 1;
+  m["decode_config"] = {{"beam", args.beam},
+                        {"alpha", policy->info().decode.alpha},
+                        {"beta", policy->info().decode.beta},
+                        {"t_max", decoder.t_max()},
+                        {"use_mask", true}};
+  m["model_path"] = model_name;
+  m["corpus"] = args.corpus;
+  m["corpus_seed"] = corpus.manifest.contains("seed") ? corpus.manifest["seed"] : nlohmann::json(nullptr);
+  m["model"] = AggregateScores(scores);
+  Json dens = Json::object();
+  for (const auto& [k, v] : by_density) dens[k] = AggregateScores(v);
+  m["model_by_density"] = dens;
+  m["timing"] = {{"wall_s", wall_s},
+                 {"workers", 1},
+                 {"per_trajectory_ms_p50", Median(dt_ms)},
+                 {"per_step_ms_mean", step_sum / per_step_ms.size()}};
+  m["runtime"] = "cpp";
+  std::ofstream mf(args.out + "/metrics.json");
+  mf << m.dump(2) << "\n";
+  if (!mf) return Fail("writing " + args.out + "/metrics.json failed");
+  std::printf("%s\n", Json(m["model"]).dump().c_str());
+  return 0;
+}

@@ -1,0 +1,122 @@
+// Constraint-masked decoding of lattice paths with the PathFormer policy: greedy and beam search,
+// behaving exactly like python_train/pathformer/decode.py (the reference; golden files pin it).
+//
+// Mask: move m is legal iff the neighbour is inside the lattice and free (free already excludes
+// cells outside Omega and inflated obstacles); TERMINAL is legal only on the final waypoint with
+// the final sub-goal active. The sub-goal advances as soon as the cell reaches it (task order).
+// Beam search: candidates ordered by (score desc, beam index, action); a finished hypothesis
+// scores logp / ((5 + L) / 6)^alpha - beta * (waypoints not reached); hypotheses cut at t_max
+// are ranked with the same score. Paths exclude the start cell.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include "pathformer/common/status.h"
+#include "pathformer/lattice/lattice_spec.h"
+#include "pathformer/policy/onnx_policy.h"
+
+namespace pathformer {
+
+// One decoding request. `free` is borrowed for the duration of Decode().
+struct DecodeRequest {
+  const std::vector<std::uint8_t>* free = nullptr;  // lattice.num_cells(), 1 = free, flat order
+  Cell start{};
+  std::vector<Cell> waypoints;  // the task graph's waypoints in execution order
+  std::vector<int> phases;      // phase id (kPhaseNames) per waypoint
+  int task = 0;                 // task id (kTaskNames)
+};
+
+struct DecodeResult {
+  std::vector<Cell> path;   // decoded cells, start excluded
+  bool terminated = false;  // stopped on TERMINAL (beam: the best hypothesis did)
+  int steps = 0;            // policy steps run
+  double wall_ms = 0.0;     // whole Decode() call
+  double policy_ms = 0.0;   // inside OnnxPolicy::Step()
+  std::vector<double> step_ms;  // per-step policy time, when Config::record_step_times
+};
+
+// Index of the sub-goal to execute from `cell` (pathformer.data.advance_goal): skips the
+// waypoints already reached, never past the last one.
+int AdvanceGoal(const Cell& cell, int wp, const std::vector<Cell>& waypoints);
+
+// Checks a request against the lattice (pathformer.decode.check_request): mask size, non-empty
+// waypoints with one phase each, ids in range, start and waypoints inside the lattice and free.
+Status CheckDecodeRequest(const DecodeRequest& request, const LatticeSpec& lattice);
+
+class LatticeDecoder {
+ public:
+  enum class Mode { kGreedy, kBeam };
+  struct Config {
+    Mode mode = Mode::kBeam;
+    // Unset fields take the model's exported decoder defaults (metadata "decode" / "t_max").
+    std::optional<int> beam;
+    std::optional<double> alpha;
+    std::optional<double> beta;
+    std::optional<int> t_max;
+    bool use_mask = true;            // false = validity ablation (greedy only, raw argmax)
+    bool record_step_times = false;  // fill DecodeResult::step_ms
+  };
+
+  // `policy` is borrowed and must outlive the decoder. Its max_batch must cover the beam width
+  // and its max_steps the decoder's t_max; violations are reported by Decode().
+  LatticeDecoder(OnnxPolicy* policy, const Config& config);
+
+  Status Decode(const DecodeRequest& request, DecodeResult* result);
+
+  int beam() const { return beam_; }
+  int t_max() const { return t_max_; }
+  const Config& config() const { return config_; }
+
+ private:
+  // A hypothesis; its path is the chain of nodes ending at `node` (-1 = empty path).
+  struct Hyp {
+    Cell cell;
+    int wp;
+    int prev;
+    double logp;
+    int node;
+    int len;
+  };
+  struct Node {
+    Cell cell;
+    int parent;
+  };
+  struct Candidate {
+    double score;
+    int beam;
+    int action;
+  };
+  struct Finished {
+    double score;
+    Hyp hyp;
+  };
+
+  Status Greedy(const DecodeRequest& req, DecodeResult* result);
+  Status Beam(const DecodeRequest& req, DecodeResult* result);
+  Status RunStep(const DecodeRequest& req, const std::vector<Hyp>& rows, int t,
+                 DecodeResult* result);
+  void Legal(const DecodeRequest& req, const Hyp& h, bool legal[kNumLogits]) const;
+  bool AtFinal(const DecodeRequest& req, const Hyp& h) const;
+  double FinalScore(const DecodeRequest& req, const Hyp& h) const;
+  void ExtractPath(int node, int len, std::vector<Cell>* path) const;
+
+  OnnxPolicy* policy_;
+  Config config_;
+  LatticeSpec lattice_;
+  int beam_ = 5;
+  double alpha_ = 0.0;
+  double beta_ = 5.0;
+  int t_max_ = 256;
+  // Workspace, reserved once for beam_ rows and t_max_ steps.
+  std::vector<Hyp> live_, next_live_;
+  std::vector<Node> nodes_;
+  std::vector<Candidate> cand_;
+  std::vector<Finished> finished_;
+  std::vector<int> parents_;
+  std::vector<StepFeatures> feeds_;
+  std::vector<float> logits_;
+};
+
+}  // namespace pathformer

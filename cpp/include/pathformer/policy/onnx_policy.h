@@ -1,0 +1,139 @@
+// The PathFormer policy: the exported step graph ("pathformer-step-v1", python_train/pathformer/
+// export.py) run through ONNX Runtime with a KV cache that lives in buffers owned here.
+//
+// One decode = BeginEpisode(free) followed by Step() calls, one per decoding step, for B rows
+// (B = 1 for greedy, <= beam width for beam search). The first Step of an episode also emits the
+// model's n_prefix scene tokens; later steps attend to the cached keys/values, so a step costs
+// O(cache length), not O(cache length^2). Between steps the beam search may ReorderCache() rows
+// by parent index. Everything is sized at load for max_batch rows and t_max steps, so Step()
+// does not grow any buffer (ORT still creates small tensor headers per call).
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "pathformer/common/status.h"
+#include "pathformer/lattice/lattice_spec.h"
+
+namespace pathformer {
+
+// The lattice the runtime is built for (pathformer.lattice.DEFAULT_SPEC): 20 mm cells,
+// x, y in [-22, 22], z in [0, 34]. A model trained on another lattice is refused.
+LatticeSpec RuntimeLatticeSpec();
+
+// Vocabularies of the step graph's categorical inputs (pathformer.tasks.PHASES / TASKS).
+inline constexpr std::array<const char*, 7> kPhaseNames{
+    "reach", "approach", "descend", "lift", "transport", "lower", "retreat"};
+inline constexpr std::array<const char*, 4> kTaskNames{"reach", "pick", "place", "pick_place"};
+// Index of `name` in kPhaseNames / kTaskNames, or -1.
+int PhaseId(const std::string& name);
+int TaskId(const std::string& name);
+
+// Decoder defaults exported with the model (pathformer.decode.DecodeConfig).
+struct ModelDecodeDefaults {
+  int beam = 5;
+  double alpha = 0.0;
+  double beta = 5.0;
+  int t_max = 256;
+};
+
+// What the model metadata says about the graph.
+struct PolicyModelInfo {
+  LatticeSpec lattice;
+  int n_layers = 0;
+  int n_heads = 0;
+  int d_model = 0;
+  int head_dim = 0;     // d_model / n_heads
+  int n_prefix = 0;     // scene prefix tokens emitted by the first step of a decode
+  int t_max = 0;        // longest trajectory (steps) the model was built for
+  ModelDecodeDefaults decode;
+  std::string format;
+  std::string pathformer_version;
+  std::string urdf_sha256;
+};
+
+// Inputs of one step token (one row of the batch). Cells in lattice coordinates.
+struct StepFeatures {
+  Cell cell{};          // current TCP cell
+  Cell goal{};          // current sub-goal (waypoint being executed)
+  int phase = 0;        // index in kPhaseNames of the sub-goal's phase
+  int task = 0;         // index in kTaskNames
+  bool final = false;   // the sub-goal is the task's last waypoint
+  int prev_move = kTerminal;  // previous move 0..5, or 6 (= kTerminal) at the first step
+  int t = 0;            // step index
+};
+
+inline constexpr int kNumLogits = kNumMoves + 1;  // 6 moves + TERMINAL
+
+class OnnxPolicy {
+ public:
+  struct Config {
+    int intra_op_threads = 1;  // ORT intra-op threads (the runtime decodes one request per core)
+    int max_batch = 5;         // rows reserved for the KV cache (the beam width)
+    int max_steps = 0;         // steps reserved for the KV cache; 0 = the model's t_max
+    // Lattice the model must have been trained on; unset = RuntimeLatticeSpec().
+    std::optional<LatticeSpec> expected_lattice;
+  };
+
+  static Status LoadFromFile(const std::string& path, const Config& config,
+                             std::unique_ptr<OnnxPolicy>* policy);
+  // `data` is copied by ORT during the call; it need not outlive it.
+  static Status LoadFromBytes(const void* data, std::size_t size, const Config& config,
+                              std::unique_ptr<OnnxPolicy>* policy);
+
+  ~OnnxPolicy();
+  OnnxPolicy(const OnnxPolicy&) = delete;
+  OnnxPolicy& operator=(const OnnxPolicy&) = delete;
+
+  const PolicyModelInfo& info() const { return info_; }
+  const Config& config() const { return config_; }
+  int max_batch() const { return config_.max_batch; }
+  int max_steps() const { return max_steps_; }
+
+  // Starts a decode over a scene. free: lattice.num_cells() bytes, 1 = free cell, flat lattice
+  // order. Clears the KV cache.
+  Status BeginEpisode(const std::uint8_t* free, std::size_t num_cells);
+
+  // One decoding step for `batch` rows. On the first step of an episode any batch in
+  // [1, max_batch] is accepted; afterwards `batch` must equal cache_batch(). logits_out gets
+  // batch * kNumLogits raw logits (row-major [B, 7]).
+  Status Step(const StepFeatures* rows, int batch, float* logits_out);
+
+  // Keeps cache row parents[i] as new row i, i < new_batch (rows may repeat: a beam forking).
+  Status ReorderCache(const int* parents, int new_batch);
+
+  int cache_len() const { return cache_len_; }      // cached tokens per row (prefix + steps)
+  int cache_batch() const { return cache_batch_; }  // rows in the cache
+
+ private:
+  struct OrtState;
+  OnnxPolicy() = default;
+  static Status Create(const void* data, std::size_t size, const std::string* path,
+                       const Config& config, std::unique_ptr<OnnxPolicy>* policy);
+  Status ReadMetadata(const LatticeSpec& expected);
+  std::size_t RowStride() const;  // floats of one (layer, row) block at the current length
+
+  Config config_;
+  PolicyModelInfo info_;
+  std::unique_ptr<OrtState> ort_;
+  int max_steps_ = 0;
+  int max_tokens_ = 0;  // n_prefix + max_steps
+  bool episode_open_ = false;
+  int cache_len_ = 0;
+  int cache_batch_ = 0;
+  // KV cache ping-pong: kv_[cur_] holds the cache [L, B, H, cache_len, dh] (contiguous prefix),
+  // the step writes present into kv_[1 - cur_] and then flips cur_.
+  std::array<std::vector<float>, 2> k_, v_;
+  int cur_ = 0;
+  std::vector<std::uint8_t> free_;
+  std::vector<std::int64_t> cell_, goal_, phase_, task_, final_, prev_, t_;
+  std::vector<float> logits_;
+  std::int64_t n_prefix_feed_ = 0;
+};
+
+}  // namespace pathformer

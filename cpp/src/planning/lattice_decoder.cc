@@ -1,0 +1,314 @@
+#include "pathformer/planning/lattice_decoder.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+namespace pathformer {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double MsSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+Cell Neighbour(const Cell& c, int move) {
+  return {c[0] + kMoves[move][0], c[1] + kMoves[move][1], c[2] + kMoves[move][2]};
+}
+
+std::string CellStr(const Cell& c) {
+  return "[" + std::to_string(c[0]) + ", " + std::to_string(c[1]) + ", " + std::to_string(c[2]) +
+         "]";
+}
+
+}  // namespace
+
+int AdvanceGoal(const Cell& cell, int wp, const std::vector<Cell>& waypoints) {
+  const int last = static_cast<int>(waypoints.size()) - 1;
+  while (wp < last && cell == waypoints[wp]) ++wp;
+  return wp;
+}
+
+Status CheckDecodeRequest(const DecodeRequest& req, const LatticeSpec& lattice) {
+  if (req.free == nullptr) return InvalidArgument("request has no free mask");
+  if (static_cast<int>(req.free->size()) != lattice.num_cells()) {
+    return InvalidArgument("free mask has " + std::to_string(req.free->size()) +
+                           " cells, the model's lattice has " +
+                           std::to_string(lattice.num_cells()));
+  }
+  if (req.waypoints.empty()) return InvalidArgument("request has no waypoints");
+  if (req.phases.size() != req.waypoints.size()) {
+    return InvalidArgument("request has " + std::to_string(req.phases.size()) + " phases for " +
+                           std::to_string(req.waypoints.size()) + " waypoints");
+  }
+  for (int p : req.phases) {
+    if (p < 0 || p >= static_cast<int>(kPhaseNames.size())) {
+      return InvalidArgument("phase id " + std::to_string(p) + " is not a known phase");
+    }
+  }
+  if (req.task < 0 || req.task >= static_cast<int>(kTaskNames.size())) {
+    return InvalidArgument("task id " + std::to_string(req.task) + " is not a known task");
+  }
+  auto check = [&](const std::string& name, const Cell& c) -> Status {
+    if (!lattice.in_bounds(c)) return OutOfRange(name + " " + CellStr(c) + " is outside the lattice");
+    if (!(*req.free)[lattice.flat(c)]) {
+      return OutOfRange(name + " " + CellStr(c) +
+                        " is not a free cell of the workspace (outside Omega or blocked)");
+    }
+    return Status::Ok();
+  };
+  Status s = check("start", req.start);
+  for (std::size_t i = 0; s.ok() && i < req.waypoints.size(); ++i) {
+    s = check("waypoint " + std::to_string(i), req.waypoints[i]);
+  }
+  return s;
+}
+
+LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
+    : policy_(policy), config_(config) {
+  if (policy_ != nullptr) {
+    const PolicyModelInfo& mi = policy_->info();
+    lattice_ = mi.lattice;
+    beam_ = config.beam.value_or(mi.decode.beam);
+    alpha_ = config.alpha.value_or(mi.decode.alpha);
+    beta_ = config.beta.value_or(mi.decode.beta);
+    t_max_ = config.t_max.value_or(mi.t_max);
+  }
+  if (config.mode == Mode::kGreedy) beam_ = 1;
+  const std::size_t b = std::max(beam_, 1);
+  const std::size_t t = std::max(t_max_, 1);
+  live_.reserve(b);
+  next_live_.reserve(b);
+  nodes_.reserve(b * t + 1);
+  cand_.reserve(b * kNumLogits);
+  finished_.reserve(b * t + 1);
+  parents_.reserve(b);
+  feeds_.resize(b);
+  logits_.resize(b * kNumLogits);
+}
+
+bool LatticeDecoder::AtFinal(const DecodeRequest& req, const Hyp& h) const {
+  const int last = static_cast<int>(req.waypoints.size()) - 1;
+  return h.wp == last && h.cell == req.waypoints[last];
+}
+
+void LatticeDecoder::Legal(const DecodeRequest& req, const Hyp& h, bool legal[kNumLogits]) const {
+  for (int m = 0; m < kNumMoves; ++m) {
+    const Cell v = Neighbour(h.cell, m);
+    legal[m] = lattice_.in_bounds(v) && (*req.free)[lattice_.flat(v)] != 0;
+  }
+  legal[kTerminal] = AtFinal(req, h);
+}
+
+double LatticeDecoder::FinalScore(const DecodeRequest& req, const Hyp& h) const {
+  const int missing = static_cast<int>(req.waypoints.size()) - h.wp - (AtFinal(req, h) ? 1 : 0);
+  const double lp = std::pow((5.0 + h.len) / 6.0, alpha_);
+  return h.logp / lp - beta_ * missing;
+}
+
+void LatticeDecoder::ExtractPath(int node, int len, std::vector<Cell>* path) const {
+  path->assign(len, Cell{});
+  for (int i = len - 1; i >= 0; --i) {
+    (*path)[i] = nodes_[node].cell;
+    node = nodes_[node].parent;
+  }
+}
+
+Status LatticeDecoder::RunStep(const DecodeRequest& req, const std::vector<Hyp>& rows, int t,
+                               DecodeResult* result) {
+  const int last = static_cast<int>(req.waypoints.size()) - 1;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const Hyp& h = rows[i];
+    StepFeatures& f = feeds_[i];
+    f.cell = h.cell;
+    f.goal = req.waypoints[h.wp];
+    f.phase = req.phases[h.wp];
+    f.task = req.task;
+    f.final = h.wp == last;
+    f.prev_move = h.prev;
+    f.t = t;
+  }
+  const auto t0 = Clock::now();
+  Status s = policy_->Step(feeds_.data(), static_cast<int>(rows.size()), logits_.data());
+  const double ms = MsSince(t0);
+  result->policy_ms += ms;
+  if (config_.record_step_times) result->step_ms.push_back(ms);
+  ++result->steps;
+  return s;
+}
+
+Status LatticeDecoder::Decode(const DecodeRequest& req, DecodeResult* result) {
+  if (policy_ == nullptr) return FailedPrecondition("decoder has no policy");
+  if (result == nullptr) return InvalidArgument("null decode result");
+  if (beam_ < 1) return InvalidArgument("beam width must be >= 1, got " + std::to_string(beam_));
+  if (t_max_ < 1) return InvalidArgument("t_max must be >= 1, got " + std::to_string(t_max_));
+  if (beam_ > policy_->max_batch()) {
+    return FailedPrecondition("beam " + std::to_string(beam_) + " exceeds the policy's max_batch " +
+                              std::to_string(policy_->max_batch()));
+  }
+  if (t_max_ > policy_->max_steps()) {
+    return FailedPrecondition("t_max " + std::to_string(t_max_) +
+                              " exceeds the policy's reserved steps " +
+                              std::to_string(policy_->max_steps()));
+  }
+  if (!config_.use_mask && config_.mode == Mode::kBeam) {
+    return InvalidArgument("the unmasked ablation is greedy-only");
+  }
+  Status s = CheckDecodeRequest(req, lattice_);
+  if (!s.ok()) return s;
+  const auto t0 = Clock::now();
+  result->path.clear();
+  result->terminated = false;
+  result->steps = 0;
+  result->policy_ms = 0.0;
+  result->step_ms.clear();
+  if (config_.record_step_times) result->step_ms.reserve(t_max_);
+  s = policy_->BeginEpisode(req.free->data(), req.free->size());
+  if (s.ok()) s = config_.mode == Mode::kGreedy ? Greedy(req, result) : Beam(req, result);
+  result->wall_ms = MsSince(t0);
+  return s;
+}
+
+Status LatticeDecoder::Greedy(const DecodeRequest& req, DecodeResult* result) {
+  live_.assign(1, Hyp{req.start, AdvanceGoal(req.start, 0, req.waypoints), kNumMoves, 0.0, -1, 0});
+  Hyp& h = live_[0];
+  result->path.reserve(t_max_);
+  bool legal[kNumLogits];
+  for (int t = 0; t < t_max_; ++t) {
+    Status s = RunStep(req, live_, t, result);
+    if (!s.ok()) return s;
+    if (config_.use_mask) {
+      Legal(req, h, legal);
+    } else {
+      std::fill(legal, legal + kNumLogits, true);
+    }
+    // np.argmax over the masked logits: first maximum; index 0 when every entry is -inf.
+    int a = 0;
+    double best = -std::numeric_limits<double>::infinity();
+    for (int m = 0; m < kNumLogits; ++m) {
+      const double z = legal[m] ? static_cast<double>(logits_[m])
+                                : -std::numeric_limits<double>::infinity();
+      if (z > best) {
+        best = z;
+        a = m;
+      }
+    }
+    if (a == kTerminal) {
+      result->terminated = true;
+      return Status::Ok();
+    }
+    const Cell cell = Neighbour(h.cell, a);
+    result->path.push_back(cell);
+    if (!lattice_.in_bounds(cell)) return Status::Ok();  // only reachable without the mask
+    h.cell = cell;
+    h.prev = a;
+    h.wp = AdvanceGoal(cell, h.wp, req.waypoints);
+  }
+  return Status::Ok();
+}
+
+Status LatticeDecoder::Beam(const DecodeRequest& req, DecodeResult* result) {
+  constexpr double kNegInf = -std::numeric_limits<double>::infinity();
+  nodes_.clear();
+  finished_.clear();
+  live_.assign(1, Hyp{req.start, AdvanceGoal(req.start, 0, req.waypoints), kNumMoves, 0.0, -1, 0});
+  bool legal[kNumLogits];
+  double z[kNumLogits];
+  for (int t = 0; t < t_max_; ++t) {
+    Status s = RunStep(req, live_, t, result);
+    if (!s.ok()) return s;
+    cand_.clear();
+    for (std::size_t i = 0; i < live_.size(); ++i) {
+      const Hyp& h = live_[i];
+      Legal(req, h, legal);
+      double m = kNegInf;
+      for (int a = 0; a < kNumLogits; ++a) {
+        z[a] = legal[a] ? static_cast<double>(logits_[i * kNumLogits + a]) : kNegInf;
+        m = std::max(m, z[a]);
+      }
+      // Same evaluation order as numpy: sequential sum of exp(z - max) over all 7 entries.
+      double sum = 0.0;
+      for (int a = 0; a < kNumLogits; ++a) sum += std::exp(z[a] - m);
+      const double lse = m + std::log(sum);
+      for (int a = 0; a < kNumLogits; ++a) {
+        if (legal[a]) cand_.push_back({h.logp + z[a] - lse, static_cast<int>(i), a});
+      }
+    }
+    if (cand_.empty()) break;
+    std::sort(cand_.begin(), cand_.end(), [](const Candidate& x, const Candidate& y) {
+      if (x.score != y.score) return x.score > y.score;
+      if (x.beam != y.beam) return x.beam < y.beam;
+      return x.action < y.action;
+    });
+    next_live_.clear();
+    parents_.clear();
+    for (const Candidate& c : cand_) {
+      const Hyp& h = live_[c.beam];
+      if (c.action == kTerminal) {
+        Hyp f = h;
+        f.logp = c.score;
+        finished_.push_back({FinalScore(req, f), f});
+        continue;
+      }
+      if (static_cast<int>(next_live_.size()) < beam_) {
+        const Cell cell = Neighbour(h.cell, c.action);
+        nodes_.push_back({cell, h.node});
+        next_live_.push_back({cell, AdvanceGoal(cell, h.wp, req.waypoints), c.action, c.score,
+                              static_cast<int>(nodes_.size()) - 1, h.len + 1});
+        parents_.push_back(c.beam);
+      }
+      if (static_cast<int>(next_live_.size()) >= beam_ &&
+          static_cast<int>(finished_.size()) >= beam_) {
+        break;
+      }
+    }
+    if (static_cast<int>(finished_.size()) >= beam_ || next_live_.empty()) {
+      live_.swap(next_live_);
+      break;
+    }
+    // Stop once no live hypothesis can beat the best finished one (log-probs only decrease).
+    if (!finished_.empty() && alpha_ == 0.0) {
+      double best_f = kNegInf;
+      for (const Finished& f : finished_) best_f = std::max(best_f, f.score);
+      double best_live = kNegInf;
+      for (const Hyp& h : next_live_) best_live = std::max(best_live, h.logp);
+      if (best_live <= best_f) {
+        live_.swap(next_live_);
+        break;
+      }
+    }
+    if (t + 1 < t_max_) {  // the cache is not read after the last step
+      s = policy_->ReorderCache(parents_.data(), static_cast<int>(parents_.size()));
+      if (!s.ok()) return s;
+    }
+    live_.swap(next_live_);
+  }
+  // Python's max(): the first of equal maxima wins.
+  if (!finished_.empty()) {
+    std::size_t best = 0;
+    for (std::size_t i = 1; i < finished_.size(); ++i) {
+      if (finished_[i].score > finished_[best].score) best = i;
+    }
+    ExtractPath(finished_[best].hyp.node, finished_[best].hyp.len, &result->path);
+    result->terminated = true;
+    return Status::Ok();
+  }
+  if (!live_.empty()) {
+    std::size_t best = 0;
+    double best_score = FinalScore(req, live_[0]);
+    for (std::size_t i = 1; i < live_.size(); ++i) {
+      const double sc = FinalScore(req, live_[i]);
+      if (sc > best_score) {
+        best = i;
+        best_score = sc;
+      }
+    }
+    ExtractPath(live_[best].node, live_[best].len, &result->path);
+  }
+  result->terminated = false;
+  return Status::Ok();
+}
+
+}  // namespace pathformer

@@ -1,0 +1,62 @@
+#include "pathformer/planning/planner.h"
+
+#include <chrono>
+#include <cstdlib>
+
+#include "pathformer/planning/path_metrics.h"
+
+namespace pathformer {
+
+Status PlanLattice(LatticeDecoder* decoder, AStarPlanner* astar, const DecodeRequest& req,
+                   PlanResult* result) {
+  if (decoder == nullptr || astar == nullptr || result == nullptr) {
+    return InvalidArgument("PlanLattice: null decoder, planner or result");
+  }
+  *result = PlanResult();
+  Status s = decoder->Decode(req, &result->decode);
+  if (!s.ok()) return s;
+  const LatticeSpec& lattice = astar->lattice();
+  const std::vector<Cell>& model = result->decode.path;
+  if (IsSuccessfulPath(req.start, model, req.waypoints, req.free, lattice)) {
+    result->path = model;
+    result->model_success = true;
+    result->model_prefix_len = static_cast<int>(model.size());
+    result->waypoints_by_model = static_cast<int>(req.waypoints.size());
+    return Status::Ok();
+  }
+  // Longest valid, free prefix of the model path, and within it the point where the last
+  // waypoint (in order) was reached.
+  int keep = 0;
+  int reached = 0;
+  Cell prev = req.start;
+  const int n_wp = static_cast<int>(req.waypoints.size());
+  for (int t = 0; t < static_cast<int>(model.size()); ++t) {
+    const Cell& c = model[t];
+    const int d = std::abs(c[0] - prev[0]) + std::abs(c[1] - prev[1]) + std::abs(c[2] - prev[2]);
+    if (d != 1 || !lattice.in_bounds(c) || !(*req.free)[lattice.flat(c)]) break;
+    if (reached < n_wp && c == req.waypoints[reached]) {
+      ++reached;
+      keep = t + 1;
+    }
+    prev = c;
+  }
+  result->model_prefix_len = keep;
+  result->waypoints_by_model = reached;
+  result->path.assign(model.begin(), model.begin() + keep);
+  const Cell from = keep > 0 ? model[keep - 1] : req.start;
+  const std::vector<Cell> rest(req.waypoints.begin() + reached, req.waypoints.end());
+  std::vector<Cell> tail;
+  const auto t0 = std::chrono::steady_clock::now();
+  s = astar->PlanThrough(*req.free, from, rest, &tail);
+  result->astar_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  result->used_fallback = true;
+  if (!s.ok()) {
+    result->path.clear();
+    return NoSolution("model failed and the A* fallback found no path: " + s.message());
+  }
+  result->path.insert(result->path.end(), tail.begin(), tail.end());
+  return Status::Ok();
+}
+
+}  // namespace pathformer

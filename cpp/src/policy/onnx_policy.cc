@@ -1,0 +1,398 @@
+#include "pathformer/policy/onnx_policy.h"
+
+#include <onnxruntime_cxx_api.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <nlohmann/json.hpp>
+
+namespace pathformer {
+namespace {
+
+constexpr const char* kFormat = "pathformer-step-v1";
+constexpr const char* kInputNames[] = {"free", "n_prefix", "cell", "goal", "phase", "task",
+                                       "final", "prev_move", "t", "past_k", "past_v"};
+constexpr const char* kOutputNames[] = {"logits", "present_k", "present_v"};
+constexpr int kNumInputs = 11;
+constexpr int kNumOutputs = 3;
+
+bool ParseInt(const std::string& s, int* out) {
+  if (s.empty()) return false;
+  errno = 0;
+  char* end = nullptr;
+  const long v = std::strtol(s.c_str(), &end, 10);
+  if (errno != 0 || end != s.c_str() + s.size() || v < 0 || v > (1L << 30)) return false;
+  *out = static_cast<int>(v);
+  return true;
+}
+
+bool JsonInt(const nlohmann::json& j, const char* key, int* out) {
+  auto it = j.find(key);
+  if (it == j.end() || !it->is_number_integer()) return false;
+  *out = it->get<int>();
+  return true;
+}
+
+template <std::size_t N>
+bool VocabularyMatches(const std::string& text, const std::array<const char*, N>& names) {
+  nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_array() || j.size() != N) return false;
+  for (std::size_t i = 0; i < N; ++i) {
+    if (!j[i].is_string() || j[i].get<std::string>() != names[i]) return false;
+  }
+  return true;
+}
+
+std::string SpecToString(const LatticeSpec& s) {
+  return "{res " + std::to_string(s.resolution_m) + " m, x [" + std::to_string(s.x_min) + ", " +
+         std::to_string(s.x_max) + "], y [" + std::to_string(s.y_min) + ", " +
+         std::to_string(s.y_max) + "], z [" + std::to_string(s.z_min) + ", " +
+         std::to_string(s.z_max) + "]}";
+}
+
+}  // namespace
+
+LatticeSpec RuntimeLatticeSpec() {
+  LatticeSpec s;
+  s.resolution_m = 0.02;
+  s.x_min = -22;
+  s.x_max = 22;
+  s.y_min = -22;
+  s.y_max = 22;
+  s.z_min = 0;
+  s.z_max = 34;
+  return s;
+}
+
+int PhaseId(const std::string& name) {
+  for (std::size_t i = 0; i < kPhaseNames.size(); ++i) {
+    if (name == kPhaseNames[i]) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+int TaskId(const std::string& name) {
+  for (std::size_t i = 0; i < kTaskNames.size(); ++i) {
+    if (name == kTaskNames[i]) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+struct OnnxPolicy::OrtState {
+  Ort::Env env{ORT_LOGGING_LEVEL_ERROR, "pathformer"};
+  Ort::SessionOptions options;
+  Ort::Session session{nullptr};
+  Ort::MemoryInfo memory = Ort::MemoryInfo::CreateCpu(OrtArenaAllocator, OrtMemTypeDefault);
+  Ort::RunOptions run_options;
+};
+
+OnnxPolicy::~OnnxPolicy() = default;
+
+Status OnnxPolicy::LoadFromFile(const std::string& path, const Config& config,
+                                std::unique_ptr<OnnxPolicy>* policy) {
+  // Read the bytes ourselves: a clear NotFound for a missing file, and one code path for both.
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return NotFound("model file " + path + " does not exist or cannot be read");
+  std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (bytes.empty()) return InvalidArgument("model file " + path + " is empty");
+  return Create(bytes.data(), bytes.size(), &path, config, policy);
+}
+
+Status OnnxPolicy::LoadFromBytes(const void* data, std::size_t size, const Config& config,
+                                 std::unique_ptr<OnnxPolicy>* policy) {
+  if (data == nullptr || size == 0) return InvalidArgument("model bytes are empty");
+  return Create(data, size, nullptr, config, policy);
+}
+
+Status OnnxPolicy::Create(const void* data, std::size_t size, const std::string* path,
+                          const Config& config, std::unique_ptr<OnnxPolicy>* policy) {
+  const std::string what = path ? "model " + *path : std::string("embedded model");
+  if (policy == nullptr) return InvalidArgument("policy output pointer is null");
+  if (config.intra_op_threads < 1) return InvalidArgument("intra_op_threads must be >= 1");
+  if (config.max_batch < 1) return InvalidArgument("max_batch must be >= 1");
+  if (config.max_steps < 0) return InvalidArgument("max_steps must be >= 0");
+  std::unique_ptr<OnnxPolicy> p(new OnnxPolicy());
+  p->config_ = config;
+  try {
+    p->ort_ = std::make_unique<OrtState>();
+    Ort::SessionOptions& so = p->ort_->options;
+    so.SetIntraOpNumThreads(config.intra_op_threads);
+    so.SetInterOpNumThreads(1);
+    so.SetExecutionMode(ORT_SEQUENTIAL);
+    so.SetGraphOptimizationLevel(GraphOptimizationLevel::ORT_ENABLE_ALL);
+    so.SetLogSeverityLevel(3);
+    p->ort_->session = Ort::Session(p->ort_->env, data, size, so);
+  } catch (const Ort::Exception& e) {
+    std::string msg = e.what();
+    msg = msg.substr(0, std::min<std::size_t>(msg.find('\n'), 300));
+    return InvalidArgument("cannot load " + what + " (corrupt or not an ONNX model): " + msg);
+  } catch (const std::exception& e) {
+    return Internal("cannot load " + what + ": " + e.what());
+  }
+  Status s = p->ReadMetadata(config.expected_lattice ? *config.expected_lattice
+                                                     : RuntimeLatticeSpec());
+  if (!s.ok()) return Status(s.code(), what + ": " + s.message());
+
+  const PolicyModelInfo& mi = p->info_;
+  p->max_steps_ = config.max_steps > 0 ? config.max_steps : mi.t_max;
+  p->max_tokens_ = mi.n_prefix + p->max_steps_;
+  const std::size_t kv = static_cast<std::size_t>(mi.n_layers) * config.max_batch * mi.n_heads *
+                         p->max_tokens_ * mi.head_dim;
+  for (int i = 0; i < 2; ++i) {
+    p->k_[i].assign(kv, 0.0f);
+    p->v_[i].assign(kv, 0.0f);
+  }
+  const std::size_t b = config.max_batch;
+  p->free_.assign(mi.lattice.num_cells(), 0);
+  p->cell_.assign(3 * b, 0);
+  p->goal_.assign(3 * b, 0);
+  for (auto* f : {&p->phase_, &p->task_, &p->final_, &p->prev_, &p->t_}) f->assign(b, 0);
+  p->logits_.assign(b * kNumLogits, 0.0f);
+  *policy = std::move(p);
+  return Status::Ok();
+}
+
+Status OnnxPolicy::ReadMetadata(const LatticeSpec& expected) {
+  enum { kFmt, kLattice, kModelCfg, kNPrefix, kTMax, kMoves_, kPhases, kTasks, kDecode, kVersion,
+         kUrdf, kCount };
+  std::string meta[kCount];
+  const char* keys[kCount] = {"format", "lattice", "model_config", "n_prefix", "t_max", "moves",
+                              "phases", "tasks", "decode", "pathformer_version", "urdf_sha256"};
+  bool present[kCount] = {};
+  try {
+    Ort::AllocatorWithDefaultOptions alloc;
+    Ort::ModelMetadata md = ort_->session.GetModelMetadata();
+    for (int i = 0; i < kCount; ++i) {
+      Ort::AllocatedStringPtr v = md.LookupCustomMetadataMapAllocated(keys[i], alloc);
+      if (v) {
+        meta[i] = v.get();
+        present[i] = true;
+      }
+    }
+    // Graph signature: the names the runtime feeds and fetches.
+    const std::size_t n_in = ort_->session.GetInputCount();
+    const std::size_t n_out = ort_->session.GetOutputCount();
+    if (n_in != kNumInputs || n_out != kNumOutputs) {
+      return FailedPrecondition("graph has " + std::to_string(n_in) + " inputs and " +
+                                std::to_string(n_out) + " outputs, not the PathFormer step graph's " +
+                                "11 and 3");
+    }
+    for (std::size_t i = 0; i < n_in; ++i) {
+      Ort::AllocatedStringPtr name = ort_->session.GetInputNameAllocated(i, alloc);
+      if (std::strcmp(name.get(), kInputNames[i]) != 0) {
+        return FailedPrecondition(std::string("graph input ") + std::to_string(i) + " is '" +
+                                  name.get() + "', expected '" + kInputNames[i] + "'");
+      }
+    }
+    for (std::size_t i = 0; i < n_out; ++i) {
+      Ort::AllocatedStringPtr name = ort_->session.GetOutputNameAllocated(i, alloc);
+      if (std::strcmp(name.get(), kOutputNames[i]) != 0) {
+        return FailedPrecondition(std::string("graph output ") + std::to_string(i) + " is '" +
+                                  name.get() + "', expected '" + kOutputNames[i] + "'");
+      }
+    }
+  } catch (const Ort::Exception& e) {
+    return Internal(std::string("cannot read model metadata: ") + e.what());
+  }
+  std::string missing;
+  for (int i : {kFmt, kLattice, kModelCfg, kNPrefix, kTMax}) {
+    if (!present[i]) missing += (missing.empty() ? "" : ", ") + std::string(keys[i]);
+  }
+  if (!missing.empty()) {
+    return FailedPrecondition("model metadata lacks " + missing + ": not a PathFormer step graph");
+  }
+  if (meta[kFmt] != kFormat) {
+    return FailedPrecondition("model format is '" + meta[kFmt] + "', expected '" + kFormat + "'");
+  }
+  PolicyModelInfo& mi = info_;
+  mi.format = meta[kFmt];
+  mi.pathformer_version = meta[kVersion];
+  mi.urdf_sha256 = meta[kUrdf];
+  std::string err;
+  if (!ParseLatticeSpec(meta[kLattice], &mi.lattice, &err)) {
+    return FailedPrecondition("model lattice metadata: " + err);
+  }
+  if (!(mi.lattice == expected)) {
+    return FailedPrecondition("model was trained on lattice " + SpecToString(mi.lattice) +
+                              ", but the runtime expects " + SpecToString(expected));
+  }
+  if (present[kMoves_]) {
+    nlohmann::json j = nlohmann::json::parse(meta[kMoves_], nullptr, false);
+    bool ok = !j.is_discarded() && j.is_array() && j.size() == kMoves.size();
+    for (std::size_t i = 0; ok && i < kMoves.size(); ++i) {
+      ok = j[i].is_array() && j[i].size() == 3 && j[i][0] == kMoves[i][0] &&
+           j[i][1] == kMoves[i][1] && j[i][2] == kMoves[i][2];
+    }
+    if (!ok) return FailedPrecondition("model move vocabulary differs from the runtime's");
+  }
+  if (present[kPhases] && !VocabularyMatches(meta[kPhases], kPhaseNames)) {
+    return FailedPrecondition("model phase vocabulary differs from the runtime's");
+  }
+  if (present[kTasks] && !VocabularyMatches(meta[kTasks], kTaskNames)) {
+    return FailedPrecondition("model task vocabulary differs from the runtime's");
+  }
+  nlohmann::json cfg = nlohmann::json::parse(meta[kModelCfg], nullptr, false);
+  if (cfg.is_discarded() || !cfg.is_object() || !JsonInt(cfg, "n_layers", &mi.n_layers) ||
+      !JsonInt(cfg, "n_heads", &mi.n_heads) || !JsonInt(cfg, "d_model", &mi.d_model) ||
+      mi.n_layers < 1 || mi.n_heads < 1 || mi.d_model < 1 || mi.d_model % mi.n_heads != 0) {
+    return FailedPrecondition("model_config metadata lacks valid n_layers / n_heads / d_model");
+  }
+  mi.head_dim = mi.d_model / mi.n_heads;
+  if (!ParseInt(meta[kNPrefix], &mi.n_prefix) || !ParseInt(meta[kTMax], &mi.t_max) ||
+      mi.t_max < 1) {
+    return FailedPrecondition("n_prefix / t_max metadata is not a valid integer");
+  }
+  mi.decode.t_max = mi.t_max;
+  if (present[kDecode]) {
+    nlohmann::json d = nlohmann::json::parse(meta[kDecode], nullptr, false);
+    if (d.is_discarded() || !d.is_object()) {
+      return FailedPrecondition("decode metadata is not a JSON object");
+    }
+    JsonInt(d, "beam", &mi.decode.beam);
+    JsonInt(d, "t_max", &mi.decode.t_max);
+    if (d.contains("alpha") && d["alpha"].is_number()) mi.decode.alpha = d["alpha"].get<double>();
+    if (d.contains("beta") && d["beta"].is_number()) mi.decode.beta = d["beta"].get<double>();
+  }
+  // The KV-cache shape the graph declares must agree with model_config.
+  try {
+    auto shape = ort_->session.GetInputTypeInfo(9).GetTensorTypeAndShapeInfo().GetShape();
+    if (shape.size() != 5 || (shape[0] >= 0 && shape[0] != mi.n_layers) ||
+        (shape[2] >= 0 && shape[2] != mi.n_heads) || (shape[4] >= 0 && shape[4] != mi.head_dim)) {
+      return FailedPrecondition("past_k shape of the graph disagrees with model_config");
+    }
+  } catch (const Ort::Exception& e) {
+    return Internal(std::string("cannot read graph input shapes: ") + e.what());
+  }
+  return Status::Ok();
+}
+
+std::size_t OnnxPolicy::RowStride() const {
+  return static_cast<std::size_t>(info_.n_heads) * cache_len_ * info_.head_dim;
+}
+
+Status OnnxPolicy::BeginEpisode(const std::uint8_t* free, std::size_t num_cells) {
+  if (free == nullptr || num_cells != free_.size()) {
+    return InvalidArgument("free mask has " + std::to_string(num_cells) +
+                           " cells, the model's lattice has " + std::to_string(free_.size()));
+  }
+  for (std::size_t i = 0; i < num_cells; ++i) free_[i] = free[i] ? 1 : 0;
+  cache_len_ = 0;
+  cache_batch_ = 0;
+  cur_ = 0;
+  episode_open_ = true;
+  return Status::Ok();
+}
+
+Status OnnxPolicy::Step(const StepFeatures* rows, int batch, float* logits_out) {
+  if (!episode_open_) return FailedPrecondition("Step() before BeginEpisode()");
+  if (rows == nullptr || logits_out == nullptr) return InvalidArgument("null step buffers");
+  if (batch < 1 || batch > config_.max_batch) {
+    return InvalidArgument("batch " + std::to_string(batch) + " outside [1, " +
+                           std::to_string(config_.max_batch) + "]");
+  }
+  if (cache_len_ > 0 && batch != cache_batch_) {
+    return InvalidArgument("batch " + std::to_string(batch) + " differs from the cache's " +
+                           std::to_string(cache_batch_) + " rows (ReorderCache first)");
+  }
+  const int emit_prefix = cache_len_ == 0 ? info_.n_prefix : 0;
+  const int p_in = cache_len_;
+  const int p_out = p_in + emit_prefix + 1;
+  if (p_out > max_tokens_) {
+    return OutOfRange("KV cache full: " + std::to_string(p_out) + " tokens > reserved " +
+                      std::to_string(max_tokens_));
+  }
+  for (int b = 0; b < batch; ++b) {
+    const StepFeatures& r = rows[b];
+    for (int a = 0; a < 3; ++a) {
+      cell_[3 * b + a] = r.cell[a];
+      goal_[3 * b + a] = r.goal[a];
+    }
+    phase_[b] = r.phase;
+    task_[b] = r.task;
+    final_[b] = r.final ? 1 : 0;
+    prev_[b] = r.prev_move;
+    t_[b] = r.t;
+  }
+  n_prefix_feed_ = emit_prefix;
+  const PolicyModelInfo& mi = info_;
+  const std::int64_t B = batch;
+  const std::int64_t free_shape[3] = {mi.lattice.sx(), mi.lattice.sy(), mi.lattice.sz()};
+  const std::int64_t one[1] = {1};
+  const std::int64_t bn3[3] = {B, 1, 3};
+  const std::int64_t bn[2] = {B, 1};
+  const std::int64_t past_shape[5] = {mi.n_layers, B, mi.n_heads, p_in, mi.head_dim};
+  const std::int64_t present_shape[5] = {mi.n_layers, B, mi.n_heads, p_out, mi.head_dim};
+  const std::int64_t logits_shape[3] = {B, 1, kNumLogits};
+  const std::size_t past_n = static_cast<std::size_t>(mi.n_layers) * B * mi.n_heads * p_in *
+                             mi.head_dim;
+  const std::size_t present_n = static_cast<std::size_t>(mi.n_layers) * B * mi.n_heads * p_out *
+                                mi.head_dim;
+  const int nxt = 1 - cur_;
+  try {
+    const OrtMemoryInfo* mem = ort_->memory;
+    Ort::Value inputs[kNumInputs] = {
+        Ort::Value::CreateTensor<std::uint8_t>(mem, free_.data(), free_.size(), free_shape, 3),
+        Ort::Value::CreateTensor<std::int64_t>(mem, &n_prefix_feed_, 1, one, 1),
+        Ort::Value::CreateTensor<std::int64_t>(mem, cell_.data(), 3 * B, bn3, 3),
+        Ort::Value::CreateTensor<std::int64_t>(mem, goal_.data(), 3 * B, bn3, 3),
+        Ort::Value::CreateTensor<std::int64_t>(mem, phase_.data(), B, bn, 2),
+        Ort::Value::CreateTensor<std::int64_t>(mem, task_.data(), B, bn, 2),
+        Ort::Value::CreateTensor<std::int64_t>(mem, final_.data(), B, bn, 2),
+        Ort::Value::CreateTensor<std::int64_t>(mem, prev_.data(), B, bn, 2),
+        Ort::Value::CreateTensor<std::int64_t>(mem, t_.data(), B, bn, 2),
+        Ort::Value::CreateTensor<float>(mem, k_[cur_].data(), past_n, past_shape, 5),
+        Ort::Value::CreateTensor<float>(mem, v_[cur_].data(), past_n, past_shape, 5),
+    };
+    Ort::Value outputs[kNumOutputs] = {
+        Ort::Value::CreateTensor<float>(mem, logits_.data(), B * kNumLogits, logits_shape, 3),
+        Ort::Value::CreateTensor<float>(mem, k_[nxt].data(), present_n, present_shape, 5),
+        Ort::Value::CreateTensor<float>(mem, v_[nxt].data(), present_n, present_shape, 5),
+    };
+    ort_->session.Run(ort_->run_options, kInputNames, inputs, kNumInputs, kOutputNames, outputs,
+                      kNumOutputs);
+  } catch (const Ort::Exception& e) {
+    episode_open_ = false;
+    return Internal(std::string("policy step failed: ") + e.what());
+  }
+  std::copy(logits_.begin(), logits_.begin() + B * kNumLogits, logits_out);
+  cache_len_ = p_out;
+  cache_batch_ = batch;
+  cur_ = nxt;
+  return Status::Ok();
+}
+
+Status OnnxPolicy::ReorderCache(const int* parents, int new_batch) {
+  if (!episode_open_ || cache_len_ == 0) return FailedPrecondition("ReorderCache() on an empty cache");
+  if (parents == nullptr || new_batch < 1 || new_batch > config_.max_batch) {
+    return InvalidArgument("ReorderCache: new batch " + std::to_string(new_batch) +
+                           " outside [1, " + std::to_string(config_.max_batch) + "]");
+  }
+  for (int i = 0; i < new_batch; ++i) {
+    if (parents[i] < 0 || parents[i] >= cache_batch_) {
+      return InvalidArgument("ReorderCache: parent " + std::to_string(parents[i]) +
+                             " outside the cache's " + std::to_string(cache_batch_) + " rows");
+    }
+  }
+  // [L, B, H, P, dh]: the (layer, row) blocks of H * P * dh floats are contiguous.
+  const std::size_t stride = RowStride();
+  const int nxt = 1 - cur_;
+  for (auto* kv : {&k_, &v_}) {
+    const float* src = (*kv)[cur_].data();
+    float* dst = (*kv)[nxt].data();
+    for (int l = 0; l < info_.n_layers; ++l) {
+      for (int i = 0; i < new_batch; ++i) {
+        const float* s = src + (static_cast<std::size_t>(l) * cache_batch_ + parents[i]) * stride;
+        std::copy(s, s + stride, dst + (static_cast<std::size_t>(l) * new_batch + i) * stride);
+      }
+    }
+  }
+  cache_batch_ = new_batch;
+  cur_ = nxt;
+  return Status::Ok();
+}
+
+}  // namespace pathformer

@@ -1,0 +1,216 @@
+#include "pathformer/planning/lattice_decoder.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+#include <numeric>
+#include <string>
+
+#include "../policy/golden_tiny.h"
+
+namespace pathformer {
+namespace {
+
+using testing::GoldenTiny;
+
+class LatticeDecoderTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    golden_ = new GoldenTiny();
+    ASSERT_TRUE(testing::LoadGoldenTiny(golden_));
+    Status s = OnnxPolicy::LoadFromFile(testing::TinyModelPath(), {}, &policy_);
+    ASSERT_TRUE(s.ok()) << s.ToString();
+  }
+  static void TearDownTestSuite() {
+    policy_.reset();
+    delete golden_;
+  }
+  static LatticeDecoder::Config Cfg(LatticeDecoder::Mode mode) {
+    LatticeDecoder::Config c;
+    c.mode = mode;
+    c.t_max = golden_->t_max;
+    c.beam = golden_->beam;
+    return c;
+  }
+  static GoldenTiny* golden_;
+  static std::unique_ptr<OnnxPolicy> policy_;
+};
+GoldenTiny* LatticeDecoderTest::golden_ = nullptr;
+std::unique_ptr<OnnxPolicy> LatticeDecoderTest::policy_;
+
+std::string Str(const std::vector<Cell>& p) {
+  std::string s;
+  for (const Cell& c : p) s += "(" + std::to_string(c[0]) + "," + std::to_string(c[1]) + "," + std::to_string(c[2]) + ")";
+  return s;
+}
+
+TEST_F(LatticeDecoderTest, GreedyMatchesGolden) {
+  LatticeDecoder dec(policy_.get(), Cfg(LatticeDecoder::Mode::kGreedy));
+  for (std::size_t i = 0; i < golden_->cases.size(); ++i) {
+    const auto& gc = golden_->cases[i];
+    DecodeResult r;
+    Status s = dec.Decode(gc.request, &r);
+    ASSERT_TRUE(s.ok()) << s.ToString();
+    EXPECT_EQ(r.path, gc.greedy_path) << "case " << i << "\n got " << Str(r.path) << "\nwant " << Str(gc.greedy_path);
+    EXPECT_EQ(r.terminated, gc.greedy_terminated) << "case " << i;
+    EXPECT_EQ(r.steps, r.terminated ? static_cast<int>(r.path.size()) + 1 : static_cast<int>(r.path.size()));
+  }
+}
+
+TEST_F(LatticeDecoderTest, BeamMatchesGolden) {
+  LatticeDecoder dec(policy_.get(), Cfg(LatticeDecoder::Mode::kBeam));
+  EXPECT_EQ(dec.beam(), 5);
+  for (std::size_t i = 0; i < golden_->cases.size(); ++i) {
+    const auto& gc = golden_->cases[i];
+    DecodeResult r;
+    Status s = dec.Decode(gc.request, &r);
+    ASSERT_TRUE(s.ok()) << s.ToString();
+    EXPECT_EQ(r.path, gc.beam_path) << "case " << i << "\n got " << Str(r.path) << "\nwant " << Str(gc.beam_path);
+    EXPECT_EQ(r.terminated, gc.beam_terminated) << "case " << i;
+  }
+}
+
+// The decoder is reusable: a second pass over the same requests gives the same paths.
+TEST_F(LatticeDecoderTest, RepeatedDecodesAgree) {
+  LatticeDecoder dec(policy_.get(), Cfg(LatticeDecoder::Mode::kBeam));
+  DecodeResult a, b;
+  ASSERT_TRUE(dec.Decode(golden_->cases[2].request, &a).ok());
+  ASSERT_TRUE(dec.Decode(golden_->cases[0].request, &b).ok());
+  ASSERT_TRUE(dec.Decode(golden_->cases[2].request, &b).ok());
+  EXPECT_EQ(a.path, b.path);
+}
+
+// Every masked step is legal: adjacent, inside the lattice, on a free cell.
+TEST_F(LatticeDecoderTest, MaskedPathsAreLegal) {
+  const LatticeSpec L = policy_->info().lattice;
+  for (auto mode : {LatticeDecoder::Mode::kGreedy, LatticeDecoder::Mode::kBeam}) {
+    LatticeDecoder dec(policy_.get(), Cfg(mode));
+    for (const auto& gc : golden_->cases) {
+      DecodeResult r;
+      ASSERT_TRUE(dec.Decode(gc.request, &r).ok());
+      Cell prev = gc.request.start;
+      for (const Cell& c : r.path) {
+        ASSERT_TRUE(L.in_bounds(c));
+        ASSERT_TRUE(golden_->free[L.flat(c)]);
+        ASSERT_EQ(std::abs(c[0] - prev[0]) + std::abs(c[1] - prev[1]) + std::abs(c[2] - prev[2]), 1);
+        prev = c;
+      }
+    }
+  }
+}
+
+TEST_F(LatticeDecoderTest, PerStepCostIsFlat) {
+  LatticeDecoder::Config c = Cfg(LatticeDecoder::Mode::kGreedy);
+  c.t_max = policy_->max_steps();
+  c.record_step_times = true;
+  LatticeDecoder dec(policy_.get(), c);
+  DecodeResult r;
+  ASSERT_TRUE(dec.Decode(golden_->cases[0].request, &r).ok());
+  ASSERT_GT(r.step_ms.size(), 70u);
+  auto median = [&](std::size_t lo, std::size_t hi) {
+    std::vector<double> v(r.step_ms.begin() + lo, r.step_ms.begin() + hi);
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  std::printf("greedy per-step policy time (median of 9): t=10 %.3f ms, t=60 %.3f ms", median(6, 15),
+              median(56, 65));
+  if (r.step_ms.size() >= 250) std::printf(", t=245 %.3f ms", median(241, 250));
+  std::printf("; first step (prefix) %.3f ms; %d steps in %.1f ms\n", r.step_ms[0], r.steps, r.wall_ms);
+
+  c.mode = LatticeDecoder::Mode::kBeam;
+  LatticeDecoder beam(policy_.get(), c);
+  ASSERT_TRUE(beam.Decode(golden_->cases[0].request, &r).ok());
+  if (r.step_ms.size() > 65) {
+    std::printf("beam-5 per-step policy time (median of 9): t=10 %.3f ms, t=60 %.3f ms; %d steps in %.1f ms\n",
+                median(6, 15), median(56, 65), r.steps, r.wall_ms);
+  }
+}
+
+TEST_F(LatticeDecoderTest, RejectsBadRequests) {
+  LatticeDecoder dec(policy_.get(), Cfg(LatticeDecoder::Mode::kGreedy));
+  const LatticeSpec L = policy_->info().lattice;
+  DecodeResult r;
+  DecodeRequest req = golden_->cases[0].request;
+  // start on a blocked cell
+  int blocked = -1;
+  for (int i = 0; i < L.num_cells() && blocked < 0; ++i) {
+    if (!golden_->free[i]) blocked = i;
+  }
+  ASSERT_GE(blocked, 0);
+  req.start = L.unflat(blocked);
+  Status s = dec.Decode(req, &r);
+  EXPECT_EQ(s.code(), StatusCode::kOutOfRange) << s.ToString();
+  EXPECT_NE(s.message().find("start"), std::string::npos);
+  req.start = {0, 0, 40};  // outside the lattice
+  EXPECT_EQ(dec.Decode(req, &r).code(), StatusCode::kOutOfRange);
+  req = golden_->cases[0].request;
+  req.waypoints.back() = L.unflat(blocked);
+  EXPECT_EQ(dec.Decode(req, &r).code(), StatusCode::kOutOfRange);
+  req = golden_->cases[0].request;
+  req.waypoints.clear();
+  req.phases.clear();
+  EXPECT_EQ(dec.Decode(req, &r).code(), StatusCode::kInvalidArgument);
+  req = golden_->cases[0].request;
+  req.phases.pop_back();
+  EXPECT_EQ(dec.Decode(req, &r).code(), StatusCode::kInvalidArgument);
+  req = golden_->cases[0].request;
+  req.task = 9;
+  EXPECT_EQ(dec.Decode(req, &r).code(), StatusCode::kInvalidArgument);
+  std::vector<std::uint8_t> small(100, 1);
+  req = golden_->cases[0].request;
+  req.free = &small;
+  EXPECT_EQ(dec.Decode(req, &r).code(), StatusCode::kInvalidArgument);
+}
+
+TEST_F(LatticeDecoderTest, RejectsConfigBeyondPolicyReservation) {
+  LatticeDecoder::Config c = Cfg(LatticeDecoder::Mode::kBeam);
+  c.beam = policy_->max_batch() + 1;
+  LatticeDecoder wide(policy_.get(), c);
+  DecodeResult r;
+  EXPECT_EQ(wide.Decode(golden_->cases[0].request, &r).code(), StatusCode::kFailedPrecondition);
+  c = Cfg(LatticeDecoder::Mode::kGreedy);
+  c.t_max = policy_->max_steps() + 1;
+  LatticeDecoder longer(policy_.get(), c);
+  EXPECT_EQ(longer.Decode(golden_->cases[0].request, &r).code(), StatusCode::kFailedPrecondition);
+}
+
+// A start sealed in by blocked cells: Python's argmax over an all -inf row picks move 0 (+z),
+// the decoder does the same (so parity holds) and the result is not a valid plan.
+TEST_F(LatticeDecoderTest, DeadEndFollowsPythonArgmax) {
+  const LatticeSpec L = policy_->info().lattice;
+  std::vector<std::uint8_t> free(L.num_cells(), 0);
+  const Cell start{10, 0, 10}, goal{10, 0, 11};
+  free[L.flat(start)] = 1;
+  free[L.flat({12, 0, 10})] = 1;
+  LatticeDecoder dec(policy_.get(), Cfg(LatticeDecoder::Mode::kGreedy));
+  DecodeRequest req;
+  req.free = &free;
+  req.start = start;
+  req.waypoints = {{12, 0, 10}};
+  req.phases = {0};
+  req.task = 0;
+  DecodeResult r;
+  ASSERT_TRUE(dec.Decode(req, &r).ok());
+  ASSERT_FALSE(r.path.empty());
+  EXPECT_EQ(r.path[0], goal);
+  EXPECT_FALSE(r.terminated);
+  LatticeDecoder beam(policy_.get(), Cfg(LatticeDecoder::Mode::kBeam));
+  ASSERT_TRUE(beam.Decode(req, &r).ok());  // no candidates at all: stops with an empty path
+  EXPECT_TRUE(r.path.empty());
+  EXPECT_FALSE(r.terminated);
+  EXPECT_EQ(r.steps, 1);
+}
+
+TEST(AdvanceGoal, SkipsReachedWaypointsButNotTheLast) {
+  const std::vector<Cell> w = {{1, 0, 0}, {1, 0, 0}, {2, 0, 0}};
+  EXPECT_EQ(AdvanceGoal({0, 0, 0}, 0, w), 0);
+  EXPECT_EQ(AdvanceGoal({1, 0, 0}, 0, w), 2);
+  EXPECT_EQ(AdvanceGoal({2, 0, 0}, 2, w), 2);
+  EXPECT_EQ(AdvanceGoal({2, 0, 0}, 0, w), 0);
+}
+
+}  // namespace
+}  // namespace pathformer

@@ -1,0 +1,94 @@
+// Cross-language parity on a generated corpus: the Python evaluator (onnxruntime through
+// pathformer.decode) and the C++ decoder must decode the same greedy paths with the tiny model.
+// Needs PATHFORMER_PYTHON (the project venv); skipped without it.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <unistd.h>
+
+#include "pathformer/planning/eval_corpus.h"
+#include "pathformer/planning/lattice_decoder.h"
+#include "pathformer/planning/path_metrics.h"
+
+namespace pathformer {
+namespace {
+
+TEST(PythonParity, GreedyPathsOnGeneratedCorpus) {
+  const std::string py = PATHFORMER_PYTHON;
+  if (py.empty() || access(py.c_str(), X_OK) != 0) GTEST_SKIP() << "PATHFORMER_PYTHON not set";
+  const std::string model = std::string(PATHFORMER_TEST_DATA) + "/tiny_model.onnx";
+  char tmpl[] = "/tmp/pathformer_parity_XXXXXX";
+  ASSERT_NE(mkdtemp(tmpl), nullptr);
+  const std::string tmp = tmpl, corpus = tmp + "/corpus", out = tmp + "/eval";
+  const std::string cd = std::string("cd ") + PATHFORMER_SOURCE_DIR + "/python_train && ";
+  ASSERT_EQ(0, std::system((cd + py + " -m pathformer.cli corpus --n 60 --seed 5 --quiet --out " + corpus +
+                            " > " + tmp + "/corpus.log 2>&1").c_str()))
+      << "corpus generation failed, see " << tmp << "/corpus.log";
+  ASSERT_EQ(0, std::system((cd + py + " -m pathformer.cli eval --model " + model + " --corpus " + corpus +
+                            " --split all --decoder greedy --no-baselines --out " + out + " > " + tmp +
+                            "/eval.log 2>&1").c_str()))
+      << "python eval failed, see " << tmp << "/eval.log";
+
+  EvalCorpus c;
+  Status s = LoadEvalCorpus(corpus, "all", &c);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  ASSERT_EQ(c.trajectories.size(), 60u);
+  std::unique_ptr<OnnxPolicy> policy;
+  s = OnnxPolicy::LoadFromFile(model, {}, &policy);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  LatticeDecoder::Config cfg;
+  cfg.mode = LatticeDecoder::Mode::kGreedy;
+  LatticeDecoder dec(policy.get(), cfg);  // t_max = the model's, as `pathformer eval`
+
+  std::ifstream pred(out + "/predictions.jsonl");
+  ASSERT_TRUE(pred);
+  std::string line;
+  int n = 0, same = 0, same_term = 0;
+  std::vector<TrajectoryScore> scores;
+  for (const CorpusTrajectory& t : c.trajectories) {
+    ASSERT_TRUE(std::getline(pred, line));
+    const nlohmann::json p = nlohmann::json::parse(line);
+    ASSERT_EQ(p["id"], t.id);
+    std::vector<Cell> py_path;
+    for (const auto& cell : p["pred"]) py_path.push_back({cell[0], cell[1], cell[2]});
+    DecodeRequest req;
+    req.free = &c.free[t.scene];
+    req.start = t.start;
+    for (const auto& w : t.waypoints) {
+      req.waypoints.push_back(w.cell);
+      req.phases.push_back(PhaseId(w.phase));
+    }
+    req.task = TaskId(t.task);
+    DecodeResult r;
+    s = dec.Decode(req, &r);
+    ASSERT_TRUE(s.ok()) << s.ToString();
+    ++n;
+    same += r.path == py_path;
+    same_term += r.terminated == p["terminated"].get<bool>();
+    std::vector<Cell> wps = req.waypoints;
+    scores.push_back(ScoreTrajectory(t.start, wps, r.path, t.path, req.free, c.lattice));
+  }
+  std::printf("C++ vs Python greedy paths: %d / %d identical, terminated flag %d / %d\n", same, n,
+              same_term, n);
+  EXPECT_GE(same, static_cast<int>(std::ceil(0.999 * n)));
+  // identical paths => identical metrics
+  if (same == n) {
+    std::ifstream mf(out + "/metrics.json");
+    const nlohmann::json m = nlohmann::json::parse(mf);
+    const nlohmann::json a = AggregateScores(scores);
+    for (const char* k : {"stepwise_accuracy", "precision", "recall", "f1", "valid_rate",
+                          "collision_free_rate", "success_rate"}) {
+      EXPECT_NEAR(a[k].get<double>(), m["model"][k].get<double>(), 1e-12) << k;
+    }
+  }
+  std::system(("rm -rf " + tmp).c_str());
+}
+
+}  // namespace
+}  // namespace pathformer

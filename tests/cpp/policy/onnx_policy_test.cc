@@ -1,0 +1,280 @@
+#include "pathformer/policy/onnx_policy.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <iterator>
+#include <fstream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "golden_tiny.h"
+#include "pathformer/planning/lattice_decoder.h"
+#include "pathformer/policy/embedded_model.h"
+
+namespace pathformer {
+namespace {
+
+using testing::GoldenTiny;
+using testing::TinyModelPath;
+
+std::unique_ptr<OnnxPolicy> LoadTiny(OnnxPolicy::Config config = {}) {
+  std::unique_ptr<OnnxPolicy> p;
+  Status s = OnnxPolicy::LoadFromFile(TinyModelPath(), config, &p);
+  EXPECT_TRUE(s.ok()) << s.ToString();
+  return p;
+}
+
+const GoldenTiny& Golden() {
+  static const auto* g = [] {
+    auto* out = new GoldenTiny();
+    EXPECT_TRUE(testing::LoadGoldenTiny(out));
+    return out;
+  }();
+  return *g;
+}
+
+std::string WriteTemp(const std::string& name, const std::string& bytes) {
+  const std::string path = ::testing::TempDir() + "/" + name;
+  std::ofstream(path, std::ios::binary) << bytes;
+  return path;
+}
+
+// --- a minimal valid ONNX model (y = Identity(x)) encoded by hand: a graph that is not ours ---
+std::string Varint(std::uint64_t v) {
+  std::string s;
+  do {
+    std::uint8_t b = v & 0x7f;
+    v >>= 7;
+    s.push_back(static_cast<char>(b | (v ? 0x80 : 0)));
+  } while (v);
+  return s;
+}
+std::string Field(int field, const std::string& bytes) {  // length-delimited
+  return Varint((field << 3) | 2) + Varint(bytes.size()) + bytes;
+}
+std::string FieldInt(int field, std::uint64_t v) { return Varint(field << 3) + Varint(v); }
+
+std::string IdentityModel() {
+  const std::string dim = Field(1, FieldInt(1, 1));                 // Dimension{dim_value 1}
+  const std::string type = Field(1, FieldInt(1, 1) + Field(2, dim));  // Tensor{float, shape}
+  auto value_info = [&](const std::string& name) { return Field(1, name) + Field(2, type); };
+  const std::string node = Field(1, "x") + Field(2, "y") + Field(3, "id") + Field(4, "Identity");
+  const std::string graph = Field(1, node) + Field(2, "g") + Field(11, value_info("x")) +
+                            Field(12, value_info("y"));
+  return FieldInt(1, 8) + Field(8, Field(1, "") + FieldInt(2, 17)) + Field(7, graph);
+}
+
+TEST(OnnxPolicy, LoadsTinyModelMetadata) {
+  auto p = LoadTiny();
+  ASSERT_TRUE(p);
+  const PolicyModelInfo& mi = p->info();
+  EXPECT_EQ(mi.format, "pathformer-step-v1");
+  EXPECT_TRUE(mi.lattice == RuntimeLatticeSpec());
+  EXPECT_EQ(mi.n_layers, 1);
+  EXPECT_EQ(mi.n_heads, 2);
+  EXPECT_EQ(mi.head_dim, 16);
+  EXPECT_EQ(mi.n_prefix, 81);
+  EXPECT_EQ(mi.t_max, 256);
+  EXPECT_EQ(mi.decode.beam, 5);
+  EXPECT_DOUBLE_EQ(mi.decode.beta, 5.0);
+  EXPECT_EQ(p->max_steps(), 256);
+}
+
+TEST(OnnxPolicy, EmbeddedModelLoads) {
+  const EmbeddedBytes b = EmbeddedModelBytes();
+  ASSERT_NE(b.data, nullptr);
+  ASSERT_GT(b.size, 1000u);
+  std::ifstream in(EmbeddedModelSource(), std::ios::binary);
+  ASSERT_TRUE(in) << EmbeddedModelSource();
+  std::string file((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ASSERT_EQ(file.size(), b.size) << "embedded bytes differ from " << EmbeddedModelSource();
+  EXPECT_EQ(0, std::memcmp(file.data(), b.data, b.size));
+  std::unique_ptr<OnnxPolicy> p;
+  Status s = OnnxPolicy::LoadFromBytes(b.data, b.size, {}, &p);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  EXPECT_EQ(p->info().format, "pathformer-step-v1");
+}
+
+TEST(OnnxPolicy, MissingFileIsNotFound) {
+  std::unique_ptr<OnnxPolicy> p;
+  Status s = OnnxPolicy::LoadFromFile("/nonexistent/model.onnx", {}, &p);
+  EXPECT_EQ(s.code(), StatusCode::kNotFound) << s.ToString();
+  EXPECT_FALSE(p);
+}
+
+TEST(OnnxPolicy, CorruptFileIsInvalidArgument) {
+  std::ifstream in(TinyModelPath(), std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ASSERT_GT(bytes.size(), 1000u);
+  std::unique_ptr<OnnxPolicy> p;
+  Status s = OnnxPolicy::LoadFromFile(WriteTemp("truncated.onnx", bytes.substr(0, bytes.size() / 3)),
+                                      {}, &p);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << s.ToString();
+  s = OnnxPolicy::LoadFromFile(WriteTemp("garbage.onnx", "this is not a protobuf at all"), {}, &p);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << s.ToString();
+  s = OnnxPolicy::LoadFromFile(WriteTemp("empty.onnx", ""), {}, &p);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << s.ToString();
+  EXPECT_FALSE(p);
+}
+
+TEST(OnnxPolicy, ForeignOnnxModelIsRefused) {
+  const std::string bytes = IdentityModel();
+  std::unique_ptr<OnnxPolicy> p;
+  Status s = OnnxPolicy::LoadFromBytes(bytes.data(), bytes.size(), {}, &p);
+  EXPECT_EQ(s.code(), StatusCode::kFailedPrecondition) << s.ToString();
+  EXPECT_NE(s.message().find("PathFormer step graph"), std::string::npos) << s.message();
+  EXPECT_FALSE(p);
+}
+
+TEST(OnnxPolicy, ModelFromAnotherLatticeIsRefused) {
+  OnnxPolicy::Config config;
+  LatticeSpec other = RuntimeLatticeSpec();
+  other.z_max = 30;
+  config.expected_lattice = other;
+  std::unique_ptr<OnnxPolicy> p;
+  Status s = OnnxPolicy::LoadFromFile(TinyModelPath(), config, &p);
+  EXPECT_EQ(s.code(), StatusCode::kFailedPrecondition) << s.ToString();
+  EXPECT_NE(s.message().find("lattice"), std::string::npos) << s.message();
+  other = RuntimeLatticeSpec();
+  other.resolution_m = 0.025;
+  config.expected_lattice = other;
+  s = OnnxPolicy::LoadFromFile(TinyModelPath(), config, &p);
+  EXPECT_EQ(s.code(), StatusCode::kFailedPrecondition) << s.ToString();
+}
+
+TEST(OnnxPolicy, FirstStepsMatchGoldenLogits) {
+  auto p = LoadTiny();
+  ASSERT_TRUE(p);
+  const GoldenTiny& g = Golden();
+  ASSERT_FALSE(g.cases.empty());
+  double worst = 0.0;
+  for (const auto& gc : g.cases) {
+    const DecodeRequest& req = gc.request;
+    ASSERT_TRUE(p->BeginEpisode(g.free.data(), g.free.size()).ok());
+    StepFeatures f;
+    f.cell = req.start;
+    int wp = AdvanceGoal(req.start, 0, req.waypoints);
+    const int last = static_cast<int>(req.waypoints.size()) - 1;
+    f.task = req.task;
+    f.prev_move = kTerminal;
+    for (std::size_t t = 0; t < gc.greedy_logits.size(); ++t) {
+      f.goal = req.waypoints[wp];
+      f.phase = req.phases[wp];
+      f.final = wp == last;
+      f.t = static_cast<int>(t);
+      float logits[kNumLogits];
+      Status s = p->Step(&f, 1, logits);
+      ASSERT_TRUE(s.ok()) << s.ToString();
+      for (int a = 0; a < kNumLogits; ++a) {
+        EXPECT_NEAR(logits[a], gc.greedy_logits[t][a], 1e-4) << "step " << t << " action " << a;
+        worst = std::max(worst, std::abs(logits[a] - gc.greedy_logits[t][a]));
+      }
+      // follow the golden greedy path
+      const Cell next = gc.greedy_path[t];
+      for (int m = 0; m < kNumMoves; ++m) {
+        if (Cell{f.cell[0] + kMoves[m][0], f.cell[1] + kMoves[m][1], f.cell[2] + kMoves[m][2]} == next) {
+          f.prev_move = m;
+        }
+      }
+      f.cell = next;
+      wp = AdvanceGoal(next, wp, req.waypoints);
+    }
+    EXPECT_EQ(p->cache_len(), p->info().n_prefix + static_cast<int>(gc.greedy_logits.size()));
+  }
+  std::printf("max |logit - golden| over %zu cases: %.3g\n", g.cases.size(), worst);
+}
+
+// Cache rows reordered by parent index continue exactly like the parent's own rollout.
+TEST(OnnxPolicy, ReorderCacheMatchesSeparateRollout) {
+  auto p = LoadTiny();
+  ASSERT_TRUE(p);
+  const GoldenTiny& g = Golden();
+  StepFeatures rows[2];
+  rows[0].cell = {12, -2, 8};
+  rows[1].cell = {-19, 10, 2};
+  for (auto& r : rows) {
+    r.goal = {0, -10, 10};
+    r.phase = 1;
+    r.task = 1;
+  }
+  auto advance = [](StepFeatures* r, int move, int t) {
+    r->cell = {r->cell[0] + kMoves[move][0], r->cell[1] + kMoves[move][1], r->cell[2] + kMoves[move][2]};
+    r->prev_move = move;
+    r->t = t;
+  };
+  // Batched: two rows for two steps, then keep row 1 twice and step again.
+  ASSERT_TRUE(p->BeginEpisode(g.free.data(), g.free.size()).ok());
+  float lo[2 * kNumLogits];
+  StepFeatures b[2] = {rows[0], rows[1]};
+  ASSERT_TRUE(p->Step(b, 2, lo).ok());
+  advance(&b[0], 1, 1);
+  advance(&b[1], 0, 1);
+  ASSERT_TRUE(p->Step(b, 2, lo).ok());
+  const int parents[3] = {1, 1, 0};
+  ASSERT_TRUE(p->ReorderCache(parents, 3).ok());
+  StepFeatures c[3] = {b[1], b[1], b[0]};
+  advance(&c[0], 3, 2);
+  advance(&c[1], 3, 2);
+  advance(&c[2], 4, 2);
+  float batched[3 * kNumLogits];
+  ASSERT_TRUE(p->Step(c, 3, batched).ok());
+  // Separate: row 1 alone, then row 0 alone.
+  for (int which : {1, 0}) {
+    StepFeatures r = rows[which];
+    ASSERT_TRUE(p->BeginEpisode(g.free.data(), g.free.size()).ok());
+    float single[kNumLogits];
+    ASSERT_TRUE(p->Step(&r, 1, single).ok());
+    advance(&r, which == 0 ? 1 : 0, 1);
+    ASSERT_TRUE(p->Step(&r, 1, single).ok());
+    advance(&r, which == 0 ? 4 : 3, 2);
+    ASSERT_TRUE(p->Step(&r, 1, single).ok());
+    for (int a = 0; a < kNumLogits; ++a) {
+      if (which == 1) {
+        EXPECT_NEAR(batched[a], single[a], 1e-5);
+        EXPECT_NEAR(batched[kNumLogits + a], single[a], 1e-5);
+      } else {
+        EXPECT_NEAR(batched[2 * kNumLogits + a], single[a], 1e-5);
+      }
+    }
+  }
+}
+
+TEST(OnnxPolicy, StepArgumentErrors) {
+  OnnxPolicy::Config config;
+  config.max_batch = 2;
+  config.max_steps = 3;
+  auto p = LoadTiny(config);
+  ASSERT_TRUE(p);
+  const GoldenTiny& g = Golden();
+  StepFeatures rows[3];
+  float lo[3 * kNumLogits];
+  EXPECT_EQ(p->Step(rows, 1, lo).code(), StatusCode::kFailedPrecondition);  // no episode
+  EXPECT_EQ(p->BeginEpisode(g.free.data(), 10).code(), StatusCode::kInvalidArgument);
+  ASSERT_TRUE(p->BeginEpisode(g.free.data(), g.free.size()).ok());
+  EXPECT_EQ(p->Step(rows, 3, lo).code(), StatusCode::kInvalidArgument);  // > max_batch
+  EXPECT_EQ(p->Step(rows, 0, lo).code(), StatusCode::kInvalidArgument);
+  int parents[1] = {0};
+  EXPECT_EQ(p->ReorderCache(parents, 1).code(), StatusCode::kFailedPrecondition);  // empty cache
+  ASSERT_TRUE(p->Step(rows, 1, lo).ok());
+  EXPECT_EQ(p->Step(rows, 2, lo).code(), StatusCode::kInvalidArgument);  // batch != cache rows
+  parents[0] = 1;
+  EXPECT_EQ(p->ReorderCache(parents, 1).code(), StatusCode::kInvalidArgument);  // no row 1
+  ASSERT_TRUE(p->Step(rows, 1, lo).ok());
+  ASSERT_TRUE(p->Step(rows, 1, lo).ok());
+  EXPECT_EQ(p->Step(rows, 1, lo).code(), StatusCode::kOutOfRange);  // cache reserved for 3 steps
+}
+
+TEST(OnnxPolicy, VocabularyIds) {
+  EXPECT_EQ(PhaseId("reach"), 0);
+  EXPECT_EQ(PhaseId("retreat"), 6);
+  EXPECT_EQ(PhaseId("fly"), -1);
+  EXPECT_EQ(TaskId("pick_place"), 3);
+  EXPECT_EQ(TaskId(""), -1);
+}
+
+}  // namespace
+}  // namespace pathformer
