@@ -1,0 +1,39 @@
+# pathformer_bench: the one-core latency/success benchmark (prints one JSON object), with its peers
+# (exact A* on the lattice, OMPL RRTConnect in joint space). Needs OMPL (Debian libompl-dev).
+find_package(ompl QUIET)
+if(NOT OMPL_FOUND)
+  message(WARNING "OMPL not found: pathformer_bench (and its RRTConnect peer) is not built")
+  return()
+endif()
+
+# omplConfig.cmake also lists Boost's unversioned .so names, which only the -dev packages provide
+# (not installed on the target); libompl.so records its own dependencies, so link it alone.
+find_library(PATHFORMER_OMPL_LIBRARY NAMES ompl PATHS ${OMPL_LIBRARY_DIRS} NO_DEFAULT_PATH)
+if(NOT PATHFORMER_OMPL_LIBRARY)
+  message(WARNING "libompl not found in ${OMPL_LIBRARY_DIRS}: pathformer_bench is not built")
+  return()
+endif()
+
+add_executable(pathformer_bench
+  pathformer_bench.cc bench_args.cc bench_stats.cc bench_workload.cc ompl_peer.cc)
+target_include_directories(pathformer_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(pathformer_bench SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
+target_link_libraries(pathformer_bench PRIVATE pathformer_core ${PATHFORMER_OMPL_LIBRARY})
+target_compile_definitions(pathformer_bench PRIVATE
+  PATHFORMER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  PATHFORMER_PYTHON="${PATHFORMER_PYTHON}"
+  PATHFORMER_OMPL_VERSION="${OMPL_VERSION}")
+install(TARGETS pathformer_bench RUNTIME DESTINATION bin)
+
+# Smoke test: a tiny workload must print one valid JSON object with the expected keys (no
+# timing assertions: the numbers depend on the machine). Needs the Python corpus generator.
+if(PATHFORMER_BUILD_TESTS)
+  if(PATHFORMER_PYTHON)
+    add_test(NAME bench_smoke
+      COMMAND ${CMAKE_COMMAND} -DBENCH=$<TARGET_FILE:pathformer_bench> -DPYTHON=${PATHFORMER_PYTHON}
+              -P ${CMAKE_CURRENT_SOURCE_DIR}/bench_smoke.cmake)
+    set_tests_properties(bench_smoke PROPERTIES TIMEOUT 300)
+  else()
+    message(STATUS "PATHFORMER_PYTHON not set: the pathformer_bench smoke test is not registered")
+  endif()
+endif()

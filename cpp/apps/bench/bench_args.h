@@ -1,0 +1,26 @@
+// Flags of pathformer_bench and its one-core pinning.
+#pragma once
+
+#include <string>
+
+#include "pathformer/common/status.h"
+
+namespace pathformer::bench {
+
+extern const char* const kUsage;
+
+struct Args {
+  std::string corpus, model, python;  // python defaults to the build's PATHFORMER_PYTHON
+  int n = 300, seed = 3, requests = 100, frames = 10, kv_reps = 20, cpu = -1;
+  double ompl_time_limit_s = 1.0;
+  bool quick = false;
+};
+
+// "" on success, "help" for -h/--help, else the message for a bad flag or value.
+std::string ParseArgs(int argc, char** argv, Args* args);
+
+// Pins the process (its only thread so far: everything created later inherits the mask) to one
+// core: `requested`, or the first core of the current affinity mask when negative.
+Status PinToOneCore(int requested, int* cpu);
+
+}  // namespace pathformer::bench

@@ -1,0 +1,610 @@
+// pathformer_bench: one-core latency and success benchmark of the runtime on the same scenes and
+// requests, against two peers (exact A* on the lattice, OMPL RRTConnect in joint space). Prints
+// ONE JSON object on stdout; progress and errors go to stderr.
+//
+//   pathformer_bench [--corpus DIR | --n N] [--seed S] [--model PATH] [--requests N] [--quick]
+//                    [--python PATH] [--frames N] [--ompl-time-limit S] [--cpu K]
+//
+// Requests: the corpus's first N whose start (IK from home) and waypoint IK solutions are
+// collision free for the arm (the corpus's free cells only guarantee the TCP's clearance).
+// Measured per request: greedy and beam-5 decodes (per trajectory and per step, by length
+// class of the expert path), IK per waypoint of the expert path, FCL CheckPath over each
+// successful plan's joint path, the full plan (MotionPlanner: decode -> IK -> collision ->
+// timing, A* fallback), A* through the waypoints, OMPL RRTConnect between the IK solutions of
+// the start and waypoints. Also the KV-cache step cost at t = 10 vs t = 100 and the depth-frame
+// integration time (640x480, 1280x720).
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "bench_args.h"
+#include "bench_stats.h"
+#include "bench_workload.h"
+#include "ompl_peer.h"
+#include "pathformer/collision/collision_checker.h"
+#include "pathformer/kinematics/ik_solver.h"
+#include "pathformer/kinematics/robot_model.h"
+#include "pathformer/perception/integration_benchmark.h"
+#include "pathformer/planning/astar.h"
+#include "pathformer/planning/lattice_decoder.h"
+#include "pathformer/planning/motion_planner.h"
+#include "pathformer/planning/path_metrics.h"
+#include "pathformer/policy/embedded_model.h"
+#include "pathformer/policy/onnx_policy.h"
+#include "pathformer/trajectory/trajectory_timer.h"
+
+#ifndef PATHFORMER_OMPL_VERSION
+#define PATHFORMER_OMPL_VERSION "?"
+#endif
+#ifndef PATHFORMER_SOURCE_DIR
+#define PATHFORMER_SOURCE_DIR "."
+#endif
+
+namespace {
+
+using namespace pathformer;
+using namespace pathformer::bench;
+
+constexpr int kShortMaxSteps = 30;  // length classes: expert path <= 30 steps is "short"
+constexpr int kBeamWidth = 5;
+constexpr int kKvSteps = 101;       // t = 0 .. 100
+
+int Fail(const std::string& msg) {
+  std::fprintf(stderr, "pathformer_bench: error: %s\n", msg.c_str());
+  return 1;
+}
+
+void Progress(const std::string& msg) { std::fprintf(stderr, "pathformer_bench: %s\n", msg.c_str()); }
+
+Json LoadJson(const std::array<double, 3>& l) { return Json::array({l[0], l[1], l[2]}); }
+
+// Samples of one decoder, by length class.
+struct DecodeSamples {
+  std::vector<double> traj_ms[3], traj_cpu_ms[3], step_ms[3];  // [all, short, long]
+  std::vector<double> overhead_us_per_step, step_t10_ms, step_t100_ms;
+  int success = 0, n = 0, terminated = 0;
+  long steps = 0;
+
+  void Add(const DecodeResult& r, bool ok, bool is_short, double cpu_ms) {
+    for (int c : {0, is_short ? 1 : 2}) {
+      traj_ms[c].push_back(r.wall_ms);
+      traj_cpu_ms[c].push_back(cpu_ms);
+      step_ms[c].insert(step_ms[c].end(), r.step_ms.begin(), r.step_ms.end());
+    }
+    if (r.steps > 0) overhead_us_per_step.push_back(1e3 * (r.wall_ms - r.policy_ms) / r.steps);
+    if (r.step_ms.size() > 10) step_t10_ms.push_back(r.step_ms[10]);
+    if (r.step_ms.size() > 100) step_t100_ms.push_back(r.step_ms[100]);
+    success += ok ? 1 : 0;
+    terminated += r.terminated ? 1 : 0;
+    steps += r.steps;
+    ++n;
+  }
+
+  Json ToJson() const {
+    Json j;
+    j["success_rate"] = Rate(success, n);
+    j["terminated_rate"] = Rate(terminated, n);
+    j["steps_mean"] = Round(n > 0 ? static_cast<double>(steps) / n : 0.0);
+    const char* names[3] = {"all", "short", "long"};
+    for (int c = 0; c < 3; ++c) {
+      j["trajectory_ms"][names[c]] = Summary(traj_ms[c]);
+    }
+    j["trajectory_cpu_ms"]["all"] = Summary(traj_cpu_ms[0]);
+    for (int c = 0; c < 3; ++c) j["step_ms"][names[c]] = Summary(step_ms[c]);
+    j["step_ms_at_t10"] = Summary(step_t10_ms);
+    j["step_ms_at_t100"] = Summary(step_t100_ms);
+    j["decoder_overhead_us_per_step"] = Summary(overhead_us_per_step);
+    return j;
+  }
+};
+
+double P50(const std::vector<double>& v) { return Percentile(v, 50.0); }
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Args args;
+  const std::string err = ParseArgs(argc, argv, &args);
+  if (err == "help") {
+    std::fputs(kUsage, stdout);
+    return 0;
+  }
+  if (!err.empty()) {
+    std::fprintf(stderr, "pathformer_bench: error: %s\n%s", err.c_str(), kUsage);
+    return 2;
+  }
+  if (!args.model.empty() && access(args.model.c_str(), R_OK) != 0) {
+    return Fail("--model " + args.model + " is not a readable file");
+  }
+  const Stopwatch total;
+  const std::array<double, 3> load_start = LoadAverage();
+
+  // Pinned first: the corpus generator child runs on the same core, and so does everything the
+  // process starts later (ORT creates no pool threads with one intra-op thread).
+  int cpu = -1;
+  if (Status ps = PinToOneCore(args.cpu, &cpu); !ps.ok()) return Fail(ps.ToString());
+
+  // 1. Workload.
+  TempDir tmp;
+  std::string corpus_dir = args.corpus;
+  if (corpus_dir.empty()) {
+    Status s = tmp.Create("pathformer_bench_");
+    if (!s.ok()) return Fail(s.ToString());
+    corpus_dir = tmp.path();
+    Progress("generating a corpus of " + std::to_string(args.n) + " trajectories (seed " +
+             std::to_string(args.seed) + ") in " + corpus_dir);
+    s = GenerateCorpus(args.python, PATHFORMER_SOURCE_DIR, args.n, args.seed, corpus_dir);
+    if (!s.ok()) return Fail(s.ToString());
+  }
+  Workload w;
+  Status s = LoadWorkload(corpus_dir, &w);
+  if (!s.ok()) return Fail(s.ToString());
+  const LatticeSpec& L = w.corpus.lattice;
+  const int n_req = std::min<int>(args.requests, static_cast<int>(w.corpus.trajectories.size()));
+
+
+  // 2. The runtime's components, configured as pathformer_rt does (defaults).
+  RobotModel model;
+  if (!(s = RobotModel::Load(PATHFORMER_DEFAULT_URDF, &model)).ok()) return Fail(s.ToString());
+  IkSolver ik(model);
+  std::unique_ptr<CollisionChecker> checker;
+  if (!(s = CollisionChecker::Create(CollisionChecker::Config(), &checker)).ok()) return Fail(s.ToString());
+  std::unique_ptr<TrajectoryTimer> timer;
+  if (!(s = TrajectoryTimer::Create(TrajectoryTimer::Config(), &timer)).ok()) return Fail(s.ToString());
+
+  OnnxPolicy::Config pc;
+  pc.intra_op_threads = 1;
+  pc.max_batch = kBeamWidth;
+  pc.expected_lattice = L;
+  std::unique_ptr<OnnxPolicy> policy;
+  std::string model_source = args.model;
+  if (!args.model.empty()) {
+    s = OnnxPolicy::LoadFromFile(args.model, pc, &policy);
+  } else {
+    const EmbeddedBytes b = EmbeddedModelBytes();
+    model_source = std::string("embedded:") + EmbeddedModelSource();
+    s = OnnxPolicy::LoadFromBytes(b.data, b.size, pc, &policy);
+  }
+  if (!s.ok()) return Fail("model " + model_source + ": " + s.ToString());
+
+  LatticeDecoder::Config gc;
+  gc.mode = LatticeDecoder::Mode::kGreedy;
+  gc.record_step_times = true;
+  LatticeDecoder greedy(policy.get(), gc);
+  LatticeDecoder::Config bc;
+  bc.mode = LatticeDecoder::Mode::kBeam;
+  bc.beam = kBeamWidth;
+  bc.record_step_times = true;
+  LatticeDecoder beam(policy.get(), bc);
+  LatticeDecoder::Config plan_dc;  // the runtime's: greedy, no step timing
+  plan_dc.mode = LatticeDecoder::Mode::kGreedy;
+  LatticeDecoder plan_decoder(policy.get(), plan_dc);
+  AStarPlanner astar(L);
+  AStarPlanner plan_astar(L);
+  MotionPlanner planner(L, &plan_decoder, &plan_astar, &ik, checker.get(), timer.get(), MotionPlanner::Config());
+  // The same pipeline without the model (A* lattice paths): what IK + collision + timing cost.
+  MotionPlanner astar_planner(L, nullptr, &plan_astar, &ik, checker.get(), timer.get(), MotionPlanner::Config());
+  OmplPeer::Config oc;
+  oc.time_limit_s = args.ompl_time_limit_s;
+  oc.max_joint_step_rad = checker->config().max_joint_step_rad;
+  std::unique_ptr<OmplPeer> ompl;
+  if (!(s = OmplPeer::Create(model, checker.get(), oc, &ompl)).ok()) return Fail(s.ToString());
+
+  // The arm's home (the twin's default): TCP at (0.2, 0, 0.2) m, tool down. Start states are
+  // solved from it, as a robot coming from home would be.
+  Vector6d q_home;
+  if (!(s = ik.SolveToolDown({0.2, 0.0, 0.2}, Vector6d::Zero(), &q_home)).ok()) return Fail("home IK: " + s.ToString());
+
+  auto make_request = [&](int i, DecodeRequest* d) {
+    const LatticeRequest lr = ToLatticeRequest(w, i);
+    d->free = &w.corpus.free[w.corpus.trajectories[i].scene];
+    d->start = lr.start;
+    d->waypoints = lr.waypoints;
+    d->phases = lr.phases;
+    d->task = lr.task;
+  };
+  auto centre = [&](const Cell& c) -> Eigen::Vector3d {
+    return L.resolution_m * Eigen::Vector3d(c[0], c[1], c[2]);
+  };
+
+  // Warm-up (ORT's first runs allocate and pick kernels): not measured.
+  {
+    DecodeRequest d;
+    make_request(0, &d);
+    DecodeResult r;
+    if (!(s = greedy.Decode(d, &r)).ok()) return Fail("warm-up decode: " + s.ToString());
+    if (!(s = beam.Decode(d, &r)).ok()) return Fail("warm-up decode: " + s.ToString());
+  }
+
+  // 3. Request selection. The corpus's free cells know the TCP's clearance only, so a start or
+  // waypoint can put the arm's body into a tall object; no planner can solve such a request
+  // (OMPL reports an invalid start/goal), and counting it would measure the corpus, not the
+  // planners. A request is benchmarked when the IK solutions of its start (from home) and of its
+  // waypoints (chained) are collision free; the others are skipped and counted.
+  struct Selected {
+    int index;
+    Vector6d q_start;
+    std::vector<Vector6d> q_chain;  // start, then one per waypoint (OMPL's queries)
+    double goal_ik_ms;
+  };
+  std::vector<Selected> selected;
+  std::map<std::string, int> skipped;
+  {
+    int scene = -1;
+    for (int i = 0; i < static_cast<int>(w.corpus.trajectories.size()) && static_cast<int>(selected.size()) < n_req; ++i) {
+      const CorpusTrajectory& t = w.corpus.trajectories[i];
+      if (t.scene != scene) {
+        if (!(s = checker->SetEnvironment(w.trees[t.scene], w.T_base_map)).ok()) return Fail(s.ToString());
+        scene = t.scene;
+      }
+      Selected sel{i, Vector6d::Zero(), {}, 0.0};
+      IkSolver::Report rep;
+      s = ik.SolveToolDown(centre(t.start), q_home, &sel.q_start, &rep);
+      if (!s.ok() || rep.pos_err_m > planner.config().tcp_tolerance_m) {
+        ++skipped["start_no_ik"];
+        continue;
+      }
+      if (checker->InCollision(sel.q_start)) {
+        ++skipped["start_arm_in_collision"];
+        continue;
+      }
+      sel.q_chain.push_back(sel.q_start);
+      const char* why = nullptr;
+      Stopwatch sw;
+      for (const Waypoint& wp : w.requests[i].waypoints) {
+        Vector6d q;
+        s = ik.SolveToolDown(centre(wp.cell), sel.q_chain.back(), &q, &rep);
+        if (!s.ok() || rep.pos_err_m > planner.config().tcp_tolerance_m) {
+          why = "waypoint_no_ik";
+          break;
+        }
+        if (checker->InCollision(q)) {
+          why = "waypoint_arm_in_collision";
+          break;
+        }
+        sel.q_chain.push_back(q);
+      }
+      sel.goal_ik_ms = sw.WallMs();
+      if (why != nullptr) {
+        ++skipped[why];
+        continue;
+      }
+      selected.push_back(std::move(sel));
+    }
+  }
+  if (selected.empty()) return Fail("no request of the corpus has a collision-free start and waypoints");
+  const int n_bench = static_cast<int>(selected.size());
+  const int considered = selected.back().index + 1;
+  if (static_cast<int>(selected.size()) < n_req) {
+    Progress("only " + std::to_string(selected.size()) + " of " + std::to_string(w.corpus.trajectories.size()) +
+             " corpus requests are arm-feasible (use a larger --n)");
+  }
+
+  // 4. Per request.
+  Progress("benchmarking " + std::to_string(selected.size()) + " requests on core " + std::to_string(cpu));
+  DecodeSamples g_samples, b_samples;
+  std::vector<double> astar_ms, astar_len_ratio_greedy, astar_len_ratio_beam;
+  int astar_ok = 0;
+  std::vector<double> ik_ms;
+  int ik_ok = 0, ik_n = 0;
+  std::vector<double> check_ms, check_configs;
+  int plans_failing_check = 0;  // must stay 0
+  std::vector<double> plan_ms, plan_cpu_ms, plan_ok_ms, plan_decode_ms, plan_astar_ms, plan_ik_ms,
+      plan_collision_ms, plan_timing_ms;
+  int plan_ok = 0, plan_model_ok = 0, plan_fallback = 0, plan_ok_by_model = 0;
+  std::map<std::string, int> plan_failures;
+  std::vector<double> aplan_ms;
+  int aplan_ok = 0;
+  std::vector<double> ompl_ms, ompl_cpu_ms, ompl_ok_ms, goal_ik_ms;
+  int ompl_ok = 0, ompl_segments = 0;
+  std::map<std::string, int> ompl_failures;
+  std::vector<double> paired_ours_ms, paired_ompl_ms;  // requests both solved
+  int n_short = 0, n_val = 0;
+  int current_scene = -1;
+  for (const Selected& sel : selected) {
+    const int i = sel.index;
+    const CorpusTrajectory& t = w.corpus.trajectories[i];
+    const std::vector<uint8_t>& free = w.corpus.free[t.scene];
+    if (t.scene != current_scene) {
+      if (!(s = checker->SetEnvironment(w.trees[t.scene], w.T_base_map)).ok()) return Fail(s.ToString());
+      current_scene = t.scene;
+    }
+    const bool is_short = static_cast<int>(t.path.size()) <= kShortMaxSteps;
+    n_short += is_short ? 1 : 0;
+    n_val += t.split == "val" ? 1 : 0;
+    DecodeRequest d;
+    make_request(i, &d);
+
+    // Decoders (model alone).
+    DecodeResult g, b;
+    Stopwatch sw;
+    if (!(s = greedy.Decode(d, &g)).ok()) return Fail("trajectory " + t.id.dump() + ": greedy: " + s.ToString());
+    const double g_cpu = sw.CpuMs();
+    const bool g_ok = IsSuccessfulPath(d.start, g.path, d.waypoints, d.free, L);
+    g_samples.Add(g, g_ok, is_short, g_cpu);
+    sw.Restart();
+    if (!(s = beam.Decode(d, &b)).ok()) return Fail("trajectory " + t.id.dump() + ": beam: " + s.ToString());
+    const double b_cpu = sw.CpuMs();
+    const bool b_ok = IsSuccessfulPath(d.start, b.path, d.waypoints, d.free, L);
+    b_samples.Add(b, b_ok, is_short, b_cpu);
+
+    // Peer 1: exact A* through the waypoints.
+    std::vector<Cell> a_path;
+    sw.Restart();
+    const Status as = astar.PlanThrough(free, d.start, d.waypoints, &a_path);
+    astar_ms.push_back(sw.WallMs());
+    if (as.ok()) {
+      ++astar_ok;
+      if (g_ok && !a_path.empty()) astar_len_ratio_greedy.push_back(static_cast<double>(g.path.size()) / a_path.size());
+      if (b_ok && !a_path.empty()) astar_len_ratio_beam.push_back(static_cast<double>(b.path.size()) / a_path.size());
+    }
+
+    const Vector6d& q_start = sel.q_start;
+    IkSolver::Report rep;
+    // IK per waypoint along the expert path, seeded by the previous solution.
+    Vector6d q_prev = q_start;
+    for (const Cell& c : t.path) {
+      Vector6d q;
+      sw.Restart();
+      s = ik.SolveToolDown(centre(c), q_prev, &q, &rep);
+      ik_ms.push_back(sw.WallMs());
+      ++ik_n;
+      if (s.ok() && rep.pos_err_m <= planner.config().tcp_tolerance_m) {
+        ++ik_ok;
+        q_prev = q;
+      }
+    }
+
+    // The full plan.
+    MotionPlan plan;
+    MotionFailure failure;
+    sw.Restart();
+    const bool planned = planner.Plan(free, q_start, w.requests[i], &plan, &failure).ok();
+    const double p_ms = sw.WallMs();
+    plan_ms.push_back(p_ms);
+    plan_cpu_ms.push_back(sw.CpuMs());
+    plan_model_ok += plan.model_success ? 1 : 0;
+    plan_fallback += plan.used_fallback ? 1 : 0;
+    if (planned) {
+      ++plan_ok;
+      plan_ok_by_model += plan.model_success ? 1 : 0;
+      plan_ok_ms.push_back(p_ms);
+      plan_decode_ms.push_back(plan.decode_ms);
+      plan_astar_ms.push_back(plan.astar_ms);
+      plan_ik_ms.push_back(plan.ik_ms);
+      plan_collision_ms.push_back(plan.collision_ms);
+      plan_timing_ms.push_back(plan.timing_ms);
+      // FCL over the plan's joint path (segments joined), timed on its own.
+      std::vector<Vector6d> q_path;
+      for (const MotionSegment& seg : plan.segments) {
+        for (std::size_t k = q_path.empty() ? 0 : 1; k < seg.q.size(); ++k) q_path.push_back(seg.q[k]);
+      }
+      PathReport prep;
+      sw.Restart();
+      const Status cs = checker->CheckPath(q_path, &prep);
+      check_ms.push_back(sw.WallMs());
+      check_configs.push_back(prep.num_configurations_checked);
+      if (!cs.ok()) {  // a planner bug: the plan was checked segment by segment; say so, go on
+        ++plans_failing_check;
+        Progress("trajectory " + t.id.dump() + ": a returned plan fails CheckPath: " + cs.ToString());
+      }
+    } else {
+      ++plan_failures[MotionFailureName(failure.kind)];
+    }
+
+    // The pipeline on A* paths.
+    {
+      MotionPlan aplan;
+      sw.Restart();
+      const bool ok = astar_planner.Plan(free, q_start, w.requests[i], &aplan).ok();
+      aplan_ms.push_back(sw.WallMs());
+      aplan_ok += ok ? 1 : 0;
+    }
+
+    // Peer 2: OMPL between the IK solutions of the start and of each waypoint.
+    goal_ik_ms.push_back(sel.goal_ik_ms);
+    OmplPeer::Result orr;
+    if (!(s = ompl->Solve(sel.q_chain, &orr)).ok()) return Fail("trajectory " + t.id.dump() + ": " + s.ToString());
+    ompl_ms.push_back(orr.wall_ms);
+    ompl_cpu_ms.push_back(orr.cpu_ms);
+    ompl_segments += orr.segments_planned;
+    if (orr.success) {
+      ++ompl_ok;
+      ompl_ok_ms.push_back(orr.wall_ms);
+      if (planned) {
+        paired_ours_ms.push_back(p_ms);
+        paired_ompl_ms.push_back(orr.wall_ms);
+      }
+    } else {
+      ++ompl_failures[orr.failure];
+    }
+  }
+
+  // 5. KV cache: the policy alone, steps t = 0..100 of one episode (batch 1 = greedy, 5 = beam).
+  Progress("KV-cache step timing");
+  const int kv_steps = std::min(kKvSteps, policy->max_steps());
+  std::vector<double> kv_60[2], kv_t10[2], kv_t100[2], kv_t0[2];
+  {
+    std::vector<StepFeatures> rows(kBeamWidth);
+    std::vector<float> logits(kBeamWidth * kNumLogits);
+    for (int rep_i = 0; rep_i < args.kv_reps; ++rep_i) {
+      const int i = selected[rep_i % n_bench].index;
+      const CorpusTrajectory& t = w.corpus.trajectories[i];
+      const LatticeRequest lr = ToLatticeRequest(w, i);
+      for (int bi = 0; bi < 2; ++bi) {
+        const int batch = bi == 0 ? 1 : kBeamWidth;
+        Stopwatch ep;
+        const std::vector<uint8_t>& free = w.corpus.free[t.scene];
+        if (!(s = policy->BeginEpisode(free.data(), free.size())).ok()) return Fail("KV loop: " + s.ToString());
+        for (int step = 0; step < kv_steps; ++step) {
+          for (int r = 0; r < batch; ++r) {
+            StepFeatures& f = rows[r];
+            f.cell = lr.start;
+            f.goal = lr.waypoints.front();
+            f.phase = lr.phases.front();
+            f.task = lr.task;
+            f.final = lr.waypoints.size() == 1;
+            f.prev_move = step == 0 ? kTerminal : 0;
+            f.t = step;
+          }
+          Stopwatch st;
+          if (!(s = policy->Step(rows.data(), batch, logits.data())).ok()) return Fail("KV loop: " + s.ToString());
+          const double ms = st.WallMs();
+          if (step == 0) kv_t0[bi].push_back(ms);
+          if (step == 10) kv_t10[bi].push_back(ms);
+          if (step == 100) kv_t100[bi].push_back(ms);
+          if (step == 59) kv_60[bi].push_back(ep.WallMs());
+        }
+      }
+    }
+  }
+
+  // 6. Perception.
+  Progress("depth integration");
+  Json perception;
+  for (const auto& [wd, ht] : {std::pair<int, int>{640, 480}, std::pair<int, int>{1280, 720}}) {
+    IntegrationTiming it;
+    s = BenchmarkIntegration(wd, ht, args.frames, OccupancyMap::Config(), L, &it);
+    if (!s.ok()) return Fail("depth integration " + std::to_string(wd) + "x" + std::to_string(ht) + ": " + s.ToString());
+    Json j;
+    j["frames"] = it.frames;
+    j["integrate_mean_ms"] = Round(it.integrate_mean_ms);
+    j["integrate_max_ms"] = Round(it.integrate_max_ms);
+    j["integrate_cpu_mean_ms"] = Round(it.integrate_cpu_mean_ms);
+    j["lattice_update_mean_ms"] = Round(it.lattice_mean_ms);
+    j["lattice_update_cpu_mean_ms"] = Round(it.lattice_cpu_mean_ms);
+    j["total_mean_ms"] = Round(it.integrate_mean_ms + it.lattice_mean_ms);
+    perception[std::to_string(wd) + "x" + std::to_string(ht)] = j;
+  }
+
+  // 7. Report.
+  const PolicyModelInfo& info = policy->info();
+  Json out;
+  out["benchmark"] = "pathformer_bench";
+  {
+    std::string cmd;
+    for (int i = 0; i < argc; ++i) cmd += (i ? " " : "") + std::string(argv[i]);
+    out["command"] = cmd;
+  }
+  out["machine"] = {{"pinned_cpu", cpu},
+                    {"ort_intra_op_threads", pc.intra_op_threads},
+                    {"loadavg_start", LoadJson(load_start)},
+                    {"loadavg_end", LoadJson(LoadAverage())},
+                    {"note", "wall times on a shared core include time waiting for it; *_cpu_ms are thread CPU time"}};
+  out["model"] = {{"source", model_source},
+                  {"n_layers", info.n_layers},
+                  {"d_model", info.d_model},
+                  {"n_heads", info.n_heads},
+                  {"n_prefix", info.n_prefix},
+                  {"t_max", greedy.t_max()},
+                  {"beam", beam.beam()}};
+  out["workload"] = {{"corpus", args.corpus.empty() ? "generated" : args.corpus},
+                     {"generator", args.corpus.empty() ? Json{{"n", args.n}, {"seed", args.seed}} : Json(nullptr)},
+                     {"trajectories", w.corpus.trajectories.size()},
+                     {"scenes", w.corpus.free.size()},
+                     {"requests", n_bench},
+                     {"requests_val_split", n_val},
+                     {"short_requests", n_short},
+                     {"long_requests", n_bench - n_short},
+                     {"length_class", "by the expert path: short <= 30 steps < long"},
+                     {"requests_asked", n_req},
+                     {"corpus_requests_considered", considered},
+                     {"skipped_not_arm_feasible", skipped},
+                     {"selection", "start (IK from home) and waypoint IK solutions (chained) collision free"}};
+
+  Json dec;
+  dec["greedy"] = g_samples.ToJson();
+  dec["beam5"] = b_samples.ToJson();
+  Json kv;
+  kv["source"] = "OnnxPolicy::Step alone, one episode of t = 0..100, fixed features";
+  kv["reps"] = args.kv_reps;
+  kv["steps"] = kv_steps;
+  kv["greedy_60_step_decode_ms_p50"] = Summary(kv_60[0]).value("p50", 0.0);
+  kv["greedy_60_step_decode_ms"] = Summary(kv_60[0]);
+  const char* kv_names[2] = {"batch1", "batch5"};
+  for (int bi = 0; bi < 2; ++bi) {
+    Json k;
+    k["step_ms_t0_prefix"] = Summary(kv_t0[bi]);
+    k["step_ms_t10"] = Summary(kv_t10[bi]);
+    k["step_ms_t100"] = Summary(kv_t100[bi]);
+    k["t100_over_t10_p50"] = Ratio(P50(kv_t100[bi]), P50(kv_t10[bi]));
+    kv[kv_names[bi]] = k;
+  }
+  kv["beam5_60_step_decode_ms"] = Summary(kv_60[1]);
+  dec["kv_cache"] = kv;
+  out["decode"] = dec;
+
+  out["ik"] = {{"waypoints", ik_n},
+               {"source", "expert path cells, tool down, seeded by the previous solution"},
+               {"success_rate", Rate(ik_ok, ik_n)},
+               {"ms_per_waypoint", Summary(ik_ms)}};
+  out["collision"] = {{"plans", check_ms.size()},
+                      {"source", "CheckPath over each successful plan's joint waypoints"},
+                      {"check_path_ms", Summary(check_ms)},
+                      {"configurations_checked", Summary(check_configs)},
+                      {"returned_plans_in_collision", plans_failing_check}};
+  Json fp;
+  fp["decoder"] = "greedy (the runtime's), A* fallback";
+  fp["success_rate"] = Rate(plan_ok, n_bench);
+  fp["ms"] = Summary(plan_ms);
+  fp["cpu_ms"] = Summary(plan_cpu_ms);
+  fp["ms_successful"] = Summary(plan_ok_ms);
+  fp["model_success_rate"] = Rate(plan_model_ok, n_bench);
+  fp["fallback_rate"] = Rate(plan_fallback, n_bench);
+  fp["successful_by_model_alone"] = plan_ok_by_model;
+  fp["breakdown_ms_successful"] = {{"decode", Summary(plan_decode_ms)},
+                                   {"astar", Summary(plan_astar_ms)},
+                                   {"ik", Summary(plan_ik_ms)},
+                                   {"collision", Summary(plan_collision_ms)},
+                                   {"timing", Summary(plan_timing_ms)}};
+  fp["failures"] = plan_failures;
+  fp["astar_paths_instead_of_model"] = {{"success_rate", Rate(aplan_ok, n_bench)}, {"ms", Summary(aplan_ms)}};
+  out["full_plan"] = fp;
+  out["perception"] = perception;
+
+  Json peers;
+  peers["astar"] = {{"success_rate", Rate(astar_ok, n_bench)},
+                    {"ms", Summary(astar_ms)},
+                    {"greedy_decode_p50_over_astar_p50", Ratio(P50(g_samples.traj_ms[0]), P50(astar_ms))},
+                    {"beam5_decode_p50_over_astar_p50", Ratio(P50(b_samples.traj_ms[0]), P50(astar_ms))},
+                    {"full_plan_p50_over_astar_p50", Ratio(P50(plan_ms), P50(astar_ms))},
+                    {"greedy_success_rate", Rate(g_samples.success, g_samples.n)},
+                    {"beam5_success_rate", Rate(b_samples.success, b_samples.n)},
+                    {"greedy_length_over_astar", Summary(astar_len_ratio_greedy)},
+                    {"beam5_length_over_astar", Summary(astar_len_ratio_beam)}};
+  const double ratio_target = 0.3;
+  const Json ratio_all = Ratio(P50(plan_ms), P50(ompl_ms));
+  Json om;
+  om["planner"] = "RRTConnect (OMPL " PATHFORMER_OMPL_VERSION "), joint space, raw path";
+  om["time_limit_s_per_segment"] = args.ompl_time_limit_s;
+  om["seed"] = oc.seed;
+  om["validity"] = "CollisionChecker::InCollision (same model and padding), URDF joint limits";
+  om["segments"] = ompl_segments;
+  om["success_rate"] = Rate(ompl_ok, n_bench);
+  om["ms"] = Summary(ompl_ms);
+  om["cpu_ms"] = Summary(ompl_cpu_ms);
+  om["ms_successful"] = Summary(ompl_ok_ms);
+  om["goal_ik_ms"] = Summary(goal_ik_ms);
+  om["failures"] = ompl_failures;
+  om["ours_full_plan_success_rate"] = Rate(plan_ok, n_bench);
+  om["ours_full_plan_ms_p50"] = Summary(plan_ms).value("p50", 0.0);
+  om["ours_over_ompl_p50"] = ratio_all;
+  om["ours_over_ompl_p50_both_solved"] = Ratio(P50(paired_ours_ms), P50(paired_ompl_ms));
+  om["both_solved"] = paired_ours_ms.size();
+  om["ours_with_astar_paths_over_ompl_p50"] = Ratio(P50(aplan_ms), P50(ompl_ms));
+  om["ratio_target"] = ratio_target;
+  om["meets_target"] = ratio_all.is_number() ? Json(ratio_all.get<double>() <= ratio_target) : Json(nullptr);
+  peers["ompl_rrtconnect"] = om;
+  out["peers"] = peers;
+  out["wall_s"] = Round(total.WallMs() / 1e3);
+
+  std::cout << out.dump(2) << std::endl;
+  return 0;
+}
