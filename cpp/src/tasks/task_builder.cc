@@ -6,15 +6,9 @@
 
 #include <nlohmann/json.hpp>
 
-namespace pathformer {
+#include "pathformer/policy/onnx_policy.h"
 
-int TaskId(const std::string& t) {
-  if (t == "reach") return 0;
-  if (t == "pick") return 1;
-  if (t == "place") return 2;
-  if (t == "pick_place") return 3;
-  return -1;
-}
+namespace pathformer {
 
 Status TaskBuilder::ConfigFromMetadata(const std::string& json_text, TaskBuilderConfig* config) {
   auto j = nlohmann::json::parse(json_text, nullptr, false);

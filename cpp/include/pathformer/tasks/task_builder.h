@@ -18,8 +18,7 @@ namespace pathformer {
 
 // Phase ids: index in the model's "phases" vocabulary.
 enum Phase : int { kPhaseReach = 0, kPhaseApproach, kPhaseDescend, kPhaseLift, kPhaseTransport, kPhaseLower, kPhaseRetreat };
-// Task ids: index in the model's "tasks" vocabulary.
-int TaskId(const std::string& task_type);
+// Task ids: TaskId() of policy/onnx_policy.h (index in the model's "tasks" vocabulary).
 
 struct Detection {
   std::string label;

@@ -1,0 +1,43 @@
+# pathformer_rt daemon configuration. Every key is optional (the defaults are shown); an unknown
+# key is an error. The bus (URL, channels, servo rate, watchdog) is config/lcm_channels.yaml.
+# `pathformer_rt --dump-config` prints the effective configuration of both files.
+model: ""          # ONNX policy; "" = the model embedded at build time
+urdf: ""           # "" = models/robots/lite6.urdf (PATHFORMER_DEFAULT_URDF)
+extrinsics: ""     # T_base_camera YAML; "" = the pose each depth frame carries
+omega_path: ""     # raw Omega dump (python -m pathformer.workspace --dump-omega); "" = compute once, cache
+cache_dir: ""      # "" = $PATHFORMER_CACHE or ~/.cache/pathformer
+
+planning:
+  decoder: greedy            # default decoder (a request may ask for beam)
+  max_beam_width: 8
+  tcp_tolerance_m: 0.001     # IK accepts a Cartesian waypoint within 1 mm
+  exact_step_m: 0.005        # spacing of the straight segment to a millimetre target
+  max_velocity_rad_s: 2.14   # trajectory timing limits (below the URDF's 3.14 rad/s)
+  max_acceleration_rad_s2: 8.0
+  collision_padding_m: 0.01
+
+requests:
+  queue_length: 8            # queued while one executes; beyond -> status rejected
+  preempt_by_default: false  # true: every request aborts the running one
+  max_instruction_bytes: 1024
+
+perception:
+  map_resolution_m: 0.02
+  max_range_m: 2.0
+  depth_stride: 3            # every 3rd pixel: 20 mm voxels need no more at 320x240, and CPU is shared with the twin
+  map_wait_s: 1.0            # a task waits this long for the first depth frame
+  table_margin_m: 0.012      # returns below this height are the table (twin depth noise ~2 mm at 1 m)
+
+execution:
+  gripper_wait_s: 0.6        # after a gripper command, wait up to this for the joint state to agree
+  gripper_settle_s: 0.1
+  reground: true             # re-plan locally when the target moves or the path gets blocked
+  reground_check_hz: 10.0
+  max_replans: 3
+  detection_move_cells: 1.0
+
+safety:
+  resume_after_states: 3         # fresh joint states that end stopped_stale_state
+  joint_limit_tolerance_rad: 1.0e-6
+  velocity_limit_scale: 1.0      # of the URDF velocity limits, checked on every command
+  max_tracking_error_rad: 0.5

@@ -1,0 +1,246 @@
+#include "rt_config.h"
+
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include <yaml-cpp/yaml.h>
+
+namespace pathformer::rt {
+namespace {
+
+// Reads `key` of map `node` into *v if present, remembering it as known.
+template <typename T>
+Status Read(const YAML::Node& node, const char* key, std::set<std::string>* known, T* v,
+            const std::string& where) {
+  known->insert(key);
+  const YAML::Node n = node[key];
+  if (!n) return Status::Ok();
+  try {
+    *v = n.as<T>();
+  } catch (const YAML::Exception& e) {
+    return InvalidArgument(where + ": key '" + key + "': " + e.what());
+  }
+  return Status::Ok();
+}
+
+Status CheckUnknown(const YAML::Node& node, const std::set<std::string>& known, const std::string& where) {
+  for (const auto& kv : node) {
+    const std::string k = kv.first.as<std::string>();
+    if (!known.count(k)) return InvalidArgument(where + ": unknown key '" + k + "'");
+  }
+  return Status::Ok();
+}
+
+Status LoadYaml(const std::string& path, YAML::Node* root) {
+  std::ifstream in(path);
+  if (!in) return NotFound("cannot read config " + path);
+  try {
+    *root = YAML::Load(in);
+  } catch (const YAML::Exception& e) {
+    return InvalidArgument(path + ": " + e.what());
+  }
+  if (root->IsNull()) *root = YAML::Node(YAML::NodeType::Map);
+  if (!root->IsMap()) return InvalidArgument(path + ": not a YAML mapping");
+  return Status::Ok();
+}
+
+#define PF_TRY(expr)            \
+  do {                          \
+    Status _s = (expr);         \
+    if (!_s.ok()) return _s;    \
+  } while (0)
+
+}  // namespace
+
+std::string DefaultConfigPath(const std::string& name) {
+#ifdef PATHFORMER_SOURCE_DIR
+  const std::string p = std::string(PATHFORMER_SOURCE_DIR) + "/config/" + name;
+  if (std::ifstream(p)) return p;
+#endif
+  return "";
+}
+
+Status LoadChannelsConfig(const std::string& path, ChannelsConfig* c) {
+  *c = ChannelsConfig();
+  if (path.empty()) return Status::Ok();
+  YAML::Node root;
+  PF_TRY(LoadYaml(path, &root));
+  std::set<std::string> k;
+  PF_TRY(Read(root, "lcm_url", &k, &c->lcm_url, path));
+  const char* groups[] = {"channels", "rates", "watchdog", "queue"};
+  for (const char* g : groups) k.insert(g);
+  PF_TRY(CheckUnknown(root, k, path));
+  std::set<std::string> kc, kr, kw, kq;
+  const YAML::Node ch = root["channels"], r = root["rates"], w = root["watchdog"], q = root["queue"];
+  if (ch) {
+    PF_TRY(Read(ch, "depth_frame", &kc, &c->depth_frame, path));
+    PF_TRY(Read(ch, "joint_state", &kc, &c->joint_state, path));
+    PF_TRY(Read(ch, "joint_command", &kc, &c->joint_command, path));
+    PF_TRY(Read(ch, "task_request", &kc, &c->task_request, path));
+    PF_TRY(Read(ch, "detections", &kc, &c->detections, path));
+    PF_TRY(Read(ch, "plan", &kc, &c->plan, path));
+    PF_TRY(Read(ch, "status", &kc, &c->status, path));
+    PF_TRY(Read(ch, "estop", &kc, &c->estop, path));
+    PF_TRY(CheckUnknown(ch, kc, path + " channels"));
+  }
+  if (r) {
+    PF_TRY(Read(r, "servo_hz", &kr, &c->servo_hz, path));
+    PF_TRY(Read(r, "joint_state_hz", &kr, &c->joint_state_hz, path));
+    PF_TRY(Read(r, "depth_hz", &kr, &c->depth_hz, path));
+    PF_TRY(Read(r, "detections_hz", &kr, &c->detections_hz, path));
+    PF_TRY(Read(r, "status_hz", &kr, &c->status_hz, path));
+    PF_TRY(CheckUnknown(r, kr, path + " rates"));
+  }
+  if (w) {
+    PF_TRY(Read(w, "joint_state_timeout_ms", &kw, &c->joint_state_timeout_ms, path));
+    PF_TRY(Read(w, "command_timeout_ms", &kw, &c->command_timeout_ms, path));
+    PF_TRY(CheckUnknown(w, kw, path + " watchdog"));
+  }
+  if (q) {
+    PF_TRY(Read(q, "length", &kq, &c->queue_length, path));
+    PF_TRY(CheckUnknown(q, kq, path + " queue"));
+  }
+  if (!(c->servo_hz >= 10 && c->servo_hz <= 1000)) return InvalidArgument(path + ": servo_hz outside [10, 1000]");
+  if (!(c->status_hz > 0 && c->status_hz <= 100)) return InvalidArgument(path + ": status_hz outside (0, 100]");
+  if (!(c->joint_state_timeout_ms >= 5 && c->joint_state_timeout_ms <= 10000)) {
+    return InvalidArgument(path + ": joint_state_timeout_ms outside [5, 10000]");
+  }
+  if (c->queue_length < 1 || c->queue_length > 1000) return InvalidArgument(path + ": queue length outside [1, 1000]");
+  return Status::Ok();
+}
+
+Status LoadDaemonConfig(const std::string& path, DaemonConfig* c) {
+  *c = DaemonConfig();
+  if (path.empty()) return Status::Ok();
+  YAML::Node root;
+  PF_TRY(LoadYaml(path, &root));
+  std::set<std::string> k;
+  PF_TRY(Read(root, "model", &k, &c->model, path));
+  PF_TRY(Read(root, "urdf", &k, &c->urdf, path));
+  PF_TRY(Read(root, "extrinsics", &k, &c->extrinsics, path));
+  PF_TRY(Read(root, "omega_path", &k, &c->omega_path, path));
+  PF_TRY(Read(root, "cache_dir", &k, &c->cache_dir, path));
+  const char* groups[] = {"planning", "requests", "perception", "execution", "safety"};
+  for (const char* g : groups) k.insert(g);
+  PF_TRY(CheckUnknown(root, k, path));
+  std::set<std::string> kp, kr, ke, kx, ks;
+  if (const YAML::Node n = root["planning"]) {
+    PF_TRY(Read(n, "decoder", &kp, &c->decoder, path));
+    PF_TRY(Read(n, "max_beam_width", &kp, &c->max_beam_width, path));
+    PF_TRY(Read(n, "tcp_tolerance_m", &kp, &c->tcp_tolerance_m, path));
+    PF_TRY(Read(n, "exact_step_m", &kp, &c->exact_step_m, path));
+    PF_TRY(Read(n, "max_velocity_rad_s", &kp, &c->max_velocity_rad_s, path));
+    PF_TRY(Read(n, "max_acceleration_rad_s2", &kp, &c->max_acceleration_rad_s2, path));
+    PF_TRY(Read(n, "collision_padding_m", &kp, &c->collision_padding_m, path));
+    PF_TRY(CheckUnknown(n, kp, path + " planning"));
+  }
+  if (const YAML::Node n = root["requests"]) {
+    PF_TRY(Read(n, "queue_length", &kr, &c->request_queue_length, path));
+    PF_TRY(Read(n, "preempt_by_default", &kr, &c->preempt_by_default, path));
+    PF_TRY(Read(n, "max_instruction_bytes", &kr, &c->max_instruction_bytes, path));
+    PF_TRY(CheckUnknown(n, kr, path + " requests"));
+  }
+  if (const YAML::Node n = root["perception"]) {
+    PF_TRY(Read(n, "map_resolution_m", &ke, &c->map_resolution_m, path));
+    PF_TRY(Read(n, "max_range_m", &ke, &c->max_range_m, path));
+    PF_TRY(Read(n, "depth_stride", &ke, &c->depth_stride, path));
+    PF_TRY(Read(n, "map_wait_s", &ke, &c->map_wait_s, path));
+    PF_TRY(Read(n, "table_margin_m", &ke, &c->table_margin_m, path));
+    PF_TRY(CheckUnknown(n, ke, path + " perception"));
+  }
+  if (const YAML::Node n = root["execution"]) {
+    PF_TRY(Read(n, "gripper_wait_s", &kx, &c->gripper_wait_s, path));
+    PF_TRY(Read(n, "gripper_settle_s", &kx, &c->gripper_settle_s, path));
+    PF_TRY(Read(n, "reground", &kx, &c->reground, path));
+    PF_TRY(Read(n, "reground_check_hz", &kx, &c->reground_check_hz, path));
+    PF_TRY(Read(n, "max_replans", &kx, &c->max_replans, path));
+    PF_TRY(Read(n, "detection_move_cells", &kx, &c->detection_move_cells, path));
+    PF_TRY(CheckUnknown(n, kx, path + " execution"));
+  }
+  if (const YAML::Node n = root["safety"]) {
+    PF_TRY(Read(n, "resume_after_states", &ks, &c->resume_after_states, path));
+    PF_TRY(Read(n, "joint_limit_tolerance_rad", &ks, &c->joint_limit_tolerance_rad, path));
+    PF_TRY(Read(n, "velocity_limit_scale", &ks, &c->velocity_limit_scale, path));
+    PF_TRY(Read(n, "max_tracking_error_rad", &ks, &c->max_tracking_error_rad, path));
+    PF_TRY(CheckUnknown(n, ks, path + " safety"));
+  }
+  if (c->decoder != "greedy" && c->decoder != "beam") return InvalidArgument(path + ": decoder must be greedy or beam");
+  if (c->max_beam_width < 1 || c->max_beam_width > 64) return InvalidArgument(path + ": max_beam_width outside [1, 64]");
+  if (c->request_queue_length < 0 || c->request_queue_length > 10000) return InvalidArgument(path + ": queue_length outside [0, 10000]");
+  if (!(c->tcp_tolerance_m > 0 && c->tcp_tolerance_m <= 0.01)) return InvalidArgument(path + ": tcp_tolerance_m outside (0, 0.01]");
+  if (c->depth_stride < 1 || c->depth_stride > 16) return InvalidArgument(path + ": depth_stride outside [1, 16]");
+  if (!(c->velocity_limit_scale > 0 && c->velocity_limit_scale <= 1)) return InvalidArgument(path + ": velocity_limit_scale outside (0, 1]");
+  if (c->resume_after_states < 1) return InvalidArgument(path + ": resume_after_states must be >= 1");
+  return Status::Ok();
+}
+
+std::string DumpConfig(const RtConfig& cfg) {
+  const DaemonConfig& d = cfg.daemon;
+  const ChannelsConfig& c = cfg.channels;
+  YAML::Emitter e;
+  e << YAML::BeginMap;
+  e << YAML::Key << "daemon_config" << YAML::Value << (cfg.daemon_path.empty() ? "(defaults)" : cfg.daemon_path);
+  e << YAML::Key << "channels_config" << YAML::Value << (cfg.channels_path.empty() ? "(defaults)" : cfg.channels_path);
+  e << YAML::Key << "daemon" << YAML::Value << YAML::BeginMap;
+  e << YAML::Key << "model" << YAML::Value << d.model << YAML::Key << "urdf" << YAML::Value << d.urdf;
+  e << YAML::Key << "extrinsics" << YAML::Value << d.extrinsics;
+  e << YAML::Key << "omega_path" << YAML::Value << d.omega_path << YAML::Key << "cache_dir" << YAML::Value << d.cache_dir;
+  e << YAML::Key << "planning" << YAML::Value << YAML::BeginMap
+    << YAML::Key << "decoder" << YAML::Value << d.decoder
+    << YAML::Key << "max_beam_width" << YAML::Value << d.max_beam_width
+    << YAML::Key << "tcp_tolerance_m" << YAML::Value << d.tcp_tolerance_m
+    << YAML::Key << "exact_step_m" << YAML::Value << d.exact_step_m
+    << YAML::Key << "max_velocity_rad_s" << YAML::Value << d.max_velocity_rad_s
+    << YAML::Key << "max_acceleration_rad_s2" << YAML::Value << d.max_acceleration_rad_s2
+    << YAML::Key << "collision_padding_m" << YAML::Value << d.collision_padding_m << YAML::EndMap;
+  e << YAML::Key << "requests" << YAML::Value << YAML::BeginMap
+    << YAML::Key << "queue_length" << YAML::Value << d.request_queue_length
+    << YAML::Key << "preempt_by_default" << YAML::Value << d.preempt_by_default
+    << YAML::Key << "max_instruction_bytes" << YAML::Value << d.max_instruction_bytes << YAML::EndMap;
+  e << YAML::Key << "perception" << YAML::Value << YAML::BeginMap
+    << YAML::Key << "map_resolution_m" << YAML::Value << d.map_resolution_m
+    << YAML::Key << "max_range_m" << YAML::Value << d.max_range_m
+    << YAML::Key << "depth_stride" << YAML::Value << d.depth_stride
+    << YAML::Key << "map_wait_s" << YAML::Value << d.map_wait_s
+    << YAML::Key << "table_margin_m" << YAML::Value << d.table_margin_m << YAML::EndMap;
+  e << YAML::Key << "execution" << YAML::Value << YAML::BeginMap
+    << YAML::Key << "gripper_wait_s" << YAML::Value << d.gripper_wait_s
+    << YAML::Key << "gripper_settle_s" << YAML::Value << d.gripper_settle_s
+    << YAML::Key << "reground" << YAML::Value << d.reground
+    << YAML::Key << "reground_check_hz" << YAML::Value << d.reground_check_hz
+    << YAML::Key << "max_replans" << YAML::Value << d.max_replans
+    << YAML::Key << "detection_move_cells" << YAML::Value << d.detection_move_cells << YAML::EndMap;
+  e << YAML::Key << "safety" << YAML::Value << YAML::BeginMap
+    << YAML::Key << "resume_after_states" << YAML::Value << d.resume_after_states
+    << YAML::Key << "joint_limit_tolerance_rad" << YAML::Value << d.joint_limit_tolerance_rad
+    << YAML::Key << "velocity_limit_scale" << YAML::Value << d.velocity_limit_scale
+    << YAML::Key << "max_tracking_error_rad" << YAML::Value << d.max_tracking_error_rad << YAML::EndMap;
+  e << YAML::EndMap;
+  e << YAML::Key << "bus" << YAML::Value << YAML::BeginMap;
+  e << YAML::Key << "lcm_url" << YAML::Value << c.lcm_url;
+  e << YAML::Key << "channels" << YAML::Value << YAML::BeginMap
+    << YAML::Key << "depth_frame" << YAML::Value << c.depth_frame
+    << YAML::Key << "joint_state" << YAML::Value << c.joint_state
+    << YAML::Key << "joint_command" << YAML::Value << c.joint_command
+    << YAML::Key << "task_request" << YAML::Value << c.task_request
+    << YAML::Key << "detections" << YAML::Value << c.detections
+    << YAML::Key << "plan" << YAML::Value << c.plan
+    << YAML::Key << "status" << YAML::Value << c.status
+    << YAML::Key << "estop" << YAML::Value << c.estop << YAML::EndMap;
+  e << YAML::Key << "rates" << YAML::Value << YAML::BeginMap
+    << YAML::Key << "servo_hz" << YAML::Value << c.servo_hz
+    << YAML::Key << "joint_state_hz" << YAML::Value << c.joint_state_hz
+    << YAML::Key << "depth_hz" << YAML::Value << c.depth_hz
+    << YAML::Key << "detections_hz" << YAML::Value << c.detections_hz
+    << YAML::Key << "status_hz" << YAML::Value << c.status_hz << YAML::EndMap;
+  e << YAML::Key << "watchdog" << YAML::Value << YAML::BeginMap
+    << YAML::Key << "joint_state_timeout_ms" << YAML::Value << c.joint_state_timeout_ms
+    << YAML::Key << "command_timeout_ms" << YAML::Value << c.command_timeout_ms << YAML::EndMap;
+  e << YAML::Key << "queue" << YAML::Value << YAML::BeginMap << YAML::Key << "length" << YAML::Value
+    << c.queue_length << YAML::EndMap;
+  e << YAML::EndMap << YAML::EndMap;
+  return std::string(e.c_str()) + "\n";
+}
+
+}  // namespace pathformer::rt

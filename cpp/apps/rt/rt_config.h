@@ -1,0 +1,83 @@
+// Effective configuration of pathformer_rt: config/pathformer_rt.yaml (daemon) merged with
+// config/lcm_channels.yaml (bus: URL, channels, rates, watchdog, queues; shared with the twin),
+// then command-line overrides. Every key is optional; an unknown key is an error (typos must not
+// silently fall back to defaults). Dump() writes the effective YAML of both.
+#pragma once
+
+#include <string>
+
+#include "pathformer/common/status.h"
+
+namespace pathformer::rt {
+
+struct ChannelsConfig {
+  std::string lcm_url = "udpm://239.255.76.67:7667?ttl=0";
+  std::string depth_frame = "PATHFORMER_DEPTH";
+  std::string joint_state = "PATHFORMER_JOINT_STATE";
+  std::string joint_command = "PATHFORMER_JOINT_COMMAND";
+  std::string task_request = "PATHFORMER_TASK_REQUEST";
+  std::string detections = "PATHFORMER_DETECTIONS";
+  std::string plan = "PATHFORMER_PLAN";
+  std::string status = "PATHFORMER_STATUS";
+  std::string estop = "PATHFORMER_ESTOP";
+  double servo_hz = 100.0;
+  double joint_state_hz = 200.0;
+  double depth_hz = 10.0;
+  double detections_hz = 10.0;
+  double status_hz = 2.0;
+  double joint_state_timeout_ms = 100.0;
+  double command_timeout_ms = 100.0;
+  int queue_length = 4;
+};
+
+struct DaemonConfig {
+  std::string model;       // "" = the embedded model
+  std::string urdf;        // "" = PATHFORMER_DEFAULT_URDF
+  std::string extrinsics;  // "" = the T_base_camera each depth frame carries
+  std::string omega_path;  // raw Omega dump (python -m pathformer.workspace --dump-omega); "" = compute + cache
+  std::string cache_dir;   // "" = $PATHFORMER_CACHE or ~/.cache/pathformer
+  // Planning.
+  std::string decoder = "greedy";  // default when a request does not say (greedy | beam)
+  int max_beam_width = 8;
+  double tcp_tolerance_m = 0.001;
+  double exact_step_m = 0.005;
+  double max_velocity_rad_s = 2.14;
+  double max_acceleration_rad_s2 = 8.0;
+  double collision_padding_m = 0.01;
+  // Requests.
+  int request_queue_length = 8;  // queued while one executes; more -> rejected
+  bool preempt_by_default = false;
+  int max_instruction_bytes = 1024;
+  // Perception.
+  double map_resolution_m = 0.02;
+  double max_range_m = 2.0;
+  int depth_stride = 3;
+  double table_margin_m = 0.012;  // returns below this height are table (sensor noise)
+  double map_wait_s = 1.0;  // a task waits this long for the first depth frame
+  // Execution.
+  double gripper_wait_s = 0.6;   // command the gripper, then wait up to this for its state
+  double gripper_settle_s = 0.1; // hold still this long after the gripper state arrived
+  bool reground = true;
+  double reground_check_hz = 10.0;
+  int max_replans = 3;
+  double detection_move_cells = 1.0;  // a target that moved more than this re-grounds
+  // Safety.
+  int resume_after_states = 3;        // fresh joint states needed to leave stopped_stale_state
+  double joint_limit_tolerance_rad = 1e-6;
+  double velocity_limit_scale = 1.0;  // of the URDF velocity limits, checked on every command
+  double max_tracking_error_rad = 0.5;// measured vs commanded beyond this: stop (error)
+};
+
+struct RtConfig {
+  DaemonConfig daemon;
+  ChannelsConfig channels;
+  std::string daemon_path, channels_path;  // where they came from ("" = defaults)
+};
+
+Status LoadDaemonConfig(const std::string& path, DaemonConfig* out);
+Status LoadChannelsConfig(const std::string& path, ChannelsConfig* out);
+std::string DumpConfig(const RtConfig& config);
+// The default config file of the source tree, if it exists: PATHFORMER_SOURCE_DIR/config/<name>.
+std::string DefaultConfigPath(const std::string& name);
+
+}  // namespace pathformer::rt

@@ -1,0 +1,167 @@
+// pathformer_rt: the runtime daemon. LCM in -> wire (decode + validate) -> core (map, task
+// grounding, motion planning) -> wire -> LCM out. All threads and timers of the runtime live here.
+//
+// Threads:
+//   receive   (LcmBus)  decodes every message, updates the latest-value slots, queues requests;
+//                       never blocks on planning.
+//   perception          integrates the newest depth frame (older ones are dropped and counted)
+//                       into the OctoMap, recomputes the lattice free mask, publishes a snapshot.
+//   worker              plans one request at a time (MotionPlanner) and streams its trajectory at
+//                       the servo rate, actuating the gripper between segments and re-grounding
+//                       locally when the target moves or the remaining path becomes blocked.
+//   safety              watchdog on the joint-state age (stops streaming, reports
+//                       stopped_stale_state, resumes automatically) and the status heartbeat.
+// Memory is bounded: one slot per sensor stream, a bounded request queue (overflow -> rejected).
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "lcm_bus.h"
+#include "rt_config.h"
+#include "wire.h"
+
+namespace octomap {
+class OcTree;
+}
+
+namespace pathformer {
+class RobotModel;
+class IkSolver;
+class CollisionChecker;
+class TrajectoryTimer;
+class OnnxPolicy;
+class LatticeDecoder;
+class AStarPlanner;
+class OccupancyMap;
+class LatticeOccupancy;
+struct MotionPlan;
+struct MotionSegment;
+struct TaskRequest;
+}  // namespace pathformer
+
+namespace pathformer::rt {
+
+struct Counters {
+  std::atomic<uint64_t> malformed{0}, rejected{0}, queued{0}, done_ok{0}, done_failed{0};
+  std::atomic<uint64_t> depth_dropped{0}, depth_integrated{0}, commands{0}, replans{0}, stale_events{0};
+};
+
+class Daemon {
+ public:
+  Daemon();
+  ~Daemon();
+  Status Init(const RtConfig& config);
+  // Runs until *stop becomes true (signal handler). Returns the process exit code.
+  int Run(const std::atomic<bool>* stop);
+
+ private:
+  struct MapSnapshot {
+    std::shared_ptr<const std::vector<uint8_t>> free;
+    std::shared_ptr<const octomap::OcTree> tree;
+    uint64_t version = 0;
+  };
+  enum class Abort { kNone, kEstop, kStale, kPreempt, kShutdown, kSafety };
+
+  // receive thread
+  void OnJointState(const uint8_t* data, size_t size);
+  void OnDepth(const uint8_t* data, size_t size);
+  void OnDetections(const uint8_t* data, size_t size);
+  void OnTask(const uint8_t* data, size_t size);
+  void OnEStop(const uint8_t* data, size_t size);
+  void Malformed(const char* channel, const Status& s);
+
+  void PerceptionLoop();
+  void FilterHeldObject(DepthMsg* msg);
+  void WorkerLoop();
+  void SafetyLoop();
+
+  // worker
+  void HandleRequest(const TaskMsg& task);
+  // Grounds the task; *carved_free is the map's free mask with the task objects' grasp / place
+  // columns carved free (what the plan must use).
+  Status BuildTask(const TaskMsg& task, const MapSnapshot& map, const JointStateMsg& js, TaskRequest* out,
+                   std::vector<DetectionMsg>* dets, std::vector<uint8_t>* carved_free);
+  Status PlanFrom(const std::vector<uint8_t>& free, const std::shared_ptr<const octomap::OcTree>& tree,
+                  const Vec6& q, const TaskRequest& req, int first_waypoint, const TaskMsg& task, MotionPlan* plan);
+  // Streams one segment; returns Ok when it completed, or an error naming the abort reason.
+  // *interrupted is set when re-grounding asked to stop early (the caller re-plans).
+  Status StreamSegment(const MotionSegment& seg, int64_t request_id, const TaskRequest& req,
+                       const std::vector<uint8_t>* free_at_plan, uint64_t map_version, bool* interrupted,
+                       std::string* why);
+  Status Gripper(int command, bool want_closed, int64_t request_id);
+  // Holds the last command until the measured joints agree with it (the arm has arrived).
+  Status Settle(double max_s);
+  // Straight vertical TCP move by dz_m from the last command (IK chain, timed, streamed).
+  Status MoveVertical(double dz_m, int64_t request_id);
+  // utime: the time the set-point is meant for (the schedule, not the send time, so that the
+  // receiver's implied speeds are exact under scheduling jitter). Strictly increasing.
+  Status SendCommand(const Vec6& q, const Vec6& qd, int gripper, int64_t utime);
+  Abort CurrentAbort() const;
+  std::string AbortReason(Abort a) const;
+  void PublishPlan(int64_t request_id, const MotionPlan& plan);
+
+  // status
+  void PublishStatus(int64_t request_id, Result result, const std::string& error, const std::string& log);
+  State EffectiveState() const;
+  MapSnapshot Snapshot() const;
+  bool JointState(JointStateMsg* js, double* age_s) const;
+
+  RtConfig cfg_;
+  LcmBus bus_;
+  Counters counters_;
+
+  // core (worker-owned after Init)
+  std::unique_ptr<RobotModel> model_;
+  std::unique_ptr<IkSolver> ik_;
+  std::unique_ptr<CollisionChecker> checker_;
+  std::unique_ptr<TrajectoryTimer> timer_;
+  std::unique_ptr<OnnxPolicy> policy_;
+  std::map<int, std::unique_ptr<LatticeDecoder>> decoders_;  // 0 = greedy, w = beam width w
+  std::unique_ptr<AStarPlanner> astar_;
+  std::vector<uint8_t> omega_;
+  // perception (perception-thread-owned)
+  std::unique_ptr<OccupancyMap> map_;
+  std::unique_ptr<LatticeOccupancy> lattice_occ_;
+  bool have_extrinsics_ = false;
+  Eigen::Isometry3d T_base_camera_override_ = Eigen::Isometry3d::Identity();
+
+  mutable std::mutex m_;
+  std::condition_variable cv_;  // worker: queue / state changes
+  std::condition_variable depth_cv_;
+  // latest values (m_)
+  JointStateMsg js_;
+  int64_t js_steady_us_ = 0;  // receipt time, steady clock
+  bool have_js_ = false;
+  std::vector<DetectionMsg> dets_;
+  std::unique_ptr<DepthMsg> depth_pending_;
+  MapSnapshot snapshot_;
+  std::deque<TaskMsg> queue_;
+  int64_t current_request_ = 0;
+  int64_t last_request_ = 0;
+  State worker_state_ = State::kIdle;
+  // flags
+  std::atomic<bool> estop_{false};
+  std::atomic<bool> stale_{true};
+  std::atomic<bool> preempt_{false};
+  std::atomic<bool> shutdown_{false};
+  std::atomic<int64_t> js_steady_atomic_us_{0};
+  int fresh_states_ = 0;  // m_
+  int64_t last_recv_utime_ = 0;  // receive thread only
+  int64_t seq_ = 0;       // worker
+  Vec6 last_cmd_q_ = Vec6::Zero();
+  int64_t last_cmd_utime_ = 0;
+  bool have_last_cmd_ = false;
+
+  std::thread perception_thread_, worker_thread_, safety_thread_;
+};
+
+}  // namespace pathformer::rt

@@ -1,0 +1,129 @@
+// From a grounded task to an executable motion: lattice path (model, A* fallback) -> Cartesian
+// TCP waypoints (cell * resolution, tool down) -> joint waypoints (IK seeded by the previous
+// solution) -> dense collision check -> 250 Hz timed trajectory, split at the gripper actions.
+//
+// The result is all-or-nothing: Plan() either returns a plan whose every segment is IK-solved
+// within tcp_tolerance_m, collision free on the checked joint polyline and timed within the joint
+// limits, or a failed Status plus a MotionFailure saying where (waypoint / segment index) and why.
+// A plan never starts somewhere else than the measured joint state q_current: the first joint
+// waypoint IS q_current, and the TCP moves from there to the lattice start cell (the nearest
+// free cell) in a straight Cartesian line.
+//
+// Segments: execution actuates the gripper between them. Segment s ends on the task waypoint
+// that carries segment.action ("grasp" / "release"), or on the last waypoint ("" action).
+//
+// Not thread-safe (the decoder, IK solver and collision checker keep workspaces): one planner per
+// worker thread. The components are borrowed and must outlive the planner.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "pathformer/collision/collision_checker.h"
+#include "pathformer/common/status.h"
+#include "pathformer/kinematics/ik_solver.h"
+#include "pathformer/planning/planner.h"
+#include "pathformer/tasks/task_builder.h"
+#include "pathformer/trajectory/trajectory_timer.h"
+
+namespace pathformer {
+
+// Where and why planning failed (kNone on success).
+struct MotionFailure {
+  enum class Kind { kNone, kInvalidRequest, kStartNotFree, kUnreachableGoal, kNoIk, kCollision, kTiming };
+  Kind kind = Kind::kNone;
+  int index = -1;  // kNoIk: Cartesian waypoint index of the whole plan; kCollision/kTiming: segment
+  std::string detail;
+  std::vector<Cell> cells;  // kCollision: the lattice cells of the colliding step
+};
+const char* MotionFailureName(MotionFailure::Kind kind);
+
+struct MotionSegment {
+  // Cartesian TCP waypoints (base frame, m) and their joint solutions; tcp_m[0] / q[0] is where
+  // the previous segment ended (or q_current). cells[i] is the lattice cell tcp_m[i] belongs to.
+  std::vector<Eigen::Vector3d> tcp_m;
+  std::vector<Vector6d> q;
+  std::vector<Cell> cells;
+  std::vector<int> phases;    // phase id per waypoint (of the task waypoint being approached)
+  TimedTrajectory trajectory; // empty (size 0) when the segment does not move (q.size() == 1)
+  std::string action;         // gripper action on arrival: "", "grasp", "release"
+  int task_waypoint = -1;     // index of the task waypoint the segment ends on
+};
+
+struct MotionPlan {
+  std::vector<MotionSegment> segments;
+  std::vector<Cell> lattice_path;   // start cell first, then the planned cells
+  std::vector<int> lattice_phases;  // one per lattice_path cell
+  Cell start_cell{};
+  bool used_fallback = false;       // the lattice path contains an A* part
+  bool model_success = false;
+  int model_prefix_len = 0;
+  double decode_ms = 0.0, astar_ms = 0.0, ik_ms = 0.0, collision_ms = 0.0, timing_ms = 0.0;
+  double max_tcp_error_m = 0.0;     // largest IK position error over all waypoints
+  int collision_repairs = 0;        // lattice re-plans around arm collisions
+  double duration_s() const;
+  int num_samples() const;
+  // All TCP waypoints in execution order (segment joints de-duplicated).
+  std::vector<Eigen::Vector3d> TcpWaypoints() const;
+};
+
+class MotionPlanner {
+ public:
+  struct Config {
+    double tcp_tolerance_m = 1e-3;      // IK accepts a waypoint only within this
+    double exact_step_m = 0.005;        // Cartesian spacing of the straight segments (exact
+                                        // target, start connection)
+    double start_snap_m = 1e-3;         // q_current counts as "at the start cell" within this
+    int start_search_cells = 2;         // free start cell searched within this Chebyshev radius
+    bool check_timed_samples = true;    // re-check every n-th sample of the timed trajectory
+    int timed_sample_stride = 5;
+    int max_collision_repairs = 16;     // re-plans around cells where the arm body collides
+    int repair_radius_cells = 1;        // lateral neighbourhood blocked with a colliding step
+  };
+
+  // All pointers borrowed. `decoder` may be null: A* only (reported as used_fallback).
+  MotionPlanner(const LatticeSpec& lattice, LatticeDecoder* decoder, AStarPlanner* astar,
+                IkSolver* ik, CollisionChecker* collision, const TrajectoryTimer* timer,
+                const Config& config);
+
+  // Plans `request` from the measured joint state. free: lattice.num_cells() bytes, 1 = free.
+  // The collision checker's environment (octree) must already describe the scene.
+  Status Plan(const std::vector<uint8_t>& free, const Vector6d& q_current, const TaskRequest& request,
+              MotionPlan* plan, MotionFailure* failure = nullptr);
+
+  // Local re-grounding during execution: plans request.waypoints[first_waypoint..] from q_current
+  // (its nearest free cell), keeping the task type, phases, actions and exact target.
+  Status Replan(const std::vector<uint8_t>& free, const Vector6d& q_current, const TaskRequest& request,
+                int first_waypoint, MotionPlan* plan, MotionFailure* failure = nullptr);
+
+  // The lattice cell nearest the TCP of q (may be outside the lattice or not free).
+  Status CellOfJoints(const Vector6d& q, Cell* cell, Eigen::Vector3d* p_tcp_m = nullptr) const;
+  Eigen::Vector3d CellCentre(const Cell& c) const;
+
+  const Config& config() const { return config_; }
+  const LatticeSpec& lattice() const { return lattice_; }
+
+ private:
+  Status PlanImpl(const std::vector<uint8_t>& free, const Vector6d& q_current, const TaskRequest& request,
+                  MotionPlan* plan, MotionFailure* failure);
+  Status Attempt(const std::vector<uint8_t>& free, const Vector6d& q_current, const TaskRequest& request,
+                 MotionPlan* plan, MotionFailure* failure);
+  Status FindStartCell(const std::vector<uint8_t>& free, const Eigen::Vector3d& p_tcp, Cell* start) const;
+  // IK along tcp (seeded chain), appended to *q. tcp[0] is solved from `seed` too.
+  Status SolveChain(const std::vector<Eigen::Vector3d>& tcp, const Vector6d& seed, int index_offset,
+                    std::vector<Vector6d>* q, double* max_err, MotionFailure* failure);
+  static void AppendLine(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double step,
+                         std::vector<Eigen::Vector3d>* out);  // (a, b], evenly spaced
+
+  LatticeSpec lattice_;
+  LatticeDecoder* decoder_;
+  AStarPlanner* astar_;
+  IkSolver* ik_;
+  CollisionChecker* collision_;
+  const TrajectoryTimer* timer_;
+  Config config_;
+};
+
+}  // namespace pathformer

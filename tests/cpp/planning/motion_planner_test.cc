@@ -1,0 +1,322 @@
+#include "pathformer/planning/motion_planner.h"
+
+#include <cstdlib>
+#include <fstream>
+#include <memory>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <octomap/OcTree.h>
+
+#include "pathformer/kinematics/workspace_mask.h"
+#include "pathformer/perception/lattice_occupancy.h"
+#include "pathformer/policy/onnx_policy.h"
+#include "pathformer/tasks/instruction.h"
+
+namespace pathformer {
+namespace {
+
+struct Box {
+  std::string label;
+  Eigen::Vector3d centre_m, size_m;  // standing on the table: centre z = size z / 2
+};
+
+// A container is open at the top: a floor and four walls (pathformer.scenes), solid elsewhere.
+std::vector<Box> Solids(const Box& b) {
+  if (b.label != "container") return {b};
+  const double t = 0.006;
+  const Eigen::Vector3d c = b.centre_m, s = b.size_m;
+  return {{"floor", {c.x(), c.y(), t / 2}, {s.x(), s.y(), t}},
+          {"wall", {c.x() - s.x() / 2 + t / 2, c.y(), c.z()}, {t, s.y(), s.z()}},
+          {"wall", {c.x() + s.x() / 2 - t / 2, c.y(), c.z()}, {t, s.y(), s.z()}},
+          {"wall", {c.x(), c.y() - s.y() / 2 + t / 2, c.z()}, {s.x(), t, s.z()}},
+          {"wall", {c.x(), c.y() + s.y() / 2 - t / 2, c.z()}, {s.x(), t, s.z()}}};
+}
+
+// Everything a planner needs, built once: loading the model and Omega is the slow part.
+class World {
+ public:
+  static World& Get() {
+    static World* w = new World();
+    return *w;
+  }
+  bool ok = false;
+  std::string error;
+  LatticeSpec spec = RuntimeLatticeSpec();
+  RobotModel model;
+  std::unique_ptr<IkSolver> ik;
+  std::unique_ptr<CollisionChecker> checker;
+  std::unique_ptr<TrajectoryTimer> timer;
+  std::unique_ptr<OnnxPolicy> policy;
+  std::unique_ptr<LatticeDecoder> decoder;
+  std::unique_ptr<AStarPlanner> astar;
+  std::vector<uint8_t> omega;
+
+ private:
+  World() { Init(); }
+  void Init() {
+    Status s = RobotModel::Load(PATHFORMER_DEFAULT_URDF, &model);
+    if (!s.ok()) return Fail(s.ToString());
+    ik = std::make_unique<IkSolver>(model);
+    if (!(s = CollisionChecker::Create(CollisionChecker::Config(), &checker)).ok()) return Fail(s.ToString());
+    if (!(s = TrajectoryTimer::Create(TrajectoryTimer::Config(), &timer)).ok()) return Fail(s.ToString());
+    OnnxPolicy::Config pc;
+    pc.max_batch = 1;
+    s = OnnxPolicy::LoadFromFile(std::string(PATHFORMER_TEST_DATA) + "/tiny_model.onnx", pc, &policy);
+    if (!s.ok()) return Fail(s.ToString());
+    LatticeDecoder::Config dc;
+    dc.mode = LatticeDecoder::Mode::kGreedy;
+    decoder = std::make_unique<LatticeDecoder>(policy.get(), dc);
+    astar = std::make_unique<AStarPlanner>(spec);
+    // Omega from the Python side (cached there), or the C++ computation without Python.
+    const std::string python = PATHFORMER_PYTHON;
+    const std::string path = testing::TempDir() + "/pathformer_motion_planner_omega.bin";
+    WorkspaceMask mask;
+    const std::string cmd = "cd '" PATHFORMER_SOURCE_DIR "/python_train' && '" + python +
+                            "' -m pathformer.workspace --dump-omega '" + path + "' > /dev/null";
+    if (!python.empty() && std::system(cmd.c_str()) == 0 && WorkspaceMask::LoadRaw(path, spec, &mask).ok()) {
+      omega = mask.flat();
+    } else if ((s = WorkspaceMask::Compute(model, spec, WorkspaceMask::Config(), &mask)).ok()) {
+      omega = mask.flat();
+    } else {
+      return Fail(s.ToString());
+    }
+    ok = true;
+  }
+  void Fail(const std::string& e) { error = e; }
+};
+
+class MotionPlannerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    World& w = World::Get();
+    ASSERT_TRUE(w.ok) << w.error;
+    planner_ = std::make_unique<MotionPlanner>(w.spec, w.decoder.get(), w.astar.get(), w.ik.get(),
+                                               w.checker.get(), w.timer.get(), MotionPlanner::Config());
+    SetScene({});
+    // Home: TCP at (0.2, 0, 0.2) m, tool down (the twin's default).
+    ASSERT_TRUE(w.ik->SolveToolDown({0.2, 0.0, 0.2}, Vector6d::Zero(), &q_home_).ok());
+  }
+
+  // Octree + lattice masks + checker environment of a scene of boxes.
+  void SetScene(const std::vector<Box>& boxes) {
+    World& w = World::Get();
+    boxes_ = boxes;
+    const Eigen::Vector3d origin(-0.01, -0.01, -0.01);
+    auto tree = std::make_shared<octomap::OcTree>(0.01);
+    std::vector<Box> solids;
+    for (const Box& b : boxes) {
+      for (const Box& p : Solids(b)) solids.push_back(p);
+    }
+    for (const Box& b : solids) {
+      const Eigen::Vector3d lo = b.centre_m - b.size_m / 2, hi = b.centre_m + b.size_m / 2;
+      for (double x = lo.x() + 0.005; x < hi.x(); x += 0.01)
+        for (double y = lo.y() + 0.005; y < hi.y(); y += 0.01)
+          for (double z = lo.z() + 0.005; z < hi.z(); z += 0.01)
+            tree->updateNode(octomap::point3d(x - origin.x(), y - origin.y(), z - origin.z()), true);
+    }
+    tree->updateInnerOccupancy();
+    std::unique_ptr<LatticeOccupancy> occ;
+    ASSERT_TRUE(LatticeOccupancy::Create(w.spec, LatticeOccupancy::Config(), &occ).ok());
+    ASSERT_TRUE(occ->SetOmega(w.omega).ok());
+    Eigen::Isometry3d T_base_map = Eigen::Isometry3d::Identity();
+    T_base_map.translation() = origin;
+    ASSERT_TRUE(occ->Update(*tree, T_base_map).ok());
+    free_ = occ->free();
+    ASSERT_TRUE(w.checker->SetEnvironment(boxes.empty() ? nullptr : tree, T_base_map).ok());
+  }
+
+  TaskRequest Build(const std::string& text, const Vector6d& q, const std::string& held = "") {
+    World& w = World::Get();
+    Instruction ins;
+    EXPECT_TRUE(ParseInstruction(text, &ins).ok()) << text;
+    std::vector<Detection> dets;
+    for (const Box& b : boxes_) {
+      dets.push_back({b.label, {b.centre_m.x(), b.centre_m.y(), b.centre_m.z()},
+                      {b.size_m.x(), b.size_m.y(), b.size_m.z()}, 0.95});
+    }
+    Cell start;
+    EXPECT_TRUE(planner_->CellOfJoints(q, &start).ok());
+    TaskRequest req;
+    TaskBuilder builder(w.spec, TaskBuilderConfig());
+    const Status s = builder.Build(ins, dets, free_, start, held, &req);
+    EXPECT_TRUE(s.ok()) << s.ToString();
+    return req;
+  }
+
+  Eigen::Vector3d Tcp(const Vector6d& q) {
+    Eigen::Isometry3d T;
+    EXPECT_TRUE(World::Get().model.Forward(q, &T).ok());
+    return T.translation();
+  }
+
+  // The invariants of any returned plan.
+  void ExpectExecutable(const MotionPlan& plan, const Vector6d& q_start) {
+    World& w = World::Get();
+    ASSERT_FALSE(plan.segments.empty());
+    EXPECT_EQ(plan.segments.front().q.front(), q_start);
+    EXPECT_LE(plan.max_tcp_error_m, 1e-3);
+    if (!plan.model_success) {
+      EXPECT_TRUE(plan.used_fallback) << "a failed model must be reported";
+    }
+    for (size_t i = 0; i < plan.lattice_path.size(); ++i) {
+      EXPECT_TRUE(free_[w.spec.flat(plan.lattice_path[i])]) << "cell " << i << " not free";
+      if (i > 0) {
+        const Cell& a = plan.lattice_path[i - 1];
+        const Cell& b = plan.lattice_path[i];
+        EXPECT_EQ(std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2]), 1);
+      }
+    }
+    for (size_t s = 0; s < plan.segments.size(); ++s) {
+      const MotionSegment& seg = plan.segments[s];
+      if (s > 0) {
+        EXPECT_EQ(seg.q.front(), plan.segments[s - 1].q.back()) << "segments must join";
+      }
+      for (size_t i = 0; i < seg.q.size(); ++i) {
+        EXPECT_TRUE(w.model.WithinLimits(seg.q[i]));
+        EXPECT_LE((Tcp(seg.q[i]) - seg.tcp_m[i]).norm(), 1e-3) << "segment " << s << " waypoint " << i;
+        if (i > 0) {
+          EXPECT_LT((seg.q[i] - seg.q[i - 1]).cwiseAbs().maxCoeff(), 0.6) << "IK branch jump";
+        }
+      }
+      if (seg.q.size() < 2) continue;
+      const TimedTrajectory& tr = seg.trajectory;
+      ASSERT_GE(tr.size(), 2u);
+      EXPECT_NEAR(tr.t_s[1] - tr.t_s[0], 1.0 / 250.0, 1e-9);
+      EXPECT_LE((tr.q.front() - seg.q.front()).norm(), 1e-9);
+      EXPECT_LE((tr.q.back() - seg.q.back()).norm(), 1e-9);
+      for (const Vector6d& qd : tr.qd) {
+        EXPECT_LE((qd.cwiseAbs() - w.model.velocity_limit_rad_s()).maxCoeff(), 1e-9);
+      }
+      EXPECT_TRUE(w.checker->CheckPath(seg.q).ok());
+    }
+  }
+
+  std::unique_ptr<MotionPlanner> planner_;
+  std::vector<Box> boxes_;
+  std::vector<uint8_t> free_;
+  Vector6d q_home_;
+};
+
+TEST_F(MotionPlannerTest, ReachEndsOnTheExactMillimetreTarget) {
+  const TaskRequest req = Build("reach 200 -230 5", q_home_);
+  ASSERT_TRUE(req.exact_target_m.has_value());
+  MotionPlan plan;
+  MotionFailure f;
+  const Status s = planner_->Plan(free_, q_home_, req, &plan, &f);
+  ASSERT_TRUE(s.ok()) << s.ToString() << " " << MotionFailureName(f.kind);
+  ExpectExecutable(plan, q_home_);
+  ASSERT_EQ(plan.segments.size(), 1u);
+  EXPECT_EQ(plan.segments[0].action, "");
+  const Eigen::Vector3d end = Tcp(plan.segments.back().trajectory.q.back());
+  EXPECT_LE((end - Eigen::Vector3d(0.200, -0.230, 0.005)).norm(), 1e-3);
+  EXPECT_EQ(plan.lattice_path.back(), req.waypoints.back().cell);
+  // The tiny test model is a poor policy: whatever it did, the plan says whether A* finished it.
+  std::printf("reach: %zu cells, model_success=%d fallback=%d prefix=%d decode=%.1f ms ik=%.1f ms "
+              "collision=%.1f ms timing=%.1f ms duration=%.2f s\n",
+              plan.lattice_path.size(), plan.model_success, plan.used_fallback, plan.model_prefix_len,
+              plan.decode_ms, plan.ik_ms, plan.collision_ms, plan.timing_ms, plan.duration_s());
+}
+
+TEST_F(MotionPlannerTest, PickAndPlaceInClutterSplitsAtTheGripperActions) {
+  SetScene({{"cube", {0.22, -0.20, 0.025}, {0.045, 0.045, 0.05}},
+            {"container", {0.24, 0.16, 0.045}, {0.2, 0.16, 0.09}},
+            {"can", {0.28, -0.04, 0.06}, {0.07, 0.07, 0.12}},
+            {"box", {0.16, -0.02, 0.08}, {0.06, 0.10, 0.16}}});
+  const TaskRequest req = Build("pick cube > place in bin", q_home_);
+  MotionPlan plan;
+  MotionFailure f;
+  const Status s = planner_->Plan(free_, q_home_, req, &plan, &f);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  ExpectExecutable(plan, q_home_);
+  ASSERT_EQ(plan.segments.size(), 3u);
+  EXPECT_EQ(plan.segments[0].action, "grasp");
+  EXPECT_EQ(plan.segments[1].action, "release");
+  EXPECT_EQ(plan.segments[2].action, "");
+  for (const MotionSegment& seg : plan.segments) {
+    EXPECT_EQ(seg.cells.back(), req.waypoints[seg.task_waypoint].cell);
+  }
+  std::printf("pick_place: %zu cells, model_success=%d fallback=%d duration=%.2f s\n",
+              plan.lattice_path.size(), plan.model_success, plan.used_fallback, plan.duration_s());
+}
+
+TEST_F(MotionPlannerTest, ClutterBetweenStartAndGoalIsAvoided) {
+  // A wall across the direct route from home to the Range 1 target.
+  SetScene({{"box", {0.22, -0.11, 0.08}, {0.14, 0.03, 0.16}}});
+  const TaskRequest req = Build("reach 200 -230 5", q_home_);
+  MotionPlan plan;
+  const Status s = planner_->Plan(free_, q_home_, req, &plan);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  ExpectExecutable(plan, q_home_);
+  EXPECT_LE((Tcp(plan.segments.back().q.back()) - Eigen::Vector3d(0.2, -0.23, 0.005)).norm(), 1e-3);
+}
+
+TEST_F(MotionPlannerTest, FailuresAreReportedNeverReturnedAsPlans) {
+  World& w = World::Get();
+  TaskRequest req = Build("reach 200 -230 5", q_home_);
+  MotionPlan plan;
+  MotionFailure f;
+  // A goal cell outside the workspace (inside the base keep-out).
+  TaskRequest bad = req;
+  bad.exact_target_m.reset();
+  bad.waypoints.back().cell = {1, 0, 5};
+  EXPECT_EQ(planner_->Plan(free_, q_home_, bad, &plan, &f).code(), StatusCode::kNoSolution);
+  EXPECT_EQ(f.kind, MotionFailure::Kind::kUnreachableGoal);
+  EXPECT_TRUE(plan.segments.empty());
+  // A free goal sealed off from the start.
+  std::vector<uint8_t> sealed = free_;
+  const Cell g = req.waypoints.back().cell;
+  for (const auto& m : kMoves) {
+    const Cell n{g[0] + m[0], g[1] + m[1], g[2] + m[2]};
+    if (w.spec.in_bounds(n)) sealed[w.spec.flat(n)] = 0;
+  }
+  EXPECT_EQ(planner_->Plan(sealed, q_home_, req, &plan, &f).code(), StatusCode::kNoSolution);
+  EXPECT_EQ(f.kind, MotionFailure::Kind::kUnreachableGoal);
+  EXPECT_TRUE(plan.segments.empty());
+  // Non-finite joint state, empty task, unknown action.
+  Vector6d q_nan = q_home_;
+  q_nan[2] = std::nan("");
+  EXPECT_EQ(planner_->Plan(free_, q_nan, req, &plan, &f).code(), StatusCode::kInvalidArgument);
+  TaskRequest empty = req;
+  empty.waypoints.clear();
+  EXPECT_EQ(planner_->Plan(free_, q_home_, empty, &plan, &f).code(), StatusCode::kInvalidArgument);
+  TaskRequest act = req;
+  act.waypoints[0].action = "wave";
+  EXPECT_EQ(planner_->Plan(free_, q_home_, act, &plan, &f).code(), StatusCode::kInvalidArgument);
+  // An obstacle the (stale) free mask does not know about, right on the target: the lattice
+  // path is fine, the dense joint-space check refuses the plan.
+  const std::vector<uint8_t> stale_free = free_;
+  SetScene({{"cube", {0.2, -0.23, 0.02}, {0.04, 0.04, 0.04}}});
+  EXPECT_EQ(planner_->Plan(stale_free, q_home_, req, &plan, &f).code(), StatusCode::kCollision);
+  EXPECT_EQ(f.kind, MotionFailure::Kind::kCollision);
+  EXPECT_EQ(f.index, 0);
+  EXPECT_TRUE(plan.segments.empty()) << "a failed plan is cleared";
+}
+
+TEST_F(MotionPlannerTest, ReplanContinuesFromTheCurrentState) {
+  SetScene({{"cube", {0.22, -0.20, 0.025}, {0.045, 0.045, 0.05}},
+            {"container", {0.24, 0.16, 0.045}, {0.2, 0.16, 0.09}}});
+  const TaskRequest req = Build("pick cube > place in bin", q_home_);
+  MotionPlan plan;
+  ASSERT_TRUE(planner_->Plan(free_, q_home_, req, &plan).ok());
+  // Interrupt the first segment half-way, then re-ground from there with the same waypoints.
+  const TimedTrajectory& tr = plan.segments[0].trajectory;
+  const Vector6d q_mid = tr.q[tr.size() / 2];
+  MotionPlan rest;
+  const Status s = planner_->Replan(free_, q_mid, req, 0, &rest);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  ExpectExecutable(rest, q_mid);
+  EXPECT_EQ(rest.segments.size(), plan.segments.size());
+  EXPECT_EQ(rest.lattice_path.back(), plan.lattice_path.back());
+  // After the grasp: only the place part remains, task waypoint indices stay those of `req`.
+  const Vector6d q_grasp = plan.segments[0].q.back();
+  ASSERT_TRUE(planner_->Replan(free_, q_grasp, req, plan.segments[0].task_waypoint + 1, &rest).ok());
+  ASSERT_EQ(rest.segments.size(), 2u);
+  EXPECT_EQ(rest.segments[0].action, "release");
+  EXPECT_EQ(rest.segments[0].task_waypoint, plan.segments[1].task_waypoint);
+  MotionFailure f;
+  EXPECT_EQ(planner_->Replan(free_, q_grasp, req, 99, &rest, &f).code(), StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace pathformer
