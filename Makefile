@@ -13,7 +13,7 @@ STAMPS := $(ROOT)/.stamps
 JOBS ?= $(shell nproc)
 export PATHFORMER_CACHE ?= $(ROOT)/.cache/pathformer
 
-.PHONY: all setup apt venv ort build test test-python test-cpp demo clean corpus-full
+.PHONY: all setup apt venv ort build test test-python test-cpp test-sanitize demo clean corpus-full
 
 all: build
 
@@ -54,7 +54,18 @@ test-python: $(STAMPS)/venv
 test-cpp: build
 	cd $(BUILD) && ctest --output-on-failure -j$(JOBS)
 
-test: test-python test-cpp
+# The C++ unit tests again under AddressSanitizer + UBSan (integration suites excluded: they
+# run the same binaries' code over LCM and take minutes).
+ASAN_BUILD := $(ROOT)/build-asan
+$(ASAN_BUILD)/CMakeCache.txt: $(STAMPS)/ort $(STAMPS)/venv
+	cmake -S . -B $(ASAN_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPATHFORMER_SANITIZE=address,undefined -DPATHFORMER_PYTHON=$(VPY)
+
+test-sanitize: $(ASAN_BUILD)/CMakeCache.txt
+	cmake --build $(ASAN_BUILD) -j$(JOBS)
+	cd $(ASAN_BUILD) && ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+	  ctest --output-on-failure -j$(JOBS) -LE integration -E 'bench_smoke|PythonParity'
+
+test: test-python test-cpp test-sanitize
 
 demo: build
 	$(VPY) -m pathformer.demo
@@ -64,4 +75,4 @@ corpus-full: $(STAMPS)/venv
 	$(VPY) -m pathformer.cli corpus --n 53755 --seed 0 --workers 2 --out data/corpus-53755-s0 --force
 
 clean:
-	rm -rf $(BUILD) $(STAMPS)
+	rm -rf $(BUILD) $(ASAN_BUILD) $(STAMPS)

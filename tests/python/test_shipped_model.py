@@ -1,0 +1,51 @@
+"""The committed default model (models/pathformer.onnx) on a small FRESH corpus (seed 11, never
+trained on). Thresholds are the measured D1 greedy figures (README) minus a margin; the issue's
+targets (stepwise >= 0.97, F1 >= 0.98) are not met yet by this model, see models/MODEL_CARD.md."""
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pathformer.corpus import generate_corpus
+from pathformer.decode import DecodeConfig, Request, greedy
+from pathformer.evaluate import run_eval
+from pathformer.model_io import load_runner
+
+ROOT = Path(__file__).resolve().parents[2]
+MODEL = ROOT / "models" / "pathformer.onnx"
+
+
+@pytest.fixture(scope="module")
+def fresh_corpus(tmp_path_factory):
+    out = tmp_path_factory.mktemp("fresh") / "c"
+    generate_corpus(120, 11, out, workers=1, progress=False)
+    return out
+
+
+def test_committed_model_on_a_fresh_corpus(fresh_corpus, tmp_path):
+    m = run_eval(MODEL, fresh_corpus, "all", "greedy", 5, tmp_path / "ev", baselines=True)
+    model = m["model"]
+    assert model["n"] == 120
+    assert model["valid_rate"] == 1.0 and model["collision_free_rate"] == 1.0
+    assert model["success_rate"] >= 0.88
+    assert model["stepwise_accuracy"] >= 0.60
+    assert model["f1"] >= 0.65
+    assert model["length_ratio"] <= 1.2
+    # clearly ahead of the masked greedy heuristic
+    heur = m["baselines"]["masked_greedy_heuristic"]
+    assert model["stepwise_accuracy"] > heur["stepwise_accuracy"] + 0.05
+
+
+def test_committed_model_metadata_and_golden():
+    runner, meta = load_runner(MODEL)
+    assert meta["format"] == "pathformer-step-v1" and meta["corpus_seed"] == "0"
+    golden = json.loads((ROOT / "tests" / "data" / "golden_default.json").read_text())
+    assert golden["model_sha256"] == __import__("hashlib").sha256(MODEL.read_bytes()).hexdigest(), \
+        "models/pathformer.onnx changed: regenerate tests/data/golden_default.json (python -m pathformer.golden)"
+    from pathformer.data import PHASE_ID, TASK_ID
+    free = np.frombuffer(golden["free"].encode(), dtype=np.uint8).reshape(45, 45, 35) == ord("1")
+    for c in golden["cases"]:
+        req = Request(free, tuple(c["start"]), [tuple(w["cell"]) for w in c["waypoints"]],
+                      [PHASE_ID[w["phase"]] for w in c["waypoints"]], TASK_ID[c["task"]])
+        assert greedy(runner, req, DecodeConfig(t_max=golden["t_max"]))[0] == c["greedy_path"]
