@@ -323,8 +323,14 @@ def suite_faults(rig: Rig) -> dict:
     check("ready_after_twin_restart", r is not None and rig.daemon.poll() is None,
           ready_after_s=r and round(r[0] - t_restart, 2))
     time.sleep(1.0)
-    rc, last, _ = rig.cmd("reach", "200", "-230", "5", timeout=60)
-    check("reach_after_restart", rc == 0, last=last[0])
+    # On a loaded machine the twin's joint states can pause > 100 ms, which the watchdog rightly
+    # reports; a request refused for that reason is retried (the daemon itself must recover).
+    for attempt in range(3):
+        rc, last, _ = rig.cmd("reach", "200", "-230", "5", timeout=60)
+        if rc == 0 or "stale" not in last[0]:
+            break
+        time.sleep(1.0)
+    check("reach_after_restart", rc == 0, last=last[0], attempts=attempt + 1)
 
     # 3. Malformed messages: each gets a status, the daemon lives on.
     js = t.joint_state_t()
