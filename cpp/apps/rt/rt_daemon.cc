@@ -657,7 +657,13 @@ Status Daemon::BuildTask(const TaskMsg& task, const MapSnapshot& map, const Join
           }
     }
   }
-  TaskBuilder builder(spec, TaskBuilderConfig());
+  // The task-waypoint rule travels with the model (metadata "task_config"); defaults otherwise.
+  TaskBuilderConfig builder_config;
+  if (policy_ && !policy_->info().task_config_json.empty()) {
+    Status tc = TaskBuilder::ConfigFromMetadata(policy_->info().task_config_json, &builder_config);
+    if (!tc.ok()) return tc;
+  }
+  TaskBuilder builder(spec, builder_config);
   s = builder.Build(ins, dets, free, start, js.holding_label, out);
   if (s.ok()) *carved_free = std::move(free);
   return s;

@@ -158,10 +158,11 @@ Status OnnxPolicy::Create(const void* data, std::size_t size, const std::string*
 
 Status OnnxPolicy::ReadMetadata(const LatticeSpec& expected) {
   enum { kFmt, kLattice, kModelCfg, kNPrefix, kTMax, kMoves_, kPhases, kTasks, kDecode, kVersion,
-         kUrdf, kCount };
+         kUrdf, kTaskCfg, kCount };
   std::string meta[kCount];
   const char* keys[kCount] = {"format", "lattice", "model_config", "n_prefix", "t_max", "moves",
-                              "phases", "tasks", "decode", "pathformer_version", "urdf_sha256"};
+                              "phases", "tasks", "decode", "pathformer_version", "urdf_sha256",
+                              "task_config"};
   bool present[kCount] = {};
   try {
     Ort::AllocatorWithDefaultOptions alloc;
@@ -212,6 +213,7 @@ Status OnnxPolicy::ReadMetadata(const LatticeSpec& expected) {
   mi.format = meta[kFmt];
   mi.pathformer_version = meta[kVersion];
   mi.urdf_sha256 = meta[kUrdf];
+  mi.task_config_json = meta[kTaskCfg];
   std::string err;
   if (!ParseLatticeSpec(meta[kLattice], &mi.lattice, &err)) {
     return FailedPrecondition("model lattice metadata: " + err);

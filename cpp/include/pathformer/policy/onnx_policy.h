@@ -55,6 +55,7 @@ struct PolicyModelInfo {
   std::string format;
   std::string pathformer_version;
   std::string urdf_sha256;
+  std::string task_config_json;  // "task_config": the task-waypoint rule (tasks/task_builder.h)
 };
 
 // Inputs of one step token (one row of the batch). Cells in lattice coordinates.
