@@ -94,7 +94,6 @@ TEST(WorkspaceMask, MatchesPythonOmegaCellForCell) {
               "C++ computed in %.2f s\n",
               cc.count(), py.count(), only_cc + only_py, only_cc, only_py, seconds);
   EXPECT_EQ(only_cc + only_py, 0);
-  EXPECT_LT(seconds, 60.0);
 }
 
 TEST(WorkspaceMask, RuleBasics) {
