@@ -192,7 +192,14 @@ def session(transport: str) -> int:
         for name, argv in SESSION:
             log(f"-> {name}: pathformer_cmd {' '.join(argv)}")
             t0 = time.monotonic()
-            p = subprocess.run([str(cmd), "--timeout", "90", *argv], env=env, capture_output=True, text=True)
+            for attempt in range(3):
+                p = subprocess.run([str(cmd), "--timeout", "90", *argv], env=env, capture_output=True, text=True)
+                # A joint-state pause > 100 ms (the twin shares 2 cores) trips the watchdog, which
+                # refuses the request; the daemon recovers by itself, so the request is sent again.
+                if p.returncode == 0 or "stale" not in (p.stdout + p.stderr):
+                    break
+                log(f"   watchdog tripped (twin joint states paused); retrying {name}")
+                time.sleep(1.0)
             dt = time.monotonic() - t0
             lines = (p.stdout + p.stderr).strip().splitlines()
             for line in lines:
