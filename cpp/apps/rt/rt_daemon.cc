@@ -1,6 +1,7 @@
 #include "rt_daemon.h"
 
 #include <algorithm>
+#include <limits>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -784,17 +785,8 @@ Status Daemon::StreamSegment(const MotionSegment& seg, int64_t request_id, const
         }
       }
       if (before_grasp) {
-        std::vector<DetectionMsg> dets;
-        {
-          std::lock_guard<std::mutex> lock(m_);
-          dets = dets_;
-        }
-        double best = 1e9;
-        for (const DetectionMsg& d : dets) {
-          if (CanonicalLabel(d.label) != req.target_label && d.label != req.target_label) continue;
-          best = std::min(best, (d.position_m.head<2>() - grasp_m.head<2>()).norm());
-        }
-        if (best < 1e8 && best > cfg_.daemon.detection_move_cells * spec.resolution_m * 1.5) {
+        const double best = NearestDetection(req.target_label, grasp_m.head<2>(), nullptr);
+        if (std::isfinite(best) && best > cfg_.daemon.detection_move_cells * spec.resolution_m * 1.5) {
           *interrupted = true;
           *why = "target_moved";
           return Status::Ok();
@@ -806,6 +798,20 @@ Status Daemon::StreamSegment(const MotionSegment& seg, int64_t request_id, const
   }
   (void)request_id;
   return Status::Ok();
+}
+
+double Daemon::NearestDetection(const std::string& label, const Eigen::Vector2d& xy_m, DetectionMsg* out) const {
+  std::lock_guard<std::mutex> lock(m_);
+  double best = std::numeric_limits<double>::infinity();
+  for (const DetectionMsg& d : dets_) {
+    if (d.label != label && CanonicalLabel(d.label) != label) continue;
+    const double dist = (d.position_m.head<2>() - xy_m).norm();
+    if (dist < best) {
+      best = dist;
+      if (out) *out = d;
+    }
+  }
+  return best;
 }
 
 void Daemon::HandleRequest(const TaskMsg& task) {
@@ -926,20 +932,10 @@ void Daemon::HandleRequest(const TaskMsg& task) {
       {
         Eigen::Isometry3d T;
         model_->Forward(last_cmd_q_, &T);
-        std::vector<DetectionMsg> d_now;
-        {
-          std::lock_guard<std::mutex> lock(m_);
-          d_now = dets_;
-        }
-        double best = 0.05;
-        for (const DetectionMsg& d : d_now) {
-          if (CanonicalLabel(d.label) != req.target_label && d.label != req.target_label) continue;
-          const double dxy = (d.position_m.head<2>() - T.translation().head<2>()).norm();
-          if (dxy < best) {
-            best = dxy;
-            const double top = d.position_m.z() + d.size_m.z() / 2;
-            dz = std::clamp(top + 0.006 - T.translation().z(), -0.025, 0.0);
-          }
+        DetectionMsg d;
+        if (NearestDetection(req.target_label, T.translation().head<2>(), &d) < 0.05) {
+          const double top = d.position_m.z() + d.size_m.z() / 2;
+          dz = std::clamp(top + 0.006 - T.translation().z(), -0.025, 0.0);
         }
       }
       if (!(s = MoveVertical(dz, id)).ok()) return fail("final approach: " + s.message());
@@ -953,24 +949,13 @@ void Daemon::HandleRequest(const TaskMsg& task) {
       // Slip: the object sits off the TCP. Shift the remaining (place) waypoints so that the
       // object, not the TCP, ends where it was asked to go.
       std::this_thread::sleep_for(std::chrono::milliseconds(250));  // a fresh detection
-      std::vector<DetectionMsg> dets_now;
-      {
-        std::lock_guard<std::mutex> lock(m_);
-        dets_now = dets_;
-      }
       Eigen::Isometry3d T;
       model_->Forward(last_cmd_q_, &T);
       const LatticeSpec& spec = policy_->info().lattice;
-      double best = 1e9;
-      Eigen::Vector2d offset = Eigen::Vector2d::Zero();
-      for (const DetectionMsg& d : dets_now) {
-        if (d.label != now.holding_label) continue;
-        const Eigen::Vector2d o = d.position_m.head<2>() - T.translation().head<2>();
-        if (o.norm() < best) {
-          best = o.norm();
-          offset = o;
-        }
-      }
+      DetectionMsg held;
+      const double best = NearestDetection(now.holding_label, T.translation().head<2>(), &held);
+      const Eigen::Vector2d offset = std::isfinite(best)
+          ? Eigen::Vector2d(held.position_m.head<2>() - T.translation().head<2>()) : Eigen::Vector2d::Zero();
       const int dx = static_cast<int>(std::lround(offset.x() / spec.resolution_m));
       const int dy = static_cast<int>(std::lround(offset.y() / spec.resolution_m));
       if (best < 0.1 && (dx != 0 || dy != 0) && done_waypoint + 1 < static_cast<int>(req.waypoints.size())) {

@@ -134,6 +134,10 @@ class Daemon {
   bool have_extrinsics_ = false;
   Eigen::Isometry3d T_base_camera_override_ = Eigen::Isometry3d::Identity();
 
+  // xy distance (m) from xy_m to the nearest detection of `label` (exact or canonical label),
+  // +inf when none is seen; the detection itself into *out when given. Locks m_.
+  double NearestDetection(const std::string& label, const Eigen::Vector2d& xy_m, DetectionMsg* out) const;
+
   mutable std::mutex m_;
   std::condition_variable cv_;  // worker: queue / state changes
   std::condition_variable depth_cv_;
