@@ -14,6 +14,34 @@ target_link_libraries(pathformer_core PUBLIC
 target_compile_definitions(pathformer_core PUBLIC
   PATHFORMER_DEFAULT_URDF="${PATHFORMER_URDF}")
 
+# The lattice: python_train/pathformer/lattice.json is its one definition (Python package data).
+# It is compiled into pathformer/lattice/lattice_default.h; configure re-runs when it changes.
+set(PATHFORMER_LATTICE_JSON "${PROJECT_SOURCE_DIR}/python_train/pathformer/lattice.json")
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${PATHFORMER_LATTICE_JSON}")
+file(READ "${PATHFORMER_LATTICE_JSON}" _lattice_json)
+string(JSON PF_LATTICE_RES GET "${_lattice_json}" resolution_m)
+foreach(_k x_min x_max y_min y_max z_min z_max)
+  string(TOUPPER "${_k}" _K)
+  string(JSON PF_LATTICE_${_K} GET "${_lattice_json}" ${_k})
+endforeach()
+string(JSON PF_LATTICE_NUM_MOVES LENGTH "${_lattice_json}" moves)
+set(PF_LATTICE_MOVES "")
+math(EXPR _last "${PF_LATTICE_NUM_MOVES} - 1")
+foreach(_i RANGE ${_last})
+  string(JSON _m0 GET "${_lattice_json}" moves ${_i} 0)
+  string(JSON _m1 GET "${_lattice_json}" moves ${_i} 1)
+  string(JSON _m2 GET "${_lattice_json}" moves ${_i} 2)
+  if(_i GREATER 0)
+    string(APPEND PF_LATTICE_MOVES ", ")
+  endif()
+  string(APPEND PF_LATTICE_MOVES "{${_m0}, ${_m1}, ${_m2}}")
+endforeach()
+set(PATHFORMER_GENERATED_INCLUDE "${CMAKE_CURRENT_BINARY_DIR}/generated/include")
+configure_file(cmake/lattice_default.h.in
+               "${PATHFORMER_GENERATED_INCLUDE}/pathformer/lattice/lattice_default.h" @ONLY)
+target_include_directories(pathformer_core PUBLIC $<BUILD_INTERFACE:${PATHFORMER_GENERATED_INCLUDE}>)
+install(DIRECTORY "${PATHFORMER_GENERATED_INCLUDE}/" DESTINATION include)
+
 install(TARGETS pathformer_core ARCHIVE DESTINATION lib LIBRARY DESTINATION lib)
 install(DIRECTORY include/ DESTINATION include)
 

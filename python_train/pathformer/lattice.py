@@ -2,28 +2,26 @@
 
 Cell (x, y, z) is the TCP at (res*x, res*y, res*z) in the robot base frame; z = 0 is the
 mounting/table plane. Arrays over the lattice are indexed [x - x_min, y - y_min, z - z_min].
-This module is the single definition of the lattice: the ONNX export writes `LatticeSpec.to_dict()`
-into the model metadata and the C++ runtime reads it from there.
+The lattice is defined once, in `lattice.json` beside this module (package data): this module reads
+it, CMake compiles the same file into the C++ runtime, and the ONNX export writes
+`LatticeSpec.to_dict()` into the model metadata, which the runtime checks at load.
 """
 from __future__ import annotations
 
 import dataclasses
 import json
+from pathlib import Path
 from typing import Iterable, Sequence
 
 import numpy as np
 
+LATTICE_JSON = Path(__file__).with_name("lattice.json")
+_DEF = json.loads(LATTICE_JSON.read_text())
+
 # Move vocabulary. The order is also the expert's tie-break priority (rise, travel x, travel y,
 # descend) and the model's output index; TERMINAL is the extra "stop here" choice.
-MOVES: tuple[tuple[int, int, int], ...] = (
-    (0, 0, 1),   # 0: +z rise
-    (1, 0, 0),   # 1: +x
-    (-1, 0, 0),  # 2: -x
-    (0, 1, 0),   # 3: +y
-    (0, -1, 0),  # 4: -y
-    (0, 0, -1),  # 5: -z descend
-)
-MOVE_NAMES: tuple[str, ...] = ("+z", "+x", "-x", "+y", "-y", "-z")
+MOVES: tuple[tuple[int, int, int], ...] = tuple(tuple(int(v) for v in m) for m in _DEF["moves"])
+MOVE_NAMES: tuple[str, ...] = tuple(_DEF["move_names"])
 NUM_MOVES = len(MOVES)
 TERMINAL = NUM_MOVES  # index of the stop choice in the model's output
 MOVES_NP = np.asarray(MOVES, dtype=np.int64)
@@ -31,13 +29,13 @@ MOVES_NP = np.asarray(MOVES, dtype=np.int64)
 
 @dataclasses.dataclass(frozen=True)
 class LatticeSpec:
-    resolution_m: float = 0.02
-    x_min: int = -22
-    x_max: int = 22
-    y_min: int = -22
-    y_max: int = 22
-    z_min: int = 0
-    z_max: int = 34
+    resolution_m: float = float(_DEF["resolution_m"])
+    x_min: int = int(_DEF["x_min"])
+    x_max: int = int(_DEF["x_max"])
+    y_min: int = int(_DEF["y_min"])
+    y_max: int = int(_DEF["y_max"])
+    z_min: int = int(_DEF["z_min"])
+    z_max: int = int(_DEF["z_max"])
 
     @property
     def shape(self) -> tuple[int, int, int]:

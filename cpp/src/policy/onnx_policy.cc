@@ -56,18 +56,6 @@ std::string SpecToString(const LatticeSpec& s) {
 
 }  // namespace
 
-LatticeSpec RuntimeLatticeSpec() {
-  LatticeSpec s;
-  s.resolution_m = 0.02;
-  s.x_min = -22;
-  s.x_max = 22;
-  s.y_min = -22;
-  s.y_max = 22;
-  s.z_min = 0;
-  s.z_max = 34;
-  return s;
-}
-
 int PhaseId(const std::string& name) {
   for (std::size_t i = 0; i < kPhaseNames.size(); ++i) {
     if (name == kPhaseNames[i]) return static_cast<int>(i);
@@ -134,7 +122,7 @@ Status OnnxPolicy::Create(const void* data, std::size_t size, const std::string*
     return Internal("cannot load " + what + ": " + e.what());
   }
   Status s = p->ReadMetadata(config.expected_lattice ? *config.expected_lattice
-                                                     : RuntimeLatticeSpec());
+                                                     : DefaultLatticeSpec());
   if (!s.ok()) return Status(s.code(), what + ": " + s.message());
 
   const PolicyModelInfo& mi = p->info_;

@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <sstream>
+
 namespace pathformer {
 namespace {
 
@@ -17,6 +20,20 @@ TEST(LatticeSpec, ParsesThePaperLattice) {
   EXPECT_EQ(s.sy(), 45);
   EXPECT_EQ(s.sz(), 35);
   EXPECT_EQ(s.num_cells(), 70875);
+}
+
+// The compiled-in lattice is the one in python_train/pathformer/lattice.json (the Python side's
+// package data), moves included: ParseLatticeSpec refuses another move vocabulary.
+TEST(LatticeSpec, DefaultIsTheSharedLatticeJson) {
+  std::ifstream f(std::string(PATHFORMER_SOURCE_DIR) + "/python_train/pathformer/lattice.json");
+  ASSERT_TRUE(f.good());
+  std::stringstream text;
+  text << f.rdbuf();
+  LatticeSpec s;
+  std::string err;
+  ASSERT_TRUE(ParseLatticeSpec(text.str(), &s, &err)) << err;
+  EXPECT_TRUE(s == DefaultLatticeSpec());
+  EXPECT_EQ(DefaultLatticeSpec().num_cells(), 70875);
 }
 
 TEST(LatticeSpec, FlatIndexRoundTripsAndMatchesPythonOrder) {

@@ -96,7 +96,7 @@ TEST(AStarPlanner, ShortestOnRandomSmallGrids) {
 
 TEST(AStarPlanner, ShortestOnRandomFullLattices) {
   int reachable = 0, unreachable = 0;
-  RandomGridTrials(RuntimeLatticeSpec(), 20, 0.75, 11, &reachable, &unreachable);
+  RandomGridTrials(DefaultLatticeSpec(), 20, 0.75, 11, &reachable, &unreachable);
   EXPECT_GT(reachable, 5);
 }
 

@@ -42,7 +42,7 @@ class World {
   }
   bool ok = false;
   std::string error;
-  LatticeSpec spec = RuntimeLatticeSpec();
+  LatticeSpec spec = DefaultLatticeSpec();
   RobotModel model;
   std::unique_ptr<IkSolver> ik;
   std::unique_ptr<CollisionChecker> checker;

@@ -16,7 +16,7 @@ struct Case {
 };
 
 TEST(PathMetrics, MatchesPythonReference) {
-  const LatticeSpec L = RuntimeLatticeSpec();
+  const LatticeSpec L = DefaultLatticeSpec();
   const Cell start{0, 0, 0};
   const std::vector<Cell> gt = {{1, 0, 0}, {1, 1, 0}, {2, 1, 0}, {3, 1, 0}};
   const std::vector<Cell> wps = {{1, 1, 0}, {3, 1, 0}};
@@ -56,7 +56,7 @@ TEST(PathMetrics, MatchesPythonReference) {
 }
 
 TEST(PathMetrics, CollisionFreeUsesTheMask) {
-  const LatticeSpec L = RuntimeLatticeSpec();
+  const LatticeSpec L = DefaultLatticeSpec();
   std::vector<std::uint8_t> free(L.num_cells(), 1);
   const std::vector<Cell> path = {{1, 0, 0}, {2, 0, 0}};
   EXPECT_TRUE(IsCollisionFree(path, &free, L));

@@ -73,7 +73,7 @@ TEST(OnnxPolicy, LoadsTinyModelMetadata) {
   ASSERT_TRUE(p);
   const PolicyModelInfo& mi = p->info();
   EXPECT_EQ(mi.format, "pathformer-step-v1");
-  EXPECT_TRUE(mi.lattice == RuntimeLatticeSpec());
+  EXPECT_TRUE(mi.lattice == DefaultLatticeSpec());
   EXPECT_EQ(mi.n_layers, 1);
   EXPECT_EQ(mi.n_heads, 2);
   EXPECT_EQ(mi.head_dim, 16);
@@ -132,14 +132,14 @@ TEST(OnnxPolicy, ForeignOnnxModelIsRefused) {
 
 TEST(OnnxPolicy, ModelFromAnotherLatticeIsRefused) {
   OnnxPolicy::Config config;
-  LatticeSpec other = RuntimeLatticeSpec();
+  LatticeSpec other = DefaultLatticeSpec();
   other.z_max = 30;
   config.expected_lattice = other;
   std::unique_ptr<OnnxPolicy> p;
   Status s = OnnxPolicy::LoadFromFile(TinyModelPath(), config, &p);
   EXPECT_EQ(s.code(), StatusCode::kFailedPrecondition) << s.ToString();
   EXPECT_NE(s.message().find("lattice"), std::string::npos) << s.message();
-  other = RuntimeLatticeSpec();
+  other = DefaultLatticeSpec();
   other.resolution_m = 0.025;
   config.expected_lattice = other;
   s = OnnxPolicy::LoadFromFile(TinyModelPath(), config, &p);

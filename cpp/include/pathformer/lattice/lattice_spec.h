@@ -1,6 +1,7 @@
 // The lattice ("where" grid) as the Python side defines it (pathformer.lattice.LatticeSpec).
-// The runtime never hard-codes it: it is parsed from the JSON the model metadata or a corpus
-// manifest carries. Cell (x, y, z) is the TCP at resolution_m * (x, y, z) in the base frame;
+// Its one definition is python_train/pathformer/lattice.json, compiled into lattice_default.h
+// (DefaultLatticeSpec(): the lattice this runtime is built for); a model or corpus carries its own
+// copy in its metadata / manifest, which is parsed here and checked against it. Cell (x, y, z) is the TCP at resolution_m * (x, y, z) in the base frame;
 // arrays are indexed [x - x_min, y - y_min, z - z_min], flat = (i * sy + j) * sz + k.
 #pragma once
 
@@ -8,15 +9,16 @@
 #include <cstdint>
 #include <string>
 
+#include "pathformer/lattice/lattice_default.h"
+
 namespace pathformer {
 
 using Cell = std::array<int, 3>;
 
 // The 6-connected move vocabulary, in the model's output order (TERMINAL = 6 is "stop").
-inline constexpr int kNumMoves = 6;
+inline constexpr int kNumMoves = lattice_default::kNumMoves;
 inline constexpr int kTerminal = kNumMoves;
-inline constexpr std::array<std::array<int, 3>, kNumMoves> kMoves{{
-    {0, 0, 1}, {1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, -1}}};
+inline constexpr std::array<std::array<int, 3>, kNumMoves> kMoves = lattice_default::kMoves;
 
 struct LatticeSpec {
   double resolution_m = 0.0;
@@ -44,6 +46,19 @@ struct LatticeSpec {
            y_min == o.y_min && y_max == o.y_max && z_min == o.z_min && z_max == o.z_max;
   }
 };
+
+// The lattice the runtime is built for (lattice.json): a model trained on another one is refused.
+inline LatticeSpec DefaultLatticeSpec() {
+  LatticeSpec s;
+  s.resolution_m = lattice_default::kResolutionM;
+  s.x_min = lattice_default::kXMin;
+  s.x_max = lattice_default::kXMax;
+  s.y_min = lattice_default::kYMin;
+  s.y_max = lattice_default::kYMax;
+  s.z_min = lattice_default::kZMin;
+  s.z_max = lattice_default::kZMax;
+  return s;
+}
 
 // Parses the JSON object written by LatticeSpec.to_json(). Returns false and sets *error on
 // malformed input (missing keys, empty ranges, non-positive resolution, another move vocabulary).

@@ -22,10 +22,6 @@
 
 namespace pathformer {
 
-// The lattice the runtime is built for (pathformer.lattice.DEFAULT_SPEC): 20 mm cells,
-// x, y in [-22, 22], z in [0, 34]. A model trained on another lattice is refused.
-LatticeSpec RuntimeLatticeSpec();
-
 // Vocabularies of the step graph's categorical inputs (pathformer.tasks.PHASES / TASKS).
 inline constexpr std::array<const char*, 7> kPhaseNames{
     "reach", "approach", "descend", "lift", "transport", "lower", "retreat"};
@@ -77,7 +73,7 @@ class OnnxPolicy {
     int intra_op_threads = 1;  // ORT intra-op threads (the runtime decodes one request per core)
     int max_batch = 5;         // rows reserved for the KV cache (the beam width)
     int max_steps = 0;         // steps reserved for the KV cache; 0 = the model's t_max
-    // Lattice the model must have been trained on; unset = RuntimeLatticeSpec().
+    // Lattice the model must have been trained on; unset = DefaultLatticeSpec().
     std::optional<LatticeSpec> expected_lattice;
   };
 
