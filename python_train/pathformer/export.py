@@ -66,6 +66,11 @@ def export_model(model, out_path, extra_meta: dict | None = None) -> dict:
                           output_names=list(OUTPUT_NAMES), dynamic_axes=dyn, opset_version=17, dynamo=False)
     import onnx
     proto = onnx.load(str(tmp))
+    # The step-graph contract has fixed inputs; the exporter drops n_prefix when the model has no
+    # scene prefix (scene_tokens=false), so put it back as a declared, unused input.
+    names = [i.name for i in proto.graph.input]
+    if "n_prefix" not in names:
+        proto.graph.input.insert(1, onnx.helper.make_tensor_value_info("n_prefix", onnx.TensorProto.INT64, [1]))
     meta = {
         "format": FORMAT,
         "pathformer_version": __version__,

@@ -93,6 +93,25 @@ def test_onnx_parity_and_same_paths(tiny_run, tiny_onnx, small_corpus):
         assert beam_search(ort_runner, req, cfg) == beam_search(torch_runner, req, cfg)
 
 
+def test_model_without_scene_prefix_exports_the_same_contract(small_corpus, tmp_path):
+    """The no-scene-prefix ablation: its graph keeps the fixed step-graph inputs (n_prefix unused) and
+    decodes through onnxruntime exactly like torch."""
+    from pathformer.corpus import load_scenes, load_trajectories
+    from pathformer.export import INPUT_NAMES, export_model
+    torch.manual_seed(0)
+    model = PathFormer(ModelConfig(d_model=32, n_layers=1, n_heads=2, d_ff=64, scene_tokens=False)).eval()
+    p = tmp_path / "noprefix.onnx"
+    export_model(model, p)
+    assert parity_error(model, p) <= 1e-4
+    runner, meta = load_runner(p)
+    assert [i.name for i in runner.sess.get_inputs()] == list(INPUT_NAMES) and meta["n_prefix"] == 0
+    free, _ = load_scenes(small_corpus)
+    r = load_trajectories(small_corpus, "val")[0]
+    req = Request.from_record(r, free[r["scene"]])
+    cfg = DecodeConfig(t_max=30)
+    assert greedy(runner, req, cfg) == greedy(TorchRunner(model), req, cfg)
+
+
 def test_masked_decoding_is_always_legal(tiny_onnx, small_corpus):
     from pathformer.corpus import load_scenes, load_trajectories
     from pathformer.metrics import is_collision_free, is_valid
