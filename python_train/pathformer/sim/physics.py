@@ -24,25 +24,42 @@ from .mjcf import MjcfConfig, arm_joint_names, build_mjcf, object_body_name
 from .monitor import Monitor, MonitorConfig
 
 GRIPPER_HOLD, GRIPPER_OPEN, GRIPPER_CLOSE = 0, 1, 2
-INJECTIONS = ("slip", "occlusion", "drift")
+INJECTIONS = ("slip", "occlusion", "drift", "nudge")
+TRIGGERS = ("command", "plan", "grasp")
 DRIFTER_LABEL = "bottle"
+PARKED_M = (1.0, 1.0, -5.0)        # where the drifter waits, far below the table (unseen, no contacts)
 
 
 @dataclasses.dataclass(frozen=True)
 class InjectConfig:
+    """Injected events. Every timed event happens once, delay_s after the trigger:
+    "command" the first accepted joint command, "plan" the first plan_t, "grasp" the gripper
+    closing on an object. slip happens at the first grasp whatever the trigger."""
     events: tuple[str, ...] = ()
-    delay_s: float = 0.5            # after the trigger (the first accepted joint command)
+    trigger: str = "command"
+    delay_s: float = 0.5
     duration_s: float = 3.0         # occlusion: how long the occluder stays
     slip_m: float = 0.03            # slip: the grasped object shifts this far (horizontally) at grasp
     slip_drop_m: float = 0.01       # ... and this far down along the fingers
-    drift_speed_m_s: float = 0.05
-    drift_radius_m: tuple[float, float] = (0.25, 0.40)  # where the drifting obstacle starts
+    # drift: a tall obstacle appears drift_approach_m beside the remaining plan path (on the side
+    # away from the robot base, so it never sweeps through the arm) and slides onto the path at
+    # drift_speed_m_s; the point is the middle of the path still ahead of the TCP, kept at least
+    # drift_clearance_m from the TCP and from the path's end (the goal stays reachable).
+    drift_speed_m_s: float = 0.3
+    drift_approach_m: float = 0.12
+    drift_clearance_m: float = 0.10
+    # nudge: the pick target (the graspable object under the plan's grasp cell) is pushed nudge_m
+    # horizontally, in the direction that keeps it clear of other objects and of the TCP; skipped
+    # (and recorded) if the gripper holds something or is closed by then.
+    nudge_m: float = 0.04
     occluder_fraction: float = 0.4  # occluder at this fraction of the camera -> target line
 
     def __post_init__(self):
         bad = [e for e in self.events if e not in INJECTIONS]
         if bad:
             raise ValueError(f"unknown injections {bad} (known: {list(INJECTIONS)})")
+        if self.trigger not in TRIGGERS:
+            raise ValueError(f"unknown injection trigger {self.trigger!r} (known: {list(TRIGGERS)})")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -76,26 +93,20 @@ def _local_half_extents(obj: SceneObject) -> np.ndarray:
     return np.array([obj.size_m[0] / 2, obj.size_m[1] / 2, h])
 
 
-def _with_drifter(scene: Scene, rng: np.random.Generator, cfg: InjectConfig) -> Scene:
-    """The scene plus a tall obstacle on a free spot of the annulus, to drift into the path later."""
-    r_obj, h = 0.035, 0.25
-    for _ in range(200):
-        r = rng.uniform(*cfg.drift_radius_m)
-        a = rng.uniform(-np.pi, np.pi)
-        c = (r * np.cos(a), r * np.sin(a))
-        if all(np.hypot(c[0] - o.centre_m[0], c[1] - o.centre_m[1]) > r_obj + o.footprint_radius_m + 0.03
-               for o in scene.objects):
-            return Scene(scene.density, scene.objects + (SceneObject(DRIFTER_LABEL, "cylinder", c, (r_obj, h)),))
-    raise ValueError("no free spot for the drifting obstacle")
+def _with_drifter(scene: Scene) -> Scene:
+    """The scene plus the tall obstacle of the drift injection (parked out of sight until it is
+    triggered; the MJCF spot is irrelevant)."""
+    return Scene(scene.density, scene.objects + (SceneObject(DRIFTER_LABEL, "cylinder", PARKED_M[:2], (0.035, 0.25)),))
 
 
 class TwinSim:
     def __init__(self, scene: Scene, cfg: TwinConfig = TwinConfig(), urdf=None):
         self.cfg = cfg
-        self.rng = np.random.default_rng(cfg.seed)
+        self.rng = np.random.default_rng(cfg.seed)            # injections (physics thread)
+        self._det_rng = np.random.default_rng(cfg.seed + 2)   # detection noise (sensor thread)
         self.drift_index = -1
         if "drift" in cfg.inject.events:
-            scene = _with_drifter(scene, self.rng, cfg.inject)
+            scene = _with_drifter(scene)
             self.drift_index = len(scene.objects) - 1
         self.scene = scene
         self.mjcf = build_mjcf(scene, urdf, MjcfConfig(timestep_s=cfg.timestep_s),
@@ -116,6 +127,10 @@ class TwinSim:
         self._obj_qadr = [m.jnt_qposadr[m.body_jntadr[b]] if m.body_jntadr[b] >= 0 else -1 for b in self._obj_body]
         self._obj_dadr = [m.jnt_dofadr[m.body_jntadr[b]] if m.body_jntadr[b] >= 0 else -1 for b in self._obj_body]
         self._drift_mocap = m.body_mocapid[self._obj_body[self.drift_index]] if self.drift_index >= 0 else -1
+        if self._drift_mocap >= 0:
+            # Standing on the table at the MJCF spot gives the height of the body frame.
+            self._drift_z = float(self.data.mocap_pos[self._drift_mocap][2])
+            self.data.mocap_pos[self._drift_mocap] = PARKED_M
         self._obj_geoms = [np.nonzero(m.geom_bodyid == b)[0] for b in self._obj_body]
         self._occluder_mocap = m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "occluder")]
         self.camera = DepthCamera(m, cfg.camera, seed=cfg.seed + 1)
@@ -129,8 +144,11 @@ class TwinSim:
         self._T_tcp_obj = np.eye(4)
         self.estopped = False
         self.plan_waypoints_m: np.ndarray | None = None
+        self.plan_grasp_m: np.ndarray | None = None   # xy of the latest plan's grasp cell
         self._trigger_s: float | None = None
         self._drift_target: np.ndarray | None = None
+        self._drift_done = False
+        self._nudged = False
         self._slipped = False
         self._occluding = False
         self.set_joint_positions(self.q)
@@ -160,12 +178,31 @@ class TwinSim:
         T[:3, 3] = self.data.site_xpos[self._tcp_site]
         return T
 
-    def object_pose(self, i: int) -> np.ndarray:
+    def object_pose(self, i: int, data: mujoco.MjData | None = None) -> np.ndarray:
+        d = self.data if data is None else data
         b = self._obj_body[i]
         T = np.eye(4)
-        T[:3, :3] = self.data.xmat[b].reshape(3, 3)
-        T[:3, 3] = self.data.xpos[b]
+        T[:3, :3] = d.xmat[b].reshape(3, 3)
+        T[:3, 3] = d.xpos[b]
         return T
+
+    def object_positions(self) -> list[dict]:
+        """Where every scene object is now (for the monitor summary: did the task put it there)."""
+        return [{"label": o.label, "position_m": self.object_pose(i)[:3, 3].round(4).tolist()}
+                for i, o in enumerate(self.scene.objects) if i != self.drift_index or self._drift_target is not None]
+
+    def snapshot(self, out: mujoco.MjData | None = None) -> mujoco.MjData:
+        """A copy of the world's pose state (positions of the arm, the objects and the mocap bodies)
+        with its kinematics computed, for the sensors to render from while physics goes on in
+        another thread. Cheap (copies a few hundred numbers); call it under the caller's lock. The
+        model is shared: the sensors only read its constant geometry."""
+        d = mujoco.MjData(self.model) if out is None else out
+        d.qpos[:] = self.data.qpos
+        d.mocap_pos[:] = self.data.mocap_pos
+        d.mocap_quat[:] = self.data.mocap_quat
+        d.time = self.data.time
+        mujoco.mj_kinematics(self.model, d)
+        return d
 
     # ------------------------------------------------------------------ inputs
     def command(self, position_rad, velocity_rad_s=None, gripper: int = GRIPPER_HOLD, utime: int | None = None) -> None:
@@ -180,8 +217,7 @@ class TwinSim:
             return
         self.monitor.check_command(int(utime if utime is not None else self.time_s * 1e6), p, v, self.time_s)
         self.q_target = np.clip(p, self.lower, self.upper)
-        if self._trigger_s is None:
-            self._trigger_s = self.time_s
+        self._trigger("command")
         if gripper == GRIPPER_CLOSE and not self.gripper_closed:
             self.close_gripper()
         elif gripper == GRIPPER_OPEN and self.gripper_closed:
@@ -194,10 +230,21 @@ class TwinSim:
             self.monitor.event("estop_engaged" if engage else "estop_cleared", self.time_s, source=source)
         self.estopped = engage
 
-    def set_plan(self, waypoints_m: np.ndarray) -> None:
+    def set_plan(self, waypoints_m: np.ndarray, cells=None, phases=None, resolution_m: float = 0.02) -> None:
+        """The daemon's latest plan: TCP waypoints (m) and, when given, its lattice cells with their
+        phase names (the last "descend" cell is the grasp cell: the nudge's target)."""
         w = np.asarray(waypoints_m, float).reshape(-1, 3)
-        if w.size:
-            self.plan_waypoints_m = w
+        if not w.size:
+            return
+        self.plan_waypoints_m = w
+        if cells is not None and phases is not None:
+            grasp = [c for c, ph in zip(cells, phases) if ph == "descend"]
+            self.plan_grasp_m = np.asarray(grasp[-1][:2], float) * resolution_m if grasp else None
+        self._trigger("plan")
+
+    def _trigger(self, what: str) -> None:
+        if self._trigger_s is None and what == self.cfg.inject.trigger:
+            self._trigger_s = self.time_s
 
     # ------------------------------------------------------------------ gripper
     def _grasp_candidate(self) -> int:
@@ -241,6 +288,7 @@ class TwinSim:
         for g in self._obj_geoms[i]:
             self.model.geom_contype[g] = 4       # no contacts with the arm while held, still with objects
         self.monitor.event("grasp", self.time_s, object=self.scene.objects[i].label, index=i, **info)
+        self._trigger("grasp")
 
     def open_gripper(self) -> None:
         self.gripper_closed = False
@@ -282,17 +330,22 @@ class TwinSim:
                 self.data.mocap_pos[self._occluder_mocap] = (0.0, 0.0, -5.0)
                 self.monitor.event("inject_occlusion_end", self.time_s)
             self._occluding = active
-        if "drift" in ev and self._injection_active():
+        if "drift" in ev and self._injection_active() and not self._drift_done:
             if self._drift_target is None:
-                self._drift_target = self._path_midpoint()
-                self.monitor.event("inject_drift_start", self.time_s, target_m=self._drift_target.round(3).tolist())
+                self._start_drift()
             # A mocap body: kinematic, pushes the objects in its way, ignores the table.
             pos = self.data.mocap_pos[self._drift_mocap]
             delta = self._drift_target[:2] - pos[:2]
             dist = float(np.linalg.norm(delta))
             step = self.cfg.inject.drift_speed_m_s * self.cfg.timestep_s
-            if dist > 1e-9:
-                pos[:2] += delta * min(1.0, step / dist)
+            if dist <= step:
+                pos[:2] = self._drift_target[:2]
+                self._drift_done = True          # it stays there
+                self.monitor.event("inject_drift_end", self.time_s, position_m=pos.round(4).tolist())
+            else:
+                pos[:2] += delta * (step / dist)
+        if "nudge" in ev and self._injection_active() and not self._nudged:
+            self._nudge()
 
     def _occlusion_target(self) -> np.ndarray:
         for i, o in enumerate(self.scene.objects):
@@ -300,13 +353,89 @@ class TwinSim:
                 return self.object_pose(i)[:3, 3]
         return np.array([0.25, 0.0, 0.0])
 
-    def _path_midpoint(self) -> np.ndarray:
-        if self.plan_waypoints_m is not None and len(self.plan_waypoints_m):
-            p = self.plan_waypoints_m[len(self.plan_waypoints_m) // 2].copy()
-        else:
-            p = 0.5 * (self.tcp_pose()[:3, 3] + self._occlusion_target())
-        p[2] = 0.0
-        return p
+    def _remaining_path_xy(self) -> np.ndarray:
+        """xy of the plan's TCP waypoints from the one nearest the TCP on (the path still ahead),
+        or the straight line TCP -> first graspable object without a plan."""
+        tcp = self.tcp_pose()[:3, 3]
+        if self.plan_waypoints_m is None or not len(self.plan_waypoints_m):
+            return np.stack([tcp[:2], self._occlusion_target()[:2]])
+        w = self.plan_waypoints_m
+        k = int(np.argmin(np.linalg.norm(w - tcp, axis=1)))
+        return np.vstack([tcp[:2], w[k:, :2]])
+
+    def _free_xy(self, xy: np.ndarray, radius_m: float, skip: int = -1) -> bool:
+        """No scene object (but `skip` and the drifter) within radius_m + its footprint of xy."""
+        for i, o in enumerate(self.scene.objects):
+            if i in (skip, self.drift_index):
+                continue
+            if np.linalg.norm(self.object_pose(i)[:2, 3] - xy) < radius_m + o.footprint_radius_m:
+                return False
+        return True
+
+    def _start_drift(self) -> None:
+        """Picks the point of the remaining path to block and makes the obstacle appear beside it."""
+        cfg = self.cfg.inject
+        path = self._remaining_path_xy()
+        seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+        s = np.concatenate([[0.0], np.cumsum(seg)])
+        L = float(s[-1])
+        tcp_xy, end_xy = path[0], path[-1]
+        # Middle of the remaining path, moved along it until it is clear of both the TCP and the
+        # goal (a blocked goal would make the task unsolvable, not re-plannable).
+        order = np.argsort(np.abs(s - L / 2))
+        k = next((int(j) for j in order
+                  if np.linalg.norm(path[j] - tcp_xy) >= cfg.drift_clearance_m
+                  and np.linalg.norm(path[j] - end_xy) >= cfg.drift_clearance_m), int(order[0]))
+        target = path[k].copy()
+        d = path[min(k + 1, len(path) - 1)] - path[max(k - 1, 0)]
+        d = d / np.linalg.norm(d) if np.linalg.norm(d) > 1e-9 else np.array([1.0, 0.0])
+        normal = np.array([-d[1], d[0]])
+        if np.dot(normal, target) < 0:               # the side away from the base
+            normal = -normal
+        start = target + cfg.drift_approach_m * normal
+        r_obj = self.scene.objects[self.drift_index].footprint_radius_m
+        if not self._free_xy(start, r_obj + 0.01):
+            start = target + cfg.drift_approach_m * normal * 1.5   # further out rather than toward the arm
+        self._drift_target = np.array([target[0], target[1], self._drift_z])
+        self.data.mocap_pos[self._drift_mocap] = (start[0], start[1], self._drift_z)
+        self.monitor.event("inject_drift_start", self.time_s, start_m=np.round(start, 3).tolist(),
+                           target_m=self._drift_target.round(3).tolist(), remaining_path_m=round(L, 3))
+
+    def _nudge(self) -> None:
+        cfg = self.cfg.inject
+        self._nudged = True
+        if self.held >= 0 or self.gripper_closed:
+            self.monitor.event("inject_nudge_skipped", self.time_s, reason="gripper closed")
+            return
+        ref = self.plan_grasp_m if self.plan_grasp_m is not None else self.tcp_pose()[:2, 3]
+        cands = [(float(np.linalg.norm(self.object_pose(i)[:2, 3] - ref)), i)
+                 for i, o in enumerate(self.scene.objects) if o.label in GRASPABLE and i != self.drift_index]
+        if not cands or min(cands)[0] > 0.06:
+            self.monitor.event("inject_nudge_skipped", self.time_s, reason="no graspable object under the grasp cell")
+            return
+        i = min(cands)[1]
+        obj = self.scene.objects[i]
+        T = self.object_pose(i)
+        here = T[:2, 3]
+        tcp = self.tcp_pose()[:2, 3]
+        # 16 directions; keep the object on the reachable annulus and clear of the other objects,
+        # and prefer the one farthest from the TCP (the gripper is coming down toward `here`).
+        best, best_score = None, -np.inf
+        for a in np.linspace(-np.pi, np.pi, 16, endpoint=False):
+            xy = here + cfg.nudge_m * np.array([np.cos(a), np.sin(a)])
+            if not 0.16 <= np.linalg.norm(xy) <= 0.38 or not self._free_xy(xy, obj.footprint_radius_m + 0.02, skip=i):
+                continue
+            score = float(np.linalg.norm(xy - tcp))
+            if score > best_score:
+                best, best_score = xy, score
+        if best is None:
+            self.monitor.event("inject_nudge_skipped", self.time_s, reason="no free spot", object=obj.label)
+            return
+        T[:2, 3] = best
+        self._set_free_pose(i, T)
+        mujoco.mj_kinematics(self.model, self.data)
+        self.monitor.event("inject_nudge", self.time_s, object=obj.label, from_m=np.round(here, 4).tolist(),
+                           to_m=np.round(best, 4).tolist())
 
     # ------------------------------------------------------------------ stepping
     def step(self, n: int = 1) -> None:
