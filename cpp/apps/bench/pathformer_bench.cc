@@ -69,10 +69,14 @@ Json LoadJson(const std::array<double, 3>& l) { return Json::array({l[0], l[1], 
 struct DecodeSamples {
   std::vector<double> traj_ms[3], traj_cpu_ms[3], step_ms[3];  // [all, short, long]
   std::vector<double> overhead_us_per_step, step_t10_ms, step_t100_ms;
+  std::vector<double> traj_ms_60;  // decoded paths of 50..70 moves (the "60-step path")
   int success = 0, n = 0, terminated = 0;
-  long steps = 0;
+  long steps = 0, moves = 0;
 
   void Add(const DecodeResult& r, bool ok, bool is_short, double cpu_ms) {
+    const int len = static_cast<int>(r.path.size());
+    if (len >= 50 && len <= 70) traj_ms_60.push_back(r.wall_ms);
+    moves += len;
     for (int c : {0, is_short ? 1 : 2}) {
       traj_ms[c].push_back(r.wall_ms);
       traj_cpu_ms[c].push_back(cpu_ms);
@@ -92,6 +96,8 @@ struct DecodeSamples {
     j["success_rate"] = Rate(success, n);
     j["terminated_rate"] = Rate(terminated, n);
     j["steps_mean"] = Round(n > 0 ? static_cast<double>(steps) / n : 0.0);
+    j["moves_mean"] = Round(n > 0 ? static_cast<double>(moves) / n : 0.0);
+    j["trajectory_ms_50_to_70_moves"] = Summary(traj_ms_60);
     const char* names[3] = {"all", "short", "long"};
     for (int c = 0; c < 3; ++c) {
       j["trajectory_ms"][names[c]] = Summary(traj_ms[c]);
@@ -177,13 +183,17 @@ int main(int argc, char** argv) {
   LatticeDecoder::Config gc;
   gc.mode = LatticeDecoder::Mode::kGreedy;
   gc.record_step_times = true;
+  gc.speculative_draft = 0;  // one token per policy call
   LatticeDecoder greedy(policy.get(), gc);
+  LatticeDecoder::Config sc = gc;
+  sc.speculative_draft = LatticeDecoder::Config().speculative_draft;  // the runtime's default
+  LatticeDecoder greedy_spec(policy.get(), sc);
   LatticeDecoder::Config bc;
   bc.mode = LatticeDecoder::Mode::kBeam;
   bc.beam = kBeamWidth;
   bc.record_step_times = true;
   LatticeDecoder beam(policy.get(), bc);
-  LatticeDecoder::Config plan_dc;  // the runtime's: greedy, no step timing
+  LatticeDecoder::Config plan_dc;  // the runtime's: speculative greedy, no step timing
   plan_dc.mode = LatticeDecoder::Mode::kGreedy;
   LatticeDecoder plan_decoder(policy.get(), plan_dc);
   AStarPlanner astar(L);
@@ -289,7 +299,8 @@ int main(int argc, char** argv) {
 
   // 4. Per request.
   Progress("benchmarking " + std::to_string(selected.size()) + " requests on core " + std::to_string(cpu));
-  DecodeSamples g_samples, b_samples;
+  DecodeSamples g_samples, gs_samples, b_samples;
+  int spec_same_path = 0;  // speculative greedy paths identical to one-token greedy
   std::vector<double> astar_ms, astar_len_ratio_greedy, astar_len_ratio_beam;
   int astar_ok = 0;
   std::vector<double> ik_ms;
@@ -329,6 +340,12 @@ int main(int argc, char** argv) {
     const double g_cpu = sw.CpuMs();
     const bool g_ok = IsSuccessfulPath(d.start, g.path, d.waypoints, d.free, L);
     g_samples.Add(g, g_ok, is_short, g_cpu);
+    DecodeResult gs;
+    sw.Restart();
+    if (!(s = greedy_spec.Decode(d, &gs)).ok()) return Fail("trajectory " + t.id.dump() + ": speculative greedy: " + s.ToString());
+    const double gs_cpu = sw.CpuMs();
+    gs_samples.Add(gs, IsSuccessfulPath(d.start, gs.path, d.waypoints, d.free, L), is_short, gs_cpu);
+    spec_same_path += gs.path == g.path && gs.terminated == g.terminated;
     sw.Restart();
     if (!(s = beam.Decode(d, &b)).ok()) return Fail("trajectory " + t.id.dump() + ": beam: " + s.ToString());
     const double b_cpu = sw.CpuMs();
@@ -521,6 +538,11 @@ int main(int argc, char** argv) {
 
   Json dec;
   dec["greedy"] = g_samples.ToJson();
+  dec["greedy_speculative"] = gs_samples.ToJson();
+  dec["greedy_speculative"]["draft"] = sc.speculative_draft;
+  dec["greedy_speculative"]["paths_identical_to_greedy"] = spec_same_path;
+  dec["greedy_speculative"]["speedup_p50_over_greedy"] =
+      Ratio(P50(g_samples.traj_ms[0]), P50(gs_samples.traj_ms[0]));
   dec["beam5"] = b_samples.ToJson();
   Json kv;
   kv["source"] = "OnnxPolicy::Step alone, one episode of t = 0..100, fixed features";

@@ -85,8 +85,27 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
   cand_.reserve(b * kNumLogits);
   finished_.reserve(b * t + 1);
   parents_.reserve(b);
-  feeds_.resize(b);
-  logits_.resize(b * kNumLogits);
+  if (config.mode == Mode::kGreedy && config.use_mask && policy_ != nullptr) {
+    draft_max_ = std::max(0, std::min(config.speculative_draft,
+                                      policy_->config().max_tokens_per_step - 1));
+  }
+  const std::size_t rows = std::max<std::size_t>(b, draft_max_ + 1);
+  feeds_.resize(rows);
+  logits_.resize(rows * kNumLogits);
+  draft_.reserve(draft_max_ + 1);
+}
+
+int LatticeDecoder::MaskedArgmax(const float* logits, const bool legal[kNumLogits]) {
+  int a = 0;
+  double best = -std::numeric_limits<double>::infinity();
+  for (int m = 0; m < kNumLogits; ++m) {
+    const double z = legal[m] ? static_cast<double>(logits[m]) : -std::numeric_limits<double>::infinity();
+    if (z > best) {
+      best = z;
+      a = m;
+    }
+  }
+  return a;
 }
 
 bool LatticeDecoder::AtFinal(const DecodeRequest& req, const Hyp& h) const {
@@ -166,7 +185,13 @@ Status LatticeDecoder::Decode(const DecodeRequest& req, DecodeResult* result) {
   result->step_ms.clear();
   if (config_.record_step_times) result->step_ms.reserve(t_max_);
   s = policy_->BeginEpisode(req.free->data(), req.free->size());
-  if (s.ok()) s = config_.mode == Mode::kGreedy ? Greedy(req, result) : Beam(req, result);
+  if (s.ok()) {
+    if (config_.mode == Mode::kBeam) {
+      s = Beam(req, result);
+    } else {
+      s = draft_max_ > 0 ? GreedySpeculative(req, result) : Greedy(req, result);
+    }
+  }
   result->wall_ms = MsSince(t0);
   return s;
 }
@@ -184,17 +209,7 @@ Status LatticeDecoder::Greedy(const DecodeRequest& req, DecodeResult* result) {
     } else {
       std::fill(legal, legal + kNumLogits, true);
     }
-    // np.argmax over the masked logits: first maximum; index 0 when every entry is -inf.
-    int a = 0;
-    double best = -std::numeric_limits<double>::infinity();
-    for (int m = 0; m < kNumLogits; ++m) {
-      const double z = legal[m] ? static_cast<double>(logits_[m])
-                                : -std::numeric_limits<double>::infinity();
-      if (z > best) {
-        best = z;
-        a = m;
-      }
-    }
+    const int a = MaskedArgmax(logits_.data(), legal);
     if (a == kTerminal) {
       result->terminated = true;
       return Status::Ok();
@@ -205,6 +220,82 @@ Status LatticeDecoder::Greedy(const DecodeRequest& req, DecodeResult* result) {
     h.cell = cell;
     h.prev = a;
     h.wp = AdvanceGoal(cell, h.wp, req.waypoints);
+  }
+  return Status::Ok();
+}
+
+Status LatticeDecoder::GreedySpeculative(const DecodeRequest& req, DecodeResult* result) {
+  const int last = static_cast<int>(req.waypoints.size()) - 1;
+  Hyp h{req.start, AdvanceGoal(req.start, 0, req.waypoints), kNumMoves, 0.0, -1, 0};
+  result->path.reserve(t_max_);
+  bool legal[kNumLogits];
+  int t = 0;
+  while (t < t_max_) {
+    // Draft: repeat the previous move while the next cell is legal and the move still closes
+    // the gap to the current sub-goal along its axis. Token j is the state after j drafted moves.
+    draft_.clear();
+    draft_.push_back(h);
+    if (h.prev < kNumMoves) {
+      const int m = h.prev;
+      Hyp d = h;
+      for (int j = 1; j <= draft_max_ && t + j < t_max_; ++j) {
+        const Cell& goal = req.waypoints[d.wp];
+        int axis = 0;
+        while (kMoves[m][axis] == 0) ++axis;
+        if ((goal[axis] - d.cell[axis]) * kMoves[m][axis] <= 0) break;
+        const Cell v = Neighbour(d.cell, m);
+        if (!lattice_.in_bounds(v) || (*req.free)[lattice_.flat(v)] == 0) break;
+        d.cell = v;
+        d.wp = AdvanceGoal(v, d.wp, req.waypoints);
+        draft_.push_back(d);
+      }
+    }
+    const int n = static_cast<int>(draft_.size());
+    for (int j = 0; j < n; ++j) {
+      const Hyp& st = draft_[j];
+      StepFeatures& f = feeds_[j];
+      f.cell = st.cell;
+      f.goal = req.waypoints[st.wp];
+      f.phase = req.phases[st.wp];
+      f.task = req.task;
+      f.final = st.wp == last;
+      f.prev_move = st.prev;
+      f.t = t + j;
+    }
+    const int cache_before = policy_->cache_len();
+    const auto t0 = Clock::now();
+    Status s = policy_->StepTokens(feeds_.data(), 1, n, logits_.data());
+    const double ms = MsSince(t0);
+    result->policy_ms += ms;
+    if (config_.record_step_times) result->step_ms.push_back(ms);
+    ++result->steps;
+    if (!s.ok()) return s;
+    const int prefix = cache_before == 0 ? policy_->cache_len() - n : 0;
+    // Verify: keep drafted move j+1 while the masked argmax of state j equals it; the first
+    // disagreement (or the last token) yields the true move of that state.
+    int j = 0;
+    for (;; ++j) {
+      Legal(req, draft_[j], legal);
+      const int a = MaskedArgmax(logits_.data() + j * kNumLogits, legal);
+      if (j + 1 < n && a == h.prev) {
+        result->path.push_back(draft_[j + 1].cell);
+        continue;
+      }
+      if (a == kTerminal) {
+        result->terminated = true;
+        return Status::Ok();
+      }
+      h = draft_[j];
+      h.cell = Neighbour(h.cell, a);
+      h.prev = a;
+      h.wp = AdvanceGoal(h.cell, h.wp, req.waypoints);
+      result->path.push_back(h.cell);
+      break;
+    }
+    t += j + 1;
+    // Tokens 0..j were fed with their true states; the rest were speculative.
+    s = policy_->TruncateCache(cache_before + prefix + j + 1);
+    if (!s.ok()) return s;
   }
   return Status::Ok();
 }

@@ -103,6 +103,7 @@ Status OnnxPolicy::Create(const void* data, std::size_t size, const std::string*
   if (config.intra_op_threads < 1) return InvalidArgument("intra_op_threads must be >= 1");
   if (config.max_batch < 1) return InvalidArgument("max_batch must be >= 1");
   if (config.max_steps < 0) return InvalidArgument("max_steps must be >= 0");
+  if (config.max_tokens_per_step < 1) return InvalidArgument("max_tokens_per_step must be >= 1");
   std::unique_ptr<OnnxPolicy> p(new OnnxPolicy());
   p->config_ = config;
   try {
@@ -134,7 +135,8 @@ Status OnnxPolicy::Create(const void* data, std::size_t size, const std::string*
     p->k_[i].assign(kv, 0.0f);
     p->v_[i].assign(kv, 0.0f);
   }
-  const std::size_t b = config.max_batch;
+  // Token rows: every batch row may feed up to max_tokens_per_step tokens in one call.
+  const std::size_t b = static_cast<std::size_t>(config.max_batch) * config.max_tokens_per_step;
   p->free_.assign(mi.lattice.num_cells(), 0);
   p->cell_.assign(3 * b, 0);
   p->goal_.assign(3 * b, 0);
@@ -277,12 +279,17 @@ Status OnnxPolicy::BeginEpisode(const std::uint8_t* free, std::size_t num_cells)
   return Status::Ok();
 }
 
-Status OnnxPolicy::Step(const StepFeatures* rows, int batch, float* logits_out) {
+Status OnnxPolicy::StepTokens(const StepFeatures* tokens, int batch, int n_tokens,
+                              float* logits_out) {
   if (!episode_open_) return FailedPrecondition("Step() before BeginEpisode()");
-  if (rows == nullptr || logits_out == nullptr) return InvalidArgument("null step buffers");
+  if (tokens == nullptr || logits_out == nullptr) return InvalidArgument("null step buffers");
   if (batch < 1 || batch > config_.max_batch) {
     return InvalidArgument("batch " + std::to_string(batch) + " outside [1, " +
                            std::to_string(config_.max_batch) + "]");
+  }
+  if (n_tokens < 1 || n_tokens > config_.max_tokens_per_step) {
+    return InvalidArgument("tokens per row " + std::to_string(n_tokens) + " outside [1, " +
+                           std::to_string(config_.max_tokens_per_step) + "]");
   }
   if (cache_len_ > 0 && batch != cache_batch_) {
     return InvalidArgument("batch " + std::to_string(batch) + " differs from the cache's " +
@@ -290,13 +297,14 @@ Status OnnxPolicy::Step(const StepFeatures* rows, int batch, float* logits_out) 
   }
   const int emit_prefix = cache_len_ == 0 ? info_.n_prefix : 0;
   const int p_in = cache_len_;
-  const int p_out = p_in + emit_prefix + 1;
+  const int p_out = p_in + emit_prefix + n_tokens;
   if (p_out > max_tokens_) {
     return OutOfRange("KV cache full: " + std::to_string(p_out) + " tokens > reserved " +
                       std::to_string(max_tokens_));
   }
-  for (int b = 0; b < batch; ++b) {
-    const StepFeatures& r = rows[b];
+  const int rows = batch * n_tokens;
+  for (int b = 0; b < rows; ++b) {
+    const StepFeatures& r = tokens[b];
     for (int a = 0; a < 3; ++a) {
       cell_[3 * b + a] = r.cell[a];
       goal_[3 * b + a] = r.goal[a];
@@ -310,13 +318,14 @@ Status OnnxPolicy::Step(const StepFeatures* rows, int batch, float* logits_out) 
   n_prefix_feed_ = emit_prefix;
   const PolicyModelInfo& mi = info_;
   const std::int64_t B = batch;
+  const std::int64_t N = n_tokens;
   const std::int64_t free_shape[3] = {mi.lattice.sx(), mi.lattice.sy(), mi.lattice.sz()};
   const std::int64_t one[1] = {1};
-  const std::int64_t bn3[3] = {B, 1, 3};
-  const std::int64_t bn[2] = {B, 1};
+  const std::int64_t bn3[3] = {B, N, 3};
+  const std::int64_t bn[2] = {B, N};
   const std::int64_t past_shape[5] = {mi.n_layers, B, mi.n_heads, p_in, mi.head_dim};
   const std::int64_t present_shape[5] = {mi.n_layers, B, mi.n_heads, p_out, mi.head_dim};
-  const std::int64_t logits_shape[3] = {B, 1, kNumLogits};
+  const std::int64_t logits_shape[3] = {B, N, kNumLogits};
   const std::size_t past_n = static_cast<std::size_t>(mi.n_layers) * B * mi.n_heads * p_in *
                              mi.head_dim;
   const std::size_t present_n = static_cast<std::size_t>(mi.n_layers) * B * mi.n_heads * p_out *
@@ -327,18 +336,18 @@ Status OnnxPolicy::Step(const StepFeatures* rows, int batch, float* logits_out) 
     Ort::Value inputs[kNumInputs] = {
         Ort::Value::CreateTensor<std::uint8_t>(mem, free_.data(), free_.size(), free_shape, 3),
         Ort::Value::CreateTensor<std::int64_t>(mem, &n_prefix_feed_, 1, one, 1),
-        Ort::Value::CreateTensor<std::int64_t>(mem, cell_.data(), 3 * B, bn3, 3),
-        Ort::Value::CreateTensor<std::int64_t>(mem, goal_.data(), 3 * B, bn3, 3),
-        Ort::Value::CreateTensor<std::int64_t>(mem, phase_.data(), B, bn, 2),
-        Ort::Value::CreateTensor<std::int64_t>(mem, task_.data(), B, bn, 2),
-        Ort::Value::CreateTensor<std::int64_t>(mem, final_.data(), B, bn, 2),
-        Ort::Value::CreateTensor<std::int64_t>(mem, prev_.data(), B, bn, 2),
-        Ort::Value::CreateTensor<std::int64_t>(mem, t_.data(), B, bn, 2),
+        Ort::Value::CreateTensor<std::int64_t>(mem, cell_.data(), 3 * rows, bn3, 3),
+        Ort::Value::CreateTensor<std::int64_t>(mem, goal_.data(), 3 * rows, bn3, 3),
+        Ort::Value::CreateTensor<std::int64_t>(mem, phase_.data(), rows, bn, 2),
+        Ort::Value::CreateTensor<std::int64_t>(mem, task_.data(), rows, bn, 2),
+        Ort::Value::CreateTensor<std::int64_t>(mem, final_.data(), rows, bn, 2),
+        Ort::Value::CreateTensor<std::int64_t>(mem, prev_.data(), rows, bn, 2),
+        Ort::Value::CreateTensor<std::int64_t>(mem, t_.data(), rows, bn, 2),
         Ort::Value::CreateTensor<float>(mem, k_[cur_].data(), past_n, past_shape, 5),
         Ort::Value::CreateTensor<float>(mem, v_[cur_].data(), past_n, past_shape, 5),
     };
     Ort::Value outputs[kNumOutputs] = {
-        Ort::Value::CreateTensor<float>(mem, logits_.data(), B * kNumLogits, logits_shape, 3),
+        Ort::Value::CreateTensor<float>(mem, logits_.data(), rows * kNumLogits, logits_shape, 3),
         Ort::Value::CreateTensor<float>(mem, k_[nxt].data(), present_n, present_shape, 5),
         Ort::Value::CreateTensor<float>(mem, v_[nxt].data(), present_n, present_shape, 5),
     };
@@ -348,10 +357,32 @@ Status OnnxPolicy::Step(const StepFeatures* rows, int batch, float* logits_out) 
     episode_open_ = false;
     return Internal(std::string("policy step failed: ") + e.what());
   }
-  std::copy(logits_.begin(), logits_.begin() + B * kNumLogits, logits_out);
+  std::copy(logits_.begin(), logits_.begin() + rows * kNumLogits, logits_out);
   cache_len_ = p_out;
   cache_batch_ = batch;
   cur_ = nxt;
+  return Status::Ok();
+}
+
+Status OnnxPolicy::TruncateCache(int len) {
+  if (!episode_open_ || cache_len_ == 0) return FailedPrecondition("TruncateCache() on an empty cache");
+  if (len < 1 || len > cache_len_) {
+    return InvalidArgument("TruncateCache: length " + std::to_string(len) + " outside [1, " +
+                           std::to_string(cache_len_) + "]");
+  }
+  if (len == cache_len_) return Status::Ok();
+  // [L, B, H, P, dh]: compact every (layer, row, head) block of P * dh floats to len * dh in
+  // place; destinations never pass their sources, so a forward copy is safe.
+  const std::size_t blocks = static_cast<std::size_t>(info_.n_layers) * cache_batch_ * info_.n_heads;
+  const std::size_t old_n = static_cast<std::size_t>(cache_len_) * info_.head_dim;
+  const std::size_t new_n = static_cast<std::size_t>(len) * info_.head_dim;
+  for (auto* kv : {&k_, &v_}) {
+    float* base = (*kv)[cur_].data();
+    for (std::size_t i = 1; i < blocks; ++i) {
+      std::copy(base + i * old_n, base + i * old_n + new_n, base + i * new_n);
+    }
+  }
+  cache_len_ = len;
   return Status::Ok();
 }
 

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "../policy/golden_tiny.h"
+#include "pathformer/policy/embedded_model.h"
 
 namespace pathformer {
 namespace {
@@ -100,6 +101,60 @@ TEST_F(LatticeDecoderTest, MaskedPathsAreLegal) {
       }
     }
   }
+}
+
+// Speculative greedy keeps exactly the masked argmax of every state: same paths and terminal
+// flags as one-token greedy (the golden files), in no more policy calls.
+TEST_F(LatticeDecoderTest, SpeculativeGreedyEqualsGreedy) {
+  LatticeDecoder plain(policy_.get(), Cfg(LatticeDecoder::Mode::kGreedy));
+  for (int draft : {1, 4, 15}) {
+    LatticeDecoder::Config c = Cfg(LatticeDecoder::Mode::kGreedy);
+    c.speculative_draft = draft;
+    LatticeDecoder spec(policy_.get(), c);
+    for (std::size_t i = 0; i < golden_->cases.size(); ++i) {
+      const auto& gc = golden_->cases[i];
+      DecodeResult a, b;
+      ASSERT_TRUE(plain.Decode(gc.request, &a).ok());
+      Status s = spec.Decode(gc.request, &b);
+      ASSERT_TRUE(s.ok()) << s.ToString();
+      EXPECT_EQ(b.path, gc.greedy_path) << "draft " << draft << " case " << i << "\n got " << Str(b.path);
+      EXPECT_EQ(b.terminated, gc.greedy_terminated) << "draft " << draft << " case " << i;
+      EXPECT_LE(b.steps, a.steps);
+      EXPECT_EQ(policy_->cache_len(), policy_->info().n_prefix + a.steps) << "cache holds only true tokens";
+    }
+  }
+}
+
+// On the shipped (embedded) model, straight runs are verified in one call: an empty-scene reach
+// takes far fewer policy calls than moves, and the path still equals one-token greedy.
+TEST(SpeculativeGreedy, ShippedModelVerifiesStraightRunsInOneCall) {
+  const EmbeddedBytes bytes = EmbeddedModelBytes();
+  std::unique_ptr<OnnxPolicy> policy;
+  Status s = OnnxPolicy::LoadFromBytes(bytes.data, bytes.size, {}, &policy);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  const LatticeSpec L = policy->info().lattice;
+  std::vector<std::uint8_t> free(L.num_cells(), 1);
+  DecodeRequest req;
+  req.free = &free;
+  req.start = {12, -8, 12};
+  req.waypoints = {{10, 10, 3}};
+  req.phases = {PhaseId("reach")};
+  req.task = TaskId("reach");
+  LatticeDecoder::Config c;
+  c.mode = LatticeDecoder::Mode::kGreedy;
+  LatticeDecoder plain(policy.get(), c);
+  c.speculative_draft = 12;
+  LatticeDecoder spec(policy.get(), c);
+  DecodeResult a, b;
+  ASSERT_TRUE(plain.Decode(req, &a).ok());
+  ASSERT_TRUE(spec.Decode(req, &b).ok());
+  EXPECT_EQ(a.path, b.path);
+  EXPECT_EQ(a.terminated, b.terminated);
+  ASSERT_FALSE(a.path.empty());
+  EXPECT_EQ(a.path.back(), req.waypoints.back());
+  std::printf("reach of %zu moves: %d policy calls one-token, %d speculative (%.1f vs %.1f ms)\n",
+              a.path.size(), a.steps, b.steps, a.wall_ms, b.wall_ms);
+  EXPECT_LE(b.steps * 3, a.steps);
 }
 
 TEST_F(LatticeDecoderTest, PerStepCostIsFlat) {

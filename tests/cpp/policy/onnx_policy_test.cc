@@ -243,6 +243,48 @@ TEST(OnnxPolicy, ReorderCacheMatchesSeparateRollout) {
   }
 }
 
+// N tokens in one call give the logits of N one-token calls; truncating the cache drops the
+// speculative tail, and the next step continues as if it had never been fed.
+TEST(OnnxPolicy, MultiTokenStepAndTruncateMatchOneTokenSteps) {
+  auto p = LoadTiny();
+  ASSERT_TRUE(p);
+  const GoldenTiny& g = Golden();
+  StepFeatures seq[5];
+  for (int j = 0; j < 5; ++j) {
+    seq[j].cell = {10 - j, -4, 6};
+    seq[j].goal = {0, -10, 10};
+    seq[j].phase = 1;
+    seq[j].task = 1;
+    seq[j].prev_move = j == 0 ? kTerminal : 2;
+    seq[j].t = j;
+  }
+  float one[5 * kNumLogits];
+  ASSERT_TRUE(p->BeginEpisode(g.free.data(), g.free.size()).ok());
+  for (int j = 0; j < 5; ++j) ASSERT_TRUE(p->Step(&seq[j], 1, one + j * kNumLogits).ok());
+  float multi[5 * kNumLogits];
+  ASSERT_TRUE(p->BeginEpisode(g.free.data(), g.free.size()).ok());
+  ASSERT_TRUE(p->StepTokens(seq, 1, 2, multi).ok());
+  EXPECT_EQ(p->cache_len(), p->info().n_prefix + 2);
+  // Feed tokens 2..4 and a wrong fifth token, then drop the wrong one.
+  StepFeatures tail[4] = {seq[2], seq[3], seq[4], seq[4]};
+  tail[3].cell = {-5, 5, 5};
+  tail[3].t = 5;
+  float scratch[4 * kNumLogits];
+  ASSERT_TRUE(p->StepTokens(tail, 1, 4, scratch).ok());
+  std::copy(scratch, scratch + 3 * kNumLogits, multi + 2 * kNumLogits);
+  for (int i = 0; i < 5 * kNumLogits; ++i) EXPECT_NEAR(multi[i], one[i], 1e-4) << i;
+  ASSERT_TRUE(p->TruncateCache(p->info().n_prefix + 4).ok());
+  EXPECT_EQ(p->TruncateCache(0).code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(p->TruncateCache(p->cache_len() + 1).code(), StatusCode::kInvalidArgument);
+  // Re-feed token 4 after truncating to 4 step tokens: same logits as the one-token rollout.
+  float again[kNumLogits];
+  ASSERT_TRUE(p->Step(&seq[4], 1, again).ok());
+  for (int a = 0; a < kNumLogits; ++a) EXPECT_NEAR(again[a], one[4 * kNumLogits + a], 1e-4);
+  float big[17 * kNumLogits];
+  StepFeatures many[17];
+  EXPECT_EQ(p->StepTokens(many, 1, 17, big).code(), StatusCode::kInvalidArgument);  // > max_tokens_per_step
+}
+
 TEST(OnnxPolicy, StepArgumentErrors) {
   OnnxPolicy::Config config;
   config.max_batch = 2;

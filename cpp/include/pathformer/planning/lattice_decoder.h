@@ -57,6 +57,13 @@ class LatticeDecoder {
     std::optional<int> t_max;
     bool use_mask = true;            // false = validity ablation (greedy only, raw argmax)
     bool record_step_times = false;  // fill DecodeResult::step_ms
+    // Greedy only: draft up to this many moves ahead (the previous move repeated while it is
+    // legal and still closes the gap to the sub-goal on its axis) and verify them with one
+    // multi-token policy call; the longest prefix that the masked argmax agrees with is kept.
+    // Exact: every kept move is the masked argmax of its own state, so the path equals plain
+    // greedy up to float rounding between one-token and multi-token calls (near-ties aside).
+    // 0 = one token per call. Capped by the policy's max_tokens_per_step - 1.
+    int speculative_draft = 12;
   };
 
   // `policy` is borrowed and must outlive the decoder. Its max_batch must cover the beam width
@@ -94,6 +101,9 @@ class LatticeDecoder {
   };
 
   Status Greedy(const DecodeRequest& req, DecodeResult* result);
+  Status GreedySpeculative(const DecodeRequest& req, DecodeResult* result);
+  // Masked argmax over one row of logits (np.argmax: first maximum; 0 when all are -inf).
+  static int MaskedArgmax(const float* logits, const bool legal[kNumLogits]);
   Status Beam(const DecodeRequest& req, DecodeResult* result);
   Status RunStep(const DecodeRequest& req, const std::vector<Hyp>& rows, int t,
                  DecodeResult* result);
@@ -117,6 +127,8 @@ class LatticeDecoder {
   std::vector<int> parents_;
   std::vector<StepFeatures> feeds_;
   std::vector<float> logits_;
+  std::vector<Hyp> draft_;  // speculative greedy: the states of the drafted tokens
+  int draft_max_ = 0;
 };
 
 }  // namespace pathformer

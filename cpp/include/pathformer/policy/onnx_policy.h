@@ -73,6 +73,9 @@ class OnnxPolicy {
     int intra_op_threads = 1;  // ORT intra-op threads (the runtime decodes one request per core)
     int max_batch = 5;         // rows reserved for the KV cache (the beam width)
     int max_steps = 0;         // steps reserved for the KV cache; 0 = the model's t_max
+    // Tokens one StepTokens() call may feed per row (speculative greedy decoding verifies a
+    // drafted run of moves in one call). The cache still holds at most max_steps step tokens.
+    int max_tokens_per_step = 16;
     // Lattice the model must have been trained on; unset = DefaultLatticeSpec().
     std::optional<LatticeSpec> expected_lattice;
   };
@@ -99,7 +102,18 @@ class OnnxPolicy {
   // One decoding step for `batch` rows. On the first step of an episode any batch in
   // [1, max_batch] is accepted; afterwards `batch` must equal cache_batch(). logits_out gets
   // batch * kNumLogits raw logits (row-major [B, 7]).
-  Status Step(const StepFeatures* rows, int batch, float* logits_out);
+  Status Step(const StepFeatures* rows, int batch, float* logits_out) {
+    return StepTokens(rows, batch, 1, logits_out);
+  }
+
+  // `n_tokens` consecutive step tokens per row in one call (causal among themselves; the graph
+  // has a dynamic token axis). tokens: row-major [batch][n_tokens]; logits_out gets
+  // batch * n_tokens * kNumLogits raw logits, [B, N, 7]. The cache grows by n_tokens (plus the
+  // scene prefix on the first call); TruncateCache drops tokens that were fed speculatively.
+  Status StepTokens(const StepFeatures* tokens, int batch, int n_tokens, float* logits_out);
+
+  // Keeps the first `len` cached tokens of every row (len in [1, cache_len()]).
+  Status TruncateCache(int len);
 
   // Keeps cache row parents[i] as new row i, i < new_batch (rows may repeat: a beam forking).
   Status ReorderCache(const int* parents, int new_batch);
