@@ -34,6 +34,7 @@ class LatticeDecoderTest : public ::testing::Test {
     c.mode = mode;
     c.t_max = golden_->t_max;
     c.beam = golden_->beam;
+    c.speculative_draft = 0;  // one token per call unless a test asks for speculation
     return c;
   }
   static GoldenTiny* golden_;
@@ -142,6 +143,7 @@ TEST(SpeculativeGreedy, ShippedModelVerifiesStraightRunsInOneCall) {
   req.task = TaskId("reach");
   LatticeDecoder::Config c;
   c.mode = LatticeDecoder::Mode::kGreedy;
+  c.speculative_draft = 0;
   LatticeDecoder plain(policy.get(), c);
   c.speculative_draft = 12;
   LatticeDecoder spec(policy.get(), c);
