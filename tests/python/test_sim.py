@@ -267,24 +267,114 @@ def test_inject_occlusion_hides_the_target_for_a_while():
     assert kinds == ["inject_occlusion_start", "inject_occlusion_end"]
 
 
-def test_inject_drift_moves_an_obstacle_into_the_planned_path():
-    inject = InjectConfig(events=("drift",), delay_s=0.1, drift_speed_m_s=0.1)
+def _point_to_polyline_xy(p, w):
+    best = np.inf
+    for a, b in zip(w[:-1, :2], w[1:, :2]):
+        t = np.clip(np.dot(p - a, b - a) / max(np.dot(b - a, b - a), 1e-12), 0.0, 1.0)
+        best = min(best, float(np.linalg.norm(p - (a + t * (b - a)))))
+    return best
+
+
+def test_inject_drift_slides_an_obstacle_onto_the_path_ahead_and_stays():
+    inject = InjectConfig(events=("drift",), delay_s=0.1, drift_speed_m_s=0.3)
     sim = TwinSim(Scene("empty", ()), TwinConfig(noise=False, inject=inject, seed=1))
-    assert sim.scene.objects[sim.drift_index].label == "bottle"
+    i = sim.drift_index
+    assert sim.scene.objects[i].label == "bottle"
     sim.settle(0.2)
-    sim.set_plan(np.array([[0.3, 0.0, 0.1], [0.3, 0.1, 0.1], [0.3, 0.2, 0.1]]))
-    start = sim.object_pose(sim.drift_index)[:2, 3].copy()
-    target = np.array([0.3, 0.1])        # the middle waypoint, on the table
-    sim.command(sim.q)                   # the trigger; drifting starts delay_s later
+    assert sim.object_pose(i)[2, 3] < -1.0            # parked out of sight until triggered
+    assert "bottle" not in [d.label for d in sim.detections()]
+    tcp = sim.tcp_pose()[:3, 3]
+    # A path from the TCP out to y = 0.3 (the TCP starts at (0.2, 0, 0.2)).
+    w = np.array([tcp, [0.3, 0.0, 0.1], [0.3, 0.1, 0.1], [0.3, 0.2, 0.1], [0.3, 0.3, 0.1]])
+    sim.set_plan(w)
+    sim.command(sim.q)                                  # the trigger ("command"); drift starts 0.1 s later
+    sim.step(int(0.12 / sim.cfg.timestep_s))
+    start = [e for e in sim.monitor.events if e["event"] == "inject_drift_start"]
+    assert len(start) == 1
+    target = np.array(start[0]["target_m"][:2])
+    appeared = sim.object_pose(i)[:2, 3]
+    # It appears beside the path, on the side away from the base, and slides straight onto it.
+    assert np.linalg.norm(appeared - target) == pytest.approx(0.12, abs=0.01)
+    assert np.linalg.norm(appeared) > np.linalg.norm(target)
+    assert _point_to_polyline_xy(target, w) < 1e-6
+    assert np.linalg.norm(target - tcp[:2]) >= 0.1 and np.linalg.norm(target - w[-1, :2]) >= 0.1
+    assert "bottle" in [d.label for d in sim.detections()]
+    sim.step(int(0.6 / sim.cfg.timestep_s))
+    np.testing.assert_allclose(sim.object_pose(i)[:2, 3], target, atol=1e-6)
+    sim.step(200)
+    np.testing.assert_allclose(sim.object_pose(i)[:2, 3], target, atol=1e-6)
+    assert [e["event"] for e in sim.monitor.events] == ["inject_drift_start", "inject_drift_end"]
+    assert sim.monitor.n_collisions == 0
+
+
+def test_inject_drift_on_the_grasp_trigger_waits_for_the_grasp():
+    cube = SceneObject("cube", "box", (0.25, 0.1), (0.045, 0.045, 0.045))
+    inject = InjectConfig(events=("drift",), trigger="grasp", delay_s=0.0)
+    sim = TwinSim(one_object_scene(cube), TwinConfig(noise=False, inject=inject))
+    sim.settle(0.3)
+    sim.set_plan(np.array([[0.25, 0.1, 0.05], [0.25, 0.1, 0.15], [0.25, -0.25, 0.15], [0.25, -0.25, 0.05]]))
+    move_to(sim, ik([0.25, 0.1, 0.05]))
+    assert not any(e["event"] == "inject_drift_start" for e in sim.monitor.events)
+    sim.command(sim.q_target, gripper=GRIPPER_CLOSE)
+    sim.step(2)
+    assert [e["event"] for e in sim.monitor.events] == ["grasp", "inject_drift_start"]
+
+
+def test_inject_nudge_moves_the_pick_target_before_the_grasp():
+    cube = SceneObject("cube", "box", (0.25, 0.1), (0.045, 0.045, 0.045))
+    can = SceneObject("can", "cylinder", (0.25, -0.1), (0.033, 0.115))
+    inject = InjectConfig(events=("nudge",), trigger="plan", delay_s=0.2)
+    sim = TwinSim(Scene("custom", (cube, can)), TwinConfig(noise=False, inject=inject))
+    sim.settle(0.3)
+    before = [sim.object_pose(k)[:2, 3].copy() for k in range(2)]
+    # The plan's grasp cell (the last "descend" cell) is above the cube: (12, 5) * 0.02 m.
+    cells = [[10, 0, 10], [12, 5, 8], [12, 5, 4], [12, 5, 3], [12, 5, 8]]
+    phases = ["approach", "approach", "descend", "descend", "lift"]
+    sim.set_plan(np.asarray(cells, float) * 0.02, cells=cells, phases=phases)
     sim.step(int(0.1 / sim.cfg.timestep_s))
-    sim.step(int(1.0 / sim.cfg.timestep_s))
-    now = sim.object_pose(sim.drift_index)[:2, 3]
-    travel = min(0.1, np.linalg.norm(target - start))   # 1 s at 0.1 m/s
-    assert np.linalg.norm(now - start) == pytest.approx(travel, abs=0.005)
-    assert np.linalg.norm(target - now) == pytest.approx(np.linalg.norm(target - start) - travel, abs=0.005)
-    sim.step(int((np.linalg.norm(target - now) / 0.1 + 0.2) / sim.cfg.timestep_s))
-    np.testing.assert_allclose(sim.object_pose(sim.drift_index)[:2, 3], target, atol=1e-6)
-    assert [e["event"] for e in sim.monitor.events] == ["inject_drift_start"]
+    np.testing.assert_allclose(sim.object_pose(0)[:2, 3], before[0], atol=1e-4)   # not yet
+    sim.step(int(0.3 / sim.cfg.timestep_s))
+    moved = sim.object_pose(0)[:2, 3]
+    assert np.linalg.norm(moved - before[0]) == pytest.approx(0.04, abs=2e-3)
+    np.testing.assert_allclose(sim.object_pose(1)[:2, 3], before[1], atol=1e-3)    # the can stays
+    assert sim.object_pose(0)[2, 3] == pytest.approx(0.0225, abs=3e-3)              # still on the table
+    ev = [e for e in sim.monitor.events if e["event"] == "inject_nudge"]
+    assert len(ev) == 1 and ev[0]["object"] == "cube"
+    np.testing.assert_allclose(ev[0]["from_m"], before[0], atol=1e-3)
+    np.testing.assert_allclose(ev[0]["to_m"], moved, atol=1e-3)
+    det = {d.label: d for d in sim.detections()}
+    assert np.linalg.norm(det["cube"].position_m[:2] - moved) < 1e-3
+    final = {o["label"]: o["position_m"] for o in sim.object_positions()}
+    np.testing.assert_allclose(final["cube"][:2], moved, atol=1e-3)
+    sim.step(int(0.5 / sim.cfg.timestep_s))
+    assert len([e for e in sim.monitor.events if e["event"].startswith("inject_nudge")]) == 1   # once
+
+
+def test_inject_nudge_is_skipped_once_the_gripper_is_closed():
+    cube = SceneObject("cube", "box", (0.25, 0.1), (0.045, 0.045, 0.045))
+    inject = InjectConfig(events=("nudge",), trigger="command", delay_s=0.2)
+    sim = TwinSim(one_object_scene(cube), TwinConfig(noise=False, inject=inject))
+    sim.settle(0.3)
+    sim.command(sim.q, gripper=GRIPPER_CLOSE)
+    sim.step(int(0.3 / sim.cfg.timestep_s))
+    assert [e["event"] for e in sim.monitor.events] == ["close_empty", "inject_nudge_skipped"]
+
+
+def test_sensors_render_the_same_world_from_a_snapshot():
+    scene = generate_scene(np.random.default_rng(5), density="heavy")
+    sim = TwinSim(scene, TwinConfig(noise=False))
+    sim.settle(0.2)
+    move_to(sim, ik([0.25, 0.05, 0.15]))
+    snap = sim.snapshot()
+    np.testing.assert_array_equal(sim.render_depth(snap), sim.render_depth())
+    live = sim.detections()
+    assert [(d.label, d.position_m.tolist()) for d in sim.detections(snap)] == \
+        [(d.label, d.position_m.tolist()) for d in live]
+    # The snapshot is a copy: physics going on does not change it.
+    before = snap.geom_xpos.copy()
+    sim.command(ik([0.2, -0.1, 0.2]))
+    sim.step(200)
+    np.testing.assert_array_equal(snap.geom_xpos, before)
 
 
 def test_detections_are_the_scene_objects_with_small_noise():

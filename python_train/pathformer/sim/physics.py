@@ -380,12 +380,15 @@ class TwinSim:
         s = np.concatenate([[0.0], np.cumsum(seg)])
         L = float(s[-1])
         tcp_xy, end_xy = path[0], path[-1]
-        # Middle of the remaining path, moved along it until it is clear of both the TCP and the
-        # goal (a blocked goal would make the task unsolvable, not re-plannable).
+        r_obj = self.scene.objects[self.drift_index].footprint_radius_m
+        # Middle of the remaining path, moved along it until it is clear of the TCP, of the goal (a
+        # blocked goal would make the task unsolvable, not re-plannable) and of the other objects
+        # (it would shove them).
         order = np.argsort(np.abs(s - L / 2))
         k = next((int(j) for j in order
                   if np.linalg.norm(path[j] - tcp_xy) >= cfg.drift_clearance_m
-                  and np.linalg.norm(path[j] - end_xy) >= cfg.drift_clearance_m), int(order[0]))
+                  and np.linalg.norm(path[j] - end_xy) >= cfg.drift_clearance_m
+                  and self._free_xy(path[j], r_obj + 0.01)), int(order[0]))
         target = path[k].copy()
         d = path[min(k + 1, len(path) - 1)] - path[max(k - 1, 0)]
         d = d / np.linalg.norm(d) if np.linalg.norm(d) > 1e-9 else np.array([1.0, 0.0])
@@ -393,7 +396,6 @@ class TwinSim:
         if np.dot(normal, target) < 0:               # the side away from the base
             normal = -normal
         start = target + cfg.drift_approach_m * normal
-        r_obj = self.scene.objects[self.drift_index].footprint_radius_m
         if not self._free_xy(start, r_obj + 0.01):
             start = target + cfg.drift_approach_m * normal * 1.5   # further out rather than toward the arm
         self._drift_target = np.array([target[0], target[1], self._drift_z])
@@ -416,7 +418,7 @@ class TwinSim:
         i = min(cands)[1]
         obj = self.scene.objects[i]
         T = self.object_pose(i)
-        here = T[:2, 3]
+        here = T[:2, 3].copy()
         tcp = self.tcp_pose()[:2, 3]
         # 16 directions; keep the object on the reachable annulus and clear of the other objects,
         # and prefer the one farthest from the TCP (the gripper is coming down toward `here`).
@@ -482,30 +484,34 @@ class TwinSim:
         self.step(int(round(seconds / self.cfg.timestep_s)))
 
     # ------------------------------------------------------------------ sensors
-    def render_depth(self) -> np.ndarray:
-        """[H, W] float32 metres (0 = no return), with noise and dropouts unless cfg.noise is off."""
-        z = self.camera.render(self.data)
+    def render_depth(self, data: mujoco.MjData | None = None) -> np.ndarray:
+        """[H, W] float32 metres (0 = no return), with noise and dropouts unless cfg.noise is off.
+        data: a snapshot() to render from (another thread may step the live data meanwhile)."""
+        z = self.camera.render(self.data if data is None else data)
         return self.camera.add_noise(z) if self.cfg.noise else z
 
-    def detections(self) -> list[Detection]:
+    def detections(self, data: mujoco.MjData | None = None) -> list[Detection]:
         """Ground-truth axis-aligned boxes of the objects the camera can see (line of sight to the
-        top centre not blocked by another body), with noise."""
+        top centre not blocked by another body), with noise. data: as for render_depth."""
+        d = self.data if data is None else data
         out = []
         geom_body = self.model.geom_bodyid
         for i, obj in enumerate(self.scene.objects):
-            T = self.object_pose(i)
+            if i == self.drift_index and self._drift_target is None:
+                continue                                     # still parked
+            T = self.object_pose(i, d)
             half = _local_half_extents(obj)
             extent = np.abs(T[:3, :3]) @ half                # AABB half extents of the rotated box
             centre = T[:3, 3].copy()
             top = centre + np.array([0.0, 0.0, extent[2] + 1e-3])
-            g, frac = self.camera.first_hit(self.data, top)
+            g, frac = self.camera.first_hit(d, top)
             if g >= 0 and frac < 0.98 and geom_body[g] != self._obj_body[i]:
                 continue                                     # occluded
             size = 2 * extent
             conf = 0.95
             if self.cfg.noise:
-                centre = centre + self.rng.normal(0, self.cfg.detection_pos_sigma_m, 3)
-                size = np.maximum(size + self.rng.normal(0, self.cfg.detection_size_sigma_m, 3), 0.0)
-                conf = float(np.clip(self.rng.normal(0.9, 0.04), self.cfg.detection_min_confidence, 1.0))
+                centre = centre + self._det_rng.normal(0, self.cfg.detection_pos_sigma_m, 3)
+                size = np.maximum(size + self._det_rng.normal(0, self.cfg.detection_size_sigma_m, 3), 0.0)
+                conf = float(np.clip(self._det_rng.normal(0.9, 0.04), self.cfg.detection_min_confidence, 1.0))
             out.append(Detection(obj.label, centre, size, conf))
         return out

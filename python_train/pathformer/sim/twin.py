@@ -1,11 +1,22 @@
 """pathformer-sim: the MuJoCo digital twin of the Lite 6 on the LCM bus.
 
 Publishes joint_state_t (joint_state_hz), depth_frame_t (depth_hz) and detections_t
-(detections_hz); executes joint_command_t; obeys estop_t; listens to plan_t (for the drift
-injection). Channels, URL and rates come from config/lcm_channels.yaml. Runs in real time until
---duration-s, SIGINT or SIGTERM, then writes the monitor summary (--monitor-out).
+(detections_hz); executes joint_command_t; obeys estop_t; listens to plan_t (for the drift and
+nudge injections). Channels, URL and rates come from config/lcm_channels.yaml. Runs in real time
+until --duration-s, SIGINT or SIGTERM, then writes the monitor summary (--monitor-out), which also
+holds the objects' final positions and the largest gap between two joint states.
+
+Injections (--inject, repeatable; each happens once, --inject-delay-s after --inject-trigger:
+the first joint command, the first plan, or the gripper closing on an object):
+  slip       the grasped object shifts 3 cm sideways and 1 cm down in the gripper (at the first grasp)
+  occlusion  a plate hides the first graspable object from the camera for --inject-duration-s
+  drift      a tall obstacle appears 12 cm beside the middle of the remaining plan path and slides
+             onto it (0.3 m/s), then stays (use --inject-trigger grasp to block a carry)
+  nudge      the pick target (the object under the plan's grasp cell) is pushed 4 cm before the
+             grasp (use --inject-trigger plan); skipped if the gripper is already closed
 
   python -m pathformer.sim.twin --scene-seed 3 --monitor-out out/monitor.json
+  python -m pathformer.sim.twin --inject nudge --inject-trigger plan --inject-delay-s 0.4
   python -m pathformer.sim.twin --dump-config
 """
 from __future__ import annotations
@@ -15,9 +26,11 @@ import json
 import select
 import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 from .. import robot as robot_mod
@@ -25,19 +38,62 @@ from ..scenes import DENSITIES, Scene, SceneConfig, generate_scene
 from . import lcm_types, messages
 from .config import LcmConfig, load_config
 from .depth_camera import CameraConfig
-from .physics import INJECTIONS, InjectConfig, TwinConfig, TwinSim
+from .physics import INJECTIONS, TRIGGERS, InjectConfig, TwinConfig, TwinSim
 
 MAX_CATCH_UP_STEPS = 50   # beyond this the twin drops sim time rather than spiral (counted)
+# The servo thread waits for the GIL at most this long when the sensor thread runs Python code
+# (CPython's default is 5 ms; one joint-state period is 5 ms at 200 Hz).
+GIL_SWITCH_INTERVAL_S = 0.001
+MAX_MESSAGES_PER_DRAIN = 64   # a flood on the bus cannot hold joint states back longer than this
+
+
+class GapStats:
+    """Intervals between consecutive publications of one stream (wall clock, monotonic)."""
+
+    def __init__(self, name: str):
+        self.name = name
+        self.last: float | None = None
+        self.max_s = 0.0
+        self.over_50ms = 0
+        self.over_100ms = 0
+
+    def tick(self, now: float) -> None:
+        if self.last is not None:
+            gap = now - self.last
+            self.max_s = max(self.max_s, gap)
+            self.over_50ms += gap > 0.05
+            self.over_100ms += gap > 0.1
+        self.last = now
+
+    def summary(self) -> dict:
+        return {"max_s": round(self.max_s, 4), "over_50ms": self.over_50ms, "over_100ms": self.over_100ms}
 
 
 class TwinNode:
-    """TwinSim on the bus. One thread: LCM handling, physics catch-up and publishing interleave."""
+    """TwinSim on the bus, in two threads.
+
+    servo (the calling thread, run()): LCM receive (commands, e-stop, plans), physics in real time
+      and joint states at joint_state_hz. Its work per period is well under 1 ms of CPU.
+    sensors (a second thread): depth frames and detections, rendered from a snapshot of the world
+      that is copied under `lock` (microseconds) and ray cast outside it; published on a second,
+      publish-only LCM instance.
+    Why: with one thread a depth frame (~10 ms of ray casting in numpy, 50-80 ms when the 2-core
+    machine is loaded) plus the physics catch-up after it delayed the next joint state by up to
+    175 ms (measured), and the daemon's 100 ms joint-state watchdog tripped. Now ray casting can
+    only take the GIL from the servo thread for GIL_SWITCH_INTERVAL_S at a time.
+    Invariant: only the servo thread mutates the sim; the sensor thread reads it only inside
+    `lock` (snapshot) and otherwise touches its own snapshot and RNGs.
+    """
 
     def __init__(self, sim: TwinSim, cfg: LcmConfig, lcm_url: str | None = None):
         import lcm
         self.sim = sim
         self.cfg = cfg
+        self.lock = threading.Lock()
         self.lc = lcm.LCM(lcm_url or cfg.lcm_url)
+        # Publish-only (LCM creates the receive socket on the first subscribe/handle): depth
+        # frames and detections never share a handle with the servo thread.
+        self.lc_sensors = lcm.LCM(lcm_url or cfg.lcm_url)
         ch = cfg.channels
         self._subs = [self.lc.subscribe(ch.joint_command, self._on_command),
                       self.lc.subscribe(ch.estop, self._on_estop),
@@ -48,10 +104,17 @@ class TwinNode:
             except AttributeError:  # older bindings
                 pass
         self._last_seq: int | None = None
-        self.stop = False
+        self.stop = False       # set by the signal handler (main thread) or at the end of run()
         self.published = {"joint_state": 0, "depth_frame": 0, "detections": 0}
         self.dropped_sim_time_s = 0.0
-        self.max_joint_state_gap_s = 0.0
+        self.js_gaps = GapStats("joint_state")
+        self.depth_gaps = GapStats("depth_frame")
+        self.render_ms: list[float] = []
+        self.sensor_errors = 0
+
+    @property
+    def max_joint_state_gap_s(self) -> float:
+        return self.js_gaps.max_s
 
     # ---- handlers: validate, count what is rejected, never raise into the LCM loop
     def _guarded(self, name: str, fn, data: bytes) -> None:
@@ -70,77 +133,123 @@ class TwinNode:
         self._guarded("estop", lambda d: self.sim.set_estop(bool((m := messages.decode_estop(d)).engage), m.source), data)
 
     def _on_plan(self, channel: str, data: bytes) -> None:
-        self._guarded("plan", lambda d: self.sim.set_plan(messages.decode_plan(d)[1]), data)
+        def apply(d):
+            msg, w = messages.decode_plan(d)
+            self.sim.set_plan(w, cells=list(msg.cells), phases=list(msg.phases))
+        self._guarded("plan", apply, data)
 
     def _command(self, data: bytes) -> None:
         msg, pos, vel = messages.decode_joint_command(data, self._last_seq)
         self._last_seq = msg.seq
         self.sim.command(pos, vel, msg.gripper, msg.utime)
 
-    # ---- publishers
+    # ---- servo thread
     def publish_joint_state(self) -> None:
         s = self.sim
-        m = messages.joint_state(s.q, s.qd, s.gripper_closed, s.gripper_width_m, s.held_label)
+        with self.lock:
+            m = messages.joint_state(s.q, s.qd, s.gripper_closed, s.gripper_width_m, s.held_label)
         self.lc.publish(self.cfg.channels.joint_state, m.encode())
         self.published["joint_state"] += 1
 
-    def publish_depth(self) -> None:
-        s = self.sim
-        cam = s.camera
-        mm = cam.to_uint16_mm(s.render_depth())
-        m = messages.depth_frame(mm, cam.fx, cam.fy, cam.cx, cam.cy, cam.T_base_camera, cam.quaternion_xyzw)
-        self.lc.publish(self.cfg.channels.depth_frame, m.encode())
-        self.published["depth_frame"] += 1
-
-    def publish_detections(self) -> None:
-        self.lc.publish(self.cfg.channels.detections, messages.detections(self.sim.detections()).encode())
-        self.published["detections"] += 1
-
-    def _drain(self, timeout_s: float) -> None:
-        """Handles every pending message, waiting up to timeout_s for the first one."""
+    def _drain_until(self, deadline: float) -> None:
+        """Handles pending messages until `deadline` (monotonic), waiting for them meanwhile; when
+        already late, handles what is pending (at most MAX_MESSAGES_PER_DRAIN) and returns."""
         fd = self.lc.fileno()
-        while True:
-            r, _, _ = select.select([fd], [], [], max(timeout_s, 0.0))
+        for _ in range(MAX_MESSAGES_PER_DRAIN):
+            r, _, _ = select.select([fd], [], [], max(deadline - time.monotonic(), 0.0))
             if not r:
                 return
-            self.lc.handle()
-            timeout_s = 0.0
+            with self.lock:
+                self.lc.handle()
+            if time.monotonic() >= deadline:
+                return
 
     def run(self, duration_s: float | None = None) -> None:
-        r = self.cfg.rates
-        periods = {"js": 1.0 / r.joint_state_hz, "depth": 1.0 / r.depth_hz, "det": 1.0 / r.detections_hz}
-        dt = self.sim.cfg.timestep_s
+        """Runs the servo loop in the calling thread and the sensors in a second one until
+        self.stop or duration_s."""
+        sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
         t0 = time.monotonic()
+        sensors = threading.Thread(target=self._sensor_loop, args=(t0, duration_s), name="twin-sensors", daemon=True)
+        sensors.start()
+        try:
+            self._servo_loop(t0, duration_s)
+        finally:
+            self.stop = True
+            sensors.join(timeout=5.0)
+
+    def _servo_loop(self, t0: float, duration_s: float | None) -> None:
+        period = 1.0 / self.cfg.rates.joint_state_hz
+        dt = self.sim.cfg.timestep_s
         sim_t0 = self.sim.time_s
-        next_due = {k: 0.0 for k in periods}
-        last_js = None
+        next_js = 0.0
         while not self.stop:
             now = time.monotonic() - t0
             if duration_s is not None and now >= duration_s:
                 break
-            self._drain(0.0)
-            behind = now - (self.sim.time_s - sim_t0 + self.dropped_sim_time_s)
-            n = int(behind / dt)
-            if n > MAX_CATCH_UP_STEPS:
-                self.dropped_sim_time_s += (n - MAX_CATCH_UP_STEPS) * dt
-                n = MAX_CATCH_UP_STEPS
-            if n > 0:
-                self.sim.step(n)
-            if now >= next_due["js"]:
+            if now >= next_js:
+                with self.lock:
+                    behind = now - (self.sim.time_s - sim_t0 + self.dropped_sim_time_s)
+                    n = int(behind / dt)
+                    if n > MAX_CATCH_UP_STEPS:
+                        self.dropped_sim_time_s += (n - MAX_CATCH_UP_STEPS) * dt
+                        n = MAX_CATCH_UP_STEPS
+                    if n > 0:
+                        self.sim.step(n)
                 self.publish_joint_state()
-                if last_js is not None:
-                    self.max_joint_state_gap_s = max(self.max_joint_state_gap_s, now - last_js)
-                last_js = now
-                next_due["js"] = max(next_due["js"] + periods["js"], now)
-            if now >= next_due["depth"]:
-                self.publish_depth()
-                next_due["depth"] = max(next_due["depth"] + periods["depth"], now)
-            if now >= next_due["det"]:
-                self.publish_detections()
-                next_due["det"] = max(next_due["det"] + periods["det"], now)
-            # Sleep until the next publication (physics catches up in a batch then); a message
-            # arriving meanwhile is handled at once.
-            self._drain(min(next_due.values()) - (time.monotonic() - t0))
+                self.js_gaps.tick(time.monotonic())
+                next_js = max(next_js + period, now)
+            # Commands arriving meanwhile are applied at once (physics catches up in a batch at
+            # the next joint state).
+            self._drain_until(t0 + next_js)
+
+    # ---- sensor thread
+    def _sensor_loop(self, t0: float, duration_s: float | None) -> None:
+        r = self.cfg.rates
+        periods = {"depth": 1.0 / r.depth_hz, "det": 1.0 / r.detections_hz}
+        next_due = {k: 0.0 for k in periods}
+        snap = mujoco.MjData(self.sim.model)
+        while not self.stop:
+            now = time.monotonic() - t0
+            if duration_s is not None and now >= duration_s:
+                break
+            due = [k for k in periods if now >= next_due[k]]
+            if due:
+                try:
+                    with self.lock:
+                        self.sim.snapshot(snap)
+                    if "depth" in due:
+                        self._publish_depth(snap)
+                    if "det" in due:
+                        self._publish_detections(snap)
+                except Exception as e:  # counted and reported; the sensors keep running
+                    self.sensor_errors += 1
+                    if self.sensor_errors <= 5:
+                        print(f"pathformer-sim: sensor error: {e!r}", file=sys.stderr, flush=True)
+                for k in due:
+                    next_due[k] = max(next_due[k] + periods[k], now)
+            time.sleep(max(min(min(next_due.values()) - (time.monotonic() - t0), 0.05), 0.0))
+
+    def _publish_depth(self, snap: mujoco.MjData) -> None:
+        cam = self.sim.camera
+        t = time.monotonic()
+        mm = cam.to_uint16_mm(self.sim.render_depth(snap))
+        if len(self.render_ms) < 100_000:
+            self.render_ms.append((time.monotonic() - t) * 1e3)
+        m = messages.depth_frame(mm, cam.fx, cam.fy, cam.cx, cam.cy, cam.T_base_camera, cam.quaternion_xyzw)
+        self.lc_sensors.publish(self.cfg.channels.depth_frame, m.encode())
+        self.published["depth_frame"] += 1
+        self.depth_gaps.tick(time.monotonic())
+
+    def _publish_detections(self, snap: mujoco.MjData) -> None:
+        dets = self.sim.detections(snap)
+        self.lc_sensors.publish(self.cfg.channels.detections, messages.detections(dets).encode())
+        self.published["detections"] += 1
+
+    def timing_summary(self) -> dict:
+        ms = np.asarray(self.render_ms) if self.render_ms else np.zeros(1)
+        return {"joint_state_gaps": self.js_gaps.summary(), "depth_frame_gaps": self.depth_gaps.summary(),
+                "depth_render_ms": {"p50": round(float(np.median(ms)), 2), "max": round(float(ms.max()), 2)},
+                "sensor_errors": self.sensor_errors}
 
     def close(self) -> None:
         for s in self._subs:
@@ -207,10 +316,18 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--no-noise", action="store_true", help="exact depth and detections")
     g = ap.add_argument_group("events and monitor")
     g.add_argument("--inject", action="append", choices=INJECTIONS, default=[],
-                   help="inject an event (repeatable): slip at grasp, occlusion of the camera, drift of an obstacle")
+                   help="inject an event (repeatable): slip at grasp, occlusion of the camera, drift of an "
+                        "obstacle into the remaining path, nudge of the pick target (see above)")
+    g.add_argument("--inject-trigger", choices=TRIGGERS, default=InjectConfig.trigger,
+                   help="what --inject-delay-s counts from: the first joint command (default), the first "
+                        "plan_t, or the gripper closing on an object")
     g.add_argument("--inject-delay-s", type=float, default=InjectConfig.delay_s,
-                   help="seconds after the first joint command")
-    g.add_argument("--inject-duration-s", type=float, default=InjectConfig.duration_s)
+                   help="seconds after the trigger")
+    g.add_argument("--inject-duration-s", type=float, default=InjectConfig.duration_s,
+                   help="occlusion: how long the occluder stays")
+    g.add_argument("--nudge-m", type=float, default=InjectConfig.nudge_m, help="nudge: how far the target moves")
+    g.add_argument("--drift-speed-m-s", type=float, default=InjectConfig.drift_speed_m_s,
+                   help="drift: speed of the obstacle sliding onto the path")
     g.add_argument("--monitor-out", help="write the monitor summary JSON here on exit")
     g.add_argument("--duration-s", type=float, help="exit after this many seconds")
     g.add_argument("--seed", type=int, default=0, help="noise seed")
@@ -253,8 +370,9 @@ def main(argv=None) -> int:
                               look_at_m=tuple(_parse_vector(args.camera_look_at_m, 3, "camera-look-at-m")),
                               sees_robot=args.camera_sees_robot)
         twin_cfg = TwinConfig(noise=not args.no_noise, seed=args.seed, camera=camera,
-                              inject=InjectConfig(events=tuple(dict.fromkeys(args.inject)), delay_s=args.inject_delay_s,
-                                                  duration_s=args.inject_duration_s))
+                              inject=InjectConfig(events=tuple(dict.fromkeys(args.inject)), trigger=args.inject_trigger,
+                                                  delay_s=args.inject_delay_s, duration_s=args.inject_duration_s,
+                                                  nudge_m=args.nudge_m, drift_speed_m_s=args.drift_speed_m_s))
         sim = TwinSim(load_scene(args), twin_cfg, args.urdf)
     except ValueError as e:
         print(f"pathformer-sim: {e}", file=sys.stderr)
@@ -286,7 +404,9 @@ def main(argv=None) -> int:
                               sim_time_s=round(sim.time_s, 4), published=node.published,
                               dropped_sim_time_s=round(node.dropped_sim_time_s, 4),
                               max_joint_state_gap_s=round(node.max_joint_state_gap_s, 4),
-                              scene=sim.scene.to_dict(), injections=list(twin_cfg.inject.events))
+                              **node.timing_summary(), objects_final=sim.object_positions(),
+                              scene=sim.scene.to_dict(), injections=list(twin_cfg.inject.events),
+                              inject_trigger=twin_cfg.inject.trigger)
     return 0
 
 
