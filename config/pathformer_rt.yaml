@@ -34,7 +34,7 @@ execution:
   reground: true             # re-plan locally when the target moves or the path gets blocked
   reground_check_hz: 10.0
   max_replans: 3
-  detection_move_cells: 1.0
+  detection_move_cells: 1.0  # target_moved: the target is seen this many lattice cells from where it was grounded
 
 safety:
   resume_after_states: 3         # fresh joint states that end stopped_stale_state

@@ -210,11 +210,18 @@ void Daemon::OnTask(const uint8_t* data, size_t size) {
   }
   t.preempt = t.preempt || cfg_.daemon.preempt_by_default;
   std::string reject;
+  std::vector<int64_t> dropped;  // queued requests pushed out by a preempting one
   {
     std::lock_guard<std::mutex> lock(m_);
     if (estop_) {
       reject = "e-stop engaged (send clear first)";
     } else if (t.preempt) {
+      // A preempting request goes first, but the queue stays bounded (a flood of --preempt
+      // requests must not grow it): the newest queued ones make room.
+      while (!queue_.empty() && static_cast<int>(queue_.size()) >= cfg_.daemon.request_queue_length) {
+        dropped.push_back(queue_.back().request_id);
+        queue_.pop_back();
+      }
       queue_.push_front(t);
       if (current_request_ != 0) preempt_ = true;
     } else if (static_cast<int>(queue_.size()) >= cfg_.daemon.request_queue_length &&
@@ -223,6 +230,10 @@ void Daemon::OnTask(const uint8_t* data, size_t size) {
     } else {
       queue_.push_back(t);
     }
+  }
+  for (const int64_t rid : dropped) {
+    counters_.rejected++;
+    PublishStatus(rid, Result::kRejected, "dropped from the full request queue by a preempting request", "");
   }
   if (!reject.empty()) {
     counters_.rejected++;
@@ -543,7 +554,7 @@ Status Daemon::MoveVertical(double dz_m, int64_t request_id) {
   bool interrupted = false;
   std::string why;
   TaskRequest none;
-  return StreamSegment(seg, request_id, none, nullptr, 0, &interrupted, &why);
+  return StreamSegment(seg, request_id, none, /*target_xy_m=*/nullptr, 0, &interrupted, &why);
 }
 
 Status Daemon::Gripper(int command, bool want_closed, int64_t request_id) {
@@ -734,7 +745,7 @@ void Daemon::PublishPlan(int64_t request_id, const MotionPlan& plan) {
 }
 
 Status Daemon::StreamSegment(const MotionSegment& seg, int64_t request_id, const TaskRequest& req,
-                             const std::vector<uint8_t>* /*free_at_plan*/, uint64_t map_version,
+                             const Eigen::Vector2d* target_xy_m, uint64_t map_version,
                              bool* interrupted, std::string* why) {
   *interrupted = false;
   const TimedTrajectory& tr = seg.trajectory;
@@ -742,13 +753,16 @@ Status Daemon::StreamSegment(const MotionSegment& seg, int64_t request_id, const
   const double dt = 1.0 / cfg_.channels.servo_hz;
   const int check_every = std::max(1, static_cast<int>(cfg_.channels.servo_hz / cfg_.daemon.reground_check_hz));
   const LatticeSpec& spec = policy_->info().lattice;
-  // Where the pick target was when the task was grounded.
   // Re-grounding needs the segment's cells (a plain move such as the final approach has none).
   const bool has_cells = !seg.cells.empty() && seg.cells.size() == tr.waypoint_t_s.size();
-  const bool before_grasp = has_cells && seg.action == "grasp" && !req.target_label.empty();
-  const Eigen::Vector3d grasp_m =
-      has_cells ? Eigen::Vector3d(spec.resolution_m * Eigen::Vector3d(seg.cells.back()[0], seg.cells.back()[1], seg.cells.back()[2]))
-                : Eigen::Vector3d::Zero();
+  // The target is compared with where it was seen at grounding, not with the grasp cell: that
+  // cell is the object's centre rounded to the 20 mm lattice (up to 14 mm off), which made a
+  // 40 mm push in some directions look like 26 mm. A move of detection_move_cells lattice cells
+  // changes the grasp cell, so the task is grounded again. Detection noise (sigma 3 mm per axis
+  // in the twin) is far below one cell.
+  const bool before_grasp = has_cells && seg.action == "grasp" && !req.target_label.empty() && target_xy_m != nullptr &&
+                            target_xy_m->allFinite();
+  const double moved_m = cfg_.daemon.detection_move_cells * spec.resolution_m;
   auto t0 = std::chrono::steady_clock::now();
   const int64_t base_utime = std::max(NowUtime(), last_cmd_utime_ + static_cast<int64_t>(dt * 1e6));
   for (size_t i = 0; i < tr.size(); ++i) {
@@ -759,7 +773,9 @@ Status Daemon::StreamSegment(const MotionSegment& seg, int64_t request_id, const
       LogLine("error", "command_refused").str("error", s.message());
       return Status(s.code(), "safety: " + s.message());
     }
-    if (has_cells && cfg_.daemon.reground && i > 0 && i % check_every == 0 && i + check_every < tr.size()) {
+    // Checked from the segment's first sample on: a segment that starts after the map changed (an
+    // obstacle that arrived while the gripper worked) must not run into it before the first check.
+    if (has_cells && cfg_.daemon.reground && i % check_every == 0 && i + check_every < tr.size()) {
       const MapSnapshot snap = Snapshot();
       if (snap.version != map_version) {
         // Remaining waypoints of this segment ahead of the arm (not the column it is in: a held
@@ -785,10 +801,13 @@ Status Daemon::StreamSegment(const MotionSegment& seg, int64_t request_id, const
         }
       }
       if (before_grasp) {
-        const double best = NearestDetection(req.target_label, grasp_m.head<2>(), nullptr);
-        if (std::isfinite(best) && best > cfg_.daemon.detection_move_cells * spec.resolution_m * 1.5) {
+        DetectionMsg now;
+        const double best = NearestDetection(req.target_label, *target_xy_m, &now);
+        if (std::isfinite(best) && best >= moved_m) {
           *interrupted = true;
           *why = "target_moved";
+          LogLine("info", "target_moved").kv("moved_mm", best * 1e3)
+              .kv("x_mm", now.position_m.x() * 1e3).kv("y_mm", now.position_m.y() * 1e3);
           return Status::Ok();
         }
       }
@@ -802,8 +821,13 @@ Status Daemon::StreamSegment(const MotionSegment& seg, int64_t request_id, const
 
 double Daemon::NearestDetection(const std::string& label, const Eigen::Vector2d& xy_m, DetectionMsg* out) const {
   std::lock_guard<std::mutex> lock(m_);
+  return NearestIn(dets_, label, xy_m, out);
+}
+
+double Daemon::NearestIn(const std::vector<DetectionMsg>& dets, const std::string& label, const Eigen::Vector2d& xy_m,
+                         DetectionMsg* out) {
   double best = std::numeric_limits<double>::infinity();
-  for (const DetectionMsg& d : dets_) {
+  for (const DetectionMsg& d : dets) {
     if (d.label != label && CanonicalLabel(d.label) != label) continue;
     const double dist = (d.position_m.head<2>() - xy_m).norm();
     if (dist < best) {
@@ -858,15 +882,30 @@ void Daemon::HandleRequest(const TaskMsg& task) {
   std::deque<MotionSegment> segs(plan.segments.begin(), plan.segments.end());
   int replans = 0;
   bool fallback = plan.used_fallback;
-  auto replan = [&](const std::string& why, int first_waypoint, const TaskRequest& r) -> Status {
+  // Where the pick target was seen when the task was grounded (NaN: no pick, or not seen).
+  auto target_ref = [&](const TaskRequest& r, const std::vector<DetectionMsg>& seen) -> Eigen::Vector2d {
+    for (const Waypoint& w : r.waypoints) {
+      if (w.action != "grasp" || r.target_label.empty()) continue;
+      const LatticeSpec& spec = policy_->info().lattice;
+      DetectionMsg d;
+      const Eigen::Vector2d cell_xy = spec.resolution_m * Eigen::Vector2d(w.cell[0], w.cell[1]);
+      if (std::isfinite(NearestIn(seen, r.target_label, cell_xy, &d))) return d.position_m.head<2>();
+    }
+    return Eigen::Vector2d::Constant(std::numeric_limits<double>::quiet_NaN());
+  };
+  Eigen::Vector2d target_xy = target_ref(req, dets);
+  // base_free / at: a freshly grounded task brings its own carved mask and the map it was
+  // grounded on; otherwise the newest map is taken.
+  auto replan = [&](const std::string& why, int first_waypoint, const TaskRequest& r,
+                    const std::vector<uint8_t>* base_free = nullptr, const MapSnapshot* at = nullptr) -> Status {
     if (++replans > cfg_.daemon.max_replans) return NoSolution("too many re-plans (" + why + ")");
     counters_.replans++;
-    map = Snapshot();
+    map = at != nullptr ? *at : Snapshot();
     MotionPlan p;
     LogLine("info", "reground").kv("request", id).kv("reason", why).kv("from_waypoint", first_waypoint);
     PublishStatus(id, Result::kPending, "", "re-grounding: " + why);
     // The waypoints were grounded on the carved mask; the arm's own column may show a held object.
-    std::vector<uint8_t> free = *map.free;
+    std::vector<uint8_t> free = base_free != nullptr ? *base_free : *map.free;
     const LatticeSpec& spec = policy_->info().lattice;
     for (size_t k = std::max(first_waypoint, 0); k < r.waypoints.size(); ++k) {
       const Cell& c = r.waypoints[k].cell;
@@ -896,28 +935,29 @@ void Daemon::HandleRequest(const TaskMsg& task) {
     const MotionSegment seg = segs.front();
     bool interrupted = false;
     std::string why;
-    s = StreamSegment(seg, id, req, map.free.get(), map.version, &interrupted, &why);
+    s = StreamSegment(seg, id, req, &target_xy, map.version, &interrupted, &why);
     if (!s.ok()) return fail(s.message());
     if (interrupted) {
-      TaskRequest r = req;
-      int first = done_waypoint + 1;
       if (why == "target_moved") {
         JointStateMsg now;
-        JointState(&now, nullptr);
-        now.q = last_cmd_q_;
+        if (!JointState(&now, nullptr)) return fail("re-grounding: no joint state");
+        now.q = last_cmd_q_;  // the plan continues from the last command
         std::vector<DetectionMsg> d2;
         TaskRequest fresh;
         std::vector<uint8_t> carved2;
-        s = BuildTask(task, Snapshot(), now, &fresh, &d2, &carved2);
+        const MapSnapshot at = Snapshot();
+        s = BuildTask(task, at, now, &fresh, &d2, &carved2);
         if (!s.ok()) return fail("re-grounding: " + s.message());
         // The fresh task starts over from its first waypoint; done ones are not repeated for a
-        // pick (nothing is done before the grasp).
+        // pick (nothing is done before the grasp: target_moved is only checked before it).
+        s = replan(why, 0, fresh, &carved2, &at);
+        if (!s.ok()) return fail("re-plan (" + why + "): " + s.message());
         req = fresh;
-        r = fresh;
-        first = 0;
+        target_xy = target_ref(req, d2);
         done_waypoint = -1;
+        continue;
       }
-      s = replan(why, first, r);
+      s = replan(why, done_waypoint + 1, req);
       if (!s.ok()) return fail("re-plan (" + why + "): " + s.message());
       continue;
     }

@@ -93,9 +93,12 @@ class Daemon {
   Status PlanFrom(const std::vector<uint8_t>& free, const std::shared_ptr<const octomap::OcTree>& tree,
                   const Vec6& q, const TaskRequest& req, int first_waypoint, const TaskMsg& task, MotionPlan* plan);
   // Streams one segment; returns Ok when it completed, or an error naming the abort reason.
-  // *interrupted is set when re-grounding asked to stop early (the caller re-plans).
+  // *interrupted is set when re-grounding asked to stop early (the caller re-plans): *why is
+  // "path_blocked" (a cell of the segment still ahead is no longer free in a newer map) or
+  // "target_moved" (before a grasp, the target's detection is a lattice cell or more away from
+  // target_xy_m, where it was seen when the task was grounded; null: not checked).
   Status StreamSegment(const MotionSegment& seg, int64_t request_id, const TaskRequest& req,
-                       const std::vector<uint8_t>* free_at_plan, uint64_t map_version, bool* interrupted,
+                       const Eigen::Vector2d* target_xy_m, uint64_t map_version, bool* interrupted,
                        std::string* why);
   Status Gripper(int command, bool want_closed, int64_t request_id);
   // Holds the last command until the measured joints agree with it (the arm has arrived).
@@ -137,6 +140,9 @@ class Daemon {
   // xy distance (m) from xy_m to the nearest detection of `label` (exact or canonical label),
   // +inf when none is seen; the detection itself into *out when given. Locks m_.
   double NearestDetection(const std::string& label, const Eigen::Vector2d& xy_m, DetectionMsg* out) const;
+  // The same over a given list (no lock).
+  static double NearestIn(const std::vector<DetectionMsg>& dets, const std::string& label, const Eigen::Vector2d& xy_m,
+                          DetectionMsg* out);
 
   mutable std::mutex m_;
   std::condition_variable cv_;  // worker: queue / state changes
