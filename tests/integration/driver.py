@@ -1,15 +1,21 @@
 """Integration driver: the MuJoCo twin, pathformer_rt and pathformer_cmd as real processes over real
 LCM. Run it inside a private network namespace (netns_run.sh) so the bus stays on this machine.
 
-  netns_run.sh python driver.py --suite reach|pickplace|faults --bin-dir build/cpp/apps/rt --out DIR
+  netns_run.sh python driver.py --suite reach|pickplace|faults|events --bin-dir build/cpp/apps/rt --out DIR
 
 Suites:
   reach      20 millimetre reach targets over the paper's three workspace ranges (empty scene)
   pickplace  10 text pick-and-place tasks in a cluttered scene
   faults     twin killed mid-motion (stop within 100 ms, stale status, ready again after a restart),
              malformed messages, unknown objects, unreachable targets, a 1,000 req/s flood (RSS bounded)
-Every suite asserts zero collisions and zero joint-limit / velocity violations in the twin's
-monitor summary. Results go to <out>/integration_<suite>.json.
+  events     a request queued behind a running one; a --preempt request stopping one; the pick
+             target nudged 4 cm before the grasp (re-grounding: target_moved); an obstacle sliding
+             into the path of a carry (re-grounding: path_blocked)
+Every suite runs the daemon with the real joint-state watchdog of config/lcm_channels.yaml (100 ms)
+and asserts zero collisions and zero joint-limit / velocity violations in the twin's monitor
+summary. A task refused because the watchdog tripped (stale joint states on a loaded machine) is
+sent again at most MAX_RESENDS times; the trips are counted in the results. Results go to
+<out>/integration_<suite>.json.
 """
 from __future__ import annotations
 
@@ -28,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[2]
+MAX_RESENDS = 2            # after a watchdog trip (never by raising the watchdog)
 RANGES_MM = {  # the paper's reach ranges (x, y, z), millimetres
     "range1": ((190, 210), (-235, -225), (0, 10)),
     "range2": ((220, 235), (-185, -170), (0, 10)),
@@ -57,6 +64,16 @@ PICK_TASKS = [
     "pick smartphone > place on table",
     "pick can > place on table",
 ]
+# The events suite: few objects, so that a nudged cube and a sliding obstacle have room.
+EVENTS_SCENE = {
+    "density": "custom",
+    "objects": [
+        {"label": "cube", "shape": "box", "centre_m": [0.22, -0.20], "size_m": [0.045, 0.045, 0.045]},
+        {"label": "can", "shape": "cylinder", "centre_m": [0.30, -0.06], "size_m": [0.033, 0.115]},
+        {"label": "container", "shape": "container", "centre_m": [0.22, 0.32], "size_m": [0.22, 0.18, 0.09]},
+        {"label": "cereal", "shape": "box", "centre_m": [-0.20, 0.25], "size_m": [0.07, 0.19, 0.25]},
+    ],
+}
 
 
 def log(*a):
@@ -73,12 +90,16 @@ class Bus:
         self.ch = channels
         self.lock = threading.Lock()
         self.statuses: list[tuple[float, object]] = []
+        self.plans: list[tuple[float, object]] = []
+        self.detections: list[tuple[float, dict]] = []   # (t, {label: [x, y, z]}), bounded
         self.last_cmd_t = 0.0
         self.n_cmd = 0
         self.last_js_t = 0.0
         self.lcm.subscribe(channels["status"], self._on_status)
         self.lcm.subscribe(channels["joint_command"], self._on_cmd)
         self.lcm.subscribe(channels["joint_state"], self._on_js)
+        self.lcm.subscribe(channels["plan"], self._on_plan)
+        self.lcm.subscribe(channels["detections"], self._on_det)
         self.stop = False
         self.th = threading.Thread(target=self._run, daemon=True)
         self.th.start()
@@ -96,6 +117,33 @@ class Bus:
             self.statuses.append((time.monotonic(), m))
             if len(self.statuses) > 200000:
                 del self.statuses[:100000]
+
+    def _on_plan(self, ch, data):
+        try:
+            m = self.t.plan_t.decode(data)
+        except Exception:
+            return
+        with self.lock:
+            self.plans.append((time.monotonic(), m))
+            del self.plans[:-200]
+
+    def _on_det(self, ch, data):
+        try:
+            m = self.t.detections_t.decode(data)
+        except Exception:
+            return
+        seen = {d.label: list(d.position_m) for d in m.detections}
+        with self.lock:
+            self.detections.append((time.monotonic(), seen))
+            del self.detections[:-3000]
+
+    def statuses_of(self, rid):
+        with self.lock:
+            return [(t, m) for t, m in self.statuses if m.request_id == rid]
+
+    def plans_of(self, rid):
+        with self.lock:
+            return [(t, m) for t, m in self.plans if m.request_id == rid]
 
     def _on_cmd(self, ch, data):
         with self.lock:
@@ -133,16 +181,10 @@ class Rig:
         self.env = dict(os.environ)
         self.env["PATHFORMER_LCM_PY"] = args.lcm_py
         self.env["PYTHONUNBUFFERED"] = "1"
-        # The success-rate suites run on a shared 2-core machine where the Python twin's own
-        # joint-state gaps reach ~100 ms under load; they use a 300 ms watchdog so that they
-        # measure planning and execution. The fault suite keeps the real 100 ms.
-        if name != "faults":
-            text = (REPO / "config" / "lcm_channels.yaml").read_text()
-            text = text.replace("joint_state_timeout_ms: 100.0", "joint_state_timeout_ms: 300.0")
-            cfg_path = self.out / f"{name}_lcm_channels.yaml"
-            cfg_path.write_text(text)
-            self.env["PATHFORMER_LCM_CONFIG"] = str(cfg_path)
-            os.environ["PATHFORMER_LCM_CONFIG"] = str(cfg_path)
+        # Every suite runs with the watchdog of config/lcm_channels.yaml (100 ms): no override.
+        self.env.pop("PATHFORMER_LCM_CONFIG", None)
+        os.environ.pop("PATHFORMER_LCM_CONFIG", None)
+        self.watchdog_trips: list[dict] = []   # tasks refused for stale joint states, then resent
         sys.path.insert(0, str(REPO / "python_train"))
         os.environ["PATHFORMER_LCM_PY"] = args.lcm_py
         from pathformer.sim import config as simcfg, lcm_types
@@ -176,7 +218,9 @@ class Rig:
         self.monitors = getattr(self, "monitors", []) + [mon]
 
     def start_daemon(self):
-        self.daemon_log = open(self.out / f"{self.name}_daemon.log", "w")
+        self.daemon_runs = getattr(self, "daemon_runs", 0) + 1
+        suffix = "" if self.daemon_runs == 1 else f"_{self.daemon_runs}"
+        self.daemon_log = open(self.out / f"{self.name}_daemon{suffix}.log", "w")
         self.daemon = subprocess.Popen([str(Path(self.args.bin_dir) / "pathformer_rt"), "--omega", str(self.omega)],
                                        env=self.env, stdout=self.daemon_log, stderr=subprocess.STDOUT)
 
@@ -191,6 +235,22 @@ class Rig:
         p = subprocess.run([str(Path(self.args.bin_dir) / "pathformer_cmd"), "--timeout", str(timeout), *argv],
                            env=self.env, capture_output=True, text=True)
         return p.returncode, (p.stdout + p.stderr).strip().splitlines()[-1:] or [""], time.monotonic() - t0
+
+    def task(self, *argv, timeout=90.0):
+        """cmd() for a task, sent again (at most MAX_RESENDS times) when the daemon refused or
+        stopped it because the joint-state watchdog tripped; each trip is recorded. Returns
+        rc, last line, seconds of the last attempt, attempts."""
+        for attempt in range(1 + MAX_RESENDS):
+            rc, last, dt = self.cmd(*argv, timeout=timeout)
+            if rc == 0 or "stale" not in last[0]:
+                break
+            self.watchdog_trips.append({"task": " ".join(argv), "attempt": attempt + 1, "last": last[0][-160:]})
+            log("watchdog trip, resending", argv, last[0][-120:])
+            time.sleep(0.5)
+        return rc, last, dt, attempt + 1
+
+    def spawn_cmd(self, *argv, timeout=90.0) -> "Cmd":
+        return Cmd(self, argv, timeout)
 
     def stop_twin(self, sig=signal.SIGTERM):
         if self.twin and self.twin.poll() is None:
@@ -210,7 +270,7 @@ class Rig:
 
     def monitor_totals(self):
         tot = {"collisions": 0, "joint_limit_violations": 0, "velocity_violations": 0, "implied_velocity_violations": 0,
-               "commands_accepted": 0, "max_joint_state_gap_s": 0.0}
+               "commands_accepted": 0, "max_joint_state_gap_s": 0.0, "joint_state_gaps_over_100ms": 0}
         for m in self.monitors:
             if not m.exists():
                 continue
@@ -221,17 +281,59 @@ class Rig:
             tot["implied_velocity_violations"] += d["velocity_violations"]["implied_count"]
             tot["commands_accepted"] += d.get("commands_accepted", 0)
             tot["max_joint_state_gap_s"] = max(tot["max_joint_state_gap_s"], d.get("max_joint_state_gap_s", 0.0))
+            tot["joint_state_gaps_over_100ms"] += d.get("joint_state_gaps", {}).get("over_100ms", 0)
         return tot
 
-    def close(self):
-        self.stop_twin()
+    def stop_daemon(self):
         if self.daemon and self.daemon.poll() is None:
             self.daemon.send_signal(signal.SIGINT)
             try:
                 self.daemon.wait(timeout=10)
             except subprocess.TimeoutExpired:
                 self.daemon.kill()
+                self.daemon.wait()
+        self.daemon = None
+
+    def close(self):
+        self.stop_twin()
+        self.stop_daemon()
         self.bus.close()
+
+
+class Cmd:
+    """pathformer_cmd running in the background (for requests that overlap). Its first output
+    line names the request id; the statuses themselves are taken from the driver's bus."""
+
+    def __init__(self, rig: Rig, argv, timeout):
+        self.argv = argv
+        self.t_sent = time.monotonic()
+        self.p = subprocess.Popen([str(Path(rig.args.bin_dir) / "pathformer_cmd"), "--timeout", str(timeout), *argv],
+                                  env=rig.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        self.lines: list[str] = []
+        self.rid: int | None = None
+        self.th = threading.Thread(target=self._read, daemon=True)
+        self.th.start()
+
+    def _read(self):
+        for line in self.p.stdout:
+            self.lines.append(line.rstrip())
+            if self.rid is None and "request=" in line:
+                self.rid = int(line.split("request=")[1].split()[0])
+
+    def wait_rid(self, timeout=10.0) -> int | None:
+        end = time.monotonic() + timeout
+        while self.rid is None and time.monotonic() < end and (self.p.poll() is None or self.th.is_alive()):
+            time.sleep(0.005)
+        return self.rid
+
+    def wait(self, timeout=120.0) -> tuple[int, str]:
+        try:
+            rc = self.p.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.p.kill()
+            rc = self.p.wait()
+        self.th.join(timeout=2)
+        return rc, (self.lines[-1] if self.lines else "")
 
 
 def reach_targets(n=20, seed=7):
@@ -250,8 +352,9 @@ def suite_reach(rig: Rig) -> dict:
     rig.wait_ready()
     rows = []
     for name, p in reach_targets():
-        rc, last, dt = rig.cmd("reach", *map(str, p), timeout=60)
-        rows.append({"range": name, "target_mm": p, "ok": rc == 0, "s": round(dt, 2), "last": last[0]})
+        rc, last, dt, attempts = rig.task("reach", *map(str, p), timeout=60)
+        rows.append({"range": name, "target_mm": p, "ok": rc == 0, "s": round(dt, 2), "attempts": attempts,
+                     "last": last[0]})
         log("reach", name, p, "ok" if rc == 0 else "FAIL", f"{dt:.1f}s", "" if rc == 0 else last[0])
     rig.stop_twin()
     return {"tasks": rows}
@@ -263,8 +366,8 @@ def suite_pickplace(rig: Rig) -> dict:
     rig.wait_ready()
     rows = []
     for text in PICK_TASKS:
-        rc, last, dt = rig.cmd("task", text, timeout=90)
-        rows.append({"task": text, "ok": rc == 0, "s": round(dt, 2), "last": last[0]})
+        rc, last, dt, attempts = rig.task("task", text, timeout=90)
+        rows.append({"task": text, "ok": rc == 0, "s": round(dt, 2), "attempts": attempts, "last": last[0]})
         log("task", repr(text), "ok" if rc == 0 else "FAIL", f"{dt:.1f}s", "" if rc == 0 else last[0])
     rig.stop_twin()
     return {"tasks": rows}
@@ -323,14 +426,8 @@ def suite_faults(rig: Rig) -> dict:
     check("ready_after_twin_restart", r is not None and rig.daemon.poll() is None,
           ready_after_s=r and round(r[0] - t_restart, 2))
     time.sleep(1.0)
-    # On a loaded machine the twin's joint states can pause > 100 ms, which the watchdog rightly
-    # reports; a request refused for that reason is retried (the daemon itself must recover).
-    for attempt in range(3):
-        rc, last, _ = rig.cmd("reach", "200", "-230", "5", timeout=60)
-        if rc == 0 or "stale" not in last[0]:
-            break
-        time.sleep(1.0)
-    check("reach_after_restart", rc == 0, last=last[0], attempts=attempt + 1)
+    rc, last, _, attempts = rig.task("reach", "200", "-230", "5", timeout=60)
+    check("reach_after_restart", rc == 0, last=last[0], attempts=attempts)
 
     # 3. Malformed messages: each gets a status, the daemon lives on.
     js = t.joint_state_t()
@@ -398,15 +495,257 @@ def suite_faults(rig: Rig) -> dict:
     check("flood_answered", len(answered) >= 0.90 * sent, sent=sent, answered=len(answered))
     check("flood_daemon_alive", alive)
     check("flood_rss_bounded", rss1 - rss0 < 50_000, rss_before_kb=rss0, rss_after_kb=rss1)
-    rc, last, _ = rig.cmd("reach", "230", "-180", "5", timeout=60)
-    check("reach_after_flood", rc == 0, last=last[0])
+    rc, last, _, attempts = rig.task("reach", "230", "-180", "5", timeout=60)
+    check("reach_after_flood", rc == 0, last=last[0], attempts=attempts)
     rig.stop_twin()
+    return res
+
+
+def _done_replans(line: str) -> int | None:
+    """N of the daemon's final 'done in X s, N re-plans' log."""
+    try:
+        return int(line.split(" re-plans")[0].rsplit(",", 1)[1])
+    except (IndexError, ValueError):
+        return None
+
+
+def _first(statuses, pred):
+    return next(((t, m) for t, m in statuses if pred(m)), (None, None))
+
+
+def _final(statuses):
+    return _first(statuses, lambda m: m.result != 0)   # RESULT_PENDING = 0
+
+
+def _in_container(pos, scene) -> bool:
+    box = next(o for o in scene["objects"] if o["label"] == "container")
+    (cx, cy), (sx, sy, h) = box["centre_m"], box["size_m"]
+    return abs(pos[0] - cx) < sx / 2 and abs(pos[1] - cy) < sy / 2 and pos[2] < h
+
+
+def _monitor(path: Path) -> dict:
+    return json.loads(path.read_text()) if path.exists() else {}
+
+
+def _polyline_distance_xy(p, w) -> float:
+    p = np.asarray(p[:2], float)
+    best = float("inf")
+    for a, b in zip(w[:-1, :2], w[1:, :2]):
+        t = np.clip(np.dot(p - a, b - a) / max(float(np.dot(b - a, b - a)), 1e-12), 0.0, 1.0)
+        best = min(best, float(np.linalg.norm(p - (a + t * (b - a)))))
+    return best
+
+
+def _first_detection_change(bus: Bus, label: str, since: float, ref, min_move_m: float):
+    """Monotonic time of the first detection of `label` after `since` that is min_move_m or more
+    (xy) from ref (ref None: the first time it is seen at all)."""
+    with bus.lock:
+        dets = list(bus.detections)
+    for t, seen in dets:
+        if t < since or label not in seen:
+            continue
+        if ref is None or np.hypot(seen[label][0] - ref[0], seen[label][1] - ref[1]) >= min_move_m:
+            return t, seen[label]
+    return None, None
+
+
+def _stale(*finals) -> str:
+    """The error of the first final status that says the watchdog tripped, else ''."""
+    for m in finals:
+        if m is not None and "stale" in m.error_message:
+            return m.error_message
+    return ""
+
+
+def _rid(line: str) -> int | None:
+    return int(line.split("request=")[1].split()[0]) if "request=" in line else None
+
+
+def _events_queue_preempt(rig: Rig):
+    """a. a request sent while another executes waits in the queue and runs after it;
+    b. a --preempt request stops the running one and runs instead."""
+    checks, fig = [], {}
+
+    def check(name, ok, **info):
+        checks.append({"name": name, "ok": bool(ok), **info})
+
+    def wait_log(rid, text, timeout):
+        return rig.bus.wait_status(lambda m: m.request_id == rid and text in m.log, timeout)
+
+    rig.start_twin(scene_json=EVENTS_SCENE)
+    rig.start_daemon()
+    rig.wait_ready()
+    # a. A pick-and-place (~4 s of motion), then a reach 0.5 s into it.
+    a = rig.spawn_cmd("task", "pick cube > place in container", timeout=90)
+    a_rid = a.wait_rid()
+    ex = wait_log(a_rid, "executing", 30) if a_rid else None
+    time.sleep(0.5)
+    b = rig.spawn_cmd("reach", "250", "100", "5", timeout=120)
+    b_rid = b.wait_rid()
+    a_rc, a_last = a.wait()
+    b_rc, b_last = b.wait()
+    sa, sb = rig.bus.statuses_of(a_rid), rig.bus.statuses_of(b_rid)
+    a_done, a_msg = _final(sa)
+    b_queued, _ = _first(sb, lambda m: m.log == "queued")
+    b_planning, _ = _first(sb, lambda m: m.log == "planning")
+    b_done, b_msg = _final(sb)
+    stale = _stale(a_msg, b_msg)
+    check("queue_second_request_queued_while_first_executes",
+          ex is not None and None not in (b_queued, a_done) and ex[0] < b_queued < a_done,
+          b_queued_after_a_executing_s=ex and b_queued and round(b_queued - ex[0], 3))
+    check("queue_runs_after_the_first", None not in (a_done, b_planning) and b_planning >= a_done,
+          b_planning_after_a_done_ms=None if None in (a_done, b_planning) else round((b_planning - a_done) * 1e3, 1))
+    check("queue_both_succeed", a_rc == 0 and b_rc == 0, a=a_last[-160:], b=b_last[-160:])
+    if None not in (a_done, b_queued, b_done):
+        fig["queue"] = {"a_s": round(a_done - a.t_sent, 2), "b_waited_in_queue_s": round(a_done - b_queued, 2),
+                        "b_s_after_a": round(b_done - a_done, 2)}
+    # b. A pick-and-place, preempted 0.3 s into its motion (on the way to the can) by a reach.
+    a = rig.spawn_cmd("task", "pick can > place on table", timeout=90)
+    a_rid = a.wait_rid()
+    ex = wait_log(a_rid, "executing", 30) if a_rid else None
+    time.sleep(0.3)
+    b = rig.spawn_cmd("--preempt", "reach", "180", "60", "5", timeout=60)
+    b_rid = b.wait_rid()
+    a_rc, a_last = a.wait()
+    b_rc, b_last = b.wait()
+    sa, sb = rig.bus.statuses_of(a_rid), rig.bus.statuses_of(b_rid)
+    a_done, a_msg = _final(sa)
+    b_planning, _ = _first(sb, lambda m: m.log == "planning")
+    b_done, b_msg = _final(sb)
+    stale = stale or _stale(a_msg, b_msg)
+    check("preempt_stops_the_running_request",
+          ex is not None and a_rc == 1 and a_msg is not None and a_msg.error_message == "preempted by a newer request",
+          a_error=a_msg and a_msg.error_message, a_rc=a_rc)
+    check("preempt_new_request_succeeds", b_rc == 0 and None not in (b_planning, a_done) and b_planning >= a_done,
+          b=b_last[-160:])
+    if None not in (a_done, b_done):
+        fig["preempt"] = {"a_stopped_after_b_sent_ms": round((a_done - b.t_sent) * 1e3, 1),
+                          "b_planning_after_a_stopped_ms": b_planning and round((b_planning - a_done) * 1e3, 1),
+                          "b_s": round(b_done - b.t_sent, 2)}
+    rig.stop_daemon()
+    rig.stop_twin()
+    return checks, fig, stale
+
+
+def _events_target_moved(rig: Rig):
+    """c. The twin pushes the cube 4 cm, 0.4 s after the plan arrives (before the grasp)."""
+    checks, fig = [], {}
+
+    def check(name, ok, **info):
+        checks.append({"name": name, "ok": bool(ok), **info})
+
+    rig.start_twin(scene_json=EVENTS_SCENE, extra=("--inject", "nudge", "--inject-trigger", "plan",
+                                                   "--inject-delay-s", "0.4"))
+    rig.start_daemon()
+    rig.wait_ready()
+    ref = _first_detection_change(rig.bus, "cube", time.monotonic() - 0.5, None, 0.0)[1]
+    t0 = time.monotonic()
+    rc, last, dt = rig.cmd("task", "pick cube > place in container", timeout=90)
+    st = rig.bus.statuses_of(_rid(last[0]))
+    t_re, _ = _first(st, lambda m: m.log == "re-grounding: target_moved")
+    _, final = _final(st)
+    t_moved, _ = _first_detection_change(rig.bus, "cube", t0, ref, 0.03) if ref else (None, None)
+    rig.stop_daemon()
+    mon_path = rig.monitors[-1]
+    rig.stop_twin()
+    mon = _monitor(mon_path)
+    nudges = [e for e in mon.get("events", []) if e["event"] == "inject_nudge"]
+    cube = next((o["position_m"] for o in mon.get("objects_final", []) if o["label"] == "cube"), None)
+    react_ms = None if None in (t_re, t_moved) else round((t_re - t_moved) * 1e3, 1)
+    check("nudge_injected_before_the_grasp", len(nudges) == 1 and nudges[0]["object"] == "cube",
+          nudge=nudges and nudges[0])
+    check("target_moved_reported", t_re is not None, after_detection_moved_ms=react_ms)
+    check("target_moved_task_succeeds", rc == 0, last=last[0][-160:])
+    check("target_moved_cube_in_container", cube is not None and _in_container(cube, EVENTS_SCENE), cube_final_m=cube)
+    fig["target_moved"] = {"task_s": round(dt, 2), "replans": _done_replans(last[0]),
+                           "reground_after_detection_moved_ms": react_ms,
+                           "nudge_from_to_m": nudges and [nudges[0]["from_m"], nudges[0]["to_m"]], "cube_final_m": cube}
+    return checks, fig, _stale(final)
+
+
+def _events_path_blocked(rig: Rig):
+    """d. An obstacle slides into the carry's path 0.6 s after the grasp (the daemon has closed the
+    gripper and backed off the cube, and lifts it)."""
+    checks, fig = [], {}
+
+    def check(name, ok, **info):
+        checks.append({"name": name, "ok": bool(ok), **info})
+
+    rig.start_twin(scene_json=EVENTS_SCENE, extra=("--inject", "drift", "--inject-trigger", "grasp",
+                                                   "--inject-delay-s", "0.6"))
+    rig.start_daemon()
+    rig.wait_ready()
+    t0 = time.monotonic()
+    rc, last, dt = rig.cmd("task", "pick cube > place in container", timeout=90)
+    rid = _rid(last[0])
+    st, plans = rig.bus.statuses_of(rid), rig.bus.plans_of(rid)
+    t_re, _ = _first(st, lambda m: m.log == "re-grounding: path_blocked")
+    _, final = _final(st)
+    t_seen, _ = _first_detection_change(rig.bus, "bottle", t0, None, 0.0)
+    rig.stop_daemon()
+    mon_path = rig.monitors[-1]
+    rig.stop_twin()
+    mon = _monitor(mon_path)
+    drift = [e for e in mon.get("events", []) if e["event"] == "inject_drift_start"]
+    grasp = [e for e in mon.get("events", []) if e["event"] == "grasp"]
+    cube = next((o["position_m"] for o in mon.get("objects_final", []) if o["label"] == "cube"), None)
+    # The re-plan starts where the arm was stopped: its first TCP waypoint is on the first plan's
+    # path, away from where that plan started.
+    info = {}
+    from_here = False
+    after = [(t, m) for t, m in plans if t_re is not None and t >= t_re]
+    if plans and after:
+        w0 = np.asarray(plans[0][1].waypoints_m, float).reshape(-1, 3)
+        w1 = np.asarray(after[0][1].waypoints_m, float).reshape(-1, 3)
+        cube0 = next(o["centre_m"] for o in EVENTS_SCENE["objects"] if o["label"] == "cube")
+        info = {"replan_first_waypoint_m": w1[0].round(3).tolist(),
+                "from_first_plan_start_m": round(float(np.linalg.norm(w1[0] - w0[0])), 3),
+                "off_first_plan_path_m": round(_polyline_distance_xy(w1[0], w0), 3),
+                # above the grasp and higher than it: stopped during the lift of the carry
+                "replan_start_from_grasp_xy_m": round(float(np.hypot(w1[0][0] - cube0[0], w1[0][1] - cube0[1])), 3),
+                "replan_start_height_m": round(float(w1[0][2]), 3),
+                "replan_after_status_ms": round((after[0][0] - t_re) * 1e3, 1),
+                "replan_used_astar_fallback": bool(after[0][1].used_fallback)}
+        from_here = info["from_first_plan_start_m"] > 0.05 and info["off_first_plan_path_m"] < 0.03
+    react_ms = None if None in (t_re, t_seen) else round((t_re - t_seen) * 1e3, 1)
+    check("drift_injected_during_the_carry", len(drift) == 1 and len(grasp) >= 1 and drift[0]["t_s"] > grasp[0]["t_s"],
+          drift=drift and drift[0])
+    check("path_blocked_reported", t_re is not None, after_obstacle_first_detected_ms=react_ms)
+    check("path_blocked_replans_from_the_current_cell", from_here, **info)
+    check("path_blocked_task_succeeds", rc == 0, last=last[0][-160:])
+    check("path_blocked_cube_in_container", cube is not None and _in_container(cube, EVENTS_SCENE), cube_final_m=cube)
+    check("path_blocked_no_collision", mon.get("collisions", {}).get("count", -1) == 0,
+          collisions=mon.get("collisions", {}).get("count"),
+          carried_object_contacts=mon.get("carried_object_contacts", {}).get("count"))
+    fig["path_blocked"] = {"task_s": round(dt, 2), "replans": _done_replans(last[0]),
+                           "reground_after_obstacle_detected_ms": react_ms, **info}
+    return checks, fig, _stale(final)
+
+
+def suite_events(rig: Rig) -> dict:
+    """Queueing, preemption and the two re-grounding events, each scenario on a fresh twin and
+    daemon. A scenario in which a request was stopped by the joint-state watchdog (load) is run
+    again from the start (a fresh world), at most MAX_RESENDS times; the trips are counted."""
+    res: dict = {"checks": [], "figures": {}, "attempts": {}}
+    for name, fn in (("queue_preempt", _events_queue_preempt), ("target_moved", _events_target_moved),
+                     ("path_blocked", _events_path_blocked)):
+        for attempt in range(1 + MAX_RESENDS):
+            checks, fig, stale = fn(rig)
+            if not stale or attempt == MAX_RESENDS:
+                break
+            rig.watchdog_trips.append({"task": name, "attempt": attempt + 1, "last": stale})
+            log("watchdog trip in", name, "- running it again:", stale)
+        for c in checks:
+            log("check", c["name"], "ok" if c["ok"] else "FAIL", {k: v for k, v in c.items() if k not in ("name", "ok")})
+        res["checks"] += checks
+        res["figures"].update(fig)
+        res["attempts"][name] = attempt + 1
     return res
 
 
 def main() -> int:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--suite", choices=["reach", "pickplace", "faults"], required=True)
+    ap.add_argument("--suite", choices=["reach", "pickplace", "faults", "events"], required=True)
     ap.add_argument("--bin-dir", required=True)
     ap.add_argument("--lcm-py", required=True)
     ap.add_argument("--out", required=True)
@@ -417,10 +756,13 @@ def main() -> int:
     rig = Rig(args, args.suite)
     t0 = time.monotonic()
     try:
-        res = {"reach": suite_reach, "pickplace": suite_pickplace, "faults": suite_faults}[args.suite](rig)
+        res = {"reach": suite_reach, "pickplace": suite_pickplace, "faults": suite_faults,
+               "events": suite_events}[args.suite](rig)
     finally:
         rig.close()
     res["monitor"] = rig.monitor_totals()
+    res["watchdog_trips_resent"] = len(rig.watchdog_trips)
+    res["watchdog_trips"] = rig.watchdog_trips
     res["wall_s"] = round(time.monotonic() - t0, 1)
     ok = True
     if "tasks" in res:
