@@ -550,10 +550,12 @@ def _first_detection_change(bus: Bus, label: str, since: float, ref, min_move_m:
 
 
 def _stale(*finals) -> str:
-    """The error of the first final status that says the watchdog tripped, else ''."""
+    """The error of the first final status that says the watchdog tripped, else ''. The safety
+    thread's own status reads error "no joint state for N ms", log "stopped_stale_state"; a task
+    refused or stopped for it reads "stopped_stale_state: ..."."""
     for m in finals:
-        if m is not None and "stale" in m.error_message:
-            return m.error_message
+        if m is not None and ("stale" in m.error_message or "stale" in m.log):
+            return f"{m.error_message} ({m.log})"
     return ""
 
 
