@@ -19,6 +19,14 @@ Scene prefix: 81 tokens, one per 5x5-cell column block of the free grid (5*5*35 
   so every step can attend to the whole scene (where the tall obstacles are) — occupancy only.
 No planner-derived input is used: no distance field, no A* cost, no expert path.
 Output: logits [B, N, 7] over the 6 moves + TERMINAL, and an auxiliary remaining-length head.
+
+forward() (training) and step() (the exported ONNX step graph) share one feature implementation
+(step_embedding / occupancy_features / scene_patches), written for a small graph: all 1,887
+occupancy probes of a token are read with ONE gather from the flattened grid (a zero appended as
+the value outside the lattice, no bounds mask), the 11 embedding lookups are one gather from the
+concatenated tables, the step graph gathers only the prefix rows it emits, and cached attention
+scores the past and the new keys separately (the past is copied once, into present_k/v).
+tests/python/reference_features.py keeps the original, slower formulation they must equal.
 """
 from __future__ import annotations
 
@@ -75,10 +83,80 @@ def _patch_offsets(cfg: ModelConfig) -> torch.Tensor:
 AXIS_ORDERS = ((0, 1, 2), (0, 2, 1), (1, 0, 2), (1, 2, 0), (2, 0, 1), (2, 1, 0))
 
 
-def _ray_offsets(cfg: ModelConfig) -> torch.Tensor:
-    steps = torch.arange(1, cfg.ray_len + 1)
-    m = torch.tensor(MOVES)  # [6, 3]
-    return m[:, None, :] * steps[None, :, None]  # [6, L, 3]
+def _probe_tables(cfg: ModelConfig) -> dict:
+    """Constant tables for reading every occupancy probe of a step token with ONE gather.
+
+    Probes, in this order (P = K + 12 L + 18 L):
+      K      local patch cells         cell + patch offset
+      6 L    axis rays from the cell   cell + k * move        (k = 1..L, move order of MOVES)
+      6 L    axis rays from the goal   goal + k * move
+      18 L   axis-line probes          order o (AXIS_ORDERS), segment j = 0..2, step k = 1..L:
+             axes before a_j take the goal's coordinate, axis a_j takes cell + k * sign(goal - cell),
+             axes after a_j keep the cell's coordinate (the 3-segment line cell -> goal).
+    On axis x every probe coordinate is one of NC per-token *candidates*
+      [cell_x + c for c in -R..R] + [goal_x + c for c in -R..R] + [cell_x + k * sign_x for k in 1..L]
+    (R = max(L, patch half-extents)), so a token computes 3 NC candidate terms (`cand_w` [9, 3 NC]
+    applied to [cell, goal, sign(goal - cell)], plus `cand_c`) and every probe's flat index is the
+    sum of its 3 candidate terms: `probe_cand` [3 P] (axis-major: x * P + p) says which.
+    Line probes also need their segment length |off[a_j]| (`seg_len` [3, 18 L], one-hot over x)
+    and the distance walked before the segment (`walked` [3, 18 L]), both linear in |goal - cell|.
+    """
+    L = cfg.ray_len
+    R = max(L, *cfg.patch)
+    n_a = 2 * R + 1
+    nc = 2 * n_a + L
+    rows = []  # per probe: candidate index (within one axis) on x, y, z
+    for d in _patch_offsets(cfg).tolist():
+        rows.append([d[x] + R for x in range(3)])
+    for base in (0, n_a):  # rays from the cell, then from the goal
+        for m in MOVES:
+            for k in range(1, L + 1):
+                rows.append([base + m[x] * k + R for x in range(3)])
+    seg_len = torch.zeros(3, len(AXIS_ORDERS) * 3 * L)
+    walked = torch.zeros(3, len(AXIS_ORDERS) * 3 * L)
+    col = 0
+    for order in AXIS_ORDERS:
+        for j in range(3):
+            for k in range(1, L + 1):
+                row = []
+                for x in range(3):
+                    if x in order[:j]:
+                        row.append(n_a + R)          # goal_x
+                    elif x == order[j]:
+                        row.append(2 * n_a + k - 1)  # cell_x + k * sign_x
+                    else:
+                        row.append(R)                # cell_x
+                rows.append(row)
+                seg_len[order[j], col] = 1.0
+                for x in order[:j]:
+                    walked[x, col] = 1.0
+                col += 1
+    rows = torch.tensor(rows)                                          # [P, 3]
+    probe_cand = (rows + torch.arange(3) * nc).t().reshape(-1)         # [3 P], axis-major
+    w = torch.zeros(9, 3 * nc)
+    c = torch.zeros(3 * nc)
+    for x in range(3):
+        o = x * nc
+        w[x, o:o + n_a] = 1.0                                          # cell_x + c
+        w[3 + x, o + n_a:o + 2 * n_a] = 1.0                            # goal_x + c
+        w[x, o + 2 * n_a:o + nc] = 1.0                                 # cell_x + k * sign_x
+        w[6 + x, o + 2 * n_a:o + nc] = torch.arange(1, L + 1, dtype=torch.float32)
+        c[o:o + n_a] = torch.arange(-R, R + 1, dtype=torch.float32)
+        c[o + n_a:o + 2 * n_a] = torch.arange(-R, R + 1, dtype=torch.float32)
+    return {"probe_cand": probe_cand, "cand_w": w, "cand_c": c, "n_cand": nc, "reach": R,
+            "seg_len": seg_len, "walked": walked,
+            "line_k": torch.arange(1, L + 1, dtype=torch.float32).repeat(len(AXIS_ORDERS) * 3)}
+
+
+def _scene_index(cfg: ModelConfig) -> tuple[torch.Tensor, torch.Tensor]:
+    """Flat cell indices of the scene prefix patches as (token base [n_prefix], cell offsets
+    [block*block*sz]): token bx * (sy // block) + by holds cells (bx*block + i, by*block + j, z) in
+    (i, j, z) order, index base + offset (two small tables instead of the [n_prefix, 875] one)."""
+    sx, sy, sz = cfg.lattice
+    k = cfg.block
+    bx, by = torch.meshgrid(torch.arange(sx // k), torch.arange(sy // k), indexing="ij")
+    i, j, z = torch.meshgrid(torch.arange(k), torch.arange(k), torch.arange(sz), indexing="ij")
+    return ((bx * k * sy + by * k) * sz).reshape(-1), ((i * sy + j) * sz + z).reshape(-1)
 
 
 class Attention(nn.Module):
@@ -89,15 +167,30 @@ class Attention(nn.Module):
         self.qkv = nn.Linear(cfg.d_model, 3 * cfg.d_model)
         self.out = nn.Linear(cfg.d_model, cfg.d_model)
 
-    def forward(self, x, mask, past_k=None, past_v=None):
-        """x [B, N, D]; mask [B or 1, 1, N, P+N] bool (True = may attend); past [B, H, P, dh]."""
+    def forward(self, x, mask):
+        """Training / teacher forcing: x [B, N, D]; mask [B or 1, 1, N, N] bool (True = may attend)."""
         b, n, _ = x.shape
         q, k, v = self.qkv(x).view(b, n, 3, self.h, self.dh).permute(2, 0, 3, 1, 4)
-        if past_k is not None:
-            k = torch.cat([past_k, k], dim=2)
-            v = torch.cat([past_v, v], dim=2)
         y = F.scaled_dot_product_attention(q, k, v, attn_mask=mask)
         y = y.transpose(1, 2).reshape(b, n, self.h * self.dh)
+        return self.out(y)
+
+    def step(self, x, b, n, p, mask_new, past_k, past_v):
+        """Cached attention, the same function as forward() over [past, new] keys.
+
+        x [b * n, D] new tokens (row-major); past_k/past_v [b, H, p, dh]; mask_new [n, n] additive
+        (0 / -inf, causal among the new tokens; every new token sees the whole past). The scores
+        against the past and the new keys are computed separately, so the past is never
+        concatenated or scaled here (the caller writes present = [past, new] once for all layers).
+        Returns (y [b * n, D], k_new, v_new [b, H, n, dh]).
+        """
+        qkv = self.qkv(x).reshape(b, n, 3 * self.h, self.dh).transpose(1, 2)   # [b, 3H, n, dh]
+        q, k, v = qkv.split(self.h, dim=1)
+        q = q * (1.0 / math.sqrt(self.dh))
+        s = torch.cat([q @ past_k.transpose(-1, -2), q @ k.transpose(-1, -2) + mask_new], dim=-1)
+        a = torch.softmax(s, dim=-1)
+        y = a[..., :p] @ past_v + a[..., p:] @ v
+        y = y.transpose(1, 2).reshape(-1, self.h * self.dh)
         return self.out(y), k, v
 
 
@@ -110,11 +203,14 @@ class Block(nn.Module):
         self.mlp = nn.Sequential(nn.Linear(cfg.d_model, cfg.d_ff), nn.GELU(), nn.Linear(cfg.d_ff, cfg.d_model))
         self.drop = nn.Dropout(cfg.dropout)
 
-    def forward(self, x, mask, past_k=None, past_v=None):
-        a, k, v = self.attn(self.ln1(x), mask, past_k, past_v)
+    def forward(self, x, mask):
+        x = x + self.drop(self.attn(self.ln1(x), mask))
+        return x + self.drop(self.mlp(self.ln2(x)))
+
+    def step(self, x, b, n, p, mask_new, past_k, past_v):
+        a, k, v = self.attn.step(self.ln1(x), b, n, p, mask_new, past_k, past_v)
         x = x + self.drop(a)
-        x = x + self.drop(self.mlp(self.ln2(x)))
-        return x, k, v
+        return x + self.drop(self.mlp(self.ln2(x))), k, v
 
 
 class PathFormer(nn.Module):
@@ -123,10 +219,8 @@ class PathFormer(nn.Module):
         self.cfg = cfg
         d = cfg.d_model
         sx, sy, sz = cfg.lattice
-        self.register_buffer("patch_off", _patch_offsets(cfg), persistent=False)
-        self.register_buffer("ray_off", _ray_offsets(cfg), persistent=False)
-        self.register_buffer("lat_min", torch.tensor(cfg.lattice_min), persistent=False)
-        self.register_buffer("lat_shape", torch.tensor(cfg.lattice), persistent=False)
+        n_patch = _patch_offsets(cfg).shape[0]
+        self._register_feature_constants()
         self.e_x = nn.Embedding(sx, d)
         self.e_y = nn.Embedding(sy, d)
         self.e_z = nn.Embedding(sz, d)
@@ -138,9 +232,7 @@ class PathFormer(nn.Module):
         self.e_final = nn.Embedding(2, d)
         self.e_move = nn.Embedding(NUM_MOVES + 1, d)
         self.e_seq = nn.Embedding(cfg.t_max + 1, d)
-        self.w_patch = nn.Linear(self.patch_off.shape[0], d)
-        self.register_buffer("orders", torch.tensor(AXIS_ORDERS), persistent=False)
-        self.register_buffer("steps", torch.arange(1, cfg.ray_len + 1), persistent=False)
+        self.w_patch = nn.Linear(n_patch, d)
         n_feat = 2 * NUM_MOVES + 3 + 2 * len(AXIS_ORDERS)
         self.w_ray = nn.Sequential(nn.Linear(n_feat, d), nn.GELU(), nn.Linear(d, d))
         if cfg.scene_tokens:
@@ -153,6 +245,44 @@ class PathFormer(nn.Module):
         self.len_head = nn.Linear(d, 1)
         self.apply(self._init)
 
+    def _register_feature_constants(self):
+        """Non-persistent buffers (not in the state_dict): probe tables and index constants."""
+        cfg = self.cfg
+        sx, sy, sz = cfg.lattice
+        L = cfg.ray_len
+        buf = lambda name, v: self.register_buffer(name, v, persistent=False)  # noqa: E731
+        t = _probe_tables(cfg)
+        nc, reach = t["n_cand"], t["reach"]
+        n_cells = sx * sy * sz
+        buf("lat_min", torch.tensor(cfg.lattice_min))
+        # cell and goal clamped to a safe range (keeps every probe's inside/outside status and makes
+        # the float arithmetic exact); candidate bounds, strides; the sentinel = index of the zero
+        # appended to the flattened grid (every probe outside the lattice reads it)
+        lo = torch.tensor([-reach - 1] * 3)
+        hi = torch.tensor([sx + reach, sy + reach, sz + reach])
+        buf("safe_lo", torch.cat([lo, lo]))
+        buf("safe_hi", torch.cat([hi, hi]))
+        buf("cand_w", t["cand_w"])
+        buf("cand_c", t["cand_c"])
+        buf("cand_hi", torch.tensor([sx - 1, sy - 1, sz - 1], dtype=torch.float32).repeat_interleave(nc))
+        buf("cand_stride", torch.tensor([sy * sz, sz, 1], dtype=torch.float32).repeat_interleave(nc))
+        buf("probe_cand", t["probe_cand"])
+        buf("sentinel", torch.tensor(float(n_cells)))
+        buf("seg_len", t["seg_len"])
+        buf("walked", t["walked"])
+        buf("line_k", t["line_k"])
+        buf("ray_k", torch.arange(L, dtype=torch.float32))
+        # embedding lookups: one gather from the concatenated tables (order of _emb_tables)
+        sizes = [sx, sy, sz, 2 * sx - 1, 2 * sy - 1, 2 * sz - 1, N_PHASES, N_TASKS, 2, NUM_MOVES + 1, cfg.t_max + 1]
+        shift = torch.tensor([0, 0, 0, sx - 1, sy - 1, sz - 1, 0, 0, 0, 0, 0])
+        buf("emb_lo", -shift)
+        buf("emb_hi", torch.tensor(sizes) - 1 - shift)
+        buf("emb_off", torch.cumsum(torch.tensor([0] + sizes[:-1]), 0) + shift)
+        if cfg.scene_tokens:
+            base, cells = _scene_index(cfg)
+            buf("scene_base", base)
+            buf("scene_cells", cells)
+
     @staticmethod
     def _init(m):
         if isinstance(m, nn.Linear):
@@ -162,120 +292,112 @@ class PathFormer(nn.Module):
             nn.init.normal_(m.weight, std=0.02)
 
     # ---- features (the only implementation; exported into the ONNX graph) ----
-    def _gather(self, free_flat, idx3):
-        """free_flat [B, C] float; idx3 [B, ..., 3] lattice-array indices -> [B, ...] (0 outside)."""
-        b = free_flat.shape[0]
-        shape = self.lat_shape
-        inside = ((idx3 >= 0) & (idx3 < shape)).all(dim=-1)
-        c = torch.minimum(torch.clamp(idx3, min=0), shape - 1)
-        flat = (c[..., 0] * shape[1] + c[..., 1]) * shape[2] + c[..., 2]
-        vals = torch.gather(free_flat, 1, flat.reshape(b, -1)).reshape(flat.shape)
-        return vals * inside.to(vals.dtype)
+    def _emb_tables(self):
+        return torch.cat([self.e_x.weight, self.e_y.weight, self.e_z.weight, self.e_ox.weight, self.e_oy.weight,
+                          self.e_oz.weight, self.e_phase.weight, self.e_task.weight, self.e_final.weight,
+                          self.e_move.weight, self.e_seq.weight])
 
-    def _ray_lengths(self, free_flat, idx):
-        """Free run length (cells) along each of the 6 axis rays from idx [B, N, 3] -> [B, N, 6]."""
-        pts = idx[:, :, None, None, :] + self.ray_off  # [B, N, 6, L, 3]
-        vals = self._gather(free_flat, pts)
-        blocked_so_far = torch.cumsum(1.0 - vals, dim=-1)
-        return (blocked_so_far < 0.5).to(vals.dtype).sum(dim=-1)
+    @staticmethod
+    def grid_flat(free):
+        """free [sx, sy, sz] or [B, sx, sy, sz] -> [1, B * (sx*sy*sz + 1)] uint8: each grid flattened
+        with one 0 (blocked) appended, the sentinel every probe outside the lattice reads."""
+        if free.dtype != torch.uint8:
+            free = free.to(torch.uint8)
+        rows = free.reshape(-1, free.shape[-3] * free.shape[-2] * free.shape[-1])
+        return torch.cat([rows, torch.zeros_like(rows[:, :1])], dim=1).reshape(1, -1)
 
-    def _axis_path_blocks(self, free_flat, ci, off):
-        """Occupancy along the 6 axis-aligned 3-segment lines from the cell to the goal.
+    def occupancy_features(self, grid, row_base, ci, off):
+        """All occupancy probes with ONE gather (_probe_tables) -> (patch [T, K] 0/1, feat [T, 27]).
 
-        For each axis order (a1, a2, a3): walk |off[a1]| cells along a1, then |off[a2]| along a2,
-        then |off[a3]| along a3 (the straight lines of "how far each axis line is free", chained
-        toward the goal). Returns [B, N, 6] blocked-cell counts and [B, N, 6] index (1-based, 0 if
-        none) of the first blocked cell, both normalised. A fixed family of lines is probed; no
-        search is done, so this is an occupancy feature, not a planner output.
+        Tokens are flattened: ci = cell - lattice min, off = goal - cell [T, 3] (T = B * N).
+        grid: grid_flat() of one grid shared by all tokens (row_base None, the step graph) or of B
+        grids (row_base [T, 1]: the token's grid * (cells + 1), training).
+        feat = [rays, off, blocked, first] / L:
+          rays     free run length along the 6 axis rays from the cell, then from the goal
+          blocked  per axis order: blocked cells on the 3-segment line cell -> goal
+          first    per axis order: position (1-based) of the first blocked cell on that line, 0 if none
         """
-        eye = torch.eye(3, dtype=ci.dtype, device=ci.device)
-        k = self.steps  # [L]
-        starts = ci[:, :, None, :].expand(-1, -1, len(AXIS_ORDERS), -1)  # [B, N, 6, 3]
-        blocked_total = torch.zeros(starts.shape[:3], dtype=torch.float32)
-        first = torch.zeros(starts.shape[:3], dtype=torch.float32)
-        walked = torch.zeros(starts.shape[:3], dtype=torch.float32)
-        pos = starts
-        for j in range(3):
-            axis = self.orders[:, j]                         # [6]
-            e = eye[axis]                                     # [6, 3]
-            d = (off[:, :, None, :] * e).sum(-1)              # [B, N, 6] signed offset on that axis
-            n_steps = d.abs()
-            sgn = torch.sign(d)
-            pts = pos[:, :, :, None, :] + (sgn[..., None, None] * k[:, None]) * e[:, None, :]  # [B,N,6,L,3]
-            vals = self._gather(free_flat, pts)
-            inside = (k <= n_steps[..., None]).to(vals.dtype)
-            blk = (1.0 - vals) * inside                        # [B, N, 6, L]
-            blocked_total = blocked_total + blk.sum(-1)
-            # index of the first blocked cell on this segment, counted along the whole line
-            any_blk = blk.sum(-1) > 0.5
-            idx_first = torch.argmax(blk, dim=-1).to(vals.dtype) + 1.0 + walked
-            first = torch.where((first == 0) & any_blk, idx_first, first)
-            walked = walked + n_steps.to(vals.dtype)
-            pos = pos + d[..., None] * e
-        return blocked_total / self.cfg.ray_len, first / self.cfg.ray_len
+        L = self.cfg.ray_len
+        n_probe = self.probe_cand.shape[0] // 3
+        # candidate terms: coordinate * stride if inside the lattice on that axis, else the sentinel
+        base = torch.minimum(torch.maximum(torch.cat([ci, ci + off], dim=-1), self.safe_lo), self.safe_hi)
+        v = torch.cat([base, torch.sign(off)], dim=-1).to(torch.float32)          # [T, 9]
+        c = v @ self.cand_w + self.cand_c                                          # [T, 3 NC]
+        u = torch.minimum(torch.clamp(c, min=0.0), self.cand_hi)
+        term = torch.where(u == c, u * self.cand_stride, self.sentinel)
+        # probe index = sum of its 3 candidate terms; >= sentinel when outside on any axis.
+        # torch.gather exports as GatherElements, several times cheaper per element in
+        # onnxruntime than Gather (measured: 9.4k uint8 probes 12 us vs 40 us on one core)
+        pt = torch.gather(term, 1, self.probe_cand.expand(term.shape[0], 3 * n_probe))
+        flat = torch.minimum(pt.reshape(-1, 3, n_probe).sum(dim=1), self.sentinel).to(torch.long)  # [T, P]
+        if row_base is not None:
+            flat = flat + row_base
+        vals = torch.gather(grid, 1, flat.reshape(1, -1)).reshape(-1, n_probe).to(torch.float32)
+        k = self.w_patch.in_features
+        rays = vals[:, k:k + 12 * L].reshape(-1, 12, L)
+        run = torch.where(rays > 0.5, float(L), self.ray_k).amin(dim=-1)         # [T, 12]
+        aoff = off.abs().to(torch.float32)
+        seg_len = aoff @ self.seg_len                                            # [T, 18 L]
+        pos = (aoff @ self.walked + self.line_k).reshape(-1, len(AXIS_ORDERS), 3 * L)
+        blocked = (vals[:, k + 12 * L:] < 0.5) & (self.line_k <= seg_len)
+        blocked = blocked.reshape(-1, len(AXIS_ORDERS), 3 * L)
+        big = float(4 * L * max(self.cfg.lattice))
+        first = torch.where(blocked, pos, big).amin(dim=-1)
+        first = torch.where(first < big, first, 0.0)
+        n_blocked = blocked.to(torch.float32).sum(dim=-1)
+        feat = torch.cat([run, off.to(torch.float32), n_blocked, first], dim=-1) / L
+        return vals[:, :k], feat
 
-    def step_embedding(self, free_flat, cell, goal, phase, task, final, prev_move, t):
-        cfg = self.cfg
-        ci = cell - self.lat_min
-        gi = goal - self.lat_min
-        off = goal - cell
-        sx, sy, sz = cfg.lattice
-        e = (self.e_x(ci[..., 0].clamp(0, sx - 1)) + self.e_y(ci[..., 1].clamp(0, sy - 1))
-             + self.e_z(ci[..., 2].clamp(0, sz - 1))
-             + self.e_ox((off[..., 0] + sx - 1).clamp(0, 2 * sx - 2))
-             + self.e_oy((off[..., 1] + sy - 1).clamp(0, 2 * sy - 2))
-             + self.e_oz((off[..., 2] + sz - 1).clamp(0, 2 * sz - 2))
-             + self.e_phase(phase) + self.e_task(task) + self.e_final(final) + self.e_move(prev_move)
-             + self.e_seq(t.clamp(0, cfg.t_max)))
-        patch = self._gather(free_flat, ci[:, :, None, :] + self.patch_off)  # [B, N, K]
-        rays = torch.cat([self._ray_lengths(free_flat, ci), self._ray_lengths(free_flat, gi)], dim=-1)
-        # ray runs compared with the offsets: whether the straight line toward the goal is clear
-        blocked, first = self._axis_path_blocks(free_flat, ci, off)
-        feat = torch.cat([rays / cfg.ray_len, off.to(rays.dtype) / cfg.ray_len, blocked, first], dim=-1)
+    def step_embedding(self, grid, row_base, cell, goal, phase, task, final, prev_move, t):
+        """Step token embeddings [T, D] of the flattened tokens (T = B * N; grid, row_base: see
+        occupancy_features; step inputs [B, N, ...]).
+
+        E_coord + E_offset + E_task + E_move + E_seq are one gather from the concatenated tables
+        (indices clamped to each table, offset into the concatenation) and a sum; then
+        W_patch * (patch as +-1) + MLP(feat).
+        """
+        ci = cell.reshape(-1, 3) - self.lat_min
+        off = goal.reshape(-1, 3) - cell.reshape(-1, 3)
+        idx = torch.cat([ci, off] + [a.reshape(-1, 1) for a in (phase, task, final, prev_move, t)], dim=-1)
+        idx = torch.minimum(torch.maximum(idx, self.emb_lo), self.emb_hi) + self.emb_off
+        e = self._emb_tables()[idx].sum(dim=1)
+        patch, feat = self.occupancy_features(grid, row_base, ci, off)
         return e + self.w_patch(patch * 2.0 - 1.0) + self.w_ray(feat)
 
-    def scene_patches(self, free_grid):
-        """free_grid [B, sx, sy, sz] float -> [B, n_prefix, block*block*sz] column-block patches."""
-        cfg = self.cfg
-        b = free_grid.shape[0]
-        sx, sy, sz = cfg.lattice
-        k = cfg.block
-        g = free_grid[:, : (sx // k) * k, : (sy // k) * k, :]
-        g = g.reshape(b, sx // k, k, sy // k, k, sz).permute(0, 1, 3, 2, 4, 5)
-        return g.reshape(b, (sx // k) * (sy // k), k * k * sz)
+    def scene_patches(self, grid, tokens, row_base=None):
+        """Scene prefix patches of the prefix tokens `tokens` [n] (int64) -> [n, block*block*sz]
+        float 0/1 from grid_flat() of one grid, or [B, n, ...] with row_base [B, 1, 1] (training)."""
+        rows = self.scene_base.index_select(0, tokens)[:, None] + self.scene_cells
+        if row_base is not None:
+            rows = rows + row_base
+        return torch.gather(grid, 1, rows.reshape(1, -1)).reshape((-1,) + rows.shape[1:]).to(torch.float32)
 
-    def scene_embedding(self, patches):
-        return self.w_scene(patches * 2.0 - 1.0) + self.e_scene[: patches.shape[1]]
+    def scene_embedding(self, patches, e_scene):
+        """patches [..., n, block*block*sz] float 0/1; e_scene [n, D] -> prefix tokens [..., n, D]."""
+        return self.w_scene(patches * 2.0 - 1.0) + e_scene
 
     # ---- network ----
-    def run_blocks(self, x, mask, past_k=None, past_v=None):
-        """x [B, N, D] -> (hidden [B, N, D], present_k, present_v [L, B, H, P+N, dh])."""
-        ks, vs = [], []
-        for i, blk in enumerate(self.blocks):
-            pk = past_k[i] if past_k is not None else None
-            pv = past_v[i] if past_v is not None else None
-            x, k, v = blk(x, mask, pk, pv)
-            ks.append(k)
-            vs.append(v)
-        return self.ln_f(x), torch.stack(ks), torch.stack(vs)
-
     def forward(self, free, cell, goal, phase, task, final, prev_move, t, attn_mask=None):
         """Training / teacher forcing over whole packed sequences.
 
         free [B, sx, sy, sz]; step inputs [B, N, ...]; attn_mask [B, 1, P+N, P+N] bool over
         [prefix, steps] (default: causal). Returns (logits [B, N, 7], remaining [B, N]).
         """
-        fg = free.to(torch.float32)
-        free_flat = fg.reshape(fg.shape[0], -1)
-        x = self.step_embedding(free_flat, cell, goal, phase, task, final, prev_move, t)
+        b, n = cell.shape[0], cell.shape[1]
+        grid = self.grid_flat(free)
+        row = torch.arange(b, device=cell.device) * (grid.shape[1] // b)
+        x = self.step_embedding(grid, row.repeat_interleave(n)[:, None], cell, goal, phase, task, final,
+                                prev_move, t).reshape(b, n, -1)
         n_pre = self.cfg.n_prefix
         if n_pre:
-            x = torch.cat([self.scene_embedding(self.scene_patches(fg)), x], dim=1)
+            patches = self.scene_patches(grid, torch.arange(n_pre, device=cell.device), row[:, None, None])
+            x = torch.cat([self.scene_embedding(patches, self.e_scene), x], dim=1)
         total = x.shape[1]
         if attn_mask is None:
             attn_mask = torch.ones(total, total, dtype=torch.bool, device=x.device).tril()[None, None]
-        h, _, _ = self.run_blocks(x, attn_mask)
-        h = h[:, n_pre:]
+        for blk in self.blocks:
+            x = blk(x, attn_mask)
+        h = self.ln_f(x[:, n_pre:])
         return self.head(h), self.len_head(h).squeeze(-1)
 
     def step(self, free, n_prefix, cell, goal, phase, task, final, prev_move, t, past_k, past_v):
@@ -286,24 +408,28 @@ class PathFormer(nn.Module):
         [B, N, ...]; past_k/past_v [L, B, H, P, dh] (P may be 0). Returns logits [B, N, 7] and
         present_k/present_v [L, B, H, P + n + N, dh] where n = emitted prefix tokens.
         """
-        b = cell.shape[0]
-        fg = free.to(torch.float32)[None]
-        free_flat = fg.reshape(1, -1).expand(b, -1)
-        x = self.step_embedding(free_flat, cell, goal, phase, task, final, prev_move, t)
-        n_steps = x.shape[1]
+        d = self.cfg.d_model
+        b, n_steps = cell.shape[0], cell.shape[1]
+        grid = self.grid_flat(free)
+        x = self.step_embedding(grid, None, cell, goal, phase, task, final, prev_move, t)   # [B N, D]
         if self.cfg.scene_tokens:
-            idx = torch.arange(n_prefix[0])
-            patches = self.scene_patches(fg)[0].index_select(0, idx)
-            pre = self.w_scene(patches * 2.0 - 1.0) + self.e_scene.index_select(0, idx)
-            x = torch.cat([pre[None].expand(b, -1, -1), x], dim=1)
+            idx = torch.arange(n_prefix[0])   # only the prefix rows emitted in this call (none later)
+            patches = self.scene_patches(grid, idx)
+            pre = self.scene_embedding(patches, self.e_scene.index_select(0, idx))
+            x = torch.cat([pre[None].repeat(b, 1, 1), x.reshape(b, n_steps, d)], dim=1).reshape(-1, d)
+        n = x.shape[0] // b                  # new tokens per row (prefix + steps)
         p = past_k.shape[3]
-        n = x.shape[1]
-        q_pos = torch.arange(n) + p
-        k_pos = torch.arange(p + n)
-        mask = (k_pos[None, :] <= q_pos[:, None])[None, None]
-        h, pk, pv = self.run_blocks(x, mask, past_k, past_v)
-        h = h[:, n - n_steps:]
-        return self.head(h), pk, pv
+        r = torch.arange(n)
+        mask_new = torch.where(r[None, :] <= r[:, None], 0.0, float("-inf"))
+        ks, vs = [], []
+        for i, blk in enumerate(self.blocks):
+            x, k, v = blk.step(x, b, n, p, mask_new, past_k[i], past_v[i])
+            ks.append(k)
+            vs.append(v)
+        h = self.ln_f(x.reshape(b, n, d)[:, n - n_steps:])
+        present_k = torch.cat([past_k, torch.stack(ks)], dim=3)
+        present_v = torch.cat([past_v, torch.stack(vs)], dim=3)
+        return self.head(h), present_k, present_v
 
     def empty_cache(self, batch: int = 1):
         cfg = self.cfg
