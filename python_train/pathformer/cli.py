@@ -1,4 +1,4 @@
-"""`pathformer` console script: corpus, stats, train, eval, export, plot.
+"""`pathformer` console script: corpus, stats, train, eval, export, plot, bench.
 
 Every subcommand validates its arguments and reports bad input as one line on stderr with exit
 status 2 (usage) or 1 (runtime failure), never a traceback.

@@ -1,4 +1,4 @@
-"""Model subcommands of the `pathformer` console script: train, eval, export, plot."""
+"""Model subcommands of the `pathformer` console script: train, eval, export, plot, bench."""
 from __future__ import annotations
 
 import json
@@ -33,6 +33,12 @@ def cmd_plot(a) -> int:
     return 0
 
 
+def cmd_bench(a) -> int:
+    from .bench import bench
+    print(json.dumps(bench(a.model, threads=a.threads, repeats=a.repeats, greedy_runs=a.greedy_runs)))
+    return 0
+
+
 def register(sub, commands: dict) -> None:
     t = sub.add_parser("train", help="train a model on a corpus")
     t.add_argument("--corpus", required=True)
@@ -57,4 +63,10 @@ def register(sub, commands: dict) -> None:
     p = sub.add_parser("plot", help="PNG of a run's training curves")
     p.add_argument("run")
     p.add_argument("--out")
-    commands.update({"train": cmd_train, "eval": cmd_eval, "export": cmd_export, "plot": cmd_plot})
+    bn = sub.add_parser("bench", help="CPU latency of an exported step graph (one JSON object)")
+    bn.add_argument("--model", required=True, help="models/pathformer.onnx")
+    bn.add_argument("--threads", type=int, default=1, help="onnxruntime intra-op threads")
+    bn.add_argument("--repeats", type=int, default=200, help="timed calls per step configuration")
+    bn.add_argument("--greedy-runs", type=int, default=10, help="timed 60-step greedy decodes")
+    commands.update({"train": cmd_train, "eval": cmd_eval, "export": cmd_export, "plot": cmd_plot,
+                     "bench": cmd_bench})

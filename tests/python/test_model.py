@@ -183,3 +183,16 @@ def test_committed_golden_file_still_holds():
         cfg = DecodeConfig(t_max=golden["t_max"])
         assert greedy(runner, req, cfg)[0] == c["greedy_path"]
         assert beam_search(runner, req, cfg)[0] == c["beam_path"]
+
+
+def test_bench_prints_one_json_object(tiny_onnx):
+    r = run_cli("bench", "--model", str(tiny_onnx), "--repeats", "5", "--greedy-runs", "1")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert {"step_ms", "greedy60_ms_p50", "greedy_steps", "nodes", "nodes_optimized", "threads"} <= set(out)
+    for key in ("B1_t10", "B1_t100", "B5_t10", "B5_t100"):
+        assert 0 < out["step_ms"][key]["p50"] <= out["step_ms"][key]["p99"]
+    assert out["greedy_steps"] == 60 and out["greedy60_ms_p50"] > 0
+    assert out["nodes"] >= out["nodes_optimized"] > 0
+    r = run_cli("bench", "--model", str(tiny_onnx), "--threads", "0")
+    assert r.returncode == 1 and "Traceback" not in r.stderr
