@@ -136,7 +136,7 @@ void LatticeDecoder::ExtractPath(int node, int len, std::vector<Cell>* path) con
 }
 
 Status LatticeDecoder::RunStep(const DecodeRequest& req, const std::vector<Hyp>& rows, int t,
-                               DecodeResult* result) {
+                               bool as_tokens, DecodeResult* result) {
   const int last = static_cast<int>(req.waypoints.size()) - 1;
   for (std::size_t i = 0; i < rows.size(); ++i) {
     const Hyp& h = rows[i];
@@ -147,10 +147,12 @@ Status LatticeDecoder::RunStep(const DecodeRequest& req, const std::vector<Hyp>&
     f.task = req.task;
     f.final = h.wp == last;
     f.prev_move = h.prev;
-    f.t = t;
+    f.t = as_tokens ? t + static_cast<int>(i) : t;
   }
+  const int n = static_cast<int>(rows.size());
   const auto t0 = Clock::now();
-  Status s = policy_->Step(feeds_.data(), static_cast<int>(rows.size()), logits_.data());
+  Status s = as_tokens ? policy_->StepTokens(feeds_.data(), 1, n, logits_.data())
+                       : policy_->Step(feeds_.data(), n, logits_.data());
   const double ms = MsSince(t0);
   result->policy_ms += ms;
   if (config_.record_step_times) result->step_ms.push_back(ms);
@@ -202,7 +204,7 @@ Status LatticeDecoder::Greedy(const DecodeRequest& req, DecodeResult* result) {
   result->path.reserve(t_max_);
   bool legal[kNumLogits];
   for (int t = 0; t < t_max_; ++t) {
-    Status s = RunStep(req, live_, t, result);
+    Status s = RunStep(req, live_, t, /*as_tokens=*/false, result);
     if (!s.ok()) return s;
     if (config_.use_mask) {
       Legal(req, h, legal);
@@ -225,7 +227,6 @@ Status LatticeDecoder::Greedy(const DecodeRequest& req, DecodeResult* result) {
 }
 
 Status LatticeDecoder::GreedySpeculative(const DecodeRequest& req, DecodeResult* result) {
-  const int last = static_cast<int>(req.waypoints.size()) - 1;
   Hyp h{req.start, AdvanceGoal(req.start, 0, req.waypoints), kNumMoves, 0.0, -1, 0};
   result->path.reserve(t_max_);
   bool legal[kNumLogits];
@@ -251,24 +252,8 @@ Status LatticeDecoder::GreedySpeculative(const DecodeRequest& req, DecodeResult*
       }
     }
     const int n = static_cast<int>(draft_.size());
-    for (int j = 0; j < n; ++j) {
-      const Hyp& st = draft_[j];
-      StepFeatures& f = feeds_[j];
-      f.cell = st.cell;
-      f.goal = req.waypoints[st.wp];
-      f.phase = req.phases[st.wp];
-      f.task = req.task;
-      f.final = st.wp == last;
-      f.prev_move = st.prev;
-      f.t = t + j;
-    }
     const int cache_before = policy_->cache_len();
-    const auto t0 = Clock::now();
-    Status s = policy_->StepTokens(feeds_.data(), 1, n, logits_.data());
-    const double ms = MsSince(t0);
-    result->policy_ms += ms;
-    if (config_.record_step_times) result->step_ms.push_back(ms);
-    ++result->steps;
+    Status s = RunStep(req, draft_, t, /*as_tokens=*/true, result);
     if (!s.ok()) return s;
     const int prefix = cache_before == 0 ? policy_->cache_len() - n : 0;
     // Verify: keep drafted move j+1 while the masked argmax of state j equals it; the first
@@ -308,7 +293,7 @@ Status LatticeDecoder::Beam(const DecodeRequest& req, DecodeResult* result) {
   bool legal[kNumLogits];
   double z[kNumLogits];
   for (int t = 0; t < t_max_; ++t) {
-    Status s = RunStep(req, live_, t, result);
+    Status s = RunStep(req, live_, t, /*as_tokens=*/false, result);
     if (!s.ok()) return s;
     cand_.clear();
     for (std::size_t i = 0; i < live_.size(); ++i) {

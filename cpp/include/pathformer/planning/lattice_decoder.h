@@ -105,7 +105,9 @@ class LatticeDecoder {
   // Masked argmax over one row of logits (np.argmax: first maximum; 0 when all are -inf).
   static int MaskedArgmax(const float* logits, const bool legal[kNumLogits]);
   Status Beam(const DecodeRequest& req, DecodeResult* result);
-  Status RunStep(const DecodeRequest& req, const std::vector<Hyp>& rows, int t,
+  // One policy call: rows as a batch of one token each at step t, or (as_tokens) as consecutive
+  // tokens of a single row at steps t, t + 1, ...
+  Status RunStep(const DecodeRequest& req, const std::vector<Hyp>& rows, int t, bool as_tokens,
                  DecodeResult* result);
   void Legal(const DecodeRequest& req, const Hyp& h, bool legal[kNumLogits]) const;
   bool AtFinal(const DecodeRequest& req, const Hyp& h) const;
