@@ -28,10 +28,11 @@ def test_committed_model_on_a_fresh_corpus(fresh_corpus, tmp_path):
     model = m["model"]
     assert model["n"] == 120
     assert model["valid_rate"] == 1.0 and model["collision_free_rate"] == 1.0
-    assert model["success_rate"] >= 0.88
-    assert model["stepwise_accuracy"] >= 0.60
-    assert model["f1"] >= 0.65
-    assert model["length_ratio"] <= 1.2
+    # measured for the shipped 5-epoch model: success 0.975, stepwise 0.820, F1 0.854, length 1.062
+    assert model["success_rate"] >= 0.94
+    assert model["stepwise_accuracy"] >= 0.77
+    assert model["f1"] >= 0.80
+    assert model["length_ratio"] <= 1.12
     # clearly ahead of the masked greedy heuristic
     heur = m["baselines"]["masked_greedy_heuristic"]
     assert model["stepwise_accuracy"] > heur["stepwise_accuracy"] + 0.05
