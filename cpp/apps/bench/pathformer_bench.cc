@@ -188,6 +188,9 @@ int main(int argc, char** argv) {
   LatticeDecoder::Config sc = gc;
   sc.speculative_draft = LatticeDecoder::Config().speculative_draft;  // the runtime's default
   LatticeDecoder greedy_spec(policy.get(), sc);
+  LatticeDecoder::Config ssc = sc;  // the previous draft: straight runs
+  ssc.draft_source = LatticeDecoder::Config::DraftSource::kStraight;
+  LatticeDecoder greedy_spec_straight(policy.get(), ssc);
   LatticeDecoder::Config bc;
   bc.mode = LatticeDecoder::Mode::kBeam;
   bc.beam = kBeamWidth;
@@ -299,8 +302,9 @@ int main(int argc, char** argv) {
 
   // 4. Per request.
   Progress("benchmarking " + std::to_string(selected.size()) + " requests on core " + std::to_string(cpu));
-  DecodeSamples g_samples, gs_samples, b_samples;
+  DecodeSamples g_samples, gs_samples, gss_samples, b_samples;
   int spec_same_path = 0;  // speculative greedy paths identical to one-token greedy
+  int spec_straight_same_path = 0;
   std::vector<double> astar_ms, astar_len_ratio_greedy, astar_len_ratio_beam;
   int astar_ok = 0;
   std::vector<double> ik_ms;
@@ -310,6 +314,8 @@ int main(int argc, char** argv) {
   std::vector<double> plan_ms, plan_cpu_ms, plan_ok_ms, plan_decode_ms, plan_astar_ms, plan_ik_ms,
       plan_collision_ms, plan_timing_ms;
   int plan_ok = 0, plan_model_ok = 0, plan_fallback = 0, plan_ok_by_model = 0;
+  std::vector<double> plan_max_dev, plan_configs, plan_repairs;  // spline deviation from the checked polyline, rad
+  int plan_segments = 0;
   std::map<std::string, int> plan_failures;
   std::vector<double> aplan_ms;
   int aplan_ok = 0;
@@ -346,6 +352,12 @@ int main(int argc, char** argv) {
     const double gs_cpu = sw.CpuMs();
     gs_samples.Add(gs, IsSuccessfulPath(d.start, gs.path, d.waypoints, d.free, L), is_short, gs_cpu);
     spec_same_path += gs.path == g.path && gs.terminated == g.terminated;
+    DecodeResult gss;
+    sw.Restart();
+    if (!(s = greedy_spec_straight.Decode(d, &gss)).ok()) return Fail("trajectory " + t.id.dump() + ": speculative greedy (straight): " + s.ToString());
+    const double gss_cpu = sw.CpuMs();
+    gss_samples.Add(gss, IsSuccessfulPath(d.start, gss.path, d.waypoints, d.free, L), is_short, gss_cpu);
+    spec_straight_same_path += gss.path == g.path && gss.terminated == g.terminated;
     sw.Restart();
     if (!(s = beam.Decode(d, &b)).ok()) return Fail("trajectory " + t.id.dump() + ": beam: " + s.ToString());
     const double b_cpu = sw.CpuMs();
@@ -398,6 +410,10 @@ int main(int argc, char** argv) {
       plan_ik_ms.push_back(plan.ik_ms);
       plan_collision_ms.push_back(plan.collision_ms);
       plan_timing_ms.push_back(plan.timing_ms);
+      plan_max_dev.push_back(plan.max_deviation_rad);
+      plan_configs.push_back(plan.configurations_checked);
+      plan_repairs.push_back(plan.collision_repairs);
+      plan_segments += static_cast<int>(plan.segments.size());
       // FCL over the plan's joint path (segments joined), timed on its own.
       std::vector<Vector6d> q_path;
       for (const MotionSegment& seg : plan.segments) {
@@ -414,6 +430,8 @@ int main(int argc, char** argv) {
       }
     } else {
       ++plan_failures[MotionFailureName(failure.kind)];
+      Progress("trajectory " + t.id.dump() + ": no plan after " + std::to_string(plan.collision_repairs) +
+               " repairs: " + failure.detail);
     }
 
     // The pipeline on A* paths.
@@ -543,6 +561,11 @@ int main(int argc, char** argv) {
   dec["greedy_speculative"]["paths_identical_to_greedy"] = spec_same_path;
   dec["greedy_speculative"]["speedup_p50_over_greedy"] =
       Ratio(P50(g_samples.traj_ms[0]), P50(gs_samples.traj_ms[0]));
+  dec["greedy_speculative"]["draft_source"] = "manhattan";
+  dec["greedy_speculative_straight"] = gss_samples.ToJson();
+  dec["greedy_speculative_straight"]["draft"] = ssc.speculative_draft;
+  dec["greedy_speculative_straight"]["draft_source"] = "straight";
+  dec["greedy_speculative_straight"]["paths_identical_to_greedy"] = spec_straight_same_path;
   dec["beam5"] = b_samples.ToJson();
   Json kv;
   kv["source"] = "OnnxPolicy::Step alone, one episode of t = 0..100, fixed features";
@@ -587,6 +610,11 @@ int main(int argc, char** argv) {
                                    {"collision", Summary(plan_collision_ms)},
                                    {"timing", Summary(plan_timing_ms)}};
   fp["failures"] = plan_failures;
+  fp["spline_max_deviation_rad"] = Summary(plan_max_dev);
+  fp["segments"] = plan_segments;
+  fp["configurations_checked_successful"] = Summary(plan_configs);
+  fp["collision_repairs_successful"] = Summary(plan_repairs);
+  fp["collision_check"] = planner.config().check_timed_samples ? "timed samples (CheckSampledPath)" : "joint polyline (CheckPath)";
   fp["astar_paths_instead_of_model"] = {{"success_rate", Rate(aplan_ok, n_bench)}, {"ms", Summary(aplan_ms)}};
   out["full_plan"] = fp;
   out["perception"] = perception;

@@ -368,4 +368,52 @@ Status CollisionChecker::CheckPath(const std::vector<Vector6d>& q_waypoints, Pat
   return Status::Ok();
 }
 
+Status CollisionChecker::CheckSampledPath(const std::vector<Vector6d>& q_samples, PathReport* report) {
+  PathReport local;
+  PathReport& r = report != nullptr ? *report : local;
+  r = PathReport();
+  if (q_samples.empty()) return InvalidArgument("CheckSampledPath: empty path");
+  for (size_t k = 0; k < q_samples.size(); ++k) {
+    if (!AllFinite(q_samples[k])) return InvalidArgument("CheckSampledPath: sample " + std::to_string(k) + " is not finite");
+  }
+  auto fail = [&](size_t sample, const Vector6d& q) {
+    r.collision_free = false;
+    r.segment_index = static_cast<int>(sample);
+    r.segment_fraction = 0.0;
+    r.q_collision = q;
+    std::ostringstream msg;
+    msg << "sample " << sample << ": " << r.collision.ToString();
+    return CollisionError(msg.str());
+  };
+  auto check = [&](const Vector6d& q) {
+    ++r.num_configurations_checked;
+    return InCollision(q, &r.collision);
+  };
+  const double step = config_.max_joint_step_rad;
+  if (check(q_samples[0])) return fail(0, q_samples[0]);
+  size_t last = 0;  // index of the last checked sample
+  for (size_t i = 1; i < q_samples.size(); ++i) {
+    const bool final_sample = i + 1 == q_samples.size();
+    if (!final_sample && (q_samples[i] - q_samples[last]).cwiseAbs().maxCoeff() <= step) continue;
+    // q_samples[i] is too far from the last checked one (or is the end): check the sample before
+    // it first, then bridge what is still wider than a step.
+    if ((q_samples[i] - q_samples[last]).cwiseAbs().maxCoeff() > step && i - 1 > last) {
+      if (check(q_samples[i - 1])) return fail(i - 1, q_samples[i - 1]);
+      last = i - 1;
+      if (!final_sample && (q_samples[i] - q_samples[last]).cwiseAbs().maxCoeff() <= step) continue;
+    }
+    const Vector6d q0 = q_samples[last];
+    const Vector6d delta = q_samples[i] - q0;
+    const int steps = std::max(1, static_cast<int>(std::ceil(delta.cwiseAbs().maxCoeff() / step)));
+    for (int j = 1; j < steps; ++j) {
+      const Vector6d q = q0 + (static_cast<double>(j) / steps) * delta;
+      if (check(q)) return fail(last, q);
+    }
+    if (check(q_samples[i])) return fail(i, q_samples[i]);
+    last = i;
+  }
+  r.collision = CollisionReport();
+  return Status::Ok();
+}
+
 }  // namespace pathformer

@@ -226,30 +226,62 @@ Status LatticeDecoder::Greedy(const DecodeRequest& req, DecodeResult* result) {
   return Status::Ok();
 }
 
+void LatticeDecoder::DraftStraight(const DecodeRequest& req, int t) {
+  // Repeat the previous move while the next cell is legal and the move still closes the gap to
+  // the current sub-goal along its axis. Token j is the state after j drafted moves.
+  const Hyp h = draft_[0];
+  if (h.prev >= kNumMoves) return;
+  const int m = h.prev;
+  Hyp d = h;
+  for (int j = 1; j <= draft_max_ && t + j < t_max_; ++j) {
+    const Cell& goal = req.waypoints[d.wp];
+    int axis = 0;
+    while (kMoves[m][axis] == 0) ++axis;
+    if ((goal[axis] - d.cell[axis]) * kMoves[m][axis] <= 0) break;
+    const Cell v = Neighbour(d.cell, m);
+    if (!lattice_.in_bounds(v) || (*req.free)[lattice_.flat(v)] == 0) break;
+    d.cell = v;
+    d.wp = AdvanceGoal(v, d.wp, req.waypoints);
+    draft_.push_back(d);
+  }
+}
+
+void LatticeDecoder::DraftManhattan(const DecodeRequest& req, int t) {
+  Hyp d = draft_[0];
+  for (int j = 1; j <= draft_max_ && t + j < t_max_; ++j) {
+    const Cell& goal = req.waypoints[d.wp];
+    if (d.cell == goal) break;  // the next token decides: TERMINAL, or the next sub-goal's turn
+    auto closes = [&](int m) {
+      int axis = 0;
+      while (kMoves[m][axis] == 0) ++axis;
+      if ((goal[axis] - d.cell[axis]) * kMoves[m][axis] <= 0) return false;
+      const Cell v = Neighbour(d.cell, m);
+      return lattice_.in_bounds(v) && (*req.free)[lattice_.flat(v)] != 0;
+    };
+    int m = d.prev < kNumMoves && closes(d.prev) ? d.prev : -1;
+    for (int c = 0; m < 0 && c < kNumMoves; ++c) {
+      if (closes(c)) m = c;
+    }
+    if (m < 0) break;  // every closing move is blocked: the model plans the detour
+    d.cell = Neighbour(d.cell, m);
+    d.prev = m;
+    d.wp = AdvanceGoal(d.cell, d.wp, req.waypoints);
+    draft_.push_back(d);
+  }
+}
+
 Status LatticeDecoder::GreedySpeculative(const DecodeRequest& req, DecodeResult* result) {
   Hyp h{req.start, AdvanceGoal(req.start, 0, req.waypoints), kNumMoves, 0.0, -1, 0};
   result->path.reserve(t_max_);
   bool legal[kNumLogits];
   int t = 0;
   while (t < t_max_) {
-    // Draft: repeat the previous move while the next cell is legal and the move still closes
-    // the gap to the current sub-goal along its axis. Token j is the state after j drafted moves.
     draft_.clear();
     draft_.push_back(h);
-    if (h.prev < kNumMoves) {
-      const int m = h.prev;
-      Hyp d = h;
-      for (int j = 1; j <= draft_max_ && t + j < t_max_; ++j) {
-        const Cell& goal = req.waypoints[d.wp];
-        int axis = 0;
-        while (kMoves[m][axis] == 0) ++axis;
-        if ((goal[axis] - d.cell[axis]) * kMoves[m][axis] <= 0) break;
-        const Cell v = Neighbour(d.cell, m);
-        if (!lattice_.in_bounds(v) || (*req.free)[lattice_.flat(v)] == 0) break;
-        d.cell = v;
-        d.wp = AdvanceGoal(v, d.wp, req.waypoints);
-        draft_.push_back(d);
-      }
+    if (config_.draft_source == Config::DraftSource::kManhattan) {
+      DraftManhattan(req, t);
+    } else {
+      DraftStraight(req, t);
     }
     const int n = static_cast<int>(draft_.size());
     const int cache_before = policy_->cache_len();
@@ -262,7 +294,7 @@ Status LatticeDecoder::GreedySpeculative(const DecodeRequest& req, DecodeResult*
     for (;; ++j) {
       Legal(req, draft_[j], legal);
       const int a = MaskedArgmax(logits_.data() + j * kNumLogits, legal);
-      if (j + 1 < n && a == h.prev) {
+      if (j + 1 < n && a == draft_[j + 1].prev) {
         result->path.push_back(draft_[j + 1].cell);
         continue;
       }

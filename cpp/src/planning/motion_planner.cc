@@ -195,11 +195,13 @@ Status MotionPlanner::PlanImpl(const std::vector<uint8_t>& free, const Vector6d&
     totals.ik_ms += plan->ik_ms;
     totals.collision_ms += plan->collision_ms;
     totals.timing_ms += plan->timing_ms;
+    totals.configurations_checked += plan->configurations_checked;
     plan->decode_ms = totals.decode_ms;
     plan->astar_ms = totals.astar_ms;
     plan->ik_ms = totals.ik_ms;
     plan->collision_ms = totals.collision_ms;
     plan->timing_ms = totals.timing_ms;
+    plan->configurations_checked = totals.configurations_checked;
     plan->collision_repairs = attempt;
     if (s.ok() || failure->kind != MotionFailure::Kind::kCollision || attempt >= config_.max_collision_repairs) {
       return s;
@@ -390,23 +392,27 @@ Status MotionPlanner::Attempt(const std::vector<uint8_t>& free, const Vector6d& 
     begin = end;
   }
 
-  // 7. Collision check (dense, joint space) and timing per segment.
+  // 7. Timing and the dense joint-space collision check, per segment.
   for (int si = 0; si < static_cast<int>(plan->segments.size()); ++si) {
     MotionSegment& seg = plan->segments[si];
     if (seg.q.size() < 2) continue;
-    auto t_c = std::chrono::steady_clock::now();
-    PathReport rep;
-    s = collision_->CheckPath(seg.q, &rep);
-    plan->collision_ms += MsSince(t_c);
-    if (!s.ok()) {
+    auto collision = [&](const PathReport& rep, int step, const std::string& what) {
       failure->kind = MotionFailure::Kind::kCollision;
       failure->index = si;
-      failure->detail = "collision on segment " + std::to_string(si) + " (step " +
-                        std::to_string(rep.segment_index) + "): " + rep.collision.ToString();
-      const int a = seg_begin[si] + std::max(rep.segment_index, 0);
+      failure->detail = "collision on " + what + std::to_string(si) + " (step " + std::to_string(step) +
+                        "): " + rep.collision.ToString();
+      const int a = seg_begin[si] + std::max(step, 0);
       failure->cells = {plan->lattice_path[cell_of[a]],
                         plan->lattice_path[cell_of[std::min(a + 1, n_pts - 1)]]};
       return CollisionError(failure->detail);
+    };
+    PathReport rep;
+    if (!config_.check_timed_samples) {
+      auto t_c = std::chrono::steady_clock::now();
+      s = collision_->CheckPath(seg.q, &rep);
+      plan->collision_ms += MsSince(t_c);
+      plan->configurations_checked += rep.num_configurations_checked;
+      if (!s.ok()) return collision(rep, rep.segment_index, "segment ");
     }
     auto t_t = std::chrono::steady_clock::now();
     s = timer_->Time(seg.q, &seg.trajectory);
@@ -417,31 +423,20 @@ Status MotionPlanner::Attempt(const std::vector<uint8_t>& free, const Vector6d& 
       failure->detail = "timing segment " + std::to_string(si) + ": " + s.message();
       return Status(s.code(), failure->detail);
     }
-    if (config_.check_timed_samples && seg.trajectory.size() > 1) {
-      // What is executed is the spline, not the polyline: re-check a subsample of it.
-      t_c = std::chrono::steady_clock::now();
-      const int stride = std::max(1, config_.timed_sample_stride);
-      const size_t n = seg.trajectory.size();
-      for (size_t i = 0; i < n; i += stride) {
-        CollisionReport crep;
-        if (collision_->InCollision(seg.trajectory.q[i], &crep)) {
-          plan->collision_ms += MsSince(t_c);
-          failure->kind = MotionFailure::Kind::kCollision;
-          failure->index = si;
-          failure->detail = "collision on the timed segment " + std::to_string(si) + " at t=" +
-                            std::to_string(seg.trajectory.t_s[i]) + " s: " + crep.ToString();
-          int k = 0;  // the waypoint step the sample lies on
-          while (k + 1 < static_cast<int>(seg.trajectory.waypoint_t_s.size()) - 1 &&
-                 seg.trajectory.waypoint_t_s[k + 1] < seg.trajectory.t_s[i]) {
-            ++k;
-          }
-          const int a = seg_begin[si] + k;
-          failure->cells = {plan->lattice_path[cell_of[a]],
-                            plan->lattice_path[cell_of[std::min(a + 1, n_pts - 1)]]};
-          return CollisionError(failure->detail);
-        }
-      }
+    plan->max_deviation_rad = std::max(plan->max_deviation_rad, seg.trajectory.max_deviation_rad);
+    if (config_.check_timed_samples && seg.trajectory.size() > 0) {
+      auto t_c = std::chrono::steady_clock::now();
+      s = collision_->CheckSampledPath(seg.trajectory.q, &rep);
       plan->collision_ms += MsSince(t_c);
+      plan->configurations_checked += rep.num_configurations_checked;
+      if (!s.ok()) {
+        // The waypoint step k the colliding sample lies on: waypoint_t_s[k] <= t < [k + 1].
+        const double t = seg.trajectory.t_s[std::max(rep.segment_index, 0)];
+        const int n_wp_seg = static_cast<int>(seg.trajectory.waypoint_t_s.size());
+        int k = 0;
+        while (k + 2 < n_wp_seg && seg.trajectory.waypoint_t_s[k + 1] <= t) ++k;
+        return collision(rep, k, "the timed segment ");
+      }
     }
   }
   return Status::Ok();

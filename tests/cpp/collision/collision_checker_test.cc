@@ -146,6 +146,52 @@ TEST(CollisionChecker, DenseSegmentCheckCatchesObstacleBetweenWaypoints) {
   EXPECT_GE(report.num_configurations_checked, 1 + 2 * static_cast<int>(std::ceil(0.8 / 0.02)));
 }
 
+// CheckSampledPath against the slow reference (every sample checked): on servo-rate samples
+// (here 0.005 rad apart) it finds the same first collision region and checks far fewer
+// configurations, never leaving more than max_joint_step_rad between checked ones; sparse
+// samples are bridged like CheckPath.
+TEST(CollisionChecker, SampledPathCheckMatchesCheckingEverySample) {
+  auto checker = MakeChecker();
+  ASSERT_TRUE(checker);
+  const Eigen::Vector3d centre = ShapeCentre(checker->kinematics(), "link3", 1, Vector6d::Zero());
+  ASSERT_TRUE(checker->SetEnvironment(Block(centre, 0.5 * kVoxelM)).ok());
+  // A sweep of joint 1 from 1.6 to -0.8 rad sampled every 0.005 rad (a 250 Hz servo at 1.25 rad/s).
+  std::vector<Vector6d> samples;
+  for (double a = 1.6; a >= -0.8; a -= 0.005) {
+    Vector6d q = Vector6d::Zero();
+    q[0] = a;
+    q[1] = 0.01 * std::sin(3.0 * a);  // not a straight line in joint space
+    samples.push_back(q);
+  }
+  int first_hit = -1;  // reference: every sample
+  for (size_t i = 0; i < samples.size() && first_hit < 0; ++i) {
+    if (checker->InCollision(samples[i])) first_hit = static_cast<int>(i);
+  }
+  ASSERT_GT(first_hit, 0);
+  PathReport report;
+  const Status s = checker->CheckSampledPath(samples, &report);
+  EXPECT_EQ(s.code(), StatusCode::kCollision) << s.ToString();
+  EXPECT_TRUE(checker->InCollision(report.q_collision));
+  // Found within one check spacing (0.02 rad = 4 samples) after the first colliding sample.
+  EXPECT_GE(report.segment_index, first_hit - 1);
+  EXPECT_LE(report.segment_index, first_hit + 4);
+  // Free when the obstacle is gone: every sample is within one step of a checked configuration.
+  ASSERT_TRUE(checker->SetEnvironment(nullptr).ok());
+  ASSERT_TRUE(checker->CheckSampledPath(samples, &report).ok());
+  const double sweep = 2.4;
+  EXPECT_LT(report.num_configurations_checked, static_cast<int>(samples.size()) / 3);
+  EXPECT_GE(report.num_configurations_checked, static_cast<int>(sweep / 0.02));
+  // Sparse samples (2.4 rad apart) are bridged: the obstacle between two samples is found.
+  ASSERT_TRUE(checker->SetEnvironment(Block(centre, 0.5 * kVoxelM)).ok());
+  const std::vector<Vector6d> sparse{samples.front(), samples.back()};
+  for (const Vector6d& q : sparse) ASSERT_FALSE(checker->InCollision(q)) << "a sample on the obstacle";
+  EXPECT_EQ(checker->CheckSampledPath(sparse, &report).code(), StatusCode::kCollision);
+  EXPECT_EQ(checker->CheckSampledPath({}).code(), StatusCode::kInvalidArgument);
+  Vector6d q_nan = Vector6d::Zero();
+  q_nan[3] = std::nan("");
+  EXPECT_EQ(checker->CheckSampledPath({Vector6d::Zero(), q_nan}).code(), StatusCode::kInvalidArgument);
+}
+
 TEST(CollisionChecker, GripperBelowTableCollidesWithTable) {
   auto checker = MakeChecker();
   ASSERT_TRUE(checker);

@@ -108,9 +108,13 @@ TEST_F(LatticeDecoderTest, MaskedPathsAreLegal) {
 // flags as one-token greedy (the golden files), in no more policy calls.
 TEST_F(LatticeDecoderTest, SpeculativeGreedyEqualsGreedy) {
   LatticeDecoder plain(policy_.get(), Cfg(LatticeDecoder::Mode::kGreedy));
-  for (int draft : {1, 4, 15}) {
+  using Source = LatticeDecoder::Config::DraftSource;
+  for (const auto& [draft, source] : {std::pair{1, Source::kStraight}, {4, Source::kStraight},
+                                      {15, Source::kStraight}, {1, Source::kManhattan},
+                                      {4, Source::kManhattan}, {15, Source::kManhattan}}) {
     LatticeDecoder::Config c = Cfg(LatticeDecoder::Mode::kGreedy);
     c.speculative_draft = draft;
+    c.draft_source = source;
     LatticeDecoder spec(policy_.get(), c);
     for (std::size_t i = 0; i < golden_->cases.size(); ++i) {
       const auto& gc = golden_->cases[i];
@@ -146,17 +150,26 @@ TEST(SpeculativeGreedy, ShippedModelVerifiesStraightRunsInOneCall) {
   c.speculative_draft = 0;
   LatticeDecoder plain(policy.get(), c);
   c.speculative_draft = 12;
-  LatticeDecoder spec(policy.get(), c);
-  DecodeResult a, b;
+  c.draft_source = LatticeDecoder::Config::DraftSource::kStraight;
+  LatticeDecoder straight(policy.get(), c);
+  c.draft_source = LatticeDecoder::Config::DraftSource::kManhattan;
+  LatticeDecoder manhattan(policy.get(), c);
+  DecodeResult a, b, m;
   ASSERT_TRUE(plain.Decode(req, &a).ok());
-  ASSERT_TRUE(spec.Decode(req, &b).ok());
+  ASSERT_TRUE(straight.Decode(req, &b).ok());
+  ASSERT_TRUE(manhattan.Decode(req, &m).ok());
   EXPECT_EQ(a.path, b.path);
+  EXPECT_EQ(a.path, m.path);
   EXPECT_EQ(a.terminated, b.terminated);
+  EXPECT_EQ(a.terminated, m.terminated);
   ASSERT_FALSE(a.path.empty());
   EXPECT_EQ(a.path.back(), req.waypoints.back());
-  std::printf("reach of %zu moves: %d policy calls one-token, %d speculative (%.1f vs %.1f ms)\n",
-              a.path.size(), a.steps, b.steps, a.wall_ms, b.wall_ms);
+  std::printf("reach of %zu moves: %d policy calls one-token, %d straight draft, %d manhattan draft "
+              "(%.1f / %.1f / %.1f ms)\n",
+              a.path.size(), a.steps, b.steps, m.steps, a.wall_ms, b.wall_ms, m.wall_ms);
   EXPECT_LE(b.steps * 3, a.steps);
+  // The free-space expert path drafts the turns too: fewer calls than straight runs alone.
+  EXPECT_LT(m.steps, b.steps);
 }
 
 TEST_F(LatticeDecoderTest, PerStepCostIsFlat) {

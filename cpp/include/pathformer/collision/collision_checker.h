@@ -123,6 +123,13 @@ class CollisionChecker {
   // not; kInvalidArgument for an empty path or non-finite values. *report is optional.
   Status CheckPath(const std::vector<Vector6d>& q_waypoints, PathReport* report = nullptr);
 
+  // Checks a densely sampled path (TimedTrajectory::q, what is executed): samples are skipped
+  // while they stay within max_joint_step_rad (inf-norm) of the last checked configuration, so
+  // the checked configurations are as dense as CheckPath's, wider gaps are interpolated as in
+  // CheckPath, and the last sample is always checked. On a collision, report->segment_index is
+  // the index of the sample at or just before it (fraction 0). Same statuses as CheckPath.
+  Status CheckSampledPath(const std::vector<Vector6d>& q_samples, PathReport* report = nullptr);
+
   const Config& config() const { return config_; }
   const LinkKinematics& kinematics() const { return kinematics_; }
   // Link-name pairs checked for self collision.

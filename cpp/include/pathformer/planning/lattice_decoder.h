@@ -64,6 +64,16 @@ class LatticeDecoder {
     // greedy up to float rounding between one-token and multi-token calls (near-ties aside).
     // 0 = one token per call. Capped by the policy's max_tokens_per_step - 1.
     int speculative_draft = 12;
+    // Where the drafted moves come from. kStraight: the previous move repeated (above).
+    // kManhattan: the expert's free-space path (pathformer.expert: fewest turns, ties by the move
+    // priority +z, +x, -x, +y, -y, -z): keep the heading while it closes the gap on its axis,
+    // else turn to the first move in priority order that closes a gap, while cells are free.
+    // Either way the kept moves are the model's own masked argmax (the draft only decides how
+    // many are verified per call), so the path is the same; a better draft means fewer calls.
+    // (A shortest A* path as the draft was measured worse: its tie-breaks differ from the
+    // model's, 19.1 calls per request vs 11.6 for kStraight.)
+    enum class DraftSource { kStraight, kManhattan };
+    DraftSource draft_source = DraftSource::kManhattan;
   };
 
   // `policy` is borrowed and must outlive the decoder. Its max_batch must cover the beam width
@@ -131,6 +141,9 @@ class LatticeDecoder {
   std::vector<float> logits_;
   std::vector<Hyp> draft_;  // speculative greedy: the states of the drafted tokens
   int draft_max_ = 0;
+  // Fill draft_ (after its first entry, the current state) with up to draft_max_ moves.
+  void DraftStraight(const DecodeRequest& req, int t);
+  void DraftManhattan(const DecodeRequest& req, int t);
 };
 
 }  // namespace pathformer

@@ -1,6 +1,6 @@
 // From a grounded task to an executable motion: lattice path (model, A* fallback) -> Cartesian
 // TCP waypoints (cell * resolution, tool down) -> joint waypoints (IK seeded by the previous
-// solution) -> dense collision check -> 250 Hz timed trajectory, split at the gripper actions.
+// solution) -> 250 Hz timed trajectory -> dense collision check of it, split at the gripper actions.
 //
 // The result is all-or-nothing: Plan() either returns a plan whose every segment is IK-solved
 // within tcp_tolerance_m, collision free on the checked joint polyline and timed within the joint
@@ -63,6 +63,8 @@ struct MotionPlan {
   double decode_ms = 0.0, astar_ms = 0.0, ik_ms = 0.0, collision_ms = 0.0, timing_ms = 0.0;
   double max_tcp_error_m = 0.0;     // largest IK position error over all waypoints
   int collision_repairs = 0;        // lattice re-plans around arm collisions
+  double max_deviation_rad = 0.0;   // largest spline deviation from the joint polyline
+  int configurations_checked = 0;   // by the collision checker, all attempts
   double duration_s() const;
   int num_samples() const;
   // All TCP waypoints in execution order (segment joints de-duplicated).
@@ -77,8 +79,11 @@ class MotionPlanner {
                                         // target, start connection)
     double start_snap_m = 1e-3;         // q_current counts as "at the start cell" within this
     int start_search_cells = 2;         // free start cell searched within this Chebyshev radius
-    bool check_timed_samples = true;    // re-check every n-th sample of the timed trajectory
-    int timed_sample_stride = 5;
+    // true: check the timed trajectory itself (CollisionChecker::CheckSampledPath over its servo
+    // samples, as dense as max_joint_step_rad): the executed spline, not an approximation of it.
+    // false: check the joint polyline through the waypoints (CheckPath) before timing; the spline
+    // deviates from it by TimedTrajectory::max_deviation_rad (~0.016 rad p50 on lattice paths).
+    bool check_timed_samples = true;
     int max_collision_repairs = 16;     // re-plans around cells where the arm body collides
     int repair_radius_cells = 1;        // lateral neighbourhood blocked with a colliding step
   };
