@@ -35,7 +35,10 @@ find_package(octomap REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc)
 find_package(yaml-cpp REQUIRED)
 find_package(OnnxRuntime REQUIRED)
-find_package(ompl QUIET)
+find_package(ompl REQUIRED)
+# omplConfig.cmake also lists Boost's unversioned .so names, which only the -dev packages provide
+# (not installed on the target); libompl.so records its own dependencies, so link it alone.
+find_library(PATHFORMER_OMPL_LIBRARY NAMES ompl PATHS ${OMPL_LIBRARY_DIRS} NO_DEFAULT_PATH REQUIRED)
 pkg_check_modules(LCM REQUIRED IMPORTED_TARGET lcm)
 find_program(LCM_GEN lcm-gen REQUIRED)
 # The ONNX Runtime library directory goes into the rpath of everything we build.

@@ -6,11 +6,11 @@ target_include_directories(pathformer_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>)
 target_include_directories(pathformer_core SYSTEM PUBLIC ${OCTOMAP_INCLUDE_DIRS} ${orocos_kdl_INCLUDE_DIRS}
-  ${urdfdom_INCLUDE_DIRS})
+  ${urdfdom_INCLUDE_DIRS} ${OMPL_INCLUDE_DIRS})
 target_link_libraries(pathformer_core PUBLIC
   Eigen3::Eigen nlohmann_json::nlohmann_json
   ${orocos_kdl_LIBRARIES} ${urdfdom_LIBRARIES} fcl ${OCTOMAP_LIBRARIES}
-  opencv_core opencv_imgproc yaml-cpp OnnxRuntime::OnnxRuntime)
+  opencv_core opencv_imgproc yaml-cpp OnnxRuntime::OnnxRuntime ${PATHFORMER_OMPL_LIBRARY})
 target_compile_definitions(pathformer_core PUBLIC
   PATHFORMER_DEFAULT_URDF="${PATHFORMER_URDF}")
 

@@ -1,19 +1,6 @@
 # pathformer_bench: the one-core latency/success benchmark (prints one JSON object), with its peers
 # (exact A* on the lattice, OMPL RRTConnect in joint space). Needs OMPL (Debian libompl-dev).
-find_package(ompl QUIET)
-if(NOT OMPL_FOUND)
-  message(WARNING "OMPL not found: pathformer_bench (and its RRTConnect peer) is not built")
-  return()
-endif()
-
-# omplConfig.cmake also lists Boost's unversioned .so names, which only the -dev packages provide
-# (not installed on the target); libompl.so records its own dependencies, so link it alone.
-find_library(PATHFORMER_OMPL_LIBRARY NAMES ompl PATHS ${OMPL_LIBRARY_DIRS} NO_DEFAULT_PATH)
-if(NOT PATHFORMER_OMPL_LIBRARY)
-  message(WARNING "libompl not found in ${OMPL_LIBRARY_DIRS}: pathformer_bench is not built")
-  return()
-endif()
-
+# OMPL is found at the top level (pathformer_core's joint-space fallback needs it too).
 add_executable(pathformer_bench
   pathformer_bench.cc bench_args.cc bench_stats.cc bench_workload.cc ompl_peer.cc)
 target_include_directories(pathformer_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

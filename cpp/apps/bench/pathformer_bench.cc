@@ -209,6 +209,19 @@ int main(int argc, char** argv) {
   oc.max_joint_step_rad = checker->config().max_joint_step_rad;
   std::unique_ptr<OmplPeer> ompl;
   if (!(s = OmplPeer::Create(model, checker.get(), oc, &ompl)).ok()) return Fail(s.ToString());
+  // The runtime's last resort (as the daemon sets it up), after the peer seeded OMPL's RNG.
+  std::unique_ptr<JointSpacePlanner> joint;
+  if (!(s = JointSpacePlanner::Create(model, checker.get(), L, JointSpacePlanner::Config(), &joint)).ok()) {
+    return Fail(s.ToString());
+  }
+  // Its TCP region: the union of the scenes' free masks (a subset of Omega; the corpus holds no
+  // Omega of its own).
+  std::vector<uint8_t> tcp_region(L.num_cells(), 0);
+  for (const std::vector<uint8_t>& f : w.corpus.free) {
+    for (std::size_t c = 0; c < f.size() && c < tcp_region.size(); ++c) tcp_region[c] |= f[c];
+  }
+  planner.SetJointFallback(joint.get(), &tcp_region);
+  astar_planner.SetJointFallback(joint.get(), &tcp_region);
 
   // The arm's home (the twin's default): TCP at (0.2, 0, 0.2) m, tool down. Start states are
   // solved from it, as a robot coming from home would be.
@@ -315,7 +328,8 @@ int main(int argc, char** argv) {
       plan_collision_ms, plan_timing_ms;
   int plan_ok = 0, plan_model_ok = 0, plan_fallback = 0, plan_ok_by_model = 0;
   std::vector<double> plan_max_dev, plan_configs, plan_repairs;  // spline deviation from the checked polyline, rad
-  int plan_segments = 0;
+  int plan_segments = 0, plan_joint_segments = 0, plan_joint_plans = 0;
+  std::vector<double> plan_joint_ms;
   std::map<std::string, int> plan_failures;
   std::vector<double> aplan_ms;
   int aplan_ok = 0;
@@ -413,6 +427,9 @@ int main(int argc, char** argv) {
       plan_max_dev.push_back(plan.max_deviation_rad);
       plan_configs.push_back(plan.configurations_checked);
       plan_repairs.push_back(plan.collision_repairs);
+      plan_joint_segments += plan.joint_fallback_segments;
+      plan_joint_plans += plan.joint_fallback_segments > 0 ? 1 : 0;
+      if (plan.joint_fallback_segments > 0) plan_joint_ms.push_back(plan.joint_ms);
       plan_segments += static_cast<int>(plan.segments.size());
       // FCL over the plan's joint path (segments joined), timed on its own.
       std::vector<Vector6d> q_path;
@@ -596,7 +613,7 @@ int main(int argc, char** argv) {
                       {"configurations_checked", Summary(check_configs)},
                       {"returned_plans_in_collision", plans_failing_check}};
   Json fp;
-  fp["decoder"] = "greedy (the runtime's), A* fallback";
+  fp["decoder"] = "greedy (the runtime's), A* fallback, joint-space (RRTConnect) last resort";
   fp["success_rate"] = Rate(plan_ok, n_bench);
   fp["ms"] = Summary(plan_ms);
   fp["cpu_ms"] = Summary(plan_cpu_ms);
@@ -614,6 +631,11 @@ int main(int argc, char** argv) {
   fp["segments"] = plan_segments;
   fp["configurations_checked_successful"] = Summary(plan_configs);
   fp["collision_repairs_successful"] = Summary(plan_repairs);
+  fp["max_collision_repairs"] = planner.config().max_collision_repairs;
+  fp["joint_fallback"] = {{"plans", plan_joint_plans},
+                          {"segments", plan_joint_segments},
+                          {"rate", Rate(plan_joint_plans, n_bench)},
+                          {"joint_ms", Summary(plan_joint_ms)}};
   fp["collision_check"] = planner.config().check_timed_samples ? "timed samples (CheckSampledPath)" : "joint polyline (CheckPath)";
   fp["astar_paths_instead_of_model"] = {{"success_rate", Rate(aplan_ok, n_bench)}, {"ms", Summary(aplan_ms)}};
   out["full_plan"] = fp;

@@ -95,6 +95,7 @@ Status Daemon::Init(const RtConfig& config) {
   decoders_[0] = std::make_unique<LatticeDecoder>(policy_.get(), dc);
   const LatticeSpec spec = policy_->info().lattice;
   astar_ = std::make_unique<AStarPlanner>(spec);
+  if (!(s = JointSpacePlanner::Create(*model_, checker_.get(), spec, JointSpacePlanner::Config(), &joint_)).ok()) return s;
 
   // Omega: the given dump, else the cache, else computed once (and cached).
   WorkspaceMask mask;
@@ -702,6 +703,7 @@ Status Daemon::PlanFrom(const std::vector<uint8_t>& free, const std::shared_ptr<
   mc.tcp_tolerance_m = cfg_.daemon.tcp_tolerance_m;
   mc.exact_step_m = cfg_.daemon.exact_step_m;
   MotionPlanner planner(policy_->info().lattice, dec, astar_.get(), ik_.get(), checker_.get(), timer_.get(), mc);
+  planner.SetJointFallback(joint_.get(), &omega_);
   MotionFailure f;
   s = first_waypoint == 0 ? planner.Plan(free, q, req, plan, &f) : planner.Replan(free, q, req, first_waypoint, plan, &f);
   if (!s.ok()) return Status(s.code(), std::string(MotionFailureName(f.kind)) + ": " + s.message());
@@ -717,6 +719,7 @@ Status Daemon::PlanFrom(const std::vector<uint8_t>& free, const std::shared_ptr<
   LogLine("info", "plan").kv("request", task.request_id).kv("cells", plan->lattice_path.size())
       .kv("segments", plan->segments.size()).kv("model_success", plan->model_success)
       .kv("used_fallback", plan->used_fallback).kv("repairs", plan->collision_repairs)
+      .kv("joint_fallback_segments", plan->joint_fallback_segments)
       .kv("decode_ms", plan->decode_ms).kv("ik_ms", plan->ik_ms).kv("collision_ms", plan->collision_ms)
       .kv("duration_s", plan->duration_s());
   return Status::Ok();

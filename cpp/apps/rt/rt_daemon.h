@@ -38,6 +38,7 @@ class RobotModel;
 class IkSolver;
 class CollisionChecker;
 class TrajectoryTimer;
+class JointSpacePlanner;
 class OnnxPolicy;
 class LatticeDecoder;
 class AStarPlanner;
@@ -130,6 +131,7 @@ class Daemon {
   std::unique_ptr<OnnxPolicy> policy_;
   std::map<int, std::unique_ptr<LatticeDecoder>> decoders_;  // 0 = greedy, w = beam width w
   std::unique_ptr<AStarPlanner> astar_;
+  std::unique_ptr<JointSpacePlanner> joint_;  // last-resort joint-space fallback
   std::vector<uint8_t> omega_;
   // perception (perception-thread-owned)
   std::unique_ptr<OccupancyMap> map_;

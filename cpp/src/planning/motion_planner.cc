@@ -196,14 +196,31 @@ Status MotionPlanner::PlanImpl(const std::vector<uint8_t>& free, const Vector6d&
     totals.collision_ms += plan->collision_ms;
     totals.timing_ms += plan->timing_ms;
     totals.configurations_checked += plan->configurations_checked;
+    totals.joint_ms += plan->joint_ms;
     plan->decode_ms = totals.decode_ms;
     plan->astar_ms = totals.astar_ms;
     plan->ik_ms = totals.ik_ms;
     plan->collision_ms = totals.collision_ms;
     plan->timing_ms = totals.timing_ms;
     plan->configurations_checked = totals.configurations_checked;
+    plan->joint_ms = totals.joint_ms;
     plan->collision_repairs = attempt;
-    if (s.ok() || failure->kind != MotionFailure::Kind::kCollision || attempt >= config_.max_collision_repairs) {
+    const bool collided = !s.ok() && failure->kind == MotionFailure::Kind::kCollision;
+    const bool timing = !s.ok() && failure->kind == MotionFailure::Kind::kTiming;
+    if ((collided || timing) && joint_pass_) {  // the joint-space pass failed too
+      joint_pass_ = false;
+      return s;
+    }
+    if (((collided && attempt >= config_.max_collision_repairs) || timing) && joint_ != nullptr &&
+        config_.joint_fallback) {
+      // Last resort: the model's path on the full mask, colliding segments planned in joint space.
+      joint_pass_ = true;
+      mask = &free;
+      decoder_ = decoder;
+      continue;
+    }
+    if (s.ok() || !collided || attempt >= config_.max_collision_repairs) {
+      joint_pass_ = false;
       return s;
     }
     int blocked = 0;
@@ -231,9 +248,47 @@ Status MotionPlanner::PlanImpl(const std::vector<uint8_t>& free, const Vector6d&
     }
     if (blocked == 0) {  // the collision is at a waypoint itself: nothing to route around
       decoder_ = decoder;
+      if (joint_ != nullptr && config_.joint_fallback) {
+        joint_pass_ = true;
+        mask = &free;
+        continue;
+      }
       return s;
     }
   }
+}
+
+Status MotionPlanner::TimeAndCheck(MotionSegment* seg, MotionPlan* plan, PathReport* rep, int* step) {
+  Status s;
+  if (!config_.check_timed_samples) {
+    const auto t_c = std::chrono::steady_clock::now();
+    s = collision_->CheckPath(seg->q, rep);
+    plan->collision_ms += MsSince(t_c);
+    plan->configurations_checked += rep->num_configurations_checked;
+    if (!s.ok()) {
+      *step = rep->segment_index;
+      return s;
+    }
+  }
+  const auto t_t = std::chrono::steady_clock::now();
+  s = timer_->Time(seg->q, &seg->trajectory);
+  plan->timing_ms += MsSince(t_t);
+  if (!s.ok()) return s.code() == StatusCode::kCollision ? Internal(s.message()) : s;
+  plan->max_deviation_rad = std::max(plan->max_deviation_rad, seg->trajectory.max_deviation_rad);
+  if (!config_.check_timed_samples || seg->trajectory.size() == 0) return Status::Ok();
+  const auto t_c = std::chrono::steady_clock::now();
+  s = collision_->CheckSampledPath(seg->trajectory.q, rep);
+  plan->collision_ms += MsSince(t_c);
+  plan->configurations_checked += rep->num_configurations_checked;
+  if (!s.ok()) {
+    // The waypoint step k the colliding sample lies on: waypoint_t_s[k] <= t < [k + 1].
+    const double t = seg->trajectory.t_s[std::max(rep->segment_index, 0)];
+    const int n_wp = static_cast<int>(seg->trajectory.waypoint_t_s.size());
+    int k = 0;
+    while (k + 2 < n_wp && seg->trajectory.waypoint_t_s[k + 1] <= t) ++k;
+    *step = k;
+  }
+  return s;
 }
 
 Status MotionPlanner::Attempt(const std::vector<uint8_t>& free, const Vector6d& q_current,
@@ -392,7 +447,8 @@ Status MotionPlanner::Attempt(const std::vector<uint8_t>& free, const Vector6d& 
     begin = end;
   }
 
-  // 7. Timing and the dense joint-space collision check, per segment.
+  // 7. Timing and the dense joint-space collision check, per segment. In the joint-space pass a
+  // segment that collides is re-planned by joint_ between its own end configurations.
   for (int si = 0; si < static_cast<int>(plan->segments.size()); ++si) {
     MotionSegment& seg = plan->segments[si];
     if (seg.q.size() < 2) continue;
@@ -407,37 +463,72 @@ Status MotionPlanner::Attempt(const std::vector<uint8_t>& free, const Vector6d& 
       return CollisionError(failure->detail);
     };
     PathReport rep;
-    if (!config_.check_timed_samples) {
-      auto t_c = std::chrono::steady_clock::now();
-      s = collision_->CheckPath(seg.q, &rep);
-      plan->collision_ms += MsSince(t_c);
-      plan->configurations_checked += rep.num_configurations_checked;
-      if (!s.ok()) return collision(rep, rep.segment_index, "segment ");
-    }
-    auto t_t = std::chrono::steady_clock::now();
-    s = timer_->Time(seg.q, &seg.trajectory);
-    plan->timing_ms += MsSince(t_t);
-    if (!s.ok()) {
+    int step = -1;  // waypoint step of a collision
+    s = TimeAndCheck(&seg, plan, &rep, &step);
+    if (s.ok()) continue;
+    Status hit;
+    if (s.code() != StatusCode::kCollision) {
       failure->kind = MotionFailure::Kind::kTiming;
       failure->index = si;
       failure->detail = "timing segment " + std::to_string(si) + ": " + s.message();
-      return Status(s.code(), failure->detail);
+      hit = Status(s.code(), failure->detail);
+    } else {
+      hit = collision(rep, step, config_.check_timed_samples ? "the timed segment " : "segment ");
     }
-    plan->max_deviation_rad = std::max(plan->max_deviation_rad, seg.trajectory.max_deviation_rad);
-    if (config_.check_timed_samples && seg.trajectory.size() > 0) {
-      auto t_c = std::chrono::steady_clock::now();
-      s = collision_->CheckSampledPath(seg.trajectory.q, &rep);
-      plan->collision_ms += MsSince(t_c);
-      plan->configurations_checked += rep.num_configurations_checked;
-      if (!s.ok()) {
-        // The waypoint step k the colliding sample lies on: waypoint_t_s[k] <= t < [k + 1].
-        const double t = seg.trajectory.t_s[std::max(rep.segment_index, 0)];
-        const int n_wp_seg = static_cast<int>(seg.trajectory.waypoint_t_s.size());
-        int k = 0;
-        while (k + 2 < n_wp_seg && seg.trajectory.waypoint_t_s[k + 1] <= t) ++k;
-        return collision(rep, k, "the timed segment ");
+    if (!joint_pass_ || joint_ == nullptr) return hit;
+    // RRTConnect is randomised: a path whose timed spline still touches something is re-planned
+    // (a new random tree), up to joint_fallback_tries times.
+    const Vector6d q_from = seg.q.front(), q_to = seg.q.back();
+    const int phase = seg.phases.back();
+    Status last = hit;
+    for (int attempt = 0; attempt < std::max(1, config_.joint_fallback_tries); ++attempt) {
+      std::vector<Vector6d> q_joint;
+      const auto t_j = std::chrono::steady_clock::now();
+      last = joint_->Plan(tcp_region_ != nullptr ? *tcp_region_ : free, q_from, q_to, &q_joint);
+      plan->joint_ms += MsSince(t_j);
+      if (!last.ok()) break;  // no path at all: another tree is unlikely to help within the budget
+      seg.q = std::move(q_joint);
+      seg.tcp_m.clear();
+      seg.cells.clear();
+      seg.phases.assign(seg.q.size(), phase);
+      for (const Vector6d& q : seg.q) {
+        Cell c;
+        Eigen::Vector3d p;
+        if (!(s = CellOfJoints(q, &c, &p)).ok()) return s;
+        seg.tcp_m.push_back(p);
+        seg.cells.push_back(c);
+      }
+      last = TimeAndCheck(&seg, plan, &rep, &step);
+      if (last.ok()) break;
+    }
+    if (!last.ok()) {
+      failure->detail += "; joint-space fallback: " + last.message();
+      return Status(hit.code(), failure->detail);
+    }
+    *failure = MotionFailure();
+    ++plan->joint_fallback_segments;
+    plan->used_fallback = true;
+  }
+  if (plan->joint_fallback_segments > 0) {
+    // The lattice path of record follows the executed TCP: the segments' cells in order, gaps
+    // filled with unit steps (x, then y, then z), so it stays a chain of lattice neighbours.
+    std::vector<Cell> cells{plan->start_cell};
+    std::vector<int> phases{plan->lattice_phases.front()};
+    for (const MotionSegment& seg : plan->segments) {
+      for (std::size_t i = 0; i < seg.cells.size(); ++i) {
+        const Cell& c = seg.cells[i];
+        while (cells.back() != c) {
+          Cell n = cells.back();
+          int a = 0;
+          while (n[a] == c[a]) ++a;
+          n[a] += c[a] > n[a] ? 1 : -1;
+          cells.push_back(n);
+          phases.push_back(seg.phases[i]);
+        }
       }
     }
+    plan->lattice_path = std::move(cells);
+    plan->lattice_phases = std::move(phases);
   }
   return Status::Ok();
 }

@@ -50,6 +50,7 @@ class World {
   std::unique_ptr<OnnxPolicy> policy;
   std::unique_ptr<LatticeDecoder> decoder;
   std::unique_ptr<AStarPlanner> astar;
+  std::unique_ptr<JointSpacePlanner> joint;
   std::vector<uint8_t> omega;
 
  private:
@@ -68,6 +69,9 @@ class World {
     dc.mode = LatticeDecoder::Mode::kGreedy;
     decoder = std::make_unique<LatticeDecoder>(policy.get(), dc);
     astar = std::make_unique<AStarPlanner>(spec);
+    if (!(s = JointSpacePlanner::Create(model, checker.get(), spec, JointSpacePlanner::Config(), &joint)).ok()) {
+      return Fail(s.ToString());
+    }
     // Omega from the Python side (cached there), or the C++ computation without Python.
     const std::string python = PATHFORMER_PYTHON;
     const std::string path = testing::TempDir() + "/pathformer_motion_planner_omega.bin";
@@ -291,6 +295,50 @@ TEST_F(MotionPlannerTest, FailuresAreReportedNeverReturnedAsPlans) {
   EXPECT_EQ(f.kind, MotionFailure::Kind::kCollision);
   EXPECT_EQ(f.index, 0);
   EXPECT_TRUE(plan.segments.empty()) << "a failed plan is cleared";
+}
+
+// An obstacle the (stale) free mask does not show, across the route at travel height: the
+// lattice path runs the gripper into it. Without repairs and without the joint-space fallback the
+// plan is refused; with the fallback the colliding segment is planned in joint space, and the
+// result is collision free on its joint path and on its timed samples, with the TCP in Omega.
+TEST_F(MotionPlannerTest, JointSpaceFallbackRoutesAroundWhatTheLatticeMissed) {
+  World& w = World::Get();
+  const TaskRequest req = Build("reach 200 -230 5", q_home_);
+  const std::vector<uint8_t> stale_free = free_;
+  SetScene({{"box", {0.2, -0.12, 0.2}, {0.06, 0.06, 0.06}}});
+  MotionPlanner::Config c;
+  c.max_collision_repairs = 0;
+  MotionPlanner no_fallback(w.spec, w.decoder.get(), w.astar.get(), w.ik.get(), w.checker.get(), w.timer.get(), c);
+  MotionPlan plan;
+  MotionFailure f;
+  ASSERT_EQ(no_fallback.Plan(stale_free, q_home_, req, &plan, &f).code(), StatusCode::kCollision);
+  EXPECT_EQ(f.kind, MotionFailure::Kind::kCollision);
+  MotionPlanner planner(w.spec, w.decoder.get(), w.astar.get(), w.ik.get(), w.checker.get(), w.timer.get(), c);
+  planner.SetJointFallback(w.joint.get(), &w.omega);
+  const Status s = planner.Plan(stale_free, q_home_, req, &plan, &f);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  EXPECT_GE(plan.joint_fallback_segments, 1);
+  EXPECT_TRUE(plan.used_fallback);
+  EXPECT_GT(plan.joint_ms, 0.0);
+  EXPECT_EQ(plan.segments.front().q.front(), q_home_);
+  EXPECT_LE((Tcp(plan.segments.back().q.back()) - Eigen::Vector3d(0.2, -0.23, 0.005)).norm(), 1e-3);
+  for (std::size_t i = 0; i < plan.segments.size(); ++i) {
+    const MotionSegment& seg = plan.segments[i];
+    EXPECT_TRUE(w.checker->CheckPath(seg.q).ok()) << "segment " << i;
+    EXPECT_TRUE(w.checker->CheckSampledPath(seg.trajectory.q).ok()) << "segment " << i;
+    ASSERT_EQ(seg.cells.size(), seg.q.size());
+    for (std::size_t k = 0; k < seg.q.size(); ++k) {
+      EXPECT_LE((Tcp(seg.q[k]) - seg.tcp_m[k]).norm(), 1e-9);
+      EXPECT_TRUE(w.model.WithinLimits(seg.q[k]));
+    }
+  }
+  // The lattice path of record is still a chain of neighbours.
+  for (std::size_t i = 1; i < plan.lattice_path.size(); ++i) {
+    const Cell& a = plan.lattice_path[i - 1];
+    const Cell& b = plan.lattice_path[i];
+    EXPECT_EQ(std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2]), 1) << "cell " << i;
+  }
+  EXPECT_EQ(plan.lattice_path.size(), plan.lattice_phases.size());
 }
 
 TEST_F(MotionPlannerTest, ReplanContinuesFromTheCurrentState) {

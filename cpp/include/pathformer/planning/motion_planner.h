@@ -24,6 +24,7 @@
 #include "pathformer/collision/collision_checker.h"
 #include "pathformer/common/status.h"
 #include "pathformer/kinematics/ik_solver.h"
+#include "pathformer/planning/joint_space_planner.h"
 #include "pathformer/planning/planner.h"
 #include "pathformer/tasks/task_builder.h"
 #include "pathformer/trajectory/trajectory_timer.h"
@@ -63,6 +64,8 @@ struct MotionPlan {
   double decode_ms = 0.0, astar_ms = 0.0, ik_ms = 0.0, collision_ms = 0.0, timing_ms = 0.0;
   double max_tcp_error_m = 0.0;     // largest IK position error over all waypoints
   int collision_repairs = 0;        // lattice re-plans around arm collisions
+  int joint_fallback_segments = 0;  // segments planned by the joint-space fallback (RRTConnect)
+  double joint_ms = 0.0;            // time in the joint-space fallback
   double max_deviation_rad = 0.0;   // largest spline deviation from the joint polyline
   int configurations_checked = 0;   // by the collision checker, all attempts
   double duration_s() const;
@@ -84,7 +87,12 @@ class MotionPlanner {
     // false: check the joint polyline through the waypoints (CheckPath) before timing; the spline
     // deviates from it by TimedTrajectory::max_deviation_rad (~0.016 rad p50 on lattice paths).
     bool check_timed_samples = true;
-    int max_collision_repairs = 16;     // re-plans around cells where the arm body collides
+    int max_collision_repairs = 6;      // re-plans around cells where the arm body collides
+    // When the repairs do not give a collision-free plan (or the spline of a segment leaves the
+    // joint limits): re-plan the model's path once more and replace each segment the arm cannot
+    // follow by a joint-space path (SetJointFallback).
+    bool joint_fallback = true;
+    int joint_fallback_tries = 3;       // RRTConnect runs per segment (a randomised planner)
     int repair_radius_cells = 1;        // lateral neighbourhood blocked with a colliding step
   };
 
@@ -103,6 +111,14 @@ class MotionPlanner {
   Status Replan(const std::vector<uint8_t>& free, const Vector6d& q_current, const TaskRequest& request,
                 int first_waypoint, MotionPlan* plan, MotionFailure* failure = nullptr);
 
+  // The last-resort joint-space planner (borrowed; null = none, the default). Its TCP stays in
+  // free cells of tcp_region (borrowed, lattice.num_cells() bytes: Omega, the geofence; null =
+  // the plan's free mask, which also keeps the TCP's obstacle clearance).
+  void SetJointFallback(JointSpacePlanner* joint, const std::vector<uint8_t>* tcp_region = nullptr) {
+    joint_ = joint;
+    tcp_region_ = tcp_region;
+  }
+
   // The lattice cell nearest the TCP of q (may be outside the lattice or not free).
   Status CellOfJoints(const Vector6d& q, Cell* cell, Eigen::Vector3d* p_tcp_m = nullptr) const;
   Eigen::Vector3d CellCentre(const Cell& c) const;
@@ -115,6 +131,9 @@ class MotionPlanner {
                   MotionPlan* plan, MotionFailure* failure);
   Status Attempt(const std::vector<uint8_t>& free, const Vector6d& q_current, const TaskRequest& request,
                  MotionPlan* plan, MotionFailure* failure);
+  // Times seg->q and checks it (the timed samples, or the polyline first; see Config). A
+  // collision returns kCollision with *rep and the waypoint step *step; timing errors their own.
+  Status TimeAndCheck(MotionSegment* seg, MotionPlan* plan, PathReport* rep, int* step);
   Status FindStartCell(const std::vector<uint8_t>& free, const Eigen::Vector3d& p_tcp, Cell* start) const;
   // IK along tcp (seeded chain), appended to *q. tcp[0] is solved from `seed` too.
   Status SolveChain(const std::vector<Eigen::Vector3d>& tcp, const Vector6d& seed, int index_offset,
@@ -129,6 +148,9 @@ class MotionPlanner {
   CollisionChecker* collision_;
   const TrajectoryTimer* timer_;
   Config config_;
+  JointSpacePlanner* joint_ = nullptr;
+  const std::vector<uint8_t>* tcp_region_ = nullptr;
+  bool joint_pass_ = false;  // Attempt() may hand colliding segments to joint_
 };
 
 }  // namespace pathformer
