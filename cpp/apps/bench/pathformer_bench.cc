@@ -8,9 +8,9 @@
 // Requests: the corpus's first N whose start (IK from home) and waypoint IK solutions are
 // collision free for the arm (the corpus's free cells only guarantee the TCP's clearance).
 // Measured per request: greedy and beam-5 decodes (per trajectory and per step, by length
-// class of the expert path), IK per waypoint of the expert path, FCL CheckPath over each
-// successful plan's joint path, the full plan (MotionPlanner: decode -> IK -> collision ->
-// timing, A* fallback), A* through the waypoints, OMPL RRTConnect between the IK solutions of
+// class of the expert path), IK per waypoint of the expert path, FCL over each successful plan's
+// timed trajectory, the full plan (MotionPlanner: decode -> IK -> timing -> collision, A*
+// fallback, joint-space last resort), A* through the waypoints, OMPL RRTConnect between the IK solutions of
 // the start and waypoints. Also the KV-cache step cost at t = 10 vs t = 100 and the depth-frame
 // integration time (640x480, 1280x720).
 #include <unistd.h>
@@ -324,6 +324,7 @@ int main(int argc, char** argv) {
   int ik_ok = 0, ik_n = 0;
   std::vector<double> check_ms, check_configs;
   int plans_failing_check = 0;  // must stay 0
+  int polyline_collides = 0;     // the waypoint polyline touches something the executed spline misses
   std::vector<double> plan_ms, plan_cpu_ms, plan_ok_ms, plan_decode_ms, plan_astar_ms, plan_ik_ms,
       plan_collision_ms, plan_timing_ms;
   int plan_ok = 0, plan_model_ok = 0, plan_fallback = 0, plan_ok_by_model = 0;
@@ -431,20 +432,28 @@ int main(int argc, char** argv) {
       plan_joint_plans += plan.joint_fallback_segments > 0 ? 1 : 0;
       if (plan.joint_fallback_segments > 0) plan_joint_ms.push_back(plan.joint_ms);
       plan_segments += static_cast<int>(plan.segments.size());
-      // FCL over the plan's joint path (segments joined), timed on its own.
+      // FCL over what is executed (every segment's timed samples, CheckSampledPath), timed on
+      // its own; and the joint polyline through the waypoints (CheckPath), for comparison.
+      PathReport prep;
+      int configs = 0;
+      bool executed_free = true;
+      sw.Restart();
+      for (const MotionSegment& seg : plan.segments) {
+        if (seg.trajectory.size() == 0) continue;
+        executed_free = checker->CheckSampledPath(seg.trajectory.q, &prep).ok() && executed_free;
+        configs += prep.num_configurations_checked;
+      }
+      check_ms.push_back(sw.WallMs());
+      check_configs.push_back(configs);
+      if (!executed_free) {  // a planner bug: every segment was checked; say so, go on
+        ++plans_failing_check;
+        Progress("trajectory " + t.id.dump() + ": a returned plan's timed trajectory collides");
+      }
       std::vector<Vector6d> q_path;
       for (const MotionSegment& seg : plan.segments) {
         for (std::size_t k = q_path.empty() ? 0 : 1; k < seg.q.size(); ++k) q_path.push_back(seg.q[k]);
       }
-      PathReport prep;
-      sw.Restart();
-      const Status cs = checker->CheckPath(q_path, &prep);
-      check_ms.push_back(sw.WallMs());
-      check_configs.push_back(prep.num_configurations_checked);
-      if (!cs.ok()) {  // a planner bug: the plan was checked segment by segment; say so, go on
-        ++plans_failing_check;
-        Progress("trajectory " + t.id.dump() + ": a returned plan fails CheckPath: " + cs.ToString());
-      }
+      polyline_collides += checker->CheckPath(q_path).ok() ? 0 : 1;
     } else {
       ++plan_failures[MotionFailureName(failure.kind)];
       Progress("trajectory " + t.id.dump() + ": no plan after " + std::to_string(plan.collision_repairs) +
@@ -608,10 +617,11 @@ int main(int argc, char** argv) {
                {"success_rate", Rate(ik_ok, ik_n)},
                {"ms_per_waypoint", Summary(ik_ms)}};
   out["collision"] = {{"plans", check_ms.size()},
-                      {"source", "CheckPath over each successful plan's joint waypoints"},
+                      {"source", "CheckSampledPath over each successful plan's timed samples (what is executed)"},
                       {"check_path_ms", Summary(check_ms)},
                       {"configurations_checked", Summary(check_configs)},
-                      {"returned_plans_in_collision", plans_failing_check}};
+                      {"returned_plans_in_collision", plans_failing_check},
+                      {"returned_plans_whose_waypoint_polyline_touches", polyline_collides}};
   Json fp;
   fp["decoder"] = "greedy (the runtime's), A* fallback, joint-space (RRTConnect) last resort";
   fp["success_rate"] = Rate(plan_ok, n_bench);
