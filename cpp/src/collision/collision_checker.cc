@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <exception>
 #include <sstream>
 
@@ -24,6 +26,16 @@ struct CollisionChecker::ShapeSlot {
   std::unique_ptr<fcl::CollisionObjectd> env_object;
   std::unique_ptr<fcl::CollisionObjectd> self_object;
   Eigen::Isometry3d T_base_shape = Eigen::Isometry3d::Identity();
+};
+
+struct CollisionChecker::OccupancySums {
+  double resolution_m = 0.0;
+  Eigen::Vector3i origin = Eigen::Vector3i::Zero();  // octree voxel index of grid voxel (0, 0, 0)
+  Eigen::Vector3i n = Eigen::Vector3i::Zero();       // grid voxels per axis
+  std::vector<std::int32_t> sums;                     // (n + 1)^3 summed-volume table
+  std::size_t At(int i, int j, int k) const {
+    return (static_cast<std::size_t>(i) * (n.y() + 1) + j) * (n.z() + 1) + k;
+  }
 };
 
 struct CollisionChecker::BoxSlot {
@@ -188,6 +200,7 @@ Status CollisionChecker::SetEnvironment(std::shared_ptr<const octomap::OcTree> t
   if (!T_base_map.matrix().allFinite()) return InvalidArgument("SetEnvironment: non-finite T_base_map");
   octree_object_.reset();
   tree_.reset();
+  occ_sums_.reset();
   if (!tree || tree->size() == 0) return Status::Ok();
   try {
     auto geometry = std::make_shared<fcl::OcTreed>(tree);
@@ -198,7 +211,83 @@ Status CollisionChecker::SetEnvironment(std::shared_ptr<const octomap::OcTree> t
     return Internal(std::string("SetEnvironment: FCL octree failed: ") + e.what());
   }
   tree_ = std::move(tree);
+  T_map_base_ = T_base_map.inverse();
+  if (config_.octree_broad_phase) {
+    // Occupied leaves (the same test FCL applies: log-odds >= the tree's occupancy threshold),
+    // each covering 2^(16 - depth) voxels per axis.
+    const double res = tree_->getResolution();
+    const float thres = tree_->getOccupancyThresLog();
+    Eigen::Vector3i lo = Eigen::Vector3i::Constant(std::numeric_limits<int>::max());
+    Eigen::Vector3i hi = Eigen::Vector3i::Constant(std::numeric_limits<int>::min());
+    std::vector<std::pair<Eigen::Vector3i, int>> leaves;  // (min voxel index, size in voxels)
+    const unsigned max_depth = tree_->getTreeDepth();
+    for (auto it = tree_->begin_leafs(), end = tree_->end_leafs(); it != end; ++it) {
+      if (it->getLogOdds() < thres) continue;
+      const int size = 1 << (max_depth - it.getDepth());
+      const octomap::OcTreeKey key = it.getIndexKey();  // the leaf's lowest-corner voxel key
+      const Eigen::Vector3i v(static_cast<int>(key[0]) - 32768, static_cast<int>(key[1]) - 32768,
+                              static_cast<int>(key[2]) - 32768);
+      leaves.emplace_back(v, size);
+      lo = lo.cwiseMin(v);
+      hi = hi.cwiseMax(v + Eigen::Vector3i::Constant(size));
+    }
+    const Eigen::Vector3i n = hi - lo;
+    const double cells = leaves.empty() ? 0.0 : static_cast<double>(n.x() + 1) * (n.y() + 1) * (n.z() + 1);
+    if (!leaves.empty() && cells <= 64e6) {  // a table up to 256 MB; beyond that FCL alone
+      auto t = std::make_unique<OccupancySums>();
+      t->resolution_m = res;
+      t->origin = lo;
+      t->n = n;
+      t->sums.assign(static_cast<std::size_t>(cells), 0);
+      for (const auto& [v, size] : leaves) {
+        const Eigen::Vector3i a = v - lo;
+        for (int i = 0; i < size; ++i)
+          for (int j = 0; j < size; ++j)
+            for (int k = 0; k < size; ++k) t->sums[t->At(a.x() + i + 1, a.y() + j + 1, a.z() + k + 1)] = 1;
+      }
+      for (int i = 1; i <= n.x(); ++i)  // prefix sums along each axis in turn
+        for (int j = 1; j <= n.y(); ++j)
+          for (int k = 1; k <= n.z(); ++k) t->sums[t->At(i, j, k)] += t->sums[t->At(i, j, k - 1)];
+      for (int i = 1; i <= n.x(); ++i)
+        for (int k = 1; k <= n.z(); ++k)
+          for (int j = 1; j <= n.y(); ++j) t->sums[t->At(i, j, k)] += t->sums[t->At(i, j - 1, k)];
+      for (int j = 1; j <= n.y(); ++j)
+        for (int k = 1; k <= n.z(); ++k)
+          for (int i = 1; i <= n.x(); ++i) t->sums[t->At(i, j, k)] += t->sums[t->At(i - 1, j, k)];
+      occ_sums_ = std::move(t);
+    }
+  }
   return Status::Ok();
+}
+
+bool CollisionChecker::MayTouchOctree(const Eigen::Vector3d& lo_base, const Eigen::Vector3d& hi_base) const {
+  if (!occ_sums_) return true;
+  const OccupancySums& t = *occ_sums_;
+  // The box in the map frame (a rotated T_base_map gives the AABB of the rotated box).
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = -lo;
+  for (int c = 0; c < 8; ++c) {
+    const Eigen::Vector3d corner((c & 1) ? hi_base.x() : lo_base.x(), (c & 2) ? hi_base.y() : lo_base.y(),
+                                 (c & 4) ? hi_base.z() : lo_base.z());
+    const Eigen::Vector3d p = T_map_base_ * corner;
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  if (!lo.allFinite() || !hi.allFinite()) return true;
+  // Voxel index ranges touched (closed box: a face on a voxel boundary counts both voxels), in
+  // grid coordinates, clipped to the grid.
+  int a[3], b[3];
+  for (int d = 0; d < 3; ++d) {
+    const double ia = std::floor(lo[d] / t.resolution_m) - t.origin[d];
+    const double ib = std::floor(hi[d] / t.resolution_m) - t.origin[d];
+    if (ib < 0.0 || ia > t.n[d] - 1) return false;
+    a[d] = static_cast<int>(std::max(ia, 0.0));
+    b[d] = static_cast<int>(std::min(ib, static_cast<double>(t.n[d] - 1))) + 1;  // exclusive
+  }
+  const auto S = [&](int i, int j, int k) { return static_cast<std::int64_t>(t.sums[t.At(i, j, k)]); };
+  const std::int64_t count = S(b[0], b[1], b[2]) - S(a[0], b[1], b[2]) - S(b[0], a[1], b[2]) - S(b[0], b[1], a[2]) +
+                             S(a[0], a[1], b[2]) + S(a[0], b[1], a[2]) + S(b[0], a[1], a[2]) - S(a[0], a[1], a[2]);
+  return count > 0;
 }
 
 Status CollisionChecker::AddBox(const std::string& name, const Eigen::Isometry3d& T_base_box,
@@ -299,6 +388,8 @@ bool CollisionChecker::CheckCurrent(CollisionReport* report) {
   if (octree_object_) {
     for (const ShapeSlot& slot : shapes_) {
       if (!slot.check_environment) continue;
+      const fcl::AABBd& box = slot.env_object->getAABB();
+      if (!MayTouchOctree(box.min_, box.max_)) continue;
       result_->clear();
       if (fcl::collide(slot.env_object.get(), octree_object_.get(), *request_, *result_) > 0) {
         return hit(slot, CollisionReport::Kind::kOctree, "octree", slot.env_object.get(), octree_object_.get());

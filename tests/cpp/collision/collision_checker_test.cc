@@ -192,6 +192,53 @@ TEST(CollisionChecker, SampledPathCheckMatchesCheckingEverySample) {
   EXPECT_EQ(checker->CheckSampledPath({Vector6d::Zero(), q_nan}).code(), StatusCode::kInvalidArgument);
 }
 
+// The octree broad phase (summed-volume table of occupied leaves) is exact: on random
+// configurations in a cluttered map, with a rotated and shifted map frame, and with pruned
+// (coarse) occupied leaves, every verdict (and its kind) equals plain FCL's.
+TEST(CollisionChecker, OctreeBroadPhaseGivesTheSameVerdictsAsFclAlone) {
+  CollisionChecker::Config plain_cfg;
+  plain_cfg.octree_broad_phase = false;
+  auto fast = MakeChecker();
+  auto plain = MakeChecker(plain_cfg);
+  ASSERT_TRUE(fast && plain);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  auto tree = std::make_shared<octomap::OcTree>(kVoxelM);
+  for (int b = 0; b < 12; ++b) {  // boxes 4-16 cm around the arm
+    const Eigen::Vector3d c(0.35 * u(rng), 0.35 * u(rng), 0.15 + 0.15 * u(rng));
+    Block(c, 0.02 + 0.03 * (0.5 + 0.5 * u(rng)), tree);
+  }
+  Block(Eigen::Vector3d(0.16, 0.16, 0.16), 0.08, tree);  // an 8 x 8 x 8 voxel cube: prunes
+  tree->updateInnerOccupancy();
+  tree->prune();
+  int coarse = 0;
+  for (auto it = tree->begin_leafs(); it != tree->end_leafs(); ++it) coarse += it.getDepth() < tree->getTreeDepth();
+  ASSERT_GT(coarse, 0) << "the test needs pruned occupied leaves";
+  Eigen::Isometry3d T_base_map = Eigen::Isometry3d::Identity();
+  for (int frame = 0; frame < 2; ++frame) {
+    if (frame == 1) {
+      T_base_map.linear() = Eigen::AngleAxisd(0.3, Eigen::Vector3d(0.2, 0.1, 1.0).normalized()).toRotationMatrix();
+      T_base_map.translation() = Eigen::Vector3d(-0.013, 0.007, -0.01);
+    }
+    ASSERT_TRUE(fast->SetEnvironment(tree, T_base_map).ok());
+    ASSERT_TRUE(plain->SetEnvironment(tree, T_base_map).ok());
+    int hits = 0;
+    for (int n = 0; n < 3000; ++n) {
+      Vector6d q;
+      for (int j = 0; j < 6; ++j) {
+        q[j] = fast->kinematics().lower_rad()[j] +
+               (0.5 + 0.5 * u(rng)) * (fast->kinematics().upper_rad()[j] - fast->kinematics().lower_rad()[j]);
+      }
+      CollisionReport a, b;
+      const bool ca = fast->InCollision(q, &a), cb = plain->InCollision(q, &b);
+      ASSERT_EQ(ca, cb) << "frame " << frame << " config " << n << ": " << a.ToString() << " vs " << b.ToString();
+      EXPECT_EQ(a.kind, b.kind);
+      hits += ca && a.kind == CollisionReport::Kind::kOctree;
+    }
+    EXPECT_GT(hits, 30) << "the scene must make the octree matter";
+  }
+}
+
 TEST(CollisionChecker, GripperBelowTableCollidesWithTable) {
   auto checker = MakeChecker();
   ASSERT_TRUE(checker);
@@ -386,8 +433,11 @@ TEST(CollisionChecker, BadInputs) {
 }
 
 TEST(CollisionChecker, TimingOf60WaypointPath) {
+  CollisionChecker::Config plain_cfg;
+  plain_cfg.octree_broad_phase = false;
   auto checker = MakeChecker();
-  ASSERT_TRUE(checker);
+  auto plain = MakeChecker(plain_cfg);
+  ASSERT_TRUE(checker && plain);
   // A scene as the depth camera reports it: the table top as a layer of voxels just under z = 0
   // (so the low gripper passes right above many voxels) plus a wall behind the robot.
   auto tree = std::make_shared<octomap::OcTree>(kVoxelM);
@@ -396,6 +446,7 @@ TEST(CollisionChecker, TimingOf60WaypointPath) {
   for (double y = -0.4; y <= 0.4; y += kVoxelM)
     for (double z = 0.0; z <= 0.5; z += kVoxelM) tree->updateNode(-0.35, y, z, true);
   ASSERT_TRUE(checker->SetEnvironment(tree).ok());
+  ASSERT_TRUE(plain->SetEnvironment(tree).ok());
   // A sweep low over the table, ~0.05 rad between waypoints like 20 mm lattice steps.
   std::vector<Vector6d> path;
   for (int k = 0; k < 60; ++k) {
@@ -411,9 +462,19 @@ TEST(CollisionChecker, TimingOf60WaypointPath) {
   const Status s = checker->CheckPath(path, &report);
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_TRUE(s.ok()) << s.ToString();
-  std::printf("CheckPath: 60 waypoints, %zu occupied leaves, %d configurations, %.2f ms (%.1f us/config)\n",
+  // The same path without the octree broad phase, side by side (a printed figure, no assertion
+  // on time): same verdict and configuration count.
+  PathReport plain_report;
+  const auto t1 = std::chrono::steady_clock::now();
+  const Status ps = plain->CheckPath(path, &plain_report);
+  const double plain_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count();
+  EXPECT_TRUE(ps.ok()) << ps.ToString();
+  EXPECT_EQ(plain_report.num_configurations_checked, report.num_configurations_checked);
+  std::printf("CheckPath: 60 waypoints, %zu occupied leaves, %d configurations, %.2f ms (%.1f us/config); "
+              "without the broad phase %.2f ms (%.1f us/config)\n",
               tree->getNumLeafNodes(), report.num_configurations_checked, ms,
-              1e3 * ms / report.num_configurations_checked);
+              1e3 * ms / report.num_configurations_checked, plain_ms,
+              1e3 * plain_ms / plain_report.num_configurations_checked);
 }
 
 }  // namespace

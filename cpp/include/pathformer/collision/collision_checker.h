@@ -94,6 +94,11 @@ class CollisionChecker {
                                                                       {"link3", "gripper"}};
     bool disable_self_pairs_touching_at_home = true;
     double self_padding_m = 0.0;
+    // Broad phase against the octree: a summed-volume table of its occupied leaves (built in
+    // SetEnvironment) answers "is any occupied voxel inside this shape's padded AABB?" in O(1);
+    // only shapes whose box holds one go to FCL's octree traversal. Exact (the same verdicts as
+    // without it: an AABB contains its shape; tested against the plain FCL path).
+    bool octree_broad_phase = true;
   };
 
   // Loads config.urdf_path (or the default URDF) and builds the checker.
@@ -155,6 +160,14 @@ class CollisionChecker {
   std::unique_ptr<fcl::CollisionRequest<double>> request_;
   std::unique_ptr<fcl::CollisionResult<double>> result_;
   std::vector<Eigen::Isometry3d> T_base_link_;  // workspace, one per link
+  // Broad phase: occupied-leaf counts, summed over [0, i) x [0, j) x [0, k) voxels of the grid
+  // whose voxel (0, 0, 0) is octree voxel index occ_origin_ (index = floor(coord / res), map
+  // frame); dims occ_n_ (+1 per axis in the table). Empty = no broad phase.
+  struct OccupancySums;
+  std::unique_ptr<OccupancySums> occ_sums_;
+  Eigen::Isometry3d T_map_base_ = Eigen::Isometry3d::Identity();
+  // True if the base-frame box [lo, hi] may touch an occupied leaf (always true without a table).
+  bool MayTouchOctree(const Eigen::Vector3d& lo_base, const Eigen::Vector3d& hi_base) const;
 };
 
 }  // namespace pathformer
