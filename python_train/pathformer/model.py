@@ -55,6 +55,7 @@ class ModelConfig:
     ray_len: int = 44               # cells probed along each axis ray
     block: int = 5                  # scene prefix token = block x block column of cells
     scene_tokens: bool = True       # ablation switch: no scene prefix
+    axis_features: bool = True      # ablation switch: no ray / axis-line features (W_ray term)
     lattice: tuple[int, int, int] = DEFAULT_SPEC.shape
     lattice_min: tuple[int, int, int] = (DEFAULT_SPEC.x_min, DEFAULT_SPEC.y_min, DEFAULT_SPEC.z_min)
 
@@ -362,7 +363,8 @@ class PathFormer(nn.Module):
         idx = torch.minimum(torch.maximum(idx, self.emb_lo), self.emb_hi) + self.emb_off
         e = self._emb_tables()[idx].sum(dim=1)
         patch, feat = self.occupancy_features(grid, row_base, ci, off)
-        return e + self.w_patch(patch * 2.0 - 1.0) + self.w_ray(feat)
+        x = e + self.w_patch(patch * 2.0 - 1.0)
+        return x + self.w_ray(feat) if self.cfg.axis_features else x
 
     def scene_patches(self, grid, tokens, row_base=None):
         """Scene prefix patches of the prefix tokens `tokens` [n] (int64) -> [n, block*block*sz]

@@ -112,6 +112,30 @@ def test_model_without_scene_prefix_exports_the_same_contract(small_corpus, tmp_
     assert greedy(runner, req, cfg) == greedy(TorchRunner(model), req, cfg)
 
 
+def test_model_without_axis_features_ignores_them_and_exports(tmp_path):
+    """The no-axis-line-features ablation: the W_ray term is gone (its weights change nothing), the
+    other inputs still matter, and the exported graph matches torch."""
+    from pathformer.export import export_model
+    torch.manual_seed(0)
+    model = PathFormer(ModelConfig(d_model=32, n_layers=1, n_heads=2, d_ff=64, axis_features=False)).eval()
+    free = (torch.rand(45, 45, 35) > 0.3).to(torch.uint8)
+    cell = torch.tensor([[[5, -3, 8], [6, -3, 8]]])
+    goal = torch.tensor([[[-8, 9, 2], [-8, 9, 2]]])
+    z = torch.zeros(1, 2, dtype=torch.long)
+    prev = torch.tensor([[6, 1]])
+    t = torch.arange(2)[None]
+    with torch.no_grad():
+        a, _ = model(free[None], cell, goal, z, z, z, prev, t)
+        for prm in model.w_ray.parameters():
+            prm.add_(torch.randn_like(prm))
+        b, _ = model(free[None], cell, goal, z, z, z, prev, t)
+        c, _ = model(free[None], cell, goal + 3, z, z, z, prev, t)
+    assert torch.allclose(a, b) and not torch.allclose(a, c, atol=1e-4)
+    p = tmp_path / "noaxis.onnx"
+    export_model(model, p)
+    assert parity_error(model, p) <= 1e-4
+
+
 def test_masked_decoding_is_always_legal(tiny_onnx, small_corpus):
     from pathformer.corpus import load_scenes, load_trajectories
     from pathformer.metrics import is_collision_free, is_valid

@@ -169,14 +169,21 @@ int main(int argc, char** argv) {
   pc.intra_op_threads = 1;
   pc.max_batch = kBeamWidth;
   pc.expected_lattice = L;
-  std::unique_ptr<OnnxPolicy> policy;
+  // Cold: every decode encodes its scene prefix (the headline figures). A second policy keeps
+  // the runtime's scene-prefix cache for the warm figures (the same map as the previous plan).
+  pc.cache_scene_prefix = false;
+  OnnxPolicy::Config warm_pc = pc;
+  warm_pc.cache_scene_prefix = true;
+  std::unique_ptr<OnnxPolicy> policy, warm_policy;
   std::string model_source = args.model;
   if (!args.model.empty()) {
     s = OnnxPolicy::LoadFromFile(args.model, pc, &policy);
+    if (s.ok()) s = OnnxPolicy::LoadFromFile(args.model, warm_pc, &warm_policy);
   } else {
     const EmbeddedBytes b = EmbeddedModelBytes();
     model_source = std::string("embedded:") + EmbeddedModelSource();
     s = OnnxPolicy::LoadFromBytes(b.data, b.size, pc, &policy);
+    if (s.ok()) s = OnnxPolicy::LoadFromBytes(b.data, b.size, warm_pc, &warm_policy);
   }
   if (!s.ok()) return Fail("model " + model_source + ": " + s.ToString());
 
@@ -199,11 +206,13 @@ int main(int argc, char** argv) {
   LatticeDecoder::Config plan_dc;  // the runtime's: speculative greedy, no step timing
   plan_dc.mode = LatticeDecoder::Mode::kGreedy;
   LatticeDecoder plan_decoder(policy.get(), plan_dc);
+  LatticeDecoder warm_decoder(warm_policy.get(), plan_dc);
   AStarPlanner astar(L);
   AStarPlanner plan_astar(L);
   MotionPlanner planner(L, &plan_decoder, &plan_astar, &ik, checker.get(), timer.get(), MotionPlanner::Config());
   // The same pipeline without the model (A* lattice paths): what IK + collision + timing cost.
   MotionPlanner astar_planner(L, nullptr, &plan_astar, &ik, checker.get(), timer.get(), MotionPlanner::Config());
+  MotionPlanner warm_planner(L, &warm_decoder, &plan_astar, &ik, checker.get(), timer.get(), MotionPlanner::Config());
   OmplPeer::Config oc;
   oc.time_limit_s = args.ompl_time_limit_s;
   oc.max_joint_step_rad = checker->config().max_joint_step_rad;
@@ -221,6 +230,7 @@ int main(int argc, char** argv) {
     for (std::size_t c = 0; c < f.size() && c < tcp_region.size(); ++c) tcp_region[c] |= f[c];
   }
   planner.SetJointFallback(joint.get(), &tcp_region);
+  warm_planner.SetJointFallback(joint.get(), &tcp_region);
   astar_planner.SetJointFallback(joint.get(), &tcp_region);
 
   // The arm's home (the twin's default): TCP at (0.2, 0, 0.2) m, tool down. Start states are
@@ -331,6 +341,8 @@ int main(int argc, char** argv) {
   std::vector<double> plan_max_dev, plan_configs, plan_repairs;  // spline deviation from the checked polyline, rad
   int plan_segments = 0, plan_joint_segments = 0, plan_joint_plans = 0;
   std::vector<double> plan_joint_ms;
+  std::vector<double> warm_decode_ms, warm_decode_60_ms, warm_plan_ms;
+  int warm_reused = 0, warm_plan_ok = 0;
   std::map<std::string, int> plan_failures;
   std::vector<double> aplan_ms;
   int aplan_ok = 0;
@@ -378,6 +390,18 @@ int main(int argc, char** argv) {
     const double b_cpu = sw.CpuMs();
     const bool b_ok = IsSuccessfulPath(d.start, b.path, d.waypoints, d.free, L);
     b_samples.Add(b, b_ok, is_short, b_cpu);
+
+    // Warm: the runtime's policy with the scene prefix of this map already cached (a decode over
+    // it first), then the speculative greedy decode and the full plan timed.
+    {
+      DecodeResult wr;
+      if (!(s = warm_decoder.Decode(d, &wr)).ok()) return Fail("trajectory " + t.id.dump() + ": warm: " + s.ToString());
+      sw.Restart();
+      if (!(s = warm_decoder.Decode(d, &wr)).ok()) return Fail("trajectory " + t.id.dump() + ": warm: " + s.ToString());
+      warm_decode_ms.push_back(sw.WallMs());
+      if (wr.path.size() >= 50 && wr.path.size() <= 70) warm_decode_60_ms.push_back(wr.wall_ms);
+      warm_reused += warm_policy->prefix_reused() ? 1 : 0;
+    }
 
     // Peer 1: exact A* through the waypoints.
     std::vector<Cell> a_path;
@@ -458,6 +482,14 @@ int main(int argc, char** argv) {
       ++plan_failures[MotionFailureName(failure.kind)];
       Progress("trajectory " + t.id.dump() + ": no plan after " + std::to_string(plan.collision_repairs) +
                " repairs: " + failure.detail);
+    }
+
+    {  // The full plan, warm (its first decode finds the prefix of this map cached).
+      MotionPlan wplan;
+      sw.Restart();
+      const bool ok = warm_planner.Plan(free, q_start, w.requests[i], &wplan).ok();
+      warm_plan_ms.push_back(sw.WallMs());
+      warm_plan_ok += ok ? 1 : 0;
     }
 
     // The pipeline on A* paths.
@@ -592,6 +624,11 @@ int main(int argc, char** argv) {
   dec["greedy_speculative_straight"]["draft"] = ssc.speculative_draft;
   dec["greedy_speculative_straight"]["draft_source"] = "straight";
   dec["greedy_speculative_straight"]["paths_identical_to_greedy"] = spec_straight_same_path;
+  dec["greedy_speculative_warm"] = {
+      {"source", "the runtime's policy with this map's scene prefix cached (decoded once before)"},
+      {"prefix_reused", warm_reused},
+      {"trajectory_ms", Summary(warm_decode_ms)},
+      {"trajectory_ms_50_to_70_moves", Summary(warm_decode_60_ms)}};
   dec["beam5"] = b_samples.ToJson();
   Json kv;
   kv["source"] = "OnnxPolicy::Step alone, one episode of t = 0..100, fixed features";
@@ -647,6 +684,9 @@ int main(int argc, char** argv) {
                           {"rate", Rate(plan_joint_plans, n_bench)},
                           {"joint_ms", Summary(plan_joint_ms)}};
   fp["collision_check"] = planner.config().check_timed_samples ? "timed samples (CheckSampledPath)" : "joint polyline (CheckPath)";
+  fp["warm"] = {{"source", "the same requests, scene prefix of the map cached (the daemon re-planning on an unchanged map)"},
+                {"success_rate", Rate(warm_plan_ok, n_bench)},
+                {"ms", Summary(warm_plan_ms)}};
   fp["astar_paths_instead_of_model"] = {{"success_rate", Rate(aplan_ok, n_bench)}, {"ms", Summary(aplan_ms)}};
   out["full_plan"] = fp;
   out["perception"] = perception;
@@ -682,7 +722,12 @@ int main(int argc, char** argv) {
   om["both_solved"] = paired_ours_ms.size();
   om["ours_with_astar_paths_over_ompl_p50"] = Ratio(P50(aplan_ms), P50(ompl_ms));
   om["ratio_target"] = ratio_target;
-  om["meets_target"] = ratio_all.is_number() ? Json(ratio_all.get<double>() <= ratio_target) : Json(nullptr);
+  om["ours_warm_over_ompl_p50"] = Ratio(P50(warm_plan_ms), P50(ompl_ms));
+  om["ours_warm_success_rate"] = Rate(warm_plan_ok, n_bench);
+  // The target (cold, every scene prefix encoded): time ratio and a success rate not below OMPL's.
+  om["meets_target"] = ratio_all.is_number()
+                           ? Json(ratio_all.get<double>() <= ratio_target && plan_ok >= ompl_ok)
+                           : Json(nullptr);
   peers["ompl_rrtconnect"] = om;
   out["peers"] = peers;
   out["wall_s"] = Round(total.WallMs() / 1e3);

@@ -142,6 +142,12 @@ Status OnnxPolicy::Create(const void* data, std::size_t size, const std::string*
   p->goal_.assign(3 * b, 0);
   for (auto* f : {&p->phase_, &p->task_, &p->final_, &p->prev_, &p->t_}) f->assign(b, 0);
   p->logits_.assign(b * kNumLogits, 0.0f);
+  if (config.cache_scene_prefix && mi.n_prefix > 0) {
+    const std::size_t pre = static_cast<std::size_t>(mi.n_layers) * mi.n_heads * mi.n_prefix * mi.head_dim;
+    p->prefix_free_.assign(mi.lattice.num_cells(), 0);
+    p->prefix_k_.assign(pre, 0.0f);
+    p->prefix_v_.assign(pre, 0.0f);
+  }
   *policy = std::move(p);
   return Status::Ok();
 }
@@ -272,6 +278,7 @@ Status OnnxPolicy::BeginEpisode(const std::uint8_t* free, std::size_t num_cells)
                            " cells, the model's lattice has " + std::to_string(free_.size()));
   }
   for (std::size_t i = 0; i < num_cells; ++i) free_[i] = free[i] ? 1 : 0;
+  prefix_hit_ = prefix_valid_ && std::memcmp(prefix_free_.data(), free_.data(), num_cells) == 0;
   cache_len_ = 0;
   cache_batch_ = 0;
   cur_ = 0;
@@ -295,6 +302,23 @@ Status OnnxPolicy::StepTokens(const StepFeatures* tokens, int batch, int n_token
     return InvalidArgument("batch " + std::to_string(batch) + " differs from the cache's " +
                            std::to_string(cache_batch_) + " rows (ReorderCache first)");
   }
+  const PolicyModelInfo& mi = info_;
+  const std::size_t pre_block = static_cast<std::size_t>(info_.n_prefix) * info_.head_dim;  // one (l, b, h)
+  if (cache_len_ == 0 && prefix_hit_ && info_.n_prefix > 0) {
+    // Start from the cached prefix: every row's past is the same n_prefix tokens.
+    for (auto [kv, pre] : {std::pair{&k_, &prefix_k_}, std::pair{&v_, &prefix_v_}}) {
+      float* dst = (*kv)[cur_].data();
+      for (int l = 0; l < mi.n_layers; ++l)
+        for (int b = 0; b < batch; ++b)
+          for (int h = 0; h < mi.n_heads; ++h) {
+            const float* src = pre->data() + (static_cast<std::size_t>(l) * mi.n_heads + h) * pre_block;
+            std::copy(src, src + pre_block,
+                      dst + ((static_cast<std::size_t>(l) * batch + b) * mi.n_heads + h) * pre_block);
+          }
+    }
+    cache_len_ = info_.n_prefix;
+    cache_batch_ = batch;
+  }
   const int emit_prefix = cache_len_ == 0 ? info_.n_prefix : 0;
   const int p_in = cache_len_;
   const int p_out = p_in + emit_prefix + n_tokens;
@@ -316,7 +340,6 @@ Status OnnxPolicy::StepTokens(const StepFeatures* tokens, int batch, int n_token
     t_[b] = r.t;
   }
   n_prefix_feed_ = emit_prefix;
-  const PolicyModelInfo& mi = info_;
   const std::int64_t B = batch;
   const std::int64_t N = n_tokens;
   const std::int64_t free_shape[3] = {mi.lattice.sx(), mi.lattice.sy(), mi.lattice.sz()};
@@ -358,6 +381,20 @@ Status OnnxPolicy::StepTokens(const StepFeatures* tokens, int batch, int n_token
     return Internal(std::string("policy step failed: ") + e.what());
   }
   std::copy(logits_.begin(), logits_.begin() + rows * kNumLogits, logits_out);
+  if (emit_prefix > 0 && !prefix_k_.empty()) {
+    // Remember this scene's prefix: row 0's first n_prefix tokens of present [L, B, H, p_out, dh].
+    const std::size_t row_block = static_cast<std::size_t>(p_out) * mi.head_dim;
+    for (auto [kv, pre] : {std::pair{&k_, &prefix_k_}, std::pair{&v_, &prefix_v_}}) {
+      const float* src = (*kv)[nxt].data();
+      for (int l = 0; l < mi.n_layers; ++l)
+        for (int h = 0; h < mi.n_heads; ++h) {
+          const float* s0 = src + ((static_cast<std::size_t>(l) * batch + 0) * mi.n_heads + h) * row_block;
+          std::copy(s0, s0 + pre_block, pre->data() + (static_cast<std::size_t>(l) * mi.n_heads + h) * pre_block);
+        }
+    }
+    prefix_free_ = free_;
+    prefix_valid_ = true;
+  }
   cache_len_ = p_out;
   cache_batch_ = batch;
   cur_ = nxt;

@@ -285,6 +285,69 @@ TEST(OnnxPolicy, MultiTokenStepAndTruncateMatchOneTokenSteps) {
   EXPECT_EQ(p->StepTokens(many, 1, 17, big).code(), StatusCode::kInvalidArgument);  // > max_tokens_per_step
 }
 
+// The scene-prefix cache: a decode over the same free mask starts from the stored prefix keys and
+// values and gives the logits of a fresh encoding (a policy without the cache), for one row and
+// for a batch; another mask, or ClearPrefixCache(), encodes it again.
+TEST(OnnxPolicy, ScenePrefixCacheGivesTheLogitsOfAFreshEncoding) {
+  OnnxPolicy::Config off_cfg;
+  off_cfg.cache_scene_prefix = false;
+  auto fresh = LoadTiny(off_cfg);
+  OnnxPolicy::Config on_cfg;
+  on_cfg.max_batch = 3;
+  auto cached = LoadTiny(on_cfg);
+  ASSERT_TRUE(fresh && cached);
+  const GoldenTiny& g = Golden();
+  StepFeatures seq[4];
+  for (int j = 0; j < 4; ++j) {
+    seq[j].cell = {8 - j, -2, 7};
+    seq[j].goal = {-2, -10, 3};
+    seq[j].phase = 2;
+    seq[j].task = 3;
+    seq[j].prev_move = j == 0 ? kTerminal : 2;
+    seq[j].t = j;
+  }
+  auto rollout = [&](OnnxPolicy* p, const std::vector<std::uint8_t>& free, float* out) {
+    ASSERT_TRUE(p->BeginEpisode(free.data(), free.size()).ok());
+    for (int j = 0; j < 4; ++j) ASSERT_TRUE(p->Step(&seq[j], 1, out + j * kNumLogits).ok());
+  };
+  float ref[4 * kNumLogits], got[4 * kNumLogits];
+  rollout(fresh.get(), g.free, ref);
+  rollout(cached.get(), g.free, got);
+  EXPECT_FALSE(cached->prefix_reused());
+  rollout(cached.get(), g.free, got);
+  EXPECT_TRUE(cached->prefix_reused());
+  EXPECT_EQ(cached->cache_len(), cached->info().n_prefix + 4);
+  for (int i = 0; i < 4 * kNumLogits; ++i) EXPECT_NEAR(got[i], ref[i], 1e-5) << i;
+  // A batch of three rows from the cached prefix (the beam's first steps fork from one row).
+  ASSERT_TRUE(cached->BeginEpisode(g.free.data(), g.free.size()).ok());
+  EXPECT_TRUE(cached->prefix_reused());
+  StepFeatures rows[3] = {seq[0], seq[0], seq[0]};
+  float batch[3 * kNumLogits];
+  ASSERT_TRUE(cached->Step(rows, 3, batch).ok());
+  for (int r = 0; r < 3; ++r)
+    for (int a = 0; a < kNumLogits; ++a) EXPECT_NEAR(batch[r * kNumLogits + a], ref[a], 1e-5);
+  // Another scene: encoded again, and its logits are that scene's.
+  std::vector<std::uint8_t> other = g.free;
+  std::size_t flipped = 0;
+  for (std::size_t c = 0; c < other.size() && flipped < 400; c += 97) {
+    if (other[c]) {
+      other[c] = 0;
+      ++flipped;
+    }
+  }
+  rollout(fresh.get(), other, ref);
+  rollout(cached.get(), other, got);
+  EXPECT_FALSE(cached->prefix_reused());
+  for (int i = 0; i < 4 * kNumLogits; ++i) EXPECT_NEAR(got[i], ref[i], 1e-5) << i;
+  cached->ClearPrefixCache();
+  rollout(cached.get(), other, got);
+  EXPECT_FALSE(cached->prefix_reused());
+  for (int i = 0; i < 4 * kNumLogits; ++i) EXPECT_NEAR(got[i], ref[i], 1e-5) << i;
+  // The fresh policy never reuses.
+  rollout(fresh.get(), other, ref);
+  EXPECT_FALSE(fresh->prefix_reused());
+}
+
 TEST(OnnxPolicy, StepArgumentErrors) {
   OnnxPolicy::Config config;
   config.max_batch = 2;

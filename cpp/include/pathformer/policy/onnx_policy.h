@@ -76,6 +76,11 @@ class OnnxPolicy {
     // Tokens one StepTokens() call may feed per row (speculative greedy decoding verifies a
     // drafted run of moves in one call). The cache still holds at most max_steps step tokens.
     int max_tokens_per_step = 16;
+    // Keep the scene prefix's keys/values of the last scene: a decode over the same free mask
+    // (the map did not change since the last plan: re-plans, queued tasks, beam after greedy)
+    // starts from them instead of encoding the 81 prefix tokens again (~2.4 ms of ~7). The
+    // prefix depends on the free mask only (the graph's prefix tokens see no step input).
+    bool cache_scene_prefix = true;
     // Lattice the model must have been trained on; unset = DefaultLatticeSpec().
     std::optional<LatticeSpec> expected_lattice;
   };
@@ -118,6 +123,11 @@ class OnnxPolicy {
   // Keeps cache row parents[i] as new row i, i < new_batch (rows may repeat: a beam forking).
   Status ReorderCache(const int* parents, int new_batch);
 
+  // Forgets the cached scene prefix (the next decode encodes it again).
+  void ClearPrefixCache() { prefix_valid_ = false; }
+  // The current episode started from the cached scene prefix.
+  bool prefix_reused() const { return prefix_hit_; }
+
   int cache_len() const { return cache_len_; }      // cached tokens per row (prefix + steps)
   int cache_batch() const { return cache_batch_; }  // rows in the cache
 
@@ -145,6 +155,11 @@ class OnnxPolicy {
   std::vector<std::int64_t> cell_, goal_, phase_, task_, final_, prev_, t_;
   std::vector<float> logits_;
   std::int64_t n_prefix_feed_ = 0;
+  // Scene-prefix cache: the free mask it was computed for and its keys/values, [L, H, n_prefix, dh].
+  std::vector<std::uint8_t> prefix_free_;
+  std::vector<float> prefix_k_, prefix_v_;
+  bool prefix_valid_ = false;
+  bool prefix_hit_ = false;
 };
 
 }  // namespace pathformer
