@@ -16,6 +16,7 @@ namespace pathformer::bench {
 const char* const kUsage =
     "usage: pathformer_bench [--corpus DIR | --n N] [--seed S] [--model PATH] [--requests N]\n"
     "                        [--quick] [--python PATH] [--frames N] [--ompl-time-limit S] [--cpu K]\n"
+    "                        [--no-broad-phase]\n"
     "  --corpus DIR          an existing corpus (`pathformer corpus` output) instead of generating one\n"
     "  --n N                 trajectories to generate with the Python corpus generator (default 300;\n"
     "                        --quick: 30)\n"
@@ -28,6 +29,8 @@ const char* const kUsage =
     "  --frames N            depth frames per resolution (default 10; --quick: 2)\n"
     "  --ompl-time-limit S   RRTConnect time limit per segment query, seconds (default 1)\n"
     "  --cpu K               the core to pin to (default: the first core this process may use)\n"
+    "  --no-broad-phase      FCL alone against the octree (CollisionChecker::Config::octree_broad_phase\n"
+    "                        off), for our planner and the OMPL peer alike\n"
     "Prints one JSON object on stdout.\n";
 
 namespace {
@@ -60,6 +63,11 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
   for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];
     if (flag == "-h" || flag == "--help") return "help";
+    if (flag == "--no-broad-phase") {
+      if (!a->broad_phase) return "--no-broad-phase given twice";
+      a->broad_phase = false;
+      continue;
+    }
     if (flag == "--quick") {
       if (a->quick) return "--quick given twice";
       a->quick = true;

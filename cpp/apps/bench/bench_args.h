@@ -14,6 +14,7 @@ struct Args {
   int n = 300, seed = 3, requests = 100, frames = 10, kv_reps = 20, cpu = -1;
   double ompl_time_limit_s = 1.0;
   bool quick = false;
+  bool broad_phase = true;  // the runtime's collision broad phase (both planners)
 };
 
 // "" on success, "help" for -h/--help, else the message for a bad flag or value.

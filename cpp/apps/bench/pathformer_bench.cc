@@ -161,7 +161,9 @@ int main(int argc, char** argv) {
   if (!(s = RobotModel::Load(PATHFORMER_DEFAULT_URDF, &model)).ok()) return Fail(s.ToString());
   IkSolver ik(model);
   std::unique_ptr<CollisionChecker> checker;
-  if (!(s = CollisionChecker::Create(CollisionChecker::Config(), &checker)).ok()) return Fail(s.ToString());
+  CollisionChecker::Config cc;
+  cc.octree_broad_phase = args.broad_phase;
+  if (!(s = CollisionChecker::Create(cc, &checker)).ok()) return Fail(s.ToString());
   std::unique_ptr<TrajectoryTimer> timer;
   if (!(s = TrajectoryTimer::Create(TrajectoryTimer::Config(), &timer)).ok()) return Fail(s.ToString());
 
@@ -588,6 +590,7 @@ int main(int argc, char** argv) {
   }
   out["machine"] = {{"pinned_cpu", cpu},
                     {"ort_intra_op_threads", pc.intra_op_threads},
+                    {"collision_broad_phase", args.broad_phase},
                     {"loadavg_start", LoadJson(load_start)},
                     {"loadavg_end", LoadJson(LoadAverage())},
                     {"note", "wall times on a shared core include time waiting for it; *_cpu_ms are thread CPU time"}};
