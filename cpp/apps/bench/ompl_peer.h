@@ -3,7 +3,8 @@
 // same padding) and the URDF joint limits as the state-space bounds. A request is planned segment
 // by segment between the IK solutions of its start and of each waypoint in order; it succeeds
 // when every segment finds an exact solution within the per-query time limit. The raw RRTConnect
-// path is taken as is (no shortcutting, no time parameterisation): that favours OMPL.
+// path is taken as is (no shortcutting, no time parameterisation): that favours OMPL. It is the
+// runtime's JointSpacePlanner with the TCP region, shortcutting and resampling switched off.
 #pragma once
 
 #include <memory>
@@ -12,6 +13,7 @@
 #include "pathformer/collision/collision_checker.h"
 #include "pathformer/common/status.h"
 #include "pathformer/kinematics/robot_model.h"
+#include "pathformer/planning/joint_space_planner.h"
 
 namespace pathformer::bench {
 

@@ -31,9 +31,12 @@ struct JointSpacePlanner::Impl {
   double endpoint_radius_m = 0.0;
   int states_checked = 0;
 
+  bool constrain_tcp = true;
+
   bool Valid(const Vector6d& q) {
     ++states_checked;
     if (!model->WithinLimits(q)) return false;
+    if (!constrain_tcp) return !checker->InCollision(q);
     Eigen::Isometry3d T;
     if (!model->Forward(q, &T).ok()) return false;
     const Eigen::Vector3d p = T.translation();
@@ -101,7 +104,8 @@ Status JointSpacePlanner::Plan(const std::vector<std::uint8_t>& tcp_free, const 
   if (path == nullptr) return InvalidArgument("JointSpacePlanner::Plan: null path");
   path->clear();
   Impl& m = *impl_;
-  if (static_cast<int>(tcp_free.size()) != m.lattice.num_cells()) {
+  m.constrain_tcp = config_.constrain_tcp;
+  if (config_.constrain_tcp && static_cast<int>(tcp_free.size()) != m.lattice.num_cells()) {
     return InvalidArgument("JointSpacePlanner::Plan: free mask has the wrong size");
   }
   if (!q_start.allFinite() || !q_goal.allFinite()) return InvalidArgument("JointSpacePlanner::Plan: non-finite configuration");

@@ -35,6 +35,8 @@ class JointSpacePlanner {
     double max_joint_step_rad = 0.02;    // edge validation step
     double waypoint_step_rad = 0.02;     // output resampling (inf-norm)
     double endpoint_free_radius_m = 0.03;
+    // false: no TCP region (joint limits and collisions only; the benchmark's OMPL peer).
+    bool constrain_tcp = true;
     unsigned seed = 1;
   };
 
@@ -53,7 +55,8 @@ class JointSpacePlanner {
   JointSpacePlanner& operator=(const JointSpacePlanner&) = delete;
 
   // A valid joint path from q_start to q_goal (both included). tcp_free: lattice.num_cells()
-  // bytes, 1 = free. NoSolution on timeout, InvalidArgument for an invalid start/goal (in
+  // bytes, 1 = free (ignored, and may be empty, without constrain_tcp). simplify_time_s = 0 and
+  // a waypoint_step_rad past the joint ranges return RRTConnect's raw path. NoSolution on timeout, InvalidArgument for an invalid start/goal (in
   // collision, outside the limits) or bad input.
   Status Plan(const std::vector<std::uint8_t>& tcp_free, const Vector6d& q_start, const Vector6d& q_goal,
               std::vector<Vector6d>* path, Stats* stats = nullptr);
