@@ -3,8 +3,9 @@
 // solution) -> 250 Hz timed trajectory -> dense collision check of it, split at the gripper actions.
 //
 // The result is all-or-nothing: Plan() either returns a plan whose every segment is IK-solved
-// within tcp_tolerance_m, collision free on the checked joint polyline and timed within the joint
-// limits, or a failed Status plus a MotionFailure saying where (waypoint / segment index) and why.
+// within tcp_tolerance_m (or planned in joint space by the last resort), timed within the joint
+// limits and collision free on its timed servo samples, or a failed Status plus a MotionFailure
+// saying where (waypoint / segment index) and why.
 // A plan never starts somewhere else than the measured joint state q_current: the first joint
 // waypoint IS q_current, and the TCP moves from there to the lattice start cell (the nearest
 // free cell) in a straight Cartesian line.

@@ -13,9 +13,9 @@
 //
 // Tolerances: the continuous trajectory passes through every waypoint (at waypoint_t_s); a servo
 // sample lies within max_velocity * dt / 2 of it. Between waypoints the spline leaves the
-// straight joint-space segment by max_deviation_rad (reported); on 20 mm lattice paths this is a
-// small fraction of a step, covered by the collision checker's padding; or pass the sampled q to
-// CollisionChecker::CheckPath for an exact re-check of what will be executed.
+// straight joint-space segment by max_deviation_rad (reported; ~0.016 rad p50 on lattice paths),
+// so check the sampled q itself (CollisionChecker::CheckSampledPath, as MotionPlanner does): that
+// is what will be executed.
 #pragma once
 
 #include <memory>
