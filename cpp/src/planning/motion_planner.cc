@@ -174,8 +174,16 @@ Status MotionPlanner::PlanImpl(const std::vector<uint8_t>& free, const Vector6d&
   LatticeDecoder* const decoder = decoder_;
   Status first_collision;
   MotionFailure first_failure;
+  const bool can_fall_back = joint_ != nullptr && config_.joint_fallback;
+  bool joint_pass = false;
+  // Last resort: the model's path on the full mask, failing segments planned in joint space.
+  auto start_joint_pass = [&] {
+    joint_pass = true;
+    mask = &free;
+    decoder_ = decoder;
+  };
   for (int attempt = 0;; ++attempt) {
-    Status s = Attempt(*mask, q_current, request, plan, failure);
+    Status s = Attempt(*mask, q_current, request, joint_pass, plan, failure);
     if (!s.ok() && failure->kind == MotionFailure::Kind::kCollision && first_collision.ok()) {
       first_collision = s;
       first_failure = *failure;
@@ -207,22 +215,12 @@ Status MotionPlanner::PlanImpl(const std::vector<uint8_t>& free, const Vector6d&
     plan->collision_repairs = attempt;
     const bool collided = !s.ok() && failure->kind == MotionFailure::Kind::kCollision;
     const bool timing = !s.ok() && failure->kind == MotionFailure::Kind::kTiming;
-    if ((collided || timing) && joint_pass_) {  // the joint-space pass failed too
-      joint_pass_ = false;
-      return s;
-    }
-    if (((collided && attempt >= config_.max_collision_repairs) || timing) && joint_ != nullptr &&
-        config_.joint_fallback) {
-      // Last resort: the model's path on the full mask, colliding segments planned in joint space.
-      joint_pass_ = true;
-      mask = &free;
-      decoder_ = decoder;
+    if ((collided || timing) && joint_pass) return s;  // the joint-space pass failed too
+    if (((collided && attempt >= config_.max_collision_repairs) || timing) && can_fall_back) {
+      start_joint_pass();
       continue;
     }
-    if (s.ok() || !collided || attempt >= config_.max_collision_repairs) {
-      joint_pass_ = false;
-      return s;
-    }
+    if (s.ok() || !collided || attempt >= config_.max_collision_repairs) return s;
     int blocked = 0;
     std::vector<Cell> around;  // the step's cells and their lateral neighbours
     for (const Cell& c : failure->cells) {
@@ -248,12 +246,8 @@ Status MotionPlanner::PlanImpl(const std::vector<uint8_t>& free, const Vector6d&
     }
     if (blocked == 0) {  // the collision is at a waypoint itself: nothing to route around
       decoder_ = decoder;
-      if (joint_ != nullptr && config_.joint_fallback) {
-        joint_pass_ = true;
-        mask = &free;
-        continue;
-      }
-      return s;
+      if (!can_fall_back) return s;
+      start_joint_pass();
     }
   }
 }
@@ -292,7 +286,8 @@ Status MotionPlanner::TimeAndCheck(MotionSegment* seg, MotionPlan* plan, PathRep
 }
 
 Status MotionPlanner::Attempt(const std::vector<uint8_t>& free, const Vector6d& q_current,
-                              const TaskRequest& request, MotionPlan* plan, MotionFailure* failure) {
+                              const TaskRequest& request, bool joint_pass, MotionPlan* plan,
+                              MotionFailure* failure) {
   *failure = MotionFailure();
   *plan = MotionPlan();
   auto invalid = [&](const std::string& m) {
@@ -475,7 +470,7 @@ Status MotionPlanner::Attempt(const std::vector<uint8_t>& free, const Vector6d& 
     } else {
       hit = collision(rep, step, config_.check_timed_samples ? "the timed segment " : "segment ");
     }
-    if (!joint_pass_ || joint_ == nullptr) return hit;
+    if (!joint_pass || joint_ == nullptr) return hit;
     // RRTConnect is randomised: a path whose timed spline still touches something is re-planned
     // (a new random tree), up to joint_fallback_tries times.
     const Vector6d q_from = seg.q.front(), q_to = seg.q.back();

@@ -23,6 +23,13 @@ std::unique_ptr<CollisionChecker> MakeChecker(CollisionChecker::Config config = 
   return checker;
 }
 
+// The reference for the octree broad phase: FCL alone.
+std::unique_ptr<CollisionChecker> MakeFclOnlyChecker() {
+  CollisionChecker::Config config;
+  config.octree_broad_phase = false;
+  return MakeChecker(config);
+}
+
 // Marks every voxel whose centre lies in the axis-aligned cube |p - centre|_inf <= half_m.
 std::shared_ptr<octomap::OcTree> Block(const Eigen::Vector3d& centre, double half_m,
                                        std::shared_ptr<octomap::OcTree> tree = nullptr) {
@@ -196,10 +203,8 @@ TEST(CollisionChecker, SampledPathCheckMatchesCheckingEverySample) {
 // configurations in a cluttered map, with a rotated and shifted map frame, and with pruned
 // (coarse) occupied leaves, every verdict (and its kind) equals plain FCL's.
 TEST(CollisionChecker, OctreeBroadPhaseGivesTheSameVerdictsAsFclAlone) {
-  CollisionChecker::Config plain_cfg;
-  plain_cfg.octree_broad_phase = false;
   auto fast = MakeChecker();
-  auto plain = MakeChecker(plain_cfg);
+  auto plain = MakeFclOnlyChecker();
   ASSERT_TRUE(fast && plain);
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
@@ -433,10 +438,8 @@ TEST(CollisionChecker, BadInputs) {
 }
 
 TEST(CollisionChecker, TimingOf60WaypointPath) {
-  CollisionChecker::Config plain_cfg;
-  plain_cfg.octree_broad_phase = false;
   auto checker = MakeChecker();
-  auto plain = MakeChecker(plain_cfg);
+  auto plain = MakeFclOnlyChecker();
   ASSERT_TRUE(checker && plain);
   // A scene as the depth camera reports it: the table top as a layer of voxels just under z = 0
   // (so the low gripper passes right above many voxels) plus a wall behind the robot.

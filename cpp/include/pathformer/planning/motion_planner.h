@@ -130,8 +130,10 @@ class MotionPlanner {
  private:
   Status PlanImpl(const std::vector<uint8_t>& free, const Vector6d& q_current, const TaskRequest& request,
                   MotionPlan* plan, MotionFailure* failure);
+  // One plan over `free`. joint_pass: hand segments that collide (or leave the joint limits when
+  // timed) to joint_ instead of failing on them.
   Status Attempt(const std::vector<uint8_t>& free, const Vector6d& q_current, const TaskRequest& request,
-                 MotionPlan* plan, MotionFailure* failure);
+                 bool joint_pass, MotionPlan* plan, MotionFailure* failure);
   // Times seg->q and checks it (the timed samples, or the polyline first; see Config). A
   // collision returns kCollision with *rep and the waypoint step *step; timing errors their own.
   Status TimeAndCheck(MotionSegment* seg, MotionPlan* plan, PathReport* rep, int* step);
@@ -151,7 +153,6 @@ class MotionPlanner {
   Config config_;
   JointSpacePlanner* joint_ = nullptr;
   const std::vector<uint8_t>* tcp_region_ = nullptr;
-  bool joint_pass_ = false;  // Attempt() may hand colliding segments to joint_
 };
 
 }  // namespace pathformer
