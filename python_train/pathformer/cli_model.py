@@ -1,4 +1,4 @@
-"""Model subcommands of the `pathformer` console script: train, eval, export, plot, bench."""
+"""Model subcommands of the `pathformer` console script: train, eval, export, plot, bench, dagger."""
 from __future__ import annotations
 
 import json
@@ -70,3 +70,24 @@ def register(sub, commands: dict) -> None:
     bn.add_argument("--greedy-runs", type=int, default=10, help="timed 60-step greedy decodes")
     commands.update({"train": cmd_train, "eval": cmd_eval, "export": cmd_export, "plot": cmd_plot,
                      "bench": cmd_bench})
+    register_dagger(sub, commands)
+
+
+def cmd_dagger(a) -> int:
+    from .dagger import run_dagger
+    info = run_dagger(a.model, a.corpus, a.out, limit=a.limit, seed=a.seed, workers=a.workers,
+                      max_extra=a.max_extra)
+    print(json.dumps(info))
+    return 0
+
+
+def register_dagger(sub, commands: dict) -> None:
+    d = sub.add_parser("dagger", help="roll the model out on training requests, label its states with the expert")
+    d.add_argument("--model", required=True, help="an exported .onnx (or a checkpoint)")
+    d.add_argument("--corpus", required=True, help="the training corpus (its train split is rolled out)")
+    d.add_argument("--out", required=True, help="output directory (records.jsonl, manifest.json)")
+    d.add_argument("--limit", type=int, default=0, help="roll out a seeded subset of N train trajectories")
+    d.add_argument("--seed", type=int, default=0)
+    d.add_argument("--workers", type=int, default=1)
+    d.add_argument("--max-extra", type=int, default=30, help="states kept beyond the expert path's length")
+    commands["dagger"] = cmd_dagger

@@ -57,9 +57,12 @@ class TrajTokens:
     legal: np.ndarray      # [T+1, 7] bool
     onpath: np.ndarray     # [T+1, 7] bool
     remaining: np.ndarray  # [T+1] float32
+    learn: np.ndarray      # [T+1] bool: the token's loss counts (dagger: states off the expert path)
 
 
 def tokenize(rec: dict, free: np.ndarray, spec: LatticeSpec = DEFAULT_SPEC) -> TrajTokens:
+    """Step tokens of a corpus trajectory (targets = its own next moves), or of a dagger record
+    (pathformer.dagger: the model's states as inputs, the expert's labels as targets)."""
     cells = np.asarray([rec["start"]] + rec["path"], dtype=np.int64)
     n = len(cells)
     wps = [tuple(w["cell"]) for w in rec["waypoints"]]
@@ -75,23 +78,34 @@ def tokenize(rec: dict, free: np.ndarray, spec: LatticeSpec = DEFAULT_SPEC) -> T
         final[i] = int(k == len(wps) - 1)
     d = cells[1:] - cells[:-1]
     moves = np.array([MOVES_NP.tolist().index(list(v)) for v in d], dtype=np.int64) if n > 1 else np.zeros(0, np.int64)
-    target = np.concatenate([moves, [TERMINAL]])
     prev = np.concatenate([[NUM_MOVES], moves])
     at_final = (cells == np.asarray(wps[-1])).all(-1) & (final == 1)
     legal = legal_mask(free, cells, at_final, spec)
-    path_set = {tuple(c) for c in cells[1:].tolist()}
-    nb = cells[:, None, :] + MOVES_NP[None]
-    onpath = np.array([[tuple(v) in path_set for v in row] for row in nb.tolist()], dtype=bool)
-    onpath = np.concatenate([onpath, np.zeros((n, 1), bool)], axis=1)
-    onpath[-1, TERMINAL] = True
-    onpath &= legal
+    learn = np.ones(n, dtype=bool)
+    if "labels" in rec:
+        target = np.asarray(rec["labels"], dtype=np.int64)
+        bits = np.asarray(rec["onpath_bits"], dtype=np.int64)
+        onpath = ((bits[:, None] >> np.arange(NUM_MOVES + 1)) & 1).astype(bool) & legal
+        remaining = np.asarray(rec["remaining"], dtype=np.float32)
+        learn[: int(rec["learn_from"])] = False
+        if not legal[np.arange(n), target].all():
+            raise ValueError(f"dagger record {rec.get('id')}: an expert label is not a legal move")
+    else:
+        target = np.concatenate([moves, [TERMINAL]])
+        path_set = {tuple(c) for c in cells[1:].tolist()}
+        nb = cells[:, None, :] + MOVES_NP[None]
+        onpath = np.array([[tuple(v) in path_set for v in row] for row in nb.tolist()], dtype=bool)
+        onpath = np.concatenate([onpath, np.zeros((n, 1), bool)], axis=1)
+        onpath[-1, TERMINAL] = True
+        onpath &= legal
+        remaining = (n - 1 - np.arange(n)).astype(np.float32)
     onpath[np.arange(n), target] = True
     return TrajTokens(cells, goal, phase, np.full(n, TASK_ID[rec["task"]], np.int64), final, prev,
-                      np.arange(n, dtype=np.int64), target, legal, onpath,
-                      (n - 1 - np.arange(n)).astype(np.float32))
+                      np.arange(n, dtype=np.int64), target, legal, onpath, remaining, learn)
 
 
-FIELDS = ("cell", "goal", "phase", "task", "final", "prev_move", "t", "target", "legal", "onpath", "remaining")
+FIELDS = ("cell", "goal", "phase", "task", "final", "prev_move", "t", "target", "legal", "onpath", "remaining",
+          "learn")
 
 
 @dataclasses.dataclass

@@ -73,7 +73,7 @@ def _bfs_to(free, start, goal, sx, sy, sz, dist, queue):
 
 
 @numba.njit(cache=True)
-def _plan(free, start, goal, sx, sy, sz, dist, queue, turns, order, mark):
+def _plan(free, start, goal, sx, sy, sz, dist, queue, turns, order, mark, h0):
     if start == goal:
         return np.empty(0, dtype=np.int64)
     if not free[start] or not free[goal]:
@@ -115,7 +115,7 @@ def _plan(free, start, goal, sx, sy, sz, dist, queue, turns, order, mark):
     # Forward greedy with priority tie-break.
     path = np.empty(length, dtype=np.int64)
     u = start
-    h = -1
+    h = h0
     for t in range(length):
         best = _INF16
         best_m = -1
@@ -148,20 +148,25 @@ class Expert:
         self._order = np.empty(n, dtype=np.int64)
         self._mark = np.zeros(n, dtype=np.bool_)
 
-    def plan_flat(self, free_flat: np.ndarray, start: int, goal: int) -> np.ndarray | None:
+    def plan_flat(self, free_flat: np.ndarray, start: int, goal: int, heading: int = -1) -> np.ndarray | None:
+        """heading: the move that arrived at `start` (0..5), so that a turn at the first step
+        counts (-1 = none: a fresh segment). With the heading of the path so far, the plan from
+        any cell of an expert path continues that path (the forward pass is Markov in the cell
+        and the heading)."""
         sx, sy, sz = self.spec.shape
         p = _plan(free_flat, start, goal, sx, sy, sz, self._dist, self._queue, self._turns,
-                  self._order, self._mark)
+                  self._order, self._mark, heading)
         if p.size == 1 and p[0] < 0:
             return None
         return p
 
-    def plan(self, free: np.ndarray, start: Sequence[int], goal: Sequence[int]) -> list[tuple[int, int, int]] | None:
+    def plan(self, free: np.ndarray, start: Sequence[int], goal: Sequence[int],
+             heading: int = -1) -> list[tuple[int, int, int]] | None:
         """Shortest path start -> goal (start excluded, goal included) or None if unreachable."""
         if not (self.spec.in_bounds(start) and self.spec.in_bounds(goal)):
             return None
         flat = np.ascontiguousarray(free, dtype=np.bool_).reshape(-1)
-        p = self.plan_flat(flat, self.spec.flat(start), self.spec.flat(goal))
+        p = self.plan_flat(flat, self.spec.flat(start), self.spec.flat(goal), heading)
         if p is None:
             return None
         return [self.spec.unflat(f) for f in p]

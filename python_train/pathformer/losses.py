@@ -1,6 +1,7 @@
 """The composite loss L = L_seq + l1 L_coord + l2 L_valid + l3 L_cov + l4 L_len (paper Sec. III-D).
 
-All terms are means over real (non-padding) step tokens. With raw logits z and the legality mask M:
+All terms are means over real (non-padding) step tokens whose loss counts (`learn`: all corpus
+tokens; for dagger records the states off the expert path, pathformer.dagger). With raw logits z and the legality mask M:
   L_seq   cross-entropy of the expert's next move under the MASKED softmax (what the decoder samples
           from: illegal moves are -inf, so probability is spent only among legal moves).
   L_coord -log of the masked probability of moves that stay on the ground-truth cell SET (an
@@ -34,7 +35,7 @@ class LossWeights:
 
 
 def composite_loss(logits, remaining_pred, batch, w: LossWeights):
-    valid = batch["valid"]
+    valid = batch["valid"] & batch["learn"] if "learn" in batch else batch["valid"]
     legal = batch["legal"]
     target = batch["target"]
     n = valid.sum().clamp(min=1)

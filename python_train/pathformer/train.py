@@ -43,6 +43,8 @@ class TrainConfig:
     max_minutes: float = 0.0         # 0 = no time budget
     threads: int = 0                 # 0 = torch default
     extra_corpora: tuple = ()        # more training corpora (train+val splits used for training)
+    dagger_sets: tuple = ()          # `pathformer dagger` outputs on this corpus's train scenes
+    init_from: str = ""              # checkpoint whose weights start a fresh run (fine-tuning)
 
     @classmethod
     def from_dict(cls, d):
@@ -125,6 +127,7 @@ def train(corpus, config, out, device="cpu", progress=True) -> dict:
     check_spec(manifest)
     train_packs, free = _load_packs(corpus, ("train",), tc)
     val_packs, _ = _load_packs(corpus, ("val",), tc)
+    train_scenes = {p.scene for p in train_packs}   # dagger records must be on these
     rng = np.random.default_rng(tc.seed)
     val_packs = [val_packs[i] for i in sorted(rng.choice(len(val_packs), min(tc.val_packs, len(val_packs)), replace=False))]
     # Extra corpora: all their scenes are training scenes (disjoint seeds from the D1 corpus).
@@ -141,8 +144,21 @@ def train(corpus, config, out, device="cpu", progress=True) -> dict:
             p.scene += base
         frees.append(free2)
         train_packs += packs2
+    # Dagger records: the model's own states on training scenes of this corpus, expert-labelled.
+    n_dagger = 0
+    for ds in tc.dagger_sets:
+        from .dagger import load_dagger
+        recs = load_dagger(ds, manifest, train_scenes)
+        train_packs += pack_by_scene(recs, free, tc.max_pack_tokens)
+        n_dagger += len(recs)
     free_all = np.concatenate(frees) if len(frees) > 1 else free
     model = PathFormer(mc).to(device)
+    if tc.init_from and not (out / "checkpoint.pt").exists():
+        src = load_checkpoint(tc.init_from, device)
+        if src.cfg != mc:
+            raise ValueError(f"init_from {tc.init_from} has another model config than {config}")
+        model.load_state_dict(src.state_dict())
+        print(f"[train] weights from {tc.init_from}", file=sys.stderr)
     opt = torch.optim.AdamW(model.parameters(), lr=tc.lr, weight_decay=tc.weight_decay, betas=(0.9, 0.98))
     steps_per_epoch = len(train_packs) // tc.batch_packs
     total_steps = steps_per_epoch * tc.epochs
@@ -156,7 +172,7 @@ def train(corpus, config, out, device="cpu", progress=True) -> dict:
         print(f"[train] resumed from {ckpt} at step {state['step']}", file=sys.stderr)
     meta = {"model": mc.to_dict(), "train": dataclasses.asdict(tc), "loss": lw.to_dict(),
             "corpus": str(corpus), "corpus_seed": manifest["seed"], "lattice": manifest["lattice"],
-            "n_train_packs": len(train_packs), "n_params": count_parameters(model),
+            "n_train_packs": len(train_packs), "n_dagger_records": n_dagger, "n_params": count_parameters(model),
             "torch": torch.__version__, "threads": torch.get_num_threads()}
     (out / "config.json").write_text(json.dumps(meta, indent=2))
     net = model

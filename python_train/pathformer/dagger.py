@@ -1,0 +1,205 @@
+"""`pathformer dagger`: the model's own rollouts on training scenes, labelled by the expert.
+
+One-step imitation only ever shows the network states on the expert's path; at decode time one
+wrong move puts it in states it has never been trained on, and the rest of the path pays for it
+(the dominant error of the D1 table is a divergence at a turn). DAgger (Ross et al., 2011) closes
+that gap: decode the current model greedily (the runtime's decoder, masked, through the exported
+graph) on training requests, and label every state it visits with what the expert would do from
+there. Training on corpus + these records teaches recovery from its own mistakes.
+
+A record is written only for rollouts that leave the expert's path. Its states are the rollout's
+(start, then the model's cells, capped at len(expert) + max_extra); per state:
+  labels[i]      the expert's next move from state i toward its current sub-goal (TERMINAL on the
+                 final waypoint) -- pathformer.expert, the same deterministic expert as the corpus,
+                 given the heading that arrived at state i (so on the expert's own path the labels
+                 are the corpus moves: a turn now costs what it cost the expert)
+  remaining[i]   the expert's number of steps from state i through the remaining waypoints
+  onpath_bits[i] bit m set when move m lands on the expert's remaining path from state i
+                 (L_coord's cell set; TERMINAL's bit on the final waypoint)
+  learn_from     index of the first state off the expert's path; earlier states are the expert's
+                 own, already in the corpus, and are context only (no loss)
+The model's moves stay the inputs (cell, prev_move); only the targets are the expert's.
+
+Only train-split trajectories are rolled out (the D1 val scenes are never seen); the output
+directory holds manifest.json (format "pathformer-dagger", source corpus and its seed, model
+file and sha256, counts) and records.jsonl. Deterministic: the request subset is a seeded
+permutation, greedy decoding and the expert are deterministic.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import multiprocessing as mp
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .corpus import CorpusError, check_spec, load_manifest, load_scenes, load_trajectories
+from .data import advance_goal
+from .decode import DecodeConfig, Request, check_request, greedy
+from .expert import Expert
+from .lattice import DEFAULT_SPEC, MOVES_NP, NUM_MOVES, TERMINAL
+from .model_io import check_lattice, load_runner
+
+FORMAT = "pathformer-dagger"
+_W: dict = {}
+
+
+def _init(model_path, corpus):
+    _W["runner"], _W["meta"] = load_runner(model_path, 1)
+    _W["free"], _ = load_scenes(corpus)
+    _W["expert"] = Expert(DEFAULT_SPEC)
+
+
+def _move_index(a, b) -> int:
+    d = [int(y) - int(x) for x, y in zip(a, b)]
+    for m in range(NUM_MOVES):
+        if list(MOVES_NP[m]) == d:
+            return m
+    raise ValueError(f"cells {a} -> {b} are not lattice neighbours")
+
+
+def label_states(expert: Expert, free: np.ndarray, states: list, waypoints: list):
+    """Expert labels of a sequence of states (cells; states[i+1] is a neighbour of states[i]).
+
+    Returns (labels, remaining, onpath_bits, goals) per state, following the sub-goal the way the
+    decoder does (advance_goal along the states)."""
+    wps = [tuple(w) for w in waypoints]
+    last = len(wps) - 1
+    # expert segments between consecutive waypoints (fixed per record)
+    tail_len = [0] * (last + 1)
+    tail_cells: list[set] = [set() for _ in range(last + 1)]
+    for j in range(last - 1, -1, -1):
+        seg = expert.plan(free, wps[j], wps[j + 1])
+        if seg is None:
+            raise ValueError(f"waypoints {wps[j]} -> {wps[j + 1]} are not connected")
+        tail_len[j] = tail_len[j + 1] + len(seg)
+        tail_cells[j] = tail_cells[j + 1] | {tuple(c) for c in seg}
+    labels, remaining, bits = [], [], []
+    k = 0
+    prev = None
+    for cell in states:
+        cell = tuple(int(v) for v in cell)
+        # the heading that arrived here; a segment starts fresh at its waypoint (as the corpus does)
+        heading = _move_index(prev, cell) if prev is not None else -1
+        k_before = k
+        k = advance_goal(cell, k, wps)
+        if k != k_before:
+            heading = -1
+        prev = cell
+        if k == last and cell == wps[last]:
+            labels.append(TERMINAL)
+            remaining.append(0)
+            bits.append(1 << TERMINAL)
+            continue
+        seg = expert.plan(free, cell, wps[k], heading)
+        if seg is None or not seg:
+            raise ValueError(f"state {cell} cannot reach waypoint {wps[k]}")
+        labels.append(_move_index(cell, seg[0]))
+        remaining.append(len(seg) + tail_len[k])
+        on = {tuple(c) for c in seg} | tail_cells[k]
+        b = 1 << labels[-1]
+        for m in range(NUM_MOVES):
+            if tuple(int(v) for v in np.asarray(cell) + MOVES_NP[m]) in on:
+                b |= 1 << m
+        bits.append(b)
+    return labels, remaining, bits
+
+
+def _rollout(args):
+    rec, t_max, max_extra = args
+    free = _W["free"][rec["scene"]]
+    req = Request.from_record(rec, free)
+    check_request(req)
+    pred, _ = greedy(_W["runner"], req, DecodeConfig(t_max=t_max))
+    gt = [tuple(c) for c in rec["path"]]
+    pred = [tuple(c) for c in pred]
+    if pred == gt:
+        return None
+    states = [tuple(rec["start"])] + pred[: len(gt) + max_extra]
+    ref = [tuple(rec["start"])] + gt
+    learn_from = next((i for i, (a, b) in enumerate(zip(states, ref)) if a != b), min(len(states), len(ref)))
+    if learn_from >= len(states):
+        # the rollout is a strict prefix of the expert path (stopped early): its last state is on
+        # the path, so label from the state where it stopped
+        learn_from = len(states) - 1
+    labels, remaining, bits = label_states(_W["expert"], free, states, [w["cell"] for w in rec["waypoints"]])
+    return {"id": rec["id"], "scene": rec["scene"], "split": "train", "task": rec["task"],
+            "start": list(rec["start"]), "waypoints": rec["waypoints"], "path": [list(c) for c in states[1:]],
+            "labels": labels, "remaining": remaining, "onpath_bits": bits, "learn_from": int(learn_from),
+            "rollout_success": pred[-1:] == gt[-1:]}
+
+
+def _sha256(path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def run_dagger(model_path, corpus, out, limit: int = 0, seed: int = 0, workers: int = 1,
+               max_extra: int = 30) -> dict:
+    manifest = load_manifest(corpus)
+    check_spec(manifest)
+    runner, meta = load_runner(model_path, 1)
+    check_lattice(meta, manifest["lattice"], f"corpus {corpus}")
+    del runner
+    recs = load_trajectories(corpus, "train")
+    if not recs:
+        raise CorpusError(f"corpus {corpus} has no train trajectories")
+    order = np.random.default_rng(seed).permutation(len(recs))
+    if limit:
+        order = order[:limit]
+    recs = [recs[i] for i in sorted(order)]
+    t_max = int(meta.get("t_max", 256))
+    jobs = [(r, t_max, max_extra) for r in recs]
+    t0 = time.time()
+    if workers > 1:
+        with mp.get_context("fork").Pool(workers, initializer=_init, initargs=(model_path, corpus)) as pool:
+            results = pool.map(_rollout, jobs, chunksize=16)
+    else:
+        _init(model_path, corpus)
+        results = [_rollout(j) for j in jobs]
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    kept = [r for r in results if r is not None]
+    with open(out / "records.jsonl", "w") as f:
+        for r in kept:
+            f.write(json.dumps(r, separators=(",", ":")) + "\n")
+    info = {"format": FORMAT, "corpus": str(corpus), "corpus_seed": manifest["seed"],
+            "lattice": manifest["lattice"], "model": str(model_path), "model_sha256": _sha256(model_path),
+            "seed": seed, "limit": limit, "max_extra": max_extra, "rollouts": len(recs),
+            "records": len(kept), "rollouts_off_expert": len(kept) / max(1, len(recs)),
+            "learn_tokens": int(sum(len(r["labels"]) - r["learn_from"] for r in kept)),
+            "seconds": round(time.time() - t0, 1)}
+    (out / "manifest.json").write_text(json.dumps(info, indent=2, sort_keys=True) + "\n")
+    return info
+
+
+def load_dagger(path, corpus_manifest: dict, train_scenes: set) -> list[dict]:
+    """Records of a dagger directory, checked against the corpus they were rolled out on."""
+    p = Path(path)
+    try:
+        m = json.loads((p / "manifest.json").read_text())
+    except FileNotFoundError as e:
+        raise CorpusError(f"{p} is not a dagger set: no manifest.json") from e
+    except json.JSONDecodeError as e:
+        raise CorpusError(f"{p / 'manifest.json'} is not valid JSON: {e}") from e
+    if m.get("format") != FORMAT:
+        raise CorpusError(f"{p / 'manifest.json'} is not a {FORMAT} manifest")
+    if m.get("corpus_seed") != corpus_manifest.get("seed") or m.get("lattice") != corpus_manifest.get("lattice"):
+        raise CorpusError(f"dagger set {p} was rolled out on another corpus (seed {m.get('corpus_seed')})")
+    recs = []
+    with open(p / "records.jsonl") as f:
+        for line in f:
+            if line.strip():
+                r = json.loads(line)
+                if r.get("split") != "train" or r["scene"] not in train_scenes:
+                    raise CorpusError(f"dagger record {r.get('id')} is not on a training scene")
+                n = len(r["path"]) + 1
+                if not (len(r["labels"]) == len(r["remaining"]) == len(r["onpath_bits"]) == n):
+                    raise CorpusError(f"dagger record {r.get('id')} has labels of the wrong length")
+                recs.append(r)
+    return recs

@@ -1,0 +1,141 @@
+"""DAgger records: expert labels of arbitrary states, rollouts of a model, their checks, and
+fine-tuning on corpus + records."""
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+import yaml
+
+from pathformer.corpus import CorpusError, load_manifest, load_scenes, load_trajectories
+from pathformer.dagger import label_states, load_dagger, run_dagger
+from pathformer.data import tokenize
+from pathformer.decode import legal_moves
+from pathformer.expert import Expert
+from pathformer.export import export
+from pathformer.lattice import MOVES_NP, NUM_MOVES, TERMINAL
+from pathformer.train import train
+
+ROOT = Path(__file__).resolve().parents[2]
+TINY = ROOT / "python_train" / "configs" / "tiny.yaml"
+
+
+@pytest.fixture(scope="module")
+def tiny_model(small_corpus, tmp_path_factory):
+    run = tmp_path_factory.mktemp("dg") / "run"
+    train(small_corpus, TINY, run, progress=False)
+    onnx = run.parent / "tiny.onnx"
+    export(run, onnx)
+    return run, onnx
+
+
+@pytest.fixture(scope="module")
+def dagger_set(tiny_model, small_corpus, tmp_path_factory):
+    out = tmp_path_factory.mktemp("dg") / "set"
+    info = run_dagger(tiny_model[1], small_corpus, out, limit=60, seed=1, workers=1)
+    return out, info
+
+
+def test_labels_of_the_expert_path_are_the_corpus_targets(small_corpus):
+    free, _ = load_scenes(small_corpus)
+    expert = Expert()
+    for rec in load_trajectories(small_corpus, "train")[:25]:
+        states = [rec["start"]] + rec["path"]
+        labels, remaining, bits = label_states(expert, free[rec["scene"]], states,
+                                               [w["cell"] for w in rec["waypoints"]])
+        ref = tokenize(rec, free[rec["scene"]])
+        assert labels == ref.target.tolist()
+        assert remaining == ref.remaining.astype(int).tolist()
+        for i, b in enumerate(bits):
+            assert b >> labels[i] & 1
+            # the remaining path's cells are a subset of the corpus's whole path set
+            on = [bool(b >> m & 1) for m in range(NUM_MOVES + 1)]
+            assert all(r or not o for o, r in zip(on, ref.onpath[i].tolist()))
+
+
+def test_labels_from_a_state_off_the_path_lead_back_by_the_shortest_way(small_corpus):
+    free, _ = load_scenes(small_corpus)
+    expert = Expert()
+    rec = next(r for r in load_trajectories(small_corpus, "train") if len(r["waypoints"]) == 1 and len(r["path"]) > 4)
+    fr = free[rec["scene"]]
+    goal = tuple(rec["waypoints"][0]["cell"])
+    start = tuple(rec["start"])
+    # a detour: one legal move that is not the expert's first move
+    first = tuple(rec["path"][0])
+    legal = legal_moves(fr, start, False)
+    off = next(c for c in (tuple(int(v) for v in np.asarray(start) + MOVES_NP[m]) for m in range(NUM_MOVES)
+                           if legal[m]) if c != first and expert.distance(fr, c, goal) > 0)
+    labels, remaining, _ = label_states(expert, fr, [start, off], [goal])
+    assert remaining[1] == expert.distance(fr, off, goal)
+    nxt = tuple(int(v) for v in np.asarray(off) + MOVES_NP[labels[1]])
+    assert expert.distance(fr, nxt, goal) == remaining[1] - 1
+
+
+def test_rollouts_are_labelled_train_records(dagger_set, small_corpus):
+    out, info = dagger_set
+    m = json.loads((out / "manifest.json").read_text())
+    assert m["format"] == "pathformer-dagger" and m["rollouts"] == 60 and m["records"] == info["records"] > 0
+    by_id = {r["id"]: r for r in load_trajectories(small_corpus, "all")}
+    free, _ = load_scenes(small_corpus)
+    for line in (out / "records.jsonl").read_text().splitlines():
+        r = json.loads(line)
+        src = by_id[r["id"]]
+        assert src["split"] == "train" and r["scene"] == src["scene"]
+        ref = [src["start"]] + src["path"]
+        states = [r["start"]] + r["path"]
+        k = r["learn_from"]
+        assert states[:k] == ref[:k] and (k >= len(ref) or states[k] != ref[k])
+        tok = tokenize(r, free[r["scene"]])   # labels legal (tokenize checks), lengths consistent
+        assert tok.learn.tolist() == [i >= k for i in range(len(states))]
+        assert (tok.target[tok.legal[np.arange(len(states)), tok.target]] == tok.target).all()
+
+
+def test_the_same_command_gives_the_same_records(dagger_set, tiny_model, small_corpus, tmp_path):
+    out, _ = dagger_set
+    run_dagger(tiny_model[1], small_corpus, tmp_path / "again", limit=60, seed=1, workers=2)
+    assert (tmp_path / "again" / "records.jsonl").read_bytes() == (out / "records.jsonl").read_bytes()
+
+
+def test_dagger_sets_are_checked_against_the_corpus(dagger_set, small_corpus, tmp_path):
+    out, _ = dagger_set
+    man = load_manifest(small_corpus)
+    train_scenes = {r["scene"] for r in load_trajectories(small_corpus, "train")}
+    assert load_dagger(out, man, train_scenes)
+    with pytest.raises(CorpusError, match="another corpus"):
+        load_dagger(out, {**man, "seed": 99}, train_scenes)
+    with pytest.raises(CorpusError, match="not on a training scene"):
+        load_dagger(out, man, set())
+    with pytest.raises(CorpusError, match="no manifest"):
+        load_dagger(tmp_path, man, train_scenes)
+
+
+def test_fine_tuning_on_corpus_and_records(dagger_set, tiny_model, small_corpus, tmp_path):
+    run, _ = tiny_model
+    out, info = dagger_set
+    cfg = yaml.safe_load(TINY.read_text())
+    cfg["train"].update({"init_from": str(run / "best.pt"), "dagger_sets": [str(out)], "epochs": 1, "lr": 1e-3})
+    c = tmp_path / "ft.yaml"
+    c.write_text(yaml.safe_dump(cfg))
+    state = train(small_corpus, c, tmp_path / "ft", progress=False)
+    meta = json.loads((tmp_path / "ft" / "config.json").read_text())
+    assert meta["n_dagger_records"] == info["records"] and state["step"] > 0
+    base = torch.load(run / "best.pt", weights_only=False)["model"]
+    tuned = torch.load(tmp_path / "ft" / "checkpoint.pt", weights_only=False)["model"]
+    assert any(not torch.equal(base[k], tuned[k]) for k in base)
+    # a checkpoint of another architecture is refused
+    other = yaml.safe_load(TINY.read_text())
+    other["model"]["d_model"] = 16
+    other["train"]["init_from"] = str(run / "best.pt")
+    c.write_text(yaml.safe_dump(other))
+    with pytest.raises(ValueError, match="another model config"):
+        train(small_corpus, c, tmp_path / "bad", progress=False)
+
+
+def test_terminal_label_on_the_final_waypoint(small_corpus):
+    free, _ = load_scenes(small_corpus)
+    rec = load_trajectories(small_corpus, "train")[0]
+    goal = rec["waypoints"][-1]["cell"]
+    labels, remaining, bits = label_states(Expert(), free[rec["scene"]], [rec["start"]] + rec["path"],
+                                           [w["cell"] for w in rec["waypoints"]])
+    assert rec["path"][-1] == goal and labels[-1] == TERMINAL and remaining[-1] == 0 and bits[-1] == 1 << TERMINAL
