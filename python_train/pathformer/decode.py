@@ -11,7 +11,8 @@ cells outside Omega and inflated obstacles); TERMINAL is legal only on the task'
 The sub-goal advances when the path reaches the current waypoint (the task graph's order).
 Beam search ranks finished hypotheses by  logp / lp(L) - beta * (waypoints not reached), with
 lp(L) = ((5 + L) / 6) ** alpha (length normalisation) and the coverage penalty beta against
-early truncation; hypotheses cut at T_max are ranked with the same score.
+early truncation; hypotheses cut at T_max are ranked with the same score. With prune > 0, live
+hypotheses more than `prune` below the best live one are dropped after each step.
 """
 from __future__ import annotations
 
@@ -32,6 +33,8 @@ class DecodeConfig:
     beta: float = 5.0          # coverage penalty per waypoint not reached
     t_max: int = 256
     use_mask: bool = True      # False = validity ablation (raw argmax, no legality mask)
+    prune: float = 0.0         # beam: drop live hypotheses more than this (nats) below the best
+                               # live one (relative-threshold pruning); 0 = the exact beam
 
 
 @dataclasses.dataclass
@@ -162,6 +165,9 @@ def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: 
                 parents.append(i)
             if len(new_live) >= cfg.beam and len(finished) >= cfg.beam:
                 break
+        if cfg.prune > 0 and new_live:   # new_live is in candidate order: [0] is the best
+            keep = [k for k, s in enumerate(new_live) if s.logp >= new_live[0].logp - cfg.prune]
+            new_live, parents = [new_live[k] for k in keep], [parents[k] for k in keep]
         if len(finished) >= cfg.beam or not new_live:
             live = new_live
             break

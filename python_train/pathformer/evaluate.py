@@ -49,11 +49,13 @@ def _decode_one(args):
 
 
 def run_eval(model_path, corpus, split="val", decoder="beam", beam=5, out="out/eval", limit=0,
-             baselines=True, threads=1, decode_cfg: DecodeConfig | None = None) -> dict:
+             baselines=True, threads=1, decode_cfg: DecodeConfig | None = None, prune: float = 0.0) -> dict:
     if decoder not in ("greedy", "beam"):
         raise ValueError(f"decoder must be greedy or beam, got {decoder!r}")
     if beam < 1:
         raise ValueError(f"--beam must be >= 1, got {beam}")
+    if not prune >= 0.0:
+        raise ValueError(f"--prune must be >= 0, got {prune}")
     manifest = load_manifest(corpus)
     runner, meta = load_runner(model_path, 1)
     check_lattice(meta, manifest["lattice"], f"corpus {corpus}")
@@ -71,7 +73,7 @@ def run_eval(model_path, corpus, split="val", decoder="beam", beam=5, out="out/e
                 s = json.loads(line)
                 density[s["scene"]] = s["density"]
     t_max = int(meta.get("t_max", 256))
-    cfg = decode_cfg or DecodeConfig(beam=beam, t_max=t_max)
+    cfg = decode_cfg or DecodeConfig(beam=beam, t_max=t_max, prune=prune)
     jobs = [(r, decoder, cfg, baselines) for r in recs]
     t0 = time.time()
     if threads > 1:

@@ -220,3 +220,39 @@ def test_bench_prints_one_json_object(tiny_onnx):
     assert out["nodes"] >= out["nodes_optimized"] > 0
     r = run_cli("bench", "--model", str(tiny_onnx), "--threads", "0")
     assert r.returncode == 1 and "Traceback" not in r.stderr
+
+
+def test_pruned_beam_is_the_exact_beam_without_near_rivals():
+    """prune = 0 or huge: the exact beam (golden paths); a finite prune keeps fewer hypotheses but
+    still decodes legal, finished paths and never widens the beam."""
+    golden = json.loads((ROOT / "tests" / "data" / "golden_tiny.json").read_text())
+    runner, _ = load_runner(ROOT / "tests" / "data" / "tiny_model.onnx")
+    free = np.frombuffer(golden["free"].encode(), dtype=np.uint8).reshape(45, 45, 35) == ord("1")
+    from pathformer.data import PHASE_ID, TASK_ID
+
+    widths = []
+
+    class Counting:
+        n_prefix = runner.n_prefix
+
+        def empty_cache(self, b):
+            return runner.empty_cache(b)
+
+        def step(self, free_u8, n_prefix, feeds, pk, pv):
+            widths.append(feeds["cell"].shape[0])
+            return runner.step(free_u8, n_prefix, feeds, pk, pv)
+
+    for c in golden["cases"]:
+        req = Request(free, tuple(c["start"]), [tuple(w["cell"]) for w in c["waypoints"]],
+                      [PHASE_ID[w["phase"]] for w in c["waypoints"]], TASK_ID[c["task"]])
+        assert beam_search(runner, req, DecodeConfig(t_max=golden["t_max"], prune=1e9))[0] == c["beam_path"]
+        widths.clear()
+        beam_search(Counting(), req, DecodeConfig(t_max=golden["t_max"]))
+        exact = list(widths)
+        widths.clear()
+        path, _ = beam_search(Counting(), req, DecodeConfig(t_max=golden["t_max"], prune=0.5))
+        assert sum(widths) < sum(exact) and max(widths) <= 5
+        prev = c["start"]
+        for cell in path:
+            assert sum(abs(a - b) for a, b in zip(cell, prev)) == 1 and free[tuple(np.subtract(cell, (-22, -22, 0)))]
+            prev = cell

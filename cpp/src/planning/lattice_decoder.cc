@@ -89,10 +89,21 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
     draft_max_ = std::max(0, std::min(config.speculative_draft,
                                       policy_->config().max_tokens_per_step - 1));
   }
-  const std::size_t rows = std::max<std::size_t>(b, draft_max_ + 1);
+  if (config.mode == Mode::kBeam && policy_ != nullptr) {
+    beam_draft_max_ = std::max(0, std::min(config.beam_speculative_draft,
+                                           policy_->config().max_tokens_per_step - 1));
+  }
+  beam_prune_ = std::max(0.0, config.beam_prune);
+  const std::size_t rows = std::max<std::size_t>(b * (beam_draft_max_ + 1), draft_max_ + 1);
   feeds_.resize(rows);
   logits_.resize(rows * kNumLogits);
-  draft_.reserve(draft_max_ + 1);
+  draft_.reserve(std::max(draft_max_, beam_draft_max_) + 1);
+  row_tokens_.resize(b * (beam_draft_max_ + 1));
+  row_len_.resize(b);
+  cur_row_.resize(b);
+  next_row_.resize(b);
+  row_parents_.resize(b);
+  logit_row_.resize(b);
 }
 
 int LatticeDecoder::MaskedArgmax(const float* logits, const bool legal[kNumLogits]) {
@@ -189,7 +200,7 @@ Status LatticeDecoder::Decode(const DecodeRequest& req, DecodeResult* result) {
   s = policy_->BeginEpisode(req.free->data(), req.free->size());
   if (s.ok()) {
     if (config_.mode == Mode::kBeam) {
-      s = Beam(req, result);
+      s = beam_draft_max_ > 0 ? BeamSpeculative(req, result) : Beam(req, result);
     } else {
       s = draft_max_ > 0 ? GreedySpeculative(req, result) : Greedy(req, result);
     }
@@ -226,14 +237,15 @@ Status LatticeDecoder::Greedy(const DecodeRequest& req, DecodeResult* result) {
   return Status::Ok();
 }
 
-void LatticeDecoder::DraftStraight(const DecodeRequest& req, int t) {
+void LatticeDecoder::DraftStraight(const DecodeRequest& req, int t, int max_moves,
+                                   std::vector<Hyp>* draft) const {
   // Repeat the previous move while the next cell is legal and the move still closes the gap to
   // the current sub-goal along its axis. Token j is the state after j drafted moves.
-  const Hyp h = draft_[0];
+  const Hyp h = (*draft)[0];
   if (h.prev >= kNumMoves) return;
   const int m = h.prev;
   Hyp d = h;
-  for (int j = 1; j <= draft_max_ && t + j < t_max_; ++j) {
+  for (int j = 1; j <= max_moves && t + j < t_max_; ++j) {
     const Cell& goal = req.waypoints[d.wp];
     int axis = 0;
     while (kMoves[m][axis] == 0) ++axis;
@@ -242,13 +254,14 @@ void LatticeDecoder::DraftStraight(const DecodeRequest& req, int t) {
     if (!lattice_.in_bounds(v) || (*req.free)[lattice_.flat(v)] == 0) break;
     d.cell = v;
     d.wp = AdvanceGoal(v, d.wp, req.waypoints);
-    draft_.push_back(d);
+    draft->push_back(d);
   }
 }
 
-void LatticeDecoder::DraftManhattan(const DecodeRequest& req, int t) {
-  Hyp d = draft_[0];
-  for (int j = 1; j <= draft_max_ && t + j < t_max_; ++j) {
+void LatticeDecoder::DraftManhattan(const DecodeRequest& req, int t, int max_moves,
+                                    std::vector<Hyp>* draft) const {
+  Hyp d = (*draft)[0];
+  for (int j = 1; j <= max_moves && t + j < t_max_; ++j) {
     const Cell& goal = req.waypoints[d.wp];
     if (d.cell == goal) break;  // the next token decides: TERMINAL, or the next sub-goal's turn
     auto closes = [&](int m) {
@@ -266,7 +279,7 @@ void LatticeDecoder::DraftManhattan(const DecodeRequest& req, int t) {
     d.cell = Neighbour(d.cell, m);
     d.prev = m;
     d.wp = AdvanceGoal(d.cell, d.wp, req.waypoints);
-    draft_.push_back(d);
+    draft->push_back(d);
   }
 }
 
@@ -279,9 +292,9 @@ Status LatticeDecoder::GreedySpeculative(const DecodeRequest& req, DecodeResult*
     draft_.clear();
     draft_.push_back(h);
     if (config_.draft_source == Config::DraftSource::kManhattan) {
-      DraftManhattan(req, t);
+      DraftManhattan(req, t, draft_max_, &draft_);
     } else {
-      DraftStraight(req, t);
+      DraftStraight(req, t, draft_max_, &draft_);
     }
     const int n = static_cast<int>(draft_.size());
     const int cache_before = policy_->cache_len();
@@ -317,75 +330,95 @@ Status LatticeDecoder::GreedySpeculative(const DecodeRequest& req, DecodeResult*
   return Status::Ok();
 }
 
-Status LatticeDecoder::Beam(const DecodeRequest& req, DecodeResult* result) {
+int LatticeDecoder::BeamExpand(const DecodeRequest& req, const int* logit_row) {
   constexpr double kNegInf = -std::numeric_limits<double>::infinity();
+  bool legal[kNumLogits];
+  double z[kNumLogits];
+  cand_.clear();
+  for (std::size_t i = 0; i < live_.size(); ++i) {
+    const Hyp& h = live_[i];
+    const float* row = logits_.data() + static_cast<std::size_t>(logit_row[i]) * kNumLogits;
+    Legal(req, h, legal);
+    double m = kNegInf;
+    for (int a = 0; a < kNumLogits; ++a) {
+      z[a] = legal[a] ? static_cast<double>(row[a]) : kNegInf;
+      m = std::max(m, z[a]);
+    }
+    // Same evaluation order as numpy: sequential sum of exp(z - max) over all 7 entries.
+    double sum = 0.0;
+    for (int a = 0; a < kNumLogits; ++a) sum += std::exp(z[a] - m);
+    const double lse = m + std::log(sum);
+    for (int a = 0; a < kNumLogits; ++a) {
+      if (legal[a]) cand_.push_back({h.logp + z[a] - lse, static_cast<int>(i), a});
+    }
+  }
+  if (cand_.empty()) return kEndKeep;
+  std::sort(cand_.begin(), cand_.end(), [](const Candidate& x, const Candidate& y) {
+    if (x.score != y.score) return x.score > y.score;
+    if (x.beam != y.beam) return x.beam < y.beam;
+    return x.action < y.action;
+  });
+  next_live_.clear();
+  parents_.clear();
+  for (const Candidate& c : cand_) {
+    const Hyp& h = live_[c.beam];
+    if (c.action == kTerminal) {
+      Hyp f = h;
+      f.logp = c.score;
+      finished_.push_back({FinalScore(req, f), f});
+      continue;
+    }
+    if (static_cast<int>(next_live_.size()) < beam_) {
+      const Cell cell = Neighbour(h.cell, c.action);
+      nodes_.push_back({cell, h.node});
+      next_live_.push_back({cell, AdvanceGoal(cell, h.wp, req.waypoints), c.action, c.score,
+                            static_cast<int>(nodes_.size()) - 1, h.len + 1});
+      parents_.push_back(c.beam);
+    }
+    if (static_cast<int>(next_live_.size()) >= beam_ &&
+        static_cast<int>(finished_.size()) >= beam_) {
+      break;
+    }
+  }
+  if (beam_prune_ > 0.0 && !next_live_.empty()) {
+    // next_live_ is in candidate order: its first entry is the best live hypothesis.
+    const double floor = next_live_[0].logp - beam_prune_;
+    std::size_t k = 0;
+    for (std::size_t i = 0; i < next_live_.size(); ++i) {
+      if (next_live_[i].logp >= floor) {
+        next_live_[k] = next_live_[i];
+        parents_[k] = parents_[i];
+        ++k;
+      }
+    }
+    next_live_.resize(k);
+    parents_.resize(k);
+  }
+  if (static_cast<int>(finished_.size()) >= beam_ || next_live_.empty()) return kEnd;
+  // Stop once no live hypothesis can beat the best finished one (log-probs only decrease).
+  if (!finished_.empty() && alpha_ == 0.0) {
+    double best_f = kNegInf;
+    for (const Finished& f : finished_) best_f = std::max(best_f, f.score);
+    double best_live = kNegInf;
+    for (const Hyp& h : next_live_) best_live = std::max(best_live, h.logp);
+    if (best_live <= best_f) return kEnd;
+  }
+  return kContinue;
+}
+
+Status LatticeDecoder::Beam(const DecodeRequest& req, DecodeResult* result) {
   nodes_.clear();
   finished_.clear();
   live_.assign(1, Hyp{req.start, AdvanceGoal(req.start, 0, req.waypoints), kNumMoves, 0.0, -1, 0});
-  bool legal[kNumLogits];
-  double z[kNumLogits];
+  for (int i = 0; i < beam_; ++i) logit_row_[i] = i;
   for (int t = 0; t < t_max_; ++t) {
     Status s = RunStep(req, live_, t, /*as_tokens=*/false, result);
     if (!s.ok()) return s;
-    cand_.clear();
-    for (std::size_t i = 0; i < live_.size(); ++i) {
-      const Hyp& h = live_[i];
-      Legal(req, h, legal);
-      double m = kNegInf;
-      for (int a = 0; a < kNumLogits; ++a) {
-        z[a] = legal[a] ? static_cast<double>(logits_[i * kNumLogits + a]) : kNegInf;
-        m = std::max(m, z[a]);
-      }
-      // Same evaluation order as numpy: sequential sum of exp(z - max) over all 7 entries.
-      double sum = 0.0;
-      for (int a = 0; a < kNumLogits; ++a) sum += std::exp(z[a] - m);
-      const double lse = m + std::log(sum);
-      for (int a = 0; a < kNumLogits; ++a) {
-        if (legal[a]) cand_.push_back({h.logp + z[a] - lse, static_cast<int>(i), a});
-      }
-    }
-    if (cand_.empty()) break;
-    std::sort(cand_.begin(), cand_.end(), [](const Candidate& x, const Candidate& y) {
-      if (x.score != y.score) return x.score > y.score;
-      if (x.beam != y.beam) return x.beam < y.beam;
-      return x.action < y.action;
-    });
-    next_live_.clear();
-    parents_.clear();
-    for (const Candidate& c : cand_) {
-      const Hyp& h = live_[c.beam];
-      if (c.action == kTerminal) {
-        Hyp f = h;
-        f.logp = c.score;
-        finished_.push_back({FinalScore(req, f), f});
-        continue;
-      }
-      if (static_cast<int>(next_live_.size()) < beam_) {
-        const Cell cell = Neighbour(h.cell, c.action);
-        nodes_.push_back({cell, h.node});
-        next_live_.push_back({cell, AdvanceGoal(cell, h.wp, req.waypoints), c.action, c.score,
-                              static_cast<int>(nodes_.size()) - 1, h.len + 1});
-        parents_.push_back(c.beam);
-      }
-      if (static_cast<int>(next_live_.size()) >= beam_ &&
-          static_cast<int>(finished_.size()) >= beam_) {
-        break;
-      }
-    }
-    if (static_cast<int>(finished_.size()) >= beam_ || next_live_.empty()) {
+    const int e = BeamExpand(req, logit_row_.data());
+    if (e == kEndKeep) break;
+    if (e == kEnd) {
       live_.swap(next_live_);
       break;
-    }
-    // Stop once no live hypothesis can beat the best finished one (log-probs only decrease).
-    if (!finished_.empty() && alpha_ == 0.0) {
-      double best_f = kNegInf;
-      for (const Finished& f : finished_) best_f = std::max(best_f, f.score);
-      double best_live = kNegInf;
-      for (const Hyp& h : next_live_) best_live = std::max(best_live, h.logp);
-      if (best_live <= best_f) {
-        live_.swap(next_live_);
-        break;
-      }
     }
     if (t + 1 < t_max_) {  // the cache is not read after the last step
       s = policy_->ReorderCache(parents_.data(), static_cast<int>(parents_.size()));
@@ -393,6 +426,93 @@ Status LatticeDecoder::Beam(const DecodeRequest& req, DecodeResult* result) {
     }
     live_.swap(next_live_);
   }
+  SelectBest(req, result);
+  return Status::Ok();
+}
+
+Status LatticeDecoder::BeamSpeculative(const DecodeRequest& req, DecodeResult* result) {
+  nodes_.clear();
+  finished_.clear();
+  live_.assign(1, Hyp{req.start, AdvanceGoal(req.start, 0, req.waypoints), kNumMoves, 0.0, -1, 0});
+  const int stride = beam_draft_max_ + 1;
+  int t = 0;
+  while (t < t_max_) {
+    // Row i: the state of live_[i], then its drafted moves; all rows padded to n tokens with
+    // their last state (causal attention keeps padding out of the real tokens' logits).
+    const int rows = static_cast<int>(live_.size());
+    int n = 1;
+    for (int i = 0; i < rows; ++i) {
+      draft_.clear();
+      draft_.push_back(live_[i]);
+      DraftManhattan(req, t, beam_draft_max_, &draft_);
+      row_len_[i] = static_cast<int>(draft_.size());
+      std::copy(draft_.begin(), draft_.end(), row_tokens_.begin() + i * stride);
+      n = std::max(n, row_len_[i]);
+    }
+    const int last = static_cast<int>(req.waypoints.size()) - 1;
+    for (int i = 0; i < rows; ++i) {
+      for (int j = 0; j < n; ++j) {
+        const Hyp& h = row_tokens_[i * stride + std::min(j, row_len_[i] - 1)];
+        StepFeatures& f = feeds_[i * n + j];
+        f.cell = h.cell;
+        f.goal = req.waypoints[h.wp];
+        f.phase = req.phases[h.wp];
+        f.task = req.task;
+        f.final = h.wp == last;
+        f.prev_move = h.prev;
+        f.t = t + j;
+      }
+    }
+    const int cache_before = policy_->cache_len();
+    const auto t0 = Clock::now();
+    Status s = policy_->StepTokens(feeds_.data(), rows, n, logits_.data());
+    const double ms = MsSince(t0);
+    result->policy_ms += ms;
+    if (config_.record_step_times) result->step_ms.push_back(ms);
+    ++result->steps;
+    if (!s.ok()) return s;
+    const int prefix = cache_before == 0 ? policy_->cache_len() - n : 0;
+    for (int i = 0; i < rows; ++i) cur_row_[i] = i;
+    // Advance the beam through the computed logits: hypothesis i sits at depth d of row
+    // cur_row_[i] (its state is that row's token d).
+    for (int d = 0;; ++d) {
+      for (std::size_t i = 0; i < live_.size(); ++i) logit_row_[i] = cur_row_[i] * n + d;
+      const int e = BeamExpand(req, logit_row_.data());
+      if (e == kEndKeep) {
+        SelectBest(req, result);
+        return Status::Ok();
+      }
+      if (e == kEnd || ++t >= t_max_) {
+        live_.swap(next_live_);
+        SelectBest(req, result);
+        return Status::Ok();
+      }
+      bool covered = true;
+      for (std::size_t k = 0; k < next_live_.size() && covered; ++k) {
+        const int r = cur_row_[parents_[k]];
+        covered = d + 1 < row_len_[r] && row_tokens_[r * stride + d + 1].prev == next_live_[k].prev;
+      }
+      if (covered) {  // every child's state was fed as its row's next token
+        for (std::size_t k = 0; k < next_live_.size(); ++k) next_row_[k] = cur_row_[parents_[k]];
+        std::copy(next_row_.begin(), next_row_.begin() + next_live_.size(), cur_row_.begin());
+        live_.swap(next_live_);
+        continue;
+      }
+      // Tokens 0..d of every row were true states; keep them, then the parents' rows.
+      s = policy_->TruncateCache(cache_before + prefix + d + 1);
+      if (!s.ok()) return s;
+      for (std::size_t k = 0; k < next_live_.size(); ++k) row_parents_[k] = cur_row_[parents_[k]];
+      s = policy_->ReorderCache(row_parents_.data(), static_cast<int>(next_live_.size()));
+      if (!s.ok()) return s;
+      live_.swap(next_live_);
+      break;
+    }
+  }
+  SelectBest(req, result);
+  return Status::Ok();
+}
+
+void LatticeDecoder::SelectBest(const DecodeRequest& req, DecodeResult* result) {
   // Python's max(): the first of equal maxima wins.
   if (!finished_.empty()) {
     std::size_t best = 0;
@@ -401,7 +521,7 @@ Status LatticeDecoder::Beam(const DecodeRequest& req, DecodeResult* result) {
     }
     ExtractPath(finished_[best].hyp.node, finished_[best].hyp.len, &result->path);
     result->terminated = true;
-    return Status::Ok();
+    return;
   }
   if (!live_.empty()) {
     std::size_t best = 0;
@@ -416,7 +536,6 @@ Status LatticeDecoder::Beam(const DecodeRequest& req, DecodeResult* result) {
     ExtractPath(live_[best].node, live_[best].len, &result->path);
   }
   result->terminated = false;
-  return Status::Ok();
 }
 
 }  // namespace pathformer

@@ -130,6 +130,58 @@ TEST_F(LatticeDecoderTest, SpeculativeGreedyEqualsGreedy) {
   }
 }
 
+// Speculative beam advances through each row's drafted tokens while every selected hypothesis
+// is a drafted continuation: the same hypotheses as one token per call (the golden beam paths),
+// in no more policy calls, with a cache of true tokens only.
+TEST_F(LatticeDecoderTest, SpeculativeBeamEqualsBeam) {
+  LatticeDecoder plain(policy_.get(), Cfg(LatticeDecoder::Mode::kBeam));
+  for (int draft : {1, 4, 15}) {
+    LatticeDecoder::Config c = Cfg(LatticeDecoder::Mode::kBeam);
+    c.beam_speculative_draft = draft;
+    LatticeDecoder spec(policy_.get(), c);
+    for (std::size_t i = 0; i < golden_->cases.size(); ++i) {
+      const auto& gc = golden_->cases[i];
+      DecodeResult a, b;
+      ASSERT_TRUE(plain.Decode(gc.request, &a).ok());
+      Status s = spec.Decode(gc.request, &b);
+      ASSERT_TRUE(s.ok()) << s.ToString();
+      EXPECT_EQ(b.path, gc.beam_path) << "draft " << draft << " case " << i << "\n got " << Str(b.path);
+      EXPECT_EQ(b.terminated, gc.beam_terminated) << "draft " << draft << " case " << i;
+      EXPECT_LE(b.steps, a.steps) << "draft " << draft << " case " << i;
+    }
+  }
+}
+
+// Relative-threshold pruning: a threshold no hypothesis falls below is the exact beam; a tight
+// one still decodes legal paths, and speculation does not change what it decodes.
+TEST_F(LatticeDecoderTest, PrunedBeam) {
+  LatticeDecoder::Config c = Cfg(LatticeDecoder::Mode::kBeam);
+  c.beam_prune = 1e9;
+  LatticeDecoder loose(policy_.get(), c);
+  c.beam_prune = 0.5;
+  LatticeDecoder tight(policy_.get(), c);
+  c.beam_speculative_draft = 12;
+  LatticeDecoder tight_spec(policy_.get(), c);
+  const LatticeSpec L = policy_->info().lattice;
+  for (std::size_t i = 0; i < golden_->cases.size(); ++i) {
+    const auto& gc = golden_->cases[i];
+    DecodeResult a, b, d;
+    ASSERT_TRUE(loose.Decode(gc.request, &a).ok());
+    EXPECT_EQ(a.path, gc.beam_path) << "case " << i;
+    ASSERT_TRUE(tight.Decode(gc.request, &b).ok());
+    ASSERT_TRUE(tight_spec.Decode(gc.request, &d).ok());
+    EXPECT_EQ(d.path, b.path) << "case " << i;
+    EXPECT_EQ(d.terminated, b.terminated) << "case " << i;
+    EXPECT_LE(d.steps, b.steps);
+    Cell prev = gc.request.start;
+    for (const Cell& cell : b.path) {
+      ASSERT_TRUE(L.in_bounds(cell) && golden_->free[L.flat(cell)]);
+      ASSERT_EQ(std::abs(cell[0] - prev[0]) + std::abs(cell[1] - prev[1]) + std::abs(cell[2] - prev[2]), 1);
+      prev = cell;
+    }
+  }
+}
+
 // On the shipped (embedded) model, straight runs are verified in one call: an empty-scene reach
 // takes far fewer policy calls than moves, and the path still equals one-token greedy.
 TEST(SpeculativeGreedy, ShippedModelVerifiesStraightRunsInOneCall) {

@@ -1,5 +1,6 @@
 // Cross-language parity on a generated corpus: the Python evaluator (onnxruntime through
-// pathformer.decode) and the C++ decoder must decode the same greedy paths with the tiny model.
+// pathformer.decode) and the C++ decoder must decode the same paths with the tiny model (greedy;
+// the pruned beam, speculative on the C++ side).
 // Needs PATHFORMER_PYTHON (the project venv); skipped without it.
 #include <gtest/gtest.h>
 
@@ -19,9 +20,12 @@
 namespace pathformer {
 namespace {
 
-TEST(PythonParity, GreedyPathsOnGeneratedCorpus) {
+// Decodes the first `limit` trajectories of a generated 60-trajectory corpus with Python
+// (`pathformer eval` + extra flags) and with the C++ decoder `cfg`; expects >= 99.9 % identical
+// paths and, when all are, equal metrics.
+void ExpectParity(const std::string& py_decoder_flags, const LatticeDecoder::Config& cfg,
+                  const char* what, int limit) {
   const std::string py = PATHFORMER_PYTHON;
-  if (py.empty() || access(py.c_str(), X_OK) != 0) GTEST_SKIP() << "PATHFORMER_PYTHON not set";
   const std::string model = std::string(PATHFORMER_TEST_DATA) + "/tiny_model.onnx";
   char tmpl[] = "/tmp/pathformer_parity_XXXXXX";
   ASSERT_NE(mkdtemp(tmpl), nullptr);
@@ -31,8 +35,9 @@ TEST(PythonParity, GreedyPathsOnGeneratedCorpus) {
                             " > " + tmp + "/corpus.log 2>&1").c_str()))
       << "corpus generation failed, see " << tmp << "/corpus.log";
   ASSERT_EQ(0, std::system((cd + py + " -m pathformer.cli eval --model " + model + " --corpus " + corpus +
-                            " --split all --decoder greedy --no-baselines --out " + out + " > " + tmp +
-                            "/eval.log 2>&1").c_str()))
+                            " --split all --limit " + std::to_string(limit) + " " + py_decoder_flags +
+                            " --no-baselines --out " + out + " > " +
+                            tmp + "/eval.log 2>&1").c_str()))
       << "python eval failed, see " << tmp << "/eval.log";
 
   EvalCorpus c;
@@ -42,8 +47,6 @@ TEST(PythonParity, GreedyPathsOnGeneratedCorpus) {
   std::unique_ptr<OnnxPolicy> policy;
   s = OnnxPolicy::LoadFromFile(model, {}, &policy);
   ASSERT_TRUE(s.ok()) << s.ToString();
-  LatticeDecoder::Config cfg;
-  cfg.mode = LatticeDecoder::Mode::kGreedy;
   LatticeDecoder dec(policy.get(), cfg);  // t_max = the model's, as `pathformer eval`
 
   std::ifstream pred(out + "/predictions.jsonl");
@@ -52,6 +55,7 @@ TEST(PythonParity, GreedyPathsOnGeneratedCorpus) {
   int n = 0, same = 0, same_term = 0;
   std::vector<TrajectoryScore> scores;
   for (const CorpusTrajectory& t : c.trajectories) {
+    if (n == limit) break;
     ASSERT_TRUE(std::getline(pred, line));
     const nlohmann::json p = nlohmann::json::parse(line);
     ASSERT_EQ(p["id"], t.id);
@@ -74,7 +78,7 @@ TEST(PythonParity, GreedyPathsOnGeneratedCorpus) {
     std::vector<Cell> wps = req.waypoints;
     scores.push_back(ScoreTrajectory(t.start, wps, r.path, t.path, req.free, c.lattice));
   }
-  std::printf("C++ vs Python greedy paths: %d / %d identical, terminated flag %d / %d\n", same, n,
+  std::printf("C++ vs Python %s paths: %d / %d identical, terminated flag %d / %d\n", what, same, n,
               same_term, n);
   EXPECT_GE(same, static_cast<int>(std::ceil(0.999 * n)));
   // identical paths => identical metrics
@@ -88,6 +92,29 @@ TEST(PythonParity, GreedyPathsOnGeneratedCorpus) {
     }
   }
   std::system(("rm -rf " + tmp).c_str());
+}
+
+bool HavePython() {
+  const std::string py = PATHFORMER_PYTHON;
+  return !py.empty() && access(py.c_str(), X_OK) == 0;
+}
+
+TEST(PythonParity, GreedyPathsOnGeneratedCorpus) {
+  if (!HavePython()) GTEST_SKIP() << "PATHFORMER_PYTHON not set";
+  LatticeDecoder::Config cfg;
+  cfg.mode = LatticeDecoder::Mode::kGreedy;
+  ExpectParity("--decoder greedy", cfg, "greedy", 60);
+}
+
+// The pruned beam (C++: speculative, 12 drafted moves per row) against Python's pruned beam
+// (20 trajectories: the tiny model's beams are long and slow in Python).
+TEST(PythonParity, PrunedBeamPathsOnGeneratedCorpus) {
+  if (!HavePython()) GTEST_SKIP() << "PATHFORMER_PYTHON not set";
+  LatticeDecoder::Config cfg;
+  cfg.mode = LatticeDecoder::Mode::kBeam;
+  cfg.beam_prune = 1.0;
+  cfg.beam_speculative_draft = 12;
+  ExpectParity("--decoder beam --beam 5 --prune 1.0", cfg, "pruned speculative beam-5", 20);
 }
 
 }  // namespace

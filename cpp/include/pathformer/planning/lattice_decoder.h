@@ -74,6 +74,17 @@ class LatticeDecoder {
     // model's, 19.1 calls per request vs 11.6 for kStraight.)
     enum class DraftSource { kStraight, kManhattan };
     DraftSource draft_source = DraftSource::kManhattan;
+    // Beam only: drop live hypotheses whose log-probability is more than beam_prune below the
+    // best live one (relative-threshold pruning, pathformer.decode.DecodeConfig.prune; 0 = the
+    // exact beam). Fewer rows per call; the result differs from the exact beam only when a
+    // hypothesis that far behind would have won.
+    double beam_prune = 0.0;
+    // Beam only: each live row also feeds up to this many drafted moves (kManhattan) in the same
+    // call; the beam then advances through the computed logits while every selected hypothesis
+    // is its parent row's drafted continuation, and calls again at the first one that is not
+    // (the cache is cut back to the true tokens and reordered by parent). Exact: the same
+    // hypotheses as one token per call, up to float rounding. 0 = one token per call.
+    int beam_speculative_draft = 0;
   };
 
   // `policy` is borrowed and must outlive the decoder. Its max_batch must cover the beam width
@@ -115,6 +126,12 @@ class LatticeDecoder {
   // Masked argmax over one row of logits (np.argmax: first maximum; 0 when all are -inf).
   static int MaskedArgmax(const float* logits, const bool legal[kNumLogits]);
   Status Beam(const DecodeRequest& req, DecodeResult* result);
+  Status BeamSpeculative(const DecodeRequest& req, DecodeResult* result);
+  // One beam step over live_ given each hypothesis' logits row (logit_row[i] * kNumLogits into
+  // logits_): fills cand_, next_live_ (pruned by beam_prune), parents_, finished_.
+  enum { kContinue = 0, kEnd = 1, kEndKeep = 2 };  // kEnd: next_live_ becomes live; kEndKeep: no candidates
+  int BeamExpand(const DecodeRequest& req, const int* logit_row);
+  void SelectBest(const DecodeRequest& req, DecodeResult* result);
   // One policy call: rows as a batch of one token each at step t, or (as_tokens) as consecutive
   // tokens of a single row at steps t, t + 1, ...
   Status RunStep(const DecodeRequest& req, const std::vector<Hyp>& rows, int t, bool as_tokens,
@@ -130,6 +147,7 @@ class LatticeDecoder {
   int beam_ = 5;
   double alpha_ = 0.0;
   double beta_ = 5.0;
+  double beam_prune_ = 0.0;
   int t_max_ = 256;
   // Workspace, reserved once for beam_ rows and t_max_ steps.
   std::vector<Hyp> live_, next_live_;
@@ -141,9 +159,15 @@ class LatticeDecoder {
   std::vector<float> logits_;
   std::vector<Hyp> draft_;  // speculative greedy: the states of the drafted tokens
   int draft_max_ = 0;
-  // Fill draft_ (after its first entry, the current state) with up to draft_max_ moves.
-  void DraftStraight(const DecodeRequest& req, int t);
-  void DraftManhattan(const DecodeRequest& req, int t);
+  int beam_draft_max_ = 0;
+  // Speculative beam: row i's tokens at [i * (beam_draft_max_ + 1), ...), their count, the row
+  // of each live hypothesis in the current call, and the rows of the next live set.
+  std::vector<Hyp> row_tokens_;
+  std::vector<int> row_len_, cur_row_, next_row_, row_parents_;
+  std::vector<int> logit_row_;
+  // Append to *draft (after its first entry, the current state) up to max_moves drafted moves.
+  void DraftStraight(const DecodeRequest& req, int t, int max_moves, std::vector<Hyp>* draft) const;
+  void DraftManhattan(const DecodeRequest& req, int t, int max_moves, std::vector<Hyp>* draft) const;
 };
 
 }  // namespace pathformer
