@@ -16,6 +16,7 @@ namespace pathformer::bench {
 const char* const kUsage =
     "usage: pathformer_bench [--corpus DIR | --n N] [--seed S] [--model PATH] [--requests N]\n"
     "                        [--quick] [--python PATH] [--frames N] [--ompl-time-limit S] [--cpu K]\n"
+    "                        [--beam-prune X]\n"
     "                        [--no-broad-phase]\n"
     "  --corpus DIR          an existing corpus (`pathformer corpus` output) instead of generating one\n"
     "  --n N                 trajectories to generate with the Python corpus generator (default 300;\n"
@@ -28,6 +29,7 @@ const char* const kUsage =
     "  --python PATH         Python of the project venv (default: the build's PATHFORMER_PYTHON)\n"
     "  --frames N            depth frames per resolution (default 10; --quick: 2)\n"
     "  --ompl-time-limit S   RRTConnect time limit per segment query, seconds (default 1)\n"
+    "  --beam-prune X        threshold of the pruned beam-5 variants, nats (default 4)\n"
     "  --cpu K               the core to pin to (default: the first core this process may use)\n"
     "  --no-broad-phase      FCL alone against the octree (CollisionChecker::Config::octree_broad_phase\n"
     "                        off), for our planner and the OMPL peer alike\n"
@@ -59,7 +61,7 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
   a->python = PATHFORMER_PYTHON;
   std::map<std::string, std::string> kv;
   static const char* kValued[] = {"--corpus", "--n",      "--seed",   "--model",           "--requests",
-                                  "--python", "--frames", "--cpu",    "--ompl-time-limit"};
+                                  "--python", "--frames", "--cpu",    "--ompl-time-limit", "--beam-prune"};
   for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];
     if (flag == "-h" || flag == "--help") return "help";
@@ -108,6 +110,9 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
   }
   if (kv.count("--ompl-time-limit") && !ParseDouble(kv["--ompl-time-limit"], 1e-3, 60.0, &a->ompl_time_limit_s)) {
     return "--ompl-time-limit must be a number of seconds in [0.001, 60], got '" + kv["--ompl-time-limit"] + "'";
+  }
+  if (kv.count("--beam-prune") && !ParseDouble(kv["--beam-prune"], 1e-3, 1e6, &a->beam_prune)) {
+    return "--beam-prune must be a number of nats in [0.001, 1e6], got '" + kv["--beam-prune"] + "'";
   }
   if (kv.count("--model")) {
     a->model = kv["--model"];

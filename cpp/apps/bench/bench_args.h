@@ -13,6 +13,7 @@ struct Args {
   std::string corpus, model, python;  // python defaults to the build's PATHFORMER_PYTHON
   int n = 300, seed = 3, requests = 100, frames = 10, kv_reps = 20, cpu = -1;
   double ompl_time_limit_s = 1.0;
+  double beam_prune = 4.0;  // the pruned beam variants' threshold, nats
   bool quick = false;
   bool broad_phase = true;  // the runtime's collision broad phase (both planners)
 };

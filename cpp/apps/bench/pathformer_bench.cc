@@ -3,12 +3,12 @@
 // ONE JSON object on stdout; progress and errors go to stderr.
 //
 //   pathformer_bench [--corpus DIR | --n N] [--seed S] [--model PATH] [--requests N] [--quick]
-//                    [--python PATH] [--frames N] [--ompl-time-limit S] [--cpu K]
+//                    [--python PATH] [--frames N] [--ompl-time-limit S] [--cpu K] [--beam-prune X]
 //
 // Requests: the corpus's first N whose start (IK from home) and waypoint IK solutions are
 // collision free for the arm (the corpus's free cells only guarantee the TCP's clearance).
 // Measured per request: greedy and beam-5 decodes (per trajectory and per step, by length
-// class of the expert path), IK per waypoint of the expert path, FCL over each successful plan's
+// class of the expert path; beam 5 also speculative, pruned and both, against the exact beam), IK per waypoint of the expert path, FCL over each successful plan's
 // timed trajectory, the full plan (MotionPlanner: decode -> IK -> timing -> collision, A*
 // fallback, joint-space last resort), A* through the waypoints, OMPL RRTConnect between the IK solutions of
 // the start and waypoints. Also the KV-cache step cost at t = 10 vs t = 100 and the depth-frame
@@ -205,6 +205,16 @@ int main(int argc, char** argv) {
   bc.beam = kBeamWidth;
   bc.record_step_times = true;
   LatticeDecoder beam(policy.get(), bc);
+  // Beam variants against the exact one-token beam: speculative (exact), pruned, both.
+  LatticeDecoder::Config bsc = bc;
+  bsc.beam_speculative_draft = LatticeDecoder::Config().speculative_draft;
+  LatticeDecoder beam_spec(policy.get(), bsc);
+  LatticeDecoder::Config bpc = bc;
+  bpc.beam_prune = args.beam_prune;
+  LatticeDecoder beam_pruned(policy.get(), bpc);
+  LatticeDecoder::Config bpsc = bpc;
+  bpsc.beam_speculative_draft = bsc.beam_speculative_draft;
+  LatticeDecoder beam_pruned_spec(policy.get(), bpsc);
   LatticeDecoder::Config plan_dc;  // the runtime's: speculative greedy, no step timing
   plan_dc.mode = LatticeDecoder::Mode::kGreedy;
   LatticeDecoder plan_decoder(policy.get(), plan_dc);
@@ -327,7 +337,8 @@ int main(int argc, char** argv) {
 
   // 4. Per request.
   Progress("benchmarking " + std::to_string(selected.size()) + " requests on core " + std::to_string(cpu));
-  DecodeSamples g_samples, gs_samples, gss_samples, b_samples;
+  DecodeSamples g_samples, gs_samples, gss_samples, b_samples, bs_samples, bp_samples, bps_samples;
+  int bs_same = 0, bp_same = 0, bps_same = 0;  // beam variants: paths identical to the exact beam
   int spec_same_path = 0;  // speculative greedy paths identical to one-token greedy
   int spec_straight_same_path = 0;
   std::vector<double> astar_ms, astar_len_ratio_greedy, astar_len_ratio_beam;
@@ -392,6 +403,24 @@ int main(int argc, char** argv) {
     const double b_cpu = sw.CpuMs();
     const bool b_ok = IsSuccessfulPath(d.start, b.path, d.waypoints, d.free, L);
     b_samples.Add(b, b_ok, is_short, b_cpu);
+    {
+      struct Variant {
+        LatticeDecoder* dec;
+        DecodeSamples* samples;
+        int* same;
+        const char* name;
+      };
+      for (const Variant& v : {Variant{&beam_spec, &bs_samples, &bs_same, "speculative beam"},
+                               Variant{&beam_pruned, &bp_samples, &bp_same, "pruned beam"},
+                               Variant{&beam_pruned_spec, &bps_samples, &bps_same, "pruned speculative beam"}}) {
+        DecodeResult r;
+        sw.Restart();
+        if (!(s = v.dec->Decode(d, &r)).ok()) return Fail("trajectory " + t.id.dump() + ": " + v.name + ": " + s.ToString());
+        const double cpu_ms = sw.CpuMs();
+        v.samples->Add(r, IsSuccessfulPath(d.start, r.path, d.waypoints, d.free, L), is_short, cpu_ms);
+        *v.same += r.path == b.path && r.terminated == b.terminated;
+      }
+    }
 
     // Warm: the runtime's policy with the scene prefix of this map already cached (a decode over
     // it first), then the speculative greedy decode and the full plan timed.
@@ -633,6 +662,16 @@ int main(int argc, char** argv) {
       {"trajectory_ms", Summary(warm_decode_ms)},
       {"trajectory_ms_50_to_70_moves", Summary(warm_decode_60_ms)}};
   dec["beam5"] = b_samples.ToJson();
+  dec["beam5_speculative"] = bs_samples.ToJson();
+  dec["beam5_speculative"]["draft"] = bsc.beam_speculative_draft;
+  dec["beam5_speculative"]["paths_identical_to_beam5"] = bs_same;
+  dec["beam5_pruned"] = bp_samples.ToJson();
+  dec["beam5_pruned"]["prune_nats"] = bpc.beam_prune;
+  dec["beam5_pruned"]["paths_identical_to_beam5"] = bp_same;
+  dec["beam5_pruned_speculative"] = bps_samples.ToJson();
+  dec["beam5_pruned_speculative"]["prune_nats"] = bpsc.beam_prune;
+  dec["beam5_pruned_speculative"]["draft"] = bpsc.beam_speculative_draft;
+  dec["beam5_pruned_speculative"]["paths_identical_to_beam5"] = bps_same;
   Json kv;
   kv["source"] = "OnnxPolicy::Step alone, one episode of t = 0..100, fixed features";
   kv["reps"] = args.kv_reps;
