@@ -766,6 +766,9 @@ Status Daemon::StreamSegment(const MotionSegment& seg, int64_t request_id, const
   const bool before_grasp = has_cells && seg.action == "grasp" && !req.target_label.empty() && target_xy_m != nullptr &&
                             target_xy_m->allFinite();
   const double moved_m = cfg_.daemon.detection_move_cells * spec.resolution_m;
+  uint64_t arm_checked_version = map_version;  // the plan was checked against this map
+  std::vector<Vec6> remaining_q;
+  remaining_q.reserve(tr.size());
   auto t0 = std::chrono::steady_clock::now();
   const int64_t base_utime = std::max(NowUtime(), last_cmd_utime_ + static_cast<int64_t>(dt * 1e6));
   for (size_t i = 0; i < tr.size(); ++i) {
@@ -800,6 +803,23 @@ Status Daemon::StreamSegment(const MotionSegment& seg, int64_t request_id, const
             LogLine("info", "path_blocked").kv("x", c[0]).kv("y", c[1]).kv("z", c[2])
                 .kv("here_x", here[0]).kv("here_y", here[1]).kv("here_z", here[2]);
             return Status::Ok();
+          }
+        }
+        // The TCP cells can stay free while an obstacle that moved in after the plan (one still
+        // moving when the plan was made) touches a link or the gripper: the samples still to be
+        // executed are checked against the newer map with the plan's own checker and padding.
+        if (snap.tree && snap.version != arm_checked_version) {
+          arm_checked_version = snap.version;
+          if (checker_->SetEnvironment(snap.tree, map_->T_base_map()).ok()) {
+            remaining_q.assign(tr.q.begin() + static_cast<std::ptrdiff_t>(i + 1), tr.q.end());
+            PathReport rep;
+            if (checker_->CheckSampledPath(remaining_q, &rep).code() == StatusCode::kCollision) {
+              *interrupted = true;
+              *why = "path_blocked";
+              LogLine("info", "path_blocked").str("by", "arm").str("link", rep.collision.link)
+                  .kv("samples_ahead", rep.segment_index + 1);
+              return Status::Ok();
+            }
           }
         }
       }
