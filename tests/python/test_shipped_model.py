@@ -28,11 +28,12 @@ def test_committed_model_on_a_fresh_corpus(fresh_corpus, tmp_path):
     model = m["model"]
     assert model["n"] == 120
     assert model["valid_rate"] == 1.0 and model["collision_free_rate"] == 1.0
-    # measured for the shipped 5-epoch model: success 0.975, stepwise 0.820, F1 0.854, length 1.062
-    assert model["success_rate"] >= 0.94
+    # measured for the shipped model (5 epochs + 2 DAgger rounds): success 1.0, stepwise 0.818,
+    # F1 0.848, length 1.046 (the 5-epoch model before DAgger: 0.975, 0.820, 0.854, 1.062)
+    assert model["success_rate"] >= 0.97
     assert model["stepwise_accuracy"] >= 0.77
     assert model["f1"] >= 0.80
-    assert model["length_ratio"] <= 1.12
+    assert model["length_ratio"] <= 1.10
     # clearly ahead of the masked greedy heuristic
     heur = m["baselines"]["masked_greedy_heuristic"]
     assert model["stepwise_accuracy"] > heur["stepwise_accuracy"] + 0.05

@@ -807,17 +807,39 @@ Status Daemon::StreamSegment(const MotionSegment& seg, int64_t request_id, const
         }
         // The TCP cells can stay free while an obstacle that moved in after the plan (one still
         // moving when the plan was made) touches a link or the gripper: the samples still to be
-        // executed are checked against the newer map with the plan's own checker and padding.
+        // executed are checked against the newer map with the plan's own checker and padding,
+        // except where the TCP is over the arm's own column (a held object shows there) or an
+        // action column (the surfaces the task touches), as for the cells above. Each run of
+        // consecutive kept samples is checked densely.
         if (snap.tree && snap.version != arm_checked_version) {
           arm_checked_version = snap.version;
           if (checker_->SetEnvironment(snap.tree, map_->T_base_map()).ok()) {
-            remaining_q.assign(tr.q.begin() + static_cast<std::ptrdiff_t>(i + 1), tr.q.end());
+            auto excluded = [&](const Vec6& q) {
+              Eigen::Isometry3d T;
+              if (!model_->Forward(q, &T).ok()) return true;
+              const long cx = std::lround(T.translation().x() / spec.resolution_m);
+              const long cy = std::lround(T.translation().y() / spec.resolution_m);
+              if (std::abs(cx - here[0]) <= 2 && std::abs(cy - here[1]) <= 2) return true;
+              for (const Waypoint& w : req.waypoints) {
+                if (!w.action.empty() && std::abs(cx - w.cell[0]) <= 1 && std::abs(cy - w.cell[1]) <= 1) return true;
+              }
+              return false;
+            };
             PathReport rep;
-            if (checker_->CheckSampledPath(remaining_q, &rep).code() == StatusCode::kCollision) {
+            bool hit = false;
+            remaining_q.clear();
+            for (size_t j = i + 1; j <= tr.size() && !hit; ++j) {
+              const bool keep = j < tr.size() && !excluded(tr.q[j]);
+              if (keep) remaining_q.push_back(tr.q[j]);
+              if ((!keep || j + 1 == tr.size()) && !remaining_q.empty()) {
+                hit = checker_->CheckSampledPath(remaining_q, &rep).code() == StatusCode::kCollision;
+                remaining_q.clear();
+              }
+            }
+            if (hit) {
               *interrupted = true;
               *why = "path_blocked";
-              LogLine("info", "path_blocked").str("by", "arm").str("link", rep.collision.link)
-                  .kv("samples_ahead", rep.segment_index + 1);
+              LogLine("info", "path_blocked").str("by", "arm").str("link", rep.collision.link);
               return Status::Ok();
             }
           }

@@ -146,19 +146,20 @@ void LatticeDecoder::ExtractPath(int node, int len, std::vector<Cell>* path) con
   }
 }
 
+void LatticeDecoder::FillFeatures(const DecodeRequest& req, const Hyp& h, int t, StepFeatures* f) const {
+  f->cell = h.cell;
+  f->goal = req.waypoints[h.wp];
+  f->phase = req.phases[h.wp];
+  f->task = req.task;
+  f->final = h.wp == static_cast<int>(req.waypoints.size()) - 1;
+  f->prev_move = h.prev;
+  f->t = t;
+}
+
 Status LatticeDecoder::RunStep(const DecodeRequest& req, const std::vector<Hyp>& rows, int t,
                                bool as_tokens, DecodeResult* result) {
-  const int last = static_cast<int>(req.waypoints.size()) - 1;
   for (std::size_t i = 0; i < rows.size(); ++i) {
-    const Hyp& h = rows[i];
-    StepFeatures& f = feeds_[i];
-    f.cell = h.cell;
-    f.goal = req.waypoints[h.wp];
-    f.phase = req.phases[h.wp];
-    f.task = req.task;
-    f.final = h.wp == last;
-    f.prev_move = h.prev;
-    f.t = as_tokens ? t + static_cast<int>(i) : t;
+    FillFeatures(req, rows[i], as_tokens ? t + static_cast<int>(i) : t, &feeds_[i]);
   }
   const int n = static_cast<int>(rows.size());
   const auto t0 = Clock::now();
@@ -449,18 +450,9 @@ Status LatticeDecoder::BeamSpeculative(const DecodeRequest& req, DecodeResult* r
       std::copy(draft_.begin(), draft_.end(), row_tokens_.begin() + i * stride);
       n = std::max(n, row_len_[i]);
     }
-    const int last = static_cast<int>(req.waypoints.size()) - 1;
     for (int i = 0; i < rows; ++i) {
       for (int j = 0; j < n; ++j) {
-        const Hyp& h = row_tokens_[i * stride + std::min(j, row_len_[i] - 1)];
-        StepFeatures& f = feeds_[i * n + j];
-        f.cell = h.cell;
-        f.goal = req.waypoints[h.wp];
-        f.phase = req.phases[h.wp];
-        f.task = req.task;
-        f.final = h.wp == last;
-        f.prev_move = h.prev;
-        f.t = t + j;
+        FillFeatures(req, row_tokens_[i * stride + std::min(j, row_len_[i] - 1)], t + j, &feeds_[i * n + j]);
       }
     }
     const int cache_before = policy_->cache_len();

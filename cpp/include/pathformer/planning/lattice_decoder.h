@@ -137,6 +137,8 @@ class LatticeDecoder {
   Status RunStep(const DecodeRequest& req, const std::vector<Hyp>& rows, int t, bool as_tokens,
                  DecodeResult* result);
   void Legal(const DecodeRequest& req, const Hyp& h, bool legal[kNumLogits]) const;
+  // The step token of hypothesis/draft state h at step t.
+  void FillFeatures(const DecodeRequest& req, const Hyp& h, int t, StepFeatures* f) const;
   bool AtFinal(const DecodeRequest& req, const Hyp& h) const;
   double FinalScore(const DecodeRequest& req, const Hyp& h) const;
   void ExtractPath(int node, int len, std::vector<Cell>* path) const;
