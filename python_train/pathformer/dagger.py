@@ -39,7 +39,7 @@ from .corpus import CorpusError, check_spec, load_manifest, load_scenes, load_tr
 from .data import advance_goal
 from .decode import DecodeConfig, Request, check_request, greedy
 from .expert import Expert
-from .lattice import DEFAULT_SPEC, MOVES_NP, NUM_MOVES, TERMINAL
+from .lattice import DEFAULT_SPEC, MOVES_NP, NUM_MOVES, TERMINAL, move_index
 from .model_io import check_lattice, load_runner
 
 FORMAT = "pathformer-dagger"
@@ -52,18 +52,10 @@ def _init(model_path, corpus):
     _W["expert"] = Expert(DEFAULT_SPEC)
 
 
-def _move_index(a, b) -> int:
-    d = [int(y) - int(x) for x, y in zip(a, b)]
-    for m in range(NUM_MOVES):
-        if list(MOVES_NP[m]) == d:
-            return m
-    raise ValueError(f"cells {a} -> {b} are not lattice neighbours")
-
-
 def label_states(expert: Expert, free: np.ndarray, states: list, waypoints: list):
     """Expert labels of a sequence of states (cells; states[i+1] is a neighbour of states[i]).
 
-    Returns (labels, remaining, onpath_bits, goals) per state, following the sub-goal the way the
+    Returns (labels, remaining, onpath_bits) per state, following the sub-goal the way the
     decoder does (advance_goal along the states)."""
     wps = [tuple(w) for w in waypoints]
     last = len(wps) - 1
@@ -82,7 +74,7 @@ def label_states(expert: Expert, free: np.ndarray, states: list, waypoints: list
     for cell in states:
         cell = tuple(int(v) for v in cell)
         # the heading that arrived here; a segment starts fresh at its waypoint (as the corpus does)
-        heading = _move_index(prev, cell) if prev is not None else -1
+        heading = move_index(prev, cell) if prev is not None else -1
         k_before = k
         k = advance_goal(cell, k, wps)
         if k != k_before:
@@ -96,7 +88,7 @@ def label_states(expert: Expert, free: np.ndarray, states: list, waypoints: list
         seg = expert.plan(free, cell, wps[k], heading)
         if seg is None or not seg:
             raise ValueError(f"state {cell} cannot reach waypoint {wps[k]}")
-        labels.append(_move_index(cell, seg[0]))
+        labels.append(move_index(cell, seg[0]))
         remaining.append(len(seg) + tail_len[k])
         on = {tuple(c) for c in seg} | tail_cells[k]
         b = 1 << labels[-1]
