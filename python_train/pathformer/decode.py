@@ -26,6 +26,12 @@ from .lattice import DEFAULT_SPEC, MOVES_NP, NUM_MOVES, TERMINAL, LatticeSpec
 FEED_NAMES = ("cell", "goal", "phase", "task", "final", "prev_move", "t")
 
 
+# The value-guided beam weight written into an exported model's decoder defaults: on 600 D1
+# requests (val 300..899) beam 5 stepwise 0.829 -> 0.852 at 0.15 with equal success; 0.2 and above
+# start to loop into pockets near the goal on some pick-and-place requests (README, #3).
+EXPORT_VALUE_WEIGHT = 0.15
+
+
 @dataclasses.dataclass(frozen=True)
 class DecodeConfig:
     beam: int = 5
@@ -35,6 +41,12 @@ class DecodeConfig:
     use_mask: bool = True      # False = validity ablation (raw argmax, no legality mask)
     prune: float = 0.0         # beam: drop live hypotheses more than this (nats) below the best
                                # live one (relative-threshold pruning); 0 = the exact beam
+    value_weight: float = 0.0  # beam: rank by logp - value_weight * max(remaining, 1), where
+                               # remaining is the model's own remaining-steps estimate (L_len head)
+                               # of the parent state; finished hypotheses pay value_weight per
+                               # step. 0 = rank by logp alone. Models are exported with
+                               # EXPORT_VALUE_WEIGHT in their "decode" metadata, which eval and the
+                               # C++ runtime take as their default.
 
 
 @dataclasses.dataclass
@@ -126,55 +138,75 @@ def greedy(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: Latti
 def _final_score(req, s, cfg) -> float:
     missing = len(req.waypoints) - s.wp - (1 if _at_final(req, s) else 0)
     lp = ((5.0 + len(s.path)) / 6.0) ** cfg.alpha
-    return s.logp / lp - cfg.beta * missing
+    return s.logp / lp - cfg.beta * missing - cfg.value_weight * len(s.path)
 
 
 def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: LatticeSpec = DEFAULT_SPEC):
-    """Returns (best path, finished_on_terminal)."""
+    """Returns (best path, finished_on_terminal).
+
+    Candidates are ranked by key = logp - value_weight * max(remaining_i, 1), remaining_i being
+    the model's remaining-steps estimate at the parent state i (every live hypothesis has the same
+    length t, so this is an A*-style f = g + h with the model's own h). A finished hypothesis
+    scores logp / ((5 + L) / 6)^alpha - beta * (waypoints not reached) - value_weight * L.
+    Pruning keeps keys within `prune` of the best live key."""
+    lam = cfg.value_weight
+    if lam > 0 and not runner.has_remaining:
+        raise ValueError("this model's graph has no `remaining` output (exported before the "
+                         "value-guided beam): decode it with value_weight = 0")
     free_u8 = np.ascontiguousarray(req.free, dtype=np.uint8)
     live = [_State(tuple(req.start), advance_goal(req.start, 0, req.waypoints), NUM_MOVES, [], 0.0)]
+    keys = [0.0]
     finished: list[tuple[float, _State]] = []
     past_k, past_v = runner.empty_cache(1)
     n_prefix = runner.n_prefix
     for t in range(cfg.t_max):
-        logits, past_k, past_v = runner.step(free_u8, n_prefix, _feeds(req, live, t), past_k, past_v)
+        if lam > 0:
+            logits, rem, past_k, past_v = runner.step_value(free_u8, n_prefix, _feeds(req, live, t), past_k, past_v)
+            h = [lam * max(float(rem[i, 0]), 1.0) for i in range(len(live))]
+        else:
+            logits, past_k, past_v = runner.step(free_u8, n_prefix, _feeds(req, live, t), past_k, past_v)
+            h = [0.0] * len(live)
         n_prefix = 0
         z = logits[:, 0].astype(np.float64)
-        cand = []  # (score, beam index, action)
+        cand = []  # (key, beam index, action, logp)
         for i, s in enumerate(live):
             legal = legal_moves(req.free, s.cell, _at_final(req, s), spec)
             zi = np.where(legal, z[i], -np.inf)
             m = zi.max()
             lse = m + np.log(np.exp(zi - m).sum())
             for a in np.nonzero(legal)[0]:
-                cand.append((s.logp + zi[a] - lse, i, int(a)))
+                lp = s.logp + zi[a] - lse
+                cand.append((lp - h[i], i, int(a), lp))
         if not cand:
             break
-        # deterministic order: score desc, then beam index, then action
+        # deterministic order: key desc, then beam index, then action
         cand.sort(key=lambda c: (-c[0], c[1], c[2]))
-        new_live, parents = [], []
-        for score, i, a in cand:
+        new_live, parents, keys = [], [], []
+        for key, i, a, lp in cand:
             s = live[i]
             if a == TERMINAL:
-                fs = _State(s.cell, s.wp, s.prev, s.path, score)
+                fs = _State(s.cell, s.wp, s.prev, s.path, lp)
                 finished.append((_final_score(req, fs, cfg), fs))
                 continue
             if len(new_live) < cfg.beam:
                 cell = tuple(int(v) for v in np.asarray(s.cell) + MOVES_NP[a])
-                new_live.append(_State(cell, advance_goal(cell, s.wp, req.waypoints), a, s.path + [list(cell)], score))
+                new_live.append(_State(cell, advance_goal(cell, s.wp, req.waypoints), a, s.path + [list(cell)], lp))
                 parents.append(i)
+                keys.append(key)
             if len(new_live) >= cfg.beam and len(finished) >= cfg.beam:
                 break
-        if cfg.prune > 0 and new_live:   # new_live is in candidate order: [0] is the best
-            keep = [k for k, s in enumerate(new_live) if s.logp >= new_live[0].logp - cfg.prune]
+        if cfg.prune > 0 and new_live:   # new_live is in key order: [0] is the best
+            keep = [k for k in range(len(new_live)) if keys[k] >= keys[0] - cfg.prune]
             new_live, parents = [new_live[k] for k in keep], [parents[k] for k in keep]
+            keys = [keys[k] for k in keep]
         if len(finished) >= cfg.beam or not new_live:
             live = new_live
             break
-        # stop once no live hypothesis can beat the best finished one (log-probs only decrease)
+        # stop once no live hypothesis can beat the best finished one (log-probs only decrease,
+        # and a live hypothesis of length t + 1 finishes with length >= t + 1)
         if finished and cfg.alpha == 0.0:
             best_f = max(f[0] for f in finished)
-            if max(s.logp for s in new_live) <= best_f:
+            if max(s.logp for s in new_live) - lam * (t + 1) <= best_f:
                 live = new_live
                 break
         idx = np.asarray(parents, dtype=np.int64)
@@ -195,6 +227,7 @@ class TorchRunner:
         self.torch = torch
         self.model = model.eval()
         self.n_prefix = model.cfg.n_prefix
+        self.has_remaining = True
 
     def empty_cache(self, b):
         k, v = self.model.empty_cache(b)
@@ -208,6 +241,16 @@ class TorchRunner:
                                        T.from_numpy(np.ascontiguousarray(past_k)), T.from_numpy(np.ascontiguousarray(past_v)))
         return lo.numpy(), k.numpy(), v.numpy()
 
+    def step_value(self, free_u8, n_prefix, feeds, past_k, past_v):
+        """step() plus the remaining-steps estimate [B, N] (in steps)."""
+        T = self.torch
+        with T.no_grad():
+            lo, rem, k, v = self.model.step(T.from_numpy(free_u8), T.tensor([n_prefix]),
+                                            *[T.from_numpy(feeds[n]) for n in FEED_NAMES],
+                                            T.from_numpy(np.ascontiguousarray(past_k)),
+                                            T.from_numpy(np.ascontiguousarray(past_v)), with_remaining=True)
+        return lo.numpy(), rem.numpy(), k.numpy(), v.numpy()
+
 
 class OrtRunner:
     def __init__(self, session, meta: dict):
@@ -215,6 +258,7 @@ class OrtRunner:
         cfg = meta["model_config"]
         self.n_prefix = int(meta["n_prefix"])
         self.shape = (cfg["n_layers"], cfg["n_heads"], cfg["d_model"] // cfg["n_heads"])
+        self.has_remaining = "remaining" in {o.name for o in session.get_outputs()}
 
     def empty_cache(self, b):
         l, h, dh = self.shape
@@ -222,7 +266,19 @@ class OrtRunner:
         return z, z.copy()
 
     def step(self, free_u8, n_prefix, feeds, past_k, past_v):
+        return tuple(self.sess.run(["logits", "present_k", "present_v"],
+                                   self._inputs(free_u8, n_prefix, feeds, past_k, past_v)))
+
+    def step_value(self, free_u8, n_prefix, feeds, past_k, past_v):
+        """step() plus the graph's `remaining` output [B, N] (in steps)."""
+        if not self.has_remaining:
+            raise ValueError("this model's graph has no `remaining` output")
+        return tuple(self.sess.run(["logits", "remaining", "present_k", "present_v"],
+                                   self._inputs(free_u8, n_prefix, feeds, past_k, past_v)))
+
+    @staticmethod
+    def _inputs(free_u8, n_prefix, feeds, past_k, past_v) -> dict:
         inputs = {"free": free_u8, "n_prefix": np.array([n_prefix], dtype=np.int64),
                   "past_k": np.ascontiguousarray(past_k), "past_v": np.ascontiguousarray(past_v)}
         inputs.update(feeds)
-        return tuple(self.sess.run(["logits", "present_k", "present_v"], inputs))
+        return inputs

@@ -20,7 +20,7 @@ from .baselines import greedy_heuristic
 from .corpus import CorpusError, load_manifest, load_scenes, load_trajectories
 from .decode import DecodeConfig, Request, beam_search, check_request, greedy
 from .metrics import aggregate, score_trajectory
-from .model_io import check_lattice, load_runner
+from .model_io import check_lattice, default_value_weight, load_runner
 
 _W: dict = {}
 
@@ -49,16 +49,24 @@ def _decode_one(args):
 
 
 def run_eval(model_path, corpus, split="val", decoder="beam", beam=5, out="out/eval", limit=0,
-             baselines=True, threads=1, decode_cfg: DecodeConfig | None = None, prune: float = 0.0) -> dict:
+             baselines=True, threads=1, decode_cfg: DecodeConfig | None = None, prune: float = 0.0,
+             value_weight: float | None = None) -> dict:
+    """value_weight: the value-guided beam's weight (None = the model's exported default)."""
     if decoder not in ("greedy", "beam"):
         raise ValueError(f"decoder must be greedy or beam, got {decoder!r}")
     if beam < 1:
         raise ValueError(f"--beam must be >= 1, got {beam}")
     if not prune >= 0.0:
         raise ValueError(f"--prune must be >= 0, got {prune}")
+    if value_weight is not None and not value_weight >= 0.0:
+        raise ValueError(f"--value-weight must be >= 0, got {value_weight}")
     manifest = load_manifest(corpus)
     runner, meta = load_runner(model_path, 1)
     check_lattice(meta, manifest["lattice"], f"corpus {corpus}")
+    if value_weight is None:
+        value_weight = default_value_weight(meta, runner)
+    elif value_weight > 0 and not runner.has_remaining:
+        raise ValueError(f"model {model_path} has no `remaining` output: --value-weight must be 0")
     del runner
     recs = load_trajectories(corpus, split)
     if limit:
@@ -73,7 +81,7 @@ def run_eval(model_path, corpus, split="val", decoder="beam", beam=5, out="out/e
                 s = json.loads(line)
                 density[s["scene"]] = s["density"]
     t_max = int(meta.get("t_max", 256))
-    cfg = decode_cfg or DecodeConfig(beam=beam, t_max=t_max, prune=prune)
+    cfg = decode_cfg or DecodeConfig(beam=beam, t_max=t_max, prune=prune, value_weight=value_weight)
     jobs = [(r, decoder, cfg, baselines) for r in recs]
     t0 = time.time()
     if threads > 1:

@@ -3,7 +3,8 @@
 Graph inputs: free uint8 [45,45,35]; n_prefix int64 [1] (scene prefix tokens to emit: n at the
 first call, 0 afterwards); cell/goal int64 [B,N,3]; phase/task/final/prev_move/t int64 [B,N];
 past_k/past_v float32 [L,B,H,P,dh].  Outputs: logits [B,N,7] (raw; the decoder masks them),
-present_k/present_v [L,B,H,P+n+N,dh]. One decoding step therefore costs O(P), not O(P^2).
+remaining float32 [B,N] (the auxiliary head's remaining-steps estimate, in steps: the value-guided
+beam ranks by it), present_k/present_v [L,B,H,P+n+N,dh]. One decoding step therefore costs O(P), not O(P^2).
 metadata_props carry everything the runtime needs (no side file): lattice spec, move/phase/task
 vocabularies, T_max, model config, n_prefix, decoder defaults, workspace rule, URDF hash, corpus
 seed and the D1 metrics.
@@ -19,14 +20,14 @@ import numpy as np
 import torch
 
 from . import __version__
-from .decode import FEED_NAMES, DecodeConfig
+from .decode import EXPORT_VALUE_WEIGHT, FEED_NAMES, DecodeConfig
 from .lattice import DEFAULT_SPEC, MOVES
 from .robot import load_chain
 from .tasks import PHASES, TASKS, TaskConfig
 from .workspace import DEFAULT_WORKSPACE
 
 INPUT_NAMES = ("free", "n_prefix") + FEED_NAMES + ("past_k", "past_v")
-OUTPUT_NAMES = ("logits", "present_k", "present_v")
+OUTPUT_NAMES = ("logits", "remaining", "present_k", "present_v")
 FORMAT = "pathformer-step-v1"
 
 
@@ -36,7 +37,8 @@ class _Step(torch.nn.Module):
         self.m = m
 
     def forward(self, free, n_prefix, cell, goal, phase, task, final, prev_move, t, past_k, past_v):
-        return self.m.step(free, n_prefix, cell, goal, phase, task, final, prev_move, t, past_k, past_v)
+        return self.m.step(free, n_prefix, cell, goal, phase, task, final, prev_move, t, past_k, past_v,
+                           with_remaining=True)
 
 
 def _example_inputs(model):
@@ -57,6 +59,7 @@ def export_model(model, out_path, extra_meta: dict | None = None) -> dict:
     for n in ("past_k", "past_v"):
         dyn[n] = {1: "B", 3: "P"}
     dyn["logits"] = {0: "B", 1: "N"}
+    dyn["remaining"] = {0: "B", 1: "N"}
     for n in ("present_k", "present_v"):
         dyn[n] = {1: "B", 3: "P_out"}
     tmp = out_path.with_suffix(".tmp.onnx")
@@ -81,7 +84,7 @@ def export_model(model, out_path, extra_meta: dict | None = None) -> dict:
         "t_max": str(model.cfg.t_max),
         "n_prefix": str(model.cfg.n_prefix),
         "model_config": json.dumps(model.cfg.to_dict(), sort_keys=True),
-        "decode": json.dumps(dataclasses.asdict(DecodeConfig()), sort_keys=True),
+        "decode": json.dumps(dataclasses.asdict(DecodeConfig(value_weight=EXPORT_VALUE_WEIGHT)), sort_keys=True),
         "workspace": json.dumps(DEFAULT_WORKSPACE.to_dict(), sort_keys=True),
         "task_config": json.dumps({k: v for k, v in dataclasses.asdict(TaskConfig()).items()
                                    if k.endswith("_cells")}, sort_keys=True),
@@ -124,7 +127,8 @@ def export(run, out, metrics=()) -> dict:
 
 
 def parity_error(model, onnx_path, n_steps: int = 6, seed: int = 0) -> float:
-    """Max |logit| difference between torch and onnxruntime over an incremental rollout (B=2)."""
+    """Max |logit| and |remaining| difference between torch and onnxruntime over an incremental
+    rollout (B=2)."""
     import onnxruntime as ort
     from .decode import OrtRunner, TorchRunner
     from .model_io import read_metadata
@@ -144,9 +148,9 @@ def parity_error(model, onnx_path, n_steps: int = 6, seed: int = 0) -> float:
                  "t": np.full((b, 1), t)}
         feeds = {k: v.astype(np.int64) for k, v in feeds.items()}
         n_pre = model.cfg.n_prefix if t == 0 else 0
-        lt, pk_t, pv_t = tr.step(free, n_pre, feeds, pk_t, pv_t)
-        lo, pk_o, pv_o = ortr.step(free, n_pre, feeds, pk_o, pv_o)
-        worst = max(worst, float(np.abs(lt - lo).max()))
+        lt, rt, pk_t, pv_t = tr.step_value(free, n_pre, feeds, pk_t, pv_t)
+        lo, ro, pk_o, pv_o = ortr.step_value(free, n_pre, feeds, pk_o, pv_o)
+        worst = max(worst, float(np.abs(lt - lo).max()), float(np.abs(rt - ro).max()))
         if t == 1:  # grow to a batch of 2 like a beam does
             pk_t, pv_t = pk_t[:, [0, 0]], pv_t[:, [0, 0]]
             pk_o, pv_o = pk_o[:, [0, 0]], pv_o[:, [0, 0]]

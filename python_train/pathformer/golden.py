@@ -18,7 +18,7 @@ from .corpus import _init_worker, generate_scene_block
 from .decode import DecodeConfig, Request, beam_search, greedy, _feeds, _State
 from .data import advance_goal
 from .lattice import DEFAULT_SPEC, NUM_MOVES, move_index
-from .model_io import load_runner
+from .model_io import default_value_weight, load_runner
 from .workspace import omega_mask
 
 N_LOGIT_STEPS = 4
@@ -33,7 +33,7 @@ def golden_case(seed: int = 123, n_requests: int = 3):
 def make_golden(model_path, out, t_max: int = 64) -> dict:
     runner, meta = load_runner(model_path)
     free, trajs = golden_case()
-    cfg = DecodeConfig(t_max=t_max)
+    cfg = DecodeConfig(t_max=t_max, value_weight=default_value_weight(meta, runner))
     cases = []
     for r in trajs:
         req = Request.from_record(r, free)
@@ -42,10 +42,15 @@ def make_golden(model_path, out, t_max: int = 64) -> dict:
         # raw logits of the first steps of the greedy rollout
         pk, pv = runner.empty_cache(1)
         s = _State(tuple(req.start), advance_goal(req.start, 0, req.waypoints), NUM_MOVES, [], 0.0)
-        logits = []
+        logits, remaining = [], []
         cells = [tuple(req.start)] + [tuple(c) for c in g]
         for t in range(min(N_LOGIT_STEPS, len(g))):
-            lo, pk, pv = runner.step(free.astype(np.uint8), runner.n_prefix if t == 0 else 0, _feeds(req, [s], t), pk, pv)
+            args = (free.astype(np.uint8), runner.n_prefix if t == 0 else 0, _feeds(req, [s], t), pk, pv)
+            if runner.has_remaining:
+                lo, rem, pk, pv = runner.step_value(*args)
+                remaining.append(float(rem[0, 0]))
+            else:
+                lo, pk, pv = runner.step(*args)
             logits.append([float(v) for v in lo[0, 0]])
             nxt = cells[t + 1]
             s.prev = move_index(s.cell, nxt)
@@ -53,7 +58,8 @@ def make_golden(model_path, out, t_max: int = 64) -> dict:
             s.wp = advance_goal(nxt, s.wp, req.waypoints)
         cases.append({"id": len(cases), "task": r["task"], "start": r["start"], "waypoints": r["waypoints"],
                       "expert_path": r["path"], "greedy_path": g, "greedy_terminated": g_term,
-                      "beam_path": b, "beam_terminated": b_term, "greedy_logits": logits})
+                      "beam_path": b, "beam_terminated": b_term, "greedy_logits": logits,
+                      **({"greedy_remaining": remaining} if remaining else {})})
     data = {"model": Path(model_path).name,
             "model_sha256": hashlib.sha256(Path(model_path).read_bytes()).hexdigest(),
             "lattice": DEFAULT_SPEC.to_dict(), "t_max": t_max, "decode": cfg.__dict__,

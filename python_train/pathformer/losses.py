@@ -21,6 +21,7 @@ import torch
 import torch.nn.functional as F
 
 from .lattice import TERMINAL
+from .model import REMAINING_SCALE
 
 
 @dataclasses.dataclass
@@ -49,7 +50,7 @@ def composite_loss(logits, remaining_pred, batch, w: LossWeights):
     nonfinal = valid & (target != TERMINAL)
     p_term = raw[..., TERMINAL].exp().clamp(max=1 - 1e-6)
     l_cov = -(torch.log1p(-p_term) * nonfinal).sum() / nonfinal.sum().clamp(min=1)
-    l_len = (F.smooth_l1_loss(remaining_pred, batch["remaining"] / 64.0, reduction="none") * valid).sum() / n
+    l_len = (F.smooth_l1_loss(remaining_pred, batch["remaining"] / REMAINING_SCALE, reduction="none") * valid).sum() / n
     total = l_seq + w.coord * l_coord + w.valid * l_valid + w.cov * l_cov + w.length * l_len
     with torch.no_grad():
         acc = ((masked.argmax(-1) == target) & valid).sum().float() / n

@@ -39,6 +39,10 @@ import torch.nn.functional as F
 
 from .lattice import DEFAULT_SPEC, MOVES, NUM_MOVES
 
+# The remaining-length head predicts remaining steps / REMAINING_SCALE (L_len's target scale, so
+# its output is O(1)); step(with_remaining=True) returns it in steps.
+REMAINING_SCALE = 64.0
+
 N_PHASES = 7
 N_TASKS = 4
 
@@ -402,13 +406,17 @@ class PathFormer(nn.Module):
         h = self.ln_f(x[:, n_pre:])
         return self.head(h), self.len_head(h).squeeze(-1)
 
-    def step(self, free, n_prefix, cell, goal, phase, task, final, prev_move, t, past_k, past_v):
+    def step(self, free, n_prefix, cell, goal, phase, task, final, prev_move, t, past_k, past_v,
+             with_remaining: bool = False):
         """Incremental decoding with a KV cache (this is what is exported to ONNX).
 
         free [sx, sy, sz] uint8 (shared by the B rows); n_prefix [1] int64: how many scene prefix
         tokens to emit in this call (n_prefix tokens at the first call, 0 afterwards); step inputs
         [B, N, ...]; past_k/past_v [L, B, H, P, dh] (P may be 0). Returns logits [B, N, 7] and
         present_k/present_v [L, B, H, P + n + N, dh] where n = emitted prefix tokens.
+        with_remaining: also return the auxiliary head's remaining-steps estimate [B, N] in steps
+        (the exported graph's `remaining` output, which the value-guided beam ranks by), as
+        (logits, remaining, present_k, present_v).
         """
         d = self.cfg.d_model
         b, n_steps = cell.shape[0], cell.shape[1]
@@ -431,6 +439,8 @@ class PathFormer(nn.Module):
         h = self.ln_f(x.reshape(b, n, d)[:, n - n_steps:])
         present_k = torch.cat([past_k, torch.stack(ks)], dim=3)
         present_v = torch.cat([past_v, torch.stack(vs)], dim=3)
+        if with_remaining:
+            return self.head(h), self.len_head(h).squeeze(-1) * REMAINING_SCALE, present_k, present_v
         return self.head(h), present_k, present_v
 
     def empty_cache(self, batch: int = 1):

@@ -57,3 +57,12 @@ def check_lattice(meta: dict, other: dict, what: str) -> None:
     a, b = LatticeSpec.from_dict(meta["lattice"]), LatticeSpec.from_dict(other)
     if a != b:
         raise ValueError(f"{what} uses lattice {b}, but the model was trained on {a}")
+
+
+def default_value_weight(meta: dict, runner) -> float:
+    """The value-guided beam's weight this model was exported with (metadata "decode"), 0 for a
+    graph without the `remaining` output or exported before the option existed."""
+    if not getattr(runner, "has_remaining", False):
+        return 0.0
+    return float(meta.get("decode", {}).get("value_weight", 0.0))
+

@@ -91,6 +91,62 @@ def test_onnx_parity_and_same_paths(tiny_run, tiny_onnx, small_corpus):
         cfg = DecodeConfig(t_max=40)
         assert greedy(ort_runner, req, cfg) == greedy(torch_runner, req, cfg)
         assert beam_search(ort_runner, req, cfg) == beam_search(torch_runner, req, cfg)
+        vcfg = DecodeConfig(t_max=40, value_weight=0.15)
+        assert beam_search(ort_runner, req, vcfg) == beam_search(torch_runner, req, vcfg)
+
+
+def test_exported_graph_has_the_remaining_output_and_value_default(tiny_onnx):
+    """The step graph outputs the remaining-steps head (in steps) and records the value-guided beam
+    weight as the decoder default; eval and the C++ runtime read that default."""
+    from pathformer.decode import EXPORT_VALUE_WEIGHT
+    from pathformer.export import OUTPUT_NAMES
+    from pathformer.model_io import default_value_weight
+    runner, meta = load_runner(tiny_onnx)
+    assert [o.name for o in runner.sess.get_outputs()] == list(OUTPUT_NAMES) and runner.has_remaining
+    assert meta["decode"]["value_weight"] == EXPORT_VALUE_WEIGHT > 0
+    assert default_value_weight(meta, runner) == EXPORT_VALUE_WEIGHT
+    old, old_meta = load_runner(ROOT / "tests" / "data" / "tiny_model.onnx")   # exported before
+    assert not old.has_remaining and default_value_weight(old_meta, old) == 0.0
+
+
+class _DistanceRunner:
+    """A stand-in policy for the ranking rule alone: every move equally likely, and a remaining
+    estimate equal to the Manhattan distance of the fed cell to its goal."""
+    n_prefix = 0
+    has_remaining = True
+
+    def empty_cache(self, b):
+        z = np.zeros((1, b, 1, 0, 1), dtype=np.float32)
+        return z, z.copy()
+
+    def step(self, free_u8, n_prefix, feeds, pk, pv):
+        lo, _, pk, pv = self.step_value(free_u8, n_prefix, feeds, pk, pv)
+        return lo, pk, pv
+
+    def step_value(self, free_u8, n_prefix, feeds, pk, pv):
+        b = feeds["cell"].shape[0]
+        rem = np.abs(feeds["cell"] - feeds["goal"]).sum(-1).astype(np.float32)   # [B, 1]
+        grow = np.zeros((1, b, 1, 1, 1), dtype=np.float32)
+        return (np.zeros((b, 1, 7), dtype=np.float32), rem,
+                np.concatenate([pk, grow], axis=3), np.concatenate([pv, grow], axis=3))
+
+
+def test_value_guided_beam_ranks_by_the_remaining_estimate():
+    """With flat logits only the value term separates hypotheses: value_weight > 0 walks a shortest
+    path to the goal; value_weight = 0 falls back to the (beam, action) tie order and does not."""
+    free = np.ones((45, 45, 35), dtype=bool)
+    req = Request(free, (0, 0, 5), [(6, -4, 9)], [0], 0)
+    path, term = beam_search(_DistanceRunner(), req, DecodeConfig(t_max=60, value_weight=0.2))
+    assert term and path[-1] == [6, -4, 9] and len(path) == 6 + 4 + 4
+    prev = req.start
+    for c in path:
+        assert sum(abs(a - b) for a, b in zip(c, prev)) == 1
+        prev = c
+    path0, term0 = beam_search(_DistanceRunner(), req, DecodeConfig(t_max=60, value_weight=0.0))
+    assert not (term0 and len(path0) == 14)
+    old, _ = load_runner(ROOT / "tests" / "data" / "tiny_model.onnx")
+    with pytest.raises(ValueError, match="remaining"):
+        beam_search(old, req, DecodeConfig(t_max=5, value_weight=0.1))
 
 
 def test_model_without_scene_prefix_exports_the_same_contract(small_corpus, tmp_path):

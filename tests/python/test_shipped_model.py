@@ -8,12 +8,16 @@ import numpy as np
 import pytest
 
 from pathformer.corpus import generate_corpus
-from pathformer.decode import DecodeConfig, Request, greedy
+from pathformer.decode import EXPORT_VALUE_WEIGHT, DecodeConfig, Request, beam_search, greedy
 from pathformer.evaluate import run_eval
 from pathformer.model_io import load_runner
 
 ROOT = Path(__file__).resolve().parents[2]
 MODEL = ROOT / "models" / "pathformer.onnx"
+# Default (value-guided) beam 5 on the same 120 fresh trajectories, measured for the shipped model:
+# stepwise 0.917, F1 0.929, success 1.0, length 1.009; the floors leave a margin.
+BEAM_MIN = {"success_rate": 0.97, "stepwise_accuracy": 0.87, "f1": 0.88}
+BEAM_MAX_LENGTH = 1.05
 
 
 @pytest.fixture(scope="module")
@@ -37,6 +41,15 @@ def test_committed_model_on_a_fresh_corpus(fresh_corpus, tmp_path):
     # clearly ahead of the masked greedy heuristic
     heur = m["baselines"]["masked_greedy_heuristic"]
     assert model["stepwise_accuracy"] > heur["stepwise_accuracy"] + 0.05
+    # the default beam (value-guided, the model's exported weight) on the same requests
+    b = run_eval(MODEL, fresh_corpus, "all", "beam", 5, tmp_path / "evb", baselines=False)
+    assert b["decode_config"]["value_weight"] == EXPORT_VALUE_WEIGHT
+    beam = b["model"]
+    assert beam["valid_rate"] == 1.0 and beam["collision_free_rate"] == 1.0
+    assert beam["success_rate"] >= BEAM_MIN["success_rate"]
+    assert beam["stepwise_accuracy"] >= BEAM_MIN["stepwise_accuracy"]
+    assert beam["f1"] >= BEAM_MIN["f1"]
+    assert beam["length_ratio"] <= BEAM_MAX_LENGTH
 
 
 def test_committed_model_metadata_and_golden():
@@ -51,3 +64,8 @@ def test_committed_model_metadata_and_golden():
         req = Request(free, tuple(c["start"]), [tuple(w["cell"]) for w in c["waypoints"]],
                       [PHASE_ID[w["phase"]] for w in c["waypoints"]], TASK_ID[c["task"]])
         assert greedy(runner, req, DecodeConfig(t_max=golden["t_max"]))[0] == c["greedy_path"]
+        vcfg = DecodeConfig(t_max=golden["t_max"], value_weight=golden["decode"]["value_weight"])
+        assert beam_search(runner, req, vcfg)[0] == c["beam_path"]
+    # the shipped graph carries the remaining head, and its beam default is value-guided
+    assert runner.has_remaining and meta["decode"]["value_weight"] == EXPORT_VALUE_WEIGHT
+    assert golden["decode"]["value_weight"] == EXPORT_VALUE_WEIGHT

@@ -74,9 +74,13 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
     beam_ = config.beam.value_or(mi.decode.beam);
     alpha_ = config.alpha.value_or(mi.decode.alpha);
     beta_ = config.beta.value_or(mi.decode.beta);
+    value_weight_ = config.value_weight.value_or(mi.decode.value_weight);
     t_max_ = config.t_max.value_or(mi.t_max);
   }
-  if (config.mode == Mode::kGreedy) beam_ = 1;
+  if (config.mode == Mode::kGreedy) {
+    beam_ = 1;
+    value_weight_ = 0.0;  // greedy takes the argmax; the value term only ranks beam rows
+  }
   const std::size_t b = std::max(beam_, 1);
   const std::size_t t = std::max(t_max_, 1);
   live_.reserve(b);
@@ -97,6 +101,7 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
   const std::size_t rows = std::max<std::size_t>(b * (beam_draft_max_ + 1), draft_max_ + 1);
   feeds_.resize(rows);
   logits_.resize(rows * kNumLogits);
+  remaining_.resize(rows);
   draft_.reserve(std::max(draft_max_, beam_draft_max_) + 1);
   row_tokens_.resize(b * (beam_draft_max_ + 1));
   row_len_.resize(b);
@@ -135,7 +140,7 @@ void LatticeDecoder::Legal(const DecodeRequest& req, const Hyp& h, bool legal[kN
 double LatticeDecoder::FinalScore(const DecodeRequest& req, const Hyp& h) const {
   const int missing = static_cast<int>(req.waypoints.size()) - h.wp - (AtFinal(req, h) ? 1 : 0);
   const double lp = std::pow((5.0 + h.len) / 6.0, alpha_);
-  return h.logp / lp - beta_ * missing;
+  return h.logp / lp - beta_ * missing - value_weight_ * h.len;
 }
 
 void LatticeDecoder::ExtractPath(int node, int len, std::vector<Cell>* path) const {
@@ -163,8 +168,9 @@ Status LatticeDecoder::RunStep(const DecodeRequest& req, const std::vector<Hyp>&
   }
   const int n = static_cast<int>(rows.size());
   const auto t0 = Clock::now();
-  Status s = as_tokens ? policy_->StepTokens(feeds_.data(), 1, n, logits_.data())
-                       : policy_->Step(feeds_.data(), n, logits_.data());
+  float* rem = value_weight_ > 0.0 ? remaining_.data() : nullptr;
+  Status s = as_tokens ? policy_->StepTokens(feeds_.data(), 1, n, logits_.data(), rem)
+                       : policy_->Step(feeds_.data(), n, logits_.data(), rem);
   const double ms = MsSince(t0);
   result->policy_ms += ms;
   if (config_.record_step_times) result->step_ms.push_back(ms);
@@ -188,6 +194,13 @@ Status LatticeDecoder::Decode(const DecodeRequest& req, DecodeResult* result) {
   }
   if (!config_.use_mask && config_.mode == Mode::kBeam) {
     return InvalidArgument("the unmasked ablation is greedy-only");
+  }
+  if (!(value_weight_ >= 0.0)) {
+    return InvalidArgument("value_weight must be >= 0, got " + std::to_string(value_weight_));
+  }
+  if (value_weight_ > 0.0 && !policy_->info().has_remaining) {
+    return FailedPrecondition("value_weight > 0 needs a model graph with the `remaining` output "
+                              "(this one predates it): set value_weight = 0");
   }
   Status s = CheckDecodeRequest(req, lattice_);
   if (!s.ok()) return s;
@@ -339,6 +352,11 @@ int LatticeDecoder::BeamExpand(const DecodeRequest& req, const int* logit_row) {
   for (std::size_t i = 0; i < live_.size(); ++i) {
     const Hyp& h = live_[i];
     const float* row = logits_.data() + static_cast<std::size_t>(logit_row[i]) * kNumLogits;
+    // A*-style rank: every live hypothesis has the same length, so the model's own estimate of
+    // the steps left separates them (pathformer.decode.beam_search: same operations, same order).
+    const double hv = value_weight_ > 0.0
+        ? value_weight_ * std::max(static_cast<double>(remaining_[logit_row[i]]), 1.0)
+        : 0.0;
     Legal(req, h, legal);
     double m = kNegInf;
     for (int a = 0; a < kNumLogits; ++a) {
@@ -350,7 +368,10 @@ int LatticeDecoder::BeamExpand(const DecodeRequest& req, const int* logit_row) {
     for (int a = 0; a < kNumLogits; ++a) sum += std::exp(z[a] - m);
     const double lse = m + std::log(sum);
     for (int a = 0; a < kNumLogits; ++a) {
-      if (legal[a]) cand_.push_back({h.logp + z[a] - lse, static_cast<int>(i), a});
+      if (legal[a]) {
+        const double lp = h.logp + z[a] - lse;
+        cand_.push_back({lp - hv, static_cast<int>(i), a, lp});
+      }
     }
   }
   if (cand_.empty()) return kEndKeep;
@@ -365,15 +386,15 @@ int LatticeDecoder::BeamExpand(const DecodeRequest& req, const int* logit_row) {
     const Hyp& h = live_[c.beam];
     if (c.action == kTerminal) {
       Hyp f = h;
-      f.logp = c.score;
+      f.logp = c.logp;
       finished_.push_back({FinalScore(req, f), f});
       continue;
     }
     if (static_cast<int>(next_live_.size()) < beam_) {
       const Cell cell = Neighbour(h.cell, c.action);
       nodes_.push_back({cell, h.node});
-      next_live_.push_back({cell, AdvanceGoal(cell, h.wp, req.waypoints), c.action, c.score,
-                            static_cast<int>(nodes_.size()) - 1, h.len + 1});
+      next_live_.push_back({cell, AdvanceGoal(cell, h.wp, req.waypoints), c.action, c.logp,
+                            static_cast<int>(nodes_.size()) - 1, h.len + 1, c.score});
       parents_.push_back(c.beam);
     }
     if (static_cast<int>(next_live_.size()) >= beam_ &&
@@ -382,11 +403,11 @@ int LatticeDecoder::BeamExpand(const DecodeRequest& req, const int* logit_row) {
     }
   }
   if (beam_prune_ > 0.0 && !next_live_.empty()) {
-    // next_live_ is in candidate order: its first entry is the best live hypothesis.
-    const double floor = next_live_[0].logp - beam_prune_;
+    // next_live_ is in key order: its first entry is the best live hypothesis.
+    const double floor = next_live_[0].key - beam_prune_;
     std::size_t k = 0;
     for (std::size_t i = 0; i < next_live_.size(); ++i) {
-      if (next_live_[i].logp >= floor) {
+      if (next_live_[i].key >= floor) {
         next_live_[k] = next_live_[i];
         parents_[k] = parents_[i];
         ++k;
@@ -396,13 +417,14 @@ int LatticeDecoder::BeamExpand(const DecodeRequest& req, const int* logit_row) {
     parents_.resize(k);
   }
   if (static_cast<int>(finished_.size()) >= beam_ || next_live_.empty()) return kEnd;
-  // Stop once no live hypothesis can beat the best finished one (log-probs only decrease).
+  // Stop once no live hypothesis can beat the best finished one (log-probs only decrease, and
+  // a live hypothesis of length L finishes with length >= L).
   if (!finished_.empty() && alpha_ == 0.0) {
     double best_f = kNegInf;
     for (const Finished& f : finished_) best_f = std::max(best_f, f.score);
     double best_live = kNegInf;
     for (const Hyp& h : next_live_) best_live = std::max(best_live, h.logp);
-    if (best_live <= best_f) return kEnd;
+    if (best_live - value_weight_ * next_live_[0].len <= best_f) return kEnd;
   }
   return kContinue;
 }
@@ -457,7 +479,8 @@ Status LatticeDecoder::BeamSpeculative(const DecodeRequest& req, DecodeResult* r
     }
     const int cache_before = policy_->cache_len();
     const auto t0 = Clock::now();
-    Status s = policy_->StepTokens(feeds_.data(), rows, n, logits_.data());
+    Status s = policy_->StepTokens(feeds_.data(), rows, n, logits_.data(),
+                                   value_weight_ > 0.0 ? remaining_.data() : nullptr);
     const double ms = MsSince(t0);
     result->policy_ms += ms;
     if (config_.record_step_times) result->step_ms.push_back(ms);

@@ -16,7 +16,10 @@ namespace {
 constexpr const char* kFormat = "pathformer-step-v1";
 constexpr const char* kInputNames[] = {"free", "n_prefix", "cell", "goal", "phase", "task",
                                        "final", "prev_move", "t", "past_k", "past_v"};
+// Graphs exported since the value-guided beam also output "remaining" ([B, N], the auxiliary
+// head's remaining-steps estimate) after the logits; older graphs have the first form.
 constexpr const char* kOutputNames[] = {"logits", "present_k", "present_v"};
+constexpr const char* kOutputNamesRemaining[] = {"logits", "remaining", "present_k", "present_v"};
 constexpr int kNumInputs = 11;
 constexpr int kNumOutputs = 3;
 
@@ -142,6 +145,7 @@ Status OnnxPolicy::Create(const void* data, std::size_t size, const std::string*
   p->goal_.assign(3 * b, 0);
   for (auto* f : {&p->phase_, &p->task_, &p->final_, &p->prev_, &p->t_}) f->assign(b, 0);
   p->logits_.assign(b * kNumLogits, 0.0f);
+  p->remaining_.assign(b, 0.0f);
   if (config.cache_scene_prefix && mi.n_prefix > 0) {
     const std::size_t pre = static_cast<std::size_t>(mi.n_layers) * mi.n_heads * mi.n_prefix * mi.head_dim;
     p->prefix_free_.assign(mi.lattice.num_cells(), 0);
@@ -173,11 +177,13 @@ Status OnnxPolicy::ReadMetadata(const LatticeSpec& expected) {
     // Graph signature: the names the runtime feeds and fetches.
     const std::size_t n_in = ort_->session.GetInputCount();
     const std::size_t n_out = ort_->session.GetOutputCount();
-    if (n_in != kNumInputs || n_out != kNumOutputs) {
+    if (n_in != kNumInputs || (n_out != kNumOutputs && n_out != kNumOutputs + 1)) {
       return FailedPrecondition("graph has " + std::to_string(n_in) + " inputs and " +
                                 std::to_string(n_out) + " outputs, not the PathFormer step graph's " +
-                                "11 and 3");
+                                "11 and 3 (or 4 with `remaining`)");
     }
+    info_.has_remaining = n_out == kNumOutputs + 1;
+    const char* const* out_names = info_.has_remaining ? kOutputNamesRemaining : kOutputNames;
     for (std::size_t i = 0; i < n_in; ++i) {
       Ort::AllocatedStringPtr name = ort_->session.GetInputNameAllocated(i, alloc);
       if (std::strcmp(name.get(), kInputNames[i]) != 0) {
@@ -187,9 +193,9 @@ Status OnnxPolicy::ReadMetadata(const LatticeSpec& expected) {
     }
     for (std::size_t i = 0; i < n_out; ++i) {
       Ort::AllocatedStringPtr name = ort_->session.GetOutputNameAllocated(i, alloc);
-      if (std::strcmp(name.get(), kOutputNames[i]) != 0) {
+      if (std::strcmp(name.get(), out_names[i]) != 0) {
         return FailedPrecondition(std::string("graph output ") + std::to_string(i) + " is '" +
-                                  name.get() + "', expected '" + kOutputNames[i] + "'");
+                                  name.get() + "', expected '" + out_names[i] + "'");
       }
     }
   } catch (const Ort::Exception& e) {
@@ -254,6 +260,13 @@ Status OnnxPolicy::ReadMetadata(const LatticeSpec& expected) {
     JsonInt(d, "t_max", &mi.decode.t_max);
     if (d.contains("alpha") && d["alpha"].is_number()) mi.decode.alpha = d["alpha"].get<double>();
     if (d.contains("beta") && d["beta"].is_number()) mi.decode.beta = d["beta"].get<double>();
+    if (d.contains("value_weight") && d["value_weight"].is_number()) {
+      mi.decode.value_weight = d["value_weight"].get<double>();
+    }
+    if (!(mi.decode.value_weight >= 0.0) || (mi.decode.value_weight > 0.0 && !mi.has_remaining)) {
+      return FailedPrecondition("decode metadata value_weight must be >= 0, and 0 for a graph "
+                                "without the `remaining` output");
+    }
   }
   // The KV-cache shape the graph declares must agree with model_config.
   try {
@@ -287,9 +300,12 @@ Status OnnxPolicy::BeginEpisode(const std::uint8_t* free, std::size_t num_cells)
 }
 
 Status OnnxPolicy::StepTokens(const StepFeatures* tokens, int batch, int n_tokens,
-                              float* logits_out) {
+                              float* logits_out, float* remaining_out) {
   if (!episode_open_) return FailedPrecondition("Step() before BeginEpisode()");
   if (tokens == nullptr || logits_out == nullptr) return InvalidArgument("null step buffers");
+  if (remaining_out != nullptr && !info_.has_remaining) {
+    return FailedPrecondition("this model's graph has no `remaining` output");
+  }
   if (batch < 1 || batch > config_.max_batch) {
     return InvalidArgument("batch " + std::to_string(batch) + " outside [1, " +
                            std::to_string(config_.max_batch) + "]");
@@ -369,18 +385,32 @@ Status OnnxPolicy::StepTokens(const StepFeatures* tokens, int batch, int n_token
         Ort::Value::CreateTensor<float>(mem, k_[cur_].data(), past_n, past_shape, 5),
         Ort::Value::CreateTensor<float>(mem, v_[cur_].data(), past_n, past_shape, 5),
     };
-    Ort::Value outputs[kNumOutputs] = {
-        Ort::Value::CreateTensor<float>(mem, logits_.data(), rows * kNumLogits, logits_shape, 3),
-        Ort::Value::CreateTensor<float>(mem, k_[nxt].data(), present_n, present_shape, 5),
-        Ort::Value::CreateTensor<float>(mem, v_[nxt].data(), present_n, present_shape, 5),
-    };
-    ort_->session.Run(ort_->run_options, kInputNames, inputs, kNumInputs, kOutputNames, outputs,
-                      kNumOutputs);
+    // The remaining estimate is fetched only when asked for (ORT skips nothing either way, but
+    // a graph without it must not be asked).
+    if (remaining_out != nullptr) {
+      Ort::Value outputs[kNumOutputs + 1] = {
+          Ort::Value::CreateTensor<float>(mem, logits_.data(), rows * kNumLogits, logits_shape, 3),
+          Ort::Value::CreateTensor<float>(mem, remaining_.data(), rows, bn, 2),
+          Ort::Value::CreateTensor<float>(mem, k_[nxt].data(), present_n, present_shape, 5),
+          Ort::Value::CreateTensor<float>(mem, v_[nxt].data(), present_n, present_shape, 5),
+      };
+      ort_->session.Run(ort_->run_options, kInputNames, inputs, kNumInputs, kOutputNamesRemaining,
+                        outputs, kNumOutputs + 1);
+    } else {
+      Ort::Value outputs[kNumOutputs] = {
+          Ort::Value::CreateTensor<float>(mem, logits_.data(), rows * kNumLogits, logits_shape, 3),
+          Ort::Value::CreateTensor<float>(mem, k_[nxt].data(), present_n, present_shape, 5),
+          Ort::Value::CreateTensor<float>(mem, v_[nxt].data(), present_n, present_shape, 5),
+      };
+      ort_->session.Run(ort_->run_options, kInputNames, inputs, kNumInputs, kOutputNames, outputs,
+                        kNumOutputs);
+    }
   } catch (const Ort::Exception& e) {
     episode_open_ = false;
     return Internal(std::string("policy step failed: ") + e.what());
   }
   std::copy(logits_.begin(), logits_.begin() + rows * kNumLogits, logits_out);
+  if (remaining_out != nullptr) std::copy(remaining_.begin(), remaining_.begin() + rows, remaining_out);
   if (emit_prefix > 0 && !prefix_k_.empty()) {
     // Remember this scene's prefix: row 0's first n_prefix tokens of present [L, B, H, p_out, dh].
     const std::size_t row_block = static_cast<std::size_t>(p_out) * mi.head_dim;

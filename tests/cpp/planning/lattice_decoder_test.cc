@@ -224,6 +224,70 @@ TEST(SpeculativeGreedy, ShippedModelVerifiesStraightRunsInOneCall) {
   EXPECT_LT(m.steps, b.steps);
 }
 
+// The shipped model's graph has the `remaining` output and its decoder defaults rank the beam
+// by it: C++ reproduces the Python golden paths (pathformer.golden on models/pathformer.onnx),
+// for the one-token beam and the speculative beam alike.
+TEST(ValueGuidedBeam, ShippedModelMatchesPythonGolden) {
+  const EmbeddedBytes bytes = EmbeddedModelBytes();
+  std::unique_ptr<OnnxPolicy> policy;
+  Status s = OnnxPolicy::LoadFromBytes(bytes.data, bytes.size, {}, &policy);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  auto golden = std::make_unique<GoldenTiny>();
+  ASSERT_TRUE(testing::LoadGolden("golden_default.json", golden.get()));
+  ASSERT_TRUE(policy->info().has_remaining);
+  EXPECT_GT(policy->info().decode.value_weight, 0.0);
+  EXPECT_DOUBLE_EQ(policy->info().decode.value_weight, golden->value_weight);
+  LatticeDecoder::Config c;
+  c.t_max = golden->t_max;
+  c.mode = LatticeDecoder::Mode::kGreedy;
+  LatticeDecoder greedy(policy.get(), c);
+  c.mode = LatticeDecoder::Mode::kBeam;
+  LatticeDecoder beam(policy.get(), c);
+  c.beam_speculative_draft = 12;
+  LatticeDecoder beam_spec(policy.get(), c);
+  c.beam_speculative_draft = 0;
+  c.value_weight = 0.0;
+  LatticeDecoder beam_plain(policy.get(), c);
+  int differs_without_value = 0;
+  for (std::size_t i = 0; i < golden->cases.size(); ++i) {
+    const auto& gc = golden->cases[i];
+    DecodeResult g, b, bs, b0;
+    ASSERT_TRUE(greedy.Decode(gc.request, &g).ok());
+    ASSERT_TRUE(beam.Decode(gc.request, &b).ok());
+    ASSERT_TRUE(beam_spec.Decode(gc.request, &bs).ok());
+    ASSERT_TRUE(beam_plain.Decode(gc.request, &b0).ok());
+    EXPECT_EQ(g.path, gc.greedy_path) << "case " << i;
+    EXPECT_EQ(b.path, gc.beam_path) << "case " << i << "\n got " << Str(b.path) << "\nwant " << Str(gc.beam_path);
+    EXPECT_EQ(b.terminated, gc.beam_terminated) << "case " << i;
+    EXPECT_EQ(bs.path, gc.beam_path) << "speculative, case " << i;
+    differs_without_value += b0.path != b.path;
+  }
+  std::printf("golden_default: %zu cases, %d decode differently with value_weight 0\n",
+              golden->cases.size(), differs_without_value);
+}
+
+// value_weight > 0 needs the graph's `remaining` output: the tiny model predates it.
+TEST_F(LatticeDecoderTest, ValueWeightNeedsTheRemainingOutput) {
+  EXPECT_FALSE(policy_->info().has_remaining);
+  EXPECT_DOUBLE_EQ(policy_->info().decode.value_weight, 0.0);
+  const auto& gc = golden_->cases[0];
+  LatticeDecoder::Config c = Cfg(LatticeDecoder::Mode::kBeam);
+  c.value_weight = 0.15;
+  DecodeResult r;
+  Status s = LatticeDecoder(policy_.get(), c).Decode(gc.request, &r);
+  EXPECT_EQ(s.code(), StatusCode::kFailedPrecondition) << s.ToString();
+  EXPECT_NE(s.message().find("remaining"), std::string::npos) << s.message();
+  c.value_weight = -1.0;
+  s = LatticeDecoder(policy_.get(), c).Decode(gc.request, &r);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << s.ToString();
+  // Greedy ignores the weight (it takes the masked argmax).
+  c = Cfg(LatticeDecoder::Mode::kGreedy);
+  c.value_weight = 0.15;
+  s = LatticeDecoder(policy_.get(), c).Decode(gc.request, &r);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  EXPECT_EQ(r.path, gc.greedy_path);
+}
+
 TEST_F(LatticeDecoderTest, PerStepCostIsFlat) {
   LatticeDecoder::Config c = Cfg(LatticeDecoder::Mode::kGreedy);
   c.t_max = policy_->max_steps();

@@ -1,6 +1,7 @@
 // Cross-language parity on a generated corpus: the Python evaluator (onnxruntime through
 // pathformer.decode) and the C++ decoder must decode the same paths with the tiny model (greedy;
-// the pruned beam, speculative on the C++ side).
+// the pruned beam, speculative on the C++ side) and with the shipped model (its value-guided
+// beam, exact and pruned + speculative).
 // Needs PATHFORMER_PYTHON (the project venv); skipped without it.
 #include <gtest/gtest.h>
 
@@ -24,9 +25,9 @@ namespace {
 // (`pathformer eval` + extra flags) and with the C++ decoder `cfg`; expects >= 99.9 % identical
 // paths and, when all are, equal metrics.
 void ExpectParity(const std::string& py_decoder_flags, const LatticeDecoder::Config& cfg,
-                  const char* what, int limit) {
+                  const char* what, int limit,
+                  const std::string& model = std::string(PATHFORMER_TEST_DATA) + "/tiny_model.onnx") {
   const std::string py = PATHFORMER_PYTHON;
-  const std::string model = std::string(PATHFORMER_TEST_DATA) + "/tiny_model.onnx";
   char tmpl[] = "/tmp/pathformer_parity_XXXXXX";
   ASSERT_NE(mkdtemp(tmpl), nullptr);
   const std::string tmp = tmpl, corpus = tmp + "/corpus", out = tmp + "/eval";
@@ -115,6 +116,20 @@ TEST(PythonParity, PrunedBeamPathsOnGeneratedCorpus) {
   cfg.beam_prune = 1.0;
   cfg.beam_speculative_draft = 12;
   ExpectParity("--decoder beam --beam 5 --prune 1.0", cfg, "pruned speculative beam-5", 20);
+}
+
+// The shipped model's default beam (value-guided: its exported value_weight on both sides), one
+// token per call and pruned at 4 nats with drafted rows (the runtime's fast beam).
+TEST(PythonParity, ShippedModelValueGuidedBeamOnGeneratedCorpus) {
+  if (!HavePython()) GTEST_SKIP() << "PATHFORMER_PYTHON not set";
+  const std::string model = std::string(PATHFORMER_SOURCE_DIR) + "/models/pathformer.onnx";
+  LatticeDecoder::Config cfg;
+  cfg.mode = LatticeDecoder::Mode::kBeam;
+  ExpectParity("--decoder beam --beam 5", cfg, "shipped value-guided beam-5", 60, model);
+  cfg.beam_prune = 4.0;
+  cfg.beam_speculative_draft = 12;
+  ExpectParity("--decoder beam --beam 5 --prune 4", cfg, "shipped pruned speculative value-guided beam-5",
+               60, model);
 }
 
 }  // namespace

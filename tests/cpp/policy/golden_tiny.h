@@ -21,12 +21,14 @@ struct GoldenCase {
   std::vector<Cell> greedy_path, beam_path;
   bool greedy_terminated = false, beam_terminated = false;
   std::vector<std::vector<double>> greedy_logits;  // raw logits of the first greedy steps
+  std::vector<double> greedy_remaining;  // the graph's `remaining` output at those steps (if any)
 };
 
 struct GoldenTiny {
   std::vector<std::uint8_t> free;
   int t_max = 0;
   int beam = 0;
+  double value_weight = 0.0;  // decoder setting the beam paths were made with
   std::vector<GoldenCase> cases;
 };
 
@@ -36,10 +38,11 @@ inline std::vector<Cell> CellsFromJson(const nlohmann::json& j) {
   return out;
 }
 
-// Returns false if the file is missing or malformed. The GoldenTiny must not move afterwards
-// (requests point at its free mask): hold it in a unique_ptr or a static.
-inline bool LoadGoldenTiny(GoldenTiny* g) {
-  std::ifstream in(std::string(PATHFORMER_TEST_DATA) + "/golden_tiny.json");
+// Loads tests/data/<name> (pathformer.golden). Returns false if the file is missing or malformed.
+// The GoldenTiny must not move afterwards (requests point at its free mask): hold it in a
+// unique_ptr or a static.
+inline bool LoadGolden(const std::string& name, GoldenTiny* g) {
+  std::ifstream in(std::string(PATHFORMER_TEST_DATA) + "/" + name);
   if (!in) return false;
   nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
   if (j.is_discarded()) return false;
@@ -48,6 +51,7 @@ inline bool LoadGoldenTiny(GoldenTiny* g) {
   for (std::size_t i = 0; i < free.size(); ++i) g->free[i] = free[i] == '1' ? 1 : 0;
   g->t_max = j["t_max"].get<int>();
   g->beam = j["decode"]["beam"].get<int>();
+  g->value_weight = j["decode"].value("value_weight", 0.0);
   for (const auto& c : j["cases"]) {
     GoldenCase gc;
     gc.request.free = &g->free;
@@ -63,9 +67,13 @@ inline bool LoadGoldenTiny(GoldenTiny* g) {
     gc.greedy_terminated = c["greedy_terminated"].get<bool>();
     gc.beam_terminated = c["beam_terminated"].get<bool>();
     for (const auto& row : c["greedy_logits"]) gc.greedy_logits.push_back(row.get<std::vector<double>>());
+    if (c.contains("greedy_remaining")) gc.greedy_remaining = c["greedy_remaining"].get<std::vector<double>>();
     g->cases.push_back(std::move(gc));
   }
   return !g->cases.empty();
 }
+
+// The tiny model's golden file (its graph predates the `remaining` output).
+inline bool LoadGoldenTiny(GoldenTiny* g) { return LoadGolden("golden_tiny.json", g); }
 
 }  // namespace pathformer::testing

@@ -19,6 +19,7 @@ namespace pathformer {
 namespace {
 
 using testing::GoldenTiny;
+using testing::LoadGolden;
 using testing::TinyModelPath;
 
 std::unique_ptr<OnnxPolicy> LoadTiny(OnnxPolicy::Config config = {}) {
@@ -186,6 +187,66 @@ TEST(OnnxPolicy, FirstStepsMatchGoldenLogits) {
     EXPECT_EQ(p->cache_len(), p->info().n_prefix + static_cast<int>(gc.greedy_logits.size()));
   }
   std::printf("max |logit - golden| over %zu cases: %.3g\n", g.cases.size(), worst);
+}
+
+// The shipped graph's `remaining` output (remaining-steps estimate, in steps) equals Python's
+// (golden_default.json) along the golden greedy paths; the tiny graph has none and says so.
+TEST(OnnxPolicy, RemainingOutputMatchesGolden) {
+  const EmbeddedBytes b = EmbeddedModelBytes();
+  std::unique_ptr<OnnxPolicy> p;
+  ASSERT_TRUE(OnnxPolicy::LoadFromBytes(b.data, b.size, {}, &p).ok());
+  ASSERT_TRUE(p->info().has_remaining);
+  auto g = std::make_unique<GoldenTiny>();
+  ASSERT_TRUE(LoadGolden("golden_default.json", g.get()));
+  double worst = 0.0;
+  int checked = 0;
+  for (const auto& gc : g->cases) {
+    const DecodeRequest& req = gc.request;
+    ASSERT_EQ(gc.greedy_remaining.size(), gc.greedy_logits.size());
+    ASSERT_TRUE(p->BeginEpisode(g->free.data(), g->free.size()).ok());
+    StepFeatures f;
+    f.cell = req.start;
+    int wp = AdvanceGoal(req.start, 0, req.waypoints);
+    const int last = static_cast<int>(req.waypoints.size()) - 1;
+    f.task = req.task;
+    f.prev_move = kTerminal;
+    for (std::size_t t = 0; t < gc.greedy_remaining.size(); ++t) {
+      f.goal = req.waypoints[wp];
+      f.phase = req.phases[wp];
+      f.final = wp == last;
+      f.t = static_cast<int>(t);
+      float logits[kNumLogits];
+      float remaining = -1.0f;
+      ASSERT_TRUE(p->Step(&f, 1, logits, &remaining).ok());
+      EXPECT_NEAR(remaining, gc.greedy_remaining[t], 1e-3) << "step " << t;
+      EXPECT_NEAR(logits[0], gc.greedy_logits[t][0], 1e-4) << "step " << t;
+      worst = std::max(worst, std::abs(remaining - gc.greedy_remaining[t]));
+      ++checked;
+      const Cell next = gc.greedy_path[t];
+      for (int m = 0; m < kNumMoves; ++m) {
+        if (Cell{f.cell[0] + kMoves[m][0], f.cell[1] + kMoves[m][1], f.cell[2] + kMoves[m][2]} == next) {
+          f.prev_move = m;
+        }
+      }
+      f.cell = next;
+      wp = AdvanceGoal(next, wp, req.waypoints);
+    }
+  }
+  EXPECT_GT(checked, 0);
+  std::printf("max |remaining - golden| over %d steps: %.3g steps\n", checked, worst);
+
+  auto tiny = LoadTiny();
+  ASSERT_TRUE(tiny);
+  EXPECT_FALSE(tiny->info().has_remaining);
+  const GoldenTiny& gt = Golden();
+  ASSERT_TRUE(tiny->BeginEpisode(gt.free.data(), gt.free.size()).ok());
+  StepFeatures f;
+  f.cell = gt.cases[0].request.start;
+  f.goal = gt.cases[0].request.waypoints[0];
+  float logits[kNumLogits];
+  float remaining = 0.0f;
+  Status s = tiny->Step(&f, 1, logits, &remaining);
+  EXPECT_EQ(s.code(), StatusCode::kFailedPrecondition) << s.ToString();
 }
 
 // Cache rows reordered by parent index continue exactly like the parent's own rollout.

@@ -4,9 +4,11 @@
 // Mask: move m is legal iff the neighbour is inside the lattice and free (free already excludes
 // cells outside Omega and inflated obstacles); TERMINAL is legal only on the final waypoint with
 // the final sub-goal active. The sub-goal advances as soon as the cell reaches it (task order).
-// Beam search: candidates ordered by (score desc, beam index, action); a finished hypothesis
-// scores logp / ((5 + L) / 6)^alpha - beta * (waypoints not reached); hypotheses cut at t_max
-// are ranked with the same score. Paths exclude the start cell.
+// Beam search: candidates ordered by (key desc, beam index, action), key = logp - value_weight *
+// max(remaining, 1) with `remaining` the model's remaining-steps estimate at the parent state
+// (the value-guided beam; value_weight 0 = logp alone); a finished hypothesis scores
+// logp / ((5 + L) / 6)^alpha - beta * (waypoints not reached) - value_weight * L; hypotheses
+// cut at t_max are ranked with the same score. Paths exclude the start cell.
 #pragma once
 
 #include <cstdint>
@@ -54,6 +56,9 @@ class LatticeDecoder {
     std::optional<int> beam;
     std::optional<double> alpha;
     std::optional<double> beta;
+    // Value-guided beam weight (see the top of this file); needs a graph with the `remaining`
+    // output. Unset = the model's exported default.
+    std::optional<double> value_weight;
     std::optional<int> t_max;
     bool use_mask = true;            // false = validity ablation (greedy only, raw argmax)
     bool record_step_times = false;  // fill DecodeResult::step_ms
@@ -106,15 +111,17 @@ class LatticeDecoder {
     double logp;
     int node;
     int len;
+    double key = 0.0;  // beam rank key when it was selected (pruning compares keys)
   };
   struct Node {
     Cell cell;
     int parent;
   };
   struct Candidate {
-    double score;
+    double score;  // the rank key
     int beam;
     int action;
+    double logp;
   };
   struct Finished {
     double score;
@@ -128,7 +135,8 @@ class LatticeDecoder {
   Status Beam(const DecodeRequest& req, DecodeResult* result);
   Status BeamSpeculative(const DecodeRequest& req, DecodeResult* result);
   // One beam step over live_ given each hypothesis' logits row (logit_row[i] * kNumLogits into
-  // logits_): fills cand_, next_live_ (pruned by beam_prune), parents_, finished_.
+  // logits_, remaining estimate remaining_[logit_row[i]]): fills cand_, next_live_ (pruned by
+  // beam_prune), parents_, finished_.
   enum { kContinue = 0, kEnd = 1, kEndKeep = 2 };  // kEnd: next_live_ becomes live; kEndKeep: no candidates
   int BeamExpand(const DecodeRequest& req, const int* logit_row);
   void SelectBest(const DecodeRequest& req, DecodeResult* result);
@@ -150,6 +158,7 @@ class LatticeDecoder {
   double alpha_ = 0.0;
   double beta_ = 5.0;
   double beam_prune_ = 0.0;
+  double value_weight_ = 0.0;
   int t_max_ = 256;
   // Workspace, reserved once for beam_ rows and t_max_ steps.
   std::vector<Hyp> live_, next_live_;
@@ -159,6 +168,7 @@ class LatticeDecoder {
   std::vector<int> parents_;
   std::vector<StepFeatures> feeds_;
   std::vector<float> logits_;
+  std::vector<float> remaining_;  // per fed token, filled when value_weight_ > 0
   std::vector<Hyp> draft_;  // speculative greedy: the states of the drafted tokens
   int draft_max_ = 0;
   int beam_draft_max_ = 0;

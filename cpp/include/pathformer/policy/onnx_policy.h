@@ -36,6 +36,9 @@ struct ModelDecodeDefaults {
   double alpha = 0.0;
   double beta = 5.0;
   int t_max = 256;
+  // Value-guided beam weight (pathformer.decode.DecodeConfig.value_weight); 0 when the metadata
+  // predates it.
+  double value_weight = 0.0;
 };
 
 // What the model metadata says about the graph.
@@ -48,6 +51,7 @@ struct PolicyModelInfo {
   int n_prefix = 0;     // scene prefix tokens emitted by the first step of a decode
   int t_max = 0;        // longest trajectory (steps) the model was built for
   ModelDecodeDefaults decode;
+  bool has_remaining = false;  // the graph outputs "remaining" (remaining-steps estimate, [B, N])
   std::string format;
   std::string pathformer_version;
   std::string urdf_sha256;
@@ -107,15 +111,19 @@ class OnnxPolicy {
   // One decoding step for `batch` rows. On the first step of an episode any batch in
   // [1, max_batch] is accepted; afterwards `batch` must equal cache_batch(). logits_out gets
   // batch * kNumLogits raw logits (row-major [B, 7]).
-  Status Step(const StepFeatures* rows, int batch, float* logits_out) {
-    return StepTokens(rows, batch, 1, logits_out);
+  Status Step(const StepFeatures* rows, int batch, float* logits_out,
+              float* remaining_out = nullptr) {
+    return StepTokens(rows, batch, 1, logits_out, remaining_out);
   }
 
   // `n_tokens` consecutive step tokens per row in one call (causal among themselves; the graph
   // has a dynamic token axis). tokens: row-major [batch][n_tokens]; logits_out gets
   // batch * n_tokens * kNumLogits raw logits, [B, N, 7]. The cache grows by n_tokens (plus the
   // scene prefix on the first call); TruncateCache drops tokens that were fed speculatively.
-  Status StepTokens(const StepFeatures* tokens, int batch, int n_tokens, float* logits_out);
+  // remaining_out (optional, only for a graph with info().has_remaining) gets batch * n_tokens
+  // remaining-steps estimates [B, N], in steps.
+  Status StepTokens(const StepFeatures* tokens, int batch, int n_tokens, float* logits_out,
+                    float* remaining_out = nullptr);
 
   // Keeps the first `len` cached tokens of every row (len in [1, cache_len()]).
   Status TruncateCache(int len);
@@ -154,6 +162,7 @@ class OnnxPolicy {
   std::vector<std::uint8_t> free_;
   std::vector<std::int64_t> cell_, goal_, phase_, task_, final_, prev_, t_;
   std::vector<float> logits_;
+  std::vector<float> remaining_;
   std::int64_t n_prefix_feed_ = 0;
   // Scene-prefix cache: the free mask it was computed for and its keys/values, [L, H, n_prefix, dh].
   std::vector<std::uint8_t> prefix_free_;
