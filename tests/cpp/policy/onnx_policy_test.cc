@@ -147,6 +147,41 @@ TEST(OnnxPolicy, ModelFromAnotherLatticeIsRefused) {
   EXPECT_EQ(s.code(), StatusCode::kFailedPrecondition) << s.ToString();
 }
 
+// Feeds the first `steps` states of a golden case's greedy path, one Step() each; `check(t,
+// logits, remaining)` sees the outputs (remaining only when `with_remaining`).
+template <typename Check>
+void WalkGoldenGreedy(OnnxPolicy* p, const GoldenTiny& g, const testing::GoldenCase& gc,
+                      std::size_t steps, bool with_remaining, Check check) {
+  const DecodeRequest& req = gc.request;
+  ASSERT_TRUE(p->BeginEpisode(g.free.data(), g.free.size()).ok());
+  StepFeatures f;
+  f.cell = req.start;
+  int wp = AdvanceGoal(req.start, 0, req.waypoints);
+  const int last = static_cast<int>(req.waypoints.size()) - 1;
+  f.task = req.task;
+  f.prev_move = kTerminal;
+  for (std::size_t t = 0; t < steps; ++t) {
+    f.goal = req.waypoints[wp];
+    f.phase = req.phases[wp];
+    f.final = wp == last;
+    f.t = static_cast<int>(t);
+    float logits[kNumLogits];
+    float remaining = 0.0f;
+    Status s = p->Step(&f, 1, logits, with_remaining ? &remaining : nullptr);
+    ASSERT_TRUE(s.ok()) << s.ToString();
+    check(t, logits, remaining);
+    // follow the golden greedy path
+    const Cell next = gc.greedy_path[t];
+    for (int m = 0; m < kNumMoves; ++m) {
+      if (Cell{f.cell[0] + kMoves[m][0], f.cell[1] + kMoves[m][1], f.cell[2] + kMoves[m][2]} == next) {
+        f.prev_move = m;
+      }
+    }
+    f.cell = next;
+    wp = AdvanceGoal(next, wp, req.waypoints);
+  }
+}
+
 TEST(OnnxPolicy, FirstStepsMatchGoldenLogits) {
   auto p = LoadTiny();
   ASSERT_TRUE(p);
@@ -154,36 +189,13 @@ TEST(OnnxPolicy, FirstStepsMatchGoldenLogits) {
   ASSERT_FALSE(g.cases.empty());
   double worst = 0.0;
   for (const auto& gc : g.cases) {
-    const DecodeRequest& req = gc.request;
-    ASSERT_TRUE(p->BeginEpisode(g.free.data(), g.free.size()).ok());
-    StepFeatures f;
-    f.cell = req.start;
-    int wp = AdvanceGoal(req.start, 0, req.waypoints);
-    const int last = static_cast<int>(req.waypoints.size()) - 1;
-    f.task = req.task;
-    f.prev_move = kTerminal;
-    for (std::size_t t = 0; t < gc.greedy_logits.size(); ++t) {
-      f.goal = req.waypoints[wp];
-      f.phase = req.phases[wp];
-      f.final = wp == last;
-      f.t = static_cast<int>(t);
-      float logits[kNumLogits];
-      Status s = p->Step(&f, 1, logits);
-      ASSERT_TRUE(s.ok()) << s.ToString();
-      for (int a = 0; a < kNumLogits; ++a) {
-        EXPECT_NEAR(logits[a], gc.greedy_logits[t][a], 1e-4) << "step " << t << " action " << a;
-        worst = std::max(worst, std::abs(logits[a] - gc.greedy_logits[t][a]));
-      }
-      // follow the golden greedy path
-      const Cell next = gc.greedy_path[t];
-      for (int m = 0; m < kNumMoves; ++m) {
-        if (Cell{f.cell[0] + kMoves[m][0], f.cell[1] + kMoves[m][1], f.cell[2] + kMoves[m][2]} == next) {
-          f.prev_move = m;
-        }
-      }
-      f.cell = next;
-      wp = AdvanceGoal(next, wp, req.waypoints);
-    }
+    WalkGoldenGreedy(p.get(), g, gc, gc.greedy_logits.size(), false,
+                     [&](std::size_t t, const float* logits, float) {
+                       for (int a = 0; a < kNumLogits; ++a) {
+                         EXPECT_NEAR(logits[a], gc.greedy_logits[t][a], 1e-4) << "step " << t << " action " << a;
+                         worst = std::max(worst, std::abs(logits[a] - gc.greedy_logits[t][a]));
+                       }
+                     });
     EXPECT_EQ(p->cache_len(), p->info().n_prefix + static_cast<int>(gc.greedy_logits.size()));
   }
   std::printf("max |logit - golden| over %zu cases: %.3g\n", g.cases.size(), worst);
@@ -201,36 +213,14 @@ TEST(OnnxPolicy, RemainingOutputMatchesGolden) {
   double worst = 0.0;
   int checked = 0;
   for (const auto& gc : g->cases) {
-    const DecodeRequest& req = gc.request;
     ASSERT_EQ(gc.greedy_remaining.size(), gc.greedy_logits.size());
-    ASSERT_TRUE(p->BeginEpisode(g->free.data(), g->free.size()).ok());
-    StepFeatures f;
-    f.cell = req.start;
-    int wp = AdvanceGoal(req.start, 0, req.waypoints);
-    const int last = static_cast<int>(req.waypoints.size()) - 1;
-    f.task = req.task;
-    f.prev_move = kTerminal;
-    for (std::size_t t = 0; t < gc.greedy_remaining.size(); ++t) {
-      f.goal = req.waypoints[wp];
-      f.phase = req.phases[wp];
-      f.final = wp == last;
-      f.t = static_cast<int>(t);
-      float logits[kNumLogits];
-      float remaining = -1.0f;
-      ASSERT_TRUE(p->Step(&f, 1, logits, &remaining).ok());
-      EXPECT_NEAR(remaining, gc.greedy_remaining[t], 1e-3) << "step " << t;
-      EXPECT_NEAR(logits[0], gc.greedy_logits[t][0], 1e-4) << "step " << t;
-      worst = std::max(worst, std::abs(remaining - gc.greedy_remaining[t]));
-      ++checked;
-      const Cell next = gc.greedy_path[t];
-      for (int m = 0; m < kNumMoves; ++m) {
-        if (Cell{f.cell[0] + kMoves[m][0], f.cell[1] + kMoves[m][1], f.cell[2] + kMoves[m][2]} == next) {
-          f.prev_move = m;
-        }
-      }
-      f.cell = next;
-      wp = AdvanceGoal(next, wp, req.waypoints);
-    }
+    WalkGoldenGreedy(p.get(), *g, gc, gc.greedy_remaining.size(), true,
+                     [&](std::size_t t, const float* logits, float remaining) {
+                       EXPECT_NEAR(remaining, gc.greedy_remaining[t], 1e-3) << "step " << t;
+                       EXPECT_NEAR(logits[0], gc.greedy_logits[t][0], 1e-4) << "step " << t;
+                       worst = std::max(worst, std::abs(remaining - gc.greedy_remaining[t]));
+                       ++checked;
+                     });
   }
   EXPECT_GT(checked, 0);
   std::printf("max |remaining - golden| over %d steps: %.3g steps\n", checked, worst);
