@@ -26,9 +26,9 @@ from .lattice import DEFAULT_SPEC, MOVES_NP, NUM_MOVES, TERMINAL, LatticeSpec
 FEED_NAMES = ("cell", "goal", "phase", "task", "final", "prev_move", "t")
 
 
-# The value-guided beam weight written into an exported model's decoder defaults: on 600 D1
-# requests (val 300..899) beam 5 stepwise 0.829 -> 0.852 at 0.15 with equal success; 0.2 and above
-# start to loop into pockets near the goal on some pick-and-place requests (README, #3).
+# The value-guided beam weight written into an exported model's decoder defaults: on the first 600
+# D1 requests beam 5 stepwise 0.835 -> 0.862 at 0.15 (success 0.998 -> 0.997); 0.2 and above
+# trade success for it, pulled into pockets near the goal (README, models/MODEL_CARD.md).
 EXPORT_VALUE_WEIGHT = 0.15
 
 
@@ -234,12 +234,8 @@ class TorchRunner:
         return k.numpy(), v.numpy()
 
     def step(self, free_u8, n_prefix, feeds, past_k, past_v):
-        T = self.torch
-        with T.no_grad():
-            lo, k, v = self.model.step(T.from_numpy(free_u8), T.tensor([n_prefix]),
-                                       *[T.from_numpy(feeds[n]) for n in FEED_NAMES],
-                                       T.from_numpy(np.ascontiguousarray(past_k)), T.from_numpy(np.ascontiguousarray(past_v)))
-        return lo.numpy(), k.numpy(), v.numpy()
+        lo, _, k, v = self.step_value(free_u8, n_prefix, feeds, past_k, past_v)
+        return lo, k, v
 
     def step_value(self, free_u8, n_prefix, feeds, past_k, past_v):
         """step() plus the remaining-steps estimate [B, N] (in steps)."""
