@@ -168,9 +168,8 @@ Status LatticeDecoder::RunStep(const DecodeRequest& req, const std::vector<Hyp>&
   }
   const int n = static_cast<int>(rows.size());
   const auto t0 = Clock::now();
-  float* rem = value_weight_ > 0.0 ? remaining_.data() : nullptr;
-  Status s = as_tokens ? policy_->StepTokens(feeds_.data(), 1, n, logits_.data(), rem)
-                       : policy_->Step(feeds_.data(), n, logits_.data(), rem);
+  Status s = as_tokens ? policy_->StepTokens(feeds_.data(), 1, n, logits_.data(), RemainingOut())
+                       : policy_->Step(feeds_.data(), n, logits_.data(), RemainingOut());
   const double ms = MsSince(t0);
   result->policy_ms += ms;
   if (config_.record_step_times) result->step_ms.push_back(ms);
@@ -479,8 +478,7 @@ Status LatticeDecoder::BeamSpeculative(const DecodeRequest& req, DecodeResult* r
     }
     const int cache_before = policy_->cache_len();
     const auto t0 = Clock::now();
-    Status s = policy_->StepTokens(feeds_.data(), rows, n, logits_.data(),
-                                   value_weight_ > 0.0 ? remaining_.data() : nullptr);
+    Status s = policy_->StepTokens(feeds_.data(), rows, n, logits_.data(), RemainingOut());
     const double ms = MsSince(t0);
     result->policy_ms += ms;
     if (config_.record_step_times) result->step_ms.push_back(ms);

@@ -385,26 +385,20 @@ Status OnnxPolicy::StepTokens(const StepFeatures* tokens, int batch, int n_token
         Ort::Value::CreateTensor<float>(mem, k_[cur_].data(), past_n, past_shape, 5),
         Ort::Value::CreateTensor<float>(mem, v_[cur_].data(), past_n, past_shape, 5),
     };
-    // The remaining estimate is fetched only when asked for (ORT skips nothing either way, but
-    // a graph without it must not be asked).
+    // The remaining estimate is fetched only when asked for (a graph without it must not be
+    // asked); the outputs go in the graph's order either way.
+    Ort::Value outputs[kNumOutputs + 1] = {Ort::Value{nullptr}, Ort::Value{nullptr},
+                                           Ort::Value{nullptr}, Ort::Value{nullptr}};
+    int n_out = 0;
+    outputs[n_out++] = Ort::Value::CreateTensor<float>(mem, logits_.data(), rows * kNumLogits, logits_shape, 3);
     if (remaining_out != nullptr) {
-      Ort::Value outputs[kNumOutputs + 1] = {
-          Ort::Value::CreateTensor<float>(mem, logits_.data(), rows * kNumLogits, logits_shape, 3),
-          Ort::Value::CreateTensor<float>(mem, remaining_.data(), rows, bn, 2),
-          Ort::Value::CreateTensor<float>(mem, k_[nxt].data(), present_n, present_shape, 5),
-          Ort::Value::CreateTensor<float>(mem, v_[nxt].data(), present_n, present_shape, 5),
-      };
-      ort_->session.Run(ort_->run_options, kInputNames, inputs, kNumInputs, kOutputNamesRemaining,
-                        outputs, kNumOutputs + 1);
-    } else {
-      Ort::Value outputs[kNumOutputs] = {
-          Ort::Value::CreateTensor<float>(mem, logits_.data(), rows * kNumLogits, logits_shape, 3),
-          Ort::Value::CreateTensor<float>(mem, k_[nxt].data(), present_n, present_shape, 5),
-          Ort::Value::CreateTensor<float>(mem, v_[nxt].data(), present_n, present_shape, 5),
-      };
-      ort_->session.Run(ort_->run_options, kInputNames, inputs, kNumInputs, kOutputNames, outputs,
-                        kNumOutputs);
+      outputs[n_out++] = Ort::Value::CreateTensor<float>(mem, remaining_.data(), rows, bn, 2);
     }
+    outputs[n_out++] = Ort::Value::CreateTensor<float>(mem, k_[nxt].data(), present_n, present_shape, 5);
+    outputs[n_out++] = Ort::Value::CreateTensor<float>(mem, v_[nxt].data(), present_n, present_shape, 5);
+    ort_->session.Run(ort_->run_options, kInputNames, inputs, kNumInputs,
+                      remaining_out != nullptr ? kOutputNamesRemaining : kOutputNames, outputs,
+                      n_out);
   } catch (const Ort::Exception& e) {
     episode_open_ = false;
     return Internal(std::string("policy step failed: ") + e.what());

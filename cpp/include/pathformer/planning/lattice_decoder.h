@@ -169,6 +169,8 @@ class LatticeDecoder {
   std::vector<StepFeatures> feeds_;
   std::vector<float> logits_;
   std::vector<float> remaining_;  // per fed token, filled when value_weight_ > 0
+  // Where a policy call writes the remaining estimates: only the value-guided beam reads them.
+  float* RemainingOut() { return value_weight_ > 0.0 ? remaining_.data() : nullptr; }
   std::vector<Hyp> draft_;  // speculative greedy: the states of the drafted tokens
   int draft_max_ = 0;
   int beam_draft_max_ = 0;
