@@ -33,7 +33,7 @@ execution:
   gripper_settle_s: 0.1
   reground: true             # re-plan locally when the target moves or the path gets blocked
   reground_check_hz: 10.0
-  max_replans: 3
+  max_replans: 6             # per task; an obstacle sliding onto the path can block each re-plan while it moves
   detection_move_cells: 1.0  # target_moved: the target is seen this many lattice cells from where it was grounded
 
 safety:

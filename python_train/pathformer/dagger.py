@@ -16,6 +16,8 @@ A record is written only for rollouts that leave the expert's path. Its states a
   remaining[i]   the expert's number of steps from state i through the remaining waypoints
   onpath_bits[i] bit m set when move m lands on the expert's remaining path from state i
                  (L_coord's cell set; TERMINAL's bit on the final waypoint)
+  wp_tail[k]     the expert's steps from waypoint k to the end (data.waypoint_tails of the corpus
+                 record), so remaining - wp_tail[k] is the steps to the current sub-goal k
   learn_from     index of the first state off the expert's path; earlier states are the expert's
                  own, already in the corpus, and are context only (no loss)
 The model's moves stay the inputs (cell, prev_move); only the targets are the expert's.
@@ -36,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from .corpus import CorpusError, check_spec, load_manifest, load_scenes, load_trajectories
-from .data import advance_goal
+from .data import advance_goal, waypoint_tails
 from .decode import DecodeConfig, Request, check_request, greedy
 from .expert import Expert
 from .lattice import DEFAULT_SPEC, MOVES_NP, NUM_MOVES, TERMINAL, move_index
@@ -120,6 +122,7 @@ def _rollout(args):
     return {"id": rec["id"], "scene": rec["scene"], "split": "train", "task": rec["task"],
             "start": list(rec["start"]), "waypoints": rec["waypoints"], "path": [list(c) for c in states[1:]],
             "labels": labels, "remaining": remaining, "onpath_bits": bits, "learn_from": int(learn_from),
+            "wp_tail": waypoint_tails(rec),
             "rollout_success": pred[-1:] == gt[-1:]}
 
 

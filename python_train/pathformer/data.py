@@ -4,7 +4,8 @@ Token t of a trajectory is the state after t moves (t = 0 .. T): current cell, c
 (the waypoint being executed; it advances as soon as the cell reaches it), phase, task, whether the
 sub-goal is the last one, previous move, t. Its target is the next move, or TERMINAL at t = T.
 Per token we also keep the legality mask (the decoder's mask M_t), the on-path mask (moves that
-stay on the ground-truth cell set, for L_coord) and the number of remaining steps (for L_len).
+stay on the ground-truth cell set, for L_coord) and the expert's remaining steps, to the end of the
+task and to the current sub-goal (the two L_len targets, ModelConfig.value_target).
 
 Packing: all trajectories of a scene follow one scene prefix; attention is causal and a step token
 sees only the prefix and its own trajectory, which is exactly what it sees at inference time.
@@ -56,7 +57,8 @@ class TrajTokens:
     target: np.ndarray     # [T+1]
     legal: np.ndarray      # [T+1, 7] bool
     onpath: np.ndarray     # [T+1, 7] bool
-    remaining: np.ndarray  # [T+1] float32
+    remaining: np.ndarray  # [T+1] float32: the expert's steps from this state to the end of the task
+    to_goal: np.ndarray    # [T+1] float32: the expert's steps from this state to its current sub-goal
     learn: np.ndarray      # [T+1] bool: the token's loss counts (dagger: states off the expert path)
 
 
@@ -70,9 +72,11 @@ def tokenize(rec: dict, free: np.ndarray, spec: LatticeSpec = DEFAULT_SPEC) -> T
     goal = np.zeros((n, 3), dtype=np.int64)
     phase = np.zeros(n, dtype=np.int64)
     final = np.zeros(n, dtype=np.int64)
+    ks = np.zeros(n, dtype=np.int64)
     k = 0
     for i in range(n):
         k = advance_goal(cells[i], k, wps)
+        ks[i] = k
         goal[i] = wps[k]
         phase[i] = wp_phase[k]
         final[i] = int(k == len(wps) - 1)
@@ -88,6 +92,9 @@ def tokenize(rec: dict, free: np.ndarray, spec: LatticeSpec = DEFAULT_SPEC) -> T
         onpath = ((bits[:, None] >> np.arange(NUM_MOVES + 1)) & 1).astype(bool) & legal
         remaining = np.asarray(rec["remaining"], dtype=np.float32)
         learn[: int(rec["learn_from"])] = False
+        if "wp_tail" not in rec:
+            raise ValueError(f"dagger record {rec.get('id')} has no wp_tail (attach waypoint_tails of its corpus record)")
+        tail = np.asarray(rec["wp_tail"], dtype=np.float32)
         if not legal[np.arange(n), target].all():
             raise ValueError(f"dagger record {rec.get('id')}: an expert label is not a legal move")
     else:
@@ -99,13 +106,31 @@ def tokenize(rec: dict, free: np.ndarray, spec: LatticeSpec = DEFAULT_SPEC) -> T
         onpath[-1, TERMINAL] = True
         onpath &= legal
         remaining = (n - 1 - np.arange(n)).astype(np.float32)
+        tail = np.asarray(waypoint_tails(rec), dtype=np.float32)
     onpath[np.arange(n), target] = True
     return TrajTokens(cells, goal, phase, np.full(n, TASK_ID[rec["task"]], np.int64), final, prev,
-                      np.arange(n, dtype=np.int64), target, legal, onpath, remaining, learn)
+                      np.arange(n, dtype=np.int64), target, legal, onpath, remaining, remaining - tail[ks], learn)
+
+
+def waypoint_tails(rec: dict) -> list[int]:
+    """Per waypoint k of a corpus record, the expert's steps from waypoint k to the end of the task
+    (its path's length after the step that reaches it, the sub-goal order of advance_goal; 0 for
+    the last). remaining - tail[k] is then the steps to the current sub-goal k."""
+    wps = [tuple(w["cell"]) for w in rec["waypoints"]]
+    cells = [tuple(rec["start"])] + [tuple(c) for c in rec["path"]]
+    n = len(cells)
+    tail = [0] * len(wps)
+    k = 0
+    for i, c in enumerate(cells):
+        k2 = advance_goal(c, k, wps)
+        for j in range(k, k2):
+            tail[j] = n - 1 - i
+        k = k2
+    return tail
 
 
 FIELDS = ("cell", "goal", "phase", "task", "final", "prev_move", "t", "target", "legal", "onpath", "remaining",
-          "learn")
+          "to_goal", "learn")
 
 
 @dataclasses.dataclass

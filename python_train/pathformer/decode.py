@@ -26,10 +26,13 @@ from .lattice import DEFAULT_SPEC, MOVES_NP, NUM_MOVES, TERMINAL, LatticeSpec
 FEED_NAMES = ("cell", "goal", "phase", "task", "final", "prev_move", "t")
 
 
-# The value-guided beam weight written into an exported model's decoder defaults: on the first 600
-# D1 requests beam 5 stepwise 0.835 -> 0.862 at 0.15 (success 0.998 -> 0.997); 0.2 and above
-# trade success for it, pulled into pockets near the goal (README, models/MODEL_CARD.md).
-EXPORT_VALUE_WEIGHT = 0.15
+# The value-guided beam weight written into an exported model's decoder defaults, per kind of
+# remaining head (ModelConfig.value_target). "total" (the head trained whole with L_len's 64-step
+# transition): on the first 600 D1 requests beam 5 stepwise 0.835 -> 0.862 at 0.15; 0.2 and above
+# trade success for it. "subgoal" (|goal - cell|_1 + a learned detour, 1-step transition): tuned on
+# the seed-7 corpus (1,000 requests, never trained on, not D1): w 0.15 / 0.3 / 0.5 / 0.8 -> stepwise
+# 0.859 / 0.861 / 0.857 / 0.852, length 1.0102 / 1.0087 / 1.0091 / 1.0107 (README, MODEL_CARD.md).
+EXPORT_VALUE_WEIGHTS = {"total": 0.15, "subgoal": 0.3}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,7 +48,7 @@ class DecodeConfig:
                                # remaining is the model's own remaining-steps estimate (L_len head)
                                # of the parent state; finished hypotheses pay value_weight per
                                # step. 0 = rank by logp alone. Models are exported with
-                               # EXPORT_VALUE_WEIGHT in their "decode" metadata, which eval and the
+                               # EXPORT_VALUE_WEIGHTS[value_target] in their "decode" metadata, which eval and the
                                # C++ runtime take as their default.
 
 
@@ -69,6 +72,22 @@ def legal_moves(free: np.ndarray, cell, at_final: bool, spec: LatticeSpec = DEFA
         v = (cell[0] + MOVES_NP[m, 0], cell[1] + MOVES_NP[m, 1], cell[2] + MOVES_NP[m, 2])
         out[m] = spec.in_bounds(v) and bool(free[spec.index(v)])
     out[TERMINAL] = at_final
+    return out
+
+
+def value_tails(waypoints, value_target: str) -> list[float]:
+    """Per sub-goal index k, what the value-guided beam adds to the model's remaining estimate:
+    0 for a "total" head (it estimates the steps to the end of the task), and for a "subgoal" head
+    (steps to waypoint k) the L1 lengths of the later legs wp_k -> wp_k+1 -> ... -> last, a
+    geometric lower bound from the request alone (no planner cost): states on one sub-goal share
+    it, so it only ranks hypotheses that are on different sub-goals."""
+    n = len(waypoints)
+    out = [0.0] * n
+    if value_target == "subgoal":
+        for k in range(n - 2, -1, -1):
+            out[k] = out[k + 1] + float(sum(abs(int(a) - int(b)) for a, b in zip(waypoints[k], waypoints[k + 1])))
+    elif value_target != "total":
+        raise ValueError(f"unknown value_target {value_target!r}")
     return out
 
 
@@ -145,11 +164,14 @@ def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: 
     """Returns (best path, finished_on_terminal).
 
     Candidates are ranked by key = logp - value_weight * max(remaining_i, 1), remaining_i being
-    the model's remaining-steps estimate at the parent state i (every live hypothesis has the same
+    the model's remaining-steps estimate at the parent state i (for a model whose head estimates
+    the steps to the current sub-goal, plus value_tails: the later legs' L1 lengths, which the
+    step token's inputs cannot tell it; every live hypothesis has the same
     length t, so this is an A*-style f = g + h with the model's own h). A finished hypothesis
     scores logp / ((5 + L) / 6)^alpha - beta * (waypoints not reached) - value_weight * L.
     Pruning keeps keys within `prune` of the best live key."""
     lam = cfg.value_weight
+    tails = value_tails(req.waypoints, getattr(runner, "value_target", "total"))
     if lam > 0 and not runner.has_remaining:
         raise ValueError("this model's graph has no `remaining` output (exported before the "
                          "value-guided beam): decode it with value_weight = 0")
@@ -162,7 +184,7 @@ def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: 
     for t in range(cfg.t_max):
         if lam > 0:
             logits, rem, past_k, past_v = runner.step_value(free_u8, n_prefix, _feeds(req, live, t), past_k, past_v)
-            h = [lam * max(float(rem[i, 0]), 1.0) for i in range(len(live))]
+            h = [lam * max(float(rem[i, 0]) + tails[s.wp], 1.0) for i, s in enumerate(live)]
         else:
             logits, past_k, past_v = runner.step(free_u8, n_prefix, _feeds(req, live, t), past_k, past_v)
             h = [0.0] * len(live)
@@ -228,6 +250,7 @@ class TorchRunner:
         self.model = model.eval()
         self.n_prefix = model.cfg.n_prefix
         self.has_remaining = True
+        self.value_target = model.cfg.value_target
 
     def empty_cache(self, b):
         k, v = self.model.empty_cache(b)
@@ -255,6 +278,9 @@ class OrtRunner:
         self.n_prefix = int(meta["n_prefix"])
         self.shape = (cfg["n_layers"], cfg["n_heads"], cfg["d_model"] // cfg["n_heads"])
         self.has_remaining = "remaining" in {o.name for o in session.get_outputs()}
+        self.value_target = cfg.get("value_target", "total")   # graphs before it: the task's end
+        if self.value_target not in ("total", "subgoal"):
+            raise ValueError(f"model_config metadata has an unknown value_target {self.value_target!r}")
 
     def empty_cache(self, b):
         l, h, dh = self.shape

@@ -11,7 +11,10 @@ tokens; for dagger records the states off the expert path, pathformer.dagger). W
           network itself learns adjacency/obstacles (measured by the no-mask ablation).
   L_cov   -log(1 - P_raw(TERMINAL)) on every non-final token: against early stopping (E1 truncation).
   L_len   smooth-L1 of the auxiliary head's remaining-steps estimate (normalised by 64): a sense of
-          how far the goal is along the free space, which the detour decisions need.
+          how far the goal is along the free space, which the detour decisions need. length_beta is
+          the smooth-L1 transition in steps: the default 64 leaves errors of a few steps almost
+          unpenalised (quadratic region); the value-head fine-tune uses 1 step, which the
+          value-guided beam needs (it compares estimates of rival states one step apart).
 """
 from __future__ import annotations
 
@@ -30,12 +33,15 @@ class LossWeights:
     valid: float = 0.1
     cov: float = 0.1
     length: float = 0.1
+    length_beta: float = 64.0   # L_len smooth-L1 transition, in steps
 
     def to_dict(self):
         return dataclasses.asdict(self)
 
 
-def composite_loss(logits, remaining_pred, batch, w: LossWeights):
+def composite_loss(logits, remaining_pred, batch, w: LossWeights, value_target: str = "total"):
+    """value_target: the remaining head's target (ModelConfig.value_target): "total" = steps to
+    the end of the task, "subgoal" = steps to the token's current sub-goal."""
     valid = batch["valid"] & batch["learn"] if "learn" in batch else batch["valid"]
     legal = batch["legal"]
     target = batch["target"]
@@ -50,7 +56,9 @@ def composite_loss(logits, remaining_pred, batch, w: LossWeights):
     nonfinal = valid & (target != TERMINAL)
     p_term = raw[..., TERMINAL].exp().clamp(max=1 - 1e-6)
     l_cov = -(torch.log1p(-p_term) * nonfinal).sum() / nonfinal.sum().clamp(min=1)
-    l_len = (F.smooth_l1_loss(remaining_pred, batch["remaining"] / REMAINING_SCALE, reduction="none") * valid).sum() / n
+    r_target = batch["to_goal"] if value_target == "subgoal" else batch["remaining"]
+    l_len = (F.smooth_l1_loss(remaining_pred, r_target / REMAINING_SCALE, reduction="none",
+                             beta=w.length_beta / REMAINING_SCALE) * valid).sum() / n
     total = l_seq + w.coord * l_coord + w.valid * l_valid + w.cov * l_cov + w.length * l_len
     with torch.no_grad():
         acc = ((masked.argmax(-1) == target) & valid).sum().float() / n

@@ -43,6 +43,8 @@ from .lattice import DEFAULT_SPEC, MOVES, NUM_MOVES
 # its output is O(1)); step(with_remaining=True) returns it in steps.
 REMAINING_SCALE = 64.0
 
+VALUE_TARGETS = ("total", "subgoal")
+
 N_PHASES = 7
 N_TASKS = 4
 
@@ -60,6 +62,16 @@ class ModelConfig:
     block: int = 5                  # scene prefix token = block x block column of cells
     scene_tokens: bool = True       # ablation switch: no scene prefix
     axis_features: bool = True      # ablation switch: no ray / axis-line features (W_ray term)
+    value_hidden: int = 0           # remaining-steps head: 0 = linear on the final hidden state,
+                                    # > 0 = an MLP with this hidden width (the value-guided beam's h)
+    value_target: str = "total"     # what that head estimates, in steps: "total" = to the end of the
+                                    # task; "subgoal" = to the current sub-goal, as |goal - cell|_1 +
+                                    # a learned detour (what the step token's inputs determine;
+                                    # decoders add the later legs' L1 lengths)
+
+    def __post_init__(self):
+        if self.value_target not in VALUE_TARGETS:
+            raise ValueError(f"value_target must be one of {VALUE_TARGETS}, got {self.value_target!r}")
     lattice: tuple[int, int, int] = DEFAULT_SPEC.shape
     lattice_min: tuple[int, int, int] = (DEFAULT_SPEC.x_min, DEFAULT_SPEC.y_min, DEFAULT_SPEC.z_min)
 
@@ -247,7 +259,10 @@ class PathFormer(nn.Module):
         self.blocks = nn.ModuleList([Block(cfg) for _ in range(cfg.n_layers)])
         self.ln_f = nn.LayerNorm(d)
         self.head = nn.Linear(d, NUM_MOVES + 1)
-        self.len_head = nn.Linear(d, 1)
+        if cfg.value_hidden > 0:
+            self.len_head = nn.Sequential(nn.Linear(d, cfg.value_hidden), nn.GELU(), nn.Linear(cfg.value_hidden, 1))
+        else:
+            self.len_head = nn.Linear(d, 1)
         self.apply(self._init)
 
     def _register_feature_constants(self):
@@ -404,7 +419,16 @@ class PathFormer(nn.Module):
         for blk in self.blocks:
             x = blk(x, attn_mask)
         h = self.ln_f(x[:, n_pre:])
-        return self.head(h), self.len_head(h).squeeze(-1)
+        return self.head(h), self.remaining_head(h, cell, goal)
+
+    def remaining_head(self, h, cell, goal):
+        """Remaining-steps estimate / REMAINING_SCALE [B, N] from the final hidden state h [B, N, D].
+        A "subgoal" head is the L1 length of goal - cell (exact on 95 % of the expert's tokens:
+        free space) plus the learned detour the occupancy forces; a "total" head is learned whole."""
+        r = self.len_head(h).squeeze(-1)
+        if self.cfg.value_target == "subgoal":
+            r = r + (goal - cell).abs().sum(dim=-1).to(r.dtype) / REMAINING_SCALE
+        return r
 
     def step(self, free, n_prefix, cell, goal, phase, task, final, prev_move, t, past_k, past_v,
              with_remaining: bool = False):
@@ -440,7 +464,7 @@ class PathFormer(nn.Module):
         present_k = torch.cat([past_k, torch.stack(ks)], dim=3)
         present_v = torch.cat([past_v, torch.stack(vs)], dim=3)
         if with_remaining:
-            return self.head(h), self.len_head(h).squeeze(-1) * REMAINING_SCALE, present_k, present_v
+            return self.head(h), self.remaining_head(h, cell, goal) * REMAINING_SCALE, present_k, present_v
         return self.head(h), present_k, present_v
 
     def empty_cache(self, batch: int = 1):

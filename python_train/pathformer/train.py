@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from .corpus import check_spec, load_manifest, load_scenes, load_trajectories
-from .data import collate, pack_by_scene
+from .data import collate, pack_by_scene, waypoint_tails
 from .losses import LossWeights, composite_loss
 from .model import ModelConfig, PathFormer, count_parameters
 
@@ -45,6 +45,10 @@ class TrainConfig:
     extra_corpora: tuple = ()        # more training corpora (train+val splits used for training)
     dagger_sets: tuple = ()          # `pathformer dagger` outputs on this corpus's train scenes
     init_from: str = ""              # checkpoint whose weights start a fresh run (fine-tuning)
+    train_only: tuple = ()           # parameter-name prefixes to train, all others frozen (empty =
+                                     # train everything); ("len_head",) = the value-head fine-tune:
+                                     # the policy logits stay bit-identical, best.pt is then chosen
+                                     # by the val L_len instead of the (unchanged) val accuracy
 
     @classmethod
     def from_dict(cls, d):
@@ -101,7 +105,7 @@ def evaluate_tf(model, packs, free, n_prefix, batch_packs, weights):
         b = collate(packs[i:i + batch_packs], free, n_prefix)
         logits, rem = model(b["free"], b["cell"], b["goal"], b["phase"], b["task"], b["final"],
                             b["prev_move"], b["t"], b["attn_mask"])
-        _, s = composite_loss(logits, rem, b, weights)
+        _, s = composite_loss(logits, rem, b, weights, model.cfg.value_target)
         k = int(b["valid"].sum())
         for key, v in s.items():
             stats[key] = stats.get(key, 0.0) + v * k
@@ -146,23 +150,26 @@ def train(corpus, config, out, device="cpu", progress=True) -> dict:
         train_packs += packs2
     # Dagger records: the model's own states on training scenes of this corpus, expert-labelled.
     n_dagger = 0
+    by_id = {r["id"]: r for r in load_trajectories(corpus, "train")} if tc.dagger_sets else {}
     for ds in tc.dagger_sets:
         from .dagger import load_dagger
         recs = load_dagger(ds, manifest, train_scenes)
+        for r in recs:   # sets written before wp_tail existed: take it from the corpus record
+            if "wp_tail" not in r:
+                if r["id"] not in by_id:
+                    raise ValueError(f"dagger record {r['id']} of {ds} is not a train record of {corpus}")
+                r["wp_tail"] = waypoint_tails(by_id[r["id"]])
         train_packs += pack_by_scene(recs, free, tc.max_pack_tokens)
         n_dagger += len(recs)
     free_all = np.concatenate(frees) if len(frees) > 1 else free
     model = PathFormer(mc).to(device)
     if tc.init_from and not (out / "checkpoint.pt").exists():
-        src = load_checkpoint(tc.init_from, device)
-        if src.cfg != mc:
-            raise ValueError(f"init_from {tc.init_from} has another model config than {config}")
-        model.load_state_dict(src.state_dict())
-        print(f"[train] weights from {tc.init_from}", file=sys.stderr)
-    opt = torch.optim.AdamW(model.parameters(), lr=tc.lr, weight_decay=tc.weight_decay, betas=(0.9, 0.98))
+        _init_weights(model, tc.init_from, config, device)
+    params = _trainable(model, tc.train_only)
+    opt = torch.optim.AdamW(params, lr=tc.lr, weight_decay=tc.weight_decay, betas=(0.9, 0.98))
     steps_per_epoch = len(train_packs) // tc.batch_packs
     total_steps = steps_per_epoch * tc.epochs
-    state = {"step": 0, "epoch": 0, "best_acc": -1.0, "elapsed_s": 0.0}
+    state = {"step": 0, "epoch": 0, "best_acc": float("-inf"), "elapsed_s": 0.0}   # best_acc: best score
     ckpt = out / "checkpoint.pt"
     if ckpt.exists():
         c = torch.load(ckpt, map_location=device, weights_only=False)
@@ -210,10 +217,10 @@ def train(corpus, config, out, device="cpu", progress=True) -> dict:
                 g["lr"] = lr
             logits, rem = net(b["free"], b["cell"], b["goal"], b["phase"], b["task"], b["final"],
                               b["prev_move"], b["t"], b["attn_mask"])
-            loss, s = composite_loss(logits, rem, b, lw)
+            loss, s = composite_loss(logits, rem, b, lw, mc.value_target)
             opt.zero_grad(set_to_none=True)
             loss.backward()
-            torch.nn.utils.clip_grad_norm_(model.parameters(), tc.grad_clip)
+            torch.nn.utils.clip_grad_norm_(params, tc.grad_clip)
             opt.step()
             state["step"] += 1
             state["epoch"] = state["step"] / steps_per_epoch
@@ -236,8 +243,9 @@ def train(corpus, config, out, device="cpu", progress=True) -> dict:
                     run_acc, run_loss, run_n = 0.0, 0.0, 0
                     payload = {"model": model.state_dict(), "opt": opt.state_dict(), "state": state,
                                "model_config": mc.to_dict(), "meta": meta}
-                    if v["acc"] > state["best_acc"]:
-                        state["best_acc"] = v["acc"]
+                    score = -v["len"] if tc.train_only else v["acc"]
+                    if score > state["best_acc"]:
+                        state["best_acc"] = score
                         save_atomic({"model": model.state_dict(), "model_config": mc.to_dict(), "meta": meta,
                                      "state": dict(state)}, out / "best.pt")
                     save_atomic(payload, ckpt)
@@ -251,6 +259,38 @@ def train(corpus, config, out, device="cpu", progress=True) -> dict:
         import torch.distributed as dist
         dist.destroy_process_group()
     return state
+
+
+def _init_weights(model: PathFormer, path, config, device):
+    """Start from a checkpoint's weights. Its config must equal this one, except that the value
+    head may differ (value_hidden, value_target): then that head starts fresh and everything else
+    is copied."""
+    src = load_checkpoint(path, device)
+    mc = model.cfg
+    head = {"value_hidden": mc.value_hidden, "value_target": mc.value_target}
+    if dataclasses.replace(src.cfg, **head) != mc:
+        raise ValueError(f"init_from {path} has another model config than {config}")
+    state = src.state_dict()
+    if dataclasses.replace(src.cfg, **head) != src.cfg:
+        state = {k: v for k, v in state.items() if not k.startswith("len_head.")}
+        missing, _ = model.load_state_dict(state, strict=False)
+        if any(not k.startswith("len_head.") for k in missing):
+            raise ValueError(f"init_from {path}: weights missing for {missing}")
+    else:
+        model.load_state_dict(state)
+    print(f"[train] weights from {path}", file=sys.stderr)
+
+
+def _trainable(model: PathFormer, prefixes) -> list:
+    """Parameters to optimise: all, or those named with one of `prefixes` (the rest frozen)."""
+    if not prefixes:
+        return list(model.parameters())
+    keep = [p for n, p in model.named_parameters() if n.startswith(tuple(prefixes))]
+    if not keep:
+        raise ValueError(f"train_only {list(prefixes)} matches no parameter of the model")
+    for n, p in model.named_parameters():
+        p.requires_grad_(n.startswith(tuple(prefixes)))
+    return keep
 
 
 def load_checkpoint(path, device="cpu") -> PathFormer:

@@ -154,7 +154,7 @@ def forward(m, free, cell, goal, phase, task, final, prev_move, t, attn_mask=Non
         attn_mask = torch.ones(total, total, dtype=torch.bool).tril()[None, None]
     h, _, _ = _run_blocks(m, x, attn_mask)
     h = h[:, n_pre:]
-    return m.head(h), m.len_head(h).squeeze(-1)
+    return m.head(h), m.remaining_head(h, cell, goal)
 
 
 def step(m, free, n_prefix, cell, goal, phase, task, final, prev_move, t, past_k, past_v):

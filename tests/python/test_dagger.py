@@ -139,3 +139,58 @@ def test_terminal_label_on_the_final_waypoint(small_corpus):
     labels, remaining, bits = label_states(Expert(), free[rec["scene"]], [rec["start"]] + rec["path"],
                                            [w["cell"] for w in rec["waypoints"]])
     assert rec["path"][-1] == goal and labels[-1] == TERMINAL and remaining[-1] == 0 and bits[-1] == 1 << TERMINAL
+
+
+def test_to_goal_targets_are_the_expert_distance_to_the_sub_goal(dagger_set, small_corpus):
+    """L_len's "subgoal" target: on corpus tokens and on dagger states (the model's own, off the
+    expert's path) it is the shortest-path length from the token's cell to its current sub-goal."""
+    free, _ = load_scenes(small_corpus)
+    expert = Expert()
+    out, _ = dagger_set
+    man = load_manifest(small_corpus)
+    train_scenes = {r["scene"] for r in load_trajectories(small_corpus, "train")}
+    recs = load_trajectories(small_corpus, "train")[:20] + load_dagger(out, man, train_scenes)[:20]
+    assert any("labels" in r for r in recs) and any(len(r["waypoints"]) > 1 for r in recs)
+    for rec in recs:
+        fr = free[rec["scene"]]
+        tok = tokenize(rec, fr)
+        for i in range(len(tok.t)):
+            assert tok.to_goal[i] == expert.distance(fr, tok.cell[i], tok.goal[i]), (rec["id"], i)
+        assert (tok.to_goal <= tok.remaining).all()
+    with pytest.raises(ValueError, match="wp_tail"):
+        tokenize({k: v for k, v in recs[-1].items() if k != "wp_tail"}, free[recs[-1]["scene"]])
+
+
+def test_value_head_fine_tune_keeps_the_policy_and_learns_the_subgoal_head(dagger_set, tiny_model,
+                                                                           small_corpus, tmp_path):
+    """train_only = [len_head] with a fresh "subgoal" head: every other weight stays bit-identical
+    (so the policy logits do), the head learns, and the export carries the head to the graph."""
+    from pathformer.model_io import load_runner
+    run, _ = tiny_model
+    out, _ = dagger_set
+    cfg = yaml.safe_load(TINY.read_text())
+    cfg["model"].update({"value_hidden": 16, "value_target": "subgoal"})
+    cfg["train"].update({"init_from": str(run / "best.pt"), "dagger_sets": [str(out)], "lr": 3e-3, "eval_every": 3,
+                         "train_only": ["len_head"]})
+    cfg["loss"] = {"length": 1.0, "length_beta": 1.0}
+    c = tmp_path / "vh.yaml"
+    c.write_text(yaml.safe_dump(cfg))
+    train(small_corpus, c, tmp_path / "vh", progress=False)
+    base = torch.load(run / "best.pt", weights_only=False)["model"]
+    tuned = torch.load(tmp_path / "vh" / "best.pt", weights_only=False)["model"]
+    assert {k for k in tuned if k.startswith("len_head.")} == {"len_head.0.weight", "len_head.0.bias",
+                                                               "len_head.2.weight", "len_head.2.bias"}
+    assert all(torch.equal(base[k], tuned[k]) for k in base if not k.startswith("len_head."))
+    log = (tmp_path / "vh" / "log.csv").read_text().strip().splitlines()
+    val_len = [float(r.split(",")[-1]) for r in log[1:]]
+    assert len(val_len) >= 2 and min(val_len[1:]) < val_len[0]
+    onnx = tmp_path / "vh.onnx"
+    info = export(tmp_path / "vh", onnx)
+    assert info["max_abs_logit_diff"] <= 1e-4   # logits and remaining, torch vs onnxruntime
+    runner, meta = load_runner(onnx)
+    assert runner.value_target == "subgoal" and meta["model_config"]["value_target"] == "subgoal"
+    # a config naming no parameter is refused
+    cfg["train"]["train_only"] = ["no_such_layer"]
+    c.write_text(yaml.safe_dump(cfg))
+    with pytest.raises(ValueError, match="matches no parameter"):
+        train(small_corpus, c, tmp_path / "bad", progress=False)

@@ -98,7 +98,8 @@ def test_onnx_parity_and_same_paths(tiny_run, tiny_onnx, small_corpus):
 def test_exported_graph_has_the_remaining_output_and_value_default(tiny_onnx):
     """The step graph outputs the remaining-steps head (in steps) and records the value-guided beam
     weight as the decoder default; eval and the C++ runtime read that default."""
-    from pathformer.decode import EXPORT_VALUE_WEIGHT
+    from pathformer.decode import EXPORT_VALUE_WEIGHTS
+    EXPORT_VALUE_WEIGHT = EXPORT_VALUE_WEIGHTS["total"]   # the tiny config's head
     from pathformer.export import OUTPUT_NAMES
     from pathformer.model_io import default_value_weight
     runner, meta = load_runner(tiny_onnx)
@@ -312,3 +313,25 @@ def test_pruned_beam_is_the_exact_beam_without_near_rivals():
         for cell in path:
             assert sum(abs(a - b) for a, b in zip(cell, prev)) == 1 and free[tuple(np.subtract(cell, (-22, -22, 0)))]
             prev = cell
+
+
+class _SubgoalDistanceRunner(_DistanceRunner):
+    """_DistanceRunner as a "subgoal" head: its estimate is the distance to the fed sub-goal only."""
+    value_target = "subgoal"
+
+
+def test_subgoal_head_adds_the_later_legs_and_walks_through_the_waypoints():
+    """A "subgoal" estimate alone would penalise reaching a sub-goal (the estimate jumps to the next
+    leg); value_tails adds the later legs' L1 lengths, so the beam walks a shortest path through
+    both waypoints."""
+    from pathformer.decode import value_tails
+    wps = [(4, 0, 5), (4, 6, 9), (0, 6, 9)]
+    assert value_tails(wps, "subgoal") == [14.0, 4.0, 0.0] and value_tails(wps, "total") == [0.0] * 3
+    with pytest.raises(ValueError, match="value_target"):
+        value_tails(wps, "elsewhere")
+    free = np.ones((45, 45, 35), dtype=bool)
+    req = Request(free, (0, 0, 5), wps[:2], [0, 1], 0)
+    path, term = beam_search(_SubgoalDistanceRunner(), req, DecodeConfig(t_max=60, value_weight=0.2))
+    assert term and list(map(tuple, path)).index((4, 0, 5)) == 3 and len(path) == 4 + 10
+    with pytest.raises(ValueError, match="value_target"):
+        ModelConfig(value_target="elsewhere")

@@ -59,7 +59,7 @@ struct DaemonConfig {
   double gripper_settle_s = 0.1; // hold still this long after the gripper state arrived
   bool reground = true;
   double reground_check_hz = 10.0;
-  int max_replans = 3;
+  int max_replans = 6;  // per task: a sliding obstacle can block each re-plan while it moves (2-4 in the events suite)
   double detection_move_cells = 1.0;  // a target that moved more than this re-grounds
   // Safety.
   int resume_after_states = 3;        // fresh joint states needed to leave stopped_stale_state

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 
 namespace pathformer {
@@ -102,6 +103,7 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
   feeds_.resize(rows);
   logits_.resize(rows * kNumLogits);
   remaining_.resize(rows);
+  value_tail_.reserve(16);  // waypoints per task (more only allocates once)
   draft_.reserve(std::max(draft_max_, beam_draft_max_) + 1);
   row_tokens_.resize(b * (beam_draft_max_ + 1));
   row_len_.resize(b);
@@ -109,6 +111,19 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
   next_row_.resize(b);
   row_parents_.resize(b);
   logit_row_.resize(b);
+}
+
+void LatticeDecoder::SetValueTails(const DecodeRequest& req) {
+  // pathformer.decode.value_tails: 0 for a "total" head; for a "subgoal" head the L1 lengths of
+  // the legs after sub-goal k (a geometric bound from the request, no planner cost).
+  const std::size_t n = req.waypoints.size();
+  value_tail_.assign(n, 0.0);
+  if (n < 2 || policy_ == nullptr || !policy_->info().remaining_to_subgoal) return;
+  for (std::size_t k = n - 1; k-- > 0;) {
+    const Cell& a = req.waypoints[k];
+    const Cell& b = req.waypoints[k + 1];
+    value_tail_[k] = value_tail_[k + 1] + std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2]);
+  }
 }
 
 int LatticeDecoder::MaskedArgmax(const float* logits, const bool legal[kNumLogits]) {
@@ -203,6 +218,7 @@ Status LatticeDecoder::Decode(const DecodeRequest& req, DecodeResult* result) {
   }
   Status s = CheckDecodeRequest(req, lattice_);
   if (!s.ok()) return s;
+  SetValueTails(req);
   const auto t0 = Clock::now();
   result->path.clear();
   result->terminated = false;
@@ -353,8 +369,9 @@ int LatticeDecoder::BeamExpand(const DecodeRequest& req, const int* logit_row) {
     const float* row = logits_.data() + static_cast<std::size_t>(logit_row[i]) * kNumLogits;
     // A*-style rank: every live hypothesis has the same length, so the model's own estimate of
     // the steps left separates them (pathformer.decode.beam_search: same operations, same order).
+    // A "subgoal" head counts the steps to h.wp; value_tail_[h.wp] adds the later legs.
     const double hv = value_weight_ > 0.0
-        ? value_weight_ * std::max(static_cast<double>(remaining_[logit_row[i]]), 1.0)
+        ? value_weight_ * std::max(static_cast<double>(remaining_[logit_row[i]]) + value_tail_[h.wp], 1.0)
         : 0.0;
     Legal(req, h, legal);
     double m = kNegInf;

@@ -246,6 +246,13 @@ Status OnnxPolicy::ReadMetadata(const LatticeSpec& expected) {
     return FailedPrecondition("model_config metadata lacks valid n_layers / n_heads / d_model");
   }
   mi.head_dim = mi.d_model / mi.n_heads;
+  if (cfg.contains("value_target")) {
+    const nlohmann::json& vt = cfg["value_target"];
+    if (!vt.is_string() || (vt != "total" && vt != "subgoal")) {
+      return FailedPrecondition("model_config metadata value_target must be \"total\" or \"subgoal\"");
+    }
+    mi.remaining_to_subgoal = vt == "subgoal";
+  }
   if (!ParseInt(meta[kNPrefix], &mi.n_prefix) || !ParseInt(meta[kTMax], &mi.t_max) ||
       mi.t_max < 1) {
     return FailedPrecondition("n_prefix / t_max metadata is not a valid integer");

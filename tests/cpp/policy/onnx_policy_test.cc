@@ -82,6 +82,7 @@ TEST(OnnxPolicy, LoadsTinyModelMetadata) {
   EXPECT_EQ(mi.t_max, 256);
   EXPECT_EQ(mi.decode.beam, 5);
   EXPECT_DOUBLE_EQ(mi.decode.beta, 5.0);
+  EXPECT_FALSE(mi.remaining_to_subgoal);  // exported before model_config.value_target
   EXPECT_EQ(p->max_steps(), 256);
 }
 
@@ -98,6 +99,9 @@ TEST(OnnxPolicy, EmbeddedModelLoads) {
   Status s = OnnxPolicy::LoadFromBytes(b.data, b.size, {}, &p);
   ASSERT_TRUE(s.ok()) << s.ToString();
   EXPECT_EQ(p->info().format, "pathformer-step-v1");
+  // the shipped model's remaining head counts the steps to the current sub-goal
+  EXPECT_TRUE(p->info().has_remaining);
+  EXPECT_TRUE(p->info().remaining_to_subgoal);
 }
 
 TEST(OnnxPolicy, MissingFileIsNotFound) {

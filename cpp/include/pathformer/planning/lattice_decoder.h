@@ -131,6 +131,7 @@ class LatticeDecoder {
   Status Greedy(const DecodeRequest& req, DecodeResult* result);
   Status GreedySpeculative(const DecodeRequest& req, DecodeResult* result);
   // Masked argmax over one row of logits (np.argmax: first maximum; 0 when all are -inf).
+  void SetValueTails(const DecodeRequest& req);
   static int MaskedArgmax(const float* logits, const bool legal[kNumLogits]);
   Status Beam(const DecodeRequest& req, DecodeResult* result);
   Status BeamSpeculative(const DecodeRequest& req, DecodeResult* result);
@@ -169,6 +170,7 @@ class LatticeDecoder {
   std::vector<StepFeatures> feeds_;
   std::vector<float> logits_;
   std::vector<float> remaining_;  // per fed token, filled when value_weight_ > 0
+  std::vector<double> value_tail_;  // per waypoint: added to remaining_ (SetValueTails)
   // Where a policy call writes the remaining estimates: only the value-guided beam reads them.
   float* RemainingOut() { return value_weight_ > 0.0 ? remaining_.data() : nullptr; }
   std::vector<Hyp> draft_;  // speculative greedy: the states of the drafted tokens

@@ -52,6 +52,10 @@ struct PolicyModelInfo {
   int t_max = 0;        // longest trajectory (steps) the model was built for
   ModelDecodeDefaults decode;
   bool has_remaining = false;  // the graph outputs "remaining" (remaining-steps estimate, [B, N])
+  // model_config.value_target == "subgoal": `remaining` counts the steps to the token's current
+  // sub-goal, and the value-guided beam adds the later legs' L1 lengths (LatticeDecoder);
+  // false ("total", or metadata before the field): the steps to the end of the task.
+  bool remaining_to_subgoal = false;
   std::string format;
   std::string pathformer_version;
   std::string urdf_sha256;
