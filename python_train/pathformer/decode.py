@@ -22,6 +22,7 @@ import numpy as np
 
 from .data import PHASE_ID, TASK_ID, advance_goal
 from .lattice import DEFAULT_SPEC, MOVES_NP, NUM_MOVES, TERMINAL, LatticeSpec
+from .model import VALUE_TARGETS
 
 FEED_NAMES = ("cell", "goal", "phase", "task", "final", "prev_move", "t")
 
@@ -86,7 +87,7 @@ def value_tails(waypoints, value_target: str) -> list[float]:
     if value_target == "subgoal":
         for k in range(n - 2, -1, -1):
             out[k] = out[k + 1] + float(sum(abs(int(a) - int(b)) for a, b in zip(waypoints[k], waypoints[k + 1])))
-    elif value_target != "total":
+    elif value_target not in VALUE_TARGETS:
         raise ValueError(f"unknown value_target {value_target!r}")
     return out
 
@@ -279,7 +280,7 @@ class OrtRunner:
         self.shape = (cfg["n_layers"], cfg["n_heads"], cfg["d_model"] // cfg["n_heads"])
         self.has_remaining = "remaining" in {o.name for o in session.get_outputs()}
         self.value_target = cfg.get("value_target", "total")   # graphs before it: the task's end
-        if self.value_target not in ("total", "subgoal"):
+        if self.value_target not in VALUE_TARGETS:
             raise ValueError(f"model_config metadata has an unknown value_target {self.value_target!r}")
 
     def empty_cache(self, b):
