@@ -271,7 +271,7 @@ def _init_weights(model: PathFormer, path, config, device):
     if dataclasses.replace(src.cfg, **head) != mc:
         raise ValueError(f"init_from {path} has another model config than {config}")
     state = src.state_dict()
-    if dataclasses.replace(src.cfg, **head) != src.cfg:
+    if src.cfg != mc:   # only the head differs (checked above)
         state = {k: v for k, v in state.items() if not k.startswith("len_head.")}
         missing, _ = model.load_state_dict(state, strict=False)
         if any(not k.startswith("len_head.") for k in missing):
