@@ -270,7 +270,8 @@ class Rig:
 
     def monitor_totals(self):
         tot = {"collisions": 0, "joint_limit_violations": 0, "velocity_violations": 0, "implied_velocity_violations": 0,
-               "commands_accepted": 0, "max_joint_state_gap_s": 0.0, "joint_state_gaps_over_100ms": 0}
+               "commands_accepted": 0, "max_joint_state_gap_s": 0.0, "joint_state_gaps_over_100ms": 0,
+               "min_clearance_m": None, "carried_object_contacts": 0, "collision_events": []}
         for m in self.monitors:
             if not m.exists():
                 continue
@@ -282,6 +283,12 @@ class Rig:
             tot["commands_accepted"] += d.get("commands_accepted", 0)
             tot["max_joint_state_gap_s"] = max(tot["max_joint_state_gap_s"], d.get("max_joint_state_gap_s", 0.0))
             tot["joint_state_gaps_over_100ms"] += d.get("joint_state_gaps", {}).get("over_100ms", 0)
+            tot["carried_object_contacts"] += d.get("carried_object_contacts", {}).get("count", 0)
+            # What was hit, when, how deep: printed with the summary so that a failed CI run says why.
+            tot["collision_events"] += [{"twin_run": m.name, **e} for e in d["collisions"]["events"]]
+            c = d.get("clearance", {}).get("min_m")
+            if c is not None:
+                tot["min_clearance_m"] = c if tot["min_clearance_m"] is None else min(tot["min_clearance_m"], c)
         return tot
 
     def stop_daemon(self):

@@ -188,6 +188,24 @@ def test_monitor_records_an_arm_object_collision():
     assert ev["arm_link"] in ("gripper", "link6", "link5", "link4")
 
 
+def test_monitor_reports_the_closest_approach_without_touching():
+    box = SceneObject("box", "box", (0.3, 0.0), (0.1, 0.1, 0.12))
+    sim = TwinSim(one_object_scene(box), TwinConfig(noise=False))
+    sim.settle(0.3)
+    move_to(sim, ik([0.3, 0.0, 0.25]))
+    assert sim.monitor.summary()["clearance"]["pairs"] == {}, "nothing within the watch band yet"
+    move_to(sim, ik([0.3, 0.0, 0.11]))     # the gripper's underside ~15 mm above the box top
+    s = sim.monitor.summary()
+    assert s["collisions"]["count"] == 0
+    c = s["clearance"]
+    assert c["watch_m"] == pytest.approx(0.03)
+    near = c["pairs"]["gripper|obj0_box"]["min_m"]
+    assert 0.005 < near < 0.025, c
+    assert c["min_m"] == pytest.approx(min(v["min_m"] for v in c["pairs"].values()), abs=1e-5)
+    # The watch band is outside the solver: the TCP still tracks its target to the millimetre.
+    assert sim.tcp_pose()[2, 3] == pytest.approx(0.11, abs=2e-3)
+
+
 def test_monitor_flags_limit_and_velocity_violations_and_tracking_respects_the_limits():
     sim = TwinSim(Scene("empty", ()), TwinConfig(noise=False))
     q0 = sim.q.copy()

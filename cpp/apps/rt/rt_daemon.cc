@@ -330,10 +330,12 @@ void Daemon::PerceptionLoop() {
     }
     auto tree = std::make_shared<const octomap::OcTree>(map_->tree());
     auto free = std::make_shared<const std::vector<uint8_t>>(lattice_occ_->free());
+    auto occupied = std::make_shared<const std::vector<uint8_t>>(lattice_occ_->occupied());
     const uint64_t n = ++counters_.depth_integrated;
     {
       std::lock_guard<std::mutex> lock(m_);
       snapshot_.free = free;
+      snapshot_.occupied = occupied;
       snapshot_.tree = tree;
       snapshot_.version = n;
     }
@@ -677,7 +679,7 @@ Status Daemon::BuildTask(const TaskMsg& task, const MapSnapshot& map, const Join
     if (!tc.ok()) return tc;
   }
   TaskBuilder builder(spec, builder_config);
-  s = builder.Build(ins, dets, free, start, js.holding_label, out);
+  s = builder.Build(ins, dets, free, start, js.holding_label, out, map.occupied.get());
   if (s.ok()) *carved_free = std::move(free);
   return s;
 }
@@ -914,6 +916,8 @@ void Daemon::HandleRequest(const TaskMsg& task) {
   std::vector<uint8_t> carved;
   Status s = BuildTask(task, map, js, &req, &dets, &carved);
   if (!s.ok()) return fail("task: " + s.message());
+  if (req.payload_supported)  // no spot lets the object reach the table / container floor
+    LogLine("info", "place_on_support").kv("request", id).str("destination", req.destination);
   MotionPlan plan;
   s = PlanFrom(carved, map.tree, js.q, req, 0, task, &plan);
   if (!s.ok()) return fail("plan: " + s.message());

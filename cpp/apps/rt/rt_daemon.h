@@ -67,6 +67,7 @@ class Daemon {
  private:
   struct MapSnapshot {
     std::shared_ptr<const std::vector<uint8_t>> free;
+    std::shared_ptr<const std::vector<uint8_t>> occupied;  // LatticeOccupancy::occupied(); null before the first frame
     std::shared_ptr<const octomap::OcTree> tree;
     uint64_t version = 0;
   };

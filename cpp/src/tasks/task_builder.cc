@@ -42,6 +42,17 @@ bool TaskBuilder::Free(const std::vector<uint8_t>& free, const Cell& c) const {
   return spec_.in_bounds(c) && free[spec_.flat(c)] != 0;
 }
 
+bool TaskBuilder::PayloadClear(const std::vector<uint8_t>& occupied, int x, int y, int rx, int ry, int z_lo,
+                               int z_hi) const {
+  for (int i = x - rx; i <= x + rx; ++i)
+    for (int j = y - ry; j <= y + ry; ++j)
+      for (int k = std::max(z_lo, spec_.z_min); k <= z_hi; ++k) {
+        const Cell c{i, j, k};
+        if (spec_.in_bounds(c) && occupied[spec_.flat(c)] != 0) return false;
+      }
+  return true;
+}
+
 bool TaskBuilder::ColumnFree(const std::vector<uint8_t>& free, int x, int y, int z0, int z1) const {
   for (int z = std::min(z0, z1); z <= std::max(z0, z1); ++z)
     if (!Free(free, {x, y, z})) return false;
@@ -71,19 +82,60 @@ Status TaskBuilder::Ground(const std::string& label, const std::vector<Detection
 
 Status TaskBuilder::Build(const Instruction& ins, const std::vector<Detection>& detections,
                           const std::vector<uint8_t>& free, const Cell& start, const std::string& held_label,
-                          TaskRequest* out) const {
+                          TaskRequest* out, const std::vector<uint8_t>* occupied) const {
   if (static_cast<int>(free.size()) != spec_.num_cells()) return InvalidArgument("free mask has the wrong size");
+  if (occupied != nullptr && static_cast<int>(occupied->size()) != spec_.num_cells())
+    return InvalidArgument("occupied mask has the wrong size");
   if (!Free(free, start)) return OutOfRange("the current TCP cell is not a free workspace cell");
   TaskRequest req;
   req.task_type = ins.task_type();
   req.task_id = TaskId(req.task_type);
   if (req.task_id < 0) return InvalidArgument("unsupported task '" + ins.text + "'");
   int held_cells = 1;
+  // The carried object's footprint half extents, cells (centre-based rounding of its bounding box).
+  int held_rx = 0, held_ry = 0;
+  auto footprint = [&](const Detection& d) {
+    held_rx = static_cast<int>(std::lround(d.size_m[0] / 2 / spec_.resolution_m));
+    held_ry = static_cast<int>(std::lround(d.size_m[1] / 2 / spec_.resolution_m));
+  };
   if (!held_label.empty()) {
     for (const Detection& d : detections)
-      if (CanonicalLabel(d.label) == CanonicalLabel(held_label))
+      if (CanonicalLabel(d.label) == CanonicalLabel(held_label)) {
         held_cells = TopCellZ(d.size_m[2]) + 1;
+        footprint(d);
+      }
   }
+  // What a payload must not land on: the map's occupied cells plus the cells of every detected
+  // object's box (objects thinner than the map's table margin, a phone, never reach the map),
+  // except containers (their open inside is the map's business) and the object being carried.
+  std::vector<uint8_t> obstacles;
+  auto mark_detections = [&](const std::string& carried) {
+    if (occupied == nullptr) return;
+    obstacles = *occupied;
+    const double r = spec_.resolution_m;
+    for (const Detection& d : detections) {
+      if (!(d.confidence >= config_.min_confidence) || d.label == "container") continue;
+      if (!carried.empty() && CanonicalLabel(d.label) == CanonicalLabel(carried)) continue;
+      int lo[3], hi[3];
+      for (int k = 0; k < 3; ++k) {  // cells whose cube overlaps the box
+        lo[k] = static_cast<int>(std::floor((d.position_m[k] - d.size_m[k] / 2) / r + 0.5));
+        hi[k] = static_cast<int>(std::ceil((d.position_m[k] + d.size_m[k] / 2) / r - 0.5));
+      }
+      for (int x = lo[0]; x <= hi[0]; ++x)
+        for (int y = lo[1]; y <= hi[1]; ++y)
+          for (int z = std::max(lo[2], spec_.z_min); z <= hi[2]; ++z)
+            if (spec_.in_bounds({x, y, z})) obstacles[spec_.flat({x, y, z})] = 1;
+    }
+  };
+  mark_detections(held_label);
+  // Highest obstacle cell under the payload at (x, y) in [z_lo, z_hi], spec_.z_min - 1 if none (or
+  // without an occupied mask): the payload is lowered to just above it.
+  auto support_top = [&](int x, int y, int z_lo, int z_hi) {
+    if (occupied == nullptr) return spec_.z_min - 1;
+    for (int z = z_hi; z >= z_lo; --z)
+      if (!PayloadClear(obstacles, x, y, held_rx, held_ry, z, z)) return z;
+    return spec_.z_min - 1;
+  };
   Cell last = start;
   for (const Primitive& p : ins.steps) {
     if (p.kind == PrimitiveKind::kReach) {
@@ -108,6 +160,8 @@ Status TaskBuilder::Build(const Instruction& ins, const std::vector<Detection>& 
       req.waypoints.push_back({{g0[0], g0[1], gz + config_.lift_up_cells}, kPhaseLift, ""});
       req.target_label = d->label;
       held_cells = TopCellZ(d->size_m[2]) + 1;
+      footprint(*d);
+      mark_detections(d->label);
       last = req.waypoints.back().cell;
     } else {
       int px = 0, py = 0, pz = 1 + held_cells, hover = 0;
@@ -117,24 +171,66 @@ Status TaskBuilder::Build(const Instruction& ins, const std::vector<Detection>& 
         py = c[1];
         pz = std::max(c[2], 1);
         hover = pz + config_.place_up_cells;
-      } else if (p.destination == "table") {
-        // The free table spot nearest to where the TCP is, ties by flat index (deterministic).
-        long best = std::numeric_limits<long>::max();
-        for (int x = spec_.x_min; x <= spec_.x_max; ++x)
-          for (int y = spec_.y_min; y <= spec_.y_max; ++y) {
-            if (!ColumnFree(free, x, y, pz, pz + config_.place_up_cells)) continue;
-            if (!req.target_label.empty() && req.waypoints.size() >= 2 && x == req.waypoints[1].cell[0] &&
-                y == req.waypoints[1].cell[1])
+      } else if (const Detection* dest = nullptr;
+                 p.destination == "table" ||
+                 (Ground(p.destination, detections, /*graspable_only=*/false, &dest).ok() && dest->label == "container")) {
+        // Candidates: every table column, or the container's interior columns. Each is ranked by
+        // (support under the payload, squared distance to the reference column, flat index): a
+        // spot where the object reaches the table / floor first, nearest to where the TCP is
+        // (table) or to the container's centre; ties by flat index (deterministic).
+        int x0 = spec_.x_min, x1 = spec_.x_max, y0 = spec_.y_min, y1 = spec_.y_max;
+        Cell ref = last;
+        int container_top = 0;
+        const bool container = dest != nullptr;
+        if (container) {
+          const Detection* d = dest;
+          ref = CellOf(d->position_m);
+          container_top = TopCellZ(d->position_m[2] + d->size_m[2] / 2);
+          if (occupied == nullptr) {
+            x0 = x1 = ref[0];   // the corpus rule: the container's centre column
+            y0 = y1 = ref[1];
+          } else {
+            x0 = std::max(x0, static_cast<int>(std::lround((d->position_m[0] - d->size_m[0] / 2) / spec_.resolution_m)));
+            x1 = std::min(x1, static_cast<int>(std::lround((d->position_m[0] + d->size_m[0] / 2) / spec_.resolution_m)));
+            y0 = std::max(y0, static_cast<int>(std::lround((d->position_m[1] - d->size_m[1] / 2) / spec_.resolution_m)));
+            y1 = std::min(y1, static_cast<int>(std::lround((d->position_m[1] + d->size_m[1] / 2) / spec_.resolution_m)));
+          }
+          req.destination = d->label;
+        }
+        const int base_pz = 1 + held_cells;
+        auto hover_of = [&](int z) {
+          return container ? std::max(z + config_.place_up_cells, container_top + 3)
+                                              : z + config_.place_up_cells;
+        };
+        long best_d2 = std::numeric_limits<long>::max();
+        int best_support = std::numeric_limits<int>::max();
+        for (int x = x0; x <= x1; ++x)
+          for (int y = y0; y <= y1; ++y) {
+            if (!container && !req.target_label.empty() && req.waypoints.size() >= 2 &&
+                x == req.waypoints[1].cell[0] && y == req.waypoints[1].cell[1])
               continue;  // not back where it was picked
-            const long d2 = long(x - last[0]) * (x - last[0]) + long(y - last[1]) * (y - last[1]);
-            if (d2 < best) {
-              best = d2;
+            // A container's floor (10 mm) and its depth noise fill the first cell above the
+            // table, where a payload at base_pz has its bottom anyway: not a support.
+            const int support = support_top(x, y, spec_.z_min + (container ? 2 : 0), hover_of(base_pz) - 1);
+            const int z = std::max(base_pz, support + 1 + held_cells);
+            // From z - 1, the cell a later pick grasps the set-down object from: a spot the arm
+            // can place on but not pick from again (e.g. far out, where Omega thins) is refused.
+            if (!ColumnFree(free, x, y, z - 1, hover_of(z))) continue;
+            const long d2 = long(x - ref[0]) * (x - ref[0]) + long(y - ref[1]) * (y - ref[1]);
+            if (support < best_support || (support == best_support && d2 < best_d2)) {
+              best_support = support;
+              best_d2 = d2;
               px = x;
               py = y;
+              pz = z;
             }
           }
-        if (best == std::numeric_limits<long>::max()) return NoSolution("no free table spot to place on");
-        hover = pz + config_.place_up_cells;
+        if (best_d2 == std::numeric_limits<long>::max()) {
+          if (!container) return NoSolution("no free table spot to place on");
+          return NoSolution("the place location is blocked or out of reach");
+        }
+        req.payload_supported = best_support >= spec_.z_min;
+        hover = hover_of(pz);
       } else {
         const Detection* d = nullptr;
         Status s = Ground(p.destination, detections, /*graspable_only=*/false, &d);
@@ -143,12 +239,8 @@ Status TaskBuilder::Build(const Instruction& ins, const std::vector<Detection>& 
         px = c[0];
         py = c[1];
         const int top = TopCellZ(d->position_m[2] + d->size_m[2] / 2);
-        if (d->label == "container") {
-          hover = std::max(pz + config_.place_up_cells, top + 3);
-        } else {  // on top of another object
-          pz = top + 1 + held_cells;
-          hover = pz + config_.place_up_cells;
-        }
+        pz = top + 1 + held_cells;  // on top of another object
+        hover = pz + config_.place_up_cells;
         req.destination = d->label;
       }
       if (!ColumnFree(free, px, py, pz, hover)) return NoSolution("the place location is blocked or out of reach");

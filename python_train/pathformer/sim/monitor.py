@@ -1,8 +1,12 @@
 """Safety monitor of the twin: what the arm did wrong, summarised as JSON on exit.
 
-Collisions are MuJoCo contacts between an arm geom and a scene geom (table or object) other than
-the object held in the gripper; one event per contact onset of a (arm geom, other geom) pair, with
-the deepest penetration seen while it lasted. Contacts of the held object with other objects are
+Collisions are MuJoCo contacts (distance < 0) between an arm geom and a scene geom (table or
+object) other than the object held in the gripper; one event per contact onset of a (arm geom,
+other geom) pair, with the deepest penetration seen while it lasted. Every clearance_every_steps
+physics steps the monitor also measures the signed distance (mj_geomDistance; the physics model is
+untouched) of every arm geom to every scene geom whose bounding spheres come within
+clearance_watch_m, so the summary gives the closest approach (clearance) of each (arm link, scene
+body) pair that came that near: how close a run came to a collision, not only whether it had one. Contacts of the held object with other objects are
 recorded separately (carried_object_contacts). Joint-limit and velocity violations are judged on
 the commands: a position outside the URDF limits (the twin clips it), a feed-forward velocity above
 the URDF limit, or consecutive commands implying a speed above the limit (|dq| / d(utime)).
@@ -29,6 +33,8 @@ class MonitorConfig:
     velocity_tolerance: float = 0.05       # implied speed may exceed the limit by 5 % (timing jitter)
     min_command_dt_s: float = 1e-3         # shorter utime gaps are not used for implied speeds
     limit_tolerance_rad: float = 1e-6
+    clearance_watch_m: float = 0.03        # closest approaches nearer than this are reported
+    clearance_every_steps: int = 10        # 50 Hz at the 2 ms physics step
 
 
 class Monitor:
@@ -42,10 +48,14 @@ class Monitor:
         self.vmax = np.asarray(velocity_limits, float)
         self.is_arm_geom = model.geom_group == ARM_GROUP
         self.is_scene_geom = (model.geom_contype & 1).astype(bool) & ~self.is_arm_geom
+        self.watch_m = cfg.clearance_watch_m
+        self._arm_geoms = np.nonzero(self.is_arm_geom)[0]
+        self._scene_geoms = np.nonzero(self.is_scene_geom)[0]
         self.is_table_geom = np.zeros(model.ngeom, dtype=bool)
         table = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "table")
         if table >= 0:
             self.is_table_geom[table] = True
+        self._table = table
         self.geom_names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}"
                            for g in range(model.ngeom)]
         self.body_names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or f"body{b}"
@@ -56,6 +66,8 @@ class Monitor:
         self.n_collisions = 0
         self.collision_pairs: collections.Counter = collections.Counter()
         self.max_penetration_m = 0.0
+        self.clearance_m: dict[str, float] = {}   # "arm link|scene body" -> closest approach seen
+        self._clearance_t: dict[str, float] = {}  # when that closest approach happened, s
         self.carried_contacts = 0
         self.carried_pairs: collections.Counter = collections.Counter()
         self.limit_violations = np.zeros(len(self.joint_names), dtype=int)
@@ -73,6 +85,8 @@ class Monitor:
     # ---- per physics step
     def check_contacts(self, data: mujoco.MjData, time_s: float, held_body: int) -> None:
         self.steps += 1
+        if self.cfg.clearance_every_steps > 0 and self.steps % self.cfg.clearance_every_steps == 0:
+            self._check_clearance(data, time_s, held_body)
         now: dict[tuple[int, int], float] = {}
         carried_now: set[tuple[int, int]] = set()
         body = self.model.geom_bodyid
@@ -119,6 +133,33 @@ class Monitor:
             self.carried_pairs[f"{self.body_names[body[a]]}|{self.body_names[body[b]]}"] += 1
         self._carried_active = carried_now
 
+    def _check_clearance(self, data: mujoco.MjData, time_s: float, held_body: int) -> None:
+        body = self.model.geom_bodyid
+        scene = self._scene_geoms[body[self._scene_geoms] != held_body] if held_body >= 0 else self._scene_geoms
+        if self._table >= 0:
+            scene = scene[scene != self._table]     # a half-space slab: its bounding sphere is useless
+        rb = self.model.geom_rbound
+        for a in self._arm_geoms:
+            gap = np.linalg.norm(data.geom_xpos[scene] - data.geom_xpos[a], axis=1) - rb[scene] - rb[a]
+            for o in scene[gap < self.watch_m]:
+                self._note_clearance(int(a), int(o), mujoco.mj_geomDistance(self.model, data, int(a), int(o),
+                                                                            self.watch_m, None), time_s)
+            if self._table >= 0 and self.model.body_weldid[body[a]] != 0:
+                # (the base, welded to the world, stands on the table); the table top is z = 0
+                z = data.geom_xpos[a][2] - rb[a]
+                if z < self.watch_m:
+                    self._note_clearance(int(a), self._table, mujoco.mj_geomDistance(
+                        self.model, data, int(a), self._table, self.watch_m, None), time_s)
+
+    def _note_clearance(self, arm: int, other: int, dist_m: float, time_s: float) -> None:
+        if dist_m >= self.watch_m:
+            return
+        body = self.model.geom_bodyid
+        key = f"{self.body_names[body[arm]]}|{self.body_names[body[other]]}"
+        if dist_m < self.clearance_m.get(key, np.inf):
+            self.clearance_m[key] = dist_m
+            self._clearance_t[key] = time_s
+
     # ---- per accepted command
     def check_command(self, utime: int, position_rad: np.ndarray, velocity_rad_s: np.ndarray, time_s: float) -> None:
         self.n_commands += 1
@@ -161,6 +202,10 @@ class Monitor:
             "commands_accepted": self.n_commands,
             "collisions": {"count": self.n_collisions, "max_penetration_m": self.max_penetration_m,
                            "pairs": dict(self.collision_pairs), "events": self.collisions},
+            "clearance": {"watch_m": self.watch_m,
+                          "min_m": min(self.clearance_m.values()) if self.clearance_m else None,
+                          "pairs": {k: {"min_m": round(v, 5), "t_s": round(self._clearance_t[k], 4)}
+                                    for k, v in sorted(self.clearance_m.items(), key=lambda kv: kv[1])}},
             "carried_object_contacts": {"count": self.carried_contacts, "pairs": dict(self.carried_pairs)},
             "joint_limit_violations": {"count": int(self.limit_violations.sum()),
                                        "per_joint": per_joint(self.limit_violations)},

@@ -1,5 +1,8 @@
 #include "pathformer/tasks/task_builder.h"
 
+#include <algorithm>
+#include <array>
+
 #include <gtest/gtest.h>
 
 namespace pathformer {
@@ -76,6 +79,107 @@ TEST_F(TaskBuilderTest, ReachKeepsTheExactTargetAndReadsMetadata) {
   EXPECT_TRUE(TaskBuilder::ConfigFromMetadata(R"({"approach_up_cells":2,"lift_up_cells":4,"place_up_cells":3})", &cfg).ok());
   EXPECT_EQ(cfg.approach_up_cells, 2);
   EXPECT_FALSE(TaskBuilder::ConfigFromMetadata("[1]", &cfg).ok());
+}
+
+// Marks the cells of an axis-aligned box (metres, base frame) occupied, filled down to z = 0 (the
+// map's column fill): a cell is occupied when its cube overlaps the box.
+void OccupyBox(const LatticeSpec& spec, std::array<double, 3> lo, std::array<double, 3> hi,
+               std::vector<uint8_t>* occupied) {
+  const double r = spec.resolution_m;
+  for (int x = spec.x_min; x <= spec.x_max; ++x)
+    for (int y = spec.y_min; y <= spec.y_max; ++y)
+      for (int z = spec.z_min; z <= spec.z_max; ++z) {
+        const double c[3] = {x * r, y * r, z * r};
+        bool in = true;
+        for (int k = 0; k < 3; ++k) in = in && c[k] + r / 2 > lo[k] && c[k] - r / 2 < hi[k];
+        if (in) (*occupied)[spec.flat({x, y, z})] = 1;
+      }
+}
+
+// Largest occupied z under a footprint of half extents (rx, ry) cells at (x, y); -1 if none.
+int HighestUnder(const LatticeSpec& spec, const std::vector<uint8_t>& occupied, int x, int y, int rx, int ry) {
+  int top = -1;
+  for (int i = x - rx; i <= x + rx; ++i)
+    for (int j = y - ry; j <= y + ry; ++j)
+      for (int z = spec.z_min; z <= spec.z_max; ++z)
+        if (spec.in_bounds({i, j, z}) && occupied[spec.flat({i, j, z})]) top = std::max(top, z);
+  return top;
+}
+
+TEST_F(TaskBuilderTest, TablePlaceKeepsTheCarriedFootprintClearOfOtherObjects) {
+  Instruction ins;
+  ASSERT_TRUE(ParseInstruction("pick can > place on table", &ins).ok());
+  // A 66 mm can (footprint +-2 cells) at (0.30, -0.08); a 10 mm phone beside it, where the first
+  // of the nearest spots clear of the can would be.
+  std::vector<Detection> dets = {{"can", {0.30, -0.08, 0.0575}, {0.066, 0.066, 0.115}, 0.9},
+                                 {"smartphone", {0.20, -0.08, 0.005}, {0.075, 0.15, 0.01}, 0.9}};
+  // The map holds the can; the phone, under the map's table margin, only the detections.
+  std::vector<uint8_t> occupied(spec_.num_cells(), 0);
+  OccupyBox(spec_, {0.267, -0.113, 0.0}, {0.333, -0.047, 0.115}, &occupied);
+  std::vector<uint8_t> truth = occupied;
+  OccupyBox(spec_, {0.1625, -0.155, 0.0}, {0.2375, -0.005, 0.01}, &truth);
+  TaskRequest plain, aware;
+  ASSERT_TRUE(builder_.Build(ins, dets, free_, {4, 0, 8}, "", &plain).ok());
+  ASSERT_TRUE(builder_.Build(ins, dets, free_, {4, 0, 8}, "", &aware, &occupied).ok());
+  const Cell p0 = plain.waypoints[4].cell, p1 = aware.waypoints[4].cell;
+  // The corpus rule takes the column next to the pick, where the can would land on the phone and
+  // on where it stood; the footprint-aware one a spot with nothing under the can.
+  EXPECT_GE(HighestUnder(spec_, truth, p0[0], p0[1], 2, 2), 0);
+  EXPECT_EQ(HighestUnder(spec_, truth, p1[0], p1[1], 2, 2), -1);
+  EXPECT_FALSE(aware.payload_supported);
+  EXPECT_EQ(p1[2], p0[2]);  // set down on the table: the same release height
+  // Nearest such spot: every closer column (to the lift cell) has something under the footprint.
+  const Cell lift = aware.waypoints[2].cell;
+  const long d2 = long(p1[0] - lift[0]) * (p1[0] - lift[0]) + long(p1[1] - lift[1]) * (p1[1] - lift[1]);
+  for (int x = spec_.x_min; x <= spec_.x_max; ++x)
+    for (int y = spec_.y_min; y <= spec_.y_max; ++y)
+      if (long(x - lift[0]) * (x - lift[0]) + long(y - lift[1]) * (y - lift[1]) < d2)
+        EXPECT_GE(HighestUnder(spec_, truth, x, y, 2, 2), 0) << x << "," << y;
+  std::vector<uint8_t> short_mask(10, 0);
+  EXPECT_EQ(builder_.Build(ins, dets, free_, {4, 0, 8}, "", &aware, &short_mask).code(), StatusCode::kInvalidArgument);
+}
+
+TEST_F(TaskBuilderTest, ContainerPlaceUsesAFreeSpotOrSetsTheObjectOnWhatIsInside) {
+  Instruction ins;
+  ASSERT_TRUE(ParseInstruction("pick cube > place in container", &ins).ok());
+  // Container 220 x 180 x 90 mm at (0.22, 0.32) with 5 mm walls; a cup (80 mm) inside, left of
+  // its centre.
+  const Detection container{"container", {0.22, 0.32, 0.045}, {0.22, 0.18, 0.09}, 0.95};
+  std::vector<Detection> dets = {{"cube", {0.22, -0.20, 0.0225}, {0.045, 0.045, 0.045}, 0.9}, container,
+                                 {"cup", {0.17, 0.32, 0.045}, {0.08, 0.08, 0.09}, 0.9}};
+  std::vector<uint8_t> walls(spec_.num_cells(), 0);
+  OccupyBox(spec_, {0.11, 0.23, 0.0}, {0.115, 0.41, 0.09}, &walls);
+  OccupyBox(spec_, {0.325, 0.23, 0.0}, {0.33, 0.41, 0.09}, &walls);
+  OccupyBox(spec_, {0.11, 0.23, 0.0}, {0.33, 0.235, 0.09}, &walls);
+  OccupyBox(spec_, {0.11, 0.405, 0.0}, {0.33, 0.41, 0.09}, &walls);
+  std::vector<uint8_t> occupied = walls;
+  OccupyBox(spec_, {0.115, 0.235, 0.0}, {0.325, 0.405, 0.013}, &occupied);  // floor + depth noise
+  OccupyBox(spec_, {0.13, 0.28, 0.0}, {0.21, 0.36, 0.09}, &occupied);    // the cup
+  TaskRequest plain, aware;
+  ASSERT_TRUE(builder_.Build(ins, dets, free_, {4, 0, 8}, "", &plain).ok());
+  ASSERT_TRUE(builder_.Build(ins, dets, free_, {4, 0, 8}, "", &aware, &occupied).ok());
+  EXPECT_EQ(plain.waypoints[4].cell, (Cell{11, 16, 4}));  // the centre column, over the cup's edge
+  const Cell c = aware.waypoints[4].cell;
+  EXPECT_LE(HighestUnder(spec_, occupied, c[0], c[1], 1, 1), 1);  // beside the cup, inside the walls
+  EXPECT_EQ(c[2], plain.waypoints[4].cell[2]);                    // the floor: the corpus's height
+  EXPECT_GT(c[0], 5);
+  EXPECT_LT(c[0], 17);
+  EXPECT_FALSE(aware.payload_supported);
+  EXPECT_EQ(aware.destination, "container");
+
+  // A can (66 mm) does not fit beside a cup at the centre: it is set on the cup, released above it.
+  ASSERT_TRUE(ParseInstruction("pick can > place in container", &ins).ok());
+  dets[0] = {"can", {0.22, -0.20, 0.0575}, {0.066, 0.066, 0.115}, 0.9};
+  dets[2].position_m = {0.22, 0.32, 0.045};
+  occupied = walls;
+  OccupyBox(spec_, {0.18, 0.28, 0.0}, {0.26, 0.36, 0.09}, &occupied);
+  ASSERT_TRUE(builder_.Build(ins, dets, free_, {4, 0, 8}, "", &aware, &occupied).ok());
+  const Cell s = aware.waypoints[4].cell;
+  EXPECT_TRUE(aware.payload_supported);
+  const int support = HighestUnder(spec_, occupied, s[0], s[1], 2, 2);
+  EXPECT_EQ(support, builder_.TopCellZ(0.09));   // the cup's top cell
+  EXPECT_EQ(s[2], support + 1 + builder_.TopCellZ(0.115) + 1);
+  EXPECT_GE(aware.waypoints[3].cell[2], s[2] + TaskBuilderConfig().place_up_cells);
 }
 
 }  // namespace

@@ -40,6 +40,9 @@ struct TaskRequest {
   std::optional<std::array<double, 3>> exact_target_m;  // reach: the millimetre target itself
   std::string target_label;
   std::string destination;
+  // The place spot chosen with an occupied mask has something under the carried object's
+  // footprint (no spot reached the table / container floor): it is set down on top of that.
+  bool payload_supported = false;
 };
 
 struct TaskBuilderConfig {
@@ -59,9 +62,16 @@ class TaskBuilder {
 
   // free: uint8 [num_cells] in flat lattice order (1 = free). held_label: what the gripper holds
   // (for a place-only task), "" if nothing.
+  //
+  // occupied: uint8 [num_cells] (1 = occupied: the map's cells, before any carving), or null.
+  // With it a place spot also keeps the carried object's footprint clear (PayloadClear): on the
+  // table the nearest such column, in a container the interior spot nearest its centre, so the
+  // object is set down on the table or the container floor and not on the edge of (or into)
+  // another object, which the kinematically carried object would shove aside or land on and tip
+  // from. Without it (or when no spot is clear) the corpus rule alone: the TCP column only.
   Status Build(const Instruction& instruction, const std::vector<Detection>& detections,
                const std::vector<uint8_t>& free, const Cell& start, const std::string& held_label,
-               TaskRequest* out) const;
+               TaskRequest* out, const std::vector<uint8_t>* occupied = nullptr) const;
 
   int TopCellZ(double top_m) const;
   Cell CellOf(const std::array<double, 3>& p_m) const;
@@ -71,6 +81,9 @@ class TaskBuilder {
                 const Detection** out) const;
   bool Free(const std::vector<uint8_t>& free, const Cell& c) const;
   bool ColumnFree(const std::vector<uint8_t>& free, int x, int y, int z0, int z1) const;
+  // No occupied cell in [x - rx, x + rx] x [y - ry, y + ry] x [z_lo, z_hi]; cells outside the
+  // lattice count as clear (the TCP column itself is checked against the free mask).
+  bool PayloadClear(const std::vector<uint8_t>& occupied, int x, int y, int rx, int ry, int z_lo, int z_hi) const;
 
   LatticeSpec spec_;
   TaskBuilderConfig config_;
