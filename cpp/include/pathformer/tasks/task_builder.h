@@ -1,7 +1,9 @@
 // Grounds a parsed instruction on detections and builds the lattice task request the decoder
 // executes: waypoints (cells) with their phases and gripper actions, in the task graph's order.
 // The waypoint rules are the corpus generator's (python_train/pathformer/tasks.py); their
-// constants come from the model metadata ("task_config"), not from copies in this file.
+// constants come from the model metadata ("task_config"), not from copies in this file. One
+// refinement at run time: given the map's occupied cells, place spots also keep the carried
+// object's footprint clear (Build); the policy only sees a different goal cell.
 #pragma once
 
 #include <array>
