@@ -199,8 +199,7 @@ Status TaskBuilder::Build(const Instruction& ins, const std::vector<Detection>& 
         }
         const int base_pz = 1 + held_cells;
         auto hover_of = [&](int z) {
-          return container ? std::max(z + config_.place_up_cells, container_top + 3)
-                                              : z + config_.place_up_cells;
+          return container ? std::max(z + config_.place_up_cells, container_top + 3) : z + config_.place_up_cells;
         };
         long best_d2 = std::numeric_limits<long>::max();
         int best_support = std::numeric_limits<int>::max();

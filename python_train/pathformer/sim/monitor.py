@@ -1,12 +1,12 @@
 """Safety monitor of the twin: what the arm did wrong, summarised as JSON on exit.
 
-Collisions are MuJoCo contacts (distance < 0) between an arm geom and a scene geom (table or
-object) other than the object held in the gripper; one event per contact onset of a (arm geom,
-other geom) pair, with the deepest penetration seen while it lasted. Every clearance_every_steps
-physics steps the monitor also measures the signed distance (mj_geomDistance; the physics model is
-untouched) of every arm geom to every scene geom whose bounding spheres come within
-clearance_watch_m, so the summary gives the closest approach (clearance) of each (arm link, scene
-body) pair that came that near: how close a run came to a collision, not only whether it had one. Contacts of the held object with other objects are
+Collisions are MuJoCo contacts between an arm geom and a scene geom (table or object) other than
+the object held in the gripper; one event per contact onset of a (arm geom, other geom) pair, with
+the deepest penetration seen while it lasted. Every clearance_every_steps physics steps the monitor
+also measures the signed distance (mj_geomDistance; the physics model is untouched) of every arm
+geom to every scene geom whose bounding spheres come within clearance_watch_m: the summary gives the
+closest approach of each (arm link, scene body) pair that came that near, i.e. how close a run came
+to a collision, not only whether it had one. Contacts of the held object with other objects are
 recorded separately (carried_object_contacts). Joint-limit and velocity violations are judged on
 the commands: a position outside the URDF limits (the twin clips it), a feed-forward velocity above
 the URDF limit, or consecutive commands implying a speed above the limit (|dq| / d(utime)).
@@ -205,7 +205,7 @@ class Monitor:
             "clearance": {"watch_m": self.watch_m,
                           "min_m": min(self.clearance_m.values()) if self.clearance_m else None,
                           "pairs": {k: {"min_m": round(v, 5), "t_s": round(self._clearance_t[k], 4)}
-                                    for k, v in sorted(self.clearance_m.items(), key=lambda kv: kv[1])}},
+                                    for k, v in self.clearance_m.items()}},
             "carried_object_contacts": {"count": self.carried_contacts, "pairs": dict(self.carried_pairs)},
             "joint_limit_violations": {"count": int(self.limit_violations.sum()),
                                        "per_joint": per_joint(self.limit_violations)},

@@ -66,11 +66,13 @@ class TaskBuilder {
   // (for a place-only task), "" if nothing.
   //
   // occupied: uint8 [num_cells] (1 = occupied: the map's cells, before any carving), or null.
-  // With it a place spot also keeps the carried object's footprint clear (PayloadClear): on the
-  // table the nearest such column, in a container the interior spot nearest its centre, so the
-  // object is set down on the table or the container floor and not on the edge of (or into)
-  // another object, which the kinematically carried object would shove aside or land on and tip
-  // from. Without it (or when no spot is clear) the corpus rule alone: the TCP column only.
+  // With it a place spot also keeps the carried object's footprint clear of obstacles (occupied
+  // cells and detected boxes): on the table the nearest such column, in a container the interior
+  // spot nearest its centre, so the object is set down on the table or the container floor and
+  // not on the edge of (or into) another object, which the kinematically carried object would
+  // shove aside or land on and tip from. When no spot is clear, the one with the lowest obstacle
+  // under the footprint, released just above it (payload_supported). Without the mask: the
+  // corpus rule, the TCP column only.
   Status Build(const Instruction& instruction, const std::vector<Detection>& detections,
                const std::vector<uint8_t>& free, const Cell& start, const std::string& held_label,
                TaskRequest* out, const std::vector<uint8_t>* occupied = nullptr) const;
