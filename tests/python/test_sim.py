@@ -202,7 +202,7 @@ def test_monitor_reports_the_closest_approach_without_touching():
     near = c["pairs"]["gripper|obj0_box"]["min_m"]
     assert 0.005 < near < 0.025, c
     assert c["min_m"] == pytest.approx(min(v["min_m"] for v in c["pairs"].values()), abs=1e-5)
-    # The watch band is outside the solver: the TCP still tracks its target to the millimetre.
+    # Measuring does not touch the physics: the TCP still tracks its target to the millimetre.
     assert sim.tcp_pose()[2, 3] == pytest.approx(0.11, abs=2e-3)
 
 

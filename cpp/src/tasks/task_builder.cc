@@ -108,9 +108,10 @@ Status TaskBuilder::Build(const Instruction& ins, const std::vector<Detection>& 
   // What a payload must not land on: the map's occupied cells plus the cells of every detected
   // object's box (objects thinner than the map's table margin, a phone, never reach the map),
   // except containers (their open inside is the map's business) and the object being carried.
+  // Built once, at the first place step (the carried object is known by then).
   std::vector<uint8_t> obstacles;
-  auto mark_detections = [&](const std::string& carried) {
-    if (occupied == nullptr) return;
+  auto mark_obstacles = [&](const std::string& carried) {
+    if (occupied == nullptr || !obstacles.empty()) return;
     obstacles = *occupied;
     const double r = spec_.resolution_m;
     for (const Detection& d : detections) {
@@ -127,7 +128,6 @@ Status TaskBuilder::Build(const Instruction& ins, const std::vector<Detection>& 
             if (spec_.in_bounds({x, y, z})) obstacles[spec_.flat({x, y, z})] = 1;
     }
   };
-  mark_detections(held_label);
   // Highest obstacle cell under the payload at (x, y) in [z_lo, z_hi], spec_.z_min - 1 if none (or
   // without an occupied mask): the payload is lowered to just above it.
   auto support_top = [&](int x, int y, int z_lo, int z_hi) {
@@ -161,7 +161,6 @@ Status TaskBuilder::Build(const Instruction& ins, const std::vector<Detection>& 
       req.target_label = d->label;
       held_cells = TopCellZ(d->size_m[2]) + 1;
       footprint(*d);
-      mark_detections(d->label);
       last = req.waypoints.back().cell;
     } else {
       int px = 0, py = 0, pz = 1 + held_cells, hover = 0;
@@ -197,6 +196,7 @@ Status TaskBuilder::Build(const Instruction& ins, const std::vector<Detection>& 
           }
           req.destination = d->label;
         }
+        mark_obstacles(req.target_label.empty() ? held_label : req.target_label);
         const int base_pz = 1 + held_cells;
         auto hover_of = [&](int z) {
           return container ? std::max(z + config_.place_up_cells, container_top + 3) : z + config_.place_up_cells;
