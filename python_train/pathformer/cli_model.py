@@ -1,4 +1,5 @@
-"""Model subcommands of the `pathformer` console script: train, eval, export, plot, bench, dagger."""
+"""Model subcommands of the `pathformer` console script: train, eval, export, import-onnx, plot, bench,
+dagger."""
 from __future__ import annotations
 
 import json
@@ -25,6 +26,12 @@ def cmd_export(a) -> int:
     from .export import export
     info = export(a.run, a.out, metrics=a.metrics)
     print(json.dumps(info))
+    return 0
+
+
+def cmd_import_onnx(a) -> int:
+    from .import_onnx import import_onnx
+    print(json.dumps(import_onnx(a.model, a.out)))
     return 0
 
 
@@ -65,6 +72,9 @@ def register(sub, commands: dict) -> None:
     x.add_argument("run")
     x.add_argument("--out", required=True)
     x.add_argument("--metrics", help="metrics.json files to record in the metadata", nargs="*", default=[])
+    im = sub.add_parser("import-onnx", help="a training checkpoint with an exported graph's weights (to fine-tune it)")
+    im.add_argument("model", help="models/pathformer.onnx")
+    im.add_argument("--out", required=True, help="RUN/checkpoint.pt (a train config's init_from)")
     p = sub.add_parser("plot", help="PNG of a run's training curves")
     p.add_argument("run")
     p.add_argument("--out")
@@ -74,6 +84,7 @@ def register(sub, commands: dict) -> None:
     bn.add_argument("--repeats", type=int, default=200, help="timed calls per step configuration")
     bn.add_argument("--greedy-runs", type=int, default=10, help="timed 60-step greedy decodes")
     commands.update({"train": cmd_train, "eval": cmd_eval, "export": cmd_export, "plot": cmd_plot,
+                     "import-onnx": cmd_import_onnx,
                      "bench": cmd_bench})
     register_dagger(sub, commands)
 

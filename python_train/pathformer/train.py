@@ -45,6 +45,10 @@ class TrainConfig:
     extra_corpora: tuple = ()        # more training corpora (train+val splits used for training)
     dagger_sets: tuple = ()          # `pathformer dagger` outputs on this corpus's train scenes
     init_from: str = ""              # checkpoint whose weights start a fresh run (fine-tuning)
+    init_blocks: tuple = ()          # with init_from: block i starts from the source's block
+                                     # init_blocks[i] (a shallower network from a deeper one; the
+                                     # model may also drop the scene prefix); every other weight
+                                     # of the same name and shape is copied
     train_only: tuple = ()           # parameter-name prefixes to train, all others frozen (empty =
                                      # train everything); ("len_head",) = the value-head fine-tune:
                                      # the policy logits stay bit-identical, best.pt is then chosen
@@ -164,7 +168,7 @@ def train(corpus, config, out, device="cpu", progress=True) -> dict:
     free_all = np.concatenate(frees) if len(frees) > 1 else free
     model = PathFormer(mc).to(device)
     if tc.init_from and not (out / "checkpoint.pt").exists():
-        _init_weights(model, tc.init_from, config, device)
+        _init_weights(model, tc.init_from, config, device, tc.init_blocks)
     params = _trainable(model, tc.train_only)
     opt = torch.optim.AdamW(params, lr=tc.lr, weight_decay=tc.weight_decay, betas=(0.9, 0.98))
     steps_per_epoch = len(train_packs) // tc.batch_packs
@@ -261,24 +265,39 @@ def train(corpus, config, out, device="cpu", progress=True) -> dict:
     return state
 
 
-def _init_weights(model: PathFormer, path, config, device):
-    """Start from a checkpoint's weights. Its config must equal this one, except that the value
-    head may differ (value_hidden, value_target): then that head starts fresh and everything else
-    is copied."""
+def _init_weights(model: PathFormer, path, config, device, blocks=()):
+    """Start from a checkpoint's weights. Without `blocks` its config must equal this one, except
+    that the value head may differ (value_hidden, value_target): then that head starts fresh and
+    everything else is copied. With `blocks` (len = this model's n_layers), block i is the source's
+    block blocks[i], the depth and the scene prefix may differ too, and every other weight is
+    copied by name (the scene-prefix weights only when both have a prefix)."""
     src = load_checkpoint(path, device)
     mc = model.cfg
     head = {"value_hidden": mc.value_hidden, "value_target": mc.value_target}
+    if blocks:
+        head.update(n_layers=mc.n_layers, scene_tokens=mc.scene_tokens)
+        if len(blocks) != mc.n_layers or any(not 0 <= b < src.cfg.n_layers for b in blocks):
+            raise ValueError(f"init_blocks {list(blocks)}: need {mc.n_layers} indices of the source's "
+                             f"{src.cfg.n_layers} blocks")
     if dataclasses.replace(src.cfg, **head) != mc:
         raise ValueError(f"init_from {path} has another model config than {config}")
     state = src.state_dict()
-    if src.cfg != mc:   # only the head differs (checked above)
-        state = {k: v for k, v in state.items() if not k.startswith("len_head.")}
+    if blocks:
+        mapped = {k: v for k, v in state.items() if not k.startswith("blocks.")}
+        for i, b in enumerate(blocks):
+            pre = f"blocks.{b}."
+            mapped.update({f"blocks.{i}." + k[len(pre):]: v for k, v in state.items() if k.startswith(pre)})
+        state = mapped
+    if src.cfg != mc:   # only the head, the depth or the prefix differ (checked above)
+        own = model.state_dict()
+        fresh = ("len_head.",) if src.cfg.value_hidden != mc.value_hidden or src.cfg.value_target != mc.value_target else ()
+        state = {k: v for k, v in state.items() if k in own and not k.startswith(fresh)}
         missing, _ = model.load_state_dict(state, strict=False)
         if any(not k.startswith("len_head.") for k in missing):
             raise ValueError(f"init_from {path}: weights missing for {missing}")
     else:
         model.load_state_dict(state)
-    print(f"[train] weights from {path}", file=sys.stderr)
+    print(f"[train] weights from {path}" + (f" (blocks {list(blocks)})" if blocks else ""), file=sys.stderr)
 
 
 def _trainable(model: PathFormer, prefixes) -> list:
