@@ -14,8 +14,9 @@ from pathformer.model_io import load_runner
 
 ROOT = Path(__file__).resolve().parents[2]
 MODEL = ROOT / "models" / "pathformer.onnx"
-# Default (value-guided) beam 5 on the same 120 fresh trajectories, measured for the shipped model:
-# stepwise 0.917, F1 0.929, success 1.0, length 1.009; the floors leave a margin.
+# Default (value-guided) beam 5 on the same 120 fresh trajectories, measured for the shipped 2-layer
+# model: stepwise 0.920, F1 0.931, success 1.0, length 1.006 (the previous 4-layer model: 0.917,
+# 0.926, 1.0, 1.008); the floors leave a margin.
 BEAM_MIN = {"success_rate": 0.97, "stepwise_accuracy": 0.87, "f1": 0.88}
 BEAM_MAX_LENGTH = 1.05
 
@@ -32,8 +33,9 @@ def test_committed_model_on_a_fresh_corpus(fresh_corpus, tmp_path):
     model = m["model"]
     assert model["n"] == 120
     assert model["valid_rate"] == 1.0 and model["collision_free_rate"] == 1.0
-    # measured for the shipped model (5 epochs + 2 DAgger rounds): success 1.0, stepwise 0.818,
-    # F1 0.848, length 1.046 (the 5-epoch model before DAgger: 0.975, 0.820, 0.854, 1.062)
+    # measured for the shipped 2-layer model: success 1.0, stepwise 0.835, F1 0.872, length 1.039
+    # (the previous 4-layer model: 1.0, 0.818, 0.848, 1.046; before its DAgger rounds: 0.975,
+    # 0.820, 0.854, 1.062); the masked greedy heuristic: stepwise 0.627
     assert model["success_rate"] >= 0.97
     assert model["stepwise_accuracy"] >= 0.77
     assert model["f1"] >= 0.80
