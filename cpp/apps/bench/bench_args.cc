@@ -16,7 +16,7 @@ namespace pathformer::bench {
 const char* const kUsage =
     "usage: pathformer_bench [--corpus DIR | --n N] [--seed S] [--model PATH] [--requests N]\n"
     "                        [--quick] [--python PATH] [--frames N] [--ompl-time-limit S] [--cpu K]\n"
-    "                        [--beam-prune X]\n"
+    "                        [--beam-prune X] [--draft N]\n"
     "                        [--no-broad-phase]\n"
     "  --corpus DIR          an existing corpus (`pathformer corpus` output) instead of generating one\n"
     "  --n N                 trajectories to generate with the Python corpus generator (default 300;\n"
@@ -30,6 +30,8 @@ const char* const kUsage =
     "  --frames N            depth frames per resolution (default 10; --quick: 2)\n"
     "  --ompl-time-limit S   RRTConnect time limit per segment query, seconds (default 1)\n"
     "  --beam-prune X        threshold of the pruned beam-5 variants, nats (default 4)\n"
+    "  --draft N             moves drafted per speculative call (greedy, beam and the full plan;\n"
+    "                        default: the runtime's LatticeDecoder::Config::speculative_draft)\n"
     "  --cpu K               the core to pin to (default: the first core this process may use)\n"
     "  --no-broad-phase      FCL alone against the octree (CollisionChecker::Config::octree_broad_phase\n"
     "                        off), for our planner and the OMPL peer alike\n"
@@ -61,7 +63,8 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
   a->python = PATHFORMER_PYTHON;
   std::map<std::string, std::string> kv;
   static const char* kValued[] = {"--corpus", "--n",      "--seed",   "--model",           "--requests",
-                                  "--python", "--frames", "--cpu",    "--ompl-time-limit", "--beam-prune"};
+                                  "--python", "--frames", "--cpu",    "--ompl-time-limit", "--beam-prune",
+                                  "--draft"};
   for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];
     if (flag == "-h" || flag == "--help") return "help";
@@ -113,6 +116,9 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
   }
   if (kv.count("--beam-prune") && !ParseDouble(kv["--beam-prune"], 1e-3, 1e6, &a->beam_prune)) {
     return "--beam-prune must be a number of nats in [0.001, 1e6], got '" + kv["--beam-prune"] + "'";
+  }
+  if (kv.count("--draft") && !ParseInt(kv["--draft"], 1, 63, &a->draft)) {
+    return "--draft must be an integer in [1, 63], got '" + kv["--draft"] + "'";
   }
   if (kv.count("--model")) {
     a->model = kv["--model"];

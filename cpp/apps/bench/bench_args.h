@@ -14,6 +14,7 @@ struct Args {
   int n = 300, seed = 3, requests = 100, frames = 10, kv_reps = 20, cpu = -1;
   double ompl_time_limit_s = 1.0;
   double beam_prune = 4.0;  // the pruned beam variants' threshold, nats
+  int draft = -1;            // speculative draft length of every speculative decoder; -1 = the runtime's
   bool quick = false;
   bool broad_phase = true;  // the runtime's collision broad phase (both planners)
 };

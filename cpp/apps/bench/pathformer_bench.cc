@@ -171,6 +171,8 @@ int main(int argc, char** argv) {
   pc.intra_op_threads = 1;
   pc.max_batch = kBeamWidth;
   pc.expected_lattice = L;
+  const int draft = args.draft > 0 ? args.draft : LatticeDecoder::Config().speculative_draft;
+  pc.max_tokens_per_step = std::max(pc.max_tokens_per_step, draft + 1);
   // Cold: every decode encodes its scene prefix (the headline figures). A second policy keeps
   // the runtime's scene-prefix cache for the warm figures (the same map as the previous plan).
   pc.cache_scene_prefix = false;
@@ -195,7 +197,7 @@ int main(int argc, char** argv) {
   gc.speculative_draft = 0;  // one token per policy call
   LatticeDecoder greedy(policy.get(), gc);
   LatticeDecoder::Config sc = gc;
-  sc.speculative_draft = LatticeDecoder::Config().speculative_draft;  // the runtime's default
+  sc.speculative_draft = draft;  // the runtime's default unless --draft
   LatticeDecoder greedy_spec(policy.get(), sc);
   LatticeDecoder::Config ssc = sc;  // the previous draft: straight runs
   ssc.draft_source = LatticeDecoder::Config::DraftSource::kStraight;
@@ -207,7 +209,7 @@ int main(int argc, char** argv) {
   LatticeDecoder beam(policy.get(), bc);
   // Beam variants against the exact one-token beam: speculative (exact), pruned, both.
   LatticeDecoder::Config bsc = bc;
-  bsc.beam_speculative_draft = LatticeDecoder::Config().speculative_draft;
+  bsc.beam_speculative_draft = draft;
   LatticeDecoder beam_spec(policy.get(), bsc);
   LatticeDecoder::Config bpc = bc;
   bpc.beam_prune = args.beam_prune;
@@ -217,6 +219,7 @@ int main(int argc, char** argv) {
   LatticeDecoder beam_pruned_spec(policy.get(), bpsc);
   LatticeDecoder::Config plan_dc;  // the runtime's: speculative greedy, no step timing
   plan_dc.mode = LatticeDecoder::Mode::kGreedy;
+  plan_dc.speculative_draft = draft;
   LatticeDecoder plan_decoder(policy.get(), plan_dc);
   LatticeDecoder warm_decoder(warm_policy.get(), plan_dc);
   AStarPlanner astar(L);
