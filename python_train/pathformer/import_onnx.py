@@ -6,7 +6,7 @@ repository), so fine-tuning it on a lab's own data, or starting a smaller networ
 under its own name (`m.<name>`), as an Identity of an equal initializer (the exporter deduplicates
 equal tensors), as the transposed right operand of a bias-free MatMul (`/<module path>/MatMul`),
 or, for the embedding tables, as the one concatenated table the step graph gathers from (in
-`PathFormer._emb_tables` order). The result is checked: torch with the recovered weights must give
+`model.EMB_TABLES` order). The result is checked: torch with the recovered weights must give
 the graph's logits and remaining estimate to 1e-4 (the export bound), or the import fails.
 """
 from __future__ import annotations
@@ -18,9 +18,8 @@ import numpy as np
 import torch
 
 from .export import FORMAT, parity_error
-from .model import ModelConfig, PathFormer
+from .model import EMB_TABLES, ModelConfig, PathFormer
 
-EMB_TABLES = ("e_x", "e_y", "e_z", "e_ox", "e_oy", "e_oz", "e_phase", "e_task", "e_final", "e_move", "e_seq")
 PARITY_TOL = 1e-4   # the same bound `pathformer export` holds the graph to
 
 
@@ -55,7 +54,7 @@ def weights_from_onnx(path) -> tuple[ModelConfig, dict, dict]:
     sizes = [want[f"{t}.weight"].shape[0] for t in EMB_TABLES]
     tables = [a for a in init.values() if a.shape == (sum(sizes), cfg.d_model)]
     out = {}
-    for name, ref in want.items():
+    for name in want:
         key = "m." + name
         if key in init:
             out[name] = init[key]

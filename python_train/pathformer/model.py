@@ -47,6 +47,9 @@ VALUE_TARGETS = ("total", "subgoal")
 
 N_PHASES = 7
 N_TASKS = 4
+# The step embeddings, in the order they are concatenated into the one table the step graph
+# gathers from (PathFormer._emb_tables; pathformer.import_onnx splits an exported table by it).
+EMB_TABLES = ("e_x", "e_y", "e_z", "e_ox", "e_oy", "e_oz", "e_phase", "e_task", "e_final", "e_move", "e_seq")
 
 
 @dataclasses.dataclass
@@ -313,9 +316,7 @@ class PathFormer(nn.Module):
 
     # ---- features (the only implementation; exported into the ONNX graph) ----
     def _emb_tables(self):
-        return torch.cat([self.e_x.weight, self.e_y.weight, self.e_z.weight, self.e_ox.weight, self.e_oy.weight,
-                          self.e_oz.weight, self.e_phase.weight, self.e_task.weight, self.e_final.weight,
-                          self.e_move.weight, self.e_seq.weight])
+        return torch.cat([getattr(self, name).weight for name in EMB_TABLES])
 
     @staticmethod
     def grid_flat(free):
