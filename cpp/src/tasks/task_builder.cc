@@ -174,9 +174,10 @@ Status TaskBuilder::Build(const Instruction& ins, const std::vector<Detection>& 
                  p.destination == "table" ||
                  (Ground(p.destination, detections, /*graspable_only=*/false, &dest).ok() && dest->label == "container")) {
         // Candidates: every table column, or the container's interior columns. Each is ranked by
-        // (support under the payload, squared distance to the reference column, flat index): a
-        // spot where the object reaches the table / floor first, nearest to where the TCP is
-        // (table) or to the container's centre; ties by flat index (deterministic).
+        // (support under the payload, pick margin (below), squared distance to the reference
+        // column, flat index): a spot where the object reaches the table / floor first, that a
+        // later pick can still reach, nearest to where the TCP is (table) or to the container's
+        // centre; ties by flat index (deterministic).
         int x0 = spec_.x_min, x1 = spec_.x_max, y0 = spec_.y_min, y1 = spec_.y_max;
         Cell ref = last;
         int container_top = 0;
@@ -203,6 +204,7 @@ Status TaskBuilder::Build(const Instruction& ins, const std::vector<Detection>& 
         };
         long best_d2 = std::numeric_limits<long>::max();
         int best_support = std::numeric_limits<int>::max();
+        bool best_margin = false;
         for (int x = x0; x <= x1; ++x)
           for (int y = y0; y <= y1; ++y) {
             if (!container && !req.target_label.empty() && req.waypoints.size() >= 2 &&
@@ -215,9 +217,19 @@ Status TaskBuilder::Build(const Instruction& ins, const std::vector<Detection>& 
             // From z - 1, the cell a later pick grasps the set-down object from: a spot the arm
             // can place on but not pick from again (e.g. far out, where Omega thins) is refused.
             if (!ColumnFree(free, x, y, z - 1, hover_of(z))) continue;
+            // Margin (runtime rule only): the object comes to rest up to a cell off this column
+            // (grasp offset) and a later pick grounds it on a noisy detection, so it may look one
+            // column over; prefer spots whose 4 neighbour columns can be picked from too (beside
+            // an obstacle or Omega's edge, e.g. the unreachable hole around the base).
+            const bool margin = occupied != nullptr && ColumnFree(free, x - 1, y, z - 1, hover_of(z)) &&
+                                ColumnFree(free, x + 1, y, z - 1, hover_of(z)) &&
+                                ColumnFree(free, x, y - 1, z - 1, hover_of(z)) &&
+                                ColumnFree(free, x, y + 1, z - 1, hover_of(z));
             const long d2 = long(x - ref[0]) * (x - ref[0]) + long(y - ref[1]) * (y - ref[1]);
-            if (support < best_support || (support == best_support && d2 < best_d2)) {
+            if (support < best_support ||
+                (support == best_support && (margin > best_margin || (margin == best_margin && d2 < best_d2)))) {
               best_support = support;
+              best_margin = margin;
               best_d2 = d2;
               px = x;
               py = y;

@@ -139,6 +139,41 @@ TEST_F(TaskBuilderTest, TablePlaceKeepsTheCarriedFootprintClearOfOtherObjects) {
   EXPECT_EQ(builder_.Build(ins, dets, free_, {4, 0, 8}, "", &aware, &short_mask).code(), StatusCode::kInvalidArgument);
 }
 
+// A set-down object rests up to a cell off its planned column and a later pick grounds it on a
+// noisy detection: the runtime rule prefers table spots whose 4 neighbour columns can be picked
+// from too (here beside a blocked region, as at the unreachable hole around the arm's base).
+TEST_F(TaskBuilderTest, TablePlaceKeepsAPickMarginFromBlockedColumns) {
+  Instruction ins;
+  ASSERT_TRUE(ParseInstruction("pick can > place on table", &ins).ok());
+  // The can (map cells x 13..17, y -6..-2; footprint +-2) is picked at (15, -4): the nearest
+  // spots with nothing under the footprint are 5 columns away, the first of them by flat index
+  // (10, -4), beside the blocked region x <= 9; (15, -9) is as near and has the margin.
+  std::vector<Detection> dets = {{"can", {0.30, -0.08, 0.0575}, {0.066, 0.066, 0.115}, 0.9}};
+  std::vector<uint8_t> occupied(spec_.num_cells(), 0);
+  OccupyBox(spec_, {0.267, -0.113, 0.0}, {0.333, -0.047, 0.115}, &occupied);
+  std::vector<uint8_t> free = free_;
+  for (int x = spec_.x_min; x <= 9; ++x)
+    for (int y = spec_.y_min; y <= spec_.y_max; ++y)
+      for (int z = spec_.z_min; z <= spec_.z_max; ++z) free[spec_.flat({x, y, z})] = 0;
+  TaskRequest req;
+  ASSERT_TRUE(builder_.Build(ins, dets, free, {15, 0, 8}, "", &req, &occupied).ok());
+  const Cell lift = req.waypoints[2].cell, p = req.waypoints[4].cell, hover = req.waypoints[3].cell;
+  ASSERT_EQ(lift[0], 15);
+  ASSERT_EQ(lift[1], -4);
+  auto column_free = [&](int x, int y) {
+    for (int z = p[2] - 1; z <= hover[2]; ++z)
+      if (!spec_.in_bounds({x, y, z}) || !free[spec_.flat({x, y, z})]) return false;
+    return true;
+  };
+  EXPECT_TRUE(column_free(p[0], p[1]));
+  for (auto [dx, dy] : {std::pair{-1, 0}, {1, 0}, {0, -1}, {0, 1}})
+    EXPECT_TRUE(column_free(p[0] + dx, p[1] + dy)) << "neighbour " << dx << "," << dy << " of " << p[0] << "," << p[1];
+  EXPECT_EQ(HighestUnder(spec_, occupied, p[0], p[1], 2, 2), -1);
+  // Still as near as the nearest spot clear of the can.
+  EXPECT_EQ((p[0] - lift[0]) * (p[0] - lift[0]) + (p[1] - lift[1]) * (p[1] - lift[1]), 25);
+  EXPECT_NE(p[0], 10);
+}
+
 TEST_F(TaskBuilderTest, ContainerPlaceUsesAFreeSpotOrSetsTheObjectOnWhatIsInside) {
   Instruction ins;
   ASSERT_TRUE(ParseInstruction("pick cube > place in container", &ins).ok());
