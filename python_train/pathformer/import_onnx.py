@@ -60,8 +60,8 @@ def weights_from_onnx(path) -> tuple[ModelConfig, dict, dict]:
             out[name] = init[key]
         elif key in alias:
             out[name] = init[alias[key]]
-        elif _matmul_node_name(name) in matmul:
-            out[name] = init[matmul[_matmul_node_name(name)]].T
+        elif (node := _matmul_node_name(name)) in matmul:
+            out[name] = init[matmul[node]].T
     if any(f"{t}.weight" not in out for t in EMB_TABLES):
         if len(tables) != 1:
             raise ValueError(f"{p}: cannot find the concatenated embedding table ({len(tables)} candidates)")

@@ -48,7 +48,7 @@ class TrainConfig:
     init_blocks: tuple = ()          # with init_from: block i starts from the source's block
                                      # init_blocks[i] (a shallower network from a deeper one; the
                                      # model may also drop the scene prefix); every other weight
-                                     # of the same name and shape is copied
+                                     # this model has is copied by name
     train_only: tuple = ()           # parameter-name prefixes to train, all others frozen (empty =
                                      # train everything); ("len_head",) = the value-head fine-tune:
                                      # the policy logits stay bit-identical, best.pt is then chosen

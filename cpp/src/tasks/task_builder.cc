@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 
@@ -216,15 +217,15 @@ Status TaskBuilder::Build(const Instruction& ins, const std::vector<Detection>& 
             const int z = std::max(base_pz, support + 1 + held_cells);
             // From z - 1, the cell a later pick grasps the set-down object from: a spot the arm
             // can place on but not pick from again (e.g. far out, where Omega thins) is refused.
-            if (!ColumnFree(free, x, y, z - 1, hover_of(z))) continue;
+            const int top = hover_of(z);
+            if (!ColumnFree(free, x, y, z - 1, top)) continue;
             // Margin (runtime rule only): the object comes to rest up to a cell off this column
             // (grasp offset) and a later pick grounds it on a noisy detection, so it may look one
             // column over; prefer spots whose 4 neighbour columns can be picked from too (beside
             // an obstacle or Omega's edge, e.g. the unreachable hole around the base).
-            const bool margin = occupied != nullptr && ColumnFree(free, x - 1, y, z - 1, hover_of(z)) &&
-                                ColumnFree(free, x + 1, y, z - 1, hover_of(z)) &&
-                                ColumnFree(free, x, y - 1, z - 1, hover_of(z)) &&
-                                ColumnFree(free, x, y + 1, z - 1, hover_of(z));
+            bool margin = occupied != nullptr;
+            for (const auto& [dx, dy] : {std::pair{-1, 0}, {1, 0}, {0, -1}, {0, 1}})
+              margin = margin && ColumnFree(free, x + dx, y + dy, z - 1, top);
             const long d2 = long(x - ref[0]) * (x - ref[0]) + long(y - ref[1]) * (y - ref[1]);
             if (support < best_support ||
                 (support == best_support && (margin > best_margin || (margin == best_margin && d2 < best_d2)))) {
