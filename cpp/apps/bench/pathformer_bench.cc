@@ -164,6 +164,12 @@ int main(int argc, char** argv) {
   CollisionChecker::Config cc;
   cc.octree_broad_phase = args.broad_phase;
   if (!(s = CollisionChecker::Create(cc, &checker)).ok()) return Fail(s.ToString());
+  // The same model without the sliced broad phase: the side-by-side reference of the collision
+  // section (same verdicts expected).
+  std::unique_ptr<CollisionChecker> checker_unsliced;
+  CollisionChecker::Config ccu = cc;
+  ccu.octree_slices = false;
+  if (!(s = CollisionChecker::Create(ccu, &checker_unsliced)).ok()) return Fail(s.ToString());
   std::unique_ptr<TrajectoryTimer> timer;
   if (!(s = TrajectoryTimer::Create(TrajectoryTimer::Config(), &timer)).ok()) return Fail(s.ToString());
 
@@ -293,6 +299,7 @@ int main(int argc, char** argv) {
       const CorpusTrajectory& t = w.corpus.trajectories[i];
       if (t.scene != scene) {
         if (!(s = checker->SetEnvironment(w.trees[t.scene], w.T_base_map)).ok()) return Fail(s.ToString());
+      if (!(s = checker_unsliced->SetEnvironment(w.trees[t.scene], w.T_base_map)).ok()) return Fail(s.ToString());
         scene = t.scene;
       }
       Selected sel{i, Vector6d::Zero(), {}, 0.0};
@@ -349,6 +356,8 @@ int main(int argc, char** argv) {
   std::vector<double> ik_ms;
   int ik_ok = 0, ik_n = 0;
   std::vector<double> check_ms, check_configs;
+  std::vector<double> check_unsliced_ms;
+  int check_unsliced_mismatch = 0;  // must stay 0: the slices are exact
   int plans_failing_check = 0;  // must stay 0
   int polyline_collides = 0;     // the waypoint polyline touches something the executed spline misses
   std::vector<double> plan_ms, plan_cpu_ms, plan_ok_ms, plan_decode_ms, plan_astar_ms, plan_ik_ms,
@@ -374,6 +383,7 @@ int main(int argc, char** argv) {
     const std::vector<uint8_t>& free = w.corpus.free[t.scene];
     if (t.scene != current_scene) {
       if (!(s = checker->SetEnvironment(w.trees[t.scene], w.T_base_map)).ok()) return Fail(s.ToString());
+      if (!(s = checker_unsliced->SetEnvironment(w.trees[t.scene], w.T_base_map)).ok()) return Fail(s.ToString());
       current_scene = t.scene;
     }
     const bool is_short = static_cast<int>(t.path.size()) <= kShortMaxSteps;
@@ -503,6 +513,26 @@ int main(int argc, char** argv) {
       }
       check_ms.push_back(sw.WallMs());
       check_configs.push_back(configs);
+      {  // side by side: the same checks without the sliced broad phase, and their verdicts
+        PathReport ref;
+        bool ref_free = true;
+        int mismatched = 0;
+        sw.Restart();
+        for (const MotionSegment& seg : plan.segments) {
+          if (seg.trajectory.size() == 0) continue;
+          ref_free = checker_unsliced->CheckSampledPath(seg.trajectory.q, &ref).ok() && ref_free;
+        }
+        check_unsliced_ms.push_back(sw.WallMs());
+        for (const MotionSegment& seg : plan.segments) {
+          if (seg.trajectory.size() == 0) continue;
+          PathReport a, b;
+          const bool fa = checker->CheckSampledPath(seg.trajectory.q, &a).ok();
+          const bool fb = checker_unsliced->CheckSampledPath(seg.trajectory.q, &b).ok();
+          mismatched += fa != fb || a.segment_index != b.segment_index ||
+                        a.num_configurations_checked != b.num_configurations_checked;
+        }
+        check_unsliced_mismatch += mismatched + (ref_free != executed_free ? 1 : 0);
+      }
       if (!executed_free) {  // a planner bug: every segment was checked; say so, go on
         ++plans_failing_check;
         Progress("trajectory " + t.id.dump() + ": a returned plan's timed trajectory collides");
@@ -702,6 +732,11 @@ int main(int argc, char** argv) {
                       {"source", "CheckSampledPath over each successful plan's timed samples (what is executed)"},
                       {"check_path_ms", Summary(check_ms)},
                       {"configurations_checked", Summary(check_configs)},
+                      {"without_slices",
+                       {{"source", "the same checks with CollisionChecker::Config::octree_slices off (the "
+                                   "AABB broad phase alone), side by side"},
+                        {"check_path_ms", Summary(check_unsliced_ms)},
+                        {"segments_with_a_different_result", check_unsliced_mismatch}}},
                       {"returned_plans_in_collision", plans_failing_check},
                       {"returned_plans_whose_waypoint_polyline_touches", polyline_collides}};
   Json fp;

@@ -290,6 +290,49 @@ bool CollisionChecker::MayTouchOctree(const Eigen::Vector3d& lo_base, const Eige
   return count > 0;
 }
 
+bool CollisionChecker::SlicesMayTouchOctree(const ShapeSlot& slot) const {
+  // Slices of the padded primitive along its long axis. Each slice's box is the exact AABB of a
+  // cylinder slice (a disc of radius r normal to the unit axis a spans r sqrt(1 - a_i^2) along
+  // base axis i, swept along the slice's piece of the axis) or of a box slice, and the slices
+  // together hold the primitive, so "no slice box touches an occupied voxel" is exact.
+  constexpr int kSlices = 4;
+  const double pad = config_.padding_m;
+  const Eigen::Matrix3d& R = slot.T_base_shape.linear();
+  const Eigen::Vector3d c = slot.T_base_shape.translation();
+  Eigen::Vector3d axis, half_cross;
+  double half_len = 0.0;
+  switch (slot.shape.type) {
+    case LinkShape::Type::kCylinder: {
+      axis = R.col(2);
+      half_len = 0.5 * slot.shape.length_m + pad;
+      const double r = slot.shape.radius_m + pad;
+      for (int i = 0; i < 3; ++i) half_cross[i] = r * std::sqrt(std::max(0.0, 1.0 - axis[i] * axis[i]));
+      break;
+    }
+    case LinkShape::Type::kBox: {
+      const Eigen::Vector3d half = 0.5 * slot.shape.size_m + Eigen::Vector3d::Constant(pad);
+      int k = 0;
+      half.maxCoeff(&k);
+      axis = R.col(k);
+      half_len = half[k];
+      half_cross.setZero();
+      for (int j = 0; j < 3; ++j) {
+        if (j != k) half_cross += half[j] * R.col(j).cwiseAbs();
+      }
+      break;
+    }
+    case LinkShape::Type::kSphere:
+    default:
+      return true;  // its AABB is already tight
+  }
+  for (int i = 0; i < kSlices; ++i) {
+    const Eigen::Vector3d a = c + (-half_len + 2.0 * half_len * i / kSlices) * axis;
+    const Eigen::Vector3d b = c + (-half_len + 2.0 * half_len * (i + 1) / kSlices) * axis;
+    if (MayTouchOctree(a.cwiseMin(b) - half_cross, a.cwiseMax(b) + half_cross)) return true;
+  }
+  return false;
+}
+
 Status CollisionChecker::AddBox(const std::string& name, const Eigen::Isometry3d& T_base_box,
                                 const Eigen::Vector3d& size_m) {
   if (!T_base_box.matrix().allFinite() || !size_m.allFinite() || !(size_m.minCoeff() > 0.0))
@@ -390,6 +433,8 @@ bool CollisionChecker::CheckCurrent(CollisionReport* report) {
       if (!slot.check_environment) continue;
       const fcl::AABBd& box = slot.env_object->getAABB();
       if (!MayTouchOctree(box.min_, box.max_)) continue;
+      if (config_.octree_slices && !SlicesMayTouchOctree(slot)) continue;
+      ++octree_narrow_phase_calls_;
       result_->clear();
       if (fcl::collide(slot.env_object.get(), octree_object_.get(), *request_, *result_) > 0) {
         return hit(slot, CollisionReport::Kind::kOctree, "octree", slot.env_object.get(), octree_object_.get());

@@ -30,6 +30,13 @@ std::unique_ptr<CollisionChecker> MakeFclOnlyChecker() {
   return MakeChecker(config);
 }
 
+// The broad phase's first stage alone (one AABB per shape, no slices).
+std::unique_ptr<CollisionChecker> MakeUnslicedChecker() {
+  CollisionChecker::Config config;
+  config.octree_slices = false;
+  return MakeChecker(config);
+}
+
 // Marks every voxel whose centre lies in the axis-aligned cube |p - centre|_inf <= half_m.
 std::shared_ptr<octomap::OcTree> Block(const Eigen::Vector3d& centre, double half_m,
                                        std::shared_ptr<octomap::OcTree> tree = nullptr) {
@@ -205,7 +212,8 @@ TEST(CollisionChecker, SampledPathCheckMatchesCheckingEverySample) {
 TEST(CollisionChecker, OctreeBroadPhaseGivesTheSameVerdictsAsFclAlone) {
   auto fast = MakeChecker();
   auto plain = MakeFclOnlyChecker();
-  ASSERT_TRUE(fast && plain);
+  auto unsliced = MakeUnslicedChecker();
+  ASSERT_TRUE(fast && plain && unsliced);
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   auto tree = std::make_shared<octomap::OcTree>(kVoxelM);
@@ -227,6 +235,7 @@ TEST(CollisionChecker, OctreeBroadPhaseGivesTheSameVerdictsAsFclAlone) {
     }
     ASSERT_TRUE(fast->SetEnvironment(tree, T_base_map).ok());
     ASSERT_TRUE(plain->SetEnvironment(tree, T_base_map).ok());
+    ASSERT_TRUE(unsliced->SetEnvironment(tree, T_base_map).ok());
     int hits = 0;
     for (int n = 0; n < 3000; ++n) {
       Vector6d q;
@@ -234,13 +243,69 @@ TEST(CollisionChecker, OctreeBroadPhaseGivesTheSameVerdictsAsFclAlone) {
         q[j] = fast->kinematics().lower_rad()[j] +
                (0.5 + 0.5 * u(rng)) * (fast->kinematics().upper_rad()[j] - fast->kinematics().lower_rad()[j]);
       }
-      CollisionReport a, b;
-      const bool ca = fast->InCollision(q, &a), cb = plain->InCollision(q, &b);
+      CollisionReport a, b, c;
+      const bool ca = fast->InCollision(q, &a), cb = plain->InCollision(q, &b), cc = unsliced->InCollision(q, &c);
       ASSERT_EQ(ca, cb) << "frame " << frame << " config " << n << ": " << a.ToString() << " vs " << b.ToString();
+      ASSERT_EQ(cc, cb) << "frame " << frame << " config " << n << ": " << c.ToString() << " vs " << b.ToString();
       EXPECT_EQ(a.kind, b.kind);
+      EXPECT_EQ(a.link, c.link);
       hits += ca && a.kind == CollisionReport::Kind::kOctree;
     }
     EXPECT_GT(hits, 30) << "the scene must make the octree matter";
+  }
+}
+
+// A voxel inside the AABB of the tilted forearm but well clear of the cylinder: the AABB broad
+// phase alone sends the forearm to FCL's octree traversal, the slices settle it (no FCL call);
+// a voxel on the forearm's axis collides either way.
+TEST(CollisionChecker, SlicesSettleAVoxelInTheEmptyCornerOfATiltedLinksBox) {
+  auto fast = MakeChecker();
+  auto unsliced = MakeUnslicedChecker();
+  auto plain = MakeFclOnlyChecker();
+  ASSERT_TRUE(fast && unsliced && plain);
+  const LinkKinematics& kin = fast->kinematics();
+  const int forearm = kin.FindLink("link3");
+  ASSERT_GE(forearm, 0);
+  const LinkShape& cyl = kin.links()[forearm].shapes.at(1);
+  ASSERT_EQ(cyl.type, LinkShape::Type::kCylinder);
+  // A free pose whose forearm axis is tilted ~45 deg from vertical.
+  Vector6d q = Vector6d::Zero();
+  Eigen::Isometry3d T_base_cyl;
+  bool found = false;
+  std::vector<Eigen::Isometry3d> T;
+  for (double q2 = -1.0; q2 <= 1.0 && !found; q2 += 0.05) {
+    for (double q3 = 0.0; q3 <= 2.5 && !found; q3 += 0.05) {
+      q[1] = q2;
+      q[2] = q3;
+      kin.ComputeLinkPoses(q, &T);
+      T_base_cyl = T[forearm] * cyl.T_link_shape;
+      const double tilt = std::acos(std::abs(T_base_cyl.linear()(2, 2)));
+      found = std::abs(tilt - M_PI / 4) < 0.03 && T_base_cyl.translation().z() > 0.2 && !fast->InCollision(q);
+    }
+  }
+  ASSERT_TRUE(found) << "no free pose with a 45 deg forearm";
+  const Eigen::Vector3d axis = T_base_cyl.linear().col(2);
+  const Eigen::Vector3d across = axis.cross(Eigen::Vector3d::UnitZ()).cross(axis).normalized();  // in the axis/z plane
+  // 0.09 m off the axis (radius 0.035 + padding 0.01, plus a voxel), inside the AABB's corner.
+  const Eigen::Vector3d corner = T_base_cyl.translation() + 0.09 * across;
+  auto tree = std::make_shared<octomap::OcTree>(kVoxelM);
+  tree->updateNode(corner.x(), corner.y(), corner.z(), true);
+  for (auto* c : {fast.get(), unsliced.get(), plain.get()}) ASSERT_TRUE(c->SetEnvironment(tree).ok());
+  const long fast0 = fast->octree_narrow_phase_calls(), unsliced0 = unsliced->octree_narrow_phase_calls();
+  EXPECT_FALSE(plain->InCollision(q));
+  EXPECT_FALSE(unsliced->InCollision(q));
+  EXPECT_FALSE(fast->InCollision(q));
+  EXPECT_GE(unsliced->octree_narrow_phase_calls() - unsliced0, 1) << "the voxel must be inside the forearm's AABB";
+  EXPECT_EQ(fast->octree_narrow_phase_calls() - fast0, 0);
+  // On the axis: a collision for all three, with the forearm named.
+  const Eigen::Vector3d on_axis = T_base_cyl.translation() + 0.05 * axis;
+  tree->updateNode(on_axis.x(), on_axis.y(), on_axis.z(), true);
+  tree->updateInnerOccupancy();
+  for (auto* c : {fast.get(), unsliced.get(), plain.get()}) {
+    ASSERT_TRUE(c->SetEnvironment(tree).ok());
+    CollisionReport report;
+    EXPECT_TRUE(c->InCollision(q, &report));
+    EXPECT_EQ(report.kind, CollisionReport::Kind::kOctree);
   }
 }
 

@@ -99,6 +99,11 @@ class CollisionChecker {
     // only shapes whose box holds one go to FCL's octree traversal. Exact (the same verdicts as
     // without it: an AABB contains its shape; tested against the plain FCL path).
     bool octree_broad_phase = true;
+    // Second stage of the broad phase: a shape whose AABB holds an occupied voxel is cut into 4
+    // slices along its long axis, and goes to FCL only when one slice's AABB does too (a tilted
+    // forearm's AABB is mostly empty space). Exact as well (tested against FCL alone); the
+    // benchmark times path checks with and without it side by side (README, performance).
+    bool octree_slices = true;
   };
 
   // Loads config.urdf_path (or the default URDF) and builds the checker.
@@ -137,6 +142,9 @@ class CollisionChecker {
 
   const Config& config() const { return config_; }
   const LinkKinematics& kinematics() const { return kinematics_; }
+  // Shape-vs-octree queries that reached FCL's octree traversal (the costly narrow phase), since
+  // Create(): what the broad phase could not settle.
+  long octree_narrow_phase_calls() const { return octree_narrow_phase_calls_; }
   // Link-name pairs checked for self collision.
   std::vector<std::pair<std::string, std::string>> SelfCollisionPairs() const;
 
@@ -165,9 +173,13 @@ class CollisionChecker {
   // frame); dims occ_n_ (+1 per axis in the table). Empty = no broad phase.
   struct OccupancySums;
   std::unique_ptr<OccupancySums> occ_sums_;
+  long octree_narrow_phase_calls_ = 0;
   Eigen::Isometry3d T_map_base_ = Eigen::Isometry3d::Identity();
   // True if the base-frame box [lo, hi] may touch an occupied leaf (always true without a table).
   bool MayTouchOctree(const Eigen::Vector3d& lo_base, const Eigen::Vector3d& hi_base) const;
+  // The same question for the padded primitive cut into slices along its long axis: far tighter
+  // than its AABB when it is tilted (cylinders, boxes; a sphere answers true).
+  bool SlicesMayTouchOctree(const ShapeSlot& slot) const;
 };
 
 }  // namespace pathformer
