@@ -1,0 +1,12 @@
+# The 2-layer model, stage 3 (a candidate; models/MODEL_CARD.md says whether it shipped): the
+# shipped model (runs/s2ln-dagger-r1/best.pt, or `pathformer import-onnx models/pathformer.onnx`)
+# trained 3 more epochs with a fresh cosine schedule on the corpus, its DAgger round-1 records and
+# two more generated corpora of disjoint scenes (seeds 1 and 2, 53,755 trajectories each:
+# `pathformer corpus --n 53755 --seed S --workers 2 --out data/corpus-53755-sS`).
+model: {d_model: 128, n_layers: 2, n_heads: 4, d_ff: 512, t_max: 256, scene_tokens: false, value_hidden: 256,
+        value_target: subgoal}
+train: {seed: 0, epochs: 3, batch_packs: 6, max_pack_tokens: 512, lr: 2.0e-4, min_lr: 1.0e-5,
+        warmup_steps: 50, weight_decay: 0.01, grad_clip: 1.0, eval_every: 500, val_packs: 96,
+        max_minutes: 70, threads: 2, init_from: runs/s2ln-dagger-r1/best.pt,
+        extra_corpora: [data/corpus-53755-s1, data/corpus-53755-s2], dagger_sets: [data/s2ln-dagger-r1]}
+loss: {coord: 0.5, valid: 0.1, cov: 0.1, length: 0.1, length_beta: 1.0}
