@@ -15,9 +15,10 @@ from pathformer.model_io import load_runner
 ROOT = Path(__file__).resolve().parents[2]
 MODEL = ROOT / "models" / "pathformer.onnx"
 # Default (value-guided) beam 5 on the same 120 fresh trajectories, measured for the shipped 2-layer
-# model: stepwise 0.920, F1 0.931, success 1.0, length 1.006 (the previous 4-layer model: 0.917,
-# 0.926, 1.0, 1.008); the floors leave a margin.
-BEAM_MIN = {"success_rate": 0.97, "stepwise_accuracy": 0.87, "f1": 0.88}
+# model (stage 3, session 10): stepwise 0.926, F1 0.942, success 1.0, length 1.0065 (its stage 2:
+# 0.920, 0.931, 1.0, 1.006; the previous 4-layer model: 0.917, 0.926, 1.0, 1.008); the floors
+# leave a margin.
+BEAM_MIN = {"success_rate": 0.97, "stepwise_accuracy": 0.88, "f1": 0.90}
 BEAM_MAX_LENGTH = 1.05
 
 
@@ -33,12 +34,13 @@ def test_committed_model_on_a_fresh_corpus(fresh_corpus, tmp_path):
     model = m["model"]
     assert model["n"] == 120
     assert model["valid_rate"] == 1.0 and model["collision_free_rate"] == 1.0
-    # measured for the shipped 2-layer model: success 1.0, stepwise 0.835, F1 0.872, length 1.039
-    # (the previous 4-layer model: 1.0, 0.818, 0.848, 1.046; before its DAgger rounds: 0.975,
-    # 0.820, 0.854, 1.062); the masked greedy heuristic: stepwise 0.627
+    # measured for the shipped 2-layer model (stage 3): success 1.0, stepwise 0.861, F1 0.891,
+    # length 1.024 (its stage 2: 1.0, 0.835, 0.872, 1.039; the previous 4-layer model: 1.0, 0.818,
+    # 0.848, 1.046; before its DAgger rounds: 0.975, 0.820, 0.854, 1.062); the masked greedy
+    # heuristic: stepwise 0.627
     assert model["success_rate"] >= 0.97
-    assert model["stepwise_accuracy"] >= 0.77
-    assert model["f1"] >= 0.80
+    assert model["stepwise_accuracy"] >= 0.80
+    assert model["f1"] >= 0.83
     assert model["length_ratio"] <= 1.10
     # clearly ahead of the masked greedy heuristic
     heur = m["baselines"]["masked_greedy_heuristic"]
