@@ -16,6 +16,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
@@ -299,7 +300,7 @@ int main(int argc, char** argv) {
       const CorpusTrajectory& t = w.corpus.trajectories[i];
       if (t.scene != scene) {
         if (!(s = checker->SetEnvironment(w.trees[t.scene], w.T_base_map)).ok()) return Fail(s.ToString());
-      if (!(s = checker_unsliced->SetEnvironment(w.trees[t.scene], w.T_base_map)).ok()) return Fail(s.ToString());
+        if (!(s = checker_unsliced->SetEnvironment(w.trees[t.scene], w.T_base_map)).ok()) return Fail(s.ToString());
         scene = t.scene;
       }
       Selected sel{i, Vector6d::Zero(), {}, 0.0};
@@ -358,6 +359,7 @@ int main(int argc, char** argv) {
   std::vector<double> check_ms, check_configs;
   std::vector<double> check_unsliced_ms;
   int check_unsliced_mismatch = 0;  // must stay 0: the slices are exact
+  std::vector<std::array<int, 3>> seg_results;
   int plans_failing_check = 0;  // must stay 0
   int polyline_collides = 0;     // the waypoint polyline touches something the executed spline misses
   std::vector<double> plan_ms, plan_cpu_ms, plan_ok_ms, plan_decode_ms, plan_astar_ms, plan_ik_ms,
@@ -505,33 +507,28 @@ int main(int argc, char** argv) {
       PathReport prep;
       int configs = 0;
       bool executed_free = true;
+      seg_results.clear();  // per segment: free, first colliding sample, configurations checked
       sw.Restart();
       for (const MotionSegment& seg : plan.segments) {
         if (seg.trajectory.size() == 0) continue;
-        executed_free = checker->CheckSampledPath(seg.trajectory.q, &prep).ok() && executed_free;
+        const bool free_seg = checker->CheckSampledPath(seg.trajectory.q, &prep).ok();
+        executed_free = free_seg && executed_free;
         configs += prep.num_configurations_checked;
+        seg_results.push_back({free_seg ? 1 : 0, prep.segment_index, prep.num_configurations_checked});
       }
       check_ms.push_back(sw.WallMs());
       check_configs.push_back(configs);
-      {  // side by side: the same checks without the sliced broad phase, and their verdicts
+      {  // side by side: the same checks without the sliced broad phase; every result must agree
         PathReport ref;
-        bool ref_free = true;
-        int mismatched = 0;
+        std::size_t k = 0;
         sw.Restart();
         for (const MotionSegment& seg : plan.segments) {
           if (seg.trajectory.size() == 0) continue;
-          ref_free = checker_unsliced->CheckSampledPath(seg.trajectory.q, &ref).ok() && ref_free;
+          const bool free_seg = checker_unsliced->CheckSampledPath(seg.trajectory.q, &ref).ok();
+          const std::array<int, 3> r{free_seg ? 1 : 0, ref.segment_index, ref.num_configurations_checked};
+          check_unsliced_mismatch += r != seg_results[k++];
         }
         check_unsliced_ms.push_back(sw.WallMs());
-        for (const MotionSegment& seg : plan.segments) {
-          if (seg.trajectory.size() == 0) continue;
-          PathReport a, b;
-          const bool fa = checker->CheckSampledPath(seg.trajectory.q, &a).ok();
-          const bool fb = checker_unsliced->CheckSampledPath(seg.trajectory.q, &b).ok();
-          mismatched += fa != fb || a.segment_index != b.segment_index ||
-                        a.num_configurations_checked != b.num_configurations_checked;
-        }
-        check_unsliced_mismatch += mismatched + (ref_free != executed_free ? 1 : 0);
       }
       if (!executed_free) {  // a planner bug: every segment was checked; say so, go on
         ++plans_failing_check;

@@ -306,6 +306,7 @@ TEST(CollisionChecker, SlicesSettleAVoxelInTheEmptyCornerOfATiltedLinksBox) {
     CollisionReport report;
     EXPECT_TRUE(c->InCollision(q, &report));
     EXPECT_EQ(report.kind, CollisionReport::Kind::kOctree);
+    EXPECT_EQ(report.link, "link3");
   }
 }
 
