@@ -225,7 +225,11 @@ int main(int argc, char** argv) {
                         {"alpha", policy->info().decode.alpha},
                         {"beta", policy->info().decode.beta},
                         {"t_max", decoder.t_max()},
-                        {"use_mask", true}};
+                        {"use_mask", true},
+                        // the model's exported defaults, as pathformer eval records them
+                        // (greedy ignores both)
+                        {"value_weight", policy->info().decode.value_weight},
+                        {"turn_penalty", policy->info().decode.turn_penalty}};
   m["model_path"] = model_name;
   m["corpus"] = args.corpus;
   m["corpus_seed"] = corpus.manifest.contains("seed") ? corpus.manifest["seed"] : nlohmann::json(nullptr);

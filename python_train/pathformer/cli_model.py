@@ -16,7 +16,7 @@ def cmd_eval(a) -> int:
     from .evaluate import run_eval
     m = run_eval(a.model, a.corpus, a.split, a.decoder, a.beam, a.out, limit=a.limit,
                  baselines=not a.no_baselines, threads=a.threads, prune=a.prune,
-                 value_weight=a.value_weight)
+                 value_weight=a.value_weight, turn_penalty=a.turn_penalty)
     keys = ("n", "stepwise_accuracy", "precision", "recall", "f1", "valid_rate", "success_rate", "length_ratio")
     print(json.dumps({k: m["model"].get(k) for k in keys}))
     return 0
@@ -64,6 +64,8 @@ def register(sub, commands: dict) -> None:
                    help="beam: drop hypotheses more than this many nats below the best live one (0 = exact beam)")
     e.add_argument("--value-weight", type=float, default=None,
                    help="beam: rank by logp - W * the model's remaining-steps estimate (default: the model's exported value; 0 = logp alone)")
+    e.add_argument("--turn-penalty", type=float, default=None,
+                   help="nats charged per change of direction, greedy and beam (default: the model's exported value)")
     e.add_argument("--out", required=True)
     e.add_argument("--limit", type=int, default=0, help="evaluate only the first N trajectories")
     e.add_argument("--threads", type=int, default=1)

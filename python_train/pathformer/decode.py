@@ -34,6 +34,9 @@ FEED_NAMES = ("cell", "goal", "phase", "task", "final", "prev_move", "t")
 # the seed-7 corpus (1,000 requests, never trained on, not D1): w 0.15 / 0.3 / 0.5 / 0.8 -> stepwise
 # 0.859 / 0.861 / 0.857 / 0.852, length 1.0102 / 1.0087 / 1.0091 / 1.0107 (README, MODEL_CARD.md).
 EXPORT_VALUE_WEIGHTS = {"total": 0.15, "subgoal": 0.3}
+# The beam's turn penalty written into exported models (DecodeConfig.turn_penalty), tuned on the
+# seed-7 corpus (README, MODEL_CARD.md).
+EXPORT_TURN_PENALTY = 0.5
 
 
 @dataclasses.dataclass(frozen=True)
@@ -51,6 +54,12 @@ class DecodeConfig:
                                # step. 0 = rank by logp alone. Models are exported with
                                # EXPORT_VALUE_WEIGHTS[value_target] in their "decode" metadata, which eval and the
                                # C++ runtime take as their default.
+    turn_penalty: float = 0.0  # beam: nats charged for each change of direction (a move other
+                               # than the previous one; the first move and TERMINAL are free),
+                               # subtracted from the hypothesis' log-probability (so it is in
+                               # both the rank key and the finished score): a smoothness prior,
+                               # since among equally short paths the expert keeps the fewest
+                               # turns. Greedy ignores it (measured no gain there). 0 = off.
 
 
 @dataclasses.dataclass
@@ -155,6 +164,15 @@ def greedy(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: Latti
     return s.path, False
 
 
+def _turning(prev: int) -> np.ndarray:
+    """[NUM_MOVES + 1] 1.0 for the moves that change direction after move `prev`, else 0.0."""
+    out = np.zeros(NUM_MOVES + 1)
+    if prev < NUM_MOVES:
+        out[:NUM_MOVES] = 1.0
+        out[prev] = 0.0
+    return out
+
+
 def _final_score(req, s, cfg) -> float:
     missing = len(req.waypoints) - s.wp - (1 if _at_final(req, s) else 0)
     lp = ((5.0 + len(s.path)) / 6.0) ** cfg.alpha
@@ -197,8 +215,9 @@ def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: 
             zi = np.where(legal, z[i], -np.inf)
             m = zi.max()
             lse = m + np.log(np.exp(zi - m).sum())
+            turn = _turning(s.prev) * cfg.turn_penalty
             for a in np.nonzero(legal)[0]:
-                lp = s.logp + zi[a] - lse
+                lp = s.logp + zi[a] - lse - turn[a]
                 cand.append((lp - h[i], i, int(a), lp))
         if not cand:
             break

@@ -20,7 +20,7 @@ from .baselines import greedy_heuristic
 from .corpus import CorpusError, load_manifest, load_scenes, load_trajectories
 from .decode import DecodeConfig, Request, beam_search, check_request, greedy
 from .metrics import aggregate, score_trajectory
-from .model_io import check_lattice, default_value_weight, load_runner
+from .model_io import check_lattice, default_turn_penalty, default_value_weight, load_runner
 
 _W: dict = {}
 
@@ -50,8 +50,9 @@ def _decode_one(args):
 
 def run_eval(model_path, corpus, split="val", decoder="beam", beam=5, out="out/eval", limit=0,
              baselines=True, threads=1, decode_cfg: DecodeConfig | None = None, prune: float = 0.0,
-             value_weight: float | None = None) -> dict:
-    """value_weight: the value-guided beam's weight (None = the model's exported default)."""
+             value_weight: float | None = None, turn_penalty: float | None = None) -> dict:
+    """value_weight: the value-guided beam's weight; turn_penalty: nats per change of direction
+    (DecodeConfig); None = the model's exported default."""
     if decoder not in ("greedy", "beam"):
         raise ValueError(f"decoder must be greedy or beam, got {decoder!r}")
     if beam < 1:
@@ -60,6 +61,8 @@ def run_eval(model_path, corpus, split="val", decoder="beam", beam=5, out="out/e
         raise ValueError(f"--prune must be >= 0, got {prune}")
     if value_weight is not None and not value_weight >= 0.0:
         raise ValueError(f"--value-weight must be >= 0, got {value_weight}")
+    if turn_penalty is not None and not (turn_penalty >= 0.0 and np.isfinite(turn_penalty)):
+        raise ValueError(f"--turn-penalty must be a finite number >= 0, got {turn_penalty}")
     manifest = load_manifest(corpus)
     runner, meta = load_runner(model_path, 1)
     check_lattice(meta, manifest["lattice"], f"corpus {corpus}")
@@ -67,6 +70,8 @@ def run_eval(model_path, corpus, split="val", decoder="beam", beam=5, out="out/e
         value_weight = default_value_weight(meta, runner)
     elif value_weight > 0 and not runner.has_remaining:
         raise ValueError(f"model {model_path} has no `remaining` output: --value-weight must be 0")
+    if turn_penalty is None:
+        turn_penalty = default_turn_penalty(meta)
     del runner
     recs = load_trajectories(corpus, split)
     if limit:
@@ -81,7 +86,8 @@ def run_eval(model_path, corpus, split="val", decoder="beam", beam=5, out="out/e
                 s = json.loads(line)
                 density[s["scene"]] = s["density"]
     t_max = int(meta.get("t_max", 256))
-    cfg = decode_cfg or DecodeConfig(beam=beam, t_max=t_max, prune=prune, value_weight=value_weight)
+    cfg = decode_cfg or DecodeConfig(beam=beam, t_max=t_max, prune=prune, value_weight=value_weight,
+                                      turn_penalty=turn_penalty)
     jobs = [(r, decoder, cfg, baselines) for r in recs]
     t0 = time.time()
     if threads > 1:

@@ -66,3 +66,9 @@ def default_value_weight(meta: dict, runner) -> float:
         return 0.0
     return float(meta.get("decode", {}).get("value_weight", 0.0))
 
+
+
+def default_turn_penalty(meta: dict) -> float:
+    """The per-turn penalty this model was exported with (metadata "decode"), 0 for a graph
+    exported before the option existed."""
+    return float(meta.get("decode", {}).get("turn_penalty", 0.0))

@@ -150,6 +150,52 @@ def test_value_guided_beam_ranks_by_the_remaining_estimate():
         beam_search(old, req, DecodeConfig(t_max=5, value_weight=0.1))
 
 
+def _turns(start, path):
+    cells = [tuple(start)] + [tuple(c) for c in path]
+    d = [tuple(b - a for a, b in zip(u, v)) for u, v in zip(cells, cells[1:])]
+    return sum(x != y for x, y in zip(d, d[1:]))
+
+
+class _ZigzagRunner(_DistanceRunner):
+    """A stand-in policy that likes turning: the moves that close the gap to the goal score 2, plus
+    0.1 when they change direction; TERMINAL scores 4 on the goal; everything else -5."""
+    has_remaining = False
+
+    def step_value(self, free_u8, n_prefix, feeds, pk, pv):
+        from pathformer.lattice import MOVES_NP
+        lo, rem, pk, pv = super().step_value(free_u8, n_prefix, feeds, pk, pv)
+        for i in range(lo.shape[0]):
+            cell, goal, prev = feeds["cell"][i, 0], feeds["goal"][i, 0], int(feeds["prev_move"][i, 0])
+            for m, d in enumerate(MOVES_NP):
+                closes = np.abs(cell + d - goal).sum() < np.abs(cell - goal).sum()
+                lo[i, 0, m] = (2.0 + 0.1 * (prev < len(MOVES_NP) and m != prev)) if closes else -5.0
+            lo[i, 0, 6] = 4.0 if (cell == goal).all() else -5.0
+        return lo, rem, pk, pv
+
+
+def test_turn_penalty_prefers_the_straighter_of_equally_short_paths():
+    """A policy 0.1 nats in favour of turning among the shortest moves zigzags; 0.5 nats per turn
+    in the beam reverses that (2 turns: the fewest for a goal off all three axes); greedy ignores
+    the penalty."""
+    free = np.ones((45, 45, 35), dtype=bool)
+    req = Request(free, (0, 0, 5), [(6, -4, 9)], [0], 0)
+    base, t0 = beam_search(_ZigzagRunner(), req, DecodeConfig(t_max=60))
+    straight, t1 = beam_search(_ZigzagRunner(), req, DecodeConfig(t_max=60, turn_penalty=0.5))
+    assert t0 and t1 and base[-1] == straight[-1] == [6, -4, 9] and len(straight) == len(base) == 14
+    assert _turns(req.start, straight) == 2 < _turns(req.start, base)
+    g0, _ = greedy(_ZigzagRunner(), req, DecodeConfig(t_max=20))
+    g1, _ = greedy(_ZigzagRunner(), req, DecodeConfig(t_max=20, turn_penalty=5.0))
+    assert g0 == g1 and _turns(req.start, g0) > 2
+
+
+def test_eval_refuses_a_bad_turn_penalty(small_corpus, tmp_path):
+    from pathformer.evaluate import run_eval
+    for bad in (-1.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="turn-penalty"):
+            run_eval(ROOT / "tests" / "data" / "tiny_model.onnx", small_corpus, out=str(tmp_path / "e"),
+                     limit=2, baselines=False, turn_penalty=bad)
+
+
 def test_model_without_scene_prefix_exports_the_same_contract(small_corpus, tmp_path):
     """The no-scene-prefix ablation: its graph keeps the fixed step-graph inputs (n_prefix unused) and
     decodes through onnxruntime exactly like torch."""

@@ -76,11 +76,13 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
     alpha_ = config.alpha.value_or(mi.decode.alpha);
     beta_ = config.beta.value_or(mi.decode.beta);
     value_weight_ = config.value_weight.value_or(mi.decode.value_weight);
+    turn_penalty_ = config.turn_penalty.value_or(mi.decode.turn_penalty);
     t_max_ = config.t_max.value_or(mi.t_max);
   }
   if (config.mode == Mode::kGreedy) {
     beam_ = 1;
     value_weight_ = 0.0;  // greedy takes the argmax; the value term only ranks beam rows
+    turn_penalty_ = 0.0;
   }
   const std::size_t b = std::max(beam_, 1);
   const std::size_t t = std::max(t_max_, 1);
@@ -211,6 +213,10 @@ Status LatticeDecoder::Decode(const DecodeRequest& req, DecodeResult* result) {
   }
   if (!(value_weight_ >= 0.0)) {
     return InvalidArgument("value_weight must be >= 0, got " + std::to_string(value_weight_));
+  }
+  if (!(turn_penalty_ >= 0.0) || !std::isfinite(turn_penalty_)) {
+    return InvalidArgument("turn_penalty must be a finite number >= 0, got " +
+                           std::to_string(turn_penalty_));
   }
   if (value_weight_ > 0.0 && !policy_->info().has_remaining) {
     return FailedPrecondition("value_weight > 0 needs a model graph with the `remaining` output "
@@ -385,7 +391,9 @@ int LatticeDecoder::BeamExpand(const DecodeRequest& req, const int* logit_row) {
     const double lse = m + std::log(sum);
     for (int a = 0; a < kNumLogits; ++a) {
       if (legal[a]) {
-        const double lp = h.logp + z[a] - lse;
+        // decode.py: turn[a] is turn_penalty * 1.0 for a move other than h.prev after a move, else 0.
+        const double turn = h.prev < kNumMoves && a < kNumMoves && a != h.prev ? turn_penalty_ : 0.0;
+        const double lp = h.logp + z[a] - lse - turn;
         cand_.push_back({lp - hv, static_cast<int>(i), a, lp});
       }
     }

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
@@ -269,6 +270,12 @@ Status OnnxPolicy::ReadMetadata(const LatticeSpec& expected) {
     if (d.contains("beta") && d["beta"].is_number()) mi.decode.beta = d["beta"].get<double>();
     if (d.contains("value_weight") && d["value_weight"].is_number()) {
       mi.decode.value_weight = d["value_weight"].get<double>();
+    }
+    if (d.contains("turn_penalty") && d["turn_penalty"].is_number()) {
+      mi.decode.turn_penalty = d["turn_penalty"].get<double>();
+    }
+    if (!(mi.decode.turn_penalty >= 0.0) || !std::isfinite(mi.decode.turn_penalty)) {
+      return FailedPrecondition("decode metadata turn_penalty must be a finite number >= 0");
     }
     if (!(mi.decode.value_weight >= 0.0) || (mi.decode.value_weight > 0.0 && !mi.has_remaining)) {
       return FailedPrecondition("decode metadata value_weight must be >= 0, and 0 for a graph "

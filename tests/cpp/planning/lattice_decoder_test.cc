@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
@@ -237,6 +239,7 @@ TEST(ValueGuidedBeam, ShippedModelMatchesPythonGolden) {
   ASSERT_TRUE(policy->info().has_remaining);
   EXPECT_GT(policy->info().decode.value_weight, 0.0);
   EXPECT_DOUBLE_EQ(policy->info().decode.value_weight, golden->value_weight);
+  EXPECT_DOUBLE_EQ(policy->info().decode.turn_penalty, golden->turn_penalty);
   LatticeDecoder::Config c;
   c.t_max = golden->t_max;
   c.mode = LatticeDecoder::Mode::kGreedy;
@@ -286,6 +289,54 @@ TEST_F(LatticeDecoderTest, ValueWeightNeedsTheRemainingOutput) {
   s = LatticeDecoder(policy_.get(), c).Decode(gc.request, &r);
   ASSERT_TRUE(s.ok()) << s.ToString();
   EXPECT_EQ(r.path, gc.greedy_path);
+}
+
+int Turns(const Cell& start, const std::vector<Cell>& path) {
+  int turns = 0;
+  for (std::size_t i = 1; i < path.size(); ++i) {
+    const Cell& a = i >= 2 ? path[i - 2] : start;
+    const Cell& b = path[i - 1];
+    const Cell& c = path[i];
+    turns += (b[0] - a[0] != c[0] - b[0]) || (b[1] - a[1] != c[1] - b[1]) || (b[2] - a[2] != c[2] - b[2]);
+  }
+  return turns;
+}
+
+// The turn penalty is validated, is ignored by greedy, 0 reproduces the golden beam, and a large
+// one makes the beam prefer straighter paths.
+TEST_F(LatticeDecoderTest, TurnPenalty) {
+  EXPECT_DOUBLE_EQ(policy_->info().decode.turn_penalty, 0.0);  // the tiny model predates it
+  const auto& gc = golden_->cases[0];
+  DecodeResult r;
+  for (double bad : {-0.5, std::nan(""), std::numeric_limits<double>::infinity()}) {
+    LatticeDecoder::Config c = Cfg(LatticeDecoder::Mode::kBeam);
+    c.turn_penalty = bad;
+    Status s = LatticeDecoder(policy_.get(), c).Decode(gc.request, &r);
+    EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << bad << ": " << s.ToString();
+    EXPECT_NE(s.message().find("turn_penalty"), std::string::npos) << s.message();
+  }
+  LatticeDecoder::Config g = Cfg(LatticeDecoder::Mode::kGreedy);
+  g.turn_penalty = 3.0;
+  LatticeDecoder::Config b0 = Cfg(LatticeDecoder::Mode::kBeam);
+  b0.turn_penalty = 0.0;
+  LatticeDecoder::Config b9 = b0;
+  b9.turn_penalty = 9.0;
+  LatticeDecoder greedy(policy_.get(), g), plain(policy_.get(), b0), straight(policy_.get(), b9);
+  int turns_plain = 0, turns_straight = 0;
+  for (std::size_t i = 0; i < golden_->cases.size(); ++i) {
+    const auto& c = golden_->cases[i];
+    DecodeResult rg, r0, r9;
+    ASSERT_TRUE(greedy.Decode(c.request, &rg).ok());
+    ASSERT_TRUE(plain.Decode(c.request, &r0).ok());
+    ASSERT_TRUE(straight.Decode(c.request, &r9).ok());
+    EXPECT_EQ(rg.path, c.greedy_path) << "case " << i;
+    EXPECT_EQ(r0.path, c.beam_path) << "case " << i;
+    turns_plain += Turns(c.request.start, r0.path);
+    turns_straight += Turns(c.request.start, r9.path);
+  }
+  std::printf("turns over the golden beams: %d plain, %d with 9 nats per turn\n", turns_plain,
+              turns_straight);
+  EXPECT_LT(turns_straight, turns_plain);
 }
 
 TEST_F(LatticeDecoderTest, PerStepCostIsFlat) {

@@ -116,6 +116,10 @@ TEST(PythonParity, PrunedBeamPathsOnGeneratedCorpus) {
   cfg.beam_prune = 1.0;
   cfg.beam_speculative_draft = 12;
   ExpectParity("--decoder beam --beam 5 --prune 1.0", cfg, "pruned speculative beam-5", 20);
+  // The turn penalty subtracts the same double from the same log-probabilities on both sides.
+  cfg.turn_penalty = 1.0;
+  ExpectParity("--decoder beam --beam 5 --prune 1.0 --turn-penalty 1.0", cfg,
+               "pruned speculative beam-5 with a turn penalty", 20);
 }
 
 // The shipped model's default beam (value-guided: its exported value_weight on both sides), one

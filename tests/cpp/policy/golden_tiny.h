@@ -28,7 +28,8 @@ struct GoldenTiny {
   std::vector<std::uint8_t> free;
   int t_max = 0;
   int beam = 0;
-  double value_weight = 0.0;  // decoder setting the beam paths were made with
+  double value_weight = 0.0;  // decoder settings the beam paths were made with
+  double turn_penalty = 0.0;
   std::vector<GoldenCase> cases;
 };
 
@@ -52,6 +53,7 @@ inline bool LoadGolden(const std::string& name, GoldenTiny* g) {
   g->t_max = j["t_max"].get<int>();
   g->beam = j["decode"]["beam"].get<int>();
   g->value_weight = j["decode"].value("value_weight", 0.0);
+  g->turn_penalty = j["decode"].value("turn_penalty", 0.0);
   for (const auto& c : j["cases"]) {
     GoldenCase gc;
     gc.request.free = &g->free;

@@ -8,7 +8,9 @@
 // max(remaining, 1) with `remaining` the model's remaining-steps estimate at the parent state
 // (the value-guided beam; value_weight 0 = logp alone); a finished hypothesis scores
 // logp / ((5 + L) / 6)^alpha - beta * (waypoints not reached) - value_weight * L; hypotheses
-// cut at t_max are ranked with the same score. Paths exclude the start cell.
+// cut at t_max are ranked with the same score. With turn_penalty > 0 every move that changes
+// direction (not the first move, not TERMINAL) costs that many nats of logp. Paths exclude the
+// start cell.
 #pragma once
 
 #include <cstdint>
@@ -59,6 +61,9 @@ class LatticeDecoder {
     // Value-guided beam weight (see the top of this file); needs a graph with the `remaining`
     // output. Unset = the model's exported default.
     std::optional<double> value_weight;
+    // Beam only: nats subtracted from a hypothesis' log-probability per change of direction
+    // (pathformer.decode.DecodeConfig.turn_penalty). Unset = the model's exported default.
+    std::optional<double> turn_penalty;
     std::optional<int> t_max;
     bool use_mask = true;            // false = validity ablation (greedy only, raw argmax)
     bool record_step_times = false;  // fill DecodeResult::step_ms
@@ -160,6 +165,7 @@ class LatticeDecoder {
   double beta_ = 5.0;
   double beam_prune_ = 0.0;
   double value_weight_ = 0.0;
+  double turn_penalty_ = 0.0;
   int t_max_ = 256;
   // Workspace, reserved once for beam_ rows and t_max_ steps.
   std::vector<Hyp> live_, next_live_;

@@ -39,6 +39,8 @@ struct ModelDecodeDefaults {
   // Value-guided beam weight (pathformer.decode.DecodeConfig.value_weight); 0 when the metadata
   // predates it.
   double value_weight = 0.0;
+  // Beam nats per change of direction (DecodeConfig.turn_penalty); 0 when the metadata predates it.
+  double turn_penalty = 0.0;
 };
 
 // What the model metadata says about the graph.
