@@ -85,10 +85,22 @@ def register(sub, commands: dict) -> None:
     bn.add_argument("--threads", type=int, default=1, help="onnxruntime intra-op threads")
     bn.add_argument("--repeats", type=int, default=200, help="timed calls per step configuration")
     bn.add_argument("--greedy-runs", type=int, default=10, help="timed 60-step greedy decodes")
+    mi = sub.add_parser("misses", help="classify where decoded paths leave the expert's (one JSON object)")
+    mi.add_argument("--corpus", required=True)
+    mi.add_argument("--predictions", required=True, help="OUT/predictions.jsonl of pathformer eval")
     commands.update({"train": cmd_train, "eval": cmd_eval, "export": cmd_export, "plot": cmd_plot,
                      "import-onnx": cmd_import_onnx,
-                     "bench": cmd_bench})
+                     "bench": cmd_bench, "misses": cmd_misses})
     register_dagger(sub, commands)
+
+
+def cmd_misses(a) -> int:
+    from pathlib import Path
+    from .misses import miss_profile
+    if not Path(a.predictions).is_file():
+        raise ValueError(f"no predictions file {a.predictions}")
+    print(json.dumps(miss_profile(a.corpus, a.predictions)))
+    return 0
 
 
 def cmd_dagger(a) -> int:
