@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from pathformer.corpus import generate_corpus
-from pathformer.decode import EXPORT_TURN_PENALTY, EXPORT_VALUE_WEIGHTS, DecodeConfig, Request, beam_search, greedy
+from pathformer.decode import EXPORT_VALUE_WEIGHTS, DecodeConfig, Request, beam_search, greedy
 from pathformer.evaluate import run_eval
 from pathformer.model_io import load_runner
 
@@ -48,7 +48,6 @@ def test_committed_model_on_a_fresh_corpus(fresh_corpus, tmp_path):
     # the default beam (value-guided, the model's exported weight) on the same requests
     b = run_eval(MODEL, fresh_corpus, "all", "beam", 5, tmp_path / "evb", baselines=False)
     assert b["decode_config"]["value_weight"] == EXPORT_VALUE_WEIGHTS["subgoal"]
-    assert b["decode_config"]["turn_penalty"] == EXPORT_TURN_PENALTY > 0
     beam = b["model"]
     assert beam["valid_rate"] == 1.0 and beam["collision_free_rate"] == 1.0
     assert beam["success_rate"] >= BEAM_MIN["success_rate"]
@@ -69,11 +68,9 @@ def test_committed_model_metadata_and_golden():
         req = Request(free, tuple(c["start"]), [tuple(w["cell"]) for w in c["waypoints"]],
                       [PHASE_ID[w["phase"]] for w in c["waypoints"]], TASK_ID[c["task"]])
         assert greedy(runner, req, DecodeConfig(t_max=golden["t_max"]))[0] == c["greedy_path"]
-        vcfg = DecodeConfig(t_max=golden["t_max"], value_weight=golden["decode"]["value_weight"],
-                            turn_penalty=golden["decode"]["turn_penalty"])
+        vcfg = DecodeConfig(t_max=golden["t_max"], value_weight=golden["decode"]["value_weight"])
         assert beam_search(runner, req, vcfg)[0] == c["beam_path"]
     # the shipped graph carries the remaining head, and its beam default is value-guided
     assert runner.has_remaining and runner.value_target == "subgoal"
     assert meta["decode"]["value_weight"] == EXPORT_VALUE_WEIGHTS["subgoal"]
     assert golden["decode"]["value_weight"] == EXPORT_VALUE_WEIGHTS["subgoal"]
-    assert meta["decode"]["turn_penalty"] == golden["decode"]["turn_penalty"] == EXPORT_TURN_PENALTY
