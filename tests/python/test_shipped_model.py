@@ -8,16 +8,18 @@ import numpy as np
 import pytest
 
 from pathformer.corpus import generate_corpus
-from pathformer.decode import EXPORT_VALUE_WEIGHTS, DecodeConfig, Request, beam_search, greedy
+from pathformer.decode import EXPORT_TURN_PENALTY, EXPORT_VALUE_WEIGHTS, DecodeConfig, Request, beam_search, greedy
 from pathformer.evaluate import run_eval
 from pathformer.model_io import load_runner
 
 ROOT = Path(__file__).resolve().parents[2]
 MODEL = ROOT / "models" / "pathformer.onnx"
-# Default (value-guided) beam 5 on the same 120 fresh trajectories, measured for the shipped 2-layer
-# model (stage 3, session 10): stepwise 0.926, F1 0.942, success 1.0, length 1.0065 (its stage 2:
-# 0.920, 0.931, 1.0, 1.006; the previous 4-layer model: 0.917, 0.926, 1.0, 1.008); the floors
-# leave a margin.
+# Default beam 5 (value-guided, turn penalty 1) on the same 120 fresh trajectories, measured for the
+# shipped 2-layer model (stage 4, session 11): stepwise 0.910, F1 0.929, success 1.0, length 1.0098
+# (0.922 / 0.942 / 1.0 / 1.0063 with the turn penalty off: on these 120 requests the penalty costs,
+# on the 1,000 tuning and the 10,751 D1 requests it gains, README; stage 3 without it: 0.926,
+# 0.942, 1.0, 1.0065; the previous 4-layer model: 0.917, 0.926, 1.0, 1.008); the floors leave a
+# margin.
 BEAM_MIN = {"success_rate": 0.97, "stepwise_accuracy": 0.88, "f1": 0.90}
 BEAM_MAX_LENGTH = 1.05
 
@@ -34,8 +36,9 @@ def test_committed_model_on_a_fresh_corpus(fresh_corpus, tmp_path):
     model = m["model"]
     assert model["n"] == 120
     assert model["valid_rate"] == 1.0 and model["collision_free_rate"] == 1.0
-    # measured for the shipped 2-layer model (stage 3): success 1.0, stepwise 0.861, F1 0.891,
-    # length 1.024 (its stage 2: 1.0, 0.835, 0.872, 1.039; the previous 4-layer model: 1.0, 0.818,
+    # measured for the shipped 2-layer model (stage 4): success 1.0, stepwise 0.861, F1 0.888,
+    # length 1.023 (stage 3: 1.0, 0.861, 0.891, 1.024; stage 2: 1.0, 0.835, 0.872, 1.039; the
+    # previous 4-layer model: 1.0, 0.818,
     # 0.848, 1.046; before its DAgger rounds: 0.975, 0.820, 0.854, 1.062); the masked greedy
     # heuristic: stepwise 0.627
     assert model["success_rate"] >= 0.97
@@ -48,6 +51,7 @@ def test_committed_model_on_a_fresh_corpus(fresh_corpus, tmp_path):
     # the default beam (value-guided, the model's exported weight) on the same requests
     b = run_eval(MODEL, fresh_corpus, "all", "beam", 5, tmp_path / "evb", baselines=False)
     assert b["decode_config"]["value_weight"] == EXPORT_VALUE_WEIGHTS["subgoal"]
+    assert b["decode_config"]["turn_penalty"] == EXPORT_TURN_PENALTY > 0
     beam = b["model"]
     assert beam["valid_rate"] == 1.0 and beam["collision_free_rate"] == 1.0
     assert beam["success_rate"] >= BEAM_MIN["success_rate"]
@@ -68,9 +72,11 @@ def test_committed_model_metadata_and_golden():
         req = Request(free, tuple(c["start"]), [tuple(w["cell"]) for w in c["waypoints"]],
                       [PHASE_ID[w["phase"]] for w in c["waypoints"]], TASK_ID[c["task"]])
         assert greedy(runner, req, DecodeConfig(t_max=golden["t_max"]))[0] == c["greedy_path"]
-        vcfg = DecodeConfig(t_max=golden["t_max"], value_weight=golden["decode"]["value_weight"])
+        vcfg = DecodeConfig(t_max=golden["t_max"], value_weight=golden["decode"]["value_weight"],
+                            turn_penalty=golden["decode"]["turn_penalty"])
         assert beam_search(runner, req, vcfg)[0] == c["beam_path"]
     # the shipped graph carries the remaining head, and its beam default is value-guided
     assert runner.has_remaining and runner.value_target == "subgoal"
     assert meta["decode"]["value_weight"] == EXPORT_VALUE_WEIGHTS["subgoal"]
     assert golden["decode"]["value_weight"] == EXPORT_VALUE_WEIGHTS["subgoal"]
+    assert meta["decode"]["turn_penalty"] == golden["decode"]["turn_penalty"] == EXPORT_TURN_PENALTY

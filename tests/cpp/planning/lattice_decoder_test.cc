@@ -239,6 +239,7 @@ TEST(ValueGuidedBeam, ShippedModelMatchesPythonGolden) {
   ASSERT_TRUE(policy->info().has_remaining);
   EXPECT_GT(policy->info().decode.value_weight, 0.0);
   EXPECT_DOUBLE_EQ(policy->info().decode.value_weight, golden->value_weight);
+  EXPECT_GT(policy->info().decode.turn_penalty, 0.0);
   EXPECT_DOUBLE_EQ(policy->info().decode.turn_penalty, golden->turn_penalty);
   LatticeDecoder::Config c;
   c.t_max = golden->t_max;
