@@ -21,7 +21,7 @@ const char* const kUsage =
     "  --corpus DIR          an existing corpus (`pathformer corpus` output) instead of generating one\n"
     "  --n N                 trajectories to generate with the Python corpus generator (default 300;\n"
     "                        --quick: 30)\n"
-    "  --seed S              corpus generator seed (default 3)\n"
+    "  --seed S              corpus generator seed (default 97)\n"
     "  --model PATH          ONNX policy (default: the embedded model)\n"
     "  --requests N          requests benchmarked: the corpus's first N whose start and waypoint IK\n"
     "                        solutions are collision free (default 100; --quick: 5)\n"

@@ -252,6 +252,43 @@ Status MotionPlanner::PlanImpl(const std::vector<uint8_t>& free, const Vector6d&
   }
 }
 
+Status MotionPlanner::FreeGoalConfiguration(const Vector6d& q_from, const Vector6d& q_goal,
+                                            Vector6d* q_out) {
+  Eigen::Isometry3d T;
+  Status s = ik_->model().Forward(q_goal, &T);
+  if (!s.ok()) return s;
+  const Vector6d lo = ik_->model().lower_rad(), hi = ik_->model().upper_rad();
+  uint64_t state = 0x9E3779B97F4A7C15ull;  // fixed: the search is a pure function of its inputs
+  auto uniform = [&state] {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<double>(state >> 11) * (1.0 / 9007199254740992.0);
+  };
+  bool found = false;
+  double best = 0.0;
+  for (int k = 0; k <= config_.joint_fallback_goal_seeds; ++k) {
+    Vector6d seed = q_from;
+    if (k > 0) {
+      for (int i = 0; i < RobotModel::kDof; ++i) {
+        const double a = std::max(lo[i], -M_PI), b = std::min(hi[i], M_PI);
+        seed[i] = a + (b - a) * uniform();
+      }
+    }
+    Vector6d sol;
+    IkSolver::Report rep;
+    if (!ik_->SolveToolDown(T.translation(), seed, &sol, &rep).ok() ||
+        rep.pos_err_m > config_.tcp_tolerance_m || collision_->InCollision(sol)) {
+      continue;
+    }
+    const double d = (sol - q_from).norm();
+    if (!found || d < best) {
+      found = true;
+      best = d;
+      *q_out = sol;
+    }
+  }
+  return found ? Status::Ok() : NoSolution("no collision-free tool-down configuration at the segment's end");
+}
+
 Status MotionPlanner::TimeAndCheck(MotionSegment* seg, MotionPlan* plan, PathReport* rep, int* step) {
   Status s;
   if (!config_.check_timed_samples) {
@@ -473,7 +510,17 @@ Status MotionPlanner::Attempt(const std::vector<uint8_t>& free, const Vector6d& 
     if (!joint_pass || joint_ == nullptr) return hit;
     // RRTConnect is randomised: a path whose timed spline still touches something is re-planned
     // (a new random tree), up to joint_fallback_tries times.
-    const Vector6d q_from = seg.q.front(), q_to = seg.q.back();
+    const Vector6d q_from = seg.q.front();
+    Vector6d q_to = seg.q.back();
+    if (collision_->InCollision(q_to)) {
+      Vector6d q_free;
+      if (FreeGoalConfiguration(q_from, q_to, &q_free).ok()) {
+        q_to = q_free;
+        if (si + 1 < static_cast<int>(plan->segments.size()) && !plan->segments[si + 1].q.empty()) {
+          plan->segments[si + 1].q.front() = q_free;  // checked and timed when its turn comes
+        }
+      }
+    }
     const int phase = seg.phases.back();
     Status last = hit;
     for (int attempt = 0; attempt < std::max(1, config_.joint_fallback_tries); ++attempt) {

@@ -156,6 +156,41 @@ Status TrajectoryTimer::Create(const Config& config, const JointLimits& limits,
 }
 
 Status TrajectoryTimer::Time(const std::vector<Vector6d>& q_waypoints, TimedTrajectory* out) const {
+  int split = -1;
+  Status s = TimeSmooth(q_waypoints, out, &split);
+  if (s.ok() || split < 0) return s;
+  // The spline overshot a joint limit next to waypoint `split`: stop there. Each part is timed on
+  // its own (and split again if it overshoots too; two waypoints make a straight segment, which
+  // stays inside the box limits), and the parts are joined at rest on the servo grid.
+  const std::vector<Vector6d> first(q_waypoints.begin(), q_waypoints.begin() + split + 1);
+  const std::vector<Vector6d> second(q_waypoints.begin() + split, q_waypoints.end());
+  TimedTrajectory tail;
+  s = Time(first, out);
+  if (!s.ok()) return s;
+  s = Time(second, &tail);
+  if (!s.ok()) return s;
+  const double offset_s = out->duration_s;
+  const size_t n_first = out->size();
+  const double dt = 1.0 / config_.servo_rate_hz;
+  for (size_t n = 1; n < tail.size(); ++n) {  // tail.q[0] = out->q.back() = waypoint `split`
+    out->t_s.push_back(static_cast<double>(n_first - 1 + n) * dt);
+    out->q.push_back(tail.q[n]);
+    out->qd.push_back(tail.qd[n]);
+  }
+  for (size_t k = 1; k < tail.waypoint_t_s.size(); ++k) {
+    out->waypoint_t_s.push_back(offset_s + tail.waypoint_t_s[k]);
+  }
+  out->duration_s = out->t_s.back();
+  out->max_deviation_rad = std::max(out->max_deviation_rad, tail.max_deviation_rad);
+  if (!(out->duration_s <= config_.max_duration_s)) {
+    return OutOfRange("TrajectoryTimer: duration " + std::to_string(out->duration_s) + " s exceeds max_duration_s");
+  }
+  return Status::Ok();
+}
+
+Status TrajectoryTimer::TimeSmooth(const std::vector<Vector6d>& q_waypoints, TimedTrajectory* out,
+                                   int* split_waypoint) const {
+  *split_waypoint = -1;
   if (out == nullptr) return InvalidArgument("TrajectoryTimer: null output");
   *out = TimedTrajectory();
   if (q_waypoints.empty()) return InvalidArgument("TrajectoryTimer: empty path");
@@ -223,6 +258,22 @@ Status TrajectoryTimer::Time(const std::vector<Vector6d>& q_waypoints, TimedTraj
     spline.Eval(j, grid_s[k], &q, &dq, &ddq);
     for (int i = 0; i < kJ; ++i) {
       if (q[i] < limits_.lower_rad[i] - tol || q[i] > limits_.upper_rad[i] + tol) {
+        // Stop at the interior knot of segment j nearer to the limit it crossed (a segment's
+        // spline overshoots next to a waypoint at or near the limit).
+        const bool low = q[i] < limits_.lower_rad[i];
+        const double bound = low ? limits_.lower_rad[i] : limits_.upper_rad[i];
+        const int last_knot = static_cast<int>(knots_q.size()) - 1;
+        int knot = std::abs(knots_q[j][i] - bound) <= std::abs(knots_q[j + 1][i] - bound) ? j : j + 1;
+        if (knot == 0) knot = 1;
+        if (knot == last_knot) knot = last_knot - 1;
+        if (knot > 0 && knot < last_knot) {
+          for (size_t w = 0; w < waypoint_knot.size(); ++w) {
+            if (waypoint_knot[w] == knot) {
+              *split_waypoint = static_cast<int>(w);
+              break;
+            }
+          }
+        }
         std::ostringstream msg;
         msg << "TrajectoryTimer: the smoothed path between waypoints leaves joint " << i + 1 << " limits near knot " << j;
         return OutOfRange(msg.str());

@@ -1,13 +1,16 @@
 #include "pathformer/planning/motion_planner.h"
 
+#include <algorithm>
 #include <cstdlib>
 #include <fstream>
 #include <memory>
+#include <random>
 #include <string>
 
 #include <gtest/gtest.h>
 #include <octomap/OcTree.h>
 
+#include "pathformer/collision/link_kinematics.h"
 #include "pathformer/kinematics/workspace_mask.h"
 #include "pathformer/perception/lattice_occupancy.h"
 #include "pathformer/policy/onnx_policy.h"
@@ -339,6 +342,74 @@ TEST_F(MotionPlannerTest, JointSpaceFallbackRoutesAroundWhatTheLatticeMissed) {
     EXPECT_EQ(std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2]), 1) << "cell " << i;
   }
   EXPECT_EQ(plan.lattice_path.size(), plan.lattice_phases.size());
+}
+
+// The joint-space pass must end a segment in a posture that does not collide: a box around the
+// elbow (link 3) of one tool-down posture at a TCP position makes that posture collide, and the
+// search finds another posture with the same TCP that does not. (The bench's seed-97 request 96
+// failed without it: the IK chain along the lattice path reached its waypoint with link 3 in an
+// obstacle, while other postures there were free.)
+TEST_F(MotionPlannerTest, FreeGoalConfigurationReplacesACollidingPosture) {
+  World& w = World::Get();
+  LinkKinematics links;
+  ASSERT_TRUE(LinkKinematics::FromUrdfFile(PATHFORMER_DEFAULT_URDF, &links).ok());
+  const int link3 = links.FindLink("link3");
+  ASSERT_GE(link3, 0);
+  // The first TCP position of a small grid with two elbow positions among its free postures (most
+  // tool-down targets have one: the postures differ only in the wrist).
+  Eigen::Vector3d p_tcp;
+  std::vector<Vector6d> postures;
+  std::vector<Eigen::Vector3d> elbows;
+  std::vector<Eigen::Isometry3d> T;
+  int other = -1;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (double x : {0.10, 0.15, 0.20, 0.25, 0.30}) {
+    for (double y : {-0.20, 0.0, 0.20}) {
+      for (double z : {0.06, 0.15, 0.25}) {
+        if (other >= 0) break;
+        p_tcp = Eigen::Vector3d(x, y, z);
+        postures.clear();
+        elbows.clear();
+        for (int k = 0; k < 60; ++k) {
+          Vector6d seed;
+          for (int i = 0; i < 6; ++i) {
+            const double a = std::max(w.model.lower_rad()[i], -M_PI), b = std::min(w.model.upper_rad()[i], M_PI);
+            seed[i] = a + (b - a) * u(rng);
+          }
+          IkSolver::Report rep;
+          Vector6d q;
+          if (!w.ik->SolveToolDown(p_tcp, seed, &q, &rep).ok() || rep.pos_err_m > 1e-3) continue;
+          if (w.checker->InCollision(q)) continue;  // free in the empty scene (table only)
+          links.ComputeLinkPoses(q, &T);
+          postures.push_back(q);
+          elbows.push_back(T[link3].translation());
+          if ((elbows.back() - elbows[0]).norm() > 0.08) {
+            other = static_cast<int>(postures.size()) - 1;
+            break;
+          }
+        }
+      }
+    }
+  }
+  ASSERT_GE(other, 0) << "no grid target with two elbow positions";
+  std::printf("TCP (%.2f, %.2f, %.2f) m: elbows %.3f m apart\n", p_tcp.x(), p_tcp.y(), p_tcp.z(),
+              (elbows[other] - elbows[0]).norm());
+  SetScene({{"box", elbows[0], {0.03, 0.03, 0.03}}});
+  ASSERT_TRUE(w.checker->InCollision(postures[0]));
+  ASSERT_FALSE(w.checker->InCollision(postures[other]));
+  Vector6d q_free;
+  ASSERT_TRUE(planner_->FreeGoalConfiguration(q_home_, postures[0], &q_free).ok());
+  EXPECT_FALSE(w.checker->InCollision(q_free));
+  EXPECT_TRUE(w.model.WithinLimits(q_free));
+  EXPECT_LE((Tcp(q_free) - p_tcp).norm(), 1e-3);
+  // With no seed but the colliding posture itself, there is nothing else to find.
+  MotionPlanner::Config c;
+  c.joint_fallback_goal_seeds = 0;
+  MotionPlanner one_seed(w.spec, w.decoder.get(), w.astar.get(), w.ik.get(), w.checker.get(), w.timer.get(), c);
+  Vector6d q_same;
+  const Status s = one_seed.FreeGoalConfiguration(postures[0], postures[0], &q_same);
+  EXPECT_EQ(s.code(), StatusCode::kNoSolution) << s.ToString();
 }
 
 TEST_F(MotionPlannerTest, ReplanContinuesFromTheCurrentState) {

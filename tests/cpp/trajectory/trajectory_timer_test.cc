@@ -194,6 +194,38 @@ TEST(TrajectoryTimer, ReversalAndSingleWaypoint) {
   EXPECT_EQ(traj.q[0], b);
 }
 
+// Joint 3 runs down onto its lower limit (-0.061 rad) and then along it: the natural spline
+// through those waypoints dips below the limit after the corner. The timer stops at the corner
+// waypoint instead of refusing the path (the bench's seed-97 request 96 was refused like this),
+// and the result stays inside the limits at every sample.
+TEST(TrajectoryTimer, SplineOvershootAtAJointLimitStopsAtTheWaypoint) {
+  auto timer = MakeTimer();
+  const double low = timer->limits().lower_rad[2];
+  std::vector<Vector6d> path;
+  for (int k = 0; k < 8; ++k) {
+    Vector6d q = Vector6d::Zero();
+    q[0] = 0.08 * k;
+    q[2] = k < 3 ? 0.5 - (0.5 - low) * k / 3.0 : low;
+    q[2] = std::max(q[2], low);
+    path.push_back(q);
+  }
+  TimedTrajectory traj;
+  const Status s = timer->Time(path, &traj);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  ExpectValid(traj, path, *timer);
+  double min_q3 = 1e9;
+  for (const Vector6d& q : traj.q) min_q3 = std::min(min_q3, q[2]);
+  EXPECT_GE(min_q3, low - 1e-9);
+  EXPECT_LE(min_q3, low + 1e-6);  // it does reach the limit (the waypoints are on it)
+  // at rest on a sample at the corner waypoint, in motion elsewhere
+  const double dt = 1.0 / timer->config().servo_rate_hz;
+  const size_t n_corner = static_cast<size_t>(std::llround(traj.waypoint_t_s[3] / dt));
+  ASSERT_LT(n_corner, traj.size() - 1);
+  EXPECT_EQ(traj.qd[n_corner].cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_LE((traj.q[n_corner] - path[3]).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_GT(traj.qd[n_corner / 2].cwiseAbs().maxCoeff(), 0.1);
+}
+
 TEST(TrajectoryTimer, BadInputsAreErrors) {
   auto timer = MakeTimer();
   TimedTrajectory traj;

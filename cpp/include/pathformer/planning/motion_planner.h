@@ -94,6 +94,11 @@ class MotionPlanner {
     // follow by a joint-space path (SetJointFallback).
     bool joint_fallback = true;
     int joint_fallback_tries = 3;       // RRTConnect runs per segment (a randomised planner)
+    // When the configuration a fallback segment must end in collides (the IK chain along the
+    // lattice path reached the waypoint in a colliding arm posture), this many more tool-down IK
+    // seeds (q_from, then a fixed pseudo-random sequence) look for a collision-free posture at the
+    // same TCP position; the one nearest q_from is used, and the next segment starts from it.
+    int joint_fallback_goal_seeds = 24;
     int repair_radius_cells = 1;        // lateral neighbourhood blocked with a colliding step
   };
 
@@ -119,6 +124,11 @@ class MotionPlanner {
     joint_ = joint;
     tcp_region_ = tcp_region;
   }
+
+  // A collision-free tool-down configuration with the TCP of q_goal, nearest to q_from
+  // (Config::joint_fallback_goal_seeds); kNoSolution when none is found. Used by the joint-space
+  // pass when the configuration a segment must end in collides.
+  Status FreeGoalConfiguration(const Vector6d& q_from, const Vector6d& q_goal, Vector6d* q_out);
 
   // The lattice cell nearest the TCP of q (may be outside the lattice or not free).
   Status CellOfJoints(const Vector6d& q, Cell* cell, Eigen::Vector3d* p_tcp_m = nullptr) const;

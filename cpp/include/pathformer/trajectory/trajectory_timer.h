@@ -79,8 +79,11 @@ class TrajectoryTimer {
   static Status Create(const Config& config, const JointLimits& limits,
                        std::unique_ptr<TrajectoryTimer>* out);
 
-  // Errors: kInvalidArgument for an empty path or non-finite values, kOutOfRange for waypoints
-  // (or the smoothed path between them) outside the joint limits or an over-long duration.
+  // One smooth pass through all waypoints (a natural spline in the chord parameter), except where
+  // that spline would leave a joint limit next to a waypoint: the trajectory then comes to rest at
+  // that waypoint and continues from it (the waypoints are inside the limits, so splitting always
+  // ends inside them). Errors: kInvalidArgument for an empty path or non-finite values,
+  // kOutOfRange for waypoints outside the joint limits or an over-long duration.
   Status Time(const std::vector<Vector6d>& q_waypoints, TimedTrajectory* out) const;
 
   const Config& config() const { return config_; }
@@ -88,6 +91,10 @@ class TrajectoryTimer {
 
  private:
   TrajectoryTimer(const Config& config, const JointLimits& limits) : config_(config), limits_(limits) {}
+  // The single smooth pass; when its spline leaves a joint limit, *split_waypoint is the interior
+  // waypoint to stop at (-1 when there is none) and the status is kOutOfRange.
+  Status TimeSmooth(const std::vector<Vector6d>& q_waypoints, TimedTrajectory* out,
+                    int* split_waypoint) const;
   Config config_;
   JointLimits limits_;
 };
