@@ -20,7 +20,7 @@ const char* const kUsage =
     "                        [--no-broad-phase]\n"
     "  --corpus DIR          an existing corpus (`pathformer corpus` output) instead of generating one\n"
     "  --n N                 trajectories to generate with the Python corpus generator (default 300;\n"
-    "                        --quick: 30)\n"
+    "                        --quick: 60)\n"
     "  --seed S              corpus generator seed (default 97)\n"
     "  --model PATH          ONNX policy (default: the embedded model)\n"
     "  --requests N          requests benchmarked: the corpus's first N whose start and waypoint IK\n"
@@ -86,7 +86,7 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
     kv[flag] = argv[++i];
   }
   if (a->quick) {
-    a->n = 30;
+    a->n = 60;  // seed 97 has 5 arm-feasible requests among its first 45 (3 among 30)
     a->requests = 5;
     a->frames = 2;
     a->kv_reps = 3;
