@@ -151,9 +151,8 @@ def test_value_guided_beam_ranks_by_the_remaining_estimate():
 
 
 def _turns(start, path):
-    cells = [tuple(start)] + [tuple(c) for c in path]
-    d = [tuple(b - a for a, b in zip(u, v)) for u, v in zip(cells, cells[1:])]
-    return sum(x != y for x, y in zip(d, d[1:]))
+    from pathformer.misses import _turns as turns_of_cells
+    return turns_of_cells([tuple(start)] + [tuple(c) for c in path])
 
 
 class _ZigzagRunner(_DistanceRunner):
