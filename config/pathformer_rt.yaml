@@ -10,6 +10,7 @@ cache_dir: ""      # "" = $PATHFORMER_CACHE or ~/.cache/pathformer
 planning:
   decoder: greedy            # default decoder (a request may ask for beam)
   max_beam_width: 8
+  retry_beam_width: 5        # a failed greedy decode is decoded again by this beam before A* (0 = off)
   tcp_tolerance_m: 0.001     # IK accepts a Cartesian waypoint within 1 mm
   exact_step_m: 0.005        # spacing of the straight segment to a millimetre target
   max_velocity_rad_s: 2.14   # trajectory timing limits (below the URDF's 3.14 rad/s)

@@ -46,7 +46,7 @@ set(expected
   "decode kv_cache greedy_60_step_decode_ms_p50#" "decode kv_cache batch1 step_ms_t10 p50#"
   "decode kv_cache batch1 step_ms_t100 p50#" "decode kv_cache batch1 t100_over_t10_p50#"
   "ik success_rate#" "ik ms_per_waypoint p50#" "ik ms_per_waypoint p99#"
-  "collision check_path_ms" "full_plan success_rate#" "full_plan ms p50#" "full_plan ms p99#"
+  "collision check_path_ms" "full_plan success_rate#" "full_plan beam_retry rate#" "full_plan ms p50#" "full_plan ms p99#"
   "perception 640x480 integrate_mean_ms#" "perception 1280x720 integrate_mean_ms#"
   "peers astar success_rate#" "peers astar ms p50#" "peers astar greedy_decode_p50_over_astar_p50#"
   "peers ompl_rrtconnect success_rate#" "peers ompl_rrtconnect ms"

@@ -37,6 +37,7 @@
 #include "pathformer/planning/lattice_decoder.h"
 #include "pathformer/planning/motion_planner.h"
 #include "pathformer/planning/path_metrics.h"
+#include "pathformer/planning/planner.h"
 #include "pathformer/policy/embedded_model.h"
 #include "pathformer/policy/onnx_policy.h"
 #include "pathformer/trajectory/trajectory_timer.h"
@@ -229,12 +230,17 @@ int main(int argc, char** argv) {
   plan_dc.speculative_draft = draft;
   LatticeDecoder plan_decoder(policy.get(), plan_dc);
   LatticeDecoder warm_decoder(warm_policy.get(), plan_dc);
+  // The runtime's retry after a failed greedy decode (pathformer_rt planning.retry_beam_width).
+  LatticeDecoder plan_retry(policy.get(), RetryBeamConfig(kBeamWidth));
+  LatticeDecoder warm_retry(warm_policy.get(), RetryBeamConfig(kBeamWidth));
   AStarPlanner astar(L);
   AStarPlanner plan_astar(L);
   MotionPlanner planner(L, &plan_decoder, &plan_astar, &ik, checker.get(), timer.get(), MotionPlanner::Config());
   // The same pipeline without the model (A* lattice paths): what IK + collision + timing cost.
   MotionPlanner astar_planner(L, nullptr, &plan_astar, &ik, checker.get(), timer.get(), MotionPlanner::Config());
   MotionPlanner warm_planner(L, &warm_decoder, &plan_astar, &ik, checker.get(), timer.get(), MotionPlanner::Config());
+  planner.SetRetryDecoder(&plan_retry);
+  warm_planner.SetRetryDecoder(&warm_retry);
   OmplPeer::Config oc;
   oc.time_limit_s = args.ompl_time_limit_s;
   oc.max_joint_step_rad = checker->config().max_joint_step_rad;
@@ -365,6 +371,7 @@ int main(int argc, char** argv) {
   std::vector<double> plan_ms, plan_cpu_ms, plan_ok_ms, plan_decode_ms, plan_astar_ms, plan_ik_ms,
       plan_collision_ms, plan_timing_ms;
   int plan_ok = 0, plan_model_ok = 0, plan_fallback = 0, plan_ok_by_model = 0;
+  int plan_retry_n = 0, plan_retry_ok = 0;
   std::vector<double> plan_max_dev, plan_configs, plan_repairs;  // spline deviation from the checked polyline, rad
   int plan_segments = 0, plan_joint_segments = 0, plan_joint_plans = 0;
   std::vector<double> plan_joint_ms;
@@ -486,6 +493,8 @@ int main(int argc, char** argv) {
     plan_cpu_ms.push_back(sw.CpuMs());
     plan_model_ok += plan.model_success ? 1 : 0;
     plan_fallback += plan.used_fallback ? 1 : 0;
+    plan_retry_n += plan.used_retry ? 1 : 0;
+    plan_retry_ok += plan.used_retry && plan.model_success ? 1 : 0;
     if (planned) {
       ++plan_ok;
       plan_ok_by_model += plan.model_success ? 1 : 0;
@@ -737,13 +746,16 @@ int main(int argc, char** argv) {
                       {"returned_plans_in_collision", plans_failing_check},
                       {"returned_plans_whose_waypoint_polyline_touches", polyline_collides}};
   Json fp;
-  fp["decoder"] = "greedy (the runtime's), A* fallback, joint-space (RRTConnect) last resort";
+  fp["decoder"] = "greedy (the runtime's), beam-5 retry, A* fallback, joint-space (RRTConnect) last resort";
   fp["success_rate"] = Rate(plan_ok, n_bench);
   fp["ms"] = Summary(plan_ms);
   fp["cpu_ms"] = Summary(plan_cpu_ms);
   fp["ms_successful"] = Summary(plan_ok_ms);
   fp["model_success_rate"] = Rate(plan_model_ok, n_bench);
   fp["fallback_rate"] = Rate(plan_fallback, n_bench);
+  fp["beam_retry"] = {{"source", "pruned speculative beam 5 after a failed greedy decode (RetryBeamConfig)"},
+                      {"rate", Rate(plan_retry_n, n_bench)},
+                      {"retries_the_beam_solved", plan_retry_ok}};
   fp["successful_by_model_alone"] = plan_ok_by_model;
   fp["breakdown_ms_successful"] = {{"decode", Summary(plan_decode_ms)},
                                    {"astar", Summary(plan_astar_ms)},

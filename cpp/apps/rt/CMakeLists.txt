@@ -18,3 +18,11 @@ install(TARGETS pathformer_rt pathformer_cmd RUNTIME DESTINATION bin)
 if(PATHFORMER_BUILD_TESTS AND EXISTS ${PROJECT_SOURCE_DIR}/tests/integration/CMakeLists.txt)
   add_subdirectory(${PROJECT_SOURCE_DIR}/tests/integration ${CMAKE_BINARY_DIR}/tests/integration)
 endif()
+
+# The configuration edge: shipped file, dump, bad values refused (not a timing test).
+if(PATHFORMER_BUILD_TESTS)
+  add_test(NAME rt_config_smoke
+           COMMAND ${CMAKE_COMMAND} -DRT=$<TARGET_FILE:pathformer_rt> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/rt_config_smoke
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/rt_config_smoke.cmake)
+  set_tests_properties(rt_config_smoke PROPERTIES TIMEOUT 120)
+endif()

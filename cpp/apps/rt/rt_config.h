@@ -39,6 +39,9 @@ struct DaemonConfig {
   // Planning.
   std::string decoder = "greedy";  // default when a request does not say (greedy | beam)
   int max_beam_width = 8;
+  // A greedy decode that fails (dead end, t_max, stops early) is decoded again by a beam of this
+  // width (pruned, speculative: ~7 ms) before A* takes over; 0 = straight to A*.
+  int retry_beam_width = 5;
   double tcp_tolerance_m = 0.001;
   double exact_step_m = 0.005;
   double max_velocity_rad_s = 2.14;

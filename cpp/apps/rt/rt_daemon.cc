@@ -21,6 +21,7 @@
 #include "pathformer/perception/lattice_occupancy.h"
 #include "pathformer/perception/occupancy_map.h"
 #include "pathformer/planning/motion_planner.h"
+#include "pathformer/planning/planner.h"
 #include "pathformer/policy/embedded_model.h"
 #include "pathformer/policy/onnx_policy.h"
 #include "pathformer/tasks/instruction.h"
@@ -93,6 +94,9 @@ Status Daemon::Init(const RtConfig& config) {
   LatticeDecoder::Config dc;
   dc.mode = LatticeDecoder::Mode::kGreedy;
   decoders_[0] = std::make_unique<LatticeDecoder>(policy_.get(), dc);
+  if (d.retry_beam_width > 0) {
+    retry_decoder_ = std::make_unique<LatticeDecoder>(policy_.get(), RetryBeamConfig(d.retry_beam_width));
+  }
   const LatticeSpec spec = policy_->info().lattice;
   astar_ = std::make_unique<AStarPlanner>(spec);
   if (!(s = JointSpacePlanner::Create(*model_, checker_.get(), spec, JointSpacePlanner::Config(), &joint_)).ok()) return s;
@@ -706,6 +710,7 @@ Status Daemon::PlanFrom(const std::vector<uint8_t>& free, const std::shared_ptr<
   mc.exact_step_m = cfg_.daemon.exact_step_m;
   MotionPlanner planner(policy_->info().lattice, dec, astar_.get(), ik_.get(), checker_.get(), timer_.get(), mc);
   planner.SetJointFallback(joint_.get(), &omega_);
+  if (!task.beam) planner.SetRetryDecoder(retry_decoder_.get());
   MotionFailure f;
   s = first_waypoint == 0 ? planner.Plan(free, q, req, plan, &f) : planner.Replan(free, q, req, first_waypoint, plan, &f);
   if (!s.ok()) return Status(s.code(), std::string(MotionFailureName(f.kind)) + ": " + s.message());
@@ -720,6 +725,7 @@ Status Daemon::PlanFrom(const std::vector<uint8_t>& free, const std::shared_ptr<
   }
   LogLine("info", "plan").kv("request", task.request_id).kv("cells", plan->lattice_path.size())
       .kv("segments", plan->segments.size()).kv("model_success", plan->model_success)
+      .kv("beam_retry", plan->used_retry)
       .kv("used_fallback", plan->used_fallback).kv("repairs", plan->collision_repairs)
       .kv("joint_fallback_segments", plan->joint_fallback_segments)
       .kv("decode_ms", plan->decode_ms).kv("ik_ms", plan->ik_ms).kv("collision_ms", plan->collision_ms)

@@ -375,8 +375,9 @@ Status MotionPlanner::Attempt(const std::vector<uint8_t>& free, const Vector6d& 
   std::vector<Cell> path;
   if (decoder_ != nullptr) {
     PlanResult pr;
-    s = PlanLattice(decoder_, astar_, dreq, &pr);
-    plan->decode_ms = pr.decode.wall_ms;
+    s = PlanLattice(decoder_, astar_, dreq, &pr, retry_);
+    plan->decode_ms = pr.decode.wall_ms + pr.retry_decode.wall_ms;
+    plan->used_retry = pr.used_retry;
     plan->astar_ms = pr.astar_ms;
     plan->used_fallback = pr.used_fallback;
     plan->model_success = pr.model_success;

@@ -7,8 +7,41 @@
 
 namespace pathformer {
 
+namespace {
+
+// The longest valid, free prefix of a decoded path, and within it the number of cells up to the
+// last waypoint reached in order (`keep`) and how many waypoints that is (`reached`).
+void ModelPrefix(const DecodeRequest& req, const std::vector<Cell>& model, const LatticeSpec& lattice,
+                 int* keep, int* reached) {
+  *keep = 0;
+  *reached = 0;
+  Cell prev = req.start;
+  const int n_wp = static_cast<int>(req.waypoints.size());
+  for (int t = 0; t < static_cast<int>(model.size()); ++t) {
+    const Cell& c = model[t];
+    const int d = std::abs(c[0] - prev[0]) + std::abs(c[1] - prev[1]) + std::abs(c[2] - prev[2]);
+    if (d != 1 || !lattice.in_bounds(c) || !(*req.free)[lattice.flat(c)]) break;
+    if (*reached < n_wp && c == req.waypoints[*reached]) {
+      ++*reached;
+      *keep = t + 1;
+    }
+    prev = c;
+  }
+}
+
+}  // namespace
+
+LatticeDecoder::Config RetryBeamConfig(int beam_width) {
+  LatticeDecoder::Config c;
+  c.mode = LatticeDecoder::Mode::kBeam;
+  c.beam = beam_width;
+  c.beam_prune = 4.0;
+  c.beam_speculative_draft = c.speculative_draft;
+  return c;
+}
+
 Status PlanLattice(LatticeDecoder* decoder, AStarPlanner* astar, const DecodeRequest& req,
-                   PlanResult* result) {
+                   PlanResult* result, LatticeDecoder* retry) {
   if (decoder == nullptr || astar == nullptr || result == nullptr) {
     return InvalidArgument("PlanLattice: null decoder, planner or result");
   }
@@ -16,34 +49,43 @@ Status PlanLattice(LatticeDecoder* decoder, AStarPlanner* astar, const DecodeReq
   Status s = decoder->Decode(req, &result->decode);
   if (!s.ok()) return s;
   const LatticeSpec& lattice = astar->lattice();
-  const std::vector<Cell>& model = result->decode.path;
-  if (IsSuccessfulPath(req.start, model, req.waypoints, req.free, lattice)) {
-    result->path = model;
+  const int n_wp = static_cast<int>(req.waypoints.size());
+  if (IsSuccessfulPath(req.start, result->decode.path, req.waypoints, req.free, lattice)) {
+    result->path = result->decode.path;
     result->model_success = true;
-    result->model_prefix_len = static_cast<int>(model.size());
-    result->waypoints_by_model = static_cast<int>(req.waypoints.size());
+    result->model_prefix_len = static_cast<int>(result->path.size());
+    result->waypoints_by_model = n_wp;
     return Status::Ok();
   }
-  // Longest valid, free prefix of the model path, and within it the point where the last
-  // waypoint (in order) was reached.
+  const std::vector<Cell>* model = &result->decode.path;
   int keep = 0;
   int reached = 0;
-  Cell prev = req.start;
-  const int n_wp = static_cast<int>(req.waypoints.size());
-  for (int t = 0; t < static_cast<int>(model.size()); ++t) {
-    const Cell& c = model[t];
-    const int d = std::abs(c[0] - prev[0]) + std::abs(c[1] - prev[1]) + std::abs(c[2] - prev[2]);
-    if (d != 1 || !lattice.in_bounds(c) || !(*req.free)[lattice.flat(c)]) break;
-    if (reached < n_wp && c == req.waypoints[reached]) {
-      ++reached;
-      keep = t + 1;
+  ModelPrefix(req, *model, lattice, &keep, &reached);
+  if (retry != nullptr) {
+    result->used_retry = true;
+    s = retry->Decode(req, &result->retry_decode);
+    if (!s.ok()) return s;
+    const std::vector<Cell>& second = result->retry_decode.path;
+    if (IsSuccessfulPath(req.start, second, req.waypoints, req.free, lattice)) {
+      result->path = second;
+      result->model_success = true;
+      result->model_prefix_len = static_cast<int>(second.size());
+      result->waypoints_by_model = n_wp;
+      return Status::Ok();
     }
-    prev = c;
+    int keep2 = 0;
+    int reached2 = 0;
+    ModelPrefix(req, second, lattice, &keep2, &reached2);
+    if (reached2 > reached) {
+      model = &second;
+      keep = keep2;
+      reached = reached2;
+    }
   }
   result->model_prefix_len = keep;
   result->waypoints_by_model = reached;
-  result->path.assign(model.begin(), model.begin() + keep);
-  const Cell from = keep > 0 ? model[keep - 1] : req.start;
+  result->path.assign(model->begin(), model->begin() + keep);
+  const Cell from = keep > 0 ? (*model)[keep - 1] : req.start;
   const std::vector<Cell> rest(req.waypoints.begin() + reached, req.waypoints.end());
   std::vector<Cell> tail;
   const auto t0 = std::chrono::steady_clock::now();

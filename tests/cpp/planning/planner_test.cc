@@ -6,6 +6,7 @@
 
 #include "../policy/golden_tiny.h"
 #include "pathformer/planning/path_metrics.h"
+#include "pathformer/policy/embedded_model.h"
 
 namespace pathformer {
 namespace {
@@ -90,6 +91,58 @@ TEST(PlanLattice, UnreachableWaypointIsNoSolution) {
   EXPECT_EQ(s.code(), StatusCode::kNoSolution) << s.ToString();
   EXPECT_TRUE(r.used_fallback);
   EXPECT_TRUE(r.path.empty());
+}
+
+// The runtime's retry: a greedy decode that cannot finish (t_max 3 for a reach of ~30 moves) is
+// decoded again by the shipped model's pruned speculative beam, whose path is then the plan
+// (the model's, no A*); when the retry fails as well, A* completes it.
+TEST(PlanLattice, BeamRetryRunsOnlyWhenTheFirstDecodeFails) {
+  const EmbeddedBytes bytes = EmbeddedModelBytes();
+  std::unique_ptr<OnnxPolicy> policy;
+  Status s = OnnxPolicy::LoadFromBytes(bytes.data, bytes.size, {}, &policy);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  const LatticeSpec L = policy->info().lattice;
+  std::vector<std::uint8_t> free(L.num_cells(), 1);
+  DecodeRequest req;
+  req.free = &free;
+  req.start = {12, -8, 12};
+  req.waypoints = {{10, 10, 3}};
+  req.phases = {PhaseId("reach")};
+  req.task = TaskId("reach");
+  LatticeDecoder::Config gc;
+  gc.mode = LatticeDecoder::Mode::kGreedy;
+  LatticeDecoder greedy(policy.get(), gc);
+  gc.t_max = 3;
+  LatticeDecoder short_greedy(policy.get(), gc);
+  LatticeDecoder retry(policy.get(), RetryBeamConfig(5));
+  LatticeDecoder::Config rc = RetryBeamConfig(5);
+  rc.t_max = 3;
+  LatticeDecoder short_retry(policy.get(), rc);
+  AStarPlanner astar(L);
+
+  PlanResult ok;  // greedy succeeds: the retry is not run
+  ASSERT_TRUE(PlanLattice(&greedy, &astar, req, &ok, &retry).ok());
+  EXPECT_TRUE(ok.model_success);
+  EXPECT_FALSE(ok.used_retry);
+  EXPECT_TRUE(ok.retry_decode.path.empty());
+
+  PlanResult r;
+  ASSERT_TRUE(PlanLattice(&short_greedy, &astar, req, &r, &retry).ok());
+  EXPECT_LE(r.decode.path.size(), 3u);
+  EXPECT_TRUE(r.used_retry);
+  EXPECT_TRUE(r.model_success);
+  EXPECT_FALSE(r.used_fallback);
+  EXPECT_EQ(r.path, r.retry_decode.path);
+  EXPECT_EQ(r.waypoints_by_model, 1);
+  EXPECT_TRUE(IsSuccessfulPath(req.start, r.path, req.waypoints, &free, L));
+
+  PlanResult f;
+  ASSERT_TRUE(PlanLattice(&short_greedy, &astar, req, &f, &short_retry).ok());
+  EXPECT_TRUE(f.used_retry);
+  EXPECT_FALSE(f.model_success);
+  EXPECT_TRUE(f.used_fallback);
+  EXPECT_EQ(f.model_prefix_len, 0);  // neither decode reached the waypoint: all A*
+  EXPECT_TRUE(IsSuccessfulPath(req.start, f.path, req.waypoints, &free, L));
 }
 
 }  // namespace

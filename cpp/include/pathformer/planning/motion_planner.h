@@ -60,7 +60,8 @@ struct MotionPlan {
   std::vector<int> lattice_phases;  // one per lattice_path cell
   Cell start_cell{};
   bool used_fallback = false;       // the lattice path contains an A* part
-  bool model_success = false;
+  bool model_success = false;       // the lattice path is the model's alone (first decode or retry)
+  bool used_retry = false;          // the first decode failed and the retry decoder ran
   int model_prefix_len = 0;
   double decode_ms = 0.0, astar_ms = 0.0, ik_ms = 0.0, collision_ms = 0.0, timing_ms = 0.0;
   double max_tcp_error_m = 0.0;     // largest IK position error over all waypoints
@@ -125,6 +126,10 @@ class MotionPlanner {
     tcp_region_ = tcp_region;
   }
 
+  // A second decoder for requests the first one fails (borrowed; null = none, the default): the
+  // runtime pairs its greedy decoder with a beam, which is tried before A* (PlanLattice).
+  void SetRetryDecoder(LatticeDecoder* retry) { retry_ = retry; }
+
   // A collision-free tool-down configuration with the TCP of q_goal, nearest to q_from
   // (Config::joint_fallback_goal_seeds); kNoSolution when none is found. Used by the joint-space
   // pass when the configuration a segment must end in collides.
@@ -163,6 +168,7 @@ class MotionPlanner {
   Config config_;
   JointSpacePlanner* joint_ = nullptr;
   const std::vector<uint8_t>* tcp_region_ = nullptr;
+  LatticeDecoder* retry_ = nullptr;
 };
 
 }  // namespace pathformer

@@ -2,9 +2,13 @@
 //
 // PlanLattice decodes with the policy; if the decoded path is not a success (valid, free, visits
 // the waypoints in order and ends on the last one: it dead-ended, wandered until t_max or
-// stopped early), it keeps the model's path up to the last waypoint it reached (what follows is
+// stopped early) and a retry decoder is given (the runtime: beam search after a failed greedy
+// decode), the model decodes the request once more with it and a success is kept
+// (used_retry = true: still the model's own path). Otherwise it keeps the model's path (of the
+// decode that reached more waypoints) up to the last waypoint it reached (what follows is
 // wandering) and plans the remaining waypoints with A*, reporting used_fallback = true. The
-// model's own output stays in `decode`, so model-only metrics never see a fallback plan.
+// model's own output stays in `decode` / `retry_decode`, so model-only metrics never see a
+// fallback plan.
 #pragma once
 
 #include <vector>
@@ -18,16 +22,23 @@ namespace pathformer {
 struct PlanResult {
   std::vector<Cell> path;      // the plan to execute, start excluded
   bool used_fallback = false;  // path contains an A* part
-  bool model_success = false;  // the decoder's path alone succeeded
+  bool model_success = false;  // a decoder's path alone succeeded (the first or the retry)
+  bool used_retry = false;     // the retry decoder ran (the first decode failed)
   int model_prefix_len = 0;    // cells of the model's path kept in `path`
   int waypoints_by_model = 0;  // waypoints the kept model prefix reaches
   DecodeResult decode;         // the decoder's own output (never contains fallback cells)
+  DecodeResult retry_decode;   // the retry decoder's output, when used_retry
   double astar_ms = 0.0;
 };
 
+// The runtime's retry decoder after a failed greedy decode: a beam of `beam_width` with the
+// model's exported defaults, relative-threshold pruning (4 nats) and a speculative draft per row
+// (the bench's "pruned speculative beam": ~7 ms for what the exact beam does in ~15 ms).
+LatticeDecoder::Config RetryBeamConfig(int beam_width);
+
 // Errors: invalid requests (as LatticeDecoder::Decode), policy failures, and NoSolution when
-// neither the model nor A* reaches the waypoints.
+// neither the model nor A* reaches the waypoints. `retry` may be null (no second decode).
 Status PlanLattice(LatticeDecoder* decoder, AStarPlanner* astar, const DecodeRequest& request,
-                   PlanResult* result);
+                   PlanResult* result, LatticeDecoder* retry = nullptr);
 
 }  // namespace pathformer

@@ -1,0 +1,49 @@
+# Smoke test of pathformer_rt's configuration edge (ctest -R rt_config_smoke): the shipped
+# config/pathformer_rt.yaml loads and --dump-config shows its planning values; bad files are
+# refused with a clear message and exit 2, before anything starts.
+#   cmake -DRT=<pathformer_rt> -DWORK=<scratch dir> -P rt_config_smoke.cmake
+cmake_minimum_required(VERSION 3.22)
+foreach(v RT WORK)
+  if(NOT DEFINED ${v})
+    message(FATAL_ERROR "rt_config_smoke.cmake: -D${v}=... is required")
+  endif()
+endforeach()
+file(MAKE_DIRECTORY ${WORK})
+
+execute_process(COMMAND ${RT} --dump-config RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err TIMEOUT 60)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "pathformer_rt --dump-config failed (${rc}): ${err}")
+endif()
+foreach(want "decoder: greedy" "max_beam_width: 8" "retry_beam_width: 5")
+  string(FIND "${out}" "${want}" at)
+  if(at EQUAL -1)
+    message(FATAL_ERROR "pathformer_rt --dump-config lacks '${want}':\n${out}")
+  endif()
+endforeach()
+
+# name|file content|message expected on stderr
+set(bad_cases
+  "retry_above_max|planning:\n  retry_beam_width: 9\n|retry_beam_width outside [0, max_beam_width]"
+  "retry_negative|planning:\n  retry_beam_width: -1\n|retry_beam_width outside"
+  "retry_not_int|planning:\n  retry_beam_width: five\n|retry_beam_width"
+  "typo|planning:\n  retry_beam_widht: 5\n|retry_beam_widht"
+  "decoder|planning:\n  decoder: sample\n|decoder must be greedy or beam")
+foreach(case IN LISTS bad_cases)
+  string(REPLACE "|" ";" parts "${case}")
+  list(GET parts 0 name)
+  list(GET parts 1 text)
+  list(GET parts 2 want)
+  string(REPLACE "\\n" "\n" text "${text}")
+  set(f ${WORK}/${name}.yaml)
+  file(WRITE ${f} "${text}")
+  execute_process(COMMAND ${RT} --config ${f} --dump-config
+    RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err TIMEOUT 60)
+  if(NOT rc EQUAL 2)
+    message(FATAL_ERROR "pathformer_rt --config ${name}.yaml: exit ${rc}, expected 2 (stdout '${out}')")
+  endif()
+  string(FIND "${err}" "${want}" at)
+  if(at EQUAL -1)
+    message(FATAL_ERROR "pathformer_rt --config ${name}.yaml: stderr lacks '${want}': '${err}'")
+  endif()
+endforeach()
+message(STATUS "rt_config_smoke: ok")
