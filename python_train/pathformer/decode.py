@@ -35,10 +35,11 @@ FEED_NAMES = ("cell", "goal", "phase", "task", "final", "prev_move", "t")
 # 0.859 / 0.861 / 0.857 / 0.852, length 1.0102 / 1.0087 / 1.0091 / 1.0107 (README, MODEL_CARD.md).
 EXPORT_VALUE_WEIGHTS = {"total": 0.15, "subgoal": 0.3}
 # The beam's turn penalty written into exported models (DecodeConfig.turn_penalty), tuned on the
-# seed-7 corpus (1,000 requests, not D1): stage 4 tau 0 / 0.5 / 1.0 -> stepwise 0.9051 / 0.9041 /
-# 0.9053, F1 0.9164 / 0.9169 / 0.9193, exact 0.828 / 0.837 / 0.848, length 1.0040 / 1.0052 / 1.0064
-# (stage 3: stepwise 0.8915 / 0.8958 / 0.8951). README, MODEL_CARD.md.
-EXPORT_TURN_PENALTY = 1.0
+# seed-7 corpus (1,000 requests, not D1) for the shipped stage 5: tau 0 / 0.25 / 0.5 / 0.75 / 1.0 /
+# 1.5 / 2.0 -> stepwise 0.9058 / 0.9084 / 0.9095 / 0.9067 / 0.9056 / 0.8987 / 0.8899, F1 0.9194 /
+# 0.9209 / 0.9233 / 0.9206 / 0.9193 / 0.9153 / 0.9092 (stage 4, which shipped with 1.0: 0.9051 /
+# - / 0.9041 / - / 0.9053). README, MODEL_CARD.md.
+EXPORT_TURN_PENALTY = 0.5
 
 
 @dataclasses.dataclass(frozen=True)

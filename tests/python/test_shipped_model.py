@@ -14,12 +14,11 @@ from pathformer.model_io import load_runner
 
 ROOT = Path(__file__).resolve().parents[2]
 MODEL = ROOT / "models" / "pathformer.onnx"
-# Default beam 5 (value-guided, turn penalty 1) on the same 120 fresh trajectories, measured for the
-# shipped 2-layer model (stage 4, session 11): stepwise 0.910, F1 0.929, success 1.0, length 1.0098
-# (0.922 / 0.942 / 1.0 / 1.0063 with the turn penalty off: on these 120 requests the penalty costs,
-# on the 1,000 tuning and the 10,751 D1 requests it gains, README; stage 3 without it: 0.926,
-# 0.942, 1.0, 1.0065; the previous 4-layer model: 0.917, 0.926, 1.0, 1.008); the floors leave a
-# margin.
+# Default beam 5 (value-guided, turn penalty 0.5) on the same 120 fresh trajectories, measured for
+# the shipped 2-layer model (stage 5, session 12): stepwise 0.926, F1 0.942, success 1.0, length
+# 1.0074 (0.924 / 0.937 / 1.0 / 1.0062 with the turn penalty off; stage 4 with its penalty 1: 0.910,
+# 0.929, 1.0, 1.0098; stage 3 without one: 0.926, 0.942, 1.0, 1.0065; the previous 4-layer model:
+# 0.917, 0.926, 1.0, 1.008); the floors leave a margin.
 BEAM_MIN = {"success_rate": 0.97, "stepwise_accuracy": 0.88, "f1": 0.90}
 BEAM_MAX_LENGTH = 1.05
 
@@ -36,8 +35,9 @@ def test_committed_model_on_a_fresh_corpus(fresh_corpus, tmp_path):
     model = m["model"]
     assert model["n"] == 120
     assert model["valid_rate"] == 1.0 and model["collision_free_rate"] == 1.0
-    # measured for the shipped 2-layer model (stage 4): success 1.0, stepwise 0.861, F1 0.888,
-    # length 1.023 (stage 3: 1.0, 0.861, 0.891, 1.024; stage 2: 1.0, 0.835, 0.872, 1.039; the
+    # measured for the shipped 2-layer model (stage 5): success 1.0, stepwise 0.859, F1 0.885,
+    # length 1.023 (stage 4: 1.0, 0.861, 0.888, 1.023; stage 3: 1.0, 0.861, 0.891, 1.024; stage 2:
+    # 1.0, 0.835, 0.872, 1.039; the
     # previous 4-layer model: 1.0, 0.818,
     # 0.848, 1.046; before its DAgger rounds: 0.975, 0.820, 0.854, 1.062); the masked greedy
     # heuristic: stepwise 0.627
