@@ -221,7 +221,7 @@ def session(transport: str) -> int:
         slip = [e for e in mon.get("events", []) if e.get("event") == "inject_slip"]
         daemon_log = (OUT / "demo-daemon.log").read_text()
         print("\n[demo] result")
-        print(f"  {'step':<34}{'result':>8}{'time s':>9}{'re-plans':>10}{'A* fallback':>13}")
+        print(f"  {'step':<34}{'result':>8}{'time s':>9}{'re-plans':>10}{'fallback':>13}")
         for r in rows:
             print(f"  {r['step']:<34}{'ok' if r['ok'] else 'FAILED':>8}{r['s']:>9.2f}{str(r['replans']):>10}"
                   f"{'yes' if r['fallback'] else 'no':>13}")

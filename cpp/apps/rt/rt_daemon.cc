@@ -933,7 +933,7 @@ void Daemon::HandleRequest(const TaskMsg& task) {
     std::lock_guard<std::mutex> lock(m_);
     worker_state_ = State::kExecuting;
   }
-  PublishStatus(id, Result::kPending, "", std::string("executing") + (plan.used_fallback ? " (A* fallback)" : ""));
+  PublishStatus(id, Result::kPending, "", std::string("executing") + (plan.used_fallback ? " (fallback: A* or joint space)" : ""));
   std::deque<MotionSegment> segs(plan.segments.begin(), plan.segments.end());
   int replans = 0;
   bool fallback = plan.used_fallback;
@@ -1079,7 +1079,7 @@ void Daemon::HandleRequest(const TaskMsg& task) {
     worker_state_ = State::kIdle;
   }
   char log[200];
-  std::snprintf(log, sizeof(log), "done in %.2f s, %d re-plans%s", secs, replans, fallback ? ", A* fallback" : "");
+  std::snprintf(log, sizeof(log), "done in %.2f s, %d re-plans%s", secs, replans, fallback ? ", fallback (A* or joint space)" : "");
   LogLine("info", "task_done").kv("request", id).kv("s", secs).kv("replans", replans).kv("used_fallback", fallback);
   PublishStatus(id, Result::kOk, "", log);
 }

@@ -59,7 +59,8 @@ struct MotionPlan {
   std::vector<Cell> lattice_path;   // start cell first, then the planned cells
   std::vector<int> lattice_phases;  // one per lattice_path cell
   Cell start_cell{};
-  bool used_fallback = false;       // the lattice path contains an A* part
+  bool used_fallback = false;       // a classical planner made part of it: A* on the lattice or
+                                    // the joint-space last resort (joint_fallback_segments > 0)
   bool model_success = false;       // the lattice path is the model's alone (first decode or retry)
   bool used_retry = false;          // the first decode failed and the retry decoder ran
   int model_prefix_len = 0;
