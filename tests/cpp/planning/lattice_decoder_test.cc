@@ -13,6 +13,7 @@
 
 #include "../policy/golden_tiny.h"
 #include "pathformer/policy/embedded_model.h"
+#include "shipped_open_reach.h"
 
 namespace pathformer {
 namespace {
@@ -187,18 +188,10 @@ TEST_F(LatticeDecoderTest, PrunedBeam) {
 // On the shipped (embedded) model, straight runs are verified in one call: an empty-scene reach
 // takes far fewer policy calls than moves, and the path still equals one-token greedy.
 TEST(SpeculativeGreedy, ShippedModelVerifiesStraightRunsInOneCall) {
-  const EmbeddedBytes bytes = EmbeddedModelBytes();
-  std::unique_ptr<OnnxPolicy> policy;
-  Status s = OnnxPolicy::LoadFromBytes(bytes.data, bytes.size, {}, &policy);
-  ASSERT_TRUE(s.ok()) << s.ToString();
-  const LatticeSpec L = policy->info().lattice;
-  std::vector<std::uint8_t> free(L.num_cells(), 1);
-  DecodeRequest req;
-  req.free = &free;
-  req.start = {12, -8, 12};
-  req.waypoints = {{10, 10, 3}};
-  req.phases = {PhaseId("reach")};
-  req.task = TaskId("reach");
+  testing::ShippedOpenReach reach;
+  ASSERT_NO_FATAL_FAILURE(testing::LoadShippedOpenReach(&reach));
+  const std::unique_ptr<OnnxPolicy>& policy = reach.policy;
+  const DecodeRequest& req = reach.request;
   LatticeDecoder::Config c;
   c.mode = LatticeDecoder::Mode::kGreedy;
   c.speculative_draft = 0;

@@ -6,7 +6,7 @@
 
 #include "../policy/golden_tiny.h"
 #include "pathformer/planning/path_metrics.h"
-#include "pathformer/policy/embedded_model.h"
+#include "shipped_open_reach.h"
 
 namespace pathformer {
 namespace {
@@ -97,27 +97,21 @@ TEST(PlanLattice, UnreachableWaypointIsNoSolution) {
 // decoded again by the shipped model's pruned speculative beam, whose path is then the plan
 // (the model's, no A*); when the retry fails as well, A* completes it.
 TEST(PlanLattice, BeamRetryRunsOnlyWhenTheFirstDecodeFails) {
-  const EmbeddedBytes bytes = EmbeddedModelBytes();
-  std::unique_ptr<OnnxPolicy> policy;
-  Status s = OnnxPolicy::LoadFromBytes(bytes.data, bytes.size, {}, &policy);
-  ASSERT_TRUE(s.ok()) << s.ToString();
+  testing::ShippedOpenReach reach;
+  ASSERT_NO_FATAL_FAILURE(testing::LoadShippedOpenReach(&reach));
+  OnnxPolicy* policy = reach.policy.get();
   const LatticeSpec L = policy->info().lattice;
-  std::vector<std::uint8_t> free(L.num_cells(), 1);
-  DecodeRequest req;
-  req.free = &free;
-  req.start = {12, -8, 12};
-  req.waypoints = {{10, 10, 3}};
-  req.phases = {PhaseId("reach")};
-  req.task = TaskId("reach");
+  const std::vector<std::uint8_t>& free = reach.free;
+  const DecodeRequest& req = reach.request;
   LatticeDecoder::Config gc;
   gc.mode = LatticeDecoder::Mode::kGreedy;
-  LatticeDecoder greedy(policy.get(), gc);
+  LatticeDecoder greedy(policy, gc);
   gc.t_max = 3;
-  LatticeDecoder short_greedy(policy.get(), gc);
-  LatticeDecoder retry(policy.get(), RetryBeamConfig(5));
+  LatticeDecoder short_greedy(policy, gc);
+  LatticeDecoder retry(policy, RetryBeamConfig(5));
   LatticeDecoder::Config rc = RetryBeamConfig(5);
   rc.t_max = 3;
-  LatticeDecoder short_retry(policy.get(), rc);
+  LatticeDecoder short_retry(policy, rc);
   AStarPlanner astar(L);
 
   PlanResult ok;  // greedy succeeds: the retry is not run
