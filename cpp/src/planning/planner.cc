@@ -50,11 +50,15 @@ Status PlanLattice(LatticeDecoder* decoder, AStarPlanner* astar, const DecodeReq
   if (!s.ok()) return s;
   const LatticeSpec& lattice = astar->lattice();
   const int n_wp = static_cast<int>(req.waypoints.size());
-  if (IsSuccessfulPath(req.start, result->decode.path, req.waypoints, req.free, lattice)) {
-    result->path = result->decode.path;
+  // A decode that succeeded is the plan, whole.
+  auto take_whole = [&](const std::vector<Cell>& decoded) {
+    result->path = decoded;
     result->model_success = true;
-    result->model_prefix_len = static_cast<int>(result->path.size());
+    result->model_prefix_len = static_cast<int>(decoded.size());
     result->waypoints_by_model = n_wp;
+  };
+  if (IsSuccessfulPath(req.start, result->decode.path, req.waypoints, req.free, lattice)) {
+    take_whole(result->decode.path);
     return Status::Ok();
   }
   const std::vector<Cell>* model = &result->decode.path;
@@ -67,10 +71,7 @@ Status PlanLattice(LatticeDecoder* decoder, AStarPlanner* astar, const DecodeReq
     if (!s.ok()) return s;
     const std::vector<Cell>& second = result->retry_decode.path;
     if (IsSuccessfulPath(req.start, second, req.waypoints, req.free, lattice)) {
-      result->path = second;
-      result->model_success = true;
-      result->model_prefix_len = static_cast<int>(second.size());
-      result->waypoints_by_model = n_wp;
+      take_whole(second);
       return Status::Ok();
     }
     int keep2 = 0;
