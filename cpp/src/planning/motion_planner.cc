@@ -205,6 +205,7 @@ Status MotionPlanner::PlanImpl(const std::vector<uint8_t>& free, const Vector6d&
     totals.timing_ms += plan->timing_ms;
     totals.configurations_checked += plan->configurations_checked;
     totals.joint_ms += plan->joint_ms;
+    totals.used_retry = totals.used_retry || plan->used_retry;  // in any attempt, not only the last
     plan->decode_ms = totals.decode_ms;
     plan->astar_ms = totals.astar_ms;
     plan->ik_ms = totals.ik_ms;
@@ -212,6 +213,7 @@ Status MotionPlanner::PlanImpl(const std::vector<uint8_t>& free, const Vector6d&
     plan->timing_ms = totals.timing_ms;
     plan->configurations_checked = totals.configurations_checked;
     plan->joint_ms = totals.joint_ms;
+    plan->used_retry = totals.used_retry;
     plan->collision_repairs = attempt;
     const bool collided = !s.ok() && failure->kind == MotionFailure::Kind::kCollision;
     const bool timing = !s.ok() && failure->kind == MotionFailure::Kind::kTiming;

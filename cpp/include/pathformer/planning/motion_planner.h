@@ -62,7 +62,7 @@ struct MotionPlan {
   bool used_fallback = false;       // a classical planner made part of it: A* on the lattice or
                                     // the joint-space last resort (joint_fallback_segments > 0)
   bool model_success = false;       // the lattice path is the model's alone (first decode or retry)
-  bool used_retry = false;          // the first decode failed and the retry decoder ran
+  bool used_retry = false;          // a greedy decode failed and the retry decoder ran (any attempt)
   int model_prefix_len = 0;
   double decode_ms = 0.0, astar_ms = 0.0, ik_ms = 0.0, collision_ms = 0.0, timing_ms = 0.0;
   double max_tcp_error_m = 0.0;     // largest IK position error over all waypoints
