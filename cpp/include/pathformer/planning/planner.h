@@ -33,7 +33,7 @@ struct PlanResult {
 
 // The runtime's retry decoder after a failed greedy decode: a beam of `beam_width` with the
 // model's exported defaults, relative-threshold pruning (4 nats) and a speculative draft per row
-// (the bench's "pruned speculative beam": ~7 ms for what the exact beam does in ~15 ms).
+// (the bench's "pruned speculative beam": a ~60-step path in ~7-8 ms, the exact beam ~23 ms).
 LatticeDecoder::Config RetryBeamConfig(int beam_width);
 
 // Errors: invalid requests (as LatticeDecoder::Decode), policy failures, and NoSolution when
