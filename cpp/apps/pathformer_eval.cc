@@ -227,9 +227,10 @@ int main(int argc, char** argv) {
                         {"t_max", decoder.t_max()},
                         {"use_mask", true},
                         // the model's exported defaults, as pathformer eval records them
-                        // (greedy ignores both)
+                        // (greedy ignores them)
                         {"value_weight", policy->info().decode.value_weight},
-                        {"turn_penalty", policy->info().decode.turn_penalty}};
+                        {"turn_penalty", policy->info().decode.turn_penalty},
+                        {"select", decoder.select() == BeamSelect::kShortest ? "shortest" : "score"}};
   m["model_path"] = model_name;
   m["corpus"] = args.corpus;
   m["corpus_seed"] = corpus.manifest.contains("seed") ? corpus.manifest["seed"] : nlohmann::json(nullptr);

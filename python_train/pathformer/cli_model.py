@@ -16,7 +16,8 @@ def cmd_eval(a) -> int:
     from .evaluate import run_eval
     m = run_eval(a.model, a.corpus, a.split, a.decoder, a.beam, a.out, limit=a.limit,
                  baselines=not a.no_baselines, threads=a.threads, prune=a.prune,
-                 value_weight=a.value_weight, turn_penalty=a.turn_penalty)
+                 value_weight=a.value_weight, turn_penalty=a.turn_penalty,
+                 select=a.select)
     keys = ("n", "stepwise_accuracy", "precision", "recall", "f1", "valid_rate", "success_rate", "length_ratio")
     print(json.dumps({k: m["model"].get(k) for k in keys}))
     return 0
@@ -65,7 +66,10 @@ def register(sub, commands: dict) -> None:
     e.add_argument("--value-weight", type=float, default=None,
                    help="beam: rank by logp - W * the model's remaining-steps estimate (default: the model's exported value; 0 = logp alone)")
     e.add_argument("--turn-penalty", type=float, default=None,
-                   help="nats charged per change of direction, greedy and beam (default: the model's exported value)")
+                   help="beam: nats charged per change of direction (default: the model's exported value)")
+    e.add_argument("--select", default=None, choices=["score", "shortest"],
+                   help="beam: return the best-scoring finished hypothesis, or the shortest, fewest-turn one "
+                        "(default: the model's exported choice)")
     e.add_argument("--out", required=True)
     e.add_argument("--limit", type=int, default=0, help="evaluate only the first N trajectories")
     e.add_argument("--threads", type=int, default=1)

@@ -12,7 +12,10 @@ The sub-goal advances when the path reaches the current waypoint (the task graph
 Beam search ranks finished hypotheses by  logp / lp(L) - beta * (waypoints not reached), with
 lp(L) = ((5 + L) / 6) ** alpha (length normalisation) and the coverage penalty beta against
 early truncation; hypotheses cut at T_max are ranked with the same score. With prune > 0, live
-hypotheses more than `prune` below the best live one are dropped after each step.
+hypotheses more than `prune` below the best live one are dropped after each step. With
+select = "shortest" the beam stops at the first step where a hypothesis finishes and returns,
+among the hypotheses finishing there (its shortest complete paths), the one with the fewest
+changes of direction, then the one first in the corpus's move order (DecodeConfig.select).
 """
 from __future__ import annotations
 
@@ -31,15 +34,22 @@ FEED_NAMES = ("cell", "goal", "phase", "task", "final", "prev_move", "t")
 # remaining head (ModelConfig.value_target). "total" (the head trained whole with L_len's 64-step
 # transition): on the first 600 D1 requests beam 5 stepwise 0.835 -> 0.862 at 0.15; 0.2 and above
 # trade success for it. "subgoal" (|goal - cell|_1 + a learned detour, 1-step transition): tuned on
-# the seed-7 corpus (1,000 requests, never trained on, not D1): w 0.15 / 0.3 / 0.5 / 0.8 -> stepwise
-# 0.859 / 0.861 / 0.857 / 0.852, length 1.0102 / 1.0087 / 1.0091 / 1.0107 (README, MODEL_CARD.md).
-EXPORT_VALUE_WEIGHTS = {"total": 0.15, "subgoal": 0.3}
+# the seed-7 corpus (1,000 requests, never trained on, not D1); with the 4-layer model and the
+# "score" select: w 0.15 / 0.3 / 0.5 / 0.8 -> stepwise 0.859 / 0.861 / 0.857 / 0.852; re-tuned in
+# session 13 for stage 5 with select "shortest" and tau 0.5: w 0 / 0.05 / 0.1 / 0.15 / 0.2 / 0.3 /
+# 0.5 -> 0.9354 / 0.9416 / 0.9431 / 0.9423 / 0.9398 / 0.9349 / 0.9143 (README, MODEL_CARD.md).
+EXPORT_VALUE_WEIGHTS = {"total": 0.15, "subgoal": 0.1}
 # The beam's turn penalty written into exported models (DecodeConfig.turn_penalty), tuned on the
-# seed-7 corpus (1,000 requests, not D1) for the shipped stage 5: tau 0 / 0.25 / 0.5 / 0.75 / 1.0 /
-# 1.5 / 2.0 -> stepwise 0.9058 / 0.9084 / 0.9095 / 0.9067 / 0.9056 / 0.8987 / 0.8899, F1 0.9194 /
-# 0.9209 / 0.9233 / 0.9206 / 0.9193 / 0.9153 / 0.9092 (stage 4, which shipped with 1.0: 0.9051 /
-# - / 0.9041 / - / 0.9053). README, MODEL_CARD.md.
+# seed-7 corpus (1,000 requests, not D1) for stage 5 (select "score", w 0.3): tau 0 / 0.25 / 0.5 /
+# 0.75 / 1.0 / 1.5 / 2.0 -> stepwise 0.9058 / 0.9084 / 0.9095 / 0.9067 / 0.9056 / 0.8987 / 0.8899;
+# with select "shortest", w 0.3: 0.9282 / 0.9305 / 0.9349 / 0.9330 / 0.9318 (tau <= 1); w 0.1:
+# tau 0.25 / 0.5 / 0.75 -> 0.9428 / 0.9431 / 0.9422. README, MODEL_CARD.md.
 EXPORT_TURN_PENALTY = 0.5
+# How the beam picks among its finished hypotheses in exported models (DecodeConfig.select),
+# chosen on the seed-7 corpus (1,000 requests, not D1) with stage 5, tau 0.5, w 0.3: "score" 0.9095,
+# "shortest" 0.9349 (0.9283 when the last tie-break is the score instead of the move order).
+EXPORT_SELECT = "shortest"
+BEAM_SELECT = ("score", "shortest")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -63,6 +73,20 @@ class DecodeConfig:
                                # both the rank key and the finished score): a smoothness prior,
                                # since among equally short paths the expert keeps the fewest
                                # turns. Greedy ignores it (measured no gain there). 0 = off.
+    select: str = "score"      # beam: which finished hypothesis is returned. "score": the best
+                               # final score (the paper's length-normalised log-probability).
+                               # "shortest": the beam stops at the first step where any hypothesis
+                               # finishes, and of those (all equally long: the shortest complete
+                               # paths in the beam) returns the one with the fewest changes of
+                               # direction, then the one whose move sequence comes first in the
+                               # move order of lattice.MOVES (+z, +x, -x, +y, -y, -z: the corpus's
+                               # convention, rise before travel, x before y, descend last). The
+                               # task's objective (short, smooth paths, that convention) applied to
+                               # the model's own candidates only: no planner cost is consulted.
+
+    def __post_init__(self):
+        if self.select not in BEAM_SELECT:
+            raise ValueError(f"select must be one of {BEAM_SELECT}, got {self.select!r}")
 
 
 @dataclasses.dataclass
@@ -118,10 +142,11 @@ def check_request(req: Request, spec: LatticeSpec = DEFAULT_SPEC) -> None:
 
 
 class _State:
-    __slots__ = ("cell", "wp", "prev", "path", "logp")
+    __slots__ = ("cell", "wp", "prev", "path", "logp", "turns")
 
-    def __init__(self, cell, wp, prev, path, logp):
-        self.cell, self.wp, self.prev, self.path, self.logp = cell, wp, prev, path, logp
+    def __init__(self, cell, wp, prev, path, logp, turns=0):
+        """turns: changes of direction along path (a move other than the previous one)."""
+        self.cell, self.wp, self.prev, self.path, self.logp, self.turns = cell, wp, prev, path, logp, turns
 
 
 def _feeds(req: Request, states: list, t: int) -> dict:
@@ -167,6 +192,16 @@ def greedy(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: Latti
     return s.path, False
 
 
+def _moves(start, path) -> list[int]:
+    """Move indices (lattice.MOVES) along path from start."""
+    out, prev = [], np.asarray(start)
+    for c in path:
+        c = np.asarray(c)
+        out.append(int(np.nonzero((MOVES_NP == c - prev).all(axis=1))[0][0]))
+        prev = c
+    return out
+
+
 def _turning(prev: int) -> np.ndarray:
     """[NUM_MOVES + 1] 1.0 for the moves that change direction after move `prev`, else 0.0."""
     out = np.zeros(NUM_MOVES + 1)
@@ -191,8 +226,10 @@ def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: 
     step token's inputs cannot tell it; every live hypothesis has the same
     length t, so this is an A*-style f = g + h with the model's own h). A finished hypothesis
     scores logp / ((5 + L) / 6)^alpha - beta * (waypoints not reached) - value_weight * L.
-    Pruning keeps keys within `prune` of the best live key."""
+    Pruning keeps keys within `prune` of the best live key. select (DecodeConfig) picks the
+    returned finished hypothesis."""
     lam = cfg.value_weight
+    shortest = cfg.select == "shortest"
     tails = value_tails(req.waypoints, getattr(runner, "value_target", "total"))
     if lam > 0 and not runner.has_remaining:
         raise ValueError("this model's graph has no `remaining` output (exported before the "
@@ -230,12 +267,14 @@ def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: 
         for key, i, a, lp in cand:
             s = live[i]
             if a == TERMINAL:
-                fs = _State(s.cell, s.wp, s.prev, s.path, lp)
+                fs = _State(s.cell, s.wp, s.prev, s.path, lp, s.turns)
                 finished.append((_final_score(req, fs, cfg), fs))
                 continue
             if len(new_live) < cfg.beam:
                 cell = tuple(int(v) for v in np.asarray(s.cell) + MOVES_NP[a])
-                new_live.append(_State(cell, advance_goal(cell, s.wp, req.waypoints), a, s.path + [list(cell)], lp))
+                turns = s.turns + int(s.prev < NUM_MOVES and a != s.prev)
+                new_live.append(_State(cell, advance_goal(cell, s.wp, req.waypoints), a, s.path + [list(cell)], lp,
+                                       turns))
                 parents.append(i)
                 keys.append(key)
             if len(new_live) >= cfg.beam and len(finished) >= cfg.beam:
@@ -244,6 +283,9 @@ def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: 
             keep = [k for k in range(len(new_live)) if keys[k] >= keys[0] - cfg.prune]
             new_live, parents = [new_live[k] for k in keep], [parents[k] for k in keep]
             keys = [keys[k] for k in keep]
+        if shortest and finished:   # every later finish would be longer
+            live = new_live
+            break
         if len(finished) >= cfg.beam or not new_live:
             live = new_live
             break
@@ -257,8 +299,11 @@ def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: 
         idx = np.asarray(parents, dtype=np.int64)
         past_k, past_v = past_k[:, idx], past_v[:, idx]
         live = new_live
-    if finished:
-        best = max(finished, key=lambda f: f[0])[1]
+    if finished:   # max(): the first of equal maxima (candidate order) wins
+        if shortest:
+            best = min(finished, key=lambda f: (len(f[1].path), f[1].turns, _moves(req.start, f[1].path)))[1]
+        else:
+            best = max(finished, key=lambda f: f[0])[1]
         return best.path, True
     if live:
         best = max(live, key=lambda s: _final_score(req, s, cfg))

@@ -72,3 +72,9 @@ def default_turn_penalty(meta: dict) -> float:
     """The per-turn penalty this model was exported with (metadata "decode"), 0 for a graph
     exported before the option existed."""
     return float(meta.get("decode", {}).get("turn_penalty", 0.0))
+
+
+def default_select(meta: dict) -> str:
+    """How the beam picks among finished hypotheses in this model's exported decoder defaults
+    (metadata "decode"), "score" for a graph exported before the option existed."""
+    return str(meta.get("decode", {}).get("select", "score"))

@@ -157,8 +157,9 @@ def _turns(start, path):
 
 class _ZigzagRunner(_DistanceRunner):
     """A stand-in policy that likes turning: the moves that close the gap to the goal score 2, plus
-    0.1 when they change direction; TERMINAL scores 4 on the goal; everything else -5."""
+    turn_bonus (0.1) when they change direction; TERMINAL scores 4 on the goal; everything else -5."""
     has_remaining = False
+    turn_bonus = 0.1
 
     def step_value(self, free_u8, n_prefix, feeds, pk, pv):
         from pathformer.lattice import MOVES_NP
@@ -167,7 +168,7 @@ class _ZigzagRunner(_DistanceRunner):
             cell, goal, prev = feeds["cell"][i, 0], feeds["goal"][i, 0], int(feeds["prev_move"][i, 0])
             for m, d in enumerate(MOVES_NP):
                 closes = np.abs(cell + d - goal).sum() < np.abs(cell - goal).sum()
-                lo[i, 0, m] = (2.0 + 0.1 * (prev < len(MOVES_NP) and m != prev)) if closes else -5.0
+                lo[i, 0, m] = (2.0 + self.turn_bonus * (prev < len(MOVES_NP) and m != prev)) if closes else -5.0
             lo[i, 0, 6] = 4.0 if (cell == goal).all() else -5.0
         return lo, rem, pk, pv
 
@@ -185,6 +186,43 @@ def test_turn_penalty_prefers_the_straighter_of_equally_short_paths():
     g0, _ = greedy(_ZigzagRunner(), req, DecodeConfig(t_max=20))
     g1, _ = greedy(_ZigzagRunner(), req, DecodeConfig(t_max=20, turn_penalty=5.0))
     assert g0 == g1 and _turns(req.start, g0) > 2
+
+
+class _TurnyRunner(_ZigzagRunner):
+    turn_bonus = 1.0
+
+
+class _DetourRunner(_ZigzagRunner):
+    """_ZigzagRunner, except that the first step strongly prefers rising (+z 5, every other move 0),
+    so the best-scoring complete path is a detour over the top."""
+
+    def step_value(self, free_u8, n_prefix, feeds, pk, pv):
+        lo, rem, pk, pv = super().step_value(free_u8, n_prefix, feeds, pk, pv)
+        for i in range(lo.shape[0]):
+            if int(feeds["t"][i, 0]) == 0:
+                lo[i, 0, :6] = 0.0
+                lo[i, 0, 0] = 5.0
+        return lo, rem, pk, pv
+
+
+def test_select_shortest_returns_the_shortest_then_straightest_finish():
+    """select="shortest": the beam stops at its first finish and returns the shortest, fewest-turn
+    complete path, first in the move order, where "score" returns the best log-probability (a
+    longer detour, or a zigzag)."""
+    free = np.ones((45, 45, 35), dtype=bool)
+    req = Request(free, (0, 0, 5), [(2, 0, 5)], [0], 0)
+    detour, t0 = beam_search(_DetourRunner(), req, DecodeConfig(t_max=30))
+    short, t1 = beam_search(_DetourRunner(), req, DecodeConfig(t_max=30, select="shortest"))
+    assert t0 and t1 and detour[-1] == short[-1] == [2, 0, 5]
+    assert short == [[1, 0, 5], [2, 0, 5]] and len(detour) == 4
+    req = Request(free, (0, 0, 5), [(2, -2, 5)], [0], 0)   # 6 shortest paths, 1 to 3 turns
+    zig, _ = beam_search(_TurnyRunner(), req, DecodeConfig(t_max=30))
+    smooth, _ = beam_search(_TurnyRunner(), req, DecodeConfig(t_max=30, select="shortest"))
+    assert len(zig) == len(smooth) == 4 and _turns(req.start, smooth) == 1 < _turns(req.start, zig) == 3
+    # of the two 1-turn paths, +x +x -y -y: +x comes before -y in the move order (lattice.MOVES)
+    assert smooth == [[1, 0, 5], [2, 0, 5], [2, -1, 5], [2, -2, 5]]
+    with pytest.raises(ValueError, match="select"):
+        DecodeConfig(select="longest")
 
 
 def test_eval_refuses_a_bad_turn_penalty(small_corpus, tmp_path):

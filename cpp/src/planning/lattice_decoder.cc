@@ -77,6 +77,7 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
     beta_ = config.beta.value_or(mi.decode.beta);
     value_weight_ = config.value_weight.value_or(mi.decode.value_weight);
     turn_penalty_ = config.turn_penalty.value_or(mi.decode.turn_penalty);
+    select_ = config.select.value_or(mi.decode.select);
     t_max_ = config.t_max.value_or(mi.t_max);
   }
   if (config.mode == Mode::kGreedy) {
@@ -92,6 +93,8 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
   cand_.reserve(b * kNumLogits);
   finished_.reserve(b * t + 1);
   parents_.reserve(b);
+  moves_a_.reserve(t);
+  moves_b_.reserve(t);
   if (config.mode == Mode::kGreedy && config.use_mask && policy_ != nullptr) {
     draft_max_ = std::max(0, std::min(config.speculative_draft,
                                       policy_->config().max_tokens_per_step - 1));
@@ -158,6 +161,19 @@ double LatticeDecoder::FinalScore(const DecodeRequest& req, const Hyp& h) const 
   const int missing = static_cast<int>(req.waypoints.size()) - h.wp - (AtFinal(req, h) ? 1 : 0);
   const double lp = std::pow((5.0 + h.len) / 6.0, alpha_);
   return h.logp / lp - beta_ * missing - value_weight_ * h.len;
+}
+
+bool LatticeDecoder::MovesBefore(const Hyp& a, const Hyp& b) {
+  auto collect = [this](int node, int len, std::vector<int>* moves) {
+    moves->assign(len, 0);
+    for (int i = len - 1; i >= 0; --i) {
+      (*moves)[i] = nodes_[node].move;
+      node = nodes_[node].parent;
+    }
+  };
+  collect(a.node, a.len, &moves_a_);
+  collect(b.node, b.len, &moves_b_);
+  return std::lexicographical_compare(moves_a_.begin(), moves_a_.end(), moves_b_.begin(), moves_b_.end());
 }
 
 void LatticeDecoder::ExtractPath(int node, int len, std::vector<Cell>* path) const {
@@ -416,9 +432,10 @@ int LatticeDecoder::BeamExpand(const DecodeRequest& req, const int* logit_row) {
     }
     if (static_cast<int>(next_live_.size()) < beam_) {
       const Cell cell = Neighbour(h.cell, c.action);
-      nodes_.push_back({cell, h.node});
+      nodes_.push_back({cell, h.node, c.action});
+      const int turns = h.turns + (h.prev < kNumMoves && c.action != h.prev ? 1 : 0);
       next_live_.push_back({cell, AdvanceGoal(cell, h.wp, req.waypoints), c.action, c.logp,
-                            static_cast<int>(nodes_.size()) - 1, h.len + 1, c.score});
+                            static_cast<int>(nodes_.size()) - 1, h.len + 1, c.score, turns});
       parents_.push_back(c.beam);
     }
     if (static_cast<int>(next_live_.size()) >= beam_ &&
@@ -440,6 +457,8 @@ int LatticeDecoder::BeamExpand(const DecodeRequest& req, const int* logit_row) {
     next_live_.resize(k);
     parents_.resize(k);
   }
+  // Every later finish would be longer than the ones of this step.
+  if (select_ == BeamSelect::kShortest && !finished_.empty()) return kEnd;
   if (static_cast<int>(finished_.size()) >= beam_ || next_live_.empty()) return kEnd;
   // Stop once no live hypothesis can beat the best finished one (log-probs only decrease, and
   // a live hypothesis of length L finishes with length >= L).
@@ -555,7 +574,21 @@ void LatticeDecoder::SelectBest(const DecodeRequest& req, DecodeResult* result) 
   if (!finished_.empty()) {
     std::size_t best = 0;
     for (std::size_t i = 1; i < finished_.size(); ++i) {
-      if (finished_[i].score > finished_[best].score) best = i;
+      const Finished& f = finished_[i];
+      const Finished& b = finished_[best];
+      if (select_ == BeamSelect::kShortest) {
+        // decode.py: min over (length, turns, move indices); distinct hypotheses are distinct
+        // paths, so the move order settles every remaining tie.
+        if (f.hyp.len != b.hyp.len) {
+          if (f.hyp.len < b.hyp.len) best = i;
+        } else if (f.hyp.turns != b.hyp.turns) {
+          if (f.hyp.turns < b.hyp.turns) best = i;
+        } else if (MovesBefore(f.hyp, b.hyp)) {
+          best = i;
+        }
+      } else if (f.score > b.score) {
+        best = i;
+      }
     }
     ExtractPath(finished_[best].hyp.node, finished_[best].hyp.len, &result->path);
     result->terminated = true;

@@ -277,6 +277,16 @@ Status OnnxPolicy::ReadMetadata(const LatticeSpec& expected) {
     if (!(mi.decode.turn_penalty >= 0.0) || !std::isfinite(mi.decode.turn_penalty)) {
       return FailedPrecondition("decode metadata turn_penalty must be a finite number >= 0");
     }
+    if (d.contains("select")) {
+      const nlohmann::json& sel = d["select"];
+      if (sel.is_string() && sel.get<std::string>() == "score") {
+        mi.decode.select = BeamSelect::kScore;
+      } else if (sel.is_string() && sel.get<std::string>() == "shortest") {
+        mi.decode.select = BeamSelect::kShortest;
+      } else {
+        return FailedPrecondition("decode metadata select must be \"score\" or \"shortest\"");
+      }
+    }
     if (!(mi.decode.value_weight >= 0.0) || (mi.decode.value_weight > 0.0 && !mi.has_remaining)) {
       return FailedPrecondition("decode metadata value_weight must be >= 0, and 0 for a graph "
                                 "without the `remaining` output");

@@ -234,6 +234,7 @@ TEST(ValueGuidedBeam, ShippedModelMatchesPythonGolden) {
   EXPECT_DOUBLE_EQ(policy->info().decode.value_weight, golden->value_weight);
   EXPECT_GT(policy->info().decode.turn_penalty, 0.0);
   EXPECT_DOUBLE_EQ(policy->info().decode.turn_penalty, golden->turn_penalty);
+  EXPECT_EQ(policy->info().decode.select == BeamSelect::kShortest ? "shortest" : "score", golden->select);
   LatticeDecoder::Config c;
   c.t_max = golden->t_max;
   c.mode = LatticeDecoder::Mode::kGreedy;
@@ -294,6 +295,43 @@ int Turns(const Cell& start, const std::vector<Cell>& path) {
     turns += (b[0] - a[0] != c[0] - b[0]) || (b[1] - a[1] != c[1] - b[1]) || (b[2] - a[2] != c[2] - b[2]);
   }
   return turns;
+}
+
+// select = kShortest runs the same beam as kScore up to its first finish and returns one of the
+// hypotheses finishing there: never longer than the kScore path, terminated whenever kScore is,
+// in no more policy calls (the shipped model on its golden requests; the tiny model's beams do
+// not finish within the golden t_max).
+TEST(LatticeDecoderSelect, ShortestStopsAtTheFirstFinish) {
+  const EmbeddedBytes bytes = EmbeddedModelBytes();
+  std::unique_ptr<OnnxPolicy> policy;
+  Status st = OnnxPolicy::LoadFromBytes(bytes.data, bytes.size, {}, &policy);
+  ASSERT_TRUE(st.ok()) << st.ToString();
+  auto golden = std::make_unique<GoldenTiny>();
+  ASSERT_TRUE(testing::LoadGolden("golden_default.json", golden.get()));
+  LatticeDecoder::Config cs;
+  cs.mode = LatticeDecoder::Mode::kBeam;
+  cs.t_max = golden->t_max;
+  cs.select = BeamSelect::kScore;
+  LatticeDecoder::Config cf = cs;
+  cf.select = BeamSelect::kShortest;
+  LatticeDecoder by_score(policy.get(), cs), shortest(policy.get(), cf);
+  EXPECT_EQ(shortest.select(), BeamSelect::kShortest);
+  EXPECT_EQ(by_score.select(), BeamSelect::kScore);
+  int terminated = 0;
+  for (std::size_t i = 0; i < golden->cases.size(); ++i) {
+    const auto& c = golden->cases[i];
+    DecodeResult rs, rf;
+    ASSERT_TRUE(by_score.Decode(c.request, &rs).ok());
+    ASSERT_TRUE(shortest.Decode(c.request, &rf).ok());
+    EXPECT_EQ(golden->select == "shortest" ? rf.path : rs.path, c.beam_path) << "case " << i;
+    if (!rs.terminated) continue;
+    ++terminated;
+    EXPECT_TRUE(rf.terminated) << "case " << i;
+    EXPECT_LE(rf.path.size(), rs.path.size()) << "case " << i;
+    EXPECT_LE(rf.steps, rs.steps) << "case " << i;
+    EXPECT_EQ(rf.path.back(), c.request.waypoints.back()) << "case " << i;
+  }
+  EXPECT_EQ(terminated, static_cast<int>(golden->cases.size()));
 }
 
 // The turn penalty is validated, is ignored by greedy, 0 reproduces the golden beam, and a large

@@ -120,6 +120,10 @@ TEST(PythonParity, PrunedBeamPathsOnGeneratedCorpus) {
   cfg.turn_penalty = 1.0;
   ExpectParity("--decoder beam --beam 5 --prune 1.0 --turn-penalty 1.0", cfg,
                "pruned speculative beam-5 with a turn penalty", 20);
+  // The shortest, fewest-turn finish: the same stop step and the same (length, turns, score) order.
+  cfg.select = BeamSelect::kShortest;
+  ExpectParity("--decoder beam --beam 5 --prune 1.0 --turn-penalty 1.0 --select shortest", cfg,
+               "pruned speculative beam-5, select shortest", 20);
 }
 
 // The shipped model's default beam (value-guided: its exported value_weight on both sides), one

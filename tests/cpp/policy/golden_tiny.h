@@ -30,6 +30,7 @@ struct GoldenTiny {
   int beam = 0;
   double value_weight = 0.0;  // decoder settings the beam paths were made with
   double turn_penalty = 0.0;
+  std::string select = "score";
   std::vector<GoldenCase> cases;
 };
 
@@ -54,6 +55,7 @@ inline bool LoadGolden(const std::string& name, GoldenTiny* g) {
   g->beam = j["decode"]["beam"].get<int>();
   g->value_weight = j["decode"].value("value_weight", 0.0);
   g->turn_penalty = j["decode"].value("turn_penalty", 0.0);
+  g->select = j["decode"].value("select", std::string("score"));
   for (const auto& c : j["cases"]) {
     GoldenCase gc;
     gc.request.free = &g->free;

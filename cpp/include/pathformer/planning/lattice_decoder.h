@@ -9,8 +9,10 @@
 // (the value-guided beam; value_weight 0 = logp alone); a finished hypothesis scores
 // logp / ((5 + L) / 6)^alpha - beta * (waypoints not reached) - value_weight * L; hypotheses
 // cut at t_max are ranked with the same score. With turn_penalty > 0 every move that changes
-// direction (not the first move, not TERMINAL) costs that many nats of logp. Paths exclude the
-// start cell.
+// direction (not the first move, not TERMINAL) costs that many nats of logp. With select
+// kShortest the beam stops at the first step where a hypothesis finishes and returns, of those,
+// the fewest changes of direction, then the move sequence first in the kMoves order (BeamSelect).
+// Paths exclude the start cell.
 #pragma once
 
 #include <cstdint>
@@ -64,6 +66,8 @@ class LatticeDecoder {
     // Beam only: nats subtracted from a hypothesis' log-probability per change of direction
     // (pathformer.decode.DecodeConfig.turn_penalty). Unset = the model's exported default.
     std::optional<double> turn_penalty;
+    // Beam only: which finished hypothesis is returned. Unset = the model's exported default.
+    std::optional<BeamSelect> select;
     std::optional<int> t_max;
     bool use_mask = true;            // false = validity ablation (greedy only, raw argmax)
     bool record_step_times = false;  // fill DecodeResult::step_ms
@@ -105,6 +109,7 @@ class LatticeDecoder {
 
   int beam() const { return beam_; }
   int t_max() const { return t_max_; }
+  BeamSelect select() const { return select_; }
   const Config& config() const { return config_; }
 
  private:
@@ -117,10 +122,12 @@ class LatticeDecoder {
     int node;
     int len;
     double key = 0.0;  // beam rank key when it was selected (pruning compares keys)
+    int turns = 0;     // changes of direction along the path (BeamSelect::kShortest)
   };
   struct Node {
     Cell cell;
     int parent;
+    int move;  // the move that reached cell
   };
   struct Candidate {
     double score;  // the rank key
@@ -156,6 +163,9 @@ class LatticeDecoder {
   bool AtFinal(const DecodeRequest& req, const Hyp& h) const;
   double FinalScore(const DecodeRequest& req, const Hyp& h) const;
   void ExtractPath(int node, int len, std::vector<Cell>* path) const;
+  // True when the path of finished hypothesis a comes before b in the kMoves order (the first
+  // differing move has the lower index); equal lengths. Uses moves_a_ / moves_b_.
+  bool MovesBefore(const Hyp& a, const Hyp& b);
 
   OnnxPolicy* policy_;
   Config config_;
@@ -166,6 +176,7 @@ class LatticeDecoder {
   double beam_prune_ = 0.0;
   double value_weight_ = 0.0;
   double turn_penalty_ = 0.0;
+  BeamSelect select_ = BeamSelect::kScore;
   int t_max_ = 256;
   // Workspace, reserved once for beam_ rows and t_max_ steps.
   std::vector<Hyp> live_, next_live_;
@@ -173,6 +184,7 @@ class LatticeDecoder {
   std::vector<Candidate> cand_;
   std::vector<Finished> finished_;
   std::vector<int> parents_;
+  std::vector<int> moves_a_, moves_b_;  // MovesBefore, reserved for t_max_ moves
   std::vector<StepFeatures> feeds_;
   std::vector<float> logits_;
   std::vector<float> remaining_;  // per fed token, filled when value_weight_ > 0

@@ -30,6 +30,12 @@ inline constexpr std::array<const char*, 4> kTaskNames{"reach", "pick", "place",
 int PhaseId(const std::string& name);
 int TaskId(const std::string& name);
 
+// Which finished hypothesis a beam returns (pathformer.decode.DecodeConfig.select).
+// kScore: the best final score. kShortest: the beam stops at the first step where a hypothesis
+// finishes; of those (the shortest complete paths) the fewest changes of direction, then the move
+// sequence first in the kMoves order (+z, +x, -x, +y, -y, -z: the corpus's convention).
+enum class BeamSelect { kScore, kShortest };
+
 // Decoder defaults exported with the model (pathformer.decode.DecodeConfig).
 struct ModelDecodeDefaults {
   int beam = 5;
@@ -41,6 +47,8 @@ struct ModelDecodeDefaults {
   double value_weight = 0.0;
   // Beam nats per change of direction (DecodeConfig.turn_penalty); 0 when the metadata predates it.
   double turn_penalty = 0.0;
+  // kScore when the metadata predates it.
+  BeamSelect select = BeamSelect::kScore;
 };
 
 // What the model metadata says about the graph.
