@@ -219,16 +219,23 @@ TEST(SpeculativeGreedy, ShippedModelVerifiesStraightRunsInOneCall) {
   EXPECT_LT(m.steps, b.steps);
 }
 
+// The embedded (shipped) model and its golden file (pathformer.golden on models/pathformer.onnx).
+void LoadShippedWithGolden(std::unique_ptr<OnnxPolicy>* policy, std::unique_ptr<GoldenTiny>* golden) {
+  const EmbeddedBytes bytes = EmbeddedModelBytes();
+  Status s = OnnxPolicy::LoadFromBytes(bytes.data, bytes.size, {}, policy);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  *golden = std::make_unique<GoldenTiny>();
+  ASSERT_TRUE(testing::LoadGolden("golden_default.json", golden->get()));
+}
+
 // The shipped model's graph has the `remaining` output and its decoder defaults rank the beam
 // by it: C++ reproduces the Python golden paths (pathformer.golden on models/pathformer.onnx),
 // for the one-token beam and the speculative beam alike.
 TEST(ValueGuidedBeam, ShippedModelMatchesPythonGolden) {
-  const EmbeddedBytes bytes = EmbeddedModelBytes();
   std::unique_ptr<OnnxPolicy> policy;
-  Status s = OnnxPolicy::LoadFromBytes(bytes.data, bytes.size, {}, &policy);
-  ASSERT_TRUE(s.ok()) << s.ToString();
-  auto golden = std::make_unique<GoldenTiny>();
-  ASSERT_TRUE(testing::LoadGolden("golden_default.json", golden.get()));
+  std::unique_ptr<GoldenTiny> golden;
+  LoadShippedWithGolden(&policy, &golden);
+  if (::testing::Test::HasFatalFailure()) return;
   ASSERT_TRUE(policy->info().has_remaining);
   EXPECT_GT(policy->info().decode.value_weight, 0.0);
   EXPECT_DOUBLE_EQ(policy->info().decode.value_weight, golden->value_weight);
@@ -302,12 +309,10 @@ int Turns(const Cell& start, const std::vector<Cell>& path) {
 // in no more policy calls (the shipped model on its golden requests; the tiny model's beams do
 // not finish within the golden t_max).
 TEST(LatticeDecoderSelect, ShortestStopsAtTheFirstFinish) {
-  const EmbeddedBytes bytes = EmbeddedModelBytes();
   std::unique_ptr<OnnxPolicy> policy;
-  Status st = OnnxPolicy::LoadFromBytes(bytes.data, bytes.size, {}, &policy);
-  ASSERT_TRUE(st.ok()) << st.ToString();
-  auto golden = std::make_unique<GoldenTiny>();
-  ASSERT_TRUE(testing::LoadGolden("golden_default.json", golden.get()));
+  std::unique_ptr<GoldenTiny> golden;
+  LoadShippedWithGolden(&policy, &golden);
+  if (::testing::Test::HasFatalFailure()) return;
   LatticeDecoder::Config cs;
   cs.mode = LatticeDecoder::Mode::kBeam;
   cs.t_max = golden->t_max;
