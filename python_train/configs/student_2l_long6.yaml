@@ -1,4 +1,4 @@
-# The 2-layer model, stage 6 (a candidate; models/MODEL_CARD.md says whether it shipped): stage 5
+# The 2-layer model, stage 6 (measured on seed 7 in session 13 and not shipped: models/MODEL_CARD.md): stage 5
 # (runs/s2l-long5/best.pt, student_2l_long5.yaml) trained 1 more epoch with a fresh cosine schedule
 # on the corpus, the three DAgger sets (round 1 of the student, stage 4's rollouts and a new round
 # of stage 5's own rollouts:
