@@ -24,7 +24,7 @@ import dataclasses
 import numpy as np
 
 from .data import PHASE_ID, TASK_ID, advance_goal
-from .lattice import DEFAULT_SPEC, MOVES_NP, NUM_MOVES, TERMINAL, LatticeSpec
+from .lattice import DEFAULT_SPEC, MOVES_NP, NUM_MOVES, TERMINAL, LatticeSpec, move_index
 from .model import VALUE_TARGETS
 
 FEED_NAMES = ("cell", "goal", "phase", "task", "final", "prev_move", "t")
@@ -194,12 +194,8 @@ def greedy(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: Latti
 
 def _moves(start, path) -> list[int]:
     """Move indices (lattice.MOVES) along path from start."""
-    out, prev = [], np.asarray(start)
-    for c in path:
-        c = np.asarray(c)
-        out.append(int(np.nonzero((MOVES_NP == c - prev).all(axis=1))[0][0]))
-        prev = c
-    return out
+    cells = [tuple(start)] + [tuple(c) for c in path]
+    return [move_index(a, b) for a, b in zip(cells, cells[1:])]
 
 
 def _turning(prev: int) -> np.ndarray:
