@@ -12,7 +12,6 @@
 #include <string>
 
 #include "../policy/golden_tiny.h"
-#include "pathformer/policy/embedded_model.h"
 #include "shipped_open_reach.h"
 
 namespace pathformer {
@@ -221,9 +220,7 @@ TEST(SpeculativeGreedy, ShippedModelVerifiesStraightRunsInOneCall) {
 
 // The embedded (shipped) model and its golden file (pathformer.golden on models/pathformer.onnx).
 void LoadShippedWithGolden(std::unique_ptr<OnnxPolicy>* policy, std::unique_ptr<GoldenTiny>* golden) {
-  const EmbeddedBytes bytes = EmbeddedModelBytes();
-  Status s = OnnxPolicy::LoadFromBytes(bytes.data, bytes.size, {}, policy);
-  ASSERT_TRUE(s.ok()) << s.ToString();
+  ASSERT_NO_FATAL_FAILURE(testing::LoadShippedPolicy(policy));
   *golden = std::make_unique<GoldenTiny>();
   ASSERT_TRUE(testing::LoadGolden("golden_default.json", golden->get()));
 }

@@ -1,4 +1,4 @@
-// Test helper: the shipped (embedded) model and one reach in an empty lattice that it solves
+// Test helpers: the shipped (embedded) model, and one reach in an empty lattice that it solves
 // (about 30 moves from (12, -8, 12) to (10, 10, 3)). Header-only, shared by the planning tests.
 #pragma once
 
@@ -20,11 +20,16 @@ struct ShippedOpenReach {
   DecodeRequest request;           // request.free points at free
 };
 
+// Loads the embedded model with the default policy config; a failure is a test failure.
+inline void LoadShippedPolicy(std::unique_ptr<OnnxPolicy>* policy) {
+  const EmbeddedBytes bytes = EmbeddedModelBytes();
+  const Status s = OnnxPolicy::LoadFromBytes(bytes.data, bytes.size, {}, policy);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+}
+
 // Loads the embedded model into r->policy and fills the request; a failure is a test failure.
 inline void LoadShippedOpenReach(ShippedOpenReach* r) {
-  const EmbeddedBytes bytes = EmbeddedModelBytes();
-  const Status s = OnnxPolicy::LoadFromBytes(bytes.data, bytes.size, {}, &r->policy);
-  ASSERT_TRUE(s.ok()) << s.ToString();
+  ASSERT_NO_FATAL_FAILURE(LoadShippedPolicy(&r->policy));
   r->free.assign(r->policy->info().lattice.num_cells(), 1);
   r->request = DecodeRequest();
   r->request.free = &r->free;
