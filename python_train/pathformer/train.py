@@ -47,8 +47,10 @@ class TrainConfig:
     init_from: str = ""              # checkpoint whose weights start a fresh run (fine-tuning)
     init_blocks: tuple = ()          # with init_from: block i starts from the source's block
                                      # init_blocks[i] (a shallower network from a deeper one; the
-                                     # model may also drop the scene prefix); every other weight
-                                     # this model has is copied by name
+                                     # model may also drop the scene prefix), or -1: a new block
+                                     # whose residual outputs start at zero (a deeper network that
+                                     # computes the source's function at step 0); every other
+                                     # weight this model has is copied by name
     train_only: tuple = ()           # parameter-name prefixes to train, all others frozen (empty =
                                      # train everything); ("len_head",) = the value-head fine-tune:
                                      # the policy logits stay bit-identical, best.pt is then chosen
@@ -270,21 +272,32 @@ def _init_weights(model: PathFormer, path, config, device, blocks=()):
     that the value head may differ (value_hidden, value_target): then that head starts fresh and
     everything else is copied. With `blocks` (len = this model's n_layers), block i is the source's
     block blocks[i], the depth and the scene prefix may differ too, and every other weight is
-    copied by name (the scene-prefix weights only when both have a prefix)."""
+    copied by name (the scene-prefix weights only when both have a prefix). blocks[i] = -1: block i
+    keeps its fresh initialisation except that its attention output and MLP output projections are
+    zero, so it adds nothing to the residual stream until trained (growing depth)."""
     src = load_checkpoint(path, device)
     mc = model.cfg
     head = {"value_hidden": mc.value_hidden, "value_target": mc.value_target}
     if blocks:
         head.update(n_layers=mc.n_layers, scene_tokens=mc.scene_tokens)
-        if len(blocks) != mc.n_layers or any(not 0 <= b < src.cfg.n_layers for b in blocks):
+        if (len(blocks) != mc.n_layers or any(not -1 <= b < src.cfg.n_layers for b in blocks)
+                or all(b == -1 for b in blocks)):
             raise ValueError(f"init_blocks {list(blocks)}: need {mc.n_layers} indices of the source's "
-                             f"{src.cfg.n_layers} blocks")
+                             f"{src.cfg.n_layers} blocks (or -1 for a new block, not all)")
     if dataclasses.replace(src.cfg, **head) != mc:
         raise ValueError(f"init_from {path} has another model config than {config}")
     state = src.state_dict()
     if blocks:
         mapped = {k: v for k, v in state.items() if not k.startswith("blocks.")}
+        own = model.state_dict()
         for i, b in enumerate(blocks):
+            if b == -1:
+                new = {k: v.clone() for k, v in own.items() if k.startswith(f"blocks.{i}.")}
+                for k in new:
+                    if k.startswith((f"blocks.{i}.attn.out.", f"blocks.{i}.mlp.2.")):
+                        new[k].zero_()
+                mapped.update(new)
+                continue
             pre = f"blocks.{b}."
             mapped.update({f"blocks.{i}." + k[len(pre):]: v for k, v in state.items() if k.startswith(pre)})
         state = mapped

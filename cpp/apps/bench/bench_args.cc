@@ -27,7 +27,7 @@ const char* const kUsage =
     "                        solutions are collision free (default 100; --quick: 5)\n"
     "  --quick               a tiny workload (smoke test): 5 requests, 2 frames, 3 KV-cache repetitions\n"
     "  --python PATH         Python of the project venv (default: the build's PATHFORMER_PYTHON)\n"
-    "  --frames N            depth frames per resolution (default 10; --quick: 2)\n"
+    "  --frames N            depth frames per resolution (default 30; --quick: 2)\n"
     "  --ompl-time-limit S   RRTConnect time limit per segment query, seconds (default 1)\n"
     "  --beam-prune X        threshold of the pruned beam-5 variants, nats (default 4)\n"
     "  --draft N             moves drafted per speculative call (greedy, beam and the full plan;\n"

@@ -644,6 +644,15 @@ int main(int argc, char** argv) {
     j["lattice_update_mean_ms"] = Round(it.lattice_mean_ms);
     j["lattice_update_cpu_mean_ms"] = Round(it.lattice_cpu_mean_ms);
     j["total_mean_ms"] = Round(it.integrate_mean_ms + it.lattice_mean_ms);
+    // Frame 0 builds the tree from nothing; the rest are the steady state of a running camera.
+    j["first_frame_total_ms"] = Round(it.total_ms.front());
+    if (it.total_ms.size() > 1) {
+      const std::vector<double> steady(it.total_ms.begin() + 1, it.total_ms.end());
+      const std::vector<double> steady_int(it.integrate_ms.begin() + 1, it.integrate_ms.end());
+      j["steady"] = {{"frames", static_cast<int>(steady.size())},
+                     {"total_ms", Summary(steady)},
+                     {"integrate_ms", Summary(steady_int)}};
+    }
     perception[std::to_string(wd) + "x" + std::to_string(ht)] = j;
   }
 

@@ -54,6 +54,8 @@ Status BenchmarkIntegration(int width, int height, int num_frames,
   using Clock = std::chrono::steady_clock;
   double integrate_sum = 0.0, integrate_max = 0.0, lattice_sum = 0.0;
   double integrate_cpu_sum = 0.0, lattice_cpu_sum = 0.0;
+  timing->integrate_ms.clear();
+  timing->total_ms.clear();
   for (const DepthFrame& frame : frames) {
     const double c0 = ThreadCpuMs();
     const auto t0 = Clock::now();
@@ -68,7 +70,10 @@ Status BenchmarkIntegration(int width, int height, int num_frames,
     const double integrate_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
     integrate_sum += integrate_ms;
     integrate_max = std::max(integrate_max, integrate_ms);
-    lattice_sum += std::chrono::duration<double, std::milli>(t2 - t1).count();
+    const double lattice_ms = std::chrono::duration<double, std::milli>(t2 - t1).count();
+    lattice_sum += lattice_ms;
+    timing->integrate_ms.push_back(integrate_ms);
+    timing->total_ms.push_back(integrate_ms + lattice_ms);
   }
   timing->frames = num_frames;
   timing->integrate_mean_ms = integrate_sum / num_frames;

@@ -1,5 +1,6 @@
 #include "pathformer/perception/occupancy_map.h"
 
+#include <algorithm>
 #include <cmath>
 #include <exception>
 #include <limits>
@@ -126,7 +127,8 @@ Status OccupancyMap::Integrate(const DepthFrame& frame) {
     const Eigen::Vector3f o = pts.origin_base.cast<float>() - offset;
     const octomap::point3d origin_map(o.x(), o.y(), o.z());
     octomap::OcTreeKey key;
-    if (!tree_->coordToKeyChecked(origin_map, key)) {
+    octomap::OcTreeKey origin_key;
+    if (!tree_->coordToKeyChecked(origin_map, origin_key)) {
       return OutOfRange("camera origin outside the octree's extent");
     }
     const auto to_map = [&offset](const Eigen::Vector3f& p_base) {
@@ -179,6 +181,18 @@ Status OccupancyMap::Integrate(const DepthFrame& frame) {
       }
     }
     if (config_.discretize) {
+      // Every ray voxel lies in the key box of the origin and the ray ends: a bitmap there.
+      octomap::OcTreeKey lo = origin_key, hi = origin_key;
+      for (const VoxelKeySet* set : {&hit_keys_, &free_target_keys_}) {
+        for (std::uint64_t k : set->keys()) {
+          const octomap::OcTreeKey e = VoxelKeySet::Unpack(k);
+          for (int a = 0; a < 3; ++a) {
+            lo[a] = std::min(lo[a], e[a]);
+            hi[a] = std::max(hi[a], e[a]);
+          }
+        }
+      }
+      free_keys_.SetBox(lo, hi);
       for (std::uint64_t k : hit_keys_.keys()) {
         CastRay(origin_map, tree_->keyToCoord(VoxelKeySet::Unpack(k)), /*end_is_free=*/false);
       }

@@ -1,5 +1,6 @@
 #include "pathformer/perception/occupancy_map.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -175,6 +176,58 @@ TEST(OccupancyMapTest, DiscretizedAndPerPointInsertionHitTheSameVoxels) {
   EXPECT_EQ(a, OccupiedKeys(slow->tree()));
   EXPECT_EQ(fast->Query({0.40, 0.0, 0.06}), VoxelState::kFree);
   EXPECT_EQ(slow->Query({0.40, 0.0, 0.06}), VoxelState::kFree);
+}
+
+// Every leaf (key, depth, log-odds) of a copy of `tree` pruned (identical children merged, as
+// octomap's non-lazy updates do), so trees that hold the same voxels compare equal.
+std::vector<std::tuple<int, int, int, unsigned, float>> Leaves(const octomap::OcTree& tree) {
+  octomap::OcTree pruned(tree);
+  pruned.prune();
+  std::vector<std::tuple<int, int, int, unsigned, float>> out;
+  for (auto it = pruned.begin_leafs(), end = pruned.end_leafs(); it != end; ++it) {
+    out.push_back({it.getKey()[0], it.getKey()[1], it.getKey()[2], it.getDepth(), it->getLogOdds()});
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// The fast path (key loop, bitmap ray-voxel set, lazy updates) against octomap's own discretized
+// insertPointCloud, the slow reference, over frames that fill and then clear: with every return a
+// hit (no table rule, no free rays) both must give the same tree, leaf for leaf, log-odds included.
+TEST(OccupancyMapTest, IntegrationEqualsOctomapsDiscretizedInsertion) {
+  OccupancyMap::Config c;
+  c.drop_table_returns = false;
+  c.free_rays_beyond_range = false;
+  auto map = MakeMap(c);
+  octomap::OcTree ref(c.resolution_m);
+  ref.setProbHit(c.prob_hit);
+  ref.setProbMiss(c.prob_miss);
+  ref.setClampingThresMin(c.clamping_thres_min);
+  ref.setClampingThresMax(c.clamping_thres_max);
+  ref.setOccupancyThres(c.occupancy_thres);
+  const Eigen::Vector3f offset = c.map_origin_base_m.cast<float>();
+  int frames = 0;
+  for (const auto& boxes : {std::vector<SyntheticBox>{kBoxA, kBoxB}, std::vector<SyntheticBox>{kBoxB},
+                            std::vector<SyntheticBox>{}, std::vector<SyntheticBox>{kBoxA}}) {
+    const Rendered r = Render(boxes, 320, 240);
+    ASSERT_TRUE(map->Integrate(r.frame).ok());
+    const DepthPoints& pts = map->last_points();
+    ASSERT_GT(pts.points_base.size(), 1000u);
+    octomap::Pointcloud cloud;
+    for (const Eigen::Vector3f& p_base : pts.points_base) {
+      const Eigen::Vector3f p = p_base - offset;
+      cloud.push_back(p.x(), p.y(), p.z());
+    }
+    const Eigen::Vector3f o = pts.origin_base.cast<float>() - offset;
+    ref.insertPointCloud(cloud, octomap::point3d(o.x(), o.y(), o.z()), -1.0, /*lazy_eval=*/false,
+                         /*discretize=*/true);
+    const auto got = Leaves(map->tree());
+    const auto want = Leaves(ref);
+    ASSERT_GT(want.size(), 1000u);
+    ASSERT_EQ(got.size(), want.size()) << "frame " << frames;
+    EXPECT_TRUE(got == want) << "frame " << frames;
+    ++frames;
+  }
 }
 
 TEST(OccupancyMapTest, FreeRaysClearWhereThereIsNoReturn) {

@@ -6,6 +6,8 @@
 // (0.75, 0, 0.65) m looking at (0.15, 0, 0). Frames are rendered before timing starts.
 #pragma once
 
+#include <vector>
+
 #include "pathformer/common/status.h"
 #include "pathformer/lattice/lattice_spec.h"
 #include "pathformer/perception/occupancy_map.h"
@@ -21,6 +23,11 @@ struct IntegrationTiming {
   double integrate_cpu_mean_ms = 0.0;
   double lattice_mean_ms = 0.0;        // LatticeOccupancy::Update
   double lattice_cpu_mean_ms = 0.0;
+  // Per frame, in order (wall ms): Integrate, and Integrate + LatticeOccupancy::Update. Frame 0
+  // builds the tree from nothing (every node allocated); later frames update a tree that exists,
+  // the steady state of a running camera, so both are reported apart.
+  std::vector<double> integrate_ms;
+  std::vector<double> total_ms;
   OccupancyMap::IntegrationStats last_stats;
 };
 
