@@ -29,7 +29,7 @@ void DepthToPoints::UpdateRayTables(const PinholeIntrinsics& k) {
   for (int u = 0; u < k.width; u += s) ray_x_.push_back(static_cast<float>((u - k.cx) / k.fx));
   for (int v = 0; v < k.height; v += s) ray_y_.push_back(static_cast<float>((v - k.cy) / k.fy));
   const std::size_t max_points = ray_x_.size() * ray_y_.size();
-  out_.points_camera.reserve(max_points);
+  if (config_.camera_points) out_.points_camera.reserve(max_points);
   out_.points_base.reserve(max_points);
   out_.free_ends_base.reserve(max_points);
   cached_intrinsics_ = k;
@@ -46,6 +46,7 @@ void DepthToPoints::BackProject(const cv::Mat& depth, const Eigen::Isometry3d& T
   const bool beyond_free = config_.free_rays_beyond_range;
   const bool none_free = config_.no_return_is_free;
   const int s = config_.stride;
+  const bool keep_camera = config_.camera_points;
   const std::size_t bpp = depth.elemSize();
   int dropped = 0;
   for (std::size_t j = 0; j < ray_y_.size(); ++j) {
@@ -56,7 +57,7 @@ void DepthToPoints::BackProject(const cv::Mat& depth, const Eigen::Isometry3d& T
       const float rx = ray_x_[i];
       if (d >= min_m && d <= max_m) {  // false for NaN
         const Eigen::Vector3f p_camera(rx * d, ry * d, d);
-        out_.points_camera.push_back(p_camera);
+        if (keep_camera) out_.points_camera.push_back(p_camera);
         out_.points_base.push_back(R * p_camera + t);
       } else if ((d > max_m && beyond_free) || ((d == 0.0f || std::isnan(d)) && none_free)) {
         out_.free_ends_base.push_back(R * Eigen::Vector3f(rx * max_m, ry * max_m, max_m) + t);

@@ -32,6 +32,7 @@ DepthToPoints::Config DepthConfig(const OccupancyMap::Config& c) {
   d.stride = c.stride;
   d.free_rays_beyond_range = c.free_rays_beyond_range;
   d.no_return_is_free = c.no_return_is_free;
+  d.camera_points = false;  // integration reads points_base only
   return d;
 }
 

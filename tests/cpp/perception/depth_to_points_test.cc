@@ -131,6 +131,24 @@ TEST(DepthToPointsTest, Uint16AndMisalignedFloatAgree) {
   }
 }
 
+TEST(DepthToPointsTest, WithoutCameraPointsTheBaseFramePointsAreTheSame) {
+  const int w = 7, h = 5;
+  std::vector<float> depth(w * h);
+  for (int i = 0; i < w * h; ++i) depth[i] = i % 5 == 0 ? 0.0f : 0.4f + 0.05f * i;
+  std::vector<std::uint8_t> storage;
+  const DepthFrame frame = FloatFrame(w, h, depth, &storage);
+  DepthToPoints::Config lean;
+  lean.camera_points = false;
+  DepthToPoints full, without(lean);
+  ASSERT_TRUE(full.Process(frame).ok());
+  ASSERT_TRUE(without.Process(frame).ok());
+  EXPECT_GT(full.points().points_camera.size(), 10u);
+  EXPECT_TRUE(without.points().points_camera.empty());
+  EXPECT_EQ(without.points().points_base, full.points().points_base);
+  EXPECT_EQ(without.points().free_ends_base, full.points().free_ends_base);
+  EXPECT_EQ(without.points().num_dropped, full.points().num_dropped);
+}
+
 TEST(DepthToPointsTest, ErrorsLeaveNoStalePointsAndBuffersAreReused) {
   std::vector<float> depth(6 * 4, 1.0f);
   std::vector<std::uint8_t> storage;

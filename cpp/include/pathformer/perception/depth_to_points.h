@@ -25,7 +25,7 @@ namespace pathformer {
 // The output of one frame. Vectors keep their capacity between frames (no per-frame allocation
 // once the largest frame has been seen).
 struct DepthPoints {
-  std::vector<Eigen::Vector3f> points_camera;  // returns, camera optical frame, metres
+  std::vector<Eigen::Vector3f> points_camera;  // returns, camera optical frame, metres (if kept)
   std::vector<Eigen::Vector3f> points_base;    // the same returns, base frame, metres
   std::vector<Eigen::Vector3f> free_ends_base; // ends of free rays (depth = max_range_m), base frame
   Eigen::Vector3d origin_base = Eigen::Vector3d::Zero();  // camera centre, base frame, metres
@@ -41,6 +41,9 @@ class DepthToPoints {
     int stride = 1;             // pixel subsampling in u and v, >= 1
     bool free_rays_beyond_range = true;  // depth > max_range_m -> free ray to max_range_m
     bool no_return_is_free = false;      // 0 / NaN -> free ray to max_range_m
+    // Also keep the returns in the camera frame (points_camera). The map needs only the base
+    // frame; writing a second 12-byte point per pixel costs ~1 ms of a 640x480 frame.
+    bool camera_points = true;
   };
 
   DepthToPoints() : DepthToPoints(Config{}) {}
