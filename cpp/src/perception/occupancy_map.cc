@@ -32,7 +32,6 @@ DepthToPoints::Config DepthConfig(const OccupancyMap::Config& c) {
   d.stride = c.stride;
   d.free_rays_beyond_range = c.free_rays_beyond_range;
   d.no_return_is_free = c.no_return_is_free;
-  d.camera_points = false;  // integration reads points_base only
   return d;
 }
 
@@ -121,13 +120,12 @@ void OccupancyMap::CastRay(const octomap::point3d& origin_map, const octomap::po
 
 Status OccupancyMap::Integrate(const DepthFrame& frame) {
   stats_ = IntegrationStats{};
-  if (Status s = depth_to_points_.Process(frame); !s.ok()) return s;
+  // Validated before the origin is read, so a bad pose is reported as such.
+  if (Status s = ValidateDepthFrame(frame); !s.ok()) return s;
   try {
-    const DepthPoints& pts = depth_to_points_.points();
     const Eigen::Vector3f offset = config_.map_origin_base_m.cast<float>();
-    const Eigen::Vector3f o = pts.origin_base.cast<float>() - offset;
+    const Eigen::Vector3f o = frame.T_base_camera.translation().cast<float>() - offset;
     const octomap::point3d origin_map(o.x(), o.y(), o.z());
-    octomap::OcTreeKey key;
     octomap::OcTreeKey origin_key;
     if (!tree_->coordToKeyChecked(origin_map, origin_key)) {
       return OutOfRange("camera origin outside the octree's extent");
@@ -144,43 +142,45 @@ Status OccupancyMap::Integrate(const DepthFrame& frame) {
     hit_keys_.Clear();
     free_target_keys_.Clear();
     free_keys_.Clear();
-    // Sort the returns into hits and free targets; without discretization cast their rays now.
-    // Neighbouring pixels mostly fall into the same voxel: remembering the last key of each kind
-    // skips most hash probes.
+    // One pass over the pixels sorts the returns into hits and free targets (table returns and
+    // free-ray ends); without discretization their rays are cast right away. Neighbouring pixels
+    // mostly fall into the same voxel: remembering the last key of each kind skips most hash
+    // probes. The tree is not touched until every pixel has been read.
     const double inv_res = 1.0 / tree_->getResolution();
     std::uint64_t last_hit = ~std::uint64_t{0}, last_free = ~std::uint64_t{0};
-    for (const Eigen::Vector3f& p_base : pts.points_base) {
-      const octomap::point3d p = to_map(p_base);
-      if (!FastKey(p, inv_res, &key)) continue;
-      const std::uint64_t packed = VoxelKeySet::Pack(key);
-      const bool is_table = p_base.z() < table_top_z;
-      if (is_table) {
-        ++stats_.num_free_targets;
-        if (!config_.discretize) {
-          CastRay(origin_map, p, /*end_is_free=*/true);
-        } else if (packed != last_free) {
-          free_target_keys_.Insert(packed);
-          last_free = packed;
-        }
-      } else {
-        ++stats_.num_hits;
-        if (packed != last_hit) {
-          hit_keys_.Insert(packed);
-          last_hit = packed;
-        }
-        if (!config_.discretize) CastRay(origin_map, p, /*end_is_free=*/false);
-      }
-    }
-    for (const Eigen::Vector3f& p_base : pts.free_ends_base) {
-      const octomap::point3d p = to_map(p_base);
-      if (!FastKey(p, inv_res, &key)) continue;
+    const auto free_target = [&](const octomap::point3d& p, std::uint64_t packed) {
       ++stats_.num_free_targets;
-      if (config_.discretize) {
-        free_target_keys_.Insert(key);
-      } else {
+      if (!config_.discretize) {
         CastRay(origin_map, p, /*end_is_free=*/true);
+      } else if (packed != last_free) {
+        free_target_keys_.Insert(packed);
+        last_free = packed;
       }
-    }
+    };
+    const Status visited = depth_to_points_.Visit(
+        frame,
+        [&](const Eigen::Vector3f& /*p_camera*/, const Eigen::Vector3f& p_base) {
+          const octomap::point3d p = to_map(p_base);
+          octomap::OcTreeKey key;
+          if (!FastKey(p, inv_res, &key)) return;
+          const std::uint64_t packed = VoxelKeySet::Pack(key);
+          if (p_base.z() < table_top_z) {
+            free_target(p, packed);
+            return;
+          }
+          ++stats_.num_hits;
+          if (packed != last_hit) {
+            hit_keys_.Insert(packed);
+            last_hit = packed;
+          }
+          if (!config_.discretize) CastRay(origin_map, p, /*end_is_free=*/false);
+        },
+        [&](const Eigen::Vector3f& p_base) {
+          const octomap::point3d p = to_map(p_base);
+          octomap::OcTreeKey key;
+          if (FastKey(p, inv_res, &key)) free_target(p, VoxelKeySet::Pack(key));
+        });
+    if (!visited.ok()) return visited;
     if (config_.discretize) {
       // Every ray voxel lies in the key box of the origin and the ray ends: a bitmap there.
       octomap::OcTreeKey lo = origin_key, hi = origin_key;

@@ -131,22 +131,40 @@ TEST(DepthToPointsTest, Uint16AndMisalignedFloatAgree) {
   }
 }
 
-TEST(DepthToPointsTest, WithoutCameraPointsTheBaseFramePointsAreTheSame) {
+TEST(DepthToPointsTest, VisitSeesWhatProcessStores) {
   const int w = 7, h = 5;
   std::vector<float> depth(w * h);
-  for (int i = 0; i < w * h; ++i) depth[i] = i % 5 == 0 ? 0.0f : 0.4f + 0.05f * i;
+  for (int i = 0; i < w * h; ++i) {
+    depth[i] = i % 5 == 0 ? 0.0f : (i % 7 == 0 ? 3.0f : 0.4f + 0.05f * i);  // 0, beyond range, returns
+  }
   std::vector<std::uint8_t> storage;
   const DepthFrame frame = FloatFrame(w, h, depth, &storage);
-  DepthToPoints::Config lean;
-  lean.camera_points = false;
-  DepthToPoints full, without(lean);
-  ASSERT_TRUE(full.Process(frame).ok());
-  ASSERT_TRUE(without.Process(frame).ok());
-  EXPECT_GT(full.points().points_camera.size(), 10u);
-  EXPECT_TRUE(without.points().points_camera.empty());
-  EXPECT_EQ(without.points().points_base, full.points().points_base);
-  EXPECT_EQ(without.points().free_ends_base, full.points().free_ends_base);
-  EXPECT_EQ(without.points().num_dropped, full.points().num_dropped);
+  DepthToPoints stored, visited;
+  ASSERT_TRUE(stored.Process(frame).ok());
+  std::vector<Eigen::Vector3f> camera, base, free_ends;
+  ASSERT_TRUE(visited
+                  .Visit(
+                      frame,
+                      [&](const Eigen::Vector3f& p_camera, const Eigen::Vector3f& p_base) {
+                        camera.push_back(p_camera);
+                        base.push_back(p_base);
+                      },
+                      [&](const Eigen::Vector3f& p_base) { free_ends.push_back(p_base); })
+                  .ok());
+  EXPECT_GT(base.size(), 10u);
+  EXPECT_FALSE(free_ends.empty());
+  EXPECT_EQ(camera, stored.points().points_camera);
+  EXPECT_EQ(base, stored.points().points_base);
+  EXPECT_EQ(free_ends, stored.points().free_ends_base);
+  EXPECT_TRUE(visited.points().points_base.empty());  // nothing stored
+  EXPECT_EQ(visited.points().num_dropped, stored.points().num_dropped);
+  EXPECT_EQ(visited.points().num_sampled, w * h);
+  // A bad frame visits nothing.
+  DepthFrame bad = frame;
+  bad.intrinsics.fx = -1.0;
+  int calls = 0;
+  EXPECT_FALSE(visited.Visit(bad, [&](const auto&, const auto&) { ++calls; }, [&](const auto&) { ++calls; }).ok());
+  EXPECT_EQ(calls, 0);
 }
 
 TEST(DepthToPointsTest, ErrorsLeaveNoStalePointsAndBuffersAreReused) {

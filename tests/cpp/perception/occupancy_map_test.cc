@@ -44,6 +44,19 @@ std::unique_ptr<OccupancyMap> MakeMap(const OccupancyMap::Config& config = {}) {
   return map;
 }
 
+// The points the map saw in `frame` (it reads them once and keeps none): the same back-projection.
+DepthPoints PointsOf(const OccupancyMap::Config& c, const DepthFrame& frame) {
+  DepthToPoints::Config d;
+  d.min_range_m = c.min_range_m;
+  d.max_range_m = c.max_range_m;
+  d.stride = c.stride;
+  d.free_rays_beyond_range = c.free_rays_beyond_range;
+  d.no_return_is_free = c.no_return_is_free;
+  DepthToPoints d2p(d);
+  EXPECT_TRUE(d2p.Process(frame).ok());
+  return d2p.points();
+}
+
 std::set<std::tuple<int, int, int>> OccupiedKeys(const octomap::OcTree& tree) {
   std::set<std::tuple<int, int, int>> keys;
   for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
@@ -93,7 +106,7 @@ TEST(OccupancyMapTest, BoxIsOccupiedSpaceInFrontIsFreeTableIsNot) {
   // Every non-table return lies in an occupied voxel (the map's own key computation agrees with
   // octomap's search).
   int checked = 0;
-  for (const Eigen::Vector3f& p : map->last_points().points_base) {
+  for (const Eigen::Vector3f& p : PointsOf(map->config(), r.frame).points_base) {
     if (p.z() < 0.005f) continue;
     ASSERT_EQ(map->Query(p.cast<double>()), VoxelState::kOccupied) << p.transpose();
     ++checked;
@@ -211,7 +224,7 @@ TEST(OccupancyMapTest, IntegrationEqualsOctomapsDiscretizedInsertion) {
                             std::vector<SyntheticBox>{}, std::vector<SyntheticBox>{kBoxA}}) {
     const Rendered r = Render(boxes, 320, 240);
     ASSERT_TRUE(map->Integrate(r.frame).ok());
-    const DepthPoints& pts = map->last_points();
+    const DepthPoints pts = PointsOf(c, r.frame);
     ASSERT_GT(pts.points_base.size(), 1000u);
     octomap::Pointcloud cloud;
     for (const Eigen::Vector3f& p_base : pts.points_base) {

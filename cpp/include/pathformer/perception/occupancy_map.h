@@ -91,9 +91,6 @@ class OccupancyMap {
   Eigen::Isometry3d T_base_map() const;
   const Config& config() const { return config_; }
   const IntegrationStats& last_stats() const { return stats_; }
-  // The points of the last integrated frame (for visualisation and debugging): points_base and
-  // free_ends_base; points_camera is not kept.
-  const DepthPoints& last_points() const { return depth_to_points_.points(); }
 
  private:
   explicit OccupancyMap(const Config& config);
