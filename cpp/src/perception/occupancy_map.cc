@@ -25,7 +25,9 @@ bool FastKey(const octomap::point3d& p, double inv_resolution, octomap::OcTreeKe
   return true;
 }
 
-DepthToPoints::Config DepthConfig(const OccupancyMap::Config& c) {
+}  // namespace
+
+DepthToPoints::Config OccupancyMap::DepthConfig(const Config& c) {
   DepthToPoints::Config d;
   d.min_range_m = c.min_range_m;
   d.max_range_m = c.max_range_m;
@@ -34,8 +36,6 @@ DepthToPoints::Config DepthConfig(const OccupancyMap::Config& c) {
   d.no_return_is_free = c.no_return_is_free;
   return d;
 }
-
-}  // namespace
 
 Status OccupancyMap::ValidateConfig(const Config& c) {
   if (!std::isfinite(c.resolution_m) || c.resolution_m < 1e-3 || c.resolution_m > 1.0) {

@@ -46,13 +46,7 @@ std::unique_ptr<OccupancyMap> MakeMap(const OccupancyMap::Config& config = {}) {
 
 // The points the map saw in `frame` (it reads them once and keeps none): the same back-projection.
 DepthPoints PointsOf(const OccupancyMap::Config& c, const DepthFrame& frame) {
-  DepthToPoints::Config d;
-  d.min_range_m = c.min_range_m;
-  d.max_range_m = c.max_range_m;
-  d.stride = c.stride;
-  d.free_rays_beyond_range = c.free_rays_beyond_range;
-  d.no_return_is_free = c.no_return_is_free;
-  DepthToPoints d2p(d);
+  DepthToPoints d2p(OccupancyMap::DepthConfig(c));
   EXPECT_TRUE(d2p.Process(frame).ok());
   return d2p.points();
 }

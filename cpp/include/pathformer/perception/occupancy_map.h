@@ -75,6 +75,8 @@ class OccupancyMap {
   };
 
   static Status ValidateConfig(const Config& config);
+  // The back-projection settings of `config` (what Integrate reads each frame with).
+  static DepthToPoints::Config DepthConfig(const Config& config);
   // The only way to build a map: rejects a bad config with a readable Status.
   static Status Create(const Config& config, std::unique_ptr<OccupancyMap>* out);
 
