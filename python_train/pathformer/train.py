@@ -287,9 +287,9 @@ def _init_weights(model: PathFormer, path, config, device, blocks=()):
     if dataclasses.replace(src.cfg, **head) != mc:
         raise ValueError(f"init_from {path} has another model config than {config}")
     state = src.state_dict()
+    own = model.state_dict()
     if blocks:
         mapped = {k: v for k, v in state.items() if not k.startswith("blocks.")}
-        own = model.state_dict()
         for i, b in enumerate(blocks):
             if b == -1:
                 new = {k: v.clone() for k, v in own.items() if k.startswith(f"blocks.{i}.")}
@@ -302,7 +302,6 @@ def _init_weights(model: PathFormer, path, config, device, blocks=()):
             mapped.update({f"blocks.{i}." + k[len(pre):]: v for k, v in state.items() if k.startswith(pre)})
         state = mapped
     if src.cfg != mc:   # only the head, the depth or the prefix differ (checked above)
-        own = model.state_dict()
         fresh = ("len_head.",) if src.cfg.value_hidden != mc.value_hidden or src.cfg.value_target != mc.value_target else ()
         state = {k: v for k, v in state.items() if k in own and not k.startswith(fresh)}
         missing, _ = model.load_state_dict(state, strict=False)

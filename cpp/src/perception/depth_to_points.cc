@@ -1,8 +1,6 @@
 #include "pathformer/perception/depth_to_points.h"
 
 #include <cmath>
-#include <cstring>
-#include <limits>
 #include <string>
 
 namespace pathformer {

@@ -56,7 +56,7 @@ class DepthToPoints {
   // The same pass without storing the points: for each sampled pixel in order,
   // on_return(p_camera, p_base) for a return, on_free_end(p_base) for a free ray's end (metres);
   // points() then holds origin_base and the counts only. For a consumer that reads each point
-  // once (OccupancyMap): writing and re-reading ~300k points costs ~1 ms of a 640x480 frame.
+  // once (OccupancyMap): writing and re-reading ~300k points costs 1-2 ms of a 640x480 frame.
   // Nothing is visited when the config or the frame is invalid.
   template <typename OnReturn, typename OnFreeEnd>
   Status Visit(const DepthFrame& frame, OnReturn&& on_return, OnFreeEnd&& on_free_end);
