@@ -15,7 +15,8 @@ early truncation; hypotheses cut at T_max are ranked with the same score. With p
 hypotheses more than `prune` below the best live one are dropped after each step. With
 select = "shortest" the beam stops at the first step where a hypothesis finishes and returns,
 among the hypotheses finishing there (its shortest complete paths), the one with the fewest
-changes of direction, then the one first in the corpus's move order (DecodeConfig.select).
+changes of direction, then the one first in the corpus's move order (DecodeConfig.select);
+with merge it applies that rule at every step to hypotheses that reach the same state.
 """
 from __future__ import annotations
 
@@ -49,6 +50,9 @@ EXPORT_TURN_PENALTY = 0.5
 # chosen on the seed-7 corpus (1,000 requests, not D1) with stage 5, tau 0.5, w 0.3: "score" 0.9095,
 # "shortest" 0.9349 (0.9283 when the last tie-break is the score instead of the move order).
 EXPORT_SELECT = "shortest"
+# Whether the beam of exported models merges hypotheses that reach the same state
+# (DecodeConfig.merge), chosen on the seed-7 corpus (stage 5, shortest, tau 0.5, w 0.1).
+EXPORT_MERGE = True
 BEAM_SELECT = ("score", "shortest")
 
 
@@ -68,9 +72,9 @@ class DecodeConfig:
                                # EXPORT_VALUE_WEIGHTS[value_target] in their "decode" metadata, which eval and the
                                # C++ runtime take as their default.
     turn_penalty: float = 0.0  # beam: nats charged for each change of direction (a move other
-                               # than the previous one; the first move and TERMINAL are free),
-                               # subtracted from the hypothesis' log-probability (so it is in
-                               # both the rank key and the finished score): a smoothness prior,
+                               # than the previous one; the first move of each leg and TERMINAL
+                               # are free), subtracted from the hypothesis' log-probability (so it
+                               # is in both the rank key and the finished score): a smoothness prior,
                                # since among equally short paths the expert keeps the fewest
                                # turns. Greedy ignores it (measured no gain there). 0 = off.
     select: str = "score"      # beam: which finished hypothesis is returned. "score": the best
@@ -84,9 +88,20 @@ class DecodeConfig:
                                # task's objective (short, smooth paths, that convention) applied to
                                # the model's own candidates only: no planner cost is consulted.
 
+    merge: bool = False        # beam, select "shortest" only: hypotheses that reach the same
+                               # state (cell, arriving move, sub-goal) at the same step have the
+                               # same continuations, so of two such paths the one the selection
+                               # rule prefers (fewer changes of direction, then first in the move
+                               # order) dominates the other; the beam keeps one hypothesis per
+                               # state, the better-ranked one's key with the dominant path (and
+                               # its KV cache), instead of spending its B slots on duplicates.
+
     def __post_init__(self):
         if self.select not in BEAM_SELECT:
             raise ValueError(f"select must be one of {BEAM_SELECT}, got {self.select!r}")
+        if self.merge and self.select != "shortest":
+            raise ValueError("merge needs select = \"shortest\" (it applies that rule to hypotheses "
+                             "that reach the same state)")
 
 
 @dataclasses.dataclass
@@ -142,11 +157,14 @@ def check_request(req: Request, spec: LatticeSpec = DEFAULT_SPEC) -> None:
 
 
 class _State:
-    __slots__ = ("cell", "wp", "prev", "path", "logp", "turns")
+    __slots__ = ("cell", "wp", "prev", "path", "logp", "turns", "fresh")
 
-    def __init__(self, cell, wp, prev, path, logp, turns=0):
-        """turns: changes of direction along path (a move other than the previous one)."""
+    def __init__(self, cell, wp, prev, path, logp, turns=0, fresh=True):
+        """turns: changes of direction along path (a move other than the previous one) within
+        each leg; fresh: the next move starts a leg (the start, or this cell reached a waypoint),
+        so it is no turn: the expert plans every leg on its own and counts turns the same way."""
         self.cell, self.wp, self.prev, self.path, self.logp, self.turns = cell, wp, prev, path, logp, turns
+        self.fresh = fresh
 
 
 def _feeds(req: Request, states: list, t: int) -> dict:
@@ -251,7 +269,7 @@ def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: 
             zi = np.where(legal, z[i], -np.inf)
             m = zi.max()
             lse = m + np.log(np.exp(zi - m).sum())
-            turn = _turning(s.prev) * cfg.turn_penalty
+            turn = _turning(NUM_MOVES if s.fresh else s.prev) * cfg.turn_penalty
             for a in np.nonzero(legal)[0]:
                 lp = s.logp + zi[a] - lse - turn[a]
                 cand.append((lp - h[i], i, int(a), lp))
@@ -263,14 +281,23 @@ def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: 
         for key, i, a, lp in cand:
             s = live[i]
             if a == TERMINAL:
-                fs = _State(s.cell, s.wp, s.prev, s.path, lp, s.turns)
+                fs = _State(s.cell, s.wp, s.prev, s.path, lp, s.turns, s.fresh)
                 finished.append((_final_score(req, fs, cfg), fs))
                 continue
+            cell = tuple(int(v) for v in np.asarray(s.cell) + MOVES_NP[a])
+            wp = advance_goal(cell, s.wp, req.waypoints)
+            turns = s.turns + int(not s.fresh and s.prev < NUM_MOVES and a != s.prev)
+            if cfg.merge:
+                dup = next((k for k, o in enumerate(new_live) if o.cell == cell and o.prev == a and o.wp == wp), -1)
+                if dup >= 0:   # same state, lower key: keep the key, take the path if it dominates
+                    o = new_live[dup]
+                    path = s.path + [list(cell)]
+                    if (turns, _moves(req.start, path)) < (o.turns, _moves(req.start, o.path)):
+                        new_live[dup] = _State(cell, wp, a, path, o.logp, turns, wp != s.wp)
+                        parents[dup] = i
+                    continue
             if len(new_live) < cfg.beam:
-                cell = tuple(int(v) for v in np.asarray(s.cell) + MOVES_NP[a])
-                turns = s.turns + int(s.prev < NUM_MOVES and a != s.prev)
-                new_live.append(_State(cell, advance_goal(cell, s.wp, req.waypoints), a, s.path + [list(cell)], lp,
-                                       turns))
+                new_live.append(_State(cell, wp, a, s.path + [list(cell)], lp, turns, wp != s.wp))
                 parents.append(i)
                 keys.append(key)
             if len(new_live) >= cfg.beam and len(finished) >= cfg.beam:

@@ -74,6 +74,12 @@ def default_turn_penalty(meta: dict) -> float:
     return float(meta.get("decode", {}).get("turn_penalty", 0.0))
 
 
+def default_merge(meta: dict) -> bool:
+    """Whether this model's exported beam merges hypotheses that reach the same state (metadata
+    "decode"), False for a graph exported before the option existed."""
+    return bool(meta.get("decode", {}).get("merge", False))
+
+
 def default_select(meta: dict) -> str:
     """How the beam picks among finished hypotheses in this model's exported decoder defaults
     (metadata "decode"), "score" for a graph exported before the option existed."""
