@@ -230,7 +230,8 @@ int main(int argc, char** argv) {
                         // (greedy ignores them)
                         {"value_weight", policy->info().decode.value_weight},
                         {"turn_penalty", policy->info().decode.turn_penalty},
-                        {"select", decoder.select() == BeamSelect::kShortest ? "shortest" : "score"}};
+                        {"select", decoder.select() == BeamSelect::kShortest ? "shortest" : "score"},
+                        {"merge", decoder.merge()}};
   m["model_path"] = model_name;
   m["corpus"] = args.corpus;
   m["corpus_seed"] = corpus.manifest.contains("seed") ? corpus.manifest["seed"] : nlohmann::json(nullptr);

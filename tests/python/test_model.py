@@ -225,6 +225,54 @@ def test_select_shortest_returns_the_shortest_then_straightest_finish():
         DecodeConfig(select="longest")
 
 
+class _FlatZigzagRunner(_ZigzagRunner):
+    turn_bonus = 0.0
+
+
+def test_select_shortest_counts_turns_per_leg_as_the_expert_does():
+    """The expert plans every leg on its own, so a change of direction at a waypoint is no turn:
+    of the two 1-turn ways up and over from the first waypoint (+z +x, +x +z), the beam returns
+    the expert's (+z first in the move order), not the one that keeps the arriving heading."""
+    from pathformer.expert import Expert
+    free = np.ones((45, 45, 35), dtype=bool)
+    req = Request(free, (0, 0, 5), [(2, 0, 5), (3, 0, 6)], [0, 1], 0)
+    path, term = beam_search(_FlatZigzagRunner(), req, DecodeConfig(t_max=30, select="shortest"))
+    ex = Expert()
+    expert = ex.plan(free, (0, 0, 5), (2, 0, 5)) + ex.plan(free, (2, 0, 5), (3, 0, 6))
+    assert term and path == [list(c) for c in expert] == [[1, 0, 5], [2, 0, 5], [2, 0, 6], [3, 0, 6]]
+
+
+class _RecordingRunner(_TurnyRunner):
+    """_TurnyRunner that records the state (cell, arriving move, goal) of every row it is fed."""
+
+    def __init__(self):
+        self.calls = []
+
+    def step_value(self, free_u8, n_prefix, feeds, pk, pv):
+        self.calls.append([(tuple(feeds["cell"][i, 0]), int(feeds["prev_move"][i, 0]), tuple(feeds["goal"][i, 0]))
+                           for i in range(feeds["cell"].shape[0])])
+        return super().step_value(free_u8, n_prefix, feeds, pk, pv)
+
+
+def test_merge_keeps_one_hypothesis_per_state_and_the_dominant_path():
+    """merge: no step feeds two rows in the same state (cell, arriving move, sub-goal), where the
+    plain beam of a policy that likes turning spends its slots on such duplicates; the merged
+    beam's shortest path has no more turns. merge needs select "shortest"."""
+    free = np.ones((45, 45, 35), dtype=bool)
+    req = Request(free, (0, 0, 5), [(3, -3, 5)], [0], 0)
+    out = {}
+    for merge in (False, True):
+        r = _RecordingRunner()
+        path, term = beam_search(r, req, DecodeConfig(t_max=30, select="shortest", merge=merge))
+        assert term and len(path) == 6 and path[-1] == [3, -3, 5]
+        dups = sum(len(c) - len(set(c)) for c in r.calls)
+        out[merge] = (path, dups)
+    assert out[False][1] > 0 and out[True][1] == 0
+    assert _turns(req.start, out[True][0]) <= _turns(req.start, out[False][0])
+    with pytest.raises(ValueError, match="merge"):
+        DecodeConfig(merge=True)
+
+
 def test_eval_refuses_a_bad_turn_penalty(small_corpus, tmp_path):
     from pathformer.evaluate import run_eval
     for bad in (-1.0, float("nan"), float("inf")):

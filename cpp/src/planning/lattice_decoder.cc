@@ -78,12 +78,14 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
     value_weight_ = config.value_weight.value_or(mi.decode.value_weight);
     turn_penalty_ = config.turn_penalty.value_or(mi.decode.turn_penalty);
     select_ = config.select.value_or(mi.decode.select);
+    merge_ = config.merge.value_or(mi.decode.merge && select_ == BeamSelect::kShortest);
     t_max_ = config.t_max.value_or(mi.t_max);
   }
   if (config.mode == Mode::kGreedy) {
     beam_ = 1;
     value_weight_ = 0.0;  // greedy takes the argmax; the value term only ranks beam rows
     turn_penalty_ = 0.0;
+    merge_ = false;
   }
   const std::size_t b = std::max(beam_, 1);
   const std::size_t t = std::max(t_max_, 1);
@@ -176,6 +178,20 @@ bool LatticeDecoder::MovesBefore(const Hyp& a, const Hyp& b) {
   return std::lexicographical_compare(moves_a_.begin(), moves_a_.end(), moves_b_.begin(), moves_b_.end());
 }
 
+bool LatticeDecoder::ExtendedMovesBefore(const Hyp& h, int move, const Hyp& b) {
+  moves_a_.assign(h.len + 1, move);
+  for (int i = h.len - 1, node = h.node; i >= 0; --i) {
+    moves_a_[i] = nodes_[node].move;
+    node = nodes_[node].parent;
+  }
+  moves_b_.assign(b.len, 0);
+  for (int i = b.len - 1, node = b.node; i >= 0; --i) {
+    moves_b_[i] = nodes_[node].move;
+    node = nodes_[node].parent;
+  }
+  return std::lexicographical_compare(moves_a_.begin(), moves_a_.end(), moves_b_.begin(), moves_b_.end());
+}
+
 void LatticeDecoder::ExtractPath(int node, int len, std::vector<Cell>* path) const {
   path->assign(len, Cell{});
   for (int i = len - 1; i >= 0; --i) {
@@ -233,6 +249,10 @@ Status LatticeDecoder::Decode(const DecodeRequest& req, DecodeResult* result) {
   if (!(turn_penalty_ >= 0.0) || !std::isfinite(turn_penalty_)) {
     return InvalidArgument("turn_penalty must be a finite number >= 0, got " +
                            std::to_string(turn_penalty_));
+  }
+  if (merge_ && select_ != BeamSelect::kShortest) {
+    return InvalidArgument("merge needs select = shortest (it applies that rule to hypotheses that "
+                           "reach the same state)");
   }
   if (value_weight_ > 0.0 && !policy_->info().has_remaining) {
     return FailedPrecondition("value_weight > 0 needs a model graph with the `remaining` output "
@@ -407,8 +427,9 @@ int LatticeDecoder::BeamExpand(const DecodeRequest& req, const int* logit_row) {
     const double lse = m + std::log(sum);
     for (int a = 0; a < kNumLogits; ++a) {
       if (legal[a]) {
-        // decode.py: turn[a] is turn_penalty * 1.0 for a move other than h.prev after a move, else 0.
-        const double turn = h.prev < kNumMoves && a < kNumMoves && a != h.prev ? turn_penalty_ : 0.0;
+        // decode.py: turn[a] is turn_penalty * 1.0 for a move other than h.prev after a move of
+        // the same leg, else 0.
+        const double turn = !h.fresh && h.prev < kNumMoves && a < kNumMoves && a != h.prev ? turn_penalty_ : 0.0;
         const double lp = h.logp + z[a] - lse - turn;
         cand_.push_back({lp - hv, static_cast<int>(i), a, lp});
       }
@@ -430,12 +451,30 @@ int LatticeDecoder::BeamExpand(const DecodeRequest& req, const int* logit_row) {
       finished_.push_back({FinalScore(req, f), f});
       continue;
     }
+    const Cell cell = Neighbour(h.cell, c.action);
+    const int wp = AdvanceGoal(cell, h.wp, req.waypoints);
+    const int turns = h.turns + (!h.fresh && h.prev < kNumMoves && c.action != h.prev ? 1 : 0);
+    if (merge_) {
+      std::size_t dup = 0;
+      while (dup < next_live_.size() && !(next_live_[dup].cell == cell && next_live_[dup].prev == c.action &&
+                                            next_live_[dup].wp == wp)) {
+        ++dup;
+      }
+      if (dup < next_live_.size()) {  // same state, lower key: keep the key, take a dominant path
+        Hyp& o = next_live_[dup];
+        if (turns < o.turns || (turns == o.turns && ExtendedMovesBefore(h, c.action, o))) {
+          nodes_[o.node] = {cell, h.node, c.action};  // o's node was made in this step: reuse it
+          o.turns = turns;
+          o.fresh = wp != h.wp;
+          parents_[dup] = c.beam;
+        }
+        continue;
+      }
+    }
     if (static_cast<int>(next_live_.size()) < beam_) {
-      const Cell cell = Neighbour(h.cell, c.action);
       nodes_.push_back({cell, h.node, c.action});
-      const int turns = h.turns + (h.prev < kNumMoves && c.action != h.prev ? 1 : 0);
-      next_live_.push_back({cell, AdvanceGoal(cell, h.wp, req.waypoints), c.action, c.logp,
-                            static_cast<int>(nodes_.size()) - 1, h.len + 1, c.score, turns});
+      next_live_.push_back({cell, wp, c.action, c.logp, static_cast<int>(nodes_.size()) - 1, h.len + 1,
+                            c.score, turns, wp != h.wp});
       parents_.push_back(c.beam);
     }
     if (static_cast<int>(next_live_.size()) >= beam_ &&

@@ -287,6 +287,13 @@ Status OnnxPolicy::ReadMetadata(const LatticeSpec& expected) {
         return FailedPrecondition("decode metadata select must be \"score\" or \"shortest\"");
       }
     }
+    if (d.contains("merge")) {
+      if (!d["merge"].is_boolean()) return FailedPrecondition("decode metadata merge must be true or false");
+      mi.decode.merge = d["merge"].get<bool>();
+      if (mi.decode.merge && mi.decode.select != BeamSelect::kShortest) {
+        return FailedPrecondition("decode metadata merge needs select \"shortest\"");
+      }
+    }
     if (!(mi.decode.value_weight >= 0.0) || (mi.decode.value_weight > 0.0 && !mi.has_remaining)) {
       return FailedPrecondition("decode metadata value_weight must be >= 0, and 0 for a graph "
                                 "without the `remaining` output");

@@ -239,6 +239,8 @@ TEST(ValueGuidedBeam, ShippedModelMatchesPythonGolden) {
   EXPECT_GT(policy->info().decode.turn_penalty, 0.0);
   EXPECT_DOUBLE_EQ(policy->info().decode.turn_penalty, golden->turn_penalty);
   EXPECT_EQ(policy->info().decode.select == BeamSelect::kShortest ? "shortest" : "score", golden->select);
+  EXPECT_EQ(policy->info().decode.merge, golden->merge);
+  EXPECT_TRUE(policy->info().decode.merge);
   LatticeDecoder::Config c;
   c.t_max = golden->t_max;
   c.mode = LatticeDecoder::Mode::kGreedy;
@@ -334,6 +336,32 @@ TEST(LatticeDecoderSelect, ShortestStopsAtTheFirstFinish) {
     EXPECT_EQ(rf.path.back(), c.request.waypoints.back()) << "case " << i;
   }
   EXPECT_EQ(terminated, static_cast<int>(golden->cases.size()));
+}
+
+// merge (one hypothesis per state) is the shipped model's default with select kShortest, off by
+// default with kScore, an error when asked for with kScore, and ignored by greedy.
+TEST(LatticeDecoderSelect, MergeNeedsShortestAndIsTheShippedDefault) {
+  std::unique_ptr<OnnxPolicy> policy;
+  std::unique_ptr<GoldenTiny> golden;
+  LoadShippedWithGolden(&policy, &golden);
+  if (::testing::Test::HasFatalFailure()) return;
+  const DecodeRequest& req = golden->cases[0].request;
+  LatticeDecoder::Config c;
+  c.mode = LatticeDecoder::Mode::kBeam;
+  c.t_max = golden->t_max;
+  EXPECT_TRUE(LatticeDecoder(policy.get(), c).merge());
+  c.select = BeamSelect::kScore;
+  EXPECT_FALSE(LatticeDecoder(policy.get(), c).merge());
+  c.merge = true;
+  DecodeResult r;
+  Status s = LatticeDecoder(policy.get(), c).Decode(req, &r);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << s.ToString();
+  EXPECT_NE(s.message().find("merge"), std::string::npos) << s.message();
+  c.mode = LatticeDecoder::Mode::kGreedy;
+  LatticeDecoder greedy(policy.get(), c);
+  EXPECT_FALSE(greedy.merge());
+  ASSERT_TRUE(greedy.Decode(req, &r).ok());
+  EXPECT_EQ(r.path, golden->cases[0].greedy_path);
 }
 
 // The turn penalty is validated, is ignored by greedy, 0 reproduces the golden beam, and a large

@@ -1,7 +1,7 @@
 // Cross-language parity on a generated corpus: the Python evaluator (onnxruntime through
 // pathformer.decode) and the C++ decoder must decode the same paths with the tiny model (greedy;
-// the pruned beam, speculative on the C++ side) and with the shipped model (its value-guided
-// beam, exact and pruned + speculative).
+// the pruned beam, speculative on the C++ side, with the turn penalty, select shortest and merge)
+// and with the shipped model (its default value-guided, merged beam, exact and pruned + speculative).
 // Needs PATHFORMER_PYTHON (the project venv); skipped without it.
 #include <gtest/gtest.h>
 
@@ -124,6 +124,11 @@ TEST(PythonParity, PrunedBeamPathsOnGeneratedCorpus) {
   cfg.select = BeamSelect::kShortest;
   ExpectParity("--decoder beam --beam 5 --prune 1.0 --turn-penalty 1.0 --select shortest", cfg,
                "pruned speculative beam-5, select shortest", 20);
+  // One hypothesis per state: the same duplicates found in the same candidate order, the same
+  // dominant path kept (turns, then the move order), the same drafted rows followed.
+  cfg.merge = true;
+  ExpectParity("--decoder beam --beam 5 --prune 1.0 --turn-penalty 1.0 --select shortest --merge", cfg,
+               "pruned speculative beam-5, select shortest, merged", 20);
 }
 
 // The shipped model's default beam (value-guided: its exported value_weight on both sides), one

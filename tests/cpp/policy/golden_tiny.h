@@ -31,6 +31,7 @@ struct GoldenTiny {
   double value_weight = 0.0;  // decoder settings the beam paths were made with
   double turn_penalty = 0.0;
   std::string select = "score";
+  bool merge = false;
   std::vector<GoldenCase> cases;
 };
 
@@ -56,6 +57,7 @@ inline bool LoadGolden(const std::string& name, GoldenTiny* g) {
   g->value_weight = j["decode"].value("value_weight", 0.0);
   g->turn_penalty = j["decode"].value("turn_penalty", 0.0);
   g->select = j["decode"].value("select", std::string("score"));
+  g->merge = j["decode"].value("merge", false);
   for (const auto& c : j["cases"]) {
     GoldenCase gc;
     gc.request.free = &g->free;

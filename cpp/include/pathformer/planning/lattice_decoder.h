@@ -9,9 +9,10 @@
 // (the value-guided beam; value_weight 0 = logp alone); a finished hypothesis scores
 // logp / ((5 + L) / 6)^alpha - beta * (waypoints not reached) - value_weight * L; hypotheses
 // cut at t_max are ranked with the same score. With turn_penalty > 0 every move that changes
-// direction (not the first move, not TERMINAL) costs that many nats of logp. With select
+// direction (not the first move of a leg, not TERMINAL) costs that many nats of logp. With select
 // kShortest the beam stops at the first step where a hypothesis finishes and returns, of those,
-// the fewest changes of direction, then the move sequence first in the kMoves order (BeamSelect).
+// the fewest changes of direction, then the move sequence first in the kMoves order (BeamSelect);
+// with merge it applies that rule at every step to hypotheses that reach the same state.
 // Paths exclude the start cell.
 #pragma once
 
@@ -68,6 +69,12 @@ class LatticeDecoder {
     std::optional<double> turn_penalty;
     // Beam only: which finished hypothesis is returned. Unset = the model's exported default.
     std::optional<BeamSelect> select;
+    // Beam, select kShortest only: hypotheses that reach the same state (cell, arriving move,
+    // sub-goal) at the same step keep one entry, the better-ranked one's key with the path the
+    // selection rule prefers (fewer turns, then the move order) and its cache
+    // (pathformer.decode.DecodeConfig.merge). Unset = the model's exported default when select
+    // is kShortest, else off; true with kScore is an error.
+    std::optional<bool> merge;
     std::optional<int> t_max;
     bool use_mask = true;            // false = validity ablation (greedy only, raw argmax)
     bool record_step_times = false;  // fill DecodeResult::step_ms
@@ -110,6 +117,7 @@ class LatticeDecoder {
   int beam() const { return beam_; }
   int t_max() const { return t_max_; }
   BeamSelect select() const { return select_; }
+  bool merge() const { return merge_; }
   const Config& config() const { return config_; }
 
  private:
@@ -122,7 +130,8 @@ class LatticeDecoder {
     int node;
     int len;
     double key = 0.0;  // beam rank key when it was selected (pruning compares keys)
-    int turns = 0;     // changes of direction along the path (BeamSelect::kShortest)
+    int turns = 0;     // changes of direction within each leg (BeamSelect::kShortest)
+    bool fresh = true; // the next move starts a leg (start, or cell reached a waypoint): no turn
   };
   struct Node {
     Cell cell;
@@ -166,6 +175,8 @@ class LatticeDecoder {
   // True when the path of finished hypothesis a comes before b in the kMoves order (the first
   // differing move has the lower index); equal lengths. Uses moves_a_ / moves_b_.
   bool MovesBefore(const Hyp& a, const Hyp& b);
+  // The same for the path of h extended by `move` against b (b.len == h.len + 1).
+  bool ExtendedMovesBefore(const Hyp& h, int move, const Hyp& b);
 
   OnnxPolicy* policy_;
   Config config_;
@@ -177,6 +188,7 @@ class LatticeDecoder {
   double value_weight_ = 0.0;
   double turn_penalty_ = 0.0;
   BeamSelect select_ = BeamSelect::kScore;
+  bool merge_ = false;
   int t_max_ = 256;
   // Workspace, reserved once for beam_ rows and t_max_ steps.
   std::vector<Hyp> live_, next_live_;

@@ -49,6 +49,9 @@ struct ModelDecodeDefaults {
   double turn_penalty = 0.0;
   // kScore when the metadata predates it.
   BeamSelect select = BeamSelect::kScore;
+  // Beam (select kShortest): one hypothesis per state (DecodeConfig.merge); false when the
+  // metadata predates it.
+  bool merge = false;
 };
 
 // What the model metadata says about the graph.
