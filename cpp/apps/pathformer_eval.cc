@@ -231,7 +231,8 @@ int main(int argc, char** argv) {
                         {"value_weight", policy->info().decode.value_weight},
                         {"turn_penalty", policy->info().decode.turn_penalty},
                         {"select", decoder.select() == BeamSelect::kShortest ? "shortest" : "score"},
-                        {"merge", decoder.merge()}};
+                        {"merge", decoder.merge()},
+                        {"leg_stop", decoder.leg_stop()}};
   m["model_path"] = model_name;
   m["corpus"] = args.corpus;
   m["corpus_seed"] = corpus.manifest.contains("seed") ? corpus.manifest["seed"] : nlohmann::json(nullptr);

@@ -16,7 +16,8 @@ hypotheses more than `prune` below the best live one are dropped after each step
 select = "shortest" the beam stops at the first step where a hypothesis finishes and returns,
 among the hypotheses finishing there (its shortest complete paths), the one with the fewest
 changes of direction, then the one first in the corpus's move order (DecodeConfig.select);
-with merge it applies that rule at every step to hypotheses that reach the same state.
+with merge it applies that rule at every step to hypotheses that reach the same state, with
+leg_stop to every leg: a leg's first finish drops that step's candidates still on the leg.
 """
 from __future__ import annotations
 
@@ -53,6 +54,9 @@ EXPORT_SELECT = "shortest"
 # Whether the beam of exported models merges hypotheses that reach the same state
 # (DecodeConfig.merge), chosen on the seed-7 corpus (stage 5, shortest, tau 0.5, w 0.1).
 EXPORT_MERGE = True
+# Whether each leg of the beam stops at its first finish in exported models (DecodeConfig.leg_stop),
+# chosen on the seed-7 corpus (stage 5, shortest, merged, tau 0.5, w 0.1): 0.9483 -> 0.9501.
+EXPORT_LEG_STOP = True
 BEAM_SELECT = ("score", "shortest")
 
 
@@ -95,6 +99,12 @@ class DecodeConfig:
                                # order) dominates the other; the beam keeps one hypothesis per
                                # state, the better-ranked one's key with the dominant path (and
                                # its KV cache), instead of spending its B slots on duplicates.
+    leg_stop: bool = False     # beam, select "shortest" only: each leg stops at its first finish,
+                               # as the whole beam does. When a candidate reaches a waypoint, the
+                               # candidates of the same step still on that leg are dropped: they
+                               # finish the leg later, and every leg's continuation from its
+                               # waypoint is the same, so their paths are longer (the expert's path
+                               # is shortest leg by leg).
 
     def __post_init__(self):
         if self.select not in BEAM_SELECT:
@@ -102,6 +112,8 @@ class DecodeConfig:
         if self.merge and self.select != "shortest":
             raise ValueError("merge needs select = \"shortest\" (it applies that rule to hypotheses "
                              "that reach the same state)")
+        if self.leg_stop and self.select != "shortest":
+            raise ValueError("leg_stop needs select = \"shortest\" (it applies that rule to each leg)")
 
 
 @dataclasses.dataclass
@@ -278,6 +290,12 @@ def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: 
         # deterministic order: key desc, then beam index, then action
         cand.sort(key=lambda c: (-c[0], c[1], c[2]))
         new_live, parents, keys = [], [], []
+        top = -1   # leg_stop: the furthest sub-goal any candidate reaches
+        if cfg.leg_stop:
+            for key, i, a, lp in cand:
+                if a != TERMINAL:
+                    c = tuple(int(v) for v in np.asarray(live[i].cell) + MOVES_NP[a])
+                    top = max(top, advance_goal(c, live[i].wp, req.waypoints))
         for key, i, a, lp in cand:
             s = live[i]
             if a == TERMINAL:
@@ -286,6 +304,8 @@ def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: 
                 continue
             cell = tuple(int(v) for v in np.asarray(s.cell) + MOVES_NP[a])
             wp = advance_goal(cell, s.wp, req.waypoints)
+            if wp < top:   # a leg's laggard: longer than a candidate that finished that leg
+                continue
             turns = s.turns + int(not s.fresh and s.prev < NUM_MOVES and a != s.prev)
             if cfg.merge:
                 dup = next((k for k, o in enumerate(new_live) if o.cell == cell and o.prev == a and o.wp == wp), -1)

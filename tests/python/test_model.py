@@ -273,6 +273,44 @@ def test_merge_keeps_one_hypothesis_per_state_and_the_dominant_path():
         DecodeConfig(merge=True)
 
 
+class _RecordingRiseRunner(_ZigzagRunner):
+    """_ZigzagRunner without the turn bonus, except that the first step slightly prefers rising
+    (+z 3 against 2 for the moves that close the gap), so the beam holds detours that rise first
+    beside shortest paths; records the goal of every row it is fed, per call."""
+    turn_bonus = 0.0
+
+    def __init__(self):
+        self.goals = []
+
+    def step_value(self, free_u8, n_prefix, feeds, pk, pv):
+        self.goals.append([tuple(feeds["goal"][i, 0]) for i in range(feeds["goal"].shape[0])])
+        lo, rem, pk, pv = super().step_value(free_u8, n_prefix, feeds, pk, pv)
+        for i in range(lo.shape[0]):
+            if int(feeds["t"][i, 0]) == 0:
+                lo[i, 0, 0] = 3.0
+        return lo, rem, pk, pv
+
+
+def test_leg_stop_drops_the_laggards_of_a_finished_leg():
+    """leg_stop: once a row has reached the first waypoint, no later call feeds a row still on the
+    first leg (the detours that rose first); without it such rows stay in the beam. Both return
+    the same shortest path here; leg_stop needs select "shortest"."""
+    free = np.ones((45, 45, 35), dtype=bool)
+    w0, w1 = (2, -2, 5), (2, -2, 8)
+    req = Request(free, (0, 0, 5), [w0, w1], [0, 1], 0)
+    out = {}
+    for leg_stop in (False, True):
+        r = _RecordingRiseRunner()
+        path, term = beam_search(r, req, DecodeConfig(t_max=30, select="shortest", leg_stop=leg_stop))
+        assert term and path[-1] == list(w1) and len(path) == 4 + 3
+        first = next(k for k, g in enumerate(r.goals) if w1 in g)
+        out[leg_stop] = (path, sum(g.count(w0) for g in r.goals[first:]))
+    assert out[False][1] > 0 and out[True][1] == 0
+    assert out[True][0] == out[False][0]
+    with pytest.raises(ValueError, match="leg_stop"):
+        DecodeConfig(leg_stop=True)
+
+
 def test_eval_refuses_a_bad_turn_penalty(small_corpus, tmp_path):
     from pathformer.evaluate import run_eval
     for bad in (-1.0, float("nan"), float("inf")):

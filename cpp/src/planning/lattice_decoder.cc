@@ -79,6 +79,7 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
     turn_penalty_ = config.turn_penalty.value_or(mi.decode.turn_penalty);
     select_ = config.select.value_or(mi.decode.select);
     merge_ = config.merge.value_or(mi.decode.merge && select_ == BeamSelect::kShortest);
+    leg_stop_ = config.leg_stop.value_or(mi.decode.leg_stop && select_ == BeamSelect::kShortest);
     t_max_ = config.t_max.value_or(mi.t_max);
   }
   if (config.mode == Mode::kGreedy) {
@@ -86,6 +87,7 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
     value_weight_ = 0.0;  // greedy takes the argmax; the value term only ranks beam rows
     turn_penalty_ = 0.0;
     merge_ = false;
+    leg_stop_ = false;
   }
   const std::size_t b = std::max(beam_, 1);
   const std::size_t t = std::max(t_max_, 1);
@@ -253,6 +255,9 @@ Status LatticeDecoder::Decode(const DecodeRequest& req, DecodeResult* result) {
   if (merge_ && select_ != BeamSelect::kShortest) {
     return InvalidArgument("merge needs select = shortest (it applies that rule to hypotheses that "
                            "reach the same state)");
+  }
+  if (leg_stop_ && select_ != BeamSelect::kShortest) {
+    return InvalidArgument("leg_stop needs select = shortest (it applies that rule to each leg)");
   }
   if (value_weight_ > 0.0 && !policy_->info().has_remaining) {
     return FailedPrecondition("value_weight > 0 needs a model graph with the `remaining` output "
@@ -443,6 +448,14 @@ int LatticeDecoder::BeamExpand(const DecodeRequest& req, const int* logit_row) {
   });
   next_live_.clear();
   parents_.clear();
+  int top = -1;  // leg_stop: the furthest sub-goal any candidate reaches
+  if (leg_stop_) {
+    for (const Candidate& c : cand_) {
+      if (c.action == kTerminal) continue;
+      const Hyp& h = live_[c.beam];
+      top = std::max(top, AdvanceGoal(Neighbour(h.cell, c.action), h.wp, req.waypoints));
+    }
+  }
   for (const Candidate& c : cand_) {
     const Hyp& h = live_[c.beam];
     if (c.action == kTerminal) {
@@ -453,6 +466,7 @@ int LatticeDecoder::BeamExpand(const DecodeRequest& req, const int* logit_row) {
     }
     const Cell cell = Neighbour(h.cell, c.action);
     const int wp = AdvanceGoal(cell, h.wp, req.waypoints);
+    if (wp < top) continue;  // a leg's laggard: longer than a candidate that finished that leg
     const int turns = h.turns + (!h.fresh && h.prev < kNumMoves && c.action != h.prev ? 1 : 0);
     if (merge_) {
       std::size_t dup = 0;

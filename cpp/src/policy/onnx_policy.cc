@@ -294,6 +294,13 @@ Status OnnxPolicy::ReadMetadata(const LatticeSpec& expected) {
         return FailedPrecondition("decode metadata merge needs select \"shortest\"");
       }
     }
+    if (d.contains("leg_stop")) {
+      if (!d["leg_stop"].is_boolean()) return FailedPrecondition("decode metadata leg_stop must be true or false");
+      mi.decode.leg_stop = d["leg_stop"].get<bool>();
+      if (mi.decode.leg_stop && mi.decode.select != BeamSelect::kShortest) {
+        return FailedPrecondition("decode metadata leg_stop needs select \"shortest\"");
+      }
+    }
     if (!(mi.decode.value_weight >= 0.0) || (mi.decode.value_weight > 0.0 && !mi.has_remaining)) {
       return FailedPrecondition("decode metadata value_weight must be >= 0, and 0 for a graph "
                                 "without the `remaining` output");

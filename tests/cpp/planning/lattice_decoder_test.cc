@@ -241,6 +241,8 @@ TEST(ValueGuidedBeam, ShippedModelMatchesPythonGolden) {
   EXPECT_EQ(policy->info().decode.select == BeamSelect::kShortest ? "shortest" : "score", golden->select);
   EXPECT_EQ(policy->info().decode.merge, golden->merge);
   EXPECT_TRUE(policy->info().decode.merge);
+  EXPECT_EQ(policy->info().decode.leg_stop, golden->leg_stop);
+  EXPECT_TRUE(policy->info().decode.leg_stop);
   LatticeDecoder::Config c;
   c.t_max = golden->t_max;
   c.mode = LatticeDecoder::Mode::kGreedy;
@@ -338,9 +340,10 @@ TEST(LatticeDecoderSelect, ShortestStopsAtTheFirstFinish) {
   EXPECT_EQ(terminated, static_cast<int>(golden->cases.size()));
 }
 
-// merge (one hypothesis per state) is the shipped model's default with select kShortest, off by
-// default with kScore, an error when asked for with kScore, and ignored by greedy.
-TEST(LatticeDecoderSelect, MergeNeedsShortestAndIsTheShippedDefault) {
+// merge (one hypothesis per state) and leg_stop (each leg stops at its first finish) are the
+// shipped model's defaults with select kShortest, off by default with kScore, errors when asked
+// for with kScore, and ignored by greedy.
+TEST(LatticeDecoderSelect, MergeAndLegStopNeedShortestAndAreTheShippedDefaults) {
   std::unique_ptr<OnnxPolicy> policy;
   std::unique_ptr<GoldenTiny> golden;
   LoadShippedWithGolden(&policy, &golden);
@@ -350,16 +353,25 @@ TEST(LatticeDecoderSelect, MergeNeedsShortestAndIsTheShippedDefault) {
   c.mode = LatticeDecoder::Mode::kBeam;
   c.t_max = golden->t_max;
   EXPECT_TRUE(LatticeDecoder(policy.get(), c).merge());
+  EXPECT_TRUE(LatticeDecoder(policy.get(), c).leg_stop());
   c.select = BeamSelect::kScore;
   EXPECT_FALSE(LatticeDecoder(policy.get(), c).merge());
+  EXPECT_FALSE(LatticeDecoder(policy.get(), c).leg_stop());
   c.merge = true;
   DecodeResult r;
   Status s = LatticeDecoder(policy.get(), c).Decode(req, &r);
   EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << s.ToString();
   EXPECT_NE(s.message().find("merge"), std::string::npos) << s.message();
+  c.merge = false;
+  c.leg_stop = true;
+  s = LatticeDecoder(policy.get(), c).Decode(req, &r);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << s.ToString();
+  EXPECT_NE(s.message().find("leg_stop"), std::string::npos) << s.message();
+  c.merge = true;
   c.mode = LatticeDecoder::Mode::kGreedy;
   LatticeDecoder greedy(policy.get(), c);
   EXPECT_FALSE(greedy.merge());
+  EXPECT_FALSE(greedy.leg_stop());
   ASSERT_TRUE(greedy.Decode(req, &r).ok());
   EXPECT_EQ(r.path, golden->cases[0].greedy_path);
 }

@@ -129,6 +129,9 @@ TEST(PythonParity, PrunedBeamPathsOnGeneratedCorpus) {
   cfg.merge = true;
   ExpectParity("--decoder beam --beam 5 --prune 1.0 --turn-penalty 1.0 --select shortest --merge", cfg,
                "pruned speculative beam-5, select shortest, merged", 20);
+  cfg.leg_stop = true;
+  ExpectParity("--decoder beam --beam 5 --prune 1.0 --turn-penalty 1.0 --select shortest --merge --leg-stop", cfg,
+               "pruned speculative beam-5, select shortest, merged, legs stopped", 20);
 }
 
 // The shipped model's default beam (value-guided: its exported value_weight on both sides), one

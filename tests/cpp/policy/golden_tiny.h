@@ -32,6 +32,7 @@ struct GoldenTiny {
   double turn_penalty = 0.0;
   std::string select = "score";
   bool merge = false;
+  bool leg_stop = false;
   std::vector<GoldenCase> cases;
 };
 
@@ -58,6 +59,7 @@ inline bool LoadGolden(const std::string& name, GoldenTiny* g) {
   g->turn_penalty = j["decode"].value("turn_penalty", 0.0);
   g->select = j["decode"].value("select", std::string("score"));
   g->merge = j["decode"].value("merge", false);
+  g->leg_stop = j["decode"].value("leg_stop", false);
   for (const auto& c : j["cases"]) {
     GoldenCase gc;
     gc.request.free = &g->free;

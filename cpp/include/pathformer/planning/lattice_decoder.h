@@ -12,7 +12,8 @@
 // direction (not the first move of a leg, not TERMINAL) costs that many nats of logp. With select
 // kShortest the beam stops at the first step where a hypothesis finishes and returns, of those,
 // the fewest changes of direction, then the move sequence first in the kMoves order (BeamSelect);
-// with merge it applies that rule at every step to hypotheses that reach the same state.
+// with merge it applies that rule at every step to hypotheses that reach the same state, with
+// leg_stop to every leg (a leg's first finish drops that step's candidates still on the leg).
 // Paths exclude the start cell.
 #pragma once
 
@@ -75,6 +76,11 @@ class LatticeDecoder {
     // (pathformer.decode.DecodeConfig.merge). Unset = the model's exported default when select
     // is kShortest, else off; true with kScore is an error.
     std::optional<bool> merge;
+    // Beam, select kShortest only: each leg stops at its first finish: when a candidate reaches
+    // a waypoint, that step's candidates still on the leg are dropped (they finish it later, and
+    // the continuation from a waypoint is the same for all, so their paths are longer;
+    // pathformer.decode.DecodeConfig.leg_stop). Unset = the model's default with kShortest.
+    std::optional<bool> leg_stop;
     std::optional<int> t_max;
     bool use_mask = true;            // false = validity ablation (greedy only, raw argmax)
     bool record_step_times = false;  // fill DecodeResult::step_ms
@@ -118,6 +124,7 @@ class LatticeDecoder {
   int t_max() const { return t_max_; }
   BeamSelect select() const { return select_; }
   bool merge() const { return merge_; }
+  bool leg_stop() const { return leg_stop_; }
   const Config& config() const { return config_; }
 
  private:
@@ -189,6 +196,7 @@ class LatticeDecoder {
   double turn_penalty_ = 0.0;
   BeamSelect select_ = BeamSelect::kScore;
   bool merge_ = false;
+  bool leg_stop_ = false;
   int t_max_ = 256;
   // Workspace, reserved once for beam_ rows and t_max_ steps.
   std::vector<Hyp> live_, next_live_;

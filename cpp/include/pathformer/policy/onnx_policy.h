@@ -52,6 +52,9 @@ struct ModelDecodeDefaults {
   // Beam (select kShortest): one hypothesis per state (DecodeConfig.merge); false when the
   // metadata predates it.
   bool merge = false;
+  // Beam (select kShortest): each leg stops at its first finish (DecodeConfig.leg_stop); false
+  // when the metadata predates it.
+  bool leg_stop = false;
 };
 
 // What the model metadata says about the graph.
