@@ -20,7 +20,8 @@ from .baselines import greedy_heuristic
 from .corpus import CorpusError, load_manifest, load_scenes, load_trajectories
 from .decode import BEAM_SELECT, DecodeConfig, Request, beam_search, check_request, greedy
 from .metrics import aggregate, score_trajectory
-from .model_io import check_lattice, default_leg_stop, default_merge, default_select, default_turn_penalty, default_value_weight, load_runner
+from .model_io import (check_lattice, default_leg_stop, default_merge, default_select, default_turn_penalty,
+                       default_value_weight, load_runner)
 
 _W: dict = {}
 

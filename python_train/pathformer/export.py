@@ -20,7 +20,8 @@ import numpy as np
 import torch
 
 from . import __version__
-from .decode import EXPORT_LEG_STOP, EXPORT_MERGE, EXPORT_SELECT, EXPORT_TURN_PENALTY, EXPORT_VALUE_WEIGHTS, FEED_NAMES, DecodeConfig
+from .decode import (EXPORT_LEG_STOP, EXPORT_MERGE, EXPORT_SELECT, EXPORT_TURN_PENALTY, EXPORT_VALUE_WEIGHTS,
+                     FEED_NAMES, DecodeConfig)
 from .lattice import DEFAULT_SPEC, MOVES
 from .robot import load_chain
 from .tasks import PHASES, TASKS, TaskConfig

@@ -167,30 +167,24 @@ double LatticeDecoder::FinalScore(const DecodeRequest& req, const Hyp& h) const 
   return h.logp / lp - beta_ * missing - value_weight_ * h.len;
 }
 
+void LatticeDecoder::CollectMoves(int node, int len, std::vector<int>* moves) const {
+  moves->assign(len, 0);
+  for (int i = len - 1; i >= 0; --i) {
+    (*moves)[i] = nodes_[node].move;
+    node = nodes_[node].parent;
+  }
+}
+
 bool LatticeDecoder::MovesBefore(const Hyp& a, const Hyp& b) {
-  auto collect = [this](int node, int len, std::vector<int>* moves) {
-    moves->assign(len, 0);
-    for (int i = len - 1; i >= 0; --i) {
-      (*moves)[i] = nodes_[node].move;
-      node = nodes_[node].parent;
-    }
-  };
-  collect(a.node, a.len, &moves_a_);
-  collect(b.node, b.len, &moves_b_);
+  CollectMoves(a.node, a.len, &moves_a_);
+  CollectMoves(b.node, b.len, &moves_b_);
   return std::lexicographical_compare(moves_a_.begin(), moves_a_.end(), moves_b_.begin(), moves_b_.end());
 }
 
 bool LatticeDecoder::ExtendedMovesBefore(const Hyp& h, int move, const Hyp& b) {
-  moves_a_.assign(h.len + 1, move);
-  for (int i = h.len - 1, node = h.node; i >= 0; --i) {
-    moves_a_[i] = nodes_[node].move;
-    node = nodes_[node].parent;
-  }
-  moves_b_.assign(b.len, 0);
-  for (int i = b.len - 1, node = b.node; i >= 0; --i) {
-    moves_b_[i] = nodes_[node].move;
-    node = nodes_[node].parent;
-  }
+  CollectMoves(h.node, h.len, &moves_a_);
+  moves_a_.push_back(move);  // within the t_max reserved: h.len < t_max
+  CollectMoves(b.node, b.len, &moves_b_);
   return std::lexicographical_compare(moves_a_.begin(), moves_a_.end(), moves_b_.begin(), moves_b_.end());
 }
 

@@ -184,6 +184,8 @@ class LatticeDecoder {
   bool MovesBefore(const Hyp& a, const Hyp& b);
   // The same for the path of h extended by `move` against b (b.len == h.len + 1).
   bool ExtendedMovesBefore(const Hyp& h, int move, const Hyp& b);
+  // The `len` moves of the path ending at `node`, first move first.
+  void CollectMoves(int node, int len, std::vector<int>* moves) const;
 
   OnnxPolicy* policy_;
   Config config_;
