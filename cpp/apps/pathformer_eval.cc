@@ -232,7 +232,8 @@ int main(int argc, char** argv) {
                         {"turn_penalty", policy->info().decode.turn_penalty},
                         {"select", decoder.select() == BeamSelect::kShortest ? "shortest" : "score"},
                         {"merge", decoder.merge()},
-                        {"leg_stop", decoder.leg_stop()}};
+                        {"leg_stop", decoder.leg_stop()},
+                        {"closed", decoder.closed()}};
   m["model_path"] = model_name;
   m["corpus"] = args.corpus;
   m["corpus_seed"] = corpus.manifest.contains("seed") ? corpus.manifest["seed"] : nlohmann::json(nullptr);

@@ -17,7 +17,9 @@ select = "shortest" the beam stops at the first step where a hypothesis finishes
 among the hypotheses finishing there (its shortest complete paths), the one with the fewest
 changes of direction, then the one first in the corpus's move order (DecodeConfig.select);
 with merge it applies that rule at every step to hypotheses that reach the same state, with
-leg_stop to every leg: a leg's first finish drops that step's candidates still on the leg.
+leg_stop to every leg: a leg's first finish drops that step's candidates still on the leg; with
+closed to every cell of a leg: a candidate reaching a cell later than the beam first reached it on
+that leg is dropped (a closed set, as in graph search).
 """
 from __future__ import annotations
 
@@ -57,6 +59,9 @@ EXPORT_MERGE = True
 # Whether each leg of the beam stops at its first finish in exported models (DecodeConfig.leg_stop),
 # chosen on the seed-7 corpus (stage 5, shortest, merged, tau 0.5, w 0.1): 0.9483 -> 0.9501.
 EXPORT_LEG_STOP = True
+# Whether the beam of exported models keeps a closed set per leg (DecodeConfig.closed), chosen on
+# the seed-7 corpus (stage 5, shortest, merged, legs stopped, tau 0.5, w 0.1): 0.9501 -> 0.9529.
+EXPORT_CLOSED = True
 BEAM_SELECT = ("score", "shortest")
 
 
@@ -105,6 +110,13 @@ class DecodeConfig:
                                # finish the leg later, and every leg's continuation from its
                                # waypoint is the same, so their paths are longer (the expert's path
                                # is shortest leg by leg).
+    closed: bool = False       # beam, with leg_stop only: a closed set per leg. A candidate that
+                               # reaches a cell at a later step than any candidate of an earlier
+                               # step reached it on the same leg is dropped: with leg_stop every
+                               # live hypothesis starts its leg at the same step, so a prefix of a
+                               # shortest leg reaches each of its cells first and a later arrival
+                               # is on a longer leg. When every candidate of a step is closed (and
+                               # none finished), the step keeps them (a dead end is not a failure).
 
     def __post_init__(self):
         if self.select not in BEAM_SELECT:
@@ -114,6 +126,9 @@ class DecodeConfig:
                              "that reach the same state)")
         if self.leg_stop and self.select != "shortest":
             raise ValueError("leg_stop needs select = \"shortest\" (it applies that rule to each leg)")
+        if self.closed and not self.leg_stop:
+            raise ValueError("closed needs leg_stop (every hypothesis on a leg must have started it at "
+                             "the same step)")
 
 
 @dataclasses.dataclass
@@ -253,7 +268,7 @@ def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: 
     length t, so this is an A*-style f = g + h with the model's own h). A finished hypothesis
     scores logp / ((5 + L) / 6)^alpha - beta * (waypoints not reached) - value_weight * L.
     Pruning keeps keys within `prune` of the best live key. select (DecodeConfig) picks the
-    returned finished hypothesis."""
+    returned finished hypothesis; merge, leg_stop and closed are dominance rules (DecodeConfig)."""
     lam = cfg.value_weight
     shortest = cfg.select == "shortest"
     tails = value_tails(req.waypoints, getattr(runner, "value_target", "total"))
@@ -264,6 +279,9 @@ def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: 
     live = [_State(tuple(req.start), advance_goal(req.start, 0, req.waypoints), NUM_MOVES, [], 0.0)]
     keys = [0.0]
     finished: list[tuple[float, _State]] = []
+    # closed: (cell, sub-goal) -> the first step a candidate reached it (all live hypotheses are on
+    # one leg, the furthest reached, so entries of earlier legs are never read again)
+    reached = {(live[0].cell, live[0].wp): 0}
     past_k, past_v = runner.empty_cache(1)
     n_prefix = runner.n_prefix
     for t in range(cfg.t_max):
@@ -296,32 +314,39 @@ def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: 
                 if a != TERMINAL:
                     c = tuple(int(v) for v in np.asarray(live[i].cell) + MOVES_NP[a])
                     top = max(top, advance_goal(c, live[i].wp, req.waypoints))
-        for key, i, a, lp in cand:
-            s = live[i]
-            if a == TERMINAL:
-                fs = _State(s.cell, s.wp, s.prev, s.path, lp, s.turns, s.fresh)
-                finished.append((_final_score(req, fs, cfg), fs))
-                continue
-            cell = tuple(int(v) for v in np.asarray(s.cell) + MOVES_NP[a])
-            wp = advance_goal(cell, s.wp, req.waypoints)
-            if wp < top:   # a leg's laggard: longer than a candidate that finished that leg
-                continue
-            turns = s.turns + int(not s.fresh and s.prev < NUM_MOVES and a != s.prev)
-            if cfg.merge:
-                dup = next((k for k, o in enumerate(new_live) if o.cell == cell and o.prev == a and o.wp == wp), -1)
-                if dup >= 0:   # same state, lower key: keep the key, take the path if it dominates
-                    o = new_live[dup]
-                    path = s.path + [list(cell)]
-                    if (turns, _moves(req.start, path)) < (o.turns, _moves(req.start, o.path)):
-                        new_live[dup] = _State(cell, wp, a, path, o.logp, turns, wp != s.wp)
-                        parents[dup] = i
-                    continue
-            if len(new_live) < cfg.beam:
-                new_live.append(_State(cell, wp, a, s.path + [list(cell)], lp, turns, wp != s.wp))
-                parents.append(i)
-                keys.append(key)
-            if len(new_live) >= cfg.beam and len(finished) >= cfg.beam:
+        closed = []   # closed candidates, in key order: the step's fallback when nothing else is left
+        for fallback in (False, True):
+            if fallback and (new_live or finished or not closed):
                 break
+            for key, i, a, lp in (closed if fallback else cand):
+                s = live[i]
+                if a == TERMINAL:
+                    fs = _State(s.cell, s.wp, s.prev, s.path, lp, s.turns, s.fresh)
+                    finished.append((_final_score(req, fs, cfg), fs))
+                    continue
+                cell = tuple(int(v) for v in np.asarray(s.cell) + MOVES_NP[a])
+                wp = advance_goal(cell, s.wp, req.waypoints)
+                if wp < top:   # a leg's laggard: longer than a candidate that finished that leg
+                    continue
+                if cfg.closed and not fallback and reached.setdefault((cell, wp), t + 1) < t + 1:
+                    closed.append((key, i, a, lp))   # reached earlier on this leg: a longer leg
+                    continue
+                turns = s.turns + int(not s.fresh and s.prev < NUM_MOVES and a != s.prev)
+                if cfg.merge:
+                    dup = next((k for k, o in enumerate(new_live) if o.cell == cell and o.prev == a and o.wp == wp), -1)
+                    if dup >= 0:   # same state, lower key: keep the key, take the path if it dominates
+                        o = new_live[dup]
+                        path = s.path + [list(cell)]
+                        if (turns, _moves(req.start, path)) < (o.turns, _moves(req.start, o.path)):
+                            new_live[dup] = _State(cell, wp, a, path, o.logp, turns, wp != s.wp)
+                            parents[dup] = i
+                        continue
+                if len(new_live) < cfg.beam:
+                    new_live.append(_State(cell, wp, a, s.path + [list(cell)], lp, turns, wp != s.wp))
+                    parents.append(i)
+                    keys.append(key)
+                if len(new_live) >= cfg.beam and len(finished) >= cfg.beam:
+                    break
         if cfg.prune > 0 and new_live:   # new_live is in key order: [0] is the best
             keep = [k for k in range(len(new_live)) if keys[k] >= keys[0] - cfg.prune]
             new_live, parents = [new_live[k] for k in keep], [parents[k] for k in keep]

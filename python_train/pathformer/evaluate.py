@@ -20,7 +20,7 @@ from .baselines import greedy_heuristic
 from .corpus import CorpusError, load_manifest, load_scenes, load_trajectories
 from .decode import BEAM_SELECT, DecodeConfig, Request, beam_search, check_request, greedy
 from .metrics import aggregate, score_trajectory
-from .model_io import (check_lattice, default_leg_stop, default_merge, default_select, default_turn_penalty,
+from .model_io import (check_lattice, default_closed, default_leg_stop, default_merge, default_select, default_turn_penalty,
                        default_value_weight, load_runner)
 
 _W: dict = {}
@@ -52,10 +52,12 @@ def _decode_one(args):
 def run_eval(model_path, corpus, split="val", decoder="beam", beam=5, out="out/eval", limit=0,
              baselines=True, threads=1, decode_cfg: DecodeConfig | None = None, prune: float = 0.0,
              value_weight: float | None = None, turn_penalty: float | None = None,
-             select: str | None = None, merge: bool | None = None, leg_stop: bool | None = None) -> dict:
+             select: str | None = None, merge: bool | None = None, leg_stop: bool | None = None,
+             closed: bool | None = None) -> dict:
     """value_weight: the value-guided beam's weight; turn_penalty: nats per change of direction;
     select: which finished hypothesis the beam returns; merge: one hypothesis per state; leg_stop:
-    each leg stops at its first finish (DecodeConfig); None = the model's exported default."""
+    each leg stops at its first finish; closed: a closed set per leg (DecodeConfig); None = the
+    model's exported default."""
     if decoder not in ("greedy", "beam"):
         raise ValueError(f"decoder must be greedy or beam, got {decoder!r}")
     if beam < 1:
@@ -87,6 +89,10 @@ def run_eval(model_path, corpus, split="val", decoder="beam", beam=5, out="out/e
         leg_stop = default_leg_stop(meta) and select == "shortest"
     elif leg_stop and select != "shortest":
         raise ValueError("--leg-stop needs --select shortest")
+    if closed is None:
+        closed = default_closed(meta) and leg_stop
+    elif closed and not leg_stop:
+        raise ValueError("--closed needs --leg-stop")
     del runner
     recs = load_trajectories(corpus, split)
     if limit:
@@ -103,7 +109,7 @@ def run_eval(model_path, corpus, split="val", decoder="beam", beam=5, out="out/e
     t_max = int(meta.get("t_max", 256))
     cfg = decode_cfg or DecodeConfig(beam=beam, t_max=t_max, prune=prune, value_weight=value_weight,
                                       turn_penalty=turn_penalty, select=select, merge=merge,
-                                      leg_stop=leg_stop)
+                                      leg_stop=leg_stop, closed=closed)
     jobs = [(r, decoder, cfg, baselines) for r in recs]
     t0 = time.time()
     if threads > 1:

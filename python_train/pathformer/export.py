@@ -20,8 +20,8 @@ import numpy as np
 import torch
 
 from . import __version__
-from .decode import (EXPORT_LEG_STOP, EXPORT_MERGE, EXPORT_SELECT, EXPORT_TURN_PENALTY, EXPORT_VALUE_WEIGHTS,
-                     FEED_NAMES, DecodeConfig)
+from .decode import (EXPORT_CLOSED, EXPORT_LEG_STOP, EXPORT_MERGE, EXPORT_SELECT, EXPORT_TURN_PENALTY,
+                     EXPORT_VALUE_WEIGHTS, FEED_NAMES, DecodeConfig)
 from .lattice import DEFAULT_SPEC, MOVES
 from .robot import load_chain
 from .tasks import PHASES, TASKS, TaskConfig
@@ -88,7 +88,8 @@ def export_model(model, out_path, extra_meta: dict | None = None) -> dict:
         "decode": json.dumps(dataclasses.asdict(DecodeConfig(value_weight=EXPORT_VALUE_WEIGHTS[model.cfg.value_target],
                                                              turn_penalty=EXPORT_TURN_PENALTY,
                                                              select=EXPORT_SELECT, merge=EXPORT_MERGE,
-                                                             leg_stop=EXPORT_LEG_STOP)),
+                                                             leg_stop=EXPORT_LEG_STOP,
+                                                             closed=EXPORT_CLOSED)),
                              sort_keys=True),
         "workspace": json.dumps(DEFAULT_WORKSPACE.to_dict(), sort_keys=True),
         "task_config": json.dumps({k: v for k, v in dataclasses.asdict(TaskConfig()).items()

@@ -86,6 +86,12 @@ def default_leg_stop(meta: dict) -> bool:
     return bool(meta.get("decode", {}).get("leg_stop", False))
 
 
+def default_closed(meta: dict) -> bool:
+    """Whether this model's exported beam keeps a closed set per leg (metadata "decode"), False
+    for a graph exported before the option existed."""
+    return bool(meta.get("decode", {}).get("closed", False))
+
+
 def default_select(meta: dict) -> str:
     """How the beam picks among finished hypotheses in this model's exported decoder defaults
     (metadata "decode"), "score" for a graph exported before the option existed."""

@@ -1,5 +1,6 @@
 """Model pipeline on a tiny config: training, decoding (greedy/beam), ONNX export parity, eval files,
 bad input handling, and the committed golden file."""
+import dataclasses
 import json
 import subprocess
 import sys
@@ -309,6 +310,71 @@ def test_leg_stop_drops_the_laggards_of_a_finished_leg():
     assert out[True][0] == out[False][0]
     with pytest.raises(ValueError, match="leg_stop"):
         DecodeConfig(leg_stop=True)
+
+
+class _RecordingFlatRunner(_FlatZigzagRunner):
+    """_FlatZigzagRunner that records (cell, goal, t) of every row it is fed."""
+
+    def __init__(self):
+        self.rows = []
+
+    def step_value(self, free_u8, n_prefix, feeds, pk, pv):
+        self.rows += [(tuple(feeds["cell"][i, 0]), tuple(feeds["goal"][i, 0]), int(feeds["t"][i, 0]))
+                      for i in range(feeds["cell"].shape[0])]
+        return super().step_value(free_u8, n_prefix, feeds, pk, pv)
+
+
+def _late_rows(rows):
+    """Rows fed in a (cell, goal) that an earlier step had already fed."""
+    first = {}
+    for cell, goal, t in rows:
+        first.setdefault((cell, goal), t)
+    return sum(1 for cell, goal, t in rows if first[(cell, goal)] < t)
+
+
+def test_closed_drops_candidates_that_reach_a_cell_of_the_leg_later():
+    """closed: on a straight leg only one move closes the gap, so the plain beam fills its other
+    slots with moves back to cells it already reached; with the closed set no row is fed in a
+    (cell, sub-goal) that an earlier step reached. Same path; closed needs leg_stop."""
+    free = np.ones((45, 45, 35), dtype=bool)
+    req = Request(free, (0, 0, 5), [(4, 0, 5), (4, 0, 8)], [0, 1], 0)
+    out = {}
+    for closed in (False, True):
+        r = _RecordingFlatRunner()
+        cfg = DecodeConfig(t_max=30, select="shortest", merge=True, leg_stop=True, closed=closed)
+        path, term = beam_search(r, req, cfg)
+        assert term and path == [[1, 0, 5], [2, 0, 5], [3, 0, 5], [4, 0, 5], [4, 0, 6], [4, 0, 7], [4, 0, 8]]
+        out[closed] = _late_rows(r.rows)
+    assert out[False] > 0 and out[True] == 0
+    with pytest.raises(ValueError, match="closed"):
+        DecodeConfig(select="shortest", closed=True)
+
+
+class _WrongWayRunner(_FlatZigzagRunner):
+    """_FlatZigzagRunner whose first step strongly prefers +x (5, every other move 0)."""
+
+    def step_value(self, free_u8, n_prefix, feeds, pk, pv):
+        lo, rem, pk, pv = super().step_value(free_u8, n_prefix, feeds, pk, pv)
+        for i in range(lo.shape[0]):
+            if int(feeds["t"][i, 0]) == 0:
+                lo[i, 0, :6] = 0.0
+                lo[i, 0, 1] = 5.0
+        return lo, rem, pk, pv
+
+
+def test_closed_falls_back_to_closed_candidates_in_a_dead_end():
+    """A one-cell corridor along x, the goal at its -x end, a beam of one that first goes +x: the
+    closed set turns it away from the cells it came through, into the dead end; there every
+    candidate is closed and the step keeps them, so it still arrives (later)."""
+    free = np.zeros((45, 45, 35), dtype=bool)
+    for x in range(-3, 4):
+        free[x + 22, 22, 5] = True
+    req = Request(free, (0, 0, 5), [(-3, 0, 5)], [0], 0)
+    base = DecodeConfig(beam=1, t_max=30, select="shortest", merge=True, leg_stop=True)
+    plain, term = beam_search(_WrongWayRunner(), req, base)
+    assert term and [c[0] for c in plain] == [1, 0, -1, -2, -3]
+    path, term = beam_search(_WrongWayRunner(), req, dataclasses.replace(base, closed=True))
+    assert term and [c[0] for c in path] == [1, 2, 3, 2, 1, 0, -1, -2, -3]
 
 
 def test_eval_refuses_a_bad_turn_penalty(small_corpus, tmp_path):

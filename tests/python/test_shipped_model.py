@@ -8,22 +8,23 @@ import numpy as np
 import pytest
 
 from pathformer.corpus import generate_corpus
-from pathformer.decode import (EXPORT_LEG_STOP, EXPORT_MERGE, EXPORT_SELECT, EXPORT_TURN_PENALTY, EXPORT_VALUE_WEIGHTS, DecodeConfig, Request,
-                               beam_search, greedy)
+from pathformer.decode import (EXPORT_CLOSED, EXPORT_LEG_STOP, EXPORT_MERGE, EXPORT_SELECT, EXPORT_TURN_PENALTY,
+                               EXPORT_VALUE_WEIGHTS, DecodeConfig, Request, beam_search, greedy)
 from pathformer.evaluate import run_eval
 from pathformer.model_io import load_runner
 
 ROOT = Path(__file__).resolve().parents[2]
 MODEL = ROOT / "models" / "pathformer.onnx"
 # Default beam 5 (value-guided w 0.1, turn penalty 0.5, select "shortest", merged, legs stopped at
-# their first finish, turns per leg) on the same 120 fresh trajectories, measured for the shipped
-# 2-layer model (stage 5, session 15 decoder defaults): stepwise 0.949, F1 0.957, success 1.0,
-# length 1.0053 (merged, legs not stopped: 0.934, F1 0.950, 1.0069, the same without merge;
+# their first finish, a closed set per leg, turns per leg) on the same 120 fresh trajectories,
+# measured for the shipped 2-layer model (stage 5, session 16 decoder defaults): stepwise 0.957,
+# F1 0.963, success 1.0, length 1.0030 (session 15's, no closed set: 0.949, F1 0.957, 1.0053;
+# merged, legs not stopped: 0.934, F1 0.950, 1.0069, the same without merge;
 # session 13's defaults, turns counted across legs: 0.934, F1 0.948, 1.0074; select "score" with session 12's w 0.3:
 # 0.926 / 0.942 / 1.0 / 1.0074; "shortest" at w 0.3: 0.945 / 0.954 / 1.0 / 1.0057; stage 4 with its
 # penalty 1: 0.910, 0.929, 1.0, 1.0098; the previous 4-layer model: 0.917, 0.926, 1.0, 1.008); the
 # floors leave a margin.
-BEAM_MIN = {"success_rate": 0.97, "stepwise_accuracy": 0.92, "f1": 0.93}
+BEAM_MIN = {"success_rate": 0.97, "stepwise_accuracy": 0.93, "f1": 0.94}
 BEAM_MAX_LENGTH = 1.05
 
 
@@ -59,6 +60,7 @@ def test_committed_model_on_a_fresh_corpus(fresh_corpus, tmp_path):
     assert b["decode_config"]["select"] == EXPORT_SELECT == "shortest"
     assert b["decode_config"]["merge"] is EXPORT_MERGE is True
     assert b["decode_config"]["leg_stop"] is EXPORT_LEG_STOP is True
+    assert b["decode_config"]["closed"] is EXPORT_CLOSED is True
     beam = b["model"]
     assert beam["valid_rate"] == 1.0 and beam["collision_free_rate"] == 1.0
     assert beam["success_rate"] >= BEAM_MIN["success_rate"]
@@ -81,7 +83,8 @@ def test_committed_model_metadata_and_golden():
         assert greedy(runner, req, DecodeConfig(t_max=golden["t_max"]))[0] == c["greedy_path"]
         vcfg = DecodeConfig(t_max=golden["t_max"], value_weight=golden["decode"]["value_weight"],
                             turn_penalty=golden["decode"]["turn_penalty"], select=golden["decode"]["select"],
-                            merge=golden["decode"]["merge"], leg_stop=golden["decode"]["leg_stop"])
+                            merge=golden["decode"]["merge"], leg_stop=golden["decode"]["leg_stop"],
+                            closed=golden["decode"]["closed"])
         assert beam_search(runner, req, vcfg)[0] == c["beam_path"]
     # the shipped graph carries the remaining head, and its beam default is value-guided
     assert runner.has_remaining and runner.value_target == "subgoal"

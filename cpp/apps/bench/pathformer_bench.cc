@@ -225,6 +225,9 @@ int main(int argc, char** argv) {
   LatticeDecoder::Config bpsc = bpc;
   bpsc.beam_speculative_draft = bsc.beam_speculative_draft;
   LatticeDecoder beam_pruned_spec(policy.get(), bpsc);
+  LatticeDecoder::Config bpsoc = bpsc;  // the same without the closed set: its cost side by side
+  bpsoc.closed = false;
+  LatticeDecoder beam_pruned_spec_open(policy.get(), bpsoc);
   LatticeDecoder::Config plan_dc;  // the runtime's: speculative greedy, no step timing
   plan_dc.mode = LatticeDecoder::Mode::kGreedy;
   plan_dc.speculative_draft = draft;
@@ -354,8 +357,9 @@ int main(int argc, char** argv) {
 
   // 4. Per request.
   Progress("benchmarking " + std::to_string(selected.size()) + " requests on core " + std::to_string(cpu));
-  DecodeSamples g_samples, gs_samples, gss_samples, b_samples, bs_samples, bp_samples, bps_samples;
+  DecodeSamples g_samples, gs_samples, gss_samples, b_samples, bs_samples, bp_samples, bps_samples, bpso_samples;
   int bs_same = 0, bp_same = 0, bps_same = 0;  // beam variants: paths identical to the exact beam
+  int bpso_same = 0;
   int spec_same_path = 0;  // speculative greedy paths identical to one-token greedy
   int spec_straight_same_path = 0;
   std::vector<double> astar_ms, astar_len_ratio_greedy, astar_len_ratio_beam;
@@ -434,7 +438,9 @@ int main(int argc, char** argv) {
       };
       for (const Variant& v : {Variant{&beam_spec, &bs_samples, &bs_same, "speculative beam"},
                                Variant{&beam_pruned, &bp_samples, &bp_same, "pruned beam"},
-                               Variant{&beam_pruned_spec, &bps_samples, &bps_same, "pruned speculative beam"}}) {
+                               Variant{&beam_pruned_spec, &bps_samples, &bps_same, "pruned speculative beam"},
+                               Variant{&beam_pruned_spec_open, &bpso_samples, &bpso_same,
+                                       "pruned speculative beam without the closed set"}}) {
         DecodeResult r;
         sw.Restart();
         if (!(s = v.dec->Decode(d, &r)).ok()) return Fail("trajectory " + t.id.dump() + ": " + v.name + ": " + s.ToString());
@@ -720,6 +726,9 @@ int main(int argc, char** argv) {
   dec["beam5_pruned_speculative"]["prune_nats"] = bpsc.beam_prune;
   dec["beam5_pruned_speculative"]["draft"] = bpsc.beam_speculative_draft;
   dec["beam5_pruned_speculative"]["paths_identical_to_beam5"] = bps_same;
+  dec["beam5_pruned_speculative_no_closed"] = bpso_samples.ToJson();
+  dec["beam5_pruned_speculative_no_closed"]["closed"] = false;
+  dec["beam5_pruned_speculative_no_closed"]["paths_identical_to_beam5"] = bpso_same;
   Json kv;
   kv["source"] = "OnnxPolicy::Step alone, one episode of t = 0..100, fixed features";
   kv["reps"] = args.kv_reps;

@@ -80,6 +80,7 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
     select_ = config.select.value_or(mi.decode.select);
     merge_ = config.merge.value_or(mi.decode.merge && select_ == BeamSelect::kShortest);
     leg_stop_ = config.leg_stop.value_or(mi.decode.leg_stop && select_ == BeamSelect::kShortest);
+    closed_ = config.closed.value_or(mi.decode.closed && leg_stop_);
     t_max_ = config.t_max.value_or(mi.t_max);
   }
   if (config.mode == Mode::kGreedy) {
@@ -88,13 +89,16 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
     turn_penalty_ = 0.0;
     merge_ = false;
     leg_stop_ = false;
+    closed_ = false;
   }
+  if (closed_) reached_.resize(static_cast<std::size_t>(lattice_.num_cells()));
   const std::size_t b = std::max(beam_, 1);
   const std::size_t t = std::max(t_max_, 1);
   live_.reserve(b);
   next_live_.reserve(b);
   nodes_.reserve(b * t + 1);
   cand_.reserve(b * kNumLogits);
+  closed_cand_.reserve(b * kNumLogits);
   finished_.reserve(b * t + 1);
   parents_.reserve(b);
   moves_a_.reserve(t);
@@ -253,6 +257,10 @@ Status LatticeDecoder::Decode(const DecodeRequest& req, DecodeResult* result) {
   if (leg_stop_ && select_ != BeamSelect::kShortest) {
     return InvalidArgument("leg_stop needs select = shortest (it applies that rule to each leg)");
   }
+  if (closed_ && !leg_stop_) {
+    return InvalidArgument("closed needs leg_stop (every hypothesis on a leg must have started it "
+                           "at the same step)");
+  }
   if (value_weight_ > 0.0 && !policy_->info().has_remaining) {
     return FailedPrecondition("value_weight > 0 needs a model graph with the `remaining` output "
                               "(this one predates it): set value_weight = 0");
@@ -400,6 +408,24 @@ Status LatticeDecoder::GreedySpeculative(const DecodeRequest& req, DecodeResult*
   return Status::Ok();
 }
 
+void LatticeDecoder::ResetReached() {
+  if (!closed_) return;
+  if (++decode_id_ == 0) {  // wrapped: no entry may look current
+    std::fill(reached_.begin(), reached_.end(), Reached{});
+    decode_id_ = 1;
+  }
+  ReachedBefore(live_[0].cell, live_[0].wp, 0);
+}
+
+bool LatticeDecoder::ReachedBefore(const Cell& cell, int wp, int step) {
+  Reached& r = reached_[static_cast<std::size_t>(lattice_.flat(cell))];
+  if (r.decode != decode_id_ || r.wp != wp) {
+    r = {decode_id_, wp, step};
+    return false;
+  }
+  return r.step < step;
+}
+
 int LatticeDecoder::BeamExpand(const DecodeRequest& req, const int* logit_row) {
   constexpr double kNegInf = -std::numeric_limits<double>::infinity();
   bool legal[kNumLogits];
@@ -450,44 +476,54 @@ int LatticeDecoder::BeamExpand(const DecodeRequest& req, const int* logit_row) {
       top = std::max(top, AdvanceGoal(Neighbour(h.cell, c.action), h.wp, req.waypoints));
     }
   }
-  for (const Candidate& c : cand_) {
-    const Hyp& h = live_[c.beam];
-    if (c.action == kTerminal) {
-      Hyp f = h;
-      f.logp = c.logp;
-      finished_.push_back({FinalScore(req, f), f});
-      continue;
-    }
-    const Cell cell = Neighbour(h.cell, c.action);
-    const int wp = AdvanceGoal(cell, h.wp, req.waypoints);
-    if (wp < top) continue;  // a leg's laggard: longer than a candidate that finished that leg
-    const int turns = h.turns + (!h.fresh && h.prev < kNumMoves && c.action != h.prev ? 1 : 0);
-    if (merge_) {
-      std::size_t dup = 0;
-      while (dup < next_live_.size() && !(next_live_[dup].cell == cell && next_live_[dup].prev == c.action &&
-                                            next_live_[dup].wp == wp)) {
-        ++dup;
-      }
-      if (dup < next_live_.size()) {  // same state, lower key: keep the key, take a dominant path
-        Hyp& o = next_live_[dup];
-        if (turns < o.turns || (turns == o.turns && ExtendedMovesBefore(h, c.action, o))) {
-          nodes_[o.node] = {cell, h.node, c.action};  // o's node was made in this step: reuse it
-          o.turns = turns;
-          o.fresh = wp != h.wp;
-          parents_[dup] = c.beam;
-        }
+  closed_cand_.clear();  // closed candidates, in key order: the step's fallback
+  for (int pass = 0; pass < 2; ++pass) {
+    const bool fallback = pass == 1;
+    if (fallback && (!next_live_.empty() || !finished_.empty() || closed_cand_.empty())) break;
+    const std::vector<Candidate>& todo = fallback ? closed_cand_ : cand_;
+    for (const Candidate& c : todo) {
+      const Hyp& h = live_[c.beam];
+      if (c.action == kTerminal) {
+        Hyp f = h;
+        f.logp = c.logp;
+        finished_.push_back({FinalScore(req, f), f});
         continue;
       }
-    }
-    if (static_cast<int>(next_live_.size()) < beam_) {
-      nodes_.push_back({cell, h.node, c.action});
-      next_live_.push_back({cell, wp, c.action, c.logp, static_cast<int>(nodes_.size()) - 1, h.len + 1,
-                            c.score, turns, wp != h.wp});
-      parents_.push_back(c.beam);
-    }
-    if (static_cast<int>(next_live_.size()) >= beam_ &&
-        static_cast<int>(finished_.size()) >= beam_) {
-      break;
+      const Cell cell = Neighbour(h.cell, c.action);
+      const int wp = AdvanceGoal(cell, h.wp, req.waypoints);
+      if (wp < top) continue;  // a leg's laggard: longer than a candidate that finished that leg
+      if (closed_ && !fallback && ReachedBefore(cell, wp, h.len + 1)) {
+        closed_cand_.push_back(c);  // reached earlier on this leg: a longer leg
+        continue;
+      }
+      const int turns = h.turns + (!h.fresh && h.prev < kNumMoves && c.action != h.prev ? 1 : 0);
+      if (merge_) {
+        std::size_t dup = 0;
+        while (dup < next_live_.size() && !(next_live_[dup].cell == cell && next_live_[dup].prev == c.action &&
+                                              next_live_[dup].wp == wp)) {
+          ++dup;
+        }
+        if (dup < next_live_.size()) {  // same state, lower key: keep the key, take a dominant path
+          Hyp& o = next_live_[dup];
+          if (turns < o.turns || (turns == o.turns && ExtendedMovesBefore(h, c.action, o))) {
+            nodes_[o.node] = {cell, h.node, c.action};  // o's node was made in this step: reuse it
+            o.turns = turns;
+            o.fresh = wp != h.wp;
+            parents_[dup] = c.beam;
+          }
+          continue;
+        }
+      }
+      if (static_cast<int>(next_live_.size()) < beam_) {
+        nodes_.push_back({cell, h.node, c.action});
+        next_live_.push_back({cell, wp, c.action, c.logp, static_cast<int>(nodes_.size()) - 1, h.len + 1,
+                              c.score, turns, wp != h.wp});
+        parents_.push_back(c.beam);
+      }
+      if (static_cast<int>(next_live_.size()) >= beam_ &&
+          static_cast<int>(finished_.size()) >= beam_) {
+        break;
+      }
     }
   }
   if (beam_prune_ > 0.0 && !next_live_.empty()) {
@@ -523,6 +559,7 @@ Status LatticeDecoder::Beam(const DecodeRequest& req, DecodeResult* result) {
   nodes_.clear();
   finished_.clear();
   live_.assign(1, Hyp{req.start, AdvanceGoal(req.start, 0, req.waypoints), kNumMoves, 0.0, -1, 0});
+  ResetReached();
   for (int i = 0; i < beam_; ++i) logit_row_[i] = i;
   for (int t = 0; t < t_max_; ++t) {
     Status s = RunStep(req, live_, t, /*as_tokens=*/false, result);
@@ -547,6 +584,7 @@ Status LatticeDecoder::BeamSpeculative(const DecodeRequest& req, DecodeResult* r
   nodes_.clear();
   finished_.clear();
   live_.assign(1, Hyp{req.start, AdvanceGoal(req.start, 0, req.waypoints), kNumMoves, 0.0, -1, 0});
+  ResetReached();
   const int stride = beam_draft_max_ + 1;
   int t = 0;
   while (t < t_max_) {

@@ -301,6 +301,13 @@ Status OnnxPolicy::ReadMetadata(const LatticeSpec& expected) {
         return FailedPrecondition("decode metadata leg_stop needs select \"shortest\"");
       }
     }
+    if (d.contains("closed")) {
+      if (!d["closed"].is_boolean()) return FailedPrecondition("decode metadata closed must be true or false");
+      mi.decode.closed = d["closed"].get<bool>();
+      if (mi.decode.closed && !mi.decode.leg_stop) {
+        return FailedPrecondition("decode metadata closed needs leg_stop");
+      }
+    }
     if (!(mi.decode.value_weight >= 0.0) || (mi.decode.value_weight > 0.0 && !mi.has_remaining)) {
       return FailedPrecondition("decode metadata value_weight must be >= 0, and 0 for a graph "
                                 "without the `remaining` output");

@@ -243,6 +243,8 @@ TEST(ValueGuidedBeam, ShippedModelMatchesPythonGolden) {
   EXPECT_TRUE(policy->info().decode.merge);
   EXPECT_EQ(policy->info().decode.leg_stop, golden->leg_stop);
   EXPECT_TRUE(policy->info().decode.leg_stop);
+  EXPECT_EQ(policy->info().decode.closed, golden->closed);
+  EXPECT_TRUE(policy->info().decode.closed);
   LatticeDecoder::Config c;
   c.t_max = golden->t_max;
   c.mode = LatticeDecoder::Mode::kGreedy;
@@ -340,10 +342,10 @@ TEST(LatticeDecoderSelect, ShortestStopsAtTheFirstFinish) {
   EXPECT_EQ(terminated, static_cast<int>(golden->cases.size()));
 }
 
-// merge (one hypothesis per state) and leg_stop (each leg stops at its first finish) are the
-// shipped model's defaults with select kShortest, off by default with kScore, errors when asked
-// for with kScore, and ignored by greedy.
-TEST(LatticeDecoderSelect, MergeAndLegStopNeedShortestAndAreTheShippedDefaults) {
+// merge (one hypothesis per state), leg_stop (each leg stops at its first finish) and closed (a
+// closed set per leg) are the shipped model's defaults with select kShortest, off by default with
+// kScore, errors when asked for with kScore (closed: without leg_stop), and ignored by greedy.
+TEST(LatticeDecoderSelect, MergeLegStopAndClosedNeedShortestAndAreTheShippedDefaults) {
   std::unique_ptr<OnnxPolicy> policy;
   std::unique_ptr<GoldenTiny> golden;
   LoadShippedWithGolden(&policy, &golden);
@@ -354,12 +356,22 @@ TEST(LatticeDecoderSelect, MergeAndLegStopNeedShortestAndAreTheShippedDefaults) 
   c.t_max = golden->t_max;
   EXPECT_TRUE(LatticeDecoder(policy.get(), c).merge());
   EXPECT_TRUE(LatticeDecoder(policy.get(), c).leg_stop());
+  EXPECT_TRUE(LatticeDecoder(policy.get(), c).closed());
+  c.leg_stop = false;
+  EXPECT_FALSE(LatticeDecoder(policy.get(), c).closed());
+  c.closed = true;
+  DecodeResult r;
+  Status s = LatticeDecoder(policy.get(), c).Decode(req, &r);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << s.ToString();
+  EXPECT_NE(s.message().find("closed needs leg_stop"), std::string::npos) << s.message();
+  c.closed.reset();
+  c.leg_stop.reset();
   c.select = BeamSelect::kScore;
   EXPECT_FALSE(LatticeDecoder(policy.get(), c).merge());
   EXPECT_FALSE(LatticeDecoder(policy.get(), c).leg_stop());
+  EXPECT_FALSE(LatticeDecoder(policy.get(), c).closed());
   c.merge = true;
-  DecodeResult r;
-  Status s = LatticeDecoder(policy.get(), c).Decode(req, &r);
+  s = LatticeDecoder(policy.get(), c).Decode(req, &r);
   EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << s.ToString();
   EXPECT_NE(s.message().find("merge"), std::string::npos) << s.message();
   c.merge = false;
@@ -372,6 +384,7 @@ TEST(LatticeDecoderSelect, MergeAndLegStopNeedShortestAndAreTheShippedDefaults) 
   LatticeDecoder greedy(policy.get(), c);
   EXPECT_FALSE(greedy.merge());
   EXPECT_FALSE(greedy.leg_stop());
+  EXPECT_FALSE(greedy.closed());
   ASSERT_TRUE(greedy.Decode(req, &r).ok());
   EXPECT_EQ(r.path, golden->cases[0].greedy_path);
 }

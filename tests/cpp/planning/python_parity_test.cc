@@ -132,6 +132,11 @@ TEST(PythonParity, PrunedBeamPathsOnGeneratedCorpus) {
   cfg.leg_stop = true;
   ExpectParity("--decoder beam --beam 5 --prune 1.0 --turn-penalty 1.0 --select shortest --merge --leg-stop", cfg,
                "pruned speculative beam-5, select shortest, merged, legs stopped", 20);
+  // The closed set: the same first arrivals recorded in the same candidate order, the same
+  // fallback when a step has only closed candidates.
+  cfg.closed = true;
+  ExpectParity("--decoder beam --beam 5 --prune 1.0 --turn-penalty 1.0 --select shortest --merge --leg-stop --closed",
+               cfg, "pruned speculative beam-5, select shortest, merged, legs stopped, closed", 20);
 }
 
 // The shipped model's default beam (value-guided: its exported value_weight on both sides), one

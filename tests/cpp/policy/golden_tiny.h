@@ -33,6 +33,7 @@ struct GoldenTiny {
   std::string select = "score";
   bool merge = false;
   bool leg_stop = false;
+  bool closed = false;
   std::vector<GoldenCase> cases;
 };
 
@@ -60,6 +61,7 @@ inline bool LoadGolden(const std::string& name, GoldenTiny* g) {
   g->select = j["decode"].value("select", std::string("score"));
   g->merge = j["decode"].value("merge", false);
   g->leg_stop = j["decode"].value("leg_stop", false);
+  g->closed = j["decode"].value("closed", false);
   for (const auto& c : j["cases"]) {
     GoldenCase gc;
     gc.request.free = &g->free;

@@ -13,7 +13,8 @@
 // kShortest the beam stops at the first step where a hypothesis finishes and returns, of those,
 // the fewest changes of direction, then the move sequence first in the kMoves order (BeamSelect);
 // with merge it applies that rule at every step to hypotheses that reach the same state, with
-// leg_stop to every leg (a leg's first finish drops that step's candidates still on the leg).
+// leg_stop to every leg (a leg's first finish drops that step's candidates still on the leg),
+// with closed to every cell of a leg (a later arrival than the beam's first is dropped).
 // Paths exclude the start cell.
 #pragma once
 
@@ -81,6 +82,13 @@ class LatticeDecoder {
     // the continuation from a waypoint is the same for all, so their paths are longer;
     // pathformer.decode.DecodeConfig.leg_stop). Unset = the model's default with kShortest.
     std::optional<bool> leg_stop;
+    // Beam, with leg_stop only: a closed set per leg. A candidate that reaches a cell at a later
+    // step than a candidate of an earlier step reached it on the same leg is dropped (every live
+    // hypothesis started the leg at the same step, so a prefix of a shortest leg reaches each of
+    // its cells first); when every candidate of a step is closed and none finished, the step
+    // keeps them (pathformer.decode.DecodeConfig.closed). Unset = the model's default with
+    // leg_stop; true without leg_stop is an error.
+    std::optional<bool> closed;
     std::optional<int> t_max;
     bool use_mask = true;            // false = validity ablation (greedy only, raw argmax)
     bool record_step_times = false;  // fill DecodeResult::step_ms
@@ -125,6 +133,7 @@ class LatticeDecoder {
   BeamSelect select() const { return select_; }
   bool merge() const { return merge_; }
   bool leg_stop() const { return leg_stop_; }
+  bool closed() const { return closed_; }
   const Config& config() const { return config_; }
 
  private:
@@ -199,6 +208,7 @@ class LatticeDecoder {
   BeamSelect select_ = BeamSelect::kScore;
   bool merge_ = false;
   bool leg_stop_ = false;
+  bool closed_ = false;
   int t_max_ = 256;
   // Workspace, reserved once for beam_ rows and t_max_ steps.
   std::vector<Hyp> live_, next_live_;
@@ -221,6 +231,20 @@ class LatticeDecoder {
   std::vector<Hyp> row_tokens_;
   std::vector<int> row_len_, cur_row_, next_row_, row_parents_;
   std::vector<int> logit_row_;
+  // closed: per flat cell, the decode that wrote the entry (decode_id_), the sub-goal of its leg
+  // and the first step a candidate reached the cell on that leg. All live hypotheses are on one
+  // leg (leg_stop), the furthest reached, so an entry of another decode or leg is simply stale.
+  struct Reached {
+    std::uint32_t decode = 0;
+    int wp = -1;
+    int step = 0;
+  };
+  std::vector<Reached> reached_;
+  std::uint32_t decode_id_ = 0;
+  // True when `cell` on leg `wp` was first reached before `step`; else records step if first.
+  bool ReachedBefore(const Cell& cell, int wp, int step);
+  void ResetReached();  // a new decode: marks live_[0] (the start) at step 0
+  std::vector<Candidate> closed_cand_;
   // Append to *draft (after its first entry, the current state) up to max_moves drafted moves.
   void DraftStraight(const DecodeRequest& req, int t, int max_moves, std::vector<Hyp>* draft) const;
   void DraftManhattan(const DecodeRequest& req, int t, int max_moves, std::vector<Hyp>* draft) const;

@@ -55,6 +55,9 @@ struct ModelDecodeDefaults {
   // Beam (select kShortest): each leg stops at its first finish (DecodeConfig.leg_stop); false
   // when the metadata predates it.
   bool leg_stop = false;
+  // Beam (with leg_stop): a closed set per leg (DecodeConfig.closed); false when the metadata
+  // predates it.
+  bool closed = false;
 };
 
 // What the model metadata says about the graph.
