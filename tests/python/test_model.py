@@ -194,15 +194,16 @@ class _TurnyRunner(_ZigzagRunner):
 
 
 class _DetourRunner(_ZigzagRunner):
-    """_ZigzagRunner, except that the first step strongly prefers rising (+z 5, every other move 0),
-    so the best-scoring complete path is a detour over the top."""
+    """_ZigzagRunner, except that the first step strongly prefers first_move (5, every other move
+    0): rising (+z), so the best-scoring complete path is a detour over the top."""
+    first_move = 0
 
     def step_value(self, free_u8, n_prefix, feeds, pk, pv):
         lo, rem, pk, pv = super().step_value(free_u8, n_prefix, feeds, pk, pv)
         for i in range(lo.shape[0]):
             if int(feeds["t"][i, 0]) == 0:
                 lo[i, 0, :6] = 0.0
-                lo[i, 0, 0] = 5.0
+                lo[i, 0, self.first_move] = 5.0
         return lo, rem, pk, pv
 
 
@@ -350,16 +351,10 @@ def test_closed_drops_candidates_that_reach_a_cell_of_the_leg_later():
         DecodeConfig(select="shortest", closed=True)
 
 
-class _WrongWayRunner(_FlatZigzagRunner):
-    """_FlatZigzagRunner whose first step strongly prefers +x (5, every other move 0)."""
-
-    def step_value(self, free_u8, n_prefix, feeds, pk, pv):
-        lo, rem, pk, pv = super().step_value(free_u8, n_prefix, feeds, pk, pv)
-        for i in range(lo.shape[0]):
-            if int(feeds["t"][i, 0]) == 0:
-                lo[i, 0, :6] = 0.0
-                lo[i, 0, 1] = 5.0
-        return lo, rem, pk, pv
+class _WrongWayRunner(_DetourRunner):
+    """_DetourRunner without the turn bonus whose first step strongly prefers +x."""
+    turn_bonus = 0.0
+    first_move = 1
 
 
 def test_closed_falls_back_to_closed_candidates_in_a_dead_end():
