@@ -58,6 +58,18 @@ constexpr int kShortMaxSteps = 30;  // length classes: expert path <= 30 steps i
 constexpr int kBeamWidth = 5;
 constexpr int kKvSteps = 101;       // t = 0 .. 100
 
+// True when a lattice path passes through a cell twice within one leg (a run of one phase): a
+// loop the arm would drive. (Legs may share cells: a pick rises along the cells it came down.)
+bool HasCycleWithinLeg(const std::vector<Cell>& path, const std::vector<int>& phases) {
+  std::vector<Cell> leg;
+  for (std::size_t i = 0; i < path.size(); ++i) {
+    if (i > 0 && i < phases.size() && phases[i] != phases[i - 1]) leg.clear();
+    if (std::find(leg.begin(), leg.end(), path[i]) != leg.end()) return true;
+    leg.push_back(path[i]);
+  }
+  return false;
+}
+
 int Fail(const std::string& msg) {
   std::fprintf(stderr, "pathformer_bench: error: %s\n", msg.c_str());
   return 1;
@@ -228,8 +240,8 @@ int main(int argc, char** argv) {
   LatticeDecoder::Config bpsoc = bpsc;  // the same without the closed set: its cost side by side
   bpsoc.closed = false;
   LatticeDecoder beam_pruned_spec_open(policy.get(), bpsoc);
-  LatticeDecoder::Config plan_dc;  // the runtime's: speculative greedy, no step timing
-  plan_dc.mode = LatticeDecoder::Mode::kGreedy;
+  // The runtime's: speculative greedy, a stop on a revisited cell, no step timing.
+  LatticeDecoder::Config plan_dc = RuntimeDecoderConfig(LatticeDecoder::Mode::kGreedy);
   plan_dc.speculative_draft = draft;
   LatticeDecoder plan_decoder(policy.get(), plan_dc);
   LatticeDecoder warm_decoder(warm_policy.get(), plan_dc);
@@ -244,6 +256,16 @@ int main(int argc, char** argv) {
   MotionPlanner warm_planner(L, &warm_decoder, &plan_astar, &ik, checker.get(), timer.get(), MotionPlanner::Config());
   planner.SetRetryDecoder(&plan_retry);
   warm_planner.SetRetryDecoder(&warm_retry);
+  // The same planner with decoders that do not stop on a revisited cell (they decode a loop to
+  // t_max): what LatticeDecoder::Config::stop_on_revisit buys, side by side.
+  LatticeDecoder::Config plan_dc_loop = plan_dc;
+  plan_dc_loop.stop_on_revisit = false;
+  LatticeDecoder::Config retry_loop_cfg = RetryBeamConfig(kBeamWidth);
+  retry_loop_cfg.stop_on_revisit = false;
+  LatticeDecoder plan_decoder_loop(policy.get(), plan_dc_loop);
+  LatticeDecoder plan_retry_loop(policy.get(), retry_loop_cfg);
+  MotionPlanner loop_planner(L, &plan_decoder_loop, &plan_astar, &ik, checker.get(), timer.get(), MotionPlanner::Config());
+  loop_planner.SetRetryDecoder(&plan_retry_loop);
   OmplPeer::Config oc;
   oc.time_limit_s = args.ompl_time_limit_s;
   oc.max_joint_step_rad = checker->config().max_joint_step_rad;
@@ -262,6 +284,7 @@ int main(int argc, char** argv) {
   }
   planner.SetJointFallback(joint.get(), &tcp_region);
   warm_planner.SetJointFallback(joint.get(), &tcp_region);
+  loop_planner.SetJointFallback(joint.get(), &tcp_region);
   astar_planner.SetJointFallback(joint.get(), &tcp_region);
 
   // The arm's home (the twin's default): TCP at (0.2, 0, 0.2) m, tool down. Start states are
@@ -380,6 +403,8 @@ int main(int argc, char** argv) {
   int plan_segments = 0, plan_joint_segments = 0, plan_joint_plans = 0;
   std::vector<double> plan_joint_ms;
   std::vector<double> warm_decode_ms, warm_decode_60_ms, warm_plan_ms;
+  std::vector<double> loop_plan_ms, loop_decode_ms, plan_all_decode_ms;
+  int loop_plan_ok = 0, loop_fallback = 0, loop_cycles = 0, plan_cycles = 0;
   int warm_reused = 0, warm_plan_ok = 0;
   std::map<std::string, int> plan_failures;
   std::vector<double> aplan_ms;
@@ -496,6 +521,7 @@ int main(int argc, char** argv) {
     const bool planned = planner.Plan(free, q_start, w.requests[i], &plan, &failure).ok();
     const double p_ms = sw.WallMs();
     plan_ms.push_back(p_ms);
+    plan_all_decode_ms.push_back(plan.decode_ms);
     plan_cpu_ms.push_back(sw.CpuMs());
     plan_model_ok += plan.model_success ? 1 : 0;
     plan_fallback += plan.used_fallback ? 1 : 0;
@@ -504,6 +530,7 @@ int main(int argc, char** argv) {
     if (planned) {
       ++plan_ok;
       plan_ok_by_model += plan.model_success ? 1 : 0;
+      plan_cycles += HasCycleWithinLeg(plan.lattice_path, plan.lattice_phases) ? 1 : 0;
       plan_ok_ms.push_back(p_ms);
       plan_decode_ms.push_back(plan.decode_ms);
       plan_astar_ms.push_back(plan.astar_ms);
@@ -566,6 +593,17 @@ int main(int argc, char** argv) {
       const bool ok = warm_planner.Plan(free, q_start, w.requests[i], &wplan).ok();
       warm_plan_ms.push_back(sw.WallMs());
       warm_plan_ok += ok ? 1 : 0;
+    }
+
+    {  // The full plan with decoders that run a loop to t_max (no stop on a revisited cell).
+      MotionPlan lplan;
+      sw.Restart();
+      const bool ok = loop_planner.Plan(free, q_start, w.requests[i], &lplan).ok();
+      loop_plan_ms.push_back(sw.WallMs());
+      loop_decode_ms.push_back(lplan.decode_ms);
+      loop_plan_ok += ok ? 1 : 0;
+      loop_cycles += ok && HasCycleWithinLeg(lplan.lattice_path, lplan.lattice_phases) ? 1 : 0;
+      loop_fallback += lplan.used_fallback ? 1 : 0;
     }
 
     // The pipeline on A* paths.
@@ -794,6 +832,15 @@ int main(int argc, char** argv) {
   fp["warm"] = {{"source", "the same requests, scene prefix of the map cached (the daemon re-planning on an unchanged map)"},
                 {"success_rate", Rate(warm_plan_ok, n_bench)},
                 {"ms", Summary(warm_plan_ms)}};
+  fp["without_revisit_stop"] = {
+      {"source", "the same requests and planner, decoders without stop_on_revisit (a loop decoded to t_max)"},
+      {"success_rate", Rate(loop_plan_ok, n_bench)},
+      {"fallback_rate", Rate(loop_fallback, n_bench)},
+      {"plans_with_a_cycle", loop_cycles},
+      {"ms", Summary(loop_plan_ms)},
+      {"decode_ms", Summary(loop_decode_ms)}};
+  fp["decode_ms_all"] = Summary(plan_all_decode_ms);
+  fp["plans_with_a_cycle"] = plan_cycles;  // lattice paths through a cell twice
   fp["astar_paths_instead_of_model"] = {{"success_rate", Rate(aplan_ok, n_bench)}, {"ms", Summary(aplan_ms)}};
   out["full_plan"] = fp;
   out["perception"] = perception;

@@ -91,9 +91,7 @@ Status Daemon::Init(const RtConfig& config) {
     s = OnnxPolicy::LoadFromFile(d.model, pc, &policy_);
   }
   if (!s.ok()) return Status(s.code(), "model " + (d.model.empty() ? std::string(EmbeddedModelSource()) : d.model) + ": " + s.message());
-  LatticeDecoder::Config dc;
-  dc.mode = LatticeDecoder::Mode::kGreedy;
-  decoders_[0] = std::make_unique<LatticeDecoder>(policy_.get(), dc);
+  decoders_[0] = std::make_unique<LatticeDecoder>(policy_.get(), RuntimeDecoderConfig(LatticeDecoder::Mode::kGreedy));
   if (d.retry_beam_width > 0) {
     retry_decoder_ = std::make_unique<LatticeDecoder>(policy_.get(), RetryBeamConfig(d.retry_beam_width));
   }
@@ -696,10 +694,7 @@ Status Daemon::PlanFrom(const std::vector<uint8_t>& free, const std::shared_ptr<
     const int w = std::clamp(task.beam_width, 1, cfg_.daemon.max_beam_width);
     auto& slot = decoders_[w];
     if (!slot) {
-      LatticeDecoder::Config dc;
-      dc.mode = LatticeDecoder::Mode::kBeam;
-      dc.beam = w;
-      slot = std::make_unique<LatticeDecoder>(policy_.get(), dc);
+      slot = std::make_unique<LatticeDecoder>(policy_.get(), RuntimeDecoderConfig(LatticeDecoder::Mode::kBeam, w));
     }
     dec = slot.get();
   }

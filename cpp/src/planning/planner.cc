@@ -37,6 +37,15 @@ LatticeDecoder::Config RetryBeamConfig(int beam_width) {
   c.beam = beam_width;
   c.beam_prune = 4.0;
   c.beam_speculative_draft = c.speculative_draft;
+  c.stop_on_revisit = true;
+  return c;
+}
+
+LatticeDecoder::Config RuntimeDecoderConfig(LatticeDecoder::Mode mode, int beam_width) {
+  LatticeDecoder::Config c;
+  c.mode = mode;
+  if (mode == LatticeDecoder::Mode::kBeam && beam_width > 0) c.beam = beam_width;
+  c.stop_on_revisit = true;
   return c;
 }
 

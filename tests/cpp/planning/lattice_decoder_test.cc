@@ -528,6 +528,68 @@ TEST_F(LatticeDecoderTest, DeadEndFollowsPythonArgmax) {
   EXPECT_EQ(r.steps, 1);
 }
 
+// A cul-de-sac: from the start only +x is free, for three cells, and the goal is cut off. Every
+// decode must turn back into cells it has been through. Without stop_on_revisit greedy
+// oscillates to t_max; with it, greedy (one token per call and speculative) stops before the
+// first revisited cell and the closed beam on the step where every candidate is closed, each
+// with the cycle-free prefix and unterminated.
+TEST_F(LatticeDecoderTest, StopOnRevisitEndsADecodeThatComesBack) {
+  const LatticeSpec L = policy_->info().lattice;
+  std::vector<std::uint8_t> free(L.num_cells(), 0);
+  const Cell start{0, 0, 10};
+  const std::vector<Cell> corridor = {{1, 0, 10}, {2, 0, 10}, {3, 0, 10}};
+  free[L.flat(start)] = 1;
+  for (const Cell& c : corridor) free[L.flat(c)] = 1;
+  const Cell goal{10, 0, 10};
+  free[L.flat(goal)] = 1;
+  DecodeRequest req;
+  req.free = &free;
+  req.start = start;
+  req.waypoints = {goal};
+  req.phases = {0};
+  req.task = 0;
+  auto has_cycle = [](const std::vector<Cell>& p) {
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      if (std::find(p.begin(), p.begin() + static_cast<std::ptrdiff_t>(i), p[i]) != p.begin() + static_cast<std::ptrdiff_t>(i)) return true;
+    }
+    return false;
+  };
+  LatticeDecoder::Config g = Cfg(LatticeDecoder::Mode::kGreedy);
+  DecodeResult r;
+  LatticeDecoder loops(policy_.get(), g);
+  ASSERT_TRUE(loops.Decode(req, &r).ok());
+  EXPECT_EQ(static_cast<int>(r.path.size()), loops.t_max());
+  EXPECT_TRUE(has_cycle(r.path));
+  g.stop_on_revisit = true;
+  for (int draft : {0, 12}) {
+    g.speculative_draft = draft;
+    LatticeDecoder stops(policy_.get(), g);
+    ASSERT_TRUE(stops.Decode(req, &r).ok());
+    EXPECT_EQ(Str(r.path), Str(corridor)) << "draft " << draft;
+    EXPECT_FALSE(r.terminated);
+    ASSERT_TRUE(stops.Decode(req, &r).ok());  // a second decode starts afresh
+    EXPECT_EQ(Str(r.path), Str(corridor)) << "draft " << draft;
+  }
+  LatticeDecoder::Config b = Cfg(LatticeDecoder::Mode::kBeam);
+  b.select = BeamSelect::kShortest;
+  b.merge = true;
+  b.leg_stop = true;
+  b.closed = true;
+  LatticeDecoder wanders(policy_.get(), b);  // keeps closed candidates at a dead end
+  ASSERT_TRUE(wanders.Decode(req, &r).ok());
+  EXPECT_TRUE(has_cycle(r.path));
+  EXPECT_GT(r.steps, 10);
+  b.stop_on_revisit = true;
+  for (int draft : {0, 12}) {
+    b.beam_speculative_draft = draft;
+    LatticeDecoder beam(policy_.get(), b);
+    ASSERT_TRUE(beam.Decode(req, &r).ok());
+    EXPECT_EQ(Str(r.path), Str(corridor)) << "draft " << draft;
+    EXPECT_FALSE(r.terminated);
+    EXPECT_LE(r.steps, 4);
+  }
+}
+
 TEST(AdvanceGoal, SkipsReachedWaypointsButNotTheLast) {
   const std::vector<Cell> w = {{1, 0, 0}, {1, 0, 0}, {2, 0, 0}};
   EXPECT_EQ(AdvanceGoal({0, 0, 0}, 0, w), 0);
