@@ -219,9 +219,6 @@ int main(int argc, char** argv) {
   LatticeDecoder::Config sc = gc;
   sc.speculative_draft = draft;  // the runtime's default unless --draft
   LatticeDecoder greedy_spec(policy.get(), sc);
-  LatticeDecoder::Config sfc = sc;  // the full draft every call: what adaptive_draft buys
-  sfc.adaptive_draft = false;
-  LatticeDecoder greedy_spec_fixed(policy.get(), sfc);
   LatticeDecoder::Config ssc = sc;  // the previous draft: straight runs
   ssc.draft_source = LatticeDecoder::Config::DraftSource::kStraight;
   LatticeDecoder greedy_spec_straight(policy.get(), ssc);
@@ -244,7 +241,7 @@ int main(int argc, char** argv) {
   bpsoc.closed = false;
   LatticeDecoder beam_pruned_spec_open(policy.get(), bpsoc);
   LatticeDecoder::Config bpsfc = bpsc;  // the full draft every call, side by side
-  bpsfc.adaptive_draft = false;
+  bpsfc.beam_adaptive_draft = false;
   LatticeDecoder beam_pruned_spec_fixed(policy.get(), bpsfc);
   // The runtime's: speculative greedy, a stop on a revisited cell, no step timing.
   LatticeDecoder::Config plan_dc = RuntimeDecoderConfig(LatticeDecoder::Mode::kGreedy);
@@ -387,11 +384,11 @@ int main(int argc, char** argv) {
   // 4. Per request.
   Progress("benchmarking " + std::to_string(selected.size()) + " requests on core " + std::to_string(cpu));
   DecodeSamples g_samples, gs_samples, gss_samples, b_samples, bs_samples, bp_samples, bps_samples, bpso_samples;
-  DecodeSamples gsf_samples, bpsf_samples;
+  DecodeSamples bpsf_samples;
   int bs_same = 0, bp_same = 0, bps_same = 0;  // beam variants: paths identical to the exact beam
   int bpso_same = 0, bpsf_same = 0;
   int spec_same_path = 0;  // speculative greedy paths identical to one-token greedy
-  int spec_straight_same_path = 0, spec_fixed_same_path = 0;
+  int spec_straight_same_path = 0;
   std::vector<double> astar_ms, astar_len_ratio_greedy, astar_len_ratio_beam;
   int astar_ok = 0;
   std::vector<double> ik_ms;
@@ -450,12 +447,6 @@ int main(int argc, char** argv) {
     const double gs_cpu = sw.CpuMs();
     gs_samples.Add(gs, IsSuccessfulPath(d.start, gs.path, d.waypoints, d.free, L), is_short, gs_cpu);
     spec_same_path += gs.path == g.path && gs.terminated == g.terminated;
-    DecodeResult gsf;
-    sw.Restart();
-    if (!(s = greedy_spec_fixed.Decode(d, &gsf)).ok()) return Fail("trajectory " + t.id.dump() + ": speculative greedy (full draft): " + s.ToString());
-    const double gsf_cpu = sw.CpuMs();
-    gsf_samples.Add(gsf, IsSuccessfulPath(d.start, gsf.path, d.waypoints, d.free, L), is_short, gsf_cpu);
-    spec_fixed_same_path += gsf.path == g.path && gsf.terminated == g.terminated;
     DecodeResult gss;
     sw.Restart();
     if (!(s = greedy_spec_straight.Decode(d, &gss)).ok()) return Fail("trajectory " + t.id.dump() + ": speculative greedy (straight): " + s.ToString());
@@ -759,10 +750,6 @@ int main(int argc, char** argv) {
   dec["greedy_speculative"]["speedup_p50_over_greedy"] =
       Ratio(P50(g_samples.traj_ms[0]), P50(gs_samples.traj_ms[0]));
   dec["greedy_speculative"]["draft_source"] = "manhattan";
-  dec["greedy_speculative"]["adaptive_draft"] = sc.adaptive_draft;
-  dec["greedy_speculative_full_draft"] = gsf_samples.ToJson();
-  dec["greedy_speculative_full_draft"]["adaptive_draft"] = false;
-  dec["greedy_speculative_full_draft"]["paths_identical_to_greedy"] = spec_fixed_same_path;
   dec["greedy_speculative_straight"] = gss_samples.ToJson();
   dec["greedy_speculative_straight"]["draft"] = ssc.speculative_draft;
   dec["greedy_speculative_straight"]["draft_source"] = "straight";
@@ -783,7 +770,7 @@ int main(int argc, char** argv) {
   dec["beam5_pruned_speculative"]["prune_nats"] = bpsc.beam_prune;
   dec["beam5_pruned_speculative"]["draft"] = bpsc.beam_speculative_draft;
   dec["beam5_pruned_speculative"]["paths_identical_to_beam5"] = bps_same;
-  dec["beam5_pruned_speculative"]["adaptive_draft"] = bpsc.adaptive_draft;
+  dec["beam5_pruned_speculative"]["adaptive_draft"] = bpsc.beam_adaptive_draft;
   dec["beam5_pruned_speculative_full_draft"] = bpsf_samples.ToJson();
   dec["beam5_pruned_speculative_full_draft"]["adaptive_draft"] = false;
   dec["beam5_pruned_speculative_full_draft"]["paths_identical_to_beam5"] = bpsf_same;

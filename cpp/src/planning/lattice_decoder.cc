@@ -374,15 +374,14 @@ Status LatticeDecoder::GreedySpeculative(const DecodeRequest& req, DecodeResult*
   const bool revisit_stops = config_.stop_on_revisit;
   if (revisit_stops) ResetReached(h.cell, h.wp);
   bool legal[kNumLogits];
-  int draft = draft_max_;  // moves drafted this call (Config::adaptive_draft)
   int t = 0;
   while (t < t_max_) {
     draft_.clear();
     draft_.push_back(h);
     if (config_.draft_source == Config::DraftSource::kManhattan) {
-      DraftManhattan(req, t, draft, &draft_);
+      DraftManhattan(req, t, draft_max_, &draft_);
     } else {
-      DraftStraight(req, t, draft, &draft_);
+      DraftStraight(req, t, draft_max_, &draft_);
     }
     const int n = static_cast<int>(draft_.size());
     const int cache_before = policy_->cache_len();
@@ -413,7 +412,6 @@ Status LatticeDecoder::GreedySpeculative(const DecodeRequest& req, DecodeResult*
       break;
     }
     t += j + 1;
-    if (config_.adaptive_draft) draft = std::clamp(2 * (j + 1), 1, draft_max_);
     // Tokens 0..j were fed with their true states; the rest were speculative.
     s = policy_->TruncateCache(cache_before + prefix + j + 1);
     if (!s.ok()) return s;
@@ -607,7 +605,7 @@ Status LatticeDecoder::BeamSpeculative(const DecodeRequest& req, DecodeResult* r
   live_.assign(1, Hyp{req.start, AdvanceGoal(req.start, 0, req.waypoints), kNumMoves, 0.0, -1, 0});
   ResetReached(live_[0].cell, live_[0].wp);
   const int stride = beam_draft_max_ + 1;
-  int draft = beam_draft_max_;  // moves drafted per row this call (Config::adaptive_draft)
+  int draft = beam_draft_max_;  // moves drafted per row this call (Config::beam_adaptive_draft)
   int t = 0;
   while (t < t_max_) {
     // Row i: the state of live_[i], then its drafted moves; all rows padded to n tokens with
@@ -662,7 +660,7 @@ Status LatticeDecoder::BeamSpeculative(const DecodeRequest& req, DecodeResult* r
         live_.swap(next_live_);
         continue;
       }
-      if (config_.adaptive_draft) draft = std::clamp(2 * (d + 1), 1, beam_draft_max_);
+      if (config_.beam_adaptive_draft) draft = std::clamp(2 * (d + 1), 1, beam_draft_max_);
       // Tokens 0..d of every row were true states; keep them, then the parents' rows.
       s = policy_->TruncateCache(cache_before + prefix + d + 1);
       if (!s.ok()) return s;

@@ -112,32 +112,21 @@ TEST_F(LatticeDecoderTest, MaskedPathsAreLegal) {
 TEST_F(LatticeDecoderTest, SpeculativeGreedyEqualsGreedy) {
   LatticeDecoder plain(policy_.get(), Cfg(LatticeDecoder::Mode::kGreedy));
   using Source = LatticeDecoder::Config::DraftSource;
-  struct Variant {
-    int draft;
-    Source source;
-    bool adaptive;  // adaptive_draft, or the full draft every call
-  };
-  std::vector<Variant> variants;
-  for (int draft : {1, 4, 15}) {
-    for (Source source : {Source::kStraight, Source::kManhattan}) {
-      for (bool adaptive : {false, true}) variants.push_back({draft, source, adaptive});
-    }
-  }
-  for (const Variant& v : variants) {
+  for (const auto& [draft, source] : {std::pair{1, Source::kStraight}, {4, Source::kStraight},
+                                      {15, Source::kStraight}, {1, Source::kManhattan},
+                                      {4, Source::kManhattan}, {15, Source::kManhattan}}) {
     LatticeDecoder::Config c = Cfg(LatticeDecoder::Mode::kGreedy);
-    c.speculative_draft = v.draft;
-    c.draft_source = v.source;
-    c.adaptive_draft = v.adaptive;
+    c.speculative_draft = draft;
+    c.draft_source = source;
     LatticeDecoder spec(policy_.get(), c);
-    const std::string what = "draft " + std::to_string(v.draft) + (v.adaptive ? " adaptive" : " full");
     for (std::size_t i = 0; i < golden_->cases.size(); ++i) {
       const auto& gc = golden_->cases[i];
       DecodeResult a, b;
       ASSERT_TRUE(plain.Decode(gc.request, &a).ok());
       Status s = spec.Decode(gc.request, &b);
       ASSERT_TRUE(s.ok()) << s.ToString();
-      EXPECT_EQ(b.path, gc.greedy_path) << what << " case " << i << "\n got " << Str(b.path);
-      EXPECT_EQ(b.terminated, gc.greedy_terminated) << what << " case " << i;
+      EXPECT_EQ(b.path, gc.greedy_path) << "draft " << draft << " case " << i << "\n got " << Str(b.path);
+      EXPECT_EQ(b.terminated, gc.greedy_terminated) << "draft " << draft << " case " << i;
       EXPECT_LE(b.steps, a.steps);
       EXPECT_EQ(policy_->cache_len(), policy_->info().n_prefix + a.steps) << "cache holds only true tokens";
     }
@@ -147,14 +136,14 @@ TEST_F(LatticeDecoderTest, SpeculativeGreedyEqualsGreedy) {
 // Speculative beam advances through each row's drafted tokens while every selected hypothesis
 // is a drafted continuation: the same hypotheses as one token per call (the golden beam paths),
 // in no more policy calls, with a cache of true tokens only; with the full draft every call or
-// adaptive_draft's shorter ones alike.
+// beam_adaptive_draft's shorter ones alike.
 TEST_F(LatticeDecoderTest, SpeculativeBeamEqualsBeam) {
   LatticeDecoder plain(policy_.get(), Cfg(LatticeDecoder::Mode::kBeam));
   for (int draft : {1, 4, 15}) {
     for (bool adaptive : {false, true}) {
       LatticeDecoder::Config c = Cfg(LatticeDecoder::Mode::kBeam);
       c.beam_speculative_draft = draft;
-      c.adaptive_draft = adaptive;
+      c.beam_adaptive_draft = adaptive;
       LatticeDecoder spec(policy_.get(), c);
       const std::string what = "draft " + std::to_string(draft) + (adaptive ? " adaptive" : " full");
       for (std::size_t i = 0; i < golden_->cases.size(); ++i) {

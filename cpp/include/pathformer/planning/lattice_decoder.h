@@ -129,12 +129,14 @@ class LatticeDecoder {
     // (the cache is cut back to the true tokens and reordered by parent). Exact: the same
     // hypotheses as one token per call, up to float rounding. 0 = one token per call.
     int beam_speculative_draft = 0;
-    // Speculative greedy and beam: the next call drafts at most twice the moves the last call
-    // advanced (and at least one), up to the configured draft: where the model keeps leaving the
-    // draft (detours, clutter) a call feeds a few tokens per row instead of the full draft, whose
-    // unused tail costs ~30 us a token. The decoded path does not depend on it (every kept move
-    // is the model's own); false = the full draft every call.
-    bool adaptive_draft = true;
+    // Speculative beam: the next call drafts at most twice the moves the last call advanced (and
+    // at least one) per row, up to beam_speculative_draft: where a row's selected child keeps
+    // leaving the draft (detours, clutter) a call feeds a few tokens per row instead of the full
+    // draft, whose unused tail costs ~30 us a token for each of the B rows. The decoded paths do
+    // not depend on it (every kept move is the model's own). false = the full draft every call.
+    // (The same rule for the one-row speculative greedy was measured slower at the 60-step p50,
+    // 3.29-3.84 vs 2.87-3.57 ms, for 5.91 calls against 5.46, so greedy drafts in full.)
+    bool beam_adaptive_draft = true;
   };
 
   // `policy` is borrowed and must outlive the decoder. Its max_batch must cover the beam width
