@@ -243,7 +243,7 @@ int main(int argc, char** argv) {
   LatticeDecoder::Config bpsfc = bpsc;  // the full draft every call, side by side
   bpsfc.beam_adaptive_draft = false;
   LatticeDecoder beam_pruned_spec_fixed(policy.get(), bpsfc);
-  // The runtime's: speculative greedy, a stop on a revisited cell, no step timing.
+  // The runtime's: speculative greedy, no step timing.
   LatticeDecoder::Config plan_dc = RuntimeDecoderConfig(LatticeDecoder::Mode::kGreedy);
   plan_dc.speculative_draft = draft;
   LatticeDecoder plan_decoder(policy.get(), plan_dc);
@@ -259,15 +259,12 @@ int main(int argc, char** argv) {
   MotionPlanner warm_planner(L, &warm_decoder, &plan_astar, &ik, checker.get(), timer.get(), MotionPlanner::Config());
   planner.SetRetryDecoder(&plan_retry);
   warm_planner.SetRetryDecoder(&warm_retry);
-  // The same planner with decoders that do not stop on a revisited cell (they decode a loop to
-  // t_max): what LatticeDecoder::Config::stop_on_revisit buys, side by side.
-  LatticeDecoder::Config plan_dc_loop = plan_dc;
-  plan_dc_loop.stop_on_revisit = false;
+  // The same planner with beams that do not stop at a dead end (they decode their way back to
+  // t_max): what LatticeDecoder::Config::stop_at_dead_end buys, side by side.
   LatticeDecoder::Config retry_loop_cfg = RetryBeamConfig(kBeamWidth);
-  retry_loop_cfg.stop_on_revisit = false;
-  LatticeDecoder plan_decoder_loop(policy.get(), plan_dc_loop);
+  retry_loop_cfg.stop_at_dead_end = false;
   LatticeDecoder plan_retry_loop(policy.get(), retry_loop_cfg);
-  MotionPlanner loop_planner(L, &plan_decoder_loop, &plan_astar, &ik, checker.get(), timer.get(), MotionPlanner::Config());
+  MotionPlanner loop_planner(L, &plan_decoder, &plan_astar, &ik, checker.get(), timer.get(), MotionPlanner::Config());
   loop_planner.SetRetryDecoder(&plan_retry_loop);
   OmplPeer::Config oc;
   oc.time_limit_s = args.ompl_time_limit_s;
@@ -601,7 +598,7 @@ int main(int argc, char** argv) {
       warm_plan_ok += ok ? 1 : 0;
     }
 
-    {  // The full plan with decoders that run a loop to t_max (no stop on a revisited cell).
+    {  // The full plan with beams that keep decoding at a dead end (no stop_at_dead_end).
       MotionPlan lplan;
       sw.Restart();
       const bool ok = loop_planner.Plan(free, q_start, w.requests[i], &lplan).ok();
@@ -842,8 +839,8 @@ int main(int argc, char** argv) {
   fp["warm"] = {{"source", "the same requests, scene prefix of the map cached (the daemon re-planning on an unchanged map)"},
                 {"success_rate", Rate(warm_plan_ok, n_bench)},
                 {"ms", Summary(warm_plan_ms)}};
-  fp["without_revisit_stop"] = {
-      {"source", "the same requests and planner, decoders without stop_on_revisit (a loop decoded to t_max)"},
+  fp["without_dead_end_stop"] = {
+      {"source", "the same requests and planner, beams without stop_at_dead_end (the way back decoded to t_max)"},
       {"success_rate", Rate(loop_plan_ok, n_bench)},
       {"fallback_rate", Rate(loop_fallback, n_bench)},
       {"plans_with_a_cycle", loop_cycles},

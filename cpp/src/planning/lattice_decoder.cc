@@ -91,7 +91,7 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
     leg_stop_ = false;
     closed_ = false;
   }
-  if (closed_ || config.stop_on_revisit) reached_.resize(static_cast<std::size_t>(lattice_.num_cells()));
+  if (closed_) reached_.resize(static_cast<std::size_t>(lattice_.num_cells()));
   const std::size_t b = std::max(beam_, 1);
   const std::size_t t = std::max(t_max_, 1);
   live_.reserve(b);
@@ -291,8 +291,6 @@ Status LatticeDecoder::Greedy(const DecodeRequest& req, DecodeResult* result) {
   live_.assign(1, Hyp{req.start, AdvanceGoal(req.start, 0, req.waypoints), kNumMoves, 0.0, -1, 0});
   Hyp& h = live_[0];
   result->path.reserve(t_max_);
-  const bool revisit_stops = config_.stop_on_revisit;
-  if (revisit_stops) ResetReached(h.cell, h.wp);
   bool legal[kNumLogits];
   for (int t = 0; t < t_max_; ++t) {
     Status s = RunStep(req, live_, t, /*as_tokens=*/false, result);
@@ -308,16 +306,11 @@ Status LatticeDecoder::Greedy(const DecodeRequest& req, DecodeResult* result) {
       return Status::Ok();
     }
     const Cell cell = Neighbour(h.cell, a);
-    if (!lattice_.in_bounds(cell)) {  // only reachable without the mask
-      result->path.push_back(cell);
-      return Status::Ok();
-    }
-    const int wp = AdvanceGoal(cell, h.wp, req.waypoints);
-    if (revisit_stops && ReachedBefore(cell, wp, t + 1)) return Status::Ok();
     result->path.push_back(cell);
+    if (!lattice_.in_bounds(cell)) return Status::Ok();  // only reachable without the mask
     h.cell = cell;
     h.prev = a;
-    h.wp = wp;
+    h.wp = AdvanceGoal(cell, h.wp, req.waypoints);
   }
   return Status::Ok();
 }
@@ -371,8 +364,6 @@ void LatticeDecoder::DraftManhattan(const DecodeRequest& req, int t, int max_mov
 Status LatticeDecoder::GreedySpeculative(const DecodeRequest& req, DecodeResult* result) {
   Hyp h{req.start, AdvanceGoal(req.start, 0, req.waypoints), kNumMoves, 0.0, -1, 0};
   result->path.reserve(t_max_);
-  const bool revisit_stops = config_.stop_on_revisit;
-  if (revisit_stops) ResetReached(h.cell, h.wp);
   bool legal[kNumLogits];
   int t = 0;
   while (t < t_max_) {
@@ -395,7 +386,6 @@ Status LatticeDecoder::GreedySpeculative(const DecodeRequest& req, DecodeResult*
       Legal(req, draft_[j], legal);
       const int a = MaskedArgmax(logits_.data() + j * kNumLogits, legal);
       if (j + 1 < n && a == draft_[j + 1].prev) {
-        if (revisit_stops && ReachedBefore(draft_[j + 1].cell, draft_[j + 1].wp, t + j + 1)) return Status::Ok();
         result->path.push_back(draft_[j + 1].cell);
         continue;
       }
@@ -407,7 +397,6 @@ Status LatticeDecoder::GreedySpeculative(const DecodeRequest& req, DecodeResult*
       h.cell = Neighbour(h.cell, a);
       h.prev = a;
       h.wp = AdvanceGoal(h.cell, h.wp, req.waypoints);
-      if (revisit_stops && ReachedBefore(h.cell, h.wp, t + j + 1)) return Status::Ok();
       result->path.push_back(h.cell);
       break;
     }
@@ -420,7 +409,7 @@ Status LatticeDecoder::GreedySpeculative(const DecodeRequest& req, DecodeResult*
 }
 
 void LatticeDecoder::ResetReached(const Cell& start, int wp) {
-  if (reached_.empty()) return;
+  if (!closed_) return;
   if (++decode_id_ == 0) {  // wrapped: no entry may look current
     std::fill(reached_.begin(), reached_.end(), Reached{});
     decode_id_ = 1;
@@ -490,10 +479,8 @@ int LatticeDecoder::BeamExpand(const DecodeRequest& req, const int* logit_row) {
   closed_cand_.clear();  // closed candidates, in key order: the step's fallback
   for (int pass = 0; pass < 2; ++pass) {
     const bool fallback = pass == 1;
-    if (fallback && (!next_live_.empty() || !finished_.empty() || closed_cand_.empty() ||
-                     config_.stop_on_revisit)) {
-      break;
-    }
+    if (fallback && (!next_live_.empty() || !finished_.empty() || closed_cand_.empty())) break;
+    if (fallback && config_.stop_at_dead_end) return kEndKeep;  // live_ stays: no cycle in it
     const std::vector<Candidate>& todo = fallback ? closed_cand_ : cand_;
     for (const Candidate& c : todo) {
       const Hyp& h = live_[c.beam];
@@ -553,11 +540,6 @@ int LatticeDecoder::BeamExpand(const DecodeRequest& req, const int* logit_row) {
     }
     next_live_.resize(k);
     parents_.resize(k);
-  }
-  // stop_on_revisit: every candidate came back to a cell of the leg; the decode ends on the
-  // hypotheses it has (their paths have no cycle), and the planner takes over.
-  if (config_.stop_on_revisit && next_live_.empty() && finished_.empty() && !closed_cand_.empty()) {
-    return kEndKeep;
   }
   // Every later finish would be longer than the ones of this step.
   if (select_ == BeamSelect::kShortest && !finished_.empty()) return kEnd;

@@ -37,7 +37,7 @@ LatticeDecoder::Config RetryBeamConfig(int beam_width) {
   c.beam = beam_width;
   c.beam_prune = 4.0;
   c.beam_speculative_draft = c.speculative_draft;
-  c.stop_on_revisit = true;
+  c.stop_at_dead_end = true;
   return c;
 }
 
@@ -45,7 +45,7 @@ LatticeDecoder::Config RuntimeDecoderConfig(LatticeDecoder::Mode mode, int beam_
   LatticeDecoder::Config c;
   c.mode = mode;
   if (mode == LatticeDecoder::Mode::kBeam && beam_width > 0) c.beam = beam_width;
-  c.stop_on_revisit = true;
+  c.stop_at_dead_end = true;  // beam only
   return c;
 }
 

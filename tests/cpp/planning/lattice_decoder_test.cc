@@ -534,12 +534,12 @@ TEST_F(LatticeDecoderTest, DeadEndFollowsPythonArgmax) {
   EXPECT_EQ(r.steps, 1);
 }
 
-// A cul-de-sac: from the start only +x is free, for three cells, and the goal is cut off. Every
-// decode must turn back into cells it has been through. Without stop_on_revisit greedy
-// oscillates to t_max; with it, greedy (one token per call and speculative) stops before the
-// first revisited cell and the closed beam on the step where every candidate is closed, each
-// with the cycle-free prefix and unterminated.
-TEST_F(LatticeDecoderTest, StopOnRevisitEndsADecodeThatComesBack) {
+// A cul-de-sac: from the start only +x is free, for three cells, and the goal is cut off, so
+// every way on turns back into cells the beam has been through. The closed beam keeps its closed
+// candidates at such a dead end and wanders back (a path with a cycle, many steps); with
+// stop_at_dead_end it ends on the step where every candidate is closed, with the cycle-free
+// prefix, unterminated, one token per call or speculative alike.
+TEST_F(LatticeDecoderTest, StopAtDeadEndEndsTheClosedBeamThatComesBack) {
   const LatticeSpec L = policy_->info().lattice;
   std::vector<std::uint8_t> free(L.num_cells(), 0);
   const Cell start{0, 0, 10};
@@ -555,45 +555,40 @@ TEST_F(LatticeDecoderTest, StopOnRevisitEndsADecodeThatComesBack) {
   req.phases = {0};
   req.task = 0;
   auto has_cycle = [](const std::vector<Cell>& p) {
-    for (std::size_t i = 0; i < p.size(); ++i) {
-      if (std::find(p.begin(), p.begin() + static_cast<std::ptrdiff_t>(i), p[i]) != p.begin() + static_cast<std::ptrdiff_t>(i)) return true;
-    }
-    return false;
+    std::vector<Cell> sorted = p;
+    std::sort(sorted.begin(), sorted.end());
+    return std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end();
   };
-  LatticeDecoder::Config g = Cfg(LatticeDecoder::Mode::kGreedy);
-  DecodeResult r;
-  LatticeDecoder loops(policy_.get(), g);
-  ASSERT_TRUE(loops.Decode(req, &r).ok());
-  EXPECT_EQ(static_cast<int>(r.path.size()), loops.t_max());
-  EXPECT_TRUE(has_cycle(r.path));
-  g.stop_on_revisit = true;
-  for (int draft : {0, 12}) {
-    g.speculative_draft = draft;
-    LatticeDecoder stops(policy_.get(), g);
-    ASSERT_TRUE(stops.Decode(req, &r).ok());
-    EXPECT_EQ(Str(r.path), Str(corridor)) << "draft " << draft;
-    EXPECT_FALSE(r.terminated);
-    ASSERT_TRUE(stops.Decode(req, &r).ok());  // a second decode starts afresh
-    EXPECT_EQ(Str(r.path), Str(corridor)) << "draft " << draft;
-  }
   LatticeDecoder::Config b = Cfg(LatticeDecoder::Mode::kBeam);
   b.select = BeamSelect::kShortest;
   b.merge = true;
   b.leg_stop = true;
   b.closed = true;
-  LatticeDecoder wanders(policy_.get(), b);  // keeps closed candidates at a dead end
+  DecodeResult r;
+  LatticeDecoder wanders(policy_.get(), b);
   ASSERT_TRUE(wanders.Decode(req, &r).ok());
   EXPECT_TRUE(has_cycle(r.path));
   EXPECT_GT(r.steps, 10);
-  b.stop_on_revisit = true;
+  b.stop_at_dead_end = true;
   for (int draft : {0, 12}) {
     b.beam_speculative_draft = draft;
     LatticeDecoder beam(policy_.get(), b);
-    ASSERT_TRUE(beam.Decode(req, &r).ok());
-    EXPECT_EQ(Str(r.path), Str(corridor)) << "draft " << draft;
-    EXPECT_FALSE(r.terminated);
-    EXPECT_LE(r.steps, 4);
+    for (int rep = 0; rep < 2; ++rep) {  // a second decode starts afresh
+      ASSERT_TRUE(beam.Decode(req, &r).ok());
+      EXPECT_EQ(Str(r.path), Str(corridor)) << "draft " << draft;
+      EXPECT_FALSE(r.terminated);
+      EXPECT_LE(r.steps, 4) << "draft " << draft;
+    }
   }
+  // The greedy decoder has no closed set: the option leaves it as it is.
+  LatticeDecoder::Config g = Cfg(LatticeDecoder::Mode::kGreedy);
+  LatticeDecoder greedy(policy_.get(), g);
+  DecodeResult plain;
+  ASSERT_TRUE(greedy.Decode(req, &plain).ok());
+  g.stop_at_dead_end = true;
+  LatticeDecoder greedy_stop(policy_.get(), g);
+  ASSERT_TRUE(greedy_stop.Decode(req, &r).ok());
+  EXPECT_EQ(r.path, plain.path);
 }
 
 TEST(AdvanceGoal, SkipsReachedWaypointsButNotTheLast) {

@@ -90,15 +90,14 @@ class LatticeDecoder {
     // leg_stop; true without leg_stop is an error.
     std::optional<bool> closed;
     std::optional<int> t_max;
-    // Runtime only (the planner's decoders: RuntimeDecoderConfig, RetryBeamConfig): a decode
-    // whose path comes back to a cell of its current leg is on a cycle, and a model that loops
-    // rarely finishes before t_max (the bench's full plans: both greedy decodes that failed had
-    // returned to a cell, at moves 13 and 63 of 256, and their beam retries then ran ~0.4 s to
-    // t_max as well), so the decode ends there, unterminated, and the planner's retry / A* take
-    // over at once. Greedy: the path stops before the revisited cell. Beam (with closed): a step
-    // whose candidates are all closed ends the beam instead of keeping them. Off by default, as
-    // in the evaluators, whose model-alone metrics are those of Python's decoder.
-    bool stop_on_revisit = false;
+    // Beam with closed, runtime only (the planner's beams: RuntimeDecoderConfig, RetryBeamConfig):
+    // a step whose candidates are all closed (every one comes back to a cell of the leg: a dead
+    // end) ends the decode on its live hypotheses, unterminated, instead of keeping the closed
+    // candidates, and the planner's A* takes over at once. A beam that has come back on itself
+    // rarely finishes before t_max: in the bench's full plans, the beam retries after the two
+    // greedy decodes that looped ran ~0.4 s to t_max. Off (the default, as in the evaluators,
+    // whose model-alone metrics are the Python decoder's) = closed's fallback above.
+    bool stop_at_dead_end = false;
     bool use_mask = true;            // false = validity ablation (greedy only, raw argmax)
     bool record_step_times = false;  // fill DecodeResult::step_ms
     // Greedy only: draft up to this many moves ahead (the previous move repeated while it is
@@ -192,8 +191,7 @@ class LatticeDecoder {
   // One beam step over live_ given each hypothesis' logits row (logit_row[i] * kNumLogits into
   // logits_, remaining estimate remaining_[logit_row[i]]): fills cand_, next_live_ (pruned by
   // beam_prune), parents_, finished_.
-  // kEnd: next_live_ becomes live; kEndKeep: live_ stays (no candidates, or stop_on_revisit found
-  // every candidate closed)
+  // kEnd: next_live_ becomes live; kEndKeep: live_ stays (no candidates, or stop_at_dead_end)
   enum { kContinue = 0, kEnd = 1, kEndKeep = 2 };
   int BeamExpand(const DecodeRequest& req, const int* logit_row);
   void SelectBest(const DecodeRequest& req, DecodeResult* result);
@@ -250,7 +248,7 @@ class LatticeDecoder {
   std::vector<Hyp> row_tokens_;
   std::vector<int> row_len_, cur_row_, next_row_, row_parents_;
   std::vector<int> logit_row_;
-  // closed / stop_on_revisit: per flat cell, the decode that wrote the entry (decode_id_), the sub-goal of its leg
+  // closed: per flat cell, the decode that wrote the entry (decode_id_), the sub-goal of its leg
   // and the first step a candidate reached the cell on that leg. All live hypotheses are on one
   // leg (leg_stop), the furthest reached, so an entry of another decode or leg is simply stale.
   struct Reached {
@@ -262,7 +260,7 @@ class LatticeDecoder {
   std::uint32_t decode_id_ = 0;
   // True when `cell` on leg `wp` was first reached before `step`; else records step if first.
   bool ReachedBefore(const Cell& cell, int wp, int step);
-  // A new decode (closed or stop_on_revisit): marks the start cell on its leg at step 0.
+  // A new decode (closed): marks the start cell on its leg at step 0.
   void ResetReached(const Cell& start, int wp);
   std::vector<Candidate> closed_cand_;
   // Append to *draft (after its first entry, the current state) up to max_moves drafted moves.

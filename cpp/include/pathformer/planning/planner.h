@@ -34,12 +34,12 @@ struct PlanResult {
 // The runtime's retry decoder after a failed greedy decode: a beam of `beam_width` with the
 // model's exported defaults, relative-threshold pruning (4 nats) and a speculative draft per row
 // (the bench's "pruned speculative beam": a ~60-step path in ~7-8 ms, the exact beam ~23 ms).
-// Stops on a revisited cell (LatticeDecoder::Config::stop_on_revisit), as every planner decoder.
+// Stops at a dead end (LatticeDecoder::Config::stop_at_dead_end), as every planner beam.
 LatticeDecoder::Config RetryBeamConfig(int beam_width);
 
 // The runtime planner's first decoder: `mode` with the model's exported defaults (beam_width
-// when kBeam), the speculative draft, and a stop on a revisited cell (the planner falls back at
-// once instead of decoding a loop to t_max).
+// when kBeam) and the speculative greedy draft; a beam stops at a dead end (the planner falls
+// back at once instead of decoding the beam's way back to t_max).
 LatticeDecoder::Config RuntimeDecoderConfig(LatticeDecoder::Mode mode, int beam_width = 0);
 
 // Errors: invalid requests (as LatticeDecoder::Decode), policy failures, and NoSolution when
