@@ -42,6 +42,9 @@ class LatticeDecoderTest : public ::testing::Test {
   }
   static GoldenTiny* golden_;
   static std::unique_ptr<OnnxPolicy> policy_;
+
+ public:
+  static OnnxPolicy* Policy() { return policy_.get(); }
 };
 GoldenTiny* LatticeDecoderTest::golden_ = nullptr;
 std::unique_ptr<OnnxPolicy> LatticeDecoderTest::policy_;
@@ -107,6 +110,26 @@ TEST_F(LatticeDecoderTest, MaskedPathsAreLegal) {
   }
 }
 
+// Decodes every golden case with `spec` and `plain` (one token per call): spec's path and flag are
+// the golden ones (greedy's or the beam's), in no more policy calls.
+void ExpectGoldenPaths(const GoldenTiny& golden, LatticeDecoder* plain, LatticeDecoder* spec, bool beam,
+                       const std::string& what) {
+  for (std::size_t i = 0; i < golden.cases.size(); ++i) {
+    const auto& gc = golden.cases[i];
+    DecodeResult a, b;
+    ASSERT_TRUE(plain->Decode(gc.request, &a).ok());
+    Status s = spec->Decode(gc.request, &b);
+    ASSERT_TRUE(s.ok()) << s.ToString();
+    EXPECT_EQ(b.path, beam ? gc.beam_path : gc.greedy_path) << what << " case " << i << "\n got " << Str(b.path);
+    EXPECT_EQ(b.terminated, beam ? gc.beam_terminated : gc.greedy_terminated) << what << " case " << i;
+    EXPECT_LE(b.steps, a.steps) << what << " case " << i;
+    if (!beam) {
+      EXPECT_EQ(LatticeDecoderTest::Policy()->cache_len(), LatticeDecoderTest::Policy()->info().n_prefix + a.steps)
+          << "cache holds only true tokens";
+    }
+  }
+}
+
 // Speculative greedy keeps exactly the masked argmax of every state: same paths and terminal
 // flags as one-token greedy (the golden files), in no more policy calls.
 TEST_F(LatticeDecoderTest, SpeculativeGreedyEqualsGreedy) {
@@ -119,17 +142,7 @@ TEST_F(LatticeDecoderTest, SpeculativeGreedyEqualsGreedy) {
     c.speculative_draft = draft;
     c.draft_source = source;
     LatticeDecoder spec(policy_.get(), c);
-    for (std::size_t i = 0; i < golden_->cases.size(); ++i) {
-      const auto& gc = golden_->cases[i];
-      DecodeResult a, b;
-      ASSERT_TRUE(plain.Decode(gc.request, &a).ok());
-      Status s = spec.Decode(gc.request, &b);
-      ASSERT_TRUE(s.ok()) << s.ToString();
-      EXPECT_EQ(b.path, gc.greedy_path) << "draft " << draft << " case " << i << "\n got " << Str(b.path);
-      EXPECT_EQ(b.terminated, gc.greedy_terminated) << "draft " << draft << " case " << i;
-      EXPECT_LE(b.steps, a.steps);
-      EXPECT_EQ(policy_->cache_len(), policy_->info().n_prefix + a.steps) << "cache holds only true tokens";
-    }
+    ExpectGoldenPaths(*golden_, &plain, &spec, /*beam=*/false, "draft " + std::to_string(draft));
   }
 }
 
@@ -145,17 +158,8 @@ TEST_F(LatticeDecoderTest, SpeculativeBeamEqualsBeam) {
       c.beam_speculative_draft = draft;
       c.beam_adaptive_draft = adaptive;
       LatticeDecoder spec(policy_.get(), c);
-      const std::string what = "draft " + std::to_string(draft) + (adaptive ? " adaptive" : " full");
-      for (std::size_t i = 0; i < golden_->cases.size(); ++i) {
-        const auto& gc = golden_->cases[i];
-        DecodeResult a, b;
-        ASSERT_TRUE(plain.Decode(gc.request, &a).ok());
-        Status s = spec.Decode(gc.request, &b);
-        ASSERT_TRUE(s.ok()) << s.ToString();
-        EXPECT_EQ(b.path, gc.beam_path) << what << " case " << i << "\n got " << Str(b.path);
-        EXPECT_EQ(b.terminated, gc.beam_terminated) << what << " case " << i;
-        EXPECT_LE(b.steps, a.steps) << what << " case " << i;
-      }
+      ExpectGoldenPaths(*golden_, &plain, &spec, /*beam=*/true,
+                        "draft " + std::to_string(draft) + (adaptive ? " adaptive" : " full"));
     }
   }
 }
