@@ -847,7 +847,7 @@ int main(int argc, char** argv) {
       {"ms", Summary(loop_plan_ms)},
       {"decode_ms", Summary(loop_decode_ms)}};
   fp["decode_ms_all"] = Summary(plan_all_decode_ms);
-  fp["plans_with_a_cycle"] = plan_cycles;  // lattice paths through a cell twice
+  fp["plans_with_a_cycle"] = plan_cycles;  // lattice paths through a cell twice within a leg
   fp["astar_paths_instead_of_model"] = {{"success_rate", Rate(aplan_ok, n_bench)}, {"ms", Summary(aplan_ms)}};
   out["full_plan"] = fp;
   out["perception"] = perception;

@@ -42,9 +42,6 @@ class LatticeDecoderTest : public ::testing::Test {
   }
   static GoldenTiny* golden_;
   static std::unique_ptr<OnnxPolicy> policy_;
-
- public:
-  static OnnxPolicy* Policy() { return policy_.get(); }
 };
 GoldenTiny* LatticeDecoderTest::golden_ = nullptr;
 std::unique_ptr<OnnxPolicy> LatticeDecoderTest::policy_;
@@ -110,10 +107,11 @@ TEST_F(LatticeDecoderTest, MaskedPathsAreLegal) {
   }
 }
 
-// Decodes every golden case with `spec` and `plain` (one token per call): spec's path and flag are
-// the golden ones (greedy's or the beam's), in no more policy calls.
-void ExpectGoldenPaths(const GoldenTiny& golden, LatticeDecoder* plain, LatticeDecoder* spec, bool beam,
-                       const std::string& what) {
+// Decodes every golden case with `spec` and `plain` (one token per call, both on `policy`):
+// spec's path and flag are the golden ones (greedy's or the beam's), in no more policy calls, and
+// greedy leaves only true tokens in the cache.
+void ExpectGoldenPaths(const GoldenTiny& golden, const OnnxPolicy& policy, LatticeDecoder* plain,
+                       LatticeDecoder* spec, bool beam, const std::string& what) {
   for (std::size_t i = 0; i < golden.cases.size(); ++i) {
     const auto& gc = golden.cases[i];
     DecodeResult a, b;
@@ -124,8 +122,7 @@ void ExpectGoldenPaths(const GoldenTiny& golden, LatticeDecoder* plain, LatticeD
     EXPECT_EQ(b.terminated, beam ? gc.beam_terminated : gc.greedy_terminated) << what << " case " << i;
     EXPECT_LE(b.steps, a.steps) << what << " case " << i;
     if (!beam) {
-      EXPECT_EQ(LatticeDecoderTest::Policy()->cache_len(), LatticeDecoderTest::Policy()->info().n_prefix + a.steps)
-          << "cache holds only true tokens";
+      EXPECT_EQ(policy.cache_len(), policy.info().n_prefix + a.steps) << "cache holds only true tokens";
     }
   }
 }
@@ -142,7 +139,7 @@ TEST_F(LatticeDecoderTest, SpeculativeGreedyEqualsGreedy) {
     c.speculative_draft = draft;
     c.draft_source = source;
     LatticeDecoder spec(policy_.get(), c);
-    ExpectGoldenPaths(*golden_, &plain, &spec, /*beam=*/false, "draft " + std::to_string(draft));
+    ExpectGoldenPaths(*golden_, *policy_, &plain, &spec, /*beam=*/false, "draft " + std::to_string(draft));
   }
 }
 
@@ -158,7 +155,7 @@ TEST_F(LatticeDecoderTest, SpeculativeBeamEqualsBeam) {
       c.beam_speculative_draft = draft;
       c.beam_adaptive_draft = adaptive;
       LatticeDecoder spec(policy_.get(), c);
-      ExpectGoldenPaths(*golden_, &plain, &spec, /*beam=*/true,
+      ExpectGoldenPaths(*golden_, *policy_, &plain, &spec, /*beam=*/true,
                         "draft " + std::to_string(draft) + (adaptive ? " adaptive" : " full"));
     }
   }
