@@ -11,20 +11,6 @@ namespace {
 
 bool IsProbability(double p) { return std::isfinite(p) && p > 0.0 && p < 1.0; }
 
-// octomap's coordToKeyChecked (key = floor(c / res) + 2^15, in double, same rounding) without the
-// libm floor call, which is the largest per-pixel cost on x86-64 builds without SSE4.1.
-bool FastKey(const octomap::point3d& p, double inv_resolution, octomap::OcTreeKey* key) {
-  constexpr int kHalf = 32768;
-  for (int a = 0; a < 3; ++a) {
-    const double s = static_cast<double>(p(a)) * inv_resolution;
-    if (!(s >= -kHalf && s < kHalf)) return false;  // also rejects NaN
-    int i = static_cast<int>(s);
-    i -= (s < i) ? 1 : 0;
-    (*key)[a] = static_cast<octomap::key_type>(i + kHalf);
-  }
-  return true;
-}
-
 }  // namespace
 
 DepthToPoints::Config OccupancyMap::DepthConfig(const Config& c) {
@@ -78,6 +64,7 @@ Status OccupancyMap::Create(const Config& config, std::unique_ptr<OccupancyMap>*
 OccupancyMap::OccupancyMap(const Config& config)
     : config_(config),
       tree_(std::make_shared<octomap::OcTree>(config.resolution_m)),
+      rays_(tree_->getResolution()),
       depth_to_points_(DepthConfig(config)),
       hit_keys_(1 << 14),
       free_target_keys_(1 << 14),
@@ -108,13 +95,11 @@ VoxelState OccupancyMap::Query(const Eigen::Vector3d& p_base) const {
 void OccupancyMap::CastRay(const octomap::point3d& origin_map, const octomap::point3d& end_map,
                            bool end_is_free) {
   ++stats_.num_rays;
-  // computeRayKeys excludes the end voxel; it fails only outside the tree's key range.
-  if (tree_->computeRayKeys(origin_map, end_map, ray_)) {
-    for (const octomap::OcTreeKey& k : ray_) free_keys_.Insert(k);
-  }
+  // The ray's voxels exclude the end voxel; none are visited outside the tree's key range.
+  rays_.Traverse(origin_map, end_map, [this](const octomap::OcTreeKey& k) { free_keys_.Insert(k); });
   if (end_is_free) {
     octomap::OcTreeKey end_key;
-    if (tree_->coordToKeyChecked(end_map, end_key)) free_keys_.Insert(end_key);
+    if (rays_.CoordToKey(end_map, &end_key)) free_keys_.Insert(end_key);
   }
 }
 
@@ -146,7 +131,6 @@ Status OccupancyMap::Integrate(const DepthFrame& frame) {
     // free-ray ends); without discretization their rays are cast right away. Neighbouring pixels
     // mostly fall into the same voxel: remembering the last key of each kind skips most hash
     // probes. The tree is not touched until every pixel has been read.
-    const double inv_res = 1.0 / tree_->getResolution();
     std::uint64_t last_hit = ~std::uint64_t{0}, last_free = ~std::uint64_t{0};
     const auto free_target = [&](const octomap::point3d& p, std::uint64_t packed) {
       ++stats_.num_free_targets;
@@ -162,7 +146,7 @@ Status OccupancyMap::Integrate(const DepthFrame& frame) {
         [&](const Eigen::Vector3f& /*p_camera*/, const Eigen::Vector3f& p_base) {
           const octomap::point3d p = to_map(p_base);
           octomap::OcTreeKey key;
-          if (!FastKey(p, inv_res, &key)) return;
+          if (!rays_.CoordToKey(p, &key)) return;
           const std::uint64_t packed = VoxelKeySet::Pack(key);
           if (p_base.z() < table_top_z) {
             free_target(p, packed);
@@ -178,9 +162,10 @@ Status OccupancyMap::Integrate(const DepthFrame& frame) {
         [&](const Eigen::Vector3f& p_base) {
           const octomap::point3d p = to_map(p_base);
           octomap::OcTreeKey key;
-          if (FastKey(p, inv_res, &key)) free_target(p, VoxelKeySet::Pack(key));
+          if (rays_.CoordToKey(p, &key)) free_target(p, VoxelKeySet::Pack(key));
         });
     if (!visited.ok()) return visited;
+    const VoxelKeySet* hits = &hit_keys_;
     if (config_.discretize) {
       // Every ray voxel lies in the key box of the origin and the ray ends: a bitmap there.
       octomap::OcTreeKey lo = origin_key, hi = origin_key;
@@ -194,6 +179,13 @@ Status OccupancyMap::Integrate(const DepthFrame& frame) {
         }
       }
       free_keys_.SetBox(lo, hi);
+      // The update loop below asks, for every free voxel, whether it was hit: a bitmap over the
+      // same box answers that without a hash probe (a cache miss) per voxel.
+      hit_box_.Clear();
+      if (hit_box_.SetBox(lo, hi)) {
+        for (std::uint64_t k : hit_keys_.keys()) hit_box_.Insert(k);
+        hits = &hit_box_;
+      }
       for (std::uint64_t k : hit_keys_.keys()) {
         CastRay(origin_map, tree_->keyToCoord(VoxelKeySet::Unpack(k)), /*end_is_free=*/false);
       }
@@ -205,7 +197,7 @@ Status OccupancyMap::Integrate(const DepthFrame& frame) {
     // Hits win over misses within a frame. Lazy updates skip the inner-node bookkeeping per
     // voxel; one updateInnerOccupancy pass restores it before the tree is read.
     for (std::uint64_t k : free_keys_.keys()) {
-      if (hit_keys_.Contains(k)) continue;
+      if (hits->Contains(k)) continue;
       tree_->updateNode(VoxelKeySet::Unpack(k), false, /*lazy_eval=*/true);
       ++stats_.num_free_updates;
     }

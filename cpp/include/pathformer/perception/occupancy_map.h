@@ -33,6 +33,7 @@
 #include "pathformer/common/status.h"
 #include "pathformer/perception/depth_frame.h"
 #include "pathformer/perception/depth_to_points.h"
+#include "pathformer/perception/ray_traversal.h"
 #include "pathformer/perception/voxel_key_set.h"
 
 namespace pathformer {
@@ -101,11 +102,12 @@ class OccupancyMap {
 
   Config config_;
   std::shared_ptr<octomap::OcTree> tree_;
+  RayTraversal rays_;  // the tree's leaf grid: pixel keys and ray voxels (= octomap's)
   DepthToPoints depth_to_points_;
   IntegrationStats stats_;
   // Per-frame workspace, kept between frames.
   VoxelKeySet hit_keys_, free_target_keys_, free_keys_;
-  octomap::KeyRay ray_;
+  VoxelKeySet hit_box_;  // hit_keys_ again, in the rays' key box (bitmap membership)
 };
 
 }  // namespace pathformer
