@@ -4,8 +4,10 @@
 // visited; a ray that starts and ends in one voxel visits nothing). Its arithmetic follows
 // octomap's step for step (float direction and length, double crossing distances), so the keys
 // are bit-identical (tests/cpp/perception/ray_traversal_test.cc holds it to computeRayKeys on
-// random rays). What it saves is the KeyRay buffer between traversal and consumer: the visitor
-// runs on each key as it is reached, with no per-ray setup beyond the DDA's own.
+// random rays). Why not call computeRayKeys: its loop keeps the crossing distances in an array
+// indexed by the stepped axis (a store-to-load round trip per voxel) and fills a KeyRay that the
+// caller reads again; here they stay in registers and the visitor runs on each key as it is
+// reached (measured: ~30 % off OccupancyMap::Integrate at 640x480; README, session 18).
 //
 // Grid: the octree's leaf keys, key = floor(coordinate / resolution_m) + kKeyOffset per axis,
 // valid in [0, 2 * kKeyOffset) (a depth-16 tree); coordinates are in the octree's (map) frame.
@@ -30,7 +32,8 @@ class RayTraversal {
 
   double resolution_m() const { return resolution_m_; }
 
-  // octomap's coordToKeyChecked for one axis: false outside the key range (and for NaN).
+  // octomap's coordToKeyChecked for one axis (same double rounding), false outside the key range
+  // and for NaN, without the libm floor call (the largest per-pixel cost without SSE4.1).
   bool CoordToKey(double coordinate, octomap::key_type* key) const {
     const double s = inv_resolution_ * coordinate;
     if (!(s >= -kKeyOffset && s < kKeyOffset)) return false;
