@@ -14,7 +14,10 @@ feature implementation; the C++ runtime only supplies occupancy and cell indices
   t         [B, N] int64     step index (the "when" grid)
 Step token embedding (paper Eq. for e(u)):  E_coord(x,y,z) + E_task(phase, task, final) + E_seq(t)
   + E_offset(goal - cell) + E_move(prev) + W_patch * local free patch (9x9x7 around the cell)
-  + W_ray * free run length along the 6 axis rays from the cell and from the goal.
+  + W_ray * free run length along the 6 axis rays from the cell and from the goal
+  [+ W_coarse * a coarse patch (ModelConfig.coarse_patch): the blocked fraction of 3x3x3-cell
+  blocks, 7x7x5 of them around the cell's block, a +-10-cell view for 245 probes; off in models
+  before it].
 Scene prefix: 81 tokens, one per 5x5-cell column block of the free grid (5*5*35 values each),
   so every step can attend to the whole scene (where the tall obstacles are) — occupancy only.
 No planner-derived input is used: no distance field, no A* cost, no expert path.
@@ -75,6 +78,11 @@ class ModelConfig:
     def __post_init__(self):
         if self.value_target not in VALUE_TARGETS:
             raise ValueError(f"value_target must be one of {VALUE_TARGETS}, got {self.value_target!r}")
+    coarse_patch: tuple = ()        # half-extents, in coarse cells, of a pooled occupancy patch
+                                    # per step (the blocked fraction of coarse_block^3 cells, around
+                                    # the cell's coarse cell): a longer view than `patch` for few
+                                    # probes. () = off (models before it)
+    coarse_block: int = 3           # coarse cell edge, in lattice cells
     lattice: tuple[int, int, int] = DEFAULT_SPEC.shape
     lattice_min: tuple[int, int, int] = (DEFAULT_SPEC.x_min, DEFAULT_SPEC.y_min, DEFAULT_SPEC.z_min)
 
@@ -261,12 +269,16 @@ class PathFormer(nn.Module):
             nn.init.normal_(self.e_scene, std=0.02)
         self.blocks = nn.ModuleList([Block(cfg) for _ in range(cfg.n_layers)])
         self.ln_f = nn.LayerNorm(d)
+        if cfg.coarse_patch:
+            self.w_coarse = nn.Linear(self.coarse_offsets.shape[0], d)
         self.head = nn.Linear(d, NUM_MOVES + 1)
         if cfg.value_hidden > 0:
             self.len_head = nn.Sequential(nn.Linear(d, cfg.value_hidden), nn.GELU(), nn.Linear(cfg.value_hidden, 1))
         else:
             self.len_head = nn.Linear(d, 1)
         self.apply(self._init)
+        if cfg.coarse_patch:   # zero: a model grown from one without it starts as the same function
+            nn.init.zeros_(self.w_coarse.weight)
 
     def _register_feature_constants(self):
         """Non-persistent buffers (not in the state_dict): probe tables and index constants."""
@@ -305,6 +317,17 @@ class PathFormer(nn.Module):
             base, cells = _scene_index(cfg)
             buf("scene_base", base)
             buf("scene_cells", cells)
+        if cfg.coarse_patch:
+            cb = cfg.coarse_block
+            dims = [-(-n // cb) for n in (sx, sy, sz)]
+            r = [torch.arange(-h, h + 1) for h in cfg.coarse_patch]
+            buf("coarse_offsets", torch.stack(torch.meshgrid(*r, indexing="ij"), dim=-1).reshape(-1, 3))
+            for a in range(3):
+                buf(f"coarse_r{a}", r[a])
+            buf("coarse_z", (torch.arange(sz)[:, None] // cb == torch.arange(dims[2])[None]).to(torch.float32))
+            buf("coarse_dims", torch.tensor(dims))
+            buf("coarse_stride", torch.tensor([dims[1] * dims[2], dims[2], 1]))
+            buf("coarse_sentinel", torch.tensor(dims[0] * dims[1] * dims[2]))
 
     @staticmethod
     def _init(m):
@@ -326,6 +349,42 @@ class PathFormer(nn.Module):
             free = free.to(torch.uint8)
         rows = free.reshape(-1, free.shape[-3] * free.shape[-2] * free.shape[-1])
         return torch.cat([rows, torch.zeros_like(rows[:, :1])], dim=1).reshape(1, -1)
+
+    def coarse_grid(self, free):
+        """free [sx, sy, sz] or [B, sx, sy, sz] -> [1, B * (C + 1)] float32: per coarse cell the
+        blocked fraction of its coarse_block^3 lattice cells (cells past the lattice edge count as
+        blocked), C = product of coarse_dims, with one 1.0 (blocked) appended per grid: the sentinel
+        that probes outside the coarse grid read. Free cells are counted (a [sz, dz] 0/1 matrix for z,
+        one GEMM over the whole grid, then a sum over reshaped x / y blocks of the 1/cb-sized
+        result), so that no padded copy of the grid is made: the step graph runs this every call.
+        (Measured in onnxruntime: Pad + AveragePool and a strided ReduceSum over the full grid
+        cost several times more.)"""
+        sx, sy, sz = self.cfg.lattice
+        cb = self.cfg.coarse_block
+        dx, dy, dz = (-(-n // cb) for n in (sx, sy, sz))
+        f = free.reshape(-1, sx, sy, sz).to(torch.float32)
+        if dx * cb != sx or dy * cb != sy:   # static: no Pad node for lattices the blocks divide
+            f = F.pad(f, (0, 0, 0, dy * cb - sy, 0, dx * cb - sx))
+        n_free = (f @ self.coarse_z).reshape(-1, dx, cb, dy, cb, dz).sum(dim=(2, 4))    # [B, dx, dy, dz]
+        rows = 1.0 - n_free.reshape(-1, dx * dy * dz) * (1.0 / cb ** 3)
+        return torch.cat([rows, torch.ones_like(rows[:, :1])], dim=1).reshape(1, -1)
+
+    def coarse_features(self, cgrid, batch_row, ci):
+        """Coarse patch [T, Kc] (blocked fraction) around each token's coarse cell, in the order of
+        coarse_offsets (x-major). ci = cell - lattice min [T, 3]; batch_row [T, 1] the token's grid
+        (None: one grid, the step graph). Per axis a term (coordinate * stride, or the sentinel
+        when outside), so a probe's index is the sum of three terms, clamped to the sentinel."""
+        cc = torch.div(ci, self.cfg.coarse_block, rounding_mode="floor")
+        terms = []
+        for a in range(3):
+            v = cc[:, a:a + 1] + getattr(self, f"coarse_r{a}")                     # [T, n_a]
+            inside = (v >= 0) & (v < self.coarse_dims[a])
+            terms.append(torch.where(inside, v * self.coarse_stride[a], self.coarse_sentinel))
+        flat = terms[0][:, :, None, None] + terms[1][:, None, :, None] + terms[2][:, None, None, :]
+        flat = torch.minimum(flat.reshape(ci.shape[0], -1), self.coarse_sentinel)
+        if batch_row is not None:
+            flat = flat + batch_row * (self.coarse_sentinel + 1)
+        return torch.gather(cgrid, 1, flat.reshape(1, -1)).reshape(flat.shape)
 
     def occupancy_features(self, grid, row_base, ci, off):
         """All occupancy probes with ONE gather (_probe_tables) -> (patch [T, K] 0/1, feat [T, 27]).
@@ -369,7 +428,8 @@ class PathFormer(nn.Module):
         feat = torch.cat([run, off.to(torch.float32), n_blocked, first], dim=-1) / L
         return vals[:, :k], feat
 
-    def step_embedding(self, grid, row_base, cell, goal, phase, task, final, prev_move, t):
+    def step_embedding(self, grid, row_base, cell, goal, phase, task, final, prev_move, t, cgrid=None,
+                       batch_row=None):
         """Step token embeddings [T, D] of the flattened tokens (T = B * N; grid, row_base: see
         occupancy_features; step inputs [B, N, ...]).
 
@@ -384,6 +444,8 @@ class PathFormer(nn.Module):
         e = self._emb_tables()[idx].sum(dim=1)
         patch, feat = self.occupancy_features(grid, row_base, ci, off)
         x = e + self.w_patch(patch * 2.0 - 1.0)
+        if self.cfg.coarse_patch:
+            x = x + self.w_coarse(self.coarse_features(cgrid, batch_row, ci) * 2.0 - 1.0)
         return x + self.w_ray(feat) if self.cfg.axis_features else x
 
     def scene_patches(self, grid, tokens, row_base=None):
@@ -408,8 +470,10 @@ class PathFormer(nn.Module):
         b, n = cell.shape[0], cell.shape[1]
         grid = self.grid_flat(free)
         row = torch.arange(b, device=cell.device) * (grid.shape[1] // b)
+        cgrid = self.coarse_grid(free) if self.cfg.coarse_patch else None
+        brow = torch.arange(b, device=cell.device).repeat_interleave(n)[:, None]
         x = self.step_embedding(grid, row.repeat_interleave(n)[:, None], cell, goal, phase, task, final,
-                                prev_move, t).reshape(b, n, -1)
+                                prev_move, t, cgrid, brow).reshape(b, n, -1)
         n_pre = self.cfg.n_prefix
         if n_pre:
             patches = self.scene_patches(grid, torch.arange(n_pre, device=cell.device), row[:, None, None])
@@ -446,7 +510,8 @@ class PathFormer(nn.Module):
         d = self.cfg.d_model
         b, n_steps = cell.shape[0], cell.shape[1]
         grid = self.grid_flat(free)
-        x = self.step_embedding(grid, None, cell, goal, phase, task, final, prev_move, t)   # [B N, D]
+        cgrid = self.coarse_grid(free) if self.cfg.coarse_patch else None
+        x = self.step_embedding(grid, None, cell, goal, phase, task, final, prev_move, t, cgrid)   # [B N, D]
         if self.cfg.scene_tokens:
             idx = torch.arange(n_prefix[0])   # only the prefix rows emitted in this call (none later)
             patches = self.scene_patches(grid, idx)

@@ -278,6 +278,8 @@ def _init_weights(model: PathFormer, path, config, device, blocks=()):
     src = load_checkpoint(path, device)
     mc = model.cfg
     head = {"value_hidden": mc.value_hidden, "value_target": mc.value_target}
+    if not src.cfg.coarse_patch:   # a coarse patch added: its projection starts at zero
+        head.update(coarse_patch=mc.coarse_patch, coarse_block=mc.coarse_block)
     if blocks:
         head.update(n_layers=mc.n_layers, scene_tokens=mc.scene_tokens)
         if (len(blocks) != mc.n_layers or any(not -1 <= b < src.cfg.n_layers for b in blocks)
@@ -305,7 +307,7 @@ def _init_weights(model: PathFormer, path, config, device, blocks=()):
         fresh = ("len_head.",) if src.cfg.value_hidden != mc.value_hidden or src.cfg.value_target != mc.value_target else ()
         state = {k: v for k, v in state.items() if k in own and not k.startswith(fresh)}
         missing, _ = model.load_state_dict(state, strict=False)
-        if any(not k.startswith("len_head.") for k in missing):
+        if any(not k.startswith(("len_head.", "w_coarse.")) for k in missing):
             raise ValueError(f"init_from {path}: weights missing for {missing}")
     else:
         model.load_state_dict(state)

@@ -17,8 +17,9 @@ ROOT = Path(__file__).resolve().parents[2]
 MODEL = ROOT / "models" / "pathformer.onnx"
 # Default beam 5 (value-guided w 0.1, turn penalty 0.5, select "shortest", merged, legs stopped at
 # their first finish, a closed set per leg, turns per leg) on the same 120 fresh trajectories,
-# measured for the shipped 2-layer model (stage 5, session 16 decoder defaults): stepwise 0.957,
-# F1 0.963, success 1.0, length 1.0030 (session 15's, no closed set: 0.949, F1 0.957, 1.0053;
+# measured for the shipped 2-layer model (stage 7, session 19): stepwise 0.958, F1 0.962, success
+# 1.0, length 1.0035 (stage 5 with the same decoder: 0.957, F1 0.963, success 1.0, length 1.0030;
+# session 15's, no closed set: 0.949, F1 0.957, 1.0053;
 # merged, legs not stopped: 0.934, F1 0.950, 1.0069, the same without merge;
 # session 13's defaults, turns counted across legs: 0.934, F1 0.948, 1.0074; select "score" with session 12's w 0.3:
 # 0.926 / 0.942 / 1.0 / 1.0074; "shortest" at w 0.3: 0.945 / 0.954 / 1.0 / 1.0057; stage 4 with its
@@ -40,8 +41,8 @@ def test_committed_model_on_a_fresh_corpus(fresh_corpus, tmp_path):
     model = m["model"]
     assert model["n"] == 120
     assert model["valid_rate"] == 1.0 and model["collision_free_rate"] == 1.0
-    # measured for the shipped 2-layer model (stage 5): success 1.0, stepwise 0.859, F1 0.885,
-    # length 1.023 (stage 4: 1.0, 0.861, 0.888, 1.023; stage 3: 1.0, 0.861, 0.891, 1.024; stage 2:
+    # measured for the shipped 2-layer model (stage 7): success 1.0, stepwise 0.857, F1 0.900,
+    # length 1.041 (stage 5: 1.0, 0.859, 0.885, 1.023; stage 4: 1.0, 0.861, 0.888, 1.023; stage 3: 1.0, 0.861, 0.891, 1.024; stage 2:
     # 1.0, 0.835, 0.872, 1.039; the
     # previous 4-layer model: 1.0, 0.818,
     # 0.848, 1.046; before its DAgger rounds: 0.975, 0.820, 0.854, 1.062); the masked greedy

@@ -1,0 +1,94 @@
+"""The coarse occupancy patch (ModelConfig.coarse_patch) equals a slow loop over its definition, in
+the training forward (one grid per row) and the step graph (one shared grid), and a model grown
+with it from one without starts as exactly the same function."""
+import dataclasses
+
+import numpy as np
+import torch
+
+from pathformer.model import PathFormer
+from test_features import ARGS, _grids, _model, _tokens
+
+COARSE = dict(coarse_patch=(3, 3, 2), coarse_block=3, scene_tokens=False)
+
+
+def _reference_patch(m, free, ci):
+    """[Kc] blocked fraction of the coarse cells around ci's, straight from the definition."""
+    cb = m.cfg.coarse_block
+    sx, sy, sz = m.cfg.lattice
+    dims = [-(-n // cb) for n in (sx, sy, sz)]
+    out = []
+    for d in m.coarse_offsets.tolist():
+        c = [ci[a] // cb + d[a] for a in range(3)]
+        if any(not 0 <= c[a] < dims[a] for a in range(3)):
+            out.append(1.0)   # outside the coarse grid: blocked
+            continue
+        n_blocked = 0
+        for i in range(cb):
+            for j in range(cb):
+                for k in range(cb):
+                    x, y, z = c[0] * cb + i, c[1] * cb + j, c[2] * cb + k
+                    n_blocked += 1 if (x >= sx or y >= sy or z >= sz) else int(not free[x, y, z])
+        out.append(n_blocked / cb ** 3)
+    return np.array(out)
+
+
+def test_coarse_patch_equals_the_definition():
+    m = _model(**COARSE)
+    b, n = 3, 5
+    grids = _grids(b, 2)
+    tok = _tokens(b, n, 2, m.cfg)
+    ci = (tok["cell"] - m.lat_min).reshape(-1, 3)
+    row = torch.arange(b).repeat_interleave(n)[:, None]
+    with torch.no_grad():
+        batched = m.coarse_features(m.coarse_grid(grids), row, ci)
+        shared = m.coarse_features(m.coarse_grid(grids[1]), None, ci)
+    assert batched.shape == (b * n, 7 * 7 * 5)
+    for t in range(b * n):
+        want = _reference_patch(m, grids[row[t, 0]].numpy(), ci[t].tolist())
+        assert np.abs(batched[t].numpy() - want).max() <= 1e-6
+        assert np.abs(shared[t].numpy() - _reference_patch(m, grids[1].numpy(), ci[t].tolist())).max() <= 1e-6
+    # not vacuous: grids of different densities give different patches for cells inside
+    assert not torch.equal(batched[:n], shared[:n])
+
+
+def test_step_graph_path_equals_training_forward_with_the_patch():
+    m = _model(**COARSE)
+    grids = _grids(2, 3)
+    tok = _tokens(2, 6, 3, m.cfg)
+    inside = torch.tensor(m.cfg.lattice_min) + torch.randint(0, 30, (2, 6, 3), generator=torch.Generator().manual_seed(0))
+    tok["cell"], tok["t"] = inside, torch.arange(6).repeat(2, 1)
+    with torch.no_grad():
+        logits, _ = m(grids, *[tok[k] for k in ARGS])
+        k, v = m.empty_cache(1)
+        step, _, _ = m.step(grids[1], torch.tensor([0]), *[tok[a][1:2] for a in ARGS], k, v)
+    assert (logits[1:2] - step).abs().max() <= 1e-5
+
+
+def test_a_model_grown_with_the_patch_starts_as_its_source():
+    src = _model(scene_tokens=False)
+    grown = PathFormer(dataclasses.replace(src.cfg, coarse_patch=COARSE["coarse_patch"])).eval()
+    missing, unexpected = grown.load_state_dict(src.state_dict(), strict=False)
+    assert sorted(missing) == ["w_coarse.bias", "w_coarse.weight"] and not unexpected
+    grids = _grids(2, 4)
+    tok = _tokens(2, 5, 4, src.cfg)
+    with torch.no_grad():
+        a, _ = src(grids, *[tok[k] for k in ARGS])
+        b, _ = grown(grids, *[tok[k] for k in ARGS])
+        torch.nn.init.normal_(grown.w_coarse.weight, std=0.1)   # a trained projection does change it
+        c, _ = grown(grids, *[tok[k] for k in ARGS])
+    assert torch.equal(a, b)
+    assert (a - c).abs().max() > 1e-3
+
+
+def test_a_model_with_the_patch_exports_and_imports(tmp_path):
+    """The coarse grid and patch are computed inside the step graph (onnxruntime = torch), and the
+    graph's weights come back with `pathformer import-onnx`."""
+    from pathformer.export import export_model, parity_error
+    from pathformer.import_onnx import import_onnx
+    m = _model(**COARSE)
+    p = tmp_path / "coarse.onnx"
+    export_model(m, p)
+    assert parity_error(m, p) <= 1e-4
+    out = import_onnx(p, tmp_path / "run" / "checkpoint.pt")
+    assert out["max_abs_diff"] <= 1e-4
