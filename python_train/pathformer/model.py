@@ -356,9 +356,9 @@ class PathFormer(nn.Module):
         blocked), C = product of coarse_dims, with one 1.0 (blocked) appended per grid: the sentinel
         that probes outside the coarse grid read. Free cells are counted (a [sz, dz] 0/1 matrix for z,
         one GEMM over the whole grid, then a sum over reshaped x / y blocks of the 1/cb-sized
-        result), so that no padded copy of the grid is made: the step graph runs this every call.
-        (Measured in onnxruntime: Pad + AveragePool and a strided ReduceSum over the full grid
-        cost several times more.)"""
+        result), so that no padded copy of the grid is made: the step graph runs this every call
+        (onnxruntime's profiler, one-token calls: Pad + AveragePool, or a ReduceSum over strided
+        axes of the full grid, cost more than this GEMM + a ReduceSum of the small result)."""
         sx, sy, sz = self.cfg.lattice
         cb = self.cfg.coarse_block
         dx, dy, dz = (-(-n // cb) for n in (sx, sy, sz))
@@ -470,8 +470,10 @@ class PathFormer(nn.Module):
         b, n = cell.shape[0], cell.shape[1]
         grid = self.grid_flat(free)
         row = torch.arange(b, device=cell.device) * (grid.shape[1] // b)
-        cgrid = self.coarse_grid(free) if self.cfg.coarse_patch else None
-        brow = torch.arange(b, device=cell.device).repeat_interleave(n)[:, None]
+        cgrid = brow = None
+        if self.cfg.coarse_patch:
+            cgrid = self.coarse_grid(free)
+            brow = torch.arange(b, device=cell.device).repeat_interleave(n)[:, None]
         x = self.step_embedding(grid, row.repeat_interleave(n)[:, None], cell, goal, phase, task, final,
                                 prev_move, t, cgrid, brow).reshape(b, n, -1)
         n_pre = self.cfg.n_prefix

@@ -4,6 +4,7 @@ with it from one without starts as exactly the same function."""
 import dataclasses
 
 import numpy as np
+import pytest
 import torch
 
 from pathformer.model import PathFormer
@@ -33,8 +34,9 @@ def _reference_patch(m, free, ci):
     return np.array(out)
 
 
-def test_coarse_patch_equals_the_definition():
-    m = _model(**COARSE)
+@pytest.mark.parametrize("block", [3, 4])   # 4 does not divide the 45 x 45 x 35 lattice: padded edges
+def test_coarse_patch_equals_the_definition(block):
+    m = _model(**{**COARSE, "coarse_block": block})
     b, n = 3, 5
     grids = _grids(b, 2)
     tok = _tokens(b, n, 2, m.cfg)
@@ -44,6 +46,7 @@ def test_coarse_patch_equals_the_definition():
         batched = m.coarse_features(m.coarse_grid(grids), row, ci)
         shared = m.coarse_features(m.coarse_grid(grids[1]), None, ci)
     assert batched.shape == (b * n, 7 * 7 * 5)
+    assert m.coarse_grid(grids).shape == (1, b * (int(m.coarse_dims.prod()) + 1))
     for t in range(b * n):
         want = _reference_patch(m, grids[row[t, 0]].numpy(), ci[t].tolist())
         assert np.abs(batched[t].numpy() - want).max() <= 1e-6
