@@ -68,11 +68,16 @@ def test_step_graph_path_equals_training_forward_with_the_patch():
     assert (logits[1:2] - step).abs().max() <= 1e-5
 
 
-def test_a_model_grown_with_the_patch_starts_as_its_source():
+def test_a_model_grown_with_the_patch_starts_as_its_source(tmp_path):
+    """Through `init_from` (train._init_weights), as student_2l_coarse.yaml grows stage 5."""
+    from pathformer.train import _init_weights
     src = _model(scene_tokens=False)
-    grown = PathFormer(dataclasses.replace(src.cfg, coarse_patch=COARSE["coarse_patch"])).eval()
-    missing, unexpected = grown.load_state_dict(src.state_dict(), strict=False)
-    assert sorted(missing) == ["w_coarse.bias", "w_coarse.weight"] and not unexpected
+    ck = tmp_path / "src.pt"
+    torch.save({"model": src.state_dict(), "model_config": src.cfg.to_dict(), "meta": {}}, ck)
+    grown = PathFormer(dataclasses.replace(src.cfg, coarse_patch=COARSE["coarse_patch"]))
+    _init_weights(grown, ck, "coarse.yaml", "cpu")
+    grown.eval()
+    assert torch.equal(grown.w_coarse.weight, torch.zeros_like(grown.w_coarse.weight))
     grids = _grids(2, 4)
     tok = _tokens(2, 5, 4, src.cfg)
     with torch.no_grad():
