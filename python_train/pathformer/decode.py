@@ -417,6 +417,11 @@ class OrtRunner:
         self.value_target = cfg.get("value_target", "total")   # graphs before it: the task's end
         if self.value_target not in VALUE_TARGETS:
             raise ValueError(f"model_config metadata has an unknown value_target {self.value_target!r}")
+        # A coarse-patch graph computes its coarse grid when given an empty coarse_in and returns
+        # it as coarse_out; it is fed back while the map (free) is unchanged.
+        self.has_coarse = "coarse_in" in {i.name for i in session.get_inputs()}
+        self._coarse_free = self._coarse = None
+        self.coarse_grids_computed = 0
 
     def empty_cache(self, b):
         l, h, dh = self.shape
@@ -424,19 +429,26 @@ class OrtRunner:
         return z, z.copy()
 
     def step(self, free_u8, n_prefix, feeds, past_k, past_v):
-        return tuple(self.sess.run(["logits", "present_k", "present_v"],
-                                   self._inputs(free_u8, n_prefix, feeds, past_k, past_v)))
+        return self._run(["logits", "present_k", "present_v"], free_u8, n_prefix, feeds, past_k, past_v)
 
     def step_value(self, free_u8, n_prefix, feeds, past_k, past_v):
         """step() plus the graph's `remaining` output [B, N] (in steps)."""
         if not self.has_remaining:
             raise ValueError("this model's graph has no `remaining` output")
-        return tuple(self.sess.run(["logits", "remaining", "present_k", "present_v"],
-                                   self._inputs(free_u8, n_prefix, feeds, past_k, past_v)))
+        return self._run(["logits", "remaining", "present_k", "present_v"], free_u8, n_prefix, feeds,
+                         past_k, past_v)
 
-    @staticmethod
-    def _inputs(free_u8, n_prefix, feeds, past_k, past_v) -> dict:
+    def _run(self, names, free_u8, n_prefix, feeds, past_k, past_v) -> tuple:
         inputs = {"free": free_u8, "n_prefix": np.array([n_prefix], dtype=np.int64),
                   "past_k": np.ascontiguousarray(past_k), "past_v": np.ascontiguousarray(past_v)}
         inputs.update(feeds)
-        return inputs
+        if not self.has_coarse:
+            return tuple(self.sess.run(names, inputs))
+        if self._coarse_free is not None and np.array_equal(self._coarse_free, free_u8):
+            inputs["coarse_in"] = self._coarse
+            return tuple(self.sess.run(names, inputs))
+        inputs["coarse_in"] = np.zeros((1, 0), dtype=np.float32)
+        *out, self._coarse = self.sess.run(names + ["coarse_out"], inputs)
+        self._coarse_free = np.array(free_u8, dtype=np.uint8, copy=True)
+        self.coarse_grids_computed += 1
+        return tuple(out)

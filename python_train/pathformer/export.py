@@ -2,9 +2,11 @@
 
 Graph inputs: free uint8 [45,45,35]; n_prefix int64 [1] (scene prefix tokens to emit: n at the
 first call, 0 afterwards); cell/goal int64 [B,N,3]; phase/task/final/prev_move/t int64 [B,N];
-past_k/past_v float32 [L,B,H,P,dh].  Outputs: logits [B,N,7] (raw; the decoder masks them),
+past_k/past_v float32 [L,B,H,P,dh]; and for a model with a coarse patch coarse_in float32 [1,C]
+(C = 0 at the first call of a map: the graph computes the coarse grid; afterwards the coarse_out
+it returned, so the grid is computed once per map, not per call).  Outputs: logits [B,N,7] (raw; the decoder masks them),
 remaining float32 [B,N] (the auxiliary head's remaining-steps estimate, in steps: the value-guided
-beam ranks by it), present_k/present_v [L,B,H,P+n+N,dh]. One decoding step therefore costs O(P), not O(P^2).
+beam ranks by it), present_k/present_v [L,B,H,P+n+N,dh] (and coarse_out [1,C_grid]). One decoding step therefore costs O(P), not O(P^2).
 metadata_props carry everything the runtime needs (no side file): lattice spec, move/phase/task
 vocabularies, T_max, model config, n_prefix, decoder defaults, workspace rule, URDF hash, corpus
 seed and the D1 metrics.
@@ -29,6 +31,7 @@ from .workspace import DEFAULT_WORKSPACE
 
 INPUT_NAMES = ("free", "n_prefix") + FEED_NAMES + ("past_k", "past_v")
 OUTPUT_NAMES = ("logits", "remaining", "present_k", "present_v")
+COARSE_INPUT, COARSE_OUTPUT = "coarse_in", "coarse_out"   # graphs of models with a coarse patch
 FORMAT = "pathformer-step-v1"
 
 
@@ -40,6 +43,64 @@ class _Step(torch.nn.Module):
     def forward(self, free, n_prefix, cell, goal, phase, task, final, prev_move, t, past_k, past_v):
         return self.m.step(free, n_prefix, cell, goal, phase, task, final, prev_move, t, past_k, past_v,
                            with_remaining=True)
+
+
+class _StepGivenCoarse(_Step):
+    def forward(self, free, n_prefix, cell, goal, phase, task, final, prev_move, t, past_k, past_v, cgrid):
+        return self.m.step(free, n_prefix, cell, goal, phase, task, final, prev_move, t, past_k, past_v,
+                           with_remaining=True, cgrid=cgrid)
+
+
+class _CoarseGrid(torch.nn.Module):
+    def __init__(self, m):
+        super().__init__()
+        self.m = m
+
+    def forward(self, free):
+        return self.m.coarse_grid(free)
+
+
+def _with_cached_coarse_grid(step_proto, grid_proto, n_grid: int):
+    """The step graph (its coarse grid a graph input "coarse_grid") with that input replaced by
+    If(Size(coarse_in) == 0, the grid graph on `free`, coarse_in), the grid also returned as
+    coarse_out [1, n_grid]: the caller feeds an empty coarse_in at a map's first call and the
+    returned grid afterwards. Names of the grid graph are prefixed so they cannot clash."""
+    import onnx
+    from onnx import TensorProto, helper
+    g = step_proto.graph
+    pre = "coarse_grid_graph/"
+    ren = lambda n: n if n in ("", "free") else pre + n  # noqa: E731
+    sub = grid_proto.graph
+    nodes = []
+    for nd in sub.node:
+        c = onnx.NodeProto()
+        c.CopyFrom(nd)
+        c.name = pre + nd.name
+        c.input[:] = [ren(i) for i in nd.input]
+        c.output[:] = [ren(o) for o in nd.output]
+        nodes.append(c)
+    inits = []
+    for t in sub.initializer:
+        c = onnx.TensorProto()
+        c.CopyFrom(t)
+        c.name = ren(t.name)
+        inits.append(c)
+    grid_out = helper.make_tensor_value_info(ren(sub.output[0].name), TensorProto.FLOAT, [1, n_grid])
+    then_g = helper.make_graph(nodes, "compute_coarse_grid", [], [grid_out], initializer=inits)
+    else_g = helper.make_graph([helper.make_node("Identity", [COARSE_INPUT], [pre + "given"])], "given_coarse_grid",
+                               [], [helper.make_tensor_value_info(pre + "given", TensorProto.FLOAT, [1, None])])
+    head = [helper.make_node("Size", [COARSE_INPUT], [pre + "size"]),
+            helper.make_node("Equal", [pre + "size", pre + "zero"], [pre + "first_call"]),
+            helper.make_node("If", [pre + "first_call"], ["coarse_grid"], then_branch=then_g, else_branch=else_g)]
+    g.initializer.append(helper.make_tensor(pre + "zero", TensorProto.INT64, [], [0]))
+    nodes_main = head + list(g.node) + [helper.make_node("Identity", ["coarse_grid"], [COARSE_OUTPUT])]
+    del g.node[:]
+    g.node.extend(nodes_main)
+    keep = [i for i in g.input if i.name != "coarse_grid"]
+    del g.input[:]
+    g.input.extend(keep + [helper.make_tensor_value_info(COARSE_INPUT, TensorProto.FLOAT, [1, "C"])])
+    g.output.append(helper.make_tensor_value_info(COARSE_OUTPUT, TensorProto.FLOAT, [1, n_grid]))
+    return step_proto
 
 
 def _example_inputs(model):
@@ -64,12 +125,24 @@ def export_model(model, out_path, extra_meta: dict | None = None) -> dict:
     for n in ("present_k", "present_v"):
         dyn[n] = {1: "B", 3: "P_out"}
     tmp = out_path.with_suffix(".tmp.onnx")
+    coarse = bool(model.cfg.coarse_patch)
+    example = _example_inputs(model)
+    if coarse:
+        example = example + (model.coarse_grid(example[0]),)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        torch.onnx.export(_Step(model), _example_inputs(model), str(tmp), input_names=list(INPUT_NAMES),
+        torch.onnx.export(_StepGivenCoarse(model) if coarse else _Step(model), example, str(tmp),
+                          input_names=list(INPUT_NAMES) + (["coarse_grid"] if coarse else []),
                           output_names=list(OUTPUT_NAMES), dynamic_axes=dyn, opset_version=17, dynamo=False)
+        if coarse:
+            tmp_grid = out_path.with_suffix(".grid.tmp.onnx")
+            torch.onnx.export(_CoarseGrid(model), (example[0],), str(tmp_grid), input_names=["free"],
+                              output_names=["coarse_grid"], opset_version=17, dynamo=False)
     import onnx
     proto = onnx.load(str(tmp))
+    if coarse:
+        proto = _with_cached_coarse_grid(proto, onnx.load(str(tmp_grid)), int(example[-1].shape[1]))
+        tmp_grid.unlink(missing_ok=True)
     # The step-graph contract has fixed inputs; the exporter drops n_prefix when the model has no
     # scene prefix (scene_tokens=false), so put it back as a declared, unused input.
     names = [i.name for i in proto.graph.input]
@@ -95,8 +168,8 @@ def export_model(model, out_path, extra_meta: dict | None = None) -> dict:
         "task_config": json.dumps({k: v for k, v in dataclasses.asdict(TaskConfig()).items()
                                    if k.endswith("_cells")}, sort_keys=True),
         "urdf_sha256": load_chain().urdf_sha256,
-        "inputs": ",".join(INPUT_NAMES),
-        "outputs": ",".join(OUTPUT_NAMES),
+        "inputs": ",".join(INPUT_NAMES + ((COARSE_INPUT,) if coarse else ())),
+        "outputs": ",".join(OUTPUT_NAMES + ((COARSE_OUTPUT,) if coarse else ())),
     }
     for k, v in (extra_meta or {}).items():
         meta[k] = v if isinstance(v, str) else json.dumps(v, sort_keys=True)

@@ -498,7 +498,7 @@ class PathFormer(nn.Module):
         return r
 
     def step(self, free, n_prefix, cell, goal, phase, task, final, prev_move, t, past_k, past_v,
-             with_remaining: bool = False):
+             with_remaining: bool = False, cgrid=None):
         """Incremental decoding with a KV cache (this is what is exported to ONNX).
 
         free [sx, sy, sz] uint8 (shared by the B rows); n_prefix [1] int64: how many scene prefix
@@ -508,11 +508,14 @@ class PathFormer(nn.Module):
         with_remaining: also return the auxiliary head's remaining-steps estimate [B, N] in steps
         (the exported graph's `remaining` output, which the value-guided beam ranks by), as
         (logits, remaining, present_k, present_v).
+        cgrid: coarse_grid(free) when the caller already has it (the exported graph computes it
+        once per map and takes it back, like the KV cache); None: computed here.
         """
         d = self.cfg.d_model
         b, n_steps = cell.shape[0], cell.shape[1]
         grid = self.grid_flat(free)
-        cgrid = self.coarse_grid(free) if self.cfg.coarse_patch else None
+        if self.cfg.coarse_patch and cgrid is None:
+            cgrid = self.coarse_grid(free)
         x = self.step_embedding(grid, None, cell, goal, phase, task, final, prev_move, t, cgrid)   # [B N, D]
         if self.cfg.scene_tokens:
             idx = torch.arange(n_prefix[0])   # only the prefix rows emitted in this call (none later)

@@ -100,3 +100,49 @@ def test_a_model_with_the_patch_exports_and_imports(tmp_path):
     assert parity_error(m, p) <= 1e-4
     out = import_onnx(p, tmp_path / "run" / "checkpoint.pt")
     assert out["max_abs_diff"] <= 1e-4
+
+
+def test_the_exported_graph_computes_the_coarse_grid_once_per_map(tmp_path):
+    """The step graph returns its coarse grid (coarse_out) for an empty coarse_in and uses a given
+    one otherwise; OrtRunner feeds it back while the map is unchanged and recomputes it when the map
+    changes: logits = torch's at every step of two maps, and a stale grid would be visible."""
+    import onnxruntime as ort
+    from pathformer.decode import OrtRunner, TorchRunner
+    from pathformer.export import export_model
+    from pathformer.model_io import read_metadata
+    m = _model(**COARSE)
+    with torch.no_grad():
+        m.w_coarse.weight.normal_(0.0, 0.5)        # the grid must matter for the check to bite
+    p = tmp_path / "coarse.onnx"
+    export_model(m, p)
+    sess = ort.InferenceSession(str(p), providers=["CPUExecutionProvider"])
+    assert [i.name for i in sess.get_inputs()][-1] == "coarse_in"
+    assert [o.name for o in sess.get_outputs()][-1] == "coarse_out"
+    ortr, tr = OrtRunner(sess, read_metadata(sess)), TorchRunner(m)
+    maps = [g.numpy().astype(np.uint8) for g in _grids(2, seed=5)]
+    rng = np.random.default_rng(3)
+    for i, free in enumerate(maps):
+        pk_o, pv_o = ortr.empty_cache(1)
+        pk_t, pv_t = tr.empty_cache(1)
+        for t in range(3):
+            feeds = {"cell": rng.integers(0, 40, (1, 2, 3)), "goal": rng.integers(0, 40, (1, 2, 3)),
+                     "phase": rng.integers(0, 7, (1, 2)), "task": rng.integers(0, 4, (1, 2)),
+                     "final": rng.integers(0, 2, (1, 2)), "prev_move": rng.integers(0, 7, (1, 2)),
+                     "t": np.array([[2 * t, 2 * t + 1]])}
+            feeds = {k: v.astype(np.int64) for k, v in feeds.items()}
+            lo, pk_o, pv_o = ortr.step(free, 0, feeds, pk_o, pv_o)
+            lt, pk_t, pv_t = tr.step(free, 0, feeds, pk_t, pv_t)
+            assert np.abs(lo - lt).max() <= 1e-4
+            assert ortr.coarse_grids_computed == i + 1          # once per map, not per call
+    grid_b = m.coarse_grid(torch.from_numpy(maps[1])).numpy()
+    assert np.abs(ortr._coarse - grid_b).max() == 0.0
+    # map 1's step fed map 0's grid: the graph uses what it is given (so a stale cache would show)
+    stale = m.coarse_grid(torch.from_numpy(maps[0])).numpy()
+    k0, v0 = ortr.empty_cache(1)
+    inputs = {"free": maps[1], "n_prefix": np.zeros(1, np.int64), "past_k": k0, "past_v": v0, **feeds,
+              "t": np.array([[0, 1]], dtype=np.int64)}
+    fresh = sess.run(["logits"], {**inputs, "coarse_in": np.zeros((1, 0), np.float32)})[0]
+    given = sess.run(["logits"], {**inputs, "coarse_in": grid_b})[0]
+    wrong = sess.run(["logits"], {**inputs, "coarse_in": stale})[0]
+    assert np.abs(fresh - given).max() <= 1e-5
+    assert np.abs(fresh - wrong).max() > 1e-3

@@ -16,13 +16,17 @@ namespace {
 
 constexpr const char* kFormat = "pathformer-step-v1";
 constexpr const char* kInputNames[] = {"free", "n_prefix", "cell", "goal", "phase", "task",
-                                       "final", "prev_move", "t", "past_k", "past_v"};
+                                       "final", "prev_move", "t", "past_k", "past_v", "coarse_in"};
 // Graphs exported since the value-guided beam also output "remaining" ([B, N], the auxiliary
 // head's remaining-steps estimate) after the logits; older graphs have the first form.
 constexpr const char* kOutputNames[] = {"logits", "present_k", "present_v"};
 constexpr const char* kOutputNamesRemaining[] = {"logits", "remaining", "present_k", "present_v"};
 constexpr int kNumInputs = 11;
 constexpr int kNumOutputs = 3;
+// Graphs of models with a coarse occupancy patch take one more input, "coarse_in" [1, C] (C = 0:
+// the graph computes the coarse grid from `free`; otherwise the grid it returned before), and
+// return the grid as a last output, "coarse_out" [1, C_grid].
+constexpr const char* kCoarseOutputName = "coarse_out";
 
 bool ParseInt(const std::string& s, int* out) {
   if (s.empty()) return false;
@@ -147,6 +151,7 @@ Status OnnxPolicy::Create(const void* data, std::size_t size, const std::string*
   for (auto* f : {&p->phase_, &p->task_, &p->final_, &p->prev_, &p->t_}) f->assign(b, 0);
   p->logits_.assign(b * kNumLogits, 0.0f);
   p->remaining_.assign(b, 0.0f);
+  p->coarse_.assign(static_cast<std::size_t>(mi.coarse_grid_size), 0.0f);
   if (config.cache_scene_prefix && mi.n_prefix > 0) {
     const std::size_t pre = static_cast<std::size_t>(mi.n_layers) * mi.n_heads * mi.n_prefix * mi.head_dim;
     p->prefix_free_.assign(mi.lattice.num_cells(), 0);
@@ -178,13 +183,19 @@ Status OnnxPolicy::ReadMetadata(const LatticeSpec& expected) {
     // Graph signature: the names the runtime feeds and fetches.
     const std::size_t n_in = ort_->session.GetInputCount();
     const std::size_t n_out = ort_->session.GetOutputCount();
-    if (n_in != kNumInputs || (n_out != kNumOutputs && n_out != kNumOutputs + 1)) {
+    info_.has_coarse = n_in == kNumInputs + 1;
+    const std::size_t n_base_out = n_out - (info_.has_coarse ? 1 : 0);
+    if ((n_in != kNumInputs && !info_.has_coarse) ||
+        (n_base_out != kNumOutputs && n_base_out != kNumOutputs + 1)) {
       return FailedPrecondition("graph has " + std::to_string(n_in) + " inputs and " +
                                 std::to_string(n_out) + " outputs, not the PathFormer step graph's " +
-                                "11 and 3 (or 4 with `remaining`)");
+                                "11 and 3 (or 4 with `remaining`; one more of each with a coarse patch)");
     }
-    info_.has_remaining = n_out == kNumOutputs + 1;
-    const char* const* out_names = info_.has_remaining ? kOutputNamesRemaining : kOutputNames;
+    info_.has_remaining = n_base_out == kNumOutputs + 1;
+    const char* const* base_names = info_.has_remaining ? kOutputNamesRemaining : kOutputNames;
+    const char* out_names[kNumOutputs + 2];
+    for (std::size_t i = 0; i < n_base_out; ++i) out_names[i] = base_names[i];
+    out_names[n_base_out] = kCoarseOutputName;
     for (std::size_t i = 0; i < n_in; ++i) {
       Ort::AllocatedStringPtr name = ort_->session.GetInputNameAllocated(i, alloc);
       if (std::strcmp(name.get(), kInputNames[i]) != 0) {
@@ -198,6 +209,14 @@ Status OnnxPolicy::ReadMetadata(const LatticeSpec& expected) {
         return FailedPrecondition(std::string("graph output ") + std::to_string(i) + " is '" +
                                   name.get() + "', expected '" + out_names[i] + "'");
       }
+    }
+    if (info_.has_coarse) {
+      const std::vector<std::int64_t> shape =
+          ort_->session.GetOutputTypeInfo(n_out - 1).GetTensorTypeAndShapeInfo().GetShape();
+      if (shape.size() != 2 || shape[0] != 1 || shape[1] < 1 || shape[1] > (1 << 24)) {
+        return FailedPrecondition("graph output coarse_out must have the static shape [1, C]");
+      }
+      info_.coarse_grid_size = static_cast<int>(shape[1]);
     }
   } catch (const Ort::Exception& e) {
     return Internal(std::string("cannot read model metadata: ") + e.what());
@@ -335,7 +354,14 @@ Status OnnxPolicy::BeginEpisode(const std::uint8_t* free, std::size_t num_cells)
     return InvalidArgument("free mask has " + std::to_string(num_cells) +
                            " cells, the model's lattice has " + std::to_string(free_.size()));
   }
-  for (std::size_t i = 0; i < num_cells; ++i) free_[i] = free[i] ? 1 : 0;
+  bool same_map = true;
+  for (std::size_t i = 0; i < num_cells; ++i) {
+    const std::uint8_t f = free[i] ? 1 : 0;
+    same_map = same_map && f == free_[i];
+    free_[i] = f;
+  }
+  // The coarse grid is a function of the free mask alone: kept while the map is unchanged.
+  coarse_valid_ = coarse_valid_ && same_map;
   prefix_hit_ = prefix_valid_ && std::memcmp(prefix_free_.data(), free_.data(), num_cells) == 0;
   cache_len_ = 0;
   cache_batch_ = 0;
@@ -417,7 +443,7 @@ Status OnnxPolicy::StepTokens(const StepFeatures* tokens, int batch, int n_token
   const int nxt = 1 - cur_;
   try {
     const OrtMemoryInfo* mem = ort_->memory;
-    Ort::Value inputs[kNumInputs] = {
+    Ort::Value inputs[kNumInputs + 1] = {
         Ort::Value::CreateTensor<std::uint8_t>(mem, free_.data(), free_.size(), free_shape, 3),
         Ort::Value::CreateTensor<std::int64_t>(mem, &n_prefix_feed_, 1, one, 1),
         Ort::Value::CreateTensor<std::int64_t>(mem, cell_.data(), 3 * rows, bn3, 3),
@@ -429,21 +455,41 @@ Status OnnxPolicy::StepTokens(const StepFeatures* tokens, int batch, int n_token
         Ort::Value::CreateTensor<std::int64_t>(mem, t_.data(), rows, bn, 2),
         Ort::Value::CreateTensor<float>(mem, k_[cur_].data(), past_n, past_shape, 5),
         Ort::Value::CreateTensor<float>(mem, v_[cur_].data(), past_n, past_shape, 5),
+        Ort::Value{nullptr},
     };
+    // Coarse grid: fed back when this map's was computed; else an empty input asks the graph to
+    // compute it, fetched into coarse_ (never input and output of one call).
+    const bool compute_coarse = mi.has_coarse && !coarse_valid_;
+    const std::int64_t coarse_shape[2] = {1, compute_coarse ? 0 : mi.coarse_grid_size};
+    if (mi.has_coarse) {
+      inputs[kNumInputs] = Ort::Value::CreateTensor<float>(
+          mem, coarse_.data(), static_cast<std::size_t>(coarse_shape[1]), coarse_shape, 2);
+    }
     // The remaining estimate is fetched only when asked for (a graph without it must not be
     // asked); the outputs go in the graph's order either way.
-    Ort::Value outputs[kNumOutputs + 1] = {Ort::Value{nullptr}, Ort::Value{nullptr},
-                                           Ort::Value{nullptr}, Ort::Value{nullptr}};
+    Ort::Value outputs[kNumOutputs + 2] = {Ort::Value{nullptr}, Ort::Value{nullptr},
+                                           Ort::Value{nullptr}, Ort::Value{nullptr},
+                                           Ort::Value{nullptr}};
+    const char* out_names[kNumOutputs + 2];
     int n_out = 0;
+    out_names[n_out] = "logits";
     outputs[n_out++] = Ort::Value::CreateTensor<float>(mem, logits_.data(), rows * kNumLogits, logits_shape, 3);
     if (remaining_out != nullptr) {
+      out_names[n_out] = "remaining";
       outputs[n_out++] = Ort::Value::CreateTensor<float>(mem, remaining_.data(), rows, bn, 2);
     }
+    out_names[n_out] = "present_k";
     outputs[n_out++] = Ort::Value::CreateTensor<float>(mem, k_[nxt].data(), present_n, present_shape, 5);
+    out_names[n_out] = "present_v";
     outputs[n_out++] = Ort::Value::CreateTensor<float>(mem, v_[nxt].data(), present_n, present_shape, 5);
-    ort_->session.Run(ort_->run_options, kInputNames, inputs, kNumInputs,
-                      remaining_out != nullptr ? kOutputNamesRemaining : kOutputNames, outputs,
-                      n_out);
+    if (compute_coarse) {
+      const std::int64_t grid_shape[2] = {1, mi.coarse_grid_size};
+      out_names[n_out] = kCoarseOutputName;
+      outputs[n_out++] = Ort::Value::CreateTensor<float>(mem, coarse_.data(), coarse_.size(), grid_shape, 2);
+    }
+    ort_->session.Run(ort_->run_options, kInputNames, inputs, kNumInputs + (mi.has_coarse ? 1 : 0),
+                      out_names, outputs, n_out);
+    if (compute_coarse) coarse_valid_ = true;
   } catch (const Ort::Exception& e) {
     episode_open_ = false;
     return Internal(std::string("policy step failed: ") + e.what());

@@ -403,6 +403,66 @@ TEST(OnnxPolicy, ScenePrefixCacheGivesTheLogitsOfAFreshEncoding) {
   EXPECT_FALSE(fresh->prefix_reused());
 }
 
+// A coarse-patch graph (the shipped one) computes its coarse grid at a map's first call and is
+// fed it back afterwards: the grid is kept across episodes on the same map and recomputed when
+// the map changes, and the logits always equal those of a policy that has seen only that map.
+// The changed cells lie beyond the 9 x 9 x 7 fine patch but inside the coarse one, so a stale
+// grid would change the logits.
+TEST(OnnxPolicy, CoarseGridIsComputedOncePerMap) {
+  const EmbeddedBytes b = EmbeddedModelBytes();
+  std::unique_ptr<OnnxPolicy> p, q;
+  ASSERT_TRUE(OnnxPolicy::LoadFromBytes(b.data, b.size, {}, &p).ok());
+  ASSERT_TRUE(p->info().has_coarse);
+  ASSERT_GT(p->info().coarse_grid_size, 1);
+  auto g = std::make_unique<GoldenTiny>();
+  ASSERT_TRUE(LoadGolden("golden_default.json", g.get()));
+  const LatticeSpec& lat = p->info().lattice;
+  StepFeatures f;
+  f.cell = g->cases[0].request.start;
+  f.goal = g->cases[0].request.waypoints[0];
+  f.phase = g->cases[0].request.phases[0];
+  f.task = g->cases[0].request.task;
+  std::vector<std::uint8_t> map_b = g->free;
+  int flipped = 0;
+  for (int dx = 6; dx <= 8; ++dx)
+    for (int dy = -2; dy <= 2; ++dy)
+      for (int dz = 0; dz <= 2; ++dz) {
+        const Cell c{f.cell[0] + dx, f.cell[1] + dy, f.cell[2] + dz};
+        if (!lat.in_bounds(c)) continue;
+        std::uint8_t& v = map_b[static_cast<std::size_t>(lat.flat(c))];
+        v = v ? 0 : 1;
+        ++flipped;
+      }
+  ASSERT_GT(flipped, 20);
+  auto first_logits = [&](OnnxPolicy* policy, const std::vector<std::uint8_t>& free, float* out) {
+    ASSERT_TRUE(policy->BeginEpisode(free.data(), free.size()).ok());
+    ASSERT_TRUE(policy->Step(&f, 1, out).ok());
+  };
+  float a_ref[kNumLogits], b_ref[kNumLogits], got[kNumLogits];
+  ASSERT_TRUE(OnnxPolicy::LoadFromBytes(b.data, b.size, {}, &q).ok());
+  first_logits(q.get(), g->free, a_ref);
+  ASSERT_TRUE(OnnxPolicy::LoadFromBytes(b.data, b.size, {}, &q).ok());
+  first_logits(q.get(), map_b, b_ref);
+  float diff = 0.0f;
+  for (int a = 0; a < kNumLogits; ++a) diff = std::max(diff, std::abs(a_ref[a] - b_ref[a]));
+  EXPECT_GT(diff, 1e-3f) << "the two maps must differ for the model";
+
+  EXPECT_FALSE(p->coarse_grid_held());
+  first_logits(p.get(), g->free, got);
+  EXPECT_TRUE(p->coarse_grid_held());
+  for (int a = 0; a < kNumLogits; ++a) EXPECT_NEAR(got[a], a_ref[a], 1e-5);
+  first_logits(p.get(), g->free, got);   // same map: the held grid is fed back
+  EXPECT_TRUE(p->coarse_grid_held());
+  for (int a = 0; a < kNumLogits; ++a) EXPECT_NEAR(got[a], a_ref[a], 1e-5);
+  ASSERT_TRUE(p->BeginEpisode(map_b.data(), map_b.size()).ok());
+  EXPECT_FALSE(p->coarse_grid_held());   // another map: computed again at the next call
+  ASSERT_TRUE(p->Step(&f, 1, got).ok());
+  EXPECT_TRUE(p->coarse_grid_held());
+  for (int a = 0; a < kNumLogits; ++a) EXPECT_NEAR(got[a], b_ref[a], 1e-5);
+  first_logits(p.get(), g->free, got);
+  for (int a = 0; a < kNumLogits; ++a) EXPECT_NEAR(got[a], a_ref[a], 1e-5);
+}
+
 TEST(OnnxPolicy, StepArgumentErrors) {
   OnnxPolicy::Config config;
   config.max_batch = 2;

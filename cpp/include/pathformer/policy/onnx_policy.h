@@ -75,6 +75,10 @@ struct PolicyModelInfo {
   // sub-goal, and the value-guided beam adds the later legs' L1 lengths (LatticeDecoder);
   // false ("total", or metadata before the field): the steps to the end of the task.
   bool remaining_to_subgoal = false;
+  // The graph has the coarse-grid input/output pair (coarse_in / coarse_out, a model with a
+  // coarse occupancy patch); coarse_grid_size = C_grid, the floats of coarse_out.
+  bool has_coarse = false;
+  int coarse_grid_size = 0;
   std::string format;
   std::string pathformer_version;
   std::string urdf_sha256;
@@ -158,6 +162,9 @@ class OnnxPolicy {
   void ClearPrefixCache() { prefix_valid_ = false; }
   // The current episode started from the cached scene prefix.
   bool prefix_reused() const { return prefix_hit_; }
+  // A coarse-patch graph: the coarse grid of the current free mask is held (computed by an
+  // earlier call on this map), so calls feed it instead of recomputing it.
+  bool coarse_grid_held() const { return coarse_valid_; }
 
   int cache_len() const { return cache_len_; }      // cached tokens per row (prefix + steps)
   int cache_batch() const { return cache_batch_; }  // rows in the cache
@@ -192,6 +199,9 @@ class OnnxPolicy {
   std::vector<float> prefix_k_, prefix_v_;
   bool prefix_valid_ = false;
   bool prefix_hit_ = false;
+  // Coarse grid [C_grid] of free_ (valid once a call on this map returned it).
+  std::vector<float> coarse_;
+  bool coarse_valid_ = false;
 };
 
 }  // namespace pathformer
