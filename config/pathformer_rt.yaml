@@ -11,6 +11,7 @@ planning:
   decoder: greedy            # default decoder (a request may ask for beam)
   max_beam_width: 8
   retry_beam_width: 5        # a failed greedy decode is decoded again by this beam before A* (0 = off)
+  detour_retry_ratio: 0      # e.g. 1.2: a greedy path > 1.2 x the waypoints' L1 length + 2 cells is decoded by the retry beam too, the shorter kept (0 = off)
   tcp_tolerance_m: 0.001     # IK accepts a Cartesian waypoint within 1 mm
   exact_step_m: 0.005        # spacing of the straight segment to a millimetre target
   max_velocity_rad_s: 2.14   # trajectory timing limits (below the URDF's 3.14 rad/s)

@@ -30,7 +30,35 @@ def golden_case(seed: int = 123, n_requests: int = 3):
     return free, trajs[:n_requests]
 
 
-def make_golden(model_path, out, t_max: int = 64) -> dict:
+def find_detour_case(runner, cfg, seed: int = 321, max_scenes: int = 400, ratio: float = 1.2, extra: int = 2):
+    """A generated request whose greedy path succeeds as a detour (more cells than ratio x the L1
+    length through the waypoints + extra: the C++ planner's detour test, PlanLatticeOptions) and
+    whose beam path (the runtime's retry: the exported rules, pruned at 4 nats) succeeds shorter.
+    Returns (free, [trajectory record]) of the first such request in scene order."""
+    from dataclasses import replace
+    from .metrics import score_trajectory
+    is_success = lambda start, pred, wps, free: score_trajectory(start, wps, pred, [], free)["success"]  # noqa: E731
+    _init_worker(omega_mask())
+    beam_cfg = replace(cfg, prune=4.0)
+    for i in range(max_scenes):
+        _, _, free, trajs = generate_scene_block((seed, 0, i, 2))
+        for r in trajs:
+            req = Request.from_record(r, free)
+            wps = [tuple(w["cell"]) for w in r["waypoints"]]
+            l1, prev = 0, tuple(r["start"])
+            for w in wps:
+                l1 += sum(abs(a - b) for a, b in zip(w, prev))
+                prev = w
+            g, _ = greedy(runner, req, cfg)
+            if len(g) <= ratio * l1 + extra or not is_success(r["start"], g, wps, free):
+                continue
+            b, _ = beam_search(runner, req, beam_cfg)
+            if len(b) < len(g) and is_success(r["start"], b, wps, free):
+                return free, [r]
+    raise RuntimeError(f"no detour case in {max_scenes} scenes of seed {seed}")
+
+
+def make_golden(model_path, out, t_max: int = 64, detour: bool = False) -> dict:
     runner, meta = load_runner(model_path)
     free, trajs = golden_case()
     cfg = DecodeConfig(t_max=t_max, value_weight=default_value_weight(meta, runner),
@@ -38,6 +66,8 @@ def make_golden(model_path, out, t_max: int = 64) -> dict:
                        merge=default_merge(meta) and default_select(meta) == "shortest",
                        leg_stop=default_leg_stop(meta) and default_select(meta) == "shortest",
                        closed=default_closed(meta) and default_leg_stop(meta) and default_select(meta) == "shortest")
+    if detour:
+        free, trajs = find_detour_case(runner, cfg)
     cases = []
     for r in trajs:
         req = Request.from_record(r, free)
@@ -77,8 +107,11 @@ def main(argv=None) -> int:
     p.add_argument("--model", required=True)
     p.add_argument("--out", required=True)
     p.add_argument("--t-max", type=int, default=64)
+    p.add_argument("--detour-case", action="store_true",
+                   help="one generated request whose greedy path is a detour that the beam shortens "
+                        "(tests/data/golden_detour.json, for the planner's detour retry)")
     a = p.parse_args(argv)
-    d = make_golden(a.model, a.out, a.t_max)
+    d = make_golden(a.model, a.out, 256 if a.detour_case else a.t_max, detour=a.detour_case)
     print(f"golden: {len(d['cases'])} cases -> {a.out}")
     return 0
 

@@ -266,6 +266,12 @@ int main(int argc, char** argv) {
   LatticeDecoder plan_retry_loop(policy.get(), retry_loop_cfg);
   MotionPlanner loop_planner(L, &plan_decoder, &plan_astar, &ik, checker.get(), timer.get(), MotionPlanner::Config());
   loop_planner.SetRetryDecoder(&plan_retry_loop);
+  // The same planner with the detour retry (PlanLatticeOptions::detour_ratio 1.2: a successful
+  // greedy detour decoded again by the retry beam, the shorter path kept).
+  MotionPlanner::Config detour_cfg;
+  detour_cfg.lattice.detour_ratio = 1.2;
+  MotionPlanner detour_planner(L, &plan_decoder, &plan_astar, &ik, checker.get(), timer.get(), detour_cfg);
+  detour_planner.SetRetryDecoder(&plan_retry);
   OmplPeer::Config oc;
   oc.time_limit_s = args.ompl_time_limit_s;
   oc.max_joint_step_rad = checker->config().max_joint_step_rad;
@@ -285,6 +291,7 @@ int main(int argc, char** argv) {
   planner.SetJointFallback(joint.get(), &tcp_region);
   warm_planner.SetJointFallback(joint.get(), &tcp_region);
   loop_planner.SetJointFallback(joint.get(), &tcp_region);
+  detour_planner.SetJointFallback(joint.get(), &tcp_region);
   astar_planner.SetJointFallback(joint.get(), &tcp_region);
 
   // The arm's home (the twin's default): TCP at (0.2, 0, 0.2) m, tool down. Start states are
@@ -406,6 +413,11 @@ int main(int argc, char** argv) {
   std::vector<double> warm_decode_ms, warm_decode_60_ms, warm_plan_ms;
   std::vector<double> loop_plan_ms, loop_decode_ms, plan_all_decode_ms;
   int loop_plan_ok = 0, loop_fallback = 0, loop_cycles = 0, plan_cycles = 0;
+  // Detour retry: lattice cells of the plans over the A* plan's (all three successful and without
+  // joint-space segments, which replace lattice cells), without and with it.
+  std::vector<double> dt_plan_ms, cells_over_astar, dt_cells_over_astar;
+  int plan_detour = 0, plan_detour_kept = 0, dt_plan_ok = 0, dt_joint = 0;
+  std::size_t plan_cells_i = 0, dt_cells_i = 0;
   int warm_reused = 0, warm_plan_ok = 0;
   std::map<std::string, int> plan_failures;
   std::vector<double> aplan_ms;
@@ -530,6 +542,7 @@ int main(int argc, char** argv) {
     plan_fallback += plan.used_fallback ? 1 : 0;
     plan_retry_n += plan.used_retry ? 1 : 0;
     plan_retry_ok += plan.used_retry && plan.model_success ? 1 : 0;
+    plan_cells_i = planned && plan.joint_fallback_segments == 0 ? plan.lattice_path.size() : 0;
     if (planned) {
       ++plan_ok;
       plan_ok_by_model += plan.model_success ? 1 : 0;
@@ -598,6 +611,18 @@ int main(int argc, char** argv) {
       warm_plan_ok += ok ? 1 : 0;
     }
 
+    {  // The full plan with the detour retry.
+      MotionPlan dplan;
+      sw.Restart();
+      const bool ok = detour_planner.Plan(free, q_start, w.requests[i], &dplan).ok();
+      dt_plan_ms.push_back(sw.WallMs());
+      dt_plan_ok += ok ? 1 : 0;
+      dt_joint += dplan.joint_fallback_segments > 0 ? 1 : 0;
+      plan_detour += dplan.detour_retry ? 1 : 0;
+      plan_detour_kept += dplan.detour_retry_kept ? 1 : 0;
+      dt_cells_i = ok && dplan.joint_fallback_segments == 0 ? dplan.lattice_path.size() : 0;
+    }
+
     {  // The full plan with beams that keep decoding at a dead end (no stop_at_dead_end).
       MotionPlan lplan;
       sw.Restart();
@@ -616,6 +641,12 @@ int main(int argc, char** argv) {
       const bool ok = astar_planner.Plan(free, q_start, w.requests[i], &aplan).ok();
       aplan_ms.push_back(sw.WallMs());
       aplan_ok += ok ? 1 : 0;
+      const double a_cells = ok ? static_cast<double>(aplan.lattice_path.size()) - 1.0 : 0.0;
+      if (a_cells > 0 && aplan.joint_fallback_segments == 0 && plan_cells_i > 0 && dt_cells_i > 0) {
+        // lattice_path holds the start cell
+        cells_over_astar.push_back((static_cast<double>(plan_cells_i) - 1.0) / a_cells);
+        dt_cells_over_astar.push_back((static_cast<double>(dt_cells_i) - 1.0) / a_cells);
+      }
     }
 
     // Peer 2: OMPL between the IK solutions of the start and of each waypoint.
@@ -846,6 +877,17 @@ int main(int argc, char** argv) {
       {"plans_with_a_cycle", loop_cycles},
       {"ms", Summary(loop_plan_ms)},
       {"decode_ms", Summary(loop_decode_ms)}};
+  fp["lattice_cells_over_astar"] = Summary(cells_over_astar);
+  fp["with_detour_retry"] = {
+      {"source", "the same requests and planner with PlanLatticeOptions::detour_ratio = 1.2: a successful greedy "
+                 "path longer than 1.2 x the L1 length through the waypoints + 2 cells is decoded again by the "
+                 "retry beam, kept when shorter"},
+      {"success_rate", Rate(dt_plan_ok, n_bench)},
+      {"ms", Summary(dt_plan_ms)},
+      {"retry_rate", Rate(plan_detour, n_bench)},
+      {"kept", plan_detour_kept},
+      {"joint_fallback_rate", Rate(dt_joint, n_bench)},
+      {"lattice_cells_over_astar", Summary(dt_cells_over_astar)}};
   fp["decode_ms_all"] = Summary(plan_all_decode_ms);
   fp["plans_with_a_cycle"] = plan_cycles;  // lattice paths through a cell twice within a leg
   fp["astar_paths_instead_of_model"] = {{"success_rate", Rate(aplan_ok, n_bench)}, {"ms", Summary(aplan_ms)}};

@@ -129,6 +129,7 @@ Status LoadDaemonConfig(const std::string& path, DaemonConfig* c) {
     PF_TRY(Read(n, "decoder", &kp, &c->decoder, path));
     PF_TRY(Read(n, "max_beam_width", &kp, &c->max_beam_width, path));
     PF_TRY(Read(n, "retry_beam_width", &kp, &c->retry_beam_width, path));
+    PF_TRY(Read(n, "detour_retry_ratio", &kp, &c->detour_retry_ratio, path));
     PF_TRY(Read(n, "tcp_tolerance_m", &kp, &c->tcp_tolerance_m, path));
     PF_TRY(Read(n, "exact_step_m", &kp, &c->exact_step_m, path));
     PF_TRY(Read(n, "max_velocity_rad_s", &kp, &c->max_velocity_rad_s, path));
@@ -169,6 +170,9 @@ Status LoadDaemonConfig(const std::string& path, DaemonConfig* c) {
   if (c->decoder != "greedy" && c->decoder != "beam") return InvalidArgument(path + ": decoder must be greedy or beam");
   if (c->max_beam_width < 1 || c->max_beam_width > 64) return InvalidArgument(path + ": max_beam_width outside [1, 64]");
   if (c->retry_beam_width < 0 || c->retry_beam_width > c->max_beam_width) return InvalidArgument(path + ": retry_beam_width outside [0, max_beam_width]");
+  if (!(c->detour_retry_ratio == 0 || (c->detour_retry_ratio >= 1 && c->detour_retry_ratio <= 10))) {
+    return InvalidArgument(path + ": detour_retry_ratio must be 0 (off) or in [1, 10]");
+  }
   if (c->request_queue_length < 0 || c->request_queue_length > 10000) return InvalidArgument(path + ": queue_length outside [0, 10000]");
   if (!(c->tcp_tolerance_m > 0 && c->tcp_tolerance_m <= 0.01)) return InvalidArgument(path + ": tcp_tolerance_m outside (0, 0.01]");
   if (c->depth_stride < 1 || c->depth_stride > 16) return InvalidArgument(path + ": depth_stride outside [1, 16]");
@@ -192,6 +196,7 @@ std::string DumpConfig(const RtConfig& cfg) {
     << YAML::Key << "decoder" << YAML::Value << d.decoder
     << YAML::Key << "max_beam_width" << YAML::Value << d.max_beam_width
     << YAML::Key << "retry_beam_width" << YAML::Value << d.retry_beam_width
+    << YAML::Key << "detour_retry_ratio" << YAML::Value << d.detour_retry_ratio
     << YAML::Key << "tcp_tolerance_m" << YAML::Value << d.tcp_tolerance_m
     << YAML::Key << "exact_step_m" << YAML::Value << d.exact_step_m
     << YAML::Key << "max_velocity_rad_s" << YAML::Value << d.max_velocity_rad_s

@@ -42,6 +42,9 @@ struct DaemonConfig {
   // A greedy decode that fails (dead end, t_max, stops early) is decoded again by a beam of this
   // width (pruned, speculative: ~7 ms) before A* takes over; 0 = straight to A*.
   int retry_beam_width = 5;
+  // A successful greedy path longer than this x the L1 length through the waypoints (+ 2 cells)
+  // is decoded again by the retry beam, which replaces it when shorter; 0 = off (the default).
+  double detour_retry_ratio = 0.0;
   double tcp_tolerance_m = 0.001;
   double exact_step_m = 0.005;
   double max_velocity_rad_s = 2.14;

@@ -703,6 +703,7 @@ Status Daemon::PlanFrom(const std::vector<uint8_t>& free, const std::shared_ptr<
   MotionPlanner::Config mc;
   mc.tcp_tolerance_m = cfg_.daemon.tcp_tolerance_m;
   mc.exact_step_m = cfg_.daemon.exact_step_m;
+  mc.lattice.detour_ratio = cfg_.daemon.detour_retry_ratio;
   MotionPlanner planner(policy_->info().lattice, dec, astar_.get(), ik_.get(), checker_.get(), timer_.get(), mc);
   planner.SetJointFallback(joint_.get(), &omega_);
   if (!task.beam) planner.SetRetryDecoder(retry_decoder_.get());
@@ -720,7 +721,8 @@ Status Daemon::PlanFrom(const std::vector<uint8_t>& free, const std::shared_ptr<
   }
   LogLine("info", "plan").kv("request", task.request_id).kv("cells", plan->lattice_path.size())
       .kv("segments", plan->segments.size()).kv("model_success", plan->model_success)
-      .kv("beam_retry", plan->used_retry)
+      .kv("beam_retry", plan->used_retry).kv("detour_retry", plan->detour_retry)
+      .kv("detour_retry_kept", plan->detour_retry_kept)
       .kv("used_fallback", plan->used_fallback).kv("repairs", plan->collision_repairs)
       .kv("joint_fallback_segments", plan->joint_fallback_segments)
       .kv("decode_ms", plan->decode_ms).kv("ik_ms", plan->ik_ms).kv("collision_ms", plan->collision_ms)

@@ -206,6 +206,8 @@ Status MotionPlanner::PlanImpl(const std::vector<uint8_t>& free, const Vector6d&
     totals.configurations_checked += plan->configurations_checked;
     totals.joint_ms += plan->joint_ms;
     totals.used_retry = totals.used_retry || plan->used_retry;  // in any attempt, not only the last
+    totals.detour_retry = totals.detour_retry || plan->detour_retry;
+    totals.detour_retry_kept = totals.detour_retry_kept || plan->detour_retry_kept;
     plan->decode_ms = totals.decode_ms;
     plan->astar_ms = totals.astar_ms;
     plan->ik_ms = totals.ik_ms;
@@ -214,6 +216,8 @@ Status MotionPlanner::PlanImpl(const std::vector<uint8_t>& free, const Vector6d&
     plan->configurations_checked = totals.configurations_checked;
     plan->joint_ms = totals.joint_ms;
     plan->used_retry = totals.used_retry;
+    plan->detour_retry = totals.detour_retry;
+    plan->detour_retry_kept = totals.detour_retry_kept;
     plan->collision_repairs = attempt;
     const bool collided = !s.ok() && failure->kind == MotionFailure::Kind::kCollision;
     const bool timing = !s.ok() && failure->kind == MotionFailure::Kind::kTiming;
@@ -377,9 +381,11 @@ Status MotionPlanner::Attempt(const std::vector<uint8_t>& free, const Vector6d& 
   std::vector<Cell> path;
   if (decoder_ != nullptr) {
     PlanResult pr;
-    s = PlanLattice(decoder_, astar_, dreq, &pr, retry_);
+    s = PlanLattice(decoder_, astar_, dreq, &pr, retry_, config_.lattice);
     plan->decode_ms = pr.decode.wall_ms + pr.retry_decode.wall_ms;
     plan->used_retry = pr.used_retry;
+    plan->detour_retry = pr.detour_retry;
+    plan->detour_retry_kept = pr.detour_retry_kept;
     plan->astar_ms = pr.astar_ms;
     plan->used_fallback = pr.used_fallback;
     plan->model_success = pr.model_success;

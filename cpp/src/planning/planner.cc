@@ -31,6 +31,21 @@ void ModelPrefix(const DecodeRequest& req, const std::vector<Cell>& model, const
 
 }  // namespace
 
+int WaypointL1Cells(const DecodeRequest& req) {
+  int total = 0;
+  Cell prev = req.start;
+  for (const Cell& w : req.waypoints) {
+    total += std::abs(w[0] - prev[0]) + std::abs(w[1] - prev[1]) + std::abs(w[2] - prev[2]);
+    prev = w;
+  }
+  return total;
+}
+
+bool IsDetour(const DecodeRequest& req, std::size_t path_cells, const PlanLatticeOptions& o) {
+  if (!(o.detour_ratio > 0.0)) return false;
+  return static_cast<double>(path_cells) > o.detour_ratio * WaypointL1Cells(req) + o.detour_extra_cells;
+}
+
 LatticeDecoder::Config RetryBeamConfig(int beam_width) {
   LatticeDecoder::Config c;
   c.mode = LatticeDecoder::Mode::kBeam;
@@ -50,7 +65,7 @@ LatticeDecoder::Config RuntimeDecoderConfig(LatticeDecoder::Mode mode, int beam_
 }
 
 Status PlanLattice(LatticeDecoder* decoder, AStarPlanner* astar, const DecodeRequest& req,
-                   PlanResult* result, LatticeDecoder* retry) {
+                   PlanResult* result, LatticeDecoder* retry, const PlanLatticeOptions& options) {
   if (decoder == nullptr || astar == nullptr || result == nullptr) {
     return InvalidArgument("PlanLattice: null decoder, planner or result");
   }
@@ -68,6 +83,17 @@ Status PlanLattice(LatticeDecoder* decoder, AStarPlanner* astar, const DecodeReq
   };
   if (IsSuccessfulPath(req.start, result->decode.path, req.waypoints, req.free, lattice)) {
     take_whole(result->decode.path);
+    if (retry != nullptr && IsDetour(req, result->decode.path.size(), options)) {
+      result->detour_retry = true;
+      s = retry->Decode(req, &result->retry_decode);
+      if (!s.ok()) return s;
+      const std::vector<Cell>& second = result->retry_decode.path;
+      if (second.size() < result->decode.path.size() &&
+          IsSuccessfulPath(req.start, second, req.waypoints, req.free, lattice)) {
+        take_whole(second);
+        result->detour_retry_kept = true;
+      }
+    }
     return Status::Ok();
   }
   const std::vector<Cell>* model = &result->decode.path;

@@ -139,5 +139,107 @@ TEST(PlanLattice, BeamRetryRunsOnlyWhenTheFirstDecodeFails) {
   EXPECT_TRUE(IsSuccessfulPath(req.start, f.path, req.waypoints, &free, L));
 }
 
+// The detour test is geometry only: the path's cells against the L1 length from the start
+// through the waypoints, with the ratio and the slack of PlanLatticeOptions.
+TEST(PlanLattice, DetourIsJudgedAgainstTheWaypointsL1Length) {
+  DecodeRequest req;
+  req.start = {0, 0, 0};
+  req.waypoints = {{5, 0, 0}, {5, 3, 0}, {5, 3, -2}};
+  EXPECT_EQ(WaypointL1Cells(req), 10);
+  PlanLatticeOptions o;  // 1.2 x 10 + 2 = 14
+  o.detour_ratio = 1.2;
+  EXPECT_FALSE(IsDetour(req, 10, o));
+  EXPECT_FALSE(IsDetour(req, 14, o));
+  EXPECT_TRUE(IsDetour(req, 15, o));
+  EXPECT_FALSE(IsDetour(req, 1000, PlanLatticeOptions()));  // off by default
+  PlanLatticeOptions tight;
+  tight.detour_ratio = 1.0;
+  tight.detour_extra_cells = 0;
+  EXPECT_FALSE(IsDetour(req, 10, tight));
+  EXPECT_TRUE(IsDetour(req, 11, tight));
+}
+
+// A successful first path judged a detour is decoded again by the retry decoder, and the plan is
+// the shorter of the two successful paths (options that judge every path a detour, so that the
+// shipped model's open reach exercises it; each decoder also run alone for the reference).
+TEST(PlanLattice, DetourRetryKeepsTheShorterSuccessfulPath) {
+  testing::ShippedOpenReach reach;
+  ASSERT_NO_FATAL_FAILURE(testing::LoadShippedOpenReach(&reach));
+  OnnxPolicy* policy = reach.policy.get();
+  const LatticeSpec L = policy->info().lattice;
+  const DecodeRequest& req = reach.request;
+  LatticeDecoder::Config gc;
+  gc.mode = LatticeDecoder::Mode::kGreedy;
+  LatticeDecoder greedy(policy, gc);
+  LatticeDecoder retry(policy, RetryBeamConfig(5));
+  AStarPlanner astar(L);
+  DecodeResult g, b;
+  ASSERT_TRUE(greedy.Decode(req, &g).ok());
+  ASSERT_TRUE(retry.Decode(req, &b).ok());
+  ASSERT_TRUE(IsSuccessfulPath(req.start, g.path, req.waypoints, &reach.free, L));
+  const bool beam_ok = IsSuccessfulPath(req.start, b.path, req.waypoints, &reach.free, L);
+
+  PlanLatticeOptions always;
+  always.detour_ratio = 0.5;
+  always.detour_extra_cells = 0;
+  PlanResult r;
+  ASSERT_TRUE(PlanLattice(&greedy, &astar, req, &r, &retry, always).ok());
+  EXPECT_TRUE(r.detour_retry);
+  EXPECT_FALSE(r.used_retry);  // the first decode did not fail
+  EXPECT_TRUE(r.model_success);
+  EXPECT_FALSE(r.used_fallback);
+  EXPECT_EQ(r.decode.path, g.path);
+  EXPECT_EQ(r.retry_decode.path, b.path);
+  const bool keep_beam = beam_ok && b.path.size() < g.path.size();
+  EXPECT_EQ(r.detour_retry_kept, keep_beam);
+  EXPECT_EQ(r.path, keep_beam ? b.path : g.path);
+
+  PlanLatticeOptions measured;  // 1.2 x L1 + 2: this open reach is no detour, the retry does not run
+  measured.detour_ratio = 1.2;
+  PlanResult n;
+  ASSERT_TRUE(PlanLattice(&greedy, &astar, req, &n, &retry, measured).ok());
+  ASSERT_FALSE(IsDetour(req, g.path.size(), measured));
+  EXPECT_FALSE(n.detour_retry);
+  EXPECT_TRUE(n.retry_decode.path.empty());
+  EXPECT_EQ(n.path, g.path);
+}
+
+// The detour retry keeps the beam's shorter path: a generated pick-and-place
+// (tests/data/golden_detour.json, `python -m pathformer.golden --model models/pathformer.onnx
+// --out tests/data/golden_detour.json --detour-case`) whose greedy path succeeds with 80 cells
+// for an L1 length of 64 through its waypoints, and whose beam path succeeds with fewer.
+TEST(PlanLattice, DetourRetryReplacesAGreedyDetourByTheShorterBeamPath) {
+  auto g = std::make_unique<testing::GoldenTiny>();
+  ASSERT_TRUE(testing::LoadGolden("golden_detour.json", g.get()));
+  std::unique_ptr<OnnxPolicy> policy;
+  ASSERT_NO_FATAL_FAILURE(testing::LoadShippedPolicy(&policy));
+  const LatticeSpec L = policy->info().lattice;
+  const DecodeRequest& req = g->cases[0].request;
+  LatticeDecoder greedy(policy.get(), RuntimeDecoderConfig(LatticeDecoder::Mode::kGreedy));
+  LatticeDecoder retry(policy.get(), RetryBeamConfig(5));
+  AStarPlanner astar(L);
+  PlanLatticeOptions measured;
+  measured.detour_ratio = 1.2;
+  PlanResult r;
+  ASSERT_TRUE(PlanLattice(&greedy, &astar, req, &r, &retry, measured).ok());
+  EXPECT_EQ(r.decode.path, g->cases[0].greedy_path);  // = the Python greedy decoder's
+  ASSERT_TRUE(IsSuccessfulPath(req.start, r.decode.path, req.waypoints, req.free, L));
+  ASSERT_TRUE(IsDetour(req, r.decode.path.size(), measured));
+  EXPECT_TRUE(r.detour_retry);
+  EXPECT_FALSE(r.used_retry);
+  EXPECT_TRUE(r.detour_retry_kept);
+  EXPECT_TRUE(r.model_success);
+  EXPECT_FALSE(r.used_fallback);
+  EXPECT_EQ(r.path, r.retry_decode.path);
+  EXPECT_LT(r.path.size(), r.decode.path.size());
+  EXPECT_TRUE(IsSuccessfulPath(req.start, r.path, req.waypoints, req.free, L));
+  std::printf("detour case: L1 %d, greedy %zu cells, plan %zu cells (beam)\n", WaypointL1Cells(req),
+              r.decode.path.size(), r.path.size());
+  PlanResult o;  // the default options (off): the detour is the plan
+  ASSERT_TRUE(PlanLattice(&greedy, &astar, req, &o, &retry).ok());
+  EXPECT_FALSE(o.detour_retry);
+  EXPECT_EQ(o.path, o.decode.path);
+}
+
 }  // namespace
 }  // namespace pathformer

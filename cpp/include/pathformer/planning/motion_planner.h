@@ -63,6 +63,8 @@ struct MotionPlan {
                                     // the joint-space last resort (joint_fallback_segments > 0)
   bool model_success = false;       // the lattice path is the model's alone (first decode or retry)
   bool used_retry = false;          // a greedy decode failed and the retry decoder ran (any attempt)
+  bool detour_retry = false;        // a successful greedy path was a detour and the retry ran (any attempt)
+  bool detour_retry_kept = false;   // ... and the retry's shorter path was kept (any attempt)
   int model_prefix_len = 0;
   double decode_ms = 0.0, astar_ms = 0.0, ik_ms = 0.0, collision_ms = 0.0, timing_ms = 0.0;
   double max_tcp_error_m = 0.0;     // largest IK position error over all waypoints
@@ -102,6 +104,9 @@ class MotionPlanner {
     // same TCP position; the one nearest q_from is used, and the next segment starts from it.
     int joint_fallback_goal_seeds = 24;
     int repair_radius_cells = 1;        // lateral neighbourhood blocked with a colliding step
+    // When a successful greedy path is a detour, the retry decoder decodes it once more and a
+    // shorter success replaces it (planning/planner.h; detour_ratio <= 0: off).
+    PlanLatticeOptions lattice;
   };
 
   // All pointers borrowed. `decoder` may be null: A* only (reported as used_fallback).

@@ -9,8 +9,16 @@
 // wandering) and plans the remaining waypoints with A*, reporting used_fallback = true. The
 // model's own output stays in `decode` / `retry_decode`, so model-only metrics never see a
 // fallback plan.
+//
+// Optionally (PlanLatticeOptions::detour_ratio > 0; off by default), a first path that succeeds
+// but is a detour (longer than the L1 length through the waypoints by more than the options allow:
+// geometry only, no planner cost) is decoded once more by the retry decoder as well, and the
+// retry's path is the plan when it succeeds and is shorter (greedy decodes wander on ~6 % of D1
+// requests by > 1.2x the expert; beam 5 on 0.2 %). Off by default: in the benchmark the shorter
+// paths sent more plans to the joint-space last resort (README, performance).
 #pragma once
 
+#include <cstddef>
 #include <vector>
 
 #include "pathformer/common/status.h"
@@ -24,6 +32,8 @@ struct PlanResult {
   bool used_fallback = false;  // path contains an A* part
   bool model_success = false;  // a decoder's path alone succeeded (the first or the retry)
   bool used_retry = false;     // the retry decoder ran (the first decode failed)
+  bool detour_retry = false;   // the first decode succeeded as a detour and the retry decoder ran
+  bool detour_retry_kept = false;  // ... and its shorter successful path is the plan
   int model_prefix_len = 0;    // cells of the model's path kept in `path`
   int waypoints_by_model = 0;  // waypoints the kept model prefix reaches
   DecodeResult decode;         // the decoder's own output (never contains fallback cells)
@@ -42,9 +52,24 @@ LatticeDecoder::Config RetryBeamConfig(int beam_width);
 // back at once instead of decoding the beam's way back to t_max).
 LatticeDecoder::Config RuntimeDecoderConfig(LatticeDecoder::Mode mode, int beam_width = 0);
 
+struct PlanLatticeOptions {
+  // A successful first path of n cells is a detour when n > detour_ratio * L1 + detour_extra_cells,
+  // L1 = the L1 length from the start through the waypoints (a lower bound of every path). The
+  // demo's first reach: 51 greedy cells for an L1 of 35. detour_ratio <= 0: never (the default;
+  // 1.2 is the measured setting).
+  double detour_ratio = 0.0;
+  int detour_extra_cells = 2;
+};
+
+// L1 length (cells) from request.start through request.waypoints in order.
+int WaypointL1Cells(const DecodeRequest& request);
+// A path of `path_cells` cells (start excluded) is a detour for `request` under `options`.
+bool IsDetour(const DecodeRequest& request, std::size_t path_cells, const PlanLatticeOptions& options);
+
 // Errors: invalid requests (as LatticeDecoder::Decode), policy failures, and NoSolution when
 // neither the model nor A* reaches the waypoints. `retry` may be null (no second decode).
 Status PlanLattice(LatticeDecoder* decoder, AStarPlanner* astar, const DecodeRequest& request,
-                   PlanResult* result, LatticeDecoder* retry = nullptr);
+                   PlanResult* result, LatticeDecoder* retry = nullptr,
+                   const PlanLatticeOptions& options = PlanLatticeOptions());
 
 }  // namespace pathformer
