@@ -17,7 +17,7 @@ import numpy as np
 from .corpus import _init_worker, generate_scene_block
 from .decode import DecodeConfig, Request, beam_search, greedy, _feeds, _State
 from .data import advance_goal
-from .lattice import DEFAULT_SPEC, NUM_MOVES, move_index
+from .lattice import DEFAULT_SPEC, NUM_MOVES, manhattan, move_index
 from .model_io import default_closed, default_leg_stop, default_merge, default_select, default_turn_penalty, default_value_weight, load_runner
 from .workspace import omega_mask
 
@@ -45,10 +45,7 @@ def find_detour_case(runner, cfg, seed: int = 321, max_scenes: int = 400, ratio:
         for r in trajs:
             req = Request.from_record(r, free)
             wps = [tuple(w["cell"]) for w in r["waypoints"]]
-            l1, prev = 0, tuple(r["start"])
-            for w in wps:
-                l1 += sum(abs(a - b) for a, b in zip(w, prev))
-                prev = w
+            l1 = sum(manhattan(a, b) for a, b in zip([tuple(r["start"])] + wps[:-1], wps))
             g, _ = greedy(runner, req, cfg)
             if len(g) <= ratio * l1 + extra or not is_success(r["start"], g, wps, free):
                 continue
