@@ -356,9 +356,10 @@ class PathFormer(nn.Module):
         blocked), C = product of coarse_dims, with one 1.0 (blocked) appended per grid: the sentinel
         that probes outside the coarse grid read. Free cells are counted (a [sz, dz] 0/1 matrix for z,
         one GEMM over the whole grid, then a sum over reshaped x / y blocks of the 1/cb-sized
-        result), so that no padded copy of the grid is made: the step graph runs this every call
-        (onnxruntime's profiler, one-token calls: Pad + AveragePool, or a ReduceSum over strided
-        axes of the full grid, cost more than this GEMM + a ReduceSum of the small result)."""
+        result), so that no padded copy of the grid is made (onnxruntime's profiler, one-token
+        calls: Pad + AveragePool, or a ReduceSum over strided axes of the full grid, cost more than
+        this GEMM + a ReduceSum of the small result). The exported step graph runs it once per map
+        (an empty coarse_in; export._with_cached_coarse_grid); training runs it once per batch."""
         sx, sy, sz = self.cfg.lattice
         cb = self.cfg.coarse_block
         dx, dy, dz = (-(-n // cb) for n in (sx, sy, sz))
