@@ -20,3 +20,11 @@ file(GLOB_RECURSE PATHFORMER_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOUR
 foreach(src ${PATHFORMER_TEST_SOURCES})
   pathformer_add_test(${src})
 endforeach()
+
+# pathformer_eval's command line (tests/cli): refusals of bad flags, and the beam options in effect.
+if(TARGET pathformer_eval AND PATHFORMER_PYTHON)
+  add_test(NAME cli_pathformer_eval_args
+           COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/pathformer_eval_args.sh $<TARGET_FILE:pathformer_eval>
+                   ${PATHFORMER_PYTHON} ${PROJECT_SOURCE_DIR})
+  set_tests_properties(cli_pathformer_eval_args PROPERTIES TIMEOUT 300)
+endif()

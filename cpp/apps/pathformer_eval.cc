@@ -9,11 +9,13 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <map>
 #include <memory>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -31,17 +33,31 @@ using Json = nlohmann::ordered_json;
 
 constexpr const char* kUsage =
     "usage: pathformer_eval --corpus DIR --split val|train|all --decoder greedy|beam [--beam N]\n"
-    "                       [--model PATH] [--limit N] [--t-max N] --out OUT\n"
+    "                       [--model PATH] [--limit N] [--t-max N] [--value-weight W]\n"
+    "                       [--turn-penalty T] [--dominance true|false] --out OUT\n"
     "Decodes every trajectory of the corpus split with the policy alone (no fallback) and writes\n"
     "OUT/predictions.jsonl and OUT/metrics.json like `pathformer eval`. Without --model the\n"
-    "embedded model is used.\n";
+    "embedded model is used. The beam options default to the model's exported decoder defaults.\n";
 
 struct Args {
   std::string corpus, split, decoder, model, out;
   int beam = 5;
   int limit = 0;
   int t_max = 0;  // 0 = the model's
+  // Beam options; unset = the model's exported defaults.
+  std::optional<double> value_weight, turn_penalty;
+  std::optional<bool> dominance;
 };
+
+// A finite number >= 0, the whole string.
+bool ParseNonNegativeReal(const std::string& s, double* v) {
+  if (s.empty() || s.size() > 32) return false;
+  char* end = nullptr;
+  const double x = std::strtod(s.c_str(), &end);
+  if (end != s.c_str() + s.size() || !std::isfinite(x) || !(x >= 0.0)) return false;
+  *v = x;
+  return true;
+}
 
 bool ParseNonNegative(const std::string& s, int* v) {
   if (s.empty() || s.size() > 9 || s.find_first_not_of("0123456789") != std::string::npos) return false;
@@ -56,7 +72,8 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
     const std::string flag = argv[i];
     if (flag == "-h" || flag == "--help") return "help";
     static const char* known[] = {"--corpus", "--split", "--decoder", "--beam", "--model",
-                                  "--limit", "--t-max", "--out"};
+                                  "--limit", "--t-max", "--out", "--value-weight",
+                                  "--turn-penalty", "--dominance"};
     if (std::find(std::begin(known), std::end(known), flag) == std::end(known)) {
       return "unknown argument '" + flag + "'";
     }
@@ -86,6 +103,20 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
   }
   if (kv.count("--t-max") && (!ParseNonNegative(kv["--t-max"], &a->t_max) || a->t_max < 1)) {
     return "--t-max must be an integer >= 1, got '" + kv["--t-max"] + "'";
+  }
+  for (const char* flag : {"--value-weight", "--turn-penalty"}) {
+    if (!kv.count(flag)) continue;
+    double x = 0.0;
+    if (!ParseNonNegativeReal(kv[flag], &x)) {
+      return std::string(flag) + " must be a finite number >= 0, got '" + kv[flag] + "'";
+    }
+    (std::string(flag) == "--value-weight" ? a->value_weight : a->turn_penalty) = x;
+  }
+  if (kv.count("--dominance")) {
+    if (kv["--dominance"] != "true" && kv["--dominance"] != "false") {
+      return "--dominance must be true or false, got '" + kv["--dominance"] + "'";
+    }
+    a->dominance = kv["--dominance"] == "true";
   }
   if (a->out.empty() || a->corpus.empty()) return "--corpus and --out must not be empty";
   return "";
@@ -167,6 +198,9 @@ int main(int argc, char** argv) {
   dc.mode = args.decoder == "beam" ? LatticeDecoder::Mode::kBeam : LatticeDecoder::Mode::kGreedy;
   dc.beam = args.beam;
   if (args.t_max > 0) dc.t_max = args.t_max;
+  dc.value_weight = args.value_weight;
+  dc.turn_penalty = args.turn_penalty;
+  dc.dominance = args.dominance;
   LatticeDecoder decoder(policy.get(), dc);
 
   if (!MakeDirs(args.out)) return Fail("cannot create output directory " + args.out);
@@ -226,14 +260,17 @@ int main(int argc, char** argv) {
                         {"beta", policy->info().decode.beta},
                         {"t_max", decoder.t_max()},
                         {"use_mask", true},
-                        // the model's exported defaults, as pathformer eval records them
-                        // (greedy ignores them)
-                        {"value_weight", policy->info().decode.value_weight},
-                        {"turn_penalty", policy->info().decode.turn_penalty},
+                        // the beam's weights, as pathformer eval records them (greedy ignores
+                        // them: its decoder reports 0, so the model's defaults are written)
+                        {"value_weight", args.decoder == "beam" ? decoder.value_weight()
+                                                                 : policy->info().decode.value_weight},
+                        {"turn_penalty", args.decoder == "beam" ? decoder.turn_penalty()
+                                                                 : policy->info().decode.turn_penalty},
                         {"select", decoder.select() == BeamSelect::kShortest ? "shortest" : "score"},
                         {"merge", decoder.merge()},
                         {"leg_stop", decoder.leg_stop()},
-                        {"closed", decoder.closed()}};
+                        {"closed", decoder.closed()},
+                        {"dominance", decoder.dominance()}};
   m["model_path"] = model_name;
   m["corpus"] = args.corpus;
   m["corpus_seed"] = corpus.manifest.contains("seed") ? corpus.manifest["seed"] : nlohmann::json(nullptr);

@@ -18,7 +18,8 @@ def cmd_eval(a) -> int:
     m = run_eval(a.model, a.corpus, a.split, a.decoder, a.beam, a.out, limit=a.limit,
                  baselines=not a.no_baselines, threads=a.threads, prune=a.prune,
                  value_weight=a.value_weight, turn_penalty=a.turn_penalty,
-                 select=a.select, merge=a.merge, leg_stop=a.leg_stop, closed=a.closed)
+                 select=a.select, merge=a.merge, leg_stop=a.leg_stop, closed=a.closed,
+                 dominance=a.dominance)
     keys = ("n", "stepwise_accuracy", "precision", "recall", "f1", "valid_rate", "success_rate", "length_ratio")
     print(json.dumps({k: m["model"].get(k) for k in keys}))
     return 0
@@ -80,6 +81,9 @@ def register(sub, commands: dict) -> None:
     e.add_argument("--closed", default=None, action=argparse.BooleanOptionalAction,
                    help="beam (with leg stop): drop a candidate that reaches a cell later than the beam first "
                         "reached it on the same leg (default: the model's exported choice)")
+    e.add_argument("--dominance", default=None, action=argparse.BooleanOptionalAction,
+                   help="beam (with merge): drop a candidate that another candidate at the same cell, arriving "
+                        "by another move, beats on every continuation (default: the model's exported choice)")
     e.add_argument("--out", required=True)
     e.add_argument("--limit", type=int, default=0, help="evaluate only the first N trajectories")
     e.add_argument("--threads", type=int, default=1)

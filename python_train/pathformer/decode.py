@@ -42,12 +42,19 @@ FEED_NAMES = ("cell", "goal", "phase", "task", "final", "prev_move", "t")
 # "score" select: w 0.15 / 0.3 / 0.5 / 0.8 -> stepwise 0.859 / 0.861 / 0.857 / 0.852; re-tuned in
 # session 13 for stage 5 with select "shortest" and tau 0.5: w 0 / 0.05 / 0.1 / 0.15 / 0.2 / 0.3 /
 # 0.5 -> 0.9354 / 0.9416 / 0.9431 / 0.9423 / 0.9398 / 0.9349 / 0.9143 (README, MODEL_CARD.md).
+# Session 21 (stage 7c, dominance, a larger tuning corpus: seed 21, 5,000 requests, never trained on,
+# not D1; `pathformer_eval --value-weight W --turn-penalty T`), tau 0.5: w 0.1 / 0.125 / 0.15 / 0.2
+# -> 0.9610 / 0.9618 / 0.9617 / 0.9603, and w 0.15, tau 0.2: 0.9631; but against w 0.1 that setting
+# made 26 requests exact and 19 not, and on D1 53 and 52 (stepwise 0.9658 -> 0.9659, F1 0.9692 ->
+# 0.9688): noise, so w and tau stay.
 EXPORT_VALUE_WEIGHTS = {"total": 0.15, "subgoal": 0.1}
 # The beam's turn penalty written into exported models (DecodeConfig.turn_penalty), tuned on the
 # seed-7 corpus (1,000 requests, not D1) for stage 5 (select "score", w 0.3): tau 0 / 0.25 / 0.5 /
 # 0.75 / 1.0 / 1.5 / 2.0 -> stepwise 0.9058 / 0.9084 / 0.9095 / 0.9067 / 0.9056 / 0.8987 / 0.8899;
 # with select "shortest", w 0.3: 0.9282 / 0.9305 / 0.9349 / 0.9330 / 0.9318 (tau <= 1); w 0.1:
-# tau 0.25 / 0.5 / 0.75 -> 0.9428 / 0.9431 / 0.9422. README, MODEL_CARD.md.
+# tau 0.25 / 0.5 / 0.75 -> 0.9428 / 0.9431 / 0.9422. README, MODEL_CARD.md. Session 21 (stage 7c,
+# dominance, w 0.15, the seed-21 tuning corpus): tau 0 / 0.1 / 0.2 / 0.35 / 0.5 / 0.7 -> 0.9633 /
+# 0.9625 / 0.9631 / 0.9621 / 0.9617 / 0.9603: flat below 0.35 within that corpus' noise (above).
 EXPORT_TURN_PENALTY = 0.5
 # How the beam picks among its finished hypotheses in exported models (DecodeConfig.select),
 # chosen on the seed-7 corpus (1,000 requests, not D1) with stage 5, tau 0.5, w 0.3: "score" 0.9095,
@@ -62,6 +69,13 @@ EXPORT_LEG_STOP = True
 # Whether the beam of exported models keeps a closed set per leg (DecodeConfig.closed), chosen on
 # the seed-7 corpus (stage 5, shortest, merged, legs stopped, tau 0.5, w 0.1): 0.9501 -> 0.9529.
 EXPORT_CLOSED = True
+# Whether the merged beam of exported models also drops candidates dominated by another at the same
+# cell arriving by another move (DecodeConfig.dominance). Measured in session 21 with stage 7c (w 0.1,
+# tau 0.5) and not adopted: it rarely applies. Seed-21 tuning corpus (5,000 requests): stepwise
+# 0.9603 -> 0.9610, 2 more requests exact and none fewer; D1 (`pathformer_eval --dominance true`):
+# stepwise 0.9656 -> 0.9658, F1 0.9691 -> 0.9692, success 0.9999 -> 1.0, 3 requests more exact and 2
+# fewer. It never drops the expert's prefix (the expert's path beats every other completion).
+EXPORT_DOMINANCE = False
 BEAM_SELECT = ("score", "shortest")
 
 
@@ -118,6 +132,12 @@ class DecodeConfig:
                                # is on a longer leg. When every candidate of a step is closed (and
                                # none finished), the step keeps them (a dead end is not a failure).
 
+    dominance: bool = False    # beam, with merge: merge extended to candidates at the same cell and
+                               # sub-goal at the same step that arrived by different moves: the one
+                               # that loses to another on every continuation (_dominates: two more
+                               # turns, or one more and later in the move order) is dropped, so its
+                               # beam slot goes to another hypothesis.
+
     def __post_init__(self):
         if self.select not in BEAM_SELECT:
             raise ValueError(f"select must be one of {BEAM_SELECT}, got {self.select!r}")
@@ -126,6 +146,8 @@ class DecodeConfig:
                              "that reach the same state)")
         if self.leg_stop and self.select != "shortest":
             raise ValueError("leg_stop needs select = \"shortest\" (it applies that rule to each leg)")
+        if self.dominance and not self.merge:
+            raise ValueError("dominance needs merge (it extends merge to candidates arriving by other moves)")
         if self.closed and not self.leg_stop:
             raise ValueError("closed needs leg_stop (every hypothesis on a leg must have started it at "
                              "the same step)")
@@ -252,6 +274,20 @@ def _turning(prev: int) -> np.ndarray:
     return out
 
 
+def _dominates(turns_a, moves_a, fresh_a, same_move, turns_b, moves_b, fresh_b) -> bool:
+    """Whether hypothesis a's path beats b's on every continuation, both at the same cell and
+    sub-goal at the same step (so the same length), under the selection rule (fewer turns, then
+    first in the move order). Arriving by the same move (same_move) both have the same
+    continuations, as do two that just reached a waypoint (the next move starts a leg, no turn):
+    then (turns, moves) decides, as for merge. Otherwise the rest of the leg costs a either F or
+    F + 1 turns, F the fewest from that cell (F + 1 when the best continuation turns away from a's
+    arriving move), so a wins whatever follows with at least two fewer turns, or one fewer and
+    first in the move order (the paths differ, so the order is strict)."""
+    if same_move or (fresh_a and fresh_b):
+        return (turns_a, moves_a) < (turns_b, moves_b)
+    return turns_a + 1 < turns_b or (turns_a + 1 == turns_b and moves_a < moves_b)
+
+
 def _final_score(req, s, cfg) -> float:
     missing = len(req.waypoints) - s.wp - (1 if _at_final(req, s) else 0)
     lp = ((5.0 + len(s.path)) / 6.0) ** cfg.alpha
@@ -332,7 +368,24 @@ def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: 
                     closed.append((key, i, a, lp))   # reached earlier on this leg: a longer leg
                     continue
                 turns = s.turns + int(not s.fresh and s.prev < NUM_MOVES and a != s.prev)
-                if cfg.merge:
+                if cfg.dominance:   # merge extended: same cell and sub-goal, any arriving move
+                    path = s.path + [list(cell)]
+                    mv, fresh = _moves(req.start, path), wp != s.wp
+                    rivals = [k for k, o in enumerate(new_live) if o.cell == cell and o.wp == wp]
+                    if any(_dominates(o.turns, _moves(req.start, o.path), o.fresh, o.prev == a,
+                                      turns, mv, fresh) for o in (new_live[k] for k in rivals)):
+                        continue
+                    beaten = [k for k in rivals if _dominates(turns, mv, fresh, new_live[k].prev == a,
+                                                              new_live[k].turns, _moves(req.start, new_live[k].path),
+                                                              new_live[k].fresh)]
+                    if beaten:   # the first beaten slot takes this path (and keeps its key), the rest go
+                        k0 = beaten[0]
+                        new_live[k0] = _State(cell, wp, a, path, new_live[k0].logp, turns, fresh)
+                        parents[k0] = i
+                        for k in reversed(beaten[1:]):
+                            del new_live[k], parents[k], keys[k]
+                        continue
+                elif cfg.merge:
                     dup = next((k for k, o in enumerate(new_live) if o.cell == cell and o.prev == a and o.wp == wp), -1)
                     if dup >= 0:   # same state, lower key: keep the key, take the path if it dominates
                         o = new_live[dup]

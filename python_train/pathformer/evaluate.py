@@ -20,7 +20,7 @@ from .baselines import greedy_heuristic
 from .corpus import CorpusError, load_manifest, load_scenes, load_trajectories
 from .decode import BEAM_SELECT, DecodeConfig, Request, beam_search, check_request, greedy
 from .metrics import aggregate, score_trajectory
-from .model_io import (check_lattice, default_closed, default_leg_stop, default_merge, default_select, default_turn_penalty,
+from .model_io import (check_lattice, default_closed, default_dominance, default_leg_stop, default_merge, default_select, default_turn_penalty,
                        default_value_weight, load_runner)
 
 _W: dict = {}
@@ -53,10 +53,11 @@ def run_eval(model_path, corpus, split="val", decoder="beam", beam=5, out="out/e
              baselines=True, threads=1, decode_cfg: DecodeConfig | None = None, prune: float = 0.0,
              value_weight: float | None = None, turn_penalty: float | None = None,
              select: str | None = None, merge: bool | None = None, leg_stop: bool | None = None,
-             closed: bool | None = None) -> dict:
+             closed: bool | None = None, dominance: bool | None = None) -> dict:
     """value_weight: the value-guided beam's weight; turn_penalty: nats per change of direction;
     select: which finished hypothesis the beam returns; merge: one hypothesis per state; leg_stop:
-    each leg stops at its first finish; closed: a closed set per leg (DecodeConfig); None = the
+    each leg stops at its first finish; closed: a closed set per leg; dominance: drop candidates
+    another candidate at the same cell beats on every continuation (DecodeConfig); None = the
     model's exported default."""
     if decoder not in ("greedy", "beam"):
         raise ValueError(f"decoder must be greedy or beam, got {decoder!r}")
@@ -93,6 +94,10 @@ def run_eval(model_path, corpus, split="val", decoder="beam", beam=5, out="out/e
         closed = default_closed(meta) and leg_stop
     elif closed and not leg_stop:
         raise ValueError("--closed needs --leg-stop")
+    if dominance is None:
+        dominance = default_dominance(meta) and merge
+    elif dominance and not merge:
+        raise ValueError("--dominance needs --merge")
     del runner
     recs = load_trajectories(corpus, split)
     if limit:
@@ -109,7 +114,7 @@ def run_eval(model_path, corpus, split="val", decoder="beam", beam=5, out="out/e
     t_max = int(meta.get("t_max", 256))
     cfg = decode_cfg or DecodeConfig(beam=beam, t_max=t_max, prune=prune, value_weight=value_weight,
                                       turn_penalty=turn_penalty, select=select, merge=merge,
-                                      leg_stop=leg_stop, closed=closed)
+                                      leg_stop=leg_stop, closed=closed, dominance=dominance)
     jobs = [(r, decoder, cfg, baselines) for r in recs]
     t0 = time.time()
     if threads > 1:

@@ -92,6 +92,12 @@ def default_closed(meta: dict) -> bool:
     return bool(meta.get("decode", {}).get("closed", False))
 
 
+def default_dominance(meta: dict) -> bool:
+    """Whether this model's exported beam drops candidates dominated by one arriving at the same
+    cell by another move (metadata "decode"), False for a graph exported before the option existed."""
+    return bool(meta.get("decode", {}).get("dominance", False))
+
+
 def default_select(meta: dict) -> str:
     """How the beam picks among finished hypotheses in this model's exported decoder defaults
     (metadata "decode"), "score" for a graph exported before the option existed."""

@@ -81,6 +81,7 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
     merge_ = config.merge.value_or(mi.decode.merge && select_ == BeamSelect::kShortest);
     leg_stop_ = config.leg_stop.value_or(mi.decode.leg_stop && select_ == BeamSelect::kShortest);
     closed_ = config.closed.value_or(mi.decode.closed && leg_stop_);
+    dominance_ = config.dominance.value_or(mi.decode.dominance && merge_);
     t_max_ = config.t_max.value_or(mi.t_max);
   }
   if (config.mode == Mode::kGreedy) {
@@ -90,19 +91,23 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
     merge_ = false;
     leg_stop_ = false;
     closed_ = false;
+    dominance_ = false;
   }
   if (closed_) reached_.resize(static_cast<std::size_t>(lattice_.num_cells()));
   const std::size_t b = std::max(beam_, 1);
   const std::size_t t = std::max(t_max_, 1);
   live_.reserve(b);
   next_live_.reserve(b);
-  nodes_.reserve(b * t + 1);
+  // A step adds at most one node per kept hypothesis, or with dominance (whose drops free slots
+  // again) one per candidate.
+  nodes_.reserve((dominance_ ? b * kNumLogits : b) * t + 1);
   cand_.reserve(b * kNumLogits);
   closed_cand_.reserve(b * kNumLogits);
   finished_.reserve(b * t + 1);
   parents_.reserve(b);
   moves_a_.reserve(t);
   moves_b_.reserve(t);
+  moves_c_.reserve(t);
   if (config.mode == Mode::kGreedy && config.use_mask && policy_ != nullptr) {
     draft_max_ = std::max(0, std::min(config.speculative_draft,
                                       policy_->config().max_tokens_per_step - 1));
@@ -192,6 +197,16 @@ bool LatticeDecoder::ExtendedMovesBefore(const Hyp& h, int move, const Hyp& b) {
   return std::lexicographical_compare(moves_a_.begin(), moves_a_.end(), moves_b_.begin(), moves_b_.end());
 }
 
+bool LatticeDecoder::Dominates(int turns_a, const std::vector<int>& moves_a, bool fresh_a, bool same_move,
+                               int turns_b, const std::vector<int>& moves_b, bool fresh_b) {
+  // Same continuations (same arriving move, or both starting a leg): fewer turns, then the move
+  // order. Otherwise a's rest of the leg costs at most one turn more than b's can, so a needs two
+  // fewer turns, or one fewer and the earlier moves (distinct paths: the order is strict).
+  const bool before = std::lexicographical_compare(moves_a.begin(), moves_a.end(), moves_b.begin(), moves_b.end());
+  if (same_move || (fresh_a && fresh_b)) return turns_a < turns_b || (turns_a == turns_b && before);
+  return turns_a + 1 < turns_b || (turns_a + 1 == turns_b && before);
+}
+
 void LatticeDecoder::ExtractPath(int node, int len, std::vector<Cell>* path) const {
   path->assign(len, Cell{});
   for (int i = len - 1; i >= 0; --i) {
@@ -253,6 +268,10 @@ Status LatticeDecoder::Decode(const DecodeRequest& req, DecodeResult* result) {
   if (merge_ && select_ != BeamSelect::kShortest) {
     return InvalidArgument("merge needs select = shortest (it applies that rule to hypotheses that "
                            "reach the same state)");
+  }
+  if (dominance_ && !merge_) {
+    return InvalidArgument("dominance needs merge (it extends merge to candidates arriving by other "
+                           "moves)");
   }
   if (leg_stop_ && select_ != BeamSelect::kShortest) {
     return InvalidArgument("leg_stop needs select = shortest (it applies that rule to each leg)");
@@ -498,7 +517,46 @@ int LatticeDecoder::BeamExpand(const DecodeRequest& req, const int* logit_row) {
         continue;
       }
       const int turns = h.turns + (!h.fresh && h.prev < kNumMoves && c.action != h.prev ? 1 : 0);
-      if (merge_) {
+      if (dominance_) {  // merge extended: same cell and sub-goal, any arriving move
+        const bool fresh = wp != h.wp;
+        CollectMoves(h.node, h.len, &moves_c_);
+        moves_c_.push_back(c.action);  // within the t_max reserved: h.len < t_max
+        bool dominated = false;
+        for (std::size_t k = 0; k < next_live_.size() && !dominated; ++k) {
+          const Hyp& o = next_live_[k];
+          if (!(o.cell == cell && o.wp == wp)) continue;
+          CollectMoves(o.node, o.len, &moves_b_);
+          dominated = Dominates(o.turns, moves_b_, o.fresh, o.prev == c.action, turns, moves_c_, fresh);
+        }
+        if (dominated) continue;
+        // The first entry it beats takes its path (and keeps its key and cache slot); the others
+        // it beats are dropped, order kept.
+        int first = -1;
+        std::size_t kept = 0;
+        for (std::size_t k = 0; k < next_live_.size(); ++k) {
+          Hyp& o = next_live_[k];
+          bool beaten = false;
+          if (o.cell == cell && o.wp == wp) {
+            CollectMoves(o.node, o.len, &moves_b_);
+            beaten = Dominates(turns, moves_c_, fresh, o.prev == c.action, o.turns, moves_b_, o.fresh);
+          }
+          if (beaten && first >= 0) continue;
+          if (beaten) {
+            first = static_cast<int>(kept);
+            nodes_[o.node] = {cell, h.node, c.action};  // o's node was made in this step: reuse it
+            o.prev = c.action;
+            o.turns = turns;
+            o.fresh = fresh;
+            parents_[k] = c.beam;
+          }
+          next_live_[kept] = o;
+          parents_[kept] = parents_[k];
+          ++kept;
+        }
+        next_live_.resize(kept);
+        parents_.resize(kept);
+        if (first >= 0) continue;
+      } else if (merge_) {
         std::size_t dup = 0;
         while (dup < next_live_.size() && !(next_live_[dup].cell == cell && next_live_[dup].prev == c.action &&
                                               next_live_[dup].wp == wp)) {

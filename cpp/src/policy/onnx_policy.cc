@@ -327,6 +327,13 @@ Status OnnxPolicy::ReadMetadata(const LatticeSpec& expected) {
         return FailedPrecondition("decode metadata closed needs leg_stop");
       }
     }
+    if (d.contains("dominance")) {
+      if (!d["dominance"].is_boolean()) return FailedPrecondition("decode metadata dominance must be true or false");
+      mi.decode.dominance = d["dominance"].get<bool>();
+      if (mi.decode.dominance && !mi.decode.merge) {
+        return FailedPrecondition("decode metadata dominance needs merge");
+      }
+    }
     if (!(mi.decode.value_weight >= 0.0) || (mi.decode.value_weight > 0.0 && !mi.has_remaining)) {
       return FailedPrecondition("decode metadata value_weight must be >= 0, and 0 for a graph "
                                 "without the `remaining` output");

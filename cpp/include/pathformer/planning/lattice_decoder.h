@@ -89,6 +89,13 @@ class LatticeDecoder {
     // keeps them (pathformer.decode.DecodeConfig.closed). Unset = the model's default with
     // leg_stop; true without leg_stop is an error.
     std::optional<bool> closed;
+    // Beam, with merge only: merge extended to candidates at the same cell and sub-goal at the
+    // same step that arrived by different moves: one that loses to another on every continuation
+    // (two more turns, or one more and later in the move order: the rest of the leg costs the
+    // fewest turns from that cell or one more) is dropped and its slot goes to another
+    // hypothesis (pathformer.decode.DecodeConfig.dominance). Unset = the model's default with
+    // merge; true without merge is an error.
+    std::optional<bool> dominance;
     std::optional<int> t_max;
     // Beam with closed, runtime only (the planner's beams: RuntimeDecoderConfig, RetryBeamConfig):
     // a step whose candidates are all closed (every one comes back to a cell of the leg: a dead
@@ -150,6 +157,9 @@ class LatticeDecoder {
   bool merge() const { return merge_; }
   bool leg_stop() const { return leg_stop_; }
   bool closed() const { return closed_; }
+  bool dominance() const { return dominance_; }
+  double value_weight() const { return value_weight_; }
+  double turn_penalty() const { return turn_penalty_; }
   const Config& config() const { return config_; }
 
  private:
@@ -210,6 +220,11 @@ class LatticeDecoder {
   bool MovesBefore(const Hyp& a, const Hyp& b);
   // The same for the path of h extended by `move` against b (b.len == h.len + 1).
   bool ExtendedMovesBefore(const Hyp& h, int move, const Hyp& b);
+  // dominance: whether path a (turns, moves, fresh) beats path b on every continuation, both at
+  // the same cell and sub-goal at the same step, same_move when both arrived by the same move
+  // (pathformer.decode._dominates).
+  static bool Dominates(int turns_a, const std::vector<int>& moves_a, bool fresh_a, bool same_move,
+                        int turns_b, const std::vector<int>& moves_b, bool fresh_b);
   // The `len` moves of the path ending at `node`, first move first.
   void CollectMoves(int node, int len, std::vector<int>* moves) const;
 
@@ -226,6 +241,7 @@ class LatticeDecoder {
   bool merge_ = false;
   bool leg_stop_ = false;
   bool closed_ = false;
+  bool dominance_ = false;
   int t_max_ = 256;
   // Workspace, reserved once for beam_ rows and t_max_ steps.
   std::vector<Hyp> live_, next_live_;
@@ -234,6 +250,7 @@ class LatticeDecoder {
   std::vector<Finished> finished_;
   std::vector<int> parents_;
   std::vector<int> moves_a_, moves_b_;  // MovesBefore, reserved for t_max_ moves
+  std::vector<int> moves_c_;            // dominance: the candidate's moves, reserved for t_max_
   std::vector<StepFeatures> feeds_;
   std::vector<float> logits_;
   std::vector<float> remaining_;  // per fed token, filled when value_weight_ > 0

@@ -58,6 +58,9 @@ struct ModelDecodeDefaults {
   // Beam (with leg_stop): a closed set per leg (DecodeConfig.closed); false when the metadata
   // predates it.
   bool closed = false;
+  // Beam (with merge): merge extended to candidates at the same cell arriving by other moves
+  // (DecodeConfig.dominance); false when the metadata predates it.
+  bool dominance = false;
 };
 
 // What the model metadata says about the graph.
