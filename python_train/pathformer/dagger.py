@@ -16,6 +16,10 @@ A record is written only for rollouts that leave the expert's path. Its states a
   remaining[i]   the expert's number of steps from state i through the remaining waypoints
   onpath_bits[i] bit m set when move m lands on the expert's remaining path from state i
                  (L_coord's cell set; TERMINAL's bit on the final waypoint)
+  turns_to_goal[i] the expert's changes of direction from state i to its current sub-goal, the
+                 first move counted against the heading that arrived (none at a leg's start):
+                 data.TrajTokens.turns_to_goal, the value_turn_cost target (records before it
+                 lack it and are left out of that target)
   wp_tail[k]     the expert's steps from waypoint k to the end (data.waypoint_tails of the corpus
                  record), so remaining - wp_tail[k] is the steps to the current sub-goal k
   learn_from     index of the first state off the expert's path; earlier states are the expert's
@@ -54,11 +58,11 @@ def _init(model_path, corpus):
     _W["expert"] = Expert(DEFAULT_SPEC)
 
 
-def label_states(expert: Expert, free: np.ndarray, states: list, waypoints: list):
+def label_states(expert: Expert, free: np.ndarray, states: list, waypoints: list, with_turns: bool = False):
     """Expert labels of a sequence of states (cells; states[i+1] is a neighbour of states[i]).
 
     Returns (labels, remaining, onpath_bits) per state, following the sub-goal the way the
-    decoder does (advance_goal along the states)."""
+    decoder does (advance_goal along the states); with_turns, also turns_to_goal (module doc)."""
     wps = [tuple(w) for w in waypoints]
     last = len(wps) - 1
     # expert segments between consecutive waypoints (fixed per record)
@@ -70,7 +74,7 @@ def label_states(expert: Expert, free: np.ndarray, states: list, waypoints: list
             raise ValueError(f"waypoints {wps[j]} -> {wps[j + 1]} are not connected")
         tail_len[j] = tail_len[j + 1] + len(seg)
         tail_cells[j] = tail_cells[j + 1] | {tuple(c) for c in seg}
-    labels, remaining, bits = [], [], []
+    labels, remaining, bits, turns = [], [], [], []
     k = 0
     prev = None
     for cell in states:
@@ -86,11 +90,14 @@ def label_states(expert: Expert, free: np.ndarray, states: list, waypoints: list
             labels.append(TERMINAL)
             remaining.append(0)
             bits.append(1 << TERMINAL)
+            turns.append(0)
             continue
         seg = expert.plan(free, cell, wps[k], heading)
         if seg is None or not seg:
             raise ValueError(f"state {cell} cannot reach waypoint {wps[k]}")
         labels.append(move_index(cell, seg[0]))
+        mv = [labels[-1]] + [move_index(tuple(a), tuple(b)) for a, b in zip(seg[:-1], seg[1:])]
+        turns.append(int(heading >= 0 and mv[0] != heading) + sum(int(a != b) for a, b in zip(mv[:-1], mv[1:])))
         remaining.append(len(seg) + tail_len[k])
         on = {tuple(c) for c in seg} | tail_cells[k]
         b = 1 << labels[-1]
@@ -98,7 +105,7 @@ def label_states(expert: Expert, free: np.ndarray, states: list, waypoints: list
             if tuple(int(v) for v in np.asarray(cell) + MOVES_NP[m]) in on:
                 b |= 1 << m
         bits.append(b)
-    return labels, remaining, bits
+    return (labels, remaining, bits, turns) if with_turns else (labels, remaining, bits)
 
 
 def _rollout(args):
@@ -118,10 +125,12 @@ def _rollout(args):
         # the rollout is a strict prefix of the expert path (stopped early): its last state is on
         # the path, so label from the state where it stopped
         learn_from = len(states) - 1
-    labels, remaining, bits = label_states(_W["expert"], free, states, [w["cell"] for w in rec["waypoints"]])
+    labels, remaining, bits, turns = label_states(_W["expert"], free, states, [w["cell"] for w in rec["waypoints"]],
+                                                  with_turns=True)
     return {"id": rec["id"], "scene": rec["scene"], "split": "train", "task": rec["task"],
             "start": list(rec["start"]), "waypoints": rec["waypoints"], "path": [list(c) for c in states[1:]],
-            "labels": labels, "remaining": remaining, "onpath_bits": bits, "learn_from": int(learn_from),
+            "labels": labels, "remaining": remaining, "onpath_bits": bits, "turns_to_goal": turns,
+            "learn_from": int(learn_from),
             "wp_tail": waypoint_tails(rec),
             "rollout_success": pred[-1:] == gt[-1:]}
 
@@ -194,7 +203,8 @@ def load_dagger(path, corpus_manifest: dict, train_scenes: set) -> list[dict]:
                 if r.get("split") != "train" or r["scene"] not in train_scenes:
                     raise CorpusError(f"dagger record {r.get('id')} is not on a training scene")
                 n = len(r["path"]) + 1
-                if not (len(r["labels"]) == len(r["remaining"]) == len(r["onpath_bits"]) == n):
+                if not (len(r["labels"]) == len(r["remaining"]) == len(r["onpath_bits"]) == n) or (
+                        "turns_to_goal" in r and len(r["turns_to_goal"]) != n):
                     raise CorpusError(f"dagger record {r.get('id')} has labels of the wrong length")
                 recs.append(r)
     return recs

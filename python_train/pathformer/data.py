@@ -59,6 +59,10 @@ class TrajTokens:
     onpath: np.ndarray     # [T+1, 7] bool
     remaining: np.ndarray  # [T+1] float32: the expert's steps from this state to the end of the task
     to_goal: np.ndarray    # [T+1] float32: the expert's steps from this state to its current sub-goal
+    turns_to_goal: np.ndarray  # [T+1] float32: the expert's changes of direction on the rest of this
+                               # leg, counted as the beam counts them (not at the start, not on the
+                               # first move of a leg); on dagger records the expert's from each
+                               # state (dagger.label_states), NaN on records written before it
     learn: np.ndarray      # [T+1] bool: the token's loss counts (dagger: states off the expert path)
 
 
@@ -86,6 +90,7 @@ def tokenize(rec: dict, free: np.ndarray, spec: LatticeSpec = DEFAULT_SPEC) -> T
     at_final = (cells == np.asarray(wps[-1])).all(-1) & (final == 1)
     legal = legal_mask(free, cells, at_final, spec)
     learn = np.ones(n, dtype=bool)
+    turns_to_goal = np.full(n, np.nan, dtype=np.float32)
     if "labels" in rec:
         target = np.asarray(rec["labels"], dtype=np.int64)
         bits = np.asarray(rec["onpath_bits"], dtype=np.int64)
@@ -95,6 +100,8 @@ def tokenize(rec: dict, free: np.ndarray, spec: LatticeSpec = DEFAULT_SPEC) -> T
         if "wp_tail" not in rec:
             raise ValueError(f"dagger record {rec.get('id')} has no wp_tail (attach waypoint_tails of its corpus record)")
         tail = np.asarray(rec["wp_tail"], dtype=np.float32)
+        if "turns_to_goal" in rec:
+            turns_to_goal = np.asarray(rec["turns_to_goal"], dtype=np.float32)
         if not legal[np.arange(n), target].all():
             raise ValueError(f"dagger record {rec.get('id')}: an expert label is not a legal move")
     else:
@@ -107,9 +114,24 @@ def tokenize(rec: dict, free: np.ndarray, spec: LatticeSpec = DEFAULT_SPEC) -> T
         onpath &= legal
         remaining = (n - 1 - np.arange(n)).astype(np.float32)
         tail = np.asarray(waypoint_tails(rec), dtype=np.float32)
+        turns_to_goal = leg_turns_to_go(moves, ks)
     onpath[np.arange(n), target] = True
     return TrajTokens(cells, goal, phase, np.full(n, TASK_ID[rec["task"]], np.int64), final, prev,
-                      np.arange(n, dtype=np.int64), target, legal, onpath, remaining, remaining - tail[ks], learn)
+                      np.arange(n, dtype=np.int64), target, legal, onpath, remaining, remaining - tail[ks],
+                      turns_to_goal, learn)
+
+
+def leg_turns_to_go(moves: np.ndarray, ks: np.ndarray) -> np.ndarray:
+    """Per state i of a path (moves [n-1]: the move out of cell i; ks [n]: the sub-goal after
+    arriving at cell i), the changes of direction among the moves left on i's leg. The move out
+    of cell j >= 1 is a turn when it differs from the move into j and j did not start a new leg
+    (advance_goal moved on there), the beam's count (DecodeConfig.turn_penalty)."""
+    n = len(ks)
+    out = np.zeros(n, dtype=np.float32)
+    for i in range(n - 2, -1, -1):
+        turn = float(i >= 1 and moves[i] != moves[i - 1] and ks[i] == ks[i - 1])
+        out[i] = turn + (out[i + 1] if ks[i + 1] == ks[i] else 0.0)
+    return out
 
 
 def waypoint_tails(rec: dict) -> list[int]:
@@ -130,7 +152,7 @@ def waypoint_tails(rec: dict) -> list[int]:
 
 
 FIELDS = ("cell", "goal", "phase", "task", "final", "prev_move", "t", "target", "legal", "onpath", "remaining",
-          "to_goal", "learn")
+          "to_goal", "turns_to_goal", "learn")
 
 
 @dataclasses.dataclass

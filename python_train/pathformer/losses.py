@@ -39,9 +39,12 @@ class LossWeights:
         return dataclasses.asdict(self)
 
 
-def composite_loss(logits, remaining_pred, batch, w: LossWeights, value_target: str = "total"):
+def composite_loss(logits, remaining_pred, batch, w: LossWeights, value_target: str = "total",
+                   turn_cost: float = 0.0):
     """value_target: the remaining head's target (ModelConfig.value_target): "total" = steps to
-    the end of the task, "subgoal" = steps to the token's current sub-goal."""
+    the end of the task, "subgoal" = steps to the token's current sub-goal, plus turn_cost
+    (ModelConfig.value_turn_cost) per change of direction the expert makes on the rest of the leg
+    (tokens without that count, dagger states, are left out of L_len then)."""
     valid = batch["valid"] & batch["learn"] if "learn" in batch else batch["valid"]
     legal = batch["legal"]
     target = batch["target"]
@@ -57,8 +60,14 @@ def composite_loss(logits, remaining_pred, batch, w: LossWeights, value_target: 
     p_term = raw[..., TERMINAL].exp().clamp(max=1 - 1e-6)
     l_cov = -(torch.log1p(-p_term) * nonfinal).sum() / nonfinal.sum().clamp(min=1)
     r_target = batch["to_goal"] if value_target == "subgoal" else batch["remaining"]
+    len_valid, n_len = valid, n
+    if turn_cost > 0.0:
+        known = ~torch.isnan(batch["turns_to_goal"])
+        r_target = torch.where(known, r_target + turn_cost * batch["turns_to_goal"], torch.zeros_like(r_target))
+        len_valid = valid & known
+        n_len = len_valid.sum().clamp(min=1)
     l_len = (F.smooth_l1_loss(remaining_pred, r_target / REMAINING_SCALE, reduction="none",
-                             beta=w.length_beta / REMAINING_SCALE) * valid).sum() / n
+                             beta=w.length_beta / REMAINING_SCALE) * len_valid).sum() / n_len
     total = l_seq + w.coord * l_coord + w.valid * l_valid + w.cov * l_cov + w.length * l_len
     with torch.no_grad():
         acc = ((masked.argmax(-1) == target) & valid).sum().float() / n

@@ -74,10 +74,18 @@ class ModelConfig:
                                     # task; "subgoal" = to the current sub-goal, as |goal - cell|_1 +
                                     # a learned detour (what the step token's inputs determine;
                                     # decoders add the later legs' L1 lengths)
+    value_turn_cost: float = 0.0    # a "subgoal" head's target adds this many steps per change of
+                                    # direction on the expert's rest of the leg (its tie-break after
+                                    # length), so h ranks equally short rivals by the turns still to
+                                    # come; 0 = steps only (models before it)
 
     def __post_init__(self):
         if self.value_target not in VALUE_TARGETS:
             raise ValueError(f"value_target must be one of {VALUE_TARGETS}, got {self.value_target!r}")
+        if not (self.value_turn_cost >= 0.0 and math.isfinite(self.value_turn_cost)):
+            raise ValueError(f"value_turn_cost must be finite and >= 0, got {self.value_turn_cost!r}")
+        if self.value_turn_cost > 0.0 and self.value_target != "subgoal":
+            raise ValueError("value_turn_cost > 0 needs value_target \"subgoal\" (turns are counted per leg)")
     coarse_patch: tuple = ()        # half-extents, in coarse cells, of a pooled occupancy patch
                                     # per step (the blocked fraction of coarse_block^3 cells, around
                                     # the cell's coarse cell): a longer view than `patch` for few

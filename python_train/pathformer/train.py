@@ -111,7 +111,7 @@ def evaluate_tf(model, packs, free, n_prefix, batch_packs, weights):
         b = collate(packs[i:i + batch_packs], free, n_prefix)
         logits, rem = model(b["free"], b["cell"], b["goal"], b["phase"], b["task"], b["final"],
                             b["prev_move"], b["t"], b["attn_mask"])
-        _, s = composite_loss(logits, rem, b, weights, model.cfg.value_target)
+        _, s = composite_loss(logits, rem, b, weights, model.cfg.value_target, model.cfg.value_turn_cost)
         k = int(b["valid"].sum())
         for key, v in s.items():
             stats[key] = stats.get(key, 0.0) + v * k
@@ -223,7 +223,7 @@ def train(corpus, config, out, device="cpu", progress=True) -> dict:
                 g["lr"] = lr
             logits, rem = net(b["free"], b["cell"], b["goal"], b["phase"], b["task"], b["final"],
                               b["prev_move"], b["t"], b["attn_mask"])
-            loss, s = composite_loss(logits, rem, b, lw, mc.value_target)
+            loss, s = composite_loss(logits, rem, b, lw, mc.value_target, mc.value_turn_cost)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             torch.nn.utils.clip_grad_norm_(params, tc.grad_clip)
@@ -277,7 +277,7 @@ def _init_weights(model: PathFormer, path, config, device, blocks=()):
     zero, so it adds nothing to the residual stream until trained (growing depth)."""
     src = load_checkpoint(path, device)
     mc = model.cfg
-    head = {"value_hidden": mc.value_hidden, "value_target": mc.value_target}
+    head = {"value_hidden": mc.value_hidden, "value_target": mc.value_target, "value_turn_cost": mc.value_turn_cost}
     if not src.cfg.coarse_patch:   # a coarse patch added: its projection starts at zero
         head.update(coarse_patch=mc.coarse_patch, coarse_block=mc.coarse_block)
     if blocks:
@@ -304,7 +304,7 @@ def _init_weights(model: PathFormer, path, config, device, blocks=()):
             mapped.update({f"blocks.{i}." + k[len(pre):]: v for k, v in state.items() if k.startswith(pre)})
         state = mapped
     if src.cfg != mc:   # only the head, the depth or the prefix differ (checked above)
-        fresh = ("len_head.",) if src.cfg.value_hidden != mc.value_hidden or src.cfg.value_target != mc.value_target else ()
+        fresh = ("len_head.",) if (src.cfg.value_hidden, src.cfg.value_target, src.cfg.value_turn_cost) != (mc.value_hidden, mc.value_target, mc.value_turn_cost) else ()
         state = {k: v for k, v in state.items() if k in own and not k.startswith(fresh)}
         missing, _ = model.load_state_dict(state, strict=False)
         if any(not k.startswith(("len_head.", "w_coarse.")) for k in missing):

@@ -161,6 +161,63 @@ def test_to_goal_targets_are_the_expert_distance_to_the_sub_goal(dagger_set, sma
         tokenize({k: v for k, v in recs[-1].items() if k != "wp_tail"}, free[recs[-1]["scene"]])
 
 
+def test_turns_to_goal_counts_the_expert_turns_left_on_each_leg(dagger_set, small_corpus):
+    """value_turn_cost's target: on corpus tokens the changes of direction left on the token's leg,
+    counted as the beam counts turns (none at the start or on a leg's first move), recounted here
+    from the path by brute force; on dagger states the expert's own from each state; NaN where a
+    record has none, which L_len then leaves out."""
+    from pathformer.data import leg_turns_to_go
+    from pathformer.losses import LossWeights, composite_loss
+    free, _ = load_scenes(small_corpus)
+    out, _ = dagger_set
+    man = load_manifest(small_corpus)
+    recs = load_trajectories(small_corpus, "train")[:40]
+    assert any(len(r["waypoints"]) > 1 for r in recs)
+    seen_turns = 0
+    for rec in recs:
+        tok = tokenize(rec, free[rec["scene"]])
+        n = len(tok.t)
+        moves = [MOVES_NP.tolist().index((tok.cell[j + 1] - tok.cell[j]).tolist()) for j in range(n - 1)]
+        leg = [tuple(g) for g in tok.goal]
+        for i in range(n):
+            want, j = 0, i
+            # the leg of state i: moves out of cells i.. until the cell where its sub-goal is reached
+            while j < n - 1 and tuple(tok.cell[j]) != leg[i]:
+                fresh = j == 0 or leg[j] != leg[j - 1]
+                want += int(not fresh and moves[j] != moves[j - 1])
+                j += 1
+            assert tok.turns_to_goal[i] == want, (rec["id"], i)
+        seen_turns += int(tok.turns_to_goal.max())
+    assert seen_turns > 0
+    np.testing.assert_array_equal(leg_turns_to_go(np.array([0, 0, 2, 2, 4]), np.array([0, 0, 0, 1, 1, 1])),
+                                  [1, 1, 1, 1, 1, 0])
+    # dagger states: the expert's turns from each state; on the expert's own prefix (before
+    # learn_from) they are the corpus record's, and a record written before them has none (NaN)
+    by_id = {r["id"]: r for r in load_trajectories(small_corpus, "train")}
+    dags = load_dagger(out, man, {r["scene"] for r in by_id.values()})
+    checked = 0
+    for dag in dags:
+        tok = tokenize(dag, free[dag["scene"]])
+        ref = tokenize(by_id[dag["id"]], free[dag["scene"]])
+        assert np.isfinite(tok.turns_to_goal).all() and (tok.turns_to_goal >= 0).all()
+        k = dag["learn_from"]
+        np.testing.assert_array_equal(tok.turns_to_goal[:k], ref.turns_to_goal[:k])
+        checked += k
+    assert checked > 0
+    old = {k: v for k, v in dags[0].items() if k != "turns_to_goal"}
+    assert np.isnan(tokenize(old, free[old["scene"]]).turns_to_goal).all()
+    # L_len with a turn cost: the target moves by cost * turns, and NaN tokens drop out
+    b = {"valid": torch.ones(1, 3, dtype=torch.bool), "legal": torch.ones(1, 3, 7, dtype=torch.bool),
+         "onpath": torch.ones(1, 3, 7, dtype=torch.bool), "target": torch.zeros(1, 3, dtype=torch.int64),
+         "to_goal": torch.tensor([[2.0, 1.0, 0.0]]), "remaining": torch.tensor([[2.0, 1.0, 0.0]]),
+         "turns_to_goal": torch.tensor([[1.0, float("nan"), 0.0]])}
+    logits = torch.zeros(1, 3, 7)
+    w = LossWeights(coord=0, valid=0, cov=0, length=1.0, length_beta=1.0)
+    exact = torch.tensor([[7.0, 123.0, 0.0]]) / 64.0
+    assert composite_loss(logits, exact, b, w, "subgoal", 5.0)[1]["len"] == 0.0
+    assert composite_loss(logits, exact, b, w, "subgoal", 0.0)[1]["len"] > 0.0
+
+
 def test_value_head_fine_tune_keeps_the_policy_and_learns_the_subgoal_head(dagger_set, tiny_model,
                                                                            small_corpus, tmp_path):
     """train_only = [len_head] with a fresh "subgoal" head: every other weight stays bit-identical

@@ -1,0 +1,13 @@
+# Turn-aware value, step 3 (session 22; models/MODEL_CARD.md): everything trained, from step 2
+# (value_turns_joint1.yaml: runs/vturn5-joint), on the corpus, two generated corpora of new scenes
+# (seeds 1, 2) and a DAgger round of that model's own greedy rollouts whose states carry the
+# expert's turns to the sub-goal (`pathformer dagger --model runs/vturn5-joint/model.onnx --corpus
+# data/corpus-53755-s0 --out data/vj-dagger --limit 24000 --seed 22 --workers 2`), so the head
+# also sees states off the expert's path, where the beam's rivals are.
+model: {d_model: 128, n_layers: 2, n_heads: 4, d_ff: 512, t_max: 256, scene_tokens: false, value_hidden: 256,
+        value_target: subgoal, value_turn_cost: 5.0, coarse_patch: [3, 3, 2], coarse_block: 3}
+train: {seed: 23, epochs: 1, batch_packs: 6, max_pack_tokens: 512, lr: 1.0e-4, min_lr: 1.0e-5,
+        warmup_steps: 100, weight_decay: 0.0, grad_clip: 1.0, eval_every: 1000, val_packs: 96,
+        max_minutes: 0, threads: 2, init_from: runs/vturn5-joint/checkpoint.pt,
+        dagger_sets: [data/vj-dagger], extra_corpora: [data/corpus-53755-s1, data/corpus-53755-s2]}
+loss: {coord: 0.5, valid: 0.1, cov: 0.1, length: 1.0, length_beta: 1.0}
