@@ -75,7 +75,9 @@ struct PolicyModelInfo {
   ModelDecodeDefaults decode;
   bool has_remaining = false;  // the graph outputs "remaining" (remaining-steps estimate, [B, N])
   // model_config.value_target == "subgoal": `remaining` counts the steps to the token's current
-  // sub-goal, and the value-guided beam adds the later legs' L1 lengths (LatticeDecoder);
+  // sub-goal (plus model_config.value_turn_cost steps per turn the expert makes on the rest of the
+  // leg, for models trained with it: the same unit, so the decoder needs nothing else), and the
+  // value-guided beam adds the later legs' L1 lengths (LatticeDecoder);
   // false ("total", or metadata before the field): the steps to the end of the task.
   bool remaining_to_subgoal = false;
   // The graph has the coarse-grid input/output pair (coarse_in / coarse_out, a model with a
