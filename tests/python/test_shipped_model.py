@@ -17,8 +17,9 @@ ROOT = Path(__file__).resolve().parents[2]
 MODEL = ROOT / "models" / "pathformer.onnx"
 # Default beam 5 (value-guided w 0.1, turn penalty 0.5, select "shortest", merged, legs stopped at
 # their first finish, a closed set per leg, turns per leg) on the same 120 fresh trajectories,
-# measured for the shipped 2-layer model (stage 7c, session 20): stepwise 0.967, F1 0.969, success
-# 1.0, length 1.0032; greedy 0.855, F1 0.904 (stage 7: 0.958, F1 0.962, success 1.0, length
+# measured for the shipped 2-layer model (stage 9, session 22): stepwise 0.968, F1 0.971, success
+# 1.0, length 1.0032; greedy 0.872, F1 0.904, length 1.025 (stage 7c: 0.967, F1 0.969, success
+# 1.0, length 1.0032; greedy 0.855, F1 0.904; stage 7: 0.958, F1 0.962, success 1.0, length
 # 1.0035; stage 5 with the same decoder: 0.957, F1 0.963, success 1.0, length 1.0030;
 # session 15's, no closed set: 0.949, F1 0.957, 1.0053;
 # merged, legs not stopped: 0.934, F1 0.950, 1.0069, the same without merge;
