@@ -82,7 +82,8 @@ class ModelConfig:
     def __post_init__(self):
         if self.value_target not in VALUE_TARGETS:
             raise ValueError(f"value_target must be one of {VALUE_TARGETS}, got {self.value_target!r}")
-        if not (self.value_turn_cost >= 0.0 and math.isfinite(self.value_turn_cost)):
+        if (isinstance(self.value_turn_cost, bool) or not isinstance(self.value_turn_cost, (int, float))
+                or not (self.value_turn_cost >= 0.0 and math.isfinite(self.value_turn_cost))):
             raise ValueError(f"value_turn_cost must be finite and >= 0, got {self.value_turn_cost!r}")
         if self.value_turn_cost > 0.0 and self.value_target != "subgoal":
             raise ValueError("value_turn_cost > 0 needs value_target \"subgoal\" (turns are counted per leg)")

@@ -216,6 +216,12 @@ def test_turns_to_goal_counts_the_expert_turns_left_on_each_leg(dagger_set, smal
     exact = torch.tensor([[7.0, 123.0, 0.0]]) / 64.0
     assert composite_loss(logits, exact, b, w, "subgoal", 5.0)[1]["len"] == 0.0
     assert composite_loss(logits, exact, b, w, "subgoal", 0.0)[1]["len"] > 0.0
+    from pathformer.model import ModelConfig
+    for bad in (-1.0, float("nan"), "5", True):
+        with pytest.raises(ValueError, match="value_turn_cost"):
+            ModelConfig(value_target="subgoal", value_turn_cost=bad)
+    with pytest.raises(ValueError, match="value_turn_cost"):
+        ModelConfig(value_target="total", value_turn_cost=5.0)
 
 
 def test_value_head_fine_tune_keeps_the_policy_and_learns_the_subgoal_head(dagger_set, tiny_model,
