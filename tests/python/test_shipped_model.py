@@ -17,16 +17,10 @@ ROOT = Path(__file__).resolve().parents[2]
 MODEL = ROOT / "models" / "pathformer.onnx"
 # Default beam 5 (value-guided w 0.1, turn penalty 0.5, select "shortest", merged, legs stopped at
 # their first finish, a closed set per leg, turns per leg) on the same 120 fresh trajectories,
-# measured for the shipped 2-layer model (stage 9, session 22): stepwise 0.968, F1 0.971, success
-# 1.0, length 1.0032; greedy 0.872, F1 0.904, length 1.025 (stage 7c: 0.967, F1 0.969, success
-# 1.0, length 1.0032; greedy 0.855, F1 0.904; stage 7: 0.958, F1 0.962, success 1.0, length
-# 1.0035; stage 5 with the same decoder: 0.957, F1 0.963, success 1.0, length 1.0030;
-# session 15's, no closed set: 0.949, F1 0.957, 1.0053;
-# merged, legs not stopped: 0.934, F1 0.950, 1.0069, the same without merge;
-# session 13's defaults, turns counted across legs: 0.934, F1 0.948, 1.0074; select "score" with session 12's w 0.3:
-# 0.926 / 0.942 / 1.0 / 1.0074; "shortest" at w 0.3: 0.945 / 0.954 / 1.0 / 1.0057; stage 4 with its
-# penalty 1: 0.910, 0.929, 1.0, 1.0098; the previous 4-layer model: 0.917, 0.926, 1.0, 1.008); the
-# floors leave a margin.
+# measured for the shipped 2-layer model (stage 10, session 24): stepwise 0.976, F1 0.978, success
+# 1.0, length 1.0017; greedy 0.853, F1 0.894, length 1.038 (stage 9: 0.968, F1 0.971, success 1.0,
+# length 1.0032; greedy 0.872, F1 0.904, length 1.025; earlier stages and decoders: git log of
+# this file); the floors leave a margin.
 BEAM_MIN = {"success_rate": 0.97, "stepwise_accuracy": 0.93, "f1": 0.94}
 BEAM_MAX_LENGTH = 1.05
 
@@ -43,12 +37,8 @@ def test_committed_model_on_a_fresh_corpus(fresh_corpus, tmp_path):
     model = m["model"]
     assert model["n"] == 120
     assert model["valid_rate"] == 1.0 and model["collision_free_rate"] == 1.0
-    # measured for the shipped 2-layer model (stage 7): success 1.0, stepwise 0.857, F1 0.900,
-    # length 1.041 (stage 5: 1.0, 0.859, 0.885, 1.023; stage 4: 1.0, 0.861, 0.888, 1.023; stage 3: 1.0, 0.861, 0.891, 1.024; stage 2:
-    # 1.0, 0.835, 0.872, 1.039; the
-    # previous 4-layer model: 1.0, 0.818,
-    # 0.848, 1.046; before its DAgger rounds: 0.975, 0.820, 0.854, 1.062); the masked greedy
-    # heuristic: stepwise 0.627
+    # measured for the shipped 2-layer model (stage 10): success 1.0, stepwise 0.853, F1 0.894,
+    # length 1.038 (stage 9: 1.0, 0.872, 0.904, 1.025); the masked greedy heuristic: stepwise 0.627
     assert model["success_rate"] >= 0.97
     assert model["stepwise_accuracy"] >= 0.80
     assert model["f1"] >= 0.83
