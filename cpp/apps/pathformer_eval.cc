@@ -34,7 +34,7 @@ using Json = nlohmann::ordered_json;
 constexpr const char* kUsage =
     "usage: pathformer_eval --corpus DIR --split val|train|all --decoder greedy|beam [--beam N]\n"
     "                       [--model PATH] [--limit N] [--t-max N] [--value-weight W]\n"
-    "                       [--turn-penalty T] [--dominance true|false] --out OUT\n"
+    "                       [--turn-penalty T] [--dominance true|false] [--beam-prune X] --out OUT\n"
     "Decodes every trajectory of the corpus split with the policy alone (no fallback) and writes\n"
     "OUT/predictions.jsonl and OUT/metrics.json like `pathformer eval`. Without --model the\n"
     "embedded model is used. The beam options default to the model's exported decoder defaults.\n";
@@ -47,6 +47,7 @@ struct Args {
   // Beam options; unset = the model's exported defaults.
   std::optional<double> value_weight, turn_penalty;
   std::optional<bool> dominance;
+  double beam_prune = 0.0;  // LatticeDecoder::Config::beam_prune (0 = the exact beam)
 };
 
 // A finite number >= 0, the whole string.
@@ -73,7 +74,7 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
     if (flag == "-h" || flag == "--help") return "help";
     static const char* known[] = {"--corpus", "--split", "--decoder", "--beam", "--model",
                                   "--limit", "--t-max", "--out", "--value-weight",
-                                  "--turn-penalty", "--dominance"};
+                                  "--turn-penalty", "--dominance", "--beam-prune"};
     if (std::find(std::begin(known), std::end(known), flag) == std::end(known)) {
       return "unknown argument '" + flag + "'";
     }
@@ -104,13 +105,18 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
   if (kv.count("--t-max") && (!ParseNonNegative(kv["--t-max"], &a->t_max) || a->t_max < 1)) {
     return "--t-max must be an integer >= 1, got '" + kv["--t-max"] + "'";
   }
-  for (const char* flag : {"--value-weight", "--turn-penalty"}) {
+  for (const char* flag : {"--value-weight", "--turn-penalty", "--beam-prune"}) {
     if (!kv.count(flag)) continue;
     double x = 0.0;
     if (!ParseNonNegativeReal(kv[flag], &x)) {
       return std::string(flag) + " must be a finite number >= 0, got '" + kv[flag] + "'";
     }
-    (std::string(flag) == "--value-weight" ? a->value_weight : a->turn_penalty) = x;
+    const std::string f = flag;
+    if (f == "--beam-prune") {
+      a->beam_prune = x;
+    } else {
+      (f == "--value-weight" ? a->value_weight : a->turn_penalty) = x;
+    }
   }
   if (kv.count("--dominance")) {
     if (kv["--dominance"] != "true" && kv["--dominance"] != "false") {
@@ -201,6 +207,7 @@ int main(int argc, char** argv) {
   dc.value_weight = args.value_weight;
   dc.turn_penalty = args.turn_penalty;
   dc.dominance = args.dominance;
+  dc.beam_prune = args.beam_prune;
   LatticeDecoder decoder(policy.get(), dc);
 
   if (!MakeDirs(args.out)) return Fail("cannot create output directory " + args.out);
@@ -270,7 +277,8 @@ int main(int argc, char** argv) {
                         {"merge", decoder.merge()},
                         {"leg_stop", decoder.leg_stop()},
                         {"closed", decoder.closed()},
-                        {"dominance", decoder.dominance()}};
+                        {"dominance", decoder.dominance()},
+                        {"prune", args.decoder == "beam" ? args.beam_prune : 0.0}};
   m["model_path"] = model_name;
   m["corpus"] = args.corpus;
   m["corpus_seed"] = corpus.manifest.contains("seed") ? corpus.manifest["seed"] : nlohmann::json(nullptr);

@@ -16,7 +16,7 @@ namespace pathformer::bench {
 const char* const kUsage =
     "usage: pathformer_bench [--corpus DIR | --n N] [--seed S] [--model PATH] [--requests N]\n"
     "                        [--quick] [--python PATH] [--frames N] [--ompl-time-limit S] [--cpu K]\n"
-    "                        [--beam-prune X] [--draft N]\n"
+    "                        [--beam B] [--beam-prune X] [--draft N]\n"
     "                        [--no-broad-phase]\n"
     "  --corpus DIR          an existing corpus (`pathformer corpus` output) instead of generating one\n"
     "  --n N                 trajectories to generate with the Python corpus generator (default 300;\n"
@@ -29,7 +29,9 @@ const char* const kUsage =
     "  --python PATH         Python of the project venv (default: the build's PATHFORMER_PYTHON)\n"
     "  --frames N            depth frames per resolution (default 30; --quick: 2)\n"
     "  --ompl-time-limit S   RRTConnect time limit per segment query, seconds (default 1)\n"
-    "  --beam-prune X        threshold of the pruned beam-5 variants, nats (default 4)\n"
+    "  --beam B              width of the beam decode variants, in [1, 64] (default 5; the JSON keys\n"
+    "                        stay decode.beam5*, decode.beam_width is B; the full plan's retry keeps 5)\n"
+    "  --beam-prune X        threshold of the pruned beam variants, nats (default 4)\n"
     "  --draft N             moves drafted per speculative call (greedy, beam and the full plan;\n"
     "                        default: the runtime's LatticeDecoder::Config::speculative_draft)\n"
     "  --cpu K               the core to pin to (default: the first core this process may use)\n"
@@ -64,7 +66,7 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
   std::map<std::string, std::string> kv;
   static const char* kValued[] = {"--corpus", "--n",      "--seed",   "--model",           "--requests",
                                   "--python", "--frames", "--cpu",    "--ompl-time-limit", "--beam-prune",
-                                  "--draft"};
+                                  "--draft",  "--beam"};
   for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];
     if (flag == "-h" || flag == "--help") return "help";
@@ -119,6 +121,9 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
   }
   if (kv.count("--draft") && !ParseInt(kv["--draft"], 1, 63, &a->draft)) {
     return "--draft must be an integer in [1, 63], got '" + kv["--draft"] + "'";
+  }
+  if (kv.count("--beam") && !ParseInt(kv["--beam"], 1, 64, &a->beam)) {
+    return "--beam must be an integer in [1, 64], got '" + kv["--beam"] + "'";
   }
   if (kv.count("--model")) {
     a->model = kv["--model"];

@@ -17,6 +17,9 @@ struct Args {
   double ompl_time_limit_s = 1.0;
   double beam_prune = 4.0;  // the pruned beam variants' threshold, nats
   int draft = -1;            // speculative draft length of every speculative decoder; -1 = the runtime's
+  // Width of the beam decode variants (the JSON's decode.beam5* entries, decode.beam_width says
+  // which); the planner's retry beam keeps the runtime's width.
+  int beam = 5;
   bool quick = false;
   bool broad_phase = true;  // the runtime's collision broad phase (both planners)
 };

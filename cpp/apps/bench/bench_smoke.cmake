@@ -11,7 +11,7 @@ endforeach()
 # Bad input: a clear message on stderr and a non-zero exit, nothing on stdout.
 set(bad_cases
   "--requests|0" "--requests|abc" "--n|-3" "--frames" "--bogus" "--corpus|/nonexistent/dir"
-  "--corpus|x|--n|5" "--ompl-time-limit|0" "--model|/nonexistent.onnx|--quick" "--cpu|100000")
+  "--corpus|x|--n|5" "--ompl-time-limit|0" "--model|/nonexistent.onnx|--quick" "--cpu|100000" "--beam|0" "--beam|65" "--beam|5x")
 foreach(case IN LISTS bad_cases)
   string(REPLACE "|" ";" argv "${case}")
   execute_process(COMMAND ${BENCH} ${argv} --python ${PYTHON}
@@ -51,7 +51,7 @@ set(expected
   "peers astar success_rate#" "peers astar ms p50#" "peers astar greedy_decode_p50_over_astar_p50#"
   "peers ompl_rrtconnect success_rate#" "peers ompl_rrtconnect ms"
   "peers ompl_rrtconnect ours_over_ompl_p50" "peers ompl_rrtconnect ours_full_plan_success_rate#"
-  "wall_s#")
+  "decode beam_width#" "wall_s#")
 foreach(entry IN LISTS expected)
   set(want_number FALSE)
   if(entry MATCHES "#$")
@@ -71,4 +71,20 @@ string(JSON requests GET "${json}" workload requests)
 if(NOT requests EQUAL 5)
   message(FATAL_ERROR "pathformer_bench --quick benchmarked ${requests} requests, not 5")
 endif()
-message(STATUS "pathformer_bench --quick: valid JSON with every expected key")
+string(JSON width GET "${json}" decode beam_width)
+if(NOT width EQUAL 5)
+  message(FATAL_ERROR "pathformer_bench --quick: decode.beam_width ${width}, not the default 5")
+endif()
+
+# --beam B: the beam variants decode at width B (the model section reports the decoder's own width).
+execute_process(COMMAND ${BENCH} --quick --beam 3 --python ${PYTHON}
+  RESULT_VARIABLE rc OUTPUT_VARIABLE json3 ERROR_VARIABLE err TIMEOUT 280)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "pathformer_bench --quick --beam 3 failed (${rc}):\n${err}")
+endif()
+string(JSON width GET "${json3}" decode beam_width)
+string(JSON decoder_width GET "${json3}" model beam)
+if(NOT width EQUAL 3 OR NOT decoder_width EQUAL 3)
+  message(FATAL_ERROR "pathformer_bench --quick --beam 3: beam_width ${width}, model.beam ${decoder_width}")
+endif()
+message(STATUS "pathformer_bench --quick: valid JSON with every expected key; --beam 3 decodes at width 3")

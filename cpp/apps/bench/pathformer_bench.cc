@@ -3,7 +3,7 @@
 // ONE JSON object on stdout; progress and errors go to stderr.
 //
 //   pathformer_bench [--corpus DIR | --n N] [--seed S] [--model PATH] [--requests N] [--quick]
-//                    [--python PATH] [--frames N] [--ompl-time-limit S] [--cpu K] [--beam-prune X]
+//                    [--python PATH] [--frames N] [--ompl-time-limit S] [--cpu K] [--beam B] [--beam-prune X]
 //
 // Requests: the corpus's first N whose start (IK from home) and waypoint IK solutions are
 // collision free for the arm (the corpus's free cells only guarantee the TCP's clearance).
@@ -55,7 +55,7 @@ using namespace pathformer;
 using namespace pathformer::bench;
 
 constexpr int kShortMaxSteps = 30;  // length classes: expert path <= 30 steps is "short"
-constexpr int kBeamWidth = 5;
+constexpr int kRetryBeamWidth = 5;  // the runtime's retry beam (planning.retry_beam_width)
 constexpr int kKvSteps = 101;       // t = 0 .. 100
 
 // True when a lattice path passes through a cell twice within one leg (a run of one phase): a
@@ -189,7 +189,7 @@ int main(int argc, char** argv) {
 
   OnnxPolicy::Config pc;
   pc.intra_op_threads = 1;
-  pc.max_batch = kBeamWidth;
+  pc.max_batch = std::max(args.beam, kRetryBeamWidth);
   pc.expected_lattice = L;
   const int draft = args.draft > 0 ? args.draft : LatticeDecoder::Config().speculative_draft;
   pc.max_tokens_per_step = std::max(pc.max_tokens_per_step, draft + 1);
@@ -224,7 +224,7 @@ int main(int argc, char** argv) {
   LatticeDecoder greedy_spec_straight(policy.get(), ssc);
   LatticeDecoder::Config bc;
   bc.mode = LatticeDecoder::Mode::kBeam;
-  bc.beam = kBeamWidth;
+  bc.beam = args.beam;
   bc.record_step_times = true;
   LatticeDecoder beam(policy.get(), bc);
   // Beam variants against the exact one-token beam: speculative (exact), pruned, both.
@@ -249,8 +249,8 @@ int main(int argc, char** argv) {
   LatticeDecoder plan_decoder(policy.get(), plan_dc);
   LatticeDecoder warm_decoder(warm_policy.get(), plan_dc);
   // The runtime's retry after a failed greedy decode (pathformer_rt planning.retry_beam_width).
-  LatticeDecoder plan_retry(policy.get(), RetryBeamConfig(kBeamWidth));
-  LatticeDecoder warm_retry(warm_policy.get(), RetryBeamConfig(kBeamWidth));
+  LatticeDecoder plan_retry(policy.get(), RetryBeamConfig(kRetryBeamWidth));
+  LatticeDecoder warm_retry(warm_policy.get(), RetryBeamConfig(kRetryBeamWidth));
   AStarPlanner astar(L);
   AStarPlanner plan_astar(L);
   MotionPlanner planner(L, &plan_decoder, &plan_astar, &ik, checker.get(), timer.get(), MotionPlanner::Config());
@@ -261,7 +261,7 @@ int main(int argc, char** argv) {
   warm_planner.SetRetryDecoder(&warm_retry);
   // The same planner with beams that do not stop at a dead end (they decode their way back to
   // t_max): what LatticeDecoder::Config::stop_at_dead_end buys, side by side.
-  LatticeDecoder::Config retry_loop_cfg = RetryBeamConfig(kBeamWidth);
+  LatticeDecoder::Config retry_loop_cfg = RetryBeamConfig(kRetryBeamWidth);
   retry_loop_cfg.stop_at_dead_end = false;
   LatticeDecoder plan_retry_loop(policy.get(), retry_loop_cfg);
   MotionPlanner loop_planner(L, &plan_decoder, &plan_astar, &ik, checker.get(), timer.get(), MotionPlanner::Config());
@@ -673,14 +673,14 @@ int main(int argc, char** argv) {
   const int kv_steps = std::min(kKvSteps, policy->max_steps());
   std::vector<double> kv_60[2], kv_t10[2], kv_t100[2], kv_t0[2];
   {
-    std::vector<StepFeatures> rows(kBeamWidth);
-    std::vector<float> logits(kBeamWidth * kNumLogits);
+    std::vector<StepFeatures> rows(args.beam);
+    std::vector<float> logits(static_cast<std::size_t>(args.beam) * kNumLogits);
     for (int rep_i = 0; rep_i < args.kv_reps; ++rep_i) {
       const int i = selected[rep_i % n_bench].index;
       const CorpusTrajectory& t = w.corpus.trajectories[i];
       const LatticeRequest lr = ToLatticeRequest(w, i);
       for (int bi = 0; bi < 2; ++bi) {
-        const int batch = bi == 0 ? 1 : kBeamWidth;
+        const int batch = bi == 0 ? 1 : args.beam;
         Stopwatch ep;
         const std::vector<uint8_t>& free = w.corpus.free[t.scene];
         if (!(s = policy->BeginEpisode(free.data(), free.size())).ok()) return Fail("KV loop: " + s.ToString());
@@ -771,6 +771,7 @@ int main(int argc, char** argv) {
                      {"selection", "start (IK from home) and waypoint IK solutions (chained) collision free"}};
 
   Json dec;
+  dec["beam_width"] = args.beam;  // of every decode.beam5* entry (--beam; the name keeps the default)
   dec["greedy"] = g_samples.ToJson();
   dec["greedy_speculative"] = gs_samples.ToJson();
   dec["greedy_speculative"]["draft"] = sc.speculative_draft;
@@ -811,7 +812,7 @@ int main(int argc, char** argv) {
   kv["steps"] = kv_steps;
   kv["greedy_60_step_decode_ms_p50"] = Summary(kv_60[0]).value("p50", 0.0);
   kv["greedy_60_step_decode_ms"] = Summary(kv_60[0]);
-  const char* kv_names[2] = {"batch1", "batch5"};
+  const char* kv_names[2] = {"batch1", "batch5"};  // batch5: decode.beam_width rows
   for (int bi = 0; bi < 2; ++bi) {
     Json k;
     k["step_ms_t0_prefix"] = Summary(kv_t0[bi]);
