@@ -18,6 +18,7 @@
 #include <optional>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "pathformer/planning/eval_corpus.h"
@@ -47,7 +48,7 @@ struct Args {
   // Beam options; unset = the model's exported defaults.
   std::optional<double> value_weight, turn_penalty;
   std::optional<bool> dominance;
-  double beam_prune = 0.0;  // LatticeDecoder::Config::beam_prune (0 = the exact beam)
+  std::optional<double> beam_prune;  // LatticeDecoder::Config::beam_prune; unset = 0, the exact beam
 };
 
 // A finite number >= 0, the whole string.
@@ -105,18 +106,15 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
   if (kv.count("--t-max") && (!ParseNonNegative(kv["--t-max"], &a->t_max) || a->t_max < 1)) {
     return "--t-max must be an integer >= 1, got '" + kv["--t-max"] + "'";
   }
-  for (const char* flag : {"--value-weight", "--turn-penalty", "--beam-prune"}) {
+  const std::pair<const char*, std::optional<double>*> reals[] = {
+      {"--value-weight", &a->value_weight}, {"--turn-penalty", &a->turn_penalty}, {"--beam-prune", &a->beam_prune}};
+  for (const auto& [flag, dst] : reals) {
     if (!kv.count(flag)) continue;
     double x = 0.0;
     if (!ParseNonNegativeReal(kv[flag], &x)) {
       return std::string(flag) + " must be a finite number >= 0, got '" + kv[flag] + "'";
     }
-    const std::string f = flag;
-    if (f == "--beam-prune") {
-      a->beam_prune = x;
-    } else {
-      (f == "--value-weight" ? a->value_weight : a->turn_penalty) = x;
-    }
+    *dst = x;
   }
   if (kv.count("--dominance")) {
     if (kv["--dominance"] != "true" && kv["--dominance"] != "false") {
@@ -207,7 +205,7 @@ int main(int argc, char** argv) {
   dc.value_weight = args.value_weight;
   dc.turn_penalty = args.turn_penalty;
   dc.dominance = args.dominance;
-  dc.beam_prune = args.beam_prune;
+  dc.beam_prune = args.beam_prune.value_or(0.0);
   LatticeDecoder decoder(policy.get(), dc);
 
   if (!MakeDirs(args.out)) return Fail("cannot create output directory " + args.out);
@@ -278,7 +276,7 @@ int main(int argc, char** argv) {
                         {"leg_stop", decoder.leg_stop()},
                         {"closed", decoder.closed()},
                         {"dominance", decoder.dominance()},
-                        {"prune", args.decoder == "beam" ? args.beam_prune : 0.0}};
+                        {"prune", args.decoder == "beam" ? dc.beam_prune : 0.0}};
   m["model_path"] = model_name;
   m["corpus"] = args.corpus;
   m["corpus_seed"] = corpus.manifest.contains("seed") ? corpus.manifest["seed"] : nlohmann::json(nullptr);
