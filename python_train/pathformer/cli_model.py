@@ -106,6 +106,9 @@ def register(sub, commands: dict) -> None:
     mi = sub.add_parser("misses", help="classify where decoded paths leave the expert's (one JSON object)")
     mi.add_argument("--corpus", required=True)
     mi.add_argument("--predictions", required=True, help="OUT/predictions.jsonl of pathformer eval")
+    mi.add_argument("--write-corpus", metavar="DIR",
+                    help="also write the trajectories not reproduced exactly as a corpus in DIR (new): "
+                         "hard examples for a config's extra_corpora")
     commands.update({"train": cmd_train, "eval": cmd_eval, "export": cmd_export, "plot": cmd_plot,
                      "import-onnx": cmd_import_onnx,
                      "bench": cmd_bench, "misses": cmd_misses})
@@ -117,7 +120,11 @@ def cmd_misses(a) -> int:
     from .misses import miss_profile
     if not Path(a.predictions).is_file():
         raise ValueError(f"no predictions file {a.predictions}")
-    print(json.dumps(miss_profile(a.corpus, a.predictions)))
+    out = miss_profile(a.corpus, a.predictions)
+    if a.write_corpus:
+        from .misses import write_miss_corpus
+        out["miss_corpus"] = write_miss_corpus(a.corpus, a.predictions, a.write_corpus)
+    print(json.dumps(out))
     return 0
 
 

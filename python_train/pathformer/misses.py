@@ -90,3 +90,51 @@ def miss_profile(corpus, predictions) -> dict:
             n += 1
     return {"n": n, "predictions": str(predictions), **{k: counts.get(k, 0) for k in KINDS}}
 
+
+
+def write_miss_corpus(corpus, predictions, out) -> dict:
+    """A corpus of the trajectories of `corpus` that `predictions` did not reproduce exactly.
+
+    For hard-example training (an `extra_corpora` entry, listed k times to weight those
+    trajectories k times): the scenes and the manifest are the source corpus's (so its seed and
+    lattice checks hold), with `subset_of` and the new counts recorded; trajectories keep their
+    ids, splits and scenes. Every prediction must name a trajectory of `corpus`, once; `out` must
+    not exist yet (nothing is overwritten)."""
+    import shutil
+    from pathlib import Path
+
+    from .corpus import load_manifest
+    src, dst = Path(corpus), Path(out)
+    manifest = load_manifest(src)
+    if dst.exists():
+        raise ValueError(f"{dst} exists: choose a new directory for the miss corpus")
+    gt = {r["id"]: _cells(r["path"]) for r in load_trajectories(src, "all")}
+    missed, seen = set(), set()
+    with open(predictions) as f:
+        for line in f:
+            if not line.strip():
+                continue
+            d = json.loads(line)
+            if d["id"] not in gt:
+                raise ValueError(f"{predictions}: trajectory id {d['id']} is not in corpus {corpus}")
+            if d["id"] in seen:
+                raise ValueError(f"{predictions}: trajectory id {d['id']} appears twice")
+            seen.add(d["id"])
+            if _cells(d["pred"]) != gt[d["id"]]:
+                missed.add(d["id"])
+    dst.mkdir(parents=True)
+    for name in ("scenes.jsonl", "scenes.npz"):
+        shutil.copyfile(src / name, dst / name)
+    counts = {"train": 0, "val": 0}
+    with open(src / "trajectories.jsonl") as fi, open(dst / "trajectories.jsonl", "w") as fo:
+        for line in fi:
+            if line.strip() and (r := json.loads(line))["id"] in missed:
+                fo.write(line if line.endswith("\n") else line + "\n")
+                counts[r["split"]] += 1
+    manifest["counts"] = {**manifest.get("counts", {}), "total": len(missed), **counts}
+    manifest["counts"].pop("per_task", None)
+    manifest["subset_of"] = {"corpus": str(src), "predictions": str(predictions),
+                             "rule": "trajectories whose predicted path is not the expert's",
+                             "predicted": len(seen)}
+    (dst / "manifest.json").write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
+    return {"out": str(dst), "predicted": len(seen), "missed": len(missed)}
