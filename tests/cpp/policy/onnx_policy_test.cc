@@ -335,9 +335,10 @@ TEST(OnnxPolicy, MultiTokenStepAndTruncateMatchOneTokenSteps) {
   float again[kNumLogits];
   ASSERT_TRUE(p->Step(&seq[4], 1, again).ok());
   for (int a = 0; a < kNumLogits; ++a) EXPECT_NEAR(again[a], one[4 * kNumLogits + a], 1e-4);
-  float big[17 * kNumLogits];
-  StepFeatures many[17];
-  EXPECT_EQ(p->StepTokens(many, 1, 17, big).code(), StatusCode::kInvalidArgument);  // > max_tokens_per_step
+  const int too_many = p->config().max_tokens_per_step + 1;
+  std::vector<float> big(static_cast<std::size_t>(too_many) * kNumLogits);
+  std::vector<StepFeatures> many(too_many);
+  EXPECT_EQ(p->StepTokens(many.data(), 1, too_many, big.data()).code(), StatusCode::kInvalidArgument);
 }
 
 // The scene-prefix cache: a decode over the same free mask starts from the stored prefix keys and

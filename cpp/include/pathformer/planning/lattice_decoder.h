@@ -112,8 +112,15 @@ class LatticeDecoder {
     // multi-token policy call; the longest prefix that the masked argmax agrees with is kept.
     // Exact: every kept move is the masked argmax of its own state, so the path equals plain
     // greedy up to float rounding between one-token and multi-token calls (near-ties aside).
-    // 0 = one token per call. Capped by the policy's max_tokens_per_step - 1.
-    int speculative_draft = 12;
+    // 0 = one token per call. Capped by the policy's max_tokens_per_step - 1. 16 since session 25
+    // (stage 10, `pathformer_bench --draft D`, five alternated runs each): policy calls per
+    // request 5.54 / 4.74 / 4.33 / 3.97 at D = 12 / 16 / 20 / 24, greedy 60-step p50 median 3.65 /
+    // 3.52 / 3.42 / 3.41 ms, but the planner's speculative beam (the same draft) 6.07 / 5.86 /
+    // 6.49 / 6.56 ms: longer drafts end fewer calls at the draft's length and waste more tokens
+    // after a rejected move, so the greedy gain flattens while the beam's B rows pay for the tail.
+    // Side by side with --draft 12 (three alternated runs each): greedy 60-step 3.34-3.56 vs
+    // 3.33-3.54 ms (even), the speculative beam 5.52-5.72 vs 5.75-5.90 ms, paths identical.
+    int speculative_draft = 16;
     // Where the drafted moves come from. kStraight: the previous move repeated (above).
     // kManhattan: the expert's free-space path (pathformer.expert: fewest turns, ties by the move
     // priority +z, +x, -x, +y, -y, -z): keep the heading while it closes the gap on its axis,

@@ -111,7 +111,8 @@ class OnnxPolicy {
     int max_steps = 0;         // steps reserved for the KV cache; 0 = the model's t_max
     // Tokens one StepTokens() call may feed per row (speculative greedy decoding verifies a
     // drafted run of moves in one call). The cache still holds at most max_steps step tokens.
-    int max_tokens_per_step = 16;
+    // 17 = the current token + LatticeDecoder::Config's default draft of 16 moves.
+    int max_tokens_per_step = 17;
     // Keep the scene prefix's keys/values of the last scene: a decode over the same free mask
     // (the map did not change since the last plan: re-plans, queued tasks, beam after greedy)
     // starts from them instead of encoding the 81 prefix tokens again (~2.4 ms of ~7). The
