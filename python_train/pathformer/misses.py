@@ -70,24 +70,30 @@ def classify_miss(start: Sequence[int], waypoints: Sequence[Sequence[int]], pred
     return "equal_length_same_turns" if tp == tg else "equal_length_fewer_turns"
 
 
+def _read_predictions(predictions, known, corpus):
+    """The records of a predictions.jsonl, each of which must name a trajectory id in `known`."""
+    with open(predictions) as f:
+        for line in f:
+            if not line.strip():
+                continue
+            d = json.loads(line)
+            if d["id"] not in known:
+                raise ValueError(f"{predictions}: trajectory id {d['id']} is not in corpus {corpus}")
+            yield d
+
+
 def miss_profile(corpus, predictions) -> dict:
     """Counts of KINDS over a `pathformer eval` predictions.jsonl of trajectories of `corpus`."""
     recs = {r["id"]: r for r in load_trajectories(corpus, "all")}
     free, _ = load_scenes(corpus)
     counts: Counter = Counter()
     n = 0
-    with open(predictions) as f:
-        for line in f:
-            if not line.strip():
-                continue
-            d = json.loads(line)
-            if d["id"] not in recs:
-                raise ValueError(f"{predictions}: trajectory id {d['id']} is not in corpus {corpus}")
-            r = recs[d["id"]]
-            wps = [w["cell"] for w in r["waypoints"]]
-            s = score_trajectory(r["start"], wps, d["pred"], r["path"], free[r["scene"]])
-            counts[classify_miss(r["start"], wps, d["pred"], r["path"], s["success"])] += 1
-            n += 1
+    for d in _read_predictions(predictions, recs, corpus):
+        r = recs[d["id"]]
+        wps = [w["cell"] for w in r["waypoints"]]
+        s = score_trajectory(r["start"], wps, d["pred"], r["path"], free[r["scene"]])
+        counts[classify_miss(r["start"], wps, d["pred"], r["path"], s["success"])] += 1
+        n += 1
     return {"n": n, "predictions": str(predictions), **{k: counts.get(k, 0) for k in KINDS}}
 
 
@@ -110,18 +116,12 @@ def write_miss_corpus(corpus, predictions, out) -> dict:
         raise ValueError(f"{dst} exists: choose a new directory for the miss corpus")
     gt = {r["id"]: _cells(r["path"]) for r in load_trajectories(src, "all")}
     missed, seen = set(), set()
-    with open(predictions) as f:
-        for line in f:
-            if not line.strip():
-                continue
-            d = json.loads(line)
-            if d["id"] not in gt:
-                raise ValueError(f"{predictions}: trajectory id {d['id']} is not in corpus {corpus}")
-            if d["id"] in seen:
-                raise ValueError(f"{predictions}: trajectory id {d['id']} appears twice")
-            seen.add(d["id"])
-            if _cells(d["pred"]) != gt[d["id"]]:
-                missed.add(d["id"])
+    for d in _read_predictions(predictions, gt, corpus):
+        if d["id"] in seen:
+            raise ValueError(f"{predictions}: trajectory id {d['id']} appears twice")
+        seen.add(d["id"])
+        if _cells(d["pred"]) != gt[d["id"]]:
+            missed.add(d["id"])
     dst.mkdir(parents=True)
     for name in ("scenes.jsonl", "scenes.npz"):
         shutil.copyfile(src / name, dst / name)
