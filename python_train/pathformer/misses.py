@@ -77,6 +77,8 @@ def _read_predictions(predictions, known, corpus):
             if not line.strip():
                 continue
             d = json.loads(line)
+            if not isinstance(d, dict) or "id" not in d or not isinstance(d.get("pred"), list):
+                raise ValueError(f"{predictions}: a line without an id and a pred list: {line.strip()[:80]}")
             if d["id"] not in known:
                 raise ValueError(f"{predictions}: trajectory id {d['id']} is not in corpus {corpus}")
             yield d
@@ -95,7 +97,6 @@ def miss_profile(corpus, predictions) -> dict:
         counts[classify_miss(r["start"], wps, d["pred"], r["path"], s["success"])] += 1
         n += 1
     return {"n": n, "predictions": str(predictions), **{k: counts.get(k, 0) for k in KINDS}}
-
 
 
 def write_miss_corpus(corpus, predictions, out) -> dict:

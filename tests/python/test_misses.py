@@ -72,7 +72,16 @@ def test_miss_corpus_holds_the_trajectories_not_reproduced(small_corpus, tmp_pat
     p.write_text(json.dumps({"id": 10 ** 9, "pred": []}) + "\n")
     with pytest.raises(ValueError, match="not in corpus"):
         write_miss_corpus(small_corpus, p, tmp_path / "m3")
-    assert not (tmp_path / "m2").exists() and not (tmp_path / "m3").exists()
+    for bad in ('{"id": 1}', '[1, 2]', '{"pred": []}', '{"id": 1, "pred": 3}'):
+        p.write_text(bad + "\n")
+        with pytest.raises(ValueError, match="without an id and a pred"):
+            write_miss_corpus(small_corpus, p, tmp_path / "m4")
+        with pytest.raises(ValueError, match="without an id and a pred"):
+            miss_profile(small_corpus, p)
+    p.write_text("{not json\n")
+    with pytest.raises(ValueError):
+        write_miss_corpus(small_corpus, p, tmp_path / "m5")
+    assert not any((tmp_path / m).exists() for m in ("m2", "m3", "m4", "m5"))
 
 
 def test_misses_cli_writes_the_miss_corpus(small_corpus, tmp_path, capsys):
