@@ -15,6 +15,9 @@ tokens; for dagger records the states off the expert path, pathformer.dagger). W
           the smooth-L1 transition in steps: the default 64 leaves errors of a few steps almost
           unpenalised (quadratic region); the value-head fine-tune uses 1 step, which the
           value-guided beam needs (it compares estimates of rival states one step apart).
+An optional distillation term (`distill_loss`, TrainConfig.distill_*) is added by the trainer when
+a teacher network is given: a shallower student learns the teacher's masked move distribution,
+which carries how close the rival moves of a tie are, not only which one the expert took.
 """
 from __future__ import annotations
 
@@ -73,3 +76,18 @@ def composite_loss(logits, remaining_pred, batch, w: LossWeights, value_target: 
         acc = ((masked.argmax(-1) == target) & valid).sum().float() / n
     return total, {"loss": total.item(), "seq": l_seq.item(), "coord": l_coord.item(),
                    "valid": l_valid.item(), "cov": l_cov.item(), "len": l_len.item(), "acc": acc.item()}
+
+
+def distill_loss(logits, teacher_logits, batch, temperature: float = 1.0):
+    """KL(teacher || student) of the MASKED move distributions at temperature T, times T^2 (so the
+    gradient scale does not depend on T), mean over the tokens whose loss counts. Both [B, N, 7];
+    illegal moves carry no probability on either side. 0 when the student's logits equal the
+    teacher's (up to a constant per token)."""
+    valid = batch["valid"] & batch["learn"] if "learn" in batch else batch["valid"]
+    legal = batch["legal"]
+    n = valid.sum().clamp(min=1)
+    t = float(temperature)
+    s_logp = torch.log_softmax(logits.masked_fill(~legal, float("-inf")) / t, dim=-1)
+    t_logp = torch.log_softmax(teacher_logits.masked_fill(~legal, float("-inf")) / t, dim=-1)
+    kl = torch.where(legal, t_logp.exp() * (t_logp - s_logp), torch.zeros_like(s_logp)).sum(dim=-1)
+    return (kl * valid).sum() / n * (t * t)

@@ -23,7 +23,7 @@ import torch
 
 from .corpus import check_spec, load_manifest, load_scenes, load_trajectories
 from .data import collate, pack_by_scene, waypoint_tails
-from .losses import LossWeights, composite_loss
+from .losses import LossWeights, composite_loss, distill_loss
 from .model import ModelConfig, PathFormer, count_parameters
 
 
@@ -51,10 +51,24 @@ class TrainConfig:
                                      # whose residual outputs start at zero (a deeper network that
                                      # computes the source's function at step 0); every other
                                      # weight this model has is copied by name
+    distill_from: str = ""           # a teacher checkpoint (any depth, the same lattice): its masked
+                                     # move distribution is a further loss term (losses.distill_loss)
+    distill_weight: float = 0.0      # that term's weight (0 = off); needs distill_from
+    distill_temperature: float = 1.0 # its softmax temperature T (> 0)
     train_only: tuple = ()           # parameter-name prefixes to train, all others frozen (empty =
                                      # train everything); ("len_head",) = the value-head fine-tune:
                                      # the policy logits stay bit-identical, best.pt is then chosen
                                      # by the val L_len instead of the (unchanged) val accuracy
+
+    def __post_init__(self):
+        for name in ("distill_weight", "distill_temperature"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+                raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+        if self.distill_temperature <= 0:
+            raise ValueError(f"distill_temperature must be > 0, got {self.distill_temperature!r}")
+        if self.distill_weight > 0 and not self.distill_from:
+            raise ValueError("distill_weight > 0 needs distill_from (a teacher checkpoint)")
 
     @classmethod
     def from_dict(cls, d):
@@ -171,6 +185,7 @@ def train(corpus, config, out, device="cpu", progress=True) -> dict:
     model = PathFormer(mc).to(device)
     if tc.init_from and not (out / "checkpoint.pt").exists():
         _init_weights(model, tc.init_from, config, device, tc.init_blocks)
+    teacher = _load_teacher(tc, mc, device) if tc.distill_weight > 0 else None
     params = _trainable(model, tc.train_only)
     opt = torch.optim.AdamW(params, lr=tc.lr, weight_decay=tc.weight_decay, betas=(0.9, 0.98))
     steps_per_epoch = len(train_packs) // tc.batch_packs
@@ -224,6 +239,13 @@ def train(corpus, config, out, device="cpu", progress=True) -> dict:
             logits, rem = net(b["free"], b["cell"], b["goal"], b["phase"], b["task"], b["final"],
                               b["prev_move"], b["t"], b["attn_mask"])
             loss, s = composite_loss(logits, rem, b, lw, mc.value_target, mc.value_turn_cost)
+            if teacher is not None:
+                with torch.no_grad():
+                    t_logits, _ = teacher(b["free"], b["cell"], b["goal"], b["phase"], b["task"], b["final"],
+                                          b["prev_move"], b["t"], b["attn_mask"])
+                kd = distill_loss(logits, t_logits, b, tc.distill_temperature)
+                loss = loss + tc.distill_weight * kd
+                s["loss"] += tc.distill_weight * kd.item()
             opt.zero_grad(set_to_none=True)
             loss.backward()
             torch.nn.utils.clip_grad_norm_(params, tc.grad_clip)
@@ -312,6 +334,22 @@ def _init_weights(model: PathFormer, path, config, device, blocks=()):
     else:
         model.load_state_dict(state)
     print(f"[train] weights from {path}" + (f" (blocks {list(blocks)})" if blocks else ""), file=sys.stderr)
+
+
+def _load_teacher(tc: TrainConfig, mc: ModelConfig, device) -> PathFormer:
+    """The distillation teacher, frozen. It reads the student's batches, so it must be built for the
+    same lattice and scene-prefix length (the collated inputs carry no prefix otherwise)."""
+    teacher = load_checkpoint(tc.distill_from, device)
+    if tuple(teacher.cfg.lattice) != tuple(mc.lattice) or tuple(teacher.cfg.lattice_min) != tuple(mc.lattice_min):
+        raise ValueError(f"distill_from {tc.distill_from}: a model of another lattice")
+    if teacher.cfg.n_prefix != mc.n_prefix:
+        raise ValueError(f"distill_from {tc.distill_from}: scene prefix of {teacher.cfg.n_prefix} tokens, "
+                         f"the student has {mc.n_prefix}")
+    for p in teacher.parameters():
+        p.requires_grad_(False)
+    print(f"[train] distilling from {tc.distill_from} (weight {tc.distill_weight}, T {tc.distill_temperature})",
+          file=sys.stderr)
+    return teacher
 
 
 def _trainable(model: PathFormer, prefixes) -> list:
