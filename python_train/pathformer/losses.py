@@ -42,13 +42,18 @@ class LossWeights:
         return dataclasses.asdict(self)
 
 
+def _counted(batch):
+    """[B, N] bool: the tokens whose loss counts (real tokens; of dagger records only `learn`)."""
+    return batch["valid"] & batch["learn"] if "learn" in batch else batch["valid"]
+
+
 def composite_loss(logits, remaining_pred, batch, w: LossWeights, value_target: str = "total",
                    turn_cost: float = 0.0):
     """value_target: the remaining head's target (ModelConfig.value_target): "total" = steps to
     the end of the task, "subgoal" = steps to the token's current sub-goal, plus turn_cost
     (ModelConfig.value_turn_cost) per change of direction the expert makes on the rest of the leg
     (tokens without that count, dagger states, are left out of L_len then)."""
-    valid = batch["valid"] & batch["learn"] if "learn" in batch else batch["valid"]
+    valid = _counted(batch)
     legal = batch["legal"]
     target = batch["target"]
     n = valid.sum().clamp(min=1)
@@ -83,7 +88,7 @@ def distill_loss(logits, teacher_logits, batch, temperature: float = 1.0):
     gradient scale does not depend on T), mean over the tokens whose loss counts. Both [B, N, 7];
     illegal moves carry no probability on either side. 0 when the student's logits equal the
     teacher's (up to a constant per token)."""
-    valid = batch["valid"] & batch["learn"] if "learn" in batch else batch["valid"]
+    valid = _counted(batch)
     legal = batch["legal"]
     n = valid.sum().clamp(min=1)
     t = float(temperature)
