@@ -131,7 +131,7 @@ def cmd_misses(a) -> int:
 def cmd_dagger(a) -> int:
     from .dagger import run_dagger
     info = run_dagger(a.model, a.corpus, a.out, limit=a.limit, seed=a.seed, workers=a.workers,
-                      max_extra=a.max_extra)
+                      max_extra=a.max_extra, decoder=a.decoder, beam=a.beam)
     print(json.dumps(info))
     return 0
 
@@ -145,4 +145,7 @@ def register_dagger(sub, commands: dict) -> None:
     d.add_argument("--seed", type=int, default=0)
     d.add_argument("--workers", type=int, default=1)
     d.add_argument("--max-extra", type=int, default=30, help="states kept beyond the expert path's length")
+    d.add_argument("--decoder", choices=["greedy", "beam"], default="greedy",
+                   help="greedy: one rollout per request; beam: every hypothesis the exported beam ranks")
+    d.add_argument("--beam", type=int, default=5, help="beam width for --decoder beam")
     commands["dagger"] = cmd_dagger

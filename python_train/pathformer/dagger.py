@@ -43,10 +43,11 @@ import numpy as np
 
 from .corpus import CorpusError, check_spec, load_manifest, load_scenes, load_trajectories
 from .data import advance_goal, waypoint_tails
-from .decode import DecodeConfig, Request, check_request, greedy
+from .decode import DecodeConfig, Request, beam_search, check_request, greedy
 from .expert import Expert
 from .lattice import DEFAULT_SPEC, MOVES_NP, NUM_MOVES, TERMINAL, move_index
-from .model_io import check_lattice, load_runner
+from .model_io import (check_lattice, default_closed, default_dominance, default_leg_stop, default_merge,
+                       default_select, default_turn_penalty, default_value_weight, load_runner)
 
 FORMAT = "pathformer-dagger"
 _W: dict = {}
@@ -56,6 +57,33 @@ def _init(model_path, corpus):
     _W["runner"], _W["meta"] = load_runner(model_path, 1)
     _W["free"], _ = load_scenes(corpus)
     _W["expert"] = Expert(DEFAULT_SPEC)
+
+
+def beam_config(meta: dict, runner, beam: int = 5) -> DecodeConfig:
+    """The model's exported beam (its decoder defaults, pathformer.model_io), at width `beam`."""
+    select = default_select(meta)
+    merge = default_merge(meta) and select == "shortest"
+    leg_stop = default_leg_stop(meta) and select == "shortest"
+    return DecodeConfig(beam=beam, t_max=int(meta.get("t_max", 256)),
+                        value_weight=default_value_weight(meta, runner),
+                        turn_penalty=default_turn_penalty(meta), select=select, merge=merge,
+                        leg_stop=leg_stop, closed=default_closed(meta) and leg_stop,
+                        dominance=default_dominance(meta) and merge)
+
+
+class _CachedExpert:
+    """The expert with its plans memoised per (start, goal, heading): the beam's hypotheses share
+    most of their states, and label_states plans from every state of every leaf."""
+
+    def __init__(self, expert: Expert):
+        self.expert = expert
+        self.cache: dict = {}
+
+    def plan(self, free, start, goal, heading=-1):
+        key = (tuple(start), tuple(goal), heading)
+        if key not in self.cache:
+            self.cache[key] = self.expert.plan(free, start, goal, heading)
+        return self.cache[key]
 
 
 def label_states(expert: Expert, free: np.ndarray, states: list, waypoints: list, with_turns: bool = False):
@@ -135,6 +163,40 @@ def _rollout(args):
             "rollout_success": pred[-1:] == gt[-1:]}
 
 
+def _record(rec, j, states, ref, expert, free):
+    learn_from = next((i for i, (a, b) in enumerate(zip(states, ref)) if a != b), min(len(states), len(ref)))
+    if learn_from >= len(states):
+        learn_from = len(states) - 1
+    labels, remaining, bits, turns = label_states(expert, free, states, [w["cell"] for w in rec["waypoints"]],
+                                                  with_turns=True)
+    return {"id": rec["id"], "leaf": j, "scene": rec["scene"], "split": "train", "task": rec["task"],
+            "start": list(rec["start"]), "waypoints": rec["waypoints"],
+            "path": [list(c) for c in states[1:]], "labels": labels, "remaining": remaining,
+            "onpath_bits": bits, "turns_to_goal": turns, "learn_from": int(learn_from),
+            "wp_tail": waypoint_tails(rec)}
+
+
+def _rollout_beam(args):
+    """Beam rollouts: every state the beam ranked (its live hypotheses at every step) that is off
+    the expert's path, as the leaves of the beam's tree (a hypothesis no later live one extends),
+    one record each; the value-guided beam compares the value head's estimates exactly there."""
+    rec, cfg, max_extra = args
+    free = _W["free"][rec["scene"]]
+    req = Request.from_record(rec, free)
+    check_request(req)
+    seen: set = set()
+    beam_search(_W["runner"], req, cfg, visit=lambda path: seen.add(tuple(tuple(int(v) for v in c) for c in path)))
+    gt = tuple(tuple(c) for c in rec["path"])
+    leaves = sorted(p for p in seen if p and p[:len(p)] != gt[:len(p)])
+    inner = {p[:-1] for p in leaves}
+    leaves = [p for p in leaves if p not in inner]
+    start = tuple(rec["start"])
+    ref = [start] + list(gt)
+    expert = _CachedExpert(_W["expert"])
+    return [_record(rec, j, [start] + list(p[: len(gt) + max_extra]), ref, expert, free)
+            for j, p in enumerate(leaves)]
+
+
 def _sha256(path) -> str:
     h = hashlib.sha256()
     with open(path, "rb") as f:
@@ -144,11 +206,18 @@ def _sha256(path) -> str:
 
 
 def run_dagger(model_path, corpus, out, limit: int = 0, seed: int = 0, workers: int = 1,
-               max_extra: int = 30) -> dict:
+               max_extra: int = 30, decoder: str = "greedy", beam: int = 5) -> dict:
+    """decoder "greedy": one record per rollout that leaves the expert's path (module doc);
+    "beam": the exported beam at width `beam`, one record per leaf of its tree off the path."""
+    if decoder not in ("greedy", "beam"):
+        raise ValueError(f"decoder must be greedy or beam, got {decoder!r}")
+    if beam < 1:
+        raise ValueError(f"--beam must be >= 1, got {beam}")
     manifest = load_manifest(corpus)
     check_spec(manifest)
     runner, meta = load_runner(model_path, 1)
     check_lattice(meta, manifest["lattice"], f"corpus {corpus}")
+    cfg = beam_config(meta, runner, beam) if decoder == "beam" else None
     del runner
     recs = load_trajectories(corpus, "train")
     if not recs:
@@ -158,16 +227,19 @@ def run_dagger(model_path, corpus, out, limit: int = 0, seed: int = 0, workers: 
         order = order[:limit]
     recs = [recs[i] for i in sorted(order)]
     t_max = int(meta.get("t_max", 256))
-    jobs = [(r, t_max, max_extra) for r in recs]
+    fn = _rollout_beam if decoder == "beam" else _rollout
+    jobs = [(r, cfg, max_extra) if decoder == "beam" else (r, t_max, max_extra) for r in recs]
     t0 = time.time()
     if workers > 1:
         with mp.get_context("fork").Pool(workers, initializer=_init, initargs=(model_path, corpus)) as pool:
-            results = pool.map(_rollout, jobs, chunksize=16)
+            results = pool.map(fn, jobs, chunksize=16)
     else:
         _init(model_path, corpus)
-        results = [_rollout(j) for j in jobs]
+        results = [fn(j) for j in jobs]
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    if decoder == "beam":
+        results = [r for rs in results for r in rs]
     kept = [r for r in results if r is not None]
     with open(out / "records.jsonl", "w") as f:
         for r in kept:
@@ -175,6 +247,7 @@ def run_dagger(model_path, corpus, out, limit: int = 0, seed: int = 0, workers: 
     info = {"format": FORMAT, "corpus": str(corpus), "corpus_seed": manifest["seed"],
             "lattice": manifest["lattice"], "model": str(model_path), "model_sha256": _sha256(model_path),
             "seed": seed, "limit": limit, "max_extra": max_extra, "rollouts": len(recs),
+            "decoder": decoder, "beam": beam if decoder == "beam" else None,
             "records": len(kept), "rollouts_off_expert": len(kept) / max(1, len(recs)),
             "learn_tokens": int(sum(len(r["labels"]) - r["learn_from"] for r in kept)),
             "seconds": round(time.time() - t0, 1)}

@@ -294,8 +294,12 @@ def _final_score(req, s, cfg) -> float:
     return s.logp / lp - cfg.beta * missing - cfg.value_weight * len(s.path)
 
 
-def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: LatticeSpec = DEFAULT_SPEC):
+def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: LatticeSpec = DEFAULT_SPEC,
+                visit=None):
     """Returns (best path, finished_on_terminal).
+
+    visit: called with the path (list of cells, start excluded) of every live hypothesis at every
+    step, the states the beam ranks (pathformer.dagger's beam rollouts); None = not recorded.
 
     Candidates are ranked by key = logp - value_weight * max(remaining_i, 1), remaining_i being
     the model's remaining-steps estimate at the parent state i (for a model whose head estimates
@@ -321,6 +325,9 @@ def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: 
     past_k, past_v = runner.empty_cache(1)
     n_prefix = runner.n_prefix
     for t in range(cfg.t_max):
+        if visit is not None:
+            for s in live:
+                visit(s.path)
         if lam > 0:
             logits, rem, past_k, past_v = runner.step_value(free_u8, n_prefix, _feeds(req, live, t), past_k, past_v)
             h = [lam * max(float(rem[i, 0]) + tails[s.wp], 1.0) for i, s in enumerate(live)]

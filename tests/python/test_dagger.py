@@ -257,3 +257,49 @@ def test_value_head_fine_tune_keeps_the_policy_and_learns_the_subgoal_head(dagge
     c.write_text(yaml.safe_dump(cfg))
     with pytest.raises(ValueError, match="matches no parameter"):
         train(small_corpus, c, tmp_path / "bad", progress=False)
+
+
+def test_beam_rollouts_are_the_leaves_of_the_beams_tree(tiny_model, small_corpus, tmp_path):
+    """--decoder beam: one record per leaf of the exported beam's tree that leaves the expert's
+    path (every state the beam ranked is in some record), expert-labelled like greedy rollouts;
+    deterministic across worker counts; bad settings are clear errors."""
+    from pathformer.dagger import beam_config
+    from pathformer.decode import Request, beam_search
+    from pathformer.model_io import load_runner
+    _, onnx = tiny_model
+    info = run_dagger(onnx, small_corpus, tmp_path / "b", limit=12, seed=3, workers=1, decoder="beam", beam=3)
+    assert info["decoder"] == "beam" and info["beam"] == 3 and info["records"] > 12
+    recs = [json.loads(l) for l in (tmp_path / "b" / "records.jsonl").read_text().splitlines()]
+    free, _ = load_scenes(small_corpus)
+    by_id = {r["id"]: r for r in load_trajectories(small_corpus, "train")}
+    runner, meta = load_runner(onnx)
+    cfg = beam_config(meta, runner, 3)
+    got: dict = {}
+    for r in recs:
+        src_id = r["id"]
+        assert isinstance(r["leaf"], int) and src_id in by_id
+        src = by_id[src_id]
+        ref = [src["start"]] + src["path"]
+        states = [r["start"]] + r["path"]
+        k = r["learn_from"]
+        assert states[:k] == ref[:k] and states[k] != ref[k]
+        tok = tokenize(r, free[r["scene"]])   # neighbour moves, legal labels
+        assert np.isfinite(tok.turns_to_goal).all()
+        got.setdefault(src_id, set()).add(tuple(map(tuple, r["path"])))
+    for src_id, paths in got.items():
+        src = by_id[src_id]
+        seen = set()
+        beam_search(runner, Request.from_record(src, free[src["scene"]]), cfg,
+                    visit=lambda p: seen.add(tuple(tuple(int(v) for v in c) for c in p)))
+        gt = tuple(map(tuple, src["path"]))
+        off = {p for p in seen if p and p != gt[:len(p)]}
+        assert paths <= off   # every record is a hypothesis the beam ranked
+        # and every such one is in a record, up to max_extra (30) states beyond the expert's length
+        assert all(any(q[:len(p)] == p for q in paths) for p in off if len(p) <= len(gt) + 30)
+        assert not any(p != q and q[:len(p)] == p for p in paths for q in paths)   # leaves only
+    run_dagger(onnx, small_corpus, tmp_path / "b2", limit=12, seed=3, workers=2, decoder="beam", beam=3)
+    assert (tmp_path / "b2" / "records.jsonl").read_bytes() == (tmp_path / "b" / "records.jsonl").read_bytes()
+    with pytest.raises(ValueError, match="greedy or beam"):
+        run_dagger(onnx, small_corpus, tmp_path / "x", limit=2, decoder="sample")
+    with pytest.raises(ValueError, match="--beam"):
+        run_dagger(onnx, small_corpus, tmp_path / "x", limit=2, decoder="beam", beam=0)
