@@ -1,7 +1,8 @@
 """The composite loss L = L_seq + l1 L_coord + l2 L_valid + l3 L_cov + l4 L_len (paper Sec. III-D).
 
 All terms are means over real (non-padding) step tokens whose loss counts (`learn`: all corpus
-tokens; for dagger records the states off the expert path, pathformer.dagger). With raw logits z and the legality mask M:
+tokens; for dagger records the states off the expert path, pathformer.dagger), except that the
+states of value-only records (TrainConfig.value_only_sets) count for L_len alone. With raw logits z and the legality mask M:
   L_seq   cross-entropy of the expert's next move under the MASKED softmax (what the decoder samples
           from: illegal moves are -inf, so probability is spent only among legal moves).
   L_coord -log of the masked probability of moves that stay on the ground-truth cell SET (an
@@ -47,13 +48,18 @@ def _counted(batch):
     return batch["valid"] & batch["learn"] if "learn" in batch else batch["valid"]
 
 
+def _imitated(batch):
+    """[B, N] bool: the tokens whose policy terms count: _counted less value-only records' states."""
+    return _counted(batch) & batch["imitate"] if "imitate" in batch else _counted(batch)
+
+
 def composite_loss(logits, remaining_pred, batch, w: LossWeights, value_target: str = "total",
                    turn_cost: float = 0.0):
     """value_target: the remaining head's target (ModelConfig.value_target): "total" = steps to
     the end of the task, "subgoal" = steps to the token's current sub-goal, plus turn_cost
     (ModelConfig.value_turn_cost) per change of direction the expert makes on the rest of the leg
     (tokens without that count, dagger states, are left out of L_len then)."""
-    valid = _counted(batch)
+    valid = _imitated(batch)
     legal = batch["legal"]
     target = batch["target"]
     n = valid.sum().clamp(min=1)
@@ -68,11 +74,12 @@ def composite_loss(logits, remaining_pred, batch, w: LossWeights, value_target: 
     p_term = raw[..., TERMINAL].exp().clamp(max=1 - 1e-6)
     l_cov = -(torch.log1p(-p_term) * nonfinal).sum() / nonfinal.sum().clamp(min=1)
     r_target = batch["to_goal"] if value_target == "subgoal" else batch["remaining"]
-    len_valid, n_len = valid, n
+    len_valid = _counted(batch)
+    n_len = len_valid.sum().clamp(min=1)
     if turn_cost > 0.0:
         known = ~torch.isnan(batch["turns_to_goal"])
         r_target = torch.where(known, r_target + turn_cost * batch["turns_to_goal"], torch.zeros_like(r_target))
-        len_valid = valid & known
+        len_valid = len_valid & known
         n_len = len_valid.sum().clamp(min=1)
     l_len = (F.smooth_l1_loss(remaining_pred, r_target / REMAINING_SCALE, reduction="none",
                              beta=w.length_beta / REMAINING_SCALE) * len_valid).sum() / n_len
@@ -88,7 +95,7 @@ def distill_loss(logits, teacher_logits, batch, temperature: float = 1.0):
     gradient scale does not depend on T), mean over the tokens whose loss counts. Both [B, N, 7];
     illegal moves carry no probability on either side. 0 when the student's logits equal the
     teacher's (up to a constant per token)."""
-    valid = _counted(batch)
+    valid = _imitated(batch)
     legal = batch["legal"]
     n = valid.sum().clamp(min=1)
     t = float(temperature)

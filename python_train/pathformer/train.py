@@ -44,6 +44,10 @@ class TrainConfig:
     threads: int = 0                 # 0 = torch default
     extra_corpora: tuple = ()        # more training corpora (train+val splits used for training)
     dagger_sets: tuple = ()          # `pathformer dagger` outputs on this corpus's train scenes
+    value_only_sets: tuple = ()      # more such outputs whose states train the value head's L_len
+                                     # only (`pathformer dagger --decoder beam`: the rival states
+                                     # the beam ranks by that head; the expert's move from a state
+                                     # off its path would teach the policy to recover, not to rank)
     init_from: str = ""              # checkpoint whose weights start a fresh run (fine-tuning)
     init_blocks: tuple = ()          # with init_from: block i starts from the source's block
                                      # init_blocks[i] (a shallower network from a deeper one; the
@@ -170,10 +174,14 @@ def train(corpus, config, out, device="cpu", progress=True) -> dict:
         train_packs += packs2
     # Dagger records: the model's own states on training scenes of this corpus, expert-labelled.
     n_dagger = 0
-    by_id = {r["id"]: r for r in load_trajectories(corpus, "train")} if tc.dagger_sets else {}
-    for ds in tc.dagger_sets:
+    sets = [(ds, False) for ds in tc.dagger_sets] + [(ds, True) for ds in tc.value_only_sets]
+    by_id = {r["id"]: r for r in load_trajectories(corpus, "train")} if sets else {}
+    for ds, value_only in sets:
         from .dagger import load_dagger
         recs = load_dagger(ds, manifest, train_scenes)
+        if value_only:
+            for r in recs:
+                r["value_only"] = True
         for r in recs:   # sets written before wp_tail existed: take it from the corpus record
             if "wp_tail" not in r:
                 if r["id"] not in by_id:
