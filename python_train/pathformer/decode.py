@@ -46,8 +46,10 @@ FEED_NAMES = ("cell", "goal", "phase", "task", "final", "prev_move", "t")
 # not D1; `pathformer_eval --value-weight W --turn-penalty T`), tau 0.5: w 0.1 / 0.125 / 0.15 / 0.2
 # -> 0.9610 / 0.9618 / 0.9617 / 0.9603, and w 0.15, tau 0.2: 0.9631; but against w 0.1 that setting
 # made 26 requests exact and 19 not, and on D1 53 and 52 (stepwise 0.9658 -> 0.9659, F1 0.9692 ->
-# 0.9688): noise, so w and tau stay.
-EXPORT_VALUE_WEIGHTS = {"total": 0.15, "subgoal": 0.1}
+# 0.9688): noise, so w and tau stay. Session 27 (stage 11: the head fine-tuned on the beam's own
+# states, `value_beamstates.yaml`), seed 21: w 0.1 / 0.15 / 0.2 / 0.3 -> 0.9668 / 0.9684 / 0.9679 /
+# 0.9661 (stage 10 at w 0.1: 0.9656); seed 7: 0.9633 / 0.9641 / 0.9613 / 0.9609 (0.9632): 0.15.
+EXPORT_VALUE_WEIGHTS = {"total": 0.15, "subgoal": 0.15}
 # The beam's turn penalty written into exported models (DecodeConfig.turn_penalty), tuned on the
 # seed-7 corpus (1,000 requests, not D1) for stage 5 (select "score", w 0.3): tau 0 / 0.25 / 0.5 /
 # 0.75 / 1.0 / 1.5 / 2.0 -> stepwise 0.9058 / 0.9084 / 0.9095 / 0.9067 / 0.9056 / 0.8987 / 0.8899;
