@@ -15,10 +15,11 @@ from pathformer.model_io import load_runner
 
 ROOT = Path(__file__).resolve().parents[2]
 MODEL = ROOT / "models" / "pathformer.onnx"
-# Default beam 5 (value-guided w 0.1, turn penalty 0.5, select "shortest", merged, legs stopped at
+# Default beam 5 (value-guided w 0.15, turn penalty 0.5, select "shortest", merged, legs stopped at
 # their first finish, a closed set per leg, turns per leg) on the same 120 fresh trajectories,
-# measured for the shipped 2-layer model (stage 10, session 24): stepwise 0.976, F1 0.978, success
-# 1.0, length 1.0017; greedy 0.853, F1 0.894, length 1.038 (stage 9: 0.968, F1 0.971, success 1.0,
+# measured for the shipped 2-layer model (stage 11, session 27): stepwise 0.967, F1 0.969, success
+# 1.0, length 1.0032; greedy (the policy is stage 10's, bit for bit) 0.853, F1 0.894, length 1.038
+# (stage 10 at w 0.1: beam 0.976, F1 0.978, success 1.0, length 1.0017; stage 9: 0.968, F1 0.971, success 1.0,
 # length 1.0032; greedy 0.872, F1 0.904, length 1.025; earlier stages and decoders: git log of
 # this file); the floors leave a margin.
 BEAM_MIN = {"success_rate": 0.97, "stepwise_accuracy": 0.93, "f1": 0.94}
