@@ -147,30 +147,23 @@ def _rollout(args):
     if pred == gt:
         return None
     states = [tuple(rec["start"])] + pred[: len(gt) + max_extra]
-    ref = [tuple(rec["start"])] + gt
+    out = _record(rec, None, states, [tuple(rec["start"])] + gt, _W["expert"], free)
+    out["rollout_success"] = pred[-1:] == gt[-1:]
+    return out
+
+
+def _record(rec, leaf, states, ref, expert, free) -> dict:
+    """The record of rollout states (start first) against the expert's states ref; leaf: its index
+    among a beam's leaves (None for a greedy rollout: no such field)."""
     learn_from = next((i for i, (a, b) in enumerate(zip(states, ref)) if a != b), min(len(states), len(ref)))
     if learn_from >= len(states):
         # the rollout is a strict prefix of the expert path (stopped early): its last state is on
         # the path, so label from the state where it stopped
         learn_from = len(states) - 1
-    labels, remaining, bits, turns = label_states(_W["expert"], free, states, [w["cell"] for w in rec["waypoints"]],
-                                                  with_turns=True)
-    return {"id": rec["id"], "scene": rec["scene"], "split": "train", "task": rec["task"],
-            "start": list(rec["start"]), "waypoints": rec["waypoints"], "path": [list(c) for c in states[1:]],
-            "labels": labels, "remaining": remaining, "onpath_bits": bits, "turns_to_goal": turns,
-            "learn_from": int(learn_from),
-            "wp_tail": waypoint_tails(rec),
-            "rollout_success": pred[-1:] == gt[-1:]}
-
-
-def _record(rec, j, states, ref, expert, free):
-    learn_from = next((i for i, (a, b) in enumerate(zip(states, ref)) if a != b), min(len(states), len(ref)))
-    if learn_from >= len(states):
-        learn_from = len(states) - 1
     labels, remaining, bits, turns = label_states(expert, free, states, [w["cell"] for w in rec["waypoints"]],
                                                   with_turns=True)
-    return {"id": rec["id"], "leaf": j, "scene": rec["scene"], "split": "train", "task": rec["task"],
-            "start": list(rec["start"]), "waypoints": rec["waypoints"],
+    return {"id": rec["id"], **({} if leaf is None else {"leaf": leaf}), "scene": rec["scene"], "split": "train",
+            "task": rec["task"], "start": list(rec["start"]), "waypoints": rec["waypoints"],
             "path": [list(c) for c in states[1:]], "labels": labels, "remaining": remaining,
             "onpath_bits": bits, "turns_to_goal": turns, "learn_from": int(learn_from),
             "wp_tail": waypoint_tails(rec)}
@@ -187,7 +180,7 @@ def _rollout_beam(args):
     seen: set = set()
     beam_search(_W["runner"], req, cfg, visit=lambda path: seen.add(tuple(tuple(int(v) for v in c) for c in path)))
     gt = tuple(tuple(c) for c in rec["path"])
-    leaves = sorted(p for p in seen if p and p[:len(p)] != gt[:len(p)])
+    leaves = sorted(p for p in seen if p and p != gt[:len(p)])
     inner = {p[:-1] for p in leaves}
     leaves = [p for p in leaves if p not in inner]
     start = tuple(rec["start"])
