@@ -46,8 +46,7 @@ from .data import advance_goal, waypoint_tails
 from .decode import DecodeConfig, Request, beam_search, check_request, greedy
 from .expert import Expert
 from .lattice import DEFAULT_SPEC, MOVES_NP, NUM_MOVES, TERMINAL, move_index
-from .model_io import (check_lattice, default_closed, default_dominance, default_leg_stop, default_merge,
-                       default_select, default_turn_penalty, default_value_weight, load_runner)
+from .model_io import check_lattice, exported_beam, load_runner
 
 FORMAT = "pathformer-dagger"
 _W: dict = {}
@@ -61,14 +60,7 @@ def _init(model_path, corpus):
 
 def beam_config(meta: dict, runner, beam: int = 5) -> DecodeConfig:
     """The model's exported beam (its decoder defaults, pathformer.model_io), at width `beam`."""
-    select = default_select(meta)
-    merge = default_merge(meta) and select == "shortest"
-    leg_stop = default_leg_stop(meta) and select == "shortest"
-    return DecodeConfig(beam=beam, t_max=int(meta.get("t_max", 256)),
-                        value_weight=default_value_weight(meta, runner),
-                        turn_penalty=default_turn_penalty(meta), select=select, merge=merge,
-                        leg_stop=leg_stop, closed=default_closed(meta) and leg_stop,
-                        dominance=default_dominance(meta) and merge)
+    return DecodeConfig(beam=beam, **exported_beam(meta, runner))
 
 
 class _CachedExpert:

@@ -18,10 +18,9 @@ import numpy as np
 
 from .baselines import greedy_heuristic
 from .corpus import CorpusError, load_manifest, load_scenes, load_trajectories
-from .decode import BEAM_SELECT, DecodeConfig, Request, beam_search, check_request, greedy
+from .decode import DecodeConfig, Request, beam_search, check_request, greedy
 from .metrics import aggregate, score_trajectory
-from .model_io import (check_lattice, default_closed, default_dominance, default_leg_stop, default_merge, default_select, default_turn_penalty,
-                       default_value_weight, load_runner)
+from .model_io import check_lattice, exported_beam, load_runner
 
 _W: dict = {}
 
@@ -72,32 +71,12 @@ def run_eval(model_path, corpus, split="val", decoder="beam", beam=5, out="out/e
     manifest = load_manifest(corpus)
     runner, meta = load_runner(model_path, 1)
     check_lattice(meta, manifest["lattice"], f"corpus {corpus}")
-    if value_weight is None:
-        value_weight = default_value_weight(meta, runner)
-    elif value_weight > 0 and not runner.has_remaining:
-        raise ValueError(f"model {model_path} has no `remaining` output: --value-weight must be 0")
-    if turn_penalty is None:
-        turn_penalty = default_turn_penalty(meta)
-    if select is None:
-        select = default_select(meta)
-    if select not in BEAM_SELECT:
-        raise ValueError(f"--select must be one of {BEAM_SELECT}, got {select!r}")
-    if merge is None:
-        merge = default_merge(meta) and select == "shortest"
-    elif merge and select != "shortest":
-        raise ValueError("--merge needs --select shortest")
-    if leg_stop is None:
-        leg_stop = default_leg_stop(meta) and select == "shortest"
-    elif leg_stop and select != "shortest":
-        raise ValueError("--leg-stop needs --select shortest")
-    if closed is None:
-        closed = default_closed(meta) and leg_stop
-    elif closed and not leg_stop:
-        raise ValueError("--closed needs --leg-stop")
-    if dominance is None:
-        dominance = default_dominance(meta) and merge
-    elif dominance and not merge:
-        raise ValueError("--dominance needs --merge")
+    try:
+        rules = exported_beam(meta, runner, value_weight=value_weight, turn_penalty=turn_penalty,
+                              select=select, merge=merge, leg_stop=leg_stop, closed=closed,
+                              dominance=dominance)
+    except ValueError as e:
+        raise ValueError(f"model {model_path}: {e}") from None
     del runner
     recs = load_trajectories(corpus, split)
     if limit:
@@ -111,10 +90,7 @@ def run_eval(model_path, corpus, split="val", decoder="beam", beam=5, out="out/e
             if line.strip():
                 s = json.loads(line)
                 density[s["scene"]] = s["density"]
-    t_max = int(meta.get("t_max", 256))
-    cfg = decode_cfg or DecodeConfig(beam=beam, t_max=t_max, prune=prune, value_weight=value_weight,
-                                      turn_penalty=turn_penalty, select=select, merge=merge,
-                                      leg_stop=leg_stop, closed=closed, dominance=dominance)
+    cfg = decode_cfg or DecodeConfig(beam=beam, prune=prune, **rules)
     jobs = [(r, decoder, cfg, baselines) for r in recs]
     t0 = time.time()
     if threads > 1:
@@ -140,7 +116,7 @@ def run_eval(model_path, corpus, split="val", decoder="beam", beam=5, out="out/e
                                 "success": s["success"], "terminated": res["term"]}) + "\n")
             if baselines:
                 base["expert"].append(score_trajectory(r["start"], wps, r["path"], r["path"], fr))
-                h = greedy_heuristic(fr, r["start"], r["waypoints"], t_max)
+                h = greedy_heuristic(fr, r["start"], r["waypoints"], rules["t_max"])
                 hs = score_trajectory(r["start"], wps, h, r["path"], fr)
                 base["masked_greedy_heuristic"].append(hs)
                 base_density["masked_greedy_heuristic"].setdefault(density[r["scene"]], []).append(hs)

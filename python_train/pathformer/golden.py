@@ -18,7 +18,7 @@ from .corpus import _init_worker, generate_scene_block
 from .decode import DecodeConfig, Request, beam_search, greedy, _feeds, _State
 from .data import advance_goal
 from .lattice import DEFAULT_SPEC, NUM_MOVES, manhattan, move_index
-from .model_io import default_closed, default_leg_stop, default_merge, default_select, default_turn_penalty, default_value_weight, load_runner
+from .model_io import exported_beam, load_runner
 from .workspace import omega_mask
 
 N_LOGIT_STEPS = 4
@@ -58,11 +58,7 @@ def find_detour_case(runner, cfg, seed: int = 321, max_scenes: int = 400, ratio:
 def make_golden(model_path, out, t_max: int = 64, detour: bool = False) -> dict:
     runner, meta = load_runner(model_path)
     free, trajs = golden_case()
-    cfg = DecodeConfig(t_max=t_max, value_weight=default_value_weight(meta, runner),
-                       turn_penalty=default_turn_penalty(meta), select=default_select(meta),
-                       merge=default_merge(meta) and default_select(meta) == "shortest",
-                       leg_stop=default_leg_stop(meta) and default_select(meta) == "shortest",
-                       closed=default_closed(meta) and default_leg_stop(meta) and default_select(meta) == "shortest")
+    cfg = DecodeConfig(**{**exported_beam(meta, runner), "t_max": t_max})
     if detour:
         free, trajs = find_detour_case(runner, cfg)
     cases = []

@@ -102,3 +102,43 @@ def default_select(meta: dict) -> str:
     """How the beam picks among finished hypotheses in this model's exported decoder defaults
     (metadata "decode"), "score" for a graph exported before the option existed."""
     return str(meta.get("decode", {}).get("select", "score"))
+
+
+def exported_beam(meta: dict, runner, *, value_weight: float | None = None, turn_penalty: float | None = None,
+                  select: str | None = None, merge: bool | None = None, leg_stop: bool | None = None,
+                  closed: bool | None = None, dominance: bool | None = None) -> dict:
+    """The beam's rules as DecodeConfig keyword arguments: each None is this model's exported
+    default, kept consistent with the rules it depends on (merge and leg_stop need select
+    "shortest", closed needs leg_stop, dominance needs merge); an explicit rule that breaks that
+    chain, or a value weight for a graph without the `remaining` output, is a ValueError. The one
+    place that resolves the exported decoder (eval, dagger and the golden files use it)."""
+    from .decode import BEAM_SELECT
+    if value_weight is None:
+        value_weight = default_value_weight(meta, runner)
+    elif value_weight > 0 and not getattr(runner, "has_remaining", False):
+        raise ValueError("no `remaining` output in the graph: --value-weight must be 0")
+    if turn_penalty is None:
+        turn_penalty = default_turn_penalty(meta)
+    if select is None:
+        select = default_select(meta)
+    if select not in BEAM_SELECT:
+        raise ValueError(f"--select must be one of {BEAM_SELECT}, got {select!r}")
+    if merge is None:
+        merge = default_merge(meta) and select == "shortest"
+    elif merge and select != "shortest":
+        raise ValueError("--merge needs --select shortest")
+    if leg_stop is None:
+        leg_stop = default_leg_stop(meta) and select == "shortest"
+    elif leg_stop and select != "shortest":
+        raise ValueError("--leg-stop needs --select shortest")
+    if closed is None:
+        closed = default_closed(meta) and leg_stop
+    elif closed and not leg_stop:
+        raise ValueError("--closed needs --leg-stop")
+    if dominance is None:
+        dominance = default_dominance(meta) and merge
+    elif dominance and not merge:
+        raise ValueError("--dominance needs --merge")
+    return dict(t_max=int(meta.get("t_max", 256)), value_weight=float(value_weight),
+                turn_penalty=float(turn_penalty), select=select, merge=bool(merge),
+                leg_stop=bool(leg_stop), closed=bool(closed), dominance=bool(dominance))

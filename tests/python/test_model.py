@@ -111,6 +111,35 @@ def test_exported_graph_has_the_remaining_output_and_value_default(tiny_onnx):
     assert not old.has_remaining and default_value_weight(old_meta, old) == 0.0
 
 
+def test_exported_beam_resolves_the_metadata_defaults_and_refuses_a_broken_chain():
+    """One resolver for eval, dagger and the golden files: each rule left None is the metadata's
+    value, made consistent with what it depends on; an explicit rule that breaks the chain, or a
+    value weight for a graph without `remaining`, is an error naming the flag."""
+    from pathformer.model_io import exported_beam
+
+    class _R:
+        has_remaining = True
+    meta = {"t_max": 99, "decode": {"value_weight": 0.2, "turn_penalty": 0.5, "select": "shortest",
+                                    "merge": True, "leg_stop": True, "closed": True, "dominance": True}}
+    assert exported_beam(meta, _R()) == dict(t_max=99, value_weight=0.2, turn_penalty=0.5, select="shortest",
+                                             merge=True, leg_stop=True, closed=True, dominance=True)
+    # select score: merge, leg_stop and what hangs on them fall back to off, not to the metadata
+    r = exported_beam(meta, _R(), select="score")
+    assert (r["merge"], r["leg_stop"], r["closed"], r["dominance"]) == (False, False, False, False)
+    r = exported_beam(meta, _R(), merge=False, value_weight=0.0)
+    assert (r["merge"], r["dominance"], r["leg_stop"], r["value_weight"]) == (False, False, True, 0.0)
+    assert exported_beam({"t_max": 5}, _R())["select"] == "score"     # a graph without "decode"
+    for kw, flag in ((dict(select="score", merge=True), "--merge"), (dict(select="score", leg_stop=True), "--leg-stop"),
+                     (dict(leg_stop=False, closed=True), "--closed"), (dict(merge=False, dominance=True), "--dominance"),
+                     (dict(select="best"), "--select")):
+        with pytest.raises(ValueError, match=flag):
+            exported_beam(meta, _R(), **kw)
+    old, old_meta = load_runner(ROOT / "tests" / "data" / "tiny_model.onnx")   # no `remaining` output
+    assert exported_beam(old_meta, old)["value_weight"] == 0.0
+    with pytest.raises(ValueError, match="--value-weight must be 0"):
+        exported_beam(old_meta, old, value_weight=0.1)
+
+
 class _DistanceRunner:
     """A stand-in policy for the ranking rule alone: every move equally likely, and a remaining
     estimate equal to the Manhattan distance of the fed cell to its goal."""
