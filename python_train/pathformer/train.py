@@ -299,7 +299,7 @@ def train(corpus, config, out, device="cpu", progress=True) -> dict:
 
 def _init_weights(model: PathFormer, path, config, device, blocks=()):
     """Start from a checkpoint's weights. Without `blocks` its config must equal this one, except
-    that the value head may differ (value_hidden, value_target): then that head starts fresh and
+    that the value head may differ (value_hidden, value_target, value_turn_cost, value_box): then that head starts fresh and
     everything else is copied. With `blocks` (len = this model's n_layers), block i is the source's
     block blocks[i], the depth and the scene prefix may differ too, and every other weight is
     copied by name (the scene-prefix weights only when both have a prefix). blocks[i] = -1: block i
@@ -307,7 +307,8 @@ def _init_weights(model: PathFormer, path, config, device, blocks=()):
     zero, so it adds nothing to the residual stream until trained (growing depth)."""
     src = load_checkpoint(path, device)
     mc = model.cfg
-    head = {"value_hidden": mc.value_hidden, "value_target": mc.value_target, "value_turn_cost": mc.value_turn_cost}
+    head_keys = ("value_hidden", "value_target", "value_turn_cost", "value_box", "value_box_margin", "value_pool")
+    head = {k: getattr(mc, k) for k in head_keys}
     if not src.cfg.coarse_patch:   # a coarse patch added: its projection starts at zero
         head.update(coarse_patch=mc.coarse_patch, coarse_block=mc.coarse_block)
     if blocks:
@@ -334,7 +335,7 @@ def _init_weights(model: PathFormer, path, config, device, blocks=()):
             mapped.update({f"blocks.{i}." + k[len(pre):]: v for k, v in state.items() if k.startswith(pre)})
         state = mapped
     if src.cfg != mc:   # only the head, the depth or the prefix differ (checked above)
-        fresh = ("len_head.",) if (src.cfg.value_hidden, src.cfg.value_target, src.cfg.value_turn_cost) != (mc.value_hidden, mc.value_target, mc.value_turn_cost) else ()
+        fresh = ("len_head.",) if any(getattr(src.cfg, k) != getattr(mc, k) for k in head_keys) else ()
         state = {k: v for k, v in state.items() if k in own and not k.startswith(fresh)}
         missing, _ = model.load_state_dict(state, strict=False)
         if any(not k.startswith(("len_head.", "w_coarse.")) for k in missing):
