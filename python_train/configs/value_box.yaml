@@ -1,7 +1,8 @@
 # Session 29: the value head with its own view of the map between the cell and its sub-goal
 # (ModelConfig.value_box: 9 x 9 columns of 6 x 6 cells from the cell's toward the goal, every coarse
 # z layer, with the ray / axis-line features and h), fresh, on stage 11's frozen trunk
-# (runs/vbs), trained alone on the corpus and both rounds' beam states.
+# (runs/vbs), trained alone on the corpus and both rounds' beam states. Measured, not shipped
+# (models/MODEL_CARD.md step 20): less error on large detours, more elsewhere; tuning corpora unchanged.
 model: {d_model: 128, n_layers: 2, n_heads: 4, d_ff: 512, t_max: 256, scene_tokens: false, value_hidden: 512,
         value_target: subgoal, value_turn_cost: 5.0, coarse_patch: [3, 3, 2], coarse_block: 3,
         value_box: [9, 9], value_box_margin: 1, value_pool: 2}

@@ -21,7 +21,9 @@ Step token embedding (paper Eq. for e(u)):  E_coord(x,y,z) + E_task(phase, task,
 Scene prefix: 81 tokens, one per 5x5-cell column block of the free grid (5*5*35 values each),
   so every step can attend to the whole scene (where the tall obstacles are) — occupancy only.
 No planner-derived input is used: no distance field, no A* cost, no expert path.
-Output: logits [B, N, 7] over the 6 moves + TERMINAL, and an auxiliary remaining-length head.
+Output: logits [B, N, 7] over the 6 moves + TERMINAL, and an auxiliary remaining-length head
+  (the value-guided beam's h; with ModelConfig.value_box it also reads its own window of pooled
+  coarse columns toward the sub-goal and the ray / axis-line features, not only the trunk's state).
 
 forward() (training) and step() (the exported ONNX step graph) share one feature implementation
 (step_embedding / occupancy_features / scene_patches), written for a small graph: all 1,887
