@@ -90,9 +90,10 @@ class ModelConfig:
         if self.value_turn_cost > 0.0 and self.value_target != "subgoal":
             raise ValueError("value_turn_cost > 0 needs value_target \"subgoal\" (turns are counted per leg)")
         if self.value_box and (len(self.value_box) != 2 or not self.coarse_patch or self.value_hidden <= 0
-                               or min(self.value_box) < 2 or self.value_pool < 1 or self.value_box_margin < 0):
+                               or min(self.value_box) < 2 or self.value_pool < 1 or self.value_box_margin < 0
+                               or self.value_box_hidden < 0):
             raise ValueError(f"value_box {self.value_box!r}: needs two window sizes >= 2, a coarse_patch, "
-                             "value_hidden > 0, value_pool >= 1 and value_box_margin >= 0")
+                             "value_hidden > 0, value_pool >= 1, value_box_margin >= 0 and value_box_hidden >= 0")
     coarse_patch: tuple = ()        # half-extents, in coarse cells, of a pooled occupancy patch
                                     # per step (the blocked fraction of coarse_block^3 cells, around
                                     # the cell's coarse cell): a longer view than `patch` for few
@@ -106,6 +107,11 @@ class ModelConfig:
                                     # policy's trunk. () = off (models before it; needs coarse_patch)
     value_box_margin: int = 1       # pooled columns the window reaches behind the cell's
     value_pool: int = 2             # pooled column edge, in coarse cells (2: 6 x 6 lattice cells)
+    value_box_hidden: int = 0       # 0: the window is part of len_head's input (len_head = MLP of
+                                    # [h, features, window]); > 0: len_head stays the head on h alone
+                                    # and len_head_box, an MLP of this width over [h, features,
+                                    # window], adds a correction, its last layer zero so that a head
+                                    # grown from one without the window starts as that head
     lattice: tuple[int, int, int] = DEFAULT_SPEC.shape
     lattice_min: tuple[int, int, int] = (DEFAULT_SPEC.x_min, DEFAULT_SPEC.y_min, DEFAULT_SPEC.z_min)
 
@@ -295,7 +301,8 @@ class PathFormer(nn.Module):
         if cfg.coarse_patch:
             self.w_coarse = nn.Linear(self.coarse_offsets.shape[0], d)
         self.head = nn.Linear(d, NUM_MOVES + 1)
-        if cfg.value_box:   # [h, ray / axis-line features, box view] -> two hidden layers -> 1
+        box_in = cfg.value_box and not cfg.value_box_hidden
+        if box_in:   # [h, ray / axis-line features, box view] -> two hidden layers -> 1
             n_in = d + n_feat + self.vbox_n
             vh = cfg.value_hidden
             self.len_head = nn.Sequential(nn.Linear(n_in, vh), nn.GELU(), nn.Linear(vh, vh), nn.GELU(), nn.Linear(vh, 1))
@@ -303,7 +310,13 @@ class PathFormer(nn.Module):
             self.len_head = nn.Sequential(nn.Linear(d, cfg.value_hidden), nn.GELU(), nn.Linear(cfg.value_hidden, 1))
         else:
             self.len_head = nn.Linear(d, 1)
+        if cfg.value_box and cfg.value_box_hidden:
+            bh = cfg.value_box_hidden
+            self.len_head_box = nn.Sequential(nn.Linear(d + n_feat + self.vbox_n, bh), nn.GELU(), nn.Linear(bh, bh),
+                                              nn.GELU(), nn.Linear(bh, 1))
         self.apply(self._init)
+        if cfg.value_box and cfg.value_box_hidden:   # zero: starts as the head without the window
+            nn.init.zeros_(self.len_head_box[-1].weight)
         if cfg.coarse_patch:   # zero: a model grown from one without it starts as the same function
             nn.init.zeros_(self.w_coarse.weight)
 
@@ -578,9 +591,11 @@ class PathFormer(nn.Module):
         """Remaining-steps estimate / REMAINING_SCALE [B, N] from the final hidden state h [B, N, D].
         A "subgoal" head is the L1 length of goal - cell (exact on 95 % of the expert's tokens:
         free space) plus the learned detour the occupancy forces; a "total" head is learned whole."""
-        if self.cfg.value_box:   # vin [B N, 27 + box] from step_embedding(value_inputs=True)
-            h = torch.cat([h, vin.reshape(h.shape[:-1] + (-1,)).to(h.dtype)], dim=-1)
-        r = self.len_head(h).squeeze(-1)
+        hv = torch.cat([h, vin.reshape(h.shape[:-1] + (-1,)).to(h.dtype)], dim=-1) if self.cfg.value_box else None
+        if self.cfg.value_box and self.cfg.value_box_hidden:   # vin [B N, 27 + box]: step_embedding(value_inputs=True)
+            r = (self.len_head(h) + self.len_head_box(hv)).squeeze(-1)
+        else:
+            r = self.len_head(hv if self.cfg.value_box else h).squeeze(-1)
         if self.cfg.value_target == "subgoal":
             r = r + (goal - cell).abs().sum(dim=-1).to(r.dtype) / REMAINING_SCALE
         return r

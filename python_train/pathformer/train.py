@@ -307,7 +307,7 @@ def _init_weights(model: PathFormer, path, config, device, blocks=()):
     zero, so it adds nothing to the residual stream until trained (growing depth)."""
     src = load_checkpoint(path, device)
     mc = model.cfg
-    head_keys = ("value_hidden", "value_target", "value_turn_cost", "value_box", "value_box_margin", "value_pool")
+    head_keys = ("value_hidden", "value_target", "value_turn_cost", "value_box", "value_box_margin", "value_pool", "value_box_hidden")
     head = {k: getattr(mc, k) for k in head_keys}
     if not src.cfg.coarse_patch:   # a coarse patch added: its projection starts at zero
         head.update(coarse_patch=mc.coarse_patch, coarse_block=mc.coarse_block)
@@ -335,10 +335,13 @@ def _init_weights(model: PathFormer, path, config, device, blocks=()):
             mapped.update({f"blocks.{i}." + k[len(pre):]: v for k, v in state.items() if k.startswith(pre)})
         state = mapped
     if src.cfg != mc:   # only the head, the depth or the prefix differ (checked above)
-        fresh = ("len_head.",) if any(getattr(src.cfg, k) != getattr(mc, k) for k in head_keys) else ()
+        # the head starts fresh when it changes; a window added as a correction (value_box_hidden)
+        # keeps the source's head and starts the correction at zero
+        keys = head_keys[:3] if (mc.value_box_hidden and not src.cfg.value_box) else head_keys
+        fresh = ("len_head.",) if any(getattr(src.cfg, k) != getattr(mc, k) for k in keys) else ()
         state = {k: v for k, v in state.items() if k in own and not k.startswith(fresh)}
         missing, _ = model.load_state_dict(state, strict=False)
-        if any(not k.startswith(("len_head.", "w_coarse.")) for k in missing):
+        if any(not k.startswith(("len_head.", "len_head_box.", "w_coarse.")) for k in missing):
             raise ValueError(f"init_from {path}: weights missing for {missing}")
     else:
         model.load_state_dict(state)

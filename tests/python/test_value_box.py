@@ -137,3 +137,29 @@ def test_a_model_grown_with_the_box_keeps_its_source_but_the_head(tmp_path):
         b, _ = grown(grids, *[tok[k] for k in ARGS])
     assert torch.equal(a, b)
     assert grown.len_head[0].in_features == src.cfg.d_model + 27 + 5 * 4 * 12
+
+
+def test_a_window_added_as_a_correction_starts_as_the_source_head(tmp_path):
+    """value_box_hidden > 0: the source's head is kept and len_head_box (last layer zero) adds
+    nothing until trained; the step graph and onnxruntime agree with the training forward."""
+    from pathformer.export import export_model, parity_error
+    from pathformer.train import _init_weights
+    src = _model(**{**BOX, "value_box": ()})
+    ck = tmp_path / "src.pt"
+    torch.save({"model": src.state_dict(), "model_config": src.cfg.to_dict(), "meta": {}}, ck)
+    grown = PathFormer(dataclasses.replace(src.cfg, value_box=(5, 4), value_box_hidden=16))
+    _init_weights(grown, ck, "box.yaml", "cpu")
+    grown.eval()
+    grids = _grids(2, 4)
+    tok = _tokens(2, 5, 4, src.cfg)
+    with torch.no_grad():
+        a_logits, a_rem = src(grids, *[tok[k] for k in ARGS])
+        b_logits, b_rem = grown(grids, *[tok[k] for k in ARGS])
+        assert torch.equal(a_logits, b_logits) and torch.equal(a_rem, b_rem)
+        assert torch.equal(grown.len_head[0].weight, src.len_head[0].weight)
+        grown.len_head_box[-1].weight.normal_(0.0, 0.5)
+        _, c_rem = grown(grids, *[tok[k] for k in ARGS])
+    assert (a_rem - c_rem).abs().max() > 1e-3
+    p = tmp_path / "box_corr.onnx"
+    export_model(grown, p)
+    assert parity_error(grown, p) <= 1e-4
