@@ -55,12 +55,19 @@ def test_coarse_patch_equals_the_definition(block):
     assert not torch.equal(batched[:n], shared[:n])
 
 
+def _two_maps_inside(cfg):
+    """Two grids and 2 x 6 step tokens whose cells lie inside the lattice, t = 0..5 (the steps a
+    decode makes), for comparing the step graph with the training forward."""
+    grids = _grids(2, 3)
+    tok = _tokens(2, 6, 3, cfg)
+    inside = torch.tensor(cfg.lattice_min) + torch.randint(0, 30, (2, 6, 3), generator=torch.Generator().manual_seed(0))
+    tok["cell"], tok["t"] = inside, torch.arange(6).repeat(2, 1)
+    return grids, tok
+
+
 def test_step_graph_path_equals_training_forward_with_the_patch():
     m = _model(**COARSE)
-    grids = _grids(2, 3)
-    tok = _tokens(2, 6, 3, m.cfg)
-    inside = torch.tensor(m.cfg.lattice_min) + torch.randint(0, 30, (2, 6, 3), generator=torch.Generator().manual_seed(0))
-    tok["cell"], tok["t"] = inside, torch.arange(6).repeat(2, 1)
+    grids, tok = _two_maps_inside(m.cfg)
     with torch.no_grad():
         logits, _ = m(grids, *[tok[k] for k in ARGS])
         k, v = m.empty_cache(1)

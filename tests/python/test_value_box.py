@@ -9,6 +9,7 @@ import pytest
 import torch
 
 from pathformer.model import ModelConfig, PathFormer
+from test_coarse_features import _two_maps_inside
 from test_features import ARGS, _grids, _model, _tokens
 
 BOX = dict(coarse_patch=(3, 3, 2), coarse_block=3, scene_tokens=False, value_hidden=32,
@@ -75,10 +76,7 @@ def test_the_box_view_equals_the_definition():
 def test_step_graph_and_onnx_give_the_training_remaining(tmp_path):
     from pathformer.export import export_model, parity_error
     m = _model(**BOX)
-    grids = _grids(2, 3)
-    tok = _tokens(2, 6, 3, m.cfg)
-    inside = torch.tensor(m.cfg.lattice_min) + torch.randint(0, 30, (2, 6, 3), generator=torch.Generator().manual_seed(0))
-    tok["cell"], tok["t"] = inside, torch.arange(6).repeat(2, 1)
+    grids, tok = _two_maps_inside(m.cfg)
     with torch.no_grad():
         logits, rem = m(grids, *[tok[k] for k in ARGS])
         k, v = m.empty_cache(1)
@@ -122,16 +120,21 @@ def test_a_broken_box_config_is_refused(bad):
         ModelConfig(**{**BOX, **bad})
 
 
-def test_a_model_grown_with_the_box_keeps_its_source_but_the_head(tmp_path):
+def _grow(tmp_path, src_kw, **changes):
+    """A model without the window (BOX but value_box (), then src_kw), saved as a checkpoint, and
+    one with the window (value_box (5, 4), then changes) started from it through `init_from`
+    (train._init_weights); with two grids and 2 x 5 step tokens to compare them on."""
     from pathformer.train import _init_weights
-    src = _model(**{**BOX, "value_box": (), "value_hidden": 16})
+    src = _model(**{**BOX, "value_box": (), **src_kw})
     ck = tmp_path / "src.pt"
     torch.save({"model": src.state_dict(), "model_config": src.cfg.to_dict(), "meta": {}}, ck)
-    grown = PathFormer(dataclasses.replace(src.cfg, value_box=(5, 4), value_hidden=32))
+    grown = PathFormer(dataclasses.replace(src.cfg, value_box=(5, 4), **changes))
     _init_weights(grown, ck, "box.yaml", "cpu")
-    grown.eval()
-    grids = _grids(2, 4)
-    tok = _tokens(2, 5, 4, src.cfg)
+    return src, grown.eval(), _grids(2, 4), _tokens(2, 5, 4, src.cfg)
+
+
+def test_a_model_grown_with_the_box_keeps_its_source_but_the_head(tmp_path):
+    src, grown, grids, tok = _grow(tmp_path, {"value_hidden": 16}, value_hidden=32)
     with torch.no_grad():
         a, _ = src(grids, *[tok[k] for k in ARGS])
         b, _ = grown(grids, *[tok[k] for k in ARGS])
@@ -143,15 +146,7 @@ def test_a_window_added_as_a_correction_starts_as_the_source_head(tmp_path):
     """value_box_hidden > 0: the source's head is kept and len_head_box (last layer zero) adds
     nothing until trained; the step graph and onnxruntime agree with the training forward."""
     from pathformer.export import export_model, parity_error
-    from pathformer.train import _init_weights
-    src = _model(**{**BOX, "value_box": ()})
-    ck = tmp_path / "src.pt"
-    torch.save({"model": src.state_dict(), "model_config": src.cfg.to_dict(), "meta": {}}, ck)
-    grown = PathFormer(dataclasses.replace(src.cfg, value_box=(5, 4), value_box_hidden=16))
-    _init_weights(grown, ck, "box.yaml", "cpu")
-    grown.eval()
-    grids = _grids(2, 4)
-    tok = _tokens(2, 5, 4, src.cfg)
+    src, grown, grids, tok = _grow(tmp_path, {}, value_box_hidden=16)
     with torch.no_grad():
         a_logits, a_rem = src(grids, *[tok[k] for k in ARGS])
         b_logits, b_rem = grown(grids, *[tok[k] for k in ARGS])
