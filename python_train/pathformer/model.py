@@ -433,7 +433,9 @@ class PathFormer(nn.Module):
     def value_grid(self, cgrid, b: int):
         """coarse_grid() of b grids -> [1, b * (Cp + 1)]: per pooled column (value_pool x value_pool
         coarse cells in x, y; one coarse layer in z) the blocked fraction, coarse cells past the
-        grid's edge counted blocked, one 1.0 appended per grid (the sentinel)."""
+        grid's edge counted blocked, one 1.0 appended per grid (the sentinel). The step graph pools
+        at every call (2,700 values; no model with the window is shipped, so it is not cached with
+        coarse_out)."""
         dx, dy, dz = (int(v) for v in self.coarse_dims)
         pl = self.cfg.value_pool
         px, py = -(-dx // pl), -(-dy // pl)

@@ -299,8 +299,9 @@ def train(corpus, config, out, device="cpu", progress=True) -> dict:
 
 def _init_weights(model: PathFormer, path, config, device, blocks=()):
     """Start from a checkpoint's weights. Without `blocks` its config must equal this one, except
-    that the value head may differ (value_hidden, value_target, value_turn_cost, value_box): then that head starts fresh and
-    everything else is copied. With `blocks` (len = this model's n_layers), block i is the source's
+    that the value head may differ (value_hidden, value_target, value_turn_cost, the value_box
+    window): then that head starts fresh and everything else is copied, except that a window added
+    as a correction (value_box_hidden > 0) keeps the source's head and starts the correction at zero. With `blocks` (len = this model's n_layers), block i is the source's
     block blocks[i], the depth and the scene prefix may differ too, and every other weight is
     copied by name (the scene-prefix weights only when both have a prefix). blocks[i] = -1: block i
     keeps its fresh initialisation except that its attention output and MLP output projections are
