@@ -428,7 +428,8 @@ class PathFormer(nn.Module):
         coarse_offsets (x-major). ci = cell - lattice min [T, 3]; batch_row [T, 1] the token's grid
         (None: one grid, the step graph)."""
         cc = torch.div(ci, self.cfg.coarse_block, rounding_mode="floor")
-        return self._coarse_gather(cgrid, batch_row, [cc[:, a:a + 1] + getattr(self, f"coarse_r{a}") for a in range(3)])
+        v = [cc[:, a:a + 1] + getattr(self, f"coarse_r{a}") for a in range(3)]
+        return self._gather3(cgrid, batch_row, v, self.coarse_dims, self.coarse_stride, self.coarse_sentinel)
 
     def value_grid(self, cgrid, b: int):
         """coarse_grid() of b grids -> [1, b * (Cp + 1)]: per pooled column (value_pool x value_pool
@@ -456,9 +457,6 @@ class PathFormer(nn.Module):
         v = [pc[:, a:a + 1] + s[:, a:a + 1] * getattr(self, f"vbox_k{a}") for a in range(2)]
         return self._gather3(vgrid, batch_row, v + [self.vbox_z.expand(ci.shape[0], -1)],
                              self.vbox_dims, self.vbox_stride, self.vbox_sentinel)
-
-    def _coarse_gather(self, cgrid, batch_row, v):
-        return self._gather3(cgrid, batch_row, v, self.coarse_dims, self.coarse_stride, self.coarse_sentinel)
 
     @staticmethod
     def _gather3(grid, batch_row, v, dims, stride, sentinel):

@@ -13,24 +13,31 @@ from test_features import ARGS, _grids, _model, _tokens
 COARSE = dict(coarse_patch=(3, 3, 2), coarse_block=3, scene_tokens=False)
 
 
+def reference_block(m, free, c):
+    """Blocked fraction of coarse cell c (3 coarse coordinates inside the coarse grid), straight
+    from the definition: its coarse_block^3 lattice cells, those past the lattice counted blocked."""
+    cb = m.cfg.coarse_block
+    sx, sy, sz = m.cfg.lattice
+    n_blocked = 0
+    for i in range(cb):
+        for j in range(cb):
+            for k in range(cb):
+                x, y, z = c[0] * cb + i, c[1] * cb + j, c[2] * cb + k
+                n_blocked += 1 if (x >= sx or y >= sy or z >= sz) else int(not free[x, y, z])
+    return n_blocked / cb ** 3
+
+
 def _reference_patch(m, free, ci):
     """[Kc] blocked fraction of the coarse cells around ci's, straight from the definition."""
     cb = m.cfg.coarse_block
-    sx, sy, sz = m.cfg.lattice
-    dims = [-(-n // cb) for n in (sx, sy, sz)]
+    dims = [-(-n // cb) for n in m.cfg.lattice]
     out = []
     for d in m.coarse_offsets.tolist():
         c = [ci[a] // cb + d[a] for a in range(3)]
         if any(not 0 <= c[a] < dims[a] for a in range(3)):
             out.append(1.0)   # outside the coarse grid: blocked
             continue
-        n_blocked = 0
-        for i in range(cb):
-            for j in range(cb):
-                for k in range(cb):
-                    x, y, z = c[0] * cb + i, c[1] * cb + j, c[2] * cb + k
-                    n_blocked += 1 if (x >= sx or y >= sy or z >= sz) else int(not free[x, y, z])
-        out.append(n_blocked / cb ** 3)
+        out.append(reference_block(m, free, c))
     return np.array(out)
 
 

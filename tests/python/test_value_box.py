@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from pathformer.model import ModelConfig, PathFormer
-from test_coarse_features import _two_maps_inside
+from test_coarse_features import _two_maps_inside, reference_block
 from test_features import ARGS, _grids, _model, _tokens
 
 BOX = dict(coarse_patch=(3, 3, 2), coarse_block=3, scene_tokens=False, value_hidden=32,
@@ -22,20 +22,11 @@ def _reference_box(m, free, ci, off):
     its blocked fraction (past the lattice: blocked), a coarse cell past the coarse grid 1, a column
     past the pooled grid 1."""
     cb, pl, mg = m.cfg.coarse_block, m.cfg.value_pool, m.cfg.value_box_margin
-    sx, sy, sz = m.cfg.lattice
-    dims = [-(-n // cb) for n in (sx, sy, sz)]
+    dims = [-(-n // cb) for n in m.cfg.lattice]
     pdims = [-(-dims[0] // pl), -(-dims[1] // pl)]
 
     def coarse(cx, cy, cz):
-        if not (cx < dims[0] and cy < dims[1]):
-            return 1.0
-        blocked = 0
-        for i in range(cb):
-            for j in range(cb):
-                for k in range(cb):
-                    x, y, z = cx * cb + i, cy * cb + j, cz * cb + k
-                    blocked += 1 if (x >= sx or y >= sy or z >= sz) else int(not free[x, y, z])
-        return blocked / cb ** 3
+        return reference_block(m, free, (cx, cy, cz)) if (cx < dims[0] and cy < dims[1]) else 1.0
 
     axes = []
     for a in range(2):
