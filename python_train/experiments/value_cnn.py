@@ -42,7 +42,7 @@ from pathformer.data import tokenize, waypoint_tails  # noqa: E402
 from pathformer.decode import Request, beam_search  # noqa: E402
 from pathformer.metrics import stepwise_accuracy, precision_recall_f1  # noqa: E402
 from pathformer.expert import Expert  # noqa: E402
-from pathformer.lattice import DEFAULT_SPEC, NUM_MOVES, move_index  # noqa: E402
+from pathformer.lattice import DEFAULT_SPEC, MOVES_NP, NUM_MOVES, move_index  # noqa: E402
 from pathformer.model_io import load_runner  # noqa: E402
 
 TURN = 5.0
@@ -50,6 +50,8 @@ LO = np.array([DEFAULT_SPEC.x_min, DEFAULT_SPEC.y_min, DEFAULT_SPEC.z_min])
 
 
 def states_of(rec, free):
+    """(cells, goals, headings, costs) of a corpus or dagger record's counted states: the cost is
+    the expert's steps + TURN x turns to the state's sub-goal, the heading NUM_MOVES where a leg starts."""
     tk = tokenize(rec, free)
     n = len(tk.cell)
     ks_change = np.zeros(n, bool)
@@ -68,9 +70,9 @@ def build(a):
     trajs = load_trajectories(a.corpus, "train")
     train_scenes = {r["scene"] for r in trajs}
     recs = list(trajs)
+    byid = {r["id"]: r for r in trajs}
     for d in a.dagger:
         dr = load_dagger(d, man, train_scenes)
-        byid = {r["id"]: r for r in trajs}
         for r in dr:
             r.setdefault("wp_tail", waypoint_tails(byid[r["id"]]))
         recs += dr
@@ -91,8 +93,7 @@ def build(a):
     np.savez(a.out, **out)
 
 
-_MOVES_T = torch.tensor([[0, 0, 1], [1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, -1], [0, 0, 0]],
-                        dtype=torch.float32)
+_MOVES_T = torch.cat([torch.from_numpy(MOVES_NP).float(), torch.zeros(1, 3)])   # row NUM_MOVES: no heading
 
 
 def free_turns(d, heading):
@@ -385,7 +386,7 @@ def evaluate_beam(a):
     recs = load_trajectories(a.corpus, "all")[a.skip:a.skip + a.n]
     exact, acc, errs, t0 = 0, [], [], time.time()
     diag = getattr(a, "diag", False) and isinstance(runner, ValueRunner) and not isinstance(runner, OracleRunner)
-    expert = Expert(DEFAULT_SPEC)
+    expert = Expert(DEFAULT_SPEC) if diag else None
     for r in recs:
         req = Request.from_record(r, free[r["scene"]])
         if isinstance(runner, ValueRunner):

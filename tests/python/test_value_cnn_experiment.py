@@ -15,7 +15,7 @@ from pathformer.expert import Expert  # noqa: E402
 from pathformer.lattice import DEFAULT_SPEC, NUM_MOVES  # noqa: E402
 
 SHAPE = DEFAULT_SPEC.shape
-LO = np.array([DEFAULT_SPEC.x_min, DEFAULT_SPEC.y_min, DEFAULT_SPEC.z_min])
+LO = V.LO
 
 
 def _random_states(rng, free, n):
