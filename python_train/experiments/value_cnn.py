@@ -47,6 +47,9 @@ from pathformer.model_io import load_runner  # noqa: E402
 
 TURN = 5.0
 LO = np.array([DEFAULT_SPEC.x_min, DEFAULT_SPEC.y_min, DEFAULT_SPEC.z_min])
+SX, SY, SZ = DEFAULT_SPEC.shape
+XY_SCALE = float(DEFAULT_SPEC.x_max)   # offset normalisation: the lattice's half-width in x, cells
+Z_SCALE = float(DEFAULT_SPEC.z_max)
 
 
 def states_of(rec, free):
@@ -104,13 +107,15 @@ def free_turns(d, heading):
     return torch.where(n_ax == 0, torch.zeros_like(n_ax), n_ax - aligned.float())
 
 
-LMAX = 90
+LMAX = SX + SY   # an L-route visits at most |dx| + |dy| + 1 <= sx + sy - 1 columns
 
 
 def route_features(bl, pair, ci, gi):
     """Occupancy-only line tests per state: for the two L-shaped xy routes from the cell's column
     to the goal's (x first / y first), whether the route is blocked at each height z, and the
-    cell's and the goal's own columns: [N, 4 * sz] 0/1 (bl [P, sx, sy, sz] blocked)."""
+    cell's and the goal's own columns ([N, 4 * sz] 0/1, bl [P, sx, sy, sz] blocked), then six
+    scalars: per route the lowest free height above max(cell z, goal z) and its blocked bits at
+    the two heights -> [N, 4 * sz + 6]."""
     n = len(pair)
     d = gi - ci
     ax, ay = d[:, 0].abs(), d[:, 1].abs()
@@ -147,7 +152,7 @@ def route_features(bl, pair, ci, gi):
 
 
 class ValueNet(nn.Module):
-    def __init__(self, sz=35, c=32, dil=(1, 2, 4, 8, 16, 1, 2, 4, 8, 1), hidden=256, zk=0, routes=False):
+    def __init__(self, sz=SZ, c=32, dil=(1, 2, 4, 8, 16, 1, 2, 4, 8, 1), hidden=256, zk=0, routes=False):
         super().__init__()
         self.inp = nn.Conv2d(sz + 5, c, 3, padding=1)
         self.blocks = nn.ModuleList(nn.Conv2d(c, c, 3, padding=d, dilation=d) for d in dil)
@@ -156,7 +161,8 @@ class ValueNet(nn.Module):
         self.z_emb = nn.Embedding(sz, 16)
         self.gz_emb = nn.Embedding(sz, 16)
         self.h_emb = nn.Embedding(NUM_MOVES + 1, 16)
-        self.mlp = nn.Sequential(nn.Linear(5 * (c + zk) + 48 + 5 + (4 * sz + 6 if routes else 0), hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(),
+        n_in = 5 * (c + zk) + 3 * 16 + 5 + (4 * sz + 6 if routes else 0)   # columns, embeddings, offsets
+        self.mlp = nn.Sequential(nn.Linear(n_in, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(),
                                  nn.Linear(hidden, 1))
         self.c = c
         self.routes = routes
@@ -168,10 +174,10 @@ class ValueNet(nn.Module):
         ys = torch.arange(sy, dtype=torch.float32)[None, None, :]
         gx = goal_ci[:, 0, None, None].float()
         gy = goal_ci[:, 1, None, None].float()
-        dx = (gx - xs).expand(p, sx, sy) / 22.0
-        dy = (gy - ys).expand(p, sx, sy) / 22.0
+        dx = (gx - xs).expand(p, sx, sy) / XY_SCALE
+        dy = (gy - ys).expand(p, sx, sy) / XY_SCALE
         onehot = ((dx == 0) & (dy == 0)).float()
-        gz = (goal_ci[:, 2, None, None].float() / 34.0).expand(p, sx, sy)
+        gz = (goal_ci[:, 2, None, None].float() / Z_SCALE).expand(p, sx, sy)
         x = torch.cat([blocked.permute(0, 3, 1, 2), torch.stack([dx, dy, dx.abs() + dy.abs(), onehot, gz], 1)], 1)
         f = F.relu(self.inp(x))
         for b in self.blocks:
@@ -195,7 +201,7 @@ class ValueNet(nn.Module):
         l1 = d.abs().sum(-1)
         bound = l1 + TURN * free_turns(d, heading)
         x = torch.cat(cols + [self.z_emb(ci[:, 2]), self.gz_emb(goal_ci[:, 2]), self.h_emb(heading),
-                              d / 22.0, l1[:, None] / 60.0, bound[:, None] / 60.0]
+                              d / XY_SCALE, l1[:, None] / 60.0, bound[:, None] / 60.0]
                       + ([route_features(bl, pair, ci, goal_ci)] if self.routes else []), -1)
         return bound + self.mlp(x).squeeze(-1) * 10.0
 
@@ -272,10 +278,9 @@ def train(a):
         loss.backward()
         opt.step()
         sched.step()
-        if step % 200 == 0 or step == a.steps - 1:
+        if step % 200 == 0 or step == a.steps - 1:   # the last step included: the checkpoint is the end
             print(json.dumps({"step": step, "loss": float(loss.detach()), "s": round(time.time() - t0), **evaluate()}), flush=True)
             torch.save({"state": net.state_dict(), "c": a.c, "zk": a.zk, "routes": a.routes}, a.out)
-    torch.save({"state": net.state_dict(), "c": a.c, "zk": a.zk, "routes": a.routes}, a.out)
 
 
 class ValueRunner:
