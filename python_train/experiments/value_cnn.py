@@ -6,7 +6,7 @@ its cost exceeds the free-space bound by more than 10 (14 % of the states the be
 head elsewhere, the first 300 seed-7 requests go from 0.9754 to 0.9889 stepwise (`oracle big`);
 the head errs by about 8 there. This network sees the whole map: a 2-D CNN over the lattice's
 columns (the blocked bit of every z layer as channels, the sub-goal as five more channels,
-dilated residual convolutions, receptive field 95 columns) computes C features per column, plus
+dilated residual convolutions, receptive field 97 columns) computes C features per column, plus
 zk per (column, z), once per (map, sub-goal); a state's value reads its own and its four
 neighbours' columns with the cell's z, the goal's z, the heading and the goal offsets, and
 (--routes) occupancy-only line tests: whether each of the two L-shaped xy routes to the goal's
