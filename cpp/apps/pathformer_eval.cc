@@ -35,7 +35,8 @@ using Json = nlohmann::ordered_json;
 constexpr const char* kUsage =
     "usage: pathformer_eval --corpus DIR --split val|train|all --decoder greedy|beam [--beam N]\n"
     "                       [--model PATH] [--limit N] [--t-max N] [--value-weight W]\n"
-    "                       [--turn-penalty T] [--dominance true|false] [--beam-prune X] --out OUT\n"
+    "                       [--turn-penalty T] [--dominance true|false] [--rollout true|false]\n"
+    "                       [--rollout-tau T] [--rollout-width N] [--beam-prune X] --out OUT\n"
     "Decodes every trajectory of the corpus split with the policy alone (no fallback) and writes\n"
     "OUT/predictions.jsonl and OUT/metrics.json like `pathformer eval`. Without --model the\n"
     "embedded model is used. The beam options default to the model's exported decoder defaults.\n";
@@ -45,9 +46,10 @@ struct Args {
   int beam = 5;
   int limit = 0;
   int t_max = 0;  // 0 = the model's
+  int rollout_width = 0;  // 0 = the model's
   // Beam options; unset = the model's exported defaults.
-  std::optional<double> value_weight, turn_penalty;
-  std::optional<bool> dominance;
+  std::optional<double> value_weight, turn_penalty, rollout_tau;
+  std::optional<bool> dominance, rollout;
   std::optional<double> beam_prune;  // LatticeDecoder::Config::beam_prune; unset = 0, the exact beam
 };
 
@@ -75,7 +77,8 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
     if (flag == "-h" || flag == "--help") return "help";
     static const char* known[] = {"--corpus", "--split", "--decoder", "--beam", "--model",
                                   "--limit", "--t-max", "--out", "--value-weight",
-                                  "--turn-penalty", "--dominance", "--beam-prune"};
+                                  "--turn-penalty", "--dominance", "--beam-prune", "--rollout",
+                                  "--rollout-tau", "--rollout-width"};
     if (std::find(std::begin(known), std::end(known), flag) == std::end(known)) {
       return "unknown argument '" + flag + "'";
     }
@@ -106,8 +109,13 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
   if (kv.count("--t-max") && (!ParseNonNegative(kv["--t-max"], &a->t_max) || a->t_max < 1)) {
     return "--t-max must be an integer >= 1, got '" + kv["--t-max"] + "'";
   }
+  if (kv.count("--rollout-width") &&
+      (!ParseNonNegative(kv["--rollout-width"], &a->rollout_width) || a->rollout_width < 1 || a->rollout_width > 6)) {
+    return "--rollout-width must be an integer in [1, 6], got '" + kv["--rollout-width"] + "'";
+  }
   const std::pair<const char*, std::optional<double>*> reals[] = {
-      {"--value-weight", &a->value_weight}, {"--turn-penalty", &a->turn_penalty}, {"--beam-prune", &a->beam_prune}};
+      {"--value-weight", &a->value_weight}, {"--turn-penalty", &a->turn_penalty}, {"--beam-prune", &a->beam_prune},
+      {"--rollout-tau", &a->rollout_tau}};
   for (const auto& [flag, dst] : reals) {
     if (!kv.count(flag)) continue;
     double x = 0.0;
@@ -116,11 +124,14 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
     }
     *dst = x;
   }
-  if (kv.count("--dominance")) {
-    if (kv["--dominance"] != "true" && kv["--dominance"] != "false") {
-      return "--dominance must be true or false, got '" + kv["--dominance"] + "'";
+  const std::pair<const char*, std::optional<bool>*> bools[] = {{"--dominance", &a->dominance},
+                                                                 {"--rollout", &a->rollout}};
+  for (const auto& [flag, dst] : bools) {
+    if (!kv.count(flag)) continue;
+    if (kv[flag] != "true" && kv[flag] != "false") {
+      return std::string(flag) + " must be true or false, got '" + kv[flag] + "'";
     }
-    a->dominance = kv["--dominance"] == "true";
+    *dst = kv[flag] == "true";
   }
   if (a->out.empty() || a->corpus.empty()) return "--corpus and --out must not be empty";
   return "";
@@ -205,6 +216,9 @@ int main(int argc, char** argv) {
   dc.value_weight = args.value_weight;
   dc.turn_penalty = args.turn_penalty;
   dc.dominance = args.dominance;
+  dc.rollout = args.rollout;
+  dc.rollout_tau = args.rollout_tau;
+  if (args.rollout_width > 0) dc.rollout_width = args.rollout_width;
   dc.beam_prune = args.beam_prune.value_or(0.0);
   LatticeDecoder decoder(policy.get(), dc);
 
@@ -276,6 +290,9 @@ int main(int argc, char** argv) {
                         {"leg_stop", decoder.leg_stop()},
                         {"closed", decoder.closed()},
                         {"dominance", decoder.dominance()},
+                        {"rollout", decoder.rollout()},
+                        {"rollout_tau", decoder.rollout() ? decoder.rollout_tau() : 0.0},
+                        {"rollout_width", decoder.rollout() ? decoder.rollout_width() : 1},
                         {"prune", args.decoder == "beam" ? dc.beam_prune : 0.0}};
   m["model_path"] = model_name;
   m["corpus"] = args.corpus;

@@ -19,7 +19,8 @@ def cmd_eval(a) -> int:
                  baselines=not a.no_baselines, threads=a.threads, prune=a.prune,
                  value_weight=a.value_weight, turn_penalty=a.turn_penalty,
                  select=a.select, merge=a.merge, leg_stop=a.leg_stop, closed=a.closed,
-                 dominance=a.dominance)
+                 dominance=a.dominance, rollout=a.rollout, rollout_tau=a.rollout_tau,
+                 rollout_width=a.rollout_width)
     keys = ("n", "stepwise_accuracy", "precision", "recall", "f1", "valid_rate", "success_rate", "length_ratio")
     print(json.dumps({k: m["model"].get(k) for k in keys}))
     return 0
@@ -84,6 +85,14 @@ def register(sub, commands: dict) -> None:
     e.add_argument("--dominance", default=None, action=argparse.BooleanOptionalAction,
                    help="beam (with merge): drop a candidate that another candidate at the same cell, arriving "
                         "by another move, beats on every continuation (default: the model's exported choice)")
+    e.add_argument("--rollout", default=None, action=argparse.BooleanOptionalAction,
+                   help="value-guided beam: rank by the cost of the model's own greedy rollout from each "
+                        "hypothesis to its sub-goal instead of the value head (default: the model's exported choice)")
+    e.add_argument("--rollout-tau", type=float, default=None,
+                   help="rollout: logits charged per change of direction (default: the model's exported value)")
+    e.add_argument("--rollout-width", type=int, default=None,
+                   help="rollout: rollouts per state, the r-th starting with the r-th best move; the cheapest "
+                        "is the value (default: the model's exported value)")
     e.add_argument("--out", required=True)
     e.add_argument("--limit", type=int, default=0, help="evaluate only the first N trajectories")
     e.add_argument("--threads", type=int, default=1)

@@ -79,6 +79,18 @@ EXPORT_CLOSED = True
 # fewer. It never drops the expert's prefix (the expert's path beats every other completion).
 EXPORT_DOMINANCE = False
 BEAM_SELECT = ("score", "shortest")
+# A rollout (DecodeConfig.rollout) gives up after factor * |goal - cell|_1 + steps moves (the
+# model's greedy paths are ~1.04x the expert's; a detour around a wall of the workspace is longer
+# than L1 but not 3x), and where it would run past t_max (the KV cache's reserved length).
+ROLLOUT_SLACK = (3, 20)
+# The rollout's turn aversion written into exported models (DecodeConfig.rollout_tau), tuned on
+# the seed-7 corpus (not D1) with stage 11, w 0.15: see EXPORT_ROLLOUT.
+EXPORT_ROLLOUT_TAU = 0.5
+# Whether the value-guided beam of exported models ranks by rollouts (DecodeConfig.rollout).
+EXPORT_ROLLOUT = True
+# Rollouts per state in exported models (DecodeConfig.rollout_width), tuned on the tuning corpora
+# (not D1): see EXPORT_ROLLOUT.
+EXPORT_ROLLOUT_WIDTH = 2
 
 
 @dataclasses.dataclass(frozen=True)
@@ -134,6 +146,25 @@ class DecodeConfig:
                                # is on a longer leg. When every candidate of a step is closed (and
                                # none finished), the step keeps them (a dead end is not a failure).
 
+    rollout: bool = False      # value-guided beam: each live hypothesis' value is the cost of the
+                               # model's own masked greedy rollout from it to its sub-goal (steps +
+                               # rollout_turn_cost per change of direction, TERMINAL never chosen),
+                               # instead of the value head's estimate: a path the policy finds from
+                               # occupancy alone, so an upper bound of the true cost. Greedy is
+                               # deterministic given the history, so a child that takes its
+                               # parent's rollout's first move keeps the rest of it (no new
+                               # rollout); a rollout that meets a dead end or runs past
+                               # rollout_slack (or t_max) falls back to the head for that state.
+    rollout_tau: float = 0.0   # rollout: logits charged per change of direction in its argmax (a
+                               # turn-averse rollout; the first move of a leg is free)
+    rollout_width: int = 1     # rollout: rollouts per state, the r-th starting with the r-th best
+                               # legal move, then greedy; the value is the cheapest (all are paths
+                               # that exist, so each is an upper bound of the true cost)
+    rollout_turn_cost: float = 0.0  # rollout: steps charged per change of direction in its cost;
+                               # export writes the model's value_turn_cost (the head's unit)
+    rollout_slack: tuple = ROLLOUT_SLACK  # rollout: (factor, moves): it gives up after
+                               # factor * |goal - cell|_1 + moves moves (exported: the C++ reads it)
+
     dominance: bool = False    # beam, with merge: merge extended to candidates at the same cell and
                                # sub-goal at the same step that arrived by different moves: the one
                                # that loses to another on every continuation (_dominates: two more
@@ -150,6 +181,10 @@ class DecodeConfig:
             raise ValueError("leg_stop needs select = \"shortest\" (it applies that rule to each leg)")
         if self.dominance and not self.merge:
             raise ValueError("dominance needs merge (it extends merge to candidates arriving by other moves)")
+        if isinstance(self.rollout_width, bool) or not isinstance(self.rollout_width, int) or not 1 <= self.rollout_width <= 6:
+            raise ValueError(f"rollout_width must be an integer in [1, 6], got {self.rollout_width!r}")
+        if self.rollout and self.value_weight <= 0:
+            raise ValueError("rollout needs value_weight > 0 (it replaces the value the beam ranks by)")
         if self.closed and not self.leg_stop:
             raise ValueError("closed needs leg_stop (every hypothesis on a leg must have started it at "
                              "the same step)")
@@ -208,14 +243,16 @@ def check_request(req: Request, spec: LatticeSpec = DEFAULT_SPEC) -> None:
 
 
 class _State:
-    __slots__ = ("cell", "wp", "prev", "path", "logp", "turns", "fresh")
+    __slots__ = ("cell", "wp", "prev", "path", "logp", "turns", "fresh", "ro")
 
-    def __init__(self, cell, wp, prev, path, logp, turns=0, fresh=True):
+    def __init__(self, cell, wp, prev, path, logp, turns=0, fresh=True, ro=None):
         """turns: changes of direction along path (a move other than the previous one) within
         each leg; fresh: the next move starts a leg (the start, or this cell reached a waypoint),
-        so it is no turn: the expert plans every leg on its own and counts turns the same way."""
+        so it is no turn: the expert plans every leg on its own and counts turns the same way;
+        ro (DecodeConfig.rollout): the cells of the greedy rollout from here to the sub-goal,
+        None while unknown or where it failed."""
         self.cell, self.wp, self.prev, self.path, self.logp, self.turns = cell, wp, prev, path, logp, turns
-        self.fresh = fresh
+        self.fresh, self.ro = fresh, ro
 
 
 def _feeds(req: Request, states: list, t: int) -> dict:
@@ -276,6 +313,85 @@ def _turning(prev: int) -> np.ndarray:
     return out
 
 
+def _child_ro(s, cell, wp):
+    """The rollout a child of s at `cell` on sub-goal wp inherits: the rest of s's, when the child
+    took its first move and is still on the leg (greedy from the child's history is that rest)."""
+    if s.ro is not None and len(s.ro) > 1 and wp == s.wp and s.ro[0] == cell:
+        return s.ro[1:]
+    return None
+
+
+def _rollout_cost(s, turn_cost: float) -> float:
+    """Steps + turn_cost per change of direction along s.ro, from s's heading (none at a leg's start)."""
+    cost, prev, cell = 0.0, NUM_MOVES if s.fresh else s.prev, s.cell
+    for c in s.ro:
+        m = move_index(cell, c)
+        cost += 1.0 + turn_cost * (prev != NUM_MOVES and m != prev)
+        prev, cell = m, c
+    return cost
+
+
+def _rollout_pass(runner, req, free_u8, states, rows, logits, past_k, past_v, t, cfg, spec, rank):
+    """One batched pass of masked greedy rollouts of states[i], i in rows, to their sub-goals, the
+    first move the rank-th best legal one (0 = the argmax). logits [B, 1, 7] and the present cache
+    are this step's (row i = states[i]); every move after the first costs a policy call. Returns
+    {i: the rollout's cells, or None where it met a dead end, ran past its limit (rollout_slack,
+    t_max) or the state has no rank-th legal move}."""
+    fut, head, cell, limit = {}, {}, {}, {}
+    for i in rows:
+        s = states[i]
+        g = req.waypoints[s.wp]
+        l1 = sum(abs(int(a) - int(b)) for a, b in zip(s.cell, g))
+        fut[i], head[i], cell[i] = [], NUM_MOVES if s.fresh else s.prev, tuple(s.cell)
+        limit[i] = min(int(cfg.rollout_slack[0]) * l1 + int(cfg.rollout_slack[1]), cfg.t_max - t - 1)
+    act = list(rows)
+    lo = logits[act, 0].astype(np.float64)
+    kk, vv = past_k[:, act], past_v[:, act]
+    tt = t + 1
+    while act:
+        keep, nxt = [], []
+        for a, i in enumerate(act):
+            legal = legal_moves(req.free, cell[i], False, spec)
+            first = not fut[i]
+            if not legal.any() or len(fut[i]) >= limit[i] or (first and rank >= int(legal.sum())):
+                fut[i] = None
+                continue
+            sc = np.where(legal, lo[a] - cfg.rollout_tau * _turning(head[i]), -np.inf)
+            m = int(np.argsort(-sc, kind="stable")[rank]) if first and rank > 0 else int(np.argmax(sc))
+            cell[i] = tuple(int(x) for x in np.asarray(cell[i]) + MOVES_NP[m])
+            head[i] = m
+            fut[i].append(cell[i])
+            if cell[i] != tuple(req.waypoints[states[i].wp]):
+                keep.append(a)
+                nxt.append(i)
+        if not nxt:
+            break
+        kk, vv = kk[:, keep], vv[:, keep]
+        feeds = _feeds(req, [_State(cell[i], states[i].wp, head[i], [], 0.0, fresh=False) for i in nxt], tt)
+        lo_t, kk, vv = runner.step(free_u8, 0, feeds, kk, vv)
+        lo = lo_t[:, 0].astype(np.float64)
+        act, tt = nxt, tt + 1
+    return fut
+
+
+def _rollouts(runner, req, free_u8, states, rows, logits, past_k, past_v, t, cfg, spec):
+    """The rollouts of states[i], i in rows (DecodeConfig.rollout): rollout_width passes, the
+    r-th starting with the r-th best legal move; each is a path the policy finds, so the cheapest
+    (the first of equal costs) is the best bound and becomes states[i].ro (None if all failed)."""
+    best = {i: None for i in rows}
+    for rank in range(cfg.rollout_width):
+        fut = _rollout_pass(runner, req, free_u8, states, rows, logits, past_k, past_v, t, cfg, spec, rank)
+        for i in rows:
+            if fut[i] is None:
+                continue
+            states[i].ro = fut[i]
+            c = _rollout_cost(states[i], cfg.rollout_turn_cost)
+            if best[i] is None or c < best[i][0]:
+                best[i] = (c, fut[i])
+    for i in rows:
+        states[i].ro = best[i][1] if best[i] is not None else None
+
+
 def _dominates(turns_a, moves_a, fresh_a, same_move, turns_b, moves_b, fresh_b) -> bool:
     """Whether hypothesis a's path beats b's on every continuation, both at the same cell and
     sub-goal at the same step (so the same length), under the selection rule (fewer turns, then
@@ -332,7 +448,17 @@ def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: 
                 visit(s.path)
         if lam > 0:
             logits, rem, past_k, past_v = runner.step_value(free_u8, n_prefix, _feeds(req, live, t), past_k, past_v)
-            h = [lam * max(float(rem[i, 0]) + tails[s.wp], 1.0) for i, s in enumerate(live)]
+            rem = rem[:, 0].astype(np.float64)
+            if cfg.rollout:
+                for s in live:   # at the final waypoint: nothing left on the leg
+                    if s.ro is None and tuple(s.cell) == tuple(req.waypoints[s.wp]):
+                        s.ro = []
+                todo = [i for i, s in enumerate(live) if s.ro is None]
+                if todo:
+                    _rollouts(runner, req, free_u8, live, todo, logits, past_k, past_v, t, cfg, spec)
+                rem = [_rollout_cost(s, cfg.rollout_turn_cost) if s.ro is not None else rem[i]
+                       for i, s in enumerate(live)]
+            h = [lam * max(float(rem[i]) + tails[s.wp], 1.0) for i, s in enumerate(live)]
         else:
             logits, past_k, past_v = runner.step(free_u8, n_prefix, _feeds(req, live, t), past_k, past_v)
             h = [0.0] * len(live)
@@ -389,7 +515,8 @@ def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: 
                                                               new_live[k].fresh)]
                     if beaten:   # the first beaten slot takes this path (and keeps its key), the rest go
                         k0 = beaten[0]
-                        new_live[k0] = _State(cell, wp, a, path, new_live[k0].logp, turns, fresh)
+                        new_live[k0] = _State(cell, wp, a, path, new_live[k0].logp, turns, fresh,
+                                              _child_ro(s, cell, wp))
                         parents[k0] = i
                         for k in reversed(beaten[1:]):
                             del new_live[k], parents[k], keys[k]
@@ -400,11 +527,13 @@ def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: 
                         o = new_live[dup]
                         path = s.path + [list(cell)]
                         if (turns, _moves(req.start, path)) < (o.turns, _moves(req.start, o.path)):
-                            new_live[dup] = _State(cell, wp, a, path, o.logp, turns, wp != s.wp)
+                            new_live[dup] = _State(cell, wp, a, path, o.logp, turns, wp != s.wp,
+                                                   _child_ro(s, cell, wp))
                             parents[dup] = i
                         continue
                 if len(new_live) < cfg.beam:
-                    new_live.append(_State(cell, wp, a, s.path + [list(cell)], lp, turns, wp != s.wp))
+                    new_live.append(_State(cell, wp, a, s.path + [list(cell)], lp, turns, wp != s.wp,
+                                           _child_ro(s, cell, wp)))
                     parents.append(i)
                     keys.append(key)
                 if len(new_live) >= cfg.beam and len(finished) >= cfg.beam:

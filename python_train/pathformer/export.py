@@ -22,7 +22,8 @@ import numpy as np
 import torch
 
 from . import __version__
-from .decode import (EXPORT_CLOSED, EXPORT_DOMINANCE, EXPORT_LEG_STOP, EXPORT_MERGE, EXPORT_SELECT, EXPORT_TURN_PENALTY,
+from .decode import (EXPORT_CLOSED, EXPORT_DOMINANCE, EXPORT_LEG_STOP, EXPORT_MERGE, EXPORT_ROLLOUT,
+                     EXPORT_ROLLOUT_TAU, EXPORT_ROLLOUT_WIDTH, EXPORT_SELECT, EXPORT_TURN_PENALTY,
                      EXPORT_VALUE_WEIGHTS, FEED_NAMES, DecodeConfig)
 from .lattice import DEFAULT_SPEC, MOVES
 from .robot import load_chain
@@ -163,7 +164,11 @@ def export_model(model, out_path, extra_meta: dict | None = None) -> dict:
                                                              select=EXPORT_SELECT, merge=EXPORT_MERGE,
                                                              leg_stop=EXPORT_LEG_STOP,
                                                              closed=EXPORT_CLOSED,
-                                                             dominance=EXPORT_DOMINANCE)),
+                                                             dominance=EXPORT_DOMINANCE,
+                                                             rollout=EXPORT_ROLLOUT,
+                                                             rollout_tau=EXPORT_ROLLOUT_TAU,
+                                                             rollout_width=EXPORT_ROLLOUT_WIDTH,
+                                                             rollout_turn_cost=model.cfg.value_turn_cost)),
                              sort_keys=True),
         "workspace": json.dumps(DEFAULT_WORKSPACE.to_dict(), sort_keys=True),
         "task_config": json.dumps({k: v for k, v in dataclasses.asdict(TaskConfig()).items()

@@ -33,13 +33,14 @@ def golden_case(seed: int = 123, n_requests: int = 3):
 def find_detour_case(runner, cfg, seed: int = 321, max_scenes: int = 400, ratio: float = 1.2, extra: int = 2):
     """A generated request whose greedy path succeeds as a detour (more cells than ratio x the L1
     length through the waypoints + extra: the C++ planner's detour test, PlanLatticeOptions) and
-    whose beam path (the runtime's retry: the exported rules, pruned at 4 nats) succeeds shorter.
+    whose beam path (the runtime's retry: the exported rules with the head's value, pruned at 4
+    nats) succeeds shorter.
     Returns (free, [trajectory record]) of the first such request in scene order."""
     from dataclasses import replace
     from .metrics import score_trajectory
     is_success = lambda start, pred, wps, free: score_trajectory(start, wps, pred, [], free)["success"]  # noqa: E731
     _init_worker(omega_mask())
-    beam_cfg = replace(cfg, prune=4.0)
+    beam_cfg = replace(cfg, prune=4.0, rollout=False)   # the runtime's retry (RetryBeamConfig): the head's value
     for i in range(max_scenes):
         _, _, free, trajs = generate_scene_block((seed, 0, i, 2))
         for r in trajs:

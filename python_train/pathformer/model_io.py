@@ -6,6 +6,7 @@ is not a PathFormer step graph, a model built for another lattice.
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 from .lattice import DEFAULT_SPEC, LatticeSpec
@@ -98,6 +99,26 @@ def default_dominance(meta: dict) -> bool:
     return bool(meta.get("decode", {}).get("dominance", False))
 
 
+def default_rollout(meta: dict) -> tuple[bool, float, float]:
+    """(rollout, rollout_tau, rollout_turn_cost) of this model's exported value-guided beam
+    (metadata "decode"): the head's value, (False, 0, 0), for a graph exported before the option."""
+    d = meta.get("decode", {})
+    return bool(d.get("rollout", False)), float(d.get("rollout_tau", 0.0)), float(d.get("rollout_turn_cost", 0.0))
+
+
+def default_rollout_width(meta: dict) -> int:
+    """Rollouts per state (DecodeConfig.rollout_width) this model was exported with, 1 before the option."""
+    return int(meta.get("decode", {}).get("rollout_width", 1))
+
+
+def default_rollout_slack(meta: dict) -> tuple[int, int]:
+    """The rollout's give-up rule (DecodeConfig.rollout_slack) this model was exported with,
+    decode.ROLLOUT_SLACK for a graph exported before the option."""
+    from .decode import ROLLOUT_SLACK
+    sl = meta.get("decode", {}).get("rollout_slack", ROLLOUT_SLACK)
+    return int(sl[0]), int(sl[1])
+
+
 def default_select(meta: dict) -> str:
     """How the beam picks among finished hypotheses in this model's exported decoder defaults
     (metadata "decode"), "score" for a graph exported before the option existed."""
@@ -106,10 +127,13 @@ def default_select(meta: dict) -> str:
 
 def exported_beam(meta: dict, runner, *, value_weight: float | None = None, turn_penalty: float | None = None,
                   select: str | None = None, merge: bool | None = None, leg_stop: bool | None = None,
-                  closed: bool | None = None, dominance: bool | None = None) -> dict:
+                  closed: bool | None = None, dominance: bool | None = None,
+                  rollout: bool | None = None, rollout_tau: float | None = None,
+                  rollout_width: int | None = None) -> dict:
     """The beam's rules as DecodeConfig keyword arguments: each None is this model's exported
     default, kept consistent with the rules it depends on (merge and leg_stop need select
-    "shortest", closed needs leg_stop, dominance needs merge); an explicit rule that breaks that
+    "shortest", closed needs leg_stop, dominance needs merge, rollout a value weight > 0, so the
+    exported rollout is off when the weight is set to 0); an explicit rule that breaks that
     chain, or a value weight for a graph without the `remaining` output, is a ValueError. The one
     place that resolves the exported decoder (eval, dagger and the golden files use it)."""
     from .decode import BEAM_SELECT
@@ -139,6 +163,23 @@ def exported_beam(meta: dict, runner, *, value_weight: float | None = None, turn
         dominance = default_dominance(meta) and merge
     elif dominance and not merge:
         raise ValueError("--dominance needs --merge")
+    ro_default, tau_default, turn_cost = default_rollout(meta)
+    if rollout is None:
+        rollout = ro_default and value_weight > 0
+    elif rollout and not value_weight > 0:
+        raise ValueError("--rollout needs a value weight > 0")
+    if rollout_tau is None:
+        rollout_tau = tau_default
+    elif not (rollout_tau >= 0.0 and math.isfinite(rollout_tau)):
+        raise ValueError(f"--rollout-tau must be a finite number >= 0, got {rollout_tau}")
+    if rollout_width is None:
+        rollout_width = default_rollout_width(meta)
+    elif not 1 <= rollout_width <= 6:
+        raise ValueError(f"--rollout-width must be in [1, 6], got {rollout_width}")
+    if rollout and "rollout_turn_cost" not in meta.get("decode", {}):   # an older graph: the head's unit
+        turn_cost = float(meta.get("model_config", {}).get("value_turn_cost", 0.0))
     return dict(t_max=int(meta.get("t_max", 256)), value_weight=float(value_weight),
                 turn_penalty=float(turn_penalty), select=select, merge=bool(merge),
-                leg_stop=bool(leg_stop), closed=bool(closed), dominance=bool(dominance))
+                leg_stop=bool(leg_stop), closed=bool(closed), dominance=bool(dominance),
+                rollout=bool(rollout), rollout_tau=float(rollout_tau), rollout_turn_cost=float(turn_cost),
+                rollout_width=int(rollout_width), rollout_slack=default_rollout_slack(meta))

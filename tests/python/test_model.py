@@ -120,9 +120,21 @@ def test_exported_beam_resolves_the_metadata_defaults_and_refuses_a_broken_chain
     class _R:
         has_remaining = True
     meta = {"t_max": 99, "decode": {"value_weight": 0.2, "turn_penalty": 0.5, "select": "shortest",
-                                    "merge": True, "leg_stop": True, "closed": True, "dominance": True}}
+                                    "merge": True, "leg_stop": True, "closed": True, "dominance": True,
+                                    "rollout": True, "rollout_tau": 0.5, "rollout_turn_cost": 5.0,
+                                    "rollout_slack": [2, 7], "rollout_width": 2}}
     assert exported_beam(meta, _R()) == dict(t_max=99, value_weight=0.2, turn_penalty=0.5, select="shortest",
-                                             merge=True, leg_stop=True, closed=True, dominance=True)
+                                             merge=True, leg_stop=True, closed=True, dominance=True,
+                                             rollout=True, rollout_tau=0.5, rollout_turn_cost=5.0,
+                                             rollout_width=2, rollout_slack=(2, 7))
+    # the rollout replaces the value: off with a zero weight; a graph before it: the head, with
+    # the head's unit (value_turn_cost) should --rollout be asked for
+    assert not exported_beam(meta, _R(), value_weight=0.0)["rollout"]
+    old_meta = {"t_max": 9, "model_config": {"value_turn_cost": 5.0}, "decode": {"value_weight": 0.2}}
+    assert not exported_beam(old_meta, _R())["rollout"]
+    r = exported_beam(old_meta, _R(), rollout=True, rollout_tau=1.0)
+    assert (r["rollout"], r["rollout_tau"], r["rollout_turn_cost"], r["rollout_slack"]) == (True, 1.0, 5.0, (3, 20))
+    assert r["rollout_width"] == 1
     # select score: merge, leg_stop and what hangs on them fall back to off, not to the metadata
     r = exported_beam(meta, _R(), select="score")
     assert (r["merge"], r["leg_stop"], r["closed"], r["dominance"]) == (False, False, False, False)
@@ -131,7 +143,8 @@ def test_exported_beam_resolves_the_metadata_defaults_and_refuses_a_broken_chain
     assert exported_beam({"t_max": 5}, _R())["select"] == "score"     # a graph without "decode"
     for kw, flag in ((dict(select="score", merge=True), "--merge"), (dict(select="score", leg_stop=True), "--leg-stop"),
                      (dict(leg_stop=False, closed=True), "--closed"), (dict(merge=False, dominance=True), "--dominance"),
-                     (dict(select="best"), "--select")):
+                     (dict(select="best"), "--select"), (dict(value_weight=0.0, rollout=True), "--rollout"),
+                     (dict(rollout_tau=-1.0), "--rollout-tau"), (dict(rollout_width=0), "--rollout-width")):
         with pytest.raises(ValueError, match=flag):
             exported_beam(meta, _R(), **kw)
     old, old_meta = load_runner(ROOT / "tests" / "data" / "tiny_model.onnx")   # no `remaining` output
@@ -661,3 +674,85 @@ def test_subgoal_head_adds_the_later_legs_and_walks_through_the_waypoints():
     assert term and list(map(tuple, path)).index((4, 0, 5)) == 3 and len(path) == 4 + 10
     with pytest.raises(ValueError, match="value_target"):
         ModelConfig(value_target="elsewhere")
+
+
+class _MisleadingRunner(_SubgoalDistanceRunner):
+    """A goal-seeking policy with a misleading value head: the moves that close the gap to the
+    sub-goal score 0.5, the others 0, TERMINAL 4 on the goal (else -5); the head's estimate is
+    50 - the distance, so it favours the hypotheses that walk away. Counts the rows fed to step()
+    (the rollouts' policy work; the beam's calls go through step_value)."""
+
+    def __init__(self):
+        self.rollout_rows = 0
+
+    def step(self, free_u8, n_prefix, feeds, pk, pv):
+        self.rollout_rows += feeds["cell"].shape[0]
+        return super().step(free_u8, n_prefix, feeds, pk, pv)
+
+    def step_value(self, free_u8, n_prefix, feeds, pk, pv):
+        from pathformer.lattice import MOVES_NP
+        lo, rem, pk, pv = super().step_value(free_u8, n_prefix, feeds, pk, pv)
+        for i in range(lo.shape[0]):
+            cell, goal = feeds["cell"][i, 0], feeds["goal"][i, 0]
+            for m, d in enumerate(MOVES_NP):
+                lo[i, 0, m] = 0.5 if np.abs(cell + d - goal).sum() < np.abs(cell - goal).sum() else 0.0
+            lo[i, 0, 6] = 4.0 if (cell == goal).all() else -5.0
+        return lo, 50.0 - rem, pk, pv
+
+
+def test_rollout_value_replaces_a_misleading_head_and_reuses_the_parents_rollout(monkeypatch):
+    """rollout: each live hypothesis is valued by the cost of the policy's own greedy rollout to
+    its sub-goal (here the exact distance: the policy closes the gap), so the beam walks a shortest
+    path where the misleading head walks away. A child that takes its parent's rollout's first
+    move keeps the rest of it: the same path with fewer policy calls than re-rolling every state.
+    rollout needs a value weight."""
+    import pathformer.decode as dec
+    free = np.ones((45, 45, 35), dtype=bool)
+    req = Request(free, (0, 0, 5), [(6, -4, 9)], [0], 0)
+    head, head_term = beam_search(_MisleadingRunner(), req, DecodeConfig(t_max=40, value_weight=1.0))
+    assert not (head_term and len(head) == 14)
+    r = _MisleadingRunner()
+    path, term = beam_search(r, req, DecodeConfig(t_max=40, value_weight=1.0, rollout=True))
+    assert term and path[-1] == [6, -4, 9] and len(path) == 14
+    reused = r.rollout_rows
+    monkeypatch.setattr(dec, "_child_ro", lambda s, cell, wp: None)
+    r = _MisleadingRunner()
+    again, _ = beam_search(r, req, DecodeConfig(t_max=40, value_weight=1.0, rollout=True))
+    assert again == path and 0 < reused < r.rollout_rows
+    with pytest.raises(ValueError, match="rollout"):
+        DecodeConfig(rollout=True)
+
+
+def test_rollout_is_the_greedy_path_of_the_leg_and_reuse_changes_no_path(small_corpus, monkeypatch):
+    """With the shipped model: the batched, cached rollout from a request's start is
+    greedy decoding's first leg (or None where greedy does not reach the sub-goal within the
+    rollout's limit), and the rollout beam decodes the same paths with and without reuse."""
+    import pathformer.decode as dec
+    from pathformer.corpus import load_scenes, load_trajectories
+    from pathformer.data import advance_goal
+    runner, _ = load_runner(ROOT / "models" / "pathformer.onnx")
+    free, _ = load_scenes(small_corpus)
+    recs = load_trajectories(small_corpus, "all")[:6]
+    cfg = DecodeConfig(t_max=80, value_weight=0.1, rollout=True)
+    reached = 0
+    for rec in recs:
+        req = Request.from_record(rec, free[rec["scene"]])
+        s = dec._State(tuple(req.start), advance_goal(req.start, 0, req.waypoints), dec.NUM_MOVES, [], 0.0)
+        free_u8 = np.ascontiguousarray(req.free, dtype=np.uint8)
+        pk, pv = runner.empty_cache(1)
+        lo, _, pk, pv = runner.step_value(free_u8, runner.n_prefix, dec._feeds(req, [s], 0), pk, pv)
+        dec._rollouts(runner, req, free_u8, [s], [0], lo, pk, pv, 0, cfg, dec.DEFAULT_SPEC)
+        g, _ = greedy(runner, req, cfg)
+        goal = list(req.waypoints[s.wp])
+        l1 = sum(abs(a - b) for a, b in zip(req.start, goal))
+        limit = min(3 * l1 + 20, cfg.t_max - 1)
+        k = g.index(goal) if goal in g else len(g)
+        if k < limit:
+            assert s.ro == [tuple(c) for c in g[:k + 1]]
+            reached += 1
+        else:
+            assert s.ro is None
+    assert reached >= 5   # greedy reaches nearly every first sub-goal
+    paths = [beam_search(runner, Request.from_record(r, free[r["scene"]]), cfg)[0] for r in recs]
+    monkeypatch.setattr(dec, "_child_ro", lambda s, cell, wp: None)
+    assert paths == [beam_search(runner, Request.from_record(r, free[r["scene"]]), cfg)[0] for r in recs]

@@ -226,7 +226,13 @@ int main(int argc, char** argv) {
   bc.mode = LatticeDecoder::Mode::kBeam;
   bc.beam = args.beam;
   bc.record_step_times = true;
+  // The one-token beam with the value head (its speculative and pruned variants below are the
+  // runtime's retry family, which keeps the head); the exported default's rollout beam (the
+  // model-alone D1 decoder) is timed beside it.
+  LatticeDecoder::Config brc = bc;
+  bc.rollout = false;
   LatticeDecoder beam(policy.get(), bc);
+  LatticeDecoder beam_rollout(policy.get(), brc);
   // Beam variants against the exact one-token beam: speculative (exact), pruned, both.
   LatticeDecoder::Config bsc = bc;
   bsc.beam_speculative_draft = draft;
@@ -388,6 +394,8 @@ int main(int argc, char** argv) {
   // 4. Per request.
   Progress("benchmarking " + std::to_string(selected.size()) + " requests on core " + std::to_string(cpu));
   DecodeSamples g_samples, gs_samples, gss_samples, b_samples, bs_samples, bp_samples, bps_samples, bpso_samples;
+  DecodeSamples br_samples;  // the rollout beam (the exported default)
+  long br_rollout_calls = 0;
   DecodeSamples bpsf_samples;
   int bs_same = 0, bp_same = 0, bps_same = 0;  // beam variants: paths identical to the exact beam
   int bpso_same = 0, bpsf_same = 0;
@@ -467,6 +475,14 @@ int main(int argc, char** argv) {
     const double b_cpu = sw.CpuMs();
     const bool b_ok = IsSuccessfulPath(d.start, b.path, d.waypoints, d.free, L);
     b_samples.Add(b, b_ok, is_short, b_cpu);
+    {
+      DecodeResult br;
+      sw.Restart();
+      if (!(s = beam_rollout.Decode(d, &br)).ok()) return Fail("trajectory " + t.id.dump() + ": rollout beam: " + s.ToString());
+      const double br_cpu = sw.CpuMs();
+      br_samples.Add(br, IsSuccessfulPath(d.start, br.path, d.waypoints, d.free, L), is_short, br_cpu);
+      br_rollout_calls += br.rollout_calls;
+    }
     {
       struct Variant {
         LatticeDecoder* dec;
@@ -789,6 +805,11 @@ int main(int argc, char** argv) {
       {"trajectory_ms", Summary(warm_decode_ms)},
       {"trajectory_ms_50_to_70_moves", Summary(warm_decode_60_ms)}};
   dec["beam5"] = b_samples.ToJson();
+  dec["beam5"]["rollout"] = false;
+  dec["beam5_rollout"] = br_samples.ToJson();
+  dec["beam5_rollout"]["rollout"] = beam_rollout.rollout();
+  dec["beam5_rollout"]["rollout_calls_per_request"] =
+      br_samples.n > 0 ? static_cast<double>(br_rollout_calls) / br_samples.n : 0.0;
   dec["beam5_speculative"] = bs_samples.ToJson();
   dec["beam5_speculative"]["draft"] = bsc.beam_speculative_draft;
   dec["beam5_speculative"]["paths_identical_to_beam5"] = bs_same;

@@ -82,6 +82,10 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
     leg_stop_ = config.leg_stop.value_or(mi.decode.leg_stop && select_ == BeamSelect::kShortest);
     closed_ = config.closed.value_or(mi.decode.closed && leg_stop_);
     dominance_ = config.dominance.value_or(mi.decode.dominance && merge_);
+    rollout_ = config.rollout.value_or(mi.decode.rollout && value_weight_ > 0.0);
+    rollout_tau_ = config.rollout_tau.value_or(mi.decode.rollout_tau);
+    rollout_width_ = config.rollout_width.value_or(mi.decode.rollout_width);
+    rollout_turn_cost_ = mi.decode.rollout_turn_cost;
     t_max_ = config.t_max.value_or(mi.t_max);
   }
   if (config.mode == Mode::kGreedy) {
@@ -92,6 +96,7 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
     leg_stop_ = false;
     closed_ = false;
     dominance_ = false;
+    rollout_ = false;
   }
   if (closed_) reached_.resize(static_cast<std::size_t>(lattice_.num_cells()));
   const std::size_t b = std::max(beam_, 1);
@@ -129,6 +134,25 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
   next_row_.resize(b);
   row_parents_.resize(b);
   logit_row_.resize(b);
+  if (rollout_) {
+    ro_rows_.reserve(b);
+    ro_active_.reserve(b);
+    ro_next_.reserve(b);
+    ro_keep_.reserve(b);
+    ro_limit_.resize(b);
+    ro_head_.resize(b);
+    ro_cell_.resize(b);
+    ro_future_.resize(b);
+    for (auto& f : ro_future_) f.reserve(t);
+    ro_failed_.resize(b);
+    ro_best_cost_.resize(b);
+    ro_best_.resize(b);
+    for (auto& f : ro_best_) f.reserve(t);
+    ro_feeds_.resize(b);
+    ro_logits_.resize(b * kNumLogits);
+    ro_span_.reserve(b * t);
+    ro_moves_.reserve(b * t * 4);
+  }
 }
 
 void LatticeDecoder::SetValueTails(const DecodeRequest& req) {
@@ -280,6 +304,19 @@ Status LatticeDecoder::Decode(const DecodeRequest& req, DecodeResult* result) {
     return InvalidArgument("closed needs leg_stop (every hypothesis on a leg must have started it "
                            "at the same step)");
   }
+  if (rollout_ && !(value_weight_ > 0.0)) {
+    return InvalidArgument("rollout needs value_weight > 0 (it replaces the value the beam ranks by)");
+  }
+  if (rollout_ && policy_->info().decode.rollout_slack_factor == 0 && policy_->info().decode.rollout_slack_moves == 0) {
+    return FailedPrecondition("rollout needs the model's exported rollout_slack (a graph exported with the "
+                              "rollout beam)");
+  }
+  if (rollout_width_ < 1 || rollout_width_ > kNumMoves) {
+    return InvalidArgument("rollout_width must be in [1, 6], got " + std::to_string(rollout_width_));
+  }
+  if (!(rollout_tau_ >= 0.0) || !std::isfinite(rollout_tau_)) {
+    return InvalidArgument("rollout_tau must be a finite number >= 0, got " + std::to_string(rollout_tau_));
+  }
   if (value_weight_ > 0.0 && !policy_->info().has_remaining) {
     return FailedPrecondition("value_weight > 0 needs a model graph with the `remaining` output "
                               "(this one predates it): set value_weight = 0");
@@ -291,13 +328,14 @@ Status LatticeDecoder::Decode(const DecodeRequest& req, DecodeResult* result) {
   result->path.clear();
   result->terminated = false;
   result->steps = 0;
+  result->rollout_calls = 0;
   result->policy_ms = 0.0;
   result->step_ms.clear();
   if (config_.record_step_times) result->step_ms.reserve(t_max_);
   s = policy_->BeginEpisode(req.free->data(), req.free->size());
   if (s.ok()) {
     if (config_.mode == Mode::kBeam) {
-      s = beam_draft_max_ > 0 ? BeamSpeculative(req, result) : Beam(req, result);
+      s = beam_draft_max_ > 0 && !rollout_ ? BeamSpeculative(req, result) : Beam(req, result);
     } else {
       s = draft_max_ > 0 ? GreedySpeculative(req, result) : Greedy(req, result);
     }
@@ -547,6 +585,7 @@ int LatticeDecoder::BeamExpand(const DecodeRequest& req, const int* logit_row) {
             o.prev = c.action;
             o.turns = turns;
             o.fresh = fresh;
+            InheritRollout(h, c.action, wp, &o);
             parents_[k] = c.beam;
           }
           next_live_[kept] = o;
@@ -568,6 +607,7 @@ int LatticeDecoder::BeamExpand(const DecodeRequest& req, const int* logit_row) {
             nodes_[o.node] = {cell, h.node, c.action};  // o's node was made in this step: reuse it
             o.turns = turns;
             o.fresh = wp != h.wp;
+            InheritRollout(h, c.action, wp, &o);
             parents_[dup] = c.beam;
           }
           continue;
@@ -577,6 +617,7 @@ int LatticeDecoder::BeamExpand(const DecodeRequest& req, const int* logit_row) {
         nodes_.push_back({cell, h.node, c.action});
         next_live_.push_back({cell, wp, c.action, c.logp, static_cast<int>(nodes_.size()) - 1, h.len + 1,
                               c.score, turns, wp != h.wp});
+        InheritRollout(h, c.action, wp, &next_live_.back());
         parents_.push_back(c.beam);
       }
       if (static_cast<int>(next_live_.size()) >= beam_ &&
@@ -620,9 +661,15 @@ Status LatticeDecoder::Beam(const DecodeRequest& req, DecodeResult* result) {
   live_.assign(1, Hyp{req.start, AdvanceGoal(req.start, 0, req.waypoints), kNumMoves, 0.0, -1, 0});
   ResetReached(live_[0].cell, live_[0].wp);
   for (int i = 0; i < beam_; ++i) logit_row_[i] = i;
+  ro_moves_.clear();
+  ro_span_.clear();
   for (int t = 0; t < t_max_; ++t) {
     Status s = RunStep(req, live_, t, /*as_tokens=*/false, result);
     if (!s.ok()) return s;
+    if (rollout_) {
+      s = RolloutValues(req, t, result);
+      if (!s.ok()) return s;
+    }
     const int e = BeamExpand(req, logit_row_.data());
     if (e == kEndKeep) break;
     if (e == kEnd) {
@@ -636,6 +683,179 @@ Status LatticeDecoder::Beam(const DecodeRequest& req, DecodeResult* result) {
     live_.swap(next_live_);
   }
   SelectBest(req, result);
+  return Status::Ok();
+}
+
+void LatticeDecoder::InheritRollout(const Hyp& h, int move, int wp, Hyp* child) const {
+  child->ro = kRolloutUnknown;
+  child->ro_pos = 0;
+  if (h.ro < 0 || wp != h.wp) return;
+  const int at = ro_span_[h.ro][0] + h.ro_pos;
+  if (ro_span_[h.ro][1] - at > 1 && ro_moves_[at] == move) {
+    child->ro = h.ro;
+    child->ro_pos = h.ro_pos + 1;
+  }
+}
+
+double LatticeDecoder::MovesCost(int prev, const int* moves, int n) const {
+  // pathformer.decode._rollout_cost: the same sum in the same order.
+  double cost = 0.0;
+  for (int k = 0; k < n; ++k) {
+    cost += 1.0 + (prev != kNumMoves && moves[k] != prev ? rollout_turn_cost_ : 0.0);
+    prev = moves[k];
+  }
+  return cost;
+}
+
+double LatticeDecoder::RolloutCost(const Hyp& h) const {
+  const int begin = ro_span_[h.ro][0] + h.ro_pos;
+  return MovesCost(h.fresh ? kNumMoves : h.prev, ro_moves_.data() + begin, ro_span_[h.ro][1] - begin);
+}
+
+Status LatticeDecoder::RolloutValues(const DecodeRequest& req, int t, DecodeResult* result) {
+  // pathformer.decode.beam_search / _rollouts: states at their (final) goal cost 0; states with
+  // a rollout read it; the rest roll out together, rollout_width passes (pass r starts with the
+  // r-th best legal move), each later move the masked argmax of its own row; the cheapest wins.
+  ro_rows_.clear();
+  for (std::size_t i = 0; i < live_.size(); ++i) {
+    Hyp& h = live_[i];
+    if (h.cell == req.waypoints[h.wp]) {
+      remaining_[i] = 0.0f;
+    } else if (h.ro >= 0) {
+      remaining_[i] = static_cast<float>(RolloutCost(h));
+    } else {
+      ro_rows_.push_back(static_cast<int>(i));
+    }
+  }
+  if (ro_rows_.empty()) return Status::Ok();
+  const int n = static_cast<int>(ro_rows_.size());
+  for (int j = 0; j < n; ++j) {
+    ro_best_cost_[j] = std::numeric_limits<double>::infinity();
+    ro_best_[j].clear();
+  }
+  Status s = policy_->SaveCache(&ro_snapshot_);
+  if (!s.ok()) return s;
+  constexpr double kNegInf = -std::numeric_limits<double>::infinity();
+  bool legal[kNumLogits];
+  double z[kNumLogits];
+  for (int rank = 0; rank < rollout_width_; ++rank) {
+    if (rank > 0) {
+      s = policy_->RestoreCache(ro_snapshot_);
+      if (!s.ok()) return s;
+    }
+    s = policy_->ReorderCache(ro_rows_.data(), n);
+    if (!s.ok()) return s;
+    for (int j = 0; j < n; ++j) {
+      const Hyp& h = live_[ro_rows_[j]];
+      const Cell& g = req.waypoints[h.wp];
+      const int l1 = std::abs(h.cell[0] - g[0]) + std::abs(h.cell[1] - g[1]) + std::abs(h.cell[2] - g[2]);
+      ro_limit_[j] = std::min(policy_->info().decode.rollout_slack_factor * l1 +
+                                  policy_->info().decode.rollout_slack_moves, t_max_ - t - 1);
+      ro_head_[j] = h.fresh ? kNumMoves : h.prev;
+      ro_cell_[j] = h.cell;
+      ro_future_[j].clear();
+      ro_failed_[j] = false;
+    }
+    // Row a of the current call is rollout ro_active_[a]; the first moves read the beam's rows.
+    ro_active_.resize(n);
+    for (int j = 0; j < n; ++j) ro_active_[j] = j;
+    const float* lo = nullptr;
+    int tt = t + 1;
+    bool first = true;
+    while (!ro_active_.empty()) {
+      ro_next_.clear();
+      ro_keep_.clear();
+      for (std::size_t a = 0; a < ro_active_.size(); ++a) {
+        const int j = ro_active_[a];
+        const float* row = first ? logits_.data() + static_cast<std::size_t>(ro_rows_[j]) * kNumLogits
+                                 : lo + a * kNumLogits;
+        int n_legal = 0;
+        for (int m = 0; m < kNumLogits; ++m) {
+          const Cell v = Neighbour(ro_cell_[j], m < kNumMoves ? m : 0);
+          legal[m] = m < kNumMoves && lattice_.in_bounds(v) &&
+                     (*req.free)[static_cast<std::size_t>(lattice_.flat(v))] != 0;
+          n_legal += legal[m] ? 1 : 0;
+          // decode._rollout_pass: logits - tau * turning(heading), -inf where illegal
+          const double turn = ro_head_[j] < kNumMoves && m < kNumMoves && m != ro_head_[j] ? rollout_tau_ : 0.0;
+          z[m] = legal[m] ? static_cast<double>(row[m]) - turn : kNegInf;
+        }
+        if (n_legal == 0 || static_cast<int>(ro_future_[j].size()) >= ro_limit_[j] ||
+            (first && rank >= n_legal)) {
+          ro_failed_[j] = true;
+          continue;
+        }
+        // The (first ? rank : 0)-th best: the maximum, ties to the lower move (np.argmax, and
+        // np.argsort(-z, stable) for the first move of a pass r > 0), after dropping the better ones.
+        int best_m = 0;
+        for (int pick = 0; pick <= (first ? rank : 0); ++pick) {
+          double best = kNegInf;
+          best_m = -1;
+          for (int m = 0; m < kNumLogits; ++m) {
+            if (z[m] > best) {
+              best = z[m];
+              best_m = m;
+            }
+          }
+          if (pick < (first ? rank : 0)) z[best_m] = kNegInf;
+        }
+        ro_cell_[j] = Neighbour(ro_cell_[j], best_m);
+        ro_head_[j] = best_m;
+        ro_future_[j].push_back(best_m);
+        if (ro_cell_[j] != req.waypoints[live_[ro_rows_[j]].wp]) {
+          ro_next_.push_back(j);
+          ro_keep_.push_back(static_cast<int>(a));
+        }
+      }
+      if (ro_next_.empty()) break;
+      if (ro_keep_.size() != ro_active_.size()) {  // cache row a is rollout ro_active_[a]
+        s = policy_->ReorderCache(ro_keep_.data(), static_cast<int>(ro_keep_.size()));
+        if (!s.ok()) return s;
+      }
+      const int b = static_cast<int>(ro_next_.size());
+      for (int a = 0; a < b; ++a) {
+        const int j = ro_next_[a];
+        Hyp st = live_[ro_rows_[j]];
+        st.cell = ro_cell_[j];
+        st.prev = ro_head_[j];
+        FillFeatures(req, st, tt, &ro_feeds_[a]);
+      }
+      const auto t0 = Clock::now();
+      s = policy_->Step(ro_feeds_.data(), b, ro_logits_.data(), nullptr);
+      result->policy_ms += MsSince(t0);
+      ++result->steps;
+      ++result->rollout_calls;
+      if (!s.ok()) return s;
+      lo = ro_logits_.data();
+      ro_active_.swap(ro_next_);
+      first = false;
+      ++tt;
+    }
+    for (int j = 0; j < n; ++j) {  // the cheapest pass so far (the first of equal costs)
+      if (ro_failed_[j]) continue;
+      const Hyp& h = live_[ro_rows_[j]];
+      const double c = MovesCost(h.fresh ? kNumMoves : h.prev, ro_future_[j].data(),
+                                 static_cast<int>(ro_future_[j].size()));
+      if (c < ro_best_cost_[j]) {
+        ro_best_cost_[j] = c;
+        ro_best_[j].swap(ro_future_[j]);
+      }
+    }
+  }
+  s = policy_->RestoreCache(ro_snapshot_);
+  if (!s.ok()) return s;
+  for (int j = 0; j < n; ++j) {
+    Hyp& h = live_[ro_rows_[j]];
+    if (!std::isfinite(ro_best_cost_[j])) {
+      h.ro = kRolloutFailed;  // the head's remaining_ stays
+      continue;
+    }
+    h.ro = static_cast<int>(ro_span_.size());
+    h.ro_pos = 0;
+    ro_span_.push_back({static_cast<int>(ro_moves_.size()),
+                        static_cast<int>(ro_moves_.size() + ro_best_[j].size())});
+    ro_moves_.insert(ro_moves_.end(), ro_best_[j].begin(), ro_best_[j].end());
+    remaining_[ro_rows_[j]] = static_cast<float>(ro_best_cost_[j]);
+  }
   return Status::Ok();
 }
 

@@ -53,6 +53,9 @@ LatticeDecoder::Config RetryBeamConfig(int beam_width) {
   c.beam_prune = 4.0;
   c.beam_speculative_draft = c.speculative_draft;
   c.stop_at_dead_end = true;
+  // The head's value, not the exported rollouts: a retry must stay a few ms (the rollout beam
+  // costs ~80 ms a request in pathformer_eval and cannot draft), and A* stands behind it.
+  c.rollout = false;
   return c;
 }
 

@@ -334,6 +334,39 @@ Status OnnxPolicy::ReadMetadata(const LatticeSpec& expected) {
         return FailedPrecondition("decode metadata dominance needs merge");
       }
     }
+    if (d.contains("rollout")) {
+      if (!d["rollout"].is_boolean()) return FailedPrecondition("decode metadata rollout must be true or false");
+      mi.decode.rollout = d["rollout"].get<bool>();
+    }
+    for (auto [key, dst] : {std::pair{"rollout_tau", &mi.decode.rollout_tau},
+                            std::pair{"rollout_turn_cost", &mi.decode.rollout_turn_cost}}) {
+      if (!d.contains(key)) continue;
+      if (!d[key].is_number() || !(d[key].get<double>() >= 0.0) || !std::isfinite(d[key].get<double>())) {
+        return FailedPrecondition(std::string("decode metadata ") + key + " must be a finite number >= 0");
+      }
+      *dst = d[key].get<double>();
+    }
+    if (d.contains("rollout_width")) {
+      if (!d["rollout_width"].is_number_integer() || d["rollout_width"].get<int>() < 1 ||
+          d["rollout_width"].get<int>() > kNumMoves) {
+        return FailedPrecondition("decode metadata rollout_width must be an integer in [1, 6]");
+      }
+      mi.decode.rollout_width = d["rollout_width"].get<int>();
+    }
+    if (d.contains("rollout_slack")) {
+      const nlohmann::json& sl = d["rollout_slack"];
+      if (!sl.is_array() || sl.size() != 2 || !sl[0].is_number_integer() || !sl[1].is_number_integer() ||
+          sl[0].get<int>() < 0 || sl[1].get<int>() < 0) {
+        return FailedPrecondition("decode metadata rollout_slack must be two integers >= 0");
+      }
+      mi.decode.rollout_slack_factor = sl[0].get<int>();
+      mi.decode.rollout_slack_moves = sl[1].get<int>();
+    } else if (mi.decode.rollout) {
+      return FailedPrecondition("decode metadata rollout needs rollout_slack");
+    }
+    if (mi.decode.rollout && !(mi.decode.value_weight > 0.0)) {
+      return FailedPrecondition("decode metadata rollout needs value_weight > 0");
+    }
     if (!(mi.decode.value_weight >= 0.0) || (mi.decode.value_weight > 0.0 && !mi.has_remaining)) {
       return FailedPrecondition("decode metadata value_weight must be >= 0, and 0 for a graph "
                                 "without the `remaining` output");
@@ -542,6 +575,31 @@ Status OnnxPolicy::TruncateCache(int len) {
     }
   }
   cache_len_ = len;
+  return Status::Ok();
+}
+
+Status OnnxPolicy::SaveCache(CacheSnapshot* out) const {
+  if (out == nullptr) return InvalidArgument("SaveCache: null snapshot");
+  if (!episode_open_ || cache_len_ == 0) return FailedPrecondition("SaveCache() on an empty cache");
+  const std::size_t n = static_cast<std::size_t>(info_.n_layers) * cache_batch_ * RowStride();
+  out->k.assign(k_[cur_].begin(), k_[cur_].begin() + n);
+  out->v.assign(v_[cur_].begin(), v_[cur_].begin() + n);
+  out->len = cache_len_;
+  out->batch = cache_batch_;
+  return Status::Ok();
+}
+
+Status OnnxPolicy::RestoreCache(const CacheSnapshot& in) {
+  if (!episode_open_) return FailedPrecondition("RestoreCache() outside an episode");
+  const std::size_t n = static_cast<std::size_t>(info_.n_layers) * in.batch * info_.n_heads * in.len * info_.head_dim;
+  if (in.len < 1 || in.len > max_steps_ + info_.n_prefix || in.batch < 1 || in.batch > config_.max_batch ||
+      in.k.size() != n || in.v.size() != n) {
+    return InvalidArgument("RestoreCache: snapshot does not fit this policy's cache");
+  }
+  std::copy(in.k.begin(), in.k.end(), k_[cur_].begin());
+  std::copy(in.v.begin(), in.v.end(), v_[cur_].begin());
+  cache_len_ = in.len;
+  cache_batch_ = in.batch;
   return Status::Ok();
 }
 

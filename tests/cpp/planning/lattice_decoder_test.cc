@@ -281,6 +281,47 @@ TEST(ValueGuidedBeam, ShippedModelMatchesPythonGolden) {
               golden->cases.size(), differs_without_value);
 }
 
+// The rollout beam (the shipped default): each live hypothesis valued by its greedy rollout's
+// cost, run on a copy of the beam's rows; it needs a value weight, and a graph exported with it;
+// off, the beam ranks by the head again and runs no rollout.
+TEST(RolloutBeam, ShippedDefaultRunsRolloutsAndNeedsAValueWeight) {
+  std::unique_ptr<OnnxPolicy> policy;
+  std::unique_ptr<GoldenTiny> golden;
+  LoadShippedWithGolden(&policy, &golden);
+  if (::testing::Test::HasFatalFailure()) return;
+  EXPECT_TRUE(policy->info().decode.rollout);
+  EXPECT_GT(policy->info().decode.rollout_slack_factor, 0);
+  EXPECT_DOUBLE_EQ(policy->info().decode.rollout_turn_cost, 5.0);  // the head's unit (value_turn_cost)
+  LatticeDecoder::Config c;
+  c.t_max = golden->t_max;
+  c.mode = LatticeDecoder::Mode::kBeam;
+  LatticeDecoder rollout(policy.get(), c);
+  EXPECT_TRUE(rollout.rollout());
+  c.rollout = false;
+  LatticeDecoder head(policy.get(), c);
+  int calls = 0;
+  for (const auto& gc : golden->cases) {
+    DecodeResult r, h;
+    ASSERT_TRUE(rollout.Decode(gc.request, &r).ok());
+    ASSERT_TRUE(head.Decode(gc.request, &h).ok());
+    EXPECT_EQ(r.path, gc.beam_path);
+    EXPECT_EQ(h.rollout_calls, 0);
+    EXPECT_LT(r.rollout_calls, r.steps);
+    calls += r.rollout_calls;
+  }
+  EXPECT_GT(calls, 0);
+  c.rollout = true;
+  c.value_weight = 0.0;
+  DecodeResult r;
+  Status s = LatticeDecoder(policy.get(), c).Decode(golden->cases[0].request, &r);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << s.ToString();
+  EXPECT_NE(s.message().find("rollout needs value_weight"), std::string::npos) << s.message();
+  c.value_weight = 0.15;
+  c.rollout_tau = -1.0;
+  s = LatticeDecoder(policy.get(), c).Decode(golden->cases[0].request, &r);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << s.ToString();
+}
+
 // value_weight > 0 needs the graph's `remaining` output: the tiny model predates it.
 TEST_F(LatticeDecoderTest, ValueWeightNeedsTheRemainingOutput) {
   EXPECT_FALSE(policy_->info().has_remaining);

@@ -1,7 +1,8 @@
 // Cross-language parity on a generated corpus: the Python evaluator (onnxruntime through
 // pathformer.decode) and the C++ decoder must decode the same paths with the tiny model (greedy;
 // the pruned beam, speculative on the C++ side, with the turn penalty, select shortest and merge)
-// and with the shipped model (its default value-guided, merged beam, exact and pruned + speculative).
+// and with the shipped model (its default value-guided, merged beam with rollouts, with the head's
+// value, and pruned (+ speculative, which the rollout beam does not use)).
 // Needs PATHFORMER_PYTHON (the project venv); skipped without it.
 #include <gtest/gtest.h>
 
@@ -152,7 +153,10 @@ TEST(PythonParity, ShippedModelValueGuidedBeamOnGeneratedCorpus) {
   const std::string model = std::string(PATHFORMER_SOURCE_DIR) + "/models/pathformer.onnx";
   LatticeDecoder::Config cfg;
   cfg.mode = LatticeDecoder::Mode::kBeam;
-  ExpectParity("--decoder beam --beam 5", cfg, "shipped value-guided beam-5", 60, model);
+  ExpectParity("--decoder beam --beam 5", cfg, "shipped value-guided beam-5 (rollouts)", 60, model);
+  cfg.rollout = false;
+  ExpectParity("--decoder beam --beam 5 --no-rollout", cfg, "shipped value-guided beam-5, the head's value", 60, model);
+  cfg.rollout.reset();
   cfg.beam_prune = 4.0;
   cfg.beam_speculative_draft = 12;
   ExpectParity("--decoder beam --beam 5 --prune 4", cfg, "shipped pruned speculative value-guided beam-5",

@@ -341,6 +341,59 @@ TEST(OnnxPolicy, MultiTokenStepAndTruncateMatchOneTokenSteps) {
   EXPECT_EQ(p->StepTokens(many.data(), 1, too_many, big.data()).code(), StatusCode::kInvalidArgument);
 }
 
+// A snapshot of the cache survives anything run on the cache in between (the beam's rollouts:
+// reorder to a subset, step further): restored, the next step gives the logits of a run that
+// never left; a snapshot that does not fit, or one taken of an empty cache, is an error.
+TEST(OnnxPolicy, SaveAndRestoreCacheUndoTheStepsBetween) {
+  auto p = LoadTiny();
+  ASSERT_TRUE(p);
+  const GoldenTiny& g = Golden();
+  StepFeatures rows[2];
+  rows[0].cell = {12, -2, 8};
+  rows[1].cell = {-19, 10, 2};
+  for (auto& r : rows) {
+    r.goal = {0, -10, 10};
+    r.phase = 1;
+    r.task = 1;
+  }
+  StepFeatures next[2] = {rows[0], rows[1]};
+  for (auto& r : next) {
+    r.cell[0] += 1;
+    r.prev_move = 1;
+    r.t = 1;
+  }
+  float lo[2 * kNumLogits], want[2 * kNumLogits], got[2 * kNumLogits];
+  ASSERT_TRUE(p->BeginEpisode(g.free.data(), g.free.size()).ok());
+  OnnxPolicy::CacheSnapshot snap;
+  EXPECT_EQ(p->SaveCache(&snap).code(), StatusCode::kFailedPrecondition);  // nothing cached yet
+  ASSERT_TRUE(p->Step(rows, 2, lo).ok());
+  ASSERT_TRUE(p->Step(next, 2, want).ok());
+
+  ASSERT_TRUE(p->BeginEpisode(g.free.data(), g.free.size()).ok());
+  ASSERT_TRUE(p->Step(rows, 2, lo).ok());
+  ASSERT_TRUE(p->SaveCache(&snap).ok());
+  EXPECT_EQ(snap.batch, 2);
+  EXPECT_EQ(snap.len, p->cache_len());
+  const int only_second[1] = {1};
+  ASSERT_TRUE(p->ReorderCache(only_second, 1).ok());
+  StepFeatures detour = next[1];
+  for (int t = 1; t < 4; ++t) {
+    detour.t = t;
+    ASSERT_TRUE(p->Step(&detour, 1, lo).ok());
+    detour.cell[2] += 1;
+  }
+  EXPECT_EQ(p->cache_batch(), 1);
+  ASSERT_TRUE(p->RestoreCache(snap).ok());
+  EXPECT_EQ(p->cache_batch(), 2);
+  EXPECT_EQ(p->cache_len(), snap.len);
+  ASSERT_TRUE(p->Step(next, 2, got).ok());
+  for (int i = 0; i < 2 * kNumLogits; ++i) EXPECT_NEAR(got[i], want[i], 1e-5) << i;
+  OnnxPolicy::CacheSnapshot bad = snap;
+  bad.k.pop_back();
+  EXPECT_EQ(p->RestoreCache(bad).code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(p->SaveCache(nullptr).code(), StatusCode::kInvalidArgument);
+}
+
 // The scene-prefix cache: a decode over the same free mask starts from the stored prefix keys and
 // values and gives the logits of a fresh encoding (a policy without the cache), for one row and
 // for a batch; another mask, or ClearPrefixCache(), encodes it again.

@@ -18,6 +18,7 @@
 // Paths exclude the start cell.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <vector>
@@ -44,6 +45,7 @@ struct DecodeResult {
   double wall_ms = 0.0;     // whole Decode() call
   double policy_ms = 0.0;   // inside OnnxPolicy::Step()
   std::vector<double> step_ms;  // per-step policy time, when Config::record_step_times
+  int rollout_calls = 0;        // of `steps`: policy calls of the beam's rollouts (Config::rollout)
 };
 
 // Index of the sub-goal to execute from `cell` (pathformer.data.advance_goal): skips the
@@ -96,6 +98,22 @@ class LatticeDecoder {
     // hypothesis (pathformer.decode.DecodeConfig.dominance). Unset = the model's default with
     // merge; true without merge is an error.
     std::optional<bool> dominance;
+    // Value-guided beam: the value of each live hypothesis is the cost (steps + the model's
+    // exported rollout_turn_cost per change of direction) of the policy's own masked greedy
+    // rollout from it to its sub-goal, TERMINAL never chosen, instead of the `remaining` head;
+    // a child that takes its parent's rollout's first move keeps the rest of it, and a rollout
+    // that meets a dead end or runs past the exported rollout_slack (factor x L1 + moves; or
+    // t_max) leaves that state the head's value (pathformer.decode.DecodeConfig.rollout). The rollouts run on
+    // a copy of the beam's rows (OnnxPolicy::SaveCache / RestoreCache). The speculative beam
+    // does not apply with it (Beam() runs). Unset = the model's exported default; true needs
+    // value_weight > 0.
+    std::optional<bool> rollout;
+    // Rollout only: logits charged per change of direction in its argmax (DecodeConfig.rollout_tau).
+    // Unset = the model's exported default.
+    std::optional<double> rollout_tau;
+    // Rollout only: rollouts per state, the r-th starting with the r-th best legal move, then
+    // greedy; the cheapest is the value (DecodeConfig.rollout_width). Unset = the model's default.
+    std::optional<int> rollout_width;
     std::optional<int> t_max;
     // Beam with closed, runtime only (the planner's beams: RuntimeDecoderConfig, RetryBeamConfig):
     // a step whose candidates are all closed (every one comes back to a cell of the leg: a dead
@@ -167,6 +185,10 @@ class LatticeDecoder {
   bool dominance() const { return dominance_; }
   double value_weight() const { return value_weight_; }
   double turn_penalty() const { return turn_penalty_; }
+  bool rollout() const { return rollout_; }
+  double rollout_tau() const { return rollout_tau_; }
+  int rollout_width() const { return rollout_width_; }
+  double rollout_turn_cost() const { return rollout_turn_cost_; }
   const Config& config() const { return config_; }
 
  private:
@@ -181,7 +203,13 @@ class LatticeDecoder {
     double key = 0.0;  // beam rank key when it was selected (pruning compares keys)
     int turns = 0;     // changes of direction within each leg (BeamSelect::kShortest)
     bool fresh = true; // the next move starts a leg (start, or cell reached a waypoint): no turn
+    // rollout: its greedy rollout's moves are ro_moves_[ro_span_[ro][0] + ro_pos, ro_span_[ro][1]);
+    // kRolloutUnknown before one ran, kRolloutFailed when it failed (the head's value).
+    int ro = -1;
+    int ro_pos = 0;
   };
+  static constexpr int kRolloutUnknown = -1;
+  static constexpr int kRolloutFailed = -2;
   struct Node {
     Cell cell;
     int parent;
@@ -212,6 +240,15 @@ class LatticeDecoder {
   enum { kContinue = 0, kEnd = 1, kEndKeep = 2 };
   int BeamExpand(const DecodeRequest& req, const int* logit_row);
   void SelectBest(const DecodeRequest& req, DecodeResult* result);
+  // rollout: overwrites remaining_[i] of every live_[i] with its rollout's cost, running the
+  // rollouts it lacks (one batched policy call per move) from this step's logits and cache.
+  Status RolloutValues(const DecodeRequest& req, int t, DecodeResult* result);
+  // rollout: the child of h by `move` on sub-goal wp keeps the rest of h's rollout when that is
+  // the rollout's first move and the child is still on the leg (pathformer.decode._child_ro).
+  void InheritRollout(const Hyp& h, int move, int wp, Hyp* child) const;
+  double RolloutCost(const Hyp& h) const;
+  // Steps + rollout_turn_cost_ per change of direction of n moves after heading prev.
+  double MovesCost(int prev, const int* moves, int n) const;
   // One policy call: rows as a batch of one token each at step t, or (as_tokens) as consecutive
   // tokens of a single row at steps t, t + 1, ...
   Status RunStep(const DecodeRequest& req, const std::vector<Hyp>& rows, int t, bool as_tokens,
@@ -244,6 +281,10 @@ class LatticeDecoder {
   double beam_prune_ = 0.0;
   double value_weight_ = 0.0;
   double turn_penalty_ = 0.0;
+  bool rollout_ = false;
+  double rollout_tau_ = 0.0;
+  int rollout_width_ = 1;
+  double rollout_turn_cost_ = 0.0;
   BeamSelect select_ = BeamSelect::kScore;
   bool merge_ = false;
   bool leg_stop_ = false;
@@ -287,6 +328,19 @@ class LatticeDecoder {
   // A new decode (closed): marks the start cell on its leg at step 0.
   void ResetReached(const Cell& start, int wp);
   std::vector<Candidate> closed_cand_;
+  // rollout workspace: every rollout of the decode, moves end to end, and its [begin, end);
+  // per rollout row: its live index, moves so far, cell, heading, limit and policy feeds / logits.
+  std::vector<int> ro_moves_;
+  std::vector<std::array<int, 2>> ro_span_;
+  std::vector<int> ro_rows_, ro_active_, ro_next_, ro_keep_, ro_limit_, ro_head_;
+  std::vector<Cell> ro_cell_;
+  std::vector<std::vector<int>> ro_future_;
+  std::vector<bool> ro_failed_;
+  std::vector<double> ro_best_cost_;       // per rollout row: the cheapest pass's cost (inf: none)
+  std::vector<std::vector<int>> ro_best_;  // and its moves
+  std::vector<StepFeatures> ro_feeds_;
+  std::vector<float> ro_logits_;
+  OnnxPolicy::CacheSnapshot ro_snapshot_;
   // Append to *draft (after its first entry, the current state) up to max_moves drafted moves.
   void DraftStraight(const DecodeRequest& req, int t, int max_moves, std::vector<Hyp>* draft) const;
   void DraftManhattan(const DecodeRequest& req, int t, int max_moves, std::vector<Hyp>* draft) const;

@@ -42,7 +42,8 @@ struct PlanResult {
 };
 
 // The runtime's retry decoder after a failed greedy decode: a beam of `beam_width` with the
-// model's exported defaults, relative-threshold pruning (4 nats) and a speculative draft per row
+// model's exported defaults but the head's value (no rollouts: they cost ~80 ms a request and
+// cannot draft), relative-threshold pruning (4 nats) and a speculative draft per row
 // (the bench's "pruned speculative beam": a ~60-step path in ~7-8 ms, the exact beam ~23 ms).
 // Stops at a dead end (LatticeDecoder::Config::stop_at_dead_end), as every planner beam.
 LatticeDecoder::Config RetryBeamConfig(int beam_width);

@@ -61,6 +61,18 @@ struct ModelDecodeDefaults {
   // Beam (with merge): merge extended to candidates at the same cell arriving by other moves
   // (DecodeConfig.dominance); false when the metadata predates it.
   bool dominance = false;
+  // Value-guided beam: the value of each live hypothesis is the cost of the policy's own greedy
+  // rollout to its sub-goal (DecodeConfig.rollout), its argmax charged rollout_tau logits per
+  // change of direction, its cost rollout_turn_cost steps per change; false / 0 / 0 when the
+  // metadata predates it.
+  bool rollout = false;
+  double rollout_tau = 0.0;
+  int rollout_width = 1;  // rollouts per state (DecodeConfig.rollout_width); 1 before the option
+  double rollout_turn_cost = 0.0;
+  // A rollout gives up after rollout_slack_factor * L1 + rollout_slack_moves moves
+  // (DecodeConfig.rollout_slack, needed in the metadata when rollout is set).
+  int rollout_slack_factor = 0;
+  int rollout_slack_moves = 0;
 };
 
 // What the model metadata says about the graph.
@@ -163,6 +175,16 @@ class OnnxPolicy {
 
   // Keeps cache row parents[i] as new row i, i < new_batch (rows may repeat: a beam forking).
   Status ReorderCache(const int* parents, int new_batch);
+
+  // A copy of the KV cache (rows, tokens and values): the beam's rollouts run further steps on
+  // some of its rows and then put the beam's cache back. Buffers grow to the largest cache seen.
+  struct CacheSnapshot {
+    std::vector<float> k, v;
+    int len = 0;
+    int batch = 0;
+  };
+  Status SaveCache(CacheSnapshot* out) const;
+  Status RestoreCache(const CacheSnapshot& in);
 
   // Forgets the cached scene prefix (the next decode encodes it again).
   void ClearPrefixCache() { prefix_valid_ = false; }
