@@ -83,13 +83,18 @@ BEAM_SELECT = ("score", "shortest")
 # model's greedy paths are ~1.04x the expert's; a detour around a wall of the workspace is longer
 # than L1 but not 3x), and where it would run past t_max (the KV cache's reserved length).
 ROLLOUT_SLACK = (3, 20)
-# The rollout's turn aversion written into exported models (DecodeConfig.rollout_tau), tuned on
-# the seed-7 corpus (not D1) with stage 11, w 0.15: see EXPORT_ROLLOUT.
-EXPORT_ROLLOUT_TAU = 0.5
-# Whether the value-guided beam of exported models ranks by rollouts (DecodeConfig.rollout).
+# Whether the value-guided beam of exported models ranks by rollouts (DecodeConfig.rollout), its
+# turn aversion (rollout_tau) and rollouts per state (rollout_width). Session 31, stage 11's
+# weights and beam rules, on the tuning corpora (never trained on, not D1; `pathformer_eval
+# --rollout true|false --rollout-tau T --rollout-width N --value-weight W`, C++ = Python): seed 7
+# (1,000 requests) stepwise / exact: the head 0.9641 / 936; width 1, tau 0.5: w 0.1 / 0.15 / 0.2 /
+# 0.3 -> 0.9712 / 0.9701 / 0.9697 / 0.9649; width 1, w 0.15: tau 0 / 0.5 / 1 / 2 -> 0.9695 / 0.9701
+# / 0.9700 / 0.9663; tau 0.5, w 0.15: width 2 / 3 -> 0.9729 / 953, 0.9738 / 957 (F1 0.9764 /
+# 0.9761). Seed 21 (5,000 requests), w 0.15, tau 0.5: the head 0.9684 / F1 0.9710 / 4,711 exact,
+# width 1 0.9710 / 0.9727 / 4,721, width 2 0.9742 / 0.9762 / 4,763. Width 2 costs ~2x width 1's
+# rollouts; the rollout beam ~20x the head beam's time per request (README, Performance).
 EXPORT_ROLLOUT = True
-# Rollouts per state in exported models (DecodeConfig.rollout_width), tuned on the tuning corpora
-# (not D1): see EXPORT_ROLLOUT.
+EXPORT_ROLLOUT_TAU = 0.5
 EXPORT_ROLLOUT_WIDTH = 2
 
 

@@ -384,7 +384,8 @@ TEST(LatticeDecoderSelect, ShortestStopsAtTheFirstFinish) {
     ++terminated;
     EXPECT_TRUE(rf.terminated) << "case " << i;
     EXPECT_LE(rf.path.size(), rs.path.size()) << "case " << i;
-    EXPECT_LE(rf.steps, rs.steps) << "case " << i;
+    // in no more beam steps (the rollouts' calls depend on which hypotheses the beam holds)
+    EXPECT_LE(rf.steps - rf.rollout_calls, rs.steps - rs.rollout_calls) << "case " << i;
     EXPECT_EQ(rf.path.back(), c.request.waypoints.back()) << "case " << i;
   }
   EXPECT_EQ(terminated, static_cast<int>(golden->cases.size()));
