@@ -243,19 +243,24 @@ TEST(OnnxPolicy, RemainingOutputMatchesGolden) {
   EXPECT_EQ(s.code(), StatusCode::kFailedPrecondition) << s.ToString();
 }
 
+// Two first-step rows of one pick: far apart on the lattice, the same goal.
+void TwoFirstRows(StepFeatures rows[2]) {
+  rows[0].cell = {12, -2, 8};
+  rows[1].cell = {-19, 10, 2};
+  for (int i = 0; i < 2; ++i) {
+    rows[i].goal = {0, -10, 10};
+    rows[i].phase = 1;
+    rows[i].task = 1;
+  }
+}
+
 // Cache rows reordered by parent index continue exactly like the parent's own rollout.
 TEST(OnnxPolicy, ReorderCacheMatchesSeparateRollout) {
   auto p = LoadTiny();
   ASSERT_TRUE(p);
   const GoldenTiny& g = Golden();
   StepFeatures rows[2];
-  rows[0].cell = {12, -2, 8};
-  rows[1].cell = {-19, 10, 2};
-  for (auto& r : rows) {
-    r.goal = {0, -10, 10};
-    r.phase = 1;
-    r.task = 1;
-  }
+  TwoFirstRows(rows);
   auto advance = [](StepFeatures* r, int move, int t) {
     r->cell = {r->cell[0] + kMoves[move][0], r->cell[1] + kMoves[move][1], r->cell[2] + kMoves[move][2]};
     r->prev_move = move;
@@ -349,13 +354,7 @@ TEST(OnnxPolicy, SaveAndRestoreCacheUndoTheStepsBetween) {
   ASSERT_TRUE(p);
   const GoldenTiny& g = Golden();
   StepFeatures rows[2];
-  rows[0].cell = {12, -2, 8};
-  rows[1].cell = {-19, 10, 2};
-  for (auto& r : rows) {
-    r.goal = {0, -10, 10};
-    r.phase = 1;
-    r.task = 1;
-  }
+  TwoFirstRows(rows);
   StepFeatures next[2] = {rows[0], rows[1]};
   for (auto& r : next) {
     r.cell[0] += 1;
