@@ -92,7 +92,7 @@ ROLLOUT_SLACK = (3, 20)
 # / 0.9700 / 0.9663; tau 0.5, w 0.15: width 2 / 3 -> 0.9729 / 953, 0.9738 / 957 (F1 0.9764 /
 # 0.9761). Seed 21 (5,000 requests), w 0.15, tau 0.5: the head 0.9684 / F1 0.9710 / 4,711 exact,
 # width 1 0.9710 / 0.9727 / 4,721, width 2 0.9742 / 0.9762 / 4,763. Width 2 costs ~2x width 1's
-# rollouts; the rollout beam ~20x the head beam's time per request (README, Performance).
+# rollouts; the rollout beam 23x the head beam's mean time per request (README, Performance).
 EXPORT_ROLLOUT = True
 EXPORT_ROLLOUT_TAU = 0.5
 EXPORT_ROLLOUT_WIDTH = 2
