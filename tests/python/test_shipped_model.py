@@ -1,6 +1,6 @@
 """The committed default model (models/pathformer.onnx) on a small FRESH corpus (seed 11, never
 trained on). Thresholds are the measured D1 greedy figures (README) minus a margin; the issue's
-targets (stepwise >= 0.97, F1 >= 0.98) are not met yet by this model, see models/MODEL_CARD.md."""
+target F1 >= 0.98 is not met yet by this model (stepwise >= 0.97 is), see models/MODEL_CARD.md."""
 import json
 from pathlib import Path
 
