@@ -186,11 +186,16 @@ bool LatticeDecoder::AtFinal(const DecodeRequest& req, const Hyp& h) const {
   return h.wp == last && h.cell == req.waypoints[last];
 }
 
-void LatticeDecoder::Legal(const DecodeRequest& req, const Hyp& h, bool legal[kNumLogits]) const {
+void LatticeDecoder::MoveMask(const DecodeRequest& req, const Cell& cell, bool legal[kNumLogits]) const {
   for (int m = 0; m < kNumMoves; ++m) {
-    const Cell v = Neighbour(h.cell, m);
+    const Cell v = Neighbour(cell, m);
     legal[m] = lattice_.in_bounds(v) && (*req.free)[lattice_.flat(v)] != 0;
   }
+  legal[kTerminal] = false;
+}
+
+void LatticeDecoder::Legal(const DecodeRequest& req, const Hyp& h, bool legal[kNumLogits]) const {
+  MoveMask(req, h.cell, legal);
   legal[kTerminal] = AtFinal(req, h);
 }
 
@@ -769,11 +774,9 @@ Status LatticeDecoder::RolloutValues(const DecodeRequest& req, int t, DecodeResu
         const int j = ro_active_[a];
         const float* row = first ? logits_.data() + static_cast<std::size_t>(ro_rows_[j]) * kNumLogits
                                  : lo + a * kNumLogits;
+        MoveMask(req, ro_cell_[j], legal);  // a rollout never ends by TERMINAL
         int n_legal = 0;
         for (int m = 0; m < kNumLogits; ++m) {
-          const Cell v = Neighbour(ro_cell_[j], m < kNumMoves ? m : 0);
-          legal[m] = m < kNumMoves && lattice_.in_bounds(v) &&
-                     (*req.free)[static_cast<std::size_t>(lattice_.flat(v))] != 0;
           n_legal += legal[m] ? 1 : 0;
           // decode._rollout_pass: logits - tau * turning(heading), -inf where illegal
           const double turn = ro_head_[j] < kNumMoves && m < kNumMoves && m != ro_head_[j] ? rollout_tau_ : 0.0;

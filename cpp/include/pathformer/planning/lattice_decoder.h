@@ -253,6 +253,9 @@ class LatticeDecoder {
   // tokens of a single row at steps t, t + 1, ...
   Status RunStep(const DecodeRequest& req, const std::vector<Hyp>& rows, int t, bool as_tokens,
                  DecodeResult* result);
+  // legal[m] for the six moves from `cell` (in bounds and free); legal[kTerminal] = false.
+  void MoveMask(const DecodeRequest& req, const Cell& cell, bool legal[kNumLogits]) const;
+  // MoveMask of h's cell, with TERMINAL legal only at the final waypoint.
   void Legal(const DecodeRequest& req, const Hyp& h, bool legal[kNumLogits]) const;
   // The step token of hypothesis/draft state h at step t.
   void FillFeatures(const DecodeRequest& req, const Hyp& h, int t, StepFeatures* f) const;
