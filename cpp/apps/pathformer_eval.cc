@@ -36,7 +36,8 @@ constexpr const char* kUsage =
     "usage: pathformer_eval --corpus DIR --split val|train|all --decoder greedy|beam [--beam N]\n"
     "                       [--model PATH] [--limit N] [--t-max N] [--value-weight W]\n"
     "                       [--turn-penalty T] [--dominance true|false] [--rollout true|false]\n"
-    "                       [--rollout-tau T] [--rollout-width N] [--beam-prune X] --out OUT\n"
+    "                       [--rollout-tau T] [--rollout-width N] [--leg-best true|false]\n"
+    "                       [--beam-prune X] --out OUT\n"
     "Decodes every trajectory of the corpus split with the policy alone (no fallback) and writes\n"
     "OUT/predictions.jsonl and OUT/metrics.json like `pathformer eval`. Without --model the\n"
     "embedded model is used. The beam options default to the model's exported decoder defaults.\n";
@@ -49,7 +50,7 @@ struct Args {
   int rollout_width = 0;  // 0 = the model's
   // Beam options; unset = the model's exported defaults.
   std::optional<double> value_weight, turn_penalty, rollout_tau;
-  std::optional<bool> dominance, rollout;
+  std::optional<bool> dominance, rollout, leg_best;
   std::optional<double> beam_prune;  // LatticeDecoder::Config::beam_prune; unset = 0, the exact beam
 };
 
@@ -78,7 +79,7 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
     static const char* known[] = {"--corpus", "--split", "--decoder", "--beam", "--model",
                                   "--limit", "--t-max", "--out", "--value-weight",
                                   "--turn-penalty", "--dominance", "--beam-prune", "--rollout",
-                                  "--rollout-tau", "--rollout-width"};
+                                  "--rollout-tau", "--rollout-width", "--leg-best"};
     if (std::find(std::begin(known), std::end(known), flag) == std::end(known)) {
       return "unknown argument '" + flag + "'";
     }
@@ -125,7 +126,8 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
     *dst = x;
   }
   const std::pair<const char*, std::optional<bool>*> bools[] = {{"--dominance", &a->dominance},
-                                                                 {"--rollout", &a->rollout}};
+                                                                 {"--rollout", &a->rollout},
+                                                                 {"--leg-best", &a->leg_best}};
   for (const auto& [flag, dst] : bools) {
     if (!kv.count(flag)) continue;
     if (kv[flag] != "true" && kv[flag] != "false") {
@@ -219,6 +221,7 @@ int main(int argc, char** argv) {
   dc.rollout = args.rollout;
   dc.rollout_tau = args.rollout_tau;
   if (args.rollout_width > 0) dc.rollout_width = args.rollout_width;
+  dc.leg_best = args.leg_best;
   dc.beam_prune = args.beam_prune.value_or(0.0);
   LatticeDecoder decoder(policy.get(), dc);
 
@@ -293,6 +296,7 @@ int main(int argc, char** argv) {
                         {"rollout", decoder.rollout()},
                         {"rollout_tau", decoder.rollout() ? decoder.rollout_tau() : 0.0},
                         {"rollout_width", decoder.rollout() ? decoder.rollout_width() : 1},
+                        {"leg_best", decoder.leg_best()},
                         {"prune", args.decoder == "beam" ? dc.beam_prune : 0.0}};
   m["model_path"] = model_name;
   m["corpus"] = args.corpus;

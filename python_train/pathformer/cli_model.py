@@ -20,7 +20,7 @@ def cmd_eval(a) -> int:
                  value_weight=a.value_weight, turn_penalty=a.turn_penalty,
                  select=a.select, merge=a.merge, leg_stop=a.leg_stop, closed=a.closed,
                  dominance=a.dominance, rollout=a.rollout, rollout_tau=a.rollout_tau,
-                 rollout_width=a.rollout_width)
+                 rollout_width=a.rollout_width, leg_best=a.leg_best)
     keys = ("n", "stepwise_accuracy", "precision", "recall", "f1", "valid_rate", "success_rate", "length_ratio")
     print(json.dumps({k: m["model"].get(k) for k in keys}))
     return 0
@@ -93,6 +93,9 @@ def register(sub, commands: dict) -> None:
     e.add_argument("--rollout-width", type=int, default=None,
                    help="rollout: rollouts per state, the r-th starting with the r-th best move; the cheapest "
                         "is the value (default: the model's exported value)")
+    e.add_argument("--leg-best", default=None, action=argparse.BooleanOptionalAction,
+                   help="rollout beam: when a leg finishes, restart from the best completion of the leg that "
+                        "any rollout found, if it beats every finisher (default: the model's exported choice)")
     e.add_argument("--out", required=True)
     e.add_argument("--limit", type=int, default=0, help="evaluate only the first N trajectories")
     e.add_argument("--threads", type=int, default=1)

@@ -19,7 +19,10 @@ changes of direction, then the one first in the corpus's move order (DecodeConfi
 with merge it applies that rule at every step to hypotheses that reach the same state, with
 leg_stop to every leg: a leg's first finish drops that step's candidates still on the leg; with
 closed to every cell of a leg: a candidate reaching a cell later than the beam first reached it on
-that leg is dropped (a closed set, as in graph search).
+that leg is dropped (a closed set, as in graph search). With rollout (the value of each live
+hypothesis is the cost of the policy's own greedy rollout to its sub-goal) and leg_best, each
+rollout is also a completion of its hypothesis' leg; when the leg finishes, the best completion
+by that rule replaces the beam if it beats every finisher.
 """
 from __future__ import annotations
 
@@ -96,6 +99,15 @@ ROLLOUT_SLACK = (3, 20)
 EXPORT_ROLLOUT = True
 EXPORT_ROLLOUT_TAU = 0.5
 EXPORT_ROLLOUT_WIDTH = 2
+# Whether exported models' rollout beam takes a leg's best rollout completion when it beats every
+# finisher (DecodeConfig.leg_best). Session 32, stage 11's weights and the rules above (width 2),
+# on the tuning corpora (never trained on, not D1): seed 21, the 237 requests the rollout beam
+# missed, re-decoded with it: 43 exact, 120 changed, stepwise +0.0067 and F1 +0.0061 over all
+# 5,000; none of the first 100 exact requests changed. Seed 7 (`pathformer_eval --leg-best true`,
+# 1,000 requests): stepwise 0.9729 -> 0.9822, F1 0.9764 -> 0.9837, exact 953 -> 960. Width 3
+# without it, for comparison (the first 3,039 D1 requests, stopped for leg_best): stepwise 0.9726
+# -> 0.9753, F1 0.9761 -> 0.9781 over width 2.
+EXPORT_LEG_BEST = True
 
 
 @dataclasses.dataclass(frozen=True)
@@ -169,6 +181,13 @@ class DecodeConfig:
                                # export writes the model's value_turn_cost (the head's unit)
     rollout_slack: tuple = ROLLOUT_SLACK  # rollout: (factor, moves): it gives up after
                                # factor * |goal - cell|_1 + moves moves (exported: the C++ reads it)
+    leg_best: bool = False     # rollout, with leg_stop: every successful rollout completes its
+                               # state's leg (the state's path + the rollout's cells, a path the
+                               # policy itself found); when the leg finishes, the best completion
+                               # by the selection rule (shorter, fewer turns, first in the move
+                               # order) replaces the beam if it beats every finisher: the beam
+                               # restarts from it alone (its KV rows re-fed). Legs are planned on
+                               # their own (a leg's first move is no turn), so the rule is leg by leg.
 
     dominance: bool = False    # beam, with merge: merge extended to candidates at the same cell and
                                # sub-goal at the same step that arrived by different moves: the one
@@ -193,6 +212,8 @@ class DecodeConfig:
         if self.closed and not self.leg_stop:
             raise ValueError("closed needs leg_stop (every hypothesis on a leg must have started it at "
                              "the same step)")
+        if self.leg_best and not (self.rollout and self.leg_stop):
+            raise ValueError("leg_best needs rollout (its completions) and leg_stop (a leg's finish)")
 
 
 @dataclasses.dataclass
@@ -379,7 +400,7 @@ def _rollout_pass(runner, req, free_u8, states, rows, logits, past_k, past_v, t,
     return fut
 
 
-def _rollouts(runner, req, free_u8, states, rows, logits, past_k, past_v, t, cfg, spec):
+def _rollouts(runner, req, free_u8, states, rows, logits, past_k, past_v, t, cfg, spec, sink=None):
     """The rollouts of states[i], i in rows (DecodeConfig.rollout): rollout_width passes, the
     r-th starting with the r-th best legal move; each is a path the policy finds, so the cheapest
     (the first of equal costs) is the best bound and becomes states[i].ro (None if all failed)."""
@@ -390,6 +411,8 @@ def _rollouts(runner, req, free_u8, states, rows, logits, past_k, past_v, t, cfg
             if fut[i] is None:
                 continue
             states[i].ro = fut[i]
+            if sink is not None:
+                sink.append(states[i].path + [list(c) for c in fut[i]])
             c = _rollout_cost(states[i], cfg.rollout_turn_cost)
             if best[i] is None or c < best[i][0]:
                 best[i] = (c, fut[i])
@@ -409,6 +432,39 @@ def _dominates(turns_a, moves_a, fresh_a, same_move, turns_b, moves_b, fresh_b) 
     if same_move or (fresh_a and fresh_b):
         return (turns_a, moves_a) < (turns_b, moves_b)
     return turns_a + 1 < turns_b or (turns_a + 1 == turns_b and moves_a < moves_b)
+
+
+def _path_key(req, path) -> tuple:
+    """The selection rule's key of a path from req.start: (length, turns within legs, moves)."""
+    cells = [tuple(req.start)] + [tuple(c) for c in path]
+    mv = [move_index(a, b) for a, b in zip(cells, cells[1:])]
+    wp = advance_goal(tuple(req.start), 0, req.waypoints)
+    turns, prev, fresh = 0, NUM_MOVES, True
+    for c, m in zip(cells[1:], mv):
+        turns += int(not fresh and m != prev)
+        prev, nwp = m, advance_goal(c, wp, req.waypoints)
+        fresh, wp = nwp != wp, nwp
+    return len(path), turns, mv
+
+
+def _restart(runner, req, free_u8, path):
+    """(state at the end of path, past_k, past_v): the states before each of path's moves fed as
+    the tokens 0..len-1 of one row in one call from an empty cache (the C++ re-feeds the same way)."""
+    cells = [tuple(req.start)] + [tuple(c) for c in path]
+    s = _State(cells[0], advance_goal(cells[0], 0, req.waypoints), NUM_MOVES, [], 0.0)
+    states = [s]
+    turns = 0
+    for c in cells[1:]:
+        m = move_index(s.cell, c)
+        turns += int(not s.fresh and s.prev < NUM_MOVES and m != s.prev)
+        wp = advance_goal(c, s.wp, req.waypoints)
+        s = _State(c, wp, m, s.path + [list(c)], 0.0, turns, wp != s.wp)
+        states.append(s)
+    rows = [_feeds(req, [st], j) for j, st in enumerate(states[:-1])]
+    feeds = {k: np.concatenate([r[k] for r in rows], axis=1) for k in FEED_NAMES}
+    past_k, past_v = runner.empty_cache(1)
+    _, past_k, past_v = runner.step(free_u8, runner.n_prefix, feeds, past_k, past_v)
+    return s, past_k, past_v
 
 
 def _final_score(req, s, cfg) -> float:
@@ -447,7 +503,11 @@ def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: 
     reached = {(live[0].cell, live[0].wp): 0}
     past_k, past_v = runner.empty_cache(1)
     n_prefix = runner.n_prefix
-    for t in range(cfg.t_max):
+    leg_best = cfg.leg_best
+    comp: list = []   # leg_best: the current leg's rollout completions (paths)
+    t = -1
+    while t + 1 < cfg.t_max:
+        t += 1
         if visit is not None:
             for s in live:
                 visit(s.path)
@@ -460,7 +520,8 @@ def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: 
                         s.ro = []
                 todo = [i for i, s in enumerate(live) if s.ro is None]
                 if todo:
-                    _rollouts(runner, req, free_u8, live, todo, logits, past_k, past_v, t, cfg, spec)
+                    _rollouts(runner, req, free_u8, live, todo, logits, past_k, past_v, t, cfg, spec,
+                              comp if leg_best else None)
                 rem = [_rollout_cost(s, cfg.rollout_turn_cost) if s.ro is not None else rem[i]
                        for i, s in enumerate(live)]
             h = [lam * max(float(rem[i]) + tails[s.wp], 1.0) for i, s in enumerate(live)]
@@ -547,6 +608,20 @@ def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: 
             keep = [k for k in range(len(new_live)) if keys[k] >= keys[0] - cfg.prune]
             new_live, parents = [new_live[k] for k in keep], [parents[k] for k in keep]
             keys = [keys[k] for k in keep]
+        if leg_best and comp:
+            cur = max(s.wp for s in live)
+            done = [f[1].path for f in finished] + [s.path for s in new_live if s.wp > cur]
+            if done:
+                best_c = min(comp, key=lambda p: _path_key(req, p))
+                if _path_key(req, best_c) < min(_path_key(req, p) for p in done):
+                    if finished:   # the final leg: the completion is the answer
+                        return best_c, True
+                    s0, past_k, past_v = _restart(runner, req, free_u8, best_c)
+                    live, keys, t = [s0], [0.0], len(best_c) - 1
+                    reached = {(s0.cell, s0.wp): t + 1}
+                    comp = []
+                    continue
+                comp = []
         if shortest and finished:   # every later finish would be longer
             live = new_live
             break

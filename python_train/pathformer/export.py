@@ -24,6 +24,7 @@ import torch
 from . import __version__
 from .decode import (EXPORT_CLOSED, EXPORT_DOMINANCE, EXPORT_LEG_STOP, EXPORT_MERGE, EXPORT_ROLLOUT,
                      EXPORT_ROLLOUT_TAU, EXPORT_ROLLOUT_WIDTH, EXPORT_SELECT, EXPORT_TURN_PENALTY,
+                     EXPORT_LEG_BEST,
                      EXPORT_VALUE_WEIGHTS, FEED_NAMES, DecodeConfig)
 from .lattice import DEFAULT_SPEC, MOVES
 from .robot import load_chain
@@ -168,6 +169,7 @@ def export_model(model, out_path, extra_meta: dict | None = None) -> dict:
                                                              rollout=EXPORT_ROLLOUT,
                                                              rollout_tau=EXPORT_ROLLOUT_TAU,
                                                              rollout_width=EXPORT_ROLLOUT_WIDTH,
+                                                             leg_best=EXPORT_LEG_BEST and EXPORT_ROLLOUT,
                                                              rollout_turn_cost=model.cfg.value_turn_cost)),
                              sort_keys=True),
         "workspace": json.dumps(DEFAULT_WORKSPACE.to_dict(), sort_keys=True),

@@ -56,17 +56,50 @@ def find_detour_case(runner, cfg, seed: int = 321, max_scenes: int = 400, ratio:
     raise RuntimeError(f"no detour case in {max_scenes} scenes of seed {seed}")
 
 
-def make_golden(model_path, out, t_max: int = 64, detour: bool = False) -> dict:
+def find_leg_best_case(runner, cfg, kind: str, seed: int = 321, max_scenes: int = 400):
+    """A generated request whose beam path (cfg, with leg_best) differs from the same beam's
+    without leg_best, the first in scene order of its kind: "final", the paths part on the final
+    leg (the completion is the answer), or "restart", on an earlier leg (the beam restarts from
+    the completion). Returns (free, [trajectory record])."""
+    from dataclasses import replace
+    if not cfg.leg_best:
+        raise RuntimeError("the model's exported beam has no leg_best")
+    no_lb = replace(cfg, leg_best=False)
+    _init_worker(omega_mask())
+    for i in range(max_scenes):
+        _, _, free, trajs = generate_scene_block((seed, 0, i, 2))
+        for r in trajs:
+            req = Request.from_record(r, free)
+            if (kind == "restart") != (len(req.waypoints) > 1):
+                continue
+            a, b = beam_search(runner, req, cfg)[0], beam_search(runner, req, no_lb)[0]
+            if a == b:
+                continue
+            wp = advance_goal(tuple(req.start), 0, req.waypoints)
+            for ca, cb in zip(a, b):
+                if ca != cb:
+                    break
+                wp = advance_goal(tuple(ca), wp, req.waypoints)
+            if (wp == len(req.waypoints) - 1) == (kind == "final"):
+                return free, [r]
+    raise RuntimeError(f"no leg_best {kind} case in {max_scenes} scenes of seed {seed}")
+
+
+def make_golden(model_path, out, t_max: int = 64, detour: bool = False, leg_best: str | None = None) -> dict:
+    from dataclasses import replace
     runner, meta = load_runner(model_path)
     free, trajs = golden_case()
     cfg = DecodeConfig(**{**exported_beam(meta, runner), "t_max": t_max})
     if detour:
         free, trajs = find_detour_case(runner, cfg)
+    if leg_best:
+        free, trajs = find_leg_best_case(runner, cfg, leg_best)
     cases = []
     for r in trajs:
         req = Request.from_record(r, free)
         g, g_term = greedy(runner, req, cfg)
         b, b_term = beam_search(runner, req, cfg)
+        extra = {"beam_path_no_leg_best": beam_search(runner, req, replace(cfg, leg_best=False))[0]} if leg_best else {}
         # raw logits of the first steps of the greedy rollout
         pk, pv = runner.empty_cache(1)
         s = _State(tuple(req.start), advance_goal(req.start, 0, req.waypoints), NUM_MOVES, [], 0.0)
@@ -87,7 +120,7 @@ def make_golden(model_path, out, t_max: int = 64, detour: bool = False) -> dict:
         cases.append({"id": len(cases), "task": r["task"], "start": r["start"], "waypoints": r["waypoints"],
                       "expert_path": r["path"], "greedy_path": g, "greedy_terminated": g_term,
                       "beam_path": b, "beam_terminated": b_term, "greedy_logits": logits,
-                      **({"greedy_remaining": remaining} if remaining else {})})
+                      **({"greedy_remaining": remaining} if remaining else {}), **extra})
     data = {"model": Path(model_path).name,
             "model_sha256": hashlib.sha256(Path(model_path).read_bytes()).hexdigest(),
             "lattice": DEFAULT_SPEC.to_dict(), "t_max": t_max, "decode": cfg.__dict__,
@@ -104,8 +137,14 @@ def main(argv=None) -> int:
     p.add_argument("--detour-case", action="store_true",
                    help="one generated request whose greedy path is a detour that the beam shortens "
                         "(tests/data/golden_detour.json, for the planner's detour retry)")
+    p.add_argument("--leg-best-case", choices=("final", "restart"), default=None,
+                   help="one generated request where the beam's leg_best changes its path on the final "
+                        "leg (tests/data/golden_leg_best.json) or on an earlier one (golden_leg_restart.json)")
     a = p.parse_args(argv)
-    d = make_golden(a.model, a.out, 256 if a.detour_case else a.t_max, detour=a.detour_case)
+    if a.detour_case and a.leg_best_case:
+        p.error("--detour-case and --leg-best-case are exclusive")
+    d = make_golden(a.model, a.out, 256 if a.detour_case or a.leg_best_case else a.t_max,
+                    detour=a.detour_case, leg_best=a.leg_best_case)
     print(f"golden: {len(d['cases'])} cases -> {a.out}")
     return 0
 

@@ -129,11 +129,11 @@ def exported_beam(meta: dict, runner, *, value_weight: float | None = None, turn
                   select: str | None = None, merge: bool | None = None, leg_stop: bool | None = None,
                   closed: bool | None = None, dominance: bool | None = None,
                   rollout: bool | None = None, rollout_tau: float | None = None,
-                  rollout_width: int | None = None) -> dict:
+                  rollout_width: int | None = None, leg_best: bool | None = None) -> dict:
     """The beam's rules as DecodeConfig keyword arguments: each None is this model's exported
     default, kept consistent with the rules it depends on (merge and leg_stop need select
     "shortest", closed needs leg_stop, dominance needs merge, rollout a value weight > 0, so the
-    exported rollout is off when the weight is set to 0); an explicit rule that breaks that
+    exported rollout is off when the weight is set to 0, leg_best the rollout and leg_stop); an explicit rule that breaks that
     chain, or a value weight for a graph without the `remaining` output, is a ValueError. The one
     place that resolves the exported decoder (eval, dagger and the golden files use it)."""
     from .decode import BEAM_SELECT
@@ -176,10 +176,15 @@ def exported_beam(meta: dict, runner, *, value_weight: float | None = None, turn
         rollout_width = default_rollout_width(meta)
     elif not 1 <= rollout_width <= 6:
         raise ValueError(f"--rollout-width must be in [1, 6], got {rollout_width}")
+    if leg_best is None:
+        leg_best = bool(meta.get("decode", {}).get("leg_best", False)) and rollout and leg_stop
+    elif leg_best and not (rollout and leg_stop):
+        raise ValueError("--leg-best needs --rollout and --leg-stop")
     if rollout and "rollout_turn_cost" not in meta.get("decode", {}):   # an older graph: the head's unit
         turn_cost = float(meta.get("model_config", {}).get("value_turn_cost", 0.0))
     return dict(t_max=int(meta.get("t_max", 256)), value_weight=float(value_weight),
                 turn_penalty=float(turn_penalty), select=select, merge=bool(merge),
                 leg_stop=bool(leg_stop), closed=bool(closed), dominance=bool(dominance),
                 rollout=bool(rollout), rollout_tau=float(rollout_tau), rollout_turn_cost=float(turn_cost),
-                rollout_width=int(rollout_width), rollout_slack=default_rollout_slack(meta))
+                rollout_width=int(rollout_width), rollout_slack=default_rollout_slack(meta),
+                leg_best=bool(leg_best))

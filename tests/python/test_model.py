@@ -122,11 +122,14 @@ def test_exported_beam_resolves_the_metadata_defaults_and_refuses_a_broken_chain
     meta = {"t_max": 99, "decode": {"value_weight": 0.2, "turn_penalty": 0.5, "select": "shortest",
                                     "merge": True, "leg_stop": True, "closed": True, "dominance": True,
                                     "rollout": True, "rollout_tau": 0.5, "rollout_turn_cost": 5.0,
-                                    "rollout_slack": [2, 7], "rollout_width": 2}}
+                                    "rollout_slack": [2, 7], "rollout_width": 2, "leg_best": True}}
     assert exported_beam(meta, _R()) == dict(t_max=99, value_weight=0.2, turn_penalty=0.5, select="shortest",
                                              merge=True, leg_stop=True, closed=True, dominance=True,
                                              rollout=True, rollout_tau=0.5, rollout_turn_cost=5.0,
-                                             rollout_width=2, rollout_slack=(2, 7))
+                                             rollout_width=2, rollout_slack=(2, 7), leg_best=True)
+    # leg_best hangs on the rollout and leg_stop: off with either
+    assert not exported_beam(meta, _R(), rollout=False)["leg_best"]
+    assert not exported_beam(meta, _R(), leg_stop=False, closed=False)["leg_best"]
     # the rollout replaces the value: off with a zero weight; a graph before it: the head, with
     # the head's unit (value_turn_cost) should --rollout be asked for
     assert not exported_beam(meta, _R(), value_weight=0.0)["rollout"]
@@ -144,7 +147,8 @@ def test_exported_beam_resolves_the_metadata_defaults_and_refuses_a_broken_chain
     for kw, flag in ((dict(select="score", merge=True), "--merge"), (dict(select="score", leg_stop=True), "--leg-stop"),
                      (dict(leg_stop=False, closed=True), "--closed"), (dict(merge=False, dominance=True), "--dominance"),
                      (dict(select="best"), "--select"), (dict(value_weight=0.0, rollout=True), "--rollout"),
-                     (dict(rollout_tau=-1.0), "--rollout-tau"), (dict(rollout_width=0), "--rollout-width")):
+                     (dict(rollout_tau=-1.0), "--rollout-tau"), (dict(rollout_width=0), "--rollout-width"),
+                     (dict(rollout=False, leg_best=True), "--leg-best")):
         with pytest.raises(ValueError, match=flag):
             exported_beam(meta, _R(), **kw)
     old, old_meta = load_runner(ROOT / "tests" / "data" / "tiny_model.onnx")   # no `remaining` output
@@ -721,6 +725,53 @@ def test_rollout_value_replaces_a_misleading_head_and_reuses_the_parents_rollout
     assert again == path and 0 < reused < r.rollout_rows
     with pytest.raises(ValueError, match="rollout"):
         DecodeConfig(rollout=True)
+    with pytest.raises(ValueError, match="leg_best needs rollout"):
+        DecodeConfig(value_weight=0.1, select="shortest", leg_stop=True, leg_best=True)
+
+
+@pytest.mark.parametrize("name", ["golden_leg_best.json", "golden_leg_restart.json"])
+def test_leg_best_takes_a_rollouts_completion_that_beats_every_finisher(name):
+    """leg_best (the shipped default): on the golden requests (pathformer.golden --leg-best-case
+    final / restart: the first generated ones where it changes the path, on the final leg / on an
+    earlier one) the beam returns a path that comes first by the selection rule (shorter, or as
+    short with fewer turns) against the same beam without it; the restart re-feeds the completion
+    from an empty cache, whose logits equal the beam's rows."""
+    import dataclasses
+    import pathformer.decode as dec
+    from pathformer.data import PHASE_ID, TASK_ID
+    golden = json.loads((ROOT / "tests" / "data" / name).read_text())
+    model = ROOT / "models" / "pathformer.onnx"
+    assert golden["model_sha256"] == __import__("hashlib").sha256(model.read_bytes()).hexdigest(), \
+        f"models/pathformer.onnx changed: regenerate tests/data/{name} (python -m pathformer.golden)"
+    runner, meta = load_runner(model)
+    cfg = DecodeConfig(**{k: (tuple(v) if k == "rollout_slack" else v) for k, v in golden["decode"].items()})
+    assert cfg.leg_best and meta["decode"]["leg_best"]
+    free = np.frombuffer(golden["free"].encode(), dtype=np.uint8).reshape(45, 45, 35) == ord("1")
+    (c,) = golden["cases"]
+    req = Request(free, tuple(c["start"]), [tuple(w["cell"]) for w in c["waypoints"]],
+                  [PHASE_ID[w["phase"]] for w in c["waypoints"]], TASK_ID[c["task"]])
+    with_lb, term = beam_search(runner, req, cfg)
+    without, _ = beam_search(runner, req, dataclasses.replace(cfg, leg_best=False))
+    assert term and with_lb == c["beam_path"] and without == c["beam_path_no_leg_best"]
+    assert dec._path_key(req, with_lb) < dec._path_key(req, without)
+    assert with_lb[-1] == list(req.waypoints[-1])
+    if name == "golden_leg_restart.json":
+        assert len(req.waypoints) > 1
+        # the re-fed cache continues like the step-by-step one: the last token's logits agree
+        k = len(with_lb) // 2
+        s, pk, pv = dec._restart(runner, req, np.ascontiguousarray(free, dtype=np.uint8), with_lb[:k])
+        assert s.cell == tuple(with_lb[k - 1]) and pk.shape[3] == runner.n_prefix + k
+        st = dec._State(tuple(req.start), dec.advance_goal(req.start, 0, req.waypoints), dec.NUM_MOVES, [], 0.0)
+        pk1, pv1 = runner.empty_cache(1)
+        cells = [tuple(req.start)] + [tuple(x) for x in with_lb]
+        for j in range(k + 1):
+            lo1, pk1, pv1 = runner.step(np.ascontiguousarray(free, dtype=np.uint8), runner.n_prefix if j == 0 else 0,
+                                        dec._feeds(req, [st], j), pk1, pv1)
+            if j < k:
+                m = dec.move_index(st.cell, cells[j + 1])
+                st = dec._State(cells[j + 1], dec.advance_goal(cells[j + 1], st.wp, req.waypoints), m, [], 0.0)
+        lo2, _, _ = runner.step(np.ascontiguousarray(free, dtype=np.uint8), 0, dec._feeds(req, [s], k), pk, pv)
+        np.testing.assert_allclose(lo1, lo2, atol=1e-4)
 
 
 def test_rollout_is_the_greedy_path_of_the_leg_and_reuse_changes_no_path(small_corpus, monkeypatch):

@@ -86,6 +86,7 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
     rollout_tau_ = config.rollout_tau.value_or(mi.decode.rollout_tau);
     rollout_width_ = config.rollout_width.value_or(mi.decode.rollout_width);
     rollout_turn_cost_ = mi.decode.rollout_turn_cost;
+    leg_best_ = config.leg_best.value_or(mi.decode.leg_best && rollout_ && leg_stop_);
     t_max_ = config.t_max.value_or(mi.t_max);
   }
   if (config.mode == Mode::kGreedy) {
@@ -97,6 +98,7 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
     closed_ = false;
     dominance_ = false;
     rollout_ = false;
+    leg_best_ = false;
   }
   if (closed_) reached_.resize(static_cast<std::size_t>(lattice_.num_cells()));
   const std::size_t b = std::max(beam_, 1);
@@ -105,7 +107,8 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
   next_live_.reserve(b);
   // A step adds at most one node per kept hypothesis, or with dominance (whose drops free slots
   // again) one per candidate.
-  nodes_.reserve((dominance_ ? b * kNumLogits : b) * t + 1);
+  // leg_best: a restart adds the nodes of its rollout's moves, at most t_max_ in a decode.
+  nodes_.reserve((dominance_ ? b * kNumLogits : b) * t + 1 + (leg_best_ ? t : 0));
   cand_.reserve(b * kNumLogits);
   closed_cand_.reserve(b * kNumLogits);
   finished_.reserve(b * t + 1);
@@ -152,6 +155,13 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
     ro_logits_.resize(b * kNumLogits);
     ro_span_.reserve(b * t);
     ro_moves_.reserve(b * t * 4);
+  }
+  if (leg_best_ && policy_ != nullptr) {
+    lb_future_.reserve(t);
+    lb_moves_.reserve(t);
+    lb_try_.reserve(t);
+    lb_feeds_.resize(policy_->config().max_tokens_per_step);
+    lb_logits_.resize(static_cast<std::size_t>(policy_->config().max_tokens_per_step) * kNumLogits);
   }
 }
 
@@ -316,6 +326,9 @@ Status LatticeDecoder::Decode(const DecodeRequest& req, DecodeResult* result) {
     return FailedPrecondition("rollout needs the model's exported rollout_slack (a graph exported with the "
                               "rollout beam)");
   }
+  if (leg_best_ && !(rollout_ && leg_stop_)) {
+    return InvalidArgument("leg_best needs rollout (its completions) and leg_stop (a leg's finish)");
+  }
   if (rollout_width_ < 1 || rollout_width_ > kNumMoves) {
     return InvalidArgument("rollout_width must be in [1, 6], got " + std::to_string(rollout_width_));
   }
@@ -334,6 +347,7 @@ Status LatticeDecoder::Decode(const DecodeRequest& req, DecodeResult* result) {
   result->terminated = false;
   result->steps = 0;
   result->rollout_calls = 0;
+  result->leg_restarts = 0;
   result->policy_ms = 0.0;
   result->step_ms.clear();
   if (config_.record_step_times) result->step_ms.reserve(t_max_);
@@ -470,13 +484,13 @@ Status LatticeDecoder::GreedySpeculative(const DecodeRequest& req, DecodeResult*
   return Status::Ok();
 }
 
-void LatticeDecoder::ResetReached(const Cell& start, int wp) {
+void LatticeDecoder::ResetReached(const Cell& start, int wp, int step) {
   if (!closed_) return;
   if (++decode_id_ == 0) {  // wrapped: no entry may look current
     std::fill(reached_.begin(), reached_.end(), Reached{});
     decode_id_ = 1;
   }
-  ReachedBefore(start, wp, 0);
+  ReachedBefore(start, wp, step);
 }
 
 bool LatticeDecoder::ReachedBefore(const Cell& cell, int wp, int step) {
@@ -668,6 +682,7 @@ Status LatticeDecoder::Beam(const DecodeRequest& req, DecodeResult* result) {
   for (int i = 0; i < beam_; ++i) logit_row_[i] = i;
   ro_moves_.clear();
   ro_span_.clear();
+  lb_valid_ = false;
   for (int t = 0; t < t_max_; ++t) {
     Status s = RunStep(req, live_, t, /*as_tokens=*/false, result);
     if (!s.ok()) return s;
@@ -677,6 +692,13 @@ Status LatticeDecoder::Beam(const DecodeRequest& req, DecodeResult* result) {
     }
     const int e = BeamExpand(req, logit_row_.data());
     if (e == kEndKeep) break;
+    if (leg_best_) {
+      int outcome = kLegNone;
+      s = LegBest(req, &t, result, &outcome);
+      if (!s.ok()) return s;
+      if (outcome == kLegAnswer) return Status::Ok();
+      if (outcome == kLegRestart) continue;
+    }
     if (e == kEnd) {
       live_.swap(next_live_);
       break;
@@ -715,6 +737,123 @@ double LatticeDecoder::MovesCost(int prev, const int* moves, int n) const {
 double LatticeDecoder::RolloutCost(const Hyp& h) const {
   const int begin = ro_span_[h.ro][0] + h.ro_pos;
   return MovesCost(h.fresh ? kNumMoves : h.prev, ro_moves_.data() + begin, ro_span_[h.ro][1] - begin);
+}
+
+void LatticeDecoder::OfferCompletion(const Hyp& h, const std::vector<int>& future) {
+  // pathformer.decode._path_key: (length, turns within legs, moves); a rollout stays on h's leg.
+  const int len = h.len + static_cast<int>(future.size());
+  int turns = h.turns;
+  int prev = h.fresh ? kNumMoves : h.prev;
+  for (int m : future) {
+    turns += prev != kNumMoves && m != prev ? 1 : 0;
+    prev = m;
+  }
+  bool have_moves = false;
+  if (lb_valid_) {
+    if (len != lb_len_) {
+      if (len > lb_len_) return;
+    } else if (turns != lb_turns_) {
+      if (turns > lb_turns_) return;
+    } else {
+      CollectMoves(h.node, h.len, &lb_try_);
+      lb_try_.insert(lb_try_.end(), future.begin(), future.end());
+      if (!std::lexicographical_compare(lb_try_.begin(), lb_try_.end(), lb_moves_.begin(), lb_moves_.end())) {
+        return;
+      }
+      have_moves = true;
+    }
+  }
+  if (!have_moves) {
+    CollectMoves(h.node, h.len, &lb_try_);
+    lb_try_.insert(lb_try_.end(), future.begin(), future.end());
+  }
+  lb_moves_.swap(lb_try_);
+  lb_future_.assign(future.begin(), future.end());
+  lb_valid_ = true;
+  lb_node_ = h.node;
+  lb_prefix_len_ = h.len;
+  lb_len_ = len;
+  lb_turns_ = turns;
+}
+
+bool LatticeDecoder::CompletionBefore(const Hyp& h) {
+  if (lb_len_ != h.len) return lb_len_ < h.len;
+  if (lb_turns_ != h.turns) return lb_turns_ < h.turns;
+  CollectMoves(h.node, h.len, &moves_b_);
+  return std::lexicographical_compare(lb_moves_.begin(), lb_moves_.end(), moves_b_.begin(), moves_b_.end());
+}
+
+Status LatticeDecoder::LegBest(const DecodeRequest& req, int* t, DecodeResult* result, int* outcome) {
+  // pathformer.decode.beam_search (leg_best): once a leg has finishers (TERMINAL on the final
+  // leg, else the next live set's hypotheses past the live set's sub-goal), the kept completion
+  // wins only if it comes before every one of them; either way the leg's record ends there.
+  *outcome = kLegNone;
+  if (!lb_valid_) return Status::Ok();
+  int cur = -1;
+  for (const Hyp& h : live_) cur = std::max(cur, h.wp);
+  bool any = false;
+  bool beats = true;
+  for (const Finished& f : finished_) {
+    any = true;
+    beats = beats && CompletionBefore(f.hyp);
+  }
+  for (const Hyp& h : next_live_) {
+    if (h.wp <= cur) continue;
+    any = true;
+    beats = beats && CompletionBefore(h);
+  }
+  if (!any) return Status::Ok();
+  lb_valid_ = false;
+  if (!beats) return Status::Ok();
+  Cell cell = lb_prefix_len_ > 0 ? nodes_[lb_node_].cell : req.start;
+  if (!finished_.empty()) {  // the final leg: the completion is the answer
+    ExtractPath(lb_node_, lb_prefix_len_, &result->path);
+    for (int m : lb_future_) {
+      cell = Neighbour(cell, m);
+      result->path.push_back(cell);
+    }
+    result->terminated = true;
+    *outcome = kLegAnswer;
+    return Status::Ok();
+  }
+  int node = lb_node_;
+  for (int m : lb_future_) {
+    cell = Neighbour(cell, m);
+    nodes_.push_back({cell, node, m});
+    node = static_cast<int>(nodes_.size()) - 1;
+  }
+  Hyp h{cell, AdvanceGoal(cell, cur, req.waypoints), lb_future_.back(), 0.0, node, lb_len_};
+  h.turns = lb_turns_;
+  h.fresh = true;  // the completion ends on the leg's waypoint
+  h.ro = kRolloutUnknown;
+  // The states before each of its moves, tokens 0..len-1 of one row from an empty cache, in
+  // calls of up to max_tokens_per_step tokens (Python feeds them in one call: float rounding).
+  Status s = policy_->BeginEpisode(req.free->data(), req.free->size());
+  if (!s.ok()) return s;
+  Hyp st{req.start, AdvanceGoal(req.start, 0, req.waypoints), kNumMoves, 0.0, -1, 0};
+  const int chunk = static_cast<int>(lb_feeds_.size());
+  int k = 0;
+  for (int j = 0; j < lb_len_; ++j) {
+    FillFeatures(req, st, j, &lb_feeds_[k++]);
+    if (k == chunk || j + 1 == lb_len_) {
+      const auto t0 = Clock::now();
+      s = policy_->StepTokens(lb_feeds_.data(), 1, k, lb_logits_.data(), nullptr);
+      result->policy_ms += MsSince(t0);
+      ++result->steps;
+      if (!s.ok()) return s;
+      k = 0;
+    }
+    const int m = lb_moves_[j];
+    st.cell = Neighbour(st.cell, m);
+    st.prev = m;
+    st.wp = AdvanceGoal(st.cell, st.wp, req.waypoints);
+  }
+  live_.assign(1, h);
+  ResetReached(h.cell, h.wp, lb_len_);
+  *t = lb_len_ - 1;
+  ++result->leg_restarts;
+  *outcome = kLegRestart;
+  return Status::Ok();
 }
 
 Status LatticeDecoder::RolloutValues(const DecodeRequest& req, int t, DecodeResult* result) {
@@ -836,6 +975,7 @@ Status LatticeDecoder::RolloutValues(const DecodeRequest& req, int t, DecodeResu
     for (int j = 0; j < n; ++j) {  // the cheapest pass so far (the first of equal costs)
       if (ro_failed_[j]) continue;
       const Hyp& h = live_[ro_rows_[j]];
+      if (leg_best_) OfferCompletion(h, ro_future_[j]);
       const double c = MovesCost(h.fresh ? kNumMoves : h.prev, ro_future_[j].data(),
                                  static_cast<int>(ro_future_[j].size()));
       if (c < ro_best_cost_[j]) {

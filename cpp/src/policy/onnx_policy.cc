@@ -364,6 +364,13 @@ Status OnnxPolicy::ReadMetadata(const LatticeSpec& expected) {
     } else if (mi.decode.rollout) {
       return FailedPrecondition("decode metadata rollout needs rollout_slack");
     }
+    if (d.contains("leg_best")) {
+      if (!d["leg_best"].is_boolean()) return FailedPrecondition("decode metadata leg_best must be true or false");
+      mi.decode.leg_best = d["leg_best"].get<bool>();
+      if (mi.decode.leg_best && !(mi.decode.rollout && mi.decode.leg_stop)) {
+        return FailedPrecondition("decode metadata leg_best needs rollout and leg_stop");
+      }
+    }
     if (mi.decode.rollout && !(mi.decode.value_weight > 0.0)) {
       return FailedPrecondition("decode metadata rollout needs value_weight > 0");
     }

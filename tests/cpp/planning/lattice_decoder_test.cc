@@ -322,6 +322,53 @@ TEST(RolloutBeam, ShippedDefaultRunsRolloutsAndNeedsAValueWeight) {
   EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << s.ToString();
 }
 
+// leg_best (the shipped default): on the golden requests where it changes the Python beam's path
+// (pathformer.golden --leg-best-case final / restart) the C++ beam takes the same rollout
+// completion, as the answer on the final leg or by restarting from it on an earlier leg, and
+// without it returns the Python beam's other path; it needs the rollout.
+TEST(RolloutBeam, LegBestTakesTheSameCompletionAsPython) {
+  std::unique_ptr<OnnxPolicy> policy;
+  ASSERT_NO_FATAL_FAILURE(testing::LoadShippedPolicy(&policy));
+  EXPECT_TRUE(policy->info().decode.leg_best);
+  for (const char* name : {"golden_leg_best.json", "golden_leg_restart.json"}) {
+    SCOPED_TRACE(name);
+    auto golden = std::make_unique<GoldenTiny>();
+    ASSERT_TRUE(testing::LoadGolden(name, golden.get()));
+    ASSERT_EQ(golden->cases.size(), 1u);
+    const auto& gc = golden->cases[0];
+    ASSERT_FALSE(gc.beam_path_no_leg_best.empty());
+    LatticeDecoder::Config c;
+    c.t_max = golden->t_max;
+    c.mode = LatticeDecoder::Mode::kBeam;
+    LatticeDecoder with(policy.get(), c);
+    EXPECT_TRUE(with.leg_best());
+    c.leg_best = false;
+    LatticeDecoder without(policy.get(), c);
+    DecodeResult a, b;
+    ASSERT_TRUE(with.Decode(gc.request, &a).ok());
+    ASSERT_TRUE(without.Decode(gc.request, &b).ok());
+    EXPECT_TRUE(a.terminated);
+    EXPECT_EQ(a.path, gc.beam_path);
+    EXPECT_EQ(b.path, gc.beam_path_no_leg_best);
+    EXPECT_NE(a.path, b.path);
+    EXPECT_LE(a.path.size(), b.path.size());
+    EXPECT_EQ(b.leg_restarts, 0);
+    // the final leg's completion is the answer (no restart); an earlier leg's restarts the beam
+    EXPECT_EQ(a.leg_restarts > 0, gc.request.waypoints.size() > 1) << a.leg_restarts;
+  }
+  LatticeDecoder::Config c;
+  c.mode = LatticeDecoder::Mode::kBeam;
+  c.rollout = false;
+  EXPECT_FALSE(LatticeDecoder(policy.get(), c).leg_best());  // the runtime's retry beam: off
+  c.leg_best = true;
+  auto golden = std::make_unique<GoldenTiny>();
+  ASSERT_TRUE(testing::LoadGolden("golden_leg_best.json", golden.get()));
+  DecodeResult r;
+  Status s = LatticeDecoder(policy.get(), c).Decode(golden->cases[0].request, &r);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << s.ToString();
+  EXPECT_NE(s.message().find("leg_best needs rollout"), std::string::npos) << s.message();
+}
+
 // value_weight > 0 needs the graph's `remaining` output: the tiny model predates it.
 TEST_F(LatticeDecoderTest, ValueWeightNeedsTheRemainingOutput) {
   EXPECT_FALSE(policy_->info().has_remaining);

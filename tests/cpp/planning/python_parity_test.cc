@@ -1,8 +1,8 @@
 // Cross-language parity on a generated corpus: the Python evaluator (onnxruntime through
 // pathformer.decode) and the C++ decoder must decode the same paths with the tiny model (greedy;
 // the pruned beam, speculative on the C++ side, with the turn penalty, select shortest and merge)
-// and with the shipped model (its default value-guided, merged beam with rollouts, with the head's
-// value, and pruned (+ speculative, which the rollout beam does not use)).
+// and with the shipped model (its default value-guided, merged beam with rollouts and leg_best,
+// without leg_best, with the head's value, and pruned (+ speculative, which the rollout beam does not use)).
 // Needs PATHFORMER_PYTHON (the project venv); skipped without it.
 #include <gtest/gtest.h>
 
@@ -153,7 +153,11 @@ TEST(PythonParity, ShippedModelValueGuidedBeamOnGeneratedCorpus) {
   const std::string model = std::string(PATHFORMER_SOURCE_DIR) + "/models/pathformer.onnx";
   LatticeDecoder::Config cfg;
   cfg.mode = LatticeDecoder::Mode::kBeam;
-  ExpectParity("--decoder beam --beam 5", cfg, "shipped value-guided beam-5 (rollouts)", 60, model);
+  ExpectParity("--decoder beam --beam 5", cfg, "shipped value-guided beam-5 (rollouts, leg_best)", 60, model);
+  cfg.leg_best = false;
+  ExpectParity("--decoder beam --beam 5 --no-leg-best", cfg, "shipped value-guided beam-5, rollouts without leg_best",
+               60, model);
+  cfg.leg_best.reset();
   cfg.rollout = false;
   ExpectParity("--decoder beam --beam 5 --no-rollout", cfg, "shipped value-guided beam-5, the head's value", 60, model);
   cfg.rollout.reset();

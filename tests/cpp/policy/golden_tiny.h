@@ -19,6 +19,7 @@ inline std::string TinyModelPath() { return std::string(PATHFORMER_TEST_DATA) + 
 struct GoldenCase {
   DecodeRequest request;  // request.free points at GoldenTiny::free
   std::vector<Cell> greedy_path, beam_path;
+  std::vector<Cell> beam_path_no_leg_best;  // golden_leg_*.json: the beam without leg_best
   bool greedy_terminated = false, beam_terminated = false;
   std::vector<std::vector<double>> greedy_logits;  // raw logits of the first greedy steps
   std::vector<double> greedy_remaining;  // the graph's `remaining` output at those steps (if any)
@@ -74,6 +75,7 @@ inline bool LoadGolden(const std::string& name, GoldenTiny* g) {
     gc.request.task = TaskId(c["task"].get<std::string>());
     gc.greedy_path = CellsFromJson(c["greedy_path"]);
     gc.beam_path = CellsFromJson(c["beam_path"]);
+    if (c.contains("beam_path_no_leg_best")) gc.beam_path_no_leg_best = CellsFromJson(c["beam_path_no_leg_best"]);
     gc.greedy_terminated = c["greedy_terminated"].get<bool>();
     gc.beam_terminated = c["beam_terminated"].get<bool>();
     for (const auto& row : c["greedy_logits"]) gc.greedy_logits.push_back(row.get<std::vector<double>>());

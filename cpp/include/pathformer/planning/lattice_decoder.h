@@ -46,6 +46,7 @@ struct DecodeResult {
   double policy_ms = 0.0;   // inside OnnxPolicy::Step()
   std::vector<double> step_ms;  // per-step policy time, when Config::record_step_times
   int rollout_calls = 0;        // of `steps`: policy calls of the beam's rollouts (Config::rollout)
+  int leg_restarts = 0;         // Config::leg_best: legs taken from a rollout's completion
 };
 
 // Index of the sub-goal to execute from `cell` (pathformer.data.advance_goal): skips the
@@ -114,6 +115,12 @@ class LatticeDecoder {
     // Rollout only: rollouts per state, the r-th starting with the r-th best legal move, then
     // greedy; the cheapest is the value (DecodeConfig.rollout_width). Unset = the model's default.
     std::optional<int> rollout_width;
+    // Rollout beam with leg_stop (pathformer.decode DecodeConfig.leg_best): when a leg finishes,
+    // the best completion of the leg that any rollout found (the state's path + its rollout) by
+    // the selection rule replaces the beam if it beats every finisher: on the final leg it is the
+    // answer, otherwise the beam restarts from it alone (its tokens re-fed from an empty cache).
+    // Default: the model's exported choice, off without rollout or leg_stop.
+    std::optional<bool> leg_best;
     std::optional<int> t_max;
     // Beam with closed, runtime only (the planner's beams: RuntimeDecoderConfig, RetryBeamConfig):
     // a step whose candidates are all closed (every one comes back to a cell of the leg: a dead
@@ -188,6 +195,7 @@ class LatticeDecoder {
   bool rollout() const { return rollout_; }
   double rollout_tau() const { return rollout_tau_; }
   int rollout_width() const { return rollout_width_; }
+  bool leg_best() const { return leg_best_; }
   double rollout_turn_cost() const { return rollout_turn_cost_; }
   const Config& config() const { return config_; }
 
@@ -249,6 +257,16 @@ class LatticeDecoder {
   double RolloutCost(const Hyp& h) const;
   // Steps + rollout_turn_cost_ per change of direction of n moves after heading prev.
   double MovesCost(int prev, const int* moves, int n) const;
+  // leg_best: offers h's path + the rollout `future` (moves to h's sub-goal) as the leg's
+  // completion; kept when it comes first by (length, turns, moves).
+  void OfferCompletion(const Hyp& h, const std::vector<int>& future);
+  // leg_best: whether the kept completion comes before h's path by (length, turns, moves).
+  bool CompletionBefore(const Hyp& h);
+  // leg_best, after a step's expansion: kLegNone (go on), kLegAnswer (the completion is the
+  // path: result filled), kLegRestart (live_ is the completion alone, its tokens re-fed; the
+  // next step is *t + 1).
+  enum { kLegNone = 0, kLegAnswer = 1, kLegRestart = 2 };
+  Status LegBest(const DecodeRequest& req, int* t, DecodeResult* result, int* outcome);
   // One policy call: rows as a batch of one token each at step t, or (as_tokens) as consecutive
   // tokens of a single row at steps t, t + 1, ...
   Status RunStep(const DecodeRequest& req, const std::vector<Hyp>& rows, int t, bool as_tokens,
@@ -285,6 +303,7 @@ class LatticeDecoder {
   double value_weight_ = 0.0;
   double turn_penalty_ = 0.0;
   bool rollout_ = false;
+  bool leg_best_ = false;
   double rollout_tau_ = 0.0;
   int rollout_width_ = 1;
   double rollout_turn_cost_ = 0.0;
@@ -329,7 +348,7 @@ class LatticeDecoder {
   // True when `cell` on leg `wp` was first reached before `step`; else records step if first.
   bool ReachedBefore(const Cell& cell, int wp, int step);
   // A new decode (closed): marks the start cell on its leg at step 0.
-  void ResetReached(const Cell& start, int wp);
+  void ResetReached(const Cell& start, int wp, int step = 0);
   std::vector<Candidate> closed_cand_;
   // rollout workspace: every rollout of the decode, moves end to end, and its [begin, end);
   // per rollout row: its live index, moves so far, cell, heading, limit and policy feeds / logits.
@@ -347,6 +366,14 @@ class LatticeDecoder {
   // Append to *draft (after its first entry, the current state) up to max_moves drafted moves.
   void DraftStraight(const DecodeRequest& req, int t, int max_moves, std::vector<Hyp>* draft) const;
   void DraftManhattan(const DecodeRequest& req, int t, int max_moves, std::vector<Hyp>* draft) const;
+  // leg_best: the current leg's best rollout completion (valid): the path of node lb_node_
+  // (lb_prefix_len_ moves) + lb_future_, lb_len_ moves in all, lb_turns_ turns, lb_moves_ all
+  // its moves; re-feed buffers of max_tokens_per_step tokens.
+  bool lb_valid_ = false;
+  int lb_node_ = -1, lb_prefix_len_ = 0, lb_len_ = 0, lb_turns_ = 0;
+  std::vector<int> lb_future_, lb_moves_, lb_try_;
+  std::vector<StepFeatures> lb_feeds_;
+  std::vector<float> lb_logits_;
 };
 
 }  // namespace pathformer

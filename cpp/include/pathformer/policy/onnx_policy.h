@@ -69,6 +69,9 @@ struct ModelDecodeDefaults {
   double rollout_tau = 0.0;
   int rollout_width = 1;  // rollouts per state (DecodeConfig.rollout_width); 1 before the option
   double rollout_turn_cost = 0.0;
+  // Rollout beam with leg_stop: a leg's best rollout completion replaces the beam when it beats
+  // every finisher (DecodeConfig.leg_best); false when the metadata predates it.
+  bool leg_best = false;
   // A rollout gives up after rollout_slack_factor * L1 + rollout_slack_moves moves
   // (DecodeConfig.rollout_slack, needed in the metadata when rollout is set).
   int rollout_slack_factor = 0;
