@@ -40,7 +40,7 @@ def find_detour_case(runner, cfg, seed: int = 321, max_scenes: int = 400, ratio:
     from .metrics import score_trajectory
     is_success = lambda start, pred, wps, free: score_trajectory(start, wps, pred, [], free)["success"]  # noqa: E731
     _init_worker(omega_mask())
-    beam_cfg = replace(cfg, prune=4.0, rollout=False)   # the runtime's retry (RetryBeamConfig): the head's value
+    beam_cfg = replace(cfg, prune=4.0, rollout=False, leg_best=False)   # the runtime's retry (RetryBeamConfig): the head's value
     for i in range(max_scenes):
         _, _, free, trajs = generate_scene_block((seed, 0, i, 2))
         for r in trajs:

@@ -9,23 +9,24 @@ import pytest
 
 from pathformer.corpus import generate_corpus
 from pathformer.decode import (EXPORT_CLOSED, EXPORT_LEG_STOP, EXPORT_MERGE, EXPORT_ROLLOUT, EXPORT_ROLLOUT_TAU,
-                               EXPORT_ROLLOUT_WIDTH, EXPORT_SELECT, EXPORT_TURN_PENALTY, EXPORT_VALUE_WEIGHTS,
+                               EXPORT_ROLLOUT_WIDTH, EXPORT_LEG_BEST, EXPORT_SELECT, EXPORT_TURN_PENALTY, EXPORT_VALUE_WEIGHTS,
                                DecodeConfig, Request, beam_search, greedy)
 from pathformer.evaluate import run_eval
 from pathformer.model_io import load_runner
 
 ROOT = Path(__file__).resolve().parents[2]
 MODEL = ROOT / "models" / "pathformer.onnx"
-# Default beam 5 (value-guided w 0.15 by two greedy rollouts per state, turn penalty 0.5, select
-# "shortest", merged, legs stopped at their first finish, a closed set per leg, turns per leg) on
-# the same 120 fresh trajectories, measured for the shipped 2-layer model (stage 11's weights, the
-# rollout beam of session 31): stepwise 0.979, F1 0.980, success 1.0, length 1.0009 (the head's
-# value, `--no-rollout`, as shipped in sessions 27-30: 0.967, F1 0.969, length 1.0032); greedy (the policy is stage 10's, bit for bit) 0.853, F1 0.894, length 1.038
-# (stage 10 at w 0.1: beam 0.976, F1 0.978, success 1.0, length 1.0017; stage 9: 0.968, F1 0.971, success 1.0,
-# length 1.0032; greedy 0.872, F1 0.904, length 1.025; earlier stages and decoders: git log of
-# this file); the floors leave a margin.
-BEAM_MIN = {"success_rate": 0.97, "stepwise_accuracy": 0.95, "f1": 0.95}
-BEAM_MAX_LENGTH = 1.05
+# Default beam 5 (value-guided w 0.15 by two greedy rollouts per state, a leg's best rollout
+# completion taken when it beats every finisher, turn penalty 0.5, select "shortest", merged, legs
+# stopped at their first finish, a closed set per leg, turns per leg) on the same 120 fresh
+# trajectories, measured for the shipped 2-layer model (stage 11's weights, the rollout beam with
+# leg_best of session 32): stepwise 0.992, F1 0.992, success 1.0, length 1.0 (without leg_best,
+# session 31's default: 0.979, F1 0.980, length 1.0009; the head's value, `--no-rollout`, as shipped
+# in sessions 27-30: 0.967, F1 0.969, length 1.0032); greedy (the policy is stage 10's, bit for
+# bit) 0.853, F1 0.894, length 1.038 (earlier stages and decoders: git log of this file). The
+# floors are the issue's D1 targets less a margin.
+BEAM_MIN = {"success_rate": 0.98, "stepwise_accuracy": 0.96, "f1": 0.97}
+BEAM_MAX_LENGTH = 1.02
 
 
 @pytest.fixture(scope="module")
@@ -60,6 +61,7 @@ def test_committed_model_on_a_fresh_corpus(fresh_corpus, tmp_path):
     assert b["decode_config"]["rollout"] is EXPORT_ROLLOUT is True
     assert b["decode_config"]["rollout_width"] == EXPORT_ROLLOUT_WIDTH == 2
     assert b["decode_config"]["rollout_tau"] == EXPORT_ROLLOUT_TAU
+    assert b["decode_config"]["leg_best"] is EXPORT_LEG_BEST is True
     beam = b["model"]
     assert beam["valid_rate"] == 1.0 and beam["collision_free_rate"] == 1.0
     assert beam["success_rate"] >= BEAM_MIN["success_rate"]
@@ -87,7 +89,8 @@ def test_committed_model_metadata_and_golden():
                             rollout_tau=golden["decode"]["rollout_tau"],
                             rollout_width=golden["decode"]["rollout_width"],
                             rollout_turn_cost=golden["decode"]["rollout_turn_cost"],
-                            rollout_slack=tuple(golden["decode"]["rollout_slack"]))
+                            rollout_slack=tuple(golden["decode"]["rollout_slack"]),
+                            leg_best=golden["decode"]["leg_best"])
         assert beam_search(runner, req, vcfg)[0] == c["beam_path"]
     # the shipped graph carries the remaining head, and its beam default is value-guided
     assert runner.has_remaining and runner.value_target == "subgoal"
