@@ -44,6 +44,7 @@ set(expected
   "decode greedy trajectory_ms long n#" "decode greedy step_ms all p99#"
   "decode beam5 trajectory_ms all p99#" "decode beam5 step_ms all p50#"
   "decode beam5_rollout trajectory_ms all p50#" "decode beam5_rollout rollout_calls_per_request#"
+  "decode beam5_rollout leg_restarts#"
   "decode kv_cache greedy_60_step_decode_ms_p50#" "decode kv_cache batch1 step_ms_t10 p50#"
   "decode kv_cache batch1 step_ms_t100 p50#" "decode kv_cache batch1 t100_over_t10_p50#"
   "ik success_rate#" "ik ms_per_waypoint p50#" "ik ms_per_waypoint p99#"

@@ -396,6 +396,7 @@ int main(int argc, char** argv) {
   DecodeSamples g_samples, gs_samples, gss_samples, b_samples, bs_samples, bp_samples, bps_samples, bpso_samples;
   DecodeSamples br_samples;  // the rollout beam (the exported default)
   long br_rollout_calls = 0;
+  long br_leg_restarts = 0;
   DecodeSamples bpsf_samples;
   int bs_same = 0, bp_same = 0, bps_same = 0;  // beam variants: paths identical to the exact beam
   int bpso_same = 0, bpsf_same = 0;
@@ -482,6 +483,7 @@ int main(int argc, char** argv) {
       const double br_cpu = sw.CpuMs();
       br_samples.Add(br, IsSuccessfulPath(d.start, br.path, d.waypoints, d.free, L), is_short, br_cpu);
       br_rollout_calls += br.rollout_calls;
+      br_leg_restarts += br.leg_restarts;
     }
     {
       struct Variant {
@@ -810,6 +812,8 @@ int main(int argc, char** argv) {
   dec["beam5_rollout"]["rollout"] = beam_rollout.rollout();
   dec["beam5_rollout"]["rollout_calls_per_request"] =
       br_samples.n > 0 ? static_cast<double>(br_rollout_calls) / br_samples.n : 0.0;
+  dec["beam5_rollout"]["leg_best"] = beam_rollout.leg_best();
+  dec["beam5_rollout"]["leg_restarts"] = br_leg_restarts;
   dec["beam5_speculative"] = bs_samples.ToJson();
   dec["beam5_speculative"]["draft"] = bsc.beam_speculative_draft;
   dec["beam5_speculative"]["paths_identical_to_beam5"] = bs_same;
