@@ -281,6 +281,14 @@ TEST(ValueGuidedBeam, ShippedModelMatchesPythonGolden) {
               golden->cases.size(), differs_without_value);
 }
 
+// The shipped model's exported beam (every rule its metadata's default) up to t_max steps.
+LatticeDecoder::Config ShippedBeamConfig(int t_max) {
+  LatticeDecoder::Config c;
+  c.t_max = t_max;
+  c.mode = LatticeDecoder::Mode::kBeam;
+  return c;
+}
+
 // The rollout beam (the shipped default): each live hypothesis valued by its greedy rollout's
 // cost, run on a copy of the beam's rows; it needs a value weight, and a graph exported with it;
 // off, the beam ranks by the head again and runs no rollout.
@@ -292,9 +300,7 @@ TEST(RolloutBeam, ShippedDefaultRunsRolloutsAndNeedsAValueWeight) {
   EXPECT_TRUE(policy->info().decode.rollout);
   EXPECT_GT(policy->info().decode.rollout_slack_factor, 0);
   EXPECT_DOUBLE_EQ(policy->info().decode.rollout_turn_cost, 5.0);  // the head's unit (value_turn_cost)
-  LatticeDecoder::Config c;
-  c.t_max = golden->t_max;
-  c.mode = LatticeDecoder::Mode::kBeam;
+  LatticeDecoder::Config c = ShippedBeamConfig(golden->t_max);
   LatticeDecoder rollout(policy.get(), c);
   EXPECT_TRUE(rollout.rollout());
   c.rollout = false;
@@ -337,9 +343,7 @@ TEST(RolloutBeam, LegBestTakesTheSameCompletionAsPython) {
     ASSERT_EQ(golden->cases.size(), 1u);
     const auto& gc = golden->cases[0];
     ASSERT_FALSE(gc.beam_path_no_leg_best.empty());
-    LatticeDecoder::Config c;
-    c.t_max = golden->t_max;
-    c.mode = LatticeDecoder::Mode::kBeam;
+    LatticeDecoder::Config c = ShippedBeamConfig(golden->t_max);
     LatticeDecoder with(policy.get(), c);
     EXPECT_TRUE(with.leg_best());
     c.leg_best = false;
