@@ -436,11 +436,10 @@ def _dominates(turns_a, moves_a, fresh_a, same_move, turns_b, moves_b, fresh_b) 
 
 def _path_key(req, path) -> tuple:
     """The selection rule's key of a path from req.start: (length, turns within legs, moves)."""
-    cells = [tuple(req.start)] + [tuple(c) for c in path]
-    mv = [move_index(a, b) for a, b in zip(cells, cells[1:])]
+    mv = _moves(req.start, path)
     wp = advance_goal(tuple(req.start), 0, req.waypoints)
     turns, prev, fresh = 0, NUM_MOVES, True
-    for c, m in zip(cells[1:], mv):
+    for c, m in zip((tuple(c) for c in path), mv):
         turns += int(not fresh and m != prev)
         prev, nwp = m, advance_goal(c, wp, req.waypoints)
         fresh, wp = nwp != wp, nwp
@@ -449,7 +448,8 @@ def _path_key(req, path) -> tuple:
 
 def _restart(runner, req, free_u8, path):
     """(state at the end of path, past_k, past_v): the states before each of path's moves fed as
-    the tokens 0..len-1 of one row in one call from an empty cache (the C++ re-feeds the same way)."""
+    the tokens 0..len-1 of one row in one call from an empty cache (the C++ feeds the same tokens
+    in calls of up to max_tokens_per_step: the same values up to float rounding)."""
     cells = [tuple(req.start)] + [tuple(c) for c in path]
     s = _State(cells[0], advance_goal(cells[0], 0, req.waypoints), NUM_MOVES, [], 0.0)
     states = [s]
@@ -503,7 +503,6 @@ def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: 
     reached = {(live[0].cell, live[0].wp): 0}
     past_k, past_v = runner.empty_cache(1)
     n_prefix = runner.n_prefix
-    leg_best = cfg.leg_best
     comp: list = []   # leg_best: the current leg's rollout completions (paths)
     t = -1
     while t + 1 < cfg.t_max:
@@ -521,7 +520,7 @@ def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: 
                 todo = [i for i, s in enumerate(live) if s.ro is None]
                 if todo:
                     _rollouts(runner, req, free_u8, live, todo, logits, past_k, past_v, t, cfg, spec,
-                              comp if leg_best else None)
+                              comp if cfg.leg_best else None)
                 rem = [_rollout_cost(s, cfg.rollout_turn_cost) if s.ro is not None else rem[i]
                        for i, s in enumerate(live)]
             h = [lam * max(float(rem[i]) + tails[s.wp], 1.0) for i, s in enumerate(live)]
@@ -608,7 +607,7 @@ def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: 
             keep = [k for k in range(len(new_live)) if keys[k] >= keys[0] - cfg.prune]
             new_live, parents = [new_live[k] for k in keep], [parents[k] for k in keep]
             keys = [keys[k] for k in keep]
-        if leg_best and comp:
+        if cfg.leg_best and comp:
             cur = max(s.wp for s in live)
             done = [f[1].path for f in finished] + [s.path for s in new_live if s.wp > cur]
             if done:
