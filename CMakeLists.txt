@@ -34,6 +34,7 @@ find_package(fcl REQUIRED)
 find_package(octomap REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc)
 find_package(yaml-cpp REQUIRED)
+find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)
 find_package(OnnxRuntime REQUIRED)
 find_package(ompl REQUIRED)
 # omplConfig.cmake also lists Boost's unversioned .so names, which only the -dev packages provide

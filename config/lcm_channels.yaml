@@ -28,5 +28,19 @@ watchdog:
   command_timeout_ms: 100.0       # twin / robot: no command for this long while moving -> hold
 
 queue:
-  length: 4                # per-subscription receive queue (lcm_subscription_set_queue_capacity);
-                           # the oldest message is dropped when full, so consumers see fresh data
+  # LCM's udpm provider discards the NEW message when a subscription's LCM queue is full, so a short
+  # LCM queue loses the end of a burst (the last set-point after a pause). Every subscriber (daemon
+  # and twin) therefore sets LCM's queue to unlimited, drains everything pending in one go and keeps
+  # its own slots: channels of streams (joint states, commands, depth, detections, plans) keep only
+  # the newest message (older ones pending are superseded and counted); channels whose every message
+  # is handled (task requests, e-stops) keep up to `length` pending, dropping the OLDEST beyond it.
+  length: 64
+
+# Authenticated commands (docs/security.md): task_request_t, joint_command_t and e-stop clears carry
+# auth_t (HMAC-SHA256, per-sender key, counter, utime); receivers reject anything else and count it.
+auth:
+  window_ms: 2000.0              # |auth.utime - receiver clock| beyond this -> rejected as stale
+  key_dir: ""                    # "" = $PATHFORMER_KEYS, else $PATHFORMER_CACHE/keys, else ~/.cache/pathformer/keys
+  command_senders: [cmd, test]   # key ids trusted for task requests and e-stop clears (daemon, twin)
+  servo_senders: [daemon]        # key ids trusted for joint commands (twin, robot adapter)
+  daemon_key: daemon             # the key id the daemon signs its joint commands with

@@ -6,6 +6,7 @@ urdf: ""           # "" = models/robots/lite6.urdf (PATHFORMER_DEFAULT_URDF)
 extrinsics: ""     # T_base_camera YAML; "" = the pose each depth frame carries
 omega_path: ""     # raw Omega dump (python -m pathformer.workspace --dump-omega); "" = compute once, cache
 cache_dir: ""      # "" = $PATHFORMER_CACHE or ~/.cache/pathformer
+journal: ""        # request journal, append-only JSON lines; "" = <cache dir>/journal.jsonl
 
 planning:
   decoder: greedy            # default decoder (a request may ask for beam)

@@ -48,6 +48,8 @@ install(DIRECTORY include/ DESTINATION include)
 # zlib: the evaluator's reader of deflate-compressed .npz corpus archives (planning/eval_corpus).
 find_package(ZLIB REQUIRED)
 target_link_libraries(pathformer_core PRIVATE ZLIB::ZLIB)
+# OpenSSL's libcrypto: HMAC-SHA256 of authenticated commands (security/message_auth).
+target_link_libraries(pathformer_core PRIVATE OpenSSL::Crypto)
 
 # Embedded policy model: the bytes of models/pathformer.onnx (PATHFORMER_MODEL) are linked into
 # pathformer_core (pathformer::EmbeddedModelBytes(), policy/embedded_model.h) through an .incbin in

@@ -253,6 +253,18 @@ Status FromLcm(const pathformer_lcm::estop_t& msg, EStop* out, const CodecLimits
 
 // ============================================================================ plain -> generated
 
+namespace {
+// The generated structs leave numbers and arrays uninitialised: a message leaves ToLcm unsigned
+// (key_id "", zero counter, utime and tag), deterministic bytes that receivers reject as
+// unauthenticated until the sender signs it (rt wire: SignLcm).
+void ClearAuth(pathformer_lcm::auth_t* a) {
+  a->key_id.clear();
+  a->counter = 0;
+  a->utime = 0;
+  std::memset(a->tag, 0, sizeof(a->tag));
+}
+}  // namespace
+
 Status ToLcm(const JointState& in, pathformer_lcm::joint_state_t* msg, const CodecLimits& limits) {
   PF_RETURN_IF_ERROR(Validate(in, limits));
   msg->utime = in.utime;
@@ -275,6 +287,7 @@ Status ToLcm(const JointCommand& in, pathformer_lcm::joint_command_t* msg, const
     msg->velocity_rad_s[i] = in.velocity_rad_s[i];
   }
   msg->gripper = static_cast<int8_t>(in.gripper);
+  ClearAuth(&msg->auth);
   return Status::Ok();
 }
 
@@ -288,6 +301,7 @@ Status ToLcm(const TaskRequest& in, pathformer_lcm::task_request_t* msg, const C
   msg->decoder = in.decoder == DecoderKind::kBeam ? "beam" : "greedy";
   msg->beam_width = in.beam_width;
   msg->preempt = in.preempt ? 1 : 0;
+  ClearAuth(&msg->auth);
   return Status::Ok();
 }
 
@@ -380,6 +394,7 @@ Status ToLcm(const EStop& in, pathformer_lcm::estop_t* msg, const CodecLimits& l
   msg->utime = in.utime;
   msg->engage = in.engage ? 1 : 0;
   msg->source = in.source;
+  ClearAuth(&msg->auth);
   return Status::Ok();
 }
 

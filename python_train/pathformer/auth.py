@@ -262,6 +262,8 @@ class Verifier:
         if key is None:
             self._reject("unknown_key", a.key_id[:64])
         tag = bytes(a.tag)
+        if len(tag) != TAG_BYTES:
+            self._reject("bad_tag", f"tag of {len(tag)} bytes")
         a.tag = ZERO_TAG
         try:
             expected = compute_tag(key.secret, channel, msg.encode())

@@ -22,6 +22,7 @@ sys.path.insert(0, str(ROOT / "python_train"))
 
 import lcm  # noqa: E402
 
+from pathformer import auth  # noqa: E402
 from pathformer.sim import lcm_types, messages  # noqa: E402
 from pathformer.sim.config import load_config  # noqa: E402
 
@@ -51,7 +52,11 @@ def main() -> None:
                 lc.handle()
 
     monitor = out / "monitor.json"
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "python_train"))
+    # Own key dir: the twin trusts the "daemon" key for joint commands; this peer signs with it.
+    keys = out / "keys"
+    auth.ensure_keys(["daemon", "cmd", "test"], keys)
+    signer = auth.Signer.from_key_id("daemon", keys)
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "python_train"), PATHFORMER_KEYS=str(keys))
     twin = subprocess.Popen([sys.executable, "-m", "pathformer.sim.twin", "--scene-seed", "1", "--density", "light",
                              "--monitor-out", str(monitor), "--duration-s", "60"], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -75,18 +80,26 @@ def main() -> None:
         good = t.joint_command_t()
         good.utime, good.seq = messages.now_utime(), 1
         good.position_rad, good.velocity_rad_s, good.gripper = list(q0), [0.0] * 6, 0
-        raw = good.encode()
+        raw = signer.sign(good, ch.joint_command)
         nan = t.joint_command_t.decode(raw)
         nan.position_rad = [float("nan")] + list(q0[1:])
         bad_enum = t.joint_command_t.decode(raw)
         bad_enum.gripper = 7
-        estop_bytes = t.estop_t().encode()
-        # Spaced out: the twin's receive queue is short by design (config queue.length) and would
-        # drop the oldest of a burst.
-        for junk in (raw[:-5], raw + b"\0", nan.encode(), bad_enum.encode(), estop_bytes, b"\x00" * 3):
+        estop_bytes = auth.unsigned(t.estop_t()).encode()
+        unsigned = auth.unsigned(t.joint_command_t.decode(raw)).encode()
+        forged = bytearray(raw)
+        forged[20] ^= 0x04                       # a bit of position_rad[0]: decodes, tag no longer matches
+        other_key = auth.Signer(auth.Key("mallory", bytes(32))).sign(t.joint_command_t.decode(raw), ch.joint_command)
+        # Spaced out so that each one is judged on its own (in one drain the twin would judge all of them too).
+        for junk in (raw[:-5], raw + b"\0", signer.sign(nan, ch.joint_command), signer.sign(bad_enum, ch.joint_command),
+                     estop_bytes, b"\x00" * 3, unsigned, bytes(forged), other_key):
             lc.publish(ch.joint_command, junk)
             spin(0.03)
         lc.publish(ch.estop, b"garbage")
+        spin(0.03)
+        clear = t.estop_t()
+        clear.utime, clear.engage, clear.source = messages.now_utime(), False, "peer"
+        lc.publish(ch.estop, auth.unsigned(clear).encode())   # an unsigned clear: refused and counted
         spin(0.03)
 
         # A valid motion: joint1 +0.3 rad in 0.6 s at the servo rate (0.5 rad/s, below the limit).
@@ -97,7 +110,7 @@ def main() -> None:
             q = q0.copy()
             q[0] += 0.3 * k / n_cmd
             c.position_rad, c.velocity_rad_s, c.gripper = list(q), [0.5] + [0.0] * 5, 0
-            lc.publish(ch.joint_command, c.encode())
+            lc.publish(ch.joint_command, signer.sign(c, ch.joint_command))
             spin(0.015)
         spin(0.5)
         js = t.joint_state_t.decode(got["js"][-1][1])

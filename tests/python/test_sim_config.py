@@ -4,6 +4,7 @@ import math
 import numpy as np
 import pytest
 
+from pathformer import auth
 from pathformer.sim import lcm_types, messages
 from pathformer.sim.config import DEFAULT_CONFIG_PATH, LcmConfig, load_config
 
@@ -39,7 +40,7 @@ def test_generated_types_are_importable_and_regenerate_into_a_fresh_cache(tmp_pa
     t = lcm_types.load()
     names = {f.stem for f in lcm_types.lcm_files()}
     assert names == {"depth_frame_t", "joint_state_t", "joint_command_t", "task_request_t", "detection_t",
-                     "detections_t", "plan_t", "status_t", "estop_t"}
+                     "detections_t", "plan_t", "status_t", "estop_t", "auth_t"}
     for n in names:
         assert hasattr(t, n)
     out = lcm_types.generate(tmp_path / "gen")
@@ -56,7 +57,7 @@ def _command(seq=1, **over):
     c.position_rad, c.velocity_rad_s, c.gripper = [0.1] * 6, [0.0] * 6, t.joint_command_t.GRIPPER_CLOSE
     for k, v in over.items():
         setattr(c, k, v)
-    return c.encode()
+    return auth.unsigned(c).encode()
 
 
 def test_joint_command_validation():
@@ -69,7 +70,7 @@ def test_joint_command_validation():
              (_command(seq=-3), "negative_time_or_seq"),
              (_command()[:-1], "malformed"),
              (_command() + b"x", "malformed"),
-             (lcm_types.load().estop_t().encode(), "wrong_type"),
+             (auth.unsigned(lcm_types.load().estop_t()).encode(), "wrong_type"),
              (b"", "wrong_type")]
     for data, reason in cases:
         with pytest.raises(messages.MessageRejected) as e:
@@ -111,4 +112,4 @@ def test_plan_and_estop_decoding():
         messages.decode_plan(p.encode())
     e = t.estop_t()
     e.engage, e.source = True, "test"
-    assert messages.decode_estop(e.encode()).engage
+    assert messages.decode_estop(auth.unsigned(e).encode()).engage

@@ -56,9 +56,16 @@ def test_twin_round_trip_over_lcm_between_two_processes(tmp_path):
     assert res["twin_exit_code"] == 0, res["twin_log_tail"]
     mon = res["monitor"]
     rejected = mon["rejected_messages"]
-    assert rejected["joint_command"] == {"malformed": 2, "not_finite": 1, "bad_enum": 1, "wrong_type": 2}, rejected
-    assert rejected["estop"] == {"wrong_type": 1}
-    assert 55 <= mon["commands_accepted"] <= 60    # a busy twin may drop the oldest of its short queue
+    assert rejected["joint_command"] == {"malformed": 2, "not_finite": 1, "bad_enum": 1, "wrong_type": 2,
+                                         "auth_unauthenticated": 1, "auth_bad_tag": 1, "auth_unknown_key": 1}, rejected
+    assert rejected["estop"] == {"wrong_type": 1, "auth_unauthenticated": 1}
+    # Every valid command is received; each drain applies its newest (none is lost, older ones of a
+    # drain are superseded), and the last one is always applied.
+    fresh = mon["fresh_data"]
+    assert fresh["commands_received"] == 60 and fresh["commands_seq_gaps"] == 0, fresh
+    assert fresh["commands_applied"] + fresh["commands_superseded"] == 60, fresh
+    assert fresh["last_applied_seq"] == 60 and mon["commands_accepted"] == fresh["commands_applied"]
+    assert mon["auth"]["joint_command"]["accepted"] == 60
     assert mon["collisions"]["count"] == 0
     assert mon["velocity_violations"]["count"] == 0 and mon["joint_limit_violations"]["count"] == 0
     assert mon["published"]["joint_state"] > 100

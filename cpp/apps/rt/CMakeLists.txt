@@ -1,9 +1,9 @@
 # pathformer_rt (daemon) and pathformer_cmd (client): the only LCM-aware executables. The daemon's
 # units live here (they are threads, timers and bus plumbing over pathformer_core).
 add_library(pathformer_rt_units STATIC
-  lcm_bus.cc rt_config.cc wire.cc rt_daemon.cc)
+  lcm_bus.cc rt_config.cc wire.cc journal.cc rt_daemon.cc)
 target_include_directories(pathformer_rt_units PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(pathformer_rt_units PUBLIC pathformer_lcm_io pathformer_core yaml-cpp PkgConfig::LCM)
+target_link_libraries(pathformer_rt_units PUBLIC pathformer_lcm_io pathformer_core yaml-cpp nlohmann_json::nlohmann_json PkgConfig::LCM)
 find_package(Threads REQUIRED)
 target_link_libraries(pathformer_rt_units PUBLIC Threads::Threads)
 target_compile_definitions(pathformer_rt_units PUBLIC PATHFORMER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -12,7 +12,9 @@ add_executable(pathformer_rt pathformer_rt.cc)
 target_link_libraries(pathformer_rt PRIVATE pathformer_rt_units)
 add_executable(pathformer_cmd pathformer_cmd.cc)
 target_link_libraries(pathformer_cmd PRIVATE pathformer_rt_units)
-install(TARGETS pathformer_rt pathformer_cmd RUNTIME DESTINATION bin)
+add_executable(pathformer_keys pathformer_keys.cc)
+target_link_libraries(pathformer_keys PRIVATE pathformer_rt_units)
+install(TARGETS pathformer_rt pathformer_cmd pathformer_keys RUNTIME DESTINATION bin)
 
 # Integration tests: real processes over real LCM in a private network namespace.
 if(PATHFORMER_BUILD_TESTS AND EXISTS ${PROJECT_SOURCE_DIR}/tests/integration/CMakeLists.txt)

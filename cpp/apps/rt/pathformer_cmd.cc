@@ -3,7 +3,12 @@
 //   pathformer_cmd reach X Y Z            (millimetres, base frame)
 //   pathformer_cmd task "pick cube > place in bin"
 //   pathformer_cmd estop | clear | status | watch
-// Options: --timeout S (default 60), --channels FILE, --lcm-url URL, --beam W, --preempt.
+//   pathformer_cmd history [N]             (the daemon's request journal: the last N records, default 20)
+// Options: --timeout S (default 60), --channels FILE, --lcm-url URL, --beam W, --preempt,
+//          --key-id ID (default cmd: signs tasks and clears with <key dir>/ID.key), --key-dir DIR,
+//          --journal FILE (history; default: the daemon's, see config/pathformer_rt.yaml).
+// Tasks and clears are signed (docs/security.md); an e-stop is sent signed too, though the
+// daemon honours it from anyone.
 // Exit status: 0 on success, 1 when the request failed / was rejected / timed out (the reason is
 // printed), 2 for usage errors.
 #include <atomic>
@@ -12,11 +17,14 @@
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <thread>
 
+#include "journal.h"
 #include "lcm_bus.h"
+#include "pathformer/security/key_file.h"
 #include "rt_config.h"
 #include "wire.h"
 
@@ -27,7 +35,8 @@ void OnSignal(int) { g_stop = true; }
 int Usage(const std::string& why) {
   std::fprintf(stderr,
                "pathformer_cmd: %s\nusage: pathformer_cmd [--timeout S] [--channels FILE] [--lcm-url URL] "
-               "[--beam W] [--preempt] reach X Y Z | task TEXT | estop | clear | status | watch\n",
+               "[--beam W] [--preempt] [--key-id ID] [--key-dir DIR] [--journal FILE]\n"
+               "       reach X Y Z | task TEXT | estop | clear | status | watch | history [N]\n",
                why.c_str());
   return 2;
 }
@@ -40,10 +49,12 @@ int main(int argc, char** argv) {
   if (const char* e = std::getenv("PATHFORMER_LCM_CONFIG")) channels_path = e;
   int beam = 0;
   bool preempt = false;
+  std::string key_id = "cmd", key_dir, journal_path;
   std::vector<std::string> args;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if ((a == "--timeout" || a == "--channels" || a == "--lcm-url" || a == "--beam") && i + 1 >= argc) {
+    if ((a == "--timeout" || a == "--channels" || a == "--lcm-url" || a == "--beam" || a == "--key-id" ||
+         a == "--key-dir" || a == "--journal") && i + 1 >= argc) {
       return Usage(a + " needs a value");
     }
     if (a == "--timeout") timeout_s = std::atof(argv[++i]);
@@ -51,15 +62,40 @@ int main(int argc, char** argv) {
     else if (a == "--lcm-url") url = argv[++i];
     else if (a == "--beam") beam = std::atoi(argv[++i]);
     else if (a == "--preempt") preempt = true;
+    else if (a == "--key-id") key_id = argv[++i];
+    else if (a == "--key-dir") key_dir = argv[++i];
+    else if (a == "--journal") journal_path = argv[++i];
     else args.push_back(a);
   }
   if (args.empty()) return Usage("no command");
+  if (args[0] == "history") {
+    int n = 20;
+    if (args.size() > 2 || (args.size() == 2 && (n = std::atoi(args[1].c_str())) <= 0)) return Usage("history [N > 0]");
+    if (journal_path.empty()) {
+      DaemonConfig d;
+      pathformer::Status ds = LoadDaemonConfig(DefaultConfigPath("pathformer_rt.yaml"), &d);
+      if (!ds.ok()) return Usage(ds.ToString());
+      journal_path = JournalPath(d);
+    }
+    return PrintHistory(journal_path, n, stdout);
+  }
   ChannelsConfig ch;
   pathformer::Status s = LoadChannelsConfig(channels_path, &ch);
   if (!s.ok()) return Usage(s.ToString());
   if (!url.empty()) ch.lcm_url = url;
 
   const std::string cmd = args[0];
+  // The signing key: refused (exit 1, the reason printed) when missing, malformed or readable by others.
+  std::unique_ptr<pathformer::AuthSigner> signer;
+  if (cmd != "status" && cmd != "watch") {
+    pathformer::AuthKey key;
+    pathformer::Status ks = pathformer::LoadKeyFile(pathformer::KeyPath(pathformer::KeyDir(key_dir.empty() ? ch.key_dir : key_dir), key_id), &key);
+    if (!ks.ok()) {
+      std::fprintf(stderr, "pathformer_cmd: %s\n", ks.message().c_str());
+      return 1;
+    }
+    signer = std::make_unique<pathformer::AuthSigner>(key);
+  }
   TaskMsg task;
   task.request_id = (NowUtime() & ((int64_t(1) << 40) - 1)) * 16 + (std::rand() & 15) + 1;
   task.beam = beam > 0;
@@ -142,13 +178,13 @@ int main(int argc, char** argv) {
 
   std::vector<uint8_t> bytes;
   if (is_task) {
-    s = EncodeTask(task, &bytes);
+    s = EncodeTask(task, signer.get(), ch.task_request, &bytes);
     if (s.ok()) s = bus.Publish(ch.task_request, bytes);
   } else if (cmd == "estop" || cmd == "clear") {
     EStopMsg e;
     e.engage = cmd == "estop";
     e.source = "pathformer_cmd";
-    s = EncodeEStop(e, &bytes);
+    s = EncodeEStop(e, signer.get(), ch.estop, &bytes);
     if (s.ok()) s = bus.Publish(ch.estop, bytes);
   }
   if (!s.ok()) {

@@ -1,5 +1,6 @@
 #include "rt_config.h"
 
+#include <cstdlib>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -53,6 +54,13 @@ Status LoadYaml(const std::string& path, YAML::Node* root) {
 
 }  // namespace
 
+std::string ResolveCacheDir(const DaemonConfig& d) {
+  if (!d.cache_dir.empty()) return d.cache_dir;
+  if (const char* e = std::getenv("PATHFORMER_CACHE"); e != nullptr && *e != '\0') return e;
+  if (const char* h = std::getenv("HOME"); h != nullptr && *h != '\0') return std::string(h) + "/.cache/pathformer";
+  return "/tmp/pathformer-cache";
+}
+
 std::string DefaultConfigPath(const std::string& name) {
 #ifdef PATHFORMER_SOURCE_DIR
   const std::string p = std::string(PATHFORMER_SOURCE_DIR) + "/config/" + name;
@@ -68,11 +76,11 @@ Status LoadChannelsConfig(const std::string& path, ChannelsConfig* c) {
   PF_TRY(LoadYaml(path, &root));
   std::set<std::string> k;
   PF_TRY(Read(root, "lcm_url", &k, &c->lcm_url, path));
-  const char* groups[] = {"channels", "rates", "watchdog", "queue"};
+  const char* groups[] = {"channels", "rates", "watchdog", "queue", "auth"};
   for (const char* g : groups) k.insert(g);
   PF_TRY(CheckUnknown(root, k, path));
-  std::set<std::string> kc, kr, kw, kq;
-  const YAML::Node ch = root["channels"], r = root["rates"], w = root["watchdog"], q = root["queue"];
+  std::set<std::string> kc, kr, kw, kq, ka;
+  const YAML::Node ch = root["channels"], r = root["rates"], w = root["watchdog"], q = root["queue"], a = root["auth"];
   if (ch) {
     PF_TRY(Read(ch, "depth_frame", &kc, &c->depth_frame, path));
     PF_TRY(Read(ch, "joint_state", &kc, &c->joint_state, path));
@@ -101,6 +109,18 @@ Status LoadChannelsConfig(const std::string& path, ChannelsConfig* c) {
     PF_TRY(Read(q, "length", &kq, &c->queue_length, path));
     PF_TRY(CheckUnknown(q, kq, path + " queue"));
   }
+  if (a) {
+    PF_TRY(Read(a, "window_ms", &ka, &c->auth_window_ms, path));
+    PF_TRY(Read(a, "key_dir", &ka, &c->key_dir, path));
+    PF_TRY(Read(a, "command_senders", &ka, &c->command_senders, path));
+    PF_TRY(Read(a, "servo_senders", &ka, &c->servo_senders, path));
+    PF_TRY(Read(a, "daemon_key", &ka, &c->daemon_key, path));
+    PF_TRY(CheckUnknown(a, ka, path + " auth"));
+  }
+  if (!(c->auth_window_ms >= 1 && c->auth_window_ms <= 600000)) return InvalidArgument(path + ": auth.window_ms outside [1, 600000]");
+  if (c->command_senders.empty() || c->servo_senders.empty() || c->daemon_key.empty()) {
+    return InvalidArgument(path + ": auth.command_senders, auth.servo_senders and auth.daemon_key must not be empty");
+  }
   if (!(c->servo_hz >= 10 && c->servo_hz <= 1000)) return InvalidArgument(path + ": servo_hz outside [10, 1000]");
   if (!(c->status_hz > 0 && c->status_hz <= 100)) return InvalidArgument(path + ": status_hz outside (0, 100]");
   if (!(c->joint_state_timeout_ms >= 5 && c->joint_state_timeout_ms <= 10000)) {
@@ -121,6 +141,7 @@ Status LoadDaemonConfig(const std::string& path, DaemonConfig* c) {
   PF_TRY(Read(root, "extrinsics", &k, &c->extrinsics, path));
   PF_TRY(Read(root, "omega_path", &k, &c->omega_path, path));
   PF_TRY(Read(root, "cache_dir", &k, &c->cache_dir, path));
+  PF_TRY(Read(root, "journal", &k, &c->journal, path));
   const char* groups[] = {"planning", "requests", "perception", "execution", "safety"};
   for (const char* g : groups) k.insert(g);
   PF_TRY(CheckUnknown(root, k, path));
@@ -191,7 +212,8 @@ std::string DumpConfig(const RtConfig& cfg) {
   e << YAML::Key << "daemon" << YAML::Value << YAML::BeginMap;
   e << YAML::Key << "model" << YAML::Value << d.model << YAML::Key << "urdf" << YAML::Value << d.urdf;
   e << YAML::Key << "extrinsics" << YAML::Value << d.extrinsics;
-  e << YAML::Key << "omega_path" << YAML::Value << d.omega_path << YAML::Key << "cache_dir" << YAML::Value << d.cache_dir;
+  e << YAML::Key << "omega_path" << YAML::Value << d.omega_path << YAML::Key << "cache_dir" << YAML::Value << d.cache_dir
+    << YAML::Key << "journal" << YAML::Value << d.journal;
   e << YAML::Key << "planning" << YAML::Value << YAML::BeginMap
     << YAML::Key << "decoder" << YAML::Value << d.decoder
     << YAML::Key << "max_beam_width" << YAML::Value << d.max_beam_width
@@ -247,6 +269,12 @@ std::string DumpConfig(const RtConfig& cfg) {
     << YAML::Key << "command_timeout_ms" << YAML::Value << c.command_timeout_ms << YAML::EndMap;
   e << YAML::Key << "queue" << YAML::Value << YAML::BeginMap << YAML::Key << "length" << YAML::Value
     << c.queue_length << YAML::EndMap;
+  e << YAML::Key << "auth" << YAML::Value << YAML::BeginMap
+    << YAML::Key << "window_ms" << YAML::Value << c.auth_window_ms
+    << YAML::Key << "key_dir" << YAML::Value << c.key_dir
+    << YAML::Key << "command_senders" << YAML::Value << YAML::Flow << c.command_senders
+    << YAML::Key << "servo_senders" << YAML::Value << YAML::Flow << c.servo_senders
+    << YAML::Key << "daemon_key" << YAML::Value << c.daemon_key << YAML::EndMap;
   e << YAML::EndMap << YAML::EndMap;
   return std::string(e.c_str()) + "\n";
 }

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "pathformer/common/status.h"
 
@@ -27,7 +28,15 @@ struct ChannelsConfig {
   double status_hz = 2.0;
   double joint_state_timeout_ms = 100.0;
   double command_timeout_ms = 100.0;
-  int queue_length = 4;
+  // Pending messages kept per handled-one-by-one channel (task requests, e-stops); beyond it the
+  // oldest is dropped and counted. Stream channels keep only the newest (LcmBus latest slots).
+  int queue_length = 64;
+  // Authentication (docs/security.md).
+  double auth_window_ms = 2000.0;
+  std::string key_dir;  // "" = $PATHFORMER_KEYS, else $PATHFORMER_CACHE/keys, else ~/.cache/pathformer/keys
+  std::vector<std::string> command_senders{"cmd", "test"};  // task requests, e-stop clears
+  std::vector<std::string> servo_senders{"daemon"};         // joint commands
+  std::string daemon_key = "daemon";                        // the daemon signs with this key id
 };
 
 struct DaemonConfig {
@@ -36,6 +45,7 @@ struct DaemonConfig {
   std::string extrinsics;  // "" = the T_base_camera each depth frame carries
   std::string omega_path;  // raw Omega dump (python -m pathformer.workspace --dump-omega); "" = compute + cache
   std::string cache_dir;   // "" = $PATHFORMER_CACHE or ~/.cache/pathformer
+  std::string journal;     // request journal (JSON lines); "" = <cache dir>/journal.jsonl
   // Planning.
   std::string decoder = "greedy";  // default when a request does not say (greedy | beam)
   int max_beam_width = 8;
@@ -83,6 +93,8 @@ struct RtConfig {
 Status LoadDaemonConfig(const std::string& path, DaemonConfig* out);
 Status LoadChannelsConfig(const std::string& path, ChannelsConfig* out);
 std::string DumpConfig(const RtConfig& config);
+// cache_dir if set, else $PATHFORMER_CACHE, else ~/.cache/pathformer.
+std::string ResolveCacheDir(const DaemonConfig& d);
 // The default config file of the source tree, if it exists: PATHFORMER_SOURCE_DIR/config/<name>.
 std::string DefaultConfigPath(const std::string& name);
 

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstring>
 
 #include "pathformer/io/lcm_codecs.h"
 
@@ -14,6 +15,40 @@ bool Finite3(const double* v) { return std::isfinite(v[0]) && std::isfinite(v[1]
 
 Status Bad(const char* type, const std::string& what) {
   return InvalidArgument(std::string(type) + ": " + what);
+}
+
+AuthFields FieldsOf(const pathformer_lcm::auth_t& a) {
+  AuthFields f;
+  f.key_id = a.key_id;
+  f.counter = a.counter;
+  f.utime = a.utime;
+  std::memcpy(f.tag.data(), a.tag, kAuthTagBytes);
+  return f;
+}
+
+// Fills m->auth (signed by `signer`, or unsigned when it is null) and encodes m.
+template <typename M>
+Status SignLcm(M* m, AuthSigner* signer, const std::string& channel, std::vector<uint8_t>* bytes) {
+  std::memset(m->auth.tag, 0, kAuthTagBytes);
+  if (signer == nullptr) {
+    m->auth.key_id.clear();
+    m->auth.counter = 0;
+    m->auth.utime = 0;
+    *bytes = SerializeLcm(*m);
+    return bytes->empty() ? Internal("encoding failed") : Status::Ok();
+  }
+  const AuthFields f = signer->Next(NowUtime());
+  m->auth.key_id = f.key_id;
+  m->auth.counter = f.counter;
+  m->auth.utime = f.utime;
+  *bytes = SerializeLcm(*m);
+  if (bytes->size() < kAuthTagBytes) return Internal("encoding failed");
+  AuthTag tag{};
+  Status s = signer->Tag(channel, bytes->data(), bytes->size(), &tag);
+  if (!s.ok()) return s;
+  std::memcpy(m->auth.tag, tag.data(), kAuthTagBytes);
+  std::memcpy(bytes->data() + bytes->size() - kAuthTagBytes, tag.data(), kAuthTagBytes);
+  return Status::Ok();
 }
 
 }  // namespace
@@ -38,6 +73,16 @@ const char* ResultName(Result r) {
     case Result::kRejected: return "rejected";
   }
   return "unknown";
+}
+
+AuthReason VerifyAuth(const AuthFields& auth, const uint8_t* data, size_t size, const std::string& channel,
+                      AuthVerifier* verifier, int64_t now_utime) {
+  // One scratch buffer per thread: the receive thread verifies without allocating once warm.
+  thread_local std::vector<uint8_t> zeroed;
+  if (size < kAuthTagBytes) return verifier->Check(AuthFields{}, channel, nullptr, 0, now_utime);
+  zeroed.assign(data, data + size);
+  std::memset(zeroed.data() + size - kAuthTagBytes, 0, kAuthTagBytes);
+  return verifier->Check(auth, channel, zeroed.data(), zeroed.size(), now_utime);
 }
 
 int64_t NowUtime() {
@@ -83,6 +128,7 @@ Status DecodeTask(const uint8_t* data, size_t size, TaskMsg* out) {
   out->beam = m.decoder == "beam";
   out->beam_width = m.beam_width;
   out->preempt = m.preempt;
+  out->auth = FieldsOf(m.auth);
   return Status::Ok();
 }
 
@@ -157,6 +203,7 @@ Status DecodeEStop(const uint8_t* data, size_t size, EStopMsg* out) {
   if (!s.ok()) return s;
   out->engage = e.engage;
   out->source = e.source;
+  out->auth = FieldsOf(scratch.auth);
   return Status::Ok();
 }
 
@@ -190,7 +237,7 @@ Status EncodePlan(const PlanOut& in, std::vector<uint8_t>* bytes) {
   return bytes->empty() ? Internal("plan_t encoding failed") : Status::Ok();
 }
 
-Status EncodeCommand(const CommandOut& in, std::vector<uint8_t>* bytes) {
+Status EncodeCommand(const CommandOut& in, AuthSigner* signer, const std::string& channel, std::vector<uint8_t>* bytes) {
   JointCommand c;
   c.utime = in.utime > 0 ? in.utime : NowUtime();
   c.seq = in.seq;
@@ -202,11 +249,26 @@ Status EncodeCommand(const CommandOut& in, std::vector<uint8_t>* bytes) {
   pathformer_lcm::joint_command_t m;
   Status s = ToLcm(c, &m, kLimits);
   if (!s.ok()) return s;
-  *bytes = SerializeLcm(m);
-  return bytes->empty() ? Internal("joint_command_t encoding failed") : Status::Ok();
+  return SignLcm(&m, signer, channel, bytes);
 }
 
-Status EncodeTask(const TaskMsg& in, std::vector<uint8_t>* bytes) {
+Status DecodeCommand(const uint8_t* data, size_t size, CommandOut* out, AuthFields* auth) {
+  pathformer_lcm::joint_command_t scratch;
+  JointCommand c;
+  Status s = DecodeMessage(data, size, &scratch, &c, kLimits);
+  if (!s.ok()) return s;
+  out->utime = c.utime;
+  out->seq = c.seq;
+  for (int i = 0; i < 6; ++i) {
+    out->q[i] = c.position_rad[i];
+    out->qd[i] = c.velocity_rad_s[i];
+  }
+  out->gripper = static_cast<int>(c.gripper);
+  if (auth != nullptr) *auth = FieldsOf(scratch.auth);
+  return Status::Ok();
+}
+
+Status EncodeTask(const TaskMsg& in, AuthSigner* signer, const std::string& channel, std::vector<uint8_t>* bytes) {
   pathformer_lcm::task_request_t m;
   m.utime = NowUtime();
   m.request_id = in.request_id;
@@ -216,12 +278,13 @@ Status EncodeTask(const TaskMsg& in, std::vector<uint8_t>* bytes) {
   m.decoder = in.beam ? "beam" : "greedy";
   m.beam_width = in.beam_width;
   m.preempt = in.preempt;
-  *bytes = SerializeLcm(m);
+  Status s = SignLcm(&m, signer, channel, bytes);
+  if (!s.ok()) return s;
   TaskMsg check;
   return DecodeTask(bytes->data(), bytes->size(), &check);
 }
 
-Status EncodeEStop(const EStopMsg& in, std::vector<uint8_t>* bytes) {
+Status EncodeEStop(const EStopMsg& in, AuthSigner* signer, const std::string& channel, std::vector<uint8_t>* bytes) {
   EStop e;
   e.utime = NowUtime();
   e.engage = in.engage;
@@ -229,8 +292,7 @@ Status EncodeEStop(const EStopMsg& in, std::vector<uint8_t>* bytes) {
   pathformer_lcm::estop_t m;
   Status s = ToLcm(e, &m, kLimits);
   if (!s.ok()) return s;
-  *bytes = SerializeLcm(m);
-  return Status::Ok();
+  return SignLcm(&m, signer, channel, bytes);
 }
 
 Status DecodeStatus(const uint8_t* data, size_t size, StatusOut* out, int64_t* utime) {

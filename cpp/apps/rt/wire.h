@@ -17,6 +17,7 @@
 #include <Eigen/Geometry>
 
 #include "pathformer/common/status.h"
+#include "pathformer/security/message_auth.h"
 
 namespace pathformer::rt {
 
@@ -38,6 +39,7 @@ struct TaskMsg {
   bool beam = false;
   int beam_width = 1;
   bool preempt = false;
+  AuthFields auth;  // as received (decoders fill it; VerifyAuth judges it)
 };
 enum : int { kPrimParse = 0, kPrimReach = 1, kPrimPick = 2, kPrimPlace = 3, kPrimPickPlace = 4 };
 
@@ -61,6 +63,7 @@ struct DepthMsg {
 struct EStopMsg {
   bool engage = true;
   std::string source;
+  AuthFields auth;  // as received; required to clear
 };
 
 // status_t STATE_* / RESULT_*.
@@ -94,6 +97,15 @@ struct CommandOut {
 
 int64_t NowUtime();
 
+// Authentication (proto_lcm/auth_t.lcm). `auth` is the last field of every message that carries it
+// and `tag` the last field of auth_t, so the tag is the encoding's last 32 bytes: the signed bytes
+// are the received bytes with those zeroed (checked by the wire tests against a re-encoding).
+// VerifyAuth judges a message whose fields a decoder filled; data/size are its received bytes.
+AuthReason VerifyAuth(const AuthFields& auth, const uint8_t* data, size_t size, const std::string& channel,
+                      AuthVerifier* verifier, int64_t now_utime);
+// Largest encoding accepted on a command channel before any decoding ("oversized" beyond it).
+constexpr size_t kMaxCommandBytes = 8192;
+
 // Decoders: bytes -> validated struct; errors name the type and field.
 Status DecodeJointState(const uint8_t* data, size_t size, JointStateMsg* out);
 Status DecodeTask(const uint8_t* data, size_t size, TaskMsg* out);
@@ -104,11 +116,16 @@ Status DecodeEStop(const uint8_t* data, size_t size, EStopMsg* out);
 // Encoders: validated like everything put on the bus; an invalid struct is an error, not bytes.
 Status EncodeStatus(const StatusOut& in, std::vector<uint8_t>* bytes);
 Status EncodePlan(const PlanOut& in, std::vector<uint8_t>* bytes);
-Status EncodeCommand(const CommandOut& in, std::vector<uint8_t>* bytes);
+// signer null: unsigned (receivers reject it as unauthenticated). channel: the channel the bytes
+// will be published on (part of the tag).
+Status EncodeCommand(const CommandOut& in, AuthSigner* signer, const std::string& channel, std::vector<uint8_t>* bytes);
 
 // For pathformer_cmd and tests.
-Status EncodeTask(const TaskMsg& in, std::vector<uint8_t>* bytes);
-Status EncodeEStop(const EStopMsg& in, std::vector<uint8_t>* bytes);
+Status EncodeTask(const TaskMsg& in, AuthSigner* signer, const std::string& channel, std::vector<uint8_t>* bytes);
+Status EncodeEStop(const EStopMsg& in, AuthSigner* signer, const std::string& channel, std::vector<uint8_t>* bytes);
+Status DecodeCommand(const uint8_t* data, size_t size, CommandOut* out, AuthFields* auth);
+// Unsigned encodings (receivers reject them): for tests of the rejection path.
+inline Status EncodeCommand(const CommandOut& in, std::vector<uint8_t>* bytes) { return EncodeCommand(in, nullptr, "", bytes); }
 Status DecodeStatus(const uint8_t* data, size_t size, StatusOut* out, int64_t* utime = nullptr);
 Status DecodePlan(const uint8_t* data, size_t size, PlanOut* out);
 

@@ -1,5 +1,5 @@
-"""Loader of config/lcm_channels.yaml: the one definition of the LCM URL, channels, rates, watchdog
-and queue length (the C++ daemon reads the same file). Missing keys take the defaults below, which
+"""Loader of config/lcm_channels.yaml: the one definition of the LCM URL, channels, rates, watchdog,
+queue length and authentication (the C++ daemon reads the same file). Missing keys take the defaults below, which
 equal the file's; unknown keys and bad values are errors, so a typo cannot silently fall back.
 """
 from __future__ import annotations
@@ -43,7 +43,16 @@ class Watchdog:
 
 @dataclasses.dataclass(frozen=True)
 class Queue:
-    length: int = 4
+    length: int = 64
+
+
+@dataclasses.dataclass(frozen=True)
+class Auth:
+    window_ms: float = 2000.0
+    key_dir: str = ""
+    command_senders: tuple = ("cmd", "test")
+    servo_senders: tuple = ("daemon",)
+    daemon_key: str = "daemon"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -53,9 +62,12 @@ class LcmConfig:
     rates: Rates = Rates()
     watchdog: Watchdog = Watchdog()
     queue: Queue = Queue()
+    auth: Auth = Auth()
 
     def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
+        d = dataclasses.asdict(self)
+        d["auth"] = {k: list(v) if isinstance(v, tuple) else v for k, v in d["auth"].items()}
+        return d
 
     def to_yaml(self) -> str:
         return yaml.safe_dump(self.to_dict(), sort_keys=False)
@@ -74,8 +86,12 @@ def _section(cls, raw, where: str):
     for name, value in raw.items():
         default = getattr(cls(), name)
         key = f"{where}.{name}"
-        if isinstance(default, str):
-            if not isinstance(value, str) or not value.strip():
+        if isinstance(default, tuple):
+            if not isinstance(value, list) or not value or not all(isinstance(v, str) and v for v in value):
+                raise ValueError(f"{key}: expected a non-empty list of key ids")
+            value = tuple(value)
+        elif isinstance(default, str):
+            if not isinstance(value, str) or (not value.strip() and name != "key_dir"):
                 raise ValueError(f"{key}: expected a non-empty string")
         elif isinstance(default, bool) or isinstance(value, bool):
             raise ValueError(f"{key}: expected a number")
@@ -102,7 +118,7 @@ def load_config(path: str | os.PathLike | None = None) -> LcmConfig:
     raw = raw or {}
     if not isinstance(raw, dict):
         raise ValueError(f"LCM config {p}: expected a mapping at the top level")
-    known = {"lcm_url", "channels", "rates", "watchdog", "queue"}
+    known = {"lcm_url", "channels", "rates", "watchdog", "queue", "auth"}
     unknown = sorted(set(raw) - known)
     if unknown:
         raise ValueError(f"LCM config {p}: unknown keys {unknown} (known: {sorted(known)})")
@@ -110,7 +126,8 @@ def load_config(path: str | os.PathLike | None = None) -> LcmConfig:
     if not isinstance(url, str) or "://" not in url:
         raise ValueError(f"LCM config {p}: lcm_url must look like provider://address, got {url!r}")
     cfg = LcmConfig(url, _section(Channels, raw.get("channels"), "channels"), _section(Rates, raw.get("rates"), "rates"),
-                    _section(Watchdog, raw.get("watchdog"), "watchdog"), _section(Queue, raw.get("queue"), "queue"))
+                    _section(Watchdog, raw.get("watchdog"), "watchdog"), _section(Queue, raw.get("queue"), "queue"),
+                    _section(Auth, raw.get("auth"), "auth"))
     names = list(dataclasses.asdict(cfg.channels).values())
     if len(set(names)) != len(names):
         raise ValueError(f"LCM config {p}: two messages share a channel name")

@@ -38,8 +38,17 @@ def _decode(cls, data: bytes):
         raise MessageRejected("wrong_type", str(e)) from e
     except Exception as e:             # struct.error, UnicodeError, MemoryError on hostile counts...
         raise MessageRejected("malformed", f"{type(e).__name__}: {e}") from e
-    if len(msg.encode()) != len(data):
+    # The generated decoder reads a fixed byte array short without complaint (auth.tag at the end
+    # of a truncated message): check it before re-encoding.
+    if hasattr(msg, "auth") and len(msg.auth.tag) != 32:
+        raise MessageRejected("malformed", "truncated message (auth.tag)")
+    enc = msg.encode()
+    if len(enc) != len(data):
         raise MessageRejected("malformed", "trailing bytes after the message")
+    if enc != data:
+        # e.g. a string's terminator or a boolean byte that decodes like another: the bytes a
+        # signature covers must be the ones acted upon.
+        raise MessageRejected("malformed", "not the canonical encoding of its fields")
     return msg
 
 

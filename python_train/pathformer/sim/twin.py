@@ -1,7 +1,9 @@
 """pathformer-sim: the MuJoCo digital twin of the Lite 6 on the LCM bus.
 
 Publishes joint_state_t (joint_state_hz), depth_frame_t (depth_hz) and detections_t
-(detections_hz); executes joint_command_t; obeys estop_t; listens to plan_t (for the drift and
+(detections_hz); executes joint_command_t signed by a key of auth.servo_senders (the newest of
+each drain; a command watchdog holds the arm when commands stop mid-motion); obeys estop_t (a
+clear only when signed by a key of auth.command_senders); listens to plan_t (for the drift and
 nudge injections). Channels, URL and rates come from config/lcm_channels.yaml. Runs in real time
 until --duration-s, SIGINT or SIGTERM, then writes the monitor summary (--monitor-out), which also
 holds the objects' final positions and the largest gap between two joint states.
@@ -22,6 +24,7 @@ the first joint command, the first plan, or the gripper closing on an object):
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import select
 import signal
@@ -33,18 +36,19 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from .. import auth
 from .. import robot as robot_mod
 from ..scenes import DENSITIES, Scene, SceneConfig, generate_scene
 from . import lcm_types, messages
 from .config import LcmConfig, load_config
 from .depth_camera import CameraConfig
-from .physics import INJECTIONS, TRIGGERS, InjectConfig, TwinConfig, TwinSim
+from .physics import GRIPPER_HOLD, INJECTIONS, TRIGGERS, InjectConfig, TwinConfig, TwinSim
 
 MAX_CATCH_UP_STEPS = 50   # beyond this the twin drops sim time rather than spiral (counted)
 # The servo thread waits for the GIL at most this long when the sensor thread runs Python code
 # (CPython's default is 5 ms; one joint-state period is 5 ms at 200 Hz).
 GIL_SWITCH_INTERVAL_S = 0.001
-MAX_MESSAGES_PER_DRAIN = 64   # a flood on the bus cannot hold joint states back longer than this
+MAX_MESSAGES_PER_DRAIN = 256  # a flood on the bus cannot hold joint states back longer than this
 
 
 class GapStats:
@@ -85,7 +89,8 @@ class TwinNode:
     `lock` (snapshot) and otherwise touches its own snapshot and RNGs.
     """
 
-    def __init__(self, sim: TwinSim, cfg: LcmConfig, lcm_url: str | None = None):
+    def __init__(self, sim: TwinSim, cfg: LcmConfig, lcm_url: str | None = None,
+                 servo_verifier: auth.Verifier | None = None, command_verifier: auth.Verifier | None = None):
         import lcm
         self.sim = sim
         self.cfg = cfg
@@ -94,13 +99,26 @@ class TwinNode:
         # Publish-only (LCM creates the receive socket on the first subscribe/handle): depth
         # frames and detections never share a handle with the servo thread.
         self.lc_sensors = lcm.LCM(lcm_url or cfg.lcm_url)
+        # Authenticated commands (docs/security.md): joint commands only from cfg.auth.servo_senders,
+        # e-stop clears only from cfg.auth.command_senders; an engaging e-stop from anyone.
+        window_us = int(cfg.auth.window_ms * 1000)
+        kd = cfg.auth.key_dir or None
+        self.servo_verifier = servo_verifier or auth.Verifier.from_key_ids(cfg.auth.servo_senders, kd, window_us)
+        self.command_verifier = command_verifier or auth.Verifier.from_key_ids(cfg.auth.command_senders, kd, window_us)
         ch = cfg.channels
-        self._subs = [self.lc.subscribe(ch.joint_command, self._on_command),
-                      self.lc.subscribe(ch.estop, self._on_estop),
+        # Fresh data by construction: LCM discards the NEW message when a subscription's queue is
+        # full, so every queue is unlimited (0) and the handlers only collect bytes; after each
+        # drain the newest valid command is applied (older ones are superseded and counted) and
+        # the e-stops are applied in order (see config/lcm_channels.yaml, queue).
+        self._pending_cmds: list[bytes] = []
+        self._pending_estops: list[bytes] = []
+        self._pending_plan: bytes | None = None
+        self._subs = [self.lc.subscribe(ch.joint_command, lambda c, d: self._pending_cmds.append(d)),
+                      self.lc.subscribe(ch.estop, lambda c, d: self._pending_estops.append(d)),
                       self.lc.subscribe(ch.plan, self._on_plan)]
         for s in self._subs:
             try:
-                s.set_queue_capacity(cfg.queue.length)
+                s.set_queue_capacity(0)
             except AttributeError:  # older bindings
                 pass
         self._last_seq: int | None = None
@@ -111,6 +129,16 @@ class TwinNode:
         self.depth_gaps = GapStats("depth_frame")
         self.render_ms: list[float] = []
         self.sensor_errors = 0
+        # Commands: received (valid), applied (the newest of a drain), superseded (a newer valid one
+        # came in the same drain), seq_gaps (seq numbers never received: lost before the twin saw them).
+        self.fresh = {"commands_received": 0, "commands_applied": 0, "commands_superseded": 0,
+                      "commands_seq_gaps": 0, "largest_drain": 0, "last_applied_seq": None}
+        # Command watchdog (watchdog.command_timeout_ms): commands stopped while the arm was moving
+        # -> hold where it is.
+        self.command_timeout_s = cfg.watchdog.command_timeout_ms / 1000.0
+        self._last_cmd_t: float | None = None
+        self._last_cmd_moving = False
+        self.watchdog = {"trips": 0, "events": []}
 
     @property
     def max_joint_state_gap_s(self) -> float:
@@ -126,22 +154,85 @@ class TwinNode:
             self.sim.monitor.reject(name, f"internal_error: {type(e).__name__}")
             print(f"pathformer-sim: error handling {name}: {e!r}", file=sys.stderr, flush=True)
 
-    def _on_command(self, channel: str, data: bytes) -> None:
-        self._guarded("joint_command", self._command, data)
-
-    def _on_estop(self, channel: str, data: bytes) -> None:
-        self._guarded("estop", lambda d: self.sim.set_estop(bool((m := messages.decode_estop(d)).engage), m.source), data)
-
     def _on_plan(self, channel: str, data: bytes) -> None:
-        def apply(d):
-            msg, w = messages.decode_plan(d)
-            self.sim.set_plan(w, cells=list(msg.cells), phases=list(msg.phases))
-        self._guarded("plan", apply, data)
+        self._pending_plan = data   # latest-value slot
 
-    def _command(self, data: bytes) -> None:
-        msg, pos, vel = messages.decode_joint_command(data, self._last_seq)
-        self._last_seq = msg.seq
-        self.sim.command(pos, vel, msg.gripper, msg.utime)
+    def _apply_plan(self, d: bytes) -> None:
+        msg, w = messages.decode_plan(d)
+        self.sim.set_plan(w, cells=list(msg.cells), phases=list(msg.phases))
+
+    def _estop(self, data: bytes) -> None:
+        m = messages.decode_estop(data)
+        if not m.engage:   # clearing needs an authorised sender; stopping is anyone's right
+            try:
+                self.command_verifier.verify(m, self.cfg.channels.estop)
+            except auth.AuthRejected as e:
+                raise messages.MessageRejected("auth_" + e.reason, str(e)) from e
+        self.sim.set_estop(bool(m.engage), m.source)
+
+    def _apply_pending(self) -> None:
+        """Called with self.lock held after a drain: e-stops in order, then the newest valid command."""
+        estops, self._pending_estops = self._pending_estops, []
+        for d in estops:
+            self._guarded("estop", self._estop, d)
+        plan, self._pending_plan = self._pending_plan, None
+        if plan is not None:
+            self._guarded("plan", self._apply_plan, plan)
+        cmds, self._pending_cmds = self._pending_cmds, []
+        if not cmds:
+            return
+        self.fresh["largest_drain"] = max(self.fresh["largest_drain"], len(cmds))
+        newest = None
+        gripper = GRIPPER_HOLD
+        for d in cmds:
+            try:
+                msg, pos, vel = messages.decode_joint_command(d, self._last_seq)
+                self.servo_verifier.verify(msg, self.cfg.channels.joint_command)
+            except messages.MessageRejected as e:
+                self.sim.monitor.reject("joint_command", e.reason)
+                continue
+            except auth.AuthRejected as e:
+                self.sim.monitor.reject("joint_command", "auth_" + e.reason)
+                continue
+            except Exception as e:  # a bug must not take the twin down mid-run; it is counted and reported
+                self.sim.monitor.reject("joint_command", f"internal_error: {type(e).__name__}")
+                print(f"pathformer-sim: error handling joint_command: {e!r}", file=sys.stderr, flush=True)
+                continue
+            if self._last_seq is not None and msg.seq > self._last_seq + 1:
+                self.fresh["commands_seq_gaps"] += msg.seq - self._last_seq - 1
+            self._last_seq = msg.seq
+            self.fresh["commands_received"] += 1
+            if newest is not None:
+                self.fresh["commands_superseded"] += 1
+            newest = (msg, pos, vel)
+            # A gripper action is an event, not a state: a superseded OPEN / CLOSE is kept unless a
+            # newer command names its own action.
+            if msg.gripper != GRIPPER_HOLD:
+                gripper = msg.gripper
+        if newest is None:
+            return
+        msg, pos, vel = newest
+        self.sim.command(pos, vel, gripper, msg.utime)
+        self.fresh["commands_applied"] += 1
+        self.fresh["last_applied_seq"] = int(msg.seq)
+        self._last_cmd_t = time.monotonic()
+        self._last_cmd_moving = bool(np.any(np.abs(vel) > 1e-6))
+
+    def _check_command_watchdog(self) -> None:
+        """No command for command_timeout_ms after one that was still moving: hold where the arm is."""
+        if self._last_cmd_t is None or not self._last_cmd_moving:
+            return
+        silence = time.monotonic() - self._last_cmd_t
+        if silence <= self.command_timeout_s:
+            return
+        self._last_cmd_moving = False
+        s = self.sim
+        s.q_target = s.q.copy()
+        self.watchdog["trips"] += 1
+        if len(self.watchdog["events"]) < 50:
+            self.watchdog["events"].append({"t_s": round(s.time_s, 4), "silence_s": round(silence, 4),
+                                            "last_applied_seq": self.fresh["last_applied_seq"]})
+        s.monitor.event("command_watchdog_hold", s.time_s, silence_s=round(silence, 4))
 
     # ---- servo thread
     def publish_joint_state(self) -> None:
@@ -152,16 +243,23 @@ class TwinNode:
         self.published["joint_state"] += 1
 
     def _drain_until(self, deadline: float) -> None:
-        """Handles pending messages until `deadline` (monotonic), waiting for them meanwhile; when
-        already late, handles what is pending (at most MAX_MESSAGES_PER_DRAIN) and returns."""
+        """Until `deadline` (monotonic): waits for messages; whenever some arrive, takes everything
+        pending off the bus (at most MAX_MESSAGES_PER_DRAIN), then acts on it (_apply_pending).
+        When already late, drains and applies once and returns."""
         fd = self.lc.fileno()
-        for _ in range(MAX_MESSAGES_PER_DRAIN):
+        while True:
             r, _, _ = select.select([fd], [], [], max(deadline - time.monotonic(), 0.0))
-            if not r:
-                return
+            if r:
+                for _ in range(MAX_MESSAGES_PER_DRAIN):
+                    self.lc.handle()      # only collects bytes (see __init__)
+                    r, _, _ = select.select([fd], [], [], 0.0)
+                    if not r:
+                        break
+                with self.lock:
+                    self._apply_pending()
             with self.lock:
-                self.lc.handle()
-            if time.monotonic() >= deadline:
+                self._check_command_watchdog()
+            if not r or time.monotonic() >= deadline:
                 return
 
     def run(self, duration_s: float | None = None) -> None:
@@ -187,6 +285,7 @@ class TwinNode:
             if duration_s is not None and now >= duration_s:
                 break
             if now >= next_js:
+                self._drain_until(0.0)   # what arrived meanwhile (e.g. while this process was stopped) first
                 with self.lock:
                     behind = now - (self.sim.time_s - sim_t0 + self.dropped_sim_time_s)
                     n = int(behind / dt)
@@ -248,6 +347,8 @@ class TwinNode:
     def timing_summary(self) -> dict:
         ms = np.asarray(self.render_ms) if self.render_ms else np.zeros(1)
         return {"joint_state_gaps": self.js_gaps.summary(), "depth_frame_gaps": self.depth_gaps.summary(),
+                "fresh_data": dict(self.fresh), "command_watchdog": dict(self.watchdog),
+                "auth": {"joint_command": self.servo_verifier.summary(), "estop_clear": self.command_verifier.summary()},
                 "depth_render_ms": {"p50": round(float(np.median(ms)), 2), "max": round(float(ms.max()), 2)},
                 "sensor_errors": self.sensor_errors}
 
@@ -360,7 +461,7 @@ def main(argv=None) -> int:
         print(f"pathformer-sim: {e}", file=sys.stderr)
         return 2
     if args.lcm_url:
-        cfg = LcmConfig(args.lcm_url, cfg.channels, cfg.rates, cfg.watchdog, cfg.queue)
+        cfg = dataclasses.replace(cfg, lcm_url=args.lcm_url)
     if args.dump_config:
         sys.stdout.write(cfg.to_yaml())
         return 0
@@ -385,6 +486,11 @@ def main(argv=None) -> int:
     try:
         lcm_types.load()
         node = TwinNode(sim, cfg)
+    except auth.KeyFileError as e:   # refuse to start: a key is missing, malformed or readable by others
+        print(f"pathformer-sim: {e}", file=sys.stderr)
+        if args.monitor_out:
+            sim.monitor.write(args.monitor_out, error=str(e), scene=sim.scene.to_dict())
+        return 2
     except (RuntimeError, OSError) as e:   # lcm-gen missing, LCM cannot open the URL, ...
         print(f"pathformer-sim: cannot join the LCM bus {cfg.lcm_url}: {e}", file=sys.stderr)
         if args.monitor_out:
