@@ -34,7 +34,7 @@ queue:
   # its own slots: channels of streams (joint states, commands, depth, detections, plans) keep only
   # the newest message (older ones pending are superseded and counted); channels whose every message
   # is handled (task requests, e-stops) keep up to `length` pending, dropping the OLDEST beyond it.
-  length: 64
+  length: 512
 
 # Authenticated commands (docs/security.md): task_request_t, joint_command_t and e-stop clears carry
 # auth_t (HMAC-SHA256, per-sender key, counter, utime); receivers reject anything else and count it.

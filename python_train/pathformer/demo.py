@@ -158,8 +158,15 @@ def session(transport: str) -> int:
     if not rt.exists() or not cmd.exists():
         log(f"no {rt} / {cmd}: build first (make build)")
         return 1
+    from . import auth
     types = lcm_types.load()
     cfg = simcfg.load_config(None)
+    # Authenticated commands: the keys of every sender the config names, created on first use
+    # (mode 0600 in the key dir: $PATHFORMER_KEYS, $PATHFORMER_CACHE/keys or ~/.cache/pathformer/keys).
+    made = auth.ensure_keys(dict.fromkeys([*cfg.auth.command_senders, *cfg.auth.servo_senders, cfg.auth.daemon_key]),
+                            cfg.auth.key_dir or None)
+    log(f"authenticated commands: keys in {auth.key_dir(cfg.auth.key_dir or None)}"
+        + (f" (created {', '.join(p.stem for p in made)})" if made else ""))
     OUT.mkdir(exist_ok=True)
     omega = OUT / "demo-omega.bin"
     subprocess.run([sys.executable, "-m", "pathformer.workspace", "--dump-omega", str(omega)], check=True,
@@ -203,7 +210,7 @@ def session(transport: str) -> int:
             dt = time.monotonic() - t0
             lines = (p.stdout + p.stderr).strip().splitlines()
             for line in lines:
-                if "log=\"heartbeat\"" not in line:
+                if "log=\"heartbeat" not in line:
                     print("   " + line, flush=True)
             final = lines[-1] if lines else ""
             rows.append({"step": name, "ok": p.returncode == 0, "s": round(dt, 2),

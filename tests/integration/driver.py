@@ -187,8 +187,14 @@ class Rig:
         self.watchdog_trips: list[dict] = []   # tasks refused for stale joint states, then resent
         sys.path.insert(0, str(REPO / "python_train"))
         os.environ["PATHFORMER_LCM_PY"] = args.lcm_py
+        from pathformer import auth
         from pathformer.sim import config as simcfg, lcm_types
         self.types = lcm_types.load()
+        # Authenticated commands: the suite's own keys (daemon, cmd, test), created on first use.
+        self.keys = self.out / "keys"
+        auth.ensure_keys(["daemon", "cmd", "test"], self.keys)
+        self.env["PATHFORMER_KEYS"] = os.environ["PATHFORMER_KEYS"] = str(self.keys)
+        self.signer = auth.Signer.from_key_id("test", self.keys)
         cfg = simcfg.load_config(None)
         self.url = cfg.lcm_url
         self.ch = {k: getattr(cfg.channels, k) for k in ("status", "joint_command", "joint_state", "task_request",
@@ -380,7 +386,11 @@ def suite_pickplace(rig: Rig) -> dict:
     return {"tasks": rows}
 
 
+_SIGN = None   # (signer of the test key, task channel), set by main(); None = unsigned
+
+
 def _task_bytes(t, rid, instruction="", primitive=0, target=(0.0, 0.0, 0.0)):
+    from pathformer import auth
     m = t.task_request_t()
     m.utime = int(time.time() * 1e6)
     m.request_id = rid
@@ -390,7 +400,7 @@ def _task_bytes(t, rid, instruction="", primitive=0, target=(0.0, 0.0, 0.0)):
     m.decoder = "greedy"
     m.beam_width = 1
     m.preempt = False
-    return m.encode()
+    return _SIGN[0].sign(m, _SIGN[1]) if _SIGN is not None else auth.unsigned(m).encode()
 
 
 def suite_faults(rig: Rig) -> dict:
@@ -754,7 +764,9 @@ def suite_events(rig: Rig) -> dict:
 
 def main() -> int:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--suite", choices=["reach", "pickplace", "faults", "events"], required=True)
+    import trust_suites
+    ap.add_argument("--suite", choices=["reach", "pickplace", "faults", "events", *trust_suites.SUITES], required=True)
+    ap.add_argument("--attempts", type=int, default=300, help="security: attack messages per kind")
     ap.add_argument("--bin-dir", required=True)
     ap.add_argument("--lcm-py", required=True)
     ap.add_argument("--out", required=True)
@@ -763,10 +775,12 @@ def main() -> int:
         print("driver.py: run me through netns_run.sh (private network namespace)", file=sys.stderr)
         return 2
     rig = Rig(args, args.suite)
+    global _SIGN
+    _SIGN = (rig.signer, rig.ch["task_request"])
     t0 = time.monotonic()
     try:
         res = {"reach": suite_reach, "pickplace": suite_pickplace, "faults": suite_faults,
-               "events": suite_events}[args.suite](rig)
+               "events": suite_events, **trust_suites.SUITES}[args.suite](rig)
     finally:
         rig.close()
     res["monitor"] = rig.monitor_totals()

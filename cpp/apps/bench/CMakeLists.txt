@@ -2,10 +2,10 @@
 # (exact A* on the lattice, OMPL RRTConnect in joint space). Needs OMPL (Debian libompl-dev).
 # OMPL is found at the top level (pathformer_core's joint-space fallback needs it too).
 add_executable(pathformer_bench
-  pathformer_bench.cc bench_args.cc bench_stats.cc bench_workload.cc ompl_peer.cc)
+  pathformer_bench.cc bench_args.cc bench_auth.cc bench_stats.cc bench_workload.cc ompl_peer.cc)
 target_include_directories(pathformer_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_include_directories(pathformer_bench SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
-target_link_libraries(pathformer_bench PRIVATE pathformer_core ${PATHFORMER_OMPL_LIBRARY})
+target_link_libraries(pathformer_bench PRIVATE pathformer_core pathformer_lcm_io ${PATHFORMER_OMPL_LIBRARY})
 target_compile_definitions(pathformer_bench PRIVATE
   PATHFORMER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   PATHFORMER_PYTHON="${PATHFORMER_PYTHON}"

@@ -53,6 +53,7 @@ set(expected
   "peers astar success_rate#" "peers astar ms p50#" "peers astar greedy_decode_p50_over_astar_p50#"
   "peers ompl_rrtconnect success_rate#" "peers ompl_rrtconnect ms"
   "peers ompl_rrtconnect ours_over_ompl_p50" "peers ompl_rrtconnect ours_full_plan_success_rate#"
+  "auth sign_overhead_us p50#" "auth verify_overhead_us p50#" "auth verify_rejected#"
   "decode beam_width#" "wall_s#")
 foreach(entry IN LISTS expected)
   set(want_number FALSE)

@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "bench_args.h"
+#include "bench_auth.h"
 #include "bench_stats.h"
 #include "bench_workload.h"
 #include "ompl_peer.h"
@@ -959,6 +960,7 @@ int main(int argc, char** argv) {
                            : Json(nullptr);
   peers["ompl_rrtconnect"] = om;
   out["peers"] = peers;
+  out["auth"] = AuthBenchJson(1000, 30);  // sign / verify of a joint command (bench_auth.h)
   out["wall_s"] = Round(total.WallMs() / 1e3);
 
   std::cout << out.dump(2) << std::endl;

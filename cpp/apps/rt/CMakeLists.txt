@@ -1,7 +1,7 @@
 # pathformer_rt (daemon) and pathformer_cmd (client): the only LCM-aware executables. The daemon's
 # units live here (they are threads, timers and bus plumbing over pathformer_core).
 add_library(pathformer_rt_units STATIC
-  lcm_bus.cc rt_config.cc wire.cc journal.cc rt_daemon.cc)
+  lcm_bus.cc rt_config.cc wire.cc journal.cc command_gate.cc rt_daemon.cc)
 target_include_directories(pathformer_rt_units PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(pathformer_rt_units PUBLIC pathformer_lcm_io pathformer_core yaml-cpp nlohmann_json::nlohmann_json PkgConfig::LCM)
 find_package(Threads REQUIRED)
@@ -27,4 +27,17 @@ if(PATHFORMER_BUILD_TESTS)
            COMMAND ${CMAKE_COMMAND} -DRT=$<TARGET_FILE:pathformer_rt> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/rt_config_smoke
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/rt_config_smoke.cmake)
   set_tests_properties(rt_config_smoke PROPERTIES TIMEOUT 120)
+endif()
+
+# Unit tests of the daemon's own units (tests/rt/<unit>_test.cc).
+if(PATHFORMER_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  file(GLOB _rt_tests CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/rt/*_test.cc)
+  foreach(src ${_rt_tests})
+    get_filename_component(unit ${src} NAME_WE)
+    add_executable(rt_${unit} ${src})
+    target_link_libraries(rt_${unit} PRIVATE pathformer_rt_units GTest::gtest GTest::gtest_main)
+    gtest_discover_tests(rt_${unit} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+  endforeach()
 endif()

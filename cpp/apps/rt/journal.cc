@@ -1,6 +1,7 @@
 #include "journal.h"
 
 #include <fcntl.h>
+#include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -27,6 +28,24 @@ bool Journal::Terminal(const std::string& e) {
   return e == "executed" || e == "rejected" || e == "failed" || e == "interrupted";
 }
 
+namespace {
+// Opens path for appending (0600) and takes the one-daemon-per-journal lock; -1 and *error on failure.
+int OpenLocked(const std::string& path, Status* error) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_APPEND | O_CREAT | O_CLOEXEC, 0600);
+  if (fd < 0) {
+    *error = FailedPrecondition("cannot open journal " + path + ": " + std::strerror(errno));
+    return -1;
+  }
+  // A second daemon on the same journal would mark the first one's running requests interrupted.
+  if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    ::close(fd);
+    *error = FailedPrecondition("journal " + path + " is in use by another pathformer_rt (one daemon per journal)");
+    return -1;
+  }
+  return fd;
+}
+}  // namespace
+
 Status Journal::Open(const std::string& path, Config config) {
   if (fd_ >= 0) return FailedPrecondition("journal already open");
   const size_t slash = path.rfind('/');
@@ -36,7 +55,10 @@ Status Journal::Open(const std::string& path, Config config) {
       if (i == dir.size() || dir[i] == '/') ::mkdir(dir.substr(0, i).c_str(), 0700);
     }
   }
-  // Scan: the last event of every request.
+  Status err;
+  int fd = OpenLocked(path, &err);
+  if (fd < 0) return err;
+  // Scan (under the lock): the last event of every request.
   std::map<int64_t, std::string> last;
   {
     std::ifstream in(path);
@@ -54,11 +76,26 @@ Status Journal::Open(const std::string& path, Config config) {
     }
   }
   struct stat st {};
-  if (::stat(path.c_str(), &st) == 0 && st.st_size > config.max_bytes) {
+  if (::fstat(fd, &st) == 0 && st.st_size > config.max_bytes) {
+    // Keep one older generation; the interrupted records below go into the fresh file.
     ::rename(path.c_str(), (path + ".1").c_str());
+    ::close(fd);
+    if ((fd = OpenLocked(path, &err)) < 0) return err;
   }
-  fd_ = ::open(path.c_str(), O_WRONLY | O_APPEND | O_CREAT | O_CLOEXEC, 0600);
-  if (fd_ < 0) return FailedPrecondition("cannot open journal " + path + ": " + std::strerror(errno));
+  // A record torn by a crash mid-write has no newline: end it, so the next record starts a line.
+  if (::fstat(fd, &st) == 0 && st.st_size > 0) {
+    char c = '\n';
+    const int rfd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (rfd >= 0) {
+      if (::pread(rfd, &c, 1, st.st_size - 1) != 1) c = '\n';
+      ::close(rfd);
+    }
+    if (c != '\n' && ::write(fd, "\n", 1) != 1) {
+      ::close(fd);
+      return Internal("journal " + path + ": cannot end a torn record");
+    }
+  }
+  fd_ = fd;
   path_ = path;
   for (const auto& [rid, event] : last) {
     if (Terminal(event)) continue;

@@ -30,7 +30,7 @@ struct ChannelsConfig {
   double command_timeout_ms = 100.0;
   // Pending messages kept per handled-one-by-one channel (task requests, e-stops); beyond it the
   // oldest is dropped and counted. Stream channels keep only the newest (LcmBus latest slots).
-  int queue_length = 64;
+  int queue_length = 512;
   // Authentication (docs/security.md).
   double auth_window_ms = 2000.0;
   std::string key_dir;  // "" = $PATHFORMER_KEYS, else $PATHFORMER_CACHE/keys, else ~/.cache/pathformer/keys

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "pathformer/io/lcm_auth.h"
 #include "pathformer/io/lcm_codecs.h"
 
 namespace pathformer::rt {
@@ -17,38 +18,9 @@ Status Bad(const char* type, const std::string& what) {
   return InvalidArgument(std::string(type) + ": " + what);
 }
 
-AuthFields FieldsOf(const pathformer_lcm::auth_t& a) {
-  AuthFields f;
-  f.key_id = a.key_id;
-  f.counter = a.counter;
-  f.utime = a.utime;
-  std::memcpy(f.tag.data(), a.tag, kAuthTagBytes);
-  return f;
-}
-
-// Fills m->auth (signed by `signer`, or unsigned when it is null) and encodes m.
 template <typename M>
 Status SignLcm(M* m, AuthSigner* signer, const std::string& channel, std::vector<uint8_t>* bytes) {
-  std::memset(m->auth.tag, 0, kAuthTagBytes);
-  if (signer == nullptr) {
-    m->auth.key_id.clear();
-    m->auth.counter = 0;
-    m->auth.utime = 0;
-    *bytes = SerializeLcm(*m);
-    return bytes->empty() ? Internal("encoding failed") : Status::Ok();
-  }
-  const AuthFields f = signer->Next(NowUtime());
-  m->auth.key_id = f.key_id;
-  m->auth.counter = f.counter;
-  m->auth.utime = f.utime;
-  *bytes = SerializeLcm(*m);
-  if (bytes->size() < kAuthTagBytes) return Internal("encoding failed");
-  AuthTag tag{};
-  Status s = signer->Tag(channel, bytes->data(), bytes->size(), &tag);
-  if (!s.ok()) return s;
-  std::memcpy(m->auth.tag, tag.data(), kAuthTagBytes);
-  std::memcpy(bytes->data() + bytes->size() - kAuthTagBytes, tag.data(), kAuthTagBytes);
-  return Status::Ok();
+  return pathformer::SignLcm(m, signer, channel, NowUtime(), bytes);
 }
 
 }  // namespace
@@ -78,11 +50,8 @@ const char* ResultName(Result r) {
 AuthReason VerifyAuth(const AuthFields& auth, const uint8_t* data, size_t size, const std::string& channel,
                       AuthVerifier* verifier, int64_t now_utime) {
   // One scratch buffer per thread: the receive thread verifies without allocating once warm.
-  thread_local std::vector<uint8_t> zeroed;
-  if (size < kAuthTagBytes) return verifier->Check(AuthFields{}, channel, nullptr, 0, now_utime);
-  zeroed.assign(data, data + size);
-  std::memset(zeroed.data() + size - kAuthTagBytes, 0, kAuthTagBytes);
-  return verifier->Check(auth, channel, zeroed.data(), zeroed.size(), now_utime);
+  thread_local std::vector<uint8_t> scratch;
+  return VerifyLcmAuth(auth, data, size, channel, verifier, now_utime, &scratch);
 }
 
 int64_t NowUtime() {
@@ -128,7 +97,7 @@ Status DecodeTask(const uint8_t* data, size_t size, TaskMsg* out) {
   out->beam = m.decoder == "beam";
   out->beam_width = m.beam_width;
   out->preempt = m.preempt;
-  out->auth = FieldsOf(m.auth);
+  out->auth = AuthFieldsOf(m.auth);
   return Status::Ok();
 }
 
@@ -203,7 +172,7 @@ Status DecodeEStop(const uint8_t* data, size_t size, EStopMsg* out) {
   if (!s.ok()) return s;
   out->engage = e.engage;
   out->source = e.source;
-  out->auth = FieldsOf(scratch.auth);
+  out->auth = AuthFieldsOf(scratch.auth);
   return Status::Ok();
 }
 
@@ -264,7 +233,7 @@ Status DecodeCommand(const uint8_t* data, size_t size, CommandOut* out, AuthFiel
     out->qd[i] = c.velocity_rad_s[i];
   }
   out->gripper = static_cast<int>(c.gripper);
-  if (auth != nullptr) *auth = FieldsOf(scratch.auth);
+  if (auth != nullptr) *auth = AuthFieldsOf(scratch.auth);
   return Status::Ok();
 }
 

@@ -43,7 +43,7 @@ class Watchdog:
 
 @dataclasses.dataclass(frozen=True)
 class Queue:
-    length: int = 64
+    length: int = 512
 
 
 @dataclasses.dataclass(frozen=True)
