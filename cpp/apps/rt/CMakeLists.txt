@@ -1,7 +1,8 @@
 # pathformer_rt (daemon) and pathformer_cmd (client): the only LCM-aware executables. The daemon's
 # units live here (they are threads, timers and bus plumbing over pathformer_core).
 add_library(pathformer_rt_units STATIC
-  lcm_bus.cc rt_config.cc wire.cc rt_daemon.cc)
+  lcm_bus.cc rt_config.cc wire.cc rt_daemon.cc rt_daemon_receive.cc rt_daemon_perception.cc
+  rt_daemon_safety.cc rt_daemon_planning.cc rt_daemon_execution.cc rt_daemon_request.cc)
 target_include_directories(pathformer_rt_units PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(pathformer_rt_units PUBLIC pathformer_lcm_io pathformer_core yaml-cpp PkgConfig::LCM)
 find_package(Threads REQUIRED)

@@ -12,9 +12,16 @@
 //   safety              watchdog on the joint-state age (stops streaming, reports
 //                       stopped_stale_state, resumes automatically) and the status heartbeat.
 // Memory is bounded: one slot per sensor stream, a bounded request queue (overflow -> rejected).
+//
+// Sources, one concept each: rt_daemon.cc (set-up, run loop), rt_daemon_receive.cc (receive thread,
+// request queue, status), rt_daemon_perception.cc, rt_daemon_safety.cc (watchdog, abort conditions,
+// command checks), rt_daemon_planning.cc (worker loop, grounding, planning), rt_daemon_execution.cc
+// (streaming with the re-grounding checks, gripper, final approach), rt_daemon_request.cc (one
+// request's lifecycle: plan, execute, re-plan).
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
@@ -50,6 +57,12 @@ struct TaskRequest;
 }  // namespace pathformer
 
 namespace pathformer::rt {
+
+// Steady-clock microseconds: the joint-state age is measured on it (it never jumps).
+inline int64_t SteadyUs() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(
+             std::chrono::steady_clock::now().time_since_epoch()).count();
+}
 
 struct Counters {
   std::atomic<uint64_t> malformed{0}, rejected{0}, queued{0}, done_ok{0}, done_failed{0};

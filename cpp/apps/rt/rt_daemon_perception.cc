@@ -1,0 +1,105 @@
+// The perception thread: integrates the newest depth frame into the OctoMap (older frames are
+// dropped and counted by the receive thread), recomputes the lattice free / occupied masks and
+// publishes them as one snapshot; a held object is filtered out of the frame first.
+#include "rt_daemon.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <cstdlib>
+#include <fstream>
+
+#include <octomap/OcTree.h>
+
+#include "log.h"
+#include "pathformer/kinematics/robot_model.h"
+#include "pathformer/perception/depth_frame.h"
+#include "pathformer/perception/lattice_occupancy.h"
+#include "pathformer/perception/occupancy_map.h"
+
+namespace pathformer::rt {
+
+void Daemon::PerceptionLoop() {
+  while (!shutdown_) {
+    std::unique_ptr<DepthMsg> msg;
+    {
+      std::unique_lock<std::mutex> lock(m_);
+      depth_cv_.wait_for(lock, std::chrono::milliseconds(100), [&] { return depth_pending_ || shutdown_; });
+      if (!depth_pending_) continue;
+      msg = std::move(depth_pending_);
+    }
+    FilterHeldObject(msg.get());
+    DepthFrame f;
+    f.intrinsics = {msg->width, msg->height, msg->fx, msg->fy, msg->cx, msg->cy};
+    f.encoding = msg->float32_m ? DepthEncoding::kFloat32Metres : DepthEncoding::kUint16Millimetres;
+    f.data = msg->data.data();
+    f.size_bytes = msg->data.size();
+    f.T_base_camera = have_extrinsics_ ? T_base_camera_override_ : msg->T_base_camera;
+    f.utime = msg->utime;
+    const auto t0 = std::chrono::steady_clock::now();
+    Status s = map_->Integrate(f);
+    if (s.ok()) s = lattice_occ_->Update(*map_);
+    if (!s.ok()) {
+      LogLine("warn", "depth_rejected").str("error", s.message());
+      PublishStatus(0, Result::kRejected, "depth frame: " + s.message(), "dropped");
+      continue;
+    }
+    if (const char* dump = std::getenv("PATHFORMER_RT_DUMP_OCCUPIED")) {
+      // Debugging aid: the latest occupied mask (num_cells bytes, flat lattice order).
+      std::ofstream out(dump, std::ios::binary | std::ios::trunc);
+      out.write(reinterpret_cast<const char*>(lattice_occ_->occupied().data()),
+                static_cast<std::streamsize>(lattice_occ_->occupied().size()));
+    }
+    auto tree = std::make_shared<const octomap::OcTree>(map_->tree());
+    auto free = std::make_shared<const std::vector<uint8_t>>(lattice_occ_->free());
+    auto occupied = std::make_shared<const std::vector<uint8_t>>(lattice_occ_->occupied());
+    const uint64_t n = ++counters_.depth_integrated;
+    {
+      std::lock_guard<std::mutex> lock(m_);
+      snapshot_.free = free;
+      snapshot_.occupied = occupied;
+      snapshot_.tree = tree;
+      snapshot_.version = n;
+    }
+    if (n == 1 || n % 100 == 0) {
+      LogLine("info", "map").kv("frames", n).kv("dropped", counters_.depth_dropped.load())
+          .kv("ms", std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    }
+  }
+}
+
+void Daemon::FilterHeldObject(DepthMsg* msg) {
+  // A carried object would leave a trail of obstacles in the map (and block the very path it
+  // travels): returns inside a box around the gripper are dropped while it holds something.
+  JointStateMsg js;
+  if (!JointState(&js, nullptr) || js.holding_label.empty()) return;
+  Eigen::Isometry3d T;
+  if (!model_->Forward(js.q, &T).ok()) return;
+  const Eigen::Vector3d lo = T.translation() - Eigen::Vector3d(0.10, 0.10, 0.22);
+  const Eigen::Vector3d hi = T.translation() + Eigen::Vector3d(0.10, 0.10, 0.06);
+  const Eigen::Isometry3d& Tc = have_extrinsics_ ? T_base_camera_override_ : msg->T_base_camera;
+  const int n = msg->width * msg->height;
+  int dropped = 0;
+  for (int i = 0; i < n; ++i) {
+    double d = 0.0;
+    if (msg->float32_m) {
+      float v;
+      std::memcpy(&v, msg->data.data() + 4 * i, 4);
+      d = v;
+    } else {
+      uint16_t v;
+      std::memcpy(&v, msg->data.data() + 2 * i, 2);
+      d = v * 1e-3;
+    }
+    if (!(d > 0.0) || !std::isfinite(d)) continue;
+    const int u = i % msg->width, v = i / msg->width;
+    const Eigen::Vector3d p = Tc * Eigen::Vector3d((u - msg->cx) / msg->fx * d, (v - msg->cy) / msg->fy * d, d);
+    if ((p.array() >= lo.array()).all() && (p.array() <= hi.array()).all()) {
+      std::memset(msg->data.data() + (msg->float32_m ? 4 : 2) * i, 0, msg->float32_m ? 4 : 2);
+      ++dropped;
+    }
+  }
+  (void)dropped;
+}
+
+}  // namespace pathformer::rt
