@@ -13,7 +13,7 @@ STAMPS := $(ROOT)/.stamps
 JOBS ?= $(shell nproc)
 export PATHFORMER_CACHE ?= $(ROOT)/.cache/pathformer
 
-.PHONY: all setup apt venv ort build test test-python test-cpp test-sanitize demo clean corpus-full
+.PHONY: all setup apt venv ort build test test-python test-cpp test-sanitize demo clean corpus-full security-table
 
 all: build
 
@@ -69,6 +69,12 @@ test: test-python test-cpp test-sanitize
 
 demo: build
 	$(VPY) -m pathformer.demo
+
+# The security table of docs/security.md: 10,000 attack messages of each kind against the daemon
+# and the twin while tasks run (a few minutes; the integration label runs 300 of each).
+security-table: build
+	bash tests/integration/netns_run.sh $(VPY) tests/integration/driver.py --suite security --attempts 10000 \
+	  --bin-dir $(BUILD)/cpp/apps/rt --lcm-py $(BUILD)/generated/python --out $(ROOT)/out/security-table
 
 # The full D1 corpus (53,755 trajectories, seed 0).
 corpus-full: $(STAMPS)/venv

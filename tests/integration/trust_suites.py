@@ -313,12 +313,30 @@ def suite_security(rig) -> dict:
     tgt = 8 + 8 + 8 + 5 + 1
     mantissa = [tgt + 8 * k + j for k in range(3) for j in range(4, 8)]
     genuine = rig.signer.sign(task(90_000_000, preempt=False), ch_task)   # captured; replayed below
+
+    def clear_msg():
+        c = t.estop_t()
+        c.utime, c.engage, c.source = auth.now_utime(), False, "test"
+        return c
+
+    captured = {}
+
+    def replayed_clear(i):
+        # A genuine e-stop clear (a no-op while no stop is engaged) is sent once, then replayed;
+        # captured again every 250 messages so that every replay is within the time window.
+        if i % 250 == 0:
+            captured["clear"] = rig.signer.sign(clear_msg(), ch_estop)
+            rig.bus.publish(ch_estop, captured["clear"])
+            time.sleep(0.01)
+        return captured["clear"]
+
     kinds = {
         "unauthenticated": lambda i: auth.unsigned(task(10_000_000 + i)).encode(),
         "forged_tag": lambda i: flip(rig.signer.sign(task(11_000_000 + i), ch_task), len(genuine) - 32, len(genuine)),
         "forged_body": lambda i: (lambda d: d[:mantissa[i % 12]] + bytes([d[mantissa[i % 12]] ^ (1 << (i % 8))])
                                   + d[mantissa[i % 12] + 1:])(rig.signer.sign(task(12_000_000 + i), ch_task)),
-        "replayed": lambda i: genuine,
+        "replayed": replayed_clear,          # same counter, within the window (channel: e-stop)
+        "replayed_old": lambda i: genuine,   # the captured task request, older than the window
         "stale": lambda i: old.sign(task(13_000_000 + i), ch_task),
         "unknown_key": lambda i: intruder.sign(task(14_000_000 + i), ch_task),
         "wrong_key": lambda i: wrong.sign(task(15_000_000 + i), ch_task),
@@ -326,11 +344,14 @@ def suite_security(rig) -> dict:
                                            rig.signer.sign(m, ch_task))[-1])(task(16_000_000 + i)),
     }
     expected_reason = {"unauthenticated": "unauthenticated", "forged_tag": "bad_tag", "forged_body": "bad_tag",
-                       "replayed": "replayed", "stale": "stale", "unknown_key": "unknown_key", "wrong_key": "bad_tag",
-                       "oversized": "oversized"}
+                       "replayed": "replayed", "replayed_old": "stale", "stale": "stale", "unknown_key": "unknown_key",
+                       "wrong_key": "bad_tag", "oversized": "oversized"}
+    channel_of = {"replayed": ch_estop}
+    rate_of = {"oversized": 250.0}   # 9 KB datagrams: slower, or the kernel's socket buffers drop them
     try:
         # The captured message is genuine once (a reach that queues behind the running task).
         rig.bus.publish(ch_task, genuine)
+        t_genuine = time.monotonic()
         time.sleep(0.2)
         c0 = _wait_beat(rig) or {}
         # The task that must be unaffected: reaches back and forth while the attacks run.
@@ -351,11 +372,13 @@ def suite_security(rig) -> dict:
         sent = {}
         t_attack = time.monotonic()
         for kind, make in kinds.items():
+            if kind == "replayed_old":   # the captured request must be older than the window
+                time.sleep(max(0.0, t_genuine + 2.5 - time.monotonic()))
             k_before = _wait_beat(rig) or {}
-            period = 1.0 / 2000.0   # <= 2,000 messages/s: the kernel's socket buffers keep them
+            period = 1.0 / rate_of.get(kind, 1000.0)   # 1,000/s: the kernel's socket buffers keep up
             t0 = time.monotonic()
             for i in range(n):
-                rig.bus.publish(ch_task, make(i))
+                rig.bus.publish(channel_of.get(kind, ch_task), make(i))
                 d = t0 + (i + 1) * period - time.monotonic()
                 if d > 0:
                     time.sleep(d)
@@ -363,13 +386,18 @@ def suite_security(rig) -> dict:
             time.sleep(0.3)
             k_after = _wait_beat(rig) or {}
             reason = expected_reason[kind]
-            got = k_after.get(reason, 0) - k_before.get(reason, 0)
-            accepted = k_after.get("accepted", 0) - k_before.get("accepted", 0)
-            res["figures"]["daemon"][kind] = {"sent": n, "rejected_as_" + reason: got, "accepted": accepted}
-            # Rejected as this kind (the daemon's counter; UDP may lose a few in the kernel before any
-            # process sees them); that none was acted on is checked below on the statuses. `accepted`
-            # counts the legitimate task requests of the same window.
-            check(f"daemon_rejects_{kind}", got >= 0.95 * n, sent=n, rejected=got, accepted_meanwhile=accepted)
+            delta = {k: k_after.get(k, 0) - k_before.get(k, 0) for k in k_after}
+            got = delta.get(reason, 0)
+            rejected = sum(v for k, v in delta.items() if k != "accepted")
+            accepted = delta.get("accepted", 0)
+            res["figures"]["daemon"][kind] = {"sent": n, "rejected": rejected, "as_" + reason: got,
+                                              "by_reason": {k: v for k, v in delta.items() if v and k != "accepted"},
+                                              "accepted_meanwhile": accepted}
+            # Counted by the daemon (UDP may lose a few in the kernel before any process sees them);
+            # that none was acted on is checked below on the statuses. `accepted_meanwhile` counts
+            # the legitimate requests (and, for `replayed`, the captured clears) of the same window.
+            check(f"daemon_rejects_{kind}", got >= 0.95 * n, sent=n, rejected=rejected, as_expected=got,
+                  accepted_meanwhile=accepted)
         # No attack request id ever got anything but a rejection.
         with rig.bus.lock:
             acted = [m.request_id for ts, m in rig.bus.statuses
@@ -390,10 +418,16 @@ def suite_security(rig) -> dict:
                     [v + 0.3 for v in q], [0.0] * 6, 2
                 return signer.sign(c, ch_cmd) if signer else auth.unsigned(c).encode()
 
-            twin_kinds = {"unauthenticated": lambda i: jc(10 ** 15 + i),
-                          "forged": lambda i: flip(rig.signer.sign(t.joint_command_t.decode(jc(10 ** 15 + i)), ch_cmd), 8, 100),
+            # seq beyond the daemon's (which starts at its start utime), so that only auth can refuse them.
+            s0 = m_real.seq + 10 ** 9
+            daemon_key = auth.Signer.from_key_id("daemon", rig.keys)       # what the daemon signs with
+            not_daemon = auth.Signer(auth.Key("daemon", bytes(rng.getrandbits(8) for _ in range(32))))
+            twin_kinds = {"unauthenticated": lambda i: jc(s0 + i),
+                          "forged": lambda i: flip(daemon_key.sign(t.joint_command_t.decode(jc(s0 + i)), ch_cmd),
+                                                   len(real) - 32, len(real)),
                           "replayed": lambda i: real,
-                          "unknown_key": lambda i: jc(10 ** 15 + i, intruder)}
+                          "unknown_key": lambda i: jc(s0 + i, intruder),
+                          "wrong_key": lambda i: jc(s0 + i, not_daemon)}
             for kind, make in twin_kinds.items():
                 for i in range(n):
                     rig.bus.publish(ch_cmd, make(i))
@@ -404,8 +438,12 @@ def suite_security(rig) -> dict:
         # An unauthenticated clear while the e-stop is engaged: refused; an unauthenticated e-stop:
         # honoured within one command period.
         stop_tasks.set()
-        while taps.n_cmds() == 0 or time.monotonic() - taps.last_cmd()[0] > 0.05:
-            time.sleep(0.005)   # wait until the daemon streams again (the next reach)
+        tasks.join(timeout=90)
+        n0 = taps.n_cmds()
+        probe = rig.spawn_cmd("reach", "190", "-235", "40", timeout=30)   # away from both loop targets
+        end = time.monotonic() + 20
+        while taps.n_cmds() < n0 + 40 and time.monotonic() < end:
+            time.sleep(0.001)   # streaming for 0.4 s: mid-motion
         e = t.estop_t()
         e.utime, e.engage, e.source = auth.now_utime(), True, "anonymous"
         t_e = time.monotonic()
@@ -414,8 +452,11 @@ def suite_security(rig) -> dict:
         lc = taps.last_cmd()
         stop_ms = (lc[0] - t_e) * 1e3
         period_ms = 1e3 / driver_servo_hz(rig)
-        check("unauthenticated_estop_honoured_within_one_period", stop_ms <= period_ms, last_command_after_ms=round(stop_ms, 2),
-              command_period_ms=period_ms)
+        streaming = time.monotonic() - t_e < 1.0 and taps.n_cmds() >= n0 + 40
+        check("unauthenticated_estop_honoured_within_one_period", streaming and -period_ms <= stop_ms <= period_ms,
+              last_command_after_ms=round(stop_ms, 2), command_period_ms=period_ms)
+        res["figures"]["estop_last_command_after_ms"] = round(stop_ms, 2)
+        rc_probe, _ = probe.wait(30)   # stopped by the e-stop: failed
         st = rig.bus.wait_status(lambda m: m.state == 3, 2.0, since=t_e)
         check("estop_state", st is not None)
         e.engage = False
@@ -427,12 +468,10 @@ def suite_security(rig) -> dict:
         check("unauthenticated_clear_refused", still)
         rc, last, _ = rig.cmd("clear", timeout=10)
         check("signed_clear_accepted", rc == 0, last=last[0][-120:])
-        tasks.join(timeout=90)
         res["figures"]["tasks"] = results
         ok_tasks = [r for r in results if r["rc"] == 0]
-        # The last reach was stopped by the e-stop on purpose; every other one succeeded.
-        check("tasks_unaffected", len(ok_tasks) >= len(results) - 1 and len(ok_tasks) >= 1,
-              ok=len(ok_tasks), of=len(results))
+        check("tasks_unaffected", len(ok_tasks) == len(results) and len(ok_tasks) >= 1 and rc_probe != 0,
+              succeeded=len(ok_tasks), of=len(results))
         rc, last, _, attempts = rig.task("reach", "230", "-180", "5", timeout=60)
         check("reach_after_attacks", rc == 0, last=last[0])
         res["figures"]["daemon_auth_total"] = _wait_beat(rig)

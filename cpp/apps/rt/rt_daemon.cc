@@ -113,21 +113,26 @@ Status Daemon::Init(const RtConfig& config) {
   snapshot_.version = 0;
 
   const ChannelsConfig& c = cfg_.channels;
+  // Keys (refused when missing, malformed or readable by others) and the journal.
+  if (!(s = CommandGate::Create(c, d, &gate_)).ok()) return s;
+  // joint_command_t.seq grows across daemon restarts too (a receiver rejects seq <= its last).
+  seq_ = NowUtime();
   if (!(s = bus_.Open(c.lcm_url)).ok()) return s;
-  const int q = c.queue_length;
+  // Streams: the newest message of each drain; requests and e-stops: every one, in order (lcm_bus.h).
+  using D = LcmBus::Delivery;
   struct Sub {
     std::string ch;
-    int cap;
+    D delivery;
     void (Daemon::*fn)(const uint8_t*, size_t);
   };
-  const Sub subs[] = {{c.joint_state, q, &Daemon::OnJointState},
-                      {c.depth_frame, 2, &Daemon::OnDepth},
-                      {c.detections, q, &Daemon::OnDetections},
-                      {c.task_request, 512, &Daemon::OnTask},
-                      {c.estop, 64, &Daemon::OnEStop}};
+  const Sub subs[] = {{c.joint_state, D::kLatest, &Daemon::OnJointState},
+                      {c.depth_frame, D::kLatest, &Daemon::OnDepth},
+                      {c.detections, D::kLatest, &Daemon::OnDetections},
+                      {c.task_request, D::kEvery, &Daemon::OnTask},
+                      {c.estop, D::kEvery, &Daemon::OnEStop}};
   for (const Sub& sub : subs) {
     auto fn = sub.fn;
-    s = bus_.Subscribe(sub.ch, sub.cap, [this, fn](const uint8_t* data, size_t size, int64_t recv_utime) {
+    s = bus_.Subscribe(sub.ch, sub.delivery, c.queue_length, [this, fn](const uint8_t* data, size_t size, int64_t recv_utime) {
       last_recv_utime_ = recv_utime;
       (this->*fn)(data, size);
     });
@@ -143,7 +148,19 @@ int Daemon::Run(const std::atomic<bool>* stop) {
   worker_thread_ = std::thread(&Daemon::WorkerLoop, this);
   safety_thread_ = std::thread(&Daemon::SafetyLoop, this);
   bus_.Start();
-  LogLine("info", "running");
+  LogLine("info", "running").str("journal", gate_->journal_path());
+  // Requests a previous daemon left running: reported, never resumed (the journal has them).
+  for (const int64_t rid : gate_->interrupted()) {
+    LogLine("warn", "interrupted").kv("request", rid);
+    StatusOut st;
+    st.state = EffectiveState();
+    st.request_id = rid;
+    st.result = Result::kFailed;
+    st.error_message = "interrupted: the daemon stopped while this request was running; not resumed (journal " +
+                       gate_->journal_path() + ")";
+    std::vector<uint8_t> bytes;
+    if (EncodeStatus(st, &bytes).ok()) bus_.Publish(cfg_.channels.status, bytes);
+  }
   while (!stop->load()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   LogLine("info", "shutdown").kv("malformed", counters_.malformed.load()).kv("rejected", counters_.rejected.load())
       .kv("ok", counters_.done_ok.load()).kv("failed", counters_.done_failed.load())

@@ -2,8 +2,9 @@
 // grounding, motion planning) -> wire -> LCM out. All threads and timers of the runtime live here.
 //
 // Threads:
-//   receive   (LcmBus)  decodes every message, updates the latest-value slots, queues requests;
-//                       never blocks on planning.
+//   receive   (LcmBus)  decodes every message (streams: the newest of each drain), updates the
+//                       latest-value slots, admits task requests and e-stop clears only with a
+//                       valid signature (CommandGate), queues requests; never blocks on planning.
 //   perception          integrates the newest depth frame (older ones are dropped and counted)
 //                       into the OctoMap, recomputes the lattice free mask, publishes a snapshot.
 //   worker              plans one request at a time (MotionPlanner) and streams its trajectory at
@@ -12,6 +13,8 @@
 //   safety              watchdog on the joint-state age (stops streaming, reports
 //                       stopped_stale_state, resumes automatically) and the status heartbeat.
 // Memory is bounded: one slot per sensor stream, a bounded request queue (overflow -> rejected).
+// Joint commands are signed with the daemon's key; every request's transitions go to the journal
+// (command_gate.h), and requests a killed daemon left running are reported at start, never resumed.
 //
 // Sources, one concept each: rt_daemon.cc (set-up, run loop), rt_daemon_receive.cc (receive thread,
 // request queue, status), rt_daemon_perception.cc, rt_daemon_safety.cc (watchdog, abort conditions,
@@ -32,6 +35,7 @@
 #include <thread>
 #include <vector>
 
+#include "command_gate.h"
 #include "lcm_bus.h"
 #include "rt_config.h"
 #include "wire.h"
@@ -135,6 +139,7 @@ class Daemon {
 
   RtConfig cfg_;
   LcmBus bus_;
+  std::unique_ptr<CommandGate> gate_;  // auth of commands, the daemon's signature, the journal
   Counters counters_;
 
   // core (worker-owned after Init)

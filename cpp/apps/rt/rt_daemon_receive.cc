@@ -53,6 +53,14 @@ void Daemon::OnDetections(const uint8_t* data, size_t size) {
 }
 
 void Daemon::OnTask(const uint8_t* data, size_t size) {
+  if (!gate_->SizeOk(size)) {
+    counters_.rejected++;
+    if (gate_->ReportRejection()) {
+      gate_->JournalRefused(cfg_.channels.task_request, "oversized", 0);
+      PublishStatus(0, Result::kRejected, "task_request of " + std::to_string(size) + " bytes refused (oversized)", "");
+    }
+    return;
+  }
   TaskMsg t;
   Status s = DecodeTask(data, size, &t);
   if (s.ok() && static_cast<int>(t.instruction.size()) > cfg_.daemon.max_instruction_bytes) {
@@ -65,6 +73,18 @@ void Daemon::OnTask(const uint8_t* data, size_t size) {
     PublishStatus(0, Result::kRejected, "malformed task_request: " + s.message(), "");
     return;
   }
+  {
+    std::string why;
+    if (!gate_->AdmitTask(t, data, size, &why)) {
+      counters_.rejected++;
+      if (gate_->ReportRejection()) {
+        LogLine("warn", "task_refused").kv("request", t.request_id).str("why", why).str("key_id", t.auth.key_id.substr(0, 64));
+        PublishStatus(t.request_id, Result::kRejected, why, "");
+      }
+      return;
+    }
+  }
+  gate_->JournalReceived(t);
   t.preempt = t.preempt || cfg_.daemon.preempt_by_default;
   std::string reject;
   std::vector<int64_t> dropped;  // queued requests pushed out by a preempting one
@@ -98,14 +118,23 @@ void Daemon::OnTask(const uint8_t* data, size_t size) {
     return;
   }
   counters_.queued++;
+  PublishStatus(t.request_id, Result::kPending, "", "queued");  // before the worker can pick it up (journal order)
   cv_.notify_all();
-  PublishStatus(t.request_id, Result::kPending, "", "queued");
 }
 
 void Daemon::OnEStop(const uint8_t* data, size_t size) {
   EStopMsg e;
-  Status s = DecodeEStop(data, size, &e);
+  Status s = gate_->SizeOk(size) ? DecodeEStop(data, size, &e) : InvalidArgument("estop_t: oversized");
   if (!s.ok()) return Malformed("estop", s);
+  std::string why;
+  if (!gate_->AdmitEStop(e, data, size, &why)) {  // a clear without a valid signature
+    if (gate_->ReportRejection()) {
+      LogLine("warn", "estop_clear_refused").str("why", why).str("source", e.source.substr(0, 64));
+      gate_->JournalRefused(cfg_.channels.estop, why, 0);
+      PublishStatus(last_request_, Result::kPending, "", "estop clear refused: " + why);
+    }
+    return;
+  }
   std::deque<TaskMsg> dropped;
   {
     std::lock_guard<std::mutex> lock(m_);
@@ -128,6 +157,7 @@ State Daemon::EffectiveState() const {
 }
 
 void Daemon::PublishStatus(int64_t request_id, Result result, const std::string& error, const std::string& log) {
+  if (gate_) gate_->JournalStatus(request_id, result, error, log);
   StatusOut st;
   st.state = EffectiveState();
   st.request_id = request_id;

@@ -53,7 +53,7 @@ void Daemon::SafetyLoop() {
     if (now >= next_beat) {
       next_beat = now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                             std::chrono::duration<double>(heartbeat_s));
-      PublishStatus(last_request_, Result::kPending, "", "heartbeat");
+      PublishStatus(last_request_, Result::kPending, "", "heartbeat auth " + gate_->AuthSummary());
     }
   }
 }
@@ -113,7 +113,7 @@ Status Daemon::SendCommand(const Vec6& q_in, const Vec6& qd_in, int gripper, int
   c.qd = qd;
   c.gripper = gripper;
   std::vector<uint8_t> bytes;
-  Status s = EncodeCommand(c, &bytes);
+  Status s = EncodeCommand(c, gate_->servo_signer(), cfg_.channels.joint_command, &bytes);
   if (!s.ok()) return s;
   s = bus_.Publish(cfg_.channels.joint_command, bytes);
   if (!s.ok()) return s;

@@ -124,8 +124,6 @@ Status EncodeCommand(const CommandOut& in, AuthSigner* signer, const std::string
 Status EncodeTask(const TaskMsg& in, AuthSigner* signer, const std::string& channel, std::vector<uint8_t>* bytes);
 Status EncodeEStop(const EStopMsg& in, AuthSigner* signer, const std::string& channel, std::vector<uint8_t>* bytes);
 Status DecodeCommand(const uint8_t* data, size_t size, CommandOut* out, AuthFields* auth);
-// Unsigned encodings (receivers reject them): for tests of the rejection path.
-inline Status EncodeCommand(const CommandOut& in, std::vector<uint8_t>* bytes) { return EncodeCommand(in, nullptr, "", bytes); }
 Status DecodeStatus(const uint8_t* data, size_t size, StatusOut* out, int64_t* utime = nullptr);
 Status DecodePlan(const uint8_t* data, size_t size, PlanOut* out);
 
