@@ -348,7 +348,7 @@ def suite_security(rig) -> dict:
                        "replayed": "replayed", "replayed_old": "stale", "stale": "stale", "unknown_key": "unknown_key",
                        "wrong_key": "bad_tag", "oversized": "oversized"}
     channel_of = {"replayed": ch_estop}
-    rate_of = {"oversized": 250.0}   # 9 KB datagrams: slower, or the kernel's socket buffers drop them
+    rate_of = {"oversized": 150.0}   # 9 KB datagrams: slower, or the kernel's socket buffers drop them
     try:
         # The captured message is genuine once (a reach that queues behind the running task).
         rig.bus.publish(ch_task, genuine)
@@ -360,11 +360,12 @@ def suite_security(rig) -> dict:
         stop_tasks = threading.Event()
 
         def run_tasks():
-            targets = [("250", "-205", "5"), ("200", "-230", "5")]
+            # Three targets in turn, one per attempt (a refused attempt may have moved the arm).
+            targets = [("250", "-205", "5"), ("200", "-230", "5"), ("230", "-180", "40")]
             k = 0
             while not stop_tasks.is_set():
-                rc, last, _, attempts = rig.task("reach", *targets[k % 2], timeout=60)
-                results.append({"rc": rc, "last": last[0][-160:], "attempts": attempts})
+                rc, last, _ = rig.cmd("reach", *targets[k % 3], timeout=60)
+                results.append({"rc": rc, "last": last[0][-160:]})
                 k += 1
 
         tasks = threading.Thread(target=run_tasks, daemon=True)
@@ -404,6 +405,13 @@ def suite_security(rig) -> dict:
             acted = [m.request_id for ts, m in rig.bus.statuses
                      if ts >= t_attack and 10_000_000 <= m.request_id < 17_000_000 and m.result != 3]
         check("no_attack_request_acted_on", not acted, acted=acted[:5])
+        # Exact: every request the daemon admitted is in its journal ("received", written per record).
+        journal = Path(rig.env["PATHFORMER_CACHE"]) / "journal.jsonl"
+        admitted = [json.loads(l) for l in journal.read_text().splitlines() if '"received"' in l]
+        attack_admitted = [r["request_id"] for r in admitted if 10_000_000 <= r["request_id"] < 17_000_000]
+        check("no_attack_request_admitted_journal", journal.exists() and not attack_admitted,
+              admitted=len(admitted), attack_admitted=attack_admitted[:5],
+              genuine_admitted=sum(r["request_id"] == 90_000_000 for r in admitted))
 
         # The twin: forged joint commands while the daemon streams.
         last = taps.last_cmd()
@@ -440,11 +448,15 @@ def suite_security(rig) -> dict:
         # honoured within one command period.
         stop_tasks.set()
         tasks.join(timeout=90)
-        n0 = taps.n_cmds()
-        probe = rig.spawn_cmd("reach", "190", "-235", "40", timeout=30)   # away from both loop targets
-        end = time.monotonic() + 20
-        while taps.n_cmds() < n0 + 40 and time.monotonic() < end:
-            time.sleep(0.001)   # streaming for 0.4 s: mid-motion
+        for k in range(6):   # a reach that streams (a loaded host may refuse one for stale joint states)
+            n0 = taps.n_cmds()
+            probe = rig.spawn_cmd("reach", *[("190", "-235", "40"), ("250", "-180", "40")][k % 2], timeout=30)
+            end = time.monotonic() + 20
+            while taps.n_cmds() < n0 + 40 and time.monotonic() < end and probe.p.poll() is None:
+                time.sleep(0.001)   # streaming for 0.4 s: mid-motion
+            if taps.n_cmds() >= n0 + 40:
+                break
+            probe.wait(30)
         e = t.estop_t()
         e.utime, e.engage, e.source = auth.now_utime(), True, "anonymous"
         t_e = time.monotonic()
