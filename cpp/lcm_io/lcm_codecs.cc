@@ -143,6 +143,18 @@ Status FromLcm(const pathformer_lcm::depth_frame_t& msg, DepthFrame* out, const 
                            std::to_string(msg.data.size()) + " bytes held) but " + std::to_string(msg.width) + "x" +
                            std::to_string(msg.height) + " pixels need " + std::to_string(expected));
   }
+  if (msg.color_encoding != pathformer_lcm::depth_frame_t::COLOR_NONE &&
+      msg.color_encoding != pathformer_lcm::depth_frame_t::COLOR_RGB8) {
+    return InvalidArgument("depth_frame_t.color_encoding = " + std::to_string(msg.color_encoding) +
+                           " is not a COLOR_* value");
+  }
+  const int64_t color_expected = msg.color_encoding == pathformer_lcm::depth_frame_t::COLOR_RGB8 ? 3 * pixels : 0;
+  if (msg.color_data_size != color_expected || static_cast<int64_t>(msg.color_data.size()) != color_expected) {
+    return InvalidArgument("depth_frame_t: color_data_size " + std::to_string(msg.color_data_size) + " (" +
+                           std::to_string(msg.color_data.size()) + " bytes held) but the aligned colour image of " +
+                           std::to_string(msg.width) + "x" + std::to_string(msg.height) + " needs " +
+                           std::to_string(color_expected));
+  }
   const double* q = msg.T_base_camera_quaternion_xyzw;
   const double* t = msg.T_base_camera_position_m;
   for (int i = 0; i < 4; ++i) {
@@ -182,6 +194,7 @@ Status FromLcm(const pathformer_lcm::depth_frame_t& msg, DepthFrame* out, const 
       dst[i] = (std::isfinite(v) && v > 0.0f) ? v : 0.0f;
     }
   }
+  out->color_rgb8.assign(msg.color_data.begin(), msg.color_data.end());  // empty for COLOR_NONE
   return Validate(*out, limits);
 }
 
@@ -326,6 +339,9 @@ Status ToLcm(const DepthFrame& in, pathformer_lcm::depth_frame_t* msg, const Cod
       for (int b = 0; b < 4; ++b) dst[4 * i + b] = static_cast<uint8_t>((bits >> (8 * b)) & 0xff);
     }
   }
+  msg->color_encoding = in.has_color() ? pathformer_lcm::depth_frame_t::COLOR_RGB8 : pathformer_lcm::depth_frame_t::COLOR_NONE;
+  msg->color_data_size = static_cast<int32_t>(in.color_rgb8.size());
+  msg->color_data.assign(in.color_rgb8.begin(), in.color_rgb8.end());
   return Status::Ok();
 }
 
@@ -407,6 +423,18 @@ Status ParseLcm(const void* data, size_t size, pathformer_lcm::depth_frame_t* ms
       return InvalidArgument("depth_frame_t: data_size " + std::to_string(declared) + " is negative, beyond the " +
                              std::to_string(available) + " bytes received or over the frame cap of " +
                              std::to_string(cap) + " bytes");
+    }
+    // The colour block follows the depth bytes: int8 color_encoding, int32 color_data_size, bytes.
+    const size_t color_size_offset = kDepthFrameDataSizeOffset + 4 + static_cast<size_t>(declared) + 1;
+    if (size >= color_size_offset + 4) {
+      const int64_t color_declared = ReadBeInt32(static_cast<const uint8_t*>(data) + color_size_offset);
+      const int64_t color_available = static_cast<int64_t>(size) - static_cast<int64_t>(color_size_offset + 4);
+      const int64_t color_cap = static_cast<int64_t>(limits.max_depth_pixels) * 3;
+      if (color_declared < 0 || color_declared > color_available || color_declared > color_cap) {
+        return InvalidArgument("depth_frame_t: color_data_size " + std::to_string(color_declared) +
+                               " is negative, beyond the " + std::to_string(color_available) +
+                               " bytes received or over the frame cap of " + std::to_string(color_cap) + " bytes");
+      }
     }
   }
   return DecodeGenerated(data, size, msg, "depth_frame_t");

@@ -286,6 +286,48 @@ TEST(LcmCodecs, DepthFrameRejectsInconsistentAndOversizeFrames) {
   EXPECT_NE(s.message().find("fingerprint"), std::string::npos) << s.message();
 }
 
+TEST(LcmCodecs, DepthFrameCarriesAnAlignedColourImage) {
+  DepthFrame in = SampleDepthFrame(DepthEncoding::kUint16Mm);
+  in.color_rgb8.resize(static_cast<size_t>(in.width) * in.height * 3);
+  for (size_t i = 0; i < in.color_rgb8.size(); ++i) in.color_rgb8[i] = static_cast<uint8_t>(17 * i + 3);
+  std::vector<uint8_t> bytes;
+  const DepthFrame out = RoundTrip<pathformer_lcm::depth_frame_t>(in, &bytes);
+  EXPECT_EQ(out.color_rgb8, in.color_rgb8);
+  EXPECT_TRUE(out.has_color());
+  const DepthFrame none = RoundTrip<pathformer_lcm::depth_frame_t>(SampleDepthFrame(DepthEncoding::kUint16Mm), nullptr);
+  EXPECT_FALSE(none.has_color());
+
+  pathformer_lcm::depth_frame_t msg;
+  ASSERT_TRUE(ToLcm(in, &msg).ok());
+  EXPECT_EQ(msg.color_encoding, pathformer_lcm::depth_frame_t::COLOR_RGB8);
+  DepthFrame scratch;
+  pathformer_lcm::depth_frame_t bad = msg;
+  bad.color_data.pop_back();
+  bad.color_data_size -= 1;  // not width * height * 3
+  const Status s = FromLcm(bad, &scratch);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("color_data_size"), std::string::npos) << s.message();
+  bad = msg;
+  bad.color_encoding = 7;
+  EXPECT_FALSE(FromLcm(bad, &scratch).ok());
+  bad = msg;
+  bad.color_encoding = pathformer_lcm::depth_frame_t::COLOR_NONE;  // bytes held but "none" declared
+  EXPECT_FALSE(FromLcm(bad, &scratch).ok());
+  DepthFrame wrong = in;
+  wrong.color_rgb8.resize(12);
+  EXPECT_FALSE(ToLcm(wrong, &msg).ok()) << "a colour image of the wrong size is refused on the way out too";
+
+  // A hostile color_data_size on the wire is rejected before the generated decoder allocates it.
+  const size_t color_size_offset = kDepthFrameDataSizeOffset + 4 + static_cast<size_t>(in.width) * in.height * 2 + 1;
+  pathformer_lcm::depth_frame_t parsed;
+  for (int32_t declared : {std::numeric_limits<int32_t>::max(), -1, 1280 * 720 * 3 + 1}) {
+    std::vector<uint8_t> b = bytes;
+    WriteBeInt32(&b, color_size_offset, declared);
+    EXPECT_FALSE(ParseLcm(b.data(), b.size(), &parsed).ok()) << declared;
+  }
+  FuzzBytes<pathformer_lcm::depth_frame_t, DepthFrame>(bytes, 5);
+}
+
 TEST(LcmCodecs, DetectionsRoundTripAndHostileCounts) {
   Detections in;
   in.utime = 5;

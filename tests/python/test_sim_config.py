@@ -112,3 +112,26 @@ def test_plan_and_estop_decoding():
     e = t.estop_t()
     e.engage, e.source = True, "test"
     assert messages.decode_estop(e.encode()).engage
+
+
+def test_depth_frame_aligned_colour_round_trip_and_invariants():
+    depth = (np.arange(12, dtype=np.uint16).reshape(3, 4) * 100).astype("<u2")
+    rgb = (np.arange(36, dtype=np.uint8).reshape(3, 4, 3) * 7).astype(np.uint8)
+    T = np.eye(4)
+    m = messages.depth_frame(depth, 100.0, 100.0, 1.5, 1.0, T, [0, 0, 0, 1], utime=5, color_rgb8=rgb)
+    msg, z = messages.decode_depth_frame(m.encode())
+    assert msg.color_data_size == 36
+    np.testing.assert_array_equal(messages.color_of(msg), rgb)
+    none, _ = messages.decode_depth_frame(messages.depth_frame(depth, 100.0, 100.0, 1.5, 1.0, T, [0, 0, 0, 1]).encode())
+    assert messages.color_of(none) is None
+    with pytest.raises(ValueError, match="aligned"):
+        messages.depth_frame(depth, 100.0, 100.0, 1.5, 1.0, T, [0, 0, 0, 1], color_rgb8=rgb[:2])
+    bad = messages.depth_frame(depth, 100.0, 100.0, 1.5, 1.0, T, [0, 0, 0, 1], color_rgb8=rgb)
+    bad.color_data = bad.color_data[:30]
+    bad.color_data_size = 30
+    with pytest.raises(messages.MessageRejected):
+        messages.decode_depth_frame(bad.encode())
+    bad = messages.depth_frame(depth, 100.0, 100.0, 1.5, 1.0, T, [0, 0, 0, 1], color_rgb8=rgb)
+    bad.color_encoding = 2
+    with pytest.raises(messages.MessageRejected, match="color_encoding"):
+        messages.decode_depth_frame(bad.encode())

@@ -104,6 +104,11 @@ Status Validate(const DepthFrame& in, const MessageLimits& limits) {
     return InvalidArgument("depth_frame_t: " + std::to_string(in.depth_m.size()) + " depth values for " +
                            std::to_string(pixels) + " pixels");
   }
+  if (!in.color_rgb8.empty() && static_cast<int64_t>(in.color_rgb8.size()) != 3 * pixels) {
+    return InvalidArgument("depth_frame_t: colour image of " + std::to_string(in.color_rgb8.size()) +
+                           " bytes, but an aligned RGB8 image of " + std::to_string(in.width) + "x" +
+                           std::to_string(in.height) + " needs " + std::to_string(3 * pixels));
+  }
   const CameraIntrinsics& k = in.intrinsics;
   if (!Finite(k.fx) || !Finite(k.fy) || k.fx <= 0.0 || k.fy <= 0.0) {
     return InvalidArgument("depth_frame_t: focal lengths must be finite and > 0");

@@ -98,7 +98,8 @@ def joint_state(q, qd, gripper_closed: bool, gripper_width_m: float, holding_lab
 
 
 def depth_frame(depth_mm_u16: np.ndarray, fx: float, fy: float, cx: float, cy: float, T_base_camera: np.ndarray,
-                quaternion_xyzw, utime: int | None = None):
+                quaternion_xyzw, utime: int | None = None, color_rgb8: np.ndarray | None = None):
+    """A depth_frame_t; `color_rgb8` ([H, W, 3] uint8, aligned: same size, intrinsics and pose) is optional."""
     t = lcm_types.load()
     d = np.ascontiguousarray(depth_mm_u16, dtype="<u2")
     m = t.depth_frame_t()
@@ -110,6 +111,16 @@ def depth_frame(depth_mm_u16: np.ndarray, fx: float, fy: float, cx: float, cy: f
     m.T_base_camera_quaternion_xyzw = [float(v) for v in quaternion_xyzw]
     m.data = d.tobytes()
     m.data_size = len(m.data)
+    if color_rgb8 is None:
+        m.color_encoding = t.depth_frame_t.COLOR_NONE
+        m.color_data = b""
+    else:
+        c = np.ascontiguousarray(color_rgb8, dtype=np.uint8)
+        if c.shape != (d.shape[0], d.shape[1], 3):
+            raise ValueError(f"colour image {c.shape} is not aligned to the depth image {d.shape} (need [H, W, 3])")
+        m.color_encoding = t.depth_frame_t.COLOR_RGB8
+        m.color_data = c.tobytes()
+    m.color_data_size = len(m.color_data)
     return m
 
 
@@ -129,7 +140,19 @@ def decode_depth_frame(data: bytes) -> tuple[object, np.ndarray]:
     else:
         z = np.frombuffer(m.data, dtype="<f4").astype(np.float32)
         z = np.where(np.isfinite(z) & (z > 0), z, 0.0).astype(np.float32)
+    expected_color = {t.depth_frame_t.COLOR_NONE: 0, t.depth_frame_t.COLOR_RGB8: m.width * m.height * 3}.get(m.color_encoding)
+    if expected_color is None:
+        raise MessageRejected("bad_enum", f"color_encoding = {m.color_encoding}")
+    if m.color_data_size != expected_color or len(m.color_data) != expected_color:
+        raise MessageRejected("wrong_size", "color_data_size")
     return m, z.reshape(m.height, m.width)
+
+
+def color_of(m) -> np.ndarray | None:
+    """The aligned colour image of a decoded depth_frame_t as [H, W, 3] uint8, or None (COLOR_NONE)."""
+    if m.color_data_size == 0:
+        return None
+    return np.frombuffer(m.color_data, dtype=np.uint8).reshape(m.height, m.width, 3)
 
 
 def detections(dets, utime: int | None = None):

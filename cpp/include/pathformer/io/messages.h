@@ -62,6 +62,8 @@ struct CameraIntrinsics {
 
 // A decoded depth image. depth_m is row-major [height * width], metres along the optical axis;
 // 0 marks "no return" whatever the wire encoding was (uint16 0, float NaN/inf/<= 0).
+// color_rgb8 is the aligned colour image (depth_frame_t COLOR_RGB8): empty when the frame has none,
+// else row-major [height * width * 3] R, G, B, pixel (u, v) on the same ray as depth pixel (u, v).
 struct DepthFrame {
   int64_t utime = 0;
   int width = 0;
@@ -70,8 +72,10 @@ struct DepthFrame {
   CameraIntrinsics intrinsics;
   Eigen::Isometry3d T_base_camera = Eigen::Isometry3d::Identity();  // optical frame in base frame
   std::vector<float> depth_m;
+  std::vector<uint8_t> color_rgb8;
 
   float at(int u, int v) const { return depth_m[static_cast<size_t>(v) * width + u]; }
+  bool has_color() const { return !color_rgb8.empty(); }
 };
 
 struct Detection {
