@@ -7,30 +7,29 @@ occupied when its 20 mm cube intersects an object's solid (the container is wall
 from __future__ import annotations
 
 import dataclasses
+import json
+from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
 from .lattice import DEFAULT_SPEC, LatticeSpec
 
-# label: (shape, size ranges).  box: (x, y, h) extents; cylinder: (radius, h); container: (x, y, h).
+# The classes live in objects.json beside this module (package data; pathformer_core compiles the
+# same file in). label: (shape, size ranges).  box: (x, y, h) extents; cylinder: (radius, h);
+# container: (x, y, h).
+OBJECTS_JSON = Path(__file__).with_name("objects.json")
+_OBJECTS = json.loads(OBJECTS_JSON.read_text())
 CATALOGUE: dict[str, tuple[str, tuple[tuple[float, float], ...]]] = {
-    "cube":       ("box", ((0.04, 0.05), (0.04, 0.05), (0.04, 0.05))),
-    "smartphone": ("box", ((0.07, 0.08), (0.14, 0.16), (0.008, 0.012))),
-    "book":       ("box", ((0.14, 0.17), (0.20, 0.24), (0.02, 0.04))),
-    "box":        ("box", ((0.08, 0.14), (0.08, 0.14), (0.06, 0.12))),
-    "cup":        ("cylinder", ((0.035, 0.045), (0.08, 0.11))),
-    "can":        ("cylinder", ((0.032, 0.034), (0.11, 0.125))),
-    "bottle":     ("cylinder", ((0.03, 0.04), (0.20, 0.30))),        # tall: forces detours
-    "cereal":     ("box", ((0.06, 0.08), (0.18, 0.20), (0.26, 0.32))),  # tall
-    "kettle":     ("cylinder", ((0.07, 0.09), (0.22, 0.26))),           # tall
-    "board":      ("box", ((0.02, 0.03), (0.22, 0.30), (0.25, 0.32))),  # tall cutting board on edge
-    "container":  ("container", ((0.20, 0.24), (0.16, 0.20), (0.08, 0.10))),
-}
-GRASPABLE = ("cube", "smartphone", "book", "box", "cup", "can")
-TALL = ("bottle", "cereal", "kettle", "board")
-CONTAINER_WALL_M = 0.01
-CONTAINER_FLOOR_M = 0.01
+    label: (c["shape"], tuple((float(lo), float(hi)) for lo, hi in c["size_m"]))
+    for label, c in _OBJECTS["classes"].items()}
+GRASPABLE = tuple(_OBJECTS["graspable"])
+TALL = tuple(_OBJECTS["tall"])   # tall: they stand above the travel heights and force detours
+CONTAINER_WALL_M = float(_OBJECTS["container_wall_m"])
+CONTAINER_FLOOR_M = float(_OBJECTS["container_floor_m"])
+# Named colours (linear RGB in [0, 1]) and the ones each label may wear in a scene.
+COLORS: dict[str, tuple[float, float, float]] = {k: tuple(map(float, v)) for k, v in _OBJECTS["colors"].items()}
+PALETTES: dict[str, tuple[str, ...]] = {label: tuple(c["palette"]) for label, c in _OBJECTS["classes"].items()}
 
 DENSITIES = ("empty", "light", "medium", "heavy")
 _DENSITY_COUNTS = {"empty": (0, 0), "light": (2, 4), "medium": (5, 8), "heavy": (9, 14)}

@@ -7,6 +7,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "python_train"))
 os.environ.setdefault("PATHFORMER_CACHE", str(ROOT / ".cache" / "pathformer"))
+# The twin's colour camera renders offscreen; without a display only EGL works (read at `import mujoco`).
+os.environ.setdefault("MUJOCO_GL", "egl")
 
 
 @pytest.fixture(scope="session")

@@ -19,6 +19,7 @@ import numpy as np
 
 from .. import robot as robot_mod
 from ..scenes import GRASPABLE, Scene, SceneObject
+from .color_camera import ColorCamera, apply_colors, draw_colors
 from .depth_camera import CameraConfig, DepthCamera
 from .mjcf import MjcfConfig, arm_joint_names, build_mjcf, object_body_name
 from .monitor import Monitor, MonitorConfig
@@ -73,6 +74,7 @@ class TwinConfig:
     detection_min_confidence: float = 0.6
     noise: bool = True
     seed: int = 0
+    color: bool = True            # render the aligned colour image (needs GL: MUJOCO_GL=egl)
     camera: CameraConfig = CameraConfig()
     inject: InjectConfig = InjectConfig()
     monitor: MonitorConfig = MonitorConfig()
@@ -134,6 +136,10 @@ class TwinSim:
         self._obj_geoms = [np.nonzero(m.geom_bodyid == b)[0] for b in self._obj_body]
         self._occluder_mocap = m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "occluder")]
         self.camera = DepthCamera(m, cfg.camera, seed=cfg.seed + 1)
+        # Appearance: a colour per object from its label's palette, drawn from the seed.
+        self.object_colors = draw_colors(scene, cfg.seed)
+        apply_colors(m, self._obj_geoms, self.object_colors)
+        self._color_camera: ColorCamera | None = None  # made by the first render_color (its GL thread)
         self.monitor = Monitor(m, self.joint_names, self.lower, self.upper, self.vmax, cfg.monitor)
         self.q = np.zeros(len(self.joint_names))
         self.qd = np.zeros_like(self.q)
@@ -489,6 +495,19 @@ class TwinSim:
         data: a snapshot() to render from (another thread may step the live data meanwhile)."""
         z = self.camera.render(self.data if data is None else data)
         return self.camera.add_noise(z) if self.cfg.noise else z
+
+    def close_renderers(self) -> None:
+        """Frees the colour camera's GL context (call from the thread that rendered)."""
+        if self._color_camera is not None:
+            self._color_camera.close()
+            self._color_camera = None
+
+    def render_color(self, data: mujoco.MjData | None = None) -> np.ndarray:
+        """[H, W, 3] uint8 RGB aligned with render_depth (same size, intrinsics and pose).
+        The GL context belongs to the thread of the first call: render from one thread only."""
+        if self._color_camera is None:
+            self._color_camera = ColorCamera(self.model, self.cfg.camera, self.camera.fy)
+        return self._color_camera.render(self.data if data is None else data)
 
     def detections(self, data: mujoco.MjData | None = None) -> list[Detection]:
         """Ground-truth axis-aligned boxes of the objects the camera can see (line of sight to the

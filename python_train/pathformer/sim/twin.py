@@ -38,6 +38,7 @@ from ..scenes import DENSITIES, Scene, SceneConfig, generate_scene
 from . import lcm_types, messages
 from .config import LcmConfig, load_config
 from .depth_camera import CameraConfig
+from .color_camera import ColorCamera
 from .physics import INJECTIONS, TRIGGERS, InjectConfig, TwinConfig, TwinSim
 
 MAX_CATCH_UP_STEPS = 50   # beyond this the twin drops sim time rather than spiral (counted)
@@ -110,6 +111,8 @@ class TwinNode:
         self.js_gaps = GapStats("joint_state")
         self.depth_gaps = GapStats("depth_frame")
         self.render_ms: list[float] = []
+        self.color_render_ms: list[float] = []
+        self.color_errors = 0
         self.sensor_errors = 0
 
     @property
@@ -168,9 +171,17 @@ class TwinNode:
         """Runs the servo loop in the calling thread and the sensors in a second one until
         self.stop or duration_s."""
         sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
-        t0 = time.monotonic()
-        sensors = threading.Thread(target=self._sensor_loop, args=(t0, duration_s), name="twin-sensors", daemon=True)
+        ready, go = threading.Event(), threading.Event()
+        t0_box: list[float] = []
+        sensors = threading.Thread(target=self._sensor_main, args=(ready, go, t0_box, duration_s), name="twin-sensors",
+                                   daemon=True)
         sensors.start()
+        # The colour camera's GL context is made in the sensor thread (it renders there) before the
+        # clock starts: its set-up holds the interpreter for a few hundred ms, a joint-state gap otherwise.
+        ready.wait(timeout=30.0)
+        t0 = time.monotonic()
+        t0_box.append(t0)
+        go.set()
         try:
             self._servo_loop(t0, duration_s)
         finally:
@@ -203,6 +214,18 @@ class TwinNode:
             self._drain_until(t0 + next_js)
 
     # ---- sensor thread
+    def _sensor_main(self, ready: threading.Event, go: threading.Event, t0_box: list, duration_s: float | None) -> None:
+        try:
+            if self.sim.cfg.color:
+                with self.lock:
+                    self.sim.render_color()
+        except Exception as e:  # reported; depth keeps flowing, every colour frame then counts an error
+            print(f"pathformer-sim: colour camera: {e}", file=sys.stderr, flush=True)
+        finally:
+            ready.set()
+        go.wait()
+        self._sensor_loop(t0_box[0], duration_s)
+
     def _sensor_loop(self, t0: float, duration_s: float | None) -> None:
         r = self.cfg.rates
         periods = {"depth": 1.0 / r.depth_hz, "det": 1.0 / r.detections_hz}
@@ -228,14 +251,26 @@ class TwinNode:
                 for k in due:
                     next_due[k] = max(next_due[k] + periods[k], now)
             time.sleep(max(min(min(next_due.values()) - (time.monotonic() - t0), 0.05), 0.0))
+        self.sim.close_renderers()   # the GL context belongs to this thread
 
     def _publish_depth(self, snap: mujoco.MjData) -> None:
         cam = self.sim.camera
         t = time.monotonic()
         mm = cam.to_uint16_mm(self.sim.render_depth(snap))
+        t_color = time.monotonic()
+        rgb = None
+        if self.sim.cfg.color and self.color_errors < 5:
+            try:
+                rgb = self.sim.render_color(snap)
+            except Exception as e:  # no GL: the frame goes out depth-only (COLOR_NONE), never not at all
+                self.color_errors += 1
+                print(f"pathformer-sim: colour render failed ({e!r}); publishing depth only", file=sys.stderr, flush=True)
         if len(self.render_ms) < 100_000:
-            self.render_ms.append((time.monotonic() - t) * 1e3)
-        m = messages.depth_frame(mm, cam.fx, cam.fy, cam.cx, cam.cy, cam.T_base_camera, cam.quaternion_xyzw)
+            self.render_ms.append((t_color - t) * 1e3)
+            if rgb is not None:
+                self.color_render_ms.append((time.monotonic() - t_color) * 1e3)
+        m = messages.depth_frame(mm, cam.fx, cam.fy, cam.cx, cam.cy, cam.T_base_camera, cam.quaternion_xyzw,
+                                 color_rgb8=rgb)
         self.lc_sensors.publish(self.cfg.channels.depth_frame, m.encode())
         self.published["depth_frame"] += 1
         self.depth_gaps.tick(time.monotonic())
@@ -247,9 +282,11 @@ class TwinNode:
 
     def timing_summary(self) -> dict:
         ms = np.asarray(self.render_ms) if self.render_ms else np.zeros(1)
-        return {"joint_state_gaps": self.js_gaps.summary(), "depth_frame_gaps": self.depth_gaps.summary(),
+        cms = np.asarray(self.color_render_ms) if self.color_render_ms else np.zeros(1)
+        return {"color_render_ms": {"p50": round(float(np.median(cms)), 2), "max": round(float(cms.max()), 2)},
+                "joint_state_gaps": self.js_gaps.summary(), "depth_frame_gaps": self.depth_gaps.summary(),
                 "depth_render_ms": {"p50": round(float(np.median(ms)), 2), "max": round(float(ms.max()), 2)},
-                "sensor_errors": self.sensor_errors}
+                "sensor_errors": self.sensor_errors, "color_errors": self.color_errors}
 
     def close(self) -> None:
         for s in self._subs:
@@ -314,6 +351,8 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--camera-look-at-m", default=" ".join(map(str, CameraConfig.look_at_m)))
     g.add_argument("--camera-sees-robot", action="store_true", help="render the arm too (default: ideal self-filter)")
     g.add_argument("--no-noise", action="store_true", help="exact depth and detections")
+    g.add_argument("--no-color", action="store_true",
+                   help="publish depth only (no aligned colour image, no GL needed)")
     g = ap.add_argument_group("events and monitor")
     g.add_argument("--inject", action="append", choices=INJECTIONS, default=[],
                    help="inject an event (repeatable): slip at grasp, occlusion of the camera, drift of an "
@@ -369,7 +408,7 @@ def main(argv=None) -> int:
                               position_m=tuple(_parse_vector(args.camera_position_m, 3, "camera-position-m")),
                               look_at_m=tuple(_parse_vector(args.camera_look_at_m, 3, "camera-look-at-m")),
                               sees_robot=args.camera_sees_robot)
-        twin_cfg = TwinConfig(noise=not args.no_noise, seed=args.seed, camera=camera,
+        twin_cfg = TwinConfig(noise=not args.no_noise, seed=args.seed, camera=camera, color=not args.no_color,
                               inject=InjectConfig(events=tuple(dict.fromkeys(args.inject)), trigger=args.inject_trigger,
                                                   delay_s=args.inject_delay_s, duration_s=args.inject_duration_s,
                                                   nudge_m=args.nudge_m, drift_speed_m_s=args.drift_speed_m_s))
@@ -380,6 +419,12 @@ def main(argv=None) -> int:
     if args.dump_mjcf:
         Path(args.dump_mjcf).write_text(sim.mjcf)
         return 0
+    if twin_cfg.color:
+        try:   # a GL probe now, so that a machine without GL fails at start with the fix, not per frame
+            ColorCamera(sim.model, camera, sim.camera.fy).close()
+        except RuntimeError as e:
+            print(f"pathformer-sim: {e}", file=sys.stderr)
+            return 2
     sim.set_joint_positions(home_pose(sim.chain, _parse_vector(args.home_m, 3, "home-m")))
     sim.settle()
     try:
