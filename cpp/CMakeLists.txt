@@ -39,6 +39,13 @@ endforeach()
 set(PATHFORMER_GENERATED_INCLUDE "${CMAKE_CURRENT_BINARY_DIR}/generated/include")
 configure_file(cmake/lattice_default.h.in
                "${PATHFORMER_GENERATED_INCLUDE}/pathformer/lattice/lattice_default.h" @ONLY)
+# The object classes: python_train/pathformer/objects.json is their one definition (Python package
+# data, read by pathformer.scenes); compiled in as text for perception/object_catalogue.
+set(PATHFORMER_OBJECTS_JSON "${PROJECT_SOURCE_DIR}/python_train/pathformer/objects.json")
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${PATHFORMER_OBJECTS_JSON}")
+file(READ "${PATHFORMER_OBJECTS_JSON}" PF_OBJECTS_JSON)
+configure_file(cmake/object_catalogue_default.h.in
+               "${PATHFORMER_GENERATED_INCLUDE}/pathformer/perception/object_catalogue_default.h" @ONLY)
 target_include_directories(pathformer_core PUBLIC $<BUILD_INTERFACE:${PATHFORMER_GENERATED_INCLUDE}>)
 install(DIRECTORY "${PATHFORMER_GENERATED_INCLUDE}/" DESTINATION include)
 

@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "bench_args.h"
+#include "bench_perception.h"
 #include "bench_stats.h"
 #include "bench_workload.h"
 #include "ompl_peer.h"
@@ -130,6 +131,7 @@ double P50(const std::vector<double>& v) { return Percentile(v, 50.0); }
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc >= 2 && std::string(argv[1]) == "perception") return RunPerceptionBench(argc - 1, argv + 1);
   Args args;
   const std::string err = ParseArgs(argc, argv, &args);
   if (err == "help") {

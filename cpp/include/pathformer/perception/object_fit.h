@@ -1,0 +1,59 @@
+// The geometry of one segmented object: an oriented box or an upright cylinder standing on the
+// table, from the cells of its height-grid segment.
+//
+// Footprint: the minimum-area rectangle around the convex hull of the cell centres (rotating
+// calipers: the optimum has a side on a hull edge). Height: the height_quantile of the cells'
+// highest points (robust to a stray noisy point). Shape: a box fills the corners of its rectangle,
+// a disc leaves them empty; a near-square footprint with empty corners is a cylinder. A container
+// is a box whose inside is much lower than its rim.
+// Yaw convention: size_m.x() is the longer footprint side and lies along yaw in [-pi/2, pi/2);
+// cylinders report yaw 0 and (diameter, diameter, height).
+#pragma once
+
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "pathformer/common/status.h"
+#include "pathformer/perception/height_grid_segmenter.h"
+#include "pathformer/perception/object_catalogue.h"
+#include "pathformer/perception/table_plane.h"
+
+namespace pathformer {
+
+struct ObjectGeometry {
+  ObjectShape shape = ObjectShape::kBox;
+  Eigen::Vector3d centre_base_m = Eigen::Vector3d::Zero();  // the solid's centre (half height up)
+  Eigen::Vector3d size_m = Eigen::Vector3d::Zero();         // (long side, short side, height)
+  double yaw_rad = 0.0;
+  double fill_fraction = 0.0;     // occupied cell area / rectangle area
+  double corner_fill = 0.0;       // fraction of the 4 rectangle corners occupied
+  double low_inside_fraction = 0.0;  // cells below half height (a container's floor)
+  float mean_rgb[3] = {0, 0, 0};  // mean colour of the upper cells' points; all 0 without colour
+  bool has_color = false;
+};
+
+class ObjectFitter {
+ public:
+  struct Config {
+    double height_quantile = 0.9;
+    double cylinder_max_aspect = 1.3;        // long / short side
+    double cylinder_max_corner_fill = 0.5;   // corners occupied of 4, as a fraction
+    double container_min_low_fraction = 0.3; // of the cells lower than half the height
+    double container_min_side_m = 0.12;      // containers are large
+    double color_min_height_fraction = 0.6;  // colour from cells at least this high (the top)
+  };
+
+  ObjectFitter() : ObjectFitter(Config{}) {}
+  explicit ObjectFitter(const Config& config) : config_(config) {}
+
+  // cells: the segment's cells (n >= 3). kInvalidArgument for fewer than 3 cells.
+  Status Fit(const GridCell* cells, int n, double cell_m, const TablePlane& plane, ObjectGeometry* out);
+
+ private:
+  Config config_;
+  std::vector<Eigen::Vector2d> pts_, hull_;
+  std::vector<float> heights_;
+};
+
+}  // namespace pathformer

@@ -1,0 +1,155 @@
+#include "pathformer/perception/tabletop_perception.h"
+
+#include <chrono>
+#include <cmath>
+#include <string>
+
+namespace pathformer {
+namespace {
+
+double MsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+TabletopPerception::TabletopPerception(const Config& config, const ObjectCatalogue& catalogue)
+    : config_(config),
+      catalogue_(catalogue),
+      plane_(config.plane),
+      grid_(config.grid),
+      fitter_(config.fit),
+      classifier_(catalogue, config.classifier),
+      tracker_(static_cast<int>(catalogue.classes.size()), static_cast<int>(catalogue.colors.size()), config.tracker) {}
+
+Status TabletopPerception::ValidateConfig(const Config& c) {
+  if (c.stride < 1 || c.stride > 16) return InvalidArgument("perception: stride must be in [1, 16]");
+  if (!(c.min_range_m > 0.0 && c.max_range_m > c.min_range_m)) return InvalidArgument("perception: bad range");
+  if (!(c.min_valid_fraction >= 0.0 && c.min_valid_fraction <= 1.0)) {
+    return InvalidArgument("perception: min_valid_fraction must be in [0, 1]");
+  }
+  Status s = TablePlaneFitter::ValidateConfig(c.plane);
+  if (!s.ok()) return s;
+  return HeightGridSegmenter::ValidateConfig(c.grid);
+}
+
+Status TabletopPerception::Check(const RgbdView& f) const {
+  if (f.width < 1 || f.height < 1 || f.width > 4096 || f.height > 4096) {
+    return InvalidArgument("perception: image size " + std::to_string(f.width) + "x" + std::to_string(f.height) +
+                           " is outside [1, 4096] per side");
+  }
+  const std::size_t pixels = static_cast<std::size_t>(f.width) * f.height;
+  if (f.depth_m == nullptr || f.depth_size == 0) return InvalidArgument("perception: empty depth frame");
+  if (f.depth_size != pixels) {
+    return InvalidArgument("perception: " + std::to_string(f.depth_size) + " depth values for " +
+                           std::to_string(f.width) + "x" + std::to_string(f.height) + " pixels");
+  }
+  if (f.rgb != nullptr && f.rgb_size != 3 * pixels) {
+    return InvalidArgument("perception: colour image of " + std::to_string(f.rgb_size) + " bytes, but " +
+                           std::to_string(f.width) + "x" + std::to_string(f.height) + " RGB8 needs " +
+                           std::to_string(3 * pixels) + " (colour must be aligned to depth)");
+  }
+  if (!(std::isfinite(f.fx) && std::isfinite(f.fy) && f.fx > 0 && f.fy > 0 && std::isfinite(f.cx) &&
+        std::isfinite(f.cy))) {
+    return InvalidArgument("perception: intrinsics must be finite with fx, fy > 0");
+  }
+  if (!f.T_base_camera.matrix().allFinite()) return InvalidArgument("perception: T_base_camera is not finite");
+  const Eigen::Matrix3d R = f.T_base_camera.linear();
+  if (!(R.transpose() * R).isApprox(Eigen::Matrix3d::Identity(), 1e-6) || R.determinant() < 0.0) {
+    return InvalidArgument("perception: T_base_camera rotation is not orthonormal");
+  }
+  return Status::Ok();
+}
+
+Visibility TabletopPerception::VisibleFrom(const RgbdView& f, const Eigen::Vector3d& p_base) const {
+  const Eigen::Vector3d p = f.T_base_camera.inverse() * p_base;
+  if (p.z() <= config_.min_range_m) return Visibility::kOutOfView;
+  const double u = f.fx * p.x() / p.z() + f.cx, v = f.fy * p.y() / p.z() + f.cy;
+  const int ui = static_cast<int>(std::lround(u)), vi = static_cast<int>(std::lround(v));
+  if (ui < 1 || vi < 1 || ui >= f.width - 1 || vi >= f.height - 1) return Visibility::kOutOfView;
+  // The nearest valid return around the pixel: a surface well in front hides the spot.
+  float nearest = 1e9f;
+  for (int dv = -1; dv <= 1; ++dv) {
+    for (int du = -1; du <= 1; ++du) {
+      const float d = f.depth_m[static_cast<std::size_t>(vi + dv) * f.width + (ui + du)];
+      if (std::isfinite(d) && d > 0.0f && d < nearest) nearest = d;
+    }
+  }
+  if (nearest > 1e8f) return Visibility::kOccluded;  // no return there: cannot tell, keep it
+  return nearest < p.z() - config_.occlusion_margin_m ? Visibility::kOccluded : Visibility::kVisible;
+}
+
+Status TabletopPerception::Process(const RgbdView& f, PerceptionFrame* out) {
+  if (out == nullptr) return InvalidArgument("perception: null output");
+  out->objects.clear();
+  out->timings = PerceptionTimings();
+  out->num_valid_points = 0;
+  Status s = ValidateConfig(config_);
+  if (!s.ok()) return s;
+  s = Check(f);
+  if (!s.ok()) return s;
+  const auto t0 = std::chrono::steady_clock::now();
+  // 1. Back-projection of the sampled pixels with a return in range.
+  points_.clear();
+  pixel_.clear();
+  const Eigen::Matrix3f R = f.T_base_camera.linear().cast<float>();
+  const Eigen::Vector3f t = f.T_base_camera.translation().cast<float>();
+  const float ifx = static_cast<float>(1.0 / f.fx), ify = static_cast<float>(1.0 / f.fy);
+  const float cx = static_cast<float>(f.cx), cy = static_cast<float>(f.cy);
+  const float zmin = static_cast<float>(config_.min_range_m), zmax = static_cast<float>(config_.max_range_m);
+  const int st = config_.stride;
+  int sampled = 0;
+  for (int v = 0; v < f.height; v += st) {
+    const float yv = (v - cy) * ify;
+    const float* row = f.depth_m + static_cast<std::size_t>(v) * f.width;
+    for (int u = 0; u < f.width; u += st) {
+      ++sampled;
+      const float z = row[u];
+      if (!(z >= zmin && z <= zmax)) continue;  // also NaN
+      const Eigen::Vector3f pc((u - cx) * ifx * z, yv * z, z);
+      points_.push_back(R * pc + t);
+      pixel_.push_back(v * f.width + u);
+    }
+  }
+  out->num_valid_points = static_cast<int>(points_.size());
+  out->timings.points_ms = MsSince(t0);
+  if (points_.size() < config_.min_valid_fraction * sampled || points_.size() < 3) {
+    return InvalidArgument("perception: empty frame: " + std::to_string(points_.size()) + " of " +
+                           std::to_string(sampled) + " sampled pixels have a valid depth");
+  }
+  // 2. The table.
+  auto t1 = std::chrono::steady_clock::now();
+  s = plane_.Fit(points_, &out->plane);
+  out->timings.plane_ms = MsSince(t1);
+  if (!s.ok()) return NotFound("perception: no table in view (" + s.message() + ")");
+  // 3. Height grid and its components.
+  t1 = std::chrono::steady_clock::now();
+  grid_.Reset();
+  const TablePlane& pl = out->plane;
+  for (std::size_t i = 0; i < points_.size(); ++i) {
+    const Eigen::Vector3f& p = points_[i];
+    const float h = static_cast<float>(pl.HeightOf(p));
+    grid_.Add(p.x(), p.y(), h, f.rgb != nullptr ? f.rgb + 3 * static_cast<std::size_t>(pixel_[i]) : nullptr);
+  }
+  grid_.Segment(&segments_);
+  out->timings.segment_ms = MsSince(t1);
+  // 4. Geometry, label and colour per segment.
+  t1 = std::chrono::steady_clock::now();
+  const std::vector<GridCell>& cells = grid_.cells();
+  for (const GridSegment& seg : segments_) {
+    if (seg.touches_border) continue;  // may be cut off: its box would be wrong
+    FrameObject o;
+    if (!fitter_.Fit(cells.data() + seg.first_cell, seg.num_cells, grid_.cell_m(), pl, &o.geometry).ok()) continue;
+    o.label = classifier_.Classify(o.geometry);
+    out->objects.push_back(o);
+  }
+  out->timings.fit_ms = MsSince(t1);
+  // 5. Tracking.
+  t1 = std::chrono::steady_clock::now();
+  tracker_.Update(out->objects, f.utime, [&](const Eigen::Vector3d& p) { return VisibleFrom(f, p); });
+  out->timings.track_ms = MsSince(t1);
+  out->timings.total_ms = MsSince(t0);
+  return Status::Ok();
+}
+
+}  // namespace pathformer

@@ -1,0 +1,84 @@
+#include "pathformer/perception/object_classifier.h"
+
+#include <gtest/gtest.h>
+
+#include "pathformer/perception/color_namer.h"
+
+namespace pathformer {
+namespace {
+
+ObjectGeometry MidSized(const ObjectClass& c) {
+  ObjectGeometry g;
+  g.shape = c.shape;
+  double s[3];
+  for (int k = 0; k < 3; ++k) s[k] = 0.5 * (c.size_min_m[k] + c.size_max_m[k]);
+  g.size_m = Eigen::Vector3d(std::max(s[0], s[1]), std::min(s[0], s[1]), s[2]);
+  return g;
+}
+
+TEST(ObjectCatalogue, IsTheCompiledObjectsJson) {
+  const ObjectCatalogue& c = ObjectCatalogue::Default();
+  ASSERT_GE(c.classes.size(), 10u);
+  const int cup = c.FindClass("cup");
+  ASSERT_GE(cup, 0);
+  EXPECT_EQ(c.classes[cup].shape, ObjectShape::kCylinder);
+  EXPECT_DOUBLE_EQ(c.classes[cup].size_min_m[0], 2 * 0.035) << "radius doubled";
+  EXPECT_TRUE(c.classes[cup].graspable);
+  EXPECT_GE(c.FindColor("red"), 0);
+  ObjectCatalogue bad;
+  EXPECT_FALSE(ObjectCatalogue::FromJson("{", &bad).ok());
+  EXPECT_FALSE(ObjectCatalogue::FromJson(R"({"colors": {"red": [1, 0, 0]}, "graspable": [],
+      "classes": {"x": {"shape": "cone", "size_m": [[0.1, 0.2]], "palette": ["red"]}}})", &bad).ok());
+  EXPECT_FALSE(ObjectCatalogue::FromJson(R"({"colors": {"red": [1, 0, 0]}, "graspable": [],
+      "classes": {"x": {"shape": "box", "size_m": [[0.1, 0.2], [0.1, 0.2], [0.1, 0.2]], "palette": ["teal"]}}})",
+                                         &bad).ok());
+}
+
+TEST(ObjectClassifier, EveryClassAtItsMidSizeIsRecognised) {
+  const ObjectCatalogue& cat = ObjectCatalogue::Default();
+  ObjectClassifier clf(cat);
+  for (size_t i = 0; i < cat.classes.size(); ++i) {
+    const ObjectLabel l = clf.Classify(MidSized(cat.classes[i]));
+    ASSERT_GE(l.class_index, 0) << cat.classes[i].label;
+    EXPECT_EQ(cat.classes[l.class_index].label, cat.classes[i].label);
+    EXPECT_GT(l.confidence, 0.3) << cat.classes[i].label;
+  }
+}
+
+TEST(ObjectClassifier, ColourTellsApartAndUnlikeObjectsAreUnknown) {
+  const ObjectCatalogue& cat = ObjectCatalogue::Default();
+  ObjectClassifier clf(cat);
+  ObjectGeometry cup = MidSized(cat.classes[cat.FindClass("cup")]);
+  cup.has_color = true;
+  const auto& red = cat.colors[cat.FindColor("red")].rgb;
+  for (int k = 0; k < 3; ++k) cup.mean_rgb[k] = static_cast<float>(0.7 * 255 * red[k]);  // shaded red
+  const ObjectLabel l = clf.Classify(cup);
+  EXPECT_EQ(cat.colors[l.color.index].name, "red");
+  EXPECT_GT(l.color.confidence, 0.5);
+  // A huge slab matches nothing.
+  ObjectGeometry slab;
+  slab.shape = ObjectShape::kBox;
+  slab.size_m = Eigen::Vector3d(0.6, 0.5, 0.4);
+  EXPECT_EQ(clf.Classify(slab).class_index, -1);
+  // A colour off the class's palette lowers the class's score.
+  const int phone = cat.FindClass("smartphone");
+  EXPECT_LT(clf.Score(MidSized(cat.classes[phone]), phone, cat.FindColor("yellow")),
+            clf.Score(MidSized(cat.classes[phone]), phone, cat.FindColor("black")));
+}
+
+TEST(ColorNamer, NamesEveryCatalogueColourUnderShading) {
+  const ObjectCatalogue& cat = ObjectCatalogue::Default();
+  ColorNamer namer(cat);
+  for (const NamedColor& c : cat.colors) {
+    for (double shade : {0.55, 0.8, 1.0}) {
+      float rgb[3];
+      for (int k = 0; k < 3; ++k) rgb[k] = static_cast<float>(255.0 * std::min(1.0, shade * c.rgb[k] + (c.name == "white" ? 0.1 : 0.0)));
+      const ColorName n = namer.Name(rgb);
+      ASSERT_GE(n.index, 0);
+      EXPECT_EQ(cat.colors[n.index].name, c.name) << "shade " << shade;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace pathformer
