@@ -1,4 +1,4 @@
-"""`pathformer` console script: corpus, stats, train, eval, export, plot, bench.
+"""`pathformer` console script: corpus, stats, train, eval, export, plot, bench, recipe, ...
 
 Every subcommand validates its arguments and reports bad input as one line on stderr with exit
 status 2 (usage) or 1 (runtime failure), never a traceback.
@@ -61,6 +61,8 @@ def _optional_commands(sub):
     except ImportError:
         return
     cli_model.register(sub, COMMANDS)
+    from . import recipe
+    recipe.register(sub, COMMANDS)
 
 
 def build_parser() -> argparse.ArgumentParser:
