@@ -13,6 +13,16 @@ from pathformer.cli import main
 CONFIGS = Path(__file__).resolve().parents[2] / "python_train" / "configs"
 
 
+@pytest.fixture(scope="module")
+def recipe_corpus(tmp_path_factory):
+    """100 paths on 12 scenes: 11 train scene packs, so the teacher's config (6 packs a step)
+    trains 1 step an epoch, 5 in all: the whole first stage in seconds."""
+    from pathformer.corpus import generate_corpus
+    out = tmp_path_factory.mktemp("recipe") / "c"
+    generate_corpus(100, 3, out, workers=1, progress=False)
+    return out
+
+
 def test_every_stage_reads_a_config_and_starts_from_an_earlier_stage():
     seen = []
     for st in recipe.STAGES:
@@ -53,9 +63,9 @@ def test_a_stage_config_points_into_the_run_folder_and_keeps_everything_else(tmp
         recipe.stage_config(st, tmp_path / "empty", extra, dagger)
 
 
-def test_the_first_stage_runs_end_to_end_and_hands_its_run_to_the_next(small_corpus, tmp_path, capsys):
+def test_the_first_stage_runs_end_to_end_and_hands_its_run_to_the_next(recipe_corpus, tmp_path, capsys):
     runs = tmp_path / "runs"
-    assert main(["recipe", "--corpus", str(small_corpus), "--out", str(runs), "--stages", "1", "--quiet"]) == 0
+    assert main(["recipe", "--corpus", str(recipe_corpus), "--out", str(runs), "--stages", "1", "--quiet"]) == 0
     out = json.loads(capsys.readouterr().out)
     run = runs / "teacher-imitation"
     assert out["stages"] == {"teacher-imitation": str(run)}
@@ -71,10 +81,10 @@ def test_the_first_stage_runs_end_to_end_and_hands_its_run_to_the_next(small_cor
     assert nxt["train"]["init_from"] == str(run / "best.pt")
     # a finished stage is not trained again
     mtime = (run / "checkpoint.pt").stat().st_mtime_ns
-    assert main(["recipe", "--corpus", str(small_corpus), "--out", str(runs), "--stages", "1", "--quiet"]) == 0
+    assert main(["recipe", "--corpus", str(recipe_corpus), "--out", str(runs), "--stages", "1", "--quiet"]) == 0
     assert (run / "checkpoint.pt").stat().st_mtime_ns == mtime
 
 
-def test_bad_stage_count_is_a_clear_error(small_corpus, tmp_path, capsys):
-    assert main(["recipe", "--corpus", str(small_corpus), "--out", str(tmp_path / "r"), "--stages", "99"]) == 1
+def test_bad_stage_count_is_a_clear_error(tmp_path, capsys):
+    assert main(["recipe", "--corpus", str(tmp_path / "c"), "--out", str(tmp_path / "r"), "--stages", "99"]) == 1
     assert "--stages must be" in capsys.readouterr().err
