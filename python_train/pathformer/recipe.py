@@ -192,8 +192,8 @@ def run_recipe(corpus, runs, stages: int = 0, workers: int = 1, quiet: bool = Fa
 
 def register(sub, commands: dict) -> None:
     r = sub.add_parser("recipe", help="train the shipped model's lineage from a corpus, stage by stage")
-    r.add_argument("--corpus", required=True, help="the main corpus (pathformer corpus --seed 0)")
-    r.add_argument("--out", required=True, help="RUNS: one folder per stage, corpora/, rollouts/")
+    r.add_argument("--corpus", help="the main corpus (pathformer corpus --seed 0); required unless --list")
+    r.add_argument("--out", help="RUNS: one folder per stage, corpora/, rollouts/; required unless --list")
     r.add_argument("--stages", type=int, default=0, help=f"run the first N of {len(STAGES)} stages (0 = all)")
     r.add_argument("--workers", type=int, default=1, help="processes for corpora and rollouts")
     r.add_argument("--quiet", action="store_true")
@@ -205,6 +205,8 @@ def register(sub, commands: dict) -> None:
                 init = f"{st.init[0]} ({st.init[1]})" if st.init else "random"
                 print(f"{i:2d} {st.name:20s} {st.config:28s} init {init}; {st.what}")
             return 0
+        if not a.corpus or not a.out:
+            raise ValueError("--corpus and --out are required (or --list)")
         print(json.dumps(run_recipe(a.corpus, a.out, a.stages, a.workers, a.quiet)))
         return 0
     commands["recipe"] = cmd

@@ -88,3 +88,13 @@ def test_the_first_stage_runs_end_to_end_and_hands_its_run_to_the_next(recipe_co
 def test_bad_stage_count_is_a_clear_error(tmp_path, capsys):
     assert main(["recipe", "--corpus", str(tmp_path / "c"), "--out", str(tmp_path / "r"), "--stages", "99"]) == 1
     assert "--stages must be" in capsys.readouterr().err
+    assert main(["recipe", "--stages", "1"]) == 1
+    assert "--corpus and --out are required" in capsys.readouterr().err
+
+
+def test_list_prints_every_stage_with_its_config(capsys):
+    assert main(["recipe", "--list"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == len(recipe.STAGES)
+    for line, st in zip(lines, recipe.STAGES):
+        assert st.name in line and st.config in line
