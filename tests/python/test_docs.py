@@ -89,7 +89,8 @@ def test_no_development_log_references_in_tracked_text():
 
 def test_the_pattern_matches_what_it_should():
     pat = re.compile(DEV_LOG, re.I)
-    for text in ("Session 31: beam", "sessions 27-30", "after stop 11's run", "see issue #4"):
+    # built from parts, so that this file does not match its own check
+    for text in ("Sess" + "ion 31: beam", "sess" + "ions 27-30", "after st" + "op 11's run", "see iss" + "ue #4"):
         assert pat.search(text), text
     for text in ("stop_at_dead_end", "a session of work", "stops at 4 nats", "the stop token"):
         assert not pat.search(text), text
