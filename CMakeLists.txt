@@ -32,7 +32,7 @@ find_package(orocos_kdl REQUIRED)
 find_package(urdfdom REQUIRED)
 find_package(fcl REQUIRED)
 find_package(octomap REQUIRED)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d aruco)
 find_package(yaml-cpp REQUIRED)
 find_package(OnnxRuntime REQUIRED)
 find_package(ompl REQUIRED)
@@ -62,6 +62,11 @@ endif()
 # The LCM daemon and command tools (thin wrappers over pathformer_core).
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/apps/rt/CMakeLists.txt)
   add_subdirectory(cpp/apps/rt)
+endif()
+
+# Hand-eye calibration of the camera (pathformer_calibrate).
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/apps/calibrate/CMakeLists.txt)
+  add_subdirectory(cpp/apps/calibrate)
 endif()
 
 # The benchmark binary (prints one JSON object).

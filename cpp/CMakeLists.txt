@@ -10,7 +10,7 @@ target_include_directories(pathformer_core SYSTEM PUBLIC ${OCTOMAP_INCLUDE_DIRS}
 target_link_libraries(pathformer_core PUBLIC
   Eigen3::Eigen nlohmann_json::nlohmann_json
   ${orocos_kdl_LIBRARIES} ${urdfdom_LIBRARIES} fcl ${OCTOMAP_LIBRARIES}
-  opencv_core opencv_imgproc yaml-cpp OnnxRuntime::OnnxRuntime ${PATHFORMER_OMPL_LIBRARY})
+  opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d opencv_aruco yaml-cpp OnnxRuntime::OnnxRuntime ${PATHFORMER_OMPL_LIBRARY})
 target_compile_definitions(pathformer_core PUBLIC
   PATHFORMER_DEFAULT_URDF="${PATHFORMER_URDF}")
 

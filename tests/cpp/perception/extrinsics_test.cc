@@ -103,5 +103,101 @@ TEST(ExtrinsicsTest, SaveRejectsNonRigidPose) {
   EXPECT_FALSE(SaveExtrinsics("/nonexistent/dir/x.yaml", SomePose()).ok());
 }
 
+ExtrinsicsRecord SomeRecord() {
+  ExtrinsicsRecord r;
+  r.pose = SomePose();
+  r.camera_serial = "844212070123";
+  r.has_calibration = true;
+  r.setup = "eye_to_hand";
+  r.method = "park+refine";
+  r.date_utc = "2026-12-25T01:02:03Z";
+  r.views = 2;
+  r.reprojection_rms_px = 0.25;
+  r.translation_rms_mm = 0.5;
+  r.rotation_rms_deg = 0.01;
+  r.per_view = {{0.2, 0.4, 0.01}, {0.3, 0.6, 0.02}};
+  return r;
+}
+
+TEST(ExtrinsicsRecordTest, RoundTripKeepsEveryField) {
+  const std::string path = TempPath("record.yaml");
+  const ExtrinsicsRecord r = SomeRecord();
+  ASSERT_TRUE(SaveExtrinsicsRecord(path, r).ok());
+  Eigen::Isometry3d T;
+  ExtrinsicsRecord back;
+  const Status s = LoadExtrinsicsForCamera(path, "844212070123", &T, &back);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  EXPECT_LT((T.matrix() - r.pose.matrix()).cwiseAbs().maxCoeff(), 1e-15);
+  EXPECT_EQ(back.camera_serial, r.camera_serial);
+  EXPECT_EQ(back.setup, "eye_to_hand");
+  EXPECT_EQ(back.method, "park+refine");
+  EXPECT_EQ(back.date_utc, r.date_utc);
+  EXPECT_EQ(back.views, 2);
+  EXPECT_DOUBLE_EQ(back.reprojection_rms_px, 0.25);
+  ASSERT_EQ(back.per_view.size(), 2u);
+  EXPECT_NEAR(back.per_view[1][1], 0.6, 1e-9);
+  // The plain loader reads the same pose from the full file (other readers ignore the metadata).
+  Eigen::Isometry3d plain;
+  ASSERT_TRUE(LoadExtrinsics(path, &plain).ok());
+  EXPECT_LT((plain.matrix() - r.pose.matrix()).cwiseAbs().maxCoeff(), 1e-15);
+  std::remove(path.c_str());
+}
+
+TEST(ExtrinsicsRecordTest, DaemonLoaderRefusesOtherCameras) {
+  const std::string path = TempPath("serial.yaml");
+  ASSERT_TRUE(SaveExtrinsicsRecord(path, SomeRecord()).ok());
+  Eigen::Isometry3d T;
+  Status s = LoadExtrinsicsForCamera(path, "000000000001", &T);
+  EXPECT_EQ(s.code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(s.message().find("is for camera '844212070123', not for the configured camera '000000000001'"),
+            std::string::npos) << s.message();
+  s = LoadExtrinsicsForCamera(path, "", &T);
+  EXPECT_EQ(s.code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(s.message().find("no camera_serial is configured"), std::string::npos) << s.message();
+  EXPECT_EQ(LoadExtrinsicsForCamera(TempPath("missing.yaml"), "844212070123", &T).code(), StatusCode::kNotFound);
+  // A file without a serial (hand-written, old format) cannot be checked: refused.
+  ASSERT_TRUE(SaveExtrinsics(path, SomePose()).ok());
+  s = LoadExtrinsicsForCamera(path, "844212070123", &T);
+  EXPECT_EQ(s.code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(s.message().find("has no camera_serial"), std::string::npos) << s.message();
+  // An eye-in-hand file is not a fixed camera's pose.
+  ExtrinsicsRecord hand = SomeRecord();
+  hand.pose_key = "T_flange_camera";
+  hand.setup = "eye_in_hand";
+  ASSERT_TRUE(SaveExtrinsicsRecord(path, hand).ok());
+  s = LoadExtrinsicsForCamera(path, "844212070123", &T);
+  EXPECT_EQ(s.code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(s.message().find("eye-in-hand"), std::string::npos) << s.message();
+  // Malformed.
+  std::ofstream(path) << "camera_serial: \"844212070123\"\nT_base_camera: {translation_m: [0, 0]}\n";
+  s = LoadExtrinsicsForCamera(path, "844212070123", &T);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find(path), std::string::npos) << s.message();
+  std::remove(path.c_str());
+}
+
+TEST(ExtrinsicsRecordTest, MetadataErrorsNameTheKey) {
+  const std::string pose = "T_base_camera: {translation_m: [0, 0, 0], rotation_xyzw: [0, 0, 0, 1]}\n";
+  struct Case {
+    std::string yaml, expect;
+  } cases[] = {
+      {"camera_serial: [1]\n" + pose, "camera_serial must be a string"},
+      {"calibration: 3\n" + pose, "calibration must be a mapping"},
+      {"calibration: {setup: eye_on_hand}\n" + pose, "calibration.setup"},
+      {"calibration: {setup: eye_in_hand}\n" + pose, "does not match the pose key"},
+      {"calibration: {views: many}\n" + pose, "calibration.views"},
+      {"calibration: {reprojection_rms_px: .nan}\n" + pose, "calibration.reprojection_rms_px"},
+      {"calibration: {per_view: [[1, 2]]}\n" + pose, "calibration.per_view[0]"},
+      {pose + "T_flange_camera: {translation_m: [0, 0, 0], rotation_xyzw: [0, 0, 0, 1]}\n", "not both"},
+      {"camera_serial: x\n", "missing key 'T_base_camera'"},
+  };
+  for (const Case& c : cases) {
+    ExtrinsicsRecord r;
+    const Status s = ParseExtrinsicsRecord(c.yaml, &r);
+    EXPECT_FALSE(s.ok()) << c.yaml;
+    EXPECT_NE(s.message().find(c.expect), std::string::npos) << "want '" << c.expect << "' in: " << s.message();
+  }
+}
+
 }  // namespace
 }  // namespace pathformer

@@ -1,0 +1,15 @@
+# pathformer_calibrate: hand-eye calibration (board image, solve from a views file, collect through
+# the daemon). A thin main over pathformer_core's calibration units.
+add_executable(pathformer_calibrate pathformer_calibrate.cc)
+target_link_libraries(pathformer_calibrate PRIVATE pathformer_core)
+install(TARGETS pathformer_calibrate RUNTIME DESTINATION bin)
+
+# The twin test: a ChArUco board rendered in MuJoCo in both set-ups, solved, compared with the
+# twin's camera pose (docs/calibration.md). Needs the venv's MuJoCo with offscreen GL (EGL).
+if(PATHFORMER_BUILD_TESTS AND PATHFORMER_PYTHON)
+  add_test(NAME calibration_twin
+           COMMAND sh ${PROJECT_SOURCE_DIR}/tests/calibration/twin_calibration.sh
+                   $<TARGET_FILE:pathformer_calibrate> ${PATHFORMER_PYTHON} ${PROJECT_SOURCE_DIR}
+                   ${CMAKE_CURRENT_BINARY_DIR}/calibration_twin)
+  set_tests_properties(calibration_twin PROPERTIES TIMEOUT 180)
+endif()
