@@ -5,7 +5,7 @@
 # Also: a set cut to 9 views is refused, and the refusal writes no file.
 # usage: twin_calibration.sh PATHFORMER_CALIBRATE PYTHON SOURCE_DIR WORK_DIR [VIEWS]
 set -eu
-CAL=$1; PY=$2; SRC=$3; WORK=$4; VIEWS=${5:-16}
+CAL=$1; PY=$2; SRC=$3; WORK=$4; VIEWS=${5:-15}
 export MUJOCO_GL="${MUJOCO_GL:-egl}"
 export PYTHONPATH="$SRC/python_train${PYTHONPATH:+:$PYTHONPATH}"
 rm -rf "$WORK"; mkdir -p "$WORK"

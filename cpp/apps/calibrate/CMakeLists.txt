@@ -1,7 +1,8 @@
 # pathformer_calibrate: hand-eye calibration (board image, solve from a views file, collect through
 # the daemon). A thin main over pathformer_core's calibration units.
-add_executable(pathformer_calibrate pathformer_calibrate.cc)
-target_link_libraries(pathformer_calibrate PRIVATE pathformer_core)
+# collect talks to the daemon over LCM with the daemon's own bus and codecs (pathformer_rt_units).
+add_executable(pathformer_calibrate pathformer_calibrate.cc calibrate_collect.cc)
+target_link_libraries(pathformer_calibrate PRIVATE pathformer_core pathformer_rt_units yaml-cpp)
 install(TARGETS pathformer_calibrate RUNTIME DESTINATION bin)
 
 # The twin test: a ChArUco board rendered in MuJoCo in both set-ups, solved, compared with the

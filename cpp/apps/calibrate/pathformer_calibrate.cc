@@ -4,7 +4,7 @@
 //   pathformer_calibrate solve --views views.yaml --out extrinsics.yaml [--urdf FILE] [--method M]
 //                              [--no-refine] [--min-views N] [--skip-unusable] [--max-view-px P]
 //                              [--max-rms-px P] [--max-view-mm MM] [--max-view-deg D]
-//   pathformer_calibrate collect ...   (pathformer_calibrate_collect.cc: moves the arm through the daemon)
+//   pathformer_calibrate collect ...   (calibrate_collect.h: moves the arm through the daemon)
 // board options: --squares-x N --squares-y N --square-m M --marker-m M --dictionary NAME
 //
 // solve prints one JSON line with the result and the residuals per view; it writes the extrinsics
@@ -17,6 +17,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "calibrate_collect.h"
 #include "pathformer/calibration/calibration_run.h"
 #include "pathformer/calibration/charuco_board.h"
 #include "pathformer/kinematics/robot_model.h"
@@ -170,6 +171,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> args(argv + 2, argv + argc);
   if (mode == "board") return Board(args);
   if (mode == "solve") return Solve(args);
+  if (mode == "collect") return pathformer::calibrate::Collect(args);
   if (mode == "-h" || mode == "--help") return Usage("help"), 0;
   return Usage("unknown mode " + mode);
 }

@@ -97,12 +97,13 @@ void ComputeResiduals(const std::vector<HandEyeView>& views, const CharucoTarget
   r->per_view.clear();
   double px2 = 0.0, mm2 = 0.0, deg2 = 0.0;
   const Eigen::Isometry3d Xinv = r->X.inverse();
+  const Eigen::Vector3d centre(target.width_m() / 2, target.height_m() / 2, 0.0);
   for (const HandEyeView& v : views) {
     const Eigen::Isometry3d C_pred = Xinv * RobotTerm(setup, v.T_base_flange) * r->Y;
     const Eigen::Isometry3d D = v.board.T_camera_board.inverse() * C_pred;
     ViewResidual vr;
     vr.reprojection_rms_px = ReprojectionRmsPx(v.board, target, intrinsics, C_pred);
-    vr.translation_mm = D.translation().norm() * 1000.0;
+    vr.translation_mm = (C_pred * centre - v.board.T_camera_board * centre).norm() * 1000.0;
     vr.rotation_deg = AngleDeg(D.linear());
     px2 += vr.reprojection_rms_px * vr.reprojection_rms_px;
     mm2 += vr.translation_mm * vr.translation_mm;

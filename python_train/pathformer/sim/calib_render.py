@@ -115,7 +115,7 @@ def build_model(cfg: RenderConfig, board_png: bytes, camera: CameraConfig):
     ET.SubElement(asset, "material", name="board_mat", texture="board_tex", texrepeat="1 1", texuniform="false",
                   specular="0", shininess="0", reflectance="0", emission="0.3")
     w, h = board_size_m(cfg)
-    plane = dict(name="board", type="plane", size=_fmt([w / 2, h / 2, 0.001]), material="board_mat",
+    plane = dict(name="board", type="box", size=_fmt([w / 2, h / 2, 0.001]), material="board_mat",
                  contype="0", conaffinity="0", group="0", mass="0")
     world = root.find("worldbody")
     # Camera fovy from the pinhole model (square pixels): fy = fx.
@@ -153,12 +153,24 @@ class _Scene:
         self.lo = np.array([j.range[0] for j in self.arm_joints])
         self.hi = np.array([j.range[1] for j in self.arm_joints])
         self.qadr = np.array([j.qposadr[0] for j in self.arm_joints])
+        # The arm's bodies (the hinges' bodies and everything below them), not the parked occluder.
+        arm = {int(model.jnt_bodyid[j.id]) for j in self.arm_joints}
+        self.arm_bodies = np.array([b for b in range(model.nbody)
+                                    if any(self._descends(model, b, a) for a in arm)])
         self.fx = (cfg.width / 2.0) / math.tan(math.radians(camera.hfov_deg) / 2.0)
         self.cx, self.cy = (cfg.width - 1) / 2.0, (cfg.height - 1) / 2.0
         bw, bh = board_size_m(cfg)
         inner_w, inner_h = cfg.squares_x * cfg.square_m / 2, cfg.squares_y * cfg.square_m / 2
         self.board_points = np.array([[sx * inner_w, sy * inner_h, 0.0] for sx in (-1, 0, 1) for sy in (-1, 0, 1)])
         self.board_corners = np.array([[sx * bw / 2, sy * bh / 2, 0.0] for sx in (-1, 1) for sy in (-1, 1)])
+
+    @staticmethod
+    def _descends(model, body: int, ancestor: int) -> bool:
+        while body > 0:
+            if body == ancestor:
+                return True
+            body = int(model.body_parentid[body])
+        return False
 
     def set_q(self, q: np.ndarray) -> None:
         self.d.qpos[self.qadr] = q
@@ -185,7 +197,7 @@ class _Scene:
 
     def acceptable(self) -> bool:
         c = self.cfg
-        if np.min(self.d.xpos[1:, 2]) < 0.02:              # every body above the table
+        if np.min(self.d.xpos[self.arm_bodies, 2]) < 0.02:  # every link above the table
             return False
         Tc, Tb = self.camera_pose(), self.board_pose()
         to_cam = Tc[:3, 3] - Tb[:3, 3]

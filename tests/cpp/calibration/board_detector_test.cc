@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include "synthetic_view.h"
+
 namespace pathformer {
 namespace {
 
@@ -24,16 +26,9 @@ class BoardDetectorTest : public ::testing::Test {
     ASSERT_TRUE(CharucoTarget::Create(BoardConfig(), &target_).ok());
     ASSERT_TRUE(target_.Draw(kPx, kMargin, &board_).ok());
   }
-  // The drawn board seen in perspective: its corners moved by a homography into a 1280x720 frame.
-  cv::Mat Warped(double skew) const {
-    const std::vector<cv::Point2f> src = {{0, 0}, {float(board_.cols), 0}, {float(board_.cols), float(board_.rows)},
-                                          {0, float(board_.rows)}};
-    const std::vector<cv::Point2f> dst = {{300.0f + float(skew), 150}, {950, 180}, {900, 560}, {340, 600.0f - float(skew)}};
-    cv::Mat out;
-    cv::warpPerspective(board_, out, cv::getPerspectiveTransform(src, dst), cv::Size(1280, 720), cv::INTER_LINEAR,
-                        cv::BORDER_CONSTANT, cv::Scalar(128));
-    return out;
-  }
+  // The drawn board seen through the pinhole camera at a known pose.
+  cv::Mat Warped(double tilt) const { return testing_views::Render(target_, board_, Intrinsics(1280, 720), Truth(tilt)); }
+  Eigen::Isometry3d Truth(double tilt) const { return testing_views::FacingPose(target_, 0.6, tilt, -0.5 * tilt); }
   CharucoTarget target_;
   cv::Mat board_;
 };
@@ -46,17 +41,17 @@ TEST_F(BoardDetectorTest, DrawsTheRequestedSize) {
   EXPECT_NEAR((target_.Corner(1) - target_.Corner(0)).norm(), 0.04, 1e-6);
 }
 
-TEST_F(BoardDetectorTest, FindsEveryCornerOfAWarpedBoard) {
-  for (double skew : {0.0, 40.0}) {
+TEST_F(BoardDetectorTest, FindsEveryCornerAndThePose) {
+  for (double tilt : {0.0, 0.5}) {
     BoardObservation obs;
-    const Status s = DetectBoard(Warped(skew), target_, Intrinsics(1280, 720), DetectorConfig(), &obs);
+    const Status s = DetectBoard(Warped(tilt), target_, Intrinsics(1280, 720), DetectorConfig(), &obs);
     ASSERT_TRUE(s.ok()) << s.ToString();
     EXPECT_EQ(obs.corner_ids.size(), 24u);
     EXPECT_EQ(obs.markers_found, 17);
     EXPECT_LT(obs.reprojection_rms_px, 0.5);
-    EXPECT_GT(obs.T_camera_board.translation().z(), 0.0);
-    // The board normal (z) points away from the camera: it faces it.
-    EXPECT_GT(obs.T_camera_board.linear().col(2).z(), 0.5);
+    const Eigen::Isometry3d T = Truth(tilt);
+    EXPECT_LT((obs.T_camera_board.translation() - T.translation()).norm(), 0.003) << tilt;
+    EXPECT_LT(Eigen::AngleAxisd(obs.T_camera_board.linear().transpose() * T.linear()).angle() * 180 / M_PI, 0.5);
   }
 }
 
@@ -82,7 +77,8 @@ TEST_F(BoardDetectorTest, ReportsABoardThatIsNotVisible) {
   EXPECT_NE(s.message().find("not visible"), std::string::npos) << s.message();
   // Only a corner of the board in view: too few corners.
   cv::Mat part = Warped(0.0);
-  part(cv::Rect(420, 0, 860, 720)).setTo(cv::Scalar(128));
+  part(cv::Rect(560, 0, 720, 720)).setTo(cv::Scalar(128));
+  part(cv::Rect(0, 330, 1280, 390)).setTo(cv::Scalar(128));
   s = DetectBoard(part, target_, Intrinsics(1280, 720), DetectorConfig(), &obs);
   EXPECT_EQ(s.code(), StatusCode::kNotFound) << s.ToString();
 }

@@ -11,6 +11,8 @@
 #include <opencv2/imgproc.hpp>
 #include <unistd.h>
 
+#include "synthetic_view.h"
+
 namespace pathformer {
 namespace {
 
@@ -26,13 +28,15 @@ class CalibrationRunTest : public ::testing::Test {
     dir_ = TempDir();
     CharucoTarget target;
     ASSERT_TRUE(CharucoTarget::Create(BoardConfig(), &target).ok());
-    cv::Mat board, warped;
+    cv::Mat board;
     ASSERT_TRUE(target.Draw(60, 30, &board).ok());
-    const std::vector<cv::Point2f> src = {{0, 0}, {float(board.cols), 0}, {float(board.cols), float(board.rows)},
-                                          {0, float(board.rows)}};
-    const std::vector<cv::Point2f> dst = {{300, 150}, {950, 180}, {900, 560}, {340, 600}};
-    cv::warpPerspective(board, warped, cv::getPerspectiveTransform(src, dst), cv::Size(1280, 720), cv::INTER_LINEAR,
-                        cv::BORDER_CONSTANT, cv::Scalar(128));
+    CameraIntrinsics k;
+    k.width = 1280;
+    k.height = 720;
+    k.fx = k.fy = 800.0;
+    k.cx = 639.5;
+    k.cy = 359.5;
+    const cv::Mat warped = testing_views::Render(target, board, k, testing_views::FacingPose(target, 0.6, 0.3, 0.1));
     ASSERT_TRUE(cv::imwrite(dir_ + "/good.png", warped));
     ASSERT_TRUE(cv::imwrite(dir_ + "/blank.png", cv::Mat(720, 1280, CV_8UC1, cv::Scalar(200))));
     ASSERT_TRUE(cv::imwrite(dir_ + "/small.png", cv::Mat(480, 640, CV_8UC1, cv::Scalar(200))));

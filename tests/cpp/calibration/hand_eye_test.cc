@@ -131,10 +131,13 @@ TEST_F(HandEyeTest, RecoversBothSetupsWithEveryMethod) {
 TEST_F(HandEyeTest, RefinementBeatsTheClosedFormUnderNoise) {
   const Scenario s = Make(HandEyeSetup::kEyeToHand, 15, true, 1.0, 11, target_);
   HandEyeConfig cfg;
-  cfg.method = "tsai";
+  cfg.method = "park";
   cfg.refine = false;
+  cfg.max_view_reprojection_px = cfg.max_rms_reprojection_px = 100.0;  // compare, do not refuse
+  cfg.max_view_translation_mm = cfg.max_view_rotation_deg = 100.0;
   HandEyeResult closed, refined;
-  ASSERT_TRUE(SolveHandEye(s.views, target_, Intrinsics(), cfg, &closed).ok());
+  const Status sc = SolveHandEye(s.views, target_, Intrinsics(), cfg, &closed);
+  ASSERT_TRUE(sc.ok()) << sc.ToString();
   cfg.refine = true;
   ASSERT_TRUE(SolveHandEye(s.views, target_, Intrinsics(), cfg, &refined).ok());
   EXPECT_LT(refined.rms_reprojection_px, closed.rms_reprojection_px);

@@ -42,11 +42,14 @@ struct HandEyeConfig {
   // along their first and second principal axes): both must reach these.
   double min_rotation_spread_deg = 10.0;
   double min_second_axis_spread_deg = 4.0;
-  // Residual limits (per view and RMS over views).
-  double max_view_reprojection_px = 4.0;
-  double max_rms_reprojection_px = 2.0;
-  double max_view_translation_mm = 5.0;
-  double max_view_rotation_deg = 1.0;
+  // Residual limits. The reprojection error of the board corners through X^-1 B_i Y is the
+  // criterion (it is what the images measure). The pose residuals compare with the single-view
+  // board pose, whose tilt and depth are weakly determined for a small, far board (a 0.3 px corner
+  // noise can move it by a degree), so their limits only catch gross errors.
+  double max_view_reprojection_px = 3.0;
+  double max_rms_reprojection_px = 1.5;
+  double max_view_translation_mm = 20.0;
+  double max_view_rotation_deg = 3.0;
   int max_refine_iterations = 50;
 };
 
@@ -57,7 +60,7 @@ struct HandEyeView {
 
 struct ViewResidual {
   double reprojection_rms_px = 0.0;       // corners through X^-1 B_i Y vs the detected corners
-  double translation_mm = 0.0;            // |translation| of C_i^-1 * X^-1 B_i Y
+  double translation_mm = 0.0;            // board centre through X^-1 B_i Y vs through C_i
   double rotation_deg = 0.0;              // angle of the same
 };
 
