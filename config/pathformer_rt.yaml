@@ -3,7 +3,8 @@
 # `pathformer_rt --dump-config` prints the effective configuration of both files.
 model: ""          # ONNX policy; "" = the model embedded at build time
 urdf: ""           # "" = models/robots/lite6.urdf (PATHFORMER_DEFAULT_URDF)
-extrinsics: ""     # T_base_camera YAML; "" = the pose each depth frame carries
+extrinsics: ""     # T_base_camera YAML (pathformer_calibrate solve); "" = the pose each depth frame carries
+camera_serial: ""  # the camera the extrinsics file must be for (required with extrinsics; docs/calibration.md)
 omega_path: ""     # raw Omega dump (python -m pathformer.workspace --dump-omega); "" = compute once, cache
 cache_dir: ""      # "" = $PATHFORMER_CACHE or ~/.cache/pathformer
 

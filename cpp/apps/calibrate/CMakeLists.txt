@@ -14,3 +14,11 @@ if(PATHFORMER_BUILD_TESTS AND PATHFORMER_PYTHON)
                    ${CMAKE_CURRENT_BINARY_DIR}/calibration_twin)
   set_tests_properties(calibration_twin PROPERTIES TIMEOUT 180)
 endif()
+
+# collect's input edge (no daemon needed: in-process LCM).
+if(PATHFORMER_BUILD_TESTS)
+  add_test(NAME calibration_collect_cli
+           COMMAND sh ${PROJECT_SOURCE_DIR}/tests/calibration/collect_cli.sh $<TARGET_FILE:pathformer_calibrate>
+                   ${CMAKE_CURRENT_BINARY_DIR}/calibration_collect_cli)
+  set_tests_properties(calibration_collect_cli PROPERTIES TIMEOUT 60)
+endif()

@@ -26,4 +26,9 @@ if(PATHFORMER_BUILD_TESTS)
            COMMAND ${CMAKE_COMMAND} -DRT=$<TARGET_FILE:pathformer_rt> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/rt_config_smoke
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/rt_config_smoke.cmake)
   set_tests_properties(rt_config_smoke PROPERTIES TIMEOUT 120)
+  # The extrinsics file's refusals at start (missing, malformed, another camera).
+  add_test(NAME rt_extrinsics_smoke
+           COMMAND ${CMAKE_COMMAND} -DRT=$<TARGET_FILE:pathformer_rt> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/rt_extrinsics_smoke
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/rt_extrinsics_smoke.cmake)
+  set_tests_properties(rt_extrinsics_smoke PROPERTIES TIMEOUT 180)
 endif()

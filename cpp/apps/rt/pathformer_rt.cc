@@ -1,7 +1,8 @@
 // pathformer_rt: the PathFormer runtime daemon (see rt_daemon.h).
 //
 //   pathformer_rt [--config config/pathformer_rt.yaml] [--channels config/lcm_channels.yaml]
-//                 [--model PATH] [--urdf PATH] [--extrinsics PATH] [--omega PATH] [--lcm-url URL]
+//                 [--model PATH] [--urdf PATH] [--extrinsics PATH] [--camera-serial S] [--omega PATH]
+//                 [--lcm-url URL]
 //                 [--dump-config]
 #include <atomic>
 #include <csignal>
@@ -20,7 +21,7 @@ void OnSignal(int) { g_stop = true; }
 int Usage(const char* why) {
   std::fprintf(stderr,
                "pathformer_rt: %s\nusage: pathformer_rt [--config FILE] [--channels FILE] [--model FILE] "
-               "[--urdf FILE] [--extrinsics FILE] [--omega FILE] [--lcm-url URL] [--dump-config]\n",
+               "[--urdf FILE] [--extrinsics FILE] [--camera-serial S] [--omega FILE] [--lcm-url URL] [--dump-config]\n",
                why);
   return 2;
 }
@@ -32,7 +33,7 @@ int main(int argc, char** argv) {
   cfg.daemon_path = DefaultConfigPath("pathformer_rt.yaml");
   cfg.channels_path = DefaultConfigPath("lcm_channels.yaml");
   if (const char* e = std::getenv("PATHFORMER_LCM_CONFIG")) cfg.channels_path = e;
-  std::string model, urdf, extrinsics, omega, url;
+  std::string model, urdf, extrinsics, camera_serial, omega, url;
   bool dump = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -47,6 +48,7 @@ int main(int argc, char** argv) {
     else if (a == "--model") ok = value(&model);
     else if (a == "--urdf") ok = value(&urdf);
     else if (a == "--extrinsics") ok = value(&extrinsics);
+    else if (a == "--camera-serial") ok = value(&camera_serial);
     else if (a == "--omega") ok = value(&omega);
     else if (a == "--lcm-url") ok = value(&url);
     else if (a == "--dump-config") dump = true;
@@ -63,6 +65,7 @@ int main(int argc, char** argv) {
   if (!model.empty()) cfg.daemon.model = model;
   if (!urdf.empty()) cfg.daemon.urdf = urdf;
   if (!extrinsics.empty()) cfg.daemon.extrinsics = extrinsics;
+  if (!camera_serial.empty()) cfg.daemon.camera_serial = camera_serial;
   if (!omega.empty()) cfg.daemon.omega_path = omega;
   if (!url.empty()) cfg.channels.lcm_url = url;
   if (dump) {

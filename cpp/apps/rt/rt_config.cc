@@ -119,6 +119,7 @@ Status LoadDaemonConfig(const std::string& path, DaemonConfig* c) {
   PF_TRY(Read(root, "model", &k, &c->model, path));
   PF_TRY(Read(root, "urdf", &k, &c->urdf, path));
   PF_TRY(Read(root, "extrinsics", &k, &c->extrinsics, path));
+  PF_TRY(Read(root, "camera_serial", &k, &c->camera_serial, path));
   PF_TRY(Read(root, "omega_path", &k, &c->omega_path, path));
   PF_TRY(Read(root, "cache_dir", &k, &c->cache_dir, path));
   const char* groups[] = {"planning", "requests", "perception", "execution", "safety"};
@@ -191,6 +192,7 @@ std::string DumpConfig(const RtConfig& cfg) {
   e << YAML::Key << "daemon" << YAML::Value << YAML::BeginMap;
   e << YAML::Key << "model" << YAML::Value << d.model << YAML::Key << "urdf" << YAML::Value << d.urdf;
   e << YAML::Key << "extrinsics" << YAML::Value << d.extrinsics;
+  e << YAML::Key << "camera_serial" << YAML::Value << d.camera_serial;
   e << YAML::Key << "omega_path" << YAML::Value << d.omega_path << YAML::Key << "cache_dir" << YAML::Value << d.cache_dir;
   e << YAML::Key << "planning" << YAML::Value << YAML::BeginMap
     << YAML::Key << "decoder" << YAML::Value << d.decoder

@@ -34,6 +34,7 @@ struct DaemonConfig {
   std::string model;       // "" = the embedded model
   std::string urdf;        // "" = PATHFORMER_DEFAULT_URDF
   std::string extrinsics;  // "" = the T_base_camera each depth frame carries
+  std::string camera_serial;  // the camera the extrinsics file must name (required with extrinsics)
   std::string omega_path;  // raw Omega dump (python -m pathformer.workspace --dump-omega); "" = compute + cache
   std::string cache_dir;   // "" = $PATHFORMER_CACHE or ~/.cache/pathformer
   // Planning.

@@ -48,9 +48,16 @@ Daemon::~Daemon() {
 Status Daemon::Init(const RtConfig& config) {
   cfg_ = config;
   const DaemonConfig& d = cfg_.daemon;
+  Status s;
+  // First, so that a file for another camera is refused before anything is built: it must exist,
+  // parse, hold T_base_camera and name the configured camera_serial (depth frames carry none).
+  if (!d.extrinsics.empty()) {
+    if (!(s = LoadExtrinsicsForCamera(d.extrinsics, d.camera_serial, &T_base_camera_override_)).ok()) return s;
+    have_extrinsics_ = true;
+  }
   const std::string urdf = d.urdf.empty() ? std::string(PATHFORMER_DEFAULT_URDF) : d.urdf;
   model_ = std::make_unique<RobotModel>();
-  Status s = RobotModel::Load(urdf, model_.get());
+  s = RobotModel::Load(urdf, model_.get());
   if (!s.ok()) return s;
   ik_ = std::make_unique<IkSolver>(*model_);
   CollisionChecker::Config cc;
@@ -105,10 +112,6 @@ Status Daemon::Init(const RtConfig& config) {
   if (!(s = OccupancyMap::Create(mc, &map_)).ok()) return s;
   if (!(s = LatticeOccupancy::Create(spec, LatticeOccupancy::Config(), &lattice_occ_)).ok()) return s;
   if (!(s = lattice_occ_->SetOmega(omega_)).ok()) return s;
-  if (!d.extrinsics.empty()) {
-    if (!(s = LoadExtrinsics(d.extrinsics, &T_base_camera_override_)).ok()) return s;
-    have_extrinsics_ = true;
-  }
   snapshot_.free = std::make_shared<const std::vector<uint8_t>>(omega_);
   snapshot_.version = 0;
 
