@@ -752,9 +752,69 @@ def suite_events(rig: Rig) -> dict:
     return res
 
 
+def suite_calibcollect(rig: Rig) -> dict:
+    """pathformer_calibrate collect through the daemon: reach requests, the twin's joint states, and
+    images rendered at those states by calib_render snapshot (eye-in-hand: the camera on the flange,
+    the board on the table). Reach poses are tool-down, so the set turns about one axis only:
+    collect must warn and solve must refuse it, writing nothing."""
+    import shutil
+    import yaml
+    from pathformer import robot
+    from pathformer.sim import calib_render
+    from pathformer.sim.depth_camera import CameraConfig
+    res: dict = {"checks": []}
+
+    def check(name, ok, **info):
+        res["checks"].append({"name": name, "ok": bool(ok), **info})
+        log("check", name, "ok" if ok else "FAIL", info)
+
+    cal = Path(rig.args.bin_dir).parent / "calibrate" / "pathformer_calibrate"
+    out = rig.out / "calibcollect"
+    shutil.rmtree(out, ignore_errors=True)
+    out.mkdir(parents=True)
+    subprocess.run([str(cal), "board", "--out", str(out / "board.png"), "--px-per-square", "200", "--margin-px", "100"],
+                   check=True, stdout=subprocess.DEVNULL)
+    # Poses whose camera sees most of the board (checked offline with the renderer's camera model).
+    targets = [[300.0, -60.0, 350.0], [250.0, -60.0, 380.0], [280.0, -80.0, 330.0], [260.0, -20.0, 400.0]]
+    (out / "poses.yaml").write_text(json.dumps({"targets_mm": targets}))
+    cfg = calib_render.RenderConfig(setup="eye_in_hand")
+    fx = (cfg.width / 2.0) / math.tan(math.radians(CameraConfig.hfov_deg) / 2.0)
+    capture = (f"env PYTHONPATH={REPO / 'python_train'} MUJOCO_GL=egl {sys.executable} -m pathformer.sim.calib_render "
+               f"snapshot --board {out / 'board.png'} --setup eye_in_hand --width {cfg.width} --height {cfg.height} "
+               f"--lcm-url '{rig.url}' --channel {rig.ch['joint_state']}")
+    rig.start_twin(density="empty")
+    rig.start_daemon()
+    rig.wait_ready()
+    t0 = time.monotonic()
+    p = subprocess.run([str(cal), "collect", "--poses", str(out / "poses.yaml"), "--out", str(out / "run"),
+                        "--capture-cmd", capture, "--camera-serial", "twin", "--setup", "eye_in_hand",
+                        "--width", str(cfg.width), "--height", str(cfg.height), "--fx", repr(fx), "--fy", repr(fx),
+                        "--cx", repr((cfg.width - 1) / 2.0), "--cy", repr((cfg.height - 1) / 2.0), "--timeout-s", "90"],
+                       env=rig.env, capture_output=True, text=True, timeout=600)
+    log("collect", f"exit {p.returncode} in {time.monotonic() - t0:.1f}s", p.stdout.strip(), p.stderr.strip()[-2000:])
+    views_path = out / "run" / "views.yaml"
+    views = yaml.safe_load(views_path.read_text())["views"] if views_path.exists() else []
+    check("collect captured every pose with the board visible", len(views) == len(targets), views=len(views))
+    chain = robot.load_chain(tip="tcp")
+    errs = []
+    for v in views:  # a skipped pose shifts the order: compare with the nearest target
+        T, _, _ = robot.forward_kinematics(chain, np.array(v["joints_rad"]))
+        errs.append(min(float(np.linalg.norm(T[0, :3, 3] * 1000.0 - np.array(t))) for t in targets))
+    check("each view's joint state puts the TCP at its reach target (<= 3 mm)", bool(errs) and max(errs) <= 3.0,
+          tcp_error_mm=[round(e, 2) for e in errs])
+    check("collect warns that tool-down reach poses cannot be solved (exit 1)",
+          p.returncode == 1 and "solve will refuse this set" in p.stderr, rc=p.returncode)
+    s = subprocess.run([str(cal), "solve", "--views", str(views_path), "--out", str(out / "ext.yaml"), "--min-views", "3"],
+                       capture_output=True, text=True, timeout=120)
+    check("solve refuses the set as too similar and writes nothing",
+          s.returncode == 1 and "too similar" in s.stderr and not (out / "ext.yaml").exists(), stderr=s.stderr.strip())
+    rig.stop_twin()
+    return res
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--suite", choices=["reach", "pickplace", "faults", "events"], required=True)
+    ap.add_argument("--suite", choices=["reach", "pickplace", "faults", "events", "calibcollect"], required=True)
     ap.add_argument("--bin-dir", required=True)
     ap.add_argument("--lcm-py", required=True)
     ap.add_argument("--out", required=True)
@@ -766,7 +826,7 @@ def main() -> int:
     t0 = time.monotonic()
     try:
         res = {"reach": suite_reach, "pickplace": suite_pickplace, "faults": suite_faults,
-               "events": suite_events}[args.suite](rig)
+               "events": suite_events, "calibcollect": suite_calibcollect}[args.suite](rig)
     finally:
         rig.close()
     res["monitor"] = rig.monitor_totals()

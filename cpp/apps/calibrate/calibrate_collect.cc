@@ -33,7 +33,7 @@ int Usage(const std::string& why) {
                "usage: pathformer_calibrate collect (--poses FILE | --manual N) --out DIR --capture-cmd CMD\n"
                "         --camera-serial S --width W --height H --fx F --fy F --cx C --cy C\n"
                "         [--setup eye_to_hand|eye_in_hand] [--channels FILE] [--lcm-url URL] [--settle-s S]\n"
-               "         [--timeout-s S] [--urdf FILE] [board options as for `board`]\n",
+               "         [--timeout-s S] [--retries N] [--urdf FILE] [board options as for `board`]\n",
                why.c_str());
   return 2;
 }
@@ -138,7 +138,7 @@ int Collect(const std::vector<std::string>& args) {
   std::string channels_path = rt::DefaultConfigPath("lcm_channels.yaml");
   if (const char* e = std::getenv("PATHFORMER_LCM_CONFIG")) channels_path = e;
   ViewSet set;
-  double settle_s = 0.5, timeout_s = 60.0, manual = 0, w = 0, h = 0;
+  double settle_s = 0.5, timeout_s = 60.0, manual = 0, w = 0, h = 0, retries_d = 1;
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     if (a == "-h" || a == "--help") return Usage("help"), 0;
@@ -156,6 +156,7 @@ int Collect(const std::vector<std::string>& args) {
     else if (a == "--urdf") urdf = v;
     else if (a == "--settle-s") ok = ParseNumber(v, &settle_s) && settle_s >= 0;
     else if (a == "--timeout-s") ok = ParseNumber(v, &timeout_s) && timeout_s > 0;
+    else if (a == "--retries") ok = ParseNumber(v, &retries_d) && retries_d >= 0 && retries_d <= 10;
     else if (a == "--width") ok = ParseNumber(v, &w);
     else if (a == "--height") ok = ParseNumber(v, &h);
     else if (a == "--fx") ok = ParseNumber(v, &set.intrinsics.fx);
@@ -170,6 +171,7 @@ int Collect(const std::vector<std::string>& args) {
     else return Usage("unknown argument " + a);
     if (!ok) return Usage(a + ": bad value '" + v + "'");
   }
+  const int retries = static_cast<int>(retries_d);
   set.intrinsics.width = static_cast<int>(w);
   set.intrinsics.height = static_cast<int>(h);
   if ((poses_path.empty()) == (manual < 1)) return Usage("give --poses FILE or --manual N");
@@ -208,7 +210,9 @@ int Collect(const std::vector<std::string>& args) {
     rt::StatusOut st;
     if (!rt::DecodeStatus(d, n, &st).ok()) return;
     std::lock_guard<std::mutex> lock(b.m);
-    if (st.request_id != b.request_id) return;
+    // The first final answer for the request counts: the daemon's heartbeats repeat the last
+    // request id with RESULT_PENDING after it finished, and must not undo the answer.
+    if (st.request_id != b.request_id || st.result == rt::Result::kPending || b.result != rt::Result::kPending) return;
     b.result = st.result;
     b.error = st.error_message;
     b.cv.notify_all();
@@ -221,22 +225,29 @@ int Collect(const std::vector<std::string>& args) {
   for (std::size_t i = 0; i < targets.size(); ++i) {
     const std::string tag = "pose " + std::to_string(i);
     if (!poses_path.empty()) {
-      rt::TaskMsg task;
-      task.request_id = next_id++;
-      task.primitive = rt::kPrimReach;
-      task.target_mm = Eigen::Vector3d(targets[i][0], targets[i][1], targets[i][2]);
-      std::vector<uint8_t> bytes;
-      {
-        std::lock_guard<std::mutex> lock(b.m);
-        b.request_id = task.request_id;
-        b.result = rt::Result::kPending;
+      Status s;
+      // A reach the daemon failed (e.g. stopped on a late joint state) is sent again, `retries` times.
+      for (int attempt = 0; attempt <= retries; ++attempt) {
+        rt::TaskMsg task;
+        task.request_id = next_id++;
+        task.primitive = rt::kPrimReach;
+        task.target_mm = Eigen::Vector3d(targets[i][0], targets[i][1], targets[i][2]);
+        std::vector<uint8_t> bytes;
+        {
+          std::lock_guard<std::mutex> lock(b.m);
+          b.request_id = task.request_id;
+          b.result = rt::Result::kPending;
+        }
+        s = rt::EncodeTask(task, &bytes);
+        if (s.ok()) s = bus.Publish(ch.task_request, bytes);
+        if (s.ok()) s = WaitForResult(&b, task.request_id, timeout_s);
+        if (s.ok() || s.message().find("no answer") != std::string::npos) break;
+        std::fprintf(stderr, "%s: %s%s\n", tag.c_str(), s.message().c_str(), attempt < retries ? " (sent again)" : "");
       }
-      Status s = rt::EncodeTask(task, &bytes);
-      if (s.ok()) s = bus.Publish(ch.task_request, bytes);
-      if (s.ok()) s = WaitForResult(&b, task.request_id, timeout_s);
       if (!s.ok()) {
         if (s.message().find("no answer") != std::string::npos) {
           bus.Stop();
+          (void)SaveViewSet(out_dir + "/views.yaml", set);  // what was captured, for inspection
           return Fail(Status(s.code(), tag + ": " + s.message()));
         }
         skipped.push_back(tag + ": " + s.message());
@@ -249,8 +260,9 @@ int Collect(const std::vector<std::string>& args) {
     }
     std::this_thread::sleep_for(std::chrono::duration<double>(settle_s));
     rt::JointStateMsg js;
-    if (Status s = WaitForStillState(&b, rt::NowUtime(), std::max(1.0, settle_s * 4), &js); !s.ok()) {
+    if (Status s = WaitForStillState(&b, rt::NowUtime(), std::max(2.0, settle_s * 4), &js); !s.ok()) {
       skipped.push_back(tag + ": " + s.message());
+      std::fprintf(stderr, "%s: skipped: %s\n", tag.c_str(), s.message().c_str());
       continue;
     }
     char name[32];
@@ -262,6 +274,7 @@ int Collect(const std::vector<std::string>& args) {
     if (s.ok()) s = DetectBoard(image, target, set.intrinsics, DetectorConfig(), &obs);
     if (!s.ok()) {
       skipped.push_back(tag + ": " + s.message());
+      std::fprintf(stderr, "%s: skipped: %s\n", tag.c_str(), s.message().c_str());
       std::remove(path.c_str());
       if (s.code() == StatusCode::kInvalidArgument || s.code() == StatusCode::kInternal) {
         bus.Stop();

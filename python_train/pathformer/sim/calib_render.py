@@ -3,6 +3,7 @@ calibration against the twin's ground truth.
 
   python -m pathformer.sim.calib_render render --board board.png --setup eye_to_hand --out DIR
   python -m pathformer.sim.calib_render compare --truth DIR/truth.yaml --extrinsics extrinsics.yaml
+  python -m pathformer.sim.calib_render snapshot --board board.png --lcm-url URL --channel CH OUT.png
 
 render writes DIR/views.yaml (the format `pathformer_calibrate solve` reads), the PNG images and
 DIR/truth.yaml (the camera pose the calibration must recover). The board image comes from
@@ -31,6 +32,7 @@ import io
 import json
 import math
 import sys
+import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -288,6 +290,40 @@ def render(cfg: RenderConfig, board_png_path: Path, out: Path) -> dict:
     return truth
 
 
+def snapshot(cfg: RenderConfig, board_png_path: Path, out_png: Path, q: np.ndarray) -> None:
+    """One rendered image of the calibration camera at joint angles q (collect's capture command)."""
+    import mujoco
+    from PIL import Image
+    camera = CameraConfig(width=cfg.width, height=cfg.height)
+    model = build_model(cfg, Path(board_png_path).read_bytes(), camera)
+    scene = _Scene(cfg, model, camera)
+    scene.set_q(np.asarray(q, float))
+    renderer = mujoco.Renderer(model, cfg.height, cfg.width)
+    renderer.update_scene(scene.d, camera=scene.cam, scene_option=mujoco.MjvOption())
+    grey = renderer.render().astype(np.float64) @ np.array([0.299, 0.587, 0.114])
+    renderer.close()
+    grey += np.random.default_rng(cfg.seed).normal(0.0, cfg.noise_sigma_grey, grey.shape)
+    Image.fromarray(np.clip(np.rint(grey), 0, 255).astype(np.uint8)).save(out_png)
+
+
+def latest_joint_state(url: str, channel: str, timeout_s: float = 3.0) -> np.ndarray:
+    """The arm's angles from the next joint_state_t on the bus (the twin's or the adapter's)."""
+    import lcm
+    from . import lcm_types
+    types = lcm_types.load()
+    bus = lcm.LCM(url)
+    got: list[np.ndarray] = []
+    bus.subscribe(channel, lambda ch, data: got.append(np.array(types.joint_state_t.decode(data).position_rad)))
+    end = time.monotonic() + timeout_s
+    while not got and time.monotonic() < end:
+        bus.handle_timeout(50)
+    if not got:
+        raise RuntimeError(f"no joint state on {channel} within {timeout_s} s")
+    if not np.all(np.isfinite(got[-1])):
+        raise ValueError("the joint state is not finite")
+    return got[-1]
+
+
 def _pose_from_dict(d: dict) -> np.ndarray:
     import mujoco
     qx, qy, qz, qw = d["rotation_xyzw"]
@@ -326,6 +362,14 @@ def main(argv=None) -> int:
         if f.type in ("int", "float", "str"):
             r.add_argument("--" + f.name.replace("_", "-"), type={"int": int, "float": float, "str": str}[f.type],
                            default=f.default)
+    sn = sub.add_parser("snapshot", help="render one image at the joint state on the bus (a --capture-cmd)")
+    sn.add_argument("--board", required=True)
+    sn.add_argument("--setup", default=RenderConfig.setup)
+    sn.add_argument("--width", type=int, default=RenderConfig.width)
+    sn.add_argument("--height", type=int, default=RenderConfig.height)
+    sn.add_argument("--lcm-url", required=True)
+    sn.add_argument("--channel", required=True, help="joint state channel")
+    sn.add_argument("out", help="image path (appended by pathformer_calibrate collect)")
     c = sub.add_parser("compare", help="error of a calibration against the twin's truth (JSON)")
     c.add_argument("--truth", required=True)
     c.add_argument("--extrinsics", required=True)
@@ -338,6 +382,10 @@ def main(argv=None) -> int:
                   if f.type in ("int", "float", "str")}
             truth = render(RenderConfig(**kw), Path(args.board), Path(args.out))
             print(json.dumps({"out": args.out, **truth}))
+            return 0
+        if args.cmd == "snapshot":
+            cfg = RenderConfig(setup=args.setup, width=args.width, height=args.height)
+            snapshot(cfg, Path(args.board), Path(args.out), latest_joint_state(args.lcm_url, args.channel))
             return 0
         res = compare(Path(args.truth), Path(args.extrinsics))
     except (OSError, ValueError, RuntimeError, KeyError) as e:
