@@ -5,6 +5,7 @@
 #include <fstream>
 
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 namespace pathformer {
 namespace {
@@ -71,9 +72,9 @@ Status RunCalibration(const ViewSet& set, const RobotModel* robot, const Calibra
       return InvalidArgument(name + ": cannot decode the image: " + e.what());
     }
     if (image.empty()) return InvalidArgument(name + ": '" + v.image_path + "' is not a readable image");
-    if (image.channels() == 4) {
+    if (image.channels() == 4 && image.depth() == CV_8U) {  // PNG with alpha: drop it
       cv::Mat bgr;
-      cv::extractChannel(image, bgr, 0);  // any channel of a grey-looking board; keeps it simple
+      cv::cvtColor(image, bgr, cv::COLOR_BGRA2BGR);
       image = bgr;
     }
     const Status d = DetectBoard(image, target, set.intrinsics, cfg.detector, &hv.board);
