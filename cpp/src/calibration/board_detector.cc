@@ -35,7 +35,7 @@ void ToRvecTvec(const Eigen::Isometry3d& T, cv::Mat* rvec, cv::Mat* tvec) {
 }  // namespace
 
 double ReprojectionRmsPx(const BoardObservation& obs, const CharucoTarget& target,
-                         const CameraIntrinsics& intrinsics, const Eigen::Isometry3d& T_camera_board) {
+                         const PinholeCamera& intrinsics, const Eigen::Isometry3d& T_camera_board) {
   if (obs.corner_ids.empty()) return 0.0;
   std::vector<cv::Point3d> object;
   object.reserve(obs.corner_ids.size());
@@ -55,7 +55,7 @@ double ReprojectionRmsPx(const BoardObservation& obs, const CharucoTarget& targe
   return std::sqrt(sum / static_cast<double>(projected.size()));
 }
 
-Status DetectBoard(const cv::Mat& image, const CharucoTarget& target, const CameraIntrinsics& intrinsics,
+Status DetectBoard(const cv::Mat& image, const CharucoTarget& target, const PinholeCamera& intrinsics,
                    const DetectorConfig& cfg, BoardObservation* out) {
   if (out == nullptr) return InvalidArgument("DetectBoard: null output");
   if (target.board().empty()) return FailedPrecondition("DetectBoard: board not created");

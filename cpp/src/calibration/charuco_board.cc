@@ -37,17 +37,17 @@ bool Finite(double v) { return std::isfinite(v); }
 
 }  // namespace
 
-cv::Mat CameraIntrinsics::CameraMatrix() const {
+cv::Mat PinholeCamera::CameraMatrix() const {
   return (cv::Mat_<double>(3, 3) << fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0);
 }
 
-cv::Mat CameraIntrinsics::DistortionCoeffs() const {
+cv::Mat PinholeCamera::DistortionCoeffs() const {
   cv::Mat d(1, 5, CV_64F);
   for (int i = 0; i < 5; ++i) d.at<double>(0, i) = distortion[i];
   return d;
 }
 
-Status ValidateIntrinsics(const CameraIntrinsics& k) {
+Status ValidateIntrinsics(const PinholeCamera& k) {
   if (k.width < 1 || k.height < 1) {
     return InvalidArgument("intrinsics: image size " + std::to_string(k.width) + "x" +
                            std::to_string(k.height) + " must be at least 1x1");

@@ -93,7 +93,7 @@ void RotationSpreadDeg(const std::vector<Eigen::Isometry3d>& poses, double* firs
 }
 
 void ComputeResiduals(const std::vector<HandEyeView>& views, const CharucoTarget& target,
-                      const CameraIntrinsics& intrinsics, HandEyeSetup setup, HandEyeResult* r) {
+                      const PinholeCamera& intrinsics, HandEyeSetup setup, HandEyeResult* r) {
   r->per_view.clear();
   double px2 = 0.0, mm2 = 0.0, deg2 = 0.0;
   const Eigen::Isometry3d Xinv = r->X.inverse();
@@ -117,7 +117,7 @@ void ComputeResiduals(const std::vector<HandEyeView>& views, const CharucoTarget
 }
 
 Status SolveHandEye(const std::vector<HandEyeView>& views, const CharucoTarget& target,
-                    const CameraIntrinsics& intrinsics, const HandEyeConfig& cfg, HandEyeResult* out) {
+                    const PinholeCamera& intrinsics, const HandEyeConfig& cfg, HandEyeResult* out) {
   if (out == nullptr) return InvalidArgument("SolveHandEye: null output");
   *out = HandEyeResult();
   out->setup = cfg.setup;

@@ -20,7 +20,7 @@ Eigen::Isometry3d Perturb(const Eigen::Isometry3d& T, const Eigen::Vector3d& w, 
 }
 
 // Pinhole with OpenCV's 5-coefficient distortion; returns false behind the camera.
-bool Project(const CameraIntrinsics& k, const Eigen::Vector3d& p_cam, Eigen::Vector2d* uv) {
+bool Project(const PinholeCamera& k, const Eigen::Vector3d& p_cam, Eigen::Vector2d* uv) {
   if (p_cam.z() <= 1e-9) return false;
   const double x = p_cam.x() / p_cam.z(), y = p_cam.y() / p_cam.z();
   const double r2 = x * x + y * y;
@@ -35,7 +35,7 @@ bool Project(const CameraIntrinsics& k, const Eigen::Vector3d& p_cam, Eigen::Vec
 
 class Problem {
  public:
-  Problem(const std::vector<RefineProblemView>& views, const CharucoTarget& target, const CameraIntrinsics& k)
+  Problem(const std::vector<RefineProblemView>& views, const CharucoTarget& target, const PinholeCamera& k)
       : views_(views), k_(k) {
     for (const RefineProblemView& v : views_) {
       for (int id : v.board->corner_ids) corners_.push_back(target.Corner(id));
@@ -70,7 +70,7 @@ class Problem {
 
  private:
   const std::vector<RefineProblemView>& views_;
-  const CameraIntrinsics& k_;
+  const PinholeCamera& k_;
   std::vector<Eigen::Vector3d> corners_;
   int n_residuals_ = 0;
 };
@@ -78,7 +78,7 @@ class Problem {
 }  // namespace
 
 Status RefineHandEye(const std::vector<RefineProblemView>& views, const CharucoTarget& target,
-                     const CameraIntrinsics& intrinsics, const RefineConfig& cfg, Eigen::Isometry3d* X,
+                     const PinholeCamera& intrinsics, const RefineConfig& cfg, Eigen::Isometry3d* X,
                      Eigen::Isometry3d* Y, int* iterations_used) {
   if (X == nullptr || Y == nullptr) return InvalidArgument("RefineHandEye: null output");
   if (views.empty()) return InvalidArgument("RefineHandEye: no views");

@@ -89,7 +89,7 @@ Status ParseRoot(const YAML::Node& doc, const std::string& base_dir, ViewSet* se
 
   const YAML::Node k = doc["intrinsics"];
   if (!k.IsMap()) return NotFound("missing mapping 'intrinsics'");
-  CameraIntrinsics& in = set->intrinsics;
+  PinholeCamera& in = set->intrinsics;
   if (Status s = ReadNumber(k, "fx", "intrinsics", true, &in.fx); !s.ok()) return s;
   if (Status s = ReadNumber(k, "fy", "intrinsics", true, &in.fy); !s.ok()) return s;
   if (Status s = ReadNumber(k, "cx", "intrinsics", true, &in.cx); !s.ok()) return s;
@@ -172,7 +172,7 @@ Status LoadViewSet(const std::string& path, ViewSet* out) {
 
 std::string ViewSetToYaml(const ViewSet& set) {
   std::ostringstream s;
-  const CameraIntrinsics& k = set.intrinsics;
+  const PinholeCamera& k = set.intrinsics;
   const BoardConfig& b = set.board;
   s << "setup: " << HandEyeSetupName(set.setup) << "\n"
     << "camera_serial: \"" << set.camera_serial << "\"\n"

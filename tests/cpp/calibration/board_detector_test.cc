@@ -10,8 +10,8 @@ namespace {
 
 constexpr int kPx = 60, kMargin = 30;
 
-CameraIntrinsics Intrinsics(int w, int h) {
-  CameraIntrinsics k;
+PinholeCamera Intrinsics(int w, int h) {
+  PinholeCamera k;
   k.width = w;
   k.height = h;
   k.fx = k.fy = 800.0;
@@ -90,7 +90,7 @@ TEST_F(BoardDetectorTest, RefusesBadImagesAndIntrinsics) {
   const cv::Mat f32(720, 1280, CV_32FC1, cv::Scalar(0.5));
   EXPECT_EQ(DetectBoard(f32, target_, Intrinsics(1280, 720), DetectorConfig(), &obs).code(),
             StatusCode::kInvalidArgument);
-  CameraIntrinsics k = Intrinsics(1280, 720);
+  PinholeCamera k = Intrinsics(1280, 720);
   k.fx = std::nan("");
   EXPECT_EQ(DetectBoard(Warped(0.0), target_, k, DetectorConfig(), &obs).code(), StatusCode::kInvalidArgument);
 }

@@ -30,7 +30,7 @@ class CalibrationRunTest : public ::testing::Test {
     ASSERT_TRUE(CharucoTarget::Create(BoardConfig(), &target).ok());
     cv::Mat board;
     ASSERT_TRUE(target.Draw(60, 30, &board).ok());
-    CameraIntrinsics k;
+    PinholeCamera k;
     k.width = 1280;
     k.height = 720;
     k.fx = k.fy = 800.0;

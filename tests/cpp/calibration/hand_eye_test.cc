@@ -20,8 +20,8 @@ Eigen::Isometry3d Pose(const Eigen::Vector3d& t, const Eigen::Vector3d& axis, do
 
 double AngleDeg(const Eigen::Matrix3d& R) { return Eigen::AngleAxisd(R).angle() / kDeg; }
 
-CameraIntrinsics Intrinsics() {
-  CameraIntrinsics k;
+PinholeCamera Intrinsics() {
+  PinholeCamera k;
   k.width = 1280;
   k.height = 720;
   k.fx = k.fy = 834.0;
@@ -47,7 +47,7 @@ Scenario Make(HandEyeSetup setup, int n, bool two_axes, double pixel_sigma, unsi
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   std::normal_distribution<double> noise(0.0, pixel_sigma);
-  const CameraIntrinsics k = Intrinsics();
+  const PinholeCamera k = Intrinsics();
   // Board centre at the origin of a frame G; camera looks at it from ~0.7 m.
   const Eigen::Vector3d centre(target.width_m() / 2, target.height_m() / 2, 0.0);
   if (setup == HandEyeSetup::kEyeToHand) {

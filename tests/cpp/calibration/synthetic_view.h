@@ -31,7 +31,7 @@ inline cv::Mat BoardToDrawnPixels(const CharucoTarget& target, const cv::Mat& dr
 }
 
 // The camera image (size w x h, grey 128 around the board) of the drawn board at T_camera_board.
-inline cv::Mat Render(const CharucoTarget& target, const cv::Mat& drawn, const CameraIntrinsics& k,
+inline cv::Mat Render(const CharucoTarget& target, const cv::Mat& drawn, const PinholeCamera& k,
                       const Eigen::Isometry3d& T_camera_board) {
   cv::Mat A = cv::Mat::eye(3, 3, CV_64F);
   BoardToDrawnPixels(target, drawn).copyTo(A(cv::Rect(0, 0, 3, 2)));

@@ -34,12 +34,12 @@ struct BoardObservation {
 // image: CV_8UC1 or CV_8UC3 (BGR) of exactly intrinsics.width x intrinsics.height.
 // kNotFound when the board is not (or not enough of it is) in the image; kInvalidArgument for an
 // image that does not fit the intrinsics; kNoSolution when the pose fails its checks.
-Status DetectBoard(const cv::Mat& image, const CharucoTarget& target, const CameraIntrinsics& intrinsics,
+Status DetectBoard(const cv::Mat& image, const CharucoTarget& target, const PinholeCamera& intrinsics,
                    const DetectorConfig& cfg, BoardObservation* out);
 
 // Projects board corners through T_camera_board; returns the RMS pixel distance to the observed
 // pixels (the quantity the pose and the hand-eye refinement minimise).
 double ReprojectionRmsPx(const BoardObservation& obs, const CharucoTarget& target,
-                         const CameraIntrinsics& intrinsics, const Eigen::Isometry3d& T_camera_board);
+                         const PinholeCamera& intrinsics, const Eigen::Isometry3d& T_camera_board);
 
 }  // namespace pathformer

@@ -37,7 +37,7 @@ struct BoardConfig {
 
 // Pinhole intrinsics of an image of width x height pixels; pixel (0, 0) is the centre of the first
 // pixel. distortion is OpenCV's (k1, k2, p1, p2, k3); zeros for a rectified stream.
-struct CameraIntrinsics {
+struct PinholeCamera {
   int width = 0;
   int height = 0;
   double fx = 0.0, fy = 0.0, cx = 0.0, cy = 0.0;
@@ -48,7 +48,7 @@ struct CameraIntrinsics {
 };
 
 // width, height >= 1; fx, fy > 0; all finite; principal point inside the image.
-Status ValidateIntrinsics(const CameraIntrinsics& k);
+Status ValidateIntrinsics(const PinholeCamera& k);
 // Names of the supported dictionaries: DICT_4X4_50 ... DICT_7X7_1000 and DICT_ARUCO_ORIGINAL.
 Status DictionaryId(const std::string& name, int* id);
 

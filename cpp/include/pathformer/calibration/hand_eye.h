@@ -85,11 +85,11 @@ void RotationSpreadDeg(const std::vector<Eigen::Isometry3d>& poses, double* firs
 // Solves and checks. On a refusal the status is kFailedPrecondition (too few / too similar views)
 // or kNoSolution (residuals), and *out is still filled as far as the solve got.
 Status SolveHandEye(const std::vector<HandEyeView>& views, const CharucoTarget& target,
-                    const CameraIntrinsics& intrinsics, const HandEyeConfig& cfg, HandEyeResult* out);
+                    const PinholeCamera& intrinsics, const HandEyeConfig& cfg, HandEyeResult* out);
 
 // Residuals of given X, Y over the views (used by the solver and by tests).
 void ComputeResiduals(const std::vector<HandEyeView>& views, const CharucoTarget& target,
-                      const CameraIntrinsics& intrinsics, HandEyeSetup setup, HandEyeResult* r);
+                      const PinholeCamera& intrinsics, HandEyeSetup setup, HandEyeResult* r);
 
 // B_i of the header comment.
 Eigen::Isometry3d RobotTerm(HandEyeSetup setup, const Eigen::Isometry3d& T_base_flange);

@@ -31,7 +31,7 @@ struct RefineProblemView {
 // Refines *X and *Y in place. kInvalidArgument for an empty problem or null pointers; the result
 // is never worse (in summed squared reprojection error) than the start.
 Status RefineHandEye(const std::vector<RefineProblemView>& views, const CharucoTarget& target,
-                     const CameraIntrinsics& intrinsics, const RefineConfig& cfg, Eigen::Isometry3d* X,
+                     const PinholeCamera& intrinsics, const RefineConfig& cfg, Eigen::Isometry3d* X,
                      Eigen::Isometry3d* Y, int* iterations_used = nullptr);
 
 }  // namespace pathformer

@@ -41,7 +41,7 @@ struct CalibrationView {
 struct ViewSet {
   HandEyeSetup setup = HandEyeSetup::kEyeToHand;
   std::string camera_serial;
-  CameraIntrinsics intrinsics;
+  PinholeCamera intrinsics;
   BoardConfig board;
   std::vector<CalibrationView> views;
 };
