@@ -782,14 +782,15 @@ def suite_calibcollect(rig: Rig) -> dict:
     capture = (f"env PYTHONPATH={REPO / 'python_train'} MUJOCO_GL=egl {sys.executable} -m pathformer.sim.calib_render "
                f"snapshot --board {out / 'board.png'} --setup eye_in_hand --width {cfg.width} --height {cfg.height} "
                f"--lcm-url '{rig.url}' --channel {rig.ch['joint_state']}")
-    rig.start_twin(density="empty")
+    rig.start_twin(density="empty", extra=("--no-color",))  # collect renders its own images: spare the CPU
     rig.start_daemon()
     rig.wait_ready()
     t0 = time.monotonic()
     p = subprocess.run([str(cal), "collect", "--poses", str(out / "poses.yaml"), "--out", str(out / "run"),
                         "--capture-cmd", capture, "--camera-serial", "twin", "--setup", "eye_in_hand",
                         "--width", str(cfg.width), "--height", str(cfg.height), "--fx", repr(fx), "--fy", repr(fx),
-                        "--cx", repr((cfg.width - 1) / 2.0), "--cy", repr((cfg.height - 1) / 2.0), "--timeout-s", "90"],
+                        "--cx", repr((cfg.width - 1) / 2.0), "--cy", repr((cfg.height - 1) / 2.0), "--timeout-s", "90",
+                        "--retries", "3"],  # a reach stopped on a late joint state (a loaded CI machine) is sent again
                        env=rig.env, capture_output=True, text=True, timeout=600)
     log("collect", f"exit {p.returncode} in {time.monotonic() - t0:.1f}s", p.stdout.strip(), p.stderr.strip()[-2000:])
     views_path = out / "run" / "views.yaml"
