@@ -139,6 +139,7 @@ Status LoadDaemonConfig(const std::string& path, DaemonConfig* c) {
   PF_TRY(Read(root, "model", &k, &c->model, path));
   PF_TRY(Read(root, "urdf", &k, &c->urdf, path));
   PF_TRY(Read(root, "extrinsics", &k, &c->extrinsics, path));
+  PF_TRY(Read(root, "camera_serial", &k, &c->camera_serial, path));
   PF_TRY(Read(root, "omega_path", &k, &c->omega_path, path));
   PF_TRY(Read(root, "cache_dir", &k, &c->cache_dir, path));
   PF_TRY(Read(root, "journal", &k, &c->journal, path));
@@ -212,8 +213,13 @@ std::string DumpConfig(const RtConfig& cfg) {
   e << YAML::Key << "daemon" << YAML::Value << YAML::BeginMap;
   e << YAML::Key << "model" << YAML::Value << d.model << YAML::Key << "urdf" << YAML::Value << d.urdf;
   e << YAML::Key << "extrinsics" << YAML::Value << d.extrinsics;
+<<<<<<< HEAD
   e << YAML::Key << "omega_path" << YAML::Value << d.omega_path << YAML::Key << "cache_dir" << YAML::Value << d.cache_dir
     << YAML::Key << "journal" << YAML::Value << d.journal;
+=======
+  e << YAML::Key << "camera_serial" << YAML::Value << d.camera_serial;
+  e << YAML::Key << "omega_path" << YAML::Value << d.omega_path << YAML::Key << "cache_dir" << YAML::Value << d.cache_dir;
+>>>>>>> calib
   e << YAML::Key << "planning" << YAML::Value << YAML::BeginMap
     << YAML::Key << "decoder" << YAML::Value << d.decoder
     << YAML::Key << "max_beam_width" << YAML::Value << d.max_beam_width
