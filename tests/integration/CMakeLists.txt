@@ -7,11 +7,7 @@ endif()
 set(_driver ${CMAKE_CURRENT_SOURCE_DIR}/driver.py)
 set(_common --bin-dir $<TARGET_FILE_DIR:pathformer_rt> --lcm-py ${CMAKE_BINARY_DIR}/generated/python
             --out ${CMAKE_CURRENT_BINARY_DIR})
-<<<<<<< HEAD
-foreach(suite reach pickplace faults events freshness crash security)
-=======
-foreach(suite reach pickplace faults events calibcollect)
->>>>>>> calib
+foreach(suite reach pickplace faults events freshness crash security calibcollect)
   add_test(NAME integration_${suite}
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/netns_run.sh ${PATHFORMER_PYTHON} ${_driver} --suite ${suite} ${_common})
   set_tests_properties(integration_${suite} PROPERTIES TIMEOUT 400 LABELS integration RUN_SERIAL TRUE)
