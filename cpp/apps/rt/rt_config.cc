@@ -213,13 +213,9 @@ std::string DumpConfig(const RtConfig& cfg) {
   e << YAML::Key << "daemon" << YAML::Value << YAML::BeginMap;
   e << YAML::Key << "model" << YAML::Value << d.model << YAML::Key << "urdf" << YAML::Value << d.urdf;
   e << YAML::Key << "extrinsics" << YAML::Value << d.extrinsics;
-<<<<<<< HEAD
+  e << YAML::Key << "camera_serial" << YAML::Value << d.camera_serial;
   e << YAML::Key << "omega_path" << YAML::Value << d.omega_path << YAML::Key << "cache_dir" << YAML::Value << d.cache_dir
     << YAML::Key << "journal" << YAML::Value << d.journal;
-=======
-  e << YAML::Key << "camera_serial" << YAML::Value << d.camera_serial;
-  e << YAML::Key << "omega_path" << YAML::Value << d.omega_path << YAML::Key << "cache_dir" << YAML::Value << d.cache_dir;
->>>>>>> calib
   e << YAML::Key << "planning" << YAML::Value << YAML::BeginMap
     << YAML::Key << "decoder" << YAML::Value << d.decoder
     << YAML::Key << "max_beam_width" << YAML::Value << d.max_beam_width
