@@ -4,7 +4,9 @@
 # Every key is optional: a missing key takes the default shown here; an unknown key is an error.
 
 # ttl=0: multicast never leaves the host (tests also run inside a private network namespace).
-lcm_url: "udpm://239.255.76.67:7667?ttl=0"
+# recv_buf_size: a 4 MB socket receive buffer (within net.core.rmem_max); an RGB-D frame is
+# ~0.4 MB at 320x240 and the default buffer (~200 kB) drops such messages.
+lcm_url: "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
 
 channels:
   depth_frame: PATHFORMER_DEPTH           # depth_frame_t    camera / twin -> daemon

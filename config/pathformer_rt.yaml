@@ -29,6 +29,7 @@ perception:
   depth_stride: 3            # every 3rd pixel: 20 mm voxels need no more at 320x240, and CPU is shared with the twin
   map_wait_s: 1.0            # a task waits this long for the first depth frame
   table_margin_m: 0.012      # returns below this height are the table (twin depth noise ~2 mm at 1 m)
+  oracle_detections: false   # false: objects from the daemon's own perception of the depth (+ colour) frames; true: from detections_t (the twin's ground-truth oracle, --oracle-detections)
 
 execution:
   gripper_wait_s: 0.6        # after a gripper command, wait up to this for the joint state to agree

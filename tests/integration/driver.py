@@ -205,7 +205,9 @@ class Rig:
     def start_twin(self, scene_json=None, density="empty", extra=()):
         self.twin_runs += 1
         mon = self.out / f"{self.name}_monitor_{self.twin_runs}.json"
-        cmd = [sys.executable, "-m", "pathformer.sim.twin", "--monitor-out", str(mon), *extra]
+        # The twin publishes its ground truth for this driver's own checks (where did the object
+        # go); the daemon reads it only with --oracle-detections, else it perceives the table itself.
+        cmd = [sys.executable, "-m", "pathformer.sim.twin", "--monitor-out", str(mon), "--oracle-detections", *extra]
         if scene_json:
             p = self.out / f"{self.name}_scene.json"
             p.write_text(json.dumps(scene_json))
@@ -221,7 +223,8 @@ class Rig:
         self.daemon_runs = getattr(self, "daemon_runs", 0) + 1
         suffix = "" if self.daemon_runs == 1 else f"_{self.daemon_runs}"
         self.daemon_log = open(self.out / f"{self.name}_daemon{suffix}.log", "w")
-        self.daemon = subprocess.Popen([str(Path(self.args.bin_dir) / "pathformer_rt"), "--omega", str(self.omega)],
+        oracle = ["--oracle-detections"] if self.args.oracle_detections else []
+        self.daemon = subprocess.Popen([str(Path(self.args.bin_dir) / "pathformer_rt"), "--omega", str(self.omega), *oracle],
                                        env=self.env, stdout=self.daemon_log, stderr=subprocess.STDOUT)
 
     def wait_ready(self, timeout=60.0, since=0.0):
@@ -758,6 +761,8 @@ def main() -> int:
     ap.add_argument("--bin-dir", required=True)
     ap.add_argument("--lcm-py", required=True)
     ap.add_argument("--out", required=True)
+    ap.add_argument("--oracle-detections", action="store_true",
+                    help="the daemon plans from the twin's ground-truth detections instead of its own perception")
     args = ap.parse_args()
     if os.environ.get("PATHFORMER_IN_NETNS") != "1":
         print("driver.py: run me through netns_run.sh (private network namespace)", file=sys.stderr)

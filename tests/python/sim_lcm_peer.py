@@ -52,7 +52,7 @@ def main() -> None:
 
     monitor = out / "monitor.json"
     env = dict(os.environ, PYTHONPATH=str(ROOT / "python_train"))
-    twin = subprocess.Popen([sys.executable, "-m", "pathformer.sim.twin", "--scene-seed", "1", "--density", "light",
+    twin = subprocess.Popen([sys.executable, "-m", "pathformer.sim.twin", "--scene-seed", "1", "--density", "light", "--oracle-detections",
                              "--monitor-out", str(monitor), "--duration-s", "60"], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     result = {}

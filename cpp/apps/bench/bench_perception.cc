@@ -24,7 +24,7 @@ constexpr double kPi = 3.14159265358979323846;
 
 const char* const kPerceptionUsage =
     "usage: pathformer_bench perception --frames DIR [--repeat N] [--cpu C] [--no-color] [--stride S]\n"
-    "                                   [--min-visible-px P]\n"
+    "                                   [--min-visible-px P] [--verbose]\n"
     "  DIR: written by `python -m pathformer.sim.render_frames --out DIR`.\n"
     "  Each frame is processed --repeat times in a row (default 5) as one static sequence: the\n"
     "  per-frame scores are of the first pass, the tracked scores of the tracker after the last,\n"
@@ -129,7 +129,7 @@ int Usage(const std::string& err) {
 int RunPerceptionBench(int argc, char** argv) {
   std::string dir;
   int repeat = 5, cpu = -1, stride = 1, min_visible = 150;
-  bool color = true;
+  bool color = true, verbose = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&](const char* name) -> const char* { return i + 1 < argc ? argv[++i] : (Usage(std::string(name) + " needs a value"), nullptr); };
@@ -149,6 +149,8 @@ int RunPerceptionBench(int argc, char** argv) {
       (a == "--repeat" ? repeat : a == "--cpu" ? cpu : a == "--stride" ? stride : min_visible) = static_cast<int>(n);
     } else if (a == "--no-color") {
       color = false;
+    } else if (a == "--verbose") {
+      verbose = true;
     } else {
       return Usage("unknown flag " + a);
     }
@@ -183,6 +185,22 @@ int RunPerceptionBench(int argc, char** argv) {
       const double st[5] = {out.timings.points_ms, out.timings.plane_ms, out.timings.segment_ms, out.timings.fit_ms,
                             out.timings.track_ms};
       for (int k = 0; k < 5; ++k) stage_ms[k][key].push_back(st[k]);
+      if (r == 0 && verbose) {  // per object, to stderr: what a failed score was made of
+        for (const TruthObject& o : f.objects) {
+          std::fprintf(stderr, "truth %-10s %-6s (%6.3f %6.3f %5.3f) size (%5.3f %5.3f %5.3f) px %d\n", o.label.c_str(),
+                       o.color.c_str(), o.centre_m.x(), o.centre_m.y(), o.centre_m.z(), o.size_m.x(), o.size_m.y(),
+                       o.size_m.z(), o.visible_px);
+        }
+        for (const FrameObject& o : out.objects) {
+          const auto& g = o.geometry;
+          std::fprintf(stderr, "  seen %-10s %-9s (%6.3f %6.3f %5.3f) size (%5.3f %5.3f %5.3f) conf %.2f colour %s corners %.2f low %.2f\n",
+                       o.label.class_index >= 0 ? cat.classes[o.label.class_index].label.c_str() : "unknown",
+                       ObjectShapeName(g.shape), g.centre_base_m.x(), g.centre_base_m.y(), g.centre_base_m.z(),
+                       g.size_m.x(), g.size_m.y(), g.size_m.z(), o.label.confidence,
+                       o.label.color.index >= 0 ? cat.colors[o.label.color.index].name.c_str() : "-", g.corner_fill,
+                       g.low_inside_fraction);
+        }
+      }
       if (r == 0) {
         std::vector<Est> est;
         for (const FrameObject& o : out.objects) {

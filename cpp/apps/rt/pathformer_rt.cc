@@ -2,7 +2,9 @@
 //
 //   pathformer_rt [--config config/pathformer_rt.yaml] [--channels config/lcm_channels.yaml]
 //                 [--model PATH] [--urdf PATH] [--extrinsics PATH] [--omega PATH] [--lcm-url URL]
-//                 [--dump-config]
+//                 [--oracle-detections] [--dump-config]
+//   --oracle-detections: objects from detections_t (the twin's ground truth) instead of the
+//                        daemon's own perception of the depth frames
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -20,7 +22,7 @@ void OnSignal(int) { g_stop = true; }
 int Usage(const char* why) {
   std::fprintf(stderr,
                "pathformer_rt: %s\nusage: pathformer_rt [--config FILE] [--channels FILE] [--model FILE] "
-               "[--urdf FILE] [--extrinsics FILE] [--omega FILE] [--lcm-url URL] [--dump-config]\n",
+               "[--urdf FILE] [--extrinsics FILE] [--omega FILE] [--lcm-url URL] [--oracle-detections] [--dump-config]\n",
                why);
   return 2;
 }
@@ -33,7 +35,7 @@ int main(int argc, char** argv) {
   cfg.channels_path = DefaultConfigPath("lcm_channels.yaml");
   if (const char* e = std::getenv("PATHFORMER_LCM_CONFIG")) cfg.channels_path = e;
   std::string model, urdf, extrinsics, omega, url;
-  bool dump = false;
+  bool dump = false, oracle = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&](std::string* out) {
@@ -50,6 +52,7 @@ int main(int argc, char** argv) {
     else if (a == "--omega") ok = value(&omega);
     else if (a == "--lcm-url") ok = value(&url);
     else if (a == "--dump-config") dump = true;
+    else if (a == "--oracle-detections") oracle = true;
     else if (a == "-h" || a == "--help") return Usage("help"), 0;
     else return Usage(("unknown argument " + a).c_str());
     if (!ok) return Usage((a + " needs a value").c_str());
@@ -65,6 +68,7 @@ int main(int argc, char** argv) {
   if (!extrinsics.empty()) cfg.daemon.extrinsics = extrinsics;
   if (!omega.empty()) cfg.daemon.omega_path = omega;
   if (!url.empty()) cfg.channels.lcm_url = url;
+  if (oracle) cfg.daemon.oracle_detections = true;
   if (dump) {
     std::fputs(DumpConfig(cfg).c_str(), stdout);
     return 0;

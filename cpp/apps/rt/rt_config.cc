@@ -149,6 +149,7 @@ Status LoadDaemonConfig(const std::string& path, DaemonConfig* c) {
     PF_TRY(Read(n, "depth_stride", &ke, &c->depth_stride, path));
     PF_TRY(Read(n, "map_wait_s", &ke, &c->map_wait_s, path));
     PF_TRY(Read(n, "table_margin_m", &ke, &c->table_margin_m, path));
+    PF_TRY(Read(n, "oracle_detections", &ke, &c->oracle_detections, path));
     PF_TRY(CheckUnknown(n, ke, path + " perception"));
   }
   if (const YAML::Node n = root["execution"]) {
@@ -211,7 +212,8 @@ std::string DumpConfig(const RtConfig& cfg) {
     << YAML::Key << "max_range_m" << YAML::Value << d.max_range_m
     << YAML::Key << "depth_stride" << YAML::Value << d.depth_stride
     << YAML::Key << "map_wait_s" << YAML::Value << d.map_wait_s
-    << YAML::Key << "table_margin_m" << YAML::Value << d.table_margin_m << YAML::EndMap;
+    << YAML::Key << "table_margin_m" << YAML::Value << d.table_margin_m
+    << YAML::Key << "oracle_detections" << YAML::Value << d.oracle_detections << YAML::EndMap;
   e << YAML::Key << "execution" << YAML::Value << YAML::BeginMap
     << YAML::Key << "gripper_wait_s" << YAML::Value << d.gripper_wait_s
     << YAML::Key << "gripper_settle_s" << YAML::Value << d.gripper_settle_s

@@ -11,7 +11,7 @@
 namespace pathformer::rt {
 
 struct ChannelsConfig {
-  std::string lcm_url = "udpm://239.255.76.67:7667?ttl=0";
+  std::string lcm_url = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304";
   std::string depth_frame = "PATHFORMER_DEPTH";
   std::string joint_state = "PATHFORMER_JOINT_STATE";
   std::string joint_command = "PATHFORMER_JOINT_COMMAND";
@@ -60,6 +60,9 @@ struct DaemonConfig {
   int depth_stride = 3;
   double table_margin_m = 0.012;  // returns below this height are table (sensor noise)
   double map_wait_s = 1.0;  // a task waits this long for the first depth frame
+  // What is on the table: false = the daemon's own tabletop perception on the depth (+ colour)
+  // frames; true = the detections_t messages of an outside source (the twin's ground-truth oracle).
+  bool oracle_detections = false;
   // Execution.
   double gripper_wait_s = 0.6;   // command the gripper, then wait up to this for its state
   double gripper_settle_s = 0.1; // hold still this long after the gripper state arrived

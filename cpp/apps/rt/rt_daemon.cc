@@ -15,6 +15,7 @@
 #include "pathformer/perception/extrinsics.h"
 #include "pathformer/perception/lattice_occupancy.h"
 #include "pathformer/perception/occupancy_map.h"
+#include "pathformer/perception/tabletop_perception.h"
 #include "pathformer/planning/motion_planner.h"
 #include "pathformer/planning/planner.h"
 #include "pathformer/policy/embedded_model.h"
@@ -105,6 +106,15 @@ Status Daemon::Init(const RtConfig& config) {
   if (!(s = OccupancyMap::Create(mc, &map_)).ok()) return s;
   if (!(s = LatticeOccupancy::Create(spec, LatticeOccupancy::Config(), &lattice_occ_)).ok()) return s;
   if (!(s = lattice_occ_->SetOmega(omega_)).ok()) return s;
+  if (!d.oracle_detections) {
+    // Objects on the table from the daemon's own perception (tabletop_perception.h defaults: the
+    // twin's camera and the catalogue of python_train/pathformer/objects.json).
+    TabletopPerception::Config pc;
+    pc.max_range_m = d.max_range_m;
+    if (!(s = TabletopPerception::ValidateConfig(pc)).ok()) return s;
+    tabletop_ = std::make_unique<TabletopPerception>(pc);
+  }
+  LogLine("info", "detections").str("source", d.oracle_detections ? "oracle" : "perception");
   if (!d.extrinsics.empty()) {
     if (!(s = LoadExtrinsics(d.extrinsics, &T_base_camera_override_)).ok()) return s;
     have_extrinsics_ = true;

@@ -50,6 +50,7 @@ class OnnxPolicy;
 class LatticeDecoder;
 class AStarPlanner;
 class OccupancyMap;
+class TabletopPerception;
 class LatticeOccupancy;
 struct MotionPlan;
 struct MotionSegment;
@@ -151,6 +152,10 @@ class Daemon {
   // perception (perception-thread-owned)
   std::unique_ptr<OccupancyMap> map_;
   std::unique_ptr<LatticeOccupancy> lattice_occ_;
+  std::unique_ptr<TabletopPerception> tabletop_;  // null with oracle_detections
+  std::vector<float> depth_m_;                    // the frame in metres for tabletop_ (kept)
+  uint64_t tabletop_errors_ = 0;
+  void PerceiveObjects(const DepthMsg& msg);
   bool have_extrinsics_ = false;
   Eigen::Isometry3d T_base_camera_override_ = Eigen::Isometry3d::Identity();
 

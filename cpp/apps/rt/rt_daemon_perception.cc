@@ -16,6 +16,8 @@
 #include "pathformer/perception/depth_frame.h"
 #include "pathformer/perception/lattice_occupancy.h"
 #include "pathformer/perception/occupancy_map.h"
+#include "pathformer/perception/tabletop_perception.h"
+#include "pathformer/perception/tracked_detections.h"
 
 namespace pathformer::rt {
 
@@ -28,6 +30,9 @@ void Daemon::PerceptionLoop() {
       if (!depth_pending_) continue;
       msg = std::move(depth_pending_);
     }
+    // Objects first, on the whole frame: a held object is still seen (moving with the gripper),
+    // which is how the daemon finds a slip; the map below must not see it.
+    if (tabletop_) PerceiveObjects(*msg);
     FilterHeldObject(msg.get());
     DepthFrame f;
     f.intrinsics = {msg->width, msg->height, msg->fx, msg->fy, msg->cx, msg->cy};
@@ -66,6 +71,58 @@ void Daemon::PerceptionLoop() {
           .kv("ms", std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     }
   }
+}
+
+void Daemon::PerceiveObjects(const DepthMsg& msg) {
+  const size_t px = static_cast<size_t>(msg.width) * msg.height;
+  depth_m_.resize(px);  // keeps its capacity across frames
+  const uint8_t* p = msg.data.data();
+  for (size_t i = 0; i < px; ++i) {
+    if (msg.float32_m) {
+      float v;
+      std::memcpy(&v, p + 4 * i, 4);  // little-endian wire = host (x86 / arm64)
+      depth_m_[i] = v;
+    } else {
+      depth_m_[i] = 0.001f * static_cast<float>(p[2 * i] | (p[2 * i + 1] << 8));
+    }
+  }
+  RgbdView v;
+  v.width = msg.width;
+  v.height = msg.height;
+  v.fx = msg.fx;
+  v.fy = msg.fy;
+  v.cx = msg.cx;
+  v.cy = msg.cy;
+  v.T_base_camera = have_extrinsics_ ? T_base_camera_override_ : msg.T_base_camera;
+  v.depth_m = depth_m_.data();
+  v.depth_size = px;
+  if (!msg.rgb.empty()) {
+    v.rgb = msg.rgb.data();
+    v.rgb_size = msg.rgb.size();
+  }
+  v.utime = msg.utime;
+  PerceptionFrame out;
+  const Status s = tabletop_->Process(v, &out);
+  if (!s.ok()) {
+    // Not a malformed message (the frame decoded): a frame perception cannot use, e.g. no table
+    // in view. The last detections stay; the first and every 100th are logged.
+    if (tabletop_errors_++ % 100 == 0) LogLine("warn", "perception_frame").str("error", s.message());
+    return;
+  }
+  std::vector<DetectionBox> boxes;
+  ReportedBoxes(tabletop_->tracks(), tabletop_->catalogue(), &boxes);
+  std::vector<DetectionMsg> dets;
+  dets.reserve(boxes.size());
+  for (const DetectionBox& b : boxes) {
+    DetectionMsg d;
+    d.label = b.label;
+    d.position_m = b.position_m;
+    d.size_m = b.size_m;
+    d.confidence = b.confidence;
+    dets.push_back(d);
+  }
+  std::lock_guard<std::mutex> lock(m_);
+  dets_ = std::move(dets);
 }
 
 void Daemon::FilterHeldObject(DepthMsg* msg) {

@@ -48,6 +48,7 @@ void Daemon::OnDetections(const uint8_t* data, size_t size) {
   std::vector<DetectionMsg> d;
   Status s = DecodeDetections(data, size, &d);
   if (!s.ok()) return Malformed("detections", s);
+  if (!cfg_.daemon.oracle_detections) return;  // the daemon's own perception fills dets_
   std::lock_guard<std::mutex> lock(m_);
   dets_ = std::move(d);
 }

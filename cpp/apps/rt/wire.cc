@@ -145,8 +145,19 @@ Status DecodeDepth(const uint8_t* data, size_t size, DepthMsg* out) {
   out->T_base_camera.linear() = quat.toRotationMatrix();
   out->T_base_camera.translation() =
       Eigen::Vector3d(m.T_base_camera_position_m[0], m.T_base_camera_position_m[1], m.T_base_camera_position_m[2]);
+  if (m.color_encoding != pathformer_lcm::depth_frame_t::COLOR_NONE &&
+      m.color_encoding != pathformer_lcm::depth_frame_t::COLOR_RGB8) {
+    return Bad(T, "unknown color_encoding");
+  }
+  const int64_t color_bytes =
+      m.color_encoding == pathformer_lcm::depth_frame_t::COLOR_RGB8 ? static_cast<int64_t>(m.width) * m.height * 3 : 0;
+  if (static_cast<int64_t>(m.color_data_size) != color_bytes || m.color_data.size() != static_cast<size_t>(color_bytes)) {
+    return Bad(T, "color_data_size does not match the aligned RGB8 image (width * height * 3, or 0 without colour)");
+  }
   out->data.assign(reinterpret_cast<const uint8_t*>(m.data.data()),
                    reinterpret_cast<const uint8_t*>(m.data.data()) + m.data.size());
+  out->rgb.assign(reinterpret_cast<const uint8_t*>(m.color_data.data()),
+                  reinterpret_cast<const uint8_t*>(m.color_data.data()) + m.color_data.size());
   return Status::Ok();
 }
 

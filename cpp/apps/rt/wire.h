@@ -56,6 +56,7 @@ struct DepthMsg {
   double fx = 0, fy = 0, cx = 0, cy = 0;
   Eigen::Isometry3d T_base_camera = Eigen::Isometry3d::Identity();
   std::vector<uint8_t> data;
+  std::vector<uint8_t> rgb;  // aligned RGB8 (width * height * 3), empty when the frame has no colour
 };
 
 struct EStopMsg {

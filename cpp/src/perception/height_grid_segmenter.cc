@@ -46,51 +46,115 @@ void HeightGridSegmenter::Reset() {
 
 void HeightGridSegmenter::Segment(std::vector<GridSegment>* out) {
   out->clear();
-  scratch_.clear();
+  comps_.clear();
   const int min_pts = config_.min_points_per_cell;
-  auto occupied = [&](int i) { return acc_[i].n >= min_pts && label_[i] == -1; };
-  const float cell = static_cast<float>(config_.cell_m);
+  const float jump_m = static_cast<float>(config_.split_height_m);
+  const float jump_f = static_cast<float>(config_.split_height_fraction);
+  auto occupied = [&](int i) { return acc_[i].n >= min_pts; };
+  // 1. Components: 8-connected occupied cells whose heights do not jump (a thin phone against a
+  //    tall can, a container's floor against its walls).
   for (int seed : touched_) {
-    if (!occupied(seed)) continue;
-    GridSegment seg;
-    seg.first_cell = static_cast<int>(cells_.size());
-    const int id = static_cast<int>(scratch_.size());
+    if (!occupied(seed) || label_[seed] != -1) continue;
+    const int id = static_cast<int>(comps_.size());
+    Comp c;
+    c.x0 = c.y0 = 1e9f;
+    c.x1 = c.y1 = -1e9f;
     stack_.clear();
     stack_.push_back(seed);
     label_[seed] = id;
     while (!stack_.empty()) {
       const int i = stack_.back();
       stack_.pop_back();
-      const Acc& a = acc_[i];
+      const float h = acc_[i].h;
       const int cx = i % nx_, cy = i / nx_;
-      GridCell g;
-      g.x_m = x0_ + (cx + 0.5f) * cell;
-      g.y_m = y0_ + (cy + 0.5f) * cell;
-      g.max_height_m = a.h;
-      g.num_points = a.n;
-      g.num_colored = a.nc;
-      for (int k = 0; k < 3; ++k) g.rgb_sum[k] = a.rgb[k];
-      cells_.push_back(g);
-      seg.num_points += a.n;
-      seg.max_height_m = std::max(seg.max_height_m, a.h);
-      if (cx == 0 || cy == 0 || cx == nx_ - 1 || cy == ny_ - 1) seg.touches_border = true;
+      c.n += 1;
+      c.max_h = std::max(c.max_h, h);
+      c.x0 = std::min(c.x0, static_cast<float>(cx));
+      c.x1 = std::max(c.x1, static_cast<float>(cx));
+      c.y0 = std::min(c.y0, static_cast<float>(cy));
+      c.y1 = std::max(c.y1, static_cast<float>(cy));
+      c.sx += cx;
+      c.sy += cy;
       for (int dy = -1; dy <= 1; ++dy) {
         for (int dx = -1; dx <= 1; ++dx) {
           const int x = cx + dx, y = cy + dy;
           if ((dx == 0 && dy == 0) || x < 0 || y < 0 || x >= nx_ || y >= ny_) continue;
           const int j = y * nx_ + x;
-          if (occupied(j)) {
-            label_[j] = id;
-            stack_.push_back(j);
-          }
+          if (!occupied(j) || label_[j] != -1) continue;
+          const float hj = acc_[j].h;
+          if (std::abs(hj - h) > std::max(jump_m, jump_f * std::max(hj, h))) continue;
+          label_[j] = id;
+          stack_.push_back(j);
         }
       }
     }
-    seg.num_cells = static_cast<int>(cells_.size()) - seg.first_cell;
-    scratch_.push_back(seg);
+    c.root = id;
+    comps_.push_back(c);
   }
-  for (const GridSegment& s : scratch_) {
-    if (s.num_cells >= config_.min_cells) out->push_back(s);
+  // 2. A low component inside a much taller one's bounding box is its floor (a container's, or a
+  //    tray's): one object again.
+  const int k = static_cast<int>(comps_.size());
+  for (int b = 0; b < k; ++b) {
+    Comp& B = comps_[b];
+    if (B.n < config_.min_cells) continue;  // specks stay apart (and are dropped as noise)
+    const float bx = static_cast<float>(B.sx / B.n), by = static_cast<float>(B.sy / B.n);
+    int best = -1;
+    for (int a = 0; a < k; ++a) {
+      const Comp& A = comps_[a];
+      if (a == b || A.max_h < 2.0f * B.max_h || A.n < config_.min_cells) continue;
+      if (bx > A.x0 && bx < A.x1 && by > A.y0 && by < A.y1 && B.x0 >= A.x0 && B.x1 <= A.x1 && B.y0 >= A.y0 &&
+          B.y1 <= A.y1 && (best < 0 || A.n > comps_[best].n)) {
+        best = a;
+      }
+    }
+    if (best >= 0) B.root = best;
+  }
+  for (Comp& c : comps_) {
+    while (comps_[c.root].root != c.root) c.root = comps_[c.root].root;
+  }
+  // 3. Cells grouped by object (counting sort), so that each segment's cells are contiguous.
+  for (Comp& c : comps_) c.count = 0;
+  for (const Comp& c : comps_) comps_[c.root].count += c.n;
+  int offset = 0;
+  for (Comp& c : comps_) {
+    c.first = offset;
+    c.fill = offset;
+    if (c.root == static_cast<int>(&c - comps_.data())) offset += c.count;
+  }
+  cells_.resize(offset);
+  const float cell = static_cast<float>(config_.cell_m);
+  for (Comp& c : comps_) {
+    c.points = 0;
+    c.border = false;
+  }
+  for (int i : touched_) {
+    if (label_[i] < 0) continue;
+    Comp& r = comps_[comps_[label_[i]].root];
+    const Acc& a = acc_[i];
+    const int cx = i % nx_, cy = i / nx_;
+    GridCell& g = cells_[r.fill++];
+    g.x_m = x0_ + (cx + 0.5f) * cell;
+    g.y_m = y0_ + (cy + 0.5f) * cell;
+    g.max_height_m = a.h;
+    g.num_points = a.n;
+    g.num_colored = a.nc;
+    for (int q = 0; q < 3; ++q) g.rgb_sum[q] = a.rgb[q];
+    r.points += a.n;
+    if (cx == 0 || cy == 0 || cx == nx_ - 1 || cy == ny_ - 1) r.border = true;
+  }
+  for (int c = 0; c < k; ++c) {
+    const Comp& r = comps_[c];
+    if (r.root != c || r.count < config_.min_cells) continue;
+    GridSegment seg;
+    seg.first_cell = r.first;
+    seg.num_cells = r.count;
+    seg.num_points = r.points;
+    seg.max_height_m = r.max_h;
+    for (const Comp& m : comps_) {
+      if (m.root == c) seg.max_height_m = std::max(seg.max_height_m, m.max_h);
+    }
+    seg.touches_border = r.border;
+    out->push_back(seg);
   }
   std::sort(out->begin(), out->end(), [](const GridSegment& a, const GridSegment& b) { return a.num_cells > b.num_cells; });
 }

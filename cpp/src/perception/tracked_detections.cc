@@ -4,22 +4,25 @@
 
 namespace pathformer {
 
-void TracksToDetections(const std::vector<Track>& tracks, const ObjectCatalogue& catalogue, std::int64_t utime,
-                        Detections* out) {
-  out->utime = utime;
-  out->detections.clear();
+void ReportedBoxes(const std::vector<Track>& tracks, const ObjectCatalogue& catalogue, std::vector<DetectionBox>* out) {
+  out->clear();
   for (const Track& t : tracks) {
     if (!t.reported()) continue;
-    Detection d;
+    DetectionBox d;
     d.label = t.class_index >= 0 && t.class_index < static_cast<int>(catalogue.classes.size())
                   ? catalogue.classes[t.class_index].label
                   : "unknown";
+    if (t.color_index >= 0 && t.color_index < static_cast<int>(catalogue.colors.size())) {
+      d.color = catalogue.colors[t.color_index].name;
+    }
     d.position_m = t.geometry.centre_base_m;
     const double c = std::abs(std::cos(t.geometry.yaw_rad)), s = std::abs(std::sin(t.geometry.yaw_rad));
     const double l = t.geometry.size_m.x(), w = t.geometry.size_m.y();
     d.size_m = Eigen::Vector3d(c * l + s * w, s * l + c * w, t.geometry.size_m.z());
-    d.confidence = static_cast<float>(t.confidence);
-    out->detections.push_back(d);
+    d.confidence = t.confidence;
+    d.track_id = t.id;
+    d.state = t.state;
+    out->push_back(d);
   }
 }
 

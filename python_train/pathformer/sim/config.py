@@ -48,7 +48,7 @@ class Queue:
 
 @dataclasses.dataclass(frozen=True)
 class LcmConfig:
-    lcm_url: str = "udpm://239.255.76.67:7667?ttl=0"
+    lcm_url: str = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
     channels: Channels = Channels()
     rates: Rates = Rates()
     watchdog: Watchdog = Watchdog()

@@ -3,7 +3,7 @@
     python -m pathformer.sim.render_frames --out DIR [--per-level N] [--levels light,medium,heavy]
                                            [--seed S] [--width W --height H] [--no-noise]
 
-writes DIR/frames.json (one record per frame: file, clutter level, scene seed, intrinsics,
+(or --scene-json FILE: that scene, unturned) writes DIR/frames.json (one record per frame: file, clutter level, scene seed, intrinsics,
 T_base_camera 4x4, and per object: label, shape, centre_m (the solid's centre, base frame),
 size_m (box / container (x, y, h) extents along the object's own axes; cylinder (2r, 2r, h)),
 yaw_rad, color, visible_px (depth pixels that see it)) and DIR/frame_NNNN.npz holding
@@ -25,7 +25,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from ..scenes import DENSITIES, generate_scene
+from ..scenes import DENSITIES, Scene, SceneObject, generate_scene
 from .depth_camera import CameraConfig
 from .physics import TwinConfig, TwinSim
 
@@ -34,11 +34,13 @@ def _yaw_quat_wxyz(yaw: float) -> np.ndarray:
     return np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
 
 
-def render_frame(seed: int, level: str, width: int, height: int, noise: bool = True) -> tuple[dict, np.ndarray, np.ndarray]:
-    rng = np.random.default_rng([seed, DENSITIES.index(level)])
-    scene = generate_scene(rng, density=level)
+def render_frame(seed: int, level: str, width: int, height: int, noise: bool = True,
+                 scene: Scene | None = None, turn: bool = True) -> tuple[dict, np.ndarray, np.ndarray]:
+    rng = np.random.default_rng([seed, DENSITIES.index(level) if level in DENSITIES else 99])
+    if scene is None:
+        scene = generate_scene(rng, density=level)
     sim = TwinSim(scene, TwinConfig(noise=noise, seed=seed, camera=CameraConfig(width=width, height=height)))
-    yaws = rng.uniform(-np.pi, np.pi, len(scene.objects))
+    yaws = rng.uniform(-np.pi, np.pi, len(scene.objects)) if turn else np.zeros(len(scene.objects))
     for i, obj in enumerate(scene.objects):
         q = sim._obj_qadr[i]
         if q >= 0:
@@ -78,6 +80,7 @@ def main(argv=None) -> int:
     ap.add_argument("--width", type=int, default=640)
     ap.add_argument("--height", type=int, default=480)
     ap.add_argument("--no-noise", action="store_true")
+    ap.add_argument("--scene-json", help="render this scene dict (.json) instead, --per-level noise draws, no turns")
     args = ap.parse_args(argv)
     levels = [s for s in args.levels.split(",") if s]
     bad = [s for s in levels if s not in DENSITIES]
@@ -87,6 +90,16 @@ def main(argv=None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     records = []
+    if args.scene_json:
+        d = json.loads(Path(args.scene_json).read_text())
+        scene = Scene(d.get("density", "custom"), tuple(SceneObject.from_dict(o) for o in d["objects"]))
+        levels = []
+        for k in range(args.per_level):
+            rec, depth, rgb = render_frame(args.seed + k, scene.density, args.width, args.height, not args.no_noise,
+                                           scene=scene, turn=False)
+            rec["file"] = f"frame_{len(records):04d}.npz"
+            np.savez_compressed(out / rec["file"], depth_mm_le=depth, rgb=rgb)
+            records.append(rec)
     for level in levels:
         for k in range(args.per_level):
             rec, depth, rgb = render_frame(args.seed + k, level, args.width, args.height, not args.no_noise)

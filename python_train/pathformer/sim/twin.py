@@ -113,6 +113,7 @@ class TwinNode:
         self.render_ms: list[float] = []
         self.color_render_ms: list[float] = []
         self.color_errors = 0
+        self.oracle_detections = False
         self.sensor_errors = 0
 
     @property
@@ -228,7 +229,9 @@ class TwinNode:
 
     def _sensor_loop(self, t0: float, duration_s: float | None) -> None:
         r = self.cfg.rates
-        periods = {"depth": 1.0 / r.depth_hz, "det": 1.0 / r.detections_hz}
+        periods = {"depth": 1.0 / r.depth_hz}
+        if self.oracle_detections:   # ground truth on detections_t only when asked for (an oracle)
+            periods["det"] = 1.0 / r.detections_hz
         next_due = {k: 0.0 for k in periods}
         snap = mujoco.MjData(self.sim.model)
         while not self.stop:
@@ -351,6 +354,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--camera-look-at-m", default=" ".join(map(str, CameraConfig.look_at_m)))
     g.add_argument("--camera-sees-robot", action="store_true", help="render the arm too (default: ideal self-filter)")
     g.add_argument("--no-noise", action="store_true", help="exact depth and detections")
+    g.add_argument("--oracle-detections", action="store_true",
+                   help="publish ground-truth detections_t (an oracle for measuring what perception costs; "
+                        "the daemon reads them only with its own --oracle-detections)")
     g.add_argument("--no-color", action="store_true",
                    help="publish depth only (no aligned colour image, no GL needed)")
     g = ap.add_argument_group("events and monitor")
@@ -435,6 +441,7 @@ def main(argv=None) -> int:
         if args.monitor_out:
             sim.monitor.write(args.monitor_out, error=str(e), scene=sim.scene.to_dict())
         return 1
+    node.oracle_detections = args.oracle_detections
     stop.node = node
     node.stop = stop.requested
     t_start = time.monotonic()

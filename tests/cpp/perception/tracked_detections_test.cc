@@ -1,15 +1,19 @@
 #include "pathformer/perception/tracked_detections.h"
 
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 namespace pathformer {
 namespace {
 
-TEST(TrackedDetections, ReportedTracksBecomeAxisAlignedDetections) {
+TEST(TrackedDetections, ReportedTracksBecomeAxisAlignedBoxes) {
   const ObjectCatalogue& cat = ObjectCatalogue::Default();
   std::vector<Track> tracks(3);
+  tracks[0].id = 4;
   tracks[0].state = TrackState::kConfirmed;
   tracks[0].class_index = cat.FindClass("book");
+  tracks[0].color_index = cat.FindColor("red");
   tracks[0].confidence = 0.9;
   tracks[0].geometry.centre_base_m = Eigen::Vector3d(0.3, -0.1, 0.015);
   tracks[0].geometry.size_m = Eigen::Vector3d(0.2, 0.1, 0.03);
@@ -17,16 +21,18 @@ TEST(TrackedDetections, ReportedTracksBecomeAxisAlignedDetections) {
   tracks[1].state = TrackState::kTentative;  // not reported
   tracks[2].state = TrackState::kOccluded;   // reported at its last pose
   tracks[2].class_index = -1;
-  Detections d;
-  TracksToDetections(tracks, cat, 77, &d);
-  EXPECT_EQ(d.utime, 77);
-  ASSERT_EQ(d.detections.size(), 2u);
-  EXPECT_EQ(d.detections[0].label, "book");
-  EXPECT_NEAR(d.detections[0].size_m.x(), 0.1, 1e-9);
-  EXPECT_NEAR(d.detections[0].size_m.y(), 0.2, 1e-9);
-  EXPECT_FLOAT_EQ(d.detections[0].confidence, 0.9f);
-  EXPECT_EQ(d.detections[1].label, "unknown");
-  EXPECT_TRUE(Validate(d).ok());
+  std::vector<DetectionBox> d;
+  ReportedBoxes(tracks, cat, &d);
+  ASSERT_EQ(d.size(), 2u);
+  EXPECT_EQ(d[0].label, "book");
+  EXPECT_EQ(d[0].color, "red");
+  EXPECT_EQ(d[0].track_id, 4);
+  EXPECT_NEAR(d[0].size_m.x(), 0.1, 1e-9);
+  EXPECT_NEAR(d[0].size_m.y(), 0.2, 1e-9);
+  EXPECT_DOUBLE_EQ(d[0].confidence, 0.9);
+  EXPECT_EQ(d[1].label, "unknown");
+  EXPECT_EQ(d[1].color, "");
+  EXPECT_EQ(d[1].state, TrackState::kOccluded);
 }
 
 }  // namespace

@@ -1,4 +1,7 @@
 // Objects on the table as connected components of a height grid.
+// Touching objects of different heights are told apart by the height jump between neighbouring
+// cells; a low component inside a much taller one's bounding box (a container's floor inside its
+// walls) joins it.
 //
 // Every point above the table plane falls into a square cell of a fixed grid over the base x-y
 // plane (the plane is near horizontal, so base x-y is its parametrisation); a cell keeps its
@@ -42,6 +45,10 @@ class HeightGridSegmenter {
     double max_height_m = 0.6;    // above: not a tabletop object (an arm, a person)
     int min_points_per_cell = 1;
     int min_cells = 8;            // smaller components are noise
+    // Neighbours whose heights differ by more than max(split_height_m, split_height_fraction x
+    // the higher) belong to different objects (touching objects of different heights).
+    double split_height_m = 0.03;
+    double split_height_fraction = 0.35;
   };
 
   HeightGridSegmenter() : HeightGridSegmenter(Config{}) {}
@@ -90,7 +97,13 @@ class HeightGridSegmenter {
   std::vector<int> label_;     // -1 unvisited / not occupied, else segment index
   std::vector<int> stack_;
   std::vector<GridCell> cells_;
-  std::vector<GridSegment> scratch_;
+  struct Comp {
+    int n = 0, root = 0, count = 0, first = 0, fill = 0, points = 0;
+    float max_h = 0, x0 = 0, x1 = 0, y0 = 0, y1 = 0;  // bounding box in cell indices
+    double sx = 0, sy = 0;
+    bool border = false;
+  };
+  std::vector<Comp> comps_;
 };
 
 }  // namespace pathformer
