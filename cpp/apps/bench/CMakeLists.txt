@@ -23,4 +23,9 @@ if(PATHFORMER_BUILD_TESTS)
   else()
     message(STATUS "PATHFORMER_PYTHON not set: the pathformer_bench smoke test is not registered")
   endif()
+  # The perception subcommand on the committed fixtures: one JSON object with the scores.
+  add_test(NAME bench_perception_smoke
+    COMMAND pathformer_bench perception --frames ${PROJECT_SOURCE_DIR}/tests/data/perception --repeat 2)
+  set_tests_properties(bench_perception_smoke PROPERTIES TIMEOUT 120
+    PASS_REGULAR_EXPRESSION "\"label_accuracy\".*\"time_per_frame\"")
 endif()

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -167,7 +168,7 @@ int RunPerceptionBench(int argc, char** argv) {
   TabletopPerception::Config cfg;
   cfg.stride = stride;
   std::map<std::string, Scores> per_frame, tracked;
-  std::map<std::string, std::vector<double>> times;
+  std::map<std::string, std::vector<double>> times, cpu_times;
   std::map<std::string, std::vector<double>> stage_ms[5];
   int errors = 0;
   for (const RenderedFrame& f : frames) {
@@ -175,9 +176,15 @@ int RunPerceptionBench(int argc, char** argv) {
     PerceptionFrame out;
     const std::string key = f.level + " " + std::to_string(f.width) + "x" + std::to_string(f.height);
     for (int r = 0; r < repeat; ++r) {
+      // Wall time and this thread's CPU time: on a loaded host the wall time includes waiting for
+      // the core; the CPU time is what a frame costs.
+      timespec c0, c1;
+      clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c0);
       const auto t0 = std::chrono::steady_clock::now();
       const Status s = perception.Process(f.View(static_cast<std::int64_t>(r) * 100000, color), &out);
       times[key].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+      clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
+      cpu_times[key].push_back(1e3 * (c1.tv_sec - c0.tv_sec) + 1e-6 * (c1.tv_nsec - c0.tv_nsec));
       if (!s.ok()) {
         ++errors;
         continue;
@@ -227,6 +234,8 @@ int RunPerceptionBench(int argc, char** argv) {
   j["color"] = color;
   j["min_visible_px"] = min_visible;
   j["errors"] = errors;
+  double load[3] = {0, 0, 0};
+  if (getloadavg(load, 3) == 3) j["loadavg"] = {load[0], load[1], load[2]};
   for (auto& [level, s] : per_frame) j["per_frame"][level] = s.ToJson();
   for (auto& [level, s] : tracked) j["tracked"][level] = s.ToJson();
   const char* stage_names[5] = {"points", "plane", "segment", "fit_classify", "track"};
@@ -236,6 +245,8 @@ int RunPerceptionBench(int argc, char** argv) {
     t["p50_ms"] = Percentile(v, 50);
     t["p95_ms"] = Percentile(v, 95);
     t["max_ms"] = *std::max_element(v.begin(), v.end());
+    t["cpu_p50_ms"] = Percentile(cpu_times[key], 50);
+    t["cpu_p95_ms"] = Percentile(cpu_times[key], 95);
     for (int k = 0; k < 5; ++k) t["stage_p50_ms"][stage_names[k]] = Percentile(stage_ms[k][key], 50);
     j["time_per_frame"][key] = t;
   }
