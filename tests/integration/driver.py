@@ -459,11 +459,25 @@ def suite_faults(rig: Rig) -> dict:
     depth.T_base_camera_quaternion_xyzw = [1.0, 0.0, 0.0, 0.0]
     depth.data = bytes(4096)
     depth.data_size = len(depth.data)
+    depth.color_data = b""  # COLOR_NONE (lcm-gen's Python default for a byte array is a str)
+    # A colour image that is not aligned (not width * height * 3 bytes): rejected as a whole.
+    bad_color = t.depth_frame_t()
+    bad_color.width, bad_color.height, bad_color.encoding = 4, 3, 0
+    bad_color.fx = bad_color.fy = 500.0
+    bad_color.cx, bad_color.cy = 1.5, 1.0
+    bad_color.T_base_camera_position_m = [0.0, 0.0, 1.0]
+    bad_color.T_base_camera_quaternion_xyzw = [1.0, 0.0, 0.0, 0.0]
+    bad_color.data = bytes(24)
+    bad_color.data_size = 24
+    bad_color.color_encoding = 1
+    bad_color.color_data = bytes(30)
+    bad_color.color_data_size = 30
     cases = {
         "truncated_task": (rig.ch["task_request"], _task_bytes(t, 77, "reach 200 -230 5")[:-7]),
         "wrong_type_on_task_channel": (rig.ch["task_request"], good_js),
         "nan_joint_state": (rig.ch["joint_state"], nan_js),
         "oversize_depth_frame": (rig.ch["depth_frame"], depth.encode()),
+        "misaligned_colour_depth_frame": (rig.ch["depth_frame"], bad_color.encode()),
         "garbage_estop": (rig.ch["estop"], b"\x00\x01garbage"),
     }
     for name, (ch, data) in cases.items():
