@@ -155,6 +155,9 @@ class Daemon {
   std::unique_ptr<TabletopPerception> tabletop_;  // null with oracle_detections
   std::vector<float> depth_m_;                    // the frame in metres for tabletop_ (kept)
   uint64_t tabletop_errors_ = 0;
+  std::string tabletop_labels_;  // the last reported set, for the log
+  std::atomic<int> tabletop_frames_{0};  // frames perceived since start (saturates)
+  static constexpr int kPerceptionWarmupFrames = 5;  // > the tracker's min_hits
   void PerceiveObjects(const DepthMsg& msg);
   bool have_extrinsics_ = false;
   Eigen::Isometry3d T_base_camera_override_ = Eigen::Isometry3d::Identity();

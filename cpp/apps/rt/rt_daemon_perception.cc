@@ -109,6 +109,7 @@ void Daemon::PerceiveObjects(const DepthMsg& msg) {
     if (tabletop_errors_++ % 100 == 0) LogLine("warn", "perception_frame").str("error", s.message());
     return;
   }
+  if (tabletop_frames_.load() < 1000000) ++tabletop_frames_;
   std::vector<DetectionBox> boxes;
   ReportedBoxes(tabletop_->tracks(), tabletop_->catalogue(), &boxes);
   std::vector<DetectionMsg> dets;
@@ -120,6 +121,14 @@ void Daemon::PerceiveObjects(const DepthMsg& msg) {
     d.size_m = b.size_m;
     d.confidence = b.confidence;
     dets.push_back(d);
+  }
+  // The reported set, logged when it changes (what the planner can name).
+  std::string labels;
+  for (const DetectionMsg& d : dets) labels += (labels.empty() ? "" : ",") + d.label;
+  if (labels != tabletop_labels_) {
+    tabletop_labels_ = labels;
+    LogLine("info", "objects").kv("frames", tabletop_frames_.load()).kv("segments", static_cast<int>(out.objects.size()))
+        .str("labels", labels);
   }
   std::lock_guard<std::mutex> lock(m_);
   dets_ = std::move(dets);

@@ -72,6 +72,16 @@ Status Daemon::BuildTask(const TaskMsg& task, const MapSnapshot& map, const Join
   Instruction ins;
   Status s = ParseInstruction(text, &ins);
   if (!s.ok()) return s;
+  if (tabletop_) {
+    // Own perception reports an object only after it was seen consistently (a few frames): a task
+    // right after start-up waits for that (at most 3 map_wait_s: the map integration shares the
+    // thread and sets the frame rate), not for ever.
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                                              std::chrono::duration<double>(3.0 * cfg_.daemon.map_wait_s));
+    while (tabletop_frames_.load() < kPerceptionWarmupFrames && std::chrono::steady_clock::now() < until) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  }
   {
     std::lock_guard<std::mutex> lock(m_);
     *dets_out = dets_;
