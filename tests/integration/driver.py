@@ -211,7 +211,9 @@ class Rig:
     def start_twin(self, scene_json=None, density="empty", extra=()):
         self.twin_runs += 1
         mon = self.out / f"{self.name}_monitor_{self.twin_runs}.json"
-        cmd = [sys.executable, "-m", "pathformer.sim.twin", "--monitor-out", str(mon), *extra]
+        # The twin publishes its ground truth for this driver's own checks (where did the object
+        # go); the daemon reads it only with --oracle-detections, else it perceives the table itself.
+        cmd = [sys.executable, "-m", "pathformer.sim.twin", "--monitor-out", str(mon), "--oracle-detections", *extra]
         if scene_json:
             p = self.out / f"{self.name}_scene.json"
             p.write_text(json.dumps(scene_json))
@@ -227,7 +229,8 @@ class Rig:
         self.daemon_runs = getattr(self, "daemon_runs", 0) + 1
         suffix = "" if self.daemon_runs == 1 else f"_{self.daemon_runs}"
         self.daemon_log = open(self.out / f"{self.name}_daemon{suffix}.log", "w")
-        self.daemon = subprocess.Popen([str(Path(self.args.bin_dir) / "pathformer_rt"), "--omega", str(self.omega)],
+        oracle = ["--oracle-detections"] if self.args.oracle_detections else []
+        self.daemon = subprocess.Popen([str(Path(self.args.bin_dir) / "pathformer_rt"), "--omega", str(self.omega), *oracle],
                                        env=self.env, stdout=self.daemon_log, stderr=subprocess.STDOUT)
 
     def wait_ready(self, timeout=60.0, since=0.0):
@@ -466,11 +469,25 @@ def suite_faults(rig: Rig) -> dict:
     depth.T_base_camera_quaternion_xyzw = [1.0, 0.0, 0.0, 0.0]
     depth.data = bytes(4096)
     depth.data_size = len(depth.data)
+    depth.color_data = b""  # COLOR_NONE (lcm-gen's Python default for a byte array is a str)
+    # A colour image that is not aligned (not width * height * 3 bytes): rejected as a whole.
+    bad_color = t.depth_frame_t()
+    bad_color.width, bad_color.height, bad_color.encoding = 4, 3, 0
+    bad_color.fx = bad_color.fy = 500.0
+    bad_color.cx, bad_color.cy = 1.5, 1.0
+    bad_color.T_base_camera_position_m = [0.0, 0.0, 1.0]
+    bad_color.T_base_camera_quaternion_xyzw = [1.0, 0.0, 0.0, 0.0]
+    bad_color.data = bytes(24)
+    bad_color.data_size = 24
+    bad_color.color_encoding = 1
+    bad_color.color_data = bytes(30)
+    bad_color.color_data_size = 30
     cases = {
         "truncated_task": (rig.ch["task_request"], _task_bytes(t, 77, "reach 200 -230 5")[:-7]),
         "wrong_type_on_task_channel": (rig.ch["task_request"], good_js),
         "nan_joint_state": (rig.ch["joint_state"], nan_js),
         "oversize_depth_frame": (rig.ch["depth_frame"], depth.encode()),
+        "misaligned_colour_depth_frame": (rig.ch["depth_frame"], bad_color.encode()),
         "garbage_estop": (rig.ch["estop"], b"\x00\x01garbage"),
     }
     for name, (ch, data) in cases.items():
@@ -831,6 +848,8 @@ def main() -> int:
     ap.add_argument("--bin-dir", required=True)
     ap.add_argument("--lcm-py", required=True)
     ap.add_argument("--out", required=True)
+    ap.add_argument("--oracle-detections", action="store_true",
+                    help="the daemon plans from the twin's ground-truth detections instead of its own perception")
     args = ap.parse_args()
     if os.environ.get("PATHFORMER_IN_NETNS") != "1":
         print("driver.py: run me through netns_run.sh (private network namespace)", file=sys.stderr)

@@ -57,7 +57,7 @@ def main() -> None:
     auth.ensure_keys(["daemon", "cmd", "test"], keys)
     signer = auth.Signer.from_key_id("daemon", keys)
     env = dict(os.environ, PYTHONPATH=str(ROOT / "python_train"), PATHFORMER_KEYS=str(keys))
-    twin = subprocess.Popen([sys.executable, "-m", "pathformer.sim.twin", "--scene-seed", "1", "--density", "light",
+    twin = subprocess.Popen([sys.executable, "-m", "pathformer.sim.twin", "--scene-seed", "1", "--density", "light", "--oracle-detections",
                              "--monitor-out", str(monitor), "--duration-s", "60"], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     result = {}

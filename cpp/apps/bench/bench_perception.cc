@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -24,7 +25,7 @@ constexpr double kPi = 3.14159265358979323846;
 
 const char* const kPerceptionUsage =
     "usage: pathformer_bench perception --frames DIR [--repeat N] [--cpu C] [--no-color] [--stride S]\n"
-    "                                   [--min-visible-px P]\n"
+    "                                   [--min-visible-px P] [--verbose]\n"
     "  DIR: written by `python -m pathformer.sim.render_frames --out DIR`.\n"
     "  Each frame is processed --repeat times in a row (default 5) as one static sequence: the\n"
     "  per-frame scores are of the first pass, the tracked scores of the tracker after the last,\n"
@@ -129,7 +130,7 @@ int Usage(const std::string& err) {
 int RunPerceptionBench(int argc, char** argv) {
   std::string dir;
   int repeat = 5, cpu = -1, stride = 1, min_visible = 150;
-  bool color = true;
+  bool color = true, verbose = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&](const char* name) -> const char* { return i + 1 < argc ? argv[++i] : (Usage(std::string(name) + " needs a value"), nullptr); };
@@ -149,6 +150,8 @@ int RunPerceptionBench(int argc, char** argv) {
       (a == "--repeat" ? repeat : a == "--cpu" ? cpu : a == "--stride" ? stride : min_visible) = static_cast<int>(n);
     } else if (a == "--no-color") {
       color = false;
+    } else if (a == "--verbose") {
+      verbose = true;
     } else {
       return Usage("unknown flag " + a);
     }
@@ -165,7 +168,7 @@ int RunPerceptionBench(int argc, char** argv) {
   TabletopPerception::Config cfg;
   cfg.stride = stride;
   std::map<std::string, Scores> per_frame, tracked;
-  std::map<std::string, std::vector<double>> times;
+  std::map<std::string, std::vector<double>> times, cpu_times;
   std::map<std::string, std::vector<double>> stage_ms[5];
   int errors = 0;
   for (const RenderedFrame& f : frames) {
@@ -173,9 +176,15 @@ int RunPerceptionBench(int argc, char** argv) {
     PerceptionFrame out;
     const std::string key = f.level + " " + std::to_string(f.width) + "x" + std::to_string(f.height);
     for (int r = 0; r < repeat; ++r) {
+      // Wall time and this thread's CPU time: on a loaded host the wall time includes waiting for
+      // the core; the CPU time is what a frame costs.
+      timespec c0, c1;
+      clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c0);
       const auto t0 = std::chrono::steady_clock::now();
       const Status s = perception.Process(f.View(static_cast<std::int64_t>(r) * 100000, color), &out);
       times[key].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+      clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
+      cpu_times[key].push_back(1e3 * (c1.tv_sec - c0.tv_sec) + 1e-6 * (c1.tv_nsec - c0.tv_nsec));
       if (!s.ok()) {
         ++errors;
         continue;
@@ -183,6 +192,22 @@ int RunPerceptionBench(int argc, char** argv) {
       const double st[5] = {out.timings.points_ms, out.timings.plane_ms, out.timings.segment_ms, out.timings.fit_ms,
                             out.timings.track_ms};
       for (int k = 0; k < 5; ++k) stage_ms[k][key].push_back(st[k]);
+      if (r == 0 && verbose) {  // per object, to stderr: what a failed score was made of
+        for (const TruthObject& o : f.objects) {
+          std::fprintf(stderr, "truth %-10s %-6s (%6.3f %6.3f %5.3f) size (%5.3f %5.3f %5.3f) px %d\n", o.label.c_str(),
+                       o.color.c_str(), o.centre_m.x(), o.centre_m.y(), o.centre_m.z(), o.size_m.x(), o.size_m.y(),
+                       o.size_m.z(), o.visible_px);
+        }
+        for (const FrameObject& o : out.objects) {
+          const auto& g = o.geometry;
+          std::fprintf(stderr, "  seen %-10s %-9s (%6.3f %6.3f %5.3f) size (%5.3f %5.3f %5.3f) conf %.2f colour %s corners %.2f low %.2f\n",
+                       o.label.class_index >= 0 ? cat.classes[o.label.class_index].label.c_str() : "unknown",
+                       ObjectShapeName(g.shape), g.centre_base_m.x(), g.centre_base_m.y(), g.centre_base_m.z(),
+                       g.size_m.x(), g.size_m.y(), g.size_m.z(), o.label.confidence,
+                       o.label.color.index >= 0 ? cat.colors[o.label.color.index].name.c_str() : "-", g.corner_fill,
+                       g.low_inside_fraction);
+        }
+      }
       if (r == 0) {
         std::vector<Est> est;
         for (const FrameObject& o : out.objects) {
@@ -209,6 +234,8 @@ int RunPerceptionBench(int argc, char** argv) {
   j["color"] = color;
   j["min_visible_px"] = min_visible;
   j["errors"] = errors;
+  double load[3] = {0, 0, 0};
+  if (getloadavg(load, 3) == 3) j["loadavg"] = {load[0], load[1], load[2]};
   for (auto& [level, s] : per_frame) j["per_frame"][level] = s.ToJson();
   for (auto& [level, s] : tracked) j["tracked"][level] = s.ToJson();
   const char* stage_names[5] = {"points", "plane", "segment", "fit_classify", "track"};
@@ -218,6 +245,8 @@ int RunPerceptionBench(int argc, char** argv) {
     t["p50_ms"] = Percentile(v, 50);
     t["p95_ms"] = Percentile(v, 95);
     t["max_ms"] = *std::max_element(v.begin(), v.end());
+    t["cpu_p50_ms"] = Percentile(cpu_times[key], 50);
+    t["cpu_p95_ms"] = Percentile(cpu_times[key], 95);
     for (int k = 0; k < 5; ++k) t["stage_p50_ms"][stage_names[k]] = Percentile(stage_ms[k][key], 50);
     j["time_per_frame"][key] = t;
   }
