@@ -85,8 +85,12 @@ class TwinNode:
     `lock` (snapshot) and otherwise touches its own snapshot and RNGs.
     """
 
-    def __init__(self, sim: TwinSim, cfg: LcmConfig, lcm_url: str | None = None):
+    def __init__(self, sim: TwinSim, cfg: LcmConfig, lcm_url: str | None = None, arm_on_bus: bool = True):
+        """arm_on_bus=False: the arm is driven by someone else (the xArm controller stand-in of the
+        tests, which takes servo_j over TCP): no joint_command_t / estop_t subscriptions and no
+        joint_state_t; physics, depth, detections and plans as usual."""
         import lcm
+        self.arm_on_bus = arm_on_bus
         self.sim = sim
         self.cfg = cfg
         self.lock = threading.Lock()
@@ -95,9 +99,10 @@ class TwinNode:
         # frames and detections never share a handle with the servo thread.
         self.lc_sensors = lcm.LCM(lcm_url or cfg.lcm_url)
         ch = cfg.channels
-        self._subs = [self.lc.subscribe(ch.joint_command, self._on_command),
-                      self.lc.subscribe(ch.estop, self._on_estop),
-                      self.lc.subscribe(ch.plan, self._on_plan)]
+        self._subs = [self.lc.subscribe(ch.plan, self._on_plan)]
+        if arm_on_bus:
+            self._subs += [self.lc.subscribe(ch.joint_command, self._on_command),
+                           self.lc.subscribe(ch.estop, self._on_estop)]
         for s in self._subs:
             try:
                 s.set_queue_capacity(cfg.queue.length)
@@ -145,6 +150,8 @@ class TwinNode:
 
     # ---- servo thread
     def publish_joint_state(self) -> None:
+        if not self.arm_on_bus:
+            return
         s = self.sim
         with self.lock:
             m = messages.joint_state(s.q, s.qd, s.gripper_closed, s.gripper_width_m, s.held_label)
@@ -334,6 +341,20 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def sim_from_args(args) -> TwinSim:
+    """The TwinSim that the parsed arguments of build_parser() describe (also used by the xArm
+    controller stand-in of the tests, which takes the same scene / camera / injection options)."""
+    camera = CameraConfig(width=args.width, height=args.height, hfov_deg=args.hfov_deg,
+                          position_m=tuple(_parse_vector(args.camera_position_m, 3, "camera-position-m")),
+                          look_at_m=tuple(_parse_vector(args.camera_look_at_m, 3, "camera-look-at-m")),
+                          sees_robot=args.camera_sees_robot)
+    twin_cfg = TwinConfig(noise=not args.no_noise, seed=args.seed, camera=camera,
+                          inject=InjectConfig(events=tuple(dict.fromkeys(args.inject)), trigger=args.inject_trigger,
+                                              delay_s=args.inject_delay_s, duration_s=args.inject_duration_s,
+                                              nudge_m=args.nudge_m, drift_speed_m_s=args.drift_speed_m_s))
+    return TwinSim(load_scene(args), twin_cfg, args.urdf)
+
+
 class _StopFlag:
     """Set by SIGINT / SIGTERM; installed before the (slow) set-up so that a stop during it still
     ends in a clean exit with the monitor summary."""
@@ -365,15 +386,8 @@ def main(argv=None) -> int:
         sys.stdout.write(cfg.to_yaml())
         return 0
     try:
-        camera = CameraConfig(width=args.width, height=args.height, hfov_deg=args.hfov_deg,
-                              position_m=tuple(_parse_vector(args.camera_position_m, 3, "camera-position-m")),
-                              look_at_m=tuple(_parse_vector(args.camera_look_at_m, 3, "camera-look-at-m")),
-                              sees_robot=args.camera_sees_robot)
-        twin_cfg = TwinConfig(noise=not args.no_noise, seed=args.seed, camera=camera,
-                              inject=InjectConfig(events=tuple(dict.fromkeys(args.inject)), trigger=args.inject_trigger,
-                                                  delay_s=args.inject_delay_s, duration_s=args.inject_duration_s,
-                                                  nudge_m=args.nudge_m, drift_speed_m_s=args.drift_speed_m_s))
-        sim = TwinSim(load_scene(args), twin_cfg, args.urdf)
+        sim = sim_from_args(args)
+        camera, twin_cfg = sim.cfg.camera, sim.cfg
     except ValueError as e:
         print(f"pathformer-sim: {e}", file=sys.stderr)
         return 2

@@ -1,0 +1,100 @@
+"""The xArm adapter's LCM side: subscriptions in (joint_command_t, estop_t, detections_t) on one
+receive thread, joint_state_t and status_t out on a publish-only instance. Nothing here talks to
+the arm; handlers only hand data over (they never block on the arm's calls).
+Channels, URL and queue length are config/lcm_channels.yaml's (pathformer.sim.config).
+"""
+from __future__ import annotations
+
+import threading
+from collections import Counter
+from typing import Callable
+
+import numpy as np
+
+from ..sim import lcm_types, messages
+from ..sim.config import LcmConfig
+
+STATE_IDLE, STATE_EXECUTING, STATE_STOPPED_ESTOP, STATE_STOPPED_STALE_STATE, STATE_ERROR = 0, 2, 3, 4, 5
+LOG_PREFIX = "pathformer-xarm: "
+
+
+class LcmEdge:
+    def __init__(self, cfg: LcmConfig, on_command: Callable[[bytes], None], on_estop: Callable[[bool, str], None],
+                 on_detections: Callable[[list], None] | None = None, url: str | None = None):
+        import lcm
+        self.cfg = cfg
+        self.t = lcm_types.load()
+        self.rx = lcm.LCM(url or cfg.lcm_url)
+        self.tx = lcm.LCM(url or cfg.lcm_url)          # publish-only: never waits for the receive thread
+        self._tx_lock = threading.Lock()
+        self.rejected: Counter = Counter()
+        self._on_command, self._on_estop, self._on_det = on_command, on_estop, on_detections
+        ch = cfg.channels
+        subs = [self.rx.subscribe(ch.joint_command, lambda c, d: self._guard("joint_command", self._on_command, d)),
+                self.rx.subscribe(ch.estop, lambda c, d: self._guard("estop", self._estop, d))]
+        if on_detections is not None:
+            subs.append(self.rx.subscribe(ch.detections, lambda c, d: self._guard("detections", self._dets, d)))
+        for s in subs:
+            try:
+                s.set_queue_capacity(cfg.queue.length)
+            except AttributeError:
+                pass
+        self._stop = False
+        self._thread = threading.Thread(target=self._run, name="xarm-lcm", daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def close(self) -> None:
+        self._stop = True
+        self._thread.join(timeout=1.0)
+
+    def _run(self) -> None:
+        while not self._stop:
+            self.rx.handle_timeout(20)
+
+    def _guard(self, name: str, fn, data: bytes) -> None:
+        try:
+            fn(data)
+        except Exception as e:        # a handler bug or a hostile message never ends the receive thread
+            self.rejected[f"{name}:internal_error"] += 1
+            print(f"{LOG_PREFIX}error handling {name}: {e!r}", flush=True)
+
+    def _estop(self, data: bytes) -> None:
+        try:
+            m = messages.decode_estop(data)
+        except messages.MessageRejected as e:
+            # Fail safe: something undecodable on the e-stop channel may have been meant as a stop.
+            self.rejected[f"estop:{e.reason}"] += 1
+            self._on_estop(True, f"malformed estop_t ({e.reason})")
+            return
+        self._on_estop(bool(m.engage), m.source)
+
+    def _dets(self, data: bytes) -> None:
+        try:
+            m = self.t.detections_t.decode(data)
+        except Exception:
+            self.rejected["detections:malformed"] += 1
+            return
+        out = []
+        for d in m.detections[:256]:
+            p = np.asarray(d.position_m, float)
+            if np.all(np.isfinite(p)) and isinstance(d.label, str) and d.label:
+                out.append((d.label, p))
+        self._on_det(out)
+
+    def publish_joint_state(self, q, qd, closed: bool, width_m: float, label: str, utime: int) -> None:
+        m = messages.joint_state(q, qd, closed, width_m, label, utime)
+        with self._tx_lock:
+            self.tx.publish(self.cfg.channels.joint_state, m.encode())
+
+    def publish_status(self, state: int, log: str, error: str = "") -> None:
+        m = self.t.status_t()
+        m.utime = messages.now_utime()
+        m.state = state
+        m.request_id = 0
+        m.result = 0
+        m.error_message = error[:1000]
+        m.log = (LOG_PREFIX + log)[:1000]
+        with self._tx_lock:
+            self.tx.publish(self.cfg.channels.status, m.encode())
