@@ -411,12 +411,37 @@ class Controller:
         return [t for t in self.servo_rx_s if t0 <= t <= t1]
 
 
+class ControlClient:
+    """The tests' side of the control port (one JSON line per request)."""
+
+    def __init__(self, host="127.0.0.1", port=30099, timeout_s=30.0):
+        end = time.monotonic() + timeout_s
+        while True:
+            try:
+                self.sock = socket.create_connection((host, port), timeout=5.0)
+                break
+            except OSError:
+                if time.monotonic() > end:
+                    raise
+                time.sleep(0.1)
+        self.f = self.sock.makefile("rwb")
+
+    def send(self, op: str, **kw) -> dict:
+        self.f.write((json.dumps({"op": op, **kw}) + "\n").encode())
+        self.f.flush()
+        return json.loads(self.f.readline())
+
+    def close(self) -> None:
+        self.sock.close()
+
+
 def main(argv=None) -> int:
     ap = twin_mod.build_parser()
     ap.prog = "xarm_controller"
     ap.add_argument("--host", default="127.0.0.1")
     ap.add_argument("--report-hz", type=float, default=100.0)
     ap.add_argument("--control-port", type=int, default=30099)
+    ap.add_argument("--version-reply", default=LITE6_VERSION, help="what code 1 answers (another arm: '6,5,...')")
     ap.add_argument("--summary-out", help="write the controller's counters (JSON) here on exit")
     args = ap.parse_args(argv)
     import signal
@@ -427,6 +452,7 @@ def main(argv=None) -> int:
     lcm_types.load()
     node = twin_mod.TwinNode(sim, cfg, lcm_url=args.lcm_url, arm_on_bus=False)
     ctl = Controller(node, args.host, args.report_hz, args.control_port)
+    ctl.version = args.version_reply
     try:
         ctl.start()
     except OSError as e:
@@ -458,3 +484,4 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+

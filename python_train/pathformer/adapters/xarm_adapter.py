@@ -21,7 +21,8 @@ controller error need a clear: estop_t engage=false, e.g. `pathformer_cmd clear`
 stream has been silent for rearm_silence_ms (the aborted trajectory is over) and (c) a new command
 starts within max_lead_rad of where the arm is. A reconnect never resumes motion by itself.
 LCM silence while streaming (command_timeout_ms of config/lcm_channels.yaml) -> hold: the arm
-stays at its last set-point (servo mode runs only the newest command) and the stream must restart.
+stays at its last set-point (servo mode runs only the newest command); a hold is not a stop, the
+next command is checked as usual and continues the stream.
 SIGINT / SIGTERM: stop the stream, controller state 4, stats (--stats-out), exit 0.
 Exit codes: 0 clean, 2 bad configuration, 3 wrong or unusable controller.
 """
@@ -305,6 +306,8 @@ class XarmAdapter:
             except ControllerRefused:
                 raise
             except Exception as e:
+                if "version" in str(e):          # the SDK could not parse what code 1 answered
+                    raise ControllerRefused(f"controller {self.ip} answers no usable version reply ({e})") from e
                 self.connected = False
                 if attempt == 1 or attempt % 10 == 0:
                     self._event("connect_failed", STATE_ERROR, f"{self.ip}: {e}; next try in {wait:.1f} s")
@@ -428,8 +431,10 @@ class XarmAdapter:
             now = time.monotonic()
             if c is None:
                 if self.streaming and now - self._last_rx_s > self.cmd_timeout_s:
+                    # Not a fault: the arm stays at its last set-point; a stream that resumes is
+                    # checked like any other (lead on the measured position, implied velocity).
                     self.streaming = False
-                    self.latched = "hold"
+                    self.counters["holds"] += 1
                     self._event("hold", STATE_IDLE, f"no command for {self.cmd_timeout_s * 1e3:.0f} ms: holding")
                 if not self.streaming and now >= next_poll and self.connected:
                     next_poll = now + poll_every

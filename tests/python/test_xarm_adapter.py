@@ -1,0 +1,220 @@
+"""pathformer-xarm: its guards, config, gripper and error mapping as units, then the process against
+the xArm controller stand-in through the real SDK (xarm_peer.py, inside a private network namespace)."""
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pathformer import robot
+from pathformer.adapters import real_config
+from pathformer.adapters.xarm_errors import describe_error, describe_warning
+from pathformer.adapters.xarm_freshness import Freshness, InFlight
+from pathformer.adapters.xarm_gripper import GRIPPER_CLOSE, GRIPPER_OPEN, GripperModel
+from pathformer.adapters.xarm_guards import CommandGuard, Rejected
+from pathformer.sim import lcm_types
+
+from test_sim_lcm import run_in_private_netns
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parents[1]
+
+
+def _cmd(seq, q, v=None, utime=None, gripper=0):
+    t = lcm_types.load()
+    m = t.joint_command_t()
+    m.utime = int(time.time() * 1e6) if utime is None else utime
+    m.seq = seq
+    m.position_rad = [float(x) for x in q]
+    m.velocity_rad_s = [0.0] * 6 if v is None else list(v)
+    m.gripper = gripper
+    return m.encode()
+
+
+@pytest.fixture()
+def guard():
+    cfg = real_config.AdapterConfig(speed_scale=0.5)
+    return CommandGuard(robot.load_chain(), cfg, servo_hz=100.0)
+
+
+Q_HOME = np.array([0.0, 0.2, 0.8, 0.0, 0.6, 0.0])
+
+
+def _admit(g, seq, q, **kw):
+    c = g.decode(_cmd(seq, q, **kw), time.monotonic())
+    g.check_motion(c, Q_HOME, int(time.time() * 1e6))
+    return c
+
+
+def test_guard_admits_a_small_step(guard):
+    _admit(guard, 1, Q_HOME)
+    _admit(guard, 2, Q_HOME + 0.005)
+
+
+@pytest.mark.parametrize("name,q,kw,reason", [
+    ("nan", np.r_[np.nan, Q_HOME[1:]], {}, "not_finite"),
+    ("far_beyond", np.r_[Q_HOME[:2], 9.0, Q_HOME[3:]], {}, "out_of_bounds"),
+    ("fast_ff", Q_HOME, {"v": [2.0, 0, 0, 0, 0, 0]}, "velocity_limit"),
+    ("jump", Q_HOME + np.r_[0.4, 0, 0, 0, 0, 0], {}, "lead_limit"),
+    ("stale", Q_HOME, {"utime": int(time.time() * 1e6) - 5_000_000}, "stale_command"),
+    ("future", Q_HOME, {"utime": int(time.time() * 1e6) + 5_000_000}, "future_command"),
+    ("bad_gripper", Q_HOME, {"gripper": 7}, "bad_enum"),
+])
+def test_guard_refuses(guard, name, q, kw, reason):
+    with pytest.raises(Rejected) as e:
+        _admit(guard, 1, q, **kw)
+    assert e.value.reason == reason, str(e.value)
+
+
+def test_guard_uses_the_urdf_limits_with_margin(guard):
+    chain = robot.load_chain()
+    j = 2                                     # joint3 of the URDF
+    inside = Q_HOME.copy()
+    inside[j] = chain.upper[j] - 0.02
+    outside = Q_HOME.copy()
+    outside[j] = chain.upper[j] - 0.002      # inside the URDF, but within the 0.5 deg margin
+    for q in (inside, outside):
+        g = CommandGuard(chain, real_config.AdapterConfig(max_lead_rad=10.0), 100.0)
+        c = g.decode(_cmd(1, q), time.monotonic())
+        if q is inside:
+            g.check_motion(c, q, int(time.time() * 1e6))
+        else:
+            with pytest.raises(Rejected) as e:
+                g.check_motion(c, q, int(time.time() * 1e6))
+            assert e.value.reason == "joint_limit"
+
+
+def test_guard_implied_velocity_between_commands(guard):
+    now = int(time.time() * 1e6)
+    c = guard.decode(_cmd(1, Q_HOME, utime=now), time.monotonic())
+    guard.check_motion(c, Q_HOME, now)
+    # 0.1 rad in 10 ms = 10 rad/s >> 0.5 x the URDF limit
+    c = guard.decode(_cmd(2, Q_HOME + np.r_[0.1, 0, 0, 0, 0, 0], utime=now + 10_000), time.monotonic())
+    with pytest.raises(Rejected) as e:
+        guard.check_motion(c, Q_HOME, now)
+    assert e.value.reason == "step_limit"
+
+
+def test_guard_sequence(guard):
+    _admit(guard, 5, Q_HOME)
+    with pytest.raises(Rejected) as e:
+        _admit(guard, 5, Q_HOME)
+    assert e.value.reason == "stale_seq"
+    guard.last_seq_s -= 10.0                  # a long silence: a restarted sender is a new stream
+    _admit(guard, 1, Q_HOME)
+
+
+def test_guard_fence():
+    g = CommandGuard(robot.load_chain(), real_config.AdapterConfig(fence_upper_m=(0.45, 0.45, 0.05)), 100.0)
+    with pytest.raises(Rejected) as e:
+        _admit(g, 1, Q_HOME)                  # TCP well above 5 cm
+    assert e.value.reason == "workspace_fence"
+
+
+def test_guard_verify_hook_is_one_place():
+    calls = []
+
+    def verify(data, msg):
+        calls.append(msg.seq)
+        if msg.seq == 2:
+            raise Rejected("bad_tag", "HMAC mismatch")
+    g = CommandGuard(robot.load_chain(), real_config.AdapterConfig(), 100.0, verify=verify)
+    g.decode(_cmd(1, Q_HOME), time.monotonic())
+    with pytest.raises(Rejected) as e:
+        g.decode(_cmd(2, Q_HOME), time.monotonic())
+    assert e.value.reason == "bad_tag" and calls == [1, 2]
+
+
+def test_guard_rejects_malformed_bytes(guard):
+    for data, reason in ((_cmd(1, Q_HOME)[:-5], "malformed"), (b"\x00" * 8, "wrong_type")):
+        with pytest.raises(Rejected) as e:
+            guard.decode(data, time.monotonic())
+        assert e.value.reason == reason
+
+
+def test_config_file_loads_and_is_conservative():
+    cfg = real_config.load(REPO / "config" / "real_lite6.yaml")
+    assert cfg.adapter.speed_scale <= 0.3
+    assert cfg.adapter.report == "real"
+    assert Path(cfg.lcm_channels).name == "lcm_channels.yaml"
+
+
+@pytest.mark.parametrize("text,err", [
+    ("adapter: {speed_scael: 0.2}", "unknown keys"),
+    ("adapter: {speed_scale: 1.5}", "speed_scale"),
+    ("adapter: {report: fast}", "report"),
+    ("adapter: {fence_lower_m: [0, 0, 1], fence_upper_m: [1, 1, 0.5]}", "fence"),
+    ("camera: {width: -3}", "integer"),
+    ("[1, 2]", "mapping"),
+])
+def test_config_errors(tmp_path, text, err):
+    p = tmp_path / "c.yaml"
+    p.write_text(text)
+    with pytest.raises(ValueError, match=err):
+        real_config.load(p)
+
+
+def test_error_text_comes_from_the_sdk():
+    assert "C22" in describe_error(22) and "Self-Collision" in describe_error(22)
+    assert describe_warning(11).startswith("controller warning W11")
+
+
+def test_gripper_maps_to_tool_outputs_and_infers_the_held_object():
+    g = GripperModel()
+    g.set_detections([("cube", np.array([0.22, -0.2, 0.02])), ("can", np.array([0.3, -0.06, 0.05]))])
+    assert g.outputs_for(GRIPPER_OPEN) is None            # already open
+    out = g.outputs_for(GRIPPER_CLOSE)
+    assert out == (0, 1)
+    g.written(out, np.array([0.221, -0.199, 0.05]))
+    assert g.state() == (True, 0.0, "cube")
+    out = g.outputs_for(GRIPPER_OPEN)
+    assert out == (1, 0)
+    g.written(out, np.array([0.22, 0.3, 0.1]))
+    assert g.state()[0] is False and g.state()[2] == ""
+    g.written((0, 1), np.array([0.0, 0.3, 0.1]))           # nothing under the TCP
+    assert g.state()[2] == ""
+
+
+def test_freshness_and_inflight_timers():
+    f = Freshness(0.1)
+    assert not f.fresh(0.0)
+    f.tick(1.0)
+    assert f.fresh(1.05) and not f.fresh(1.2)
+    f.tick(1.3)
+    assert f.gaps_over == 1 and math.isclose(f.max_gap_s, 0.3)
+    b = InFlight(0.1)
+    assert not b.blocked()
+    b.start()
+    b.since_s -= 0.2
+    assert b.blocked()
+    b.end()
+    assert not b.blocked()
+
+
+def test_adapter_against_the_standin_through_the_sdk(tmp_path):
+    r = run_in_private_netns([sys.executable, str(HERE / "xarm_peer.py"), str(tmp_path)], 400)
+    assert r.returncode == 0, f"peer failed:\n{r.stderr[-4000:]}\n{r.stdout[-2000:]}"
+    res = json.loads(r.stdout.strip().splitlines()[-1])
+    # Another arm type and garbage: refused with a reason, exit 3, not one servo_j.
+    assert res["wrong_arm"]["rc"] == 3 and "not a Lite 6" in res["wrong_arm"]["error"], res
+    assert res["garbage_version"]["rc"] == 3, res
+    assert res["servo_j_after_refusals"] == 0
+    assert res["connected"]
+    assert res["joint_state_hz"] >= 20, res                 # 100 Hz report; a loaded 2-core machine halves it
+    assert res["ramp_moved_rad"] == pytest.approx(0.12, abs=0.01), res
+    # Bad commands: none moved the arm; each was counted; good commands still move it afterwards.
+    assert res["bad_commands_moved_rad"] < 1e-4, res
+    for reason in ("not_finite", "out_of_bounds", "lead_limit", "velocity_limit", "stale_command", "malformed",
+                   "wrong_type"):
+        assert res["counters"].get(f"rejected:{reason}", 0) >= 1, (reason, res["counters"])
+    assert res["after_bad_moved_rad"] == pytest.approx(-0.06, abs=0.01), res
+    # E-stop: the controller's stop state, no motion until cleared, motion after the clear.
+    assert res["estop_to_state4_ms"] is not None and res["estop_to_state4_ms"] < 50.0, res
+    assert res["moved_while_estopped_rad"] < 1e-4, res
+    assert res["moved_after_clear_rad"] == pytest.approx(0.04, abs=0.01), res
+    assert res["nan_joint_states"] == 0
+    assert res["malformed_estop_stops"]
+    assert res["adapter_rc"] == 0

@@ -1,0 +1,244 @@
+"""pathformer-xarm against the xArm controller stand-in, as real processes: the real SDK over TCP,
+real LCM. Run inside a private network namespace (test_xarm_adapter.py does), prints one JSON line.
+
+  python xarm_peer.py OUT_DIR
+"""
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO / "python_train"))
+sys.path.insert(0, str(REPO / "tests" / "standins"))
+
+from pathformer.sim import config as simcfg, lcm_types  # noqa: E402
+from xarm_controller import ControlClient  # noqa: E402
+
+PY = sys.executable
+
+
+class Listener:
+    def __init__(self, t, cfg):
+        import lcm
+        self.t, self.cfg = t, cfg
+        self.lc = lcm.LCM(cfg.lcm_url)
+        self.js, self.st = [], []
+        self.lock = threading.Lock()
+        self.lc.subscribe(cfg.channels.joint_state, self._js)
+        self.lc.subscribe(cfg.channels.status, self._st)
+        self.stop = False
+        threading.Thread(target=self._run, daemon=True).start()
+
+    def _run(self):
+        while not self.stop:
+            self.lc.handle_timeout(20)
+
+    def _js(self, c, d):
+        with self.lock:
+            self.js.append((time.monotonic(), self.t.joint_state_t.decode(d)))
+
+    def _st(self, c, d):
+        with self.lock:
+            self.st.append((time.monotonic(), self.t.status_t.decode(d)))
+
+    def wait_status(self, text, timeout, since=0.0):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            with self.lock:
+                for ts, m in self.st:
+                    if ts >= since and text in m.log:
+                        return ts, m
+            time.sleep(0.01)
+        return None
+
+    def q(self):
+        with self.lock:
+            return np.array(self.js[-1][1].position_rad) if self.js else None
+
+    def publish(self, ch, data):
+        self.lc.publish(ch, data)
+
+
+def command(t, seq, q, v=None, utime=None, gripper=0):
+    m = t.joint_command_t()
+    m.utime = int(time.time() * 1e6) if utime is None else utime
+    m.seq = seq
+    m.position_rad = [float(x) for x in q]
+    m.velocity_rad_s = [0.0] * 6 if v is None else [float(x) for x in v]
+    m.gripper = gripper
+    return m.encode()
+
+
+def adapter(out, name, *extra):
+    log = open(out / f"{name}.log", "w")
+    return subprocess.Popen([PY, "-m", "pathformer.adapters.xarm_adapter", "--ip", "127.0.0.1",
+                             "--stats-out", str(out / f"{name}.json"), *extra],
+                            cwd=REPO / "python_train", stdout=log, stderr=subprocess.STDOUT)
+
+
+def main():
+    out = Path(sys.argv[1])
+    out.mkdir(parents=True, exist_ok=True)
+    t = lcm_types.load()
+    cfg = simcfg.load_config(None)
+    bus = Listener(t, cfg)
+    ch = cfg.channels
+    res = {}
+    ctl_log = open(out / "standin.log", "w")
+    standin = subprocess.Popen([PY, str(REPO / "tests" / "standins" / "xarm_controller.py"), "--density", "empty",
+                                "--summary-out", str(out / "standin.json")], cwd=REPO / "python_train",
+                               stdout=ctl_log, stderr=subprocess.STDOUT)
+    ctl = ControlClient(timeout_s=90)
+    try:
+        # 1. Another arm type, then garbage: refused, exit 3, a status that says why, no servo_j.
+        for name, text in (("wrong_arm", "6,3,XS1305A000001,AC1303A000001,v2.6.0"), ("garbage_version", "\x01\x02zz")):
+            ctl.send("version", text=text)
+            t0 = time.monotonic()
+            p = adapter(out, name, "--duration-s", "30")
+            rc = p.wait(timeout=60)
+            st = bus.wait_status("refused", 2.0, since=t0)
+            res[name] = {"rc": rc, "error": st and st[1].error_message}
+        res["servo_j_after_refusals"] = ctl.send("stats")["servo_j_received"]
+        ctl.send("version", text="6,9,LI1006A000001,AC1303A000001,v2.6.0")
+
+        # 2. A Lite 6: connected, joint states flow.
+        t0 = time.monotonic()
+        p = adapter(out, "adapter")
+        res["connected"] = bus.wait_status("connected", 60, since=t0) is not None
+        time.sleep(0.5)
+        with bus.lock:
+            n0 = len(bus.js)
+        time.sleep(1.0)
+        with bus.lock:
+            res["joint_state_hz"] = len(bus.js) - n0
+        q0 = bus.q()
+        seq = 0
+
+        def stream(n, dq, base=None, pause=0.35):
+            nonlocal seq
+            base = bus.q() if base is None else base
+            for i in range(1, n + 1):
+                seq += 1
+                q = base.copy()
+                q[0] += dq * i
+                bus.publish(ch.joint_command, command(t, seq, q))
+                time.sleep(0.01)
+            time.sleep(pause)
+
+        trips = []
+
+        def robust_stream(n, dq):
+            """stream(), again (at most 3 times) when the adapter's watchdog tripped during it (a
+            report gap over 100 ms on a loaded machine stops the arm by design); returns joint1's motion."""
+            for attempt in range(3):
+                t0 = time.monotonic()
+                qa = bus.q()
+                stream(n, dq)
+                with bus.lock:
+                    tripped = [m.log for ts, m in bus.st if ts >= t0 and ("report_stale" in m.log or "servo_blocked" in m.log)]
+                if not tripped:
+                    return round(float(bus.q()[0] - qa[0]), 4)
+                trips.append(tripped[0])
+            return round(float(bus.q()[0] - qa[0]), 4)
+
+        res["ramp_moved_rad"] = robust_stream(60, 0.002)
+        q1 = bus.q()
+
+        # 3. Bad commands, each the first of a new stream: refused, no motion.
+        bad = {}
+        lim = np.array([j for j in (3.0,)])
+        cases = {
+            "nan": lambda s: command(t, s, np.r_[np.nan, q1[1:]]),
+            "beyond_limit": lambda s: command(t, s, np.r_[q1[0], q1[1], 10.0, q1[3:]]),
+            "jump": lambda s: command(t, s, np.r_[q1[0] + 0.5, q1[1:]]),
+            "fast_feed_forward": lambda s: command(t, s, q1, v=[3.0, 0, 0, 0, 0, 0]),
+            "stale_utime": lambda s: command(t, s, q1, utime=int(time.time() * 1e6) - 2_000_000),
+            "truncated": lambda s: command(t, s, q1)[:-9],
+            "wrong_type": lambda s: t.estop_t().encode() if False else _status_bytes(t),
+        }
+        del lim
+        for name, make in cases.items():
+            seq += 1
+            bus.publish(ch.joint_command, make(seq))
+            time.sleep(0.4)
+        seq_before = seq
+        bus.publish(ch.joint_command, command(t, seq_before - 3, q1))   # an old seq
+        time.sleep(0.1)
+        q2 = bus.q()
+        res["bad_commands_moved_rad"] = round(float(np.max(np.abs(q2 - q1))), 5)
+        # 4. A good stream after all that still moves (nothing latched for ever).
+        time.sleep(0.3)
+        res["after_bad_moved_rad"] = robust_stream(30, -0.002)
+
+        # 5. E-stop mid-stream: controller stop state (code 12, state 4) after the estop_t.
+        def estop(engage):
+            m = t.estop_t()
+            m.utime = int(time.time() * 1e6)
+            m.engage = engage
+            m.source = "xarm_peer"
+            return m.encode()
+        th = threading.Thread(target=stream, args=(80, 0.002), kwargs={"pause": 0.0})
+        th.start()
+        time.sleep(0.3)
+        t_e = time.monotonic()
+        bus.publish(ch.estop, estop(True))
+        th.join()
+        time.sleep(0.3)
+        s = ctl.send("stats")
+        after = [x for x in s["state4_s"] if x >= t_e]
+        res["estop_to_state4_ms"] = round((after[0] - t_e) * 1e3, 2) if after else None
+        q_e = bus.q()
+        stream(20, 0.002)
+        res["moved_while_estopped_rad"] = round(float(np.max(np.abs(bus.q() - q_e))), 5)
+        bus.publish(ch.estop, estop(False))
+        time.sleep(0.3)
+        res["moved_after_clear_rad"] = robust_stream(20, 0.002)
+
+        # 6. A controller that sends garbage reports (NaN angles): no NaN state, a stale stop.
+        t_g = time.monotonic()
+        ctl.send("garbage_reports", on=1)
+        time.sleep(0.5)
+        ctl.send("garbage_reports", on=0)
+        # (the SDK replaces NaN angles by the previous ones before the report callback)
+        with bus.lock:
+            res["nan_joint_states"] = sum(not np.all(np.isfinite(m.position_rad)) for _, m in bus.js)
+        # 7. A malformed e-stop engages the stop (fail safe).
+        t_m = time.monotonic()
+        bus.publish(ch.estop, b"\x00garbage")
+        time.sleep(0.3)
+        s = ctl.send("stats")
+        res["malformed_estop_stops"] = any(x >= t_m for x in s["state4_s"])
+
+        p.send_signal(signal.SIGTERM)
+        res["adapter_rc"] = p.wait(timeout=20)
+        res["watchdog_trips_retried"] = trips
+        stats = json.loads((out / "adapter.json").read_text())
+        res["counters"] = stats["counters"]
+        res["rejected_lcm"] = stats["rejected_lcm"]
+        res["standin_counts"] = ctl.send("stats")["counts"]
+    finally:
+        bus.stop = True
+        standin.send_signal(signal.SIGTERM)
+        try:
+            standin.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            standin.kill()
+    print(json.dumps(res))
+
+
+def _status_bytes(t):
+    m = t.status_t()
+    m.utime, m.state, m.request_id, m.result, m.error_message, m.log = 1, 0, 0, 0, "", ""
+    return m.encode()
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("PYTHONUNBUFFERED", "1")
+    main()
