@@ -86,6 +86,7 @@ class Controller:
         self.state4_s: list[float] = []
         self.report_sent_s = 0.0
         self.faults: list[dict] = []
+        self.arm_speed_ratio_max = 0.0
         self._hold(True)
 
     # ------------------------------------------------------------------ model
@@ -198,7 +199,9 @@ class Controller:
             self._raise_error(23)
             return b""
         with self.lock:
-            self.sim.command(q, None, 0, int(time.time() * 1e6))
+            # utime = physics time: the monitor judges the motion the controller was asked for at
+            # the rate the commands reached it
+            self.sim.command(q, None, 0, None)
         self.cmd_num = (self.cmd_num + 1) % 65536
         self.state = 1
         return b""
@@ -225,6 +228,9 @@ class Controller:
         with self.lock:
             q = self.sim.q.copy()
             T = self.sim.tcp_pose()
+            ratio = float(np.max(np.abs(self.sim.qd) / self.sim.vmax))
+        if ratio > self.arm_speed_ratio_max:
+            self.arm_speed_ratio_max = ratio      # the arm's own speed / the URDF limit, sampled
         if self.garbage_reports:
             q[:] = float("nan")
         st = self._report_state() & 0x0F | (self.mode & 0x0F) << 4
@@ -405,7 +411,7 @@ class Controller:
         return {"counts": self.counts, "servo_j_received": len(self.servo_rx_s), "servo_interval_ms": pct,
                 "servo_rx_last_s": self.servo_rx_s[-1] if self.servo_rx_s else None,
                 "state4_s": self.state4_s[-50:], "faults": self.faults, "state": self.state, "mode": self.mode,
-                "error": self.error}
+                "error": self.error, "arm_speed_ratio_max": round(self.arm_speed_ratio_max, 4)}
 
     def servo_rx_between(self, t0: float, t1: float) -> list[float]:
         return [t for t in self.servo_rx_s if t0 <= t <= t1]

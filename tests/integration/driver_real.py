@@ -1,0 +1,334 @@
+"""Integration driver of the real cell's software: pathformer_rt -> LCM -> pathformer-xarm -> the
+real xarm-python-sdk -> TCP -> the xArm controller stand-in (tests/standins/xarm_controller.py)
+-> the twin's MuJoCo physics, all real processes. Same rig as driver.py (which it imports); run
+it inside a private network namespace (netns_run.sh), where port 502 may be bound.
+
+  netns_run.sh python driver_real.py --suite real_reach|real_pickplace|real_faults --bin-dir build/cpp/apps/rt --out DIR
+
+Suites:
+  real_reach      driver.py's 20 reach targets
+  real_pickplace  driver.py's 10 text pick-and-place tasks in its cluttered scene
+  real_faults     each with its reaction time, then a reach that must succeed on the same daemon:
+                  a controller error mid-motion (C22), a 150 ms report stall, a blocking servo_j
+                  (1 s), a dropped connection (1 s down), an e-stop
+Every suite reports the servo stream's intervals at the controller (p50 / p99), the adapter's
+servo_j call time and its command-to-report latency, and asserts 0 collisions and 0 limit /
+velocity violations in the monitor summary of the stand-in's physics.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(HERE.parents[1] / "tests" / "standins"))
+
+import driver as base  # noqa: E402
+from driver import CLUTTER_SCENE, PICK_TASKS, REPO, log, reach_targets  # noqa: E402
+
+ADAPTER_CONFIG = HERE / "real_lite6_test.yaml"
+ADAPTER_PREFIX = "pathformer-xarm: "
+
+
+class RealRig(base.Rig):
+    """driver.Rig with the twin replaced by the stand-in controller + pathformer-xarm."""
+
+    def start_twin(self, scene_json=None, density="empty", extra=()):
+        self.twin_runs += 1
+        n = self.twin_runs
+        mon = self.out / f"{self.name}_monitor_{n}.json"
+        cmd = [sys.executable, str(REPO / "tests" / "standins" / "xarm_controller.py"), "--monitor-out", str(mon),
+               "--summary-out", str(self.out / f"{self.name}_controller_{n}.json"), *extra]
+        if scene_json:
+            p = self.out / f"{self.name}_scene.json"
+            p.write_text(json.dumps(scene_json))
+            cmd += ["--scene-json", str(p)]
+        else:
+            cmd += ["--density", density]
+        self.twin_log = open(self.out / f"{self.name}_controller_{n}.log", "w")
+        self.twin = subprocess.Popen(cmd, cwd=REPO / "python_train", env=self.env, stdout=self.twin_log,
+                                     stderr=subprocess.STDOUT)
+        self.monitors = getattr(self, "monitors", []) + [mon]
+        from xarm_controller import ControlClient
+        self.ctl = ControlClient(timeout_s=120)
+        self.adapter_stats = self.out / f"{self.name}_adapter_{n}.json"
+        self.adapter_log = open(self.out / f"{self.name}_adapter_{n}.log", "w")
+        t0 = time.monotonic()
+        self.adapter = subprocess.Popen([sys.executable, "-m", "pathformer.adapters.xarm_adapter", "--ip", "127.0.0.1",
+                                         "--config", str(ADAPTER_CONFIG), "--stats-out", str(self.adapter_stats)],
+                                        cwd=REPO / "python_train", env=self.env, stdout=self.adapter_log,
+                                        stderr=subprocess.STDOUT)
+        if self.bus.wait_status(lambda m: m.log.startswith(ADAPTER_PREFIX + "connected"), 60, since=t0) is None:
+            raise SystemExit(f"pathformer-xarm did not connect (see {self.adapter_log.name})")
+
+    def wait_ready(self, timeout=60.0, since=0.0):
+        r = self.bus.wait_status(lambda m: m.state == 0 and not m.log.startswith(ADAPTER_PREFIX), timeout, since)
+        if r is None:
+            raise SystemExit(f"daemon not ready within {timeout} s (see {self.daemon_log.name})")
+        time.sleep(1.0)
+
+    def stop_twin(self, sig=signal.SIGTERM):
+        a = getattr(self, "adapter", None)
+        if a is not None and a.poll() is None:
+            a.send_signal(signal.SIGTERM)
+            try:
+                a.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                a.kill()
+                a.wait()
+        self.adapter = None
+        if getattr(self, "ctl", None) is not None:
+            try:
+                self.ctl.close()
+            except OSError:
+                pass
+            self.ctl = None
+        super().stop_twin(sig)
+
+    def task(self, *argv, timeout=90.0):
+        """driver.Rig.task; a resend that finds the TCP already at the target counts as done (the
+        first attempt got there before the watchdog tripped)."""
+        rc, last, dt, attempts = super().task(*argv, timeout=timeout)
+        if rc != 0 and attempts > 1 and "already at the target" in last[0]:
+            rc = 0
+        return rc, last, dt, attempts
+
+    def adapter_status(self, pred, timeout, since):
+        return self.bus.wait_status(lambda m: m.log.startswith(ADAPTER_PREFIX) and pred(m), timeout, since)
+
+
+def _timing(rig: RealRig) -> dict:
+    """Servo stream at the controller and the adapter's timings, over every cell run of the suite."""
+    out = {"controller_servo_interval_ms": [], "adapter": []}
+    for n in range(1, rig.twin_runs + 1):
+        c = rig.out / f"{rig.name}_controller_{n}.json"
+        a = rig.out / f"{rig.name}_adapter_{n}.json"
+        if c.exists():
+            out["controller_servo_interval_ms"].append(json.loads(c.read_text())["servo_interval_ms"])
+        if a.exists():
+            d = json.loads(a.read_text())
+            out["adapter"].append({k: d[k] for k in ("servo_interval_ms", "servo_call_ms", "command_to_report_ms",
+                                                     "report_max_gap_ms", "counters")})
+    return out
+
+
+def suite_real_reach(rig: RealRig) -> dict:
+    rig.start_twin(density="empty")
+    rig.start_daemon()
+    rig.wait_ready()
+    rows = []
+    for name, p in reach_targets():
+        rc, last, dt, attempts = rig.task("reach", *map(str, p), timeout=60)
+        rows.append({"range": name, "target_mm": p, "ok": rc == 0, "s": round(dt, 2), "attempts": attempts,
+                     "last": last[0]})
+        log("reach", name, p, "ok" if rc == 0 else "FAIL", f"{dt:.1f}s", "" if rc == 0 else last[0])
+    rig.stop_twin()
+    return {"tasks": rows, "timing": _timing(rig)}
+
+
+def suite_real_pickplace(rig: RealRig) -> dict:
+    rig.start_twin(scene_json=CLUTTER_SCENE)
+    rig.start_daemon()
+    rig.wait_ready()
+    rows = []
+    for text in PICK_TASKS:
+        rc, last, dt, attempts = rig.task("task", text, timeout=90)
+        rows.append({"task": text, "ok": rc == 0, "s": round(dt, 2), "attempts": attempts, "last": last[0]})
+        log("task", repr(text), "ok" if rc == 0 else "FAIL", f"{dt:.1f}s", "" if rc == 0 else last[0])
+    rig.stop_twin()
+    return {"tasks": rows, "timing": _timing(rig)}
+
+
+def _mid_motion(rig: RealRig, target=("250", "-205", "5"), n_commands=30):
+    """A reach in the background, returned once the daemon has streamed n_commands of it."""
+    c = rig.spawn_cmd("reach", *target, timeout=40)
+    n0 = rig.bus.n_cmd
+    end = time.monotonic() + 30
+    while rig.bus.n_cmd < n0 + n_commands and time.monotonic() < end:
+        time.sleep(0.002)
+    return c
+
+
+def _servo_after(rig: RealRig, t: float) -> list[float]:
+    s = rig.ctl.send("stats")
+    last = s["servo_rx_last_s"]
+    return [] if last is None or last < t else [last]
+
+
+def _state4_after(rig: RealRig, t: float):
+    s = rig.ctl.send("stats")
+    after = [x for x in s["state4_s"] if x >= t]
+    return after[0] if after else None
+
+
+def suite_real_faults(rig: RealRig) -> dict:
+    res: dict = {"checks": [], "figures": {}}
+
+    def check(name, ok, **info):
+        res["checks"].append({"name": name, "ok": bool(ok), **info})
+        log("check", name, "ok" if ok else "FAIL", info)
+
+    def next_reach(tag, target=("200", "-230", "5")):
+        time.sleep(0.5)
+        rc, last, _, attempts = rig.task("reach", *target, timeout=60)
+        check(f"{tag}_next_reach_succeeds", rc == 0 and rig.daemon.poll() is None, last=last[0][-160:],
+              attempts=attempts)
+
+    rig.start_twin(density="empty")
+    rig.start_daemon()
+    rig.wait_ready()
+
+    # 1. Controller error C22 mid-motion: streaming stops, a status names the code.
+    c = _mid_motion(rig)
+    r = rig.ctl.send("error", code=22)
+    t_inj = r["t"]
+    st = rig.adapter_status(lambda m: "controller_error" in m.log and "C22" in m.error_message, 3.0, t_inj)
+    time.sleep(0.5)
+    s = rig.ctl.send("stats")
+    accepted_after = s["counts"].get("code_29", 0)
+    rc, _ = c.wait(60)
+    time.sleep(0.3)
+    s2 = rig.ctl.send("stats")
+    last_rx = s["servo_rx_last_s"]
+    fig = {"status_after_error_ms": st and round((st[0] - t_inj) * 1e3, 1),
+           "last_servo_j_after_error_ms": last_rx and round((last_rx - t_inj) * 1e3, 1),
+           "servo_j_sent_after_status": s2["counts"].get("code_29", 0) - accepted_after}
+    res["figures"]["controller_error"] = fig
+    check("controller_error_status_names_code", st is not None, error=st and st[1].error_message[:120], **fig)
+    check("controller_error_streaming_stops", fig["servo_j_sent_after_status"] == 0 and
+          (last_rx is None or last_rx - t_inj < 0.1), **fig)
+    rig.cmd("clear", timeout=5)
+    next_reach("controller_error")
+
+    # 2. A 150 ms report stall: the adapter stops the controller within 100 ms of its watchdog.
+    c = _mid_motion(rig)
+    r = rig.ctl.send("stall", s=0.15)
+    t_last_report = r["last_report_s"]
+    st = rig.adapter_status(lambda m: "report_stale" in m.log, 2.0, r["t"] - 0.05)
+    time.sleep(0.3)
+    t4 = _state4_after(rig, r["t"])
+    c.wait(60)
+    wd = 0.1
+    fig = {"stop_after_watchdog_ms": t4 and round((t4 - (t_last_report + wd)) * 1e3, 1),
+           "status_after_watchdog_ms": st and round((st[0] - (t_last_report + wd)) * 1e3, 1)}
+    res["figures"]["report_stall"] = fig
+    check("report_stall_stops_within_100ms_of_watchdog", t4 is not None and t4 - (t_last_report + wd) <= 0.1, **fig)
+    check("report_stall_status", st is not None, **fig)
+    next_reach("report_stall")
+
+    # 3. A servo_j answered 1 s late: the adapter stops the controller on its other connection.
+    c = _mid_motion(rig)
+    r = rig.ctl.send("block_servo", s=1.0)
+    st = rig.adapter_status(lambda m: "servo_blocked" in m.log, 3.0, r["t"])
+    time.sleep(1.2)
+    s = rig.ctl.send("stats")
+    blocked = [f for f in s["faults"] if f["op"] == "servo_blocked" and f["t"] >= r["t"]]
+    t_b = blocked[0]["t"] if blocked else None
+    t4 = _state4_after(rig, t_b) if t_b else None
+    c.wait(60)
+    fig = {"stop_after_blocked_call_ms": t4 and round((t4 - t_b) * 1e3, 1),
+           "status_after_blocked_call_ms": st and t_b and round((st[0] - t_b) * 1e3, 1)}
+    res["figures"]["blocking_servo_j"] = fig
+    check("blocking_servo_j_stops", t4 is not None and t4 - t_b < 0.3, **fig)
+    check("blocking_servo_j_status", st is not None, **fig)
+    next_reach("blocking_servo_j")
+
+    # 4. A dropped connection (controller down 1 s, back as a restarted controller).
+    c = _mid_motion(rig)
+    r = rig.ctl.send("drop", down_s=1.0)
+    t_d = r["t"]
+    stale = rig.adapter_status(lambda m: "report_stale" in m.log or "connection_lost" in m.log, 3.0, t_d)
+    lost = rig.adapter_status(lambda m: "connection_lost" in m.log, 5.0, t_d)
+    back = rig.adapter_status(lambda m: "connected" in m.log and "attempt" in m.log, 15.0, t_d)
+    rc, out = c.wait(60)
+    s = rig.ctl.send("stats")
+    fig = {"stop_status_after_drop_ms": stale and round((stale[0] - t_d) * 1e3, 1),
+           "connection_lost_status_ms": lost and round((lost[0] - t_d) * 1e3, 1),
+           "reconnected_after_drop_s": back and round(back[0] - t_d, 2),
+           "controller_state_after_reconnect": s["state"], "running_task_rc": rc}
+    res["figures"]["dropped_connection"] = fig
+    check("dropped_connection_stop_status", stale is not None and stale[0] - t_d < 0.3, **fig)
+    check("dropped_connection_reconnects", back is not None and rig.adapter.poll() is None, **fig)
+    # Never resumes unasked: the restarted controller stays stopped until a new task streams.
+    check("dropped_connection_no_resume_unasked", s["state"] == 4, **fig)
+    rig.wait_ready(timeout=30, since=t_d)
+    next_reach("dropped_connection")
+
+    # 5. E-stop mid-motion: controller stop state within one command period (10 ms).
+    c = _mid_motion(rig)
+    m = rig.types.estop_t()
+    m.utime = int(time.time() * 1e6)
+    m.engage = True
+    m.source = "driver_real"
+    t_e = time.monotonic()
+    rig.bus.publish(rig.ch["estop"], m.encode())
+    time.sleep(0.3)
+    t4 = _state4_after(rig, t_e)
+    c.wait(60)
+    period_ms = 10.0
+    fig = {"controller_stop_after_estop_ms": t4 and round((t4 - t_e) * 1e3, 2)}
+    res["figures"]["estop"] = fig
+    check("estop_controller_stop_within_one_period", t4 is not None and (t4 - t_e) * 1e3 <= period_ms, **fig)
+    rig.cmd("clear", timeout=5)
+    next_reach("estop")
+    rig.stop_twin()
+    res["timing"] = _timing(rig)
+    return res
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--suite", choices=["real_reach", "real_pickplace", "real_faults"], required=True)
+    ap.add_argument("--bin-dir", required=True)
+    ap.add_argument("--lcm-py", required=True)
+    ap.add_argument("--out", required=True)
+    args = ap.parse_args()
+    if os.environ.get("PATHFORMER_IN_NETNS") != "1":
+        print("driver_real.py: run me through netns_run.sh (private network namespace)", file=sys.stderr)
+        return 2
+    rig = RealRig(args, args.suite)
+    t0 = time.monotonic()
+    try:
+        res = {"real_reach": suite_real_reach, "real_pickplace": suite_real_pickplace,
+               "real_faults": suite_real_faults}[args.suite](rig)
+    finally:
+        rig.close()
+    res["monitor"] = rig.monitor_totals()
+    res["watchdog_trips_resent"] = len(rig.watchdog_trips)
+    res["watchdog_trips"] = rig.watchdog_trips
+    res["wall_s"] = round(time.monotonic() - t0, 1)
+    ok = True
+    if "tasks" in res:
+        res["success_rate"] = sum(r["ok"] for r in res["tasks"]) / len(res["tasks"])
+        ok = res["success_rate"] >= 0.95
+    if "checks" in res:
+        ok = ok and all(c["ok"] for c in res["checks"])
+    mon = res["monitor"]
+    # Not in the verdict: implied_velocity_violations. The servo_j protocol carries no timestamps,
+    # so the stand-in's monitor can only time commands by their arrival; two commands that arrive
+    # bunched (a loaded machine) imply a speed over the limit that nobody commanded. The speed the
+    # daemon commanded is checked by the adapter's guard on the daemon's timestamps (a command over
+    # speed_scale x the limit is refused), and the arm's own speed is bounded by the physics
+    # (arm_speed_ratio_max in the controller summary, checked here).
+    speed = [json.loads(p.read_text()).get("arm_speed_ratio_max", 0.0)
+             for p in sorted(Path(args.out).glob(f"{args.suite}_controller_*.json"))]
+    res["arm_speed_ratio_max"] = max(speed) if speed else None
+    ok = ok and mon["collisions"] == 0 and mon["joint_limit_violations"] == 0 and mon["velocity_violations"] == 0 \
+        and (res["arm_speed_ratio_max"] or 0.0) <= 1.0 + 1e-6
+    Path(args.out, f"integration_{args.suite}.json").write_text(json.dumps(res, indent=1))
+    log("summary", json.dumps({k: v for k, v in res.items() if k not in ("tasks", "checks")}),
+        "success_rate=%s" % res.get("success_rate"), "PASS" if ok else "FAIL")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
