@@ -13,7 +13,7 @@ STAMPS := $(ROOT)/.stamps
 JOBS ?= $(shell nproc)
 export PATHFORMER_CACHE ?= $(ROOT)/.cache/pathformer
 
-.PHONY: all setup apt venv ort build test test-python test-cpp test-sanitize demo clean corpus-full
+.PHONY: all setup apt venv ort build test test-python test-cpp test-sanitize demo clean corpus-full real-cell
 
 all: build
 
@@ -52,7 +52,12 @@ test-python: $(STAMPS)/venv
 	cd python_train && $(VPY) -m pytest -q ../tests/python
 
 test-cpp: build
-	cd $(BUILD) && ctest --output-on-failure -j$(JOBS)
+	cd $(BUILD) && ctest --output-on-failure -j$(JOBS) -LE real_cell_long
+
+# The real cell's long suites: 20 reaches and 10 pick-and-place tasks through pathformer-xarm, the
+# real xarm-python-sdk and the controller stand-in (tests/integration/driver_real.py).
+real-cell: build
+	cd $(BUILD) && ctest --output-on-failure -L real_cell_long
 
 # The C++ unit tests again under AddressSanitizer + UBSan (integration suites excluded: they
 # run the same binaries' code over LCM and take minutes).

@@ -12,3 +12,19 @@ foreach(suite reach pickplace faults events)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/netns_run.sh ${PATHFORMER_PYTHON} ${_driver} --suite ${suite} ${_common})
   set_tests_properties(integration_${suite} PROPERTIES TIMEOUT 400 LABELS integration RUN_SERIAL TRUE)
 endforeach()
+
+# The real cell's software through the vendors' SDKs (driver_real.py): pathformer-xarm over
+# xarm-python-sdk against the controller stand-in, pathformer-camera over pyrealsense2. The fault
+# suite and the camera replay are short and run with `make test`; the 20-reach and 10-task suites
+# take several minutes and run with `make real-cell` (label real_cell_long).
+set(_driver_real ${CMAKE_CURRENT_SOURCE_DIR}/driver_real.py)
+foreach(suite real_faults real_camera_replay real_reach real_pickplace)
+  add_test(NAME integration_${suite}
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/netns_run.sh ${PATHFORMER_PYTHON} ${_driver_real} --suite ${suite} ${_common})
+  if(suite MATCHES "real_reach|real_pickplace")
+    set(_labels "integration;real_cell_long")
+  else()
+    set(_labels integration)
+  endif()
+  set_tests_properties(integration_${suite} PROPERTIES TIMEOUT 900 LABELS "${_labels}" RUN_SERIAL TRUE)
+endforeach()

@@ -4,3 +4,4 @@
 lcm_channels: config/lcm_channels.yaml
 adapter:
   speed_scale: 0.8
+  nice: -10                   # the adapter reads the report stream ahead of everything else

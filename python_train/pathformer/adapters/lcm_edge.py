@@ -20,7 +20,8 @@ LOG_PREFIX = "pathformer-xarm: "
 
 class LcmEdge:
     def __init__(self, cfg: LcmConfig, on_command: Callable[[bytes], None], on_estop: Callable[[bool, str], None],
-                 on_detections: Callable[[list], None] | None = None, url: str | None = None):
+                 on_detections: Callable[[list], None] | None = None, url: str | None = None,
+                 verify_clear: Callable[[bytes, object], None] | None = None):
         import lcm
         self.cfg = cfg
         self.t = lcm_types.load()
@@ -29,6 +30,7 @@ class LcmEdge:
         self._tx_lock = threading.Lock()
         self.rejected: Counter = Counter()
         self._on_command, self._on_estop, self._on_det = on_command, on_estop, on_detections
+        self._verify_clear = verify_clear   # an engage is obeyed from anyone; a clear must be authenticated
         ch = cfg.channels
         subs = [self.rx.subscribe(ch.joint_command, lambda c, d: self._guard("joint_command", self._on_command, d)),
                 self.rx.subscribe(ch.estop, lambda c, d: self._guard("estop", self._estop, d))]
@@ -68,6 +70,12 @@ class LcmEdge:
             self.rejected[f"estop:{e.reason}"] += 1
             self._on_estop(True, f"malformed estop_t ({e.reason})")
             return
+        if not m.engage and self._verify_clear is not None:
+            try:
+                self._verify_clear(data, m)
+            except ValueError as e:             # xarm_guards.Rejected
+                self.rejected[f"estop_clear:{getattr(e, 'reason', 'rejected')}"] += 1
+                return
         self._on_estop(bool(m.engage), m.source)
 
     def _dets(self, data: bytes) -> None:

@@ -33,6 +33,8 @@ class AdapterConfig:
     reconnect_initial_s: float = 0.2      # reconnect back-off: first wait, doubled up to the max
     reconnect_max_s: float = 5.0
     error_poll_hz: float = 5.0            # get_err_warn_code while idle (the real report has no codes)
+    nice: int = 0                         # < 0: ask for a higher CPU priority (needs CAP_SYS_NICE); a report
+                                          # read late hides a stall from the freshness timer
     # Workspace fence (base frame, metres): a command whose TCP leaves this box is refused.
     fence_lower_m: tuple = (-0.45, -0.45, -0.005)
     fence_upper_m: tuple = (0.45, 0.45, 0.45)
@@ -67,6 +69,10 @@ def _coerce(name: str, default, value):
             raise ValueError(f"{name}: expected a string")
         return value
     if isinstance(default, int):
+        if name.endswith(".nice"):
+            if isinstance(value, bool) or not isinstance(value, int) or not -20 <= value <= 19:
+                raise ValueError(f"{name}: expected an integer in [-20, 19]")
+            return value
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise ValueError(f"{name}: expected an integer >= 1")
         return value

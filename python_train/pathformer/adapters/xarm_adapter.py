@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import signal
 import sys
 import threading
@@ -48,7 +49,7 @@ from .lcm_edge import (LcmEdge, STATE_ERROR, STATE_EXECUTING, STATE_IDLE, STATE_
 from .xarm_errors import describe_error, describe_warning
 from .xarm_freshness import Freshness, InFlight
 from .xarm_gripper import GripperModel, STOP_OUTPUTS
-from .xarm_guards import Command, CommandGuard, Rejected
+from .xarm_guards import Command, CommandGuard, Rejected, make_verifiers
 
 LITE6_AXES, LITE6_TYPE = 6, 9
 STATE_STOP = 4
@@ -77,12 +78,15 @@ class XarmAdapter:
             from xarm.wrapper import XArmAPI as sdk
         self._sdk = sdk
         self.chain = robot_mod.load_chain(urdf)
-        self.guard = CommandGuard(self.chain, self.acfg, lcm_cfg.rates.servo_hz, verify=None)
+        verify_cmd, verify_clear, self.verifiers = make_verifiers(lcm_cfg, lcm_cfg.channels.joint_command,
+                                                                  lcm_cfg.channels.estop)
+        self.guard = CommandGuard(self.chain, self.acfg, lcm_cfg.rates.servo_hz, verify=verify_cmd)
         self.gripper = GripperModel()
         self.fresh = Freshness(lcm_cfg.watchdog.joint_state_timeout_ms * 1e-3)
         self.inflight = InFlight(self.acfg.servo_block_ms * 1e-3)
         self.cmd_timeout_s = lcm_cfg.watchdog.command_timeout_ms * 1e-3
-        self.edge = LcmEdge(lcm_cfg, self._on_command_bytes, self._on_estop, self.gripper.set_detections, url=lcm_url)
+        self.edge = LcmEdge(lcm_cfg, self._on_command_bytes, self._on_estop, self.gripper.set_detections, url=lcm_url,
+                            verify_clear=verify_clear)
         self.arm = None                 # main connection (servo thread only)
         self.stop_arm = None            # stop connection (stop thread only)
         self.shutdown = threading.Event()
@@ -156,8 +160,16 @@ class XarmAdapter:
 
     def _on_estop(self, engage: bool, source: str) -> None:
         if engage:
+            # The stop goes out from this (the LCM) thread at once, before anything else; the
+            # stop connection is never used by the servo thread.
             self.estop_engaged = True
-            self._latch("estop", STATE_STOPPED_ESTOP, f"engaged by {source or '?'}")
+            self.latched, self.streaming = "estop", False
+            t0 = time.monotonic()
+            code = self._stop_controller()
+            self.counters["stops"] += 1
+            self.events.append({"t_mono": round(t0, 6), "event": "stop_sent", "reason": "estop", "code": code,
+                                "ms": round((time.monotonic() - t0) * 1e3, 2)})
+            self._latch("estop", STATE_STOPPED_ESTOP, f"engaged by {source or '?'}", stop_controller=False)
         else:
             self._clear_ev.set()
             self._mail_ev.set()
@@ -449,6 +461,15 @@ class XarmAdapter:
 
     # ------------------------------------------------------------------ lifecycle
     def run(self, duration_s: float | None = None) -> int:
+        # Short GIL hand-offs: the report callback and the stop path must not wait 5 ms (CPython's
+        # default) behind the servo thread's SDK call.
+        sys.setswitchinterval(0.001)
+        if self.acfg.nice:
+            try:
+                os.setpriority(os.PRIO_PROCESS, 0, self.acfg.nice)
+            except OSError as e:
+                print(f"pathformer-xarm: cannot set nice {self.acfg.nice}: {e} (running at the default priority)",
+                      flush=True)
         try:
             self._connect()
         except ControllerRefused as e:
@@ -491,7 +512,8 @@ class XarmAdapter:
         return {"version": self.version, "counters": dict(self.counters), "rejected_lcm": dict(self.edge.rejected),
                 "servo_interval_ms": _percentiles(send), "servo_call_ms": _percentiles(self.servo_call_ms),
                 "command_to_report_ms": _percentiles(self.cmd_to_report_ms),
-                "report_max_gap_ms": round(self.fresh.max_gap_s * 1e3, 2), "events": self.events}
+                "report_max_gap_ms": round(self.fresh.max_gap_s * 1e3, 2),
+                "auth": [v.summary() for v in self.verifiers], "events": self.events}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -517,7 +539,7 @@ def main(argv=None) -> int:
         lcm_cfg = load_config(cfg.lcm_channels or None)
         lcm_types.load()
         adapter = XarmAdapter(args.ip, cfg, lcm_cfg, urdf=args.urdf, lcm_url=args.lcm_url)
-    except (ValueError, RuntimeError, OSError) as e:
+    except Exception as e:           # bad config, a key file refused by pathformer.auth, no bus
         print(f"pathformer-xarm: {e}", file=sys.stderr)
         return 2
 

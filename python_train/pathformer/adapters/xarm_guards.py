@@ -123,3 +123,28 @@ class CommandGuard:
         if np.any(p < self.fence_lo) or np.any(p > self.fence_hi):
             raise Rejected("workspace_fence", f"TCP {np.round(p, 3).tolist()} m outside the fence")
         self._last = c
+
+
+def make_verifiers(lcm_cfg, command_channel: str, estop_channel: str):
+    """(verify for joint commands, verify for e-stop clears, the verifiers) from pathformer.auth
+    (HMAC tags; key ids from the bus config's auth section), or (None, None, []) where the build
+    has no authentication module. A key file that cannot be loaded is an error, never a silent
+    fall-back to unauthenticated commands."""
+    try:
+        from .. import auth
+    except ImportError:
+        return None, None, []
+    acfg = getattr(lcm_cfg, "auth", None)
+    servo = list(getattr(acfg, "servo_senders", ["daemon"]))
+    commanders = list(getattr(acfg, "command_senders", ["cmd", "test"]))
+    v_servo = auth.Verifier.from_key_ids(servo)
+    v_cmd = auth.Verifier.from_key_ids(commanders)
+
+    def wrap(v, channel):
+        def verify(data, msg):
+            try:
+                v.verify(msg, channel)
+            except auth.AuthRejected as e:
+                raise Rejected(e.reason, str(e)) from e
+        return verify
+    return wrap(v_servo, command_channel), wrap(v_cmd, estop_channel), [v_servo, v_cmd]
