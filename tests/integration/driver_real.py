@@ -51,7 +51,9 @@ class RealRig(base.Rig):
         self.twin_runs += 1
         n = self.twin_runs
         mon = self.out / f"{self.name}_monitor_{n}.json"
-        cmd = [sys.executable, str(REPO / "tests" / "standins" / "xarm_controller.py"), "--monitor-out", str(mon),
+        # nice -5: the stand-in plays a controller, which has a machine of its own.
+        cmd = [sys.executable, str(REPO / "tests" / "standins" / "xarm_controller.py"), "--nice", "-5",
+               "--monitor-out", str(mon),
                "--summary-out", str(self.out / f"{self.name}_controller_{n}.json"), *extra]
         if scene_json:
             p = self.out / f"{self.name}_scene.json"
@@ -177,12 +179,17 @@ def _state4_after(rig: RealRig, t: float):
     return after[0] if after else None
 
 
-def _next_reach(rig: RealRig, check, tag, target=("230", "-180", "5")):
+def _next_reach(rig: RealRig, check, tag):
     """The next task succeeds on the same daemon (resent after joint-state watchdog trips, at most
-    4 times: a loaded machine, not the fault, trips it)."""
+    4 times: a loaded machine, not the fault, trips it). Two targets: a fault that stopped the arm
+    right at the start of its motion leaves it at the previous one."""
     time.sleep(0.5)
+    targets = [("230", "-180", "5"), ("210", "-215", "5")]
     for attempt in range(5):
-        rc, last, _, _ = rig.task("reach", *target, timeout=60)
+        rc, last, _, _ = rig.task("reach", *targets[0], timeout=60)
+        if rc != 0 and "already at the target" in last[0]:
+            targets.reverse()
+            continue
         if rc == 0 or "stale" not in last[0]:
             break
         time.sleep(1.0)

@@ -448,9 +448,16 @@ def main(argv=None) -> int:
     ap.add_argument("--report-hz", type=float, default=100.0)
     ap.add_argument("--control-port", type=int, default=30099)
     ap.add_argument("--version-reply", default=LITE6_VERSION, help="what code 1 answers (another arm: '6,5,...')")
+    ap.add_argument("--nice", type=int, default=0, help="CPU priority (a real controller has its own machine)")
     ap.add_argument("--summary-out", help="write the controller's counters (JSON) here on exit")
     args = ap.parse_args(argv)
+    import os
     import signal
+    if args.nice:
+        try:
+            os.setpriority(os.PRIO_PROCESS, 0, args.nice)
+        except OSError as e:
+            print(f"xarm_controller: nice {args.nice} refused: {e}", file=sys.stderr)
     cfg = load_config(args.config)
     sim = twin_mod.sim_from_args(args)
     sim.set_joint_positions(twin_mod.home_pose(sim.chain, twin_mod._parse_vector(args.home_m, 3, "home-m")))
