@@ -87,6 +87,7 @@ class Controller:
         self.report_sent_s = 0.0
         self.faults: list[dict] = []
         self.arm_speed_ratio_max = 0.0
+        self._tcp = self.sim.tcp_pose()
         self._hold(True)
 
     # ------------------------------------------------------------------ model
@@ -225,10 +226,17 @@ class Controller:
 
     # ------------------------------------------------------------------ reports
     def report_frame(self, kind: str) -> bytes:
-        with self.lock:
-            q = self.sim.q.copy()
-            T = self.sim.tcp_pose()
-            ratio = float(np.max(np.abs(self.sim.qd) / self.sim.vmax))
+        # Never waits for the physics lock (a catch-up of physics steps holds it for milliseconds):
+        # TwinSim replaces q and qd with new arrays each step, so reading the references is
+        # consistent; the TCP pose is refreshed only when the lock is free at once.
+        q = self.sim.q.copy()
+        ratio = float(np.max(np.abs(self.sim.qd) / self.sim.vmax))
+        if self.lock.acquire(blocking=False):
+            try:
+                self._tcp = self.sim.tcp_pose()
+            finally:
+                self.lock.release()
+        T = self._tcp
         if ratio > self.arm_speed_ratio_max:
             self.arm_speed_ratio_max = ratio      # the arm's own speed / the URDF limit, sampled
         if self.garbage_reports:
