@@ -43,3 +43,4 @@ safety:
   joint_limit_tolerance_rad: 1.0e-6
   velocity_limit_scale: 1.0      # of the URDF velocity limits, checked on every command
   max_tracking_error_rad: 0.5
+  dry_run: false                 # true: plan and publish plan_t, never a joint command (bring-up)

@@ -18,7 +18,7 @@ endforeach()
 # suite and the camera replay are short and run with `make test`; the 20-reach and 10-task suites
 # take several minutes and run with `make real-cell` (label real_cell_long).
 set(_driver_real ${CMAKE_CURRENT_SOURCE_DIR}/driver_real.py)
-foreach(suite real_faults real_camera_replay real_reach real_pickplace)
+foreach(suite real_faults real_camera_replay real_dry_run real_reach real_pickplace)
   add_test(NAME integration_${suite}
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/netns_run.sh ${PATHFORMER_PYTHON} ${_driver_real} --suite ${suite} ${_common})
   if(suite MATCHES "real_reach|real_pickplace")

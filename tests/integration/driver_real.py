@@ -8,6 +8,7 @@ it inside a private network namespace (netns_run.sh), where port 502 may be boun
 Suites:
   real_reach      driver.py's 20 reach targets
   real_pickplace  driver.py's 10 text pick-and-place tasks in its cluttered scene
+  real_dry_run    pathformer_rt with safety.dry_run: plans published, not one joint command
   real_camera_replay  tests/data/realsense_box.db3 through pathformer-camera into the daemon's map
   real_faults     each with its reaction time, then a reach that must succeed on the same daemon:
                   a controller error mid-motion (C22), a 150 ms report stall, a blocking servo_j
@@ -76,6 +77,23 @@ class RealRig(base.Rig):
                                         stderr=subprocess.STDOUT)
         if self.bus.wait_status(lambda m: m.log.startswith(ADAPTER_PREFIX + "connected"), 60, since=t0) is None:
             raise SystemExit(f"pathformer-xarm did not connect (see {self.adapter_log.name})")
+
+    def start_daemon(self, extra=()):
+        """driver.Rig.start_daemon at the cell's priority: the adapter asks for nice -10 and the
+        stand-in runs at -5, so a daemon left at 0 would be the one starved on a loaded machine
+        (its joint-state watchdog trips). preexec: every thread of the daemon inherits it."""
+        self.daemon_runs = getattr(self, "daemon_runs", 0) + 1
+        suffix = "" if self.daemon_runs == 1 else f"_{self.daemon_runs}"
+        self.daemon_log = open(self.out / f"{self.name}_daemon{suffix}.log", "w")
+
+        def prio():
+            try:
+                os.setpriority(os.PRIO_PROCESS, 0, -10)
+            except OSError:
+                pass
+        self.daemon = subprocess.Popen([str(Path(self.args.bin_dir) / "pathformer_rt"), "--omega", str(self.omega),
+                                        *extra], env=self.env, stdout=self.daemon_log, stderr=subprocess.STDOUT,
+                                       preexec_fn=prio)
 
     def wait_ready(self, timeout=60.0, since=0.0):
         r = self.bus.wait_status(lambda m: m.state == 0 and not m.log.startswith(ADAPTER_PREFIX), timeout, since)
@@ -381,10 +399,40 @@ def suite_real_camera_replay(rig: RealRig) -> dict:
     return res
 
 
+def suite_real_dry_run(rig: RealRig) -> dict:
+    """pathformer_rt with safety.dry_run: a reach and a pick-and-place are planned (plan_t
+    published, result ok, "dry run" in the log) and not one joint_command_t goes out; the arm (the
+    twin here: the dry run needs nothing of the adapter) does not move."""
+    res: dict = {"checks": []}
+
+    def check(name, ok, **info):
+        res["checks"].append({"name": name, "ok": bool(ok), **info})
+        log("check", name, "ok" if ok else "FAIL", info)
+    base.Rig.start_twin(rig, scene_json=CLUTTER_SCENE)
+    cfg = rig.out / "dry_run.yaml"
+    cfg.write_text("safety:\n  dry_run: true\n")
+    rig.start_daemon(extra=("--config", str(cfg)))
+    rig.wait_ready()
+    n0 = rig.bus.n_cmd
+    for argv in (("reach", "230", "-180", "5"), ("task", "pick cube > place in container")):
+        t0 = time.monotonic()
+        rc, last, dt, attempts = rig.task(*argv, timeout=60)
+        rid = base._rid(last[0])
+        plans = rig.bus.plans_of(rid) if rid else []
+        check(f"dry_run_{argv[0]}_planned", rc == 0 and "dry run" in last[0] and len(plans) >= 1,
+              last=last[0][-160:], plans=len(plans), s=round(dt, 2), attempts=attempts)
+        del t0
+    time.sleep(0.5)
+    check("dry_run_no_joint_command", rig.bus.n_cmd == n0, joint_commands=rig.bus.n_cmd - n0)
+    rig.stop_daemon()
+    rig.stop_twin()
+    return res
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--suite", choices=["real_reach", "real_pickplace", "real_faults", "real_camera_replay"],
-                    required=True)
+    ap.add_argument("--suite", choices=["real_reach", "real_pickplace", "real_faults", "real_camera_replay",
+                                        "real_dry_run"], required=True)
     ap.add_argument("--bin-dir", required=True)
     ap.add_argument("--lcm-py", required=True)
     ap.add_argument("--out", required=True)
@@ -396,7 +444,8 @@ def main() -> int:
     t0 = time.monotonic()
     try:
         res = {"real_reach": suite_real_reach, "real_pickplace": suite_real_pickplace,
-               "real_faults": suite_real_faults, "real_camera_replay": suite_real_camera_replay}[args.suite](rig)
+               "real_faults": suite_real_faults, "real_camera_replay": suite_real_camera_replay,
+               "real_dry_run": suite_real_dry_run}[args.suite](rig)
     finally:
         rig.close()
     res["monitor"] = rig.monitor_totals()

@@ -23,10 +23,10 @@ HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]
 
 
-def _cmd(seq, q, v=None, utime=None, gripper=0):
+def _cmd(seq, q, v=None, utime=None, gripper=0, age_us=0):
     t = lcm_types.load()
     m = t.joint_command_t()
-    m.utime = int(time.time() * 1e6) if utime is None else utime
+    m.utime = int(time.time() * 1e6) - age_us if utime is None else utime
     m.seq = seq
     m.position_rad = [float(x) for x in q]
     m.velocity_rad_s = [0.0] * 6 if v is None else list(v)
@@ -59,8 +59,8 @@ def test_guard_admits_a_small_step(guard):
     ("far_beyond", np.r_[Q_HOME[:2], 9.0, Q_HOME[3:]], {}, "out_of_bounds"),
     ("fast_ff", Q_HOME, {"v": [2.0, 0, 0, 0, 0, 0]}, "velocity_limit"),
     ("jump", Q_HOME + np.r_[0.4, 0, 0, 0, 0, 0], {}, "lead_limit"),
-    ("stale", Q_HOME, {"utime": int(time.time() * 1e6) - 5_000_000}, "stale_command"),
-    ("future", Q_HOME, {"utime": int(time.time() * 1e6) + 5_000_000}, "future_command"),
+    ("stale", Q_HOME, {"age_us": 5_000_000}, "stale_command"),
+    ("future", Q_HOME, {"age_us": -5_000_000}, "future_command"),
     ("bad_gripper", Q_HOME, {"gripper": 7}, "bad_enum"),
 ])
 def test_guard_refuses(guard, name, q, kw, reason):

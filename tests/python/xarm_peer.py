@@ -164,10 +164,24 @@ def main():
             "wrong_type": lambda s: t.estop_t().encode() if False else _status_bytes(t),
         }
         del lim
+        # Refused on the LCM thread (decode) or on the servo thread (against the measured state);
+        # the latter only when the adapter can re-arm (fresh reports): sent again until the status
+        # names the reason (a report gap on a loaded machine can latch the adapter meanwhile).
+        servo_side = {"jump": "lead_limit", "fast_feed_forward": "velocity_limit", "stale_utime": "stale_command"}
         for name, make in cases.items():
-            seq += 1
-            bus.publish(ch.joint_command, make(seq))
-            time.sleep(0.4)
+            for attempt in range(4):
+                t_b = time.monotonic()
+                seq += 1
+                bus.publish(ch.joint_command, make(seq))
+                if name not in servo_side:
+                    time.sleep(0.4)
+                    break
+                if bus.wait_status("command_rejected", 0.5, since=t_b) is not None:
+                    with bus.lock:
+                        if any(servo_side[name] in m.error_message for ts, m in bus.st if ts >= t_b):
+                            time.sleep(0.3)
+                            break
+                time.sleep(0.3)
         seq_before = seq
         bus.publish(ch.joint_command, command(t, seq_before - 3, q1))   # an old seq
         time.sleep(0.1)

@@ -165,6 +165,7 @@ Status LoadDaemonConfig(const std::string& path, DaemonConfig* c) {
     PF_TRY(Read(n, "joint_limit_tolerance_rad", &ks, &c->joint_limit_tolerance_rad, path));
     PF_TRY(Read(n, "velocity_limit_scale", &ks, &c->velocity_limit_scale, path));
     PF_TRY(Read(n, "max_tracking_error_rad", &ks, &c->max_tracking_error_rad, path));
+    PF_TRY(Read(n, "dry_run", &ks, &c->dry_run, path));
     PF_TRY(CheckUnknown(n, ks, path + " safety"));
   }
   if (c->decoder != "greedy" && c->decoder != "beam") return InvalidArgument(path + ": decoder must be greedy or beam");
@@ -223,7 +224,8 @@ std::string DumpConfig(const RtConfig& cfg) {
     << YAML::Key << "resume_after_states" << YAML::Value << d.resume_after_states
     << YAML::Key << "joint_limit_tolerance_rad" << YAML::Value << d.joint_limit_tolerance_rad
     << YAML::Key << "velocity_limit_scale" << YAML::Value << d.velocity_limit_scale
-    << YAML::Key << "max_tracking_error_rad" << YAML::Value << d.max_tracking_error_rad << YAML::EndMap;
+    << YAML::Key << "max_tracking_error_rad" << YAML::Value << d.max_tracking_error_rad
+    << YAML::Key << "dry_run" << YAML::Value << d.dry_run << YAML::EndMap;
   e << YAML::EndMap;
   e << YAML::Key << "bus" << YAML::Value << YAML::BeginMap;
   e << YAML::Key << "lcm_url" << YAML::Value << c.lcm_url;

@@ -72,6 +72,9 @@ struct DaemonConfig {
   double joint_limit_tolerance_rad = 1e-6;
   double velocity_limit_scale = 1.0;  // of the URDF velocity limits, checked on every command
   double max_tracking_error_rad = 0.5;// measured vs commanded beyond this: stop (error)
+  // Dry run (bring-up): plan and publish plan_t, never a joint command. A task ends with result
+  // ok and the log "dry run: ..." after its plan; SendCommand refuses every command as well.
+  bool dry_run = false;
 };
 
 struct RtConfig {

@@ -14,7 +14,7 @@ execute_process(COMMAND ${RT} --dump-config RESULT_VARIABLE rc OUTPUT_VARIABLE o
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "pathformer_rt --dump-config failed (${rc}): ${err}")
 endif()
-foreach(want "decoder: greedy" "max_beam_width: 8" "retry_beam_width: 5" "detour_retry_ratio: 0")
+foreach(want "decoder: greedy" "max_beam_width: 8" "retry_beam_width: 5" "detour_retry_ratio: 0" "dry_run: false")
   string(FIND "${out}" "${want}" at)
   if(at EQUAL -1)
     message(FATAL_ERROR "pathformer_rt --dump-config lacks '${want}':\n${out}")
@@ -29,7 +29,8 @@ set(bad_cases
   "typo|planning:\n  retry_beam_widht: 5\n|retry_beam_widht"
   "decoder|planning:\n  decoder: sample\n|decoder must be greedy or beam"
   "detour_below_one|planning:\n  detour_retry_ratio: 0.5\n|detour_retry_ratio must be 0 (off) or in [1, 10]"
-  "detour_nan|planning:\n  detour_retry_ratio: .nan\n|detour_retry_ratio")
+  "detour_nan|planning:\n  detour_retry_ratio: .nan\n|detour_retry_ratio"
+  "dry_run_not_bool|safety:\n  dry_run: maybe\n|dry_run")
 foreach(case IN LISTS bad_cases)
   string(REPLACE "|" ";" parts "${case}")
   list(GET parts 0 name)

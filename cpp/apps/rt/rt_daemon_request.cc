@@ -66,6 +66,19 @@ void Daemon::HandleRequest(const TaskMsg& task) {
   s = PlanFrom(carved, map.tree, js.q, req, 0, task, &plan);
   if (!s.ok()) return fail("plan: " + s.message());
   PublishPlan(id, plan);
+  if (cfg_.daemon.dry_run) {
+    counters_.done_ok++;
+    {
+      std::lock_guard<std::mutex> lock(m_);
+      worker_state_ = State::kIdle;
+    }
+    char log[160];
+    std::snprintf(log, sizeof(log), "dry run: planned %zu segments%s, not executed", plan.segments.size(),
+                  plan.used_fallback ? " (fallback)" : "");
+    LogLine("info", "dry_run").kv("request", id).kv("segments", static_cast<int64_t>(plan.segments.size()));
+    PublishStatus(id, Result::kOk, "", log);
+    return;
+  }
   have_last_cmd_ = false;  // the plan starts at the measured state
   {
     std::lock_guard<std::mutex> lock(m_);

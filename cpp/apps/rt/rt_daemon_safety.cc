@@ -81,6 +81,7 @@ std::string Daemon::AbortReason(Abort a) const {
 }
 
 Status Daemon::SendCommand(const Vec6& q_in, const Vec6& qd_in, int gripper, int64_t utime_in) {
+  if (cfg_.daemon.dry_run) return FailedPrecondition("dry run: joint commands are disabled");
   // Safety: clamp round-off, refuse anything else; a refused command stops the task.
   const double tol = cfg_.daemon.joint_limit_tolerance_rad;
   Vec6 q = q_in, qd = qd_in;
