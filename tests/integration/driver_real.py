@@ -125,6 +125,16 @@ class RealRig(base.Rig):
         rc, last, dt, attempts = super().task(*argv, timeout=timeout)
         if rc != 0 and attempts > 1 and "already at the target" in last[0]:
             rc = 0
+        if rc == 0 and argv[0] == "reach" and getattr(self, "ctl", None) is not None:
+            # Done means the arm is there: the TCP of the stand-in's physics, not the daemon's word
+            # (the adapter may have stopped a stream the daemon went on sending).
+            time.sleep(0.3)
+            tcp = np.asarray(self.ctl.send("stats")["tcp_m"])
+            err_mm = float(np.linalg.norm(tcp - np.asarray([float(v) for v in argv[1:4]]) / 1e3) * 1e3)
+            self.reach_errors_mm = getattr(self, "reach_errors_mm", []) + [round(err_mm, 2)]
+            if err_mm > 5.0:
+                rc = 1
+                last = [f"reported done, but the TCP is {err_mm:.1f} mm from the target"]
         return rc, last, dt, attempts
 
     def adapter_status(self, pred, timeout, since):
@@ -157,7 +167,7 @@ def suite_real_reach(rig: RealRig) -> dict:
                      "last": last[0]})
         log("reach", name, p, "ok" if rc == 0 else "FAIL", f"{dt:.1f}s", "" if rc == 0 else last[0])
     rig.stop_twin()
-    return {"tasks": rows, "timing": _timing(rig)}
+    return {"tasks": rows, "timing": _timing(rig), "reach_tcp_error_mm": getattr(rig, "reach_errors_mm", [])}
 
 
 def suite_real_pickplace(rig: RealRig) -> dict:

@@ -419,7 +419,8 @@ class Controller:
         return {"counts": self.counts, "servo_j_received": len(self.servo_rx_s), "servo_interval_ms": pct,
                 "servo_rx_last_s": self.servo_rx_s[-1] if self.servo_rx_s else None,
                 "state4_s": self.state4_s[-50:], "faults": self.faults, "state": self.state, "mode": self.mode,
-                "error": self.error, "arm_speed_ratio_max": round(self.arm_speed_ratio_max, 4)}
+                "error": self.error, "arm_speed_ratio_max": round(self.arm_speed_ratio_max, 4),
+                "tcp_m": [round(float(v), 5) for v in self._tcp[:3, 3]]}
 
     def servo_rx_between(self, t0: float, t1: float) -> list[float]:
         return [t for t in self.servo_rx_s if t0 <= t <= t1]

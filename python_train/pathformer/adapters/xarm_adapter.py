@@ -17,9 +17,11 @@ No lock is shared between the servo calls and the stop / supervisor paths.
 
 Stops latch. After any stop (e-stop, stale report, blocked servo_j, controller error, refused
 command, lost connection) no command reaches the arm until (a) the cause is gone (an e-stop and a
-controller error need a clear: estop_t engage=false, e.g. `pathformer_cmd clear`), (b) the command
-stream has been silent for rearm_silence_ms (the aborted trajectory is over) and (c) a new command
-starts within max_lead_rad of where the arm is. A reconnect never resumes motion by itself.
+controller error need a clear: estop_t engage=false, e.g. `pathformer_cmd clear`) and (b) the
+command stream has been silent for rearm_silence_ms (the aborted trajectory is over); then the
+controller is readied (state 0, no motion) and (c) the next stream must start within max_lead_rad
+of where the arm is. A reconnect never resumes motion by itself: commands of the trajectory that
+was interrupted are dropped until that trajectory has ended.
 LCM silence while streaming (command_timeout_ms of config/lcm_channels.yaml) -> hold: the arm
 stays at its last set-point (servo mode runs only the newest command); a hold is not a stop, the
 next command is checked as usual and continues the stream.
@@ -96,6 +98,7 @@ class XarmAdapter:
         self._mail: Command | None = None
         self._mail_ev = threading.Event()
         self._last_rx_s = -1e9          # arrival of the newest decoded command
+        self._next_rearm_s = 0.0        # after a failed readying, wait before the next try
         self._stop_ev = threading.Event()
         self._stop_reason = ""
         self._clear_ev = threading.Event()
@@ -363,21 +366,26 @@ class XarmAdapter:
             self._latch("controller_error", STATE_ERROR, "streaming stopped", describe_error(self.controller_error),
                         stop_controller=False)
 
-    def _try_rearm(self, c: Command) -> bool:
-        silence = c.received_s - getattr(self, "_prev_rx_s", -1e9)
-        if silence < self.acfg.rearm_silence_ms * 1e-3:
+    def _try_rearm(self, now: float) -> bool:
+        """Readies the controller again once the stop's cause is gone and the command stream has
+        been silent for rearm_silence_ms (the aborted trajectory is over). Called while no command
+        waits, so the next stream is not delayed by the readying calls (which take tens of ms and
+        would make its first commands stale). Readying is not motion: the arm moves only on the
+        next servo_j, which must start near the measured angles (guard: lead)."""
+        if now - self._last_rx_s < self.acfg.rearm_silence_ms * 1e-3 or now < self._next_rearm_s:
             return False
-        if self.estop_engaged or self.controller_error or not self.fresh.fresh() or self.inflight.since_s is not None:
+        if self.estop_engaged or self.controller_error or not self.fresh.fresh(now) or self.inflight.since_s is not None:
             return False
         why = self._ready()
         if why:
             self.counters["rearm_failed"] += 1
+            self._next_rearm_s = time.monotonic() + 1.0
             self._event("rearm_failed", STATE_ERROR, why)
             return False
         self.guard.new_stream()
         self.latched = None
         self._stale_tripped = False
-        self._event("armed", STATE_IDLE, "new command stream: controller ready, streaming")
+        self._event("armed", STATE_IDLE, "controller ready; waiting for a new command stream")
         return True
 
     def _servo_once(self, c: Command) -> None:
@@ -442,6 +450,9 @@ class XarmAdapter:
                 c, self._mail = self._mail, None
             now = time.monotonic()
             if c is None:
+                if self.latched is not None and self.connected:
+                    self._try_rearm(now)
+                    continue
                 if self.streaming and now - self._last_rx_s > self.cmd_timeout_s:
                     # Not a fault: the arm stays at its last set-point; a stream that resumes is
                     # checked like any other (lead on the measured position, implied velocity).
@@ -452,9 +463,7 @@ class XarmAdapter:
                     next_poll = now + poll_every
                     self._poll_error()
                 continue
-            prev = getattr(self, "_cur_rx_s", -1e9)
-            self._prev_rx_s, self._cur_rx_s = prev, c.received_s
-            if self.latched is not None and not self._try_rearm(c):
+            if self.latched is not None:
                 self.counters["dropped_while_stopped"] += 1
                 continue
             self._servo_once(c)
