@@ -52,8 +52,9 @@ class RealRig(base.Rig):
         self.twin_runs += 1
         n = self.twin_runs
         mon = self.out / f"{self.name}_monitor_{n}.json"
-        # nice -5: the stand-in plays a controller, which has a machine of its own.
-        cmd = [sys.executable, str(REPO / "tests" / "standins" / "xarm_controller.py"), "--nice", "-5",
+        # nice -10 like the adapter and the daemon: the stand-in plays a controller, which has a
+        # machine of its own; at a lower priority it starves first and its reports come late.
+        cmd = [sys.executable, str(REPO / "tests" / "standins" / "xarm_controller.py"), "--nice", "-10",
                "--monitor-out", str(mon),
                "--summary-out", str(self.out / f"{self.name}_controller_{n}.json"), *extra]
         if scene_json:
@@ -79,9 +80,9 @@ class RealRig(base.Rig):
             raise SystemExit(f"pathformer-xarm did not connect (see {self.adapter_log.name})")
 
     def start_daemon(self, extra=()):
-        """driver.Rig.start_daemon at the cell's priority: the adapter asks for nice -10 and the
-        stand-in runs at -5, so a daemon left at 0 would be the one starved on a loaded machine
-        (its joint-state watchdog trips). preexec: every thread of the daemon inherits it."""
+        """driver.Rig.start_daemon at the cell's priority: the adapter and the stand-in run at nice
+        -10, so a daemon left at 0 would be the one starved on a loaded machine (its joint-state
+        watchdog trips). preexec: every thread of the daemon inherits it."""
         self.daemon_runs = getattr(self, "daemon_runs", 0) + 1
         suffix = "" if self.daemon_runs == 1 else f"_{self.daemon_runs}"
         self.daemon_log = open(self.out / f"{self.name}_daemon{suffix}.log", "w")
