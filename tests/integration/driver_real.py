@@ -425,7 +425,7 @@ def suite_real_dry_run(rig: RealRig) -> dict:
     rig.start_daemon(extra=("--config", str(cfg)))
     rig.wait_ready()
     n0 = rig.bus.n_cmd
-    for argv in (("reach", "230", "-180", "5"), ("task", "pick cube > place in container")):
+    for argv in (("reach", "280", "-150", "5"), ("task", "pick cube > place in container")):
         t0 = time.monotonic()
         rc, last, dt, attempts = rig.task(*argv, timeout=60)
         rid = base._rid(last[0])

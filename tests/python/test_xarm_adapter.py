@@ -212,7 +212,8 @@ def test_adapter_against_the_standin_through_the_sdk(tmp_path):
         assert res["counters"].get(f"rejected:{reason}", 0) >= 1, (reason, res["counters"])
     assert res["after_bad_moved_rad"] == pytest.approx(-0.06, abs=0.01), res
     # E-stop: the controller's stop state, no motion until cleared, motion after the clear.
-    assert res["estop_to_state4_ms"] is not None and res["estop_to_state4_ms"] < 50.0, res
+    # (within one command period is measured by the integration suite real_faults)
+    assert res["estop_to_state4_ms"] is not None and res["estop_to_state4_ms"] < 100.0, res
     assert res["moved_while_estopped_rad"] < 1e-4, res
     assert res["moved_after_clear_rad"] == pytest.approx(0.04, abs=0.01), res
     assert res["nan_joint_states"] == 0

@@ -46,6 +46,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "python_train"))
 
+from pathformer import robot as robot_mod  # noqa: E402
 from pathformer.sim import lcm_types, twin as twin_mod  # noqa: E402
 from pathformer.sim.config import load_config  # noqa: E402
 
@@ -88,6 +89,8 @@ class Controller:
         self.faults: list[dict] = []
         self.arm_speed_ratio_max = 0.0
         self._tcp = self.sim.tcp_pose()
+        self._pending_q = None
+        self._pending_tool = None
         self._hold(True)
 
     # ------------------------------------------------------------------ model
@@ -99,6 +102,8 @@ class Controller:
             self.sim.set_estop(engage, "controller")
 
     def _set_state(self, s: int) -> None:
+        if s != 0:
+            self._pending_q = None                # a stop drops a target not yet applied
         if s == 4:
             self.state4_s.append(time.monotonic())
             self.state = 4
@@ -199,10 +204,9 @@ class Controller:
             self._count("servo_j_out_of_limits")
             self._raise_error(23)
             return b""
-        with self.lock:
-            # utime = physics time: the monitor judges the motion the controller was asked for at
-            # the rate the commands reached it
-            self.sim.command(q, None, 0, None)
+        # Applied by the physics thread at its next period (apply_pending): a reply never waits
+        # for a batch of physics steps, as a real controller's servo interface does not.
+        self._pending_q = q
         self.cmd_num = (self.cmd_num + 1) % 65536
         self.state = 1
         return b""
@@ -217,12 +221,24 @@ class Controller:
         for i in (0, 1):                                 # mask bit 8 + i selects output i
             if value & (0x0100 << i):
                 self.tool_out[i] = 1 if value & (1 << i) else 0
-        with self.lock:
-            if self.tool_out == [0, 1] and not self.sim.gripper_closed:
-                self.sim.close_gripper()
-            elif self.tool_out == [1, 0] and self.sim.gripper_closed:
-                self.sim.open_gripper()
+        self._pending_tool = list(self.tool_out)
         return b""
+
+    def apply_pending(self) -> None:
+        """Physics thread, once per period: the newest servo_j target and tool outputs."""
+        q, self._pending_q = self._pending_q, None
+        tool, self._pending_tool = self._pending_tool, None
+        if q is None and tool is None:
+            return
+        with self.lock:
+            if q is not None and not self.sim.estopped:
+                # utime = physics time: the monitor judges the motion the controller was asked
+                # for at the rate the commands reached it
+                self.sim.command(q, None, 0, None)
+            if tool == [0, 1] and not self.sim.gripper_closed:
+                self.sim.close_gripper()
+            elif tool == [1, 0] and self.sim.gripper_closed:
+                self.sim.open_gripper()
 
     # ------------------------------------------------------------------ reports
     def report_frame(self, kind: str) -> bytes:
@@ -420,7 +436,12 @@ class Controller:
                 "servo_rx_last_s": self.servo_rx_s[-1] if self.servo_rx_s else None,
                 "state4_s": self.state4_s[-50:], "faults": self.faults, "state": self.state, "mode": self.mode,
                 "error": self.error, "arm_speed_ratio_max": round(self.arm_speed_ratio_max, 4),
-                "tcp_m": [round(float(v), 5) for v in self._tcp[:3, 3]]}
+                "tcp_m": [round(float(v), 5) for v in self.tcp_now_m()]}
+
+    def tcp_now_m(self) -> np.ndarray:
+        """The TCP of the arm's current angles (forward kinematics of the URDF chain, no lock)."""
+        T, _, _ = robot_mod.forward_kinematics(self.sim.chain, self.sim.q[None])
+        return T[0, :3, 3]
 
     def servo_rx_between(self, t0: float, t1: float) -> list[float]:
         return [t for t in self.servo_rx_s if t0 <= t <= t1]
@@ -450,6 +471,16 @@ class ControlClient:
         self.sock.close()
 
 
+class ControllerNode(twin_mod.TwinNode):
+    """The twin's node with the arm off the bus; its physics thread applies what the controller
+    received (publish_joint_state is the once-per-period hook of TwinNode's servo loop)."""
+    controller: "Controller | None" = None
+
+    def publish_joint_state(self) -> None:
+        if self.controller is not None:
+            self.controller.apply_pending()
+
+
 def main(argv=None) -> int:
     ap = twin_mod.build_parser()
     ap.prog = "xarm_controller"
@@ -472,8 +503,9 @@ def main(argv=None) -> int:
     sim.set_joint_positions(twin_mod.home_pose(sim.chain, twin_mod._parse_vector(args.home_m, 3, "home-m")))
     sim.settle()
     lcm_types.load()
-    node = twin_mod.TwinNode(sim, cfg, lcm_url=args.lcm_url, arm_on_bus=False)
+    node = ControllerNode(sim, cfg, lcm_url=args.lcm_url, arm_on_bus=False)
     ctl = Controller(node, args.host, args.report_hz, args.control_port)
+    node.controller = ctl
     ctl.version = args.version_reply
     try:
         ctl.start()
