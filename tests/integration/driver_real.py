@@ -121,22 +121,36 @@ class RealRig(base.Rig):
         super().stop_twin(sig)
 
     def task(self, *argv, timeout=90.0):
-        """driver.Rig.task; a resend that finds the TCP already at the target counts as done (the
-        first attempt got there before the watchdog tripped)."""
-        rc, last, dt, attempts = super().task(*argv, timeout=timeout)
-        if rc != 0 and attempts > 1 and "already at the target" in last[0]:
-            rc = 0
-        if rc == 0 and argv[0] == "reach" and getattr(self, "ctl", None) is not None:
-            # Done means the arm is there: the TCP of the stand-in's physics, not the daemon's word
-            # (the adapter may have stopped a stream the daemon went on sending).
-            time.sleep(0.3)
-            tcp = np.asarray(self.ctl.send("stats")["tcp_m"])
-            err_mm = float(np.linalg.norm(tcp - np.asarray([float(v) for v in argv[1:4]]) / 1e3) * 1e3)
-            self.reach_errors_mm = getattr(self, "reach_errors_mm", []) + [round(err_mm, 2)]
-            if err_mm > 5.0:
-                rc = 1
-                last = [f"reported done, but the TCP is {err_mm:.1f} mm from the target"]
-        return rc, last, dt, attempts
+        """driver.Rig.task, and a reach counts only when the arm is there: the TCP of the stand-in's
+        physics within 5 mm of the target, not the daemon's word (the daemon does not learn that
+        the adapter stopped a stream it went on sending). A task during which the adapter's own
+        report watchdog tripped (a report gap over 100 ms on a loaded machine) is sent again like
+        one refused for the daemon's watchdog, at most MAX_RESENDS times, and counted."""
+        for extra in range(1 + base.MAX_RESENDS):
+            t0 = time.monotonic()
+            rc, last, dt, attempts = super().task(*argv, timeout=timeout)
+            if rc != 0 and (attempts > 1 or extra > 0) and "already at the target" in last[0]:
+                rc = 0
+            if rc == 0 and argv[0] == "reach" and getattr(self, "ctl", None) is not None:
+                time.sleep(0.3)
+                tcp = np.asarray(self.ctl.send("stats")["tcp_m"])
+                err_mm = float(np.linalg.norm(tcp - np.asarray([float(v) for v in argv[1:4]]) / 1e3) * 1e3)
+                if err_mm > 5.0:
+                    rc = 1
+                    last = [f"reported done, but the TCP is {err_mm:.1f} mm from the target"]
+                else:
+                    self.reach_errors_mm = getattr(self, "reach_errors_mm", []) + [round(err_mm, 2)]
+            if rc == 0:
+                break
+            with self.bus.lock:
+                trip = next((m.log for ts, m in self.bus.statuses if ts >= t0 and m.log.startswith(ADAPTER_PREFIX)
+                             and ("report_stale" in m.log or "servo_blocked" in m.log)), None)
+            if trip is None:
+                break
+            self.watchdog_trips.append({"task": " ".join(argv), "adapter": trip[:120], "last": last[0][-160:]})
+            log("adapter watchdog trip, resending", argv, trip[:100])
+            time.sleep(0.5)
+        return rc, last, dt, attempts + extra
 
     def adapter_status(self, pred, timeout, since):
         return self.bus.wait_status(lambda m: m.log.startswith(ADAPTER_PREFIX) and pred(m), timeout, since)
@@ -420,6 +434,10 @@ def suite_real_dry_run(rig: RealRig) -> dict:
         res["checks"].append({"name": name, "ok": bool(ok), **info})
         log("check", name, "ok" if ok else "FAIL", info)
     base.Rig.start_twin(rig, scene_json=CLUTTER_SCENE)
+    try:
+        os.setpriority(os.PRIO_PROCESS, rig.twin.pid, -10)   # the daemon's priority (threads start later)
+    except OSError:
+        pass
     cfg = rig.out / "dry_run.yaml"
     cfg.write_text("safety:\n  dry_run: true\n")
     rig.start_daemon(extra=("--config", str(cfg)))

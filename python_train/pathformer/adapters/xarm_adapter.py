@@ -12,7 +12,8 @@ Threads, and why (a servo_j in flight can block its caller for the SDK's 2 s tim
   report      the SDK's report thread: stamps freshness, publishes joint_state_t
   supervisor  every 5 ms: report freshness, servo_j in flight, connection; trips a stop
   stop        the only caller of a second, report-less connection: set_state(4) at once
-  lcm         receive: commands to a one-slot mailbox, e-stops straight to the stop thread
+  lcm         receive: commands to a one-slot mailbox; an e-stop is sent from here at once, on a
+              third connection of its own
 No lock is shared between the servo calls and the stop / supervisor paths.
 
 Stops latch. After any stop (e-stop, stale report, blocked servo_j, controller error, refused
@@ -91,6 +92,7 @@ class XarmAdapter:
                             verify_clear=verify_clear)
         self.arm = None                 # main connection (servo thread only)
         self.stop_arm = None            # stop connection (stop thread only)
+        self.estop_arm = None           # e-stop connection (LCM thread only)
         self.shutdown = threading.Event()
         # Mailbox: the newest admitted command; the servo thread takes it. The lock guards two
         # assignments and is never held around an SDK call.
@@ -168,7 +170,7 @@ class XarmAdapter:
             self.estop_engaged = True
             self.latched, self.streaming = "estop", False
             t0 = time.monotonic()
-            code = self._stop_controller()
+            code = self._stop_controller(self.estop_arm)
             self.counters["stops"] += 1
             self.events.append({"t_mono": round(t0, 6), "event": "stop_sent", "reason": "estop", "code": code,
                                 "ms": round((time.monotonic() - t0) * 1e3, 2)})
@@ -255,9 +257,10 @@ class XarmAdapter:
                 self.events.append({"t_mono": round(t0, 6), "event": "stop_sent", "reason": self._stop_reason,
                                     "code": code, "ms": round((time.monotonic() - t0) * 1e3, 2)})
 
-    def _stop_controller(self) -> int:
-        # Only this thread calls the stop connection; the servo thread replaces it on reconnect.
-        arm = self.stop_arm
+    def _stop_controller(self, arm=None) -> int:
+        # The stop thread uses the stop connection, an e-stop (LCM thread) its own one, so that an
+        # e-stop never waits behind a stop in flight; the servo thread replaces both on reconnect.
+        arm = arm if arm is not None else self.stop_arm
         if arm is None or not arm.connected:
             return -1
         try:
@@ -303,16 +306,17 @@ class XarmAdapter:
         while not self.shutdown.is_set():
             attempt += 1
             try:
-                for old in (self.arm, self.stop_arm):
+                for old in (self.arm, self.stop_arm, self.estop_arm):
                     if old is not None:
                         try:
                             old.disconnect()
                         except Exception:
                             pass
-                self.arm = self.stop_arm = None
+                self.arm = self.stop_arm = self.estop_arm = None
                 self.fresh.reset()
                 self.arm = self._open(enable_report=True)
                 self.stop_arm = self._open(enable_report=False)
+                self.estop_arm = self._open(enable_report=False)
                 self.connected = True
                 self.counters["connects"] += 1
                 self._event("connected", STATE_IDLE, f"{self.ip}, version {self.version!r}, attempt {attempt}; "
@@ -503,7 +507,7 @@ class XarmAdapter:
     def close(self) -> None:
         self.shutdown.set()
         self.streaming = False
-        for arm, final in ((self.stop_arm, True), (self.arm, False)):
+        for arm, final in ((self.stop_arm, True), (self.estop_arm, False), (self.arm, False)):
             if arm is None:
                 continue
             try:
