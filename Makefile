@@ -54,8 +54,9 @@ test-python: $(STAMPS)/venv
 test-cpp: build
 	cd $(BUILD) && ctest --output-on-failure -j$(JOBS) -LE real_cell_long
 
-# The real cell's long suites: 20 reaches and 10 pick-and-place tasks through pathformer-xarm, the
-# real xarm-python-sdk and the controller stand-in (tests/integration/driver_real.py).
+# The real cell's long suites: the faults with their reaction times, 20 reaches and 10
+# pick-and-place tasks through pathformer-xarm, the real xarm-python-sdk and the controller
+# stand-in (tests/integration/driver_real.py).
 real-cell: build
 	cd $(BUILD) && ctest --output-on-failure -L real_cell_long
 

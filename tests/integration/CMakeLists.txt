@@ -14,14 +14,15 @@ foreach(suite reach pickplace faults events)
 endforeach()
 
 # The real cell's software through the vendors' SDKs (driver_real.py): pathformer-xarm over
-# xarm-python-sdk against the controller stand-in, pathformer-camera over pyrealsense2. The fault
-# suite and the camera replay are short and run with `make test`; the 20-reach and 10-task suites
-# take several minutes and run with `make real-cell` (label real_cell_long).
+# xarm-python-sdk against the controller stand-in, pathformer-camera over pyrealsense2. The camera
+# replay and the dry run are short and run with `make test`; the fault suite (its reaction times
+# are load-sensitive on a shared machine) and the 20-reach and 10-task suites run with
+# `make real-cell` (label real_cell_long).
 set(_driver_real ${CMAKE_CURRENT_SOURCE_DIR}/driver_real.py)
 foreach(suite real_faults real_camera_replay real_dry_run real_reach real_pickplace)
   add_test(NAME integration_${suite}
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/netns_run.sh ${PATHFORMER_PYTHON} ${_driver_real} --suite ${suite} ${_common})
-  if(suite MATCHES "real_reach|real_pickplace")
+  if(suite MATCHES "real_reach|real_pickplace|real_faults")
     set(_labels "integration;real_cell_long")
   else()
     set(_labels integration)

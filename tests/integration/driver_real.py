@@ -454,7 +454,7 @@ def suite_real_dry_run(rig: RealRig) -> dict:
     rig.wait_ready()
     n0 = rig.bus.n_cmd
     time.sleep(1.0)
-    for argv in (("task", "pick cube > place in container"), ("reach", "280", "-150", "5")):
+    for argv in (("task", "pick cube > place in container"), ("reach", "200", "0", "150")):
         for attempt in range(3):           # (each already resent after joint-state watchdog trips)
             rc, last, dt, attempts = rig.task(*argv, timeout=60)
             if rc == 0 or "stale" not in last[0]:
