@@ -160,3 +160,25 @@ def test_extrinsics_errors(text, err):
 def test_extrinsics_missing_file():
     with pytest.raises(ValueError, match="cannot open"):
         extrinsics.load("/nonexistent/x.yaml")
+
+
+def test_colour_aligned_to_depth_rides_in_the_same_frame(extr):
+    sw = SoftwareCamera(32, 24, 30.0, 30.0, 15.5, 11.5, color=True)
+    src = sw.start()
+    conv = cam_mod.FrameConverter(extr, src.depth_units_m, color=True)
+    rgb = np.zeros((24, 32, 3), np.uint8)
+    rgb[..., 0] = 200
+    rgb[5, 7] = (1, 2, 3)
+    m = m_depth_only = None
+    sw.inject(_frames(sw, 1), rgb=rgb)
+    depth = src.wait(2000).get_depth_frame()
+    color = sw.color_queue.wait_for_frame(2000).as_video_frame()
+    m = conv.convert(depth, color)
+    m_depth_only = conv.convert(depth, None)
+    sw.stop()
+    assert m is not None, "no depth and colour frame"
+    msg, _ = messages.decode_depth_frame(m.encode())
+    got = messages.color_of(msg)
+    assert got is not None and got.shape == (24, 32, 3)
+    assert tuple(got[5, 7]) == (1, 2, 3) and got[0, 0, 0] == 200
+    assert messages.color_of(m_depth_only) is None

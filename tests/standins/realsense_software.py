@@ -34,11 +34,13 @@ class SoftwareCamera:
         self.depth_profile = self.sensor.add_video_stream(vs)
         self.sensor.add_read_only_option(rs.option.depth_units, depth_units_m)
         self.color_profile = None
+        self.color_sensor = None
         if color:
             cs = rs.video_stream()
             cs.type, cs.index, cs.uid, cs.width, cs.height, cs.fps = rs.stream.color, 0, 1, width, height, fps
             cs.bpp, cs.fmt, cs.intrinsics = 3, rs.format.rgb8, intr
-            self.color_profile = self.sensor.add_video_stream(cs)
+            self.color_sensor = self.dev.add_sensor("RGB Camera")
+            self.color_profile = self.color_sensor.add_video_stream(cs)
         self.dev.create_matcher(rs.matchers.default)
         self.units = depth_units_m
         self.serial = serial
@@ -52,8 +54,14 @@ class SoftwareCamera:
             # Frames are recorded only when they pass through the recorder's own sensor.
             self.recorder = rs.recorder(recorder_path, self.dev)
             self.reading = self.recorder.query_sensors()[0]
-        self.reading.open(profiles)
+        self.reading.open(profiles[:1])
         self.reading.start(self.syncer)
+        if self.color_profile is not None:
+            # Colour to a queue of its own: librealsense's syncer pairs a software device's two
+            # sensors only now and then, and the tests want every frame.
+            self.color_queue = rs.frame_queue(8, keep_frames=True)
+            self.color_sensor.open(self.color_profile)
+            self.color_sensor.start(self.color_queue)
         return Source(lambda timeout_ms: self.syncer.wait_for_frames(int(timeout_ms)), self.units, self.serial,
                       self.stop, False)
 
@@ -72,10 +80,13 @@ class SoftwareCamera:
             c.stride, c.bpp = self.w * 3, 3
             c.timestamp, c.domain, c.frame_number = ts, rs.timestamp_domain.hardware_clock, self.number
             c.profile = self.color_profile.as_video_stream_profile()
-            self.sensor.on_video_frame(c)
+            self.color_sensor.on_video_frame(c)
 
     def stop(self) -> None:
         try:
+            if self.color_profile is not None:
+                self.color_sensor.stop()
+                self.color_sensor.close()
             self.reading.stop()
             self.reading.close()
         except RuntimeError:

@@ -5,8 +5,8 @@
 
 Publishes every depth frame with the intrinsics the device reports for that stream, the depth in
 millimetres (z16 x the sensor's depth units), and T_base_camera from the calibration file
-(pathformer_calibrate; the daemon's loader format, see extrinsics.py). Colour aligned to depth is
-added when the bus type carries colour fields (color_encoding / color_data) and camera.color is on.
+(pathformer_calibrate; the daemon's loader format, see extrinsics.py). With camera.color, the
+colour stream aligned to depth (rs.align) goes into the same depth_frame_t (COLOR_RGB8).
 --playback replays a recording (rosbag2 .db3, as librealsense 2.59 writes); --record also writes one.
 
 Errors, each a message on stderr, a status_t (state error) and an exit code:
@@ -45,10 +45,6 @@ class CameraError(RuntimeError):
         self.code = code
 
 
-def has_color_fields(msg) -> bool:
-    return hasattr(msg, "color_encoding") and hasattr(msg, "color_data")
-
-
 def depth_to_mm(raw: np.ndarray, depth_units_m: float) -> np.ndarray:
     """z16 raw counts x depth units (m) -> uint16 millimetres (0 stays 0 = no return)."""
     if abs(depth_units_m - 0.001) < 1e-9:
@@ -68,6 +64,7 @@ class FrameConverter:
         self.last_number: int | None = None
         self.dropped = 0
         self.converted = 0
+        self.color_mismatch = 0
         self.warned_distortion = False
 
     def convert(self, depth, color=None):
@@ -89,23 +86,19 @@ class FrameConverter:
         self.last_number = n
         raw = np.asanyarray(depth.get_data()).reshape(h, w)
         mm = depth_to_mm(raw, self.depth_units_m)
+        rgb = None
+        # Colour only when aligned to this depth image (same size: rs.align made it so, or the
+        # device gives it so); anything else goes out depth-only (COLOR_NONE), counted.
+        if self.color and color is not None:
+            if color.get_width() == w and color.get_height() == h and \
+                    color.get_profile().format() == rs.format.rgb8:
+                rgb = np.asanyarray(color.get_data()).reshape(h, w, 3)
+            else:
+                self.color_mismatch += 1
         m = messages.depth_frame(mm, intr.fx, intr.fy, intr.ppx, intr.ppy, self.extr.T_base_camera,
-                                 self.extr.quaternion_xyzw, utime=int(time.time() * 1e6))
-        if has_color_fields(m):
-            self._set_color(m, color, w, h)
+                                 self.extr.quaternion_xyzw, utime=int(time.time() * 1e6), color_rgb8=rgb)
         self.converted += 1
         return m
-
-    def _set_color(self, m, color, w, h) -> None:
-        rgb = None
-        if self.color and color is not None and color.get_width() == w and color.get_height() == h:
-            rgb = np.asanyarray(color.get_data()).reshape(h, w, 3)
-        if rgb is None:
-            m.color_encoding, m.color_data_size, m.color_data = 0, 0, b""
-        else:
-            m.color_encoding = 1
-            m.color_data = np.ascontiguousarray(rgb, dtype=np.uint8).tobytes()
-            m.color_data_size = len(m.color_data)
 
 
 @dataclasses.dataclass
@@ -211,6 +204,7 @@ class CameraNode:
 
     def stats(self) -> dict:
         return {"frames": self.conv.converted, "dropped": self.conv.dropped, "timeouts": self.timeouts,
+                "color_mismatch": self.conv.color_mismatch,
                 "depth_units_m": self.source.depth_units_m, "serial": self.source.serial}
 
 
