@@ -343,8 +343,12 @@ def _fault_estop(rig, check, fig, trials=3):
         m.utime = int(time.time() * 1e6)
         m.engage = True
         m.source = "driver_real"
+        if hasattr(m, "auth"):           # an engage is obeyed unsigned; it must still encode
+            from pathformer import auth
+            m = auth.unsigned(m)
+        data = m.encode()
         t_e = time.monotonic()
-        rig.bus.publish(rig.ch["estop"], m.encode())
+        rig.bus.publish(rig.ch["estop"], data)
         time.sleep(0.3)
         t4 = _state4_after(rig, t_e)
         c.wait(60)

@@ -66,6 +66,18 @@ class Listener:
         self.lc.publish(ch, data)
 
 
+def encode(msg, channel: str, key_id: str | None):
+    """msg's bytes; where the types carry the auth field (pathformer.auth), signed with key_id (the
+    daemon's key for joint commands, a command sender's for e-stop clears) or left unsigned."""
+    if not hasattr(msg, "auth"):
+        return msg.encode()
+    from pathformer import auth
+    if key_id is None:
+        return auth.unsigned(msg).encode()
+    auth.ensure_keys([key_id])
+    return auth.Signer.from_key_id(key_id).sign(msg, channel)
+
+
 def command(t, seq, q, v=None, utime=None, gripper=0):
     m = t.joint_command_t()
     m.utime = int(time.time() * 1e6) if utime is None else utime
@@ -73,7 +85,7 @@ def command(t, seq, q, v=None, utime=None, gripper=0):
     m.position_rad = [float(x) for x in q]
     m.velocity_rad_s = [0.0] * 6 if v is None else [float(x) for x in v]
     m.gripper = gripper
-    return m.encode()
+    return encode(m, simcfg.load_config(None).channels.joint_command, "daemon")
 
 
 def adapter(out, name, *extra):
@@ -197,7 +209,7 @@ def main():
             m.utime = int(time.time() * 1e6)
             m.engage = engage
             m.source = "xarm_peer"
-            return m.encode()
+            return encode(m, ch.estop, None if engage else "test")   # a clear must be authenticated
         th = threading.Thread(target=stream, args=(80, 0.002), kwargs={"pause": 0.0})
         th.start()
         time.sleep(0.3)

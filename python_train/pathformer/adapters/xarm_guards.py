@@ -130,6 +130,9 @@ def make_verifiers(lcm_cfg, command_channel: str, estop_channel: str):
     (HMAC tags; key ids from the bus config's auth section), or (None, None, []) where the build
     has no authentication module. A key file that cannot be loaded is an error, never a silent
     fall-back to unauthenticated commands."""
+    from ..sim import lcm_types
+    if not hasattr(lcm_types.load().joint_command_t(), "auth"):
+        return None, None, []           # types without the auth field: nothing to verify
     try:
         from .. import auth
     except ImportError:
