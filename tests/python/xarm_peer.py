@@ -99,6 +99,9 @@ def main():
     out = Path(sys.argv[1])
     out.mkdir(parents=True, exist_ok=True)
     t = lcm_types.load()
+    if hasattr(t.joint_command_t(), "auth"):   # the adapter verifies: the keys must exist before it starts
+        from pathformer import auth
+        auth.ensure_keys(["daemon", "cmd", "test"])
     cfg = simcfg.load_config(None)
     bus = Listener(t, cfg)
     ch = cfg.channels
