@@ -11,6 +11,7 @@ adapter:
                                # run the daemon with config/pathformer_rt_first_run.yaml (0.6 rad/s)
   limit_margin_rad: 0.0087     # 0.5 deg inside the URDF joint limits
   max_lead_rad: 0.25           # a command further than this from the measured angles is refused
+  start_lead_rad: 0.05         # the first command of a stream (or after a pause) must start at the arm
   max_command_age_ms: 250.0
   max_command_lead_ms: 500.0
   servo_block_ms: 100.0        # a servo_j in flight this long stops the controller

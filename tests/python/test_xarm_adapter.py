@@ -58,7 +58,8 @@ def test_guard_admits_a_small_step(guard):
     ("nan", np.r_[np.nan, Q_HOME[1:]], {}, "not_finite"),
     ("far_beyond", np.r_[Q_HOME[:2], 9.0, Q_HOME[3:]], {}, "out_of_bounds"),
     ("fast_ff", Q_HOME, {"v": [2.0, 0, 0, 0, 0, 0]}, "velocity_limit"),
-    ("jump", Q_HOME + np.r_[0.4, 0, 0, 0, 0, 0], {}, "lead_limit"),
+    ("jump", Q_HOME + np.r_[0.4, 0, 0, 0, 0, 0], {}, "start_lead_limit"),
+    ("start_off_the_arm", Q_HOME + np.r_[0.08, 0, 0, 0, 0, 0], {}, "start_lead_limit"),
     ("stale", Q_HOME, {"age_us": 5_000_000}, "stale_command"),
     ("future", Q_HOME, {"age_us": -5_000_000}, "future_command"),
     ("bad_gripper", Q_HOME, {"gripper": 7}, "bad_enum"),
@@ -207,7 +208,7 @@ def test_adapter_against_the_standin_through_the_sdk(tmp_path):
     assert res["ramp_moved_rad"] == pytest.approx(0.12, abs=0.01), res
     # Bad commands: none moved the arm; each was counted; good commands still move it afterwards.
     assert res["bad_commands_moved_rad"] < 1e-4, res
-    for reason in ("not_finite", "out_of_bounds", "lead_limit", "velocity_limit", "stale_command", "malformed",
+    for reason in ("not_finite", "out_of_bounds", "start_lead_limit", "velocity_limit", "stale_command", "malformed",
                    "wrong_type"):
         assert res["counters"].get(f"rejected:{reason}", 0) >= 1, (reason, res["counters"])
     assert res["after_bad_moved_rad"] == pytest.approx(-0.06, abs=0.01), res

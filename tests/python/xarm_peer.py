@@ -182,7 +182,7 @@ def main():
         # Refused on the LCM thread (decode) or on the servo thread (against the measured state);
         # the latter only when the adapter can re-arm (fresh reports): sent again until the status
         # names the reason (a report gap on a loaded machine can latch the adapter meanwhile).
-        servo_side = {"jump": "lead_limit", "fast_feed_forward": "velocity_limit", "stale_utime": "stale_command"}
+        servo_side = {"jump": "start_lead_limit", "fast_feed_forward": "velocity_limit", "stale_utime": "stale_command"}
         for name, make in cases.items():
             for attempt in range(4):
                 t_b = time.monotonic()

@@ -26,6 +26,7 @@ class AdapterConfig:
     speed_scale: float = 0.25             # of the URDF velocity limits: the fastest command accepted
     limit_margin_rad: float = 0.0087      # commands stay this far inside the URDF joint limits (0.5 deg)
     max_lead_rad: float = 0.25            # a command this far from the measured position is refused
+    start_lead_rad: float = 0.05          # ... the first of a stream (or after a pause) this far
     max_command_age_ms: float = 250.0     # a command whose utime is older than this is stale
     max_command_lead_ms: float = 500.0    # ... or further in the future than this
     servo_block_ms: float = 100.0         # a servo_j in flight this long: stop the controller

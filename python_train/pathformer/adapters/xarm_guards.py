@@ -11,7 +11,8 @@ daemon already checked. Every command passes `CommandGuard.admit` (one place), i
                   one source of truth; the SDK's own check allows ~0.1 deg beyond them and lets NaN by)
   6. velocity     |velocity_rad_s| and the velocity implied by consecutive commands within
                   speed_scale x the URDF velocity limits
-  7. lead         at most max_lead_rad from the measured position (a stream that restarts elsewhere)
+  7. lead         at most max_lead_rad from the measured position; the first command of a stream
+                  (or after a pause) at most start_lead_rad (no joint-space jump off the path)
   8. fence        the TCP of the commanded angles inside the configured workspace box
 
 A refused command raises Rejected(reason) and changes nothing; the caller counts it and stops the
@@ -115,9 +116,15 @@ class CommandGuard:
                 j = int(fast[0])
                 raise Rejected("step_limit", f"joint{j + 1} moves {implied[j]:.3f} rad/s between commands > {self.vmax[j]:.3f}")
         lead = np.abs(q - np.asarray(q_measured, float))
-        if np.any(lead > self.cfg.max_lead_rad):
+        # A stream that starts (or resumes after a pause of more than a few periods) must start at
+        # the arm: in servo mode the controller runs straight to the newest set-point, so a first
+        # command away from the arm would be a joint-space jump off the planned path.
+        starting = self._last is None or (c.utime - self._last.utime) * 1e-6 > 5 * self.period_s
+        limit = self.cfg.start_lead_rad if starting else self.cfg.max_lead_rad
+        if np.any(lead > limit):
             j = int(np.argmax(lead))
-            raise Rejected("lead_limit", f"joint{j + 1} {lead[j]:.3f} rad from the measured position")
+            raise Rejected("start_lead_limit" if starting else "lead_limit",
+                           f"joint{j + 1} {lead[j]:.3f} rad from the measured position (limit {limit:.3f})")
         T, _, _ = robot_mod.forward_kinematics(self.chain, q[None])
         p = T[0, :3, 3]
         if np.any(p < self.fence_lo) or np.any(p > self.fence_hi):
