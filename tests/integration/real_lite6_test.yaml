@@ -9,3 +9,5 @@ adapter:
   # that shows it is 50-200 ms (a loaded 2-core machine), 0.1-0.4 rad at 2.14 rad/s. A real
   # controller answers in milliseconds: keep config/real_lite6.yaml's 0.25 there.
   max_lead_rad: 0.5
+  # Same reason: a stream that resumes after the daemon fell behind finds the arm that far back.
+  start_lead_rad: 0.3
