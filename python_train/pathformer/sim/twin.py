@@ -91,8 +91,13 @@ class TwinNode:
     """
 
     def __init__(self, sim: TwinSim, cfg: LcmConfig, lcm_url: str | None = None,
-                 servo_verifier: auth.Verifier | None = None, command_verifier: auth.Verifier | None = None):
+                 servo_verifier: auth.Verifier | None = None, command_verifier: auth.Verifier | None = None,
+                 arm_on_bus: bool = True):
+        """arm_on_bus=False: the arm is driven by someone else (the xArm controller stand-in of the
+        tests, which takes servo_j over TCP): no joint_command_t / estop_t subscriptions and no
+        joint_state_t; physics, depth, detections and plans as usual."""
         import lcm
+        self.arm_on_bus = arm_on_bus
         self.sim = sim
         self.cfg = cfg
         self.lock = threading.Lock()
@@ -114,9 +119,10 @@ class TwinNode:
         self._pending_cmds: list[bytes] = []
         self._pending_estops: list[bytes] = []
         self._pending_plan: bytes | None = None
-        self._subs = [self.lc.subscribe(ch.joint_command, lambda c, d: self._pending_cmds.append(d)),
-                      self.lc.subscribe(ch.estop, lambda c, d: self._pending_estops.append(d)),
-                      self.lc.subscribe(ch.plan, self._on_plan)]
+        self._subs = [self.lc.subscribe(ch.plan, self._on_plan)]
+        if arm_on_bus:
+            self._subs += [self.lc.subscribe(ch.joint_command, lambda c, d: self._pending_cmds.append(d)),
+                           self.lc.subscribe(ch.estop, lambda c, d: self._pending_estops.append(d))]
         for s in self._subs:
             try:
                 s.set_queue_capacity(0)
@@ -240,6 +246,8 @@ class TwinNode:
 
     # ---- servo thread
     def publish_joint_state(self) -> None:
+        if not self.arm_on_bus:
+            return
         s = self.sim
         with self.lock:
             m = messages.joint_state(s.q, s.qd, s.gripper_closed, s.gripper_width_m, s.held_label)
@@ -480,6 +488,20 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def sim_from_args(args) -> TwinSim:
+    """The TwinSim that the parsed arguments of build_parser() describe (also used by the xArm
+    controller stand-in of the tests, which takes the same scene / camera / injection options)."""
+    camera = CameraConfig(width=args.width, height=args.height, hfov_deg=args.hfov_deg,
+                          position_m=tuple(_parse_vector(args.camera_position_m, 3, "camera-position-m")),
+                          look_at_m=tuple(_parse_vector(args.camera_look_at_m, 3, "camera-look-at-m")),
+                          sees_robot=args.camera_sees_robot)
+    twin_cfg = TwinConfig(noise=not args.no_noise, seed=args.seed, camera=camera, color=not args.no_color,
+                          inject=InjectConfig(events=tuple(dict.fromkeys(args.inject)), trigger=args.inject_trigger,
+                                              delay_s=args.inject_delay_s, duration_s=args.inject_duration_s,
+                                              nudge_m=args.nudge_m, drift_speed_m_s=args.drift_speed_m_s))
+    return TwinSim(load_scene(args), twin_cfg, args.urdf)
+
+
 class _StopFlag:
     """Set by SIGINT / SIGTERM; installed before the (slow) set-up so that a stop during it still
     ends in a clean exit with the monitor summary."""
@@ -511,15 +533,8 @@ def main(argv=None) -> int:
         sys.stdout.write(cfg.to_yaml())
         return 0
     try:
-        camera = CameraConfig(width=args.width, height=args.height, hfov_deg=args.hfov_deg,
-                              position_m=tuple(_parse_vector(args.camera_position_m, 3, "camera-position-m")),
-                              look_at_m=tuple(_parse_vector(args.camera_look_at_m, 3, "camera-look-at-m")),
-                              sees_robot=args.camera_sees_robot)
-        twin_cfg = TwinConfig(noise=not args.no_noise, seed=args.seed, camera=camera, color=not args.no_color,
-                              inject=InjectConfig(events=tuple(dict.fromkeys(args.inject)), trigger=args.inject_trigger,
-                                                  delay_s=args.inject_delay_s, duration_s=args.inject_duration_s,
-                                                  nudge_m=args.nudge_m, drift_speed_m_s=args.drift_speed_m_s))
-        sim = TwinSim(load_scene(args), twin_cfg, args.urdf)
+        sim = sim_from_args(args)
+        camera, twin_cfg = sim.cfg.camera, sim.cfg
     except ValueError as e:
         print(f"pathformer-sim: {e}", file=sys.stderr)
         return 2
