@@ -466,6 +466,7 @@ def suite_faults(rig: Rig) -> dict:
     depth.T_base_camera_quaternion_xyzw = [1.0, 0.0, 0.0, 0.0]
     depth.data = bytes(4096)
     depth.data_size = len(depth.data)
+    depth.color_encoding, depth.color_data_size, depth.color_data = 0, 0, b""   # no colour image
     cases = {
         "truncated_task": (rig.ch["task_request"], _task_bytes(t, 77, "reach 200 -230 5")[:-7]),
         "wrong_type_on_task_channel": (rig.ch["task_request"], good_js),
