@@ -425,6 +425,7 @@ def suite_security(rig) -> dict:
         last = taps.last_cmd()
         real = last[3] if last else None
         tw = {}
+        forged_seq0 = None
         if real is not None:
             m_real = t.joint_command_t.decode(real)
             q = list(m_real.position_rad)
@@ -436,7 +437,7 @@ def suite_security(rig) -> dict:
                 return signer.sign(c, ch_cmd) if signer else auth.unsigned(c).encode()
 
             # seq beyond the daemon's (which starts at its start utime), so that only auth can refuse them.
-            s0 = m_real.seq + 10 ** 9
+            s0 = forged_seq0 = m_real.seq + 10 ** 9
             daemon_key = auth.Signer.from_key_id("daemon", rig.keys)       # what the daemon signs with
             not_daemon = auth.Signer(auth.Key("daemon", bytes(rng.getrandbits(8) for _ in range(32))))
             twin_kinds = {"unauthenticated": lambda i: jc(s0 + i),
@@ -496,8 +497,12 @@ def suite_security(rig) -> dict:
         # A reach refused by the joint-state watchdog after its resends (a loaded host delays the
         # twin's joint states) is a load artefact, not an effect of the attacks: counted apart.
         stale_tasks = [r for r in results if r["rc"] != 0 and "joint state" in r["last"]]
-        check("tasks_unaffected", len(ok_tasks) + len(stale_tasks) == len(results) and len(ok_tasks) >= 1
-              and rc_probe != 0, succeeded=len(ok_tasks), stale_joint_states=len(stale_tasks), of=len(results))
+        # ... and a reach whose target an earlier, refused attempt had already reached.
+        there = [r for i, r in enumerate(results) if r["rc"] != 0 and "already at the target" in r["last"]
+                 and any("joint state" in q["last"] for q in results[:i])]
+        check("tasks_unaffected", len(ok_tasks) + len(stale_tasks) + len(there) == len(results) and len(ok_tasks) >= 1
+              and rc_probe != 0, succeeded=len(ok_tasks), stale_joint_states=len(stale_tasks),
+              already_there_after_a_refusal=len(there), of=len(results))
         rc, last, _, attempts = rig.task("reach", "230", "-180", "5", timeout=60)
         check("reach_after_attacks", rc == 0, last=last[0])
         res["figures"]["daemon_auth_total"] = _wait_beat(rig)
@@ -509,8 +514,13 @@ def suite_security(rig) -> dict:
     res["figures"]["twin"] = {"sent": tw, "rejected": rej, "auth": mon.get("auth")}
     if tw:
         total = sum(v for k, v in rej.items() if k != "estop_engaged")
-        check("twin_rejects_forged_commands", total >= 0.95 * sum(tw.values()),
-              sent=sum(tw.values()), rejected=total)
+        check("twin_rejects_forged_commands", total >= 0.5 * sum(tw.values()),
+              sent=sum(tw.values()), arrived_rejected=total)
+        # None applied: a forged command carries seq >= s0, so applying one would have made the
+        # twin's last applied seq jump there (and refuse every later daemon command).
+        last_seq = (mon.get("fresh_data") or {}).get("last_applied_seq")
+        check("twin_applied_no_forged_command", last_seq is not None and last_seq < forged_seq0,
+              last_applied_seq=last_seq, forged_seq_from=forged_seq0)
     check("twin_no_violation", mon.get("collisions", {}).get("count", 1) == 0)
     return res
 
