@@ -113,10 +113,12 @@ def _monitor_of_last_twin(rig):
 
 
 # ----------------------------------------------------------------------------------------- freshness
-def _pause_run(rig, taps, check, tag, targets, load_procs=0):
-    """A reach; once 10 of its commands went out, the twin is stopped for 300 ms. On a loaded host
+def _pause_run(rig, taps, check, tag, targets, load_procs=0, mid=10):
+    """A reach; once `mid` of its commands went out, the twin is stopped for 300 ms. On a loaded host
     the watchdog may refuse the reach before it streams: sent again (at most 8 times)."""
-    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(load_procs)]
+    # Busy loops at nice 5: load on top of whatever the host runs, yet the twin still gets to publish
+    # joint states often enough for the daemon to stream (the pause is what is under test).
+    busy = [subprocess.Popen([sys.executable, "-c", "import os; os.nice(5)\nwhile True: pass"]) for _ in range(load_procs)]
     rc, last, streamed, attempts = 1, "", False, 0
     try:
         time.sleep(0.5 if load_procs else 0.0)
@@ -125,9 +127,9 @@ def _pause_run(rig, taps, check, tag, targets, load_procs=0):
             # Alternating targets: a refused attempt may have moved the arm part of the way.
             cmd = rig.spawn_cmd("reach", *map(str, targets[(attempts - 1) % len(targets)]), timeout=40)
             end = time.monotonic() + 15
-            while taps.n_cmds() < n0 + 10 and time.monotonic() < end and cmd.p.poll() is None:
+            while taps.n_cmds() < n0 + mid and time.monotonic() < end and cmd.p.poll() is None:
                 time.sleep(0.002)
-            streamed = taps.n_cmds() >= n0 + 10   # mid-motion (a reach here streams >= 60)
+            streamed = taps.n_cmds() >= n0 + mid   # mid-motion (a reach here streams >= 60)
             if streamed:
                 break
             cmd.wait(40)
@@ -164,7 +166,7 @@ def suite_freshness(rig) -> dict:
         r = rig.bus.wait_status(lambda m: m.state == 0, 10.0, since=time.monotonic())
         check("ready_again", r is not None)
         time.sleep(0.5)
-        seq_load = _pause_run(rig, taps, check, "loaded", [(200, -230, 5), (250, -180, 40)], load_procs=5)
+        seq_load = _pause_run(rig, taps, check, "loaded", [(200, -230, 5), (250, -180, 40)], load_procs=5, mid=3)
     finally:
         taps.close()
         rig.stop_twin()
@@ -195,12 +197,21 @@ def suite_crash(rig) -> dict:
     rig.wait_ready()
     taps = Taps(rig)
     try:
-        n0 = taps.n_cmds()
-        cmd = rig.spawn_cmd("reach", "250", "-205", "5", timeout=30)
-        rid = cmd.wait_rid(10.0)
-        end = time.monotonic() + 20
-        while taps.n_cmds() < n0 + 30 and time.monotonic() < end:
-            time.sleep(0.002)
+        # Kill while the request is still running (on a loaded host the watchdog may end it first:
+        # then another reach, at most 6).
+        for k in range(6):
+            n0 = taps.n_cmds()
+            cmd = rig.spawn_cmd("reach", *[("250", "-205", "5"), ("190", "-235", "40")][k % 2], timeout=30)
+            rid = cmd.wait_rid(10.0)
+            end = time.monotonic() + 20
+            while taps.n_cmds() < n0 + 30 and time.monotonic() < end and cmd.p.poll() is None:
+                time.sleep(0.002)
+            running = taps.n_cmds() >= n0 + 30 and not any(m.result in (1, 2, 3) for _, m in rig.bus.statuses_of(rid))
+            if running:
+                break
+            cmd.wait(35)
+            rig.bus.wait_status(lambda m: m.state == 0, 10.0, since=time.monotonic())
+        res["figures"]["kill_attempts"] = k + 1
         t_kill = time.monotonic()
         rig.daemon.send_signal(signal.SIGKILL)
         rig.daemon.wait()
