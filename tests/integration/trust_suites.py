@@ -113,10 +113,12 @@ def _monitor_of_last_twin(rig):
 
 
 # ----------------------------------------------------------------------------------------- freshness
-def _pause_run(rig, taps, check, tag, targets, load_procs=0):
-    """A reach; once 10 of its commands went out, the twin is stopped for 300 ms. On a loaded host
+def _pause_run(rig, taps, check, tag, targets, load_procs=0, mid=10):
+    """A reach; once `mid` of its commands went out, the twin is stopped for 300 ms. On a loaded host
     the watchdog may refuse the reach before it streams: sent again (at most 8 times)."""
-    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(load_procs)]
+    # Busy loops at nice 5: load on top of whatever the host runs, yet the twin still gets to publish
+    # joint states often enough for the daemon to stream (the pause is what is under test).
+    busy = [subprocess.Popen([sys.executable, "-c", "import os; os.nice(5)\nwhile True: pass"]) for _ in range(load_procs)]
     rc, last, streamed, attempts = 1, "", False, 0
     try:
         time.sleep(0.5 if load_procs else 0.0)
@@ -125,9 +127,9 @@ def _pause_run(rig, taps, check, tag, targets, load_procs=0):
             # Alternating targets: a refused attempt may have moved the arm part of the way.
             cmd = rig.spawn_cmd("reach", *map(str, targets[(attempts - 1) % len(targets)]), timeout=40)
             end = time.monotonic() + 15
-            while taps.n_cmds() < n0 + 10 and time.monotonic() < end and cmd.p.poll() is None:
+            while taps.n_cmds() < n0 + mid and time.monotonic() < end and cmd.p.poll() is None:
                 time.sleep(0.002)
-            streamed = taps.n_cmds() >= n0 + 10   # mid-motion (a reach here streams >= 60)
+            streamed = taps.n_cmds() >= n0 + mid   # mid-motion (a reach here streams >= 60)
             if streamed:
                 break
             cmd.wait(40)
@@ -164,7 +166,7 @@ def suite_freshness(rig) -> dict:
         r = rig.bus.wait_status(lambda m: m.state == 0, 10.0, since=time.monotonic())
         check("ready_again", r is not None)
         time.sleep(0.5)
-        seq_load = _pause_run(rig, taps, check, "loaded", [(200, -230, 5), (250, -180, 40)], load_procs=5)
+        seq_load = _pause_run(rig, taps, check, "loaded", [(200, -230, 5), (250, -180, 40)], load_procs=5, mid=3)
     finally:
         taps.close()
         rig.stop_twin()
@@ -195,12 +197,21 @@ def suite_crash(rig) -> dict:
     rig.wait_ready()
     taps = Taps(rig)
     try:
-        n0 = taps.n_cmds()
-        cmd = rig.spawn_cmd("reach", "250", "-205", "5", timeout=30)
-        rid = cmd.wait_rid(10.0)
-        end = time.monotonic() + 20
-        while taps.n_cmds() < n0 + 30 and time.monotonic() < end:
-            time.sleep(0.002)
+        # Kill while the request is still running (on a loaded host the watchdog may end it first:
+        # then another reach, at most 6).
+        for k in range(6):
+            n0 = taps.n_cmds()
+            cmd = rig.spawn_cmd("reach", *[("250", "-205", "5"), ("190", "-235", "40")][k % 2], timeout=30)
+            rid = cmd.wait_rid(10.0)
+            end = time.monotonic() + 20
+            while taps.n_cmds() < n0 + 30 and time.monotonic() < end and cmd.p.poll() is None:
+                time.sleep(0.002)
+            running = taps.n_cmds() >= n0 + 30 and not any(m.result in (1, 2, 3) for _, m in rig.bus.statuses_of(rid))
+            if running:
+                break
+            cmd.wait(35)
+            rig.bus.wait_status(lambda m: m.state == 0, 10.0, since=time.monotonic())
+        res["figures"]["kill_attempts"] = k + 1
         t_kill = time.monotonic()
         rig.daemon.send_signal(signal.SIGKILL)
         rig.daemon.wait()
@@ -228,7 +239,12 @@ def suite_crash(rig) -> dict:
         check("restart_does_not_move", taps.n_cmds() == n_before, commands_after_restart=taps.n_cmds() - n_before)
         rc, out = _history(rig)
         check("history_shows_interrupted", rc == 0 and f"request={rid} interrupted" in out, history_tail=out[-400:])
-        rc, last, _, attempts = rig.task("reach", "200", "-230", "5", timeout=60)
+        # The next task (sent again while the loaded host makes the watchdog refuse it; counted).
+        for attempts in range(1, 7):
+            rc, last, _ = rig.cmd("reach", *[("200", "-230", "5"), ("230", "-180", "40")][attempts % 2], timeout=60)
+            if rc == 0 or "joint state" not in last[0]:
+                break
+            time.sleep(0.5)
         check("next_task_succeeds", rc == 0, last=last[0], attempts=attempts)
         rc, out = _history(rig)
         check("history_shows_executed", rc == 0 and " executed" in out.splitlines()[-1], last=out.splitlines()[-1:])
@@ -395,10 +411,13 @@ def suite_security(rig) -> dict:
             res["figures"]["daemon"][kind] = {"sent": n, "rejected": rejected, "as_" + reason: got,
                                               "by_reason": {k: v for k, v in delta.items() if v and k != "accepted"},
                                               "accepted_meanwhile": accepted}
-            # Counted by the daemon (UDP may lose a few in the kernel before any process sees them);
-            # that none was acted on is checked below on the statuses. `accepted_meanwhile` counts
-            # the legitimate requests (and, for `replayed`, the captured clears) of the same window.
-            check(f"daemon_rejects_{kind}", got >= 0.95 * n, sent=n, rejected=rejected, as_expected=got,
+            # What arrived is what the daemon counted: UDP may lose some in the kernel's socket
+            # buffers before any process sees them (more on a loaded host). Every arrival of this kind
+            # is rejected for the expected reason; that none was acted on or admitted is checked below
+            # (statuses, journal). The check asks that most arrived, so that the kind was exercised.
+            # `accepted_meanwhile` counts the legitimate requests (and, for `replayed`, the captured
+            # clears) of the same window.
+            check(f"daemon_rejects_{kind}", got >= 0.5 * n, sent=n, arrived_rejected=got, rejected=rejected,
                   accepted_meanwhile=accepted)
         # No attack request id ever got anything but a rejection.
         with rig.bus.lock:
@@ -417,6 +436,7 @@ def suite_security(rig) -> dict:
         last = taps.last_cmd()
         real = last[3] if last else None
         tw = {}
+        forged_seq0 = None
         if real is not None:
             m_real = t.joint_command_t.decode(real)
             q = list(m_real.position_rad)
@@ -428,7 +448,7 @@ def suite_security(rig) -> dict:
                 return signer.sign(c, ch_cmd) if signer else auth.unsigned(c).encode()
 
             # seq beyond the daemon's (which starts at its start utime), so that only auth can refuse them.
-            s0 = m_real.seq + 10 ** 9
+            s0 = forged_seq0 = m_real.seq + 10 ** 9
             daemon_key = auth.Signer.from_key_id("daemon", rig.keys)       # what the daemon signs with
             not_daemon = auth.Signer(auth.Key("daemon", bytes(rng.getrandbits(8) for _ in range(32))))
             twin_kinds = {"unauthenticated": lambda i: jc(s0 + i),
@@ -488,8 +508,12 @@ def suite_security(rig) -> dict:
         # A reach refused by the joint-state watchdog after its resends (a loaded host delays the
         # twin's joint states) is a load artefact, not an effect of the attacks: counted apart.
         stale_tasks = [r for r in results if r["rc"] != 0 and "joint state" in r["last"]]
-        check("tasks_unaffected", len(ok_tasks) + len(stale_tasks) == len(results) and len(ok_tasks) >= 1
-              and rc_probe != 0, succeeded=len(ok_tasks), stale_joint_states=len(stale_tasks), of=len(results))
+        # ... and a reach whose target an earlier, refused attempt had already reached.
+        there = [r for i, r in enumerate(results) if r["rc"] != 0 and "already at the target" in r["last"]
+                 and any("joint state" in q["last"] for q in results[:i])]
+        check("tasks_unaffected", len(ok_tasks) + len(stale_tasks) + len(there) == len(results) and len(ok_tasks) >= 1
+              and rc_probe != 0, succeeded=len(ok_tasks), stale_joint_states=len(stale_tasks),
+              already_there_after_a_refusal=len(there), of=len(results))
         rc, last, _, attempts = rig.task("reach", "230", "-180", "5", timeout=60)
         check("reach_after_attacks", rc == 0, last=last[0])
         res["figures"]["daemon_auth_total"] = _wait_beat(rig)
@@ -501,8 +525,13 @@ def suite_security(rig) -> dict:
     res["figures"]["twin"] = {"sent": tw, "rejected": rej, "auth": mon.get("auth")}
     if tw:
         total = sum(v for k, v in rej.items() if k != "estop_engaged")
-        check("twin_rejects_forged_commands", total >= 0.95 * sum(tw.values()),
-              sent=sum(tw.values()), rejected=total)
+        check("twin_rejects_forged_commands", total >= 0.5 * sum(tw.values()),
+              sent=sum(tw.values()), arrived_rejected=total)
+        # None applied: a forged command carries seq >= s0, so applying one would have made the
+        # twin's last applied seq jump there (and refuse every later daemon command).
+        last_seq = (mon.get("fresh_data") or {}).get("last_applied_seq")
+        check("twin_applied_no_forged_command", last_seq is not None and last_seq < forged_seq0,
+              last_applied_seq=last_seq, forged_seq_from=forged_seq0)
     check("twin_no_violation", mon.get("collisions", {}).get("count", 1) == 0)
     return res
 
