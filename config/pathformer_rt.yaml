@@ -7,9 +7,8 @@ extrinsics: ""     # T_base_camera YAML; "" = the pose each depth frame carries
 omega_path: ""     # raw Omega dump (python -m pathformer.workspace --dump-omega); "" = compute once, cache
 cache_dir: ""      # "" = $PATHFORMER_CACHE or ~/.cache/pathformer
 
-planning:
-  decoder: greedy            # default decoder (a request may ask for beam)
-  max_beam_width: 8
+planning:                    # the decoder is each request's (task_request_t.decoder)
+  max_beam_width: 8          # widest beam a request may ask for
   retry_beam_width: 5        # a failed greedy decode is decoded again by this beam before A* (0 = off)
   detour_retry_ratio: 0      # e.g. 1.2: a greedy path > 1.2 x the waypoints' L1 length + 2 cells is decoded by the retry beam too, the shorter kept (0 = off)
   tcp_tolerance_m: 0.001     # IK accepts a Cartesian waypoint within 1 mm

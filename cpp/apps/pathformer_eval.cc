@@ -35,7 +35,7 @@ using Json = nlohmann::ordered_json;
 constexpr const char* kUsage =
     "usage: pathformer_eval --corpus DIR --split val|train|all --decoder greedy|beam [--beam N]\n"
     "                       [--model PATH] [--limit N] [--t-max N] [--value-weight W]\n"
-    "                       [--turn-penalty T] [--dominance true|false] [--rollout true|false]\n"
+    "                       [--turn-penalty T] [--rollout true|false]\n"
     "                       [--rollout-tau T] [--rollout-width N] [--leg-best true|false]\n"
     "                       [--beam-prune X] --out OUT\n"
     "Decodes every trajectory of the corpus split with the policy alone (no fallback) and writes\n"
@@ -50,7 +50,7 @@ struct Args {
   int rollout_width = 0;  // 0 = the model's
   // Beam options; unset = the model's exported defaults.
   std::optional<double> value_weight, turn_penalty, rollout_tau;
-  std::optional<bool> dominance, rollout, leg_best;
+  std::optional<bool> rollout, leg_best;
   std::optional<double> beam_prune;  // LatticeDecoder::Config::beam_prune; unset = 0, the exact beam
 };
 
@@ -78,7 +78,7 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
     if (flag == "-h" || flag == "--help") return "help";
     static const char* known[] = {"--corpus", "--split", "--decoder", "--beam", "--model",
                                   "--limit", "--t-max", "--out", "--value-weight",
-                                  "--turn-penalty", "--dominance", "--beam-prune", "--rollout",
+                                  "--turn-penalty", "--beam-prune", "--rollout",
                                   "--rollout-tau", "--rollout-width", "--leg-best"};
     if (std::find(std::begin(known), std::end(known), flag) == std::end(known)) {
       return "unknown argument '" + flag + "'";
@@ -125,8 +125,7 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
     }
     *dst = x;
   }
-  const std::pair<const char*, std::optional<bool>*> bools[] = {{"--dominance", &a->dominance},
-                                                                 {"--rollout", &a->rollout},
+  const std::pair<const char*, std::optional<bool>*> bools[] = {{"--rollout", &a->rollout},
                                                                  {"--leg-best", &a->leg_best}};
   for (const auto& [flag, dst] : bools) {
     if (!kv.count(flag)) continue;
@@ -217,7 +216,6 @@ int main(int argc, char** argv) {
   if (args.t_max > 0) dc.t_max = args.t_max;
   dc.value_weight = args.value_weight;
   dc.turn_penalty = args.turn_penalty;
-  dc.dominance = args.dominance;
   dc.rollout = args.rollout;
   dc.rollout_tau = args.rollout_tau;
   if (args.rollout_width > 0) dc.rollout_width = args.rollout_width;
@@ -292,7 +290,6 @@ int main(int argc, char** argv) {
                         {"merge", decoder.merge()},
                         {"leg_stop", decoder.leg_stop()},
                         {"closed", decoder.closed()},
-                        {"dominance", decoder.dominance()},
                         {"rollout", decoder.rollout()},
                         {"rollout_tau", decoder.rollout() ? decoder.rollout_tau() : 0.0},
                         {"rollout_width", decoder.rollout() ? decoder.rollout_width() : 1},

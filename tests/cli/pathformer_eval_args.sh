@@ -20,21 +20,21 @@ for bad in -1 nan inf 1e999 0.1x ""; do
   refuse "--turn-penalty must be a finite number >= 0" $base --turn-penalty "$bad"
   refuse "--beam-prune must be a finite number >= 0" $base --beam-prune "$bad"
 done
-refuse "--dominance must be true or false" $base --dominance yes
+refuse "--leg-best must be true or false" $base --leg-best yes
 refuse "--value-weight given twice" $base --value-weight 0.1 --value-weight 0.2
 refuse "--turn-penalty needs a value" $base --turn-penalty
-refuse "unknown argument '--dominant'" $base --dominant true
+refuse "unknown argument '--dominance'" $base --dominance true
 [ -e "$TMP/o" ] && { echo "FAIL: a refused command wrote $TMP/o"; fail=1; }
 
 # The options in effect: a 6-trajectory corpus, the embedded model's beam with each option set.
 (cd "$SRC/python_train" && "$PY" -m pathformer.cli corpus --n 6 --seed 5 --quiet --out "$TMP/c") > "$TMP/c.log" 2>&1 \
   || { echo "FAIL: corpus generation, see:"; cat "$TMP/c.log"; exit 1; }
 "$EVAL" --corpus "$TMP/c" --split all --decoder beam --value-weight 0.25 --turn-penalty 0.75 \
-  --dominance true --beam-prune 3.5 --out "$TMP/e" > "$TMP/e.log" 2>&1 || { echo "FAIL: eval, see:"; cat "$TMP/e.log"; exit 1; }
+  --leg-best false --beam-prune 3.5 --out "$TMP/e" > "$TMP/e.log" 2>&1 || { echo "FAIL: eval, see:"; cat "$TMP/e.log"; exit 1; }
 "$PY" - "$TMP/e/metrics.json" <<'PYEOF' || fail=1
 import json, sys
 d = json.load(open(sys.argv[1]))["decode_config"]
-want = {"value_weight": 0.25, "turn_penalty": 0.75, "dominance": True, "merge": True, "prune": 3.5}
+want = {"value_weight": 0.25, "turn_penalty": 0.75, "leg_best": False, "merge": True, "prune": 3.5}
 bad = {k: d.get(k) for k, v in want.items() if d.get(k) != v}
 if bad:
     print("FAIL: decode_config", bad, "expected", want)

@@ -12,7 +12,7 @@ extern const char* const kUsage;
 struct Args {
   std::string corpus, model, python;  // python defaults to the build's PATHFORMER_PYTHON
   // seed 97: no shipped model was trained or tuned on it (training corpora 0-4, tuning 7, the
-  // shipped-model test 11); seed 3 was the default until stage 4 trained on it.
+  // shipped-model test 11); seed 3 is a training corpus.
   int n = 300, seed = 97, requests = 100, frames = 30, kv_reps = 20, cpu = -1;
   double ompl_time_limit_s = 1.0;
   double beam_prune = 4.0;  // the pruned beam variants' threshold, nats

@@ -26,13 +26,15 @@
 #include <vector>
 
 #include "bench_args.h"
+#include "bench_decode_samples.h"
+#include "bench_micro.h"
+#include "bench_selection.h"
 #include "bench_stats.h"
 #include "bench_workload.h"
 #include "ompl_peer.h"
 #include "pathformer/collision/collision_checker.h"
 #include "pathformer/kinematics/ik_solver.h"
 #include "pathformer/kinematics/robot_model.h"
-#include "pathformer/perception/integration_benchmark.h"
 #include "pathformer/planning/astar.h"
 #include "pathformer/planning/lattice_decoder.h"
 #include "pathformer/planning/motion_planner.h"
@@ -79,51 +81,6 @@ void Progress(const std::string& msg) { std::fprintf(stderr, "pathformer_bench: 
 
 Json LoadJson(const std::array<double, 3>& l) { return Json::array({l[0], l[1], l[2]}); }
 
-// Samples of one decoder, by length class.
-struct DecodeSamples {
-  std::vector<double> traj_ms[3], traj_cpu_ms[3], step_ms[3];  // [all, short, long]
-  std::vector<double> overhead_us_per_step, step_t10_ms, step_t100_ms;
-  std::vector<double> traj_ms_60;  // decoded paths of 50..70 moves (the issue's "60-step path")
-  int success = 0, n = 0, terminated = 0;
-  long steps = 0, moves = 0;
-
-  void Add(const DecodeResult& r, bool ok, bool is_short, double cpu_ms) {
-    const int len = static_cast<int>(r.path.size());
-    if (len >= 50 && len <= 70) traj_ms_60.push_back(r.wall_ms);
-    moves += len;
-    for (int c : {0, is_short ? 1 : 2}) {
-      traj_ms[c].push_back(r.wall_ms);
-      traj_cpu_ms[c].push_back(cpu_ms);
-      step_ms[c].insert(step_ms[c].end(), r.step_ms.begin(), r.step_ms.end());
-    }
-    if (r.steps > 0) overhead_us_per_step.push_back(1e3 * (r.wall_ms - r.policy_ms) / r.steps);
-    if (r.step_ms.size() > 10) step_t10_ms.push_back(r.step_ms[10]);
-    if (r.step_ms.size() > 100) step_t100_ms.push_back(r.step_ms[100]);
-    success += ok ? 1 : 0;
-    terminated += r.terminated ? 1 : 0;
-    steps += r.steps;
-    ++n;
-  }
-
-  Json ToJson() const {
-    Json j;
-    j["success_rate"] = Rate(success, n);
-    j["terminated_rate"] = Rate(terminated, n);
-    j["steps_mean"] = Round(n > 0 ? static_cast<double>(steps) / n : 0.0);
-    j["moves_mean"] = Round(n > 0 ? static_cast<double>(moves) / n : 0.0);
-    j["trajectory_ms_50_to_70_moves"] = Summary(traj_ms_60);
-    const char* names[3] = {"all", "short", "long"};
-    for (int c = 0; c < 3; ++c) {
-      j["trajectory_ms"][names[c]] = Summary(traj_ms[c]);
-    }
-    j["trajectory_cpu_ms"]["all"] = Summary(traj_cpu_ms[0]);
-    for (int c = 0; c < 3; ++c) j["step_ms"][names[c]] = Summary(step_ms[c]);
-    j["step_ms_at_t10"] = Summary(step_t10_ms);
-    j["step_ms_at_t100"] = Summary(step_t100_ms);
-    j["decoder_overhead_us_per_step"] = Summary(overhead_us_per_step);
-    return j;
-  }
-};
 
 double P50(const std::vector<double>& v) { return Percentile(v, 50.0); }
 
@@ -219,7 +176,7 @@ int main(int argc, char** argv) {
   LatticeDecoder::Config sc = gc;
   sc.speculative_draft = draft;  // the runtime's default unless --draft
   LatticeDecoder greedy_spec(policy.get(), sc);
-  LatticeDecoder::Config ssc = sc;  // the previous draft: straight runs
+  LatticeDecoder::Config ssc = sc;  // the straight-run draft, side by side
   ssc.draft_source = LatticeDecoder::Config::DraftSource::kStraight;
   LatticeDecoder greedy_spec_straight(policy.get(), ssc);
   LatticeDecoder::Config bc;
@@ -326,62 +283,12 @@ int main(int argc, char** argv) {
     if (!(s = beam.Decode(d, &r)).ok()) return Fail("warm-up decode: " + s.ToString());
   }
 
-  // 3. Request selection. The corpus's free cells know the TCP's clearance only, so a start or
-  // waypoint can put the arm's body into a tall object; no planner can solve such a request
-  // (OMPL reports an invalid start/goal), and counting it would measure the corpus, not the
-  // planners. A request is benchmarked when the IK solutions of its start (from home) and of its
-  // waypoints (chained) are collision free; the others are skipped and counted.
-  struct Selected {
-    int index;
-    Vector6d q_start;
-    std::vector<Vector6d> q_chain;  // start, then one per waypoint (OMPL's queries)
-    double goal_ik_ms;
-  };
+  // 3. Request selection: arm-feasible requests only (bench_selection.h).
   std::vector<Selected> selected;
   std::map<std::string, int> skipped;
-  {
-    int scene = -1;
-    for (int i = 0; i < static_cast<int>(w.corpus.trajectories.size()) && static_cast<int>(selected.size()) < n_req; ++i) {
-      const CorpusTrajectory& t = w.corpus.trajectories[i];
-      if (t.scene != scene) {
-        if (!(s = checker->SetEnvironment(w.trees[t.scene], w.T_base_map)).ok()) return Fail(s.ToString());
-        if (!(s = checker_unsliced->SetEnvironment(w.trees[t.scene], w.T_base_map)).ok()) return Fail(s.ToString());
-        scene = t.scene;
-      }
-      Selected sel{i, Vector6d::Zero(), {}, 0.0};
-      IkSolver::Report rep;
-      s = ik.SolveToolDown(centre(t.start), q_home, &sel.q_start, &rep);
-      if (!s.ok() || rep.pos_err_m > planner.config().tcp_tolerance_m) {
-        ++skipped["start_no_ik"];
-        continue;
-      }
-      if (checker->InCollision(sel.q_start)) {
-        ++skipped["start_arm_in_collision"];
-        continue;
-      }
-      sel.q_chain.push_back(sel.q_start);
-      const char* why = nullptr;
-      Stopwatch sw;
-      for (const Waypoint& wp : w.requests[i].waypoints) {
-        Vector6d q;
-        s = ik.SolveToolDown(centre(wp.cell), sel.q_chain.back(), &q, &rep);
-        if (!s.ok() || rep.pos_err_m > planner.config().tcp_tolerance_m) {
-          why = "waypoint_no_ik";
-          break;
-        }
-        if (checker->InCollision(q)) {
-          why = "waypoint_arm_in_collision";
-          break;
-        }
-        sel.q_chain.push_back(q);
-      }
-      sel.goal_ik_ms = sw.WallMs();
-      if (why != nullptr) {
-        ++skipped[why];
-        continue;
-      }
-      selected.push_back(std::move(sel));
-    }
+  if (!(s = SelectRequests(w, n_req, &ik, planner.config().tcp_tolerance_m, q_home, checker.get(),
+                           checker_unsliced.get(), &selected, &skipped)).ok()) {
+    return Fail(s.ToString());
   }
   if (selected.empty()) return Fail("no request of the corpus has a collision-free start and waypoints");
   const int n_bench = static_cast<int>(selected.size());
@@ -688,69 +595,19 @@ int main(int argc, char** argv) {
 
   // 5. KV cache: the policy alone, steps t = 0..100 of one episode (batch 1 = greedy, 5 = beam).
   Progress("KV-cache step timing");
-  const int kv_steps = std::min(kKvSteps, policy->max_steps());
-  std::vector<double> kv_60[2], kv_t10[2], kv_t100[2], kv_t0[2];
+  KvTimings kv_timings;
   {
-    std::vector<StepFeatures> rows(args.beam);
-    std::vector<float> logits(static_cast<std::size_t>(args.beam) * kNumLogits);
-    for (int rep_i = 0; rep_i < args.kv_reps; ++rep_i) {
-      const int i = selected[rep_i % n_bench].index;
-      const CorpusTrajectory& t = w.corpus.trajectories[i];
-      const LatticeRequest lr = ToLatticeRequest(w, i);
-      for (int bi = 0; bi < 2; ++bi) {
-        const int batch = bi == 0 ? 1 : args.beam;
-        Stopwatch ep;
-        const std::vector<uint8_t>& free = w.corpus.free[t.scene];
-        if (!(s = policy->BeginEpisode(free.data(), free.size())).ok()) return Fail("KV loop: " + s.ToString());
-        for (int step = 0; step < kv_steps; ++step) {
-          for (int r = 0; r < batch; ++r) {
-            StepFeatures& f = rows[r];
-            f.cell = lr.start;
-            f.goal = lr.waypoints.front();
-            f.phase = lr.phases.front();
-            f.task = lr.task;
-            f.final = lr.waypoints.size() == 1;
-            f.prev_move = step == 0 ? kTerminal : 0;
-            f.t = step;
-          }
-          Stopwatch st;
-          if (!(s = policy->Step(rows.data(), batch, logits.data())).ok()) return Fail("KV loop: " + s.ToString());
-          const double ms = st.WallMs();
-          if (step == 0) kv_t0[bi].push_back(ms);
-          if (step == 10) kv_t10[bi].push_back(ms);
-          if (step == 100) kv_t100[bi].push_back(ms);
-          if (step == 59) kv_60[bi].push_back(ep.WallMs());
-        }
-      }
+    std::vector<int> indices;
+    for (const Selected& sel : selected) indices.push_back(sel.index);
+    if (!(s = TimeKvCache(policy.get(), w, indices, args.beam, args.kv_reps, kKvSteps, &kv_timings)).ok()) {
+      return Fail("KV loop: " + s.ToString());
     }
   }
 
   // 6. Perception.
   Progress("depth integration");
   Json perception;
-  for (const auto& [wd, ht] : {std::pair<int, int>{640, 480}, std::pair<int, int>{1280, 720}}) {
-    IntegrationTiming it;
-    s = BenchmarkIntegration(wd, ht, args.frames, OccupancyMap::Config(), L, &it);
-    if (!s.ok()) return Fail("depth integration " + std::to_string(wd) + "x" + std::to_string(ht) + ": " + s.ToString());
-    Json j;
-    j["frames"] = it.frames;
-    j["integrate_mean_ms"] = Round(it.integrate_mean_ms);
-    j["integrate_max_ms"] = Round(it.integrate_max_ms);
-    j["integrate_cpu_mean_ms"] = Round(it.integrate_cpu_mean_ms);
-    j["lattice_update_mean_ms"] = Round(it.lattice_mean_ms);
-    j["lattice_update_cpu_mean_ms"] = Round(it.lattice_cpu_mean_ms);
-    j["total_mean_ms"] = Round(it.integrate_mean_ms + it.lattice_mean_ms);
-    // Frame 0 builds the tree from nothing; the rest are the steady state of a running camera.
-    j["first_frame_total_ms"] = Round(it.total_ms.front());
-    if (it.total_ms.size() > 1) {
-      const std::vector<double> steady(it.total_ms.begin() + 1, it.total_ms.end());
-      const std::vector<double> steady_int(it.integrate_ms.begin() + 1, it.integrate_ms.end());
-      j["steady"] = {{"frames", static_cast<int>(steady.size())},
-                     {"total_ms", Summary(steady)},
-                     {"integrate_ms", Summary(steady_int)}};
-    }
-    perception[std::to_string(wd) + "x" + std::to_string(ht)] = j;
-  }
+  if (!(s = PerceptionJson(args.frames, L, &perception)).ok()) return Fail(s.message());
 
   // 7. Report.
   const PolicyModelInfo& info = policy->info();
@@ -831,22 +688,7 @@ int main(int argc, char** argv) {
   dec["beam5_pruned_speculative_no_closed"] = bpso_samples.ToJson();
   dec["beam5_pruned_speculative_no_closed"]["closed"] = false;
   dec["beam5_pruned_speculative_no_closed"]["paths_identical_to_beam5"] = bpso_same;
-  Json kv;
-  kv["source"] = "OnnxPolicy::Step alone, one episode of t = 0..100, fixed features";
-  kv["reps"] = args.kv_reps;
-  kv["steps"] = kv_steps;
-  kv["greedy_60_step_decode_ms_p50"] = Summary(kv_60[0]).value("p50", 0.0);
-  kv["greedy_60_step_decode_ms"] = Summary(kv_60[0]);
-  const char* kv_names[2] = {"batch1", "batch5"};  // batch5: decode.beam_width rows
-  for (int bi = 0; bi < 2; ++bi) {
-    Json k;
-    k["step_ms_t0_prefix"] = Summary(kv_t0[bi]);
-    k["step_ms_t10"] = Summary(kv_t10[bi]);
-    k["step_ms_t100"] = Summary(kv_t100[bi]);
-    k["t100_over_t10_p50"] = Ratio(P50(kv_t100[bi]), P50(kv_t10[bi]));
-    kv[kv_names[bi]] = k;
-  }
-  kv["beam5_60_step_decode_ms"] = Summary(kv_60[1]);
+  Json kv = KvCacheJson(kv_timings, args.kv_reps);
   dec["kv_cache"] = kv;
   out["decode"] = dec;
 

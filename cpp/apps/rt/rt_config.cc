@@ -126,7 +126,6 @@ Status LoadDaemonConfig(const std::string& path, DaemonConfig* c) {
   PF_TRY(CheckUnknown(root, k, path));
   std::set<std::string> kp, kr, ke, kx, ks;
   if (const YAML::Node n = root["planning"]) {
-    PF_TRY(Read(n, "decoder", &kp, &c->decoder, path));
     PF_TRY(Read(n, "max_beam_width", &kp, &c->max_beam_width, path));
     PF_TRY(Read(n, "retry_beam_width", &kp, &c->retry_beam_width, path));
     PF_TRY(Read(n, "detour_retry_ratio", &kp, &c->detour_retry_ratio, path));
@@ -167,7 +166,6 @@ Status LoadDaemonConfig(const std::string& path, DaemonConfig* c) {
     PF_TRY(Read(n, "max_tracking_error_rad", &ks, &c->max_tracking_error_rad, path));
     PF_TRY(CheckUnknown(n, ks, path + " safety"));
   }
-  if (c->decoder != "greedy" && c->decoder != "beam") return InvalidArgument(path + ": decoder must be greedy or beam");
   if (c->max_beam_width < 1 || c->max_beam_width > 64) return InvalidArgument(path + ": max_beam_width outside [1, 64]");
   if (c->retry_beam_width < 0 || c->retry_beam_width > c->max_beam_width) return InvalidArgument(path + ": retry_beam_width outside [0, max_beam_width]");
   if (!(c->detour_retry_ratio == 0 || (c->detour_retry_ratio >= 1 && c->detour_retry_ratio <= 10))) {
@@ -193,7 +191,6 @@ std::string DumpConfig(const RtConfig& cfg) {
   e << YAML::Key << "extrinsics" << YAML::Value << d.extrinsics;
   e << YAML::Key << "omega_path" << YAML::Value << d.omega_path << YAML::Key << "cache_dir" << YAML::Value << d.cache_dir;
   e << YAML::Key << "planning" << YAML::Value << YAML::BeginMap
-    << YAML::Key << "decoder" << YAML::Value << d.decoder
     << YAML::Key << "max_beam_width" << YAML::Value << d.max_beam_width
     << YAML::Key << "retry_beam_width" << YAML::Value << d.retry_beam_width
     << YAML::Key << "detour_retry_ratio" << YAML::Value << d.detour_retry_ratio

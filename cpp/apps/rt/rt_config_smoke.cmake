@@ -14,12 +14,17 @@ execute_process(COMMAND ${RT} --dump-config RESULT_VARIABLE rc OUTPUT_VARIABLE o
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "pathformer_rt --dump-config failed (${rc}): ${err}")
 endif()
-foreach(want "decoder: greedy" "max_beam_width: 8" "retry_beam_width: 5" "detour_retry_ratio: 0")
+foreach(want "max_beam_width: 8" "retry_beam_width: 5" "detour_retry_ratio: 0")
   string(FIND "${out}" "${want}" at)
   if(at EQUAL -1)
     message(FATAL_ERROR "pathformer_rt --dump-config lacks '${want}':\n${out}")
   endif()
 endforeach()
+# No daemon-wide decoder: each request names its own, and the dump shows only what is read.
+string(FIND "${out}" "decoder:" at)
+if(NOT at EQUAL -1)
+  message(FATAL_ERROR "pathformer_rt --dump-config shows a decoder key it does not use:\n${out}")
+endif()
 
 # name|file content|message expected on stderr
 set(bad_cases
@@ -27,7 +32,7 @@ set(bad_cases
   "retry_negative|planning:\n  retry_beam_width: -1\n|retry_beam_width outside"
   "retry_not_int|planning:\n  retry_beam_width: five\n|retry_beam_width"
   "typo|planning:\n  retry_beam_widht: 5\n|retry_beam_widht"
-  "decoder|planning:\n  decoder: sample\n|decoder must be greedy or beam"
+  "decoder|planning:\n  decoder: beam\n|unknown key 'decoder'"
   "detour_below_one|planning:\n  detour_retry_ratio: 0.5\n|detour_retry_ratio must be 0 (off) or in [1, 10]"
   "detour_nan|planning:\n  detour_retry_ratio: .nan\n|detour_retry_ratio")
 foreach(case IN LISTS bad_cases)

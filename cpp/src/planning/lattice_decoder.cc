@@ -82,7 +82,6 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
     merge_ = config.merge.value_or(mi.decode.merge && select_ == BeamSelect::kShortest);
     leg_stop_ = config.leg_stop.value_or(mi.decode.leg_stop && select_ == BeamSelect::kShortest);
     closed_ = config.closed.value_or(mi.decode.closed && leg_stop_);
-    dominance_ = config.dominance.value_or(mi.decode.dominance && merge_);
     rollout_ = config.rollout.value_or(mi.decode.rollout && value_weight_ > 0.0);
     rollout_tau_ = config.rollout_tau.value_or(mi.decode.rollout_tau);
     rollout_width_ = config.rollout_width.value_or(mi.decode.rollout_width);
@@ -97,7 +96,6 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
     merge_ = false;
     leg_stop_ = false;
     closed_ = false;
-    dominance_ = false;
     rollout_ = false;
     leg_best_ = false;
   }
@@ -106,17 +104,15 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
   const std::size_t t = std::max(t_max_, 1);
   live_.reserve(b);
   next_live_.reserve(b);
-  // A step adds at most one node per kept hypothesis, or with dominance (whose drops free slots
-  // again) one per candidate.
-  // leg_best: a restart adds the nodes of its rollout's moves, at most t_max_ in a decode.
-  nodes_.reserve((dominance_ ? b * kNumLogits : b) * t + 1 + (leg_best_ ? t : 0));
+  // A step adds at most one node per kept hypothesis (merge reuses the node of the entry it
+  // replaces); leg_best: a restart adds the nodes of its rollout's moves, at most t_max_ in a decode.
+  nodes_.reserve(b * t + 1 + (leg_best_ ? t : 0));
   cand_.reserve(b * kNumLogits);
   closed_cand_.reserve(b * kNumLogits);
   finished_.reserve(b * t + 1);
   parents_.reserve(b);
   moves_a_.reserve(t);
   moves_b_.reserve(t);
-  moves_c_.reserve(t);
   if (config.mode == Mode::kGreedy && config.use_mask && policy_ != nullptr) {
     draft_max_ = std::max(0, std::min(config.speculative_draft,
                                       policy_->config().max_tokens_per_step - 1));
@@ -263,10 +259,6 @@ Status LatticeDecoder::Decode(const DecodeRequest& req, DecodeResult* result) {
   if (merge_ && select_ != BeamSelect::kShortest) {
     return InvalidArgument("merge needs select = shortest (it applies that rule to hypotheses that "
                            "reach the same state)");
-  }
-  if (dominance_ && !merge_) {
-    return InvalidArgument("dominance needs merge (it extends merge to candidates arriving by other "
-                           "moves)");
   }
   if (leg_stop_ && select_ != BeamSelect::kShortest) {
     return InvalidArgument("leg_stop needs select = shortest (it applies that rule to each leg)");

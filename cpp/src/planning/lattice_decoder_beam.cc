@@ -1,5 +1,5 @@
 // LatticeDecoder beam search: one step's expansion (rank key, turn penalty, leg_stop, closed,
-// merge, dominance, pruning, the stop rules), the beam loop one token per row, the final
+// merge, pruning, the stop rules), the beam loop one token per row, the final
 // selection (score, or shortest: length, turns, move order) and the move-order comparisons.
 #include "pathformer/planning/lattice_decoder.h"
 
@@ -41,16 +41,6 @@ bool LatticeDecoder::ExtendedMovesBefore(const Hyp& h, int move, const Hyp& b) {
   moves_a_.push_back(move);  // within the t_max reserved: h.len < t_max
   CollectMoves(b.node, b.len, &moves_b_);
   return std::lexicographical_compare(moves_a_.begin(), moves_a_.end(), moves_b_.begin(), moves_b_.end());
-}
-
-bool LatticeDecoder::Dominates(int turns_a, const std::vector<int>& moves_a, bool fresh_a, bool same_move,
-                               int turns_b, const std::vector<int>& moves_b, bool fresh_b) {
-  // Same continuations (same arriving move, or both starting a leg): fewer turns, then the move
-  // order. Otherwise a's rest of the leg costs at most one turn more than b's can, so a needs two
-  // fewer turns, or one fewer and the earlier moves (distinct paths: the order is strict).
-  const bool before = std::lexicographical_compare(moves_a.begin(), moves_a.end(), moves_b.begin(), moves_b.end());
-  if (same_move || (fresh_a && fresh_b)) return turns_a < turns_b || (turns_a == turns_b && before);
-  return turns_a + 1 < turns_b || (turns_a + 1 == turns_b && before);
 }
 
 void LatticeDecoder::ExtractPath(int node, int len, std::vector<Cell>* path) const {
@@ -151,47 +141,7 @@ int LatticeDecoder::BeamExpand(const DecodeRequest& req, const int* logit_row) {
         continue;
       }
       const int turns = h.turns + (!h.fresh && h.prev < kNumMoves && c.action != h.prev ? 1 : 0);
-      if (dominance_) {  // merge extended: same cell and sub-goal, any arriving move
-        const bool fresh = wp != h.wp;
-        CollectMoves(h.node, h.len, &moves_c_);
-        moves_c_.push_back(c.action);  // within the t_max reserved: h.len < t_max
-        bool dominated = false;
-        for (std::size_t k = 0; k < next_live_.size() && !dominated; ++k) {
-          const Hyp& o = next_live_[k];
-          if (!(o.cell == cell && o.wp == wp)) continue;
-          CollectMoves(o.node, o.len, &moves_b_);
-          dominated = Dominates(o.turns, moves_b_, o.fresh, o.prev == c.action, turns, moves_c_, fresh);
-        }
-        if (dominated) continue;
-        // The first entry it beats takes its path (and keeps its key and cache slot); the others
-        // it beats are dropped, order kept.
-        int first = -1;
-        std::size_t kept = 0;
-        for (std::size_t k = 0; k < next_live_.size(); ++k) {
-          Hyp& o = next_live_[k];
-          bool beaten = false;
-          if (o.cell == cell && o.wp == wp) {
-            CollectMoves(o.node, o.len, &moves_b_);
-            beaten = Dominates(turns, moves_c_, fresh, o.prev == c.action, o.turns, moves_b_, o.fresh);
-          }
-          if (beaten && first >= 0) continue;
-          if (beaten) {
-            first = static_cast<int>(kept);
-            nodes_[o.node] = {cell, h.node, c.action};  // o's node was made in this step: reuse it
-            o.prev = c.action;
-            o.turns = turns;
-            o.fresh = fresh;
-            InheritRollout(h, c.action, wp, &o);
-            parents_[k] = c.beam;
-          }
-          next_live_[kept] = o;
-          parents_[kept] = parents_[k];
-          ++kept;
-        }
-        next_live_.resize(kept);
-        parents_.resize(kept);
-        if (first >= 0) continue;
-      } else if (merge_) {
+      if (merge_) {
         std::size_t dup = 0;
         while (dup < next_live_.size() && !(next_live_[dup].cell == cell && next_live_[dup].prev == c.action &&
                                               next_live_[dup].wp == wp)) {

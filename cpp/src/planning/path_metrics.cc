@@ -123,9 +123,10 @@ TrajectoryScore ScoreTrajectory(const Cell& start, const std::vector<Cell>& wayp
   TrajectoryScore s;
   s.stepwise = StepwiseAccuracy(pred, gt);
   PrecisionRecallF1(pred, gt, &s.precision, &s.recall, &s.f1);
-  s.valid = IsValidPath(start, pred, lattice);
   s.collision_free = IsCollisionFree(pred, free, lattice);
-  s.success = s.valid && s.collision_free && VisitsWaypoints(pred, waypoints);
+  // valid: legal w.r.t. the decoder's masks (adjacent, in the box, free where a mask is given).
+  s.valid = IsValidPath(start, pred, lattice) && s.collision_free;
+  s.success = s.valid && VisitsWaypoints(pred, waypoints);
   if (s.success && !gt.empty()) {
     s.length_ratio = static_cast<double>(pred.size()) / static_cast<double>(gt.size());
   }

@@ -327,12 +327,10 @@ Status OnnxPolicy::ReadMetadata(const LatticeSpec& expected) {
         return FailedPrecondition("decode metadata closed needs leg_stop");
       }
     }
-    if (d.contains("dominance")) {
-      if (!d["dominance"].is_boolean()) return FailedPrecondition("decode metadata dominance must be true or false");
-      mi.decode.dominance = d["dominance"].get<bool>();
-      if (mi.decode.dominance && !mi.decode.merge) {
-        return FailedPrecondition("decode metadata dominance needs merge");
-      }
+    // "dominance" (a merge rule across arriving moves) was measured and dropped from the decoder;
+    // exported files carry it switched off. A file that asks for it cannot be decoded as exported.
+    if (d.contains("dominance") && !(d["dominance"].is_boolean() && !d["dominance"].get<bool>())) {
+      return FailedPrecondition("decode metadata dominance must be false (the rule is not implemented)");
     }
     if (d.contains("rollout")) {
       if (!d["rollout"].is_boolean()) return FailedPrecondition("decode metadata rollout must be true or false");

@@ -154,8 +154,7 @@ TEST(LatticeDecoderSelect, ShortestStopsAtTheFirstFinish) {
 
 // merge (one hypothesis per state), leg_stop (each leg stops at its first finish) and closed (a
 // closed set per leg) are the shipped model's defaults with select kShortest, off by default with
-// kScore, errors when asked for with kScore (closed: without leg_stop; dominance, merge across
-// arriving moves, not a default: without merge), and ignored by greedy.
+// kScore, errors when asked for with kScore (closed: without leg_stop), and ignored by greedy.
 TEST(LatticeDecoderSelect, MergeLegStopAndClosedNeedShortestAndAreTheShippedDefaults) {
   std::unique_ptr<OnnxPolicy> policy;
   std::unique_ptr<GoldenTiny> golden;
@@ -168,23 +167,6 @@ TEST(LatticeDecoderSelect, MergeLegStopAndClosedNeedShortestAndAreTheShippedDefa
   EXPECT_TRUE(LatticeDecoder(policy.get(), c).merge());
   EXPECT_TRUE(LatticeDecoder(policy.get(), c).leg_stop());
   EXPECT_TRUE(LatticeDecoder(policy.get(), c).closed());
-  // Dominance: measured and not adopted (decode.EXPORT_DOMINANCE), so off in the shipped file;
-  // asked for, it runs with merge and is an error without it.
-  EXPECT_FALSE(policy->info().decode.dominance);
-  EXPECT_FALSE(LatticeDecoder(policy.get(), c).dominance());
-  c.dominance = true;
-  DecodeResult rd;
-  LatticeDecoder dominant(policy.get(), c);
-  EXPECT_TRUE(dominant.dominance());
-  ASSERT_TRUE(dominant.Decode(req, &rd).ok());
-  EXPECT_TRUE(rd.terminated);
-  EXPECT_EQ(rd.path.back(), req.waypoints.back());
-  c.merge = false;
-  Status sd = LatticeDecoder(policy.get(), c).Decode(req, &rd);
-  EXPECT_EQ(sd.code(), StatusCode::kInvalidArgument) << sd.ToString();
-  EXPECT_NE(sd.message().find("dominance needs merge"), std::string::npos) << sd.message();
-  c.dominance.reset();
-  c.merge.reset();
   c.leg_stop = false;
   EXPECT_FALSE(LatticeDecoder(policy.get(), c).closed());
   c.closed = true;
@@ -213,7 +195,6 @@ TEST(LatticeDecoderSelect, MergeLegStopAndClosedNeedShortestAndAreTheShippedDefa
   EXPECT_FALSE(greedy.merge());
   EXPECT_FALSE(greedy.leg_stop());
   EXPECT_FALSE(greedy.closed());
-  EXPECT_FALSE(greedy.dominance());
   ASSERT_TRUE(greedy.Decode(req, &r).ok());
   EXPECT_EQ(r.path, golden->cases[0].greedy_path);
 }

@@ -85,6 +85,11 @@ TEST_F(LatticeDecoderTest, ValueWeightNeedsTheRemainingOutput) {
   EXPECT_EQ(r.path, gc.greedy_path);
 }
 
+// The KV cache is reused: every step feeds one new token per row and attends over the cached
+// ones, so after S steps the cache holds the scene prefix + S tokens (re-feeding the history
+// would grow it quadratically; a cache dropped between steps would leave prefix + 1), for greedy
+// over the full t_max and for the beam (one token per live row). The per-step policy time is
+// printed, not asserted (a timing).
 TEST_F(LatticeDecoderTest, PerStepCostIsFlat) {
   LatticeDecoder::Config c = Cfg(LatticeDecoder::Mode::kGreedy);
   c.t_max = policy_->max_steps();
@@ -93,6 +98,10 @@ TEST_F(LatticeDecoderTest, PerStepCostIsFlat) {
   DecodeResult r;
   ASSERT_TRUE(dec.Decode(golden_->cases[0].request, &r).ok());
   ASSERT_GT(r.step_ms.size(), 70u);
+  const int prefix = policy_->info().n_prefix;
+  EXPECT_EQ(static_cast<int>(r.step_ms.size()), r.steps);  // one policy call per step
+  EXPECT_EQ(policy_->cache_len(), prefix + r.steps);
+  EXPECT_EQ(policy_->cache_batch(), 1);
   auto median = [&](std::size_t lo, std::size_t hi) {
     std::vector<double> v(r.step_ms.begin() + lo, r.step_ms.begin() + hi);
     std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
@@ -106,6 +115,12 @@ TEST_F(LatticeDecoderTest, PerStepCostIsFlat) {
   c.mode = LatticeDecoder::Mode::kBeam;
   LatticeDecoder beam(policy_.get(), c);
   ASSERT_TRUE(beam.Decode(golden_->cases[0].request, &r).ok());
+  EXPECT_EQ(static_cast<int>(r.step_ms.size()), r.steps);
+  // The last step's expansion does not reorder the cache (it is not read again): it holds the
+  // rows of the last call, each with the prefix + one token per step.
+  EXPECT_EQ(policy_->cache_len(), prefix + r.steps);
+  EXPECT_GE(policy_->cache_batch(), 1);
+  EXPECT_LE(policy_->cache_batch(), beam.beam());
   if (r.step_ms.size() > 65) {
     std::printf("beam-5 per-step policy time (median of 9): t=10 %.3f ms, t=60 %.3f ms; %d steps in %.1f ms\n",
                 median(6, 15), median(56, 65), r.steps, r.wall_ms);

@@ -67,5 +67,26 @@ TEST(PathMetrics, CollisionFreeUsesTheMask) {
   EXPECT_FALSE(IsValidPath({0, 0, 0}, {{0, 0, -1}}, L));  // leaves the box
 }
 
+// A trajectory's `valid` is legality under the decoder's masks: an adjacent path through a blocked
+// cell is not valid (nor collision free) with the mask, valid without one (pathformer.metrics).
+TEST(PathMetrics, ValidIncludesFreeSpace) {
+  const LatticeSpec L = DefaultLatticeSpec();
+  std::vector<std::uint8_t> free(L.num_cells(), 1);
+  const Cell start{0, 0, 0};
+  const std::vector<Cell> path = {{1, 0, 0}, {2, 0, 0}};
+  free[L.flat({1, 0, 0})] = 0;
+  const TrajectoryScore masked = ScoreTrajectory(start, {{2, 0, 0}}, path, path, &free, L);
+  EXPECT_TRUE(IsValidPath(start, path, L));
+  EXPECT_FALSE(masked.collision_free);
+  EXPECT_FALSE(masked.valid);
+  EXPECT_FALSE(masked.success);
+  const TrajectoryScore unmasked = ScoreTrajectory(start, {{2, 0, 0}}, path, path, nullptr, L);
+  EXPECT_TRUE(unmasked.valid);
+  EXPECT_TRUE(unmasked.success);
+  const nlohmann::json a = AggregateScores({masked, unmasked});
+  EXPECT_DOUBLE_EQ(a["valid_rate"].get<double>(), 0.5);
+  EXPECT_DOUBLE_EQ(a["collision_free_rate"].get<double>(), 0.5);
+}
+
 }  // namespace
 }  // namespace pathformer

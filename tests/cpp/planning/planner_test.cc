@@ -38,31 +38,60 @@ TEST(PlanLattice, FallsBackToAStarWhenTheModelFails) {
   }
 }
 
+// Where the model's own path succeeds, that path is the plan: no retry, no A* part, every cell
+// the model's. The shipped model on its golden requests that its greedy decode solves (the golden
+// file says which) and on an open reach; the same requests with t_max cut below the path's length
+// make the model fail, and then the plan is the fallback's (the assertions above can fail).
 TEST(PlanLattice, ModelSuccessNeedsNoFallback) {
-  // A fake "model" path cannot be injected, so check with a one-cell task the tiny model solves:
-  // start next to the goal in an open box; whatever the model does, a success is kept verbatim
-  // and a failure falls back. Both branches must give a successful plan.
+  testing::ShippedOpenReach reach;
+  ASSERT_NO_FATAL_FAILURE(testing::LoadShippedOpenReach(&reach));
   GoldenTiny g;
-  ASSERT_TRUE(testing::LoadGoldenTiny(&g));
-  std::unique_ptr<OnnxPolicy> policy;
-  ASSERT_TRUE(OnnxPolicy::LoadFromFile(testing::TinyModelPath(), {}, &policy).ok());
-  LatticeDecoder::Config c;
-  c.mode = LatticeDecoder::Mode::kBeam;
-  c.t_max = 16;
-  LatticeDecoder dec(policy.get(), c);
-  const LatticeSpec L = policy->info().lattice;
+  ASSERT_TRUE(testing::LoadGolden("golden_default.json", &g));
+  const LatticeSpec L = reach.policy->info().lattice;
+  std::vector<DecodeRequest> solved;
+  std::vector<std::vector<Cell>> want;
+  for (const auto& gc : g.cases) {
+    if (!IsSuccessfulPath(gc.request.start, gc.greedy_path, gc.request.waypoints, &g.free, L)) continue;
+    solved.push_back(gc.request);
+    want.push_back(gc.greedy_path);
+  }
+  ASSERT_GE(solved.size(), 2u) << "the golden file has too few requests the shipped greedy decode solves";
+  LatticeDecoder::Config c = RuntimeDecoderConfig(LatticeDecoder::Mode::kGreedy);
+  LatticeDecoder dec(reach.policy.get(), c);
+  LatticeDecoder retry(reach.policy.get(), RetryBeamConfig(5));
   AStarPlanner astar(L);
-  DecodeRequest req = g.cases[0].request;
-  req.waypoints = {g.cases[0].greedy_path[1]};
-  req.phases = {0};
-  req.task = 0;
-  req.start = g.cases[0].greedy_path[0];
-  PlanResult r;
-  ASSERT_TRUE(PlanLattice(&dec, &astar, req, &r).ok());
-  EXPECT_TRUE(IsSuccessfulPath(req.start, r.path, req.waypoints, &g.free, L));
-  EXPECT_EQ(r.used_fallback, !r.model_success);
-  if (r.model_success) {
+  {
+    DecodeResult open;
+    ASSERT_TRUE(dec.Decode(reach.request, &open).ok());
+    solved.push_back(reach.request);
+    want.push_back(open.path);
+  }
+  for (std::size_t i = 0; i < solved.size(); ++i) {
+    SCOPED_TRACE("request " + std::to_string(i));
+    const DecodeRequest& req = solved[i];
+    PlanResult r;
+    ASSERT_TRUE(PlanLattice(&dec, &astar, req, &r, &retry).ok());
+    EXPECT_TRUE(r.model_success);
+    EXPECT_FALSE(r.used_fallback);
+    EXPECT_FALSE(r.used_retry);
+    EXPECT_EQ(r.path, want[i]);
     EXPECT_EQ(r.path, r.decode.path);
+    EXPECT_EQ(r.model_prefix_len, static_cast<int>(r.path.size()));
+    EXPECT_TRUE(IsSuccessfulPath(req.start, r.path, req.waypoints, req.free, L));
+
+    // Cut below the path's length, neither decoder can finish: A* completes the plan.
+    LatticeDecoder::Config cut = c;
+    cut.t_max = static_cast<int>(want[i].size()) / 2;
+    LatticeDecoder::Config cut_retry = RetryBeamConfig(5);
+    cut_retry.t_max = cut.t_max;
+    LatticeDecoder short_dec(reach.policy.get(), cut), short_retry(reach.policy.get(), cut_retry);
+    PlanResult f;
+    ASSERT_TRUE(PlanLattice(&short_dec, &astar, req, &f, &short_retry).ok());
+    EXPECT_FALSE(f.model_success);
+    EXPECT_TRUE(f.used_fallback);
+    EXPECT_TRUE(f.used_retry);
+    EXPECT_LT(f.model_prefix_len, static_cast<int>(f.path.size()));
+    EXPECT_TRUE(IsSuccessfulPath(req.start, f.path, req.waypoints, req.free, L));
   }
 }
 

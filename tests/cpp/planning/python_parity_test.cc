@@ -138,12 +138,6 @@ TEST(PythonParity, PrunedBeamPathsOnGeneratedCorpus) {
   cfg.closed = true;
   ExpectParity("--decoder beam --beam 5 --prune 1.0 --turn-penalty 1.0 --select shortest --merge --leg-stop --closed",
                cfg, "pruned speculative beam-5, select shortest, merged, legs stopped, closed", 20);
-  // Dominance: the same arrivals compared in the same candidate order, the same slot taken, the
-  // same beaten entries dropped.
-  cfg.dominance = true;
-  ExpectParity("--decoder beam --beam 5 --prune 1.0 --turn-penalty 1.0 --select shortest --merge --leg-stop --closed "
-               "--dominance",
-               cfg, "pruned speculative beam-5, select shortest, merged, legs stopped, closed, dominance", 20);
 }
 
 // The shipped model's default beam (value-guided: its exported value_weight on both sides), one

@@ -104,6 +104,22 @@ TEST(OnnxPolicy, EmbeddedModelLoads) {
   EXPECT_TRUE(p->info().remaining_to_subgoal);
 }
 
+// The shipped file's decode metadata carries "dominance": false, a rule the decoder no longer has:
+// it loads as it is (above), and the same file asking for the rule is refused, not decoded without it.
+TEST(OnnxPolicy, RetiredDominanceRuleMustBeOff) {
+  const EmbeddedBytes b = EmbeddedModelBytes();
+  std::string bytes(reinterpret_cast<const char*>(b.data), b.size);
+  const std::string off = "\"dominance\": false", on = "\"dominance\": true ";  // same length
+  std::size_t at = bytes.find(off);
+  ASSERT_NE(at, std::string::npos) << "the shipped metadata no longer carries the key";
+  for (; at != std::string::npos; at = bytes.find(off, at)) bytes.replace(at, off.size(), on);
+  std::unique_ptr<OnnxPolicy> p;
+  Status s = OnnxPolicy::LoadFromBytes(bytes.data(), bytes.size(), {}, &p);
+  EXPECT_EQ(s.code(), StatusCode::kFailedPrecondition) << s.ToString();
+  EXPECT_NE(s.message().find("dominance"), std::string::npos) << s.message();
+  EXPECT_FALSE(p);
+}
+
 TEST(OnnxPolicy, MissingFileIsNotFound) {
   std::unique_ptr<OnnxPolicy> p;
   Status s = OnnxPolicy::LoadFromFile("/nonexistent/model.onnx", {}, &p);

@@ -7,7 +7,7 @@
 // random rays). Why not call computeRayKeys: its loop keeps the crossing distances in an array
 // indexed by the stepped axis (a store-to-load round trip per voxel) and fills a KeyRay that the
 // caller reads again; here they stay in registers and the visitor runs on each key as it is
-// reached (measured: ~30 % off OccupancyMap::Integrate at 640x480; README, session 18).
+// reached (measured: ~30 % off OccupancyMap::Integrate at 640x480).
 //
 // Grid: the octree's leaf keys, key = floor(coordinate / resolution_m) + kKeyOffset per axis,
 // valid in [0, 2 * kKeyOffset) (a depth-16 tree); coordinates are in the octree's (map) frame.

@@ -92,13 +92,6 @@ class LatticeDecoder {
     // keeps them (pathformer.decode.DecodeConfig.closed). Unset = the model's default with
     // leg_stop; true without leg_stop is an error.
     std::optional<bool> closed;
-    // Beam, with merge only: merge extended to candidates at the same cell and sub-goal at the
-    // same step that arrived by different moves: one that loses to another on every continuation
-    // (two more turns, or one more and later in the move order: the rest of the leg costs the
-    // fewest turns from that cell or one more) is dropped and its slot goes to another
-    // hypothesis (pathformer.decode.DecodeConfig.dominance). Unset = the model's default with
-    // merge; true without merge is an error.
-    std::optional<bool> dominance;
     // Value-guided beam: the value of each live hypothesis is the cost (steps + the model's
     // exported rollout_turn_cost per change of direction) of the policy's own masked greedy
     // rollout from it to its sub-goal, TERMINAL never chosen, instead of the `remaining` head;
@@ -137,8 +130,8 @@ class LatticeDecoder {
     // multi-token policy call; the longest prefix that the masked argmax agrees with is kept.
     // Exact: every kept move is the masked argmax of its own state, so the path equals plain
     // greedy up to float rounding between one-token and multi-token calls (near-ties aside).
-    // 0 = one token per call. Capped by the policy's max_tokens_per_step - 1. 16 since session 25
-    // (stage 10, `pathformer_bench --draft D`, five alternated runs each): policy calls per
+    // 0 = one token per call. Capped by the policy's max_tokens_per_step - 1. Why 16
+    // (`pathformer_bench --draft D`, five alternated runs each): policy calls per
     // request 5.54 / 4.74 / 4.33 / 3.97 at D = 12 / 16 / 20 / 24, greedy 60-step p50 median 3.65 /
     // 3.52 / 3.42 / 3.41 ms, but the planner's speculative beam (the same draft) 6.07 / 5.86 /
     // 6.49 / 6.56 ms: longer drafts end fewer calls at the draft's length and waste more tokens
@@ -189,7 +182,6 @@ class LatticeDecoder {
   bool merge() const { return merge_; }
   bool leg_stop() const { return leg_stop_; }
   bool closed() const { return closed_; }
-  bool dominance() const { return dominance_; }
   double value_weight() const { return value_weight_; }
   double turn_penalty() const { return turn_penalty_; }
   bool rollout() const { return rollout_; }
@@ -285,11 +277,6 @@ class LatticeDecoder {
   bool MovesBefore(const Hyp& a, const Hyp& b);
   // The same for the path of h extended by `move` against b (b.len == h.len + 1).
   bool ExtendedMovesBefore(const Hyp& h, int move, const Hyp& b);
-  // dominance: whether path a (turns, moves, fresh) beats path b on every continuation, both at
-  // the same cell and sub-goal at the same step, same_move when both arrived by the same move
-  // (pathformer.decode._dominates).
-  static bool Dominates(int turns_a, const std::vector<int>& moves_a, bool fresh_a, bool same_move,
-                        int turns_b, const std::vector<int>& moves_b, bool fresh_b);
   // The `len` moves of the path ending at `node`, first move first.
   void CollectMoves(int node, int len, std::vector<int>* moves) const;
 
@@ -311,7 +298,6 @@ class LatticeDecoder {
   bool merge_ = false;
   bool leg_stop_ = false;
   bool closed_ = false;
-  bool dominance_ = false;
   int t_max_ = 256;
   // Workspace, reserved once for beam_ rows and t_max_ steps.
   std::vector<Hyp> live_, next_live_;
@@ -320,7 +306,6 @@ class LatticeDecoder {
   std::vector<Finished> finished_;
   std::vector<int> parents_;
   std::vector<int> moves_a_, moves_b_;  // MovesBefore, reserved for t_max_ moves
-  std::vector<int> moves_c_;            // dominance: the candidate's moves, reserved for t_max_
   std::vector<StepFeatures> feeds_;
   std::vector<float> logits_;
   std::vector<float> remaining_;  // per fed token, filled when value_weight_ > 0

@@ -35,6 +35,8 @@ std::string ErrorType(const Cell& start, const std::vector<Cell>& pred, const st
 
 struct TrajectoryScore {
   double stepwise = 0.0, precision = 0.0, recall = 0.0, f1 = 0.0;
+  // valid: legal w.r.t. the decoder's masks, IsValidPath && IsCollisionFree (pathformer.metrics
+  // is_valid); collision_free: the free-space part alone; success: valid && VisitsWaypoints.
   bool valid = false, collision_free = false, success = false;
   std::optional<double> length_ratio;  // |pred| / |gt| over successes with a non-empty gt
   std::string error;

@@ -58,9 +58,6 @@ struct ModelDecodeDefaults {
   // Beam (with leg_stop): a closed set per leg (DecodeConfig.closed); false when the metadata
   // predates it.
   bool closed = false;
-  // Beam (with merge): merge extended to candidates at the same cell arriving by other moves
-  // (DecodeConfig.dominance); false when the metadata predates it.
-  bool dominance = false;
   // Value-guided beam: the value of each live hypothesis is the cost of the policy's own greedy
   // rollout to its sub-goal (DecodeConfig.rollout), its argmax charged rollout_tau logits per
   // change of direction, its cost rollout_turn_cost steps per change; false / 0 / 0 when the
