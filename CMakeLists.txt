@@ -11,6 +11,7 @@ endif()
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cpp/cmake)
 
 option(PATHFORMER_BUILD_TESTS "Build the gtest suites" ON)
+option(PATHFORMER_FUZZ "Add the libFuzzer targets (clang only; a build directory of their own, tests/fuzz)" OFF)
 set(PATHFORMER_SANITIZE "" CACHE STRING "Sanitizers for a CI build of the tests, e.g. address,undefined")
 set(PATHFORMER_PYTHON "" CACHE FILEPATH "Python of the project venv (tests that call the Python side)")
 set(ONNXRUNTIME_ROOT "${CMAKE_CURRENT_SOURCE_DIR}/third_party/onnxruntime" CACHE PATH "ONNX Runtime prefix")
@@ -67,4 +68,9 @@ endif()
 # The benchmark binary (prints one JSON object).
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/apps/bench/CMakeLists.txt)
   add_subdirectory(cpp/apps/bench)
+endif()
+
+# libFuzzer targets (make fuzz-build): only with PATHFORMER_FUZZ, in their own build directory.
+if(PATHFORMER_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -42,6 +42,38 @@ configure_file(cmake/lattice_default.h.in
 target_include_directories(pathformer_core PUBLIC $<BUILD_INTERFACE:${PATHFORMER_GENERATED_INCLUDE}>)
 install(DIRECTORY "${PATHFORMER_GENERATED_INCLUDE}/" DESTINATION include)
 
+# The object classes: python_train/pathformer/scenes.py (CATALOGUE, GRASPABLE, TALL) is their one
+# definition; the instruction vocabulary reads them from pathformer/tasks/scene_labels.h.
+set(PATHFORMER_SCENES_PY "${PROJECT_SOURCE_DIR}/python_train/pathformer/scenes.py")
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${PATHFORMER_SCENES_PY}")
+file(STRINGS "${PATHFORMER_SCENES_PY}" _catalogue REGEX "^    \"[a-z_]+\": +\\(\"(box|cylinder|container)\"")
+file(STRINGS "${PATHFORMER_SCENES_PY}" _graspable REGEX "^GRASPABLE = \\(")
+file(STRINGS "${PATHFORMER_SCENES_PY}" _tall REGEX "^TALL = \\(")
+list(LENGTH _catalogue PF_SCENE_NUM_LABELS)
+if(PF_SCENE_NUM_LABELS EQUAL 0 OR NOT _graspable OR NOT _tall)
+  message(FATAL_ERROR "cannot read CATALOGUE / GRASPABLE / TALL from ${PATHFORMER_SCENES_PY}")
+endif()
+set(PF_SCENE_LABELS "")
+foreach(_line ${_catalogue})
+  string(REGEX REPLACE "^    \"([a-z_]+)\": +\\(\"([a-z]+)\".*" "\\1;\\2" _ls "${_line}")
+  list(GET _ls 0 _label)
+  list(GET _ls 1 _shape)
+  set(_g false)
+  set(_t false)
+  if(_graspable MATCHES "\"${_label}\"")
+    set(_g true)
+  endif()
+  if(_tall MATCHES "\"${_label}\"")
+    set(_t true)
+  endif()
+  if(PF_SCENE_LABELS)
+    string(APPEND PF_SCENE_LABELS ", ")
+  endif()
+  string(APPEND PF_SCENE_LABELS "{\"${_label}\", \"${_shape}\", ${_g}, ${_t}}")
+endforeach()
+configure_file(cmake/scene_labels.h.in
+               "${PATHFORMER_GENERATED_INCLUDE}/pathformer/tasks/scene_labels.h" @ONLY)
+
 install(TARGETS pathformer_core ARCHIVE DESTINATION lib LIBRARY DESTINATION lib)
 install(DIRECTORY include/ DESTINATION include)
 

@@ -10,6 +10,31 @@
 #include "pathformer/policy/onnx_policy.h"
 
 namespace pathformer {
+namespace {
+
+// The object a place step goes into / onto (a hand-built Primitive may only name its label).
+ObjectRef DestinationRef(const Primitive& p) {
+  if (!p.where.label.empty()) return p.where;
+  ObjectRef r;
+  r.label = p.destination;
+  return r;
+}
+
+std::string RelationPhrase(PlaceRelation r) {
+  switch (r) {
+    case PlaceRelation::kNextTo: return "next to";
+    case PlaceRelation::kLeftOf: return "left of";
+    case PlaceRelation::kRightOf: return "right of";
+    case PlaceRelation::kInFrontOf: return "in front of";
+    case PlaceRelation::kBehind: return "behind";
+    case PlaceRelation::kIn: return "in";
+    case PlaceRelation::kOn: return "on";
+    case PlaceRelation::kAt: return "at";
+  }
+  return "";
+}
+
+}  // namespace
 
 Status TaskBuilder::ConfigFromMetadata(const std::string& json_text, TaskBuilderConfig* config) {
   auto j = nlohmann::json::parse(json_text, nullptr, false);
@@ -60,25 +85,36 @@ bool TaskBuilder::ColumnFree(const std::vector<uint8_t>& free, int x, int y, int
   return true;
 }
 
-Status TaskBuilder::Ground(const std::string& label, const std::vector<Detection>& detections,
-                           bool graspable_only, const Detection** out) const {
-  std::vector<const Detection*> cand;
-  std::string seen;
-  for (const Detection& d : detections) {
-    if (!(d.confidence >= config_.min_confidence)) continue;
-    if (graspable_only && d.label == "container") continue;
-    if (!seen.empty()) seen += ", ";
-    seen += d.label;
-    if (label.empty() || CanonicalLabel(d.label) == label) cand.push_back(&d);
+Status TaskBuilder::Ground(const ObjectRef& ref, const std::vector<Detection>& detections, GroundRole role,
+                           const Detection** out) const {
+  GroundingConfig g = config_.grounding;
+  g.min_confidence = config_.min_confidence;
+  return GroundRef(ref, detections, g, role, out);
+}
+
+bool TaskBuilder::Beside(PlaceRelation relation, const Detection& a, int x, int y, double hx, double hy) const {
+  const double sx = x * spec_.resolution_m, sy = y * spec_.resolution_m;
+  const double ax = a.size_m[0] / 2, ay = a.size_m[1] / 2;
+  const double vx = sx - a.position_m[0], vy = sy - a.position_m[1];
+  if (relation == PlaceRelation::kNextTo) {
+    // Box-to-box gap: the larger of the per-axis gaps (0 when the boxes overlap on both axes).
+    const double gx = std::fabs(vx) - (ax + hx), gy = std::fabs(vy) - (ay + hy);
+    const double gap = std::max(gx, gy);
+    return gap >= config_.beside_min_gap_m && gap <= config_.beside_max_gap_m;
   }
-  const std::string what = label.empty() ? std::string("an object") : "'" + label + "'";
-  if (cand.empty())
-    return NotFound("no " + what + " among the detections" + (seen.empty() ? std::string(" (none)") : " (" + seen + ")"));
-  if (cand.size() > 1)
-    return InvalidArgument("ambiguous: " + what + " matches " + std::to_string(cand.size()) +
-                           " detections (" + seen + "); name the object");
-  *out = cand[0];
-  return Status::Ok();
+  const Side side = relation == PlaceRelation::kLeftOf    ? Side::kLeft
+                    : relation == PlaceRelation::kRightOf ? Side::kRight
+                    : relation == PlaceRelation::kInFrontOf ? Side::kFront
+                                                          : Side::kBack;
+  const std::array<double, 2> d = DirectionXY(side, config_.grounding);
+  const std::array<double, 2> q{{-d[1], d[0]}};  // across
+  const double along = vx * d[0] + vy * d[1], across = vx * q[0] + vy * q[1];
+  // Extents of both boxes along / across the direction.
+  const double a_along = std::fabs(d[0]) * ax + std::fabs(d[1]) * ay, a_across = std::fabs(q[0]) * ax + std::fabs(q[1]) * ay;
+  const double p_along = std::fabs(d[0]) * hx + std::fabs(d[1]) * hy;
+  const double gap = along - a_along - p_along;
+  return gap >= config_.beside_min_gap_m && gap <= config_.beside_max_gap_m &&
+         std::fabs(across) <= a_across + spec_.resolution_m;
 }
 
 Status TaskBuilder::Build(const Instruction& ins, const std::vector<Detection>& detections,
@@ -142,15 +178,24 @@ Status TaskBuilder::Build(const Instruction& ins, const std::vector<Detection>& 
     if (p.kind == PrimitiveKind::kReach) {
       for (double v : p.target_m)
         if (!std::isfinite(v)) return InvalidArgument("reach target is not finite");
-      const Cell c = CellOf(p.target_m);
+      std::array<double, 3> target_m = p.target_m;
+      if (p.relative) {  // (forward, left, up) in the speaker's frame, from the start cell
+        const auto f = DirectionXY(Side::kBack, config_.grounding), l = DirectionXY(Side::kLeft, config_.grounding);
+        const double r = spec_.resolution_m;
+        target_m = {last[0] * r + p.target_m[0] * f[0] + p.target_m[1] * l[0],
+                    last[1] * r + p.target_m[0] * f[1] + p.target_m[1] * l[1], last[2] * r + p.target_m[2]};
+      }
+      const Cell c = CellOf(target_m);
       if (!spec_.in_bounds(c)) return OutOfRange("reach target is outside the lattice");
       if (!Free(free, c)) return OutOfRange("reach target is outside the workspace or blocked");
       req.waypoints.push_back({c, kPhaseReach, ""});
-      req.exact_target_m = p.target_m;
+      req.exact_target_m = target_m;
       last = c;
     } else if (p.kind == PrimitiveKind::kPick) {
       const Detection* d = nullptr;
-      Status s = Ground(p.object, detections, /*graspable_only=*/true, &d);
+      ObjectRef what = p.what;
+      if (what.label.empty() && !p.object.empty()) what.label = p.object;  // a hand-built Primitive
+      Status s = Ground(what, detections, GroundRole::kPick, &d);
       if (!s.ok()) return s;
       const Cell g0 = CellOf(d->position_m);
       const int gz = TopCellZ(d->position_m[2] + d->size_m[2] / 2) + 1;
@@ -173,14 +218,23 @@ Status TaskBuilder::Build(const Instruction& ins, const std::vector<Detection>& 
         hover = pz + config_.place_up_cells;
       } else if (const Detection* dest = nullptr;
                  p.destination == "table" ||
-                 (Ground(p.destination, detections, /*graspable_only=*/false, &dest).ok() && dest->label == "container")) {
+                 (Ground(DestinationRef(p), detections, GroundRole::kDestination, &dest).ok() &&
+                  CanonicalLabel(dest->label) == "container")) {
+        // "next to the bottle", "left of the kettle": a table spot beside the reference object.
+        const Detection* anchor = nullptr;
+        if (p.destination == "table" && p.relation != PlaceRelation::kOn && p.relation != PlaceRelation::kIn) {
+          Status s = Ground(p.where, detections, GroundRole::kAnchor, &anchor);
+          if (!s.ok()) return s;
+        }
         // Candidates: every table column, or the container's interior columns. Each is ranked by
         // (support under the payload, pick margin (below), squared distance to the reference
         // column, flat index): a spot where the object reaches the table / floor first, that a
         // later pick can still reach, nearest to where the TCP is (table) or to the container's
         // centre; ties by flat index (deterministic).
         int x0 = spec_.x_min, x1 = spec_.x_max, y0 = spec_.y_min, y1 = spec_.y_max;
-        Cell ref = last;
+        Cell ref = anchor != nullptr ? CellOf(anchor->position_m) : last;
+        const double payload_hx = (held_rx + 0.5) * spec_.resolution_m, payload_hy = (held_ry + 0.5) * spec_.resolution_m;
+        bool any_floor_spot = false;  // a container column with nothing under the footprint
         int container_top = 0;
         const bool container = dest != nullptr;
         if (container) {
@@ -211,9 +265,11 @@ Status TaskBuilder::Build(const Instruction& ins, const std::vector<Detection>& 
             if (!container && !req.target_label.empty() && req.waypoints.size() >= 2 &&
                 x == req.waypoints[1].cell[0] && y == req.waypoints[1].cell[1])
               continue;  // not back where it was picked
+            if (anchor != nullptr && !Beside(p.relation, *anchor, x, y, payload_hx, payload_hy)) continue;
             // A container's floor (10 mm) and its depth noise fill the first cell above the
             // table, where a payload at base_pz has its bottom anyway: not a support.
             const int support = support_top(x, y, spec_.z_min + (container ? 2 : 0), hover_of(base_pz) - 1);
+            if (container && support < spec_.z_min) any_floor_spot = true;
             const int z = std::max(base_pz, support + 1 + held_cells);
             // From z - 1, the cell a later pick grasps the set-down object from: a spot the arm
             // can place on but not pick from again (e.g. far out, where Omega thins) is refused.
@@ -238,14 +294,19 @@ Status TaskBuilder::Build(const Instruction& ins, const std::vector<Detection>& 
             }
           }
         if (best_d2 == std::numeric_limits<long>::max()) {
-          if (!container) return NoSolution("no free table spot to place on");
-          return NoSolution("the place location is blocked or out of reach");
+          if (anchor != nullptr)
+            return NoSolution("cannot place: no free table spot " + RelationPhrase(p.relation) + " the " +
+                              CanonicalLabel(anchor->label) + " within reach");
+          if (!container) return NoSolution("cannot place: no free table spot to place on");
+          if (occupied != nullptr && !any_floor_spot) return NoSolution("cannot place: container full");
+          return NoSolution("cannot place: the container is blocked above or out of reach");
         }
         req.payload_supported = best_support >= spec_.z_min;
+        if (anchor != nullptr) req.destination = RelationPhrase(p.relation) + " " + CanonicalLabel(anchor->label);
         hover = hover_of(pz);
       } else {
         const Detection* d = nullptr;
-        Status s = Ground(p.destination, detections, /*graspable_only=*/false, &d);
+        Status s = Ground(DestinationRef(p), detections, GroundRole::kDestination, &d);
         if (!s.ok()) return s;
         const Cell c = CellOf(d->position_m);
         px = c[0];

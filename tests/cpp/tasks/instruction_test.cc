@@ -1,6 +1,10 @@
 #include "pathformer/tasks/instruction.h"
 
+#include <cstdio>
+
 #include <gtest/gtest.h>
+
+#include "phrasings.h"
 
 namespace pathformer {
 namespace {
@@ -38,6 +42,74 @@ TEST(Instruction, RejectsWhatItDoesNotUnderstand) {
   EXPECT_FALSE(ParseInstruction("place cup > pickup cup", &ins).ok());  // not a task graph we run
   EXPECT_FALSE(ParseInstruction(std::string(600, 'a'), &ins).ok());
   EXPECT_FALSE(ParseInstruction("", &ins).ok());
+}
+
+TEST(Instruction, KeepsTheQualifiersAndTheUnits) {
+  Instruction ins;
+  ASSERT_TRUE(ParseInstruction("pick up the second red mug from the left and put it next to the kettle", &ins).ok());
+  ASSERT_EQ(ins.steps.size(), 2u);
+  EXPECT_EQ(ins.steps[0].object, "cup");
+  EXPECT_EQ(ins.steps[0].what.colour, "red");
+  EXPECT_EQ(ins.steps[0].what.ordinal, 2);
+  EXPECT_EQ(ins.steps[0].what.side, Side::kLeft);
+  EXPECT_EQ(ins.steps[1].relation, PlaceRelation::kNextTo);
+  EXPECT_EQ(ins.steps[1].destination, "table");  // a table spot, beside `where`
+  EXPECT_EQ(ins.steps[1].where.label, "kettle");
+  ASSERT_TRUE(ParseInstruction("move to 0.2 -0.23 0.005 m", &ins).ok());
+  EXPECT_NEAR(ins.steps[0].target_m[1], -0.23, 1e-12);
+  EXPECT_FALSE(ins.steps[0].relative);
+  ASSERT_TRUE(ParseInstruction("move 2 cm up", &ins).ok());
+  EXPECT_TRUE(ins.steps[0].relative);
+  EXPECT_NEAR(ins.steps[0].target_m[2], 0.02, 1e-12);
+  // "box" is the container after in / into / to, the class box otherwise.
+  ASSERT_TRUE(ParseInstruction("put the book on the box", &ins).ok());
+  EXPECT_EQ(ins.steps[1].destination, "box");
+  ASSERT_TRUE(ParseInstruction("put the book in the box", &ins).ok());
+  EXPECT_EQ(ins.steps[1].destination, "container");
+  ASSERT_TRUE(ParseInstruction("pick up the box", &ins).ok());
+  EXPECT_EQ(ins.steps[0].object, "box");
+  EXPECT_EQ(CanonicalLabel("Mobile Phone"), "smartphone");
+  EXPECT_EQ(CanonicalLabel("box"), "box");
+}
+
+// The phrasing table drives the parser: every "tune" row must parse as written; the held-out rows
+// (written before the parser, never used to change it) are scored on their own and must stay
+// above a floor so that a regression shows.
+TEST(Instruction, PhrasingTable) {
+  const std::vector<PhrasingRow> rows = ReadPhrasings(std::string(PATHFORMER_TEST_DATA) + "/phrasings.tsv");
+  int n[2] = {0, 0}, ok[2] = {0, 0};
+  for (const PhrasingRow& row : rows) {
+    std::string got;
+    const bool pass = RowPasses(row, &got);
+    const int k = row.split == "heldout" ? 1 : 0;
+    ASSERT_TRUE(row.split == "tune" || row.split == "heldout") << "line " << row.line;
+    ++n[k];
+    ok[k] += pass;
+    if (k == 0) {
+      EXPECT_TRUE(pass) << "line " << row.line << ": '" << row.text << "'\n  want " << row.expected << "\n  got  " << got;
+    } else if (!pass) {
+      std::printf("held-out miss, line %d: '%s'\n  want %s\n  got  %s\n", row.line, row.text.c_str(),
+                  row.expected.c_str(), got.c_str());
+    }
+  }
+  std::printf("phrasings: tune %d/%d, held-out %d/%d (%.1f %%)\n", ok[0], n[0], ok[1], n[1],
+              n[1] ? 100.0 * ok[1] / n[1] : 0.0);
+  EXPECT_GE(n[0] + n[1], 150);
+  EXPECT_GE(n[1], 40);
+  EXPECT_GE(ok[1], n[1] * 9 / 10);
+}
+
+// Nothing a user can type crashes the parser or leaves a half-filled instruction.
+TEST(Instruction, RefusesGarbageCleanly) {
+  const char* cases[] = {">>>", "pick > > place", "reach - - -", "reach 1e400 0 0", "reach x y z", "pick the the the",
+                         "put it it", "move by", "pick up the cup nearest the cup nearest the can", "\x01\xff",
+                         "reach 1 2 3 4", "place at 1 2", "pick 2nd", ", , ,", "and then", "put . in"};
+  for (const char* c : cases) {
+    Instruction ins;
+    ins.text = "unchanged";
+    Status s = ParseInstruction(c, &ins);
+    if (!s.ok()) EXPECT_EQ(ins.text, "unchanged") << c;
+  }
 }
 
 }  // namespace

@@ -217,5 +217,92 @@ TEST_F(TaskBuilderTest, ContainerPlaceUsesAFreeSpotOrSetsTheObjectOnWhatIsInside
   EXPECT_GE(aware.waypoints[3].cell[2], s[2] + TaskBuilderConfig().place_up_cells);
 }
 
+
+// "place the can next to the bottle", "move the book to the left of the kettle": a table spot
+// beside the reference object, on the named side as the speaker sees it (default: facing +x, so
+// left is +y), never overlapping it.
+TEST_F(TaskBuilderTest, RelationalPlacesLandBesideTheReferenceObject) {
+  std::vector<Detection> dets = {{"can", {0.20, -0.20, 0.0575}, {0.066, 0.066, 0.115}, 0.9},
+                                 {"bottle", {0.30, 0.00, 0.125}, {0.07, 0.07, 0.25}, 0.9},
+                                 {"kettle", {0.20, 0.20, 0.12}, {0.16, 0.16, 0.24}, 0.9}};
+  std::vector<uint8_t> occupied(spec_.num_cells(), 0);
+  OccupyBox(spec_, {0.167, -0.233, 0.0}, {0.233, -0.167, 0.115}, &occupied);
+  OccupyBox(spec_, {0.265, -0.035, 0.0}, {0.335, 0.035, 0.25}, &occupied);
+  OccupyBox(spec_, {0.12, 0.12, 0.0}, {0.28, 0.28, 0.24}, &occupied);
+  struct Case {
+    const char* text;
+    int axis;        // along which the spot must be off the reference box
+    double sign;
+    const char* ref;
+  } cases[] = {{"place the can to the left of the bottle", 1, +1, "bottle"},
+               {"place the can to the right of the bottle", 1, -1, "bottle"},
+               {"place the can behind the bottle", 0, +1, "bottle"},
+               {"place the can in front of the kettle", 0, -1, "kettle"}};
+  for (const Case& c : cases) {
+    Instruction ins;
+    ASSERT_TRUE(ParseInstruction(c.text, &ins).ok()) << c.text;
+    TaskRequest req;
+    Status s = builder_.Build(ins, dets, free_, {4, 0, 8}, "", &req, &occupied);
+    ASSERT_TRUE(s.ok()) << c.text << ": " << s.message();
+    const Detection& r = std::string(c.ref) == "bottle" ? dets[1] : dets[2];
+    const Cell p = req.waypoints[4].cell;
+    const double spot[2] = {p[0] * 0.02, p[1] * 0.02};
+    // The can's footprint (+-0.05 m as cells) ends at least 10 mm and at most 70 mm beyond the box.
+    const double gap = c.sign * (spot[c.axis] - r.position_m[c.axis]) - r.size_m[c.axis] / 2 - 0.05;
+    EXPECT_GE(gap, 0.01 - 1e-9) << c.text;
+    EXPECT_LE(gap, 0.07 + 1e-9) << c.text;
+    EXPECT_LE(std::abs(spot[1 - c.axis] - r.position_m[1 - c.axis]), r.size_m[1 - c.axis] / 2 + 0.02) << c.text;
+    EXPECT_EQ(HighestUnder(spec_, occupied, p[0], p[1], 2, 2), -1) << c.text;  // nothing under the can
+    EXPECT_NE(req.destination.find(c.ref), std::string::npos);
+  }
+  Instruction ins;
+  TaskRequest req;
+  ASSERT_TRUE(ParseInstruction("place the can next to the cereal", &ins).ok());
+  Status s = builder_.Build(ins, dets, free_, {4, 0, 8}, "", &req, &occupied);
+  EXPECT_EQ(s.code(), StatusCode::kNotFound);
+  EXPECT_EQ(s.message().rfind("not found: cereal", 0), 0u) << s.message();
+  ASSERT_TRUE(ParseInstruction("place the can next to the bottle", &ins).ok());
+  ASSERT_TRUE(builder_.Build(ins, dets, free_, {4, 0, 8}, "", &req, &occupied).ok());
+  // Everything beside the bottle blocked: a clear refusal, no spot elsewhere.
+  std::vector<uint8_t> free = free_;
+  for (int x = 8; x <= 22; ++x)
+    for (int y = -8; y <= 8; ++y)
+      for (int z = spec_.z_min; z <= spec_.z_max; ++z) free[spec_.flat({x, y, z})] = 0;
+  s = builder_.Build(ins, dets, free, {4, -12, 8}, "", &req, &occupied);
+  EXPECT_EQ(s.code(), StatusCode::kNoSolution);
+  EXPECT_EQ(s.message().rfind("cannot place: no free table spot next to the bottle", 0), 0u) << s.message();
+}
+
+TEST_F(TaskBuilderTest, AmbiguousReferencesAndAFullContainerAreRefused) {
+  std::vector<Detection> dets = {{"cup", {0.20, -0.20, 0.045}, {0.08, 0.08, 0.09}, 0.9, "red"},
+                                 {"cup", {0.20, 0.10, 0.045}, {0.08, 0.08, 0.09}, 0.9, "red"},
+                                 {"cube", {0.30, -0.10, 0.0225}, {0.045, 0.045, 0.045}, 0.9},
+                                 {"container", {0.22, 0.32, 0.045}, {0.22, 0.18, 0.09}, 0.95}};
+  Instruction ins;
+  TaskRequest req;
+  ASSERT_TRUE(ParseInstruction("pick up the red cup and place it in the container", &ins).ok());
+  Status s = builder_.Build(ins, dets, free_, {4, 0, 8}, "", &req);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(s.message().rfind("ambiguous: 2 red cups; say which", 0), 0u) << s.message();
+  ASSERT_TRUE(ParseInstruction("pick up the red cup on the right and place it in the container", &ins).ok());
+  ASSERT_TRUE(builder_.Build(ins, dets, free_, {4, 0, 8}, "", &req).ok());
+  EXPECT_EQ(req.waypoints[1].cell[1], -10);  // the cup at y = -0.20 (right of the speaker facing +x)
+  // A container whose floor is covered everywhere (and blocked above the clutter): full.
+  std::vector<uint8_t> occupied(spec_.num_cells(), 0);
+  OccupyBox(spec_, {0.11, 0.23, 0.0}, {0.33, 0.41, 0.09}, &occupied);
+  std::vector<uint8_t> free = free_;
+  for (int x = 5; x <= 17; ++x)
+    for (int y = 11; y <= 21; ++y)
+      for (int z = 0; z <= 8; ++z) free[spec_.flat({x, y, z})] = 0;
+  ASSERT_TRUE(ParseInstruction("put the cube in the bin", &ins).ok());
+  s = builder_.Build(ins, dets, free, {4, 0, 8}, "", &req, &occupied);
+  EXPECT_EQ(s.code(), StatusCode::kNoSolution);
+  EXPECT_EQ(s.message(), "cannot place: container full");
+  // A relative reach from the start cell: 40 mm up from (4, 0, 8) is cell (4, 0, 10).
+  ASSERT_TRUE(ParseInstruction("move 4 cm up", &ins).ok());
+  ASSERT_TRUE(builder_.Build(ins, dets, free_, {4, 0, 8}, "", &req).ok());
+  EXPECT_EQ(req.waypoints[0].cell, (Cell{4, 0, 10}));
+}
+
 }  // namespace
 }  // namespace pathformer

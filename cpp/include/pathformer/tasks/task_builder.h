@@ -14,6 +14,7 @@
 
 #include "pathformer/common/status.h"
 #include "pathformer/lattice/lattice_spec.h"
+#include "pathformer/tasks/grounding.h"
 #include "pathformer/tasks/instruction.h"
 
 namespace pathformer {
@@ -21,13 +22,6 @@ namespace pathformer {
 // Phase ids: index in the model's "phases" vocabulary.
 enum Phase : int { kPhaseReach = 0, kPhaseApproach, kPhaseDescend, kPhaseLift, kPhaseTransport, kPhaseLower, kPhaseRetreat };
 // Task ids: TaskId() of policy/onnx_policy.h (index in the model's "tasks" vocabulary).
-
-struct Detection {
-  std::string label;
-  std::array<double, 3> position_m{{0, 0, 0}};  // bounding-box centre, base frame
-  std::array<double, 3> size_m{{0, 0, 0}};      // bounding-box extents
-  double confidence = 1.0;
-};
 
 struct Waypoint {
   Cell cell{{0, 0, 0}};
@@ -51,8 +45,14 @@ struct TaskBuilderConfig {
   int approach_up_cells = 3;  // overwritten from model metadata "task_config"
   int lift_up_cells = 5;
   int place_up_cells = 4;
-  double min_confidence = 0.5;  // detections below are ignored
+  double min_confidence = 0.5;  // detections below are ignored (grounding.min_confidence follows it)
   double max_label_distance_m = 0.5;
+  // Qualifiers and the speaker's directions (grounding.h).
+  GroundingConfig grounding;
+  // "next to", "left of" ...: the carried object's footprint ends this far from the reference
+  // object's box (at least the min, so it does not touch it; at most the max, so it is beside it).
+  double beside_min_gap_m = 0.01;
+  double beside_max_gap_m = 0.07;
 };
 
 class TaskBuilder {
@@ -63,7 +63,8 @@ class TaskBuilder {
   static Status ConfigFromMetadata(const std::string& task_config_json, TaskBuilderConfig* config);
 
   // free: uint8 [num_cells] in flat lattice order (1 = free). held_label: what the gripper holds
-  // (for a place-only task), "" if nothing.
+  // (for a place-only task), "" if nothing. A relative reach ("move 20 mm up") starts from the
+  // `start` cell's centre.
   //
   // occupied: uint8 [num_cells] (1 = occupied: the map's cells, before any carving), or null.
   // With it a place spot also keeps the carried object's footprint clear of obstacles (occupied
@@ -81,8 +82,10 @@ class TaskBuilder {
   Cell CellOf(const std::array<double, 3>& p_m) const;
 
  private:
-  Status Ground(const std::string& label, const std::vector<Detection>& detections, bool graspable_only,
+  Status Ground(const ObjectRef& ref, const std::vector<Detection>& detections, GroundRole role,
                 const Detection** out) const;
+  // A table spot (x, y) for the carried object (half extents hx, hy, m) stands `relation` of `anchor`.
+  bool Beside(PlaceRelation relation, const Detection& anchor, int x, int y, double hx, double hy) const;
   bool Free(const std::vector<uint8_t>& free, const Cell& c) const;
   bool ColumnFree(const std::vector<uint8_t>& free, int x, int y, int z0, int z1) const;
   // No occupied cell in [x - rx, x + rx] x [y - ry, y + ry] x [z_lo, z_hi]; cells outside the
