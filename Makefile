@@ -13,7 +13,7 @@ STAMPS := $(ROOT)/.stamps
 JOBS ?= $(shell nproc)
 export PATHFORMER_CACHE ?= $(ROOT)/.cache/pathformer
 
-.PHONY: all setup apt venv ort build test test-python test-cpp test-sanitize demo clean corpus-full
+.PHONY: all setup apt venv ort build test test-python test-cpp test-sanitize demo clean corpus-full fuzz-build fuzz fuzz-smoke
 
 all: build
 
@@ -65,7 +65,26 @@ test-sanitize: $(ASAN_BUILD)/CMakeCache.txt
 	cd $(ASAN_BUILD) && ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
 	  ctest --output-on-failure -j$(JOBS) -LE integration -E 'bench_smoke|PythonParity'
 
-test: test-python test-cpp test-sanitize
+# libFuzzer targets (tests/fuzz, docs/fuzzing.md) under ASan + UBSan, built with clang-14 in their own
+# directory. `make fuzz` runs each for FUZZ_RUNS inputs; `make fuzz-smoke` (part of `make test`)
+# briefly, after replaying the committed regression inputs.
+FUZZ_BUILD := $(ROOT)/build-fuzz
+FUZZ_RUNS ?= 1000000
+FUZZ_SMOKE_RUNS ?= 20000
+$(FUZZ_BUILD)/CMakeCache.txt: $(STAMPS)/ort $(STAMPS)/venv
+	cmake -S . -B $(FUZZ_BUILD) -DPATHFORMER_FUZZ=ON -DPATHFORMER_BUILD_TESTS=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	  -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 -DPATHFORMER_PYTHON=$(VPY)
+
+fuzz-build: $(FUZZ_BUILD)/CMakeCache.txt
+	cmake --build $(FUZZ_BUILD) -j$(JOBS) --target fuzz_all
+
+fuzz: fuzz-build
+	bash tests/fuzz/run_fuzzers.sh $(FUZZ_BUILD) $(FUZZ_RUNS)
+
+fuzz-smoke: fuzz-build
+	FUZZ_MAX_TIME=10 bash tests/fuzz/run_fuzzers.sh $(FUZZ_BUILD) $(FUZZ_SMOKE_RUNS)
+
+test: test-python test-cpp test-sanitize fuzz-smoke
 
 demo: build
 	$(VPY) -m pathformer.demo
@@ -75,4 +94,4 @@ corpus-full: $(STAMPS)/venv
 	$(VPY) -m pathformer.cli corpus --n 53755 --seed 0 --workers 2 --out data/corpus-53755-s0 --force
 
 clean:
-	rm -rf $(BUILD) $(ASAN_BUILD) $(STAMPS)
+	rm -rf $(BUILD) $(ASAN_BUILD) $(FUZZ_BUILD) $(STAMPS)

@@ -31,7 +31,9 @@ add_custom_command(
   # c++11 mode: the constants become constexpr (inline in C++17), so they can be ODR-used.
   COMMAND ${LCM_GEN} --cpp --cpp-std=c++11 --cpp-hpath ${_lcm_cpp_dir}
                      --python --ppath ${_lcm_py_dir} ${PATHFORMER_LCM_FILES}
-  DEPENDS ${PATHFORMER_LCM_FILES}
+  # A string's length field must be >= 1 (harden_generated.cmake says why).
+  COMMAND ${CMAKE_COMMAND} -DDIR=${_lcm_cpp_dir}/pathformer_lcm -P ${CMAKE_CURRENT_SOURCE_DIR}/harden_generated.cmake
+  DEPENDS ${PATHFORMER_LCM_FILES} ${CMAKE_CURRENT_SOURCE_DIR}/harden_generated.cmake
   COMMENT "lcm-gen: C++ and Python types of proto_lcm/*.lcm"
   VERBATIM)
 add_custom_target(pathformer_lcm_gen ALL DEPENDS ${_lcm_cpp_outputs} ${_lcm_py_outputs})

@@ -71,7 +71,7 @@ Status DecodeGenerated(const void* data, size_t size, Msg* msg, const char* type
 }
 
 // For types without count fields ahead of variable data (strings are bounds-checked by the
-// generated decoder itself).
+// generated decoder itself, with the length >= 1 check that proto_lcm/harden_generated.cmake adds).
 template <typename Msg>
 Status ParseGenerated(const void* data, size_t size, Msg* msg, const char* type) {
   PF_RETURN_IF_ERROR(CheckEnvelope(data, size, msg, type));

@@ -397,6 +397,34 @@ TEST(LcmCodecs, StatusAndEstopRoundTrip) {
   ExpectPrefixesRejected<pathformer_lcm::estop_t>(bytes);
 }
 
+// Found by fuzzing: a string's length field of INT32_MIN (or 0, or any negative value) passed the
+// generated decoder's "enough bytes left" check; proto_lcm/harden_generated.cmake refuses it.
+// Without the fix, INT32_MIN reads ~2 GB past the buffer (a crash from one datagram).
+TEST(LcmCodecs, NegativeOrZeroStringLengthsAreRefused) {
+  EStop e;
+  e.utime = 2;
+  e.source = "operator";
+  pathformer_lcm::estop_t m;
+  ASSERT_TRUE(ToLcm(e, &m).ok());
+  const std::vector<uint8_t> good = SerializeLcm(m);
+  // fingerprint (8) + utime (8) + engage (1), then the string's int32 length.
+  constexpr size_t kLen = 17;
+  ASSERT_EQ(good[kLen + 3], 9);  // "operator" + NUL
+  for (uint32_t len : {0x80000000u, 0xffffffffu, 0x00000000u, 0x80000001u}) {
+    std::vector<uint8_t> bad = good;
+    for (int k = 0; k < 4; ++k) bad[kLen + k] = static_cast<uint8_t>(len >> (24 - 8 * k));
+    pathformer_lcm::estop_t scratch;
+    EStop out;
+    EXPECT_FALSE(DecodeMessage(bad.data(), bad.size(), &scratch, &out).ok()) << std::hex << len;
+  }
+  // A string with a NUL inside decodes in LCM but cannot be re-encoded to the same bytes: refused.
+  std::vector<uint8_t> nul = good;
+  nul[kLen + 4 + 2] = 0;
+  pathformer_lcm::estop_t scratch;
+  EStop out;
+  EXPECT_FALSE(DecodeMessage(nul.data(), nul.size(), &scratch, &out).ok());
+}
+
 TEST(LcmCodecs, EnumValuesMatchTheLcmConstants) {
   using jc = pathformer_lcm::joint_command_t;
   using tr = pathformer_lcm::task_request_t;

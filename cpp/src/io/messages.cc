@@ -39,6 +39,9 @@ Status CheckString(const char* where, const std::string& s, const MessageLimits&
     return InvalidArgument(std::string(where) + " has " + std::to_string(s.size()) + " bytes, more than " +
                            std::to_string(limits.max_string_bytes));
   }
+  // LCM encodes a string up to its first NUL (strlen) but decodes the declared length: a string
+  // with a NUL inside would not survive a re-encode, and C and Python readers would see less.
+  if (s.find('\0') != std::string::npos) return InvalidArgument(std::string(where) + " contains a NUL byte");
   return Status::Ok();
 }
 

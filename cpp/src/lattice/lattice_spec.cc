@@ -1,5 +1,7 @@
 #include "pathformer/lattice/lattice_spec.h"
 
+#include <cstdint>
+
 #include <nlohmann/json.hpp>
 
 namespace pathformer {
@@ -19,7 +21,15 @@ bool ParseLatticeSpec(const std::string& json_text, LatticeSpec* spec, std::stri
       *error = std::string("lattice spec: missing integer '") + int_keys[i] + "'";
       return false;
     }
-    *int_fields[i] = it->get<int>();
+    // Bounded before the extents and the cell count are computed in int (no overflow).
+    constexpr int64_t kMaxAbsIndex = 1 << 16;
+    const int64_t v = it->is_number_unsigned() ? (it->get<uint64_t>() > uint64_t(kMaxAbsIndex) ? kMaxAbsIndex + 1 : int64_t(it->get<uint64_t>()))
+                                               : it->get<int64_t>();
+    if (v < -kMaxAbsIndex || v > kMaxAbsIndex) {
+      *error = std::string("lattice spec: '") + int_keys[i] + "' is out of range";
+      return false;
+    }
+    *int_fields[i] = static_cast<int>(v);
   }
   auto r = j.find("resolution_m");
   if (r == j.end() || !r->is_number() || !(r->get<double>() > 0.0)) {
@@ -27,7 +37,8 @@ bool ParseLatticeSpec(const std::string& json_text, LatticeSpec* spec, std::stri
     return false;
   }
   s.resolution_m = r->get<double>();
-  if (s.sx() <= 0 || s.sy() <= 0 || s.sz() <= 0 || s.num_cells() > (1 << 24)) {
+  if (s.sx() <= 0 || s.sy() <= 0 || s.sz() <= 0 ||
+      int64_t{s.sx()} * s.sy() * s.sz() > (1 << 24)) {
     *error = "lattice spec: empty or oversized cell ranges";
     return false;
   }

@@ -37,6 +37,21 @@ TEST(Messages, JointStateBoundsAndFiniteness) {
   EXPECT_FALSE(Validate(s).ok());
 }
 
+// Found by fuzzing the codecs: LCM writes a string up to its first NUL but reads the declared
+// length, so a string with a NUL inside decoded, then failed to re-encode to the same message.
+TEST(Messages, StringsWithANulByteAreRefused) {
+  EStop e;
+  e.source = std::string("op\0erator", 9);
+  Status st = Validate(e);
+  ASSERT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("NUL"), std::string::npos);
+  JointState js;
+  js.holding_label = std::string("cup\0", 4);
+  EXPECT_FALSE(Validate(js).ok());
+  js.holding_label = "cup";
+  EXPECT_TRUE(Validate(js).ok());
+}
+
 TEST(Messages, DepthFrameSizesIntrinsicsAndPose) {
   DepthFrame f;
   f.width = 4;

@@ -67,6 +67,21 @@ TEST(LatticeSpec, RejectsMalformedSpecs) {
           "moves": [[1,0,0],[0,0,1],[-1,0,0],[0,1,0],[0,-1,0],[0,0,-1]]})",
       &s, &err));
   EXPECT_NE(err.find("move"), std::string::npos);
+  // Found by fuzzing the model metadata: huge bounds overflowed the extent / cell-count arithmetic.
+  EXPECT_FALSE(ParseLatticeSpec(
+      R"({"resolution_m": 0.02, "x_min": -22, "x_max": 22, "y_min": 0, "y_max": 450129897, "z_min": 0, "z_max": 44})",
+      &s, &err));
+  EXPECT_NE(err.find("y_max"), std::string::npos);
+  EXPECT_FALSE(ParseLatticeSpec(
+      R"({"resolution_m": 0.02, "x_min": -2147483648, "x_max": 2147483647, "y_min": 0, "y_max": 1, "z_min": 0, "z_max": 1})",
+      &s, &err));
+  EXPECT_FALSE(ParseLatticeSpec(
+      R"({"resolution_m": 0.02, "x_min": 0, "x_max": 18446744073709551615, "y_min": 0, "y_max": 1, "z_min": 0, "z_max": 1})",
+      &s, &err));
+  EXPECT_FALSE(ParseLatticeSpec(
+      R"({"resolution_m": 0.02, "x_min": -60000, "x_max": 60000, "y_min": -60000, "y_max": 60000, "z_min": 0, "z_max": 60000})",
+      &s, &err));
+  EXPECT_NE(err.find("oversized"), std::string::npos);
 }
 
 }  // namespace
