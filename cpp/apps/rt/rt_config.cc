@@ -61,8 +61,11 @@ std::string DefaultConfigPath(const std::string& name) {
   return "";
 }
 
-Status LoadChannelsConfig(const std::string& path, ChannelsConfig* c) {
-  *c = ChannelsConfig();
+namespace {
+
+// The loaders proper. yaml-cpp throws from more than as<T>() (operator[] on a scalar group,
+// iterating a sequence, a non-scalar key), so the public functions below catch what is left.
+Status LoadChannelsConfigYaml(const std::string& path, ChannelsConfig* c) {
   if (path.empty()) return Status::Ok();
   YAML::Node root;
   PF_TRY(LoadYaml(path, &root));
@@ -110,8 +113,7 @@ Status LoadChannelsConfig(const std::string& path, ChannelsConfig* c) {
   return Status::Ok();
 }
 
-Status LoadDaemonConfig(const std::string& path, DaemonConfig* c) {
-  *c = DaemonConfig();
+Status LoadDaemonConfigYaml(const std::string& path, DaemonConfig* c) {
   if (path.empty()) return Status::Ok();
   YAML::Node root;
   PF_TRY(LoadYaml(path, &root));
@@ -179,6 +181,30 @@ Status LoadDaemonConfig(const std::string& path, DaemonConfig* c) {
   if (!(c->velocity_limit_scale > 0 && c->velocity_limit_scale <= 1)) return InvalidArgument(path + ": velocity_limit_scale outside (0, 1]");
   if (c->resume_after_states < 1) return InvalidArgument(path + ": resume_after_states must be >= 1");
   return Status::Ok();
+}
+
+}  // namespace
+
+// A malformed file is a clear error, never an exception out of the loader (found by fuzzing:
+// "planning: 5" made operator[] throw BadSubscript through the daemon's start).
+Status LoadChannelsConfig(const std::string& path, ChannelsConfig* c) {
+  *c = ChannelsConfig();
+  try {
+    return LoadChannelsConfigYaml(path, c);
+  } catch (const YAML::Exception& e) {
+    *c = ChannelsConfig();
+    return InvalidArgument(path + ": " + e.what());
+  }
+}
+
+Status LoadDaemonConfig(const std::string& path, DaemonConfig* c) {
+  *c = DaemonConfig();
+  try {
+    return LoadDaemonConfigYaml(path, c);
+  } catch (const YAML::Exception& e) {
+    *c = DaemonConfig();
+    return InvalidArgument(path + ": " + e.what());
+  }
 }
 
 std::string DumpConfig(const RtConfig& cfg) {

@@ -29,7 +29,11 @@ set(bad_cases
   "typo|planning:\n  retry_beam_widht: 5\n|retry_beam_widht"
   "decoder|planning:\n  decoder: sample\n|decoder must be greedy or beam"
   "detour_below_one|planning:\n  detour_retry_ratio: 0.5\n|detour_retry_ratio must be 0 (off) or in [1, 10]"
-  "detour_nan|planning:\n  detour_retry_ratio: .nan\n|detour_retry_ratio")
+  "detour_nan|planning:\n  detour_retry_ratio: .nan\n|detour_retry_ratio"
+  # Found by fuzzing: a group that is not a mapping threw out of the loader (abort at start).
+  "group_scalar|planning: 5\n|group_scalar.yaml"
+  "group_sequence|requests:\n  - 1\n  - 2\n|group_sequence.yaml"
+  "key_not_scalar|? [a, b]\n: 1\n|key_not_scalar.yaml")
 foreach(case IN LISTS bad_cases)
   string(REPLACE "|" ";" parts "${case}")
   list(GET parts 0 name)
