@@ -19,7 +19,7 @@ fi
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:symbolize=1"
 export LSAN_OPTIONS="suppressions=$HERE/lsan.supp:print_suppressions=0"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
-SUMMARY="$BUILD/fuzz-work/summary.tsv"
+SUMMARY="${FUZZ_SUMMARY:-$BUILD/fuzz-work/summary.tsv}"
 mkdir -p "$BUILD/fuzz-work"
 printf 'target\tinputs\tseconds\tcov\tft\tcrashes\tregressions\n' > "$SUMMARY"
 status=0
@@ -28,6 +28,7 @@ for t in "${TARGETS[@]}"; do
   work="$BUILD/fuzz-work/$t"
   rm -rf "$work"
   mkdir -p "$work/corpus"
+  echo "$(date -u +%H:%M:%S) $t: $RUNS inputs" >&2
   # Regression inputs: each must run clean (a crash fixed stays fixed).
   nreg=0
   if [ -d "$HERE/regressions/$t" ] && [ -n "$(ls -A "$HERE/regressions/$t")" ]; then
@@ -46,6 +47,8 @@ for t in "${TARGETS[@]}"; do
   end=$(date +%s.%N)
   secs=$(awk -v a="$start" -v b="$end" 'BEGIN { printf "%.1f", b - a }')
   inputs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$work/fuzz.log" | grep -o '[0-9]*$' | tail -1)
+  # Stopped early (a crash, a time cap): the last progress line's count.
+  [ -z "$inputs" ] && inputs=$(grep -oE '^#[0-9]+' "$work/fuzz.log" | tail -1 | tr -d '#')
   last=$(grep -E '^#[0-9]+' "$work/fuzz.log" | grep -E 'cov: ' | tail -1)
   cov=$(echo "$last" | grep -o 'cov: [0-9]*' | grep -o '[0-9]*')
   ft=$(echo "$last" | grep -o 'ft: [0-9]*' | grep -o '[0-9]*')
