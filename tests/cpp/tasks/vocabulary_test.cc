@@ -37,11 +37,21 @@ TEST(Vocabulary, SceneLabelsMatchThePythonCatalogue) {
   ASSERT_TRUE(std::fgets(buf, sizeof(buf), p.get()));
   std::string want = buf;
   while (!want.empty() && (want.back() == '\n' || want.back() == '\r')) want.pop_back();
-  std::string got;
+  // Order-free: CMake's JSON reader lists members sorted, Python in file order.
+  std::set<std::string> want_set, got_set;
+  for (size_t i = 0, j; i < want.size(); i = j + 1) {
+    j = want.find(' ', i);
+    if (j == std::string::npos) j = want.size();
+    want_set.insert(want.substr(i, j - i));
+  }
   for (const SceneLabel& l : kSceneLabels)
-    got += (got.empty() ? "" : " ") + std::string(l.label) + ":" + l.shape + ":" + (l.graspable ? "1" : "0") + ":" +
-           (l.tall ? "1" : "0");
-  EXPECT_EQ(got, want);
+    got_set.insert(std::string(l.label) + ":" + l.shape + ":" + (l.graspable ? "1" : "0") + ":" + (l.tall ? "1" : "0"));
+  EXPECT_EQ(got_set, want_set);
+}
+
+// Every colour the scenes paint objects with is a colour word of the vocabulary.
+TEST(Vocabulary, SceneColoursAreUnderstood) {
+  for (const char* c : kSceneColours) EXPECT_EQ(CanonicalColour(c), c);
 }
 
 TEST(Vocabulary, TokensNumbersUnitsColours) {
