@@ -40,9 +40,12 @@ for t in "${TARGETS[@]}"; do
   fi
   seeds=()
   [ -d "$HERE/corpus/$t" ] && seeds=("$HERE/corpus/$t")
+  # Per-target flags (tests/fuzz/<target>.options, one flag per line), e.g. a smaller -max_len.
+  extra=()
+  [ -f "$HERE/$t.options" ] && mapfile -t extra < "$HERE/$t.options"
   start=$(date +%s.%N)
   "$bin" -runs="$RUNS" -max_total_time="${FUZZ_MAX_TIME:-0}" -max_len=8192 -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
-    -artifact_prefix="$work/" "$work/corpus" "${seeds[@]}" > "$work/fuzz.log" 2>&1
+    "${extra[@]}" -artifact_prefix="$work/" "$work/corpus" "${seeds[@]}" > "$work/fuzz.log" 2>&1
   rc=$?
   end=$(date +%s.%N)
   secs=$(awk -v a="$start" -v b="$end" 'BEGIN { printf "%.1f", b - a }')
