@@ -49,6 +49,9 @@ configure_file(cmake/object_catalogue_default.h.in
 target_include_directories(pathformer_core PUBLIC $<BUILD_INTERFACE:${PATHFORMER_GENERATED_INCLUDE}>)
 install(DIRECTORY "${PATHFORMER_GENERATED_INCLUDE}/" DESTINATION include)
 
+# The object classes for the instruction vocabulary (pathformer/tasks/scene_labels.h).
+include(cmake/scene_labels.cmake)
+
 install(TARGETS pathformer_core ARCHIVE DESTINATION lib LIBRARY DESTINATION lib)
 install(DIRECTORY include/ DESTINATION include)
 

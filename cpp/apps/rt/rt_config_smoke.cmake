@@ -35,7 +35,11 @@ set(bad_cases
   "decoder|planning:\n  decoder: beam\n|unknown key 'decoder'"
   "detour_below_one|planning:\n  detour_retry_ratio: 0.5\n|detour_retry_ratio must be 0 (off) or in [1, 10]"
   "detour_nan|planning:\n  detour_retry_ratio: .nan\n|detour_retry_ratio"
-  "dry_run_not_bool|safety:\n  dry_run: maybe\n|dry_run")
+  "dry_run_not_bool|safety:\n  dry_run: maybe\n|dry_run"
+  # Found by fuzzing: a group that is not a mapping threw out of the loader (abort at start).
+  "group_scalar|planning: 5\n|group_scalar.yaml"
+  "group_sequence|requests:\n  - 1\n  - 2\n|group_sequence.yaml"
+  "key_not_scalar|? [a, b]\n: 1\n|key_not_scalar.yaml")
 foreach(case IN LISTS bad_cases)
   string(REPLACE "|" ";" parts "${case}")
   list(GET parts 0 name)
