@@ -19,9 +19,10 @@ def cmd_eval(a) -> int:
                  baselines=not a.no_baselines, threads=a.threads, prune=a.prune,
                  value_weight=a.value_weight, turn_penalty=a.turn_penalty,
                  select=a.select, merge=a.merge, leg_stop=a.leg_stop, closed=a.closed,
-                 dominance=a.dominance, rollout=a.rollout, rollout_tau=a.rollout_tau,
+                 rollout=a.rollout, rollout_tau=a.rollout_tau,
                  rollout_width=a.rollout_width, leg_best=a.leg_best)
-    keys = ("n", "stepwise_accuracy", "precision", "recall", "f1", "valid_rate", "success_rate", "length_ratio")
+    keys = ("n", "stepwise_accuracy", "precision", "recall", "f1", "valid_rate", "collision_free_rate",
+            "success_rate", "exact_match_rate", "length_ratio")
     print(json.dumps({k: m["model"].get(k) for k in keys}))
     return 0
 
@@ -82,9 +83,6 @@ def register(sub, commands: dict) -> None:
     e.add_argument("--closed", default=None, action=argparse.BooleanOptionalAction,
                    help="beam (with leg stop): drop a candidate that reaches a cell later than the beam first "
                         "reached it on the same leg (default: the model's exported choice)")
-    e.add_argument("--dominance", default=None, action=argparse.BooleanOptionalAction,
-                   help="beam (with merge): drop a candidate that another candidate at the same cell, arriving "
-                        "by another move, beats on every continuation (default: the model's exported choice)")
     e.add_argument("--rollout", default=None, action=argparse.BooleanOptionalAction,
                    help="value-guided beam: rank by the cost of the model's own greedy rollout from each "
                         "hypothesis to its sub-goal instead of the value head (default: the model's exported choice)")
@@ -118,9 +116,6 @@ def register(sub, commands: dict) -> None:
     mi = sub.add_parser("misses", help="classify where decoded paths leave the expert's (one JSON object)")
     mi.add_argument("--corpus", required=True)
     mi.add_argument("--predictions", required=True, help="OUT/predictions.jsonl of pathformer eval")
-    mi.add_argument("--write-corpus", metavar="DIR",
-                    help="also write the trajectories not reproduced exactly as a corpus in DIR (new): "
-                         "hard examples for a config's extra_corpora")
     commands.update({"train": cmd_train, "eval": cmd_eval, "export": cmd_export, "plot": cmd_plot,
                      "import-onnx": cmd_import_onnx,
                      "bench": cmd_bench, "misses": cmd_misses})
@@ -133,9 +128,6 @@ def cmd_misses(a) -> int:
     if not Path(a.predictions).is_file():
         raise ValueError(f"no predictions file {a.predictions}")
     out = miss_profile(a.corpus, a.predictions)
-    if a.write_corpus:
-        from .misses import write_miss_corpus
-        out["miss_corpus"] = write_miss_corpus(a.corpus, a.predictions, a.write_corpus)
     print(json.dumps(out))
     return 0
 

@@ -37,6 +37,7 @@ TRAJ_PER_SCENE = 8
 TRAIN_FRACTION = 0.8
 MAX_DRAWS_PER_TRAJ = 30
 SPLITS = ("train", "val")
+DAGGER_FORMAT = "pathformer-dagger"   # manifest.json "format" of a `pathformer dagger` set
 
 _W: dict = {}
 
@@ -265,3 +266,32 @@ def load_scenes(corpus_dir):
     """(free, occupied) bool arrays [S, sx, sy, sz]."""
     with np.load(Path(corpus_dir) / "scenes.npz") as z:
         return z["free"], z["occupied"]
+
+
+def load_dagger(path, corpus_manifest: dict, train_scenes: set) -> list[dict]:
+    """Records of a `pathformer dagger` directory (its writer: pathformer.dagger), checked against
+    the corpus they were rolled out on."""
+    p = Path(path)
+    try:
+        m = json.loads((p / "manifest.json").read_text())
+    except FileNotFoundError as e:
+        raise CorpusError(f"{p} is not a dagger set: no manifest.json") from e
+    except json.JSONDecodeError as e:
+        raise CorpusError(f"{p / 'manifest.json'} is not valid JSON: {e}") from e
+    if m.get("format") != DAGGER_FORMAT:
+        raise CorpusError(f"{p / 'manifest.json'} is not a {DAGGER_FORMAT} manifest")
+    if m.get("corpus_seed") != corpus_manifest.get("seed") or m.get("lattice") != corpus_manifest.get("lattice"):
+        raise CorpusError(f"dagger set {p} was rolled out on another corpus (seed {m.get('corpus_seed')})")
+    recs = []
+    with open(p / "records.jsonl") as f:
+        for line in f:
+            if line.strip():
+                r = json.loads(line)
+                if r.get("split") != "train" or r["scene"] not in train_scenes:
+                    raise CorpusError(f"dagger record {r.get('id')} is not on a training scene")
+                n = len(r["path"]) + 1
+                if not (len(r["labels"]) == len(r["remaining"]) == len(r["onpath_bits"]) == n) or (
+                        "turns_to_goal" in r and len(r["turns_to_goal"]) != n):
+                    raise CorpusError(f"dagger record {r.get('id')} has labels of the wrong length")
+                recs.append(r)
+    return recs

@@ -41,14 +41,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .corpus import CorpusError, check_spec, load_manifest, load_scenes, load_trajectories
+from .corpus import DAGGER_FORMAT, CorpusError, check_spec, load_manifest, load_scenes, load_trajectories
 from .data import advance_goal, waypoint_tails
 from .decode import DecodeConfig, Request, beam_search, check_request, greedy
 from .expert import Expert
 from .lattice import DEFAULT_SPEC, MOVES_NP, NUM_MOVES, TERMINAL, move_index
 from .model_io import check_lattice, exported_beam, load_runner
 
-FORMAT = "pathformer-dagger"
 _W: dict = {}
 
 
@@ -229,7 +228,7 @@ def run_dagger(model_path, corpus, out, limit: int = 0, seed: int = 0, workers: 
     with open(out / "records.jsonl", "w") as f:
         for r in kept:
             f.write(json.dumps(r, separators=(",", ":")) + "\n")
-    info = {"format": FORMAT, "corpus": str(corpus), "corpus_seed": manifest["seed"],
+    info = {"format": DAGGER_FORMAT, "corpus": str(corpus), "corpus_seed": manifest["seed"],
             "lattice": manifest["lattice"], "model": str(model_path), "model_sha256": _sha256(model_path),
             "seed": seed, "limit": limit, "max_extra": max_extra, "rollouts": len(recs),
             "decoder": decoder, "beam": beam if decoder == "beam" else None,
@@ -239,30 +238,3 @@ def run_dagger(model_path, corpus, out, limit: int = 0, seed: int = 0, workers: 
     (out / "manifest.json").write_text(json.dumps(info, indent=2, sort_keys=True) + "\n")
     return info
 
-
-def load_dagger(path, corpus_manifest: dict, train_scenes: set) -> list[dict]:
-    """Records of a dagger directory, checked against the corpus they were rolled out on."""
-    p = Path(path)
-    try:
-        m = json.loads((p / "manifest.json").read_text())
-    except FileNotFoundError as e:
-        raise CorpusError(f"{p} is not a dagger set: no manifest.json") from e
-    except json.JSONDecodeError as e:
-        raise CorpusError(f"{p / 'manifest.json'} is not valid JSON: {e}") from e
-    if m.get("format") != FORMAT:
-        raise CorpusError(f"{p / 'manifest.json'} is not a {FORMAT} manifest")
-    if m.get("corpus_seed") != corpus_manifest.get("seed") or m.get("lattice") != corpus_manifest.get("lattice"):
-        raise CorpusError(f"dagger set {p} was rolled out on another corpus (seed {m.get('corpus_seed')})")
-    recs = []
-    with open(p / "records.jsonl") as f:
-        for line in f:
-            if line.strip():
-                r = json.loads(line)
-                if r.get("split") != "train" or r["scene"] not in train_scenes:
-                    raise CorpusError(f"dagger record {r.get('id')} is not on a training scene")
-                n = len(r["path"]) + 1
-                if not (len(r["labels"]) == len(r["remaining"]) == len(r["onpath_bits"]) == n) or (
-                        "turns_to_goal" in r and len(r["turns_to_goal"]) != n):
-                    raise CorpusError(f"dagger record {r.get('id')} has labels of the wrong length")
-                recs.append(r)
-    return recs

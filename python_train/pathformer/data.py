@@ -64,8 +64,6 @@ class TrajTokens:
                                # first move of a leg); on dagger records the expert's from each
                                # state (dagger.label_states), NaN on records written before it
     learn: np.ndarray      # [T+1] bool: the token's loss counts (dagger: states off the expert path)
-    imitate: np.ndarray    # [T+1] bool: its policy terms count too (learn, except on a record marked
-                           # value_only: TrainConfig.value_only_sets, states that only train L_len)
 
 
 def tokenize(rec: dict, free: np.ndarray, spec: LatticeSpec = DEFAULT_SPEC) -> TrajTokens:
@@ -120,7 +118,7 @@ def tokenize(rec: dict, free: np.ndarray, spec: LatticeSpec = DEFAULT_SPEC) -> T
     onpath[np.arange(n), target] = True
     return TrajTokens(cells, goal, phase, np.full(n, TASK_ID[rec["task"]], np.int64), final, prev,
                       np.arange(n, dtype=np.int64), target, legal, onpath, remaining, remaining - tail[ks],
-                      turns_to_goal, learn, learn & (not rec.get("value_only", False)))
+                      turns_to_goal, learn)
 
 
 def leg_turns_to_go(moves: np.ndarray, ks: np.ndarray) -> np.ndarray:
@@ -154,7 +152,7 @@ def waypoint_tails(rec: dict) -> list[int]:
 
 
 FIELDS = ("cell", "goal", "phase", "task", "final", "prev_move", "t", "target", "legal", "onpath", "remaining",
-          "to_goal", "turns_to_goal", "learn", "imitate")
+          "to_goal", "turns_to_goal", "learn")
 
 
 @dataclasses.dataclass

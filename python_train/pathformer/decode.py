@@ -37,76 +37,48 @@ from .model import VALUE_TARGETS
 FEED_NAMES = ("cell", "goal", "phase", "task", "final", "prev_move", "t")
 
 
-# The value-guided beam weight written into an exported model's decoder defaults, per kind of
-# remaining head (ModelConfig.value_target). "total" (the head trained whole with L_len's 64-step
-# transition): on the first 600 D1 requests beam 5 stepwise 0.835 -> 0.862 at 0.15; 0.2 and above
-# trade success for it. "subgoal" (|goal - cell|_1 + a learned detour, 1-step transition): tuned on
-# the seed-7 corpus (1,000 requests, never trained on, not D1); with the 4-layer model and the
-# "score" select: w 0.15 / 0.3 / 0.5 / 0.8 -> stepwise 0.859 / 0.861 / 0.857 / 0.852; re-tuned in
-# session 13 for stage 5 with select "shortest" and tau 0.5: w 0 / 0.05 / 0.1 / 0.15 / 0.2 / 0.3 /
-# 0.5 -> 0.9354 / 0.9416 / 0.9431 / 0.9423 / 0.9398 / 0.9349 / 0.9143 (README, MODEL_CARD.md).
-# Session 21 (stage 7c, dominance, a larger tuning corpus: seed 21, 5,000 requests, never trained on,
-# not D1; `pathformer_eval --value-weight W --turn-penalty T`), tau 0.5: w 0.1 / 0.125 / 0.15 / 0.2
-# -> 0.9610 / 0.9618 / 0.9617 / 0.9603, and w 0.15, tau 0.2: 0.9631; but against w 0.1 that setting
-# made 26 requests exact and 19 not, and on D1 53 and 52 (stepwise 0.9658 -> 0.9659, F1 0.9692 ->
-# 0.9688): noise, so w and tau stay. Session 27 (stage 11: the head fine-tuned on the beam's own
-# states, `value_beamstates.yaml`), seed 21: w 0.1 / 0.15 / 0.2 / 0.3 -> 0.9668 / 0.9684 / 0.9679 /
-# 0.9661 (stage 10 at w 0.1: 0.9656); seed 7: 0.9633 / 0.9641 / 0.9613 / 0.9609 (0.9632): 0.15.
+# The decoder defaults written into an exported model's "decode" metadata (export.py), which
+# `pathformer eval`, `pathformer_eval` and the C++ runtime take as their defaults. Every one was
+# chosen on tuning corpora that are never trained on and are not D1 (seed 7: 1,000 requests;
+# seed 21: 5,000 requests; `pathformer_eval --value-weight W --turn-penalty T --rollout ...`), one
+# rule at a time with the rules before it in place; docs/experiments.md has the sweeps.
+#
+# The value-guided beam's weight w (DecodeConfig.value_weight), per kind of remaining head
+# (ModelConfig.value_target). "subgoal" (the shipped kind), seed 21 with the shipped weights:
+# w 0.1 / 0.15 / 0.2 / 0.3 -> stepwise 0.9668 / 0.9684 / 0.9679 / 0.9661; seed 7: 0.9633 / 0.9641 /
+# 0.9613 / 0.9609. "total" (a head trained whole with L_len's 64-step transition): 0.15 too
+# (first 600 D1 requests of the 4-layer model: beam-5 stepwise 0.835 -> 0.862; above 0.2 success
+# drops).
 EXPORT_VALUE_WEIGHTS = {"total": 0.15, "subgoal": 0.15}
-# The beam's turn penalty written into exported models (DecodeConfig.turn_penalty), tuned on the
-# seed-7 corpus (1,000 requests, not D1) for stage 5 (select "score", w 0.3): tau 0 / 0.25 / 0.5 /
-# 0.75 / 1.0 / 1.5 / 2.0 -> stepwise 0.9058 / 0.9084 / 0.9095 / 0.9067 / 0.9056 / 0.8987 / 0.8899;
-# with select "shortest", w 0.3: 0.9282 / 0.9305 / 0.9349 / 0.9330 / 0.9318 (tau <= 1); w 0.1:
-# tau 0.25 / 0.5 / 0.75 -> 0.9428 / 0.9431 / 0.9422. README, MODEL_CARD.md. Session 21 (stage 7c,
-# dominance, w 0.15, the seed-21 tuning corpus): tau 0 / 0.1 / 0.2 / 0.35 / 0.5 / 0.7 -> 0.9633 /
-# 0.9625 / 0.9631 / 0.9621 / 0.9617 / 0.9603: flat below 0.35 within that corpus' noise (above).
+# The beam's turn penalty tau (DecodeConfig.turn_penalty), nats per change of direction: seed 7,
+# select "shortest", w 0.1: tau 0.25 / 0.5 / 0.75 -> stepwise 0.9428 / 0.9431 / 0.9422; on seed
+# 21 flat below 0.35 within that corpus' noise.
 EXPORT_TURN_PENALTY = 0.5
-# How the beam picks among its finished hypotheses in exported models (DecodeConfig.select),
-# chosen on the seed-7 corpus (1,000 requests, not D1) with stage 5, tau 0.5, w 0.3: "score" 0.9095,
-# "shortest" 0.9349 (0.9283 when the last tie-break is the score instead of the move order).
+# How the beam picks among its finished hypotheses (DecodeConfig.select): seed 7, tau 0.5, w 0.3:
+# "score" 0.9095, "shortest" 0.9349 (0.9283 when the last tie-break is the score instead of the
+# move order).
 EXPORT_SELECT = "shortest"
-# Whether the beam of exported models merges hypotheses that reach the same state
-# (DecodeConfig.merge), chosen on the seed-7 corpus (stage 5, shortest, tau 0.5, w 0.1).
+# One hypothesis per state (DecodeConfig.merge).
 EXPORT_MERGE = True
-# Whether each leg of the beam stops at its first finish in exported models (DecodeConfig.leg_stop),
-# chosen on the seed-7 corpus (stage 5, shortest, merged, tau 0.5, w 0.1): 0.9483 -> 0.9501.
+# Each leg stops at its first finish (DecodeConfig.leg_stop): seed 7, stepwise 0.9483 -> 0.9501.
 EXPORT_LEG_STOP = True
-# Whether the beam of exported models keeps a closed set per leg (DecodeConfig.closed), chosen on
-# the seed-7 corpus (stage 5, shortest, merged, legs stopped, tau 0.5, w 0.1): 0.9501 -> 0.9529.
+# A closed set per leg (DecodeConfig.closed): seed 7, stepwise 0.9501 -> 0.9529.
 EXPORT_CLOSED = True
-# Whether the merged beam of exported models also drops candidates dominated by another at the same
-# cell arriving by another move (DecodeConfig.dominance). Measured in session 21 with stage 7c (w 0.1,
-# tau 0.5) and not adopted: it rarely applies. Seed-21 tuning corpus (5,000 requests): stepwise
-# 0.9603 -> 0.9610, 2 more requests exact and none fewer; D1 (`pathformer_eval --dominance true`):
-# stepwise 0.9656 -> 0.9658, F1 0.9691 -> 0.9692, success 0.9999 -> 1.0, 3 requests more exact and 2
-# fewer. It never drops the expert's prefix (the expert's path beats every other completion).
-EXPORT_DOMINANCE = False
 BEAM_SELECT = ("score", "shortest")
 # A rollout (DecodeConfig.rollout) gives up after factor * |goal - cell|_1 + steps moves (the
 # model's greedy paths are ~1.04x the expert's; a detour around a wall of the workspace is longer
 # than L1 but not 3x), and where it would run past t_max (the KV cache's reserved length).
 ROLLOUT_SLACK = (3, 20)
-# Whether the value-guided beam of exported models ranks by rollouts (DecodeConfig.rollout), its
-# turn aversion (rollout_tau) and rollouts per state (rollout_width). Session 31, stage 11's
-# weights and beam rules, on the tuning corpora (never trained on, not D1; `pathformer_eval
-# --rollout true|false --rollout-tau T --rollout-width N --value-weight W`, C++ = Python): seed 7
-# (1,000 requests) stepwise / exact: the head 0.9641 / 936; width 1, tau 0.5: w 0.1 / 0.15 / 0.2 /
-# 0.3 -> 0.9712 / 0.9701 / 0.9697 / 0.9649; width 1, w 0.15: tau 0 / 0.5 / 1 / 2 -> 0.9695 / 0.9701
-# / 0.9700 / 0.9663; tau 0.5, w 0.15: width 2 / 3 -> 0.9729 / 953, 0.9738 / 957 (F1 0.9764 /
-# 0.9761). Seed 21 (5,000 requests), w 0.15, tau 0.5: the head 0.9684 / F1 0.9710 / 4,711 exact,
-# width 1 0.9710 / 0.9727 / 4,721, width 2 0.9742 / 0.9762 / 4,763. Width 2 costs ~2x width 1's
-# rollouts; the rollout beam 23x the head beam's mean time per request (README, Performance).
+# The value from the policy's own greedy rollouts (DecodeConfig.rollout), their turn aversion
+# (rollout_tau) and rollouts per state (rollout_width). Seed 7, w 0.15, tau 0.5, stepwise / exact
+# requests: the head's value 0.9641 / 936, width 1 0.9701, width 2 0.9729 / 953, width 3 0.9738 /
+# 957; tau 0 / 0.5 / 1 / 2 at width 1: 0.9695 / 0.9701 / 0.9700 / 0.9663. Seed 21: the head 0.9684,
+# width 1 0.9710, width 2 0.9742. Width 2 costs about twice width 1's rollouts.
 EXPORT_ROLLOUT = True
 EXPORT_ROLLOUT_TAU = 0.5
 EXPORT_ROLLOUT_WIDTH = 2
-# Whether exported models' rollout beam takes a leg's best rollout completion when it beats every
-# finisher (DecodeConfig.leg_best). Session 32, stage 11's weights and the rules above (width 2),
-# on the tuning corpora (never trained on, not D1): seed 21, the 237 requests the rollout beam
-# missed, re-decoded with it: 43 exact, 120 changed, stepwise +0.0067 and F1 +0.0061 over all
-# 5,000; none of the first 100 exact requests changed. Seed 7 (`pathformer_eval --leg-best true`,
-# 1,000 requests): stepwise 0.9729 -> 0.9822, F1 0.9764 -> 0.9837, exact 953 -> 960. Width 3
-# without it, for comparison (the first 3,039 D1 requests, stopped for leg_best): stepwise 0.9726
-# -> 0.9753, F1 0.9761 -> 0.9781 over width 2.
+# A leg's best rollout completion replaces the beam when it beats every finisher
+# (DecodeConfig.leg_best): seed 7, stepwise 0.9729 -> 0.9822, F1 0.9764 -> 0.9837, exact 953 -> 960.
 EXPORT_LEG_BEST = True
 
 
@@ -189,12 +161,6 @@ class DecodeConfig:
                                # restarts from it alone (its KV rows re-fed). Legs are planned on
                                # their own (a leg's first move is no turn), so the rule is leg by leg.
 
-    dominance: bool = False    # beam, with merge: merge extended to candidates at the same cell and
-                               # sub-goal at the same step that arrived by different moves: the one
-                               # that loses to another on every continuation (_dominates: two more
-                               # turns, or one more and later in the move order) is dropped, so its
-                               # beam slot goes to another hypothesis.
-
     def __post_init__(self):
         if self.select not in BEAM_SELECT:
             raise ValueError(f"select must be one of {BEAM_SELECT}, got {self.select!r}")
@@ -203,8 +169,6 @@ class DecodeConfig:
                              "that reach the same state)")
         if self.leg_stop and self.select != "shortest":
             raise ValueError("leg_stop needs select = \"shortest\" (it applies that rule to each leg)")
-        if self.dominance and not self.merge:
-            raise ValueError("dominance needs merge (it extends merge to candidates arriving by other moves)")
         if isinstance(self.rollout_width, bool) or not isinstance(self.rollout_width, int) or not 1 <= self.rollout_width <= 6:
             raise ValueError(f"rollout_width must be an integer in [1, 6], got {self.rollout_width!r}")
         if self.rollout and self.value_weight <= 0:
@@ -420,20 +384,6 @@ def _rollouts(runner, req, free_u8, states, rows, logits, past_k, past_v, t, cfg
         states[i].ro = best[i][1] if best[i] is not None else None
 
 
-def _dominates(turns_a, moves_a, fresh_a, same_move, turns_b, moves_b, fresh_b) -> bool:
-    """Whether hypothesis a's path beats b's on every continuation, both at the same cell and
-    sub-goal at the same step (so the same length), under the selection rule (fewer turns, then
-    first in the move order). Arriving by the same move (same_move) both have the same
-    continuations, as do two that just reached a waypoint (the next move starts a leg, no turn):
-    then (turns, moves) decides, as for merge. Otherwise the rest of the leg costs a either F or
-    F + 1 turns, F the fewest from that cell (F + 1 when the best continuation turns away from a's
-    arriving move), so a wins whatever follows with at least two fewer turns, or one fewer and
-    first in the move order (the paths differ, so the order is strict)."""
-    if same_move or (fresh_a and fresh_b):
-        return (turns_a, moves_a) < (turns_b, moves_b)
-    return turns_a + 1 < turns_b or (turns_a + 1 == turns_b and moves_a < moves_b)
-
-
 def _path_key(req, path) -> tuple:
     """The selection rule's key of a path from req.start: (length, turns within legs, moves)."""
     mv = _moves(req.start, path)
@@ -487,7 +437,7 @@ def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: 
     length t, so this is an A*-style f = g + h with the model's own h). A finished hypothesis
     scores logp / ((5 + L) / 6)^alpha - beta * (waypoints not reached) - value_weight * L.
     Pruning keeps keys within `prune` of the best live key. select (DecodeConfig) picks the
-    returned finished hypothesis; merge, leg_stop and closed are dominance rules (DecodeConfig)."""
+    returned finished hypothesis; merge, leg_stop and closed drop dominated hypotheses (DecodeConfig)."""
     lam = cfg.value_weight
     shortest = cfg.select == "shortest"
     tails = value_tails(req.waypoints, getattr(runner, "value_target", "total"))
@@ -568,25 +518,7 @@ def beam_search(runner, req: Request, cfg: DecodeConfig = DecodeConfig(), spec: 
                     closed.append((key, i, a, lp))   # reached earlier on this leg: a longer leg
                     continue
                 turns = s.turns + int(not s.fresh and s.prev < NUM_MOVES and a != s.prev)
-                if cfg.dominance:   # merge extended: same cell and sub-goal, any arriving move
-                    path = s.path + [list(cell)]
-                    mv, fresh = _moves(req.start, path), wp != s.wp
-                    rivals = [k for k, o in enumerate(new_live) if o.cell == cell and o.wp == wp]
-                    if any(_dominates(o.turns, _moves(req.start, o.path), o.fresh, o.prev == a,
-                                      turns, mv, fresh) for o in (new_live[k] for k in rivals)):
-                        continue
-                    beaten = [k for k in rivals if _dominates(turns, mv, fresh, new_live[k].prev == a,
-                                                              new_live[k].turns, _moves(req.start, new_live[k].path),
-                                                              new_live[k].fresh)]
-                    if beaten:   # the first beaten slot takes this path (and keeps its key), the rest go
-                        k0 = beaten[0]
-                        new_live[k0] = _State(cell, wp, a, path, new_live[k0].logp, turns, fresh,
-                                              _child_ro(s, cell, wp))
-                        parents[k0] = i
-                        for k in reversed(beaten[1:]):
-                            del new_live[k], parents[k], keys[k]
-                        continue
-                elif cfg.merge:
+                if cfg.merge:
                     dup = next((k for k, o in enumerate(new_live) if o.cell == cell and o.prev == a and o.wp == wp), -1)
                     if dup >= 0:   # same state, lower key: keep the key, take the path if it dominates
                         o = new_live[dup]

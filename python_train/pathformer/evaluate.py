@@ -52,13 +52,12 @@ def run_eval(model_path, corpus, split="val", decoder="beam", beam=5, out="out/e
              baselines=True, threads=1, decode_cfg: DecodeConfig | None = None, prune: float = 0.0,
              value_weight: float | None = None, turn_penalty: float | None = None,
              select: str | None = None, merge: bool | None = None, leg_stop: bool | None = None,
-             closed: bool | None = None, dominance: bool | None = None,
+             closed: bool | None = None,
              rollout: bool | None = None, rollout_tau: float | None = None,
              rollout_width: int | None = None, leg_best: bool | None = None) -> dict:
     """value_weight: the value-guided beam's weight; turn_penalty: nats per change of direction;
     select: which finished hypothesis the beam returns; merge: one hypothesis per state; leg_stop:
-    each leg stops at its first finish; closed: a closed set per leg; dominance: drop candidates
-    another candidate at the same cell beats on every continuation; rollout: the value from the
+    each leg stops at its first finish; closed: a closed set per leg; rollout: the value from the
     model's own greedy rollouts, rollout_tau their turn aversion, rollout_width how many per
     state, leg_best the best rollout completion of each leg (DecodeConfig); None = the
     model's exported default."""
@@ -78,7 +77,7 @@ def run_eval(model_path, corpus, split="val", decoder="beam", beam=5, out="out/e
     try:
         rules = exported_beam(meta, runner, value_weight=value_weight, turn_penalty=turn_penalty,
                               select=select, merge=merge, leg_stop=leg_stop, closed=closed,
-                              dominance=dominance, rollout=rollout, rollout_tau=rollout_tau,
+                              rollout=rollout, rollout_tau=rollout_tau,
                               rollout_width=rollout_width, leg_best=leg_best)
     except ValueError as e:
         raise ValueError(f"model {model_path}: {e}") from None

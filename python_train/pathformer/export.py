@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from . import __version__
-from .decode import (EXPORT_CLOSED, EXPORT_DOMINANCE, EXPORT_LEG_STOP, EXPORT_MERGE, EXPORT_ROLLOUT,
+from .decode import (EXPORT_CLOSED, EXPORT_LEG_STOP, EXPORT_MERGE, EXPORT_ROLLOUT,
                      EXPORT_ROLLOUT_TAU, EXPORT_ROLLOUT_WIDTH, EXPORT_SELECT, EXPORT_TURN_PENALTY,
                      EXPORT_LEG_BEST,
                      EXPORT_VALUE_WEIGHTS, FEED_NAMES, DecodeConfig)
@@ -115,7 +115,6 @@ def _example_inputs(model):
 
 
 def export_model(model, out_path, extra_meta: dict | None = None) -> dict:
-    from .train import load_checkpoint  # noqa: F401  (keeps import graph simple for callers)
     out_path = Path(out_path)
     out_path.parent.mkdir(parents=True, exist_ok=True)
     model.eval()
@@ -165,7 +164,6 @@ def export_model(model, out_path, extra_meta: dict | None = None) -> dict:
                                                              select=EXPORT_SELECT, merge=EXPORT_MERGE,
                                                              leg_stop=EXPORT_LEG_STOP,
                                                              closed=EXPORT_CLOSED,
-                                                             dominance=EXPORT_DOMINANCE,
                                                              rollout=EXPORT_ROLLOUT,
                                                              rollout_tau=EXPORT_ROLLOUT_TAU,
                                                              rollout_width=EXPORT_ROLLOUT_WIDTH,
@@ -192,7 +190,7 @@ def export_model(model, out_path, extra_meta: dict | None = None) -> dict:
 
 
 def export(run, out, metrics=()) -> dict:
-    from .train import load_checkpoint
+    from .model_io import load_checkpoint
     run = Path(run)
     ckpt = run / "best.pt" if (run / "best.pt").exists() else run / "checkpoint.pt"
     if run.suffix == ".pt":

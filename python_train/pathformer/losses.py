@@ -1,8 +1,8 @@
 """The composite loss L = L_seq + l1 L_coord + l2 L_valid + l3 L_cov + l4 L_len (paper Sec. III-D).
 
 All terms are means over real (non-padding) step tokens whose loss counts (`learn`: all corpus
-tokens; for dagger records the states off the expert path, pathformer.dagger), except that the
-states of value-only records (TrainConfig.value_only_sets) count for L_len alone. With raw logits z and the legality mask M:
+tokens; for dagger records the states off the expert path, pathformer.dagger). With raw logits z
+and the legality mask M:
   L_seq   cross-entropy of the expert's next move under the MASKED softmax (what the decoder samples
           from: illegal moves are -inf, so probability is spent only among legal moves).
   L_coord -log of the masked probability of moves that stay on the ground-truth cell SET (an
@@ -16,9 +16,6 @@ states of value-only records (TrainConfig.value_only_sets) count for L_len alone
           the smooth-L1 transition in steps: the default 64 leaves errors of a few steps almost
           unpenalised (quadratic region); the value-head fine-tune uses 1 step, which the
           value-guided beam needs (it compares estimates of rival states one step apart).
-An optional distillation term (`distill_loss`, TrainConfig.distill_*) is added by the trainer when
-a teacher network is given: a shallower student learns the teacher's masked move distribution,
-which carries how close the rival moves of a tie are, not only which one the expert took.
 """
 from __future__ import annotations
 
@@ -48,18 +45,13 @@ def _counted(batch):
     return batch["valid"] & batch["learn"] if "learn" in batch else batch["valid"]
 
 
-def _imitated(batch):
-    """[B, N] bool: the tokens whose policy terms count: _counted less value-only records' states."""
-    return _counted(batch) & batch["imitate"] if "imitate" in batch else _counted(batch)
-
-
 def composite_loss(logits, remaining_pred, batch, w: LossWeights, value_target: str = "total",
                    turn_cost: float = 0.0):
     """value_target: the remaining head's target (ModelConfig.value_target): "total" = steps to
     the end of the task, "subgoal" = steps to the token's current sub-goal, plus turn_cost
     (ModelConfig.value_turn_cost) per change of direction the expert makes on the rest of the leg
     (tokens without that count, dagger states, are left out of L_len then)."""
-    valid = _imitated(batch)
+    valid = _counted(batch)
     legal = batch["legal"]
     target = batch["target"]
     n = valid.sum().clamp(min=1)
@@ -89,17 +81,3 @@ def composite_loss(logits, remaining_pred, batch, w: LossWeights, value_target: 
     return total, {"loss": total.item(), "seq": l_seq.item(), "coord": l_coord.item(),
                    "valid": l_valid.item(), "cov": l_cov.item(), "len": l_len.item(), "acc": acc.item()}
 
-
-def distill_loss(logits, teacher_logits, batch, temperature: float = 1.0):
-    """KL(teacher || student) of the MASKED move distributions at temperature T, times T^2 (so the
-    gradient scale does not depend on T), mean over the tokens whose loss counts. Both [B, N, 7];
-    illegal moves carry no probability on either side. 0 when the student's logits equal the
-    teacher's (up to a constant per token)."""
-    valid = _imitated(batch)
-    legal = batch["legal"]
-    n = valid.sum().clamp(min=1)
-    t = float(temperature)
-    s_logp = torch.log_softmax(logits.masked_fill(~legal, float("-inf")) / t, dim=-1)
-    t_logp = torch.log_softmax(teacher_logits.masked_fill(~legal, float("-inf")) / t, dim=-1)
-    kl = torch.where(legal, t_logp.exp() * (t_logp - s_logp), torch.zeros_like(s_logp)).sum(dim=-1)
-    return (kl * valid).sum() / n * (t * t)

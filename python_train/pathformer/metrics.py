@@ -4,9 +4,11 @@ Per trajectory, with prediction P = p^_1..p^_T^ and ground truth G = p*_1..p*_T*
   stepwise  = (1 / max(T^, T*)) * sum_{t <= min(T^, T*)} [p^_t == p*_t]     (1.0 when both are empty)
   precision = |set(P) & set(G)| / |set(P)|,  recall = |set(P) & set(G)| / |set(G)|,  F1 = 2PR / (P + R)
               (an empty set gives 0 for the ratio it divides)
-  valid     = every step, from the start on, is unit-adjacent and every cell is inside the lattice box
-  collision_free = every cell is a free cell of the scene
-  success   = valid and collision-free and visits the waypoints in order and ends on the final one
+  valid     = legal w.r.t. the decoder's masks (the paper's Valid Path Percent): every step, from the
+              start on, is unit-adjacent, every cell is inside the lattice box and, when the scene's
+              free mask is given, every cell is free (in Omega and clear of the inflated obstacles)
+  collision_free = every cell is a free cell of the scene (the free-space part of valid alone)
+  success   = valid and visits the waypoints in order and ends on the final one
   length_ratio = T^ / T* over successes
 Averages are macro (over trajectories). Error profile of the first divergence (paper's E1-E3):
   E1 truncation: P is a strict prefix of G;  E2 swap: P exchanges two consecutive moves of G at the
@@ -44,7 +46,10 @@ def precision_recall_f1(pred, gt) -> tuple[float, float, float]:
     return prec, rec, f1
 
 
-def is_valid(start, pred, spec: LatticeSpec = DEFAULT_SPEC) -> bool:
+def is_valid(start, pred, free: np.ndarray | None = None, spec: LatticeSpec = DEFAULT_SPEC) -> bool:
+    """Every move unit-adjacent, every cell in the lattice box and (free given) a free cell."""
+    if not is_collision_free(pred, free, spec):
+        return False
     prev = tuple(start)
     for c in _cells(pred):
         if not spec.in_bounds(c):
@@ -103,9 +108,9 @@ def error_type(start, pred, gt, success: bool) -> str:
 def score_trajectory(start, waypoints, pred, gt, free=None, spec: LatticeSpec = DEFAULT_SPEC) -> dict:
     acc = stepwise_accuracy(pred, gt)
     prec, rec, f1 = precision_recall_f1(pred, gt)
-    valid = is_valid(start, pred, spec)
+    valid = is_valid(start, pred, free, spec)
     cfree = is_collision_free(pred, free, spec)
-    success = valid and cfree and visits_waypoints(pred, waypoints)
+    success = valid and visits_waypoints(pred, waypoints)
     return {"stepwise": acc, "precision": prec, "recall": rec, "f1": f1, "valid": valid,
             "collision_free": cfree, "success": success,
             "length_ratio": (len(pred) / len(gt)) if (success and len(gt)) else None,

@@ -22,8 +22,7 @@ Scene prefix: 81 tokens, one per 5x5-cell column block of the free grid (5*5*35 
   so every step can attend to the whole scene (where the tall obstacles are) — occupancy only.
 No planner-derived input is used: no distance field, no A* cost, no expert path.
 Output: logits [B, N, 7] over the 6 moves + TERMINAL, and an auxiliary remaining-length head
-  (the value-guided beam's h; with ModelConfig.value_box it also reads its own window of pooled
-  coarse columns toward the sub-goal and the ray / axis-line features, not only the trunk's state).
+  on the final hidden state (the value-guided beam's h).
 
 forward() (training) and step() (the exported ONNX step graph) share one feature implementation
 (step_embedding / occupancy_features / scene_patches), written for a small graph: all 1,887
@@ -89,29 +88,11 @@ class ModelConfig:
             raise ValueError(f"value_turn_cost must be finite and >= 0, got {self.value_turn_cost!r}")
         if self.value_turn_cost > 0.0 and self.value_target != "subgoal":
             raise ValueError("value_turn_cost > 0 needs value_target \"subgoal\" (turns are counted per leg)")
-        if self.value_box and (len(self.value_box) != 2 or not self.coarse_patch or self.value_hidden <= 0
-                               or min(self.value_box) < 2 or self.value_pool < 1 or self.value_box_margin < 0
-                               or self.value_box_hidden < 0):
-            raise ValueError(f"value_box {self.value_box!r}: needs two window sizes >= 2, a coarse_patch, "
-                             "value_hidden > 0, value_pool >= 1, value_box_margin >= 0 and value_box_hidden >= 0")
     coarse_patch: tuple = ()        # half-extents, in coarse cells, of a pooled occupancy patch
                                     # per step (the blocked fraction of coarse_block^3 cells, around
                                     # the cell's coarse cell): a longer view than `patch` for few
                                     # probes. () = off (models before it)
     coarse_block: int = 3           # coarse cell edge, in lattice cells
-    value_box: tuple = ()           # (Sx, Sy): the value head's own view of the map, a window of
-                                    # Sx x Sy pooled columns (value_pool^2 coarse cells each, every
-                                    # coarse z layer) from the cell's column toward the goal; it feeds
-                                    # the head with h and the ray / axis-line features, so that the
-                                    # detours the obstacles force are visible to the head without the
-                                    # policy's trunk. () = off (models before it; needs coarse_patch)
-    value_box_margin: int = 1       # pooled columns the window reaches behind the cell's
-    value_pool: int = 2             # pooled column edge, in coarse cells (2: 6 x 6 lattice cells)
-    value_box_hidden: int = 0       # 0: the window is part of len_head's input (len_head = MLP of
-                                    # [h, features, window]); > 0: len_head stays the head on h alone
-                                    # and len_head_box, an MLP of this width over [h, features,
-                                    # window], adds a correction, its last layer zero so that a head
-                                    # grown from one without the window starts as that head
     lattice: tuple[int, int, int] = DEFAULT_SPEC.shape
     lattice_min: tuple[int, int, int] = (DEFAULT_SPEC.x_min, DEFAULT_SPEC.y_min, DEFAULT_SPEC.z_min)
 
@@ -301,22 +282,11 @@ class PathFormer(nn.Module):
         if cfg.coarse_patch:
             self.w_coarse = nn.Linear(self.coarse_offsets.shape[0], d)
         self.head = nn.Linear(d, NUM_MOVES + 1)
-        box_in = cfg.value_box and not cfg.value_box_hidden
-        if box_in:   # [h, ray / axis-line features, box view] -> two hidden layers -> 1
-            n_in = d + n_feat + self.vbox_n
-            vh = cfg.value_hidden
-            self.len_head = nn.Sequential(nn.Linear(n_in, vh), nn.GELU(), nn.Linear(vh, vh), nn.GELU(), nn.Linear(vh, 1))
-        elif cfg.value_hidden > 0:
+        if cfg.value_hidden > 0:
             self.len_head = nn.Sequential(nn.Linear(d, cfg.value_hidden), nn.GELU(), nn.Linear(cfg.value_hidden, 1))
         else:
             self.len_head = nn.Linear(d, 1)
-        if cfg.value_box and cfg.value_box_hidden:
-            bh = cfg.value_box_hidden
-            self.len_head_box = nn.Sequential(nn.Linear(d + n_feat + self.vbox_n, bh), nn.GELU(), nn.Linear(bh, bh),
-                                              nn.GELU(), nn.Linear(bh, 1))
         self.apply(self._init)
-        if cfg.value_box and cfg.value_box_hidden:   # zero: starts as the head without the window
-            nn.init.zeros_(self.len_head_box[-1].weight)
         if cfg.coarse_patch:   # zero: a model grown from one without it starts as the same function
             nn.init.zeros_(self.w_coarse.weight)
 
@@ -368,19 +338,6 @@ class PathFormer(nn.Module):
             buf("coarse_dims", torch.tensor(dims))
             buf("coarse_stride", torch.tensor([dims[1] * dims[2], dims[2], 1]))
             buf("coarse_sentinel", torch.tensor(dims[0] * dims[1] * dims[2]))
-        self.vbox_n = 0
-        if cfg.value_box:
-            cb = cfg.coarse_block
-            dims = [-(-n // cb) for n in (sx, sy, sz)]
-            pl = cfg.value_pool
-            pdims = [-(-dims[0] // pl), -(-dims[1] // pl), dims[2]]
-            for a in range(2):
-                buf(f"vbox_k{a}", torch.arange(cfg.value_box[a]) - cfg.value_box_margin)
-            buf("vbox_z", torch.arange(dims[2]))
-            buf("vbox_dims", torch.tensor(pdims))
-            buf("vbox_stride", torch.tensor([pdims[1] * pdims[2], pdims[2], 1]))
-            buf("vbox_sentinel", torch.tensor(pdims[0] * pdims[1] * pdims[2]))
-            self.vbox_n = cfg.value_box[0] * cfg.value_box[1] * dims[2]
 
     @staticmethod
     def _init(m):
@@ -430,33 +387,6 @@ class PathFormer(nn.Module):
         cc = torch.div(ci, self.cfg.coarse_block, rounding_mode="floor")
         v = [cc[:, a:a + 1] + getattr(self, f"coarse_r{a}") for a in range(3)]
         return self._gather3(cgrid, batch_row, v, self.coarse_dims, self.coarse_stride, self.coarse_sentinel)
-
-    def value_grid(self, cgrid, b: int):
-        """coarse_grid() of b grids -> [1, b * (Cp + 1)]: per pooled column (value_pool x value_pool
-        coarse cells in x, y; one coarse layer in z) the blocked fraction, coarse cells past the
-        grid's edge counted blocked, one 1.0 appended per grid (the sentinel). The step graph pools
-        at every call (2,700 values; no model with the window is shipped, so it is not cached with
-        coarse_out)."""
-        dx, dy, dz = (int(v) for v in self.coarse_dims)
-        pl = self.cfg.value_pool
-        px, py = -(-dx // pl), -(-dy // pl)
-        g = cgrid.reshape(b, -1)[:, :-1].reshape(b, dx, dy, dz)
-        if px * pl != dx or py * pl != dy:
-            g = F.pad(g, (0, 0, 0, py * pl - dy, 0, px * pl - dx), value=1.0)
-        rows = g.reshape(b, px, pl, py, pl, dz).mean(dim=(2, 4)).reshape(b, -1)
-        return torch.cat([rows, torch.ones_like(rows[:, :1])], dim=1).reshape(1, -1)
-
-    def value_box_features(self, vgrid, batch_row, ci, off):
-        """The value head's window [T, Sx * Sy * Dz] (blocked fraction; x-major, then y, then z) of
-        value_grid() vgrid: in x and y the pooled columns pc + s * (k - margin), k = 0..S-1, pc the
-        cell's column, s the sign of goal - cell (+ where 0), so the window looks toward the goal;
-        in z every coarse layer. ci = cell - lattice min, off = goal - cell [T, 3]; batch_row [T, 1]
-        the token's grid (None: one grid)."""
-        s = torch.where(off >= 0, 1, -1)
-        pc = torch.div(ci, self.cfg.coarse_block * self.cfg.value_pool, rounding_mode="floor")
-        v = [pc[:, a:a + 1] + s[:, a:a + 1] * getattr(self, f"vbox_k{a}") for a in range(2)]
-        return self._gather3(vgrid, batch_row, v + [self.vbox_z.expand(ci.shape[0], -1)],
-                             self.vbox_dims, self.vbox_stride, self.vbox_sentinel)
 
     @staticmethod
     def _gather3(grid, batch_row, v, dims, stride, sentinel):
@@ -517,15 +447,13 @@ class PathFormer(nn.Module):
         return vals[:, :k], feat
 
     def step_embedding(self, grid, row_base, cell, goal, phase, task, final, prev_move, t, cgrid=None,
-                       batch_row=None, value_inputs=False):
+                       batch_row=None):
         """Step token embeddings [T, D] of the flattened tokens (T = B * N; grid, row_base: see
         occupancy_features; step inputs [B, N, ...]).
 
         E_coord + E_offset + E_task + E_move + E_seq are one gather from the concatenated tables
         (indices clamped to each table, offset into the concatenation) and a sum; then
         W_patch * (patch as +-1) + MLP(feat).
-        value_inputs: return (x, v), v [T, 27 + box] the value head's own inputs (ray / axis-line
-        features and the box view as +-1) for a model with value_box, else None.
         """
         ci = cell.reshape(-1, 3) - self.lat_min
         off = goal.reshape(-1, 3) - cell.reshape(-1, 3)
@@ -538,13 +466,7 @@ class PathFormer(nn.Module):
             x = x + self.w_coarse(self.coarse_features(cgrid, batch_row, ci) * 2.0 - 1.0)
         if self.cfg.axis_features:
             x = x + self.w_ray(feat)
-        if not value_inputs:
-            return x
-        if not self.cfg.value_box:
-            return x, None
-        n_grids = 1 if batch_row is None else cgrid.shape[1] // (int(self.coarse_sentinel) + 1)
-        box = self.value_box_features(self.value_grid(cgrid, n_grids), batch_row, ci, off)
-        return x, torch.cat([feat, box * 2.0 - 1.0], dim=-1)
+        return x
 
     def scene_patches(self, grid, tokens, row_base=None):
         """Scene prefix patches of the prefix tokens `tokens` [n] (int64) -> [n, block*block*sz]
@@ -572,8 +494,8 @@ class PathFormer(nn.Module):
         if self.cfg.coarse_patch:
             cgrid = self.coarse_grid(free)
             brow = torch.arange(b, device=cell.device).repeat_interleave(n)[:, None]
-        x, vin = self.step_embedding(grid, row.repeat_interleave(n)[:, None], cell, goal, phase, task, final,
-                                     prev_move, t, cgrid, brow, value_inputs=True)
+        x = self.step_embedding(grid, row.repeat_interleave(n)[:, None], cell, goal, phase, task, final,
+                                prev_move, t, cgrid, brow)
         x = x.reshape(b, n, -1)
         n_pre = self.cfg.n_prefix
         if n_pre:
@@ -585,17 +507,13 @@ class PathFormer(nn.Module):
         for blk in self.blocks:
             x = blk(x, attn_mask)
         h = self.ln_f(x[:, n_pre:])
-        return self.head(h), self.remaining_head(h, cell, goal, vin)
+        return self.head(h), self.remaining_head(h, cell, goal)
 
-    def remaining_head(self, h, cell, goal, vin=None):
+    def remaining_head(self, h, cell, goal):
         """Remaining-steps estimate / REMAINING_SCALE [B, N] from the final hidden state h [B, N, D].
         A "subgoal" head is the L1 length of goal - cell (exact on 95 % of the expert's tokens:
         free space) plus the learned detour the occupancy forces; a "total" head is learned whole."""
-        hv = torch.cat([h, vin.reshape(h.shape[:-1] + (-1,)).to(h.dtype)], dim=-1) if self.cfg.value_box else None
-        if self.cfg.value_box and self.cfg.value_box_hidden:   # vin [B N, 27 + box]: step_embedding(value_inputs=True)
-            r = (self.len_head(h) + self.len_head_box(hv)).squeeze(-1)
-        else:
-            r = self.len_head(hv if self.cfg.value_box else h).squeeze(-1)
+        r = self.len_head(h).squeeze(-1)
         if self.cfg.value_target == "subgoal":
             r = r + (goal - cell).abs().sum(dim=-1).to(r.dtype) / REMAINING_SCALE
         return r
@@ -619,8 +537,7 @@ class PathFormer(nn.Module):
         grid = self.grid_flat(free)
         if self.cfg.coarse_patch and cgrid is None:
             cgrid = self.coarse_grid(free)
-        x, vin = self.step_embedding(grid, None, cell, goal, phase, task, final, prev_move, t, cgrid,
-                                     value_inputs=True)   # [B N, D]
+        x = self.step_embedding(grid, None, cell, goal, phase, task, final, prev_move, t, cgrid)   # [B N, D]
         if self.cfg.scene_tokens:
             idx = torch.arange(n_prefix[0])   # only the prefix rows emitted in this call (none later)
             patches = self.scene_patches(grid, idx)
@@ -639,7 +556,7 @@ class PathFormer(nn.Module):
         present_k = torch.cat([past_k, torch.stack(ks)], dim=3)
         present_v = torch.cat([past_v, torch.stack(vs)], dim=3)
         if with_remaining:
-            return self.head(h), self.remaining_head(h, cell, goal, vin) * REMAINING_SCALE, present_k, present_v
+            return self.head(h), self.remaining_head(h, cell, goal) * REMAINING_SCALE, present_k, present_v
         return self.head(h), present_k, present_v
 
     def empty_cache(self, batch: int = 1):

@@ -35,7 +35,6 @@ def load_runner(path, threads: int = 1):
         raise ValueError(f"model file {p} does not exist")
     if p.suffix == ".pt":
         from .decode import TorchRunner
-        from .train import load_checkpoint
         m = load_checkpoint(p)
         meta = {"lattice": m.meta.get("lattice", DEFAULT_SPEC.to_dict()), "model_config": m.cfg.to_dict(),
                 "n_prefix": m.cfg.n_prefix, "t_max": m.cfg.t_max, "format": "checkpoint"}
@@ -52,6 +51,25 @@ def load_runner(path, threads: int = 1):
         raise ValueError(f"cannot load model {p}: {str(e).splitlines()[0][:200]}") from e
     meta = read_metadata(sess)
     return OrtRunner(sess, meta), meta
+
+
+def load_checkpoint(path, device="cpu"):
+    """A training checkpoint (RUN/best.pt, RUN/checkpoint.pt, `pathformer import-onnx`) as a
+    PathFormer in eval mode, its training metadata as .meta."""
+    import torch
+
+    from .model import ModelConfig, PathFormer
+    try:
+        c = torch.load(path, map_location=device, weights_only=False)
+    except Exception as e:
+        raise ValueError(f"cannot load checkpoint {path}: {e}") from e
+    if not isinstance(c, dict) or "model" not in c or "model_config" not in c:
+        raise ValueError(f"{path} is not a PathFormer checkpoint")
+    m = PathFormer(ModelConfig.from_dict(c["model_config"]))
+    m.load_state_dict(c["model"])
+    m.eval()
+    m.meta = c.get("meta", {})
+    return m
 
 
 def check_lattice(meta: dict, other: dict, what: str) -> None:
@@ -93,12 +111,6 @@ def default_closed(meta: dict) -> bool:
     return bool(meta.get("decode", {}).get("closed", False))
 
 
-def default_dominance(meta: dict) -> bool:
-    """Whether this model's exported beam drops candidates dominated by one arriving at the same
-    cell by another move (metadata "decode"), False for a graph exported before the option existed."""
-    return bool(meta.get("decode", {}).get("dominance", False))
-
-
 def default_rollout(meta: dict) -> tuple[bool, float, float]:
     """(rollout, rollout_tau, rollout_turn_cost) of this model's exported value-guided beam
     (metadata "decode"): the head's value, (False, 0, 0), for a graph exported before the option."""
@@ -127,12 +139,12 @@ def default_select(meta: dict) -> str:
 
 def exported_beam(meta: dict, runner, *, value_weight: float | None = None, turn_penalty: float | None = None,
                   select: str | None = None, merge: bool | None = None, leg_stop: bool | None = None,
-                  closed: bool | None = None, dominance: bool | None = None,
+                  closed: bool | None = None,
                   rollout: bool | None = None, rollout_tau: float | None = None,
                   rollout_width: int | None = None, leg_best: bool | None = None) -> dict:
     """The beam's rules as DecodeConfig keyword arguments: each None is this model's exported
     default, kept consistent with the rules it depends on (merge and leg_stop need select
-    "shortest", closed needs leg_stop, dominance needs merge, rollout a value weight > 0, so the
+    "shortest", closed needs leg_stop, rollout a value weight > 0, so the
     exported rollout is off when the weight is set to 0, leg_best the rollout and leg_stop); an explicit rule that breaks that
     chain, or a value weight for a graph without the `remaining` output, is a ValueError. The one
     place that resolves the exported decoder (eval, dagger and the golden files use it)."""
@@ -159,10 +171,6 @@ def exported_beam(meta: dict, runner, *, value_weight: float | None = None, turn
         closed = default_closed(meta) and leg_stop
     elif closed and not leg_stop:
         raise ValueError("--closed needs --leg-stop")
-    if dominance is None:
-        dominance = default_dominance(meta) and merge
-    elif dominance and not merge:
-        raise ValueError("--dominance needs --merge")
     ro_default, tau_default, turn_cost = default_rollout(meta)
     if rollout is None:
         rollout = ro_default and value_weight > 0
@@ -184,7 +192,7 @@ def exported_beam(meta: dict, runner, *, value_weight: float | None = None, turn
         turn_cost = float(meta.get("model_config", {}).get("value_turn_cost", 0.0))
     return dict(t_max=int(meta.get("t_max", 256)), value_weight=float(value_weight),
                 turn_penalty=float(turn_penalty), select=select, merge=bool(merge),
-                leg_stop=bool(leg_stop), closed=bool(closed), dominance=bool(dominance),
+                leg_stop=bool(leg_stop), closed=bool(closed),
                 rollout=bool(rollout), rollout_tau=float(rollout_tau), rollout_turn_cost=float(turn_cost),
                 rollout_width=int(rollout_width), rollout_slack=default_rollout_slack(meta),
                 leg_best=bool(leg_best))

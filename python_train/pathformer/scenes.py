@@ -7,7 +7,6 @@ occupied when its 20 mm cube intersects an object's solid (the container is wall
 from __future__ import annotations
 
 import dataclasses
-from typing import Sequence
 
 import numpy as np
 

@@ -7,7 +7,6 @@ phase; `grasp` and `release` are gripper events attached to the waypoint they ha
 from __future__ import annotations
 
 import dataclasses
-from typing import Sequence
 
 import numpy as np
 

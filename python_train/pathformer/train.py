@@ -21,10 +21,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .corpus import check_spec, load_manifest, load_scenes, load_trajectories
+from .corpus import check_spec, load_dagger, load_manifest, load_scenes, load_trajectories
 from .data import collate, pack_by_scene, waypoint_tails
-from .losses import LossWeights, composite_loss, distill_loss
+from .losses import LossWeights, composite_loss
 from .model import ModelConfig, PathFormer, count_parameters
+from .model_io import load_checkpoint
 
 
 @dataclasses.dataclass
@@ -44,35 +45,15 @@ class TrainConfig:
     threads: int = 0                 # 0 = torch default
     extra_corpora: tuple = ()        # more training corpora (train+val splits used for training)
     dagger_sets: tuple = ()          # `pathformer dagger` outputs on this corpus's train scenes
-    value_only_sets: tuple = ()      # more such outputs whose states train the value head's L_len
-                                     # only (`pathformer dagger --decoder beam`: the rival states
-                                     # the beam ranks by that head; the expert's move from a state
-                                     # off its path would teach the policy to recover, not to rank)
     init_from: str = ""              # checkpoint whose weights start a fresh run (fine-tuning)
     init_blocks: tuple = ()          # with init_from: block i starts from the source's block
                                      # init_blocks[i] (a shallower network from a deeper one; the
-                                     # model may also drop the scene prefix), or -1: a new block
-                                     # whose residual outputs start at zero (a deeper network that
-                                     # computes the source's function at step 0); every other
-                                     # weight this model has is copied by name
-    distill_from: str = ""           # a teacher checkpoint (any depth, the same lattice): its masked
-                                     # move distribution is a further loss term (losses.distill_loss)
-    distill_weight: float = 0.0      # that term's weight (0 = off); needs distill_from
-    distill_temperature: float = 1.0 # its softmax temperature T (> 0)
+                                     # model may also drop the scene prefix); every other weight
+                                     # this model has is copied by name
     train_only: tuple = ()           # parameter-name prefixes to train, all others frozen (empty =
                                      # train everything); ("len_head",) = the value-head fine-tune:
                                      # the policy logits stay bit-identical, best.pt is then chosen
                                      # by the val L_len instead of the (unchanged) val accuracy
-
-    def __post_init__(self):
-        for name in ("distill_weight", "distill_temperature"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-                raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
-        if self.distill_temperature <= 0:
-            raise ValueError(f"distill_temperature must be > 0, got {self.distill_temperature!r}")
-        if self.distill_weight > 0 and not self.distill_from:
-            raise ValueError("distill_weight > 0 needs distill_from (a teacher checkpoint)")
 
     @classmethod
     def from_dict(cls, d):
@@ -174,14 +155,9 @@ def train(corpus, config, out, device="cpu", progress=True) -> dict:
         train_packs += packs2
     # Dagger records: the model's own states on training scenes of this corpus, expert-labelled.
     n_dagger = 0
-    sets = [(ds, False) for ds in tc.dagger_sets] + [(ds, True) for ds in tc.value_only_sets]
-    by_id = {r["id"]: r for r in load_trajectories(corpus, "train")} if sets else {}
-    for ds, value_only in sets:
-        from .dagger import load_dagger
+    by_id = {r["id"]: r for r in load_trajectories(corpus, "train")} if tc.dagger_sets else {}
+    for ds in tc.dagger_sets:
         recs = load_dagger(ds, manifest, train_scenes)
-        if value_only:
-            for r in recs:
-                r["value_only"] = True
         for r in recs:   # sets written before wp_tail existed: take it from the corpus record
             if "wp_tail" not in r:
                 if r["id"] not in by_id:
@@ -193,7 +169,6 @@ def train(corpus, config, out, device="cpu", progress=True) -> dict:
     model = PathFormer(mc).to(device)
     if tc.init_from and not (out / "checkpoint.pt").exists():
         _init_weights(model, tc.init_from, config, device, tc.init_blocks)
-    teacher = _load_teacher(tc, mc, device) if tc.distill_weight > 0 else None
     params = _trainable(model, tc.train_only)
     opt = torch.optim.AdamW(params, lr=tc.lr, weight_decay=tc.weight_decay, betas=(0.9, 0.98))
     steps_per_epoch = len(train_packs) // tc.batch_packs
@@ -247,13 +222,6 @@ def train(corpus, config, out, device="cpu", progress=True) -> dict:
             logits, rem = net(b["free"], b["cell"], b["goal"], b["phase"], b["task"], b["final"],
                               b["prev_move"], b["t"], b["attn_mask"])
             loss, s = composite_loss(logits, rem, b, lw, mc.value_target, mc.value_turn_cost)
-            if teacher is not None:
-                with torch.no_grad():
-                    t_logits, _ = teacher(b["free"], b["cell"], b["goal"], b["phase"], b["task"], b["final"],
-                                          b["prev_move"], b["t"], b["attn_mask"])
-                kd = distill_loss(logits, t_logits, b, tc.distill_temperature)
-                loss = loss + tc.distill_weight * kd
-                s["loss"] += tc.distill_weight * kd.item()
             opt.zero_grad(set_to_none=True)
             loss.backward()
             torch.nn.utils.clip_grad_norm_(params, tc.grad_clip)
@@ -299,25 +267,22 @@ def train(corpus, config, out, device="cpu", progress=True) -> dict:
 
 def _init_weights(model: PathFormer, path, config, device, blocks=()):
     """Start from a checkpoint's weights. Without `blocks` its config must equal this one, except
-    that the value head may differ (value_hidden, value_target, value_turn_cost, the value_box
-    window): then that head starts fresh and everything else is copied, except that a window added
-    as a correction (value_box_hidden > 0) keeps the source's head and starts the correction at zero. With `blocks` (len = this model's n_layers), block i is the source's
-    block blocks[i], the depth and the scene prefix may differ too, and every other weight is
-    copied by name (the scene-prefix weights only when both have a prefix). blocks[i] = -1: block i
-    keeps its fresh initialisation except that its attention output and MLP output projections are
-    zero, so it adds nothing to the residual stream until trained (growing depth)."""
+    that the value head may differ (value_hidden, value_target, value_turn_cost: then that head
+    starts fresh) and a coarse patch may be added (its projection starts at zero); everything else
+    is copied. With `blocks` (len = this model's n_layers), block i is the source's block
+    blocks[i], the depth and the scene prefix may differ too, and every other weight is copied by
+    name (the scene-prefix weights only when both have a prefix)."""
     src = load_checkpoint(path, device)
     mc = model.cfg
-    head_keys = ("value_hidden", "value_target", "value_turn_cost", "value_box", "value_box_margin", "value_pool", "value_box_hidden")
+    head_keys = ("value_hidden", "value_target", "value_turn_cost")
     head = {k: getattr(mc, k) for k in head_keys}
     if not src.cfg.coarse_patch:   # a coarse patch added: its projection starts at zero
         head.update(coarse_patch=mc.coarse_patch, coarse_block=mc.coarse_block)
     if blocks:
         head.update(n_layers=mc.n_layers, scene_tokens=mc.scene_tokens)
-        if (len(blocks) != mc.n_layers or any(not -1 <= b < src.cfg.n_layers for b in blocks)
-                or all(b == -1 for b in blocks)):
+        if len(blocks) != mc.n_layers or any(not 0 <= b < src.cfg.n_layers for b in blocks):
             raise ValueError(f"init_blocks {list(blocks)}: need {mc.n_layers} indices of the source's "
-                             f"{src.cfg.n_layers} blocks (or -1 for a new block, not all)")
+                             f"{src.cfg.n_layers} blocks")
     if dataclasses.replace(src.cfg, **head) != mc:
         raise ValueError(f"init_from {path} has another model config than {config}")
     state = src.state_dict()
@@ -325,44 +290,18 @@ def _init_weights(model: PathFormer, path, config, device, blocks=()):
     if blocks:
         mapped = {k: v for k, v in state.items() if not k.startswith("blocks.")}
         for i, b in enumerate(blocks):
-            if b == -1:
-                new = {k: v.clone() for k, v in own.items() if k.startswith(f"blocks.{i}.")}
-                for k in new:
-                    if k.startswith((f"blocks.{i}.attn.out.", f"blocks.{i}.mlp.2.")):
-                        new[k].zero_()
-                mapped.update(new)
-                continue
             pre = f"blocks.{b}."
             mapped.update({f"blocks.{i}." + k[len(pre):]: v for k, v in state.items() if k.startswith(pre)})
         state = mapped
-    if src.cfg != mc:   # only the head, the depth or the prefix differ (checked above)
-        # the head starts fresh when it changes; a window added as a correction (value_box_hidden)
-        # keeps the source's head and starts the correction at zero
-        keys = head_keys[:3] if (mc.value_box_hidden and not src.cfg.value_box) else head_keys
-        fresh = ("len_head.",) if any(getattr(src.cfg, k) != getattr(mc, k) for k in keys) else ()
+    if src.cfg != mc:   # only the head, the coarse patch, the depth or the prefix differ (checked above)
+        fresh = ("len_head.",) if any(getattr(src.cfg, k) != getattr(mc, k) for k in head_keys) else ()
         state = {k: v for k, v in state.items() if k in own and not k.startswith(fresh)}
         missing, _ = model.load_state_dict(state, strict=False)
-        if any(not k.startswith(("len_head.", "len_head_box.", "w_coarse.")) for k in missing):
+        if any(not k.startswith(("len_head.", "w_coarse.")) for k in missing):
             raise ValueError(f"init_from {path}: weights missing for {missing}")
     else:
         model.load_state_dict(state)
     print(f"[train] weights from {path}" + (f" (blocks {list(blocks)})" if blocks else ""), file=sys.stderr)
-
-
-def _load_teacher(tc: TrainConfig, mc: ModelConfig, device) -> PathFormer:
-    """The distillation teacher, frozen. It reads the student's batches, so it must be built for the
-    same lattice and scene-prefix length (the collated inputs carry no prefix otherwise)."""
-    teacher = load_checkpoint(tc.distill_from, device)
-    if tuple(teacher.cfg.lattice) != tuple(mc.lattice) or tuple(teacher.cfg.lattice_min) != tuple(mc.lattice_min):
-        raise ValueError(f"distill_from {tc.distill_from}: a model of another lattice")
-    if teacher.cfg.n_prefix != mc.n_prefix:
-        raise ValueError(f"distill_from {tc.distill_from}: scene prefix of {teacher.cfg.n_prefix} tokens, "
-                         f"the student has {mc.n_prefix}")
-    for p in teacher.parameters():
-        p.requires_grad_(False)
-    print(f"[train] distilling from {tc.distill_from} (weight {tc.distill_weight}, T {tc.distill_temperature})",
-          file=sys.stderr)
-    return teacher
 
 
 def _trainable(model: PathFormer, prefixes) -> list:
@@ -376,16 +315,3 @@ def _trainable(model: PathFormer, prefixes) -> list:
         p.requires_grad_(n.startswith(tuple(prefixes)))
     return keep
 
-
-def load_checkpoint(path, device="cpu") -> PathFormer:
-    try:
-        c = torch.load(path, map_location=device, weights_only=False)
-    except Exception as e:
-        raise ValueError(f"cannot load checkpoint {path}: {e}") from e
-    if not isinstance(c, dict) or "model" not in c or "model_config" not in c:
-        raise ValueError(f"{path} is not a PathFormer checkpoint")
-    m = PathFormer(ModelConfig.from_dict(c["model_config"]))
-    m.load_state_dict(c["model"])
-    m.eval()
-    m.meta = c.get("meta", {})
-    return m

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .lattice import DEFAULT_SPEC, LatticeSpec
-from .robot import TOOL_DOWN_SEEDS, IkConfig, default_urdf_path, ik_tool_down, load_chain
+from .robot import TOOL_DOWN_SEEDS, IkConfig, ik_tool_down, load_chain
 
 OMEGA_RULE_VERSION = 1
 

@@ -5,7 +5,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from pathformer.corpus import CorpusError, generate_corpus, load_scenes, load_trajectories

@@ -8,8 +8,8 @@ import pytest
 import torch
 import yaml
 
-from pathformer.corpus import CorpusError, load_manifest, load_scenes, load_trajectories
-from pathformer.dagger import label_states, load_dagger, run_dagger
+from pathformer.corpus import CorpusError, load_dagger, load_manifest, load_scenes, load_trajectories
+from pathformer.dagger import label_states, run_dagger
 from pathformer.data import tokenize
 from pathformer.decode import legal_moves
 from pathformer.expert import Expert
@@ -303,42 +303,3 @@ def test_beam_rollouts_are_the_leaves_of_the_beams_tree(tiny_model, small_corpus
         run_dagger(onnx, small_corpus, tmp_path / "x", limit=2, decoder="sample")
     with pytest.raises(ValueError, match="--beam"):
         run_dagger(onnx, small_corpus, tmp_path / "x", limit=2, decoder="beam", beam=0)
-
-
-def test_value_only_states_train_the_value_head_alone(dagger_set, tiny_model, small_corpus, tmp_path):
-    """value_only_sets: the records' states count for L_len only; the policy terms (and the
-    accuracy) are those of the other tokens, whatever the value-only states' targets are."""
-    from pathformer.losses import LossWeights, composite_loss
-    out, info = dagger_set
-    free, _ = load_scenes(small_corpus)
-    rec = json.loads((out / "records.jsonl").read_text().splitlines()[0])
-    tok = tokenize(rec, free[rec["scene"]])
-    vo = tokenize({**rec, "value_only": True}, free[rec["scene"]])
-    assert tok.imitate.tolist() == tok.learn.tolist() and not vo.imitate.any() and vo.learn.tolist() == tok.learn.tolist()
-    n = 4
-    b = {"valid": torch.ones(1, n, dtype=torch.bool), "learn": torch.ones(1, n, dtype=torch.bool),
-         "imitate": torch.tensor([[True, True, False, False]]), "legal": torch.ones(1, n, 7, dtype=torch.bool),
-         "onpath": torch.zeros(1, n, 7, dtype=torch.bool), "target": torch.tensor([[0, 1, 2, 3]]),
-         "to_goal": torch.tensor([[3.0, 2.0, 5.0, 4.0]]), "remaining": torch.tensor([[3.0, 2.0, 5.0, 4.0]]),
-         "turns_to_goal": torch.zeros(1, n)}
-    b["onpath"][0, torch.arange(n), b["target"][0]] = True
-    logits = torch.randn(1, n, 7, generator=torch.Generator().manual_seed(0))
-    rem = torch.zeros(1, n)
-    w = LossWeights()
-    _, s1 = composite_loss(logits, rem, b, w, "subgoal", 5.0)
-    b2 = {**b, "target": torch.tensor([[0, 1, 5, 6]]), "to_goal": torch.tensor([[3.0, 2.0, 9.0, 9.0]])}
-    b2["onpath"] = torch.zeros(1, n, 7, dtype=torch.bool)
-    b2["onpath"][0, torch.arange(n), b2["target"][0]] = True
-    _, s2 = composite_loss(logits, rem, b2, w, "subgoal", 5.0)
-    for k in ("seq", "coord", "valid", "cov", "acc"):
-        assert s1[k] == s2[k], k
-    assert s2["len"] > s1["len"]
-    # the trainer marks them: a run with the set as value-only records it and trains
-    run, _ = tiny_model
-    cfg = yaml.safe_load(TINY.read_text())
-    cfg["train"].update({"init_from": str(run / "best.pt"), "value_only_sets": [str(out)], "epochs": 1})
-    c = tmp_path / "vo.yaml"
-    c.write_text(yaml.safe_dump(cfg))
-    state = train(small_corpus, c, tmp_path / "vo", progress=False)
-    meta = json.loads((tmp_path / "vo" / "config.json").read_text())
-    assert meta["n_dagger_records"] == info["records"] and state["step"] > 0

@@ -2,7 +2,6 @@
 import itertools
 
 import numpy as np
-import pytest
 
 from pathformer.expert import Expert
 from pathformer.lattice import DEFAULT_SPEC as S

@@ -10,7 +10,8 @@ import torch
 
 from pathformer.export import export, parity_error
 from pathformer.import_onnx import import_onnx, weights_from_onnx
-from pathformer.train import load_checkpoint, train
+from pathformer.model_io import load_checkpoint
+from pathformer.train import train
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = """model: {d_model: 32, n_layers: 3, n_heads: 2, d_ff: 64, value_hidden: 16, value_target: subgoal}
@@ -89,42 +90,9 @@ def test_init_blocks_rejects_impossible_mappings(three_layer, tmp_path):
     import_onnx(three_layer / "m.onnx", tmp_path / "teacher.pt")
     from pathformer.model import PathFormer
     from pathformer.train import _init_weights, load_config
-    for blocks in ("[0]", "[0, 3]"):
+    for blocks in ("[0]", "[0, 3]", "[0, -1]"):
         (tmp_path / "s.yaml").write_text(STUDENT % ("true", tmp_path / "teacher.pt", blocks))
         mc, tc, _ = load_config(tmp_path / "s.yaml")
         with pytest.raises(ValueError, match="init_blocks"):
             _init_weights(PathFormer(mc), tc.init_from, tmp_path / "s.yaml", "cpu", tc.init_blocks)
 
-
-def test_init_blocks_minus_one_grows_depth_without_changing_the_function(three_layer, tmp_path):
-    import_onnx(three_layer / "m.onnx", tmp_path / "teacher.pt")
-    from pathformer.model import PathFormer
-    from pathformer.train import _init_weights, load_config
-    grown = STUDENT.replace("n_layers: 2", "n_layers: 4")
-    (tmp_path / "g.yaml").write_text(grown % ("true", tmp_path / "teacher.pt", "[0, -1, 1, 2]"))
-    mc, tc, _ = load_config(tmp_path / "g.yaml")
-    student = PathFormer(mc)
-    _init_weights(student, tc.init_from, tmp_path / "g.yaml", "cpu", tc.init_blocks)
-    teacher = load_checkpoint(tmp_path / "teacher.pt")
-    s = student.state_dict()
-    assert torch.count_nonzero(s["blocks.1.attn.qkv.weight"]) > 0              # trainable, fresh
-    assert not s["blocks.1.attn.out.weight"].any() and not s["blocks.1.mlp.2.bias"].any()
-    assert torch.equal(s["blocks.3.mlp.0.weight"], teacher.state_dict()["blocks.2.mlp.0.weight"])
-    g = torch.Generator().manual_seed(0)
-    sx, sy, sz = mc.lattice
-    free = (torch.rand(2, sx, sy, sz, generator=g) > 0.2).to(torch.uint8)
-    lo = torch.tensor(mc.lattice_min)
-    cell = lo + torch.stack([torch.randint(0, n, (2, 5), generator=g) for n in (sx, sy, sz)], dim=-1)
-    goal = lo + torch.stack([torch.randint(0, n, (2, 5), generator=g) for n in (sx, sy, sz)], dim=-1)
-    z = torch.zeros(2, 5, dtype=torch.long)
-    t = torch.arange(5).repeat(2, 1)
-    student.eval(), teacher.eval()
-    with torch.no_grad():
-        a = student(free, cell, goal, z, z, z, z, t)
-        b = teacher(free, cell, goal, z, z, z, z, t)
-    assert torch.allclose(a[0], b[0], atol=1e-5) and torch.allclose(a[1], b[1], atol=1e-5)
-    for blocks in ("[-1, -1, -1, -1]", "[0, 1, 2, -2]"):
-        (tmp_path / "g.yaml").write_text(grown % ("true", tmp_path / "teacher.pt", blocks))
-        mc, tc, _ = load_config(tmp_path / "g.yaml")
-        with pytest.raises(ValueError, match="init_blocks"):
-            _init_weights(PathFormer(mc), tc.init_from, tmp_path / "g.yaml", "cpu", tc.init_blocks)

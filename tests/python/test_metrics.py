@@ -43,6 +43,11 @@ def test_validity():
     assert not is_valid([22, 0, 0], [[23, 0, 0]])          # leaves the lattice box
     assert not is_valid([0, 0, 0], [[1, 0, 0], [1, 0, 0]])  # a zero move is not a step
     assert is_valid([0, 0, 0], [])
+    # with the scene's free mask: a blocked cell (or one outside Omega) makes the path invalid
+    free = np.ones((45, 45, 35), dtype=bool)
+    assert is_valid([0, 0, 0], G, free)
+    free[2 + 22, 1 + 22, 0] = False                        # G's third cell
+    assert not is_valid([0, 0, 0], G, free) and is_valid([0, 0, 0], G[:2], free)
 
 
 def test_waypoints_in_order():
@@ -57,9 +62,13 @@ def test_score_and_aggregate_success_collision_length():
     assert s["success"] and s["length_ratio"] == 1.0 and s["error"] == "none"
     free[2 + 22, 1 + 22, 0] = False
     s2 = score_trajectory([0, 0, 0], [[2, 2, 0]], G, G, free)
-    assert s2["valid"] and not s2["collision_free"] and not s2["success"] and s2["length_ratio"] is None
-    agg = aggregate([s, s2])
-    assert agg["n"] == 2 and agg["success_rate"] == 0.5 and agg["collision_free_rate"] == 0.5
+    assert not s2["valid"] and not s2["collision_free"] and not s2["success"] and s2["length_ratio"] is None
+    # free cells all the way, but a jump: collision-free, not valid
+    s3 = score_trajectory([0, 0, 0], [[2, 2, 0]], [[2, 0, 0], [2, 1, 0], [2, 2, 0]], G, np.ones((45, 45, 35), bool))
+    assert s3["collision_free"] and not s3["valid"] and not s3["success"]
+    agg = aggregate([s, s2, s3])
+    assert agg["n"] == 3 and agg["success_rate"] == pytest.approx(1 / 3)
+    assert agg["valid_rate"] == pytest.approx(1 / 3) and agg["collision_free_rate"] == pytest.approx(2 / 3)
     assert agg["length_ratio"] == 1.0
 
 

@@ -47,53 +47,27 @@ def test_profile_of_a_predictions_file(small_corpus, tmp_path):
         miss_profile(small_corpus, p)
 
 
-def test_miss_corpus_holds_the_trajectories_not_reproduced(small_corpus, tmp_path):
-    from pathformer.corpus import load_manifest, load_scenes, load_trajectories
-    from pathformer.misses import write_miss_corpus
-    recs = load_trajectories(small_corpus, "all")[:4]
-    wrong = recs[1]["path"][:-1]                      # one prediction stops a cell short
+def test_bad_predictions_lines_are_refused(small_corpus, tmp_path):
     p = tmp_path / "predictions.jsonl"
-    p.write_text("".join(json.dumps({"id": r["id"], "pred": wrong if i == 1 else r["path"]}) + "\n"
-                         for i, r in enumerate(recs)))
-    info = write_miss_corpus(small_corpus, p, tmp_path / "miss")
-    assert info == {"out": str(tmp_path / "miss"), "predicted": 4, "missed": 1}
-    out = load_trajectories(tmp_path / "miss", "all")
-    assert [r["id"] for r in out] == [recs[1]["id"]] and out[0] == recs[1]
-    m, src = load_manifest(tmp_path / "miss"), load_manifest(small_corpus)
-    assert m["seed"] == src["seed"] and m["lattice"] == src["lattice"]
-    assert m["counts"]["total"] == 1 and m["subset_of"]["predicted"] == 4
-    assert (load_scenes(tmp_path / "miss")[0] == load_scenes(small_corpus)[0]).all()
-    # nothing is overwritten; a prediction twice or of another corpus is refused
-    with pytest.raises(ValueError, match="exists"):
-        write_miss_corpus(small_corpus, p, tmp_path / "miss")
-    p.write_text((json.dumps({"id": recs[0]["id"], "pred": []}) + "\n") * 2)
-    with pytest.raises(ValueError, match="twice"):
-        write_miss_corpus(small_corpus, p, tmp_path / "m2")
-    p.write_text(json.dumps({"id": 10 ** 9, "pred": []}) + "\n")
-    with pytest.raises(ValueError, match="not in corpus"):
-        write_miss_corpus(small_corpus, p, tmp_path / "m3")
     for bad in ('{"id": 1}', '[1, 2]', '{"pred": []}', '{"id": 1, "pred": 3}'):
         p.write_text(bad + "\n")
-        with pytest.raises(ValueError, match="without an id and a pred"):
-            write_miss_corpus(small_corpus, p, tmp_path / "m4")
         with pytest.raises(ValueError, match="without an id and a pred"):
             miss_profile(small_corpus, p)
     p.write_text("{not json\n")
     with pytest.raises(ValueError):
-        write_miss_corpus(small_corpus, p, tmp_path / "m5")
-    assert not any((tmp_path / m).exists() for m in ("m2", "m3", "m4", "m5"))
+        miss_profile(small_corpus, p)
 
 
-def test_misses_cli_writes_the_miss_corpus(small_corpus, tmp_path, capsys):
+def test_misses_cli_counts_the_kinds(small_corpus, tmp_path, capsys):
     from pathformer.cli import main
     from pathformer.corpus import load_trajectories
-    recs = load_trajectories(small_corpus, "all")[:2]
+    recs = load_trajectories(small_corpus, "all")[:3]
     p = tmp_path / "predictions.jsonl"
-    p.write_text("".join(json.dumps({"id": r["id"], "pred": r["path"][:1]}) + "\n" for r in recs))
-    assert main(["misses", "--corpus", str(small_corpus), "--predictions", str(p),
-                 "--write-corpus", str(tmp_path / "hard")]) == 0
+    # two cut after one cell (not successes), one exact
+    p.write_text("".join(json.dumps({"id": r["id"], "pred": r["path"][:1] if i < 2 else r["path"]}) + "\n"
+                         for i, r in enumerate(recs)))
+    assert main(["misses", "--corpus", str(small_corpus), "--predictions", str(p)]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["miss_corpus"]["missed"] == 2 and out["n"] == 2
-    assert main(["misses", "--corpus", str(small_corpus), "--predictions", str(p),
-                 "--write-corpus", str(tmp_path / "hard")]) == 1
-    assert "exists" in capsys.readouterr().err
+    assert (out["n"], out["failed"], out["exact"]) == (3, 2, 1)
+    assert main(["misses", "--corpus", str(small_corpus), "--predictions", str(tmp_path / "none.jsonl")]) == 1
+    assert "no predictions file" in capsys.readouterr().err

@@ -10,11 +10,12 @@ import numpy as np
 import pytest
 import torch
 
-from pathformer.decode import DecodeConfig, OrtRunner, Request, TorchRunner, beam_search, check_request, greedy
+from pathformer.decode import DecodeConfig, Request, TorchRunner, beam_search, check_request, greedy
 from pathformer.export import export, parity_error
 from pathformer.model import ModelConfig, PathFormer
 from pathformer.model_io import load_runner
-from pathformer.train import load_checkpoint, train
+from pathformer.model_io import load_checkpoint
+from pathformer.train import train
 
 ROOT = Path(__file__).resolve().parents[2]
 TINY = ROOT / "python_train" / "configs" / "tiny.yaml"
@@ -120,11 +121,11 @@ def test_exported_beam_resolves_the_metadata_defaults_and_refuses_a_broken_chain
     class _R:
         has_remaining = True
     meta = {"t_max": 99, "decode": {"value_weight": 0.2, "turn_penalty": 0.5, "select": "shortest",
-                                    "merge": True, "leg_stop": True, "closed": True, "dominance": True,
+                                    "merge": True, "leg_stop": True, "closed": True,
                                     "rollout": True, "rollout_tau": 0.5, "rollout_turn_cost": 5.0,
                                     "rollout_slack": [2, 7], "rollout_width": 2, "leg_best": True}}
     assert exported_beam(meta, _R()) == dict(t_max=99, value_weight=0.2, turn_penalty=0.5, select="shortest",
-                                             merge=True, leg_stop=True, closed=True, dominance=True,
+                                             merge=True, leg_stop=True, closed=True,
                                              rollout=True, rollout_tau=0.5, rollout_turn_cost=5.0,
                                              rollout_width=2, rollout_slack=(2, 7), leg_best=True)
     # leg_best hangs on the rollout and leg_stop: off with either
@@ -140,12 +141,12 @@ def test_exported_beam_resolves_the_metadata_defaults_and_refuses_a_broken_chain
     assert r["rollout_width"] == 1
     # select score: merge, leg_stop and what hangs on them fall back to off, not to the metadata
     r = exported_beam(meta, _R(), select="score")
-    assert (r["merge"], r["leg_stop"], r["closed"], r["dominance"]) == (False, False, False, False)
+    assert (r["merge"], r["leg_stop"], r["closed"]) == (False, False, False)
     r = exported_beam(meta, _R(), merge=False, value_weight=0.0)
-    assert (r["merge"], r["dominance"], r["leg_stop"], r["value_weight"]) == (False, False, True, 0.0)
+    assert (r["merge"], r["leg_stop"], r["value_weight"]) == (False, True, 0.0)
     assert exported_beam({"t_max": 5}, _R())["select"] == "score"     # a graph without "decode"
     for kw, flag in ((dict(select="score", merge=True), "--merge"), (dict(select="score", leg_stop=True), "--leg-stop"),
-                     (dict(leg_stop=False, closed=True), "--closed"), (dict(merge=False, dominance=True), "--dominance"),
+                     (dict(leg_stop=False, closed=True), "--closed"),
                      (dict(select="best"), "--select"), (dict(value_weight=0.0, rollout=True), "--rollout"),
                      (dict(rollout_tau=-1.0), "--rollout-tau"), (dict(rollout_width=0), "--rollout-width"),
                      (dict(rollout=False, leg_best=True), "--leg-best")):
@@ -319,73 +320,6 @@ def test_merge_keeps_one_hypothesis_per_state_and_the_dominant_path():
     assert _turns(req.start, out[True][0]) <= _turns(req.start, out[False][0])
     with pytest.raises(ValueError, match="merge"):
         DecodeConfig(merge=True)
-
-
-class _TableRunner(_DistanceRunner):
-    """A stand-in policy read from a table: logits per (x, y, arriving move) in the plane z = 5,
-    -5 for moves the table leaves out, TERMINAL 4 on the goal; records the (cell, arriving move)
-    of every row it is fed, per call."""
-    has_remaining = False
-    # Move indices (lattice.MOVES): +z 0, +x 1, +y 3, -y 4, -z 5; 6 = no move yet.
-    table = {((0, 0), 6): {1: 3.0, 4: 0.0},
-             ((1, 0), 1): {1: 2.0, 4: 2.0},
-             ((2, 0), 1): {4: 0.0, 0: 0.0, 3: 0.0, 5: 0.0},   # -y shares its mass: ranks low
-             ((1, -1), 4): {1: 2.0, 4: 1.5},
-             ((2, -1), 1): {4: 2.0},
-             ((2, -1), 4): {4: 2.0},
-             ((1, -2), 4): {1: 2.0}}
-
-    def __init__(self):
-        self.calls = []
-
-    def step_value(self, free_u8, n_prefix, feeds, pk, pv):
-        lo, rem, pk, pv = super().step_value(free_u8, n_prefix, feeds, pk, pv)
-        rows = []
-        for i in range(lo.shape[0]):
-            cell, goal, prev = feeds["cell"][i, 0], feeds["goal"][i, 0], int(feeds["prev_move"][i, 0])
-            lo[i, 0, :] = -5.0
-            for m, v in self.table.get(((int(cell[0]), int(cell[1])), prev), {}).items():
-                lo[i, 0, m] = v
-            if (cell == goal).all():
-                lo[i, 0, 6] = 4.0
-            rows.append((tuple(int(v) for v in cell), prev))
-        self.calls.append(rows)
-        return lo, rem, pk, pv
-
-
-def test_dominance_gives_the_slot_of_a_beaten_arrival_to_the_expert_prefix():
-    """Beam 2 to (2, -2): after +x the policy holds +x +x and +x -y; at (2, -1) the turning
-    +x -y +x (2 turns) outranks the expert's +x +x -y (1 turn, first in the move order), and the
-    beam is full (+x -y -y), so the expert's prefix drops out and the 2-turn +x -y -y +x is
-    returned. With dominance the expert's prefix beats the other arrival at (2, -1) on every
-    continuation, takes its slot, and the expert's path is returned. dominance needs merge."""
-    from pathformer.decode import _dominates
-    from pathformer.expert import Expert
-    free = np.ones((45, 45, 35), dtype=bool)
-    req = Request(free, (0, 0, 5), [(2, -2, 5)], [0], 0)
-    expert = [list(c) for c in Expert().plan(free, (0, 0, 5), (2, -2, 5))]
-    assert expert == [[1, 0, 5], [2, 0, 5], [2, -1, 5], [2, -2, 5]]
-    out = {}
-    for dominance in (False, True):
-        r = _TableRunner()
-        path, term = beam_search(r, req, DecodeConfig(beam=2, t_max=10, select="shortest", merge=True,
-                                                      dominance=dominance))
-        assert term and len(path) == 4
-        out[dominance] = (path, r.calls[3])
-    assert out[False][0] == [[1, 0, 5], [1, -1, 5], [1, -2, 5], [2, -2, 5]]
-    assert out[False][1] == [((2, -1, 5), 1), ((1, -2, 5), 4)]
-    assert out[True][0] == expert
-    assert out[True][1] == [((2, -1, 5), 4), ((1, -2, 5), 4)]
-    # The rule: same arriving move (or both starting a leg) -> fewer turns, then the move order;
-    # else two fewer turns, or one fewer and first in the move order.
-    assert _dominates(1, [1, 1, 4], False, False, 2, [1, 4, 1], False)
-    assert not _dominates(1, [1, 4, 1], False, False, 2, [1, 1, 4], False)
-    assert _dominates(1, [1, 4, 1], False, False, 3, [1, 1, 4], False)
-    assert not _dominates(1, [1, 1, 4], False, False, 1, [4, 1, 1], False)
-    assert _dominates(1, [4, 1, 1], False, True, 1, [4, 4, 1], False)
-    assert _dominates(1, [4, 1, 1], True, False, 1, [4, 4, 1], True)
-    with pytest.raises(ValueError, match="dominance"):
-        DecodeConfig(select="shortest", dominance=True)
 
 
 class _RecordingRiseRunner(_ZigzagRunner):

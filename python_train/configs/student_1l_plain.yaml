@@ -1,9 +1,0 @@
-# One-block student, epoch 2 (session 26; models/MODEL_CARD.md): student_1l.yaml's run one more
-# epoch on the corpus and the seed-3 and seed-4 corpora at lr 1e-4, without distillation (the control of student_1l_kd.yaml).
-model: {d_model: 128, n_layers: 1, n_heads: 4, d_ff: 512, t_max: 256, scene_tokens: false, value_hidden: 256,
-        value_target: subgoal, value_turn_cost: 5.0, coarse_patch: [3, 3, 2], coarse_block: 3}
-train: {seed: 27, epochs: 1, batch_packs: 6, max_pack_tokens: 512, lr: 1.0e-4, min_lr: 1.0e-5,
-        warmup_steps: 100, weight_decay: 0.0, grad_clip: 1.0, eval_every: 500, val_packs: 96,
-        max_minutes: 0, threads: 1, init_from: runs/st1/checkpoint.pt, 
-        extra_corpora: [data/corpus-53755-s3, data/corpus-53755-s4]}
-loss: {coord: 0.5, valid: 0.1, cov: 0.1, length: 1.0, length_beta: 1.0}
