@@ -1,8 +1,7 @@
-# The 2-layer model, stage 1 (models/MODEL_CARD.md): a student of the previous 4-layer model
-# (`pathformer import-onnx` of its graph -> runs/shipped/checkpoint.pt) that keeps its embeddings,
-# occupancy features, heads and blocks 0-1 (`init_blocks`; blocks 2-3 and the 81-token scene
-# prefix dropped), fine-tuned one epoch on the corpus. The value head keeps the sub-goal target
-# and is trained on with the value-head fine-tune's 1-step smooth-L1 transition.
+# The 2-layer student, first step: the teacher (value_head.yaml's run, back from its exported graph
+# with `pathformer import-onnx`) keeps its embeddings, occupancy features, heads and blocks 0-1
+# (`init_blocks`; blocks 2-3 and the 81-token scene prefix dropped), fine-tuned one epoch on the
+# corpus. The value head keeps the sub-goal target and the 1-step smooth-L1 transition.
 model: {d_model: 128, n_layers: 2, n_heads: 4, d_ff: 512, t_max: 256, scene_tokens: false, value_hidden: 256,
         value_target: subgoal}
 train: {seed: 0, epochs: 1, batch_packs: 6, max_pack_tokens: 512, lr: 3.0e-4, min_lr: 2.0e-5,

@@ -1,14 +1,10 @@
-# The 2-layer model with a coarse occupancy patch (measured in session 19, not shipped: it costs
-# ~0.1 ms per policy call; models/MODEL_CARD.md): the stage-5 weights (`pathformer import-onnx
-# <stage 5's file> --out runs/s2l5/checkpoint.pt`) plus a 7 x 7 x 5 patch of 3 x 3 x 3-cell blocks (blocked fraction),
+# The student with a coarse occupancy patch: student_2l_long5.yaml's weights (from its export with
+# `pathformer import-onnx`) plus a 7 x 7 x 5 patch of 3 x 3 x 3-cell blocks (blocked fraction),
 # +-10 cells across and +-7 up and down around the step's cell, projected from zero (the model
-# starts as stage 5's function), then 1 epoch on the corpus and generated corpora of disjoint scenes
-# (seeds 1-4: `pathformer corpus --n 53755 --seed S --workers 2 --out data/corpus-53755-sS`).
-# Why: on the seed-7 corpus every beam-5 miss is the expert's prefix falling out of the beam
-# (kept alive it is returned, 81 of 81), 48 of 81 within the first 10 steps of the first leg where
-# the expert's route turns on obstacles beyond the 9 x 9 x 7 patch (README). Side by side with
-# `student_2l_long7.yaml` (the same run without the patch, shipped as stage 7), one thread each.
-# Seeds 7 (tuning), 11 (test_shipped_model) and 97 (pathformer_bench) are never trained on.
+# starts as the function it was), then 1 epoch on the corpus and the generated corpora of seeds 1-4.
+# Why: on the seed-7 tuning corpus every beam-5 miss was the expert's prefix falling out of the beam,
+# most within the first 10 steps where the expert's route turns on obstacles beyond the 9 x 9 x 7
+# patch. Seeds 7 and 21 (tuning), 11 (test_shipped_model) and 97 (pathformer_bench) are never trained on.
 model: {d_model: 128, n_layers: 2, n_heads: 4, d_ff: 512, t_max: 256, scene_tokens: false, value_hidden: 256,
         value_target: subgoal, coarse_patch: [3, 3, 2], coarse_block: 3}
 train: {seed: 19, epochs: 1, batch_packs: 6, max_pack_tokens: 512, lr: 1.5e-4, min_lr: 1.0e-5,

@@ -1,5 +1,5 @@
-# The 2-layer model, DAgger round 1 (models/MODEL_CARD.md): the previous stage fine-tuned on the
-# corpus plus the expert-labelled states of its own greedy rollouts (`pathformer dagger`, round 1).
+# The student, DAgger: student_2l.yaml's run (best.pt) fine-tuned on the corpus plus the
+# expert-labelled states of its own greedy rollouts (`pathformer dagger`, 24,000 train requests).
 model: {d_model: 128, n_layers: 2, n_heads: 4, d_ff: 512, t_max: 256, scene_tokens: false, value_hidden: 256,
         value_target: subgoal}
 train: {seed: 0, epochs: 2, batch_packs: 6, max_pack_tokens: 512, lr: 3.0e-4, min_lr: 2.0e-5,

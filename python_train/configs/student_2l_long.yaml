@@ -1,7 +1,6 @@
-# The 2-layer model, stage 3 (a candidate; models/MODEL_CARD.md says whether it shipped): the
-# shipped model (runs/s2ln-dagger-r1/best.pt, or `pathformer import-onnx models/pathformer.onnx`)
-# trained 3 more epochs with a fresh cosine schedule on the corpus, its DAgger round-1 records and
-# two more generated corpora of disjoint scenes (seeds 1 and 2, 53,755 trajectories each:
+# The student, longer training: student_2l_dagger_r1.yaml's run (best.pt) trained 3 more epochs with
+# a fresh cosine schedule on the corpus, its DAgger records and two generated corpora of disjoint
+# scenes (seeds 1 and 2, 53,755 trajectories each:
 # `pathformer corpus --n 53755 --seed S --workers 2 --out data/corpus-53755-sS`).
 model: {d_model: 128, n_layers: 2, n_heads: 4, d_ff: 512, t_max: 256, scene_tokens: false, value_hidden: 256,
         value_target: subgoal}

@@ -1,7 +1,6 @@
-# The 2-layer model, stage 4 (a candidate; models/MODEL_CARD.md says whether it shipped): stage 3
-# (runs/s2l-long/best.pt, student_2l_long.yaml) trained 2 more epochs with a fresh cosine schedule
-# on the corpus, the student's DAgger round-1 records and four generated corpora of disjoint scenes
-# (seeds 1-4, 53,755 trajectories each:
+# The student, more data: student_2l_long.yaml's run (best.pt) trained 2 more epochs with a fresh
+# cosine schedule on the corpus, the student's DAgger records and four generated corpora of disjoint
+# scenes (seeds 1-4, 53,755 trajectories each:
 # `pathformer corpus --n 53755 --seed S --workers 2 --out data/corpus-53755-sS`).
 model: {d_model: 128, n_layers: 2, n_heads: 4, d_ff: 512, t_max: 256, scene_tokens: false, value_hidden: 256,
         value_target: subgoal}

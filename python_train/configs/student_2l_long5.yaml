@@ -1,11 +1,9 @@
-# The 2-layer model, stage 5 (a candidate; models/MODEL_CARD.md says whether it shipped): stage 4
-# (runs/s2l-long4/best.pt, student_2l_long4.yaml) trained 1 more epoch with a fresh cosine schedule
-# on the corpus, the student's DAgger round-1 records, a DAgger round of stage 4's own rollouts
-# (`pathformer dagger --model runs/s2l-long4/model.onnx --corpus data/corpus-53755-s0
-#  --out data/s2l4-dagger-r1 --limit 24000 --seed 5 --workers 2`) and six generated corpora of
-# disjoint scenes (seeds 1-6, 53,755 trajectories each:
-# `pathformer corpus --n 53755 --seed S --workers 2 --out data/corpus-53755-sS`; seeds 5, 6 new).
-# Seeds 7 (tuning), 11 (test_shipped_model) and 97 (pathformer_bench) are never trained on.
+# The student, a second DAgger round: student_2l_long4.yaml's run (best.pt) trained 1 more epoch with
+# a fresh cosine schedule on the corpus, the student's first DAgger records, a DAgger round of
+# student_2l_long4.yaml's own rollouts (`pathformer dagger --model <its export> --corpus
+# data/corpus-53755-s0 --out data/s2l4-dagger-r1 --limit 24000 --seed 5 --workers 2`) and six
+# generated corpora of disjoint scenes (seeds 1-6, 53,755 trajectories each).
+# Seeds 7 and 21 (decoder tuning), 11 (test_shipped_model) and 97 (pathformer_bench) are never trained on.
 model: {d_model: 128, n_layers: 2, n_heads: 4, d_ff: 512, t_max: 256, scene_tokens: false, value_hidden: 256,
         value_target: subgoal}
 train: {seed: 5, epochs: 1, batch_packs: 6, max_pack_tokens: 512, lr: 1.5e-4, min_lr: 1.0e-5,

@@ -1,11 +1,9 @@
-# Turn-aware value head (session 22; models/MODEL_CARD.md): stage 7c's trunk and policy head frozen
-# (`pathformer import-onnx models/pathformer.onnx --out runs/s7c/checkpoint.pt`; its logits stay
+# Turn-aware value head: student_2l_coarse.yaml's trunk and policy head frozen (its logits stay
 # bit-identical), a fresh "subgoal" head whose target adds value_turn_cost steps per change of
-# direction on the expert's rest of the leg: the expert's tie-break after length is the fewest
-# turns, and an oracle of steps and turns to the sub-goal fixed about half of the beam's misses on
-# the seed-7 corpus (session 19), which the steps-only head cannot rank. 5 = tau / w at the shipped
-# beam weights (0.5 nats per turn taken, 0.1 per step to go), so turns taken and turns to go cost
-# the same. Corpus train split only (dagger sets written before session 22 have no turn count).
+# direction on the expert's rest of the leg: the expert's tie-break after length is the fewest turns,
+# which a steps-only head cannot rank. 5 = tau / w of the beam's weights at the time (0.5 nats per
+# turn taken, 0.1 per step to go), so turns taken and turns to go cost the same. Corpus train split
+# only (DAgger records without turn counts are left out of this target).
 model: {d_model: 128, n_layers: 2, n_heads: 4, d_ff: 512, t_max: 256, scene_tokens: false, value_hidden: 256,
         value_target: subgoal, value_turn_cost: 5.0, coarse_patch: [3, 3, 2], coarse_block: 3}
 train: {seed: 22, epochs: 1, batch_packs: 6, max_pack_tokens: 512, lr: 1.0e-3, min_lr: 1.0e-5,

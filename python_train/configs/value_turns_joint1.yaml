@@ -1,7 +1,6 @@
-# Turn-aware value, step 2 (session 22; models/MODEL_CARD.md): step 1's model (value_turns.yaml,
-# runs/vturn5: stage 7c with a turn-aware "subgoal" head) with everything trained, 1 epoch on the
-# corpus at lr 1e-4, so the trunk can carry what the head needs (val L_len 0.0123 -> 0.0081; the
-# head alone for 3 epochs: 0.0109).
+# Turn-aware value, trunk included: value_turns.yaml's model with everything trained, 1 epoch on the
+# corpus at lr 1e-4, so the trunk can carry what the head needs (val L_len 0.0123 -> 0.0081; the head
+# alone for 3 epochs: 0.0109).
 model: {d_model: 128, n_layers: 2, n_heads: 4, d_ff: 512, t_max: 256, scene_tokens: false, value_hidden: 256,
         value_target: subgoal, value_turn_cost: 5.0, coarse_patch: [3, 3, 2], coarse_block: 3}
 train: {seed: 22, epochs: 1, batch_packs: 6, max_pack_tokens: 512, lr: 1.0e-4, min_lr: 1.0e-5,

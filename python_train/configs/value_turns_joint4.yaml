@@ -1,6 +1,5 @@
-# Turn-aware value, step 2c (session 23; models/MODEL_CARD.md): step 2 (runs/vturn5-joint) trained
-# one epoch on the corpus and two generated corpora of new scenes (seeds 1, 2), without step 3's
-# DAgger round, to separate the two changes step 3 made.
+# The turn-aware model, more data: value_turns_joint1.yaml's run trained one epoch on the corpus and
+# the generated corpora of seeds 1 and 2. Its policy is the shipped model's policy, bit for bit.
 model: {d_model: 128, n_layers: 2, n_heads: 4, d_ff: 512, t_max: 256, scene_tokens: false, value_hidden: 256,
         value_target: subgoal, value_turn_cost: 5.0, coarse_patch: [3, 3, 2], coarse_block: 3}
 train: {seed: 25, epochs: 1, batch_packs: 6, max_pack_tokens: 512, lr: 1.0e-4, min_lr: 1.0e-5,

@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 
 # (batch, t, tokens per call): one token at t = 10 / 100 for greedy (B 1) and beam 5; and the C++
-# runtime's speculative greedy call (1 + a 12-move draft verified in one call; its default draft is
-# 16 moves since session 25)
+# runtime's speculative greedy call (1 + a 12-move draft verified in one call; the runtime's default
+# draft is 16 moves)
 CONFIGS = ((1, 10, 1), (1, 100, 1), (5, 10, 1), (5, 100, 1), (1, 100, 13))
 GREEDY_STEPS = 60
 

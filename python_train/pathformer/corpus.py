@@ -1,6 +1,6 @@
 """Corpus generation: scenes -> requests -> expert paths, written in the interchange format.
 
-Files in DIR (documented in the README):
+Files in DIR (the corpus format; docs/ describes it for users):
   scenes.npz          free, occupied: bool [S, sx, sy, sz], indexed [scene, x-x_min, y-y_min, z-z_min]
   scenes.jsonl        one line per scene: {"scene", "split", "density", "objects": [...]}
   trajectories.jsonl  one line per trajectory (see `trajectory_record`)

@@ -1,6 +1,6 @@
-"""Frozen copy of the step-token features, scene patches and cached step of pathformer.model as of
-commit cbb65a1 (before the step graph was made cheaper). A slow, obviously-correct reference: the
-current implementation must compute the same values (tests/python/test_features.py).
+"""Frozen copy of the step-token features, scene patches and cached step of pathformer.model in
+its first, straightforward form (before the step graph was made cheaper). A slow, obviously-correct
+reference: the current implementation must compute the same values (tests/python/test_features.py).
 
 Every function takes a PathFormer `m` for its config and parameters (the state_dict names did not
 change); the probe constants are rebuilt here from the config, not read from the model.

@@ -83,7 +83,8 @@ def test_step_graph_path_equals_training_forward_with_the_patch():
 
 
 def test_a_model_grown_with_the_patch_starts_as_its_source(tmp_path):
-    """Through `init_from` (train._init_weights), as student_2l_coarse.yaml grows stage 5."""
+    """Through `init_from` (train._init_weights), as student_2l_coarse.yaml adds the patch to a
+    model trained without it."""
     from pathformer.train import _init_weights
     src = _model(scene_tokens=False)
     ck = tmp_path / "src.pt"

@@ -182,8 +182,8 @@ def test_step_equals_reference(scene_tokens):
         assert (ak - rk).abs().max() <= 1e-5 and (av - rv).abs().max() <= 1e-5
 
 
-# (name, shape) of every state_dict entry of PathFormer(ModelConfig()), frozen before the step graph
-# was optimised (commit cbb65a1): checkpoints of runs trained with that code must still load.
+# (name, shape) of every state_dict entry of PathFormer(ModelConfig()), frozen with the first form of
+# the step graph (reference_features.py): checkpoints trained with any version must still load.
 STATE_DICT_SHA256 = "91f2aa63806920fbda473956a7f4ab6be3a964c349eb4926b659546701af4c24"
 STATE_DICT_ENTRIES = 74
 

@@ -13,8 +13,7 @@ import torch
 from pathformer.decode import DecodeConfig, Request, TorchRunner, beam_search, check_request, greedy
 from pathformer.export import export, parity_error
 from pathformer.model import ModelConfig, PathFormer
-from pathformer.model_io import load_runner
-from pathformer.model_io import load_checkpoint
+from pathformer.model_io import load_checkpoint, load_runner
 from pathformer.train import train
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -492,14 +491,96 @@ def test_metadata_carries_the_runtime_contract(tiny_onnx):
 
 
 def test_eval_writes_metrics_and_predictions(tiny_onnx, small_corpus, tmp_path):
+    """The model's figures in metrics.json are those of its predictions.jsonl (scored against the
+    corpus's paths on the corpus's scenes); the expert scored against itself is perfect."""
+    from pathformer.corpus import load_scenes, load_trajectories
     from pathformer.evaluate import run_eval
+    from pathformer.metrics import aggregate, score_trajectory
     m = run_eval(tiny_onnx, small_corpus, "val", "greedy", 5, tmp_path / "ev", limit=5)
-    assert m["n"] == 5 and m["decoder"] == "greedy"
-    assert m["model"]["valid_rate"] == 1.0
-    assert m["baselines"]["expert"]["stepwise_accuracy"] == 1.0
-    assert 0.0 <= m["baselines"]["masked_greedy_heuristic"]["stepwise_accuracy"] <= 1.0
+    assert m["n"] == 5 and m["decoder"] == "greedy" and m["beam"] == 1
     preds = [json.loads(l) for l in (tmp_path / "ev" / "predictions.jsonl").read_text().splitlines()]
-    assert len(preds) == 5 and {"id", "scene", "pred", "gt", "success"} <= set(preds[0])
+    recs = load_trajectories(small_corpus, "val")[:5]
+    free, _ = load_scenes(small_corpus)
+    assert [p["id"] for p in preds] == [r["id"] for r in recs] and all(p["gt"] == r["path"] for p, r in zip(preds, recs))
+    scores = [score_trajectory(r["start"], [w["cell"] for w in r["waypoints"]], p["pred"], r["path"], free[r["scene"]])
+              for p, r in zip(preds, recs)]
+    assert [p["success"] for p in preds] == [s["success"] for s in scores]
+    assert m["model"] == aggregate(scores)
+    assert sum(d["n"] for d in m["model_by_density"].values()) == 5
+    expert = m["baselines"]["expert"]
+    assert {k: expert[k] for k in ("stepwise_accuracy", "precision", "recall", "f1", "valid_rate",
+                                   "collision_free_rate", "success_rate", "length_ratio", "exact_match_rate")} == \
+        dict.fromkeys(("stepwise_accuracy", "precision", "recall", "f1", "valid_rate", "collision_free_rate",
+                       "success_rate", "length_ratio", "exact_match_rate"), 1.0)
+    assert expert["errors"] == {"E1": 0, "E2": 0, "E3": 0, "other": 0}
+
+
+def _blocked_neighbour(path, free):
+    """(j, cell): the first path cell j with a blocked lattice neighbour, that neighbour."""
+    from pathformer.lattice import DEFAULT_SPEC, MOVES
+    for j, c in enumerate(path):
+        for mv in MOVES:
+            n = [a + b for a, b in zip(c, mv)]
+            if DEFAULT_SPEC.in_bounds(n) and not free[DEFAULT_SPEC.index(n)] and n not in path:
+                return j, n
+    return None
+
+
+def test_eval_scores_known_wrong_predictions_exactly(small_corpus, tmp_path, monkeypatch):
+    """Scripted predictions through `pathformer eval` (the decoder replaced, the scoring not): an
+    exact path, a truncation, nothing, a path that skips a cell, one that steps into a blocked
+    cell; metrics.json holds the figures computed here from the definitions by hand."""
+    import pathformer.evaluate as ev
+    from pathformer.corpus import load_scenes, load_trajectories
+    free, _ = load_scenes(small_corpus)
+    recs = load_trajectories(small_corpus, "val")
+    blocked = next((i, b) for i, r in enumerate(recs) if (b := _blocked_neighbour(r["path"], free[r["scene"]])))
+    recs = [recs[blocked[0]]] + [r for i, r in enumerate(recs) if i != blocked[0]][:4]
+    g = [r["path"] for r in recs]
+    j, cell = blocked[1]
+    half = len(g[1]) // 2
+    scripted = [g[0][:j + 1] + [cell],             # steps into a blocked cell: not valid
+                g[1][:half],                       # truncated: valid, not a success (E1)
+                g[2][:1] + g[2][2:],               # skips its second cell: not adjacent
+                [],                                # no path: valid, not a success (E1)
+                g[4]]                              # exact
+    order = [4, 1, 3, 2, 0]                        # the records in the order eval reads them
+    key = lambda start, wps: (tuple(start), tuple(tuple(w) for w in wps))  # noqa: E731
+    by_request = {key(r["start"], [w["cell"] for w in r["waypoints"]]): (pred, r["path"])
+                  for r, pred in zip(recs, scripted)}
+    assert len(by_request) == 5
+
+    def fake_greedy(runner, req, cfg):   # the no-mask baseline gets the expert's path
+        pred, gt = by_request[key(req.start, req.waypoints)]
+        return (pred if cfg.use_mask else gt), True
+    monkeypatch.setattr(ev, "greedy", fake_greedy)
+    monkeypatch.setattr(ev, "load_trajectories", lambda corpus, split: [recs[k] for k in order])
+    m = ev.run_eval(ROOT / "tests" / "data" / "tiny_model.onnx", small_corpus, "val", "greedy", 5, tmp_path / "ev")
+    model = m["model"]
+    # by hand, per record (in `recs` order)
+    n = [len(p) for p in g]
+    gs = [set(map(tuple, p)) for p in g]
+    ps = [set(map(tuple, p)) for p in scripted]
+    stepwise = [(j + 1) / max(j + 2, n[0]), half / n[1], 1 / n[2], 0.0, 1.0]
+    prec = [len(ps[0] & gs[0]) / len(ps[0]), 1.0, len(ps[2] & gs[2]) / len(ps[2]), 0.0, 1.0]
+    rec = [len(ps[0] & gs[0]) / len(gs[0]), len(ps[1]) / len(gs[1]), len(ps[2]) / len(gs[2]), 0.0, 1.0]
+    f1 = [2 * p * r / (p + r) if p + r else 0.0 for p, r in zip(prec, rec)]
+    mean = lambda v: sum(v) / 5  # noqa: E731
+    assert model["n"] == 5
+    assert model["stepwise_accuracy"] == pytest.approx(mean(stepwise), abs=1e-12)
+    assert model["precision"] == pytest.approx(mean(prec), abs=1e-12)
+    assert model["recall"] == pytest.approx(mean(rec), abs=1e-12)
+    assert model["f1"] == pytest.approx(mean(f1), abs=1e-12)
+    assert model["valid_rate"] == pytest.approx(3 / 5)           # exact, truncated, empty
+    assert model["collision_free_rate"] == pytest.approx(4 / 5)  # all but the blocked step
+    assert model["success_rate"] == pytest.approx(1 / 5) and model["exact_match_rate"] == pytest.approx(1 / 5)
+    assert model["length_ratio"] == 1.0                          # over the one success
+    assert model["errors"] == {"E1": 2, "E2": 0, "E3": 0, "other": 2}   # truncation and the empty path: E1
+    preds = [json.loads(l) for l in (tmp_path / "ev" / "predictions.jsonl").read_text().splitlines()]
+    assert [p["pred"] for p in preds] == [scripted[k] for k in order]
+    assert [p["success"] for p in preds] == [k == 4 for k in order]
+    nm = m["baselines"]["model_no_mask"]
+    assert nm["stepwise_accuracy"] == 1.0 and nm["success_rate"] == 1.0
 
 
 def run_cli(*args):

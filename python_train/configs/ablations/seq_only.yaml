@@ -1,5 +1,5 @@
-# Ablation: L_seq alone (every auxiliary loss weight 0); otherwise the default model's
-# architecture and optimiser, 1 epoch (compare with the 1-epoch full-loss run: default.yaml with epochs 1).
+# Ablation: L_seq alone (every auxiliary loss weight 0); otherwise the teacher's (default.yaml)
+# architecture and optimiser, 1 epoch (compare with full_1epoch.yaml).
 model: {d_model: 128, n_layers: 4, n_heads: 4, d_ff: 512, t_max: 256, scene_tokens: true}
 train: {seed: 0, epochs: 1, batch_packs: 6, max_pack_tokens: 512, lr: 1.0e-3, min_lr: 5.0e-5,
         warmup_steps: 200, weight_decay: 0.01, grad_clip: 1.0, eval_every: 200, val_packs: 96,

@@ -1,5 +1,5 @@
-# Ablation of the 2-layer model's stage 1 (models/MODEL_CARD.md): the same student keeping the
-# 81-token scene prefix (its weights copied from the 4-layer model).
+# Ablation of the student's first step (student_2l.yaml): the same student keeping the 81-token
+# scene prefix (its weights copied from the 4-layer teacher).
 model: {d_model: 128, n_layers: 2, n_heads: 4, d_ff: 512, t_max: 256, scene_tokens: true, value_hidden: 256,
         value_target: subgoal}
 train: {seed: 0, epochs: 1, batch_packs: 6, max_pack_tokens: 512, lr: 3.0e-4, min_lr: 2.0e-5,
