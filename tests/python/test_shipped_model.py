@@ -1,6 +1,7 @@
-"""The committed default model (models/pathformer.onnx) on a small FRESH corpus (seed 11, never
-trained on). Thresholds are the measured D1 greedy figures (README) minus a margin; the issue's
-target F1 >= 0.98 is not met yet by this model (stepwise >= 0.97 is), see models/MODEL_CARD.md."""
+"""The committed default model (models/pathformer.onnx) on a small FRESH corpus (seed 11, 120
+trajectories, never trained on). The floors sit just below the figures measured on this corpus
+(decoding is deterministic; the margin absorbs float differences between onnxruntime builds), so a
+change that costs the model or the default decoder more than about 0.005 fails here."""
 import json
 from pathlib import Path
 
@@ -16,17 +17,17 @@ from pathformer.model_io import load_runner
 
 ROOT = Path(__file__).resolve().parents[2]
 MODEL = ROOT / "models" / "pathformer.onnx"
-# Default beam 5 (value-guided w 0.15 by two greedy rollouts per state, a leg's best rollout
-# completion taken when it beats every finisher, turn penalty 0.5, select "shortest", merged, legs
-# stopped at their first finish, a closed set per leg, turns per leg) on the same 120 fresh
-# trajectories, measured for the shipped 2-layer model (stage 11's weights, the rollout beam with
-# leg_best of session 32): stepwise 0.992, F1 0.992, success 1.0, length 1.0 (without leg_best,
-# session 31's default: 0.979, F1 0.980, length 1.0009; the head's value, `--no-rollout`, as shipped
-# in sessions 27-30: 0.967, F1 0.969, length 1.0032); greedy (the policy is stage 10's, bit for
-# bit) 0.853, F1 0.894, length 1.038 (earlier stages and decoders: git log of this file). The
-# floors are the issue's D1 targets less a margin.
-BEAM_MIN = {"success_rate": 0.98, "stepwise_accuracy": 0.96, "f1": 0.97}
-BEAM_MAX_LENGTH = 1.02
+# Measured on this corpus (`pytest tests/python/test_shipped_model.py`, the same run_eval calls):
+#   greedy: stepwise 0.8531, F1 0.8942, success 1.0, length ratio 1.0378 (the masked greedy
+#           heuristic: stepwise 0.6265)
+#   default beam 5 (value-guided w 0.15 by two greedy rollouts per state, a leg's best rollout
+#           completion taken when it beats every finisher, turn penalty 0.5, select "shortest",
+#           merged, legs stopped at their first finish, a closed set per leg): stepwise 0.9920,
+#           F1 0.9917, success 1.0, length ratio 1.0
+GREEDY_MIN = {"success_rate": 0.995, "stepwise_accuracy": 0.848, "f1": 0.889}
+GREEDY_MAX_LENGTH = 1.043
+BEAM_MIN = {"success_rate": 0.995, "stepwise_accuracy": 0.987, "f1": 0.987}
+BEAM_MAX_LENGTH = 1.005
 
 
 @pytest.fixture(scope="module")
@@ -41,12 +42,9 @@ def test_committed_model_on_a_fresh_corpus(fresh_corpus, tmp_path):
     model = m["model"]
     assert model["n"] == 120
     assert model["valid_rate"] == 1.0 and model["collision_free_rate"] == 1.0
-    # measured for the shipped 2-layer model (stage 10): success 1.0, stepwise 0.853, F1 0.894,
-    # length 1.038 (stage 9: 1.0, 0.872, 0.904, 1.025); the masked greedy heuristic: stepwise 0.627
-    assert model["success_rate"] >= 0.97
-    assert model["stepwise_accuracy"] >= 0.80
-    assert model["f1"] >= 0.83
-    assert model["length_ratio"] <= 1.10
+    for k, floor in GREEDY_MIN.items():
+        assert model[k] >= floor, (k, model[k])
+    assert model["length_ratio"] <= GREEDY_MAX_LENGTH
     # clearly ahead of the masked greedy heuristic
     heur = m["baselines"]["masked_greedy_heuristic"]
     assert model["stepwise_accuracy"] > heur["stepwise_accuracy"] + 0.05
@@ -64,9 +62,8 @@ def test_committed_model_on_a_fresh_corpus(fresh_corpus, tmp_path):
     assert b["decode_config"]["leg_best"] is EXPORT_LEG_BEST is True
     beam = b["model"]
     assert beam["valid_rate"] == 1.0 and beam["collision_free_rate"] == 1.0
-    assert beam["success_rate"] >= BEAM_MIN["success_rate"]
-    assert beam["stepwise_accuracy"] >= BEAM_MIN["stepwise_accuracy"]
-    assert beam["f1"] >= BEAM_MIN["f1"]
+    for k, floor in BEAM_MIN.items():
+        assert beam[k] >= floor, (k, beam[k])
     assert beam["length_ratio"] <= BEAM_MAX_LENGTH
 
 
