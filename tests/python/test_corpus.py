@@ -65,7 +65,18 @@ def test_stats_profile(small_corpus):
     st = corpus_stats(small_corpus)
     assert sum(c.get("train", 0) + c.get("val", 0) for c in st["per_task"].values()) == 300
     assert set(st["per_task"]) == {"reach", "pick", "place", "pick_place"}
-    assert 0.0 < st["detour_share"]["train"] < 1.0
+    # the shares and lengths are those of the records, counted here from the definition
+    recs = load_trajectories(small_corpus, "all")
+    for split in ("train", "val"):
+        rs = [r for r in recs if r["split"] == split]
+        l1 = [sum(abs(a - b) for w0, w1 in zip([r["start"]] + [w["cell"] for w in r["waypoints"]][:-1],
+                                               [w["cell"] for w in r["waypoints"]])
+                  for a, b in zip(w0, w1)) for r in rs]
+        share = sum(len(r["path"]) > m for r, m in zip(rs, l1)) / len(rs)
+        assert st["detour_share"][split] == round(share, 4)
+        assert st["length"][split]["max"] == max(len(r["path"]) for r in rs)
+        assert st["length"][split]["mean"] == pytest.approx(sum(len(r["path"]) for r in rs) / len(rs))
+    assert 0.0 < st["detour_share"]["train"] < 1.0   # the corpus has both kinds
 
 
 def run_cli(*args):
