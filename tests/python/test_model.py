@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 import torch
 
-from pathformer.decode import DecodeConfig, OrtRunner, Request, TorchRunner, beam_search, check_request, greedy
+from pathformer.decode import DecodeConfig, Request, TorchRunner, beam_search, check_request, greedy
 from pathformer.export import export, parity_error
 from pathformer.model import ModelConfig, PathFormer
-from pathformer.model_io import load_runner
-from pathformer.train import load_checkpoint, train
+from pathformer.model_io import load_checkpoint, load_runner
+from pathformer.train import train
 
 ROOT = Path(__file__).resolve().parents[2]
 TINY = ROOT / "python_train" / "configs" / "tiny.yaml"
@@ -120,11 +120,11 @@ def test_exported_beam_resolves_the_metadata_defaults_and_refuses_a_broken_chain
     class _R:
         has_remaining = True
     meta = {"t_max": 99, "decode": {"value_weight": 0.2, "turn_penalty": 0.5, "select": "shortest",
-                                    "merge": True, "leg_stop": True, "closed": True, "dominance": True,
+                                    "merge": True, "leg_stop": True, "closed": True,
                                     "rollout": True, "rollout_tau": 0.5, "rollout_turn_cost": 5.0,
                                     "rollout_slack": [2, 7], "rollout_width": 2, "leg_best": True}}
     assert exported_beam(meta, _R()) == dict(t_max=99, value_weight=0.2, turn_penalty=0.5, select="shortest",
-                                             merge=True, leg_stop=True, closed=True, dominance=True,
+                                             merge=True, leg_stop=True, closed=True,
                                              rollout=True, rollout_tau=0.5, rollout_turn_cost=5.0,
                                              rollout_width=2, rollout_slack=(2, 7), leg_best=True)
     # leg_best hangs on the rollout and leg_stop: off with either
@@ -140,12 +140,12 @@ def test_exported_beam_resolves_the_metadata_defaults_and_refuses_a_broken_chain
     assert r["rollout_width"] == 1
     # select score: merge, leg_stop and what hangs on them fall back to off, not to the metadata
     r = exported_beam(meta, _R(), select="score")
-    assert (r["merge"], r["leg_stop"], r["closed"], r["dominance"]) == (False, False, False, False)
+    assert (r["merge"], r["leg_stop"], r["closed"]) == (False, False, False)
     r = exported_beam(meta, _R(), merge=False, value_weight=0.0)
-    assert (r["merge"], r["dominance"], r["leg_stop"], r["value_weight"]) == (False, False, True, 0.0)
+    assert (r["merge"], r["leg_stop"], r["value_weight"]) == (False, True, 0.0)
     assert exported_beam({"t_max": 5}, _R())["select"] == "score"     # a graph without "decode"
     for kw, flag in ((dict(select="score", merge=True), "--merge"), (dict(select="score", leg_stop=True), "--leg-stop"),
-                     (dict(leg_stop=False, closed=True), "--closed"), (dict(merge=False, dominance=True), "--dominance"),
+                     (dict(leg_stop=False, closed=True), "--closed"),
                      (dict(select="best"), "--select"), (dict(value_weight=0.0, rollout=True), "--rollout"),
                      (dict(rollout_tau=-1.0), "--rollout-tau"), (dict(rollout_width=0), "--rollout-width"),
                      (dict(rollout=False, leg_best=True), "--leg-best")):
@@ -321,73 +321,6 @@ def test_merge_keeps_one_hypothesis_per_state_and_the_dominant_path():
         DecodeConfig(merge=True)
 
 
-class _TableRunner(_DistanceRunner):
-    """A stand-in policy read from a table: logits per (x, y, arriving move) in the plane z = 5,
-    -5 for moves the table leaves out, TERMINAL 4 on the goal; records the (cell, arriving move)
-    of every row it is fed, per call."""
-    has_remaining = False
-    # Move indices (lattice.MOVES): +z 0, +x 1, +y 3, -y 4, -z 5; 6 = no move yet.
-    table = {((0, 0), 6): {1: 3.0, 4: 0.0},
-             ((1, 0), 1): {1: 2.0, 4: 2.0},
-             ((2, 0), 1): {4: 0.0, 0: 0.0, 3: 0.0, 5: 0.0},   # -y shares its mass: ranks low
-             ((1, -1), 4): {1: 2.0, 4: 1.5},
-             ((2, -1), 1): {4: 2.0},
-             ((2, -1), 4): {4: 2.0},
-             ((1, -2), 4): {1: 2.0}}
-
-    def __init__(self):
-        self.calls = []
-
-    def step_value(self, free_u8, n_prefix, feeds, pk, pv):
-        lo, rem, pk, pv = super().step_value(free_u8, n_prefix, feeds, pk, pv)
-        rows = []
-        for i in range(lo.shape[0]):
-            cell, goal, prev = feeds["cell"][i, 0], feeds["goal"][i, 0], int(feeds["prev_move"][i, 0])
-            lo[i, 0, :] = -5.0
-            for m, v in self.table.get(((int(cell[0]), int(cell[1])), prev), {}).items():
-                lo[i, 0, m] = v
-            if (cell == goal).all():
-                lo[i, 0, 6] = 4.0
-            rows.append((tuple(int(v) for v in cell), prev))
-        self.calls.append(rows)
-        return lo, rem, pk, pv
-
-
-def test_dominance_gives_the_slot_of_a_beaten_arrival_to_the_expert_prefix():
-    """Beam 2 to (2, -2): after +x the policy holds +x +x and +x -y; at (2, -1) the turning
-    +x -y +x (2 turns) outranks the expert's +x +x -y (1 turn, first in the move order), and the
-    beam is full (+x -y -y), so the expert's prefix drops out and the 2-turn +x -y -y +x is
-    returned. With dominance the expert's prefix beats the other arrival at (2, -1) on every
-    continuation, takes its slot, and the expert's path is returned. dominance needs merge."""
-    from pathformer.decode import _dominates
-    from pathformer.expert import Expert
-    free = np.ones((45, 45, 35), dtype=bool)
-    req = Request(free, (0, 0, 5), [(2, -2, 5)], [0], 0)
-    expert = [list(c) for c in Expert().plan(free, (0, 0, 5), (2, -2, 5))]
-    assert expert == [[1, 0, 5], [2, 0, 5], [2, -1, 5], [2, -2, 5]]
-    out = {}
-    for dominance in (False, True):
-        r = _TableRunner()
-        path, term = beam_search(r, req, DecodeConfig(beam=2, t_max=10, select="shortest", merge=True,
-                                                      dominance=dominance))
-        assert term and len(path) == 4
-        out[dominance] = (path, r.calls[3])
-    assert out[False][0] == [[1, 0, 5], [1, -1, 5], [1, -2, 5], [2, -2, 5]]
-    assert out[False][1] == [((2, -1, 5), 1), ((1, -2, 5), 4)]
-    assert out[True][0] == expert
-    assert out[True][1] == [((2, -1, 5), 4), ((1, -2, 5), 4)]
-    # The rule: same arriving move (or both starting a leg) -> fewer turns, then the move order;
-    # else two fewer turns, or one fewer and first in the move order.
-    assert _dominates(1, [1, 1, 4], False, False, 2, [1, 4, 1], False)
-    assert not _dominates(1, [1, 4, 1], False, False, 2, [1, 1, 4], False)
-    assert _dominates(1, [1, 4, 1], False, False, 3, [1, 1, 4], False)
-    assert not _dominates(1, [1, 1, 4], False, False, 1, [4, 1, 1], False)
-    assert _dominates(1, [4, 1, 1], False, True, 1, [4, 4, 1], False)
-    assert _dominates(1, [4, 1, 1], True, False, 1, [4, 4, 1], True)
-    with pytest.raises(ValueError, match="dominance"):
-        DecodeConfig(select="shortest", dominance=True)
-
-
 class _RecordingRiseRunner(_ZigzagRunner):
     """_ZigzagRunner without the turn bonus, except that the first step slightly prefers rising
     (+z 3 against 2 for the moves that close the gap), so the beam holds detours that rise first
@@ -558,14 +491,96 @@ def test_metadata_carries_the_runtime_contract(tiny_onnx):
 
 
 def test_eval_writes_metrics_and_predictions(tiny_onnx, small_corpus, tmp_path):
+    """The model's figures in metrics.json are those of its predictions.jsonl (scored against the
+    corpus's paths on the corpus's scenes); the expert scored against itself is perfect."""
+    from pathformer.corpus import load_scenes, load_trajectories
     from pathformer.evaluate import run_eval
+    from pathformer.metrics import aggregate, score_trajectory
     m = run_eval(tiny_onnx, small_corpus, "val", "greedy", 5, tmp_path / "ev", limit=5)
-    assert m["n"] == 5 and m["decoder"] == "greedy"
-    assert m["model"]["valid_rate"] == 1.0
-    assert m["baselines"]["expert"]["stepwise_accuracy"] == 1.0
-    assert 0.0 <= m["baselines"]["masked_greedy_heuristic"]["stepwise_accuracy"] <= 1.0
+    assert m["n"] == 5 and m["decoder"] == "greedy" and m["beam"] == 1
     preds = [json.loads(l) for l in (tmp_path / "ev" / "predictions.jsonl").read_text().splitlines()]
-    assert len(preds) == 5 and {"id", "scene", "pred", "gt", "success"} <= set(preds[0])
+    recs = load_trajectories(small_corpus, "val")[:5]
+    free, _ = load_scenes(small_corpus)
+    assert [p["id"] for p in preds] == [r["id"] for r in recs] and all(p["gt"] == r["path"] for p, r in zip(preds, recs))
+    scores = [score_trajectory(r["start"], [w["cell"] for w in r["waypoints"]], p["pred"], r["path"], free[r["scene"]])
+              for p, r in zip(preds, recs)]
+    assert [p["success"] for p in preds] == [s["success"] for s in scores]
+    assert m["model"] == aggregate(scores)
+    assert sum(d["n"] for d in m["model_by_density"].values()) == 5
+    expert = m["baselines"]["expert"]
+    assert {k: expert[k] for k in ("stepwise_accuracy", "precision", "recall", "f1", "valid_rate",
+                                   "collision_free_rate", "success_rate", "length_ratio", "exact_match_rate")} == \
+        dict.fromkeys(("stepwise_accuracy", "precision", "recall", "f1", "valid_rate", "collision_free_rate",
+                       "success_rate", "length_ratio", "exact_match_rate"), 1.0)
+    assert expert["errors"] == {"E1": 0, "E2": 0, "E3": 0, "other": 0}
+
+
+def _blocked_neighbour(path, free):
+    """(j, cell): the first path cell j with a blocked lattice neighbour, that neighbour."""
+    from pathformer.lattice import DEFAULT_SPEC, MOVES
+    for j, c in enumerate(path):
+        for mv in MOVES:
+            n = [a + b for a, b in zip(c, mv)]
+            if DEFAULT_SPEC.in_bounds(n) and not free[DEFAULT_SPEC.index(n)] and n not in path:
+                return j, n
+    return None
+
+
+def test_eval_scores_known_wrong_predictions_exactly(small_corpus, tmp_path, monkeypatch):
+    """Scripted predictions through `pathformer eval` (the decoder replaced, the scoring not): an
+    exact path, a truncation, nothing, a path that skips a cell, one that steps into a blocked
+    cell; metrics.json holds the figures computed here from the definitions by hand."""
+    import pathformer.evaluate as ev
+    from pathformer.corpus import load_scenes, load_trajectories
+    free, _ = load_scenes(small_corpus)
+    recs = load_trajectories(small_corpus, "val")
+    blocked = next((i, b) for i, r in enumerate(recs) if (b := _blocked_neighbour(r["path"], free[r["scene"]])))
+    recs = [recs[blocked[0]]] + [r for i, r in enumerate(recs) if i != blocked[0]][:4]
+    g = [r["path"] for r in recs]
+    j, cell = blocked[1]
+    half = len(g[1]) // 2
+    scripted = [g[0][:j + 1] + [cell],             # steps into a blocked cell: not valid
+                g[1][:half],                       # truncated: valid, not a success (E1)
+                g[2][:1] + g[2][2:],               # skips its second cell: not adjacent
+                [],                                # no path: valid, not a success (E1)
+                g[4]]                              # exact
+    order = [4, 1, 3, 2, 0]                        # the records in the order eval reads them
+    key = lambda start, wps: (tuple(start), tuple(tuple(w) for w in wps))  # noqa: E731
+    by_request = {key(r["start"], [w["cell"] for w in r["waypoints"]]): (pred, r["path"])
+                  for r, pred in zip(recs, scripted)}
+    assert len(by_request) == 5
+
+    def fake_greedy(runner, req, cfg):   # the no-mask baseline gets the expert's path
+        pred, gt = by_request[key(req.start, req.waypoints)]
+        return (pred if cfg.use_mask else gt), True
+    monkeypatch.setattr(ev, "greedy", fake_greedy)
+    monkeypatch.setattr(ev, "load_trajectories", lambda corpus, split: [recs[k] for k in order])
+    m = ev.run_eval(ROOT / "tests" / "data" / "tiny_model.onnx", small_corpus, "val", "greedy", 5, tmp_path / "ev")
+    model = m["model"]
+    # by hand, per record (in `recs` order)
+    n = [len(p) for p in g]
+    gs = [set(map(tuple, p)) for p in g]
+    ps = [set(map(tuple, p)) for p in scripted]
+    stepwise = [(j + 1) / max(j + 2, n[0]), half / n[1], 1 / n[2], 0.0, 1.0]
+    prec = [len(ps[0] & gs[0]) / len(ps[0]), 1.0, len(ps[2] & gs[2]) / len(ps[2]), 0.0, 1.0]
+    rec = [len(ps[0] & gs[0]) / len(gs[0]), len(ps[1]) / len(gs[1]), len(ps[2]) / len(gs[2]), 0.0, 1.0]
+    f1 = [2 * p * r / (p + r) if p + r else 0.0 for p, r in zip(prec, rec)]
+    mean = lambda v: sum(v) / 5  # noqa: E731
+    assert model["n"] == 5
+    assert model["stepwise_accuracy"] == pytest.approx(mean(stepwise), abs=1e-12)
+    assert model["precision"] == pytest.approx(mean(prec), abs=1e-12)
+    assert model["recall"] == pytest.approx(mean(rec), abs=1e-12)
+    assert model["f1"] == pytest.approx(mean(f1), abs=1e-12)
+    assert model["valid_rate"] == pytest.approx(3 / 5)           # exact, truncated, empty
+    assert model["collision_free_rate"] == pytest.approx(4 / 5)  # all but the blocked step
+    assert model["success_rate"] == pytest.approx(1 / 5) and model["exact_match_rate"] == pytest.approx(1 / 5)
+    assert model["length_ratio"] == 1.0                          # over the one success
+    assert model["errors"] == {"E1": 2, "E2": 0, "E3": 0, "other": 2}   # truncation and the empty path: E1
+    preds = [json.loads(l) for l in (tmp_path / "ev" / "predictions.jsonl").read_text().splitlines()]
+    assert [p["pred"] for p in preds] == [scripted[k] for k in order]
+    assert [p["success"] for p in preds] == [k == 4 for k in order]
+    nm = m["baselines"]["model_no_mask"]
+    assert nm["stepwise_accuracy"] == 1.0 and nm["success_rate"] == 1.0
 
 
 def run_cli(*args):
