@@ -12,3 +12,6 @@ foreach(suite reach pickplace faults events freshness crash security)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/netns_run.sh ${PATHFORMER_PYTHON} ${_driver} --suite ${suite} ${_common})
   set_tests_properties(integration_${suite} PROPERTIES TIMEOUT 400 LABELS integration RUN_SERIAL TRUE)
 endforeach()
+# The operator view in headless Chromium (playwright): view_driver.py.
+add_test(NAME integration_view COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/netns_run.sh ${PATHFORMER_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/view_driver.py ${_common})
+set_tests_properties(integration_view PROPERTIES TIMEOUT 300 LABELS integration RUN_SERIAL TRUE)

@@ -63,6 +63,8 @@ class View:
 
         self.server = viser.ViserServer(host=host, port=port, label="PathFormer operator view", verbose=False)
         sc = self.server.scene
+        cam = self.server.initial_camera   # beside and above the table, looking at the workspace
+        cam.position, cam.look_at, cam.up = (0.95, -0.85, 0.75), (0.2, 0.0, 0.1), (0.0, 0.0, 1.0)
         urdf_path = urdf or robot.default_urdf_path()
         self.arm = ViserUrdf(self.server, urdf_path, root_node_name="/arm", mesh_color_override=ARM_RGB)
         self.ghost = ViserUrdf(self.server, urdf_path, root_node_name="/ghost", mesh_color_override=GHOST_RGBA)
@@ -222,6 +224,7 @@ class View:
         if plan is not None:
             head += (f"  \n**plan**: request {plan[0]}, {len(plan[2])} cells, {len(plan[1])} waypoints"
                      + (" (fallback planner)" if plan[3] else ""))
+        head += f"  \n**bus**: {st.rejected_total()} rejected" + (" (see Bus)" if st.rejected_total() else "")
         self.md_status.content = head
         self.md_log.content = "  \n".join(f"`{rid}` {line}" for rid, line in lines[-8:]) or ""
         c = st.counters()
@@ -229,7 +232,6 @@ class View:
         bad = [f"{ch}: {d['rejected']} — {d['last_error']}" for ch, d in c.items() if d["rejected"]]
         self.md_bus.content = ("| channel | received | drawn | rejected |\n|---|---|---|---|\n" + "\n".join(rows) +
                                ("\n\n**rejected**: " + "; ".join(bad) if bad else ""))
-        self.md_bus_total = st.rejected_total()
 
     def run(self, duration_s: float | None = None) -> None:
         th = threading.Thread(target=self._lcm_loop, name="lcm", daemon=True)

@@ -1,0 +1,316 @@
+"""Integration test of the operator view in a real browser (netns_run.sh; real processes, real LCM):
+the twin, pathformer_rt and pathformer-view, and Debian's Chromium driven headless by playwright
+(software WebGL; no browser download: executable_path).
+
+  netns_run.sh python view_driver.py --bin-dir build/cpp/apps/rt --lcm-py build/generated/python --out DIR
+
+Checks: the page loads with no console errors; the 3D canvas renders a non-uniform frame; the arm
+pose the page says it draws equals a joint state the twin published, and changes while the arm moves;
+an instruction typed on the page becomes a task request the daemon admits as signed by the view's
+key (its journal) and the twin executes (status ok); a malformed message on the bus is counted on
+the page and the page keeps updating; the page's E-STOP stops the daemon's joint commands within one
+command period of the estop_t on the bus and the arm comes to rest; the page's clear releases it.
+Screenshots go to <out>/view_*.png, results to <out>/integration_view.json (with the view's CPU and
+memory while streaming).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import shutil
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+import driver
+from driver import REPO, log
+
+PORT = 8080
+INSTRUCTION = "pick cube > place in container"
+PAGE_TIMEOUT_MS = 90_000    # software WebGL on a loaded 2-core host is slow to the first frame
+SCENE = driver.EVENTS_SCENE
+
+
+class Taps:
+    """Joint states by utime, joint-command and e-stop arrival times (a separate LCM handle)."""
+
+    def __init__(self, rig):
+        import lcm
+        self.t = rig.types
+        self.lc = lcm.LCM(rig.url)
+        self.lock = threading.Lock()
+        self.js: dict[int, np.ndarray] = {}
+        self.js_order: list[tuple[float, int]] = []
+        self.cmds: list[float] = []
+        self.estops: list[tuple[float, bool, str]] = []
+        self.lc.subscribe(rig.ch["joint_state"], self._js).set_queue_capacity(0)
+        self.lc.subscribe(rig.ch["joint_command"], self._cmd).set_queue_capacity(0)
+        self.lc.subscribe(rig.ch["estop"], self._estop)
+        self.stop = False
+        self.th = threading.Thread(target=self._run, daemon=True)
+        self.th.start()
+
+    def _run(self):
+        while not self.stop:
+            self.lc.handle_timeout(20)
+
+    def _js(self, ch, data):
+        try:
+            m = self.t.joint_state_t.decode(data)
+        except Exception:
+            return
+        with self.lock:
+            self.js[m.utime] = np.array(m.position_rad)
+            self.js_order.append((time.monotonic(), m.utime))
+            if len(self.js_order) > 60000:
+                for _, u in self.js_order[:30000]:
+                    self.js.pop(u, None)
+                del self.js_order[:30000]
+
+    def _cmd(self, ch, data):
+        with self.lock:
+            self.cmds.append(time.monotonic())
+
+    def _estop(self, ch, data):
+        try:
+            m = self.t.estop_t.decode(data)
+        except Exception:
+            return
+        with self.lock:
+            self.estops.append((time.monotonic(), bool(m.engage), m.source))
+
+    def close(self):
+        self.stop = True
+        self.th.join(timeout=1)
+
+
+def _proc_cpu_s(pid: int) -> float:
+    f = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(f[11]) + int(f[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _rss_mb(pid: int) -> float:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024.0
+    return -1.0
+
+
+def _wait_port(port: int, timeout: float) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return True
+        time.sleep(0.2)
+    return False
+
+
+def _drawn(page):
+    """(utime, q) the page says it draws, or None."""
+    m = re.search(r"measured \(drawn\) utime=(\d+) q=([-+0-9. ]+)", page.inner_text("body"))
+    if not m:
+        return None
+    return int(m.group(1)), np.array([float(v) for v in m.group(2).split()])
+
+
+def _pixels_vary(png: bytes) -> tuple[bool, int]:
+    import io
+    from PIL import Image
+    im = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).reshape(-1, 3)
+    colours = len(np.unique(im[:: max(1, len(im) // 20000)], axis=0))
+    return bool(im.std(axis=0).max() > 2.0 and colours > 16), colours
+
+
+def run(rig, args) -> dict:
+    from playwright.sync_api import sync_playwright
+    res: dict = {"checks": [], "figures": {}}
+
+    def check(name, ok, **info):
+        res["checks"].append({"name": name, "ok": bool(ok), **info})
+        log("check", name, "ok" if ok else "FAIL", info)
+
+    chromium = shutil.which("chromium")
+    if chromium is None:
+        raise SystemExit("Debian chromium is not installed (apt-get install -y chromium; .ci/debian-packages.txt)")
+    cache = rig.out / "view_cache"
+    shutil.rmtree(cache, ignore_errors=True)
+    cache.mkdir(parents=True)
+    rig.env["PATHFORMER_CACHE"] = str(cache)          # the daemon's journal of this run
+    taps = Taps(rig)
+    rig.start_twin(scene_json=SCENE)
+    rig.start_daemon()
+    view_log = open(rig.out / "view_view.log", "w")
+    view = subprocess.Popen([sys.executable, "-m", "pathformer.view", "--port", str(PORT), "--key-id", "cmd"],
+                            cwd=REPO / "python_train", env=rig.env, stdout=view_log, stderr=subprocess.STDOUT)
+    console: list[tuple[str, str]] = []
+    try:
+        check("view_serves", _wait_port(PORT, 60))
+        rig.wait_ready()
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=chromium, args=[
+                "--no-sandbox", "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"])
+            page = browser.new_page(viewport={"width": 1100, "height": 700})
+            page.on("console", lambda m: console.append((m.type, m.text)))
+            page.on("pageerror", lambda e: console.append(("pageerror", str(e))))
+            t0 = time.monotonic()
+            page.goto(f"http://127.0.0.1:{PORT}", timeout=PAGE_TIMEOUT_MS)
+            page.wait_for_selector("canvas", timeout=PAGE_TIMEOUT_MS)
+            page.wait_for_function("document.body.innerText.includes('measured (drawn) utime=')",
+                                   timeout=PAGE_TIMEOUT_MS)
+            res["figures"]["page_load_s"] = round(time.monotonic() - t0, 1)
+            shot = page.locator("canvas").first.screenshot(timeout=PAGE_TIMEOUT_MS)
+            vary, colours = _pixels_vary(shot)
+            check("canvas_renders", vary, distinct_colours=colours)
+
+            # Malformed traffic on a channel the view decodes (status_t: the daemon only sends it).
+            for i in range(5):
+                rig.bus.publish(rig.ch["status"], b"\x00garbage" * (i + 1))
+            page.wait_for_function("/bus: [0-9]+ rejected/.test(document.body.innerText)", timeout=30_000)
+            n_rej = int(re.search(r"bus: (\d+) rejected", page.inner_text("body")).group(1))
+            check("malformed_counted_on_page", n_rej >= 5, rejected=n_rej)
+
+            # Type the instruction and send it.
+            idx = page.evaluate("""(v) => [...document.querySelectorAll('input')].findIndex(e => e.value === v)""",
+                                "pick cube > place in container")
+            box = page.locator("input").nth(idx)
+            box.fill(INSTRUCTION)
+            box.press("Enter")
+            cpu0, t_cpu0 = _proc_cpu_s(view.pid), time.monotonic()
+            page.get_by_role("button", name="Send task").click()
+            page.wait_for_function("/sent task request [0-9]+/.test(document.body.innerText)", timeout=30_000)
+            rid = int(re.search(r"sent task request (\d+)", page.inner_text("body")).group(1))
+            # While it runs: the drawn pose equals a joint state the twin published, and moves.
+            samples, shot_saved = [], False
+            end = time.monotonic() + 120
+            final = None
+            while time.monotonic() < end:
+                d = _drawn(page)
+                if d is not None:
+                    with taps.lock:
+                        q_bus = taps.js.get(d[0])
+                    samples.append((d[0], d[1], q_bus))
+                st = [m for _, m in rig.bus.statuses_of(rid)]
+                if not shot_saved and any(m.state == 2 for m in st) and len(samples) > 3:
+                    time.sleep(1.0)
+                    page.screenshot(path=str(rig.out / "view_midtask.png"), timeout=PAGE_TIMEOUT_MS)
+                    shot_saved = True
+                final = next((m for m in st if m.result != 0), None)
+                if final is not None:
+                    break
+                time.sleep(0.25)
+            res["figures"]["view_cpu_percent_streaming"] = round(
+                100.0 * (_proc_cpu_s(view.pid) - cpu0) / (time.monotonic() - t_cpu0), 1)
+            res["figures"]["view_rss_mb"] = round(_rss_mb(view.pid), 1)
+            matched = [s for s in samples if s[2] is not None]
+            exact = [s for s in matched if np.max(np.abs(s[1] - s[2])) <= 6e-5]   # printed with 4 decimals
+            distinct = len({tuple(np.round(s[1], 3)) for s in matched})
+            check("drawn_pose_is_a_published_joint_state", len(matched) >= 3 and len(exact) == len(matched),
+                  samples=len(samples), matched=len(matched), exact=len(exact))
+            check("drawn_pose_follows_the_arm", distinct >= 3, distinct_poses=distinct)
+            check("midtask_screenshot", shot_saved and (rig.out / "view_midtask.png").stat().st_size > 10_000)
+            journal = cache / "journal.jsonl"
+            recs = [json.loads(l) for l in journal.read_text().splitlines() if l.strip()] if journal.exists() else []
+            got = [r for r in recs if r.get("request_id") == rid and r.get("event") == "received"]
+            check("daemon_admitted_signed_request", bool(got) and got[0].get("key_id") == "cmd"
+                  and got[0].get("instruction") == INSTRUCTION, journal=got[:1])
+            check("twin_executed_task", final is not None and final.result == 1,
+                  result=None if final is None else final.result, error=None if final is None else final.error_message)
+
+            # E-STOP mid-motion: the daemon's commands stop within one servo period of the estop_t.
+            period_s = 1.0 / rig.cfg_servo_hz if hasattr(rig, "cfg_servo_hz") else 0.01
+            streamed = False
+            for attempt in range(3):   # a loaded host may refuse a reach for stale joint states
+                with taps.lock:
+                    n0 = len(taps.cmds)
+                page.get_by_role("button", name="Reach").click()
+                end = time.monotonic() + 20
+                while time.monotonic() < end:
+                    with taps.lock:
+                        if len(taps.cmds) >= n0 + 30:
+                            streamed = True
+                            break
+                    time.sleep(0.002)
+                if streamed:
+                    break
+                time.sleep(1.0)
+            page.get_by_role("button", name="E-STOP").click()
+            end = time.monotonic() + 10
+            t_e = None
+            while time.monotonic() < end and t_e is None:
+                with taps.lock:
+                    t_e = next((t for t, engage, src in taps.estops if engage and src == "pathformer-view"), None)
+                time.sleep(0.01)
+            time.sleep(1.0)
+            with taps.lock:
+                after = [t for t in taps.cmds if t_e is not None and t > t_e]
+                before = [t for t in taps.cmds if t_e is not None and t_e - 0.05 <= t <= t_e]
+                js_after = [taps.js[u] for t, u in taps.js_order if t_e is not None and t > t_e + 0.5]
+            last_after_ms = (max(after) - t_e) * 1e3 if after else 0.0
+            check("estop_stops_commands_within_one_period", streamed and t_e is not None and bool(before)
+                  and last_after_ms <= period_s * 1e3, last_command_after_ms=round(last_after_ms, 2),
+                  command_period_ms=period_s * 1e3, commands_in_50ms_before=len(before))
+            res["figures"]["estop_last_command_after_ms"] = round(last_after_ms, 2)
+            rest = float(np.max(np.ptp(np.array(js_after), axis=0))) if len(js_after) > 10 else None
+            check("arm_at_rest_after_estop", rest is not None and rest < 1e-3, joint_range_rad=rest)
+            st = rig.bus.wait_status(lambda m: m.state == 3, 5.0, since=t_e or 0.0)
+            check("daemon_in_estop", st is not None)
+            page.wait_for_function("document.body.innerText.includes('e-stop: ENGAGED')", timeout=30_000)
+            page.screenshot(path=str(rig.out / "view_estop.png"), timeout=PAGE_TIMEOUT_MS)
+            t_c = time.monotonic()
+            page.get_by_role("button", name="Clear e-stop").click()
+            st = rig.bus.wait_status(lambda m: m.state != 3, 10.0, since=t_c)
+            check("clear_from_page_accepted", st is not None)
+            bad = [c for c in console if c[0] in ("error", "pageerror")]
+            check("no_console_errors", not bad, errors=bad[:5])
+            browser.close()
+        check("view_alive", view.poll() is None)
+    finally:
+        taps.close()
+        if view.poll() is None:
+            view.terminate()
+            try:
+                view.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                view.kill()
+        view_log.close()
+        rig.stop_twin()
+    return res
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--bin-dir", required=True)
+    ap.add_argument("--lcm-py", required=True)
+    ap.add_argument("--out", required=True)
+    args = ap.parse_args()
+    if os.environ.get("PATHFORMER_IN_NETNS") != "1":
+        print("view_driver.py: run me through netns_run.sh (private network namespace)", file=sys.stderr)
+        return 2
+    rig = driver.Rig(args, "view")
+    from pathformer.sim.config import load_config
+    rig.cfg_servo_hz = load_config(None).rates.servo_hz
+    t0 = time.monotonic()
+    try:
+        res = run(rig, args)
+    finally:
+        rig.close()
+    res["monitor"] = rig.monitor_totals()
+    res["wall_s"] = round(time.monotonic() - t0, 1)
+    mon = res["monitor"]
+    ok = all(c["ok"] for c in res["checks"]) and mon["collisions"] == 0 and mon["joint_limit_violations"] == 0 \
+        and mon["velocity_violations"] == 0
+    Path(args.out, "integration_view.json").write_text(json.dumps(res, indent=1, default=str))
+    log("summary", json.dumps(res["figures"]), "PASS" if ok else "FAIL")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
