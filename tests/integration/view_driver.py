@@ -140,6 +140,11 @@ def run(rig, args) -> dict:
     chromium = shutil.which("chromium")
     if chromium is None:
         raise SystemExit("Debian chromium is not installed (apt-get install -y chromium; .ci/debian-packages.txt)")
+    # The browser runs niced: its software WebGL must not starve the twin's 200 Hz joint states
+    # (the daemon's watchdog) on a small host; the page is a bystander, the twin is the robot.
+    wrapper = rig.out / "chromium_niced.sh"
+    wrapper.write_text(f'#!/bin/sh\nexec nice -n 15 {chromium} "$@"\n')
+    wrapper.chmod(0o755)
     cache = rig.out / "view_cache"
     shutil.rmtree(cache, ignore_errors=True)
     cache.mkdir(parents=True)
@@ -155,9 +160,9 @@ def run(rig, args) -> dict:
         check("view_serves", _wait_port(PORT, 60))
         rig.wait_ready()
         with sync_playwright() as p:
-            browser = p.chromium.launch(executable_path=chromium, args=[
+            browser = p.chromium.launch(executable_path=str(wrapper), args=[
                 "--no-sandbox", "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"])
-            page = browser.new_page(viewport={"width": 1100, "height": 700})
+            page = browser.new_page(viewport={"width": 960, "height": 600})
             page.on("console", lambda m: console.append((m.type, m.text)))
             page.on("pageerror", lambda e: console.append(("pageerror", str(e))))
             t0 = time.monotonic()
@@ -178,34 +183,41 @@ def run(rig, args) -> dict:
             check("malformed_counted_on_page", n_rej >= 5, rejected=n_rej)
 
             # Type the instruction and send it.
-            idx = page.evaluate("""(v) => [...document.querySelectorAll('input')].findIndex(e => e.value === v)""",
-                                "pick cube > place in container")
-            box = page.locator("input").nth(idx)
+            box = page.locator("xpath=//*[text()='Instruction']/following::input[1]")
             box.fill(INSTRUCTION)
             box.press("Enter")
             cpu0, t_cpu0 = _proc_cpu_s(view.pid), time.monotonic()
-            page.get_by_role("button", name="Send task").click()
-            page.wait_for_function("/sent task request [0-9]+/.test(document.body.innerText)", timeout=30_000)
-            rid = int(re.search(r"sent task request (\d+)", page.inner_text("body")).group(1))
-            # While it runs: the drawn pose equals a joint state the twin published, and moves.
-            samples, shot_saved = [], False
-            end = time.monotonic() + 120
-            final = None
-            while time.monotonic() < end:
-                d = _drawn(page)
-                if d is not None:
-                    with taps.lock:
-                        q_bus = taps.js.get(d[0])
-                    samples.append((d[0], d[1], q_bus))
-                st = [m for _, m in rig.bus.statuses_of(rid)]
-                if not shot_saved and any(m.state == 2 for m in st) and len(samples) > 3:
-                    time.sleep(1.0)
-                    page.screenshot(path=str(rig.out / "view_midtask.png"), timeout=PAGE_TIMEOUT_MS)
-                    shot_saved = True
-                final = next((m for m in st if m.result != 0), None)
-                if final is not None:
+            samples, shot_saved, rids, final = [], False, [], None
+            for attempt in range(1 + driver.MAX_RESENDS):   # resent only after a stale-state trip (load)
+                page.get_by_role("button", name="Send task", exact=True).dispatch_event("click")
+                page.wait_for_function("(n) => (document.body.innerText.match(/sent task request [0-9]+/g) || [])"
+                                       ".length > 0 && !document.body.innerText.includes('sent task request ' + n)",
+                                       arg=str(rids[-1]) if rids else "none", timeout=30_000)
+                rid = int(re.search(r"sent task request (\d+)", page.inner_text("body")).group(1))
+                rids.append(rid)
+                # While it runs: the drawn pose equals a joint state the twin published, and moves.
+                end = time.monotonic() + 120
+                final = None
+                while time.monotonic() < end:
+                    d = _drawn(page)
+                    if d is not None:
+                        with taps.lock:
+                            q_bus = taps.js.get(d[0])
+                        samples.append((d[0], d[1], q_bus))
+                    st = [m for _, m in rig.bus.statuses_of(rid)]
+                    if not shot_saved and any(m.state == 2 for m in st) and samples:
+                        time.sleep(1.0)
+                        page.screenshot(path=str(rig.out / "view_midtask.png"), timeout=PAGE_TIMEOUT_MS)
+                        shot_saved = True
+                    final = next((m for m in st if m.result != 0), None)
+                    if final is not None:
+                        break
+                    time.sleep(0.1)
+                if final is None or final.result == 1 or "joint state" not in final.error_message:
                     break
-                time.sleep(0.25)
+                rig.watchdog_trips.append({"task": INSTRUCTION, "attempt": attempt + 1, "last": final.error_message})
+                log("watchdog trip, resending from the page", final.error_message)
+                time.sleep(1.0)
             res["figures"]["view_cpu_percent_streaming"] = round(
                 100.0 * (_proc_cpu_s(view.pid) - cpu0) / (time.monotonic() - t_cpu0), 1)
             res["figures"]["view_rss_mb"] = round(_rss_mb(view.pid), 1)
@@ -216,6 +228,7 @@ def run(rig, args) -> dict:
                   samples=len(samples), matched=len(matched), exact=len(exact))
             check("drawn_pose_follows_the_arm", distinct >= 3, distinct_poses=distinct)
             check("midtask_screenshot", shot_saved and (rig.out / "view_midtask.png").stat().st_size > 10_000)
+            res["figures"]["task_attempts"] = len(rids)
             journal = cache / "journal.jsonl"
             recs = [json.loads(l) for l in journal.read_text().splitlines() if l.strip()] if journal.exists() else []
             got = [r for r in recs if r.get("request_id") == rid and r.get("event") == "received"]
@@ -230,7 +243,7 @@ def run(rig, args) -> dict:
             for attempt in range(3):   # a loaded host may refuse a reach for stale joint states
                 with taps.lock:
                     n0 = len(taps.cmds)
-                page.get_by_role("button", name="Reach").click()
+                page.get_by_role("button", name="Reach", exact=True).dispatch_event("click")
                 end = time.monotonic() + 20
                 while time.monotonic() < end:
                     with taps.lock:
@@ -241,7 +254,7 @@ def run(rig, args) -> dict:
                 if streamed:
                     break
                 time.sleep(1.0)
-            page.get_by_role("button", name="E-STOP").click()
+            page.get_by_role("button", name="E-STOP", exact=True).dispatch_event("click")
             end = time.monotonic() + 10
             t_e = None
             while time.monotonic() < end and t_e is None:
@@ -265,7 +278,7 @@ def run(rig, args) -> dict:
             page.wait_for_function("document.body.innerText.includes('e-stop: ENGAGED')", timeout=30_000)
             page.screenshot(path=str(rig.out / "view_estop.png"), timeout=PAGE_TIMEOUT_MS)
             t_c = time.monotonic()
-            page.get_by_role("button", name="Clear e-stop").click()
+            page.get_by_role("button", name="Clear e-stop", exact=True).dispatch_event("click")
             st = rig.bus.wait_status(lambda m: m.state != 3, 10.0, since=t_c)
             check("clear_from_page_accepted", st is not None)
             bad = [c for c in console if c[0] in ("error", "pageerror")]
@@ -303,6 +316,7 @@ def main() -> int:
     finally:
         rig.close()
     res["monitor"] = rig.monitor_totals()
+    res["watchdog_trips_resent"] = rig.watchdog_trips
     res["wall_s"] = round(time.monotonic() - t0, 1)
     mon = res["monitor"]
     ok = all(c["ok"] for c in res["checks"]) and mon["collisions"] == 0 and mon["joint_limit_violations"] == 0 \

@@ -74,12 +74,13 @@ class View:
         sc.add_grid("/grid", width=1.4, height=1.4, cell_size=0.1, section_size=0.5, position=(0, 0, 0.0005))
         sc.add_frame("/base", axes_length=0.1, axes_radius=0.004)
         self.cloud = sc.add_point_cloud("/depth_points", np.zeros((1, 3), np.float32), np.zeros((1, 3), np.uint8),
-                                        point_size=0.006, visible=False)
+                                        point_size=0.003, visible=False)
         self.plan_h = None
         self.trail_h = None
         self.det_h: list = []
         self._build_gui()
         self._drawn = {}
+        self._drawn_q = None        # (utime, q, gripper) of the pose last drawn
 
     # ---- the page's panel and controls
     def _build_gui(self) -> None:
@@ -88,8 +89,8 @@ class View:
             self.md_status = g.add_markdown("**state**: waiting for status_t")
             self.md_log = g.add_markdown("")
         with g.add_folder("Command"):
-            self.txt_instruction = g.add_text("Instruction", "pick cube > place in container",
-                                              hint="free text, as pathformer_cmd task")
+            self.txt_instruction = g.add_text("Instruction", "",
+                                              hint="free text, as pathformer_cmd task: pick cube > place in container")
             self.btn_task = g.add_button("Send task", icon=None)
             self.vec_reach = g.add_vector3("Reach (mm)", (200.0, -230.0, 5.0), step=1.0)
             self.btn_reach = g.add_button("Reach")
@@ -143,11 +144,7 @@ class View:
         if v.get("js") != self._drawn.get("js") and q is not None:
             self.arm.update_cfg(q)
             self._drawn["js"] = v.get("js")
-            # The page states the joint state it draws (tests read it back; operators read the numbers).
-            self.md_arm.content = (f"measured (drawn) utime={js_utime} q={_fmt_q(q)}  \n"
-                                   f"commanded q={_fmt_q(q_cmd)}  \n"
-                                   f"gripper {'closed' if gripper[0] else 'open'} {gripper[1] * 1000:.1f} mm"
-                                   + (f", holding {gripper[2]}" if gripper[2] else ""))
+            self._drawn_q = (js_utime, q, gripper)
         if v.get("cmd") != self._drawn.get("cmd") and q_cmd is not None:
             self.ghost.update_cfg(q_cmd)
             self.ghost.show_visual = True
@@ -184,6 +181,17 @@ class View:
             self._draw_detections(dets)
             self._drawn["det"] = v.get("det")
         self._draw_panels()
+        self._draw_arm_panel(q_cmd)
+
+    def _draw_arm_panel(self, q_cmd) -> None:
+        # The page states the joint state it draws (tests read it back; operators read the numbers).
+        if self._drawn_q is None:
+            return
+        js_utime, q, gripper = self._drawn_q
+        self.md_arm.content = (f"measured (drawn) utime={js_utime} q={_fmt_q(q)}  \n"
+                               f"commanded q={_fmt_q(q_cmd)}  \n"
+                               f"gripper {'closed' if gripper[0] else 'open'} {gripper[1] * 1000:.1f} mm"
+                               + (f", holding {gripper[2]}" if gripper[2] else ""))
 
     def _draw_plan(self, plan) -> None:
         if self.plan_h is not None:

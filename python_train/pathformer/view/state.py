@@ -200,7 +200,8 @@ class ViewState:
             m = decode_status(d)
             self.status = m
             line = m.log or m.error_message
-            if line and (not self.log_lines or self.log_lines[-1][1] != line):
+            # Heartbeats repeat the auth counters every beat: shown in the state, not the log lines.
+            if line and not line.startswith("heartbeat") and (not self.log_lines or self.log_lines[-1][1] != line):
                 self.log_lines.append((int(m.request_id), line))
             self.version["status"] += 1
         self._guarded("status", f, data)
