@@ -35,7 +35,15 @@ from driver import REPO, log
 PORT = 8080
 INSTRUCTION = "pick cube > place in container"
 PAGE_TIMEOUT_MS = 90_000    # software WebGL on a loaded 2-core host is slow to the first frame
-SCENE = driver.EVENTS_SCENE
+# The cube away from the page's default reach target (200, -230, 5) mm, so that the e-stop reach is free.
+SCENE = {
+    "density": "custom",
+    "objects": [
+        {"label": "cube", "shape": "box", "centre_m": [0.24, 0.02], "size_m": [0.045, 0.045, 0.045]},
+        {"label": "can", "shape": "cylinder", "centre_m": [0.32, -0.08], "size_m": [0.033, 0.115]},
+        {"label": "container", "shape": "container", "centre_m": [0.22, 0.32], "size_m": [0.22, 0.18, 0.09]},
+    ],
+}
 
 
 class Taps:
