@@ -29,3 +29,8 @@ foreach(suite real_faults real_camera_replay real_dry_run real_reach real_pickpl
   endif()
   set_tests_properties(integration_${suite} PROPERTIES TIMEOUT 900 LABELS "${_labels}" RUN_SERIAL TRUE)
 endforeach()
+
+# The operator view in headless Chromium (playwright): view_driver.py. Label browser: its e-stop
+# check is timing-sensitive on a loaded machine, so it runs with `make view-test`, not `make test`.
+add_test(NAME integration_view COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/netns_run.sh ${PATHFORMER_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/view_driver.py ${_common})
+set_tests_properties(integration_view PROPERTIES TIMEOUT 300 LABELS "integration;browser" RUN_SERIAL TRUE)
