@@ -2,6 +2,7 @@
 the xArm controller stand-in through the real SDK (xarm_peer.py, inside a private network namespace)."""
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -9,13 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pathformer import robot
+from pathformer import auth, robot
 from pathformer.adapters import real_config
 from pathformer.adapters.xarm_errors import describe_error, describe_warning
 from pathformer.adapters.xarm_freshness import Freshness, InFlight
 from pathformer.adapters.xarm_gripper import GRIPPER_CLOSE, GRIPPER_OPEN, GripperModel
-from pathformer.adapters.xarm_guards import CommandGuard, Rejected
-from pathformer.sim import lcm_types
+from pathformer.adapters.xarm_guards import CommandGuard, Rejected, make_verifiers
+from pathformer.sim import config as simcfg, lcm_types
 
 from test_sim_lcm import run_in_private_netns
 
@@ -23,7 +24,36 @@ HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]
 
 
-def _cmd(seq, q, v=None, utime=None, gripper=0, age_us=0):
+@pytest.fixture(scope="module")
+def module_keys(tmp_path_factory):
+    """This module's own key dir (daemon, cmd, test), made by the key tool as an operator would."""
+    import subprocess
+    d = tmp_path_factory.mktemp("keys")
+    subprocess.run([sys.executable, "-m", "pathformer.auth", "ensure", "daemon", "cmd", "test"],
+                   cwd=REPO / "python_train", check=True, stdout=subprocess.DEVNULL,
+                   env={**os.environ, "PATHFORMER_KEYS": str(d)})
+    return d
+
+
+@pytest.fixture(autouse=True)
+def keys(module_keys, monkeypatch):
+    monkeypatch.setenv("PATHFORMER_KEYS", str(module_keys))
+    _SIGNERS.clear()
+    return module_keys
+
+
+_SIGNERS = {}
+
+
+def _sign(m, channel, key_id):
+    if key_id is None:
+        return auth.unsigned(m).encode()
+    if key_id not in _SIGNERS:
+        _SIGNERS[key_id] = auth.Signer.from_key_id(key_id)
+    return _SIGNERS[key_id].sign(m, channel)
+
+
+def _cmd_msg(seq, q, v=None, utime=None, gripper=0, age_us=0):
     t = lcm_types.load()
     m = t.joint_command_t()
     m.utime = int(time.time() * 1e6) - age_us if utime is None else utime
@@ -31,7 +61,12 @@ def _cmd(seq, q, v=None, utime=None, gripper=0, age_us=0):
     m.position_rad = [float(x) for x in q]
     m.velocity_rad_s = [0.0] * 6 if v is None else list(v)
     m.gripper = gripper
-    return m.encode()
+    return m
+
+
+def _cmd(seq, q, v=None, utime=None, gripper=0, age_us=0, key_id="daemon"):
+    """A joint command signed as the daemon signs it (key_id None: unsigned)."""
+    return _sign(_cmd_msg(seq, q, v, utime, gripper, age_us), simcfg.load_config(None).channels.joint_command, key_id)
 
 
 @pytest.fixture()
@@ -129,6 +164,66 @@ def test_guard_verify_hook_is_one_place():
     assert e.value.reason == "bad_tag" and calls == [1, 2]
 
 
+def test_guard_refuses_and_counts_commands_without_the_daemon_key():
+    lcm_cfg = simcfg.load_config(None)
+    ch = lcm_cfg.channels
+    verify, verify_clear, verifiers = make_verifiers(lcm_cfg, ch.joint_command, ch.estop)
+    g = CommandGuard(robot.load_chain(), real_config.AdapterConfig(), 100.0, verify=verify)
+    ok = _cmd(1, Q_HOME)
+    g.decode(ok, time.monotonic())
+    changed = _cmd_msg(50, Q_HOME)
+    _sign(changed, ch.joint_command, "daemon")
+    changed.position_rad = [float(x) for x in Q_HOME + 0.01]      # changed after signing
+    bad_tag = bytearray(_cmd(60, Q_HOME))
+    bad_tag[-1] ^= 1                                                 # the tag is the message's last field
+    other_channel = _sign(_cmd_msg(70, Q_HOME), ch.task_request, "daemon")   # signed for another channel
+    cases = [(_cmd(30, Q_HOME, key_id=None), "auth_unauthenticated"),
+             (_cmd(40, Q_HOME, key_id="cmd"), "auth_unknown_key"),     # a command sender, not a servo sender
+             (changed.encode(), "auth_bad_tag"), (bytes(bad_tag), "auth_bad_tag"), (other_channel, "auth_bad_tag"),
+             (auth.Signer(auth.load_key_id("daemon"), clock=lambda: auth.now_utime() - 5_000_000)
+              .sign(_cmd_msg(80, Q_HOME), ch.joint_command), "auth_stale"),          # signed 5 s ago
+             (ok, "auth_replayed")]
+    for data, reason in cases:
+        with pytest.raises(Rejected) as e:
+            g.decode(data, time.monotonic())
+        assert e.value.reason == reason, str(e.value)
+    # Nothing refused changed the stream: the forged seqs (30..80) did not advance it.
+    assert g.last_seq == 1
+    g.decode(_cmd(2, Q_HOME), time.monotonic())
+    s = verifiers[0].summary()
+    assert s["accepted"] == 2 and s["rejected_total"] == len(cases), s
+    assert s["rejected"] == {"unauthenticated": 1, "unknown_key": 1, "bad_tag": 3, "stale": 1, "replayed": 1}, s
+    # E-stop clears: only a command sender's key; the daemon's servo key does not clear.
+    t = lcm_types.load()
+
+    def clear(key_id):
+        m = t.estop_t()
+        m.utime, m.engage, m.source = int(time.time() * 1e6), False, "test"
+        return _sign(m, ch.estop, key_id)
+    for key_id, reason in ((None, "auth_unauthenticated"), ("daemon", "auth_unknown_key")):
+        data = clear(key_id)
+        with pytest.raises(Rejected) as e:
+            verify_clear(data, t.estop_t.decode(data))
+        assert e.value.reason == reason
+    data = clear("test")
+    verify_clear(data, t.estop_t.decode(data))
+    assert verifiers[1].summary()["accepted"] == 1
+
+
+def test_verifiers_refuse_a_missing_or_exposed_key(tmp_path, monkeypatch):
+    keys = tmp_path / "keys"
+    auth.ensure_keys(["daemon", "cmd", "test"], keys)
+    monkeypatch.setenv("PATHFORMER_KEYS", str(keys))
+    lcm_cfg = simcfg.load_config(None)
+    make_verifiers(lcm_cfg, lcm_cfg.channels.joint_command, lcm_cfg.channels.estop)   # sound keys: loads
+    (keys / "daemon.key").chmod(0o644)
+    with pytest.raises(auth.KeyFileError):
+        make_verifiers(lcm_cfg, lcm_cfg.channels.joint_command, lcm_cfg.channels.estop)
+    (keys / "daemon.key").unlink()
+    with pytest.raises(auth.KeyFileError):
+        make_verifiers(lcm_cfg, lcm_cfg.channels.joint_command, lcm_cfg.channels.estop)
+
+
 def test_guard_rejects_malformed_bytes(guard):
     for data, reason in ((_cmd(1, Q_HOME)[:-5], "malformed"), (b"\x00" * 8, "wrong_type")):
         with pytest.raises(Rejected) as e:
@@ -212,6 +307,14 @@ def test_adapter_against_the_standin_through_the_sdk(tmp_path):
                    "wrong_type"):
         assert res["counters"].get(f"rejected:{reason}", 0) >= 1, (reason, res["counters"])
     assert res["after_bad_moved_rad"] == pytest.approx(-0.06, abs=0.01), res
+    # Commands without the daemon's key: none moved the arm, each kind counted by its reason.
+    assert res["forged_commands_moved_rad"] < 1e-4, res
+    for reason in ("unauthenticated", "unknown_key", "bad_tag", "replayed"):
+        assert res["counters"].get(f"rejected:auth_{reason}", 0) >= 1, (reason, res["counters"])
+    assert res["auth"][0]["rejected"]["bad_tag"] >= 10 and res["auth"][0]["rejected"]["replayed"] >= 5, res["auth"]
+    # Clears without a command sender's key were refused (the arm stayed stopped, see below).
+    assert res["rejected_lcm"].get("estop_clear:auth_unauthenticated", 0) >= 1, res["rejected_lcm"]
+    assert res["rejected_lcm"].get("estop_clear:auth_unknown_key", 0) >= 1, res["rejected_lcm"]
     # E-stop: the controller's stop state, no motion until cleared, motion after the clear.
     # (within one command period is measured by the integration suite real_faults)
     assert res["estop_to_state4_ms"] is not None and res["estop_to_state4_ms"] < 100.0, res

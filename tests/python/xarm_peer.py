@@ -66,26 +66,32 @@ class Listener:
         self.lc.publish(ch, data)
 
 
+_SIGNERS = {}   # one Signer per key id: its counter grows with every message it signs
+
+
 def encode(msg, channel: str, key_id: str | None):
-    """msg's bytes; where the types carry the auth field (pathformer.auth), signed with key_id (the
-    daemon's key for joint commands, a command sender's for e-stop clears) or left unsigned."""
-    if not hasattr(msg, "auth"):
-        return msg.encode()
+    """msg's bytes, signed with key_id (the daemon's key for joint commands, a command sender's
+    for e-stop clears; keys in $PATHFORMER_KEYS, made by main()) or, with None, unsigned."""
     from pathformer import auth
     if key_id is None:
         return auth.unsigned(msg).encode()
-    auth.ensure_keys([key_id])
-    return auth.Signer.from_key_id(key_id).sign(msg, channel)
+    if key_id not in _SIGNERS:
+        _SIGNERS[key_id] = auth.Signer.from_key_id(key_id)
+    return _SIGNERS[key_id].sign(msg, channel)
 
 
-def command(t, seq, q, v=None, utime=None, gripper=0):
+def command_msg(t, seq, q, v=None, utime=None, gripper=0):
     m = t.joint_command_t()
     m.utime = int(time.time() * 1e6) if utime is None else utime
     m.seq = seq
     m.position_rad = [float(x) for x in q]
     m.velocity_rad_s = [0.0] * 6 if v is None else [float(x) for x in v]
     m.gripper = gripper
-    return encode(m, simcfg.load_config(None).channels.joint_command, "daemon")
+    return m
+
+
+def command(t, seq, q, v=None, utime=None, gripper=0, key_id="daemon"):
+    return encode(command_msg(t, seq, q, v, utime, gripper), simcfg.load_config(None).channels.joint_command, key_id)
 
 
 def adapter(out, name, *extra):
@@ -99,9 +105,11 @@ def main():
     out = Path(sys.argv[1])
     out.mkdir(parents=True, exist_ok=True)
     t = lcm_types.load()
-    if hasattr(t.joint_command_t(), "auth"):   # the adapter verifies: the keys must exist before it starts
-        from pathformer import auth
-        auth.ensure_keys(["daemon", "cmd", "test"])
+    # The adapter verifies: this run's own keys (a fresh dir, inherited by the adapter through
+    # $PATHFORMER_KEYS) must exist before it starts.
+    os.environ["PATHFORMER_KEYS"] = str(out / "keys")
+    subprocess.run([PY, "-m", "pathformer.auth", "ensure", "daemon", "cmd", "test"], cwd=REPO / "python_train",
+                   check=True, stdout=subprocess.DEVNULL)
     cfg = simcfg.load_config(None)
     bus = Listener(t, cfg)
     ch = cfg.channels
@@ -135,6 +143,7 @@ def main():
             res["joint_state_hz"] = len(bus.js) - n0
         q0 = bus.q()
         seq = 0
+        last_sent = []
 
         def stream(n, dq, base=None, pause=0.35):
             nonlocal seq
@@ -143,7 +152,9 @@ def main():
                 seq += 1
                 q = base.copy()
                 q[0] += dq * i
-                bus.publish(ch.joint_command, command(t, seq, q))
+                data = command(t, seq, q)
+                bus.publish(ch.joint_command, data)
+                last_sent[:] = [data]
                 time.sleep(0.01)
             time.sleep(pause)
 
@@ -151,13 +162,15 @@ def main():
 
         def robust_stream(n, dq):
             """stream(), again (at most 3 times) when the adapter's watchdog tripped during it (a
-            report gap over 100 ms on a loaded machine stops the arm by design); returns joint1's motion."""
+            report gap over 100 ms on a loaded machine stops the arm by design, and so does a
+            command this process sent too late); returns joint1's motion."""
             for attempt in range(3):
                 t0 = time.monotonic()
                 qa = bus.q()
                 stream(n, dq)
                 with bus.lock:
-                    tripped = [m.log for ts, m in bus.st if ts >= t0 and ("report_stale" in m.log or "servo_blocked" in m.log)]
+                    tripped = [m.log for ts, m in bus.st if ts >= t0 and ("report_stale" in m.log or "servo_blocked" in m.log
+                                                                or "stale_command" in m.error_message)]
                 if not tripped:
                     return round(float(bus.q()[0] - qa[0]), 4)
                 trips.append(tripped[0])
@@ -202,6 +215,39 @@ def main():
         time.sleep(0.1)
         q2 = bus.q()
         res["bad_commands_moved_rad"] = round(float(np.max(np.abs(q2 - q1))), 5)
+        # 3b. Commands without the daemon's key, each a small step the motion guards would admit:
+        # unsigned, signed by a key that is not a servo sender, a forged tag, a body changed after
+        # signing, a replay of an accepted one. Refused and counted; the arm does not move. (After
+        # a silence past rearm_silence_ms the adapter is armed again: these would move it.)
+        time.sleep(1.0)
+        q3 = bus.q()
+        seq += 1
+        replay = command(t, seq, q3)              # accepted (where the arm is: no motion), then replayed
+        bus.publish(ch.joint_command, replay)
+        time.sleep(0.05)
+
+        def forged(kind, s, q):
+            if kind == "unsigned":
+                return command(t, s, q, key_id=None)
+            if kind == "foreign_key":
+                return command(t, s, q, key_id="cmd")
+            if kind == "bad_tag":
+                d = bytearray(command(t, s, q))
+                d[-1] ^= 0x01                      # tag: the last field of auth_t, the last of the message
+                return bytes(d)
+            if kind == "changed_body":
+                m = command_msg(t, s, q - np.r_[0.01, 0, 0, 0, 0, 0])
+                encode(m, ch.joint_command, "daemon")
+                m.position_rad = [float(x) for x in q]
+                return m.encode()
+            return replay
+        for kind in ("unsigned", "foreign_key", "bad_tag", "changed_body", "replayed"):
+            for i in range(1, 6):
+                seq += 1
+                bus.publish(ch.joint_command, forged(kind, seq, q3 + np.r_[0.006 * i, 0, 0, 0, 0, 0]))
+                time.sleep(0.01)
+        time.sleep(0.3)
+        res["forged_commands_moved_rad"] = round(float(np.max(np.abs(bus.q() - q3))), 5)
         # 4. A good stream after all that still moves (nothing latched for ever).
         time.sleep(0.3)
         res["after_bad_moved_rad"] = robust_stream(30, -0.002)
@@ -224,6 +270,12 @@ def main():
         after = [x for x in s["state4_s"] if x >= t_e]
         res["estop_to_state4_ms"] = round((after[0] - t_e) * 1e3, 2) if after else None
         q_e = bus.q()
+        # Clears without a command sender's key (unsigned; the daemon's servo key) are refused.
+        for key_id in (None, "daemon"):
+            m = t.estop_t()
+            m.utime, m.engage, m.source = int(time.time() * 1e6), False, "forger"
+            bus.publish(ch.estop, encode(m, ch.estop, key_id))
+        time.sleep(0.3)
         stream(20, 0.002)
         res["moved_while_estopped_rad"] = round(float(np.max(np.abs(bus.q() - q_e))), 5)
         bus.publish(ch.estop, estop(False))
@@ -251,6 +303,7 @@ def main():
         stats = json.loads((out / "adapter.json").read_text())
         res["counters"] = stats["counters"]
         res["rejected_lcm"] = stats["rejected_lcm"]
+        res["auth"] = stats["auth"]
         res["standin_counts"] = ctl.send("stats")["counts"]
     finally:
         bus.stop = True

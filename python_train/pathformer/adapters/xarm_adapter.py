@@ -6,6 +6,10 @@ Connects (TCP 502 commands, the report stream on 30003 / 30001 / 30002), checks 
 is a Lite 6 (version reply "6,9,...": 6 axes, type 9) with at least the configured firmware,
 clears errors and warnings, enables motion, servo mode (1), state 0; then streams every admitted
 joint_command_t as one servo_j and publishes joint_state_t from every report.
+Authenticated commands (pathformer.auth, as the twin): joint commands only when signed by a key of
+auth.servo_senders (config/lcm_channels.yaml, default daemon), e-stop clears only by a key of
+auth.command_senders; an engaging e-stop from anyone. A refused one is counted
+(rejected:auth_<reason>, stats "auth"); a missing or unsafe key file refuses the start (exit 2).
 
 Threads, and why (a servo_j in flight can block its caller for the SDK's 2 s timeout):
   servo       the only caller of the main connection: servo_j, tool outputs, readying, reconnects
@@ -155,7 +159,10 @@ class XarmAdapter:
             c = self.guard.decode(data, now)
         except Rejected as e:
             self.counters[f"rejected:{e.reason}"] += 1
-            if self.streaming:
+            # A command that fails authentication is not part of the daemon's stream (unsigned,
+            # forged, replayed, foreign key): it is refused and counted and changes nothing, not
+            # even the stream's state, so that nobody without a servo key can hold up the arm.
+            if self.streaming and not e.reason.startswith("auth_"):
                 self._latch("command_rejected", STATE_ERROR, f"stream stopped: {e}", str(e), stop_controller=False)
             return
         self._last_rx_s = now

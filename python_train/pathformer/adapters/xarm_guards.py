@@ -3,7 +3,8 @@ daemon already checked. Every command passes `CommandGuard.admit` (one place), i
 
   1. decode       the bytes are a joint_command_t, every number finite, gripper a GRIPPER_* value
                   (pathformer.sim.messages, the Python side of the wire contract)
-  2. verify       the authentication hook (a callable raising Rejected), None = not configured
+  2. verify       the authentication hook (make_verifiers: pathformer.auth, a callable raising
+                  Rejected("auth_...")), None only in unit tests of the other steps
   3. sequence     seq strictly increasing (a restart from a lower seq is accepted only as a new
                   stream, after a silence of rearm_silence_ms)
   4. freshness    utime neither older than max_command_age_ms nor further ahead than max_command_lead_ms
@@ -133,28 +134,24 @@ class CommandGuard:
 
 
 def make_verifiers(lcm_cfg, command_channel: str, estop_channel: str):
-    """(verify for joint commands, verify for e-stop clears, the verifiers) from pathformer.auth
-    (HMAC tags; key ids from the bus config's auth section), or (None, None, []) where the build
-    has no authentication module. A key file that cannot be loaded is an error, never a silent
-    fall-back to unauthenticated commands."""
-    from ..sim import lcm_types
-    if not hasattr(lcm_types.load().joint_command_t(), "auth"):
-        return None, None, []           # types without the auth field: nothing to verify
-    try:
-        from .. import auth
-    except ImportError:
-        return None, None, []
-    acfg = getattr(lcm_cfg, "auth", None)
-    servo = list(getattr(acfg, "servo_senders", ["daemon"]))
-    commanders = list(getattr(acfg, "command_senders", ["cmd", "test"]))
-    v_servo = auth.Verifier.from_key_ids(servo)
-    v_cmd = auth.Verifier.from_key_ids(commanders)
+    """(verify for joint commands, verify for e-stop clears, the two pathformer.auth Verifiers),
+    as the twin does: joint commands only from a key of lcm_cfg.auth.servo_senders, e-stop clears
+    only from auth.command_senders, window auth.window_ms, keys from auth.key_dir (else the
+    default key dir). A key that cannot be loaded raises auth.KeyFileError (the adapter refuses to
+    start): never a silent fall-back to unauthenticated commands. A refused message raises
+    Rejected("auth_" + reason) with reason one of auth.REASONS."""
+    from .. import auth
+    acfg = lcm_cfg.auth
+    window_us = int(acfg.window_ms * 1000)
+    kd = acfg.key_dir or None
+    v_servo = auth.Verifier.from_key_ids(acfg.servo_senders, kd, window_us)
+    v_cmd = auth.Verifier.from_key_ids(acfg.command_senders, kd, window_us)
 
     def wrap(v, channel):
         def verify(data, msg):
             try:
                 v.verify(msg, channel)
             except auth.AuthRejected as e:
-                raise Rejected(e.reason, str(e)) from e
+                raise Rejected("auth_" + e.reason, str(e)) from e
         return verify
     return wrap(v_servo, command_channel), wrap(v_cmd, estop_channel), [v_servo, v_cmd]
