@@ -168,6 +168,10 @@ int main(int argc, char** argv) {
     if (!DecodePlan(d, n, &p).ok()) return;
     if (!watch && p.request_id != task.request_id) return;
     std::lock_guard<std::mutex> lock(m);
+    // The final status stays the last line (scripts read it): the bus dispatches channels in no
+    // fixed order, so a plan can be handed over after the final status (a dry run publishes both
+    // at once).
+    if (!watch && exit_code >= 0) return;
     std::printf("plan request=%lld cells=%zu waypoints=%zu used_fallback=%d\n", static_cast<long long>(p.request_id),
                 p.cells.size(), p.waypoints_m.size(), p.used_fallback ? 1 : 0);
     std::fflush(stdout);
