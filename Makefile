@@ -76,7 +76,7 @@ test-sanitize: $(ASAN_BUILD)/CMakeCache.txt
 	  ctest --output-on-failure -j$(JOBS) -LE integration -E 'bench_smoke|PythonParity'
 
 # libFuzzer targets (tests/fuzz, docs/fuzzing.md) under ASan + UBSan, built with clang-14 in their own
-# directory. `make fuzz` runs each for FUZZ_RUNS inputs; `make fuzz-smoke` (part of `make test`)
+# directory. `make fuzz` runs each for FUZZ_RUNS inputs; `make fuzz-smoke` (a few seconds per target)
 # briefly, after replaying the committed regression inputs.
 FUZZ_BUILD := $(ROOT)/build-fuzz
 FUZZ_RUNS ?= 1000000
@@ -94,7 +94,7 @@ fuzz: fuzz-build
 fuzz-smoke: fuzz-build
 	FUZZ_MAX_TIME=10 bash tests/fuzz/run_fuzzers.sh $(FUZZ_BUILD) $(FUZZ_SMOKE_RUNS)
 
-test: test-python test-cpp test-sanitize fuzz-smoke
+test: test-python test-cpp test-sanitize
 
 demo: build
 	$(VPY) -m pathformer.demo

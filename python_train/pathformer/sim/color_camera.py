@@ -105,38 +105,3 @@ class ColorCamera:
 
     def close(self) -> None:
         self._renderer.close()
-
-
-def _time_main(argv=None) -> int:
-    """python -m pathformer.sim.color_camera [--frames N]: render cost (p50 ms) of colour and depth."""
-    import argparse
-    import time
-
-    from ..scenes import generate_scene
-    from .physics import TwinConfig, TwinSim
-
-    ap = argparse.ArgumentParser(prog="python -m pathformer.sim.color_camera", description=_time_main.__doc__)
-    ap.add_argument("--frames", type=int, default=20)
-    args = ap.parse_args(argv)
-    for w, h in ((320, 240), (640, 480)):
-        sim = TwinSim(generate_scene(np.random.default_rng(3), density="medium"),
-                      TwinConfig(camera=CameraConfig(width=w, height=h)))
-        sim.render_color()  # GL context set-up is not part of a frame
-
-        def p50(f):
-            out = []
-            for _ in range(args.frames):
-                t0 = time.perf_counter()
-                f()
-                out.append(1e3 * (time.perf_counter() - t0))
-            return round(float(np.median(out)), 1)
-
-        print(f"{w}x{h}: colour {p50(sim.render_color)} ms, depth {p50(sim.render_depth)} ms "
-              f"(p50 of {args.frames}, medium scene)")
-        sim.close_renderers()
-    return 0
-
-
-if __name__ == "__main__":
-    import sys
-    sys.exit(_time_main())
