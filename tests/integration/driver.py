@@ -229,7 +229,7 @@ class Rig:
         self.daemon_runs = getattr(self, "daemon_runs", 0) + 1
         suffix = "" if self.daemon_runs == 1 else f"_{self.daemon_runs}"
         self.daemon_log = open(self.out / f"{self.name}_daemon{suffix}.log", "w")
-        oracle = ["--oracle-detections"] if self.args.oracle_detections else []
+        oracle = ["--oracle-detections"] if getattr(self.args, "oracle_detections", False) else []
         self.daemon = subprocess.Popen([str(Path(self.args.bin_dir) / "pathformer_rt"), "--omega", str(self.omega), *oracle],
                                        env=self.env, stdout=self.daemon_log, stderr=subprocess.STDOUT)
 
