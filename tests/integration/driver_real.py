@@ -35,7 +35,7 @@ sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parents[1] / "tests" / "standins"))
 
 import driver as base  # noqa: E402
-from driver import CLUTTER_SCENE, PICK_TASKS, REPO, log, reach_targets  # noqa: E402
+from driver import CLUTTER_SCENE, PICK_TASKS, REPO, log  # noqa: E402
 
 ADAPTER_CONFIG = HERE / "real_lite6_test.yaml"
 ADAPTER_PREFIX = "pathformer-xarm: "
@@ -172,17 +172,9 @@ def _timing(rig: RealRig) -> dict:
 
 
 def suite_real_reach(rig: RealRig) -> dict:
-    rig.start_twin(density="empty")
-    rig.start_daemon()
-    rig.wait_ready()
-    rows = []
-    for name, p in reach_targets():
-        rc, last, dt, attempts = rig.task("reach", *map(str, p), timeout=60)
-        rows.append({"range": name, "target_mm": p, "ok": rc == 0, "s": round(dt, 2), "attempts": attempts,
-                     "last": last[0]})
-        log("reach", name, p, "ok" if rc == 0 else "FAIL", f"{dt:.1f}s", "" if rc == 0 else last[0])
-    rig.stop_twin()
-    return {"tasks": rows, "timing": _timing(rig), "reach_tcp_error_mm": getattr(rig, "reach_errors_mm", [])}
+    """The twin-direct reach suite, through the adapter and the SDK, plus the servo timing."""
+    res = base.suite_reach(rig)
+    return {**res, "timing": _timing(rig), "reach_tcp_error_mm": getattr(rig, "reach_errors_mm", [])}
 
 
 def suite_real_pickplace(rig: RealRig) -> dict:
