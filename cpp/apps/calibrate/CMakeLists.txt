@@ -19,6 +19,6 @@ endif()
 if(PATHFORMER_BUILD_TESTS)
   add_test(NAME calibration_collect_cli
            COMMAND sh ${PROJECT_SOURCE_DIR}/tests/calibration/collect_cli.sh $<TARGET_FILE:pathformer_calibrate>
-                   ${CMAKE_CURRENT_BINARY_DIR}/calibration_collect_cli)
+                   ${CMAKE_CURRENT_BINARY_DIR}/calibration_collect_cli $<TARGET_FILE:pathformer_keys>)
   set_tests_properties(calibration_collect_cli PROPERTIES TIMEOUT 60)
 endif()
