@@ -10,7 +10,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 
 # Characters, not bytes (the pages use non-ASCII symbols).
-BUDGETS = {"README.md": 15_000, "models/MODEL_CARD.md": 12_000, "docs/experiments.md": 25_000}
+BUDGETS = {"README.md": 15_000, "models/MODEL_CARD.md": 12_000, "docs/experiments.md": 10_000}
 DOCS_PAGE_BUDGET = 10_000
 
 LINK = re.compile(r"(?<!!)\[[^\]]*\]\(([^)\s]+)(?:\s+\"[^\"]*\")?\)")
