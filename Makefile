@@ -1,6 +1,6 @@
 # PathFormer: two commands do all the set-up on a fresh Debian bookworm machine:
 #   make demo   the main job on the embedded default model
-#   make test   every test (Python and C++)
+#   make test   every test (Python, C++, sanitizers, a brief run of every fuzz target)
 # Each installs what it needs on first use and is a quick no-op the second time.
 SHELL := /bin/bash
 ROOT := $(abspath .)
@@ -76,8 +76,9 @@ test-sanitize: $(ASAN_BUILD)/CMakeCache.txt
 	  ctest --output-on-failure -j$(JOBS) -LE integration -E 'bench_smoke|PythonParity'
 
 # libFuzzer targets (tests/fuzz, docs/fuzzing.md) under ASan + UBSan, built with clang-14 in their own
-# directory. `make fuzz` runs each for FUZZ_RUNS inputs; `make fuzz-smoke` (a few seconds per target)
-# briefly, after replaying the committed regression inputs.
+# directory. `make fuzz` runs each for FUZZ_RUNS inputs; `make fuzz-smoke` (part of `make test`) replays
+# the committed regression inputs and runs each target for a few seconds (the clang build of only the
+# units under test takes about 2 CPU-minutes).
 FUZZ_BUILD := $(ROOT)/build-fuzz
 FUZZ_RUNS ?= 1000000
 FUZZ_SMOKE_RUNS ?= 20000
@@ -92,9 +93,9 @@ fuzz: fuzz-build
 	bash tests/fuzz/run_fuzzers.sh $(FUZZ_BUILD) $(FUZZ_RUNS)
 
 fuzz-smoke: fuzz-build
-	FUZZ_MAX_TIME=10 bash tests/fuzz/run_fuzzers.sh $(FUZZ_BUILD) $(FUZZ_SMOKE_RUNS)
+	FUZZ_MAX_TIME=5 bash tests/fuzz/run_fuzzers.sh $(FUZZ_BUILD) $(FUZZ_SMOKE_RUNS)
 
-test: test-python test-cpp test-sanitize
+test: test-python test-cpp test-sanitize fuzz-smoke
 
 demo: build
 	$(VPY) -m pathformer.demo
