@@ -44,5 +44,12 @@ safety:
   resume_after_states: 3         # fresh joint states that end stopped_stale_state
   joint_limit_tolerance_rad: 1.0e-6
   velocity_limit_scale: 1.0      # of the URDF velocity limits, checked on every command
-  max_tracking_error_rad: 0.5
+  # Tracking: a joint this far from every set-point of the last tracking_grace_s stops the request
+  # (status names the joint); the grace covers the command path's latency (Lite 6: 20-40 ms).
+  max_tracking_error_rad: 0.3
+  tracking_grace_s: 0.2
+  # Pacing: the stream's clock slows while the set-point leads the arm by more than this (to
+  # pace_min of real time at twice it), so a slow command path does not leave the arm behind; 0 = off.
+  pace_lead_rad: 0.12
+  pace_min: 0.25
   dry_run: false                 # true: plan and publish plan_t, never a joint command (bring-up)

@@ -189,6 +189,9 @@ Status LoadDaemonConfigYaml(const std::string& path, DaemonConfig* c) {
     PF_TRY(Read(n, "joint_limit_tolerance_rad", &ks, &c->joint_limit_tolerance_rad, path));
     PF_TRY(Read(n, "velocity_limit_scale", &ks, &c->velocity_limit_scale, path));
     PF_TRY(Read(n, "max_tracking_error_rad", &ks, &c->max_tracking_error_rad, path));
+    PF_TRY(Read(n, "tracking_grace_s", &ks, &c->tracking_grace_s, path));
+    PF_TRY(Read(n, "pace_lead_rad", &ks, &c->pace_lead_rad, path));
+    PF_TRY(Read(n, "pace_min", &ks, &c->pace_min, path));
     PF_TRY(Read(n, "dry_run", &ks, &c->dry_run, path));
     PF_TRY(CheckUnknown(n, ks, path + " safety"));
   }
@@ -274,6 +277,9 @@ std::string DumpConfig(const RtConfig& cfg) {
     << YAML::Key << "joint_limit_tolerance_rad" << YAML::Value << d.joint_limit_tolerance_rad
     << YAML::Key << "velocity_limit_scale" << YAML::Value << d.velocity_limit_scale
     << YAML::Key << "max_tracking_error_rad" << YAML::Value << d.max_tracking_error_rad
+    << YAML::Key << "tracking_grace_s" << YAML::Value << d.tracking_grace_s
+    << YAML::Key << "pace_lead_rad" << YAML::Value << d.pace_lead_rad
+    << YAML::Key << "pace_min" << YAML::Value << d.pace_min
     << YAML::Key << "dry_run" << YAML::Value << d.dry_run << YAML::EndMap;
   e << YAML::EndMap;
   e << YAML::Key << "bus" << YAML::Value << YAML::BeginMap;

@@ -85,7 +85,17 @@ struct DaemonConfig {
   int resume_after_states = 3;        // fresh joint states needed to leave stopped_stale_state
   double joint_limit_tolerance_rad = 1e-6;
   double velocity_limit_scale = 1.0;  // of the URDF velocity limits, checked on every command
-  double max_tracking_error_rad = 0.5;// measured vs commanded beyond this: stop (error)
+  // Tracking (pathformer/trajectory/tracking_monitor.h): a joint further than this from every
+  // set-point it was sent in the last tracking_grace_s: the stream stops, the arm holds its last
+  // set-point, the request fails naming the joint. The grace covers the command path's latency
+  // (a Lite 6: 20-40 ms from servo_j to the report; a loaded PC: up to ~170 ms).
+  double max_tracking_error_rad = 0.3;
+  double tracking_grace_s = 0.2;
+  // Pacing: while the newest set-point leads the measured angle by more than pace_lead_rad, the
+  // trajectory's clock slows (to pace_min of real time at twice that lead), so that a command
+  // path that falls behind does not leave the arm behind its stream; 0 = off.
+  double pace_lead_rad = 0.12;
+  double pace_min = 0.25;
   // Dry run (bring-up): plan and publish plan_t, never a joint command. A task ends with result
   // ok and the log "dry run: ..." after its plan; SendCommand refuses every command as well.
   bool dry_run = false;

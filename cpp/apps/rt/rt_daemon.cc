@@ -2,6 +2,7 @@
 // owns the threads. The threads' work lives in rt_daemon_*.cc, one concept per file.
 #include "rt_daemon.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <fstream>
@@ -20,6 +21,7 @@
 #include "pathformer/planning/planner.h"
 #include "pathformer/policy/embedded_model.h"
 #include "pathformer/policy/onnx_policy.h"
+#include "pathformer/trajectory/tracking_monitor.h"
 #include "pathformer/trajectory/trajectory_timer.h"
 
 namespace pathformer::rt {
@@ -71,6 +73,16 @@ Status Daemon::Init(const RtConfig& config) {
   tc.max_velocity_rad_s = Vector6d::Constant(d.max_velocity_rad_s);
   tc.max_acceleration_rad_s2 = Vector6d::Constant(d.max_acceleration_rad_s2);
   if (!(s = TrajectoryTimer::Create(tc, &timer_)).ok()) return s;
+  TrackingMonitor::Config kc;
+  kc.max_error_rad = d.max_tracking_error_rad;
+  kc.grace_s = d.tracking_grace_s;
+  kc.max_command_hz = std::max(cfg_.channels.servo_hz, 1.0) * 2.0;  // Settle / Gripper send at the servo rate too
+  kc.pace_lead_rad = d.pace_lead_rad;
+  kc.min_pace = d.pace_min;
+  // Slowing from full speed to min_pace adds at most v x dpace/dt of deceleration: the planner's
+  // acceleration limit at its velocity limit.
+  kc.max_pace_rate_per_s = d.max_acceleration_rad_s2 / std::max(d.max_velocity_rad_s, 1e-3);
+  if (!(s = TrackingMonitor::Create(kc, &tracker_)).ok()) return Status(s.code(), "safety: " + s.message());
 
   OnnxPolicy::Config pc;
   pc.max_batch = d.max_beam_width;

@@ -49,6 +49,7 @@ class RobotModel;
 class IkSolver;
 class CollisionChecker;
 class TrajectoryTimer;
+class TrackingMonitor;
 class JointSpacePlanner;
 class OnnxPolicy;
 class LatticeDecoder;
@@ -128,6 +129,11 @@ class Daemon {
   // utime: the time the set-point is meant for (the schedule, not the send time, so that the
   // receiver's implied speeds are exact under scheduling jitter). Strictly increasing.
   Status SendCommand(const Vec6& q, const Vec6& qd, int gripper, int64_t utime);
+  // After each command: the newest joint state (if it is new) against the set-points of the
+  // tracking window. Error: the request must stop (the arm holds its last set-point).
+  Status CheckTracking();
+  // The stream's pace for the next servo period (TrackingMonitor::Pace on the newest state).
+  double StreamPace();
   Abort CurrentAbort() const;
   std::string AbortReason(Abort a) const;
   void PublishPlan(int64_t request_id, const MotionPlan& plan);
@@ -148,6 +154,8 @@ class Daemon {
   std::unique_ptr<IkSolver> ik_;
   std::unique_ptr<CollisionChecker> checker_;
   std::unique_ptr<TrajectoryTimer> timer_;
+  std::unique_ptr<TrackingMonitor> tracker_;  // worker: the set-points streamed for this request
+  int64_t tracked_js_us_ = 0;                 // worker: receipt time of the last state checked
   std::unique_ptr<OnnxPolicy> policy_;
   std::map<int, std::unique_ptr<LatticeDecoder>> decoders_;  // 0 = greedy, w = beam width w
   std::unique_ptr<LatticeDecoder> retry_decoder_;  // after a failed greedy decode (null = off)

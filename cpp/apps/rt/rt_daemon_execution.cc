@@ -31,7 +31,7 @@ Status Daemon::Settle(double max_s) {
     if (JointState(&js, nullptr) && (js.q - last_cmd_q_).cwiseAbs().maxCoeff() < 0.003) return Status::Ok();
     if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > max_s) return Status::Ok();
     Status s = SendCommand(last_cmd_q_, Vec6::Zero(), 0, base_utime + static_cast<int64_t>(i * dt * 1e6));
-    if (!s.ok()) return s;
+    if (!s.ok() || !(s = CheckTracking()).ok()) return s;
     std::this_thread::sleep_until(t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                                            std::chrono::duration<double>((i + 1) * dt)));
   }
@@ -72,7 +72,7 @@ Status Daemon::Gripper(int command, bool want_closed, int64_t request_id) {
     const Abort a = CurrentAbort();
     if (a != Abort::kNone) return FailedPrecondition(AbortReason(a));
     Status s = SendCommand(last_cmd_q_, Vec6::Zero(), command, base_utime + static_cast<int64_t>(i * dt * 1e6));
-    if (!s.ok()) return s;
+    if (!s.ok() || !(s = CheckTracking()).ok()) return s;
     JointStateMsg js;
     if (!seen && JointState(&js, nullptr) && js.gripper_closed == want_closed) {
       seen = true;
@@ -114,17 +114,32 @@ Status Daemon::StreamSegment(const MotionSegment& seg, int64_t request_id, const
   remaining_q.reserve(tr.size());
   auto t0 = std::chrono::steady_clock::now();
   const int64_t base_utime = std::max(NowUtime(), last_cmd_utime_ + static_cast<int64_t>(dt * 1e6));
-  for (size_t i = 0; i < tr.size(); ++i) {
+  // The trajectory's clock tau advances by pace x dt per servo period (StreamPace: 1 unless the
+  // arm falls behind its set-points); set-points between samples are interpolated. Command n goes
+  // out at t0 + n dt with utime base + n dt; the last one is exactly the segment's end.
+  const double t_end = tr.t_s.back();
+  double tau = 0.0, pace = 1.0;
+  size_t i = 0;  // the sample at or before tau
+  for (int64_t n = 0;; ++n) {
     const Abort a = CurrentAbort();
     if (a != Abort::kNone) return FailedPrecondition(AbortReason(a));
-    Status s = SendCommand(tr.q[i], tr.qd[i], 0, base_utime + static_cast<int64_t>(std::llround(tr.t_s[i] * 1e6)));
+    while (i + 1 < tr.size() && tr.t_s[i + 1] <= tau + 1e-9) ++i;
+    const bool last = i + 1 >= tr.size() || tau >= t_end;
+    Vec6 q = tr.q.back(), qd = tr.qd.back();
+    if (!last) {
+      const double w = std::clamp((tau - tr.t_s[i]) / (tr.t_s[i + 1] - tr.t_s[i]), 0.0, 1.0);
+      q = (1.0 - w) * tr.q[i] + w * tr.q[i + 1];
+      qd = ((1.0 - w) * tr.qd[i] + w * tr.qd[i + 1]) * pace;
+    }
+    Status s = SendCommand(q, qd, 0, base_utime + static_cast<int64_t>(std::llround(n * dt * 1e6)));
     if (!s.ok()) {
       LogLine("error", "command_refused").str("error", s.message());
       return Status(s.code(), "safety: " + s.message());
     }
+    if (!(s = CheckTracking()).ok()) return s;
     // Checked from the segment's first sample on: a segment that starts after the map changed (an
     // obstacle that arrived while the gripper worked) must not run into it before the first check.
-    if (has_cells && cfg_.daemon.reground && i % check_every == 0 && i + check_every < tr.size()) {
+    if (has_cells && cfg_.daemon.reground && n % check_every == 0 && i + check_every < tr.size()) {
       const MapSnapshot snap = Snapshot();
       if (snap.version != map_version) {
         // Remaining waypoints of this segment ahead of the arm (not the column it is in: a held
@@ -201,7 +216,10 @@ Status Daemon::StreamSegment(const MotionSegment& seg, int64_t request_id, const
       }
     }
     std::this_thread::sleep_until(t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                           std::chrono::duration<double>((i + 1) * dt)));
+                                           std::chrono::duration<double>((n + 1) * dt)));
+    if (last) break;
+    pace = StreamPace();
+    tau = std::min(tau + pace * dt, t_end);
   }
   (void)request_id;
   return Status::Ok();

@@ -17,6 +17,7 @@
 #include "pathformer/policy/onnx_policy.h"
 #include "pathformer/tasks/instruction.h"
 #include "pathformer/tasks/task_builder.h"
+#include "pathformer/trajectory/tracking_monitor.h"
 
 namespace pathformer::rt {
 namespace {
@@ -80,6 +81,7 @@ void Daemon::HandleRequest(const TaskMsg& task) {
     return;
   }
   have_last_cmd_ = false;  // the plan starts at the measured state
+  tracker_->Reset();       // a new stream: set-points of an earlier request are not this one's
   {
     std::lock_guard<std::mutex> lock(m_);
     worker_state_ = State::kExecuting;

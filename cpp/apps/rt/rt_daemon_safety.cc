@@ -6,10 +6,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 #include "log.h"
 #include "pathformer/kinematics/robot_model.h"
+#include "pathformer/trajectory/tracking_monitor.h"
 
 namespace pathformer::rt {
 
@@ -119,10 +121,40 @@ Status Daemon::SendCommand(const Vec6& q_in, const Vec6& qd_in, int gripper, int
   s = bus_.Publish(cfg_.channels.joint_command, bytes);
   if (!s.ok()) return s;
   counters_.commands++;
+  tracker_->Command(SteadyUs() * 1e-6, q);
   last_cmd_q_ = q;
   last_cmd_utime_ = now;
   have_last_cmd_ = true;
   return Status::Ok();
+}
+
+Status Daemon::CheckTracking() {
+  int64_t recv_us = 0;
+  JointStateMsg js;
+  {
+    std::lock_guard<std::mutex> lock(m_);
+    if (!have_js_ || js_steady_us_ == tracked_js_us_) return Status::Ok();  // nothing new to judge
+    js = js_;
+    recv_us = js_steady_us_;
+  }
+  tracked_js_us_ = recv_us;
+  const TrackingMonitor::Report r = tracker_->Check(recv_us * 1e-6, js.q);
+  if (r.ok) return Status::Ok();
+  const auto& kc = tracker_->config();
+  LogLine("error", "tracking_error").kv("joint", r.joint + 1).kv("error_rad", r.error_rad).kv("lead_rad", r.lead_rad)
+      .kv("limit_rad", kc.max_error_rad).kv("grace_ms", kc.grace_s * 1e3);
+  char b[240];
+  std::snprintf(b, sizeof(b),
+                "tracking: joint%d is %.3f rad off the set-points of the last %.0f ms (limit %.3f rad; "
+                "%.3f rad behind the newest): streaming stopped, the arm holds its last set-point",
+                r.joint + 1, r.error_rad, kc.grace_s * 1e3, kc.max_error_rad, r.lead_rad);
+  return FailedPrecondition(b);
+}
+
+double Daemon::StreamPace() {
+  JointStateMsg js;
+  if (!JointState(&js, nullptr)) return 1.0;
+  return tracker_->Pace(js.q, 1.0 / cfg_.channels.servo_hz);
 }
 
 }  // namespace pathformer::rt
