@@ -20,6 +20,7 @@ adapter:
   reconnect_max_s: 5.0
   error_poll_hz: 5.0
   nice: -10                    # higher CPU priority (needs CAP_SYS_NICE; best on an isolated core)
+  estop_rt_priority: 20        # SCHED_FIFO for the e-stop thread (0 = normal scheduling; needs CAP_SYS_NICE)
   # Workspace fence, base frame, metres: the TCP of every command stays in this box. Tighter than
   # the lattice (x, y in [-0.45, 0.45]); raise z_min only if the table is higher than the base.
   fence_lower_m: [0.05, -0.35, 0.0]

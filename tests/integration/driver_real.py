@@ -12,7 +12,9 @@ Suites:
   real_camera_replay  tests/data/realsense_box.db3 through pathformer-camera into the daemon's map
   real_faults     each with its reaction time, then a reach that must succeed on the same daemon:
                   a controller error mid-motion (C22), a 150 ms report stall, a blocking servo_j
-                  (1 s), a dropped connection (1 s down), an e-stop
+                  (1 s), a dropped connection (1 s down), a stalled joint (the daemon's tracking
+                  check), e-stops (--estop-trials, each timed along its path)
+                  --only NAME runs one of them (e.g. --only estop --estop-trials 20)
 Every suite reports the servo stream's intervals at the controller (p50 / p99), the adapter's
 servo_j call time and its command-to-report latency, and asserts 0 collisions and 0 limit /
 velocity violations in the monitor summary of the stand-in's physics.
@@ -54,7 +56,10 @@ class RealRig(base.Rig):
         mon = self.out / f"{self.name}_monitor_{n}.json"
         # nice -10 like the adapter and the daemon: the stand-in plays a controller, which has a
         # machine of its own; at a lower priority it starves first and its reports come late.
+        # --rt-priority: the stand-in's command connections at SCHED_FIFO, as a controller's
+        # real-time loop reads a stop (the adapter's e-stop thread likewise, adapter config).
         cmd = [sys.executable, str(REPO / "tests" / "standins" / "xarm_controller.py"), "--nice", "-10",
+               "--rt-priority", str(self.args.rt_priority),
                "--monitor-out", str(mon),
                "--summary-out", str(self.out / f"{self.name}_controller_{n}.json"), *extra]
         if scene_json:
@@ -72,8 +77,12 @@ class RealRig(base.Rig):
         self.adapter_stats = self.out / f"{self.name}_adapter_{n}.json"
         self.adapter_log = open(self.out / f"{self.name}_adapter_{n}.log", "w")
         t0 = time.monotonic()
+        cfg = ADAPTER_CONFIG
+        if self.args.rt_priority == 0:        # A/B: the e-stop thread at normal scheduling too
+            cfg = self.out / "adapter_no_rt.yaml"
+            cfg.write_text(ADAPTER_CONFIG.read_text().replace("adapter:\n", "adapter:\n  estop_rt_priority: 0\n", 1))
         self.adapter = subprocess.Popen([sys.executable, "-m", "pathformer.adapters.xarm_adapter", "--ip", "127.0.0.1",
-                                         "--config", str(ADAPTER_CONFIG), "--stats-out", str(self.adapter_stats)],
+                                         "--config", str(cfg), "--stats-out", str(self.adapter_stats)],
                                         cwd=REPO / "python_train", env=self.env, stdout=self.adapter_log,
                                         stderr=subprocess.STDOUT)
         if self.bus.wait_status(lambda m: m.log.startswith(ADAPTER_PREFIX + "connected"), 60, since=t0) is None:
@@ -321,12 +330,50 @@ def _fault_dropped_connection(rig, check, fig):
     _next_reach(rig, check, "dropped_connection")
 
 
+def _fault_tracking(rig, check, fig):
+    """Joint 1 stalled (the stand-in's drag, scale 0) during a long joint-1 move: the daemon's
+    tracking check must stop the request with a status naming joint1, and stream nothing after
+    it. Reaction time: from the stall to the status; the error bound is max_tracking_error_rad
+    after tracking_grace_s (config/pathformer_rt.yaml), so the time it takes depends on the speed
+    of the stalled joint: also reported, the daemon's own error and lead at the trip."""
+    rig.track_n = getattr(rig, "track_n", -1) + 1
+    target = ("230", "180", "60") if rig.track_n % 2 == 0 else ("230", "-180", "60")
+    c = rig.spawn_cmd("reach", *target, timeout=40)
+    n0 = rig.bus.n_cmd
+    end = time.monotonic() + 30
+    while rig.bus.n_cmd < n0 + 15 and time.monotonic() < end and c.p.poll() is None:
+        time.sleep(0.002)
+    if rig.bus.n_cmd < n0 + 15:
+        c.wait(30)
+        return "no motion to interrupt"
+    r = rig.ctl.send("drag", joint=1, scale=0.0, s=3.0)
+    t_d = r["t"]
+    st = rig.bus.wait_status(lambda m: m.result != 0 and "tracking" in m.error_message, 5.0, t_d)
+    n_at = rig.bus.n_cmd
+    time.sleep(0.5)
+    n_after = rig.bus.n_cmd - n_at
+    rc, _ = c.wait(60)
+    with rig.bus.lock:
+        adapter_first = next((m.log[:120] for ts, m in rig.bus.statuses if ts >= t_d and
+                              m.log.startswith(ADAPTER_PREFIX) and "command_rejected" in m.log), None)
+    msg = st[1].error_message if st else ""
+    fig.update({"status_after_stall_ms": st and round((st[0] - t_d) * 1e3, 1), "status": msg[:200],
+                "joint_commands_after_status": n_after, "adapter_refused_first": adapter_first})
+    check("tracking_stops_with_status_naming_the_joint", st is not None and "joint1 " in msg, **fig)
+    # The stream stops at once: a command already in flight (published before the status) aside.
+    check("tracking_streaming_stops", st is not None and n_after <= 1, **fig)
+    time.sleep(3.0)                      # the drag ends
+    _next_reach(rig, check, "tracking")
+
+
 def _fault_estop(rig, check, fig, trials=3):
-    """Three e-stops mid-motion (a reaction time is a distribution; on a loaded machine a single
-    sample says little): each must reach the controller's stop state, their median within one
-    command period; every value is reported."""
+    """E-stops mid-motion (a reaction time is a distribution; on a loaded machine a single sample
+    says little): each must reach the controller's stop state, their median within one command
+    period; every value is reported, and where the time went (split after the suite: the
+    adapter's stop events are in its stats file)."""
     period_ms = 1e3 / 100.0                      # servo_hz of config/lcm_channels.yaml
     times = []
+    rig.estops = getattr(rig, "estops", [])
     for k in range(trials):
         c = _mid_motion(rig)
         if c is None:
@@ -342,17 +389,43 @@ def _fault_estop(rig, check, fig, trials=3):
         t_e = time.monotonic()
         rig.bus.publish(rig.ch["estop"], data)
         time.sleep(0.3)
-        t4 = _state4_after(rig, t_e)
+        st = rig.ctl.send("stats")
+        t4 = next((x for x in st["state4_s"] if x >= t_e), None)
+        rx = next((x for x in st["stop_rx_s"] if x >= t_e), None)
+        rig.estops.append({"t_e": t_e, "stop_rx": rx, "state4": t4, "run": rig.twin_runs})
         c.wait(60)
         times.append(None if t4 is None else round((t4 - t_e) * 1e3, 2))
         rig.cmd("clear", timeout=5)
         time.sleep(0.5)
     ok_all = all(t is not None for t in times)
     fig.update({"controller_stop_after_estop_ms": times,
-                "median_ms": float(np.median(times)) if ok_all else None})
+                "median_ms": float(np.median(times)) if ok_all else None,
+                "p95_ms": round(float(np.percentile(times, 95)), 2) if ok_all else None,
+                "load_average": list(os.getloadavg())})
     check("estop_controller_stop_every_time", ok_all, **fig)
     check("estop_controller_stop_median_within_one_period", ok_all and np.median(times) <= period_ms, **fig)
     _next_reach(rig, check, "estop")
+
+
+def _estop_breakdown(rig) -> dict:
+    """Where each e-stop's time went: publish -> the adapter's e-stop thread has it (bus + wake-up)
+    -> the stand-in read the set_state(4) bytes (the SDK call, TCP, the stand-in's wake-up) -> state 4."""
+    rows = []
+    for e in getattr(rig, "estops", []):
+        a = rig.out / f"{rig.name}_adapter_{e['run']}.json"
+        ev = json.loads(a.read_text())["events"] if a.exists() else []
+        t_rx = next((x["t_mono"] for x in ev if x.get("event") == "stop_sent" and x.get("reason") == "estop"
+                     and x["t_mono"] >= e["t_e"] - 1e-4), None)
+        ms = lambda a_, b_: None if a_ is None or b_ is None else round((b_ - a_) * 1e3, 2)  # noqa: E731
+        rows.append({"bus_to_adapter_ms": ms(e["t_e"], t_rx), "adapter_to_controller_ms": ms(t_rx, e["stop_rx"]),
+                     "controller_handling_ms": ms(e["stop_rx"], e["state4"]), "total_ms": ms(e["t_e"], e["state4"])})
+    out = {"trials": rows}
+    for k in ("bus_to_adapter_ms", "adapter_to_controller_ms", "controller_handling_ms", "total_ms"):
+        v = [r[k] for r in rows if r[k] is not None]
+        if v:
+            out[k] = {"p50": round(float(np.median(v)), 2), "p95": round(float(np.percentile(v, 95)), 2),
+                      "max": round(max(v), 2), "n": len(v)}
+    return out
 
 
 def suite_real_faults(rig: RealRig) -> dict:
@@ -363,9 +436,13 @@ def suite_real_faults(rig: RealRig) -> dict:
     rig.start_twin(density="empty")
     rig.start_daemon()
     rig.wait_ready()
-    for name, fn in (("controller_error", _fault_controller_error), ("report_stall", _fault_report_stall),
-                     ("blocking_servo_j", _fault_blocking_servo), ("dropped_connection", _fault_dropped_connection),
-                     ("estop", _fault_estop)):
+    scenarios = (("controller_error", _fault_controller_error), ("report_stall", _fault_report_stall),
+                 ("blocking_servo_j", _fault_blocking_servo), ("dropped_connection", _fault_dropped_connection),
+                 ("tracking", _fault_tracking),
+                 ("estop", lambda r, c, f: _fault_estop(r, c, f, trials=rig.args.estop_trials)))
+    for name, fn in scenarios:
+        if rig.args.only and name != rig.args.only:
+            continue
         for attempt in range(1 + base.MAX_RESENDS):
             checks, fig = [], {}
 
@@ -386,6 +463,10 @@ def suite_real_faults(rig: RealRig) -> dict:
         res["attempts"][name] = attempt + 1
     rig.stop_twin()
     res["timing"] = _timing(rig)
+    if getattr(rig, "estops", None):
+        res["figures"]["estop"]["breakdown"] = _estop_breakdown(rig)
+        log("estop breakdown", json.dumps({k: v for k, v in res["figures"]["estop"]["breakdown"].items()
+                                            if k != "trials"}))
     return res
 
 
@@ -473,6 +554,12 @@ def main() -> int:
     ap.add_argument("--bin-dir", required=True)
     ap.add_argument("--lcm-py", required=True)
     ap.add_argument("--out", required=True)
+    ap.add_argument("--only", choices=["controller_error", "report_stall", "blocking_servo_j", "dropped_connection",
+                                       "tracking", "estop"], help="real_faults: run this scenario only")
+    ap.add_argument("--estop-trials", type=int, default=3)
+    ap.add_argument("--rt-priority", type=int, default=30,
+                    help="SCHED_FIFO priority of the stand-in's command threads and the adapter's e-stop "
+                         "thread (0: normal scheduling, for an A/B comparison)")
     args = ap.parse_args()
     if os.environ.get("PATHFORMER_IN_NETNS") != "1":
         print("driver_real.py: run me through netns_run.sh (private network namespace)", file=sys.stderr)

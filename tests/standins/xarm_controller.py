@@ -26,7 +26,15 @@ monotonic time it took effect):
                                       restarted controller
   {"op": "version", "text": "..."}    what code 1 answers (another arm type, garbage)
   {"op": "garbage_reports", "on": 1}  report frames with NaN angles
+  {"op": "drag", "joint": 1, "scale": 0.0, "s": 2.0}
+                                      joint (1-based) moves at scale x its speed limit for s
+                                      seconds (0: stalled; a brake, a collision, a failing motor)
   {"op": "stats"}                     counters and timestamps so far
+
+Timing: a real controller handles a stop in its real-time loop; here the command connections'
+threads can run at SCHED_FIFO (--rt-priority) so that a stop is not read late behind the physics
+and the sensors on a loaded machine. Every set_state(4) is timed when its bytes arrived
+(stop_rx_s) and when the state was 4 (state4_s).
 
   python tests/standins/xarm_controller.py --density empty --summary-out out/standin.json
 """
@@ -34,6 +42,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import socket
 import struct
 import sys
@@ -62,13 +71,17 @@ def _fp32(vals) -> bytes:
 
 
 class Controller:
-    def __init__(self, node, host="127.0.0.1", report_hz=100.0, control_port=30099):
+    def __init__(self, node, host="127.0.0.1", report_hz=100.0, control_port=30099, rt_priority=0):
         self.node = node
         self.sim = node.sim
         self.lock = node.lock            # the twin's lock: physics steps and sensor snapshots
         self.host = host
         self.report_period = 1.0 / report_hz
         self.control_port = control_port
+        self.rt_priority = rt_priority
+        self.rt = ""
+        self.stop_rx_s: list[float] = []
+        self._rx_s = 0.0                 # when the bytes of the request being handled arrived
         self.state, self.mode, self.error, self.warn = 4, 0, 0, 0
         self.enabled = False
         self.tool_out = [0, 0]
@@ -153,6 +166,8 @@ class Controller:
                     self._set_state(4)
             return b""
         if code == 12 and payload:
+            if payload[0] == 4:
+                self.stop_rx_s.append(self._rx_s)
             self._set_state(payload[0])
             return b""
         if code == 13:
@@ -293,12 +308,19 @@ class Controller:
         threading.Thread(target=accept_loop, daemon=True).start()
 
     def _serve_cmd(self, c: socket.socket) -> None:
+        if self.rt_priority > 0:
+            try:
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.rt_priority))
+                self.rt = f"fifo {self.rt_priority}"
+            except (AttributeError, OSError) as e:
+                self.rt = f"normal ({e})"
         buf = b""
         try:
             while not self.stop:
                 data = c.recv(4096)
                 if not data:
                     break
+                self._rx_s = time.monotonic()
                 buf += data
                 while len(buf) >= 6:
                     length = struct.unpack(">H", buf[4:6])[0]
@@ -369,6 +391,21 @@ class Controller:
             self.down.clear()
         threading.Thread(target=up, daemon=True).start()
 
+    def drag(self, j: int, scale: float, s: float) -> None:
+        """Joint j moves at most scale x its speed limit for s seconds (the physics clips each
+        step to vmax; a new array, so the monitor keeps judging against the real limits)."""
+        if not 0 <= j < len(self.sim.vmax) or not 0.0 <= scale <= 1.0 or not 0.0 < s <= 30.0:
+            raise ValueError("drag: joint 1-6, scale in [0, 1], s in (0, 30]")
+        v = np.array(self.sim.vmax, float)
+        full = v.copy()
+        v[j] *= scale
+        self.sim.vmax = v
+
+        def release():
+            time.sleep(s)
+            self.sim.vmax = full
+        threading.Thread(target=release, daemon=True).start()
+
     # ------------------------------------------------------------------ control
     def _serve_control(self, c: socket.socket) -> None:
         f = c.makefile("rwb")
@@ -401,6 +438,8 @@ class Controller:
             self.version = str(req["text"])
         elif op == "garbage_reports":
             self.garbage_reports = bool(req["on"])
+        elif op == "drag":
+            self.drag(int(req["joint"]) - 1, float(req["scale"]), float(req["s"]))
         elif op == "stats":
             return {"ok": True, "t": t, **self.summary()}
         else:
@@ -434,7 +473,7 @@ class Controller:
         pct = {f"p{q}": round(float(np.percentile(iv, q)), 3) for q in (50, 99)} if iv.size else {}
         return {"counts": self.counts, "servo_j_received": len(self.servo_rx_s), "servo_interval_ms": pct,
                 "servo_rx_last_s": self.servo_rx_s[-1] if self.servo_rx_s else None,
-                "state4_s": self.state4_s[-50:], "faults": self.faults, "state": self.state, "mode": self.mode,
+                "state4_s": self.state4_s[-50:], "stop_rx_s": self.stop_rx_s[-50:], "rt": self.rt, "faults": self.faults, "state": self.state, "mode": self.mode,
                 "error": self.error, "arm_speed_ratio_max": round(self.arm_speed_ratio_max, 4),
                 "tcp_m": [round(float(v), 5) for v in self.tcp_now_m()]}
 
@@ -490,8 +529,9 @@ def main(argv=None) -> int:
     ap.add_argument("--version-reply", default=LITE6_VERSION, help="what code 1 answers (another arm: '6,5,...')")
     ap.add_argument("--nice", type=int, default=0, help="CPU priority (a real controller has its own machine)")
     ap.add_argument("--summary-out", help="write the controller's counters (JSON) here on exit")
+    ap.add_argument("--rt-priority", type=int, default=0,
+                    help="SCHED_FIFO priority of the command connections' threads (0 = normal scheduling)")
     args = ap.parse_args(argv)
-    import os
     import signal
     if args.nice:
         try:
@@ -504,7 +544,7 @@ def main(argv=None) -> int:
     sim.settle()
     lcm_types.load()
     node = ControllerNode(sim, cfg, lcm_url=args.lcm_url, arm_on_bus=False)
-    ctl = Controller(node, args.host, args.report_hz, args.control_port)
+    ctl = Controller(node, args.host, args.report_hz, args.control_port, rt_priority=args.rt_priority)
     node.controller = ctl
     ctl.version = args.version_reply
     try:

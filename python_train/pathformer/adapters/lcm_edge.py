@@ -1,6 +1,8 @@
-"""The xArm adapter's LCM side: subscriptions in (joint_command_t, estop_t, detections_t) on one
-receive thread, joint_state_t and status_t out on a publish-only instance. Nothing here talks to
-the arm; handlers only hand data over (they never block on the arm's calls).
+"""The xArm adapter's LCM side: joint_command_t and detections_t in on one receive thread, estop_t
+on a second one of its own (its own LCM instance: an e-stop never waits behind the decoding and
+authentication of joint commands; optionally at a real-time priority), joint_state_t and status_t
+out on a publish-only instance. Nothing here talks to the arm; the e-stop handler is the
+adapter's stop call, every other handler only hands data over.
 Channels, URL and queue length are config/lcm_channels.yaml's (pathformer.sim.config).
 """
 from __future__ import annotations
@@ -18,14 +20,28 @@ STATE_IDLE, STATE_EXECUTING, STATE_STOPPED_ESTOP, STATE_STOPPED_STALE_STATE, STA
 LOG_PREFIX = "pathformer-xarm: "
 
 
+def set_rt_priority(priority: int) -> str:
+    """SCHED_FIFO at `priority` for the calling thread (Linux: pid 0 is the thread); "fifo N", or
+    why it stayed at normal scheduling (no CAP_SYS_NICE / RLIMIT_RTPRIO, not Linux, 0 asked)."""
+    import os
+    if priority <= 0:
+        return "normal (not asked)"
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        return f"fifo {priority}"
+    except (AttributeError, OSError) as e:
+        return f"normal ({e})"
+
+
 class LcmEdge:
     def __init__(self, cfg: LcmConfig, on_command: Callable[[bytes], None], on_estop: Callable[[bool, str], None],
                  on_detections: Callable[[list], None] | None = None, url: str | None = None,
-                 verify_clear: Callable[[bytes, object], None] | None = None):
+                 verify_clear: Callable[[bytes, object], None] | None = None, estop_rt_priority: int = 0):
         import lcm
         self.cfg = cfg
         self.t = lcm_types.load()
         self.rx = lcm.LCM(url or cfg.lcm_url)
+        self.estop_rx = lcm.LCM(url or cfg.lcm_url)    # the e-stop channel only
         self.tx = lcm.LCM(url or cfg.lcm_url)          # publish-only: never waits for the receive thread
         self._tx_lock = threading.Lock()
         self.rejected: Counter = Counter()
@@ -33,7 +49,7 @@ class LcmEdge:
         self._verify_clear = verify_clear   # an engage is obeyed from anyone; a clear must be authenticated
         ch = cfg.channels
         subs = [self.rx.subscribe(ch.joint_command, lambda c, d: self._guard("joint_command", self._on_command, d)),
-                self.rx.subscribe(ch.estop, lambda c, d: self._guard("estop", self._estop, d))]
+                self.estop_rx.subscribe(ch.estop, lambda c, d: self._guard("estop", self._estop, d))]
         if on_detections is not None:
             subs.append(self.rx.subscribe(ch.detections, lambda c, d: self._guard("detections", self._dets, d)))
         for s in subs:
@@ -42,18 +58,26 @@ class LcmEdge:
             except AttributeError:
                 pass
         self._stop = False
-        self._thread = threading.Thread(target=self._run, name="xarm-lcm", daemon=True)
+        self.estop_rt_priority = estop_rt_priority
+        self.estop_rt = ""               # what the e-stop thread got: "" before start, "fifo N" or why not
+        self._thread = threading.Thread(target=self._run, args=(self.rx, False), name="xarm-lcm", daemon=True)
+        self._estop_thread = threading.Thread(target=self._run, args=(self.estop_rx, True), name="xarm-estop",
+                                              daemon=True)
 
     def start(self) -> None:
         self._thread.start()
+        self._estop_thread.start()
 
     def close(self) -> None:
         self._stop = True
         self._thread.join(timeout=1.0)
+        self._estop_thread.join(timeout=1.0)
 
-    def _run(self) -> None:
+    def _run(self, lc, estop: bool) -> None:
+        if estop:
+            self.estop_rt = set_rt_priority(self.estop_rt_priority)
         while not self._stop:
-            self.rx.handle_timeout(20)
+            lc.handle_timeout(20)
 
     def _guard(self, name: str, fn, data: bytes) -> None:
         try:

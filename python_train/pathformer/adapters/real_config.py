@@ -36,6 +36,8 @@ class AdapterConfig:
     error_poll_hz: float = 5.0            # get_err_warn_code while idle (the real report has no codes)
     nice: int = 0                         # < 0: ask for a higher CPU priority (needs CAP_SYS_NICE); a report
                                           # read late hides a stall from the freshness timer
+    estop_rt_priority: int = 20           # SCHED_FIFO priority of the e-stop thread (1-99; 0 = normal
+                                          # scheduling): it only waits on the bus and sends set_state(4)
     # Workspace fence (base frame, metres): a command whose TCP leaves this box is refused.
     fence_lower_m: tuple = (-0.45, -0.45, -0.005)
     fence_upper_m: tuple = (0.45, 0.45, 0.45)
@@ -73,6 +75,10 @@ def _coerce(name: str, default, value):
         if name.endswith(".nice"):
             if isinstance(value, bool) or not isinstance(value, int) or not -20 <= value <= 19:
                 raise ValueError(f"{name}: expected an integer in [-20, 19]")
+            return value
+        if name.endswith(".estop_rt_priority"):
+            if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 99:
+                raise ValueError(f"{name}: expected an integer in [0, 99]")
             return value
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise ValueError(f"{name}: expected an integer >= 1")

@@ -16,8 +16,9 @@ Threads, and why (a servo_j in flight can block its caller for the SDK's 2 s tim
   report      the SDK's report thread: stamps freshness, publishes joint_state_t
   supervisor  every 5 ms: report freshness, servo_j in flight, connection; trips a stop
   stop        the only caller of a second, report-less connection: set_state(4) at once
-  lcm         receive: commands to a one-slot mailbox; an e-stop is sent from here at once, on a
-              third connection of its own
+  lcm         receive: commands to a one-slot mailbox
+  estop       receive (the e-stop channel only, its own LCM instance, SCHED_FIFO when allowed):
+              set_state(4) at once, on a third connection of its own
 No lock is shared between the servo calls and the stop / supervisor paths.
 
 Stops latch. After any stop (e-stop, stale report, blocked servo_j, controller error, refused
@@ -61,6 +62,9 @@ from .xarm_guards import Command, CommandGuard, Rejected, make_verifiers
 LITE6_AXES, LITE6_TYPE = 6, 9
 STATE_STOP = 4
 SUPERVISOR_PERIOD_S = 0.005
+# The controller's report periods: 'real' (30003) at 100 Hz; 'normal' / 'rich' at a few Hz (these
+# floors only bound the velocity estimated from reports that arrive bunched).
+REPORT_PERIOD_S = {"real": 0.01, "normal": 0.05, "rich": 0.05}
 MAX_SAMPLES = 200_000
 
 
@@ -93,7 +97,7 @@ class XarmAdapter:
         self.inflight = InFlight(self.acfg.servo_block_ms * 1e-3)
         self.cmd_timeout_s = lcm_cfg.watchdog.command_timeout_ms * 1e-3
         self.edge = LcmEdge(lcm_cfg, self._on_command_bytes, self._on_estop, self.gripper.set_detections, url=lcm_url,
-                            verify_clear=verify_clear)
+                            verify_clear=verify_clear, estop_rt_priority=self.acfg.estop_rt_priority)
         self.arm = None                 # main connection (servo thread only)
         self.stop_arm = None            # stop connection (stop thread only)
         self.estop_arm = None           # e-stop connection (LCM thread only)
@@ -120,6 +124,7 @@ class XarmAdapter:
         self.q_meas = np.zeros(6)
         self.qd_meas = np.zeros(6)
         self._last_report_q: np.ndarray | None = None
+        self._report_period_s = REPORT_PERIOD_S.get(self.acfg.report, 0.01)
         self._last_report_s = 0.0
         self.report_state = -1
         self.report_mode = -1
@@ -172,15 +177,16 @@ class XarmAdapter:
 
     def _on_estop(self, engage: bool, source: str) -> None:
         if engage:
-            # The stop goes out from this (the LCM) thread at once, before anything else; the
-            # stop connection is never used by the servo thread.
+            # The stop goes out from this (the e-stop) thread at once, before anything else; the
+            # e-stop connection is never used by another thread. t_rx: when LCM handed the
+            # message over (the time from the publish to here is the bus and this thread's wake-up).
+            t_rx = time.monotonic()
             self.estop_engaged = True
             self.latched, self.streaming = "estop", False
-            t0 = time.monotonic()
             code = self._stop_controller(self.estop_arm)
             self.counters["stops"] += 1
-            self.events.append({"t_mono": round(t0, 6), "event": "stop_sent", "reason": "estop", "code": code,
-                                "ms": round((time.monotonic() - t0) * 1e3, 2)})
+            self.events.append({"t_mono": round(t_rx, 6), "event": "stop_sent", "reason": "estop", "code": code,
+                                "ms": round((time.monotonic() - t_rx) * 1e3, 2), "thread": self.edge.estop_rt})
             self._latch("estop", STATE_STOPPED_ESTOP, f"engaged by {source or '?'}", stop_controller=False)
         else:
             self._clear_ev.set()
@@ -200,7 +206,11 @@ class XarmAdapter:
             return
         self.fresh.tick(now)
         if self._last_report_q is not None and now - self._last_report_s > 1e-4:
-            self.qd_meas = (q - self._last_report_q) / (now - self._last_report_s)
+            # Reports read in a burst (a late reader) are still one report period apart at the
+            # controller: arrival gaps shorter than that would inflate the velocity (x10 and more
+            # on a loaded machine, and the daemon refuses such states as malformed).
+            dt = max(now - self._last_report_s, self._report_period_s)
+            self.qd_meas = (q - self._last_report_q) / dt
         self._last_report_q, self._last_report_s = q, now
         self.q_meas = q
         self.report_state = int(item.get("state", -1))

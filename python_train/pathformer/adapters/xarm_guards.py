@@ -49,6 +49,10 @@ class Command:
     velocity_rad_s: np.ndarray
     gripper: int
     received_s: float            # monotonic time of arrival
+    # utime since the command received before it (inf: the first): the sender's stream is
+    # continuous when this is a few periods at most, however many commands the servo thread
+    # skipped (it runs only the newest; on a loaded machine it falls behind by more than that).
+    gap_s: float = float("inf")
 
 
 Verify = Callable[[bytes, object], None]
@@ -70,6 +74,7 @@ class CommandGuard:
         self.last_seq: int | None = None
         self.last_seq_s = -1e9
         self._last: Command | None = None     # the last command admitted into the current stream
+        self._rx_utime: int | None = None     # utime of the last command decoded (LCM thread)
 
     def new_stream(self) -> None:
         """Forget the stream (after a stop): the next command is checked against the measured
@@ -89,7 +94,9 @@ class CommandGuard:
                 raise Rejected("stale_seq", f"seq {msg.seq} after {self.last_seq}")
             self._last = None                 # a sender that restarted: a new stream
         self.last_seq, self.last_seq_s = int(msg.seq), now_s
-        return Command(int(msg.seq), int(msg.utime), pos, vel, int(msg.gripper), now_s)
+        gap_s = float("inf") if self._rx_utime is None else (int(msg.utime) - self._rx_utime) * 1e-6
+        self._rx_utime = int(msg.utime)
+        return Command(int(msg.seq), int(msg.utime), pos, vel, int(msg.gripper), now_s, gap_s)
 
     def check_motion(self, c: Command, q_measured: np.ndarray, now_utime: int) -> None:
         """Steps 4-8, against the arm's measured state (called on the servo thread); on success
@@ -117,10 +124,12 @@ class CommandGuard:
                 j = int(fast[0])
                 raise Rejected("step_limit", f"joint{j + 1} moves {implied[j]:.3f} rad/s between commands > {self.vmax[j]:.3f}")
         lead = np.abs(q - np.asarray(q_measured, float))
-        # A stream that starts (or resumes after a pause of more than a few periods) must start at
-        # the arm: in servo mode the controller runs straight to the newest set-point, so a first
-        # command away from the arm would be a joint-space jump off the planned path.
-        starting = self._last is None or (c.utime - self._last.utime) * 1e-6 > 5 * self.period_s
+        # A stream that starts (or resumes after the sender paused for more than a few periods)
+        # must start at the arm: in servo mode the controller runs straight to the newest
+        # set-point, so a first command away from the arm would be a joint-space jump off the
+        # planned path. The pause is the sender's (gap_s), not the servo thread's: commands it
+        # skipped while it fell behind were sent on time and the stream goes on.
+        starting = self._last is None or c.gap_s > 5 * self.period_s
         limit = self.cfg.start_lead_rad if starting else self.cfg.max_lead_rad
         if np.any(lead > limit):
             j = int(np.argmax(lead))
