@@ -14,6 +14,7 @@ channels:
   joint_command: PATHFORMER_JOINT_COMMAND # joint_command_t  daemon -> robot / twin
   task_request: PATHFORMER_TASK_REQUEST   # task_request_t   pathformer_cmd / UI -> daemon
   detections: PATHFORMER_DETECTIONS       # detections_t     detector / twin -> daemon
+  perceived: PATHFORMER_PERCEIVED         # detections_t     daemon's own perception -> anyone (the arm adapter's gripper)
   plan: PATHFORMER_PLAN                   # plan_t           daemon -> anyone (twin, logger, UI)
   status: PATHFORMER_STATUS               # status_t         daemon -> anyone
   estop: PATHFORMER_ESTOP                 # estop_t          anyone -> daemon (and the twin)

@@ -90,6 +90,7 @@ Status LoadChannelsConfigYaml(const std::string& path, ChannelsConfig* c) {
     PF_TRY(Read(ch, "joint_command", &kc, &c->joint_command, path));
     PF_TRY(Read(ch, "task_request", &kc, &c->task_request, path));
     PF_TRY(Read(ch, "detections", &kc, &c->detections, path));
+    PF_TRY(Read(ch, "perceived", &kc, &c->perceived, path));
     PF_TRY(Read(ch, "plan", &kc, &c->plan, path));
     PF_TRY(Read(ch, "status", &kc, &c->status, path));
     PF_TRY(Read(ch, "estop", &kc, &c->estop, path));
@@ -290,6 +291,7 @@ std::string DumpConfig(const RtConfig& cfg) {
     << YAML::Key << "joint_command" << YAML::Value << c.joint_command
     << YAML::Key << "task_request" << YAML::Value << c.task_request
     << YAML::Key << "detections" << YAML::Value << c.detections
+    << YAML::Key << "perceived" << YAML::Value << c.perceived
     << YAML::Key << "plan" << YAML::Value << c.plan
     << YAML::Key << "status" << YAML::Value << c.status
     << YAML::Key << "estop" << YAML::Value << c.estop << YAML::EndMap;

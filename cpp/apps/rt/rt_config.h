@@ -18,6 +18,7 @@ struct ChannelsConfig {
   std::string joint_command = "PATHFORMER_JOINT_COMMAND";
   std::string task_request = "PATHFORMER_TASK_REQUEST";
   std::string detections = "PATHFORMER_DETECTIONS";
+  std::string perceived = "PATHFORMER_PERCEIVED";  // the daemon's own perception, out (detections_t)
   std::string plan = "PATHFORMER_PLAN";
   std::string status = "PATHFORMER_STATUS";
   std::string estop = "PATHFORMER_ESTOP";

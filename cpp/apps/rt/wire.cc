@@ -202,6 +202,18 @@ Status EncodeStatus(const StatusOut& in, std::vector<uint8_t>* bytes) {
   return bytes->empty() ? Internal("status_t encoding failed") : Status::Ok();
 }
 
+Status EncodeDetections(const std::vector<DetectionMsg>& in, int64_t utime, std::vector<uint8_t>* bytes) {
+  Detections d;
+  d.utime = utime;
+  d.detections.reserve(in.size());
+  for (const DetectionMsg& x : in) d.detections.push_back({x.label, x.position_m, x.size_m, x.confidence});
+  pathformer_lcm::detections_t m;
+  Status s = ToLcm(d, &m, kLimits);
+  if (!s.ok()) return s;
+  *bytes = SerializeLcm(m);
+  return bytes->empty() ? Internal("detections_t encoding failed") : Status::Ok();
+}
+
 Status EncodePlan(const PlanOut& in, std::vector<uint8_t>* bytes) {
   Plan p;
   p.utime = NowUtime();

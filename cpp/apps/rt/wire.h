@@ -116,6 +116,7 @@ Status DecodeEStop(const uint8_t* data, size_t size, EStopMsg* out);
 
 // Encoders: validated like everything put on the bus; an invalid struct is an error, not bytes.
 Status EncodeStatus(const StatusOut& in, std::vector<uint8_t>* bytes);
+Status EncodeDetections(const std::vector<DetectionMsg>& in, int64_t utime, std::vector<uint8_t>* bytes);
 Status EncodePlan(const PlanOut& in, std::vector<uint8_t>* bytes);
 // signer null: unsigned (receivers reject it as unauthenticated). channel: the channel the bytes
 // will be published on (part of the tag).

@@ -51,7 +51,10 @@ class LcmEdge:
         subs = [self.rx.subscribe(ch.joint_command, lambda c, d: self._guard("joint_command", self._on_command, d)),
                 self.estop_rx.subscribe(ch.estop, lambda c, d: self._guard("estop", self._estop, d))]
         if on_detections is not None:
-            subs.append(self.rx.subscribe(ch.detections, lambda c, d: self._guard("detections", self._dets, d)))
+            # An outside detector's (detections) and the daemon's own perception (perceived): with
+            # the daemon perceiving the table itself, the second is the only one there is.
+            for name in (ch.detections, ch.perceived):
+                subs.append(self.rx.subscribe(name, lambda c, d: self._guard("detections", self._dets, d)))
         for s in subs:
             try:
                 s.set_queue_capacity(cfg.queue.length)

@@ -21,6 +21,7 @@ class Channels:
     joint_command: str = "PATHFORMER_JOINT_COMMAND"
     task_request: str = "PATHFORMER_TASK_REQUEST"
     detections: str = "PATHFORMER_DETECTIONS"
+    perceived: str = "PATHFORMER_PERCEIVED"
     plan: str = "PATHFORMER_PLAN"
     status: str = "PATHFORMER_STATUS"
     estop: str = "PATHFORMER_ESTOP"
