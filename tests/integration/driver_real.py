@@ -40,7 +40,6 @@ import driver as base  # noqa: E402
 from driver import CLUTTER_SCENE, PICK_TASKS, REPO, log  # noqa: E402
 
 ADAPTER_CONFIG = HERE / "real_lite6_test.yaml"
-RT_CONFIG = HERE / "real_rt_test.yaml"
 ADAPTER_PREFIX = "pathformer-xarm: "
 
 
@@ -102,11 +101,8 @@ class RealRig(base.Rig):
                 os.setpriority(os.PRIO_PROCESS, 0, -10)
             except OSError:
                 pass
-        # The rig's daemon config (RT_CONFIG: the tracking grace of this loaded machine) unless the
-        # suite brings its own (the dry run).
-        cfg = () if "--config" in extra else ("--config", str(RT_CONFIG))
         self.daemon = subprocess.Popen([str(Path(self.args.bin_dir) / "pathformer_rt"), "--omega", str(self.omega),
-                                        *cfg, *extra], env=self.env, stdout=self.daemon_log, stderr=subprocess.STDOUT,
+                                        *extra], env=self.env, stdout=self.daemon_log, stderr=subprocess.STDOUT,
                                        preexec_fn=prio)
 
     def wait_ready(self, timeout=60.0, since=0.0):
