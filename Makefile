@@ -13,7 +13,7 @@ STAMPS := $(ROOT)/.stamps
 JOBS ?= $(shell nproc)
 export PATHFORMER_CACHE ?= $(ROOT)/.cache/pathformer
 
-.PHONY: all setup apt venv ort build test test-python test-cpp test-sanitize demo clean corpus-full security-table real-cell view-test fuzz-build fuzz fuzz-smoke
+.PHONY: all setup apt venv ort build test test-python test-cpp test-sanitize demo clean corpus-full security-table real-cell view-test fuzz-build fuzz fuzz-smoke trials
 
 all: build
 
@@ -104,6 +104,19 @@ demo: build
 security-table: build
 	bash tests/integration/netns_run.sh $(VPY) tests/integration/driver.py --suite security --attempts 10000 \
 	  --bin-dir $(BUILD)/cpp/apps/rt --lcm-py $(BUILD)/generated/python --out $(ROOT)/out/security-table
+
+# The paper's D2 and D3 trials at full size (docs/trials.md): 100 per task and range, 120
+# instructions, each with the daemon's own perception and with the oracle. Hours; resumable (run
+# it again to continue). TRIALS_OUT, TRIALS_SEED, TRIALS_D2 and TRIALS_D3 override the defaults.
+TRIALS_OUT ?= $(ROOT)/out/trials
+TRIALS_SEED ?= 0
+TRIALS_D2 ?= 100
+TRIALS_D3 ?= 120
+trials: build
+	for src in "" --oracle; do \
+	  $(VPY) -m pathformer.cli trials --suite d2 --trials $(TRIALS_D2) --seed $(TRIALS_SEED) --out $(TRIALS_OUT)/d2 $$src || exit 1; \
+	  $(VPY) -m pathformer.cli trials --suite d3 --trials $(TRIALS_D3) --seed $(TRIALS_SEED) --out $(TRIALS_OUT)/d3 $$src || exit 1; \
+	done
 
 # The full D1 corpus (53,755 trajectories, seed 0).
 corpus-full: $(STAMPS)/venv

@@ -1,4 +1,4 @@
-"""`pathformer` console script: corpus, stats, train, eval, export, plot, bench, recipe, ...
+"""`pathformer` console script: corpus, stats, train, eval, export, plot, bench, recipe, trials, ...
 
 Every subcommand validates its arguments and reports bad input as one line on stderr with exit
 status 2 (usage) or 1 (runtime failure), never a traceback.
@@ -63,6 +63,8 @@ def _optional_commands(sub):
     cli_model.register(sub, COMMANDS)
     from . import recipe
     recipe.register(sub, COMMANDS)
+    from .trials import cli as trials_cli
+    trials_cli.register(sub, COMMANDS)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -34,3 +34,9 @@ endforeach()
 # check is timing-sensitive on a loaded machine, so it runs with `make view-test`, not `make test`.
 add_test(NAME integration_view COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/netns_run.sh ${PATHFORMER_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/view_driver.py ${_common})
 set_tests_properties(integration_view PROPERTIES TIMEOUT 300 LABELS "integration;browser" RUN_SERIAL TRUE)
+
+# A short `pathformer trials` run (two D2 reaches, one D3 instruction; the full suites run with
+# `make trials`). The CLI makes its own network namespace, so this test is not wrapped in one.
+add_test(NAME integration_trials
+         COMMAND ${PATHFORMER_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/trials_smoke.py ${_common})
+set_tests_properties(integration_trials PROPERTIES TIMEOUT 400 LABELS integration RUN_SERIAL TRUE)

@@ -6,7 +6,8 @@ each drain; a command watchdog holds the arm when commands stop mid-motion); obe
 clear only when signed by a key of auth.command_senders); listens to plan_t (for the drift and
 nudge injections). Channels, URL and rates come from config/lcm_channels.yaml. Runs in real time
 until --duration-s, SIGINT or SIGTERM, then writes the monitor summary (--monitor-out), which also
-holds the objects' final positions and the largest gap between two joint states.
+holds the objects' final positions, the TCP's final position, joint speed and held object, and the
+largest gap between two joint states.
 
 Injections (--inject, repeatable; each happens once, --inject-delay-s after --inject-trigger:
 the first joint command, the first plan, or the gripper closing on an object):
@@ -578,6 +579,12 @@ def main(argv=None) -> int:
                               dropped_sim_time_s=round(node.dropped_sim_time_s, 4),
                               max_joint_state_gap_s=round(node.max_joint_state_gap_s, 4),
                               **node.timing_summary(), objects_final=sim.object_positions(),
+                              # The arm's end state, for trials judged on the twin's truth (not
+                              # on the daemon's claim): where the TCP is, whether it still moves,
+                              # what the gripper holds.
+                              tcp_final_m=sim.tcp_pose()[:3, 3].round(5).tolist(),
+                              joint_speed_final_rad_s=round(float(np.max(np.abs(sim.qd))), 5),
+                              held_final={"label": sim.held_label, "index": int(sim.held)},
                               scene=sim.scene.to_dict(), injections=list(twin_cfg.inject.events),
                               inject_trigger=twin_cfg.inject.trigger)
     return 0

@@ -1,0 +1,190 @@
+"""`pathformer trials` without processes: the trial plans (deterministic, inside the paper's ranges,
+feasible), the instruction generator (names the target uniquely), the judge on monitor summaries
+and the report (Wilson intervals, tables, resumable records). The end-to-end run against the twin
+and the daemon is the integration test `integration_trials` (tests/integration/trials_smoke.py)."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from pathformer.trials import judge, phrasing, plan, report
+from pathformer.trials.runner import load_records
+
+
+def test_d2_plan_is_deterministic_and_inside_the_papers_ranges():
+    a, b = plan.d2_trials(3, 5), plan.d2_trials(3, 5)
+    assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+    assert json.dumps(a) != json.dumps(plan.d2_trials(3, 6))
+    assert len(a) == 3 * 2 * 3 and len({t["key"] for t in a}) == len(a)
+    for t in a:
+        (x0, x1), (y0, y1), (z0, z1) = plan.RANGES_MM[t["range"]]
+        if t["task"] == "reach":
+            x, y, z = t["target_mm"]
+            assert x0 <= x <= x1 and y0 <= y <= y1 and z0 <= z <= z1
+            assert t["command"] == ["reach", str(x), str(y), str(z)]
+        else:
+            x, y = t["target_xy_mm"]
+            assert x0 <= x <= x1 and y0 <= y <= y1
+            objs = t["scene"]["objects"]
+            assert objs[0]["label"] == t["target_label"] and t["command"] == ["task", f"pickup {t['target_label']}"]
+            assert sum(o["label"] == t["target_label"] for o in objs) == 1   # the bench names it plainly
+
+
+def test_d3_plan_gives_120_feasible_instructions_in_many_styles():
+    ts = plan.d3_trials(120, 0)
+    assert len(ts) == 120 and len({t["instruction"] for t in ts}) >= 100
+    assert {t["density"] for t in ts} == {"medium", "heavy"}
+    assert set(phrasing.RELATIONS) >= {t["destination"].get("relation") for t in ts} - {None}
+    kinds = {t["destination"]["kind"] for t in ts}
+    assert kinds == {"container", "relation", "table"}
+    events = {e for t in ts for e in t["injected"]}
+    assert events == {"slip", "object_moved", "occlusion", "obstacle_drift"}
+    assert len({t["qualifier"] for t in ts}) >= 4
+    for t in ts:
+        o = t["scene"]["objects"]
+        assert o[0]["label"] in plan.GRASPABLE and t["target_index"] == 0
+        # no object reaches into the arm's base
+        assert all(np.hypot(*x["centre_m"]) > plan.BASE_CLEAR_M for x in o)
+
+
+def _obj(label, shape, x, y, size):
+    return {"label": label, "shape": shape, "centre_m": [x, y], "size_m": size}
+
+
+def test_qualifiers_name_the_target_with_a_margin():
+    cups = [_obj("cup", "cylinder", 0.25, 0.10, [0.04, 0.09]), _obj("cup", "cylinder", 0.25, -0.10, [0.04, 0.09]),
+            _obj("bottle", "cylinder", 0.30, 0.20, [0.035, 0.25])]
+    ph = dict((p, k) for k, p in phrasing.target_phrases(cups, ["red", "red", "green"], 0))
+    assert "the left {n}" in ph and "the right {n}" not in ph            # +y is the speaker's left
+    assert "the {n} nearest the bottle" in ph
+    assert not any("red" in p for p in ph)                                # both cups are red
+    # 10 mm apart across: neither is "the left one"
+    close = [_obj("cup", "cylinder", 0.25, 0.005, [0.04, 0.09]), _obj("cup", "cylinder", 0.40, -0.005, [0.04, 0.09])]
+    ph = [p for _, p in phrasing.target_phrases(close, ["red", "blue"], 0)]
+    assert "the left {n}" not in ph and "the blue {n}" not in ph and "the red {n}" in ph
+    assert "the nearest {n}" in ph and "the front {n}" in ph
+
+
+def test_instruction_never_calls_an_anchor_or_a_box_targets_bin_box():
+    rng = np.random.default_rng(0)
+    objs = [_obj("box", "box", 0.25, 0.1, [0.1, 0.1, 0.08]), _obj("container", "container", 0.25, -0.2, [0.2, 0.18, 0.09])]
+    for _ in range(50):
+        text, _ = phrasing.instruction(rng, objs, ["white", "blue"], 0, {"kind": "container", "index": 1})
+        assert not text.lower().endswith("the box")
+
+
+def _mon(**kw):
+    m = {"collisions": {"count": 0}, "joint_limit_violations": {"count": 0},
+         "velocity_violations": {"count": 0, "implied_count": 0}, "events": [], "held_final": {"label": "", "index": -1}}
+    m.update(kw)
+    return m
+
+
+def test_judge_reach_needs_the_twins_tcp_within_10_mm_and_settled():
+    t = {"suite": "d2", "task": "reach", "target_mm": [200.0, -230.0, 5.0]}
+    ok = judge.judge(t, _mon(tcp_final_m=[0.2050, -0.2300, 0.005], joint_speed_final_rad_s=0.0), 0, "")
+    assert ok["success"] and ok["tcp_error_mm"] == pytest.approx(5.0)
+    far = judge.judge(t, _mon(tcp_final_m=[0.2120, -0.2300, 0.005], joint_speed_final_rad_s=0.0), 0, "")
+    assert not far["success"] and far["daemon_ok"]                 # the daemon's claim is not trusted
+    moving = judge.judge(t, _mon(tcp_final_m=[0.2, -0.23, 0.005], joint_speed_final_rad_s=0.5), 0, "")
+    assert not moving["success"]
+    hit = judge.judge(t, _mon(tcp_final_m=[0.2, -0.23, 0.005], joint_speed_final_rad_s=0.0,
+                              collisions={"count": 1}), 0, "")
+    assert hit["failure_mode"] == "collision"
+
+
+def _pick_trial():
+    return {"suite": "d2", "task": "pick", "target_index": 0,
+            "scene": {"objects": [_obj("cube", "box", 0.2, -0.23, [0.045, 0.045, 0.045])]}}
+
+
+def test_judge_pick_needs_a_30_mm_lift_and_the_object_held():
+    t = _pick_trial()
+    grasp = [{"event": "grasp", "index": 0}]
+    held = {"label": "cube", "index": 0}
+    up = judge.judge(t, _mon(objects_final=[{"position_m": [0.2, -0.23, 0.0225 + 0.08]}], held_final=held, events=grasp), 0, "")
+    assert up["success"] and up["lift_mm"] == pytest.approx(80.0)
+    low = judge.judge(t, _mon(objects_final=[{"position_m": [0.2, -0.23, 0.0225 + 0.02]}], held_final=held, events=grasp), 0, "")
+    assert not low["success"] and low["failure_mode"] == "grasp"
+    lost = judge.judge(t, _mon(objects_final=[{"position_m": [0.2, -0.23, 0.0225]}]), 1, "task: not found: cube (seen: can)")
+    assert lost["failure_mode"] == "no_state"
+
+
+def _d3_trial(dest):
+    objs = [_obj("cube", "box", 0.2, -0.2, [0.045, 0.045, 0.045]),
+            _obj("container", "container", 0.25, 0.15, [0.22, 0.18, 0.09]),
+            _obj("bottle", "cylinder", 0.30, -0.1, [0.035, 0.25])]
+    return {"suite": "d3", "task": "pick_place", "target_index": 0, "injected": [], "destination": dest,
+            "scene": {"objects": objs}}
+
+
+def _final(cube_xyz, others=((0.25, 0.15, 0.045), (0.30, -0.1, 0.125))):
+    return [{"position_m": list(cube_xyz)}] + [{"position_m": list(o)} for o in others]
+
+
+def test_judge_d3_container_relation_and_failure_modes():
+    t = _d3_trial({"kind": "container", "index": 1})
+    ev = [{"event": "grasp", "index": 0}, {"event": "release", "index": 0}]
+    ok = judge.judge(t, _mon(objects_final=_final((0.26, 0.16, 0.033)), events=ev), 0, "")
+    assert ok["success"] and ok["placement_error_mm"] == pytest.approx(14.1, abs=0.1)
+    off = judge.judge(t, _mon(objects_final=_final((0.26, 0.30, 0.0225)), events=ev), 0, "")
+    assert not off["success"] and off["failure_mode"] == "placement"
+    pushed = judge.judge(t, _mon(objects_final=_final((0.26, 0.16, 0.033), ((0.25, 0.15, 0.045), (0.35, -0.1, 0.125))),
+                                 events=ev), 0, "")
+    assert pushed["failure_mode"] == "disturbed"
+    wrong = judge.judge(t, _mon(objects_final=_final((0.2, -0.2, 0.0225)), events=[{"event": "grasp", "index": 2}]), 0, "")
+    assert wrong["failure_mode"] == "mis_identification"
+    amb = judge.judge(t, _mon(objects_final=_final((0.2, -0.2, 0.0225))), 1, "task: ambiguous: 2 cubes; say which")
+    assert amb["failure_mode"] == "mis_identification"
+    occ = dict(t, injected=["occlusion"])
+    assert judge.judge(occ, _mon(objects_final=_final((0.2, -0.2, 0.0225))), 1,
+                       "task: not found: cube (seen: bottle)")["failure_mode"] == "occlusion"
+    # left of the bottle (+y): the cube's footprint 10-70 mm beyond the bottle's
+    left = _d3_trial({"kind": "relation", "relation": "left of", "anchor": 2})
+    good = judge.judge(left, _mon(objects_final=_final((0.30, -0.1 + 0.035 + 0.0225 + 0.03, 0.0225)), events=ev), 0, "")
+    assert good["success"]
+    wrong_side = judge.judge(left, _mon(objects_final=_final((0.30, -0.1 - 0.035 - 0.0225 - 0.03, 0.0225)), events=ev), 0, "")
+    assert wrong_side["failure_mode"] == "placement"
+
+
+def test_classify_error_maps_the_daemons_statuses():
+    c = judge.classify_error
+    assert c("stopped_stale_state: no joint state within 100 ms", []) == "stale_state"
+    assert c("task: the approach above the cube is blocked or out of reach", []) == "blocked_grasp"
+    assert c("plan: no path found", []) == "planning"
+    assert c("task: cannot place: container full", []) == "planning"
+    assert c("grasp missed: the gripper holds nothing", []) == "grasp"
+    assert c("task: 'pick up the shiny cup': unknown word 'shiny' before 'cup'", []) == "language"
+
+
+def test_wilson_interval():
+    assert report.wilson(0, 0) == (0.0, 1.0)
+    lo, hi = report.wilson(100, 100)
+    assert hi == 1.0 and 0.96 < lo < 0.97
+    lo, hi = report.wilson(50, 100)
+    assert lo < 0.5 < hi and hi - lo == pytest.approx(0.19, abs=0.01)
+
+
+def _rec(key, source, ok, mode=None, task="reach", rng="range1"):
+    return {"suite": "d2", "task": task, "range": rng, "key": key, "detection_source": source, "success": ok,
+            "failure_mode": mode, "collisions": 0, "limit_violations": 0, "trial_wall_s": 10.0, "tcp_error_mm": 2.0}
+
+
+def test_report_summary_side_by_side_and_resumable_records(tmp_path):
+    recs = [_rec("d2/reach/range1/0", "perception", True), _rec("d2/reach/range1/1", "perception", False, "no_state"),
+            _rec("d2/reach/range1/0", "oracle", True), _rec("d2/reach/range1/1", "oracle", True)]
+    p = tmp_path / "trials.jsonl"
+    p.write_text("".join(json.dumps(r) + "\n" for r in recs) + '{"cut by a ki')   # a torn last line is skipped
+    assert len(load_records(p)) == 4
+    s = report.write(tmp_path, "d2", 0)
+    c = s["sources"]["perception"]["cells"]["reach"]["range1"]
+    assert (c["k"], c["n"]) == (1, 2) and c["failure_modes"] == {"no_state": {"count": 1, "rate": 0.5}}
+    assert s["cost_of_perception"]["perception_fails_oracle_ok"] == {"no_state": 1}
+    md = (tmp_path / "summary.md").read_text()
+    assert "perception SR" in md and "oracle SR" in md and "97.5" in md
+    assert (tmp_path / "d2.png").stat().st_size > 10_000
+    first = (tmp_path / "summary.json").read_text()
+    report.write(tmp_path, "d2", 0)
+    assert (tmp_path / "summary.json").read_text() == first
