@@ -70,9 +70,9 @@ def main() -> int:
         s = json.loads((d / "summary.json").read_text()) if (d / "summary.json").exists() else {}
         check(f"{suite} summary", s.get("suite") == suite and "perception" in s.get("sources", {}), s.get("sources", {}).keys())
         check(f"{suite} summary.md and figure", (d / "summary.md").exists() and (d / f"{suite}.png").exists())
-    before = (d2 / "trials.jsonl").read_text()
-    p = run(a, "d2", 1, 0, d2, limit=2)
-    check("resume runs no trial twice", p.returncode == 0 and (d2 / "trials.jsonl").read_text() == before
+    before = (d3 / "trials.jsonl").read_text()
+    p = run(a, "d3", 1, 2, d3)
+    check("resume runs no trial twice", p.returncode == 0 and (d3 / "trials.jsonl").read_text() == before
           and "0 to run" in p.stdout)
     p = run(a, "d2", 1, 1, d2)
     check("another seed in the same directory is refused", p.returncode == 1 and "seed 0" in p.stderr, p.stderr[-200:])
