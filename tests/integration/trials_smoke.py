@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -24,9 +26,17 @@ FIELDS = ("suite", "task", "range", "instruction", "seed", "success", "failure_m
 def run(a, suite, trials, seed, out, limit=0):
     cmd = [sys.executable, "-m", "pathformer.cli", "trials", "--suite", suite, "--trials", str(trials), "--seed", str(seed),
            "--out", str(out), "--bin-dir", a.bin_dir, "--lcm-py", a.lcm_py, "--limit", str(limit)]
-    p = subprocess.run(cmd, cwd=REPO / "python_train", capture_output=True, text=True, timeout=300)
-    print(p.stdout[-3000:], p.stderr[-3000:], flush=True)
-    return p
+    # Its own process group: on a timeout the runner, the twin and the daemon go with the CLI.
+    proc = subprocess.Popen(cmd, cwd=REPO / "python_train", stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        out, err = proc.communicate(timeout=300)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGTERM)
+        out, err = proc.communicate()
+        err += "\ntrials_smoke: timed out after 300 s"
+    print(out[-3000:], err[-3000:], flush=True)
+    return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
 
 
 def main() -> int:

@@ -138,12 +138,12 @@ def main(argv=None) -> int:
     print(f"[trials] {a.suite} {source}: {len(todo)} to run ({len(done)} records already)", flush=True)
     if not todo:
         return 0
-    # The daemon keeps one request journal per cache directory and refuses a second daemon on it:
-    # each run gets its own, so that trials can run beside other stacks (and each other).
-    os.environ["PATHFORMER_CACHE"] = str(work / "cache")
     drv = _driver()
     rig_args = argparse.Namespace(bin_dir=a.bin_dir, lcm_py=a.lcm_py, out=str(work), oracle_detections=a.oracle)
     rig = drv.Rig(rig_args, "trials")
+    # The daemon keeps one request journal per cache directory and refuses a second daemon on it:
+    # the processes of each run get their own (after the rig has taken Omega from the shared cache).
+    rig.env["PATHFORMER_CACHE"] = str(work / "cache")
     drv._SIGN = (rig.signer, rig.ch["task_request"])
     try:
         for n, trial in enumerate(todo):
