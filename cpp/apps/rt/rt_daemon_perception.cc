@@ -120,6 +120,7 @@ void Daemon::PerceiveObjects(const DepthMsg& msg) {
     d.position_m = b.position_m;
     d.size_m = b.size_m;
     d.confidence = b.confidence;
+    d.colour = b.color;  // grounding needs it for "the red cup"
     dets.push_back(d);
   }
   // The reported set, logged when it changes (what the planner can name).

@@ -89,7 +89,7 @@ Status Daemon::BuildTask(const TaskMsg& task, const MapSnapshot& map, const Join
   std::vector<Detection> dets;
   for (const DetectionMsg& d : *dets_out) {
     dets.push_back({d.label, {d.position_m.x(), d.position_m.y(), d.position_m.z()},
-                    {d.size_m.x(), d.size_m.y(), d.size_m.z()}, d.confidence});
+                    {d.size_m.x(), d.size_m.y(), d.size_m.z()}, d.confidence, d.colour});
   }
   Cell start;
   MotionPlanner probe(policy_->info().lattice, nullptr, astar_.get(), ik_.get(), checker_.get(), timer_.get(), {});
