@@ -141,8 +141,9 @@ def markdown(s: dict) -> str:
     L = [f"# Trials {s['suite'].upper()} (seed {s['seed']})", ""]
     if s["suite"] == "d2":
         L += ["Success rate (%) by task and workspace range (x, y, z mm), Wilson 95 % interval; n per cell.", "",
-              "| Task | Range | " + " | ".join(f"{x} SR (n) [95 % CI]" for x in src) + " | paper (real arm) |",
-              "|---|---|" + "---|" * len(src) + "---|"]
+              "| Task | Range | " + " | ".join(f"{x} SR (n) [95 % CI]" for x in src) + " | "
+              + " | ".join(f"{x} without stale (n)" for x in src) + " | paper (real arm) |",
+              "|---|---|" + "---|" * (2 * len(src)) + "---|"]
         for task in plan.D2_TASKS:
             for rng, (x, y, z) in plan.RANGES_MM.items():
                 cells = []
@@ -150,6 +151,9 @@ def markdown(s: dict) -> str:
                     c = s["sources"][x_]["cells"][task][rng]
                     cells.append(f"{_pct(c['rate'])} ({c['n']}) [{_pct(c['wilson95'][0])}, {_pct(c['wilson95'][1])}]")
                 area = f"{rng}: x {x[0]:.0f} to {x[1]:.0f}, y {y[0]:.0f} to {y[1]:.0f}, z {z[0]:.0f} to {z[1]:.0f}"
+                for x_ in src:
+                    c = s["sources"][x_]["cells"][task][rng]["without_stale"]
+                    cells.append(f"{_pct(c['rate'])} ({c['n']})")
                 L.append(f"| {task.capitalize()} | {area} | " + " | ".join(cells) + f" | {PAPER_D2[task][rng]} |")
         L += ["", "Failure modes per cell:", ""]
         for x_ in src:
@@ -170,7 +174,8 @@ def markdown(s: dict) -> str:
                 f"{_pct(s['sources'][x][key]['rate'])} ({s['sources'][x][key]['k']}/{s['sources'][x][key]['n']})"
                 for x in src) + f" | {PAPER_D3[pk]} |")
         L.append("| Success without stale-state trials | " + " | ".join(
-            f"{_pct(s['sources'][x]['success_without_stale']['rate'])}" for x in src) + " | |")
+            f"{_pct(s['sources'][x]['success_without_stale']['rate'])} ({s['sources'][x]['success_without_stale']['k']}/"
+            f"{s['sources'][x]['success_without_stale']['n']})" for x in src) + " | |")
         L.append("| Collisions / limit violations | " + " | ".join(
             f"{s['sources'][x]['collisions']} / {s['sources'][x]['limit_violations']}" for x in src) + " | |")
         L += ["", "| Failure mode | " + " | ".join(f"{x} count (%)" for x in src) + " | paper count (%) |",
