@@ -140,7 +140,9 @@ def test_judge_d3_container_relation_and_failure_modes():
     assert amb["failure_mode"] == "mis_identification"
     occ = dict(t, injected=["occlusion"])
     assert judge.judge(occ, _mon(objects_final=_final((0.2, -0.2, 0.0225))), 1,
-                       "task: not found: cube (seen: bottle)")["failure_mode"] == "occlusion"
+                       "re-grounding: not found: cube (seen: bottle)")["failure_mode"] == "occlusion"
+    assert judge.judge(occ, _mon(objects_final=_final((0.2, -0.2, 0.0225))), 1,   # before the occluder came
+                       "task: not found: cube (seen: bottle)")["failure_mode"] == "no_state"
     # left of the bottle (+y): the cube's footprint 10-70 mm beyond the bottle's
     left = _d3_trial({"kind": "relation", "relation": "left of", "anchor": 2})
     good = judge.judge(left, _mon(objects_final=_final((0.30, -0.1 + 0.035 + 0.0225 + 0.03, 0.0225)), events=ev), 0, "")

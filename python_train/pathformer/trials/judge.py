@@ -61,7 +61,9 @@ def classify_error(err: str, injected: list[str]) -> str:
     if "timed out" in e or "timeout" in e:
         return "timeout"
     if "not found" in e or "no detections" in e or "nothing seen" in e:
-        return "occlusion" if "occlusion" in injected else "no_state"
+        # The injected occlusion starts with the first joint command, after the task was grounded:
+        # only a target lost while re-grounding can be its doing.
+        return "occlusion" if "occlusion" in injected and "re-grounding" in e else "no_state"
     if "ambiguous" in e or "cannot tell colour" in e:
         return "mis_identification"
     if "unknown word" in e or "unknown action" in e or "cannot parse" in e:
