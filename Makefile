@@ -13,7 +13,7 @@ STAMPS := $(ROOT)/.stamps
 JOBS ?= $(shell nproc)
 export PATHFORMER_CACHE ?= $(ROOT)/.cache/pathformer
 
-.PHONY: all setup apt venv ort build test test-python test-cpp test-sanitize demo clean corpus-full security-table real-cell view-test fuzz-build fuzz fuzz-smoke
+.PHONY: all setup apt venv ort build test test-python test-cpp test-sanitize demo clean corpus-full security-table real-cell view-test fuzz-build fuzz fuzz-smoke soak
 
 all: build
 
@@ -104,6 +104,14 @@ demo: build
 security-table: build
 	bash tests/integration/netns_run.sh $(VPY) tests/integration/driver.py --suite security --attempts 10000 \
 	  --bin-dir $(BUILD)/cpp/apps/rt --lcm-py $(BUILD)/generated/python --out $(ROOT)/out/security-table
+
+# The soak (tests/integration/soak.py, docs/soak.md): the twin and the daemon over real LCM for
+# DURATION seconds of mixed traffic (reaches, pick-and-place, queueing, preemption, e-stops, bad
+# messages); summary in out/soak/soak_summary.{json,md}; exit 1 when an invariant fails.
+DURATION ?= 3600
+soak: build
+	bash tests/integration/netns_run.sh $(VPY) tests/integration/soak.py --duration $(DURATION) \
+	  --bin-dir $(BUILD)/cpp/apps/rt --lcm-py $(BUILD)/generated/python --out $(ROOT)/out/soak
 
 # The full D1 corpus (53,755 trajectories, seed 0).
 corpus-full: $(STAMPS)/venv

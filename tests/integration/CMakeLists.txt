@@ -13,6 +13,16 @@ foreach(suite reach pickplace faults events freshness crash security calibcollec
   set_tests_properties(integration_${suite} PROPERTIES TIMEOUT 400 LABELS integration RUN_SERIAL TRUE)
 endforeach()
 
+# The CI-length soak (soak.py; `make soak` runs it for an hour): the same invariants, 75 s of mixed
+# traffic. Its RSS / fd tolerance is 25 %, not the hour's 5 %: 25 s after the start the daemon's
+# occupancy map and ONNX Runtime's arenas are still filling (measured: about +6 % RSS over the next
+# 60 s of a short run on a loaded host, flat over an hour), so 5 % would fail on warm-up, not on a
+# leak; a per-request leak of any size still shows (75 s carry > 60 requests and > 400 bad messages).
+add_test(NAME integration_soak
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/netns_run.sh ${PATHFORMER_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/soak.py
+                 --duration 75 --warmup 25 --growth-tolerance 0.25 ${_common})
+set_tests_properties(integration_soak PROPERTIES TIMEOUT 400 LABELS integration RUN_SERIAL TRUE)
+
 # The real cell's software through the vendors' SDKs (driver_real.py): pathformer-xarm over
 # xarm-python-sdk against the controller stand-in, pathformer-camera over pyrealsense2. The camera
 # replay and the dry run are short and run with `make test`; the fault suite (its reaction times
