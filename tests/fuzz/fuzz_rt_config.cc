@@ -12,14 +12,20 @@
 
 namespace {
 
+// In memory (/dev/shm, a tmpfs) where there is one: a file on /tmp costs a block-device write per
+// input, which made this target run at a few dozen inputs a second on a busy disk.
 std::string TempPath() {
   static std::string path = [] {
-    char tmpl[] = "/tmp/pathformer_fuzz_rt_config_XXXXXX";
+    const bool shm = access("/dev/shm", W_OK) == 0;
+    std::string s = std::string(shm ? "/dev/shm" : "/tmp") + "/pathformer_fuzz_rt_config_XXXXXX";
+    char* tmpl = s.data();
     const int fd = mkstemp(tmpl);
     if (fd < 0) std::abort();
     close(fd);
-    return std::string(tmpl);
+    return s;
   }();
+  static const int registered = std::atexit([] { unlink(path.c_str()); });
+  (void)registered;
   return path;
 }
 
