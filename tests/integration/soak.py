@@ -13,8 +13,8 @@ that every request sent is known exactly. Invariants (exit 1 when one fails):
   every request sent reached a terminal status on the bus (ok / failed / rejected) and a terminal
   record in the daemon's journal; no bad message was admitted; collisions 0, joint-limit and
   velocity violations 0 (the twin's monitor); both processes alive to the end; the e-stops were
-  honoured and the unauthenticated clears refused; RSS and open file descriptors of every process
-  grew by at most --growth-tolerance between a sample after --warmup seconds and the end; the
+  honoured and the unauthenticated clears refused; RSS and open file descriptors of the daemon and
+  the twin grew by at most --growth-tolerance between a sample after --warmup seconds and the end; the
   success rate of the tasks at least --min-success (not counted: those stopped on purpose by an
   e-stop or a preemption, and, reported apart, those the joint-state watchdog stopped because the
   twin's joint states came late on a loaded host).
@@ -80,8 +80,8 @@ class StatusTap:
             return
         now = time.monotonic()
         with self.lock:
-            if m.state == 4 and self.last_state != 4:
-                self.stale_stops.append((now, m.error_message))
+            if m.state == 4 and self.last_state != 4:   # the cause, if this status states one
+                self.stale_stops.append((now, m.error_message if "joint state" in m.error_message else ""))
             self.last_state = m.state
             if m.result in TERMINAL and m.request_id not in self.terminal:
                 self.terminal[m.request_id] = (now, m.result, m.error_message)
@@ -428,7 +428,7 @@ def main() -> int:
     success_ex_wd = ok / (counted - watchdog_failed) if counted > watchdog_failed else 0.0
     stale_causes: dict[str, int] = {}
     for _, msg in tap.stale_stops:
-        c = re.sub(r"[-\d.]+", "#", msg)[:90] or "(no message)"
+        c = re.sub(r"[-\d.]+", "#", msg)[:90] or "(the stop's status named no cause)"
         stale_causes[c] = stale_causes.get(c, 0) + 1
     timeline = [{"rid": rid, "kind": v["kind"], "what": v["what"],
                  "t_sent_twin_s": round(v["t_sent"] - t_twin, 2),
@@ -445,6 +445,8 @@ def main() -> int:
         procs[name] = {"rss_kb": growth(sampler.series[name], "rss_kb", warmup, end.get(name)),
                        "fds": growth(sampler.series[name], "fds", warmup, end.get(name)),
                        "threads": growth(sampler.series[name], "threads", warmup, end.get(name))}
+        if name == "client":
+            continue   # reported, not judged: the driver keeps every status and request by design
         for key in ("rss_kb", "fds"):
             g = procs[name][key]
             grow_ok = grow_ok and g is not None and g["growth"] <= args.growth_tolerance
