@@ -13,7 +13,7 @@ STAMPS := $(ROOT)/.stamps
 JOBS ?= $(shell nproc)
 export PATHFORMER_CACHE ?= $(ROOT)/.cache/pathformer
 
-.PHONY: all setup apt venv ort build test test-python test-cpp test-sanitize demo clean corpus-full security-table real-cell view-test fuzz-build fuzz fuzz-smoke trials
+.PHONY: all setup apt venv ort build test test-python test-cpp test-sanitize demo clean corpus-full security-table real-cell view-test fuzz-build fuzz fuzz-smoke trials soak
 
 all: build
 
@@ -118,6 +118,14 @@ trials: build
 	  $(VPY) -m pathformer.cli trials --suite d2 --trials $(TRIALS_D2) --seed $(TRIALS_SEED) --out $(TRIALS_OUT)/d2 $$src || exit 1; \
 	  $(VPY) -m pathformer.cli trials --suite d3 --trials $(TRIALS_D3) --seed $(TRIALS_SEED) --out $(TRIALS_OUT)/d3 $$src || exit 1; \
 	done
+
+# The soak (tests/integration/soak.py, docs/soak.md): the twin and the daemon over real LCM for
+# DURATION seconds of mixed traffic (reaches, pick-and-place, queueing, preemption, e-stops, bad
+# messages); summary in out/soak/soak_summary.{json,md}; exit 1 when an invariant fails.
+DURATION ?= 3600
+soak: build
+	bash tests/integration/netns_run.sh $(VPY) tests/integration/soak.py --duration $(DURATION) \
+	  --bin-dir $(BUILD)/cpp/apps/rt --lcm-py $(BUILD)/generated/python --out $(ROOT)/out/soak
 
 # The full D1 corpus (53,755 trajectories, seed 0).
 corpus-full: $(STAMPS)/venv
