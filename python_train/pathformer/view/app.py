@@ -25,6 +25,10 @@ from ..sim import lcm_types
 from ..sim.config import load_config
 from ..sim.mjcf import TABLE_HALF_M
 from .commands import CommandError, Commander
+from .foxglove_bridge import DEFAULT_PORT as FOXGLOVE_PORT
+from .foxglove_bridge import FoxgloveBridge
+from .record import Recorder, channel_types, read_recording
+from .replay import Player, handlers
 from .state import RESULT_NAMES, STATE_NAMES, ViewConfig, ViewState
 
 RENDER_HZ = 20.0             # scene updates per second pushed to the browsers
@@ -42,22 +46,39 @@ def _fmt_q(q) -> str:
 
 class View:
     def __init__(self, host: str, port: int, key_id: str | None, lcm_url: str | None = None,
-                 cfg: ViewConfig = ViewConfig(), urdf: Path | None = None):
-        import lcm
+                 cfg: ViewConfig = ViewConfig(), urdf: Path | None = None, record: Path | None = None,
+                 replay: Path | None = None, foxglove_port: int | None = None, foxglove_host: str = "127.0.0.1"):
         import viser
         from viser.extras import ViserUrdf
 
         self.cfg_lcm = load_config(None)
         self.ch = self.cfg_lcm.channels
         lcm_types.load()
-        self.state = ViewState(cfg, robot.load_chain(urdf))
-        self.lc = lcm.LCM(lcm_url or self.cfg_lcm.lcm_url)
-        subs = {self.ch.joint_state: self.state.on_joint_state, self.ch.joint_command: self.state.on_joint_command,
-                self.ch.depth_frame: self.state.on_depth, self.ch.detections: self.state.on_detections,
-                self.ch.plan: self.state.on_plan, self.ch.status: self.state.on_status, self.ch.estop: self.state.on_estop}
-        for name, fn in subs.items():
-            s = self.lc.subscribe(name, lambda _ch, data, fn=fn: fn(data))
-            s.set_queue_capacity(self.cfg_lcm.queue.length * 4)
+        self.chain = robot.load_chain(urdf)
+        self.view_cfg = cfg
+        self.recorder = self.bridge = self.player = self.lc = None
+        self.recording = None
+        self.clients = {"connected": 0, "disconnected": 0, "last": ""}
+        self._clients_lock = threading.Lock()
+        if replay is not None:
+            # A replay never touches the bus: no LCM, no commands, no recording.
+            self.recording = read_recording(replay, self.ch)
+            print(f"pathformer-view: replay {self.recording.summary()}", file=sys.stderr, flush=True)
+            self.player = Player(self.recording, lambda clock: ViewState(cfg, self.chain, clock=clock), self._swap_state)
+            self.state = self.player.state
+            key_id = None
+        else:
+            import lcm
+            self.state = ViewState(cfg, self.chain)
+            self._handlers = handlers(self.state)
+            self.lc = lcm.LCM(lcm_url or self.cfg_lcm.lcm_url)
+            for key, (name, _t) in channel_types(self.ch).items():
+                s = self.lc.subscribe(name, lambda _ch, data, key=key: self._on_lcm(key, data))
+                s.set_queue_capacity(self.cfg_lcm.queue.length * 4)
+            if record is not None:
+                self.recorder = Recorder(record, self.ch, depth_max_hz=cfg.record_depth_max_hz)
+            if foxglove_port is not None:
+                self.bridge = FoxgloveBridge(self.ch, foxglove_host, foxglove_port, depth_max_hz=cfg.depth_max_hz)
         self.commander = Commander(self.lc, self.ch, key_id) if key_id else None
         self.stop = False
 
@@ -81,6 +102,36 @@ class View:
         self._build_gui()
         self._drawn = {}
         self._drawn_q = None        # (utime, q, gripper) of the pose last drawn
+        self.server.on_client_connect(self._on_connect)
+        self.server.on_client_disconnect(self._on_disconnect)
+
+    # ---- sources: the bus (live) or a recording (replay)
+    def _on_lcm(self, key: str, data: bytes) -> None:
+        for sink in (self.recorder, self.bridge):
+            if sink is not None:
+                sink.on_message(key, data)          # never raise (their own guards)
+        h = self._handlers.get(key)
+        if h is not None:
+            h(data)
+
+    def _swap_state(self, state: ViewState) -> None:
+        """A replay seek: a new state, everything redrawn from it."""
+        self.state = state
+        self._drawn = {}
+        self._drawn_q = None
+
+    def _on_connect(self, client) -> None:
+        with self._clients_lock:
+            self.clients["connected"] += 1
+
+    def _on_disconnect(self, client) -> None:
+        # A browser closing, reloading or losing its network mid-stream: counted and shown, the
+        # view keeps serving the others (viser drops that client's queue).
+        with self._clients_lock:
+            self.clients["connected"] -= 1
+            self.clients["disconnected"] += 1
+            self.clients["last"] = time.strftime("%H:%M:%S")
+        print(f"pathformer-view: browser {client.client_id} disconnected", file=sys.stderr, flush=True)
 
     # ---- the page's panel and controls
     def _build_gui(self) -> None:
@@ -97,7 +148,17 @@ class View:
             self.btn_estop = g.add_button("E-STOP", color="red")
             self.btn_clear = g.add_button("Clear e-stop")
             self.md_cmd = g.add_markdown("commands: " + ("signed as key `%s`" % self.commander.key_id if self.commander
+                                                         else "disabled (a replay)" if self.player
                                                          else "disabled (started with --read-only)"))
+        if self.player is not None:
+            with g.add_folder("Replay"):
+                self.md_replay = g.add_markdown(self.recording.summary().replace("CUT SHORT", "**CUT SHORT**"))
+                self.sl_time = g.add_slider("Time (s)", 0.0, max(self.player.duration_s, 0.1), 0.1, 0.0)
+                self.btn_play = g.add_button("Play / pause")
+                self.dd_speed = g.add_dropdown("Speed", ("0.25", "0.5", "1", "2", "4"), initial_value="1")
+            self.sl_time.on_update(lambda e: self.player.seek(self.sl_time.value) if e.client is not None else None)
+            self.btn_play.on_click(lambda _e: self.player.toggle())
+            self.dd_speed.on_update(lambda _e: setattr(self.player, "speed", float(self.dd_speed.value)))
         with g.add_folder("Arm"):
             self.md_arm = g.add_markdown("")
         with g.add_folder("Bus", expand_by_default=False):
@@ -154,6 +215,8 @@ class View:
                 pts, rgb = st.points
             if len(pts):
                 self.cloud.points, self.cloud.colors, self.cloud.visible = pts, rgb, True
+            else:
+                self.cloud.visible = False
             self._drawn["cloud"] = v.get("cloud")
         if v.get("plan") != self._drawn.get("plan"):
             with st.lock:
@@ -168,10 +231,11 @@ class View:
         if v.get("trail") != self._drawn.get("trail"):
             with st.lock:
                 trail = np.array(st.trail)
+            if self.trail_h is not None:
+                self.trail_h.remove()
+                self.trail_h = None
             if len(trail) >= 2:
                 seg = np.stack([trail[:-1], trail[1:]], axis=1)
-                if self.trail_h is not None:
-                    self.trail_h.remove()
                 self.trail_h = self.server.scene.add_line_segments("/trail", seg, TRAIL_RGB, thickness=3.0,
                                                                    thickness_units="screen")
             self._drawn["trail"] = v.get("trail")
@@ -182,6 +246,13 @@ class View:
             self._drawn["det"] = v.get("det")
         self._draw_panels()
         self._draw_arm_panel(q_cmd)
+        if self.player is not None:
+            p = self.player
+            self.sl_time.value = round(p.position_s, 1)    # client None: not taken for a seek
+            self.md_replay.content = (self.recording.summary().replace("CUT SHORT", "**CUT SHORT**") +
+                                      f"  \n**t** = {p.position_s:.1f} / {p.duration_s:.1f} s, "
+                                      + ("playing" if p.playing else "end of recording" if p.at_end else "paused")
+                                      + f" x{p.speed:g}")
 
     def _draw_arm_panel(self, q_cmd) -> None:
         # The page states the joint state it draws (tests read it back; operators read the numbers).
@@ -238,11 +309,23 @@ class View:
         c = st.counters()
         rows = [f"| {ch} | {d['received']} | {d['accepted']} | {sum(d['rejected'].values())} |" for ch, d in c.items()]
         bad = [f"{ch}: {d['rejected']} — {d['last_error']}" for ch, d in c.items() if d["rejected"]]
+        with self._clients_lock:
+            cl = dict(self.clients)
+        extra = [f"**browsers**: {cl['connected']} connected, {cl['disconnected']} disconnected"
+                 + (f" (last at {cl['last']})" if cl["last"] else "")]
+        if self.recorder is not None:
+            n = sum(c["recorded"] for c in self.recorder.counts.values())
+            extra.append(f"**recording** `{self.recorder.path}`: {n} messages"
+                         + (f", ERROR {self.recorder.error}" if self.recorder.error else ""))
+        if self.bridge is not None:
+            extra.append(f"**foxglove** ws://…:{self.bridge.port}: {sum(self.bridge.published.values())} published"
+                         + (f", ERROR {self.bridge.error}" if self.bridge.error else ""))
         self.md_bus.content = ("| channel | received | drawn | rejected |\n|---|---|---|---|\n" + "\n".join(rows) +
-                               ("\n\n**rejected**: " + "; ".join(bad) if bad else ""))
+                               ("\n\n**rejected**: " + "; ".join(bad) if bad else "") + "\n\n" + "  \n".join(extra))
 
     def run(self, duration_s: float | None = None) -> None:
-        th = threading.Thread(target=self._lcm_loop, name="lcm", daemon=True)
+        th = threading.Thread(target=self._lcm_loop if self.player is None else self.player.run,
+                              name="source", daemon=True)
         th.start()
         period = 1.0 / RENDER_HZ
         t_end = None if duration_s is None else time.monotonic() + duration_s
@@ -259,7 +342,15 @@ class View:
             if time.monotonic() - next_t > 1.0:
                 next_t = time.monotonic()
         self.stop = True
+        if self.player is not None:
+            self.player.stop = True
         th.join(timeout=1)
+        if self.recorder is not None:
+            self.recorder.close()
+            print(f"pathformer-view: recorded {self.recorder.path} ({self.recorder.path.stat().st_size} bytes)",
+                  file=sys.stderr, flush=True)
+        if self.bridge is not None:
+            self.bridge.stop()
         self.server.stop()
 
 
@@ -272,12 +363,24 @@ def main(argv=None) -> int:
     ap.add_argument("--lcm-url", default=None, help="override lcm_url of config/lcm_channels.yaml")
     ap.add_argument("--depth-stride", type=int, default=ViewConfig.depth_stride_px)
     ap.add_argument("--duration-s", type=float, default=None, help="exit after this long (tests, benchmarks)")
+    ap.add_argument("--record", type=Path, default=None, metavar="FILE.mcap", help="record the bus while serving")
+    ap.add_argument("--record-depth-max-hz", type=float, default=ViewConfig.record_depth_max_hz)
+    ap.add_argument("--replay", type=Path, default=None, metavar="FILE.mcap",
+                    help="play a recording into the page (no bus, no commands)")
+    ap.add_argument("--foxglove", action="store_true", help="also serve the bus on a Foxglove WebSocket server")
+    ap.add_argument("--foxglove-port", type=int, default=FOXGLOVE_PORT)
     a = ap.parse_args(argv)
     if a.depth_stride < 1:
         ap.error("--depth-stride must be >= 1")
+    if a.replay is not None and (a.record is not None or a.foxglove):
+        ap.error("--replay plays a file: it cannot --record or --foxglove")
+    if a.replay is not None and not a.replay.is_file():
+        ap.error(f"--replay {a.replay}: no such file")
     try:
         view = View(a.host, a.port, None if a.read_only else a.key_id, a.lcm_url,
-                    ViewConfig(depth_stride_px=a.depth_stride))
+                    ViewConfig(depth_stride_px=a.depth_stride, record_depth_max_hz=a.record_depth_max_hz),
+                    record=a.record, replay=a.replay, foxglove_port=a.foxglove_port if a.foxglove else None,
+                    foxglove_host=a.host)
     except Exception as e:
         print(f"pathformer-view: {type(e).__name__}: {e}", file=sys.stderr)
         return 1
@@ -286,7 +389,9 @@ def main(argv=None) -> int:
         view.stop = True
     signal.signal(signal.SIGINT, _stop)
     signal.signal(signal.SIGTERM, _stop)
-    print(f"pathformer-view: serving http://{a.host}:{a.port}", flush=True)
+    print(f"pathformer-view: serving http://{a.host}:{a.port}" + (f", replaying {a.replay}" if a.replay else "")
+          + (f", recording to {a.record}" if a.record else "")
+          + (f", Foxglove on ws://{a.host}:{view.bridge.port}" if view.bridge else ""), flush=True)
     view.run(a.duration_s)
     return 0
 

@@ -35,6 +35,7 @@ class ViewConfig:
     depth_stride_px: int = 4          # every n-th pixel in u and v becomes a point (320x240 -> 4,800)
     depth_max_hz: float = 2.0         # frames decoded for the cloud at most this often (others counted, skipped)
     depth_max_range_m: float = 2.0    # farther returns are dropped from the cloud
+    record_depth_max_hz: float = 1.0  # depth frames kept in a recording at most this often (size)
 
 
 def _quat_xyzw_to_matrix(q) -> np.ndarray:
@@ -114,8 +115,9 @@ class ChannelStats:
 class ViewState:
     """The latest of everything, with versions; see the module comment for the thread model."""
 
-    def __init__(self, cfg: ViewConfig = ViewConfig(), chain=None):
+    def __init__(self, cfg: ViewConfig = ViewConfig(), chain=None, clock=time.monotonic):
         self.cfg = cfg
+        self.clock = clock                  # seconds; a replay passes the recording's time
         self.lock = threading.Lock()
         self.stats: dict[str, ChannelStats] = collections.defaultdict(ChannelStats)
         self.version: collections.Counter = collections.Counter()
@@ -129,7 +131,7 @@ class ViewState:
         self.plan = None                    # (request_id, waypoints [N, 3], cells [M, 3], used_fallback)
         self.status = None                  # decoded status_t
         self.log_lines: collections.deque = collections.deque(maxlen=MAX_LOG_LINES)
-        self.estop_seen = None              # (engage, source, monotonic time) of the latest estop_t on the bus
+        self.estop_seen = None              # (engage, source, clock time) of the latest estop_t on the bus
         self.trail: collections.deque = collections.deque(maxlen=TRAIL_MAX_POINTS)
         self._chain = chain
 
@@ -167,7 +169,7 @@ class ViewState:
 
     def on_depth(self, data: bytes) -> None:
         def f(d):
-            now = time.monotonic()
+            now = self.clock()
             if now - self._last_cloud_t < 1.0 / self.cfg.depth_max_hz:
                 return False
             m, z = messages.decode_depth_frame(d)
@@ -209,7 +211,7 @@ class ViewState:
     def on_estop(self, data: bytes) -> None:
         def f(d):
             m = messages.decode_estop(d)
-            self.estop_seen = (bool(m.engage), m.source, time.monotonic())
+            self.estop_seen = (bool(m.engage), m.source, self.clock())
             self.version["status"] += 1
         self._guarded("estop", f, data)
 
