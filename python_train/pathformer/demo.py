@@ -6,8 +6,10 @@
    multicast only; if namespaces are not allowed, the host loopback with ttl=0, and it says so),
    then a scripted session through pathformer_cmd: a millimetre reach, a pick-and-place from text
    with an injected slip at the grasp (the daemon re-grounds the place), and a final reach. Prints
-   progress and a result table, writes out/demo-trajectory.png (executed TCP path over the scene)
-   and out/demo-session.json, and shuts everything down.
+   progress and a result table, writes out/demo-trajectory.png (executed TCP path over the scene),
+   out/demo-session.json and the session's bus traffic as out/demo-session.mcap (pathformer.view.record;
+   play it with `pathformer-view --replay out/demo-session.mcap` or open it in Foxglove), and shuts
+   everything down.
 """
 from __future__ import annotations
 
@@ -187,6 +189,10 @@ def session(transport: str) -> int:
         logs.append(open(OUT / "demo-daemon.log", "w"))
         daemon = subprocess.Popen([str(rt), "--omega", str(omega)], env=env, stdout=logs[-1], stderr=subprocess.STDOUT)
         procs.append(daemon)
+        logs.append(open(OUT / "demo-record.log", "w"))
+        recorder = subprocess.Popen([sys.executable, "-m", "pathformer.view.record", str(OUT / "demo-session.mcap")],
+                                    cwd=REPO / "python_train", env=env, stdout=logs[-1], stderr=subprocess.STDOUT)
+        procs.append(recorder)
         end = time.monotonic() + 60
         while time.monotonic() < end and not any(m.state == 0 for _, m in rec.status):
             time.sleep(0.1)
@@ -217,9 +223,9 @@ def session(transport: str) -> int:
                          "fallback": "fallback" in final, "replans": final.split(" re-plans")[0].split(", ")[-1]
                          if " re-plans" in final else "-", "detail": final[-160:]})
         # Shut down: the twin writes its monitor summary on SIGTERM.
-        for pr in (daemon, twin):
+        for pr in (daemon, twin, recorder):
             pr.send_signal(signal.SIGINT if pr is daemon else signal.SIGTERM)
-        for pr in (daemon, twin):
+        for pr in (daemon, twin, recorder):
             try:
                 pr.wait(timeout=20)
             except subprocess.TimeoutExpired:
@@ -246,6 +252,10 @@ def session(transport: str) -> int:
         (OUT / "demo-session.json").write_text(json.dumps({"transport": transport, "steps": rows, "monitor": {
             k: mon.get(k) for k in ("collisions", "joint_limit_violations", "velocity_violations")}}, indent=1))
         log(f"wrote {OUT / 'demo-trajectory.png'} and {OUT / 'demo-session.json'}")
+        mcap_path = OUT / "demo-session.mcap"
+        if mcap_path.exists():
+            log(f"recorded the bus: {mcap_path} ({mcap_path.stat().st_size / 1e6:.1f} MB); "
+                f"replay: pathformer-view --replay {mcap_path}")
         return 0 if all(r["ok"] for r in rows) else 1
     finally:
         rec.close()

@@ -57,6 +57,7 @@ class Taps:
         self.js: dict[int, np.ndarray] = {}
         self.js_order: list[tuple[float, int]] = []
         self.cmds: list[float] = []
+        self.cmd_utimes: list[int] = []
         self.estops: list[tuple[float, bool, str]] = []
         self.lc.subscribe(rig.ch["joint_state"], self._js).set_queue_capacity(0)
         self.lc.subscribe(rig.ch["joint_command"], self._cmd).set_queue_capacity(0)
@@ -83,8 +84,13 @@ class Taps:
                 del self.js_order[:30000]
 
     def _cmd(self, ch, data):
+        try:
+            u = self.t.joint_command_t.decode(data).utime
+        except Exception:
+            return
         with self.lock:
             self.cmds.append(time.monotonic())
+            self.cmd_utimes.append(int(u))
 
     def _estop(self, ch, data):
         try:
@@ -129,6 +135,34 @@ def _drawn(page):
     return int(m.group(1)), np.array([float(v) for v in m.group(2).split()])
 
 
+# Records in the page every pose the Arm panel says it draws, as the DOM changes (no polling from
+# here: on a loaded host a poll from the test sees only a few of them).
+OBSERVE_DRAWN = """() => {
+  window.__drawn = [];
+  const re = /measured \\(drawn\\) utime=(\\d+) q=([-+0-9. ]+)/;
+  let last = null;
+  const note = () => {
+    const m = (document.body.textContent || "").match(re);
+    if (m && m[1] !== last) { last = m[1]; window.__drawn.push([performance.now(), m[1], m[2].trim()]); }
+  };
+  new MutationObserver(note).observe(document.body, {subtree: true, childList: true, characterData: true});
+  note();
+}"""
+
+
+def _drawn_log(page) -> list[tuple[int, np.ndarray]]:
+    return [(int(u), np.array([float(v) for v in q.split()])) for _, u, q in page.evaluate("window.__drawn")]
+
+
+def _daemon_estop_utime(log_path: Path) -> int | None:
+    """The daemon's own time (us) of handling the e-stop: its estop_engaged log line (ms resolution)."""
+    m = None
+    for line in log_path.read_text(errors="replace").splitlines():
+        if "event=estop_engaged" in line and 'source="pathformer-view"' in line:
+            m = re.search(r" t=(\d+\.\d+)", line)
+    return None if m is None else int(round(float(m.group(1)) * 1e6))
+
+
 def _pixels_vary(png: bytes) -> tuple[bool, int]:
     import io
     from PIL import Image
@@ -161,7 +195,9 @@ def run(rig, args) -> dict:
     rig.start_twin(scene_json=SCENE)
     rig.start_daemon()
     view_log = open(rig.out / "view_view.log", "w")
-    view = subprocess.Popen([sys.executable, "-m", "pathformer.view", "--port", str(PORT), "--key-id", "cmd"],
+    session_mcap = rig.out / "view_session.mcap"
+    view = subprocess.Popen([sys.executable, "-m", "pathformer.view", "--port", str(PORT), "--key-id", "cmd",
+                             "--record", str(session_mcap)],
                             cwd=REPO / "python_train", env=rig.env, stdout=view_log, stderr=subprocess.STDOUT)
     console: list[tuple[str, str]] = []
     try:
@@ -179,6 +215,7 @@ def run(rig, args) -> dict:
             page.wait_for_function("document.body.innerText.includes('measured (drawn) utime=')",
                                    timeout=PAGE_TIMEOUT_MS)
             res["figures"]["page_load_s"] = round(time.monotonic() - t0, 1)
+            page.evaluate(OBSERVE_DRAWN)
             shot = page.locator("canvas").first.screenshot(timeout=PAGE_TIMEOUT_MS)
             vary, colours = _pixels_vary(shot)
             check("canvas_renders", vary, distinct_colours=colours)
@@ -195,7 +232,7 @@ def run(rig, args) -> dict:
             box.fill(INSTRUCTION)
             box.press("Enter")
             cpu0, t_cpu0 = _proc_cpu_s(view.pid), time.monotonic()
-            samples, shot_saved, rids, final = [], False, [], None
+            shot_saved, rids, final = False, [], None
             for attempt in range(1 + driver.MAX_RESENDS):   # resent only after a stale-state trip (load)
                 page.get_by_role("button", name="Send task", exact=True).dispatch_event("click")
                 page.wait_for_function("(n) => (document.body.innerText.match(/sent task request [0-9]+/g) || [])"
@@ -203,36 +240,37 @@ def run(rig, args) -> dict:
                                        arg=str(rids[-1]) if rids else "none", timeout=30_000)
                 rid = int(re.search(r"sent task request (\d+)", page.inner_text("body")).group(1))
                 rids.append(rid)
-                # While it runs: the drawn pose equals a joint state the twin published, and moves.
                 end = time.monotonic() + 120
                 final = None
                 while time.monotonic() < end:
-                    d = _drawn(page)
-                    if d is not None:
-                        with taps.lock:
-                            q_bus = taps.js.get(d[0])
-                        samples.append((d[0], d[1], q_bus))
                     st = [m for _, m in rig.bus.statuses_of(rid)]
-                    if not shot_saved and any(m.state == 2 for m in st) and samples:
+                    if not shot_saved and any(m.state == 2 for m in st):
                         time.sleep(1.0)
                         page.screenshot(path=str(rig.out / "view_midtask.png"), timeout=PAGE_TIMEOUT_MS)
                         shot_saved = True
                     final = next((m for m in st if m.result != 0), None)
                     if final is not None:
                         break
-                    time.sleep(0.1)
+                    time.sleep(0.05)
                 if final is None or final.result == 1 or "joint state" not in final.error_message:
                     break
                 rig.watchdog_trips.append({"task": INSTRUCTION, "attempt": attempt + 1, "last": final.error_message})
                 log("watchdog trip, resending from the page", final.error_message)
                 time.sleep(1.0)
+            # Every pose the page said it drew (recorded in the page as the DOM changed, however late
+            # the browser got to it) against the joint state the twin published with that utime.
+            time.sleep(0.5)
+            drawn = _drawn_log(page)
+            with taps.lock:
+                samples = [(u, q, taps.js.get(u)) for u, q in drawn]
             res["figures"]["view_cpu_percent_streaming"] = round(
                 100.0 * (_proc_cpu_s(view.pid) - cpu0) / (time.monotonic() - t_cpu0), 1)
             res["figures"]["view_rss_mb"] = round(_rss_mb(view.pid), 1)
             matched = [s for s in samples if s[2] is not None]
             exact = [s for s in matched if np.max(np.abs(s[1] - s[2])) <= 6e-5]   # printed with 4 decimals
             distinct = len({tuple(np.round(s[1], 3)) for s in matched})
-            check("drawn_pose_is_a_published_joint_state", len(matched) >= 3 and len(exact) == len(matched),
+            check("drawn_pose_is_a_published_joint_state", len(matched) >= 3 and len(exact) == len(matched)
+                  and len(matched) >= 0.9 * len(samples),
                   samples=len(samples), matched=len(matched), exact=len(exact))
             check("drawn_pose_follows_the_arm", distinct >= 3, distinct_poses=distinct)
             check("midtask_screenshot", shot_saved and (rig.out / "view_midtask.png").stat().st_size > 10_000)
@@ -244,6 +282,18 @@ def run(rig, args) -> dict:
                   and got[0].get("instruction") == INSTRUCTION, journal=got[:1])
             check("twin_executed_task", final is not None and final.result == 1,
                   result=None if final is None else final.result, error=None if final is None else final.error_message)
+
+            # A second browser that goes away mid-stream: the view says so and keeps serving the first.
+            page2 = browser.new_page(viewport={"width": 640, "height": 400})
+            page2.goto(f"http://127.0.0.1:{PORT}", timeout=PAGE_TIMEOUT_MS)
+            page2.wait_for_function("document.body.innerText.includes('measured (drawn) utime=')", timeout=PAGE_TIMEOUT_MS)
+            page.wait_for_function("document.body.textContent.includes('browsers: 2 connected')", timeout=30_000)
+            page2.close()
+            page.wait_for_function("document.body.textContent.includes('browsers: 1 connected, 1 disconnected')",
+                                   timeout=30_000)
+            n_drawn = page.evaluate("window.__drawn.length")
+            page.wait_for_function("(n) => window.__drawn.length > n + 3", arg=n_drawn, timeout=30_000)
+            check("browser_disconnect_shown_and_view_keeps_serving", view.poll() is None)
 
             # E-STOP mid-motion: the daemon's commands stop within one servo period of the estop_t.
             period_s = 1.0 / rig.cfg_servo_hz if hasattr(rig, "cfg_servo_hz") else 0.01
@@ -269,16 +319,27 @@ def run(rig, args) -> dict:
                 with taps.lock:
                     t_e = next((t for t, engage, src in taps.estops if engage and src == "pathformer-view"), None)
                 time.sleep(0.01)
+            # The daemon's own time of handling the e-stop (its log line), against the utime it put on
+            # its joint commands: independent of when this process or the browser got scheduled.
+            daemon_log = rig.out / "view_daemon.log"
+            u_d = None
+            end = time.monotonic() + 10
+            while time.monotonic() < end and u_d is None:
+                u_d = _daemon_estop_utime(daemon_log)
+                time.sleep(0.05)
             time.sleep(1.0)
             with taps.lock:
-                after = [t for t in taps.cmds if t_e is not None and t > t_e]
-                before = [t for t in taps.cmds if t_e is not None and t_e - 0.05 <= t <= t_e]
+                cmd_u = list(taps.cmd_utimes)
                 js_after = [taps.js[u] for t, u in taps.js_order if t_e is not None and t > t_e + 0.5]
-            last_after_ms = (max(after) - t_e) * 1e3 if after else 0.0
-            check("estop_stops_commands_within_one_period", streamed and t_e is not None and bool(before)
-                  and last_after_ms <= period_s * 1e3, last_command_after_ms=round(last_after_ms, 2),
-                  command_period_ms=period_s * 1e3, commands_in_50ms_before=len(before))
-            res["figures"]["estop_last_command_after_ms"] = round(last_after_ms, 2)
+            log_res_us = 1000                       # the log line's time has millisecond resolution
+            after = [u for u in cmd_u if u_d is not None and u > u_d - log_res_us]
+            before = [u for u in cmd_u if u_d is not None and u_d - 50_000 <= u <= u_d]
+            last_after_ms = (max(after) - u_d) / 1e3 if after else 0.0
+            check("estop_stops_commands_within_one_period", streamed and u_d is not None and bool(before)
+                  and last_after_ms <= (period_s * 1e6 + log_res_us) / 1e3, last_command_after_ms=round(last_after_ms, 2),
+                  command_period_ms=period_s * 1e3, commands_in_50ms_before=len(before),
+                  daemon_estop_utime=u_d)
+            res["figures"]["estop_last_command_after_daemon_ms"] = round(last_after_ms, 2)
             rest = float(np.max(np.ptp(np.array(js_after), axis=0))) if len(js_after) > 10 else None
             check("arm_at_rest_after_estop", rest is not None and rest < 1e-3, joint_range_rad=rest)
             st = rig.bus.wait_status(lambda m: m.state == 3, 5.0, since=t_e or 0.0)
@@ -289,10 +350,47 @@ def run(rig, args) -> dict:
             page.get_by_role("button", name="Clear e-stop", exact=True).dispatch_event("click")
             st = rig.bus.wait_status(lambda m: m.state != 3, 10.0, since=t_c)
             check("clear_from_page_accepted", st is not None)
+            check("view_alive", view.poll() is None)
+            cpu_s = _proc_cpu_s(view.pid)
+            view.terminate()                         # SIGTERM: the recording is closed
+            view.wait(timeout=30)
+            res["figures"]["view_cpu_s_total"] = round(cpu_s, 1)
+
+            # The recording of this session plays back in the page.
+            from pathformer.view import record
+            rec = record.read_recording(session_mcap)
+            js_utimes = set()
+            t_js = rig.types.joint_state_t
+            for _, k, d in rec.messages:
+                if k == "joint_state":
+                    js_utimes.add(t_js.decode(d).utime)
+            res["figures"]["recording_mb"] = round(session_mcap.stat().st_size / 1e6, 2)
+            res["figures"]["recording_s"] = round(rec.duration_s, 1)
+            check("recording_complete", rec.complete and len(js_utimes) > 100, summary=rec.summary())
+            replay = subprocess.Popen([sys.executable, "-m", "pathformer.view", "--port", str(PORT + 1),
+                                       "--replay", str(session_mcap)], cwd=REPO / "python_train", env=rig.env,
+                                      stdout=view_log, stderr=subprocess.STDOUT)
+            try:
+                check("replay_serves", _wait_port(PORT + 1, 60))
+                page3 = browser.new_page(viewport={"width": 960, "height": 600})
+                page3.on("console", lambda m: console.append((m.type, m.text)))
+                page3.on("pageerror", lambda e: console.append(("pageerror", str(e))))
+                page3.goto(f"http://127.0.0.1:{PORT + 1}", timeout=PAGE_TIMEOUT_MS)
+                page3.wait_for_function("document.body.innerText.includes('measured (drawn) utime=')",
+                                        timeout=PAGE_TIMEOUT_MS)
+                page3.evaluate(OBSERVE_DRAWN)
+                page3.wait_for_function("window.__drawn.length >= 5", timeout=30_000)
+                replayed = _drawn_log(page3)
+                ok = [u for u, _q in replayed if u in js_utimes]
+                check("replay_draws_recorded_joint_states", len(ok) == len(replayed) >= 5
+                      and len({u for u, _ in replayed}) >= 5, drawn=len(replayed), recorded=len(ok))
+                page3.screenshot(path=str(rig.out / "view_replay.png"), timeout=PAGE_TIMEOUT_MS)
+            finally:
+                replay.terminate()
+                replay.wait(timeout=20)
             bad = [c for c in console if c[0] in ("error", "pageerror")]
             check("no_console_errors", not bad, errors=bad[:5])
             browser.close()
-        check("view_alive", view.poll() is None)
     finally:
         taps.close()
         if view.poll() is None:

@@ -71,7 +71,10 @@ def _recording(path, n=300, cut=None):
 
 def test_replay_plays_the_recording_into_the_page_and_seeks(tmp_path, serve):
     v = serve(replay=_recording(tmp_path / "r.mcap"))
+    time.sleep(0.3)
+    assert v.player.idx == 0 and not v.player.playing     # waits for the first page
     v.player.speed = 4.0
+    v.player.start_once()
     assert _wait(lambda: v.player.at_end)
     assert v.state.js_utime == 1_000_000 + 299 and np.isclose(v.state.q_measured[0], 2.99)
     assert v.state.counters()["status"]["rejected"]       # the recorded garbage is rejected again
@@ -89,6 +92,7 @@ def test_replay_of_a_recording_cut_short_says_so_and_plays_what_is_readable(tmp_
     assert 0 < n < len(full.messages) and not v.recording.complete
     assert "**CUT SHORT**" in v.md_replay.content
     v.player.speed = 4.0
+    v.player.start_once()
     assert _wait(lambda: v.player.at_end)
     assert v.state.js_utime == messages._decode(lcm_types.load().joint_state_t, v.recording.messages[-1][2]).utime
 

@@ -123,6 +123,8 @@ class View:
     def _on_connect(self, client) -> None:
         with self._clients_lock:
             self.clients["connected"] += 1
+        if self.player is not None:
+            self.player.start_once()            # a replay plays from the start for the first page
 
     def _on_disconnect(self, client) -> None:
         # A browser closing, reloading or losing its network mid-stream: counted and shown, the

@@ -33,7 +33,8 @@ class Player:
         self.lock = threading.Lock()
         self.t_ns = self.t0_ns          # recording time played up to
         self.idx = 0                    # next message to feed
-        self.playing = bool(self.msgs)
+        self.playing = False            # the view starts it when the first browser connects
+        self.started = False
         self.speed = 1.0
         self._seek_ns: int | None = None
         self.stop = False
@@ -58,6 +59,11 @@ class Player:
     def seek(self, position_s: float) -> None:
         with self.lock:
             self._seek_ns = self.t0_ns + int(min(max(position_s, 0.0), self.duration_s) * 1e9)
+
+    def start_once(self) -> None:
+        with self.lock:
+            if not self.started and self.msgs:
+                self.started = self.playing = True
 
     def toggle(self) -> None:
         with self.lock:
