@@ -13,7 +13,7 @@ STAMPS := $(ROOT)/.stamps
 JOBS ?= $(shell nproc)
 export PATHFORMER_CACHE ?= $(ROOT)/.cache/pathformer
 
-.PHONY: all setup apt venv ort build test test-python test-cpp test-sanitize demo clean corpus-full security-table real-cell view-test fuzz-build fuzz fuzz-smoke
+.PHONY: all setup apt venv ort build test test-python test-cpp test-sanitize demo clean corpus-full security-table real-cell view-test view-bench fuzz-build fuzz fuzz-smoke
 
 all: build
 
@@ -63,6 +63,12 @@ real-cell: build
 # The operator view in headless Chromium (playwright) against the twin and the daemon.
 view-test: build
 	cd $(BUILD) && ctest --output-on-failure -L browser
+
+# The operator view's CPU and memory while streaming, and the daemon's plan latency with and
+# without it (same requests, dry run; prints JSON, writes build/tests/integration/view_cost.json).
+view-bench: build
+	tests/integration/netns_run.sh $(VPY) tests/integration/view_cost.py --bin-dir $(BUILD)/cpp/apps/rt \
+	  --lcm-py $(BUILD)/generated/python --out $(BUILD)/tests/integration
 
 # The C++ unit tests again under AddressSanitizer + UBSan (integration suites excluded: they
 # run the same binaries' code over LCM and take minutes).

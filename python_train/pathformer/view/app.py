@@ -12,6 +12,7 @@ signed like pathformer_cmd's (see commands.py); the daemon decides as it does fo
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import threading
@@ -371,6 +372,8 @@ def main(argv=None) -> int:
                     help="play a recording into the page (no bus, no commands)")
     ap.add_argument("--foxglove", action="store_true", help="also serve the bus on a Foxglove WebSocket server")
     ap.add_argument("--foxglove-port", type=int, default=FOXGLOVE_PORT)
+    ap.add_argument("--nice", type=int, default=10,
+                    help="lower the view's CPU priority by this much (0: unchanged): it must not starve the cell")
     a = ap.parse_args(argv)
     if a.depth_stride < 1:
         ap.error("--depth-stride must be >= 1")
@@ -378,6 +381,10 @@ def main(argv=None) -> int:
         ap.error("--replay plays a file: it cannot --record or --foxglove")
     if a.replay is not None and not a.replay.is_file():
         ap.error(f"--replay {a.replay}: no such file")
+    if a.nice > 0:
+        # A bystander on the robot's computer: on a small host the twin / the adapter and the daemon
+        # must win every contest for a core (their 100 ms joint-state watchdog).
+        os.nice(a.nice)
     try:
         view = View(a.host, a.port, None if a.read_only else a.key_id, a.lcm_url,
                     ViewConfig(depth_stride_px=a.depth_stride, record_depth_max_hz=a.record_depth_max_hz),
