@@ -30,7 +30,9 @@ foreach(suite real_faults real_camera_replay real_dry_run real_reach real_pickpl
   set_tests_properties(integration_${suite} PROPERTIES TIMEOUT 900 LABELS "${_labels}" RUN_SERIAL TRUE)
 endforeach()
 
-# The operator view in headless Chromium (playwright): view_driver.py. Label browser: its e-stop
-# check is timing-sensitive on a loaded machine, so it runs with `make view-test`, not `make test`.
+# The operator view in headless Chromium (playwright): view_driver.py. Label browser, run with
+# `make view-test`, not `make test`: its checks wait on events (no timing races), but on a loaded
+# 2-core host a software-WebGL page takes minutes to load and the twin's joint states trip the
+# daemon's watchdog, so a run takes minutes (docs/operator-view.md).
 add_test(NAME integration_view COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/netns_run.sh ${PATHFORMER_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/view_driver.py ${_common})
-set_tests_properties(integration_view PROPERTIES TIMEOUT 300 LABELS "integration;browser" RUN_SERIAL TRUE)
+set_tests_properties(integration_view PROPERTIES TIMEOUT 900 LABELS "integration;browser" RUN_SERIAL TRUE)

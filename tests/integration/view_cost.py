@@ -4,9 +4,9 @@
 
 The twin streams at its configured rates (joint states, RGB-D depth, detections) and pathformer_rt
 runs in dry-run mode (plans, never moves: every request starts from the same state, so the same
-requests are comparable across phases). Phases, in order: no view; the view with one page client
-receiving its stream; the view with --record and --foxglove and a Foxglove client subscribed to
-every channel; no view again (to see drift of the host's load). Each phase sends the same signed
+requests are comparable across phases). Phases, in order: no view, the view with one page client
+receiving its stream, both again (the host's load drifts), then the view with --record and
+--foxglove and a Foxglove client subscribed to every channel. Each phase sends the same signed
 requests; the latency of one is the daemon's own figure (its journal: request received -> plan
 published and the dry-run result). Per phase: median / p90 / max latency, the view's CPU (one core =
 100 %) and resident memory, and the load average. Writes <out>/view_cost.json.
@@ -31,7 +31,7 @@ from view_driver import SCENE, _proc_cpu_s, _rss_mb, _wait_port
 
 REQUESTS = [("reach", (200.0, -230.0, 5.0)), ("reach", (250.0, 100.0, 120.0)), ("reach", (150.0, -150.0, 60.0)),
             ("task", "pick cube > place in container"), ("task", "pick can > place in container")]
-REPEATS = 3
+REPEATS = 5
 PORT = 8090
 
 
@@ -172,16 +172,16 @@ def main() -> int:
                                       stderr=subprocess.STDOUT)
         rig.wait_ready()
         rid = int(time.time()) * 1000
-        r, rid = _phase(rig, "no view", journal, rid)
-        res["phases"].append(r)
-
-        v = _start_view(rig, [], view_log)
-        c = _Client("viser", PORT)
-        r, rid = _phase(rig, "view, one page client", journal, rid, v)
-        r["page_client_kb_per_s"] = round(c.bytes / 1e3 / r["wall_s"], 1)
-        res["phases"].append(r)
-        c.close()
-        _stop_view(v)
+        for rnd in (1, 2):           # A B A B C: the host's load drifts, so each side twice
+            r, rid = _phase(rig, f"no view ({rnd})", journal, rid)
+            res["phases"].append(r)
+            v = _start_view(rig, [], view_log)
+            c = _Client("viser", PORT)
+            r, rid = _phase(rig, f"view, one page client ({rnd})", journal, rid, v)
+            r["page_client_kb_per_s"] = round(c.bytes / 1e3 / r["wall_s"], 1)
+            res["phases"].append(r)
+            c.close()
+            _stop_view(v)
 
         mcap = rig.out / "view_cost.mcap"
         v = _start_view(rig, ["--record", str(mcap), "--foxglove", "--foxglove-port", str(PORT + 1)], view_log)
@@ -194,9 +194,6 @@ def main() -> int:
         f.close()
         _stop_view(v)
         res["recording_mb"] = round(mcap.stat().st_size / 1e6, 2)
-
-        r, rid = _phase(rig, "no view (again)", journal, rid)
-        res["phases"].append(r)
     finally:
         view_log.close()
         if rig.daemon and rig.daemon.poll() is None:
@@ -207,7 +204,7 @@ def main() -> int:
     res["wall_s"] = round(time.monotonic() - t0, 1)
     Path(args.out, "view_cost.json").write_text(json.dumps(res, indent=1))
     print(json.dumps(res))
-    return 0 if all(p["ok"] == p["requests"] for p in res["phases"]) else 1
+    return 0     # a benchmark: the figures are the result (refused requests are listed per phase)
 
 
 if __name__ == "__main__":

@@ -89,6 +89,11 @@ class Recorder:
             c = self.counts[key]
             c["received"] += 1
             try:
+                if key == "depth_frame":      # decimated before decoding: most frames cost nothing
+                    if t_ns - self._last_depth_ns < self.depth_min_period_ns:
+                        c["skipped"] += 1
+                        return
+                    self._last_depth_ns = t_ns
                 t = self.types[key][1]
                 try:
                     m = getattr(lcm_types.load(), t).decode(data)
@@ -100,11 +105,6 @@ class Recorder:
                         {"data": base64.b64encode(bytes(data)).decode(), "error": f"{type(e).__name__}: {e}"[:200]}
                     ).encode(), t_ns, self._seq)
                     return
-                if key == "depth_frame":
-                    if t_ns - self._last_depth_ns < self.depth_min_period_ns:
-                        c["skipped"] += 1
-                        return
-                    self._last_depth_ns = t_ns
                 utime = payload.get("utime")
                 pub_ns = int(utime) * 1000 if isinstance(utime, int) and utime > 0 else t_ns
                 self._seq += 1
