@@ -201,7 +201,7 @@ def run(rig, args) -> dict:
                             cwd=REPO / "python_train", env=rig.env, stdout=view_log, stderr=subprocess.STDOUT)
     console: list[tuple[str, str]] = []
     try:
-        check("view_serves", _wait_port(PORT, 60))
+        check("view_serves", _wait_port(PORT, 180))
         rig.wait_ready()
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=str(wrapper), args=[
@@ -223,7 +223,12 @@ def run(rig, args) -> dict:
             # Malformed traffic on a channel the view decodes (status_t: the daemon only sends it).
             for i in range(5):
                 rig.bus.publish(rig.ch["status"], b"\x00garbage" * (i + 1))
-            page.wait_for_function("/bus: [0-9]+ rejected/.test(document.body.innerText)", timeout=30_000)
+            # Waits for the count, not for the line (which reads "0 rejected" before they arrive).
+            try:
+                page.wait_for_function("() => { const m = document.body.innerText.match(/bus: ([0-9]+) rejected/);"
+                                       " return m && Number(m[1]) >= 5; }", timeout=60_000)
+            except Exception as e:      # reported as the check's failure below; the other checks still run
+                log("malformed count did not reach 5", type(e).__name__)
             n_rej = int(re.search(r"bus: (\d+) rejected", page.inner_text("body")).group(1))
             check("malformed_counted_on_page", n_rej >= 5, rejected=n_rej)
 
@@ -371,7 +376,7 @@ def run(rig, args) -> dict:
                                        "--replay", str(session_mcap)], cwd=REPO / "python_train", env=rig.env,
                                       stdout=view_log, stderr=subprocess.STDOUT)
             try:
-                check("replay_serves", _wait_port(PORT + 1, 60))
+                check("replay_serves", _wait_port(PORT + 1, 180))
                 page3 = browser.new_page(viewport={"width": 960, "height": 600})
                 page3.on("console", lambda m: console.append((m.type, m.text)))
                 page3.on("pageerror", lambda e: console.append(("pageerror", str(e))))

@@ -381,10 +381,6 @@ def main(argv=None) -> int:
         ap.error("--replay plays a file: it cannot --record or --foxglove")
     if a.replay is not None and not a.replay.is_file():
         ap.error(f"--replay {a.replay}: no such file")
-    if a.nice > 0:
-        # A bystander on the robot's computer: on a small host the twin / the adapter and the daemon
-        # must win every contest for a core (their 100 ms joint-state watchdog).
-        os.nice(a.nice)
     try:
         view = View(a.host, a.port, None if a.read_only else a.key_id, a.lcm_url,
                     ViewConfig(depth_stride_px=a.depth_stride, record_depth_max_hz=a.record_depth_max_hz),
@@ -398,6 +394,10 @@ def main(argv=None) -> int:
         view.stop = True
     signal.signal(signal.SIGINT, _stop)
     signal.signal(signal.SIGTERM, _stop)
+    if a.nice > 0:
+        # Once serving, a bystander on the robot's computer: on a small host the twin / the adapter
+        # and the daemon must win every contest for a core (their 100 ms joint-state watchdog).
+        os.nice(a.nice)
     print(f"pathformer-view: serving http://{a.host}:{a.port}" + (f", replaying {a.replay}" if a.replay else "")
           + (f", recording to {a.record}" if a.record else "")
           + (f", Foxglove on ws://{a.host}:{view.bridge.port}" if view.bridge else ""), flush=True)
