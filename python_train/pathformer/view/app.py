@@ -372,8 +372,9 @@ def main(argv=None) -> int:
                     help="play a recording into the page (no bus, no commands)")
     ap.add_argument("--foxglove", action="store_true", help="also serve the bus on a Foxglove WebSocket server")
     ap.add_argument("--foxglove-port", type=int, default=FOXGLOVE_PORT)
-    ap.add_argument("--nice", type=int, default=10,
-                    help="lower the view's CPU priority by this much (0: unchanged): it must not starve the cell")
+    ap.add_argument("--nice", type=int, default=0,
+                    help="once serving, lower the view's CPU priority by this much (a starved view drops bus "
+                         "messages it would draw or record; the cell never waits for it)")
     a = ap.parse_args(argv)
     if a.depth_stride < 1:
         ap.error("--depth-stride must be >= 1")
