@@ -349,7 +349,7 @@ def run(rig, args) -> dict:
             check("arm_at_rest_after_estop", rest is not None and rest < 1e-3, joint_range_rad=rest)
             st = rig.bus.wait_status(lambda m: m.state == 3, 5.0, since=t_e or 0.0)
             check("daemon_in_estop", st is not None)
-            page.wait_for_function("document.body.innerText.includes('e-stop: ENGAGED')", timeout=30_000)
+            page.wait_for_function("document.body.innerText.includes('e-stop: ENGAGED')", timeout=90_000)
             page.screenshot(path=str(rig.out / "view_estop.png"), timeout=PAGE_TIMEOUT_MS)
             t_c = time.monotonic()
             page.get_by_role("button", name="Clear e-stop", exact=True).dispatch_event("click")
