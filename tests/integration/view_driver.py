@@ -34,7 +34,7 @@ from driver import REPO, log
 
 PORT = 8080
 INSTRUCTION = "pick cube > place in container"
-PAGE_TIMEOUT_MS = 90_000    # software WebGL on a loaded 2-core host is slow to the first frame
+PAGE_TIMEOUT_MS = 240_000   # software WebGL on a loaded 2-core host: over 2 min to the first frame at load 30
 # The cube away from the page's default reach target (200, -230, 5) mm, so that the e-stop reach is free.
 SCENE = {
     "density": "custom",
