@@ -1,0 +1,196 @@
+#include "bench_full_plan.h"
+
+#include <algorithm>
+#include <cstdio>
+
+namespace pathformer::bench {
+
+bool HasCycleWithinLeg(const std::vector<Cell>& path, const std::vector<int>& phases) {
+  std::vector<Cell> leg;
+  for (std::size_t i = 0; i < path.size(); ++i) {
+    if (i > 0 && i < phases.size() && phases[i] != phases[i - 1]) leg.clear();
+    if (std::find(leg.begin(), leg.end(), path[i]) != leg.end()) return true;
+    leg.push_back(path[i]);
+  }
+  return false;
+}
+
+void FullPlanMeasurement::MeasureIk(BenchRuntime& rt, const LatticeSpec& L, const CorpusTrajectory& t,
+                                    const Vector6d& q_start) {
+  IkSolver::Report rep;
+  Vector6d q_prev = q_start;
+  Stopwatch sw;
+  for (const Cell& c : t.path) {
+    Vector6d q;
+    sw.Restart();
+    const Status s = rt.ik->SolveToolDown(L.resolution_m * Eigen::Vector3d(c[0], c[1], c[2]), q_prev, &q, &rep);
+    ik_ms_.push_back(sw.WallMs());
+    ++ik_n_;
+    if (s.ok() && rep.pos_err_m <= rt.planner->config().tcp_tolerance_m) {
+      ++ik_ok_;
+      q_prev = q;
+    }
+  }
+}
+
+void FullPlanMeasurement::Measure(BenchRuntime& rt, const Workload& w, const Selected& sel,
+                                  PlanCollisionCheck* collision, bool* planned_out, double* plan_ms_out) {
+  const int i = sel.index;
+  const CorpusTrajectory& t = w.corpus.trajectories[i];
+  const std::vector<uint8_t>& free = w.corpus.free[t.scene];
+  const Vector6d& q_start = sel.q_start;
+  Stopwatch sw;
+
+  // The full plan.
+  MotionPlan plan;
+  MotionFailure failure;
+  sw.Restart();
+  const bool planned = rt.planner->Plan(free, q_start, w.requests[i], &plan, &failure).ok();
+  const double p_ms = sw.WallMs();
+  plan_ms_.push_back(p_ms);
+  plan_all_decode_ms_.push_back(plan.decode_ms);
+  plan_cpu_ms_.push_back(sw.CpuMs());
+  plan_model_ok_ += plan.model_success ? 1 : 0;
+  plan_fallback_ += plan.used_fallback ? 1 : 0;
+  plan_retry_n_ += plan.used_retry ? 1 : 0;
+  plan_retry_ok_ += plan.used_retry && plan.model_success ? 1 : 0;
+  const std::size_t plan_cells = planned && plan.joint_fallback_segments == 0 ? plan.lattice_path.size() : 0;
+  if (planned) {
+    ++plan_ok_;
+    plan_ok_by_model_ += plan.model_success ? 1 : 0;
+    plan_cycles_ += HasCycleWithinLeg(plan.lattice_path, plan.lattice_phases) ? 1 : 0;
+    plan_ok_ms_.push_back(p_ms);
+    plan_decode_ms_.push_back(plan.decode_ms);
+    plan_astar_ms_.push_back(plan.astar_ms);
+    plan_ik_ms_.push_back(plan.ik_ms);
+    plan_collision_ms_.push_back(plan.collision_ms);
+    plan_timing_ms_.push_back(plan.timing_ms);
+    plan_max_dev_.push_back(plan.max_deviation_rad);
+    plan_configs_.push_back(plan.configurations_checked);
+    plan_repairs_.push_back(plan.collision_repairs);
+    plan_joint_segments_ += plan.joint_fallback_segments;
+    plan_joint_plans_ += plan.joint_fallback_segments > 0 ? 1 : 0;
+    if (plan.joint_fallback_segments > 0) plan_joint_ms_.push_back(plan.joint_ms);
+    plan_segments_ += static_cast<int>(plan.segments.size());
+    collision->Measure(rt, plan, t.id.dump());
+  } else {
+    ++plan_failures_[MotionFailureName(failure.kind)];
+    std::fprintf(stderr, "pathformer_bench: trajectory %s: no plan after %d repairs: %s\n", t.id.dump().c_str(),
+                 plan.collision_repairs, failure.detail.c_str());
+  }
+
+  {  // The full plan, warm (its first decode finds the prefix of this map cached).
+    MotionPlan wplan;
+    sw.Restart();
+    const bool ok = rt.warm_planner->Plan(free, q_start, w.requests[i], &wplan).ok();
+    warm_plan_ms_.push_back(sw.WallMs());
+    warm_plan_ok_ += ok ? 1 : 0;
+  }
+
+  std::size_t dt_cells = 0;
+  {  // The full plan with the detour retry.
+    MotionPlan dplan;
+    sw.Restart();
+    const bool ok = rt.detour_planner->Plan(free, q_start, w.requests[i], &dplan).ok();
+    dt_plan_ms_.push_back(sw.WallMs());
+    dt_plan_ok_ += ok ? 1 : 0;
+    dt_joint_ += dplan.joint_fallback_segments > 0 ? 1 : 0;
+    plan_detour_ += dplan.detour_retry ? 1 : 0;
+    plan_detour_kept_ += dplan.detour_retry_kept ? 1 : 0;
+    dt_cells = ok && dplan.joint_fallback_segments == 0 ? dplan.lattice_path.size() : 0;
+  }
+
+  {  // The full plan with beams that keep decoding at a dead end (no stop_at_dead_end).
+    MotionPlan lplan;
+    sw.Restart();
+    const bool ok = rt.loop_planner->Plan(free, q_start, w.requests[i], &lplan).ok();
+    loop_plan_ms_.push_back(sw.WallMs());
+    loop_decode_ms_.push_back(lplan.decode_ms);
+    loop_plan_ok_ += ok ? 1 : 0;
+    loop_cycles_ += ok && HasCycleWithinLeg(lplan.lattice_path, lplan.lattice_phases) ? 1 : 0;
+    loop_fallback_ += lplan.used_fallback ? 1 : 0;
+  }
+
+  // The pipeline on A* paths.
+  {
+    MotionPlan aplan;
+    sw.Restart();
+    const bool ok = rt.astar_planner->Plan(free, q_start, w.requests[i], &aplan).ok();
+    aplan_ms_.push_back(sw.WallMs());
+    aplan_ok_ += ok ? 1 : 0;
+    const double a_cells = ok ? static_cast<double>(aplan.lattice_path.size()) - 1.0 : 0.0;
+    if (a_cells > 0 && aplan.joint_fallback_segments == 0 && plan_cells > 0 && dt_cells > 0) {
+      // lattice_path holds the start cell
+      cells_over_astar_.push_back((static_cast<double>(plan_cells) - 1.0) / a_cells);
+      dt_cells_over_astar_.push_back((static_cast<double>(dt_cells) - 1.0) / a_cells);
+    }
+  }
+  *planned_out = planned;
+  *plan_ms_out = p_ms;
+}
+
+Json FullPlanMeasurement::IkJson() const {
+  return {{"waypoints", ik_n_},
+          {"source", "expert path cells, tool down, seeded by the previous solution"},
+          {"success_rate", Rate(ik_ok_, ik_n_)},
+          {"ms_per_waypoint", Summary(ik_ms_)}};
+}
+
+Json FullPlanMeasurement::ToJson(const BenchRuntime& rt, int n_bench) const {
+  const MotionPlanner::Config& pc = rt.planner->config();
+  Json fp;
+  fp["decoder"] = "greedy (the runtime's), beam-5 retry, A* fallback, joint-space (RRTConnect) last resort";
+  fp["success_rate"] = Rate(plan_ok_, n_bench);
+  fp["ms"] = Summary(plan_ms_);
+  fp["cpu_ms"] = Summary(plan_cpu_ms_);
+  fp["ms_successful"] = Summary(plan_ok_ms_);
+  fp["model_success_rate"] = Rate(plan_model_ok_, n_bench);
+  fp["fallback_rate"] = Rate(plan_fallback_, n_bench);
+  fp["beam_retry"] = {{"source", "pruned speculative beam 5 after a failed greedy decode (RetryBeamConfig)"},
+                      {"rate", Rate(plan_retry_n_, n_bench)},
+                      {"retries_the_beam_solved", plan_retry_ok_}};
+  fp["successful_by_model_alone"] = plan_ok_by_model_;
+  fp["breakdown_ms_successful"] = {{"decode", Summary(plan_decode_ms_)},
+                                   {"astar", Summary(plan_astar_ms_)},
+                                   {"ik", Summary(plan_ik_ms_)},
+                                   {"collision", Summary(plan_collision_ms_)},
+                                   {"timing", Summary(plan_timing_ms_)}};
+  fp["failures"] = plan_failures_;
+  fp["spline_max_deviation_rad"] = Summary(plan_max_dev_);
+  fp["segments"] = plan_segments_;
+  fp["configurations_checked_successful"] = Summary(plan_configs_);
+  fp["collision_repairs_successful"] = Summary(plan_repairs_);
+  fp["max_collision_repairs"] = pc.max_collision_repairs;
+  fp["joint_fallback"] = {{"plans", plan_joint_plans_},
+                          {"segments", plan_joint_segments_},
+                          {"rate", Rate(plan_joint_plans_, n_bench)},
+                          {"joint_ms", Summary(plan_joint_ms_)}};
+  fp["collision_check"] = pc.check_timed_samples ? "timed samples (CheckSampledPath)" : "joint polyline (CheckPath)";
+  fp["warm"] = {{"source", "the same requests, scene prefix of the map cached (the daemon re-planning on an unchanged map)"},
+                {"success_rate", Rate(warm_plan_ok_, n_bench)},
+                {"ms", Summary(warm_plan_ms_)}};
+  fp["without_dead_end_stop"] = {
+      {"source", "the same requests and planner, beams without stop_at_dead_end (the way back decoded to t_max)"},
+      {"success_rate", Rate(loop_plan_ok_, n_bench)},
+      {"fallback_rate", Rate(loop_fallback_, n_bench)},
+      {"plans_with_a_cycle", loop_cycles_},
+      {"ms", Summary(loop_plan_ms_)},
+      {"decode_ms", Summary(loop_decode_ms_)}};
+  fp["lattice_cells_over_astar"] = Summary(cells_over_astar_);
+  fp["with_detour_retry"] = {
+      {"source", "the same requests and planner with PlanLatticeOptions::detour_ratio = 1.2: a successful greedy "
+                 "path longer than 1.2 x the L1 length through the waypoints + 2 cells is decoded again by the "
+                 "retry beam, kept when shorter"},
+      {"success_rate", Rate(dt_plan_ok_, n_bench)},
+      {"ms", Summary(dt_plan_ms_)},
+      {"retry_rate", Rate(plan_detour_, n_bench)},
+      {"kept", plan_detour_kept_},
+      {"joint_fallback_rate", Rate(dt_joint_, n_bench)},
+      {"lattice_cells_over_astar", Summary(dt_cells_over_astar_)}};
+  fp["decode_ms_all"] = Summary(plan_all_decode_ms_);
+  fp["plans_with_a_cycle"] = plan_cycles_;  // lattice paths through a cell twice within a leg
+  fp["astar_paths_instead_of_model"] = {{"success_rate", Rate(aplan_ok_, n_bench)}, {"ms", Summary(aplan_ms_)}};
+  return fp;
+}
+
+}  // namespace pathformer::bench

@@ -1,0 +1,65 @@
+// pathformer_bench: the full-plan measurement. Per request: IK per waypoint of the expert path,
+// then the runtime's MotionPlanner (decode -> IK -> timing -> collision, beam retry, A*
+// fallback, joint-space last resort) with its breakdown, and beside it the same planner warm
+// (scene prefix cached), with the detour retry, without the dead-end stop, and on A* paths.
+// The report's "ik" and "full_plan" sections; each successful plan goes to the collision
+// section (bench_collision.h).
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "bench_collision.h"
+#include "bench_runtime.h"
+#include "bench_selection.h"
+#include "bench_stats.h"
+
+namespace pathformer::bench {
+
+// True when a lattice path passes through a cell twice within one leg (a run of one phase): a
+// loop the arm would drive. (Legs may share cells: a pick rises along the cells it came down.)
+bool HasCycleWithinLeg(const std::vector<Cell>& path, const std::vector<int>& phases);
+
+class FullPlanMeasurement {
+ public:
+  // IK per cell of the expert path t, seeded by the previous solution.
+  void MeasureIk(BenchRuntime& rt, const LatticeSpec& L, const CorpusTrajectory& t, const Vector6d& q_start);
+  // Every planner on request i; *planned / *plan_ms: the runtime planner's outcome (the OMPL
+  // peer pairs requests both solved).
+  void Measure(BenchRuntime& rt, const Workload& w, const Selected& sel, PlanCollisionCheck* collision,
+               bool* planned, double* plan_ms);
+
+  Json IkJson() const;
+  Json ToJson(const BenchRuntime& rt, int n_bench) const;  // the "full_plan" section
+
+  const std::vector<double>& plan_ms() const { return plan_ms_; }
+  const std::vector<double>& astar_paths_ms() const { return aplan_ms_; }
+  const std::vector<double>& warm_ms() const { return warm_plan_ms_; }
+  int plan_ok() const { return plan_ok_; }
+  int warm_ok() const { return warm_plan_ok_; }
+
+ private:
+  std::vector<double> ik_ms_;
+  int ik_ok_ = 0, ik_n_ = 0;
+  std::vector<double> plan_ms_, plan_cpu_ms_, plan_ok_ms_, plan_decode_ms_, plan_astar_ms_, plan_ik_ms_,
+      plan_collision_ms_, plan_timing_ms_;
+  int plan_ok_ = 0, plan_model_ok_ = 0, plan_fallback_ = 0, plan_ok_by_model_ = 0;
+  int plan_retry_n_ = 0, plan_retry_ok_ = 0;
+  std::vector<double> plan_max_dev_, plan_configs_, plan_repairs_;  // spline deviation from the checked polyline, rad
+  int plan_segments_ = 0, plan_joint_segments_ = 0, plan_joint_plans_ = 0;
+  std::vector<double> plan_joint_ms_;
+  std::vector<double> warm_plan_ms_;
+  std::vector<double> loop_plan_ms_, loop_decode_ms_, plan_all_decode_ms_;
+  int loop_plan_ok_ = 0, loop_fallback_ = 0, loop_cycles_ = 0, plan_cycles_ = 0;
+  // Detour retry: lattice cells of the plans over the A* plan's (all three successful and without
+  // joint-space segments, which replace lattice cells), without and with it.
+  std::vector<double> dt_plan_ms_, cells_over_astar_, dt_cells_over_astar_;
+  int plan_detour_ = 0, plan_detour_kept_ = 0, dt_plan_ok_ = 0, dt_joint_ = 0;
+  int warm_plan_ok_ = 0;
+  std::map<std::string, int> plan_failures_;
+  std::vector<double> aplan_ms_;
+  int aplan_ok_ = 0;
+};
+
+}  // namespace pathformer::bench

@@ -1,0 +1,63 @@
+// pathformer_bench: the runtime's components under test, configured as pathformer_rt configures
+// them (defaults), plus the side-by-side variants the report compares them with (decoders with
+// and without speculation, pruning, closed set; planners with and without the detour retry, the
+// dead-end stop, the model) and the OMPL peer. Built once per run; everything borrows from here.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "bench_args.h"
+#include "bench_workload.h"
+#include "ompl_peer.h"
+#include "pathformer/collision/collision_checker.h"
+#include "pathformer/kinematics/ik_solver.h"
+#include "pathformer/kinematics/robot_model.h"
+#include "pathformer/planning/astar.h"
+#include "pathformer/planning/joint_space_planner.h"
+#include "pathformer/planning/lattice_decoder.h"
+#include "pathformer/planning/motion_planner.h"
+#include "pathformer/policy/onnx_policy.h"
+#include "pathformer/trajectory/trajectory_timer.h"
+
+namespace pathformer::bench {
+
+constexpr int kRetryBeamWidth = 5;  // the runtime's retry beam (planning.retry_beam_width)
+
+struct BenchRuntime {
+  RobotModel model;
+  std::unique_ptr<IkSolver> ik;
+  std::unique_ptr<CollisionChecker> checker;
+  // The same model without the sliced broad phase: the side-by-side reference of the collision
+  // section (same verdicts expected).
+  std::unique_ptr<CollisionChecker> checker_unsliced;
+  std::unique_ptr<TrajectoryTimer> timer;
+  OnnxPolicy::Config pc;  // the cold policy's configuration (reported)
+  // Cold: every decode encodes its scene prefix (the headline figures). The warm policy keeps
+  // the runtime's scene-prefix cache (the same map as the previous plan).
+  std::unique_ptr<OnnxPolicy> policy, warm_policy;
+  std::string model_source;
+  int draft = 0;  // speculative draft of every speculative decoder
+  // Model-alone decoders, side by side.
+  LatticeDecoder::Config sc, ssc, bsc, bpc, bpsc;  // reported configurations
+  std::unique_ptr<LatticeDecoder> greedy, greedy_spec, greedy_spec_straight, beam, beam_rollout, beam_spec,
+      beam_pruned, beam_pruned_spec, beam_pruned_spec_open, beam_pruned_spec_fixed;
+  // The runtime's decoders (speculative greedy, pruned speculative retry beam), cold and warm.
+  std::unique_ptr<LatticeDecoder> plan_decoder, warm_decoder, plan_retry, warm_retry, plan_retry_loop;
+  std::unique_ptr<AStarPlanner> astar, plan_astar;
+  // The full plan: the runtime's planner, and the same pipeline on A* paths, warm, without the
+  // dead-end stop, with the detour retry.
+  std::unique_ptr<MotionPlanner> planner, astar_planner, warm_planner, loop_planner, detour_planner;
+  OmplPeer::Config oc;
+  std::unique_ptr<OmplPeer> ompl;
+  std::unique_ptr<JointSpacePlanner> joint;  // the runtime's last resort
+  std::vector<uint8_t> tcp_region;           // its TCP region
+  Vector6d q_home = Vector6d::Zero();        // the twin's home: TCP (0.2, 0, 0.2) m, tool down
+};
+
+// Builds *rt for the lattice of w (the planners borrow rt's members: rt must not move after).
+// On failure the Status message is the whole error text, as pathformer_bench prints it.
+Status BuildRuntime(const Args& args, const Workload& w, BenchRuntime* rt);
+
+}  // namespace pathformer::bench
