@@ -34,6 +34,22 @@ void PlanCollisionCheck::Measure(BenchRuntime& rt, const MotionPlan& plan, const
     }
     check_unsliced_ms_.push_back(sw.WallMs());
   }
+  {  // side by side: the bounded check of the same segments
+    PathReport ref;
+    std::size_t k = 0;
+    int configs_b = 0;
+    sw.Restart();
+    for (const MotionSegment& seg : plan.segments) {
+      if (seg.trajectory.size() == 0) continue;
+      const bool free_b = rt.bounded->CheckSampledPath(seg.trajectory.q, &ref).ok();
+      configs_b += ref.num_configurations_checked;
+      const bool free_d = seg_results_[k++][0] == 1;
+      dense_only_ += !free_d && free_b ? 1 : 0;
+      bounded_only_ += free_d && !free_b ? 1 : 0;
+    }
+    bounded_ms_.push_back(sw.WallMs());
+    bounded_configs_.push_back(configs_b);
+  }
   if (!executed_free) {  // a planner bug: every segment was checked; say so, go on
     ++plans_failing_check_;
     std::fprintf(stderr, "pathformer_bench: trajectory %s: a returned plan's timed trajectory collides\n", id.c_str());
@@ -55,6 +71,13 @@ Json PlanCollisionCheck::ToJson() const {
                        "AABB broad phase alone), side by side"},
             {"check_path_ms", Summary(check_unsliced_ms_)},
             {"segments_with_a_different_result", check_unsliced_mismatch_}}},
+          {"bounded",
+           {{"source", "the same segments with BoundedPathChecker (MotionPlanner::Config::bounded_collision_check): "
+                       "the whole polyline through the samples certified by the swept-motion bound"},
+            {"check_path_ms", Summary(bounded_ms_)},
+            {"configurations_checked", Summary(bounded_configs_)},
+            {"segments_dense_collides_bounded_free", dense_only_},
+            {"segments_bounded_flags_dense_free", bounded_only_}}},
           {"returned_plans_in_collision", plans_failing_check_},
           {"returned_plans_whose_waypoint_polyline_touches", polyline_collides_}};
 }

@@ -79,6 +79,20 @@ void FullPlanMeasurement::Measure(BenchRuntime& rt, const Workload& w, const Sel
                  plan.collision_repairs, failure.detail.c_str());
   }
 
+  {  // The same plan with the bounded collision check (BoundedPathChecker).
+    MotionPlan bounded;
+    sw.Restart();
+    const bool ok = rt.bounded_planner->Plan(free, q_start, w.requests[i], &bounded).ok();
+    bounded_ms_.push_back(sw.WallMs());
+    bounded_ok_ += ok ? 1 : 0;
+    if (ok) {
+      bounded_collision_ms_.push_back(bounded.collision_ms);
+      bounded_timing_ms_.push_back(bounded.timing_ms);
+      bounded_configs_.push_back(bounded.configurations_checked);
+      bounded_repairs_.push_back(bounded.collision_repairs);
+    }
+  }
+
   {  // The full plan, warm (its first decode finds the prefix of this map cached).
     MotionPlan wplan;
     sw.Restart();
@@ -165,7 +179,22 @@ Json FullPlanMeasurement::ToJson(const BenchRuntime& rt, int n_bench) const {
                           {"segments", plan_joint_segments_},
                           {"rate", Rate(plan_joint_plans_, n_bench)},
                           {"joint_ms", Summary(plan_joint_ms_)}};
-  fp["collision_check"] = pc.check_timed_samples ? "timed samples (CheckSampledPath)" : "joint polyline (CheckPath)";
+  fp["collision_check"] = std::string(pc.check_timed_samples ? "timed samples" : "joint polyline") +
+                          (pc.bounded_collision_check ? ", bounded (BoundedPathChecker)" : ", dense (every max_joint_step_rad)");
+  fp["bounded_collision_check"] = {
+      {"source", "the same requests and planner with MotionPlanner::Config::bounded_collision_check on "
+                 "(BoundedPathChecker: the polyline through the samples certified by the swept-motion bound), "
+                 "side by side"},
+      {"success_rate", Rate(bounded_ok_, n_bench)},
+      {"ms", Summary(bounded_ms_)},
+      {"collision_ms_successful", Summary(bounded_collision_ms_)},
+      {"timing_ms_successful", Summary(bounded_timing_ms_)},
+      {"configurations_checked_successful", Summary(bounded_configs_)},
+      {"collision_repairs_successful", Summary(bounded_repairs_)},
+      {"collision_ms_p50_bounded_over_dense",
+       Ratio(Percentile(bounded_collision_ms_, 50.0), Percentile(plan_collision_ms_, 50.0))},
+      {"configurations_p50_bounded_over_dense",
+       Ratio(Percentile(bounded_configs_, 50.0), Percentile(plan_configs_, 50.0))}};
   fp["warm"] = {{"source", "the same requests, scene prefix of the map cached (the daemon re-planning on an unchanged map)"},
                 {"success_rate", Rate(warm_plan_ok_, n_bench)},
                 {"ms", Summary(warm_plan_ms_)}};

@@ -1,6 +1,7 @@
 // pathformer_bench: the full-plan measurement. Per request: IK per waypoint of the expert path,
 // then the runtime's MotionPlanner (decode -> IK -> timing -> collision, beam retry, A*
-// fallback, joint-space last resort) with its breakdown, and beside it the same planner warm
+// fallback, joint-space last resort) with its breakdown, and beside it the same planner with
+// the bounded collision check instead of the dense one, warm
 // (scene prefix cached), with the detour retry, without the dead-end stop, and on A* paths.
 // The report's "ik" and "full_plan" sections; each successful plan goes to the collision
 // section (bench_collision.h).
@@ -50,6 +51,9 @@ class FullPlanMeasurement {
   int plan_segments_ = 0, plan_joint_segments_ = 0, plan_joint_plans_ = 0;
   std::vector<double> plan_joint_ms_;
   std::vector<double> warm_plan_ms_;
+  // The same planner with the bounded collision check (bench_runtime.h), side by side.
+  std::vector<double> bounded_ms_, bounded_collision_ms_, bounded_timing_ms_, bounded_configs_, bounded_repairs_;
+  int bounded_ok_ = 0;
   std::vector<double> loop_plan_ms_, loop_decode_ms_, plan_all_decode_ms_;
   int loop_plan_ok_ = 0, loop_fallback_ = 0, loop_cycles_ = 0, plan_cycles_ = 0;
   // Detour retry: lattice cells of the plans over the A* plan's (all three successful and without

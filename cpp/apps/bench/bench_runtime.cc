@@ -111,6 +111,13 @@ Status BuildRuntime(const Args& args, const Workload& w, BenchRuntime* rt) {
   rt->warm_planner = planner(rt->warm_decoder.get(), MotionPlanner::Config());
   rt->planner->SetRetryDecoder(rt->plan_retry.get());
   rt->warm_planner->SetRetryDecoder(rt->warm_retry.get());
+  MotionPlanner::Config bounded_cfg;
+  bounded_cfg.bounded_collision_check = true;
+  rt->bounded_planner = planner(rt->plan_decoder.get(), bounded_cfg);
+  rt->bounded_planner->SetRetryDecoder(rt->plan_retry.get());
+  if (!(s = BoundedPathChecker::Create(checker, MotionPlanner::Config().bounded_check, &rt->bounded)).ok()) {
+    return Status(s.code(), s.ToString());
+  }
   rt->loop_planner = planner(rt->plan_decoder.get(), MotionPlanner::Config());
   rt->loop_planner->SetRetryDecoder(rt->plan_retry_loop.get());
   // The detour retry (PlanLatticeOptions::detour_ratio 1.2: a successful greedy detour decoded
@@ -131,7 +138,7 @@ Status BuildRuntime(const Args& args, const Workload& w, BenchRuntime* rt) {
     for (std::size_t c = 0; c < f.size() && c < rt->tcp_region.size(); ++c) rt->tcp_region[c] |= f[c];
   }
   for (MotionPlanner* p : {rt->planner.get(), rt->warm_planner.get(), rt->loop_planner.get(), rt->detour_planner.get(),
-                           rt->astar_planner.get()}) {
+                           rt->astar_planner.get(), rt->bounded_planner.get()}) {
     p->SetJointFallback(rt->joint.get(), &rt->tcp_region);
   }
   // Start states are solved from home, as a robot coming from home would be.

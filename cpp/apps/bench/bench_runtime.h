@@ -49,6 +49,11 @@ struct BenchRuntime {
   // The full plan: the runtime's planner, and the same pipeline on A* paths, warm, without the
   // dead-end stop, with the detour retry.
   std::unique_ptr<MotionPlanner> planner, astar_planner, warm_planner, loop_planner, detour_planner;
+  // The runtime's planner with the bounded collision check (BoundedPathChecker) instead of the
+  // dense one: the check's cost side by side.
+  std::unique_ptr<MotionPlanner> bounded_planner;
+  // The bounded check on its own, for the collision section (the same checker).
+  std::unique_ptr<BoundedPathChecker> bounded;
   OmplPeer::Config oc;
   std::unique_ptr<OmplPeer> ompl;
   std::unique_ptr<JointSpacePlanner> joint;  // the runtime's last resort

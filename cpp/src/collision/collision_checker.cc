@@ -7,41 +7,15 @@
 #include <exception>
 #include <sstream>
 
-#include <fcl/fcl.h>
 #include <octomap/OcTree.h>
+
+#include "collision_checker_internal.h"
 
 #if !FCL_HAVE_OCTOMAP
 #error "FCL was built without OctoMap support; CollisionChecker needs fcl::OcTree"
 #endif
 
 namespace pathformer {
-
-// One URDF collision primitive of one link: a padded FCL object for the environment and an
-// unpadded one for self collision, both re-posed in place every check.
-struct CollisionChecker::ShapeSlot {
-  int link = -1;
-  LinkShape shape;
-  bool check_environment = true;  // octree + boxes
-  bool check_table = true;
-  std::unique_ptr<fcl::CollisionObjectd> env_object;
-  std::unique_ptr<fcl::CollisionObjectd> self_object;
-  Eigen::Isometry3d T_base_shape = Eigen::Isometry3d::Identity();
-};
-
-struct CollisionChecker::OccupancySums {
-  double resolution_m = 0.0;
-  Eigen::Vector3i origin = Eigen::Vector3i::Zero();  // octree voxel index of grid voxel (0, 0, 0)
-  Eigen::Vector3i n = Eigen::Vector3i::Zero();       // grid voxels per axis
-  std::vector<std::int32_t> sums;                     // (n + 1)^3 summed-volume table
-  std::size_t At(int i, int j, int k) const {
-    return (static_cast<std::size_t>(i) * (n.y() + 1) + j) * (n.z() + 1) + k;
-  }
-};
-
-struct CollisionChecker::BoxSlot {
-  std::string name;
-  std::unique_ptr<fcl::CollisionObjectd> object;
-};
 
 namespace {
 
@@ -59,8 +33,9 @@ std::shared_ptr<fcl::CollisionGeometryd> MakeGeometry(const LinkShape& shape, do
   }
 }
 
-// Lowest z (base frame) of a primitive posed at T_base_shape, unpadded.
-double LowestZ(const LinkShape& shape, const Eigen::Isometry3d& T_base_shape) {
+}  // namespace
+
+double collision_internal::LowestZ(const LinkShape& shape, const Eigen::Isometry3d& T_base_shape) {
   const double cz = T_base_shape.translation().z();
   const Eigen::Matrix3d& R = T_base_shape.linear();
   switch (shape.type) {
@@ -76,6 +51,8 @@ double LowestZ(const LinkShape& shape, const Eigen::Isometry3d& T_base_shape) {
                          std::abs(R(2, 2)) * shape.size_m.z());
   }
 }
+
+namespace {
 
 bool AllFinite(const Vector6d& q) { return q.allFinite(); }
 
@@ -159,6 +136,8 @@ Status CollisionChecker::Build() {
       slot.env_object = std::make_unique<fcl::CollisionObjectd>(MakeGeometry(shape, config_.padding_m));
       slot.self_object = std::make_unique<fcl::CollisionObjectd>(MakeGeometry(shape, config_.self_padding_m));
       shapes_.push_back(std::move(slot));
+      shape_links_.push_back(i);
+      shape_geometry_.push_back(shape);
     }
   }
   if (shapes_.empty()) return InvalidArgument("CollisionChecker: no link with collision geometry to check");
@@ -201,6 +180,7 @@ Status CollisionChecker::SetEnvironment(std::shared_ptr<const octomap::OcTree> t
   octree_object_.reset();
   tree_.reset();
   occ_sums_.reset();
+  voxel_object_.reset();
   if (!tree || tree->size() == 0) return Status::Ok();
   try {
     auto geometry = std::make_shared<fcl::OcTreed>(tree);
@@ -255,6 +235,8 @@ Status CollisionChecker::SetEnvironment(std::shared_ptr<const octomap::OcTree> t
         for (int k = 1; k <= n.z(); ++k)
           for (int i = 1; i <= n.x(); ++i) t->sums[t->At(i, j, k)] += t->sums[t->At(i - 1, j, k)];
       occ_sums_ = std::move(t);
+      // One voxel cube, re-posed per query by the exact octree clearance (collision_clearance.cc).
+      voxel_object_ = std::make_unique<fcl::CollisionObjectd>(std::make_shared<fcl::Boxd>(res, res, res));
     }
   }
   return Status::Ok();
@@ -290,7 +272,7 @@ bool CollisionChecker::MayTouchOctree(const Eigen::Vector3d& lo_base, const Eige
   return count > 0;
 }
 
-bool CollisionChecker::SlicesMayTouchOctree(const ShapeSlot& slot) const {
+bool CollisionChecker::SlicesMayTouchOctree(const ShapeSlot& slot, double inflate_m) const {
   // Slices of the padded primitive along its long axis. Each slice's box is the exact AABB of a
   // cylinder slice (a disc of radius r normal to the unit axis a spans r sqrt(1 - a_i^2) along
   // base axis i, swept along the slice's piece of the axis) or of a box slice, and the slices
@@ -322,9 +304,13 @@ bool CollisionChecker::SlicesMayTouchOctree(const ShapeSlot& slot) const {
       break;
     }
     case LinkShape::Type::kSphere:
-    default:
-      return true;  // its AABB is already tight
+    default: {  // its AABB is tight
+      const Eigen::Vector3d r = Eigen::Vector3d::Constant(slot.shape.radius_m + pad + inflate_m);
+      return MayTouchOctree(c - r, c + r);
+    }
   }
+  half_cross += Eigen::Vector3d::Constant(inflate_m);
+  half_len += inflate_m;
   for (int i = 0; i < kSlices; ++i) {
     const Eigen::Vector3d a = c + (-half_len + 2.0 * half_len * i / kSlices) * axis;
     const Eigen::Vector3d b = c + (-half_len + 2.0 * half_len * (i + 1) / kSlices) * axis;
@@ -402,7 +388,7 @@ bool CollisionChecker::CheckCurrent(CollisionReport* report) {
   // Cheapest first: table (closed form), self, boxes, octree.
   const double table_z = config_.table_height_m + config_.table_margin_m;
   for (const ShapeSlot& slot : shapes_) {
-    if (slot.check_table && LowestZ(slot.shape, slot.T_base_shape) < table_z) {
+    if (slot.check_table && collision_internal::LowestZ(slot.shape, slot.T_base_shape) < table_z) {
       if (report != nullptr) {
         hit(slot, CollisionReport::Kind::kTable, "table", nullptr, nullptr);
         report->has_point = true;

@@ -56,7 +56,16 @@ MotionPlanner::MotionPlanner(const LatticeSpec& lattice, LatticeDecoder* decoder
                              IkSolver* ik, CollisionChecker* collision, const TrajectoryTimer* timer,
                              const Config& config)
     : lattice_(lattice), decoder_(decoder), astar_(astar), ik_(ik), collision_(collision),
-      timer_(timer), config_(config) {}
+      timer_(timer), config_(config) {
+  if (config_.bounded_collision_check && collision_ != nullptr) {
+    init_status_ = BoundedPathChecker::Create(collision_, config_.bounded_check, &bounded_);
+  }
+}
+
+Status MotionPlanner::CheckPolyline(const std::vector<Vector6d>& q, bool samples, PathReport* rep) {
+  if (bounded_) return bounded_->CheckSampledPath(q, rep);
+  return samples ? collision_->CheckSampledPath(q, rep) : collision_->CheckPath(q, rep);
+}
 
 Eigen::Vector3d MotionPlanner::CellCentre(const Cell& c) const {
   return lattice_.resolution_m * Eigen::Vector3d(c[0], c[1], c[2]);
@@ -163,6 +172,12 @@ Status MotionPlanner::PlanImpl(const std::vector<uint8_t>& free, const Vector6d&
                                const TaskRequest& request, MotionPlan* plan, MotionFailure* failure_out) {
   MotionFailure local;
   MotionFailure* failure = failure_out != nullptr ? failure_out : &local;
+  if (!init_status_.ok()) {
+    *failure = MotionFailure();
+    failure->kind = MotionFailure::Kind::kInvalidRequest;
+    failure->detail = "motion planner: " + init_status_.message();
+    return InvalidArgument(failure->detail);
+  }
   // The lattice mask knows the TCP's clearance only, not the arm's body: when the dense check
   // finds the arm hitting something, the cells of that step are blocked and the lattice path
   // re-planned around them (a local repair), up to max_collision_repairs times.
@@ -299,7 +314,7 @@ Status MotionPlanner::TimeAndCheck(MotionSegment* seg, MotionPlan* plan, PathRep
   Status s;
   if (!config_.check_timed_samples) {
     const auto t_c = std::chrono::steady_clock::now();
-    s = collision_->CheckPath(seg->q, rep);
+    s = CheckPolyline(seg->q, false, rep);
     plan->collision_ms += MsSince(t_c);
     plan->configurations_checked += rep->num_configurations_checked;
     if (!s.ok()) {
@@ -314,7 +329,7 @@ Status MotionPlanner::TimeAndCheck(MotionSegment* seg, MotionPlan* plan, PathRep
   plan->max_deviation_rad = std::max(plan->max_deviation_rad, seg->trajectory.max_deviation_rad);
   if (!config_.check_timed_samples || seg->trajectory.size() == 0) return Status::Ok();
   const auto t_c = std::chrono::steady_clock::now();
-  s = collision_->CheckSampledPath(seg->trajectory.q, rep);
+  s = CheckPolyline(seg->trajectory.q, true, rep);
   plan->collision_ms += MsSince(t_c);
   plan->configurations_checked += rep->num_configurations_checked;
   if (!s.ok()) {

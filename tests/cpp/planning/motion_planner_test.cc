@@ -196,6 +196,8 @@ class MotionPlannerTest : public ::testing::Test {
         EXPECT_LE((qd.cwiseAbs() - w.model.velocity_limit_rad_s()).maxCoeff(), 1e-9);
       }
       EXPECT_TRUE(w.checker->CheckPath(seg.q).ok());
+      // The planner's bounded check certified the executed samples: the dense check agrees.
+      EXPECT_TRUE(w.checker->CheckSampledPath(tr.q).ok()) << "segment " << s;
     }
   }
 
@@ -245,6 +247,31 @@ TEST_F(MotionPlannerTest, PickAndPlaceInClutterSplitsAtTheGripperActions) {
   }
   std::printf("pick_place: %zu cells, model_success=%d fallback=%d duration=%.2f s\n",
               plan.lattice_path.size(), plan.model_success, plan.used_fallback, plan.duration_s());
+}
+
+// The bounded collision check in the planner: the same clutter plan, every segment certified by
+// the swept-motion bound, and the dense check agrees on what is executed (ExpectExecutable).
+TEST_F(MotionPlannerTest, BoundedCollisionCheckPlansInClutter) {
+  World& w = World::Get();
+  SetScene({{"cube", {0.22, -0.20, 0.025}, {0.045, 0.045, 0.05}},
+            {"container", {0.24, 0.16, 0.045}, {0.2, 0.16, 0.09}},
+            {"can", {0.28, -0.04, 0.06}, {0.07, 0.07, 0.12}},
+            {"box", {0.16, -0.02, 0.08}, {0.06, 0.10, 0.16}}});
+  MotionPlanner::Config c;
+  c.bounded_collision_check = true;
+  MotionPlanner bounded(w.spec, w.decoder.get(), w.astar.get(), w.ik.get(), w.checker.get(), w.timer.get(), c);
+  ASSERT_NE(bounded.bounded_checker(), nullptr);
+  EXPECT_EQ(planner_->bounded_checker(), nullptr);  // the default is the dense check
+  const TaskRequest req = Build("pick cube > place in bin", q_home_);
+  MotionPlan plan;
+  const Status s = bounded.Plan(free_, q_home_, req, &plan);
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  ExpectExecutable(plan, q_home_);
+  EXPECT_GT(plan.configurations_checked, 0);
+  // A bad bounded-check configuration is an error of every plan, not a crash.
+  c.bounded_check.min_clearance_m = -1.0;
+  MotionPlanner bad(w.spec, w.decoder.get(), w.astar.get(), w.ik.get(), w.checker.get(), w.timer.get(), c);
+  EXPECT_EQ(bad.Plan(free_, q_home_, req, &plan).code(), StatusCode::kInvalidArgument);
 }
 
 TEST_F(MotionPlannerTest, ClutterBetweenStartAndGoalIsAvoided) {

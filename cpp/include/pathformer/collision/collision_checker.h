@@ -104,6 +104,25 @@ class CollisionChecker {
     // forearm's AABB is mostly empty space). Exact as well (tested against FCL alone); the
     // benchmark times path checks with and without it side by side (README, performance).
     bool octree_slices = true;
+    // ClearanceAt (the bounded segment check): octree clearance is bounded by a doubling ladder
+    // clearance_step_m .. 32 x clearance_step_m of inflated broad-phase slices, and below the
+    // first level by the distance of the shape's enclosing capsule to each occupied voxel near
+    // it; self pairs by the larger of their AABB gap and their capsules' distance, boxes by the
+    // AABB gap, both with FCL's distance where that bound is below clearance_exact_below_m. Every distance is lowered by
+    // clearance_margin_m before it is used as a bound.
+    double clearance_step_m = 0.0025;
+    double clearance_exact_below_m = 0.01;
+    double clearance_margin_m = 1e-4;
+  };
+
+  // Lower bounds (m) on the distance from each checked shape to what it must not touch, at one
+  // configuration (ClearanceAt). Never too large; may be too small.
+  struct Clearance {
+    // Per shape (shape_links() order): to the boxes and octree (the padded shape), and to the
+    // table plane + margin (its lowest point); +inf where nothing applies.
+    std::vector<double> env_m, table_m;
+    std::vector<CollisionReport::Kind> env_kind;     // which gave env_m (box or octree)
+    std::vector<double> self_pair_m;                 // per self pair (self_pair_shapes() order)
   };
 
   // Loads config.urdf_path (or the default URDF) and builds the checker.
@@ -140,8 +159,22 @@ class CollisionChecker {
   // the index of the sample at or just before it (fraction 0). Same statuses as CheckPath.
   Status CheckSampledPath(const std::vector<Vector6d>& q_samples, PathReport* report = nullptr);
 
+  // InCollision's verdict at q and, when q is free, the clearance bounds into *out (resized to
+  // the shape and pair counts; no allocation once it has them). True when free; false (with
+  // *report filled) when q collides, is not finite, or out is null.
+  bool ClearanceAt(const Vector6d& q, Clearance* out, CollisionReport* report = nullptr);
+
   const Config& config() const { return config_; }
   const LinkKinematics& kinematics() const { return kinematics_; }
+  // The checked primitives (link index into kinematics().links(), geometry unpadded), in the
+  // order of Clearance::shape_m; the self pairs as indices into them.
+  const std::vector<int>& shape_links() const { return shape_links_; }
+  const std::vector<LinkShape>& shape_geometry() const { return shape_geometry_; }
+  const std::vector<std::pair<int, int>>& self_pair_shapes() const { return self_pairs_; }
+  // Link poses at the configuration last checked (InCollision, ClearanceAt, the path checks).
+  const std::vector<Eigen::Isometry3d>& last_link_poses() const { return T_base_link_; }
+  // FCL distance queries made by ClearanceAt since Create().
+  long distance_queries() const { return distance_queries_; }
   // Shape-vs-octree queries that reached FCL's octree traversal (the costly narrow phase), since
   // Create(): what the broad phase could not settle.
   long octree_narrow_phase_calls() const { return octree_narrow_phase_calls_; }
@@ -161,6 +194,9 @@ class CollisionChecker {
   Config config_;
   LinkKinematics kinematics_;
   std::vector<ShapeSlot> shapes_;
+  std::vector<int> shape_links_;
+  std::vector<LinkShape> shape_geometry_;
+  long distance_queries_ = 0;
   std::vector<std::pair<int, int>> self_pairs_;  // indices into shapes_
   std::vector<BoxSlot> boxes_;
   std::shared_ptr<const octomap::OcTree> tree_;
@@ -173,13 +209,19 @@ class CollisionChecker {
   // frame); dims occ_n_ (+1 per axis in the table). Empty = no broad phase.
   struct OccupancySums;
   std::unique_ptr<OccupancySums> occ_sums_;
+  std::unique_ptr<fcl::CollisionObject<double>> voxel_object_;  // one occupied voxel, for ClearanceAt
   long octree_narrow_phase_calls_ = 0;
   Eigen::Isometry3d T_map_base_ = Eigen::Isometry3d::Identity();
   // True if the base-frame box [lo, hi] may touch an occupied leaf (always true without a table).
   bool MayTouchOctree(const Eigen::Vector3d& lo_base, const Eigen::Vector3d& hi_base) const;
   // The same question for the padded primitive cut into slices along its long axis: far tighter
   // than its AABB when it is tilted (cylinders, boxes; a sphere answers true).
-  bool SlicesMayTouchOctree(const ShapeSlot& slot) const;
+  // inflate_m grows every slice box (a lower bound on clearance when the answer is false).
+  bool SlicesMayTouchOctree(const ShapeSlot& slot, double inflate_m = 0.0) const;
+  // Clearance bounds (collision_clearance.cc).
+  double FclDistance(const fcl::CollisionObject<double>* a, const fcl::CollisionObject<double>* b);
+  double OctreeClearance(const ShapeSlot& slot);
+  double VoxelClearance(const ShapeSlot& slot, double within_m);
 };
 
 }  // namespace pathformer

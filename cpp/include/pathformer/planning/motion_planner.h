@@ -17,11 +17,13 @@
 // worker thread. The components are borrowed and must outlive the planner.
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "pathformer/collision/bounded_path_checker.h"
 #include "pathformer/collision/collision_checker.h"
 #include "pathformer/common/status.h"
 #include "pathformer/kinematics/ik_solver.h"
@@ -92,6 +94,14 @@ class MotionPlanner {
     // false: check the joint polyline through the waypoints (CheckPath) before timing; the spline
     // deviates from it by TimedTrajectory::max_deviation_rad (~0.016 rad p50 on lattice paths).
     bool check_timed_samples = true;
+    // true: the check certifies the whole polyline through the samples (or waypoints) with the
+    // swept-motion bound (BoundedPathChecker), evaluating clearance only where the bound needs
+    // it. false (the default): CollisionChecker's dense check every max_joint_step_rad. The
+    // bounded check is the stronger one (nothing between checks is left unchecked) but on the
+    // Lite 6 in cell-aligned clutter it evaluates more configurations than the dense check and
+    // each costs more (docs/performance.md), so it is opt-in.
+    bool bounded_collision_check = false;
+    BoundedPathChecker::Config bounded_check;
     int max_collision_repairs = 6;      // re-plans around cells where the arm body collides
     // When the repairs do not give a collision-free plan (or the spline of a segment leaves the
     // joint limits): re-plan the model's path once more and replace each segment the arm cannot
@@ -147,8 +157,12 @@ class MotionPlanner {
 
   const Config& config() const { return config_; }
   const LatticeSpec& lattice() const { return lattice_; }
+  // The bounded path check in use (null: the dense check; see Config::bounded_collision_check).
+  const BoundedPathChecker* bounded_checker() const { return bounded_.get(); }
 
  private:
+  // The configured path check over q (polyline): bounded or dense.
+  Status CheckPolyline(const std::vector<Vector6d>& q, bool samples, PathReport* rep);
   Status PlanImpl(const std::vector<uint8_t>& free, const Vector6d& q_current, const TaskRequest& request,
                   MotionPlan* plan, MotionFailure* failure);
   // One plan over `free`. joint_pass: hand segments that collide (or leave the joint limits when
@@ -175,6 +189,8 @@ class MotionPlanner {
   JointSpacePlanner* joint_ = nullptr;
   const std::vector<uint8_t>* tcp_region_ = nullptr;
   LatticeDecoder* retry_ = nullptr;
+  std::unique_ptr<BoundedPathChecker> bounded_;
+  Status init_status_;  // a bad Config::bounded_check, returned by every Plan()
 };
 
 }  // namespace pathformer
