@@ -56,7 +56,7 @@ from .lcm_edge import (LcmEdge, STATE_ERROR, STATE_EXECUTING, STATE_IDLE, STATE_
                        STATE_STOPPED_STALE_STATE)
 from .xarm_errors import describe_error, describe_warning
 from .xarm_freshness import Freshness, InFlight
-from .xarm_gripper import GripperModel, STOP_OUTPUTS
+from .xarm_gripper import GRIPPER_CLOSE, OUTPUTS, GripperModel, STOP_OUTPUTS
 from .xarm_guards import Command, CommandGuard, Rejected, make_verifiers
 
 LITE6_AXES, LITE6_TYPE = 6, 9
@@ -426,6 +426,8 @@ class XarmAdapter:
                 return
             T, _, _ = robot_mod.forward_kinematics(self.chain, self.q_meas[None])
             self.gripper.written(out, T[0, :3, 3])
+            if out == OUTPUTS[GRIPPER_CLOSE] and not self.gripper.state()[2]:
+                print(f"{LOG_PREFIX}gripper closed on nothing: {self.gripper.nearest_miss(T[0, :3, 3])}", flush=True)
             self.counters["gripper_writes"] += 1
         t0 = time.monotonic()
         self.inflight.start()

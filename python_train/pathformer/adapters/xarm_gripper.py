@@ -58,6 +58,16 @@ class GripperModel:
                 self.closed = False
                 self.holding_label = ""
 
+    def nearest_miss(self, tcp_m: np.ndarray) -> str:
+        """Why a close found nothing: the nearest detection's offsets from the TCP (for the log)."""
+        with self._lock:
+            dets = list(self._detections)
+        if not dets:
+            return "no detections"
+        label, p = min(dets, key=lambda d: float(np.hypot(d[1][0] - tcp_m[0], d[1][1] - tcp_m[1])))
+        return (f"nearest {label}: {np.hypot(p[0] - tcp_m[0], p[1] - tcp_m[1]) * 1e3:.0f} mm off in the table plane, "
+                f"TCP {(tcp_m[2] - p[2]) * 1e3:.0f} mm above its centre ({len(dets)} detections)")
+
     def _nearest(self, tcp_m: np.ndarray) -> str:
         best, best_d = "", np.inf
         for label, p in self._detections:
