@@ -64,7 +64,7 @@ def _optional_commands(sub):
     from . import recipe
     recipe.register(sub, COMMANDS)
     from .trials import cli as trials_cli
-    trials_cli.register(sub, COMMANDS)
+    trials_cli.register(sub, COMMANDS, _positive_int, _nonneg_int)
 
 
 def build_parser() -> argparse.ArgumentParser:

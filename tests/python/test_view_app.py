@@ -185,7 +185,7 @@ def test_foxglove_bridge_publishes_the_bus_with_schemas(serve):
     assert js["schemaName"] == "pathformer_lcm.joint_state_t"
     schema = json.loads(js["schema"])
     assert schema["x-lcm-fingerprint"] == lcm_types.load().joint_state_t._get_packed_fingerprint().hex()
-    assert len(by_topic) == 16
+    assert len(by_topic) == 2 * len(record.channel_types(ch))   # each channel and its undecodable twin
     subs = {i + 1: channels[cid] for i, cid in enumerate(sorted(channels))}
     js_msgs = [json.loads(p) for s, p in got if subs[s]["topic"] == ch.joint_state]
     for d in js_msgs:

@@ -99,7 +99,7 @@ def test_recording_round_trips_and_the_mcap_library_reads_every_channel_with_its
     with open(tmp_path / "r.mcap", "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
-        assert len(summary.channels) == 16 and all(c.schema_id in summary.schemas for c in summary.channels.values())
+        assert len(summary.channels) == 2 * len(record.channel_types(load_config(None).channels)) and all(c.schema_id in summary.schemas for c in summary.channels.values())
         n = 0
         for schema, channel, msg in reader.iter_messages():
             assert schema.encoding == "jsonschema" and channel.message_encoding == "json"

@@ -16,13 +16,14 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[3]
 
 
-def register(sub, commands: dict) -> None:
-    from ..cli import _nonneg_int, _positive_int
+def register(sub, commands: dict, positive_int, nonneg_int) -> None:
+    """The `trials` subcommand; the argument types come from the caller (pathformer.cli), which
+    imports this module (no import back)."""
     p = sub.add_parser("trials", help="the paper's D2 / D3 trials on the twin (docs/trials.md)")
     p.add_argument("--suite", choices=("d2", "d3"), required=True)
-    p.add_argument("--trials", type=_positive_int, required=True,
+    p.add_argument("--trials", type=positive_int, required=True,
                    help="d2: trials per task and range; d3: instructions")
-    p.add_argument("--seed", type=_nonneg_int, default=0)
+    p.add_argument("--seed", type=nonneg_int, default=0)
     p.add_argument("--out", required=True, help="results directory (resumed when it holds this suite and seed)")
     p.add_argument("--oracle", action="store_true",
                    help="the daemon plans from the twin's ground-truth detections, not its own perception")
@@ -31,7 +32,7 @@ def register(sub, commands: dict) -> None:
     p.add_argument("--lcm-py", default=str(REPO / "build" / "generated" / "python"),
                    help="the generated LCM Python types (default: build/generated/python)")
     p.add_argument("--report-only", action="store_true", help="only rewrite the summary from DIR's records")
-    p.add_argument("--limit", type=_nonneg_int, default=0, help="run at most this many new trials (0: all)")
+    p.add_argument("--limit", type=nonneg_int, default=0, help="run at most this many new trials (0: all)")
     commands["trials"] = cmd_trials
 
 

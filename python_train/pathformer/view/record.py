@@ -40,11 +40,16 @@ UNDECODABLE_SCHEMA = json.dumps({
 RECORDING_METADATA = "pathformer.recording"
 
 
+# Channels whose type is not `<key>_t` (lcm_channels.yaml names each channel's type in a comment):
+# the daemon's own perception publishes the detections type.
+TYPE_OF_KEY = {"perceived": "detections_t"}
+
+
 def channel_types(channels) -> dict[str, tuple[str, str]]:
-    """{config key: (LCM channel name, LCM type name)}: each key's type is `<key>_t` (lcm_channels.yaml)."""
+    """{config key: (LCM channel name, LCM type name)}: a key's type is `<key>_t` unless TYPE_OF_KEY says."""
     out = {}
     for f in dataclasses.fields(channels):
-        t = f.name + "_t"
+        t = TYPE_OF_KEY.get(f.name, f.name + "_t")
         if t not in lcm_json.structs():
             raise RuntimeError(f"channel {f.name}: no LCM type {t} in proto_lcm")
         out[f.name] = (getattr(channels, f.name), t)
