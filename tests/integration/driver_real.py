@@ -101,12 +101,6 @@ class RealRig(base.Rig):
                 os.setpriority(os.PRIO_PROCESS, 0, -10)
             except OSError:
                 pass
-        if "--config" not in extra:
-            # The daemon's tracking limit opened like the adapter's max_lead_rad (real_lite6_test.yaml):
-            # here a command shows in the stand-in's reports 50-200 ms late, 0.1-0.4 rad at full speed.
-            cfg = self.out / "daemon_tracking.yaml"
-            cfg.write_text("safety:\n  max_tracking_error_rad: 0.5\n")
-            extra = (*extra, "--config", str(cfg))
         self.daemon = subprocess.Popen([str(Path(self.args.bin_dir) / "pathformer_rt"), "--omega", str(self.omega),
                                         *extra], env=self.env, stdout=self.daemon_log, stderr=subprocess.STDOUT,
                                        preexec_fn=prio)

@@ -86,7 +86,7 @@ class Controller:
         self.enabled = False
         self.tool_out = [0, 0]
         self.version = LITE6_VERSION
-        self.cmd_num = 0
+        self.cmd_num = 0                 # commands in the controller's cache (servo mode: none)
         self.stall_until = 0.0
         self.block_next_s = 0.0
         self.garbage_reports = False
@@ -222,7 +222,9 @@ class Controller:
         # Applied by the physics thread at its next period (apply_pending): a reply never waits
         # for a batch of physics steps, as a real controller's servo interface does not.
         self._pending_q = q
-        self.cmd_num = (self.cmd_num + 1) % 65536
+        # cmd_num is the length of the controller's command cache, not a count of commands: a
+        # servo_j (mode 1) replaces the target and never waits in it, so it stays 0. (The SDK
+        # holds every other call, e.g. the gripper's tool GPIO, while it reads >= its maximum.)
         self.state = 1
         return b""
 
