@@ -16,6 +16,10 @@
 #include "bench_stats.h"
 #include "pathformer/perception/rendered_frames.h"
 #include "pathformer/perception/tabletop_perception.h"
+#include "pathformer/perception/tracked_detections.h"
+#include "pathformer/tasks/grounding.h"
+#include "pathformer/tasks/instruction.h"
+#include "pathformer/tasks/task_builder.h"
 
 namespace pathformer::bench {
 namespace {
@@ -30,7 +34,10 @@ const char* const kPerceptionUsage =
     "  Each frame is processed --repeat times in a row (default 5) as one static sequence: the\n"
     "  per-frame scores are of the first pass, the tracked scores of the tracker after the last,\n"
     "  the times of every pass (tracking included). Truth objects with fewer than P visible depth\n"
-    "  pixels (default 150) count neither as found nor as missed.\n";
+    "  pixels (default 150) count neither as found nor as missed. Frames of one sequence\n"
+    "  (python -m pathformer.trials.frames) go through one tracker in order, --repeat times; a\n"
+    "  sequence with an instruction is then grounded as the daemon grounds it (the reported\n"
+    "  tracks with the planner's confidence floor) and checked against its target's truth.\n";
 
 // Yaw error of a box under its symmetry: a turn by pi (by pi/2 for a near-square footprint).
 double YawError(const TruthObject& t, double yaw_est) {
@@ -120,6 +127,75 @@ void Score(const RenderedFrame& f, const std::vector<Est>& est, const ObjectCata
   for (size_t e = 0; e < est.size(); ++e) s->spurious += !used[e];
 }
 
+// What grounding makes of a trial's instruction on the reported tracks, as the daemon's planner
+// does it (same confidence floor): "ok", or why not ("wrong_object", "not_found", "ambiguous",
+// "colour", "parse"), for the pick and then the destination / anchor.
+struct GroundOutcome {
+  std::string pick = "ok", place = "ok";
+  std::string detail;
+};
+
+bool SameObject(const Detection& d, const TruthObject& t) {
+  return std::hypot(d.position_m[0] - t.centre_m.x(), d.position_m[1] - t.centre_m.y()) < 0.06;
+}
+
+std::string Why(const Status& s) {
+  const std::string& m = s.message();
+  if (m.rfind("ambiguous", 0) == 0) return "ambiguous";
+  if (m.rfind("cannot tell colour", 0) == 0) return "colour";
+  if (m.rfind("not found", 0) == 0) return "not_found";
+  return "other";
+}
+
+GroundOutcome GroundTrial(const RenderedFrame& f, const std::vector<DetectionBox>& boxes) {
+  GroundOutcome g;
+  Instruction ins;
+  if (!ParseInstruction(f.instruction, &ins).ok()) {
+    g.pick = "parse";
+    return g;
+  }
+  std::vector<Detection> dets;
+  for (const DetectionBox& b : boxes) {
+    Detection d;
+    d.label = b.label;
+    for (int k = 0; k < 3; ++k) {
+      d.position_m[k] = b.position_m[k];
+      d.size_m[k] = b.size_m[k];
+    }
+    d.confidence = b.confidence;
+    d.colour = b.color;
+    dets.push_back(d);
+  }
+  GroundingConfig cfg = TaskBuilderConfig().grounding;
+  cfg.min_confidence = TaskBuilderConfig().min_confidence;
+  for (const Primitive& p : ins.steps) {
+    const Detection* d = nullptr;
+    if (p.kind == PrimitiveKind::kPick) {
+      const Status s = GroundRef(p.what, dets, cfg, GroundRole::kPick, &d);
+      if (!s.ok()) {
+        g.pick = Why(s);
+        g.detail = s.message();
+      } else if (f.target >= 0 && !SameObject(*d, f.objects[f.target])) {
+        g.pick = "wrong_object";
+        g.detail = "picked " + d->label + " at (" + std::to_string(d->position_m[0]) + ", " +
+                   std::to_string(d->position_m[1]) + ")";
+      }
+    } else if (p.kind == PrimitiveKind::kPlace && !p.at_target &&
+               !(p.destination == "table" && (p.relation == PlaceRelation::kOn || p.relation == PlaceRelation::kIn))) {
+      ObjectRef ref = p.where;
+      if (ref.label.empty()) ref.label = p.destination;
+      const Status s = GroundRef(ref, dets, cfg, p.destination == "table" ? GroundRole::kAnchor : GroundRole::kDestination, &d);
+      if (!s.ok()) {
+        g.place = Why(s);
+        if (g.detail.empty()) g.detail = s.message();
+      } else if (f.destination >= 0 && !SameObject(*d, f.objects[f.destination])) {
+        g.place = "wrong_object";
+      }
+    }
+  }
+  return g;
+}
+
 int Usage(const std::string& err) {
   std::fprintf(stderr, "pathformer_bench perception: error: %s\n%s", err.c_str(), kPerceptionUsage);
   return 2;
@@ -167,63 +243,99 @@ int RunPerceptionBench(int argc, char** argv) {
   const ObjectCatalogue& cat = ObjectCatalogue::Default();
   TabletopPerception::Config cfg;
   cfg.stride = stride;
-  std::map<std::string, Scores> per_frame, tracked;
+  std::map<std::string, Scores> per_frame, tracked, groundable;
   std::map<std::string, std::vector<double>> times, cpu_times;
   std::map<std::string, std::vector<double>> stage_ms[5];
   int errors = 0;
-  for (const RenderedFrame& f : frames) {
+  std::map<std::string, std::map<std::string, int>> grounding;  // level -> outcome -> trials
+  for (size_t first = 0; first < frames.size();) {
+    // One sequence: consecutive frames with the same non-empty name, else one frame.
+    size_t last = first + 1;
+    while (!frames[first].sequence.empty() && last < frames.size() && frames[last].sequence == frames[first].sequence) {
+      ++last;
+    }
     TabletopPerception perception(cfg, cat);
     PerceptionFrame out;
-    const std::string key = f.level + " " + std::to_string(f.width) + "x" + std::to_string(f.height);
+    std::int64_t utime = 0;
     for (int r = 0; r < repeat; ++r) {
-      // Wall time and this thread's CPU time: on a loaded host the wall time includes waiting for
-      // the core; the CPU time is what a frame costs.
-      timespec c0, c1;
-      clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c0);
-      const auto t0 = std::chrono::steady_clock::now();
-      const Status s = perception.Process(f.View(static_cast<std::int64_t>(r) * 100000, color), &out);
-      times[key].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
-      clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
-      cpu_times[key].push_back(1e3 * (c1.tv_sec - c0.tv_sec) + 1e-6 * (c1.tv_nsec - c0.tv_nsec));
-      if (!s.ok()) {
-        ++errors;
-        continue;
-      }
-      const double st[5] = {out.timings.points_ms, out.timings.plane_ms, out.timings.segment_ms, out.timings.fit_ms,
-                            out.timings.track_ms};
-      for (int k = 0; k < 5; ++k) stage_ms[k][key].push_back(st[k]);
-      if (r == 0 && verbose) {  // per object, to stderr: what a failed score was made of
-        for (const TruthObject& o : f.objects) {
-          std::fprintf(stderr, "truth %-10s %-6s (%6.3f %6.3f %5.3f) size (%5.3f %5.3f %5.3f) px %d\n", o.label.c_str(),
-                       o.color.c_str(), o.centre_m.x(), o.centre_m.y(), o.centre_m.z(), o.size_m.x(), o.size_m.y(),
-                       o.size_m.z(), o.visible_px);
+      for (size_t fi = first; fi < last; ++fi) {
+        const RenderedFrame& f = frames[fi];
+        const std::string key = f.level + " " + std::to_string(f.width) + "x" + std::to_string(f.height);
+        // Wall time and this thread's CPU time: on a loaded host the wall time includes waiting for
+        // the core; the CPU time is what a frame costs.
+        timespec c0, c1;
+        clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c0);
+        const auto t0 = std::chrono::steady_clock::now();
+        const Status s = perception.Process(f.View(utime, color), &out);
+        utime += 100000;
+        times[key].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+        clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
+        cpu_times[key].push_back(1e3 * (c1.tv_sec - c0.tv_sec) + 1e-6 * (c1.tv_nsec - c0.tv_nsec));
+        if (!s.ok()) {
+          ++errors;
+          continue;
         }
-        for (const FrameObject& o : out.objects) {
-          const auto& g = o.geometry;
-          std::fprintf(stderr, "  seen %-10s %-9s (%6.3f %6.3f %5.3f) size (%5.3f %5.3f %5.3f) conf %.2f colour %s corners %.2f low %.2f\n",
-                       o.label.class_index >= 0 ? cat.classes[o.label.class_index].label.c_str() : "unknown",
-                       ObjectShapeName(g.shape), g.centre_base_m.x(), g.centre_base_m.y(), g.centre_base_m.z(),
-                       g.size_m.x(), g.size_m.y(), g.size_m.z(), o.label.confidence,
-                       o.label.color.index >= 0 ? cat.colors[o.label.color.index].name.c_str() : "-", g.corner_fill,
-                       g.low_inside_fraction);
+        const double st[5] = {out.timings.points_ms, out.timings.plane_ms, out.timings.segment_ms, out.timings.fit_ms,
+                              out.timings.track_ms};
+        for (int k = 0; k < 5; ++k) stage_ms[k][key].push_back(st[k]);
+        if (r == 0 && verbose && fi == first) {  // per object, to stderr: what a failed score was made of
+          std::fprintf(stderr, "frame %s seed %d %s\n", f.file.c_str(), f.seed, f.sequence.c_str());
+          for (const TruthObject& o : f.objects) {
+            std::fprintf(stderr, "truth %-10s %-6s (%6.3f %6.3f %5.3f) size (%5.3f %5.3f %5.3f) px %d\n", o.label.c_str(),
+                         o.color.c_str(), o.centre_m.x(), o.centre_m.y(), o.centre_m.z(), o.size_m.x(), o.size_m.y(),
+                         o.size_m.z(), o.visible_px);
+          }
+          for (const FrameObject& o : out.objects) {
+            const auto& g = o.geometry;
+            std::fprintf(stderr, "  seen %-10s %-9s (%6.3f %6.3f %5.3f) size (%5.3f %5.3f %5.3f) conf %.2f colour %s corners %.2f low %.2f\n",
+                         o.label.class_index >= 0 ? cat.classes[o.label.class_index].label.c_str() : "unknown",
+                         ObjectShapeName(g.shape), g.centre_base_m.x(), g.centre_base_m.y(), g.centre_base_m.z(),
+                         g.size_m.x(), g.size_m.y(), g.size_m.z(), o.label.confidence,
+                         o.label.color.index >= 0 ? cat.colors[o.label.color.index].name.c_str() : "-", g.corner_fill,
+                         g.low_inside_fraction);
+          }
         }
-      }
-      if (r == 0) {
-        std::vector<Est> est;
-        for (const FrameObject& o : out.objects) {
-          est.push_back({o.geometry.centre_base_m, o.geometry.yaw_rad, o.geometry.shape, o.label.class_index,
-                         o.label.color.index});
+        if (r == 0) {
+          std::vector<Est> est;
+          for (const FrameObject& o : out.objects) {
+            est.push_back({o.geometry.centre_base_m, o.geometry.yaw_rad, o.geometry.shape, o.label.class_index,
+                           o.label.color.index});
+          }
+          Score(f, est, cat, min_visible, &per_frame[f.level]);
         }
-        Score(f, est, cat, min_visible, &per_frame[f.level]);
       }
     }
-    std::vector<Est> est;
+    // After the sequence: what the tracker reports, and what the planner may use of it.
+    const RenderedFrame& f = frames[last - 1];
+    const double floor = TaskBuilderConfig().min_confidence;
+    std::vector<Est> est, usable;
     for (const Track& t : perception.tracks()) {
-      if (t.reported()) {
-        est.push_back({t.geometry.centre_base_m, t.geometry.yaw_rad, t.geometry.shape, t.class_index, t.color_index});
-      }
+      if (!t.reported()) continue;
+      const Est e{t.geometry.centre_base_m, t.geometry.yaw_rad, t.geometry.shape, t.class_index, t.color_index};
+      est.push_back(e);
+      if (t.confidence >= floor) usable.push_back(e);
     }
     Score(f, est, cat, min_visible, &tracked[f.level]);
+    Score(f, usable, cat, min_visible, &groundable[f.level]);
+    if (!f.instruction.empty()) {
+      std::vector<DetectionBox> boxes;
+      ReportedBoxes(perception.tracks(), cat, &boxes);
+      const GroundOutcome g = GroundTrial(f, boxes);
+      auto& m = grounding[f.level];
+      m["trials"] += 1;
+      m["ok"] += g.pick == "ok" && g.place == "ok";
+      if (g.pick != "ok") m["pick_" + g.pick] += 1;
+      if (g.place != "ok") m["place_" + g.place] += 1;
+      if (verbose && (g.pick != "ok" || g.place != "ok")) {
+        std::fprintf(stderr, "GROUNDING %s '%s': pick %s, place %s: %s\n", f.sequence.c_str(), f.instruction.c_str(),
+                     g.pick.c_str(), g.place.c_str(), g.detail.c_str());
+        for (const DetectionBox& b : boxes) {
+          std::fprintf(stderr, "   track %-10s %-6s (%6.3f %6.3f %5.3f) conf %.2f %s\n", b.label.c_str(), b.color.c_str(),
+                       b.position_m.x(), b.position_m.y(), b.position_m.z(), b.confidence, TrackStateName(b.state));
+        }
+      }
+    }
+    first = last;
   }
   Json j;
   j["frames_dir"] = dir;
@@ -238,6 +350,11 @@ int RunPerceptionBench(int argc, char** argv) {
   if (getloadavg(load, 3) == 3) j["loadavg"] = {load[0], load[1], load[2]};
   for (auto& [level, s] : per_frame) j["per_frame"][level] = s.ToJson();
   for (auto& [level, s] : tracked) j["tracked"][level] = s.ToJson();
+  // Tracks the planner uses (confidence >= its floor); a reported track below it is seen but
+  // cannot be named in an instruction.
+  j["groundable_confidence"] = TaskBuilderConfig().min_confidence;
+  for (auto& [level, s] : groundable) j["groundable"][level] = s.ToJson();
+  for (auto& [level, m] : grounding) j["grounding"][level] = m;
   const char* stage_names[5] = {"points", "plane", "segment", "fit_classify", "track"};
   for (auto& [key, v] : times) {
     Json t;

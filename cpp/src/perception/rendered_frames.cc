@@ -55,7 +55,8 @@ Status LoadRenderedFrames(const std::string& dir, std::vector<RenderedFrame>* ou
     for (int r = 0; r < 4; ++r)
       for (int c = 0; c < 4; ++c) T(r, c) = f.at("T_base_camera").at(r).at(c).get<double>();
     fx.T_base_camera.matrix() = T;
-    const std::string path = dir + "/" + f.at("file").get<std::string>();
+    fx.file = f.at("file").get<std::string>();
+    const std::string path = dir + "/" + fx.file;
     NpyBytes depth, rgb;
     Status s = ReadNpzMember(path, "depth_mm_le.npy", &depth);
     if (!s.ok()) return s;
@@ -80,6 +81,14 @@ Status LoadRenderedFrames(const std::string& dir, std::vector<RenderedFrame>* ou
       t.yaw_rad = o.at("yaw_rad").get<double>();
       t.visible_px = o.at("visible_px").get<int>();
       fx.objects.push_back(t);
+    }
+    fx.sequence = f.value("sequence", std::string());
+    fx.target = f.value("target", -1);
+    fx.destination = f.value("destination", -1);
+    fx.instruction = f.value("instruction", std::string());
+    const int n_obj = static_cast<int>(fx.objects.size());
+    if (fx.target < -1 || fx.target >= n_obj || fx.destination < -1 || fx.destination >= n_obj) {
+      return InvalidArgument(path + ": target / destination index outside the frame's objects");
     }
     out->push_back(std::move(fx));
   }

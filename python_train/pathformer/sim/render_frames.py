@@ -34,6 +34,27 @@ def _yaw_quat_wxyz(yaw: float) -> np.ndarray:
     return np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
 
 
+def truth_record(sim: TwinSim) -> dict:
+    """The frame record's camera and truth part for the sim's current state: intrinsics,
+    T_base_camera and per object its label, shape, centre, size, yaw, colour and visible_px (depth
+    pixels whose exact, noise-free ray hits it)."""
+    c = sim.camera
+    mujoco.mj_multiRay(sim.model, sim.data, c._pnt, c._vec, c._groups, 1, -1, c._geomid, c._dist, None,
+                       c._dist.size, 16.0)
+    body = np.where(c._geomid >= 0, sim.model.geom_bodyid[np.maximum(c._geomid, 0)], -1)
+    objects = []
+    for i, obj in enumerate(sim.scene.objects):
+        T = sim.object_pose(i)
+        size = [2 * obj.size_m[0], 2 * obj.size_m[0], obj.size_m[1]] if obj.shape == "cylinder" else list(obj.size_m)
+        R = T[:3, :3]
+        objects.append({"label": obj.label, "shape": obj.shape, "centre_m": T[:3, 3].round(5).tolist(),
+                        "size_m": [round(float(s), 5) for s in size],
+                        "yaw_rad": round(float(np.arctan2(R[1, 0], R[0, 0])), 5), "color": sim.object_colors[i],
+                        "visible_px": int((body == sim._obj_body[i]).sum())})
+    return {"width": c.cfg.width, "height": c.cfg.height, "fx": c.fx, "fy": c.fy, "cx": c.cx, "cy": c.cy,
+            "T_base_camera": np.asarray(c.T_base_camera).round(9).tolist(), "objects": objects}
+
+
 def render_frame(seed: int, level: str, width: int, height: int, noise: bool = True,
                  scene: Scene | None = None, turn: bool = True) -> tuple[dict, np.ndarray, np.ndarray]:
     rng = np.random.default_rng([seed, DENSITIES.index(level) if level in DENSITIES else 99])
@@ -48,24 +69,9 @@ def render_frame(seed: int, level: str, width: int, height: int, noise: bool = T
     mujoco.mj_forward(sim.model, sim.data)
     z = sim.render_depth()
     rgb = sim.render_color()
-    # Which object each depth pixel sees (the exact ray cast, noise-free).
-    c = sim.camera
-    mujoco.mj_multiRay(sim.model, sim.data, c._pnt, c._vec, c._groups, 1, -1, c._geomid, c._dist, None,
-                       c._dist.size, 16.0)
-    body = np.where(c._geomid >= 0, sim.model.geom_bodyid[np.maximum(c._geomid, 0)], -1)
-    objects = []
-    for i, obj in enumerate(scene.objects):
-        T = sim.object_pose(i)
-        size = [2 * obj.size_m[0], 2 * obj.size_m[0], obj.size_m[1]] if obj.shape == "cylinder" else list(obj.size_m)
-        R = T[:3, :3]
-        objects.append({"label": obj.label, "shape": obj.shape, "centre_m": T[:3, 3].round(5).tolist(),
-                        "size_m": [round(float(s), 5) for s in size],
-                        "yaw_rad": round(float(np.arctan2(R[1, 0], R[0, 0])), 5), "color": sim.object_colors[i],
-                        "visible_px": int((body == sim._obj_body[i]).sum())})
+    rec = {"level": level, "seed": seed, **truth_record(sim)}
     sim.close_renderers()
-    rec = {"level": level, "seed": seed, "width": width, "height": height,
-           "fx": c.fx, "fy": c.fy, "cx": c.cx, "cy": c.cy,
-           "T_base_camera": np.asarray(c.T_base_camera).round(9).tolist(), "objects": objects}
+    c = sim.camera
     mm = c.to_uint16_mm(z)
     return rec, np.ascontiguousarray(mm.astype("<u2")).view(np.uint8).reshape(height, width, 2), rgb
 

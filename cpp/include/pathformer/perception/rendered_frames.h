@@ -23,6 +23,7 @@ struct TruthObject {
 };
 
 struct RenderedFrame {
+  std::string file;   // the .npz, relative to the frames directory
   std::string level;  // the scene's clutter level
   int seed = 0;
   int width = 0, height = 0;
@@ -31,6 +32,12 @@ struct RenderedFrame {
   std::vector<float> depth_m;       // row-major, 0 = no return
   std::vector<std::uint8_t> rgb;    // row-major RGB8, aligned
   std::vector<TruthObject> objects;
+  // Optional (pathformer.trials.frames): frames of one non-empty sequence are consecutive and go
+  // through one tracker in order; target / destination index objects (-1: none); the instruction
+  // a trial sends about them.
+  std::string sequence;
+  int target = -1, destination = -1;
+  std::string instruction;
 
   RgbdView View(std::int64_t utime = 0, bool with_color = true) const;
 };
