@@ -52,6 +52,7 @@ double YawError(const TruthObject& t, double yaw_est) {
 struct Scores {
   int truth = 0, matched = 0, label_ok = 0, color_ok = 0, color_n = 0, missed = 0, spurious = 0, frames = 0;
   std::vector<double> centre_mm, yaw_deg;
+  std::vector<double> size_err_mm[3];  // signed: seen - truth (footprint long, short; height)
   Json ToJson() const {
     Json j;
     j["frames"] = frames;
@@ -66,12 +67,17 @@ struct Scores {
     j["centre_error_mm"] = {{"p50", Percentile(centre_mm, 50)}, {"p95", Percentile(centre_mm, 95)}};
     j["yaw_error_deg_boxes"] = {{"p50", Percentile(yaw_deg, 50)}, {"p95", Percentile(yaw_deg, 95)},
                                 {"n", yaw_deg.size()}};
+    const char* dims[3] = {"long", "short", "height"};
+    for (int k = 0; k < 3; ++k) {
+      j["size_error_mm"][dims[k]] = {{"p05", Percentile(size_err_mm[k], 5)}, {"p50", Percentile(size_err_mm[k], 50)},
+                                     {"p95", Percentile(size_err_mm[k], 95)}};
+    }
     return j;
   }
 };
 
 struct Est {
-  Eigen::Vector3d centre;
+  Eigen::Vector3d centre, size;
   double yaw;
   ObjectShape shape;
   int class_index, color_index;
@@ -120,6 +126,10 @@ void Score(const RenderedFrame& f, const std::vector<Est>& est, const ObjectCata
       s->color_ok += cat.colors[e.color_index].name == o.color;
     }
     s->centre_mm.push_back(1000.0 * (e.centre - o.centre_m).norm());
+    const double tl = std::max(o.size_m.x(), o.size_m.y()), ts = std::min(o.size_m.x(), o.size_m.y());
+    s->size_err_mm[0].push_back(1000.0 * (e.size.x() - tl));
+    s->size_err_mm[1].push_back(1000.0 * (e.size.y() - ts));
+    s->size_err_mm[2].push_back(1000.0 * (e.size.z() - o.size_m.z()));
     if ((o.shape == "box" || o.shape == "container") && e.shape != ObjectShape::kCylinder) {
       s->yaw_deg.push_back(YawError(o, e.yaw) * 180.0 / kPi);
     }
@@ -287,18 +297,18 @@ int RunPerceptionBench(int argc, char** argv) {
           }
           for (const FrameObject& o : out.objects) {
             const auto& g = o.geometry;
-            std::fprintf(stderr, "  seen %-10s %-9s (%6.3f %6.3f %5.3f) size (%5.3f %5.3f %5.3f) conf %.2f colour %s corners %.2f low %.2f\n",
+            std::fprintf(stderr, "  seen %-10s %-9s (%6.3f %6.3f %5.3f) size (%5.3f %5.3f %5.3f) conf %.2f colour %s corners %.2f hull %.2f low %.2f\n",
                          o.label.class_index >= 0 ? cat.classes[o.label.class_index].label.c_str() : "unknown",
                          ObjectShapeName(g.shape), g.centre_base_m.x(), g.centre_base_m.y(), g.centre_base_m.z(),
                          g.size_m.x(), g.size_m.y(), g.size_m.z(), o.label.confidence,
                          o.label.color.index >= 0 ? cat.colors[o.label.color.index].name.c_str() : "-", g.corner_fill,
-                         g.low_inside_fraction);
+                         g.hull_fill, g.low_inside_fraction);
           }
         }
         if (r == 0) {
           std::vector<Est> est;
           for (const FrameObject& o : out.objects) {
-            est.push_back({o.geometry.centre_base_m, o.geometry.yaw_rad, o.geometry.shape, o.label.class_index,
+            est.push_back({o.geometry.centre_base_m, o.geometry.size_m, o.geometry.yaw_rad, o.geometry.shape, o.label.class_index,
                            o.label.color.index});
           }
           Score(f, est, cat, min_visible, &per_frame[f.level]);
@@ -311,7 +321,7 @@ int RunPerceptionBench(int argc, char** argv) {
     std::vector<Est> est, usable;
     for (const Track& t : perception.tracks()) {
       if (!t.reported()) continue;
-      const Est e{t.geometry.centre_base_m, t.geometry.yaw_rad, t.geometry.shape, t.class_index, t.color_index};
+      const Est e{t.geometry.centre_base_m, t.geometry.size_m, t.geometry.yaw_rad, t.geometry.shape, t.class_index, t.color_index};
       est.push_back(e);
       if (t.confidence >= floor) usable.push_back(e);
     }

@@ -21,6 +21,7 @@
 #include "pathformer/planning/planner.h"
 #include "pathformer/policy/embedded_model.h"
 #include "pathformer/policy/onnx_policy.h"
+#include "pathformer/tasks/task_builder.h"
 #include "pathformer/trajectory/tracking_monitor.h"
 #include "pathformer/trajectory/trajectory_timer.h"
 
@@ -130,6 +131,8 @@ Status Daemon::Init(const RtConfig& config) {
     // twin's camera and the catalogue of python_train/pathformer/objects.json).
     TabletopPerception::Config pc;
     pc.max_range_m = d.max_range_m;
+    // Report what grounding may use: the tracker's gate is the task builder's confidence floor.
+    pc.tracker.min_confidence = TaskBuilderConfig().min_confidence;
     if (!(s = TabletopPerception::ValidateConfig(pc)).ok()) return s;
     tabletop_ = std::make_unique<TabletopPerception>(pc);
   }

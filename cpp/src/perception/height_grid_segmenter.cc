@@ -32,6 +32,7 @@ Status HeightGridSegmenter::ValidateConfig(const Config& c) {
     return InvalidArgument("height grid: need 0 < min_height_m < max_height_m");
   }
   if (c.min_points_per_cell < 1 || c.min_cells < 1) return InvalidArgument("height grid: counts must be >= 1");
+  if (c.max_link_cells < 1 || c.max_link_cells > 8) return InvalidArgument("height grid: max_link_cells must be in [1, 8]");
   return Status::Ok();
 }
 
@@ -44,6 +45,17 @@ void HeightGridSegmenter::Reset() {
   cells_.clear();
 }
 
+int HeightGridSegmenter::LinkRadius(int cx, int cy, float h) const {
+  if (!(sample_angle_ > 0.0f)) return 1;
+  const float cell = static_cast<float>(config_.cell_m);
+  const float dx = x0_ + (cx + 0.5f) * cell - cam_[0], dy = y0_ + (cy + 0.5f) * cell - cam_[1], dz = cam_[2] - h;
+  const float range = std::sqrt(dx * dx + dy * dy + dz * dz);
+  // On a level surface the spacing along the view direction grows as 1 / sin(elevation).
+  const float sin_elev = std::max(dz / std::max(range, 1e-6f), 0.2f);
+  const float spacing = range * sample_angle_ / sin_elev;
+  return std::clamp(static_cast<int>(std::ceil(spacing / cell)), 1, config_.max_link_cells);
+}
+
 void HeightGridSegmenter::Segment(std::vector<GridSegment>* out) {
   out->clear();
   comps_.clear();
@@ -51,8 +63,9 @@ void HeightGridSegmenter::Segment(std::vector<GridSegment>* out) {
   const float jump_m = static_cast<float>(config_.split_height_m);
   const float jump_f = static_cast<float>(config_.split_height_fraction);
   auto occupied = [&](int i) { return acc_[i].n >= min_pts; };
-  // 1. Components: 8-connected occupied cells whose heights do not jump (a thin phone against a
-  //    tall can, a container's floor against its walls).
+  // 1. Components: linked occupied cells (the 8 neighbours, further where sampling is sparse)
+  //    whose heights do not jump (a thin phone against a tall can, a container's floor against
+  //    its walls).
   for (int seed : touched_) {
     if (!occupied(seed) || label_[seed] != -1) continue;
     const int id = static_cast<int>(comps_.size());
@@ -75,8 +88,9 @@ void HeightGridSegmenter::Segment(std::vector<GridSegment>* out) {
       c.y1 = std::max(c.y1, static_cast<float>(cy));
       c.sx += cx;
       c.sy += cy;
-      for (int dy = -1; dy <= 1; ++dy) {
-        for (int dx = -1; dx <= 1; ++dx) {
+      const int r = LinkRadius(cx, cy, h);
+      for (int dy = -r; dy <= r; ++dy) {
+        for (int dx = -r; dx <= r; ++dx) {
           const int x = cx + dx, y = cy + dy;
           if ((dx == 0 && dy == 0) || x < 0 || y < 0 || x >= nx_ || y >= ny_) continue;
           const int j = y * nx_ + x;

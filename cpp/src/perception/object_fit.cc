@@ -55,7 +55,7 @@ Status ObjectFitter::Fit(const GridCell* cells, int n, double cell_m, const Tabl
   ConvexHull(&pts_, &hull_);
   // Rotating calipers: for each hull edge direction, the bounding rectangle aligned with it.
   double best_area = std::numeric_limits<double>::infinity();
-  double best_angle = 0.0, best_w = cell_m, best_l = cell_m;
+  double best_angle = 0.0, best_w = cell_m, best_l = cell_m, best_span_area = 0.0;
   Eigen::Vector2d best_c(cells[0].x_m, cells[0].y_m);
   const int m = static_cast<int>(hull_.size());
   for (int e = 0; e < std::max(m, 1); ++e) {
@@ -72,18 +72,29 @@ Status ObjectFitter::Fit(const GridCell* cells, int n, double cell_m, const Tabl
       b1 = std::max(b1, b);
     }
     // Cell centres span the object minus about one cell: add it back for the extents.
-    const double l = a1 - a0 + cell_m, w = b1 - b0 + cell_m;
+    const double pad = config_.extent_pad_cells * cell_m;
+    const double l = std::max(a1 - a0 + pad, cell_m), w = std::max(b1 - b0 + pad, cell_m);
     if (l * w < best_area) {
       best_area = l * w;
       best_angle = std::atan2(d.y(), d.x());
       best_l = l;
       best_w = w;
+      best_span_area = (a1 - a0) * (b1 - b0);
       best_c = d * (0.5 * (a0 + a1)) + p * (0.5 * (b0 + b1));
     }
   }
   if (best_w > best_l) {
     std::swap(best_w, best_l);
     best_angle += kPi / 2;
+  }
+  {
+    double area2 = 0.0;  // shoelace, twice the hull's area
+    for (int i = 0; i < m; ++i) {
+      const Eigen::Vector2d& a = hull_[i];
+      const Eigen::Vector2d& b = hull_[(i + 1) % m];
+      area2 += a.x() * b.y() - a.y() * b.x();
+    }
+    out->hull_fill = best_span_area > 1e-12 ? std::min(1.0, 0.5 * std::abs(area2) / best_span_area) : 1.0;
   }
   const double yaw = WrapHalfPi(best_angle);
   const Eigen::Vector2d ax(std::cos(yaw), std::sin(yaw)), ay(-std::sin(yaw), std::cos(yaw));
@@ -95,8 +106,9 @@ Status ObjectFitter::Fit(const GridCell* cells, int n, double cell_m, const Tabl
     int corners = 0;
     for (int sx = -1; sx <= 1; sx += 2) {
       for (int sy = -1; sy <= 1; sy += 2) {
-        const Eigen::Vector2d corner = best_c + ax * (0.5 * sx * (best_l - cell_m) * 0.95) +
-                                       ay * (0.5 * sy * (best_w - cell_m) * 0.95);
+        const double pad = config_.extent_pad_cells * cell_m;  // back to the outermost centres
+        const Eigen::Vector2d corner = best_c + ax * (0.5 * sx * (best_l - pad) * 0.95) +
+                                       ay * (0.5 * sy * (best_w - pad) * 0.95);
         bool hit = false;
         for (int i = 0; i < n && !hit; ++i) {
           hit = std::abs(cells[i].x_m - corner.x()) <= r && std::abs(cells[i].y_m - corner.y()) <= r;
@@ -113,7 +125,8 @@ Status ObjectFitter::Fit(const GridCell* cells, int n, double cell_m, const Tabl
   const double aspect = best_l / std::max(best_w, 1e-9);
   if (out->low_inside_fraction >= config_.container_min_low_fraction && best_w >= config_.container_min_side_m) {
     out->shape = ObjectShape::kContainer;
-  } else if (aspect <= config_.cylinder_max_aspect && out->corner_fill <= config_.cylinder_max_corner_fill) {
+  } else if (aspect <= config_.cylinder_max_aspect && out->corner_fill <= config_.cylinder_max_corner_fill &&
+             out->hull_fill < config_.cylinder_max_hull_fill) {
     out->shape = ObjectShape::kCylinder;
   } else {
     out->shape = ObjectShape::kBox;

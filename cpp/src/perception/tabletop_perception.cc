@@ -125,6 +125,12 @@ Status TabletopPerception::Process(const RgbdView& f, PerceptionFrame* out) {
   // 3. Height grid and its components.
   t1 = std::chrono::steady_clock::now();
   grid_.Reset();
+  {
+    // The grid's heights are above the plane, so is the camera's for the sample spacing.
+    const Eigen::Vector3f cam = f.T_base_camera.translation().cast<float>();
+    grid_.SetSampling(cam.x(), cam.y(), static_cast<float>(out->plane.HeightOf(cam)),
+                      config_.sparse_linking ? static_cast<float>(st / std::min(f.fx, f.fy)) : 0.0f);
+  }
   const TablePlane& pl = out->plane;
   for (std::size_t i = 0; i < points_.size(); ++i) {
     const Eigen::Vector3f& p = points_[i];

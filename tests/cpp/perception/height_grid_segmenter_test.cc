@@ -49,6 +49,34 @@ TEST(HeightGridSegmenter, JoinsTouchingBlocksAndResetsBetweenFrames) {
   EXPECT_TRUE(segs.empty());
 }
 
+TEST(HeightGridSegmenter, LinksAcrossTheEmptyCellsOfSparseSampling) {
+  // A far, flat book sampled every 9 mm along x (a 320x240 camera at 1.4 m, looking down at
+  // 43 degrees): every other 5 mm column is empty, so 8-neighbour components fall apart.
+  auto sparse_book = [](HeightGridSegmenter* g) {
+    g->Reset();
+    for (float x = -0.40f; x <= -0.24f; x += 0.009f)
+      for (float y = 0.0f; y <= 0.22f; y += 0.006f) g->Add(x, y, 0.035f, nullptr);
+  };
+  HeightGridSegmenter g;
+  std::vector<GridSegment> segs;
+  sparse_book(&g);
+  g.Segment(&segs);
+  EXPECT_GT(segs.size(), 5u) << "no sampling model: one segment per column of cells";
+  // The camera of the twin (0.62, 0, 0.95), fx = 208.5 px: the spacing there is about 2 cells.
+  g.SetSampling(0.62f, 0.0f, 0.95f, 1.0f / 208.5f);
+  sparse_book(&g);
+  g.Segment(&segs);
+  ASSERT_EQ(segs.size(), 1u);
+  // A near object sampled densely keeps the 8-neighbour rule: two blocks one empty cell apart
+  // (a 5 mm gap) stay two.
+  g.Reset();
+  AddBlock(&g, 0.30f, 0.00f, 0.35f, 0.05f, 0.05f, nullptr);
+  AddBlock(&g, 0.30f, 0.0605f, 0.35f, 0.10f, 0.05f, nullptr);
+  g.SetSampling(0.62f, 0.0f, 0.95f, 1.0f / 600.0f);
+  g.Segment(&segs);
+  EXPECT_EQ(segs.size(), 2u);
+}
+
 TEST(HeightGridSegmenter, FlagsSegmentsAtTheGridBorderAndValidatesItsConfig) {
   HeightGridSegmenter::Config c;
   c.x_min_m = 0.0;
@@ -63,6 +91,9 @@ TEST(HeightGridSegmenter, FlagsSegmentsAtTheGridBorderAndValidatesItsConfig) {
   ASSERT_EQ(segs.size(), 1u);
   EXPECT_TRUE(segs[0].touches_border);
   c.cell_m = 0.0;
+  EXPECT_FALSE(HeightGridSegmenter::ValidateConfig(c).ok());
+  c = HeightGridSegmenter::Config();
+  c.max_link_cells = 0;
   EXPECT_FALSE(HeightGridSegmenter::ValidateConfig(c).ok());
 }
 

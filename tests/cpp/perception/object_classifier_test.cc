@@ -66,6 +66,38 @@ TEST(ObjectClassifier, ColourTellsApartAndUnlikeObjectsAreUnknown) {
             clf.Score(MidSized(cat.classes[phone]), phone, cat.FindColor("black")));
 }
 
+// Cases from the trials' own scenes (python -m pathformer.trials.frames, 320x240), where the
+// tolerant share-of-scores rule gave a confidence below the planner's floor or the wrong class.
+ObjectGeometry Seen(ObjectShape shape, double l, double w, double h, double hull) {
+  ObjectGeometry g;
+  g.shape = shape;
+  g.size_m = Eigen::Vector3d(l, w, h);
+  g.hull_fill = hull;
+  return g;
+}
+
+TEST(ObjectClassifier, TellsNeighbouringClassesApartWithConfidence) {
+  const ObjectCatalogue& cat = ObjectCatalogue::Default();
+  ObjectClassifier clf(cat);
+  auto label = [&](const ObjectLabel& l) { return l.class_index >= 0 ? cat.classes[l.class_index].label : "unknown"; };
+  // A can (66 mm, 115 mm tall) measured a little wide: between the can's and the cup's ranges.
+  ObjectLabel l = clf.Classify(Seen(ObjectShape::kCylinder, 0.068, 0.068, 0.116, 0.81));
+  EXPECT_EQ(label(l), "can");
+  EXPECT_GE(l.confidence, 0.5);
+  // A small cube whose noisy corners made it look round: no cylinder class is that small.
+  l = clf.Classify(Seen(ObjectShape::kCylinder, 0.045, 0.045, 0.045, 0.85));
+  EXPECT_EQ(label(l), "cube");
+  EXPECT_GE(l.confidence, 0.5);
+  // A clearly square box at the small end of its range is not a cup, although a cup's diameter
+  // range is narrower.
+  l = clf.Classify(Seen(ObjectShape::kBox, 0.085, 0.080, 0.098, 1.0));
+  EXPECT_EQ(label(l), "box");
+  // A cup stays a cup.
+  l = clf.Classify(Seen(ObjectShape::kCylinder, 0.077, 0.077, 0.090, 0.82));
+  EXPECT_EQ(label(l), "cup");
+  EXPECT_GE(l.confidence, 0.5);
+}
+
 TEST(ColorNamer, NamesEveryCatalogueColourUnderShading) {
   const ObjectCatalogue& cat = ObjectCatalogue::Default();
   ColorNamer namer(cat);

@@ -4,8 +4,16 @@
 
 #include <gtest/gtest.h>
 
+#include "pathformer/tasks/task_builder.h"
+
 namespace pathformer {
 namespace {
+
+TEST(TrackedDetections, WhatIsReportedIsWhatThePlannerMayUse) {
+  // A track is reported only at the planner's confidence floor: never seen but ungroundable.
+  EXPECT_EQ(ObjectTracker::Config().min_confidence, TaskBuilderConfig().min_confidence);
+  EXPECT_EQ(TaskBuilderConfig().min_confidence, GroundingConfig().min_confidence);
+}
 
 TEST(TrackedDetections, ReportedTracksBecomeAxisAlignedBoxes) {
   const ObjectCatalogue& cat = ObjectCatalogue::Default();

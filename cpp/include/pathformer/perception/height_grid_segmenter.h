@@ -49,6 +49,10 @@ class HeightGridSegmenter {
     // the higher) belong to different objects (touching objects of different heights).
     double split_height_m = 0.03;
     double split_height_fraction = 0.35;
+    // Sparse sampling (a far surface, a coarse camera) leaves empty cells inside an object: a cell
+    // then also links to occupied cells up to ceil(spacing / cell_m) cells away, spacing being the
+    // camera's sample spacing on a level surface there (SetSampling), capped at max_link_cells.
+    int max_link_cells = 3;
   };
 
   HeightGridSegmenter() : HeightGridSegmenter(Config{}) {}
@@ -59,6 +63,15 @@ class HeightGridSegmenter {
 
   // Starts a frame.
   void Reset();
+  // The camera's centre (base frame) and the angle between neighbouring samples (radians: pixel
+  // stride / focal length), for the sample spacing of each cell; angle 0 (the default) links
+  // the 8 neighbours only.
+  void SetSampling(float camera_x_m, float camera_y_m, float camera_z_m, float sample_angle_rad) {
+    cam_[0] = camera_x_m;
+    cam_[1] = camera_y_m;
+    cam_[2] = camera_z_m;
+    sample_angle_ = sample_angle_rad;
+  }
   // One point: base x, y (metres), height above the plane, colour (nullptr = none). Points outside
   // the grid or the height band are ignored.
   void Add(float x_m, float y_m, float height_m, const std::uint8_t* rgb) {
@@ -92,6 +105,8 @@ class HeightGridSegmenter {
   Config config_;
   int nx_ = 0, ny_ = 0;
   float x0_ = 0, y0_ = 0, inv_cell_ = 1, min_h_ = 0, max_h_ = 0;
+  float cam_[3] = {0, 0, 0}, sample_angle_ = 0.0f;
+  int LinkRadius(int cx, int cy, float h) const;
   std::vector<Acc> acc_;
   std::vector<int> touched_;   // cells with points this frame
   std::vector<int> label_;     // -1 unvisited / not occupied, else segment index

@@ -1,12 +1,14 @@
 // A label for a fitted object from its shape, size and colour, with a confidence.
 //
-// Each catalogue class scores shape x size x colour: the shape matches or not (a partly seen box
-// can look like a container and vice versa, so mismatches are penalised, not excluded); each
-// extent scores 1 inside the class's range and falls off as a Gaussian outside it, with a
-// tolerance of size_tol_m + size_tol_fraction * extent (the fit's error grows with size); the
-// colour scores 1 when the class's palette holds it. The label is the best class; the confidence
-// is its share of all scores times its own fit, so an object between two classes, or unlike all,
-// comes out unsure. Below min_score the label is "unknown".
+// The label is the class of highest posterior (equal priors): the likelihood of the measured
+// extents given the class (each extent uniform over the class's range, measured with Gaussian
+// error sigma_m + sigma_fraction * extent, so a narrow range that holds the measurement beats a
+// wide one), times a shape factor (box or disc from how much of its rectangle the footprint's hull
+// fills, graded, never zero: a small box with noisy corners can look round; a partly seen box like
+// a container) and a colour factor (off the class's palette). The confidence is that posterior times the square root of the class's
+// tolerant size fit (Score: 1 inside the ranges, a Gaussian fall-off with size_tol_m +
+// size_tol_fraction * extent outside), so an object between two classes, or unlike all (a merged
+// blob), comes out unsure. A best Score below min_score is "unknown".
 #pragma once
 
 #include <string>
@@ -33,18 +35,29 @@ class ObjectClassifier {
     double box_container_mismatch = 0.3;
     double off_palette = 0.35;         // score factor for a colour the class never wears
     double min_score = 0.02;
+    // Measurement error of the fit's extents (footprint long, short; height), for the posterior.
+    // On the twin's rendered frames the footprint errs by about +-4 mm and the height by 1-3 mm
+    // (bench perception: size_error_mm p05-p95).
+    double sigma_m[3] = {0.003, 0.003, 0.002};
+    double sigma_fraction = 0.03;
+    // Box or cylinder in the posterior: P(box) is a logistic step in ObjectGeometry::hull_fill
+    // (rendered frames: cylinders 0.79-0.86, boxes 0.94-1.0), never below shape_floor.
+    double hull_box_mid = 0.895, hull_box_width = 0.02, shape_floor = 0.02;
   };
 
   explicit ObjectClassifier(const ObjectCatalogue& catalogue) : ObjectClassifier(catalogue, Config{}) {}
   ObjectClassifier(const ObjectCatalogue& catalogue, const Config& config);
 
   ObjectLabel Classify(const ObjectGeometry& g) const;
-  // The score of one class (for tests and the tracker's tie-breaks).
+  // The tolerant score of one class (shape x size x colour; for the unknown test and tests).
   double Score(const ObjectGeometry& g, int class_index, int color_index) const;
+  // The (unnormalised) likelihood of the measurement given the class, for the posterior.
+  double Likelihood(const ObjectGeometry& g, int class_index, int color_index) const;
 
   const ObjectCatalogue& catalogue() const { return catalogue_; }
 
  private:
+  double ShapeFactor(const ObjectGeometry& g, ObjectShape class_shape) const;
   const ObjectCatalogue& catalogue_;
   Config config_;
   ColorNamer namer_;

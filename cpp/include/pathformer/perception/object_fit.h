@@ -4,7 +4,8 @@
 // Footprint: the minimum-area rectangle around the convex hull of the cell centres (rotating
 // calipers: the optimum has a side on a hull edge). Height: the height_quantile of the cells'
 // highest points (robust to a stray noisy point). Shape: a box fills the corners of its rectangle,
-// a disc leaves them empty; a near-square footprint with empty corners is a cylinder. A container
+// a disc leaves them empty; a near-square footprint with empty corners whose convex hull fills
+// clearly less than the rectangle is a cylinder. A container
 // is a box whose inside is much lower than its rim.
 // Yaw convention: size_m.x() is the longer footprint side and lies along yaw in [-pi/2, pi/2);
 // cylinders report yaw 0 and (diameter, diameter, height).
@@ -28,6 +29,7 @@ struct ObjectGeometry {
   double yaw_rad = 0.0;
   double fill_fraction = 0.0;     // occupied cell area / rectangle area
   double corner_fill = 0.0;       // fraction of the 4 rectangle corners occupied
+  double hull_fill = -1.0;        // convex hull area / its minimum-area rectangle (square 1, disc pi/4); -1 unmeasured
   double low_inside_fraction = 0.0;  // cells below half height (a container's floor)
   float mean_rgb[3] = {0, 0, 0};  // mean colour of the upper cells' points; all 0 without colour
   bool has_color = false;
@@ -39,9 +41,17 @@ class ObjectFitter {
     double height_quantile = 0.9;
     double cylinder_max_aspect = 1.3;        // long / short side
     double cylinder_max_corner_fill = 0.5;   // corners occupied of 4, as a fraction
+    // and its hull fills less of the rectangle than this (a disc pi/4; on rendered frames
+    // cylinders 0.79-0.86, boxes 0.94-1.0 (p5-p95), so a small box with noisy corners stays a box)
+    double cylinder_max_hull_fill = 0.9;
     double container_min_low_fraction = 0.3; // of the cells lower than half the height
     double container_min_side_m = 0.12;      // containers are large
     double color_min_height_fraction = 0.6;  // colour from cells at least this high (the top)
+    // Footprint extents are the span of the cell centres plus this many cells. A cell is occupied
+    // by any point, side faces and depth noise spread the points outward: on the twin's rendered
+    // frames (both resolutions) the span alone is already within 1 mm of the truth at the median,
+    // adding a cell overstated it by 5 mm (bench perception: size_error_mm).
+    double extent_pad_cells = 0.0;
   };
 
   ObjectFitter() : ObjectFitter(Config{}) {}

@@ -60,7 +60,9 @@ class ObjectTracker {
     double still_m = 0.01;          // moved more than this: no averaging, the new pose
     int min_hits = 3;
     double min_hit_ratio = 0.6;
-    double min_confidence = 0.3;
+    // The planner's floor (TaskBuilderConfig::min_confidence; the daemon sets it from there): a
+    // reported object is one an instruction can name, never one that is seen but ungroundable.
+    double min_confidence = 0.5;
     int lost_after_misses = 3;
     double occluded_keep_s = 10.0;
     double lost_keep_s = 2.0;

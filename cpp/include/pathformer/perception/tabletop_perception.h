@@ -60,6 +60,9 @@ class TabletopPerception {
     ObjectClassifier::Config classifier;
     ObjectTracker::Config tracker;
     double occlusion_margin_m = 0.03;  // a surface this much in front of a track hides it
+    // Link grid cells across the empty cells that sparse sampling leaves (far surfaces, a 320x240
+    // camera), from the camera's pose and focal length (HeightGridSegmenter::SetSampling).
+    bool sparse_linking = true;
   };
 
   explicit TabletopPerception(const ObjectCatalogue& catalogue = ObjectCatalogue::Default())
