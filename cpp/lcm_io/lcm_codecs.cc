@@ -213,6 +213,7 @@ Status FromLcm(const pathformer_lcm::detections_t& msg, Detections* out, const C
     o.position_m = Eigen::Vector3d(d.position_m[0], d.position_m[1], d.position_m[2]);
     o.size_m = Eigen::Vector3d(d.size_m[0], d.size_m[1], d.size_m[2]);
     o.confidence = d.confidence;
+    o.colour = d.colour;
   }
   return Validate(*out, limits);
 }
@@ -373,6 +374,7 @@ Status ToLcm(const Detections& in, pathformer_lcm::detections_t* msg, const Code
       o.size_m[k] = d.size_m[k];
     }
     o.confidence = d.confidence;
+    o.colour = d.colour;
   }
   return Status::Ok();
 }
@@ -458,8 +460,8 @@ Status ParseLcm(const void* data, size_t size, pathformer_lcm::depth_frame_t* ms
 Status ParseLcm(const void* data, size_t size, pathformer_lcm::detections_t* msg, const CodecLimits& limits) {
   PF_RETURN_IF_ERROR(CheckEnvelope(data, size, msg, "detections_t"));
   if (size >= kDetectionsCountOffset + 4) {
-    // Smallest encoded detection_t: an empty string (4 + 1 bytes), 6 doubles and a float.
-    constexpr int64_t kMinDetectionBytes = 5 + 6 * 8 + 4;
+    // Smallest encoded detection_t: two empty strings (4 + 1 bytes each), 6 doubles and a float.
+    constexpr int64_t kMinDetectionBytes = 5 + 6 * 8 + 4 + 5;
     const int64_t n = ReadBeInt32(static_cast<const uint8_t*>(data) + kDetectionsCountOffset);
     const int64_t available = static_cast<int64_t>(size) - static_cast<int64_t>(kDetectionsCountOffset + 4);
     if (n < 0 || n > limits.max_detections || n * kMinDetectionBytes > available) {

@@ -76,8 +76,8 @@ int main(int argc, char** argv) {
   bad += Write<pathformer_lcm::depth_frame_t>(dir, "depth_frame_t", "f32_4x3", df);
   pf::Detections dets;
   dets.utime = t;
-  dets.detections = {{"cup", {0.25, 0.1, 0.05}, {0.08, 0.08, 0.1}, 0.9f},
-                     {"container", {0.3, 0.3, 0.045}, {0.22, 0.18, 0.09}, 0.95f}};
+  dets.detections = {{"cup", {0.25, 0.1, 0.05}, {0.08, 0.08, 0.1}, 0.9f, "red"},
+                     {"container", {0.3, 0.3, 0.045}, {0.22, 0.18, 0.09}, 0.95f, ""}};
   bad += Write<pathformer_lcm::detections_t>(dir, "detections_t", "two", dets);
   pf::Plan plan;
   plan.utime = t;

@@ -337,6 +337,7 @@ TEST(LcmCodecs, DetectionsRoundTripAndHostileCounts) {
     d.position_m = Eigen::Vector3d(0.2 + i, -0.1, 0.025);
     d.size_m = Eigen::Vector3d(0.05, 0.05, 0.05 * (i + 1));
     d.confidence = 0.25f * (i + 1);
+    d.colour = i == 1 ? "red" : "";  // "" = not known
     in.detections.push_back(d);
   }
   std::vector<uint8_t> bytes;
@@ -347,6 +348,7 @@ TEST(LcmCodecs, DetectionsRoundTripAndHostileCounts) {
     EXPECT_EQ(out.detections[i].position_m, in.detections[i].position_m);
     EXPECT_EQ(out.detections[i].size_m, in.detections[i].size_m);
     EXPECT_EQ(out.detections[i].confidence, in.detections[i].confidence);
+    EXPECT_EQ(out.detections[i].colour, in.detections[i].colour);
   }
   EXPECT_EQ(ReadBeInt32(bytes, kDetectionsCountOffset), 3) << "offset constant out of date";
   ExpectPrefixesRejected<pathformer_lcm::detections_t>(bytes);
@@ -364,6 +366,9 @@ TEST(LcmCodecs, DetectionsRoundTripAndHostileCounts) {
   bad = in;
   bad.detections[0].label.clear();
   EXPECT_FALSE(ToLcm(bad, &msg).ok());
+  bad = in;
+  bad.detections[2].colour.assign(100000, 'r');
+  EXPECT_FALSE(ToLcm(bad, &msg).ok()) << "a colour longer than the string cap";
 }
 
 TEST(LcmCodecs, PlanRoundTripAndHostileCounts) {

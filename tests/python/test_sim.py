@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from pathformer import robot
-from pathformer.scenes import Scene, SceneObject, generate_scene
+from pathformer.scenes import COLORS, Scene, SceneObject, generate_scene
 from pathformer.sim.depth_camera import CameraConfig, look_at_rotation
 from pathformer.sim.mjcf import arm_joint_names, build_mjcf, parse_urdf
 from pathformer.sim.physics import GRIPPER_CLOSE, GRIPPER_HOLD, GRIPPER_OPEN, InjectConfig, TwinConfig, TwinSim
@@ -275,10 +275,11 @@ def test_inject_occlusion_hides_the_target_for_a_while():
     z_before = sim.render_depth()
     sim.command(sim.q)                      # the first command is the trigger
     sim.step(int(0.3 / sim.cfg.timestep_s))
-    assert sim.detections() == []
     z_during = sim.render_depth()
     near = (z_during > 0) & (z_during < z_before - 0.2)
     assert near.sum() > 100, "the occluder shows in the depth image"
+    # The oracle is the twin's truth: the hidden cube is still where it is.
+    assert [d.label for d in sim.detections()] == ["cube"]
     sim.step(int(0.4 / sim.cfg.timestep_s))
     assert [d.label for d in sim.detections()] == ["cube"]
     kinds = [e["event"] for e in sim.monitor.events]
@@ -393,6 +394,18 @@ def test_sensors_render_the_same_world_from_a_snapshot():
     sim.command(ik([0.2, -0.1, 0.2]))
     sim.step(200)
     np.testing.assert_array_equal(snap.geom_xpos, before)
+
+
+def test_oracle_detections_carry_the_painted_colour_over_lcm():
+    scene = generate_scene(np.random.default_rng(11), density="medium")
+    sim = TwinSim(scene, TwinConfig(noise=False, seed=4))
+    dets = sim.detections()
+    assert len(dets) == len(scene.objects), "every object, hidden or not"
+    assert [d.colour for d in dets] == sim.object_colors
+    from pathformer.sim import lcm_types, messages
+    back = lcm_types.load().detections_t.decode(messages.detections(dets, utime=1).encode())
+    assert [e.colour for e in back.detections] == sim.object_colors
+    assert set(sim.object_colors) <= set(COLORS)
 
 
 def test_detections_are_the_scene_objects_with_small_noise():

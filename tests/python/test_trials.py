@@ -190,3 +190,20 @@ def test_report_summary_side_by_side_and_resumable_records(tmp_path):
     first = (tmp_path / "summary.json").read_text()
     report.write(tmp_path, "d2", 0)
     assert (tmp_path / "summary.json").read_text() == first
+
+
+def test_trial_frames_are_the_trials_own_twin():
+    """python -m pathformer.trials.frames: the trial's scene, palette and truth, fresh noise each frame."""
+    import os
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from pathformer.trials import frames as tf
+    trial = plan.d2_trial(0, "pick", "range1", 0)
+    out = tf.trial_frames(trial, 2)
+    assert len(out) == 2
+    (rec, depth, rgb), (rec2, depth2, _) = out
+    assert rec["sequence"] == trial["key"] and rec["instruction"] == trial["instruction"]
+    assert rec["objects"][rec["target"]]["label"] == trial["target_label"]
+    assert rec["objects"][rec["target"]]["visible_px"] > 50
+    assert rec["destination"] == -1
+    assert depth.shape == (rec["height"], rec["width"], 2) and rgb.shape == (rec["height"], rec["width"], 3)
+    assert (depth != depth2).any(), "each frame draws its own depth noise"

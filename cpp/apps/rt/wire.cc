@@ -115,11 +115,13 @@ Status DecodeDetections(const uint8_t* data, size_t size, std::vector<DetectionM
       if (d.size_m[a] < 0 || std::abs(d.position_m[a]) > kLimits.max_abs_position_m) return Bad(T, "box of '" + d.label + "' out of range");
     }
     if (!(d.confidence >= 0.0f && d.confidence <= 1.0f)) return Bad(T, "confidence outside [0, 1]");
+    if (d.colour.size() > kLimits.max_string_bytes) return Bad(T, "colour of '" + d.label + "' too long");
     DetectionMsg o;
     o.label = d.label;
     o.position_m = Eigen::Vector3d(d.position_m[0], d.position_m[1], d.position_m[2]);
     o.size_m = Eigen::Vector3d(d.size_m[0], d.size_m[1], d.size_m[2]);
     o.confidence = d.confidence;
+    o.colour = d.colour;
     out->push_back(std::move(o));
   }
   return Status::Ok();
@@ -206,7 +208,9 @@ Status EncodeDetections(const std::vector<DetectionMsg>& in, int64_t utime, std:
   Detections d;
   d.utime = utime;
   d.detections.reserve(in.size());
-  for (const DetectionMsg& x : in) d.detections.push_back({x.label, x.position_m, x.size_m, x.confidence});
+  for (const DetectionMsg& x : in) {
+    d.detections.push_back({x.label, x.position_m, x.size_m, static_cast<float>(x.confidence), x.colour});
+  }
   pathformer_lcm::detections_t m;
   Status s = ToLcm(d, &m, kLimits);
   if (!s.ok()) return s;

@@ -48,7 +48,7 @@ struct DetectionMsg {
   Eigen::Vector3d position_m = Eigen::Vector3d::Zero();
   Eigen::Vector3d size_m = Eigen::Vector3d::Zero();
   double confidence = 0.0;
-  std::string colour;  // colour name from the daemon's own perception; "" unknown (detection_t carries none)
+  std::string colour;  // detection_t.colour: a colour name of objects.json; "" unknown
 };
 
 // A depth frame as it travelled: raw pixel bytes (uint16 mm or float32 m, little-endian).

@@ -135,6 +135,7 @@ Status Validate(const Detections& in, const MessageLimits& limits) {
   }
   for (const Detection& d : in.detections) {
     PF_RETURN_IF_ERROR(CheckString("detection_t.label", d.label, limits, true));
+    PF_RETURN_IF_ERROR(CheckString("detection_t.colour", d.colour, limits, false));
     PF_RETURN_IF_ERROR(CheckVec3("detection_t.position_m", d.position_m, limits.max_abs_position_m));
     PF_RETURN_IF_ERROR(CheckVec3("detection_t.size_m", d.size_m, limits.max_abs_position_m));
     if ((d.size_m.array() < 0.0).any()) return InvalidArgument("detection_t.size_m is negative");

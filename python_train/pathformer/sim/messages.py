@@ -175,6 +175,7 @@ def detections(dets, utime: int | None = None):
         e.position_m = [float(v) for v in d.position_m]
         e.size_m = [float(v) for v in d.size_m]
         e.confidence = float(d.confidence)
+        e.colour = str(getattr(d, "colour", "") or "")
         m.detections.append(e)
     m.n_detections = len(m.detections)
     return m

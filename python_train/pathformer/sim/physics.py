@@ -86,6 +86,7 @@ class Detection:
     position_m: np.ndarray   # bounding-box centre, base frame
     size_m: np.ndarray       # full extents along base x, y, z
     confidence: float
+    colour: str = ""         # the palette colour the twin painted it (objects.json "colors")
 
 
 def _local_half_extents(obj: SceneObject) -> np.ndarray:
@@ -510,11 +511,13 @@ class TwinSim:
         return self._color_camera.render(self.data if data is None else data)
 
     def detections(self, data: mujoco.MjData | None = None) -> list[Detection]:
-        """Ground-truth axis-aligned boxes of the objects the camera can see (line of sight to the
-        top centre not blocked by another body), with noise. data: as for render_depth."""
+        """Ground-truth axis-aligned boxes of every scene object, with noise, and the colour it
+        wears: what the twin knows, the oracle that perception is measured against. Nothing is
+        left out for being hidden (a partly or wholly hidden object is still where it is; the
+        daemon's own perception keeps such a track at its last pose), only the drift event's
+        obstacle while it is still parked under the table. data: as for render_depth."""
         d = self.data if data is None else data
         out = []
-        geom_body = self.model.geom_bodyid
         for i, obj in enumerate(self.scene.objects):
             if i == self.drift_index and self._drift_target is None:
                 continue                                     # still parked
@@ -522,15 +525,12 @@ class TwinSim:
             half = _local_half_extents(obj)
             extent = np.abs(T[:3, :3]) @ half                # AABB half extents of the rotated box
             centre = T[:3, 3].copy()
-            top = centre + np.array([0.0, 0.0, extent[2] + 1e-3])
-            g, frac = self.camera.first_hit(d, top)
-            if g >= 0 and frac < 0.98 and geom_body[g] != self._obj_body[i]:
-                continue                                     # occluded
             size = 2 * extent
             conf = 0.95
             if self.cfg.noise:
                 centre = centre + self._det_rng.normal(0, self.cfg.detection_pos_sigma_m, 3)
                 size = np.maximum(size + self._det_rng.normal(0, self.cfg.detection_size_sigma_m, 3), 0.0)
                 conf = float(np.clip(self._det_rng.normal(0.9, 0.04), self.cfg.detection_min_confidence, 1.0))
-            out.append(Detection(obj.label, centre, size, conf))
+            colour = self.object_colors[i] if i < len(self.object_colors) else ""
+            out.append(Detection(obj.label, centre, size, conf, colour))
         return out

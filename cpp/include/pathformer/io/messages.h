@@ -83,6 +83,7 @@ struct Detection {
   Eigen::Vector3d position_m = Eigen::Vector3d::Zero();  // bounding-box centre, base frame
   Eigen::Vector3d size_m = Eigen::Vector3d::Zero();      // full extents along base x, y, z
   float confidence = 0.0f;
+  std::string colour;  // a colour name of objects.json ("red"); "" = not known
 };
 
 struct Detections {
