@@ -107,6 +107,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         d.position_m = {AnyDouble(p), AnyDouble(p), AnyDouble(p)};
         d.size_m = {AnyDouble(p), AnyDouble(p), AnyDouble(p)};
         d.confidence = static_cast<float>(AnyDouble(p));
+        d.colour = p.ConsumeRandomLengthString(8);
       }
       Check<pf::Detections, pathformer_lcm::detections_t>(m);
       break;

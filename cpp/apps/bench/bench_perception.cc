@@ -14,7 +14,9 @@
 
 #include "bench_args.h"
 #include "bench_stats.h"
+#include "pathformer/collision/link_kinematics.h"
 #include "pathformer/perception/rendered_frames.h"
+#include "pathformer/perception/robot_self_filter.h"
 #include "pathformer/perception/tabletop_perception.h"
 #include "pathformer/perception/tracked_detections.h"
 #include "pathformer/tasks/grounding.h"
@@ -29,7 +31,7 @@ constexpr double kPi = 3.14159265358979323846;
 
 const char* const kPerceptionUsage =
     "usage: pathformer_bench perception --frames DIR [--repeat N] [--cpu C] [--no-color] [--stride S]\n"
-    "                                   [--min-visible-px P] [--verbose]\n"
+    "                                   [--min-visible-px P] [--self-filter] [--verbose]\n"
     "  DIR: written by `python -m pathformer.sim.render_frames --out DIR`.\n"
     "  Each frame is processed --repeat times in a row (default 5) as one static sequence: the\n"
     "  per-frame scores are of the first pass, the tracked scores of the tracker after the last,\n"
@@ -37,7 +39,9 @@ const char* const kPerceptionUsage =
     "  pixels (default 150) count neither as found nor as missed. Frames of one sequence\n"
     "  (python -m pathformer.trials.frames) go through one tracker in order, --repeat times; a\n"
     "  sequence with an instruction is then grounded as the daemon grounds it (the reported\n"
-    "  tracks with the planner's confidence floor) and checked against its target's truth.\n";
+    "  tracks with the planner's confidence floor) and checked against its target's truth.\n"
+    "  --self-filter: drop the arm's points at each frame's recorded joint state (frames of\n"
+    "  python -m pathformer.trials.frames --camera-sees-robot; the default URDF).\n";
 
 // Yaw error of a box under its symmetry: a turn by pi (by pi/2 for a near-square footprint).
 double YawError(const TruthObject& t, double yaw_est) {
@@ -216,7 +220,7 @@ int Usage(const std::string& err) {
 int RunPerceptionBench(int argc, char** argv) {
   std::string dir;
   int repeat = 5, cpu = -1, stride = 1, min_visible = 150;
-  bool color = true, verbose = false;
+  bool color = true, verbose = false, self_filter = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&](const char* name) -> const char* { return i + 1 < argc ? argv[++i] : (Usage(std::string(name) + " needs a value"), nullptr); };
@@ -236,6 +240,8 @@ int RunPerceptionBench(int argc, char** argv) {
       (a == "--repeat" ? repeat : a == "--cpu" ? cpu : a == "--stride" ? stride : min_visible) = static_cast<int>(n);
     } else if (a == "--no-color") {
       color = false;
+    } else if (a == "--self-filter") {
+      self_filter = true;
     } else if (a == "--verbose") {
       verbose = true;
     } else {
@@ -251,6 +257,12 @@ int RunPerceptionBench(int argc, char** argv) {
     return 1;
   }
   const ObjectCatalogue& cat = ObjectCatalogue::Default();
+  LinkKinematics kin;
+  if (self_filter) {
+    if (Status s = LinkKinematics::FromUrdfFile(PATHFORMER_DEFAULT_URDF, &kin); !s.ok()) return Usage(s.ToString());
+  }
+  RobotSelfFilter robot(kin);
+  int robot_points = 0;
   TabletopPerception::Config cfg;
   cfg.stride = stride;
   std::map<std::string, Scores> per_frame, tracked, groundable;
@@ -276,7 +288,14 @@ int RunPerceptionBench(int argc, char** argv) {
         timespec c0, c1;
         clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c0);
         const auto t0 = std::chrono::steady_clock::now();
-        const Status s = perception.Process(f.View(utime, color), &out);
+        RgbdView view = f.View(utime, color);
+        if (self_filter && f.q.size() == 6) {
+          Vector6d q;
+          for (int k = 0; k < 6; ++k) q[k] = f.q[k];
+          if (robot.SetJoints(q).ok()) view.self_filter = &robot;
+        }
+        const Status s = perception.Process(view, &out);
+        robot_points += out.num_robot_points;
         utime += 100000;
         times[key].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
         clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
@@ -356,6 +375,8 @@ int RunPerceptionBench(int argc, char** argv) {
   j["color"] = color;
   j["min_visible_px"] = min_visible;
   j["errors"] = errors;
+  j["self_filter"] = self_filter;
+  j["robot_points_dropped"] = robot_points;
   double load[3] = {0, 0, 0};
   if (getloadavg(load, 3) == 3) j["loadavg"] = {load[0], load[1], load[2]};
   for (auto& [level, s] : per_frame) j["per_frame"][level] = s.ToJson();

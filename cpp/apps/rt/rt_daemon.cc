@@ -16,6 +16,7 @@
 #include "pathformer/perception/extrinsics.h"
 #include "pathformer/perception/lattice_occupancy.h"
 #include "pathformer/perception/occupancy_map.h"
+#include "pathformer/perception/robot_self_filter.h"
 #include "pathformer/perception/tabletop_perception.h"
 #include "pathformer/planning/motion_planner.h"
 #include "pathformer/planning/planner.h"
@@ -135,6 +136,10 @@ Status Daemon::Init(const RtConfig& config) {
     pc.tracker.min_confidence = TaskBuilderConfig().min_confidence;
     if (!(s = TabletopPerception::ValidateConfig(pc)).ok()) return s;
     tabletop_ = std::make_unique<TabletopPerception>(pc);
+    // A real camera sees the arm: its points at the measured joint state are not objects.
+    self_kinematics_ = std::make_unique<LinkKinematics>();
+    if (!(s = LinkKinematics::FromUrdfFile(urdf, self_kinematics_.get())).ok()) return s;
+    self_filter_ = std::make_unique<RobotSelfFilter>(*self_kinematics_);
   }
   LogLine("info", "detections").str("source", d.oracle_detections ? "oracle" : "perception");
   snapshot_.free = std::make_shared<const std::vector<uint8_t>>(omega_);

@@ -56,6 +56,8 @@ class LatticeDecoder;
 class AStarPlanner;
 class OccupancyMap;
 class TabletopPerception;
+class LinkKinematics;
+class RobotSelfFilter;
 class LatticeOccupancy;
 struct MotionPlan;
 struct MotionSegment;
@@ -166,6 +168,8 @@ class Daemon {
   std::unique_ptr<OccupancyMap> map_;
   std::unique_ptr<LatticeOccupancy> lattice_occ_;
   std::unique_ptr<TabletopPerception> tabletop_;  // null with oracle_detections
+  std::unique_ptr<LinkKinematics> self_kinematics_;  // the URDF's links, for self_filter_
+  std::unique_ptr<RobotSelfFilter> self_filter_;     // the arm's own points out of tabletop_
   std::vector<float> depth_m_;                    // the frame in metres for tabletop_ (kept)
   uint64_t tabletop_errors_ = 0;
   std::string tabletop_labels_;  // the last reported set, for the log

@@ -16,6 +16,7 @@
 #include "pathformer/perception/depth_frame.h"
 #include "pathformer/perception/lattice_occupancy.h"
 #include "pathformer/perception/occupancy_map.h"
+#include "pathformer/perception/robot_self_filter.h"
 #include "pathformer/perception/tabletop_perception.h"
 #include "pathformer/perception/tracked_detections.h"
 
@@ -101,6 +102,10 @@ void Daemon::PerceiveObjects(const DepthMsg& msg) {
     v.rgb_size = msg.rgb.size();
   }
   v.utime = msg.utime;
+  if (self_filter_) {
+    JointStateMsg js;  // the newest joint state; the filter's padding covers its age at arm speed
+    if (JointState(&js, nullptr) && self_filter_->SetJoints(js.q).ok()) v.self_filter = self_filter_.get();
+  }
   PerceptionFrame out;
   const Status s = tabletop_->Process(v, &out);
   if (!s.ok()) {

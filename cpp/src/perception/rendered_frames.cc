@@ -86,6 +86,8 @@ Status LoadRenderedFrames(const std::string& dir, std::vector<RenderedFrame>* ou
     fx.target = f.value("target", -1);
     fx.destination = f.value("destination", -1);
     fx.instruction = f.value("instruction", std::string());
+    if (f.contains("q")) fx.q = f.at("q").get<std::vector<double>>();
+    if (!fx.q.empty() && fx.q.size() != 6) return InvalidArgument(path + ": q needs 6 joint positions");
     const int n_obj = static_cast<int>(fx.objects.size());
     if (fx.target < -1 || fx.target >= n_obj || fx.destination < -1 || fx.destination >= n_obj) {
       return InvalidArgument(path + ": target / destination index outside the frame's objects");

@@ -84,6 +84,7 @@ Status TabletopPerception::Process(const RgbdView& f, PerceptionFrame* out) {
   out->objects.clear();
   out->timings = PerceptionTimings();
   out->num_valid_points = 0;
+  out->num_robot_points = 0;
   Status s = ValidateConfig(config_);
   if (!s.ok()) return s;
   s = Check(f);
@@ -98,7 +99,8 @@ Status TabletopPerception::Process(const RgbdView& f, PerceptionFrame* out) {
   const float cx = static_cast<float>(f.cx), cy = static_cast<float>(f.cy);
   const float zmin = static_cast<float>(config_.min_range_m), zmax = static_cast<float>(config_.max_range_m);
   const int st = config_.stride;
-  int sampled = 0;
+  const RobotSelfFilter* self = f.self_filter != nullptr && f.self_filter->has_joints() ? f.self_filter : nullptr;
+  int sampled = 0, robot = 0;
   for (int v = 0; v < f.height; v += st) {
     const float yv = (v - cy) * ify;
     const float* row = f.depth_m + static_cast<std::size_t>(v) * f.width;
@@ -107,11 +109,17 @@ Status TabletopPerception::Process(const RgbdView& f, PerceptionFrame* out) {
       const float z = row[u];
       if (!(z >= zmin && z <= zmax)) continue;  // also NaN
       const Eigen::Vector3f pc((u - cx) * ifx * z, yv * z, z);
-      points_.push_back(R * pc + t);
+      const Eigen::Vector3f pb = R * pc + t;
+      if (self != nullptr && self->Contains(pb)) {
+        ++robot;
+        continue;
+      }
+      points_.push_back(pb);
       pixel_.push_back(v * f.width + u);
     }
   }
   out->num_valid_points = static_cast<int>(points_.size());
+  out->num_robot_points = robot;
   out->timings.points_ms = MsSince(t0);
   if (points_.size() < config_.min_valid_fraction * sampled || points_.size() < 3) {
     return InvalidArgument("perception: empty frame: " + std::to_string(points_.size()) + " of " +

@@ -10,7 +10,8 @@ asked for K successive frames (fresh depth noise each, as its camera stream give
 tracker before the command), written in the format of `pathformer.sim.render_frames` with three
 more keys per frame: "sequence" (the trial's key: frames of one sequence go through one tracker
 in order), "target" (index of the object the instruction picks), "destination" (of the container
-or anchor it places into or beside, -1 for none) and "instruction".
+or anchor it places into or beside, -1 for none), "instruction" and "q" (the arm's joint
+positions, radians, joint1..joint6: for the robot self-filter when --camera-sees-robot).
 Level names: "d2-pick", "d3-medium", "d3-heavy". No daemon and no bus are involved.
 """
 from __future__ import annotations
@@ -54,7 +55,7 @@ def trial_frames(trial: dict, frames: int, sees_robot: bool = False):
             rgb = sim.render_color()
             rec = {"level": level, "seed": int(trial["seed"]), **truth_record(sim), "sequence": trial["key"],
                    "target": int(trial["target_index"]), "destination": _destination(trial),
-                   "instruction": trial["instruction"]}
+                   "instruction": trial["instruction"], "q": [round(float(v), 6) for v in sim.q]}
             mm = sim.camera.to_uint16_mm(z)
             h, w = mm.shape
             out.append((rec, np.ascontiguousarray(mm.astype("<u2")).view(np.uint8).reshape(h, w, 2), rgb))

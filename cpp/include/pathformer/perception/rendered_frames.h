@@ -38,6 +38,7 @@ struct RenderedFrame {
   std::string sequence;
   int target = -1, destination = -1;
   std::string instruction;
+  std::vector<double> q;  // the arm's joint positions (rad, joint1..6), empty when not recorded
 
   RgbdView View(std::int64_t utime = 0, bool with_color = true) const;
 };

@@ -20,6 +20,7 @@
 #include "pathformer/perception/object_classifier.h"
 #include "pathformer/perception/object_fit.h"
 #include "pathformer/perception/object_tracker.h"
+#include "pathformer/perception/robot_self_filter.h"
 #include "pathformer/perception/table_plane.h"
 
 namespace pathformer {
@@ -35,6 +36,9 @@ struct RgbdView {
   const std::uint8_t* rgb = nullptr;      // nullptr = no colour
   std::size_t rgb_size = 0;               // bytes in rgb
   std::int64_t utime = 0;
+  // The arm at the frame's joint state (nullptr or unposed = none): its points are dropped
+  // before the table fit, so the arm never becomes an object.
+  const RobotSelfFilter* self_filter = nullptr;
 };
 
 struct PerceptionTimings {
@@ -45,6 +49,7 @@ struct PerceptionFrame {
   TablePlane plane;
   std::vector<FrameObject> objects;  // this frame's detections
   int num_valid_points = 0;
+  int num_robot_points = 0;  // dropped by the self-filter
   PerceptionTimings timings;
 };
 
