@@ -21,7 +21,12 @@ Status RobotSelfFilter::SetJoints(const Vector6d& q) {
   lo_ = Eigen::Vector3f::Constant(1e9f);
   hi_ = Eigen::Vector3f::Constant(-1e9f);
   const auto& links = kinematics_.links();
+  int tool = -1;  // links are in depth-first order: the last one with shapes is the tool
   for (size_t i = 0; i < links.size(); ++i) {
+    if (!links[i].shapes.empty()) tool = static_cast<int>(i);
+  }
+  for (size_t i = 0; i < links.size(); ++i) {
+    if (config_.keep_tool && static_cast<int>(i) == tool) continue;
     for (const LinkShape& s : links[i].shapes) {
       const Eigen::Isometry3d T_base_shape = T_base_link_[i] * s.T_link_shape;
       Posed p;

@@ -28,7 +28,10 @@ TEST(RobotSelfFilter, DropsTheArmAtItsJointStateAndNothingElse) {
   kin.ComputeLinkPoses(q, &T);
   int inside = 0;
   for (const Eigen::Isometry3d& Tl : T) inside += filter.Contains(Tl.translation().cast<float>());
-  EXPECT_GE(inside, static_cast<int>(T.size()) - 1);
+  EXPECT_GE(inside, static_cast<int>(T.size()) - 2) << "all but the tool's and the TCP's";
+  // A held cube's top face, 2.5 cm above the TCP against the gripper, stays in view (slips).
+  const Eigen::Isometry3d& T_tcp = T[kin.FindLink("tcp")];
+  EXPECT_FALSE(filter.Contains((T_tcp * Eigen::Vector3d(0, 0, -0.025)).cast<float>()));
   // It follows the joints: the tool's origin at q is not inside the arm posed elsewhere.
   const Eigen::Vector3f tool = T.back().translation().cast<float>();
   ASSERT_TRUE(filter.SetJoints(Vector6d::Zero()).ok());

@@ -22,6 +22,10 @@ class RobotSelfFilter {
     // Grown by this much: the description's primitives against the real (or rendered) surface,
     // depth noise, and the joint state's age against the frame's.
     double padding_m = 0.02;
+    // Leave the tool out (the deepest link with collision shapes, the Lite 6's gripper): a held
+    // object sits against it, and the daemon must keep seeing that object move with the gripper
+    // (a slip). Padded, the gripper's box would swallow a held cube's top face.
+    bool keep_tool = true;
   };
 
   explicit RobotSelfFilter(const LinkKinematics& kinematics) : RobotSelfFilter(kinematics, Config{}) {}
