@@ -16,11 +16,13 @@
 #include "pathformer/perception/extrinsics.h"
 #include "pathformer/perception/lattice_occupancy.h"
 #include "pathformer/perception/occupancy_map.h"
+#include "pathformer/perception/robot_self_filter.h"
 #include "pathformer/perception/tabletop_perception.h"
 #include "pathformer/planning/motion_planner.h"
 #include "pathformer/planning/planner.h"
 #include "pathformer/policy/embedded_model.h"
 #include "pathformer/policy/onnx_policy.h"
+#include "pathformer/tasks/task_builder.h"
 #include "pathformer/trajectory/tracking_monitor.h"
 #include "pathformer/trajectory/trajectory_timer.h"
 
@@ -130,8 +132,14 @@ Status Daemon::Init(const RtConfig& config) {
     // twin's camera and the catalogue of python_train/pathformer/objects.json).
     TabletopPerception::Config pc;
     pc.max_range_m = d.max_range_m;
+    // Report what grounding may use: the tracker's gate is the task builder's confidence floor.
+    pc.tracker.min_confidence = TaskBuilderConfig().min_confidence;
     if (!(s = TabletopPerception::ValidateConfig(pc)).ok()) return s;
     tabletop_ = std::make_unique<TabletopPerception>(pc);
+    // A real camera sees the arm: its points at the measured joint state are not objects.
+    self_kinematics_ = std::make_unique<LinkKinematics>();
+    if (!(s = LinkKinematics::FromUrdfFile(urdf, self_kinematics_.get())).ok()) return s;
+    self_filter_ = std::make_unique<RobotSelfFilter>(*self_kinematics_);
   }
   LogLine("info", "detections").str("source", d.oracle_detections ? "oracle" : "perception");
   snapshot_.free = std::make_shared<const std::vector<uint8_t>>(omega_);
