@@ -17,7 +17,7 @@ const char* const kUsage =
     "usage: pathformer_bench [--corpus DIR | --n N] [--seed S] [--model PATH] [--requests N]\n"
     "                        [--quick] [--python PATH] [--frames N] [--ompl-time-limit S] [--cpu K]\n"
     "                        [--beam B] [--beam-prune X] [--draft N]\n"
-    "                        [--no-broad-phase]\n"
+    "                        [--no-broad-phase] [--ompl-simplify S] [--plan-log FILE]\n"
     "  --corpus DIR          an existing corpus (`pathformer corpus` output) instead of generating one\n"
     "  --n N                 trajectories to generate with the Python corpus generator (default 300;\n"
     "                        --quick: 60)\n"
@@ -29,6 +29,8 @@ const char* const kUsage =
     "  --python PATH         Python of the project venv (default: the build's PATHFORMER_PYTHON)\n"
     "  --frames N            depth frames per resolution (default 30; --quick: 2)\n"
     "  --ompl-time-limit S   RRTConnect time limit per segment query, seconds (default 1)\n"
+    "  --ompl-simplify S     OMPL path simplifier budget per segment, seconds (default 1; 0 = off)\n"
+    "  --plan-log FILE       one JSON line per request: our plan's parts, repairs and attempts, OMPL's times\n"
     "  --beam B              width of the beam decode variants, in [1, 64] (default 5; the JSON keys\n"
     "                        stay decode.beam5*, decode.beam_width is B; the full plan's retry keeps 5)\n"
     "  --beam-prune X        threshold of the pruned beam variants, nats (default 4)\n"
@@ -66,7 +68,7 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
   std::map<std::string, std::string> kv;
   static const char* kValued[] = {"--corpus", "--n",      "--seed",   "--model",           "--requests",
                                   "--python", "--frames", "--cpu",    "--ompl-time-limit", "--beam-prune",
-                                  "--draft",  "--beam"};
+                                  "--draft",  "--beam",   "--ompl-simplify",   "--plan-log"};
   for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];
     if (flag == "-h" || flag == "--help") return "help";
@@ -128,6 +130,13 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
   if (kv.count("--model")) {
     a->model = kv["--model"];
     if (a->model.empty()) return "--model must not be empty";
+  }
+  if (kv.count("--ompl-simplify") && !ParseDouble(kv["--ompl-simplify"], 0.0, 60.0, &a->ompl_simplify_s)) {
+    return "--ompl-simplify must be a number of seconds in [0, 60], got '" + kv["--ompl-simplify"] + "'";
+  }
+  if (kv.count("--plan-log")) {
+    a->plan_log = kv["--plan-log"];
+    if (a->plan_log.empty()) return "--plan-log must not be empty";
   }
   if (kv.count("--python")) a->python = kv["--python"];
   return "";

@@ -15,6 +15,10 @@ struct Args {
   // shipped-model test 11); seed 3 is a training corpus.
   int n = 300, seed = 97, requests = 100, frames = 30, kv_reps = 20, cpu = -1;
   double ompl_time_limit_s = 1.0;
+  // OMPL's path simplifier budget per segment (0: raw RRTConnect paths only); it stops when it
+  // converges, as MoveIt's simplification does within its remaining planning time.
+  double ompl_simplify_s = 1.0;
+  std::string plan_log;  // one JSON line per request and plan (--plan-log FILE); "" = none
   double beam_prune = 4.0;  // the pruned beam variants' threshold, nats
   int draft = -1;            // speculative draft length of every speculative decoder; -1 = the runtime's
   // Width of the beam decode variants (the JSON's decode.beam5* entries, decode.beam_width says

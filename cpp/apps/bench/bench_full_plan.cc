@@ -68,12 +68,22 @@ void FullPlanMeasurement::Measure(BenchRuntime& rt, const Workload& w, const Sel
     plan_max_dev_.push_back(plan.max_deviation_rad);
     plan_configs_.push_back(plan.configurations_checked);
     plan_repairs_.push_back(plan.collision_repairs);
+    plan_local_repairs_.push_back(plan.local_repairs);
+    plan_reused_.push_back(plan.segments_reused);
     plan_joint_segments_ += plan.joint_fallback_segments;
     plan_joint_plans_ += plan.joint_fallback_segments > 0 ? 1 : 0;
     if (plan.joint_fallback_segments > 0) plan_joint_ms_.push_back(plan.joint_ms);
     plan_segments_ += static_cast<int>(plan.segments.size());
     collision->Measure(rt, plan, t.id.dump());
-  } else {
+  }
+  for (const std::string& line : plan.attempt_log) {
+    // "<kind>: <detail>: <why>; joint-space pass": count the why.
+    const std::size_t end = line.rfind("; joint-space pass");
+    if (end == std::string::npos) continue;
+    const std::size_t begin = line.rfind(": ", end);
+    ++joint_reasons_[begin == std::string::npos ? line.substr(0, end) : line.substr(begin + 2, end - begin - 2)];
+  }
+  if (!planned) {
     ++plan_failures_[MotionFailureName(failure.kind)];
     std::fprintf(stderr, "pathformer_bench: trajectory %s: no plan after %d repairs: %s\n", t.id.dump().c_str(),
                  plan.collision_repairs, failure.detail.c_str());
@@ -141,6 +151,7 @@ void FullPlanMeasurement::Measure(BenchRuntime& rt, const Workload& w, const Sel
   }
   *planned_out = planned;
   *plan_ms_out = p_ms;
+  last_plan_ = std::move(plan);
 }
 
 Json FullPlanMeasurement::IkJson() const {
@@ -148,6 +159,13 @@ Json FullPlanMeasurement::IkJson() const {
           {"source", "expert path cells, tool down, seeded by the previous solution"},
           {"success_rate", Rate(ik_ok_, ik_n_)},
           {"ms_per_waypoint", Summary(ik_ms_)}};
+}
+
+Json FullPlanMeasurement::BreakdownJson() const {
+  return {{"decode", Summary(plan_decode_ms_)}, {"lattice_astar", Summary(plan_astar_ms_)},
+          {"ik", Summary(plan_ik_ms_)},         {"collision", Summary(plan_collision_ms_)},
+          {"timing", Summary(plan_timing_ms_)}, {"joint_space_when_used", Summary(plan_joint_ms_)},
+          {"configurations_checked", Summary(plan_configs_)}};
 }
 
 Json FullPlanMeasurement::ToJson(const BenchRuntime& rt, int n_bench) const {
@@ -169,6 +187,10 @@ Json FullPlanMeasurement::ToJson(const BenchRuntime& rt, int n_bench) const {
                                    {"ik", Summary(plan_ik_ms_)},
                                    {"collision", Summary(plan_collision_ms_)},
                                    {"timing", Summary(plan_timing_ms_)}};
+  fp["ms_p99_and_max"] = {{"p99", Round(Percentile(plan_ms_, 99.0))}, {"p95", Round(Percentile(plan_ms_, 95.0))}};
+  fp["local_repairs_successful"] = Summary(plan_local_repairs_);
+  fp["segments_reused_successful"] = Summary(plan_reused_);
+  fp["joint_fallback_reasons"] = joint_reasons_;
   fp["failures"] = plan_failures_;
   fp["spline_max_deviation_rad"] = Summary(plan_max_dev_);
   fp["segments"] = plan_segments_;

@@ -33,6 +33,10 @@ class FullPlanMeasurement {
 
   Json IkJson() const;
   Json ToJson(const BenchRuntime& rt, int n_bench) const;  // the "full_plan" section
+  // The successful plans' parts (decode, A*, IK, collision, timing, joint space), p50 / p99.
+  Json BreakdownJson() const;
+  // The runtime planner's plan of the last Measure() (segments empty when it failed).
+  const MotionPlan& last_plan() const { return last_plan_; }
 
   const std::vector<double>& plan_ms() const { return plan_ms_; }
   const std::vector<double>& astar_paths_ms() const { return aplan_ms_; }
@@ -50,6 +54,9 @@ class FullPlanMeasurement {
   std::vector<double> plan_max_dev_, plan_configs_, plan_repairs_;  // spline deviation from the checked polyline, rad
   int plan_segments_ = 0, plan_joint_segments_ = 0, plan_joint_plans_ = 0;
   std::vector<double> plan_joint_ms_;
+  std::vector<double> plan_local_repairs_, plan_reused_;
+  std::map<std::string, int> joint_reasons_;  // why plans went to the joint-space pass
+  MotionPlan last_plan_;
   std::vector<double> warm_plan_ms_;
   // The same planner with the bounded collision check (bench_runtime.h), side by side.
   std::vector<double> bounded_ms_, bounded_collision_ms_, bounded_timing_ms_, bounded_configs_, bounded_repairs_;

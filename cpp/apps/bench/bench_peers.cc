@@ -24,8 +24,8 @@ void PeerComparison::MeasureAStar(BenchRuntime& rt, const DecodeRequest& d, cons
   }
 }
 
-Status PeerComparison::MeasureOmpl(BenchRuntime& rt, const Selected& sel, const std::string& id, bool planned,
-                                   double plan_ms) {
+Status PeerComparison::MeasureOmpl(BenchRuntime& rt, const Selected& sel, const std::string& id,
+                                   const OursOutcome& ours, std::FILE* plan_log) {
   goal_ik_ms_.push_back(sel.goal_ik_ms);
   OmplPeer::Result orr;
   const Status s = rt.ompl->Solve(sel.q_chain, &orr);
@@ -33,17 +33,114 @@ Status PeerComparison::MeasureOmpl(BenchRuntime& rt, const Selected& sel, const 
   ompl_ms_.push_back(orr.wall_ms);
   ompl_cpu_ms_.push_back(orr.cpu_ms);
   ompl_segments_ += orr.segments_planned;
+  PathQuality ompl_q;
+  bool ompl_timed = false;
   if (orr.success) {
     ++ompl_ok_;
     ompl_ok_ms_.push_back(orr.wall_ms);
-    if (planned) {
-      paired_ours_ms_.push_back(plan_ms);
+    ompl_simplified_ms_.push_back(orr.wall_ms + orr.simplify_ms);
+    ompl_solve_ms_.push_back(orr.solve_ms);
+    ompl_collision_ms_.push_back(orr.collision_ms);
+    ompl_simplify_ms_.push_back(orr.simplify_ms);
+    ompl_states_.push_back(orr.states_checked);
+    // The simplified path, timed as ours is (what a MoveIt user would execute).
+    Stopwatch sw;
+    ompl_timed = true;
+    const double hz = rt.timer->config().servo_rate_hz;
+    for (const std::vector<Vector6d>& path : orr.simplified_paths) {
+      TimedTrajectory tr;
+      sw.Restart();
+      const bool ok = rt.timer->Time(path, &tr).ok();
+      const double t_ms = sw.WallMs();
+      if (!ok) {
+        ompl_timed = false;
+        break;
+      }
+      AddSegmentQuality(rt.model, path, tr, hz, &ompl_q);
+      if (&path == &orr.simplified_paths.front()) ompl_timing_ms_.push_back(0.0);
+      ompl_timing_ms_.back() += t_ms;
+    }
+    ompl_timing_failures_ += ompl_timed ? 0 : 1;
+    if (ours.planned) {
+      paired_ours_ms_.push_back(ours.plan_ms);
       paired_ompl_ms_.push_back(orr.wall_ms);
     }
   } else {
     ++ompl_failures_[orr.failure];
   }
+  PathQuality ours_q;
+  if (ours.planned && ours.plan != nullptr) {
+    for (const MotionSegment& seg : ours.plan->segments) {
+      if (seg.trajectory.size() == 0) continue;
+      AddSegmentQuality(rt.model, seg.q, seg.trajectory, rt.timer->config().servo_rate_hz, &ours_q);
+    }
+    if (ompl_timed) quality_.Add(ours_q, ompl_q);
+  }
+  growth_.push_back({ours.expert_steps, ours.clutter_cells, ours.planned, orr.success, ours.plan_ms, orr.wall_ms});
+  if (plan_log != nullptr && ours.plan != nullptr) {
+    const MotionPlan& p = *ours.plan;
+    Json line = {{"id", Json::parse(id, nullptr, false)},
+                 {"expert_steps", ours.expert_steps},
+                 {"clutter_cells", ours.clutter_cells},
+                 {"planned", ours.planned},
+                 {"ms", Round(ours.plan_ms)},
+                 {"decode_ms", Round(p.decode_ms)},
+                 {"astar_ms", Round(p.astar_ms)},
+                 {"ik_ms", Round(p.ik_ms)},
+                 {"collision_ms", Round(p.collision_ms)},
+                 {"timing_ms", Round(p.timing_ms)},
+                 {"joint_ms", Round(p.joint_ms)},
+                 {"configurations_checked", p.configurations_checked},
+                 {"model_success", p.model_success},
+                 {"used_retry", p.used_retry},
+                 {"collision_repairs", p.collision_repairs},
+                 {"local_repairs", p.local_repairs},
+                 {"segments_reused", p.segments_reused},
+                 {"joint_fallback_segments", p.joint_fallback_segments},
+                 {"attempts", p.attempt_log},
+                 {"ompl_ms", Round(orr.wall_ms)},
+                 {"ompl_simplify_ms", Round(orr.simplify_ms)},
+                 {"ompl_success", orr.success}};
+    if (ours.planned) {
+      line["tcp_length_m"] = Round(ours_q.tcp_length_m);
+      line["joint_length_rad"] = Round(ours_q.joint_length_rad);
+    }
+    if (ompl_timed) {
+      line["ompl_tcp_length_m"] = Round(ompl_q.tcp_length_m);
+      line["ompl_joint_length_rad"] = Round(ompl_q.joint_length_rad);
+    }
+    std::fprintf(plan_log, "%s\n", line.dump().c_str());
+  }
   return Status::Ok();
+}
+
+Json PeerComparison::GrowthJson() const {
+  // Path length: the expert's steps; clutter: terciles of the scenes' occupied cells.
+  std::vector<double> clutter;
+  for (const Growth& g : growth_) clutter.push_back(g.clutter);
+  const double c1 = Percentile(clutter, 100.0 / 3.0), c2 = Percentile(clutter, 200.0 / 3.0);
+  auto bin = [&](auto pred) {
+    std::vector<double> ours, ompl, steps;
+    for (const Growth& g : growth_) {
+      if (!pred(g)) continue;
+      steps.push_back(g.steps);
+      if (g.ours_ok) ours.push_back(g.ours_ms);
+      if (g.ompl_ok) ompl.push_back(g.ompl_ms);
+    }
+    return Json{{"requests", steps.size()},
+                {"expert_steps_p50", Round(Percentile(steps, 50.0))},
+                {"ours_full_plan_ms", Summary(ours)},
+                {"ompl_rrtconnect_ms", Summary(ompl)}};
+  };
+  Json length = {{"short (<= 30 steps)", bin([](const Growth& g) { return g.steps <= 30; })},
+                 {"~60 (50-70 steps)", bin([](const Growth& g) { return g.steps >= 50 && g.steps <= 70; })},
+                 {"long (> 70 steps)", bin([](const Growth& g) { return g.steps > 70; })},
+                 {"31-49 steps", bin([](const Growth& g) { return g.steps > 30 && g.steps < 50; })}};
+  Json cl = {{"thresholds_occupied_cells", Json::array({Round(c1), Round(c2)})},
+             {"low", bin([&](const Growth& g) { return g.clutter <= c1; })},
+             {"medium", bin([&](const Growth& g) { return g.clutter > c1 && g.clutter <= c2; })},
+             {"high", bin([&](const Growth& g) { return g.clutter > c2; })}};
+  return {{"by_path_length", length}, {"by_clutter", cl}};
 }
 
 Json PeerComparison::ToJson(const BenchRuntime& rt, const Args& args, const DecoderComparison& dec,
@@ -88,7 +185,29 @@ Json PeerComparison::ToJson(const BenchRuntime& rt, const Args& args, const Deco
   om["meets_target"] = ratio_all.is_number()
                            ? Json(ratio_all.get<double>() <= ratio_target && fp.plan_ok() >= ompl_ok_)
                            : Json(nullptr);
+  om["simplified"] = {
+      {"planner", "the same RRTConnect solutions shortened by OMPL's PathSimplifier (SimpleSetup::simplifySolution, "
+                  "as MoveIt users get it), budget per segment " + std::to_string(rt.oc.simplify_time_s) + " s"},
+      {"ms_successful", Summary(ompl_simplified_ms_)},
+      {"simplify_ms", Summary(ompl_simplify_ms_)},
+      {"ours_over_ompl_simplified_p50", Ratio(P50(plan_ms), P50(ompl_simplified_ms_))}};
+  om["breakdown_ms_side_by_side"] = {
+      {"source", "successful plans; ours: MotionPlanner's parts; OMPL: goal IK (selection), RRTConnect, the "
+                 "collision checks inside it (and the simplifier), the simplifier, the runtime's timer on the "
+                 "simplified path"},
+      {"ours", fp.BreakdownJson()},
+      {"ompl",
+       {{"goal_ik", Summary(goal_ik_ms_)},
+        {"rrtconnect", Summary(ompl_solve_ms_)},
+        {"collision", Summary(ompl_collision_ms_)},
+        {"simplify", Summary(ompl_simplify_ms_)},
+        {"timing", Summary(ompl_timing_ms_)},
+        {"states_checked", Summary(ompl_states_)},
+        {"timing_failures", ompl_timing_failures_}}}};
+  om["ours_p99_over_ompl_p50"] = Ratio(Percentile(plan_ms, 99.0), P50(ompl_ms_));
   peers["ompl_rrtconnect"] = om;
+  peers["path_quality"] = quality_.ToJson();
+  peers["cost_growth"] = GrowthJson();
   return peers;
 }
 

@@ -128,6 +128,7 @@ Status BuildRuntime(const Args& args, const Workload& w, BenchRuntime* rt) {
   rt->detour_planner->SetRetryDecoder(rt->plan_retry.get());
   rt->oc.time_limit_s = args.ompl_time_limit_s;
   rt->oc.max_joint_step_rad = checker->config().max_joint_step_rad;
+  rt->oc.simplify_time_s = args.ompl_simplify_s;
   if (!(s = OmplPeer::Create(rt->model, checker, rt->oc, &rt->ompl)).ok()) return Status(s.code(), s.ToString());
   // The runtime's last resort (as the daemon sets it up), after the peer seeded OMPL's RNG.
   if (!(s = JointSpacePlanner::Create(rt->model, checker, L, JointSpacePlanner::Config(), &rt->joint)).ok()) return Status(s.code(), s.ToString());

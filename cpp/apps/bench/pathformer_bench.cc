@@ -140,6 +140,13 @@ int main(int argc, char** argv) {
 
   // 4. Per request, in this order: the decoders (model alone), A*, IK, the full plans, OMPL.
   Progress("benchmarking " + std::to_string(selected.size()) + " requests on core " + std::to_string(cpu));
+  // Occupied lattice cells per scene (the cost-growth clutter measure).
+  std::vector<int> clutter;
+  for (const auto& tree : w.trees) clutter.push_back(static_cast<int>(tree->getNumLeafNodes()));
+  std::FILE* plan_log = nullptr;
+  if (!args.plan_log.empty() && (plan_log = std::fopen(args.plan_log.c_str(), "w")) == nullptr) {
+    return Fail("--plan-log " + args.plan_log + " cannot be written");
+  }
   DecoderComparison decoders;
   PeerComparison peers;
   FullPlanMeasurement full_plan;
@@ -164,11 +171,15 @@ int main(int argc, char** argv) {
     if (!(s = decoders.Measure(rt, L, d, is_short, t.id.dump(), &g, &b, &g_ok, &b_ok)).ok()) return Fail(s.message());
     peers.MeasureAStar(rt, d, g, g_ok, b, b_ok);
     full_plan.MeasureIk(rt, L, t, sel.q_start);
-    bool planned = false;
-    double p_ms = 0.0;
-    full_plan.Measure(rt, w, sel, &collision, &planned, &p_ms);
-    if (!(s = peers.MeasureOmpl(rt, sel, t.id.dump(), planned, p_ms)).ok()) return Fail(s.message());
+    OursOutcome ours;
+    full_plan.Measure(rt, w, sel, &collision, &ours.planned, &ours.plan_ms);
+    ours.plan = &full_plan.last_plan();
+    ours.expert_steps = static_cast<int>(t.path.size());
+    ours.clutter_cells = clutter[t.scene];
+    if (!(s = peers.MeasureOmpl(rt, sel, t.id.dump(), ours, plan_log)).ok()) return Fail(s.message());
   }
+
+  if (plan_log != nullptr) std::fclose(plan_log);
 
   // 5. KV cache: the policy alone, steps t = 0..100 of one episode (batch 1 = greedy, 5 = beam).
   Progress("KV-cache step timing");

@@ -52,6 +52,13 @@ double collision_internal::LowestZ(const LinkShape& shape, const Eigen::Isometry
   }
 }
 
+void collision_internal::ReportInvalidInput(CollisionReport* report, const char* what) {
+  if (report == nullptr) return;
+  report->in_collision = true;
+  report->kind = CollisionReport::Kind::kInvalidInput;
+  report->other = what;
+}
+
 namespace {
 
 bool AllFinite(const Vector6d& q) { return q.allFinite(); }
@@ -433,21 +440,14 @@ bool CollisionChecker::CheckCurrent(CollisionReport* report) {
 bool CollisionChecker::InCollision(const Vector6d& q, CollisionReport* report) {
   if (report != nullptr) *report = CollisionReport();
   if (!AllFinite(q)) {
-    if (report != nullptr) {
-      report->in_collision = true;
-      report->kind = CollisionReport::Kind::kInvalidInput;
-    }
+    collision_internal::ReportInvalidInput(report);
     return true;  // conservative: an undefined configuration is never "free"
   }
   try {
     UpdateShapePoses(q);
     return CheckCurrent(report);
   } catch (const std::exception& e) {
-    if (report != nullptr) {
-      report->in_collision = true;
-      report->kind = CollisionReport::Kind::kInvalidInput;
-      report->other = e.what();
-    }
+    collision_internal::ReportInvalidInput(report, e.what());
     return true;
   }
 }

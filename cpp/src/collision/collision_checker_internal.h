@@ -45,5 +45,9 @@ namespace collision_internal {
 // Lowest z (base frame) of a primitive posed at T_base_shape, unpadded.
 double LowestZ(const LinkShape& shape, const Eigen::Isometry3d& T_base_shape);
 
+// Marks *report (optional) as an invalid input (a non-finite configuration, or what an FCL
+// exception says in `what`): every check treats it as a collision.
+void ReportInvalidInput(CollisionReport* report, const char* what = "");
+
 }  // namespace collision_internal
 }  // namespace pathformer

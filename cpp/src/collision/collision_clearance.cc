@@ -200,10 +200,7 @@ double CollisionChecker::VoxelClearance(const ShapeSlot& slot, double within_m) 
 bool CollisionChecker::ClearanceAt(const Vector6d& q, Clearance* out, CollisionReport* report) {
   if (report != nullptr) *report = CollisionReport();
   if (out == nullptr || !q.allFinite()) {
-    if (report != nullptr) {
-      report->in_collision = true;
-      report->kind = CollisionReport::Kind::kInvalidInput;
-    }
+    collision_internal::ReportInvalidInput(report);
     return false;
   }
   try {
@@ -256,11 +253,7 @@ bool CollisionChecker::ClearanceAt(const Vector6d& q, Clearance* out, CollisionR
     }
     return true;
   } catch (const std::exception& e) {
-    if (report != nullptr) {
-      report->in_collision = true;
-      report->kind = CollisionReport::Kind::kInvalidInput;
-      report->other = e.what();
-    }
+    collision_internal::ReportInvalidInput(report, e.what());
     return false;
   }
 }

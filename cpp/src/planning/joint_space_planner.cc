@@ -30,13 +30,21 @@ struct JointSpacePlanner::Impl {
   Eigen::Vector3d p_start_m = Eigen::Vector3d::Zero(), p_goal_m = Eigen::Vector3d::Zero();
   double endpoint_radius_m = 0.0;
   int states_checked = 0;
+  double collision_ms = 0.0;
 
   bool constrain_tcp = true;
+
+  bool Free(const Vector6d& q) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const bool free = !checker->InCollision(q);
+    collision_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    return free;
+  }
 
   bool Valid(const Vector6d& q) {
     ++states_checked;
     if (!model->WithinLimits(q)) return false;
-    if (!constrain_tcp) return !checker->InCollision(q);
+    if (!constrain_tcp) return Free(q);
     Eigen::Isometry3d T;
     if (!model->Forward(q, &T).ok()) return false;
     const Eigen::Vector3d p = T.translation();
@@ -46,7 +54,7 @@ struct JointSpacePlanner::Impl {
       for (int a = 0; a < 3; ++a) c[a] = static_cast<int>(std::lround(p[a] / lattice.resolution_m));
       if (!lattice.in_bounds(c) || (*tcp_free)[lattice.flat(c)] == 0) return false;
     }
-    return !checker->InCollision(q);
+    return Free(q);
   }
 };
 
@@ -119,6 +127,12 @@ Status JointSpacePlanner::Plan(const std::vector<std::uint8_t>& tcp_free, const 
   m.p_goal_m = Tg.translation();
   m.endpoint_radius_m = config_.endpoint_free_radius_m;
   m.states_checked = 0;
+  m.collision_ms = 0.0;
+  auto ms_since = [](std::chrono::steady_clock::time_point t) {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
+  };
+  double solve_ms = 0.0, simplify_ms = 0.0;
+  std::vector<Vector6d> unsimplified;
   // Endpoints first, with the reason (OMPL would only time out on an invalid goal).
   for (const auto& [q, name] : {std::pair<const Vector6d&, const char*>{q_start, "start"}, {q_goal, "goal"}}) {
     if (!m.model->WithinLimits(q)) return InvalidArgument(std::string("joint-space fallback: the ") + name + " is outside the joint limits");
@@ -136,7 +150,9 @@ Status JointSpacePlanner::Plan(const std::vector<std::uint8_t>& tcp_free, const 
     }
     m.setup->clear();
     m.setup->setStartAndGoalStates(start, goal);
+    const auto t_solve = std::chrono::steady_clock::now();
     const ob::PlannerStatus st = m.setup->solve(config_.time_limit_s);
+    solve_ms = ms_since(t_solve);
     if (st == ob::PlannerStatus::INVALID_START) return InvalidArgument("joint-space fallback: the start configuration is invalid");
     if (st == ob::PlannerStatus::INVALID_GOAL) return InvalidArgument("joint-space fallback: the goal configuration is invalid");
     if (st != ob::PlannerStatus::EXACT_SOLUTION) {
@@ -144,7 +160,17 @@ Status JointSpacePlanner::Plan(const std::vector<std::uint8_t>& tcp_free, const 
       std::snprintf(buf, sizeof(buf), "joint-space fallback: RRTConnect found no path within %.2f s", config_.time_limit_s);
       return NoSolution(buf);
     }
-    if (config_.simplify_time_s > 0.0) m.setup->simplifySolution(config_.simplify_time_s);
+    if (stats != nullptr) {
+      const og::PathGeometric& rrt = m.setup->getSolutionPath();
+      for (std::size_t i = 0; i < rrt.getStateCount(); ++i) {
+        unsimplified.push_back(Eigen::Map<const Vector6d>(rrt.getState(i)->as<ob::RealVectorStateSpace::StateType>()->values));
+      }
+    }
+    if (config_.simplify_time_s > 0.0) {
+      const auto t_simplify = std::chrono::steady_clock::now();
+      m.setup->simplifySolution(config_.simplify_time_s);
+      simplify_ms = ms_since(t_simplify);
+    }
     const og::PathGeometric& sol = m.setup->getSolutionPath();
     for (std::size_t i = 0; i < sol.getStateCount(); ++i) {
       const double* v = sol.getState(i)->as<ob::RealVectorStateSpace::StateType>()->values;
@@ -164,7 +190,11 @@ Status JointSpacePlanner::Plan(const std::vector<std::uint8_t>& tcp_free, const 
     for (int j = 1; j <= n; ++j) path->push_back(j == n ? raw[k + 1] : Vector6d(raw[k] + (static_cast<double>(j) / n) * d));
   }
   if (stats != nullptr) {
-    stats->plan_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    stats->plan_ms = ms_since(t0);
+    stats->solve_ms = solve_ms;
+    stats->simplify_ms = simplify_ms;
+    stats->collision_ms = m.collision_ms;
+    stats->raw_path = std::move(unsimplified);
     stats->states_checked = m.states_checked;
     stats->raw_waypoints = static_cast<int>(raw.size());
   }

@@ -168,6 +168,38 @@ Status MotionPlanner::Plan(const std::vector<uint8_t>& free, const Vector6d& q_c
   return s;
 }
 
+
+namespace {
+
+// Adds one attempt's costs and flags to the plan's totals, and writes the totals back into the
+// attempt's plan (the one returned): every figure covers all attempts, not only the last.
+void Accumulate(MotionPlan* totals, MotionPlan* plan) {
+  totals->decode_ms += plan->decode_ms;
+  totals->astar_ms += plan->astar_ms;
+  totals->ik_ms += plan->ik_ms;
+  totals->collision_ms += plan->collision_ms;
+  totals->timing_ms += plan->timing_ms;
+  totals->configurations_checked += plan->configurations_checked;
+  totals->joint_ms += plan->joint_ms;
+  totals->segments_reused += plan->segments_reused;
+  totals->used_retry = totals->used_retry || plan->used_retry;
+  totals->detour_retry = totals->detour_retry || plan->detour_retry;
+  totals->detour_retry_kept = totals->detour_retry_kept || plan->detour_retry_kept;
+  plan->decode_ms = totals->decode_ms;
+  plan->astar_ms = totals->astar_ms;
+  plan->ik_ms = totals->ik_ms;
+  plan->collision_ms = totals->collision_ms;
+  plan->timing_ms = totals->timing_ms;
+  plan->configurations_checked = totals->configurations_checked;
+  plan->joint_ms = totals->joint_ms;
+  plan->segments_reused = totals->segments_reused;
+  plan->used_retry = totals->used_retry;
+  plan->detour_retry = totals->detour_retry;
+  plan->detour_retry_kept = totals->detour_retry_kept;
+}
+
+}  // namespace
+
 Status MotionPlanner::PlanImpl(const std::vector<uint8_t>& free, const Vector6d& q_current,
                                const TaskRequest& request, MotionPlan* plan, MotionFailure* failure_out) {
   MotionFailure local;
@@ -178,27 +210,41 @@ Status MotionPlanner::PlanImpl(const std::vector<uint8_t>& free, const Vector6d&
     failure->detail = "motion planner: " + init_status_.message();
     return InvalidArgument(failure->detail);
   }
-  // The lattice mask knows the TCP's clearance only, not the arm's body: when the dense check
-  // finds the arm hitting something, the cells of that step are blocked and the lattice path
-  // re-planned around them (a local repair), up to max_collision_repairs times.
+  checked_.clear();  // the environment may have changed since the last plan
+  // The lattice mask knows the TCP's clearance only, not the arm's body: when the check finds the
+  // arm hitting something, the cells of that step are blocked and the stretch of the path around
+  // them re-routed (a local repair; Config::max_collision_repairs).
   std::vector<uint8_t> work;
   const std::vector<uint8_t>* mask = &free;
-  MotionPlan totals;
   std::vector<Cell> keep;  // never blocked: the task waypoints
   for (const Waypoint& w : request.waypoints) keep.push_back(w.cell);
-  LatticeDecoder* const decoder = decoder_;
+  MotionPlan totals;
+  std::vector<std::string> log;
   Status first_collision;
   MotionFailure first_failure;
   const bool can_fall_back = joint_ != nullptr && config_.joint_fallback;
   bool joint_pass = false;
-  // Last resort: the model's path on the full mask, failing segments planned in joint space.
-  auto start_joint_pass = [&] {
-    joint_pass = true;
-    mask = &free;
-    decoder_ = decoder;
-  };
+  bool global_astar_done = false;
+  std::vector<Cell> path;  // the lattice path to follow from the second attempt on
+  bool have_path = false;
+  int model_prefix = 0;
+  int local_repairs = 0;
+  int streak = 0, streak_step = -1;  // consecutive local repairs around the same stretch
+  int local_in_row = 0;              // local repairs since the last whole-path plan
+  LatticeDecoder* const decoder = decoder_;
+  bool model_first = false;          // the first path was the model's alone
   for (int attempt = 0;; ++attempt) {
-    Status s = Attempt(*mask, q_current, request, joint_pass, plan, failure);
+    Status s = Attempt(*mask, q_current, request, joint_pass, have_path ? &path : nullptr, plan, failure);
+    decoder_ = decoder;
+    if (attempt == 0) {
+      model_prefix = plan->model_prefix_len;
+      model_first = plan->model_success;
+    } else {
+      // A repaired path is the model's up to its first re-routed cell; A* made the rest.
+      plan->model_success = false;
+      plan->used_fallback = true;
+      plan->model_prefix_len = model_prefix;
+    }
     if (!s.ok() && failure->kind == MotionFailure::Kind::kCollision && first_collision.ok()) {
       first_collision = s;
       first_failure = *failure;
@@ -208,395 +254,98 @@ Status MotionPlanner::PlanImpl(const std::vector<uint8_t>& free, const Vector6d&
       s = first_collision;
       *failure = first_failure;
     }
-    // A model that did not make it on the full mask is not asked again on the repaired one.
-    if (attempt == 0 && !plan->model_success) decoder_ = nullptr;
-    if (s.ok() || failure->kind != MotionFailure::Kind::kCollision || attempt >= config_.max_collision_repairs) {
-      decoder_ = decoder;
-    }
-    totals.decode_ms += plan->decode_ms;
-    totals.astar_ms += plan->astar_ms;
-    totals.ik_ms += plan->ik_ms;
-    totals.collision_ms += plan->collision_ms;
-    totals.timing_ms += plan->timing_ms;
-    totals.configurations_checked += plan->configurations_checked;
-    totals.joint_ms += plan->joint_ms;
-    totals.used_retry = totals.used_retry || plan->used_retry;  // in any attempt, not only the last
-    totals.detour_retry = totals.detour_retry || plan->detour_retry;
-    totals.detour_retry_kept = totals.detour_retry_kept || plan->detour_retry_kept;
-    plan->decode_ms = totals.decode_ms;
-    plan->astar_ms = totals.astar_ms;
-    plan->ik_ms = totals.ik_ms;
-    plan->collision_ms = totals.collision_ms;
-    plan->timing_ms = totals.timing_ms;
-    plan->configurations_checked = totals.configurations_checked;
-    plan->joint_ms = totals.joint_ms;
-    plan->used_retry = totals.used_retry;
-    plan->detour_retry = totals.detour_retry;
-    plan->detour_retry_kept = totals.detour_retry_kept;
-    plan->collision_repairs = attempt;
-    const bool collided = !s.ok() && failure->kind == MotionFailure::Kind::kCollision;
-    const bool timing = !s.ok() && failure->kind == MotionFailure::Kind::kTiming;
-    if ((collided || timing) && joint_pass) return s;  // the joint-space pass failed too
-    if (((collided && attempt >= config_.max_collision_repairs) || timing) && can_fall_back) {
-      start_joint_pass();
-      continue;
-    }
-    if (s.ok() || !collided || attempt >= config_.max_collision_repairs) return s;
-    int blocked = 0;
-    std::vector<Cell> around;  // the step's cells and their lateral neighbours
-    for (const Cell& c : failure->cells) {
-      for (int dx = -config_.repair_radius_cells; dx <= config_.repair_radius_cells; ++dx) {
-        for (int dy = -config_.repair_radius_cells; dy <= config_.repair_radius_cells; ++dy) {
-          for (int dz = -config_.repair_radius_cells; dz <= config_.repair_radius_cells; ++dz) {
-            around.push_back({c[0] + dx, c[1] + dy, c[2] + dz});
-          }
-        }
-      }
-    }
-    for (const Cell& c : around) {
-      if (!lattice_.in_bounds(c)) continue;
-      if (c == plan->start_cell || std::find(keep.begin(), keep.end(), c) != keep.end()) continue;
-      if (mask != &work) {
-        work = free;
-        mask = &work;
-      }
-      if (work[lattice_.flat(c)] != 0) {
-        work[lattice_.flat(c)] = 0;
-        ++blocked;
-      }
-    }
-    if (blocked == 0) {  // the collision is at a waypoint itself: nothing to route around
-      decoder_ = decoder;
-      if (!can_fall_back) return s;
-      start_joint_pass();
-    }
-  }
-}
-
-Status MotionPlanner::FreeGoalConfiguration(const Vector6d& q_from, const Vector6d& q_goal,
-                                            Vector6d* q_out) {
-  Eigen::Isometry3d T;
-  Status s = ik_->model().Forward(q_goal, &T);
-  if (!s.ok()) return s;
-  const Vector6d lo = ik_->model().lower_rad(), hi = ik_->model().upper_rad();
-  uint64_t state = 0x9E3779B97F4A7C15ull;  // fixed: the search is a pure function of its inputs
-  auto uniform = [&state] {
-    state = state * 6364136223846793005ull + 1442695040888963407ull;
-    return static_cast<double>(state >> 11) * (1.0 / 9007199254740992.0);
-  };
-  bool found = false;
-  double best = 0.0;
-  for (int k = 0; k <= config_.joint_fallback_goal_seeds; ++k) {
-    Vector6d seed = q_from;
-    if (k > 0) {
-      for (int i = 0; i < RobotModel::kDof; ++i) {
-        const double a = std::max(lo[i], -M_PI), b = std::min(hi[i], M_PI);
-        seed[i] = a + (b - a) * uniform();
-      }
-    }
-    Vector6d sol;
-    IkSolver::Report rep;
-    if (!ik_->SolveToolDown(T.translation(), seed, &sol, &rep).ok() ||
-        rep.pos_err_m > config_.tcp_tolerance_m || collision_->InCollision(sol)) {
-      continue;
-    }
-    const double d = (sol - q_from).norm();
-    if (!found || d < best) {
-      found = true;
-      best = d;
-      *q_out = sol;
-    }
-  }
-  return found ? Status::Ok() : NoSolution("no collision-free tool-down configuration at the segment's end");
-}
-
-Status MotionPlanner::TimeAndCheck(MotionSegment* seg, MotionPlan* plan, PathReport* rep, int* step) {
-  Status s;
-  if (!config_.check_timed_samples) {
-    const auto t_c = std::chrono::steady_clock::now();
-    s = CheckPolyline(seg->q, false, rep);
-    plan->collision_ms += MsSince(t_c);
-    plan->configurations_checked += rep->num_configurations_checked;
-    if (!s.ok()) {
-      *step = rep->segment_index;
+    Accumulate(&totals, plan);
+    plan->collision_repairs = attempt - (joint_pass ? 1 : 0);
+    plan->local_repairs = local_repairs;
+    if (s.ok()) {
+      plan->attempt_log = std::move(log);
       return s;
     }
-  }
-  const auto t_t = std::chrono::steady_clock::now();
-  s = timer_->Time(seg->q, &seg->trajectory);
-  plan->timing_ms += MsSince(t_t);
-  if (!s.ok()) return s.code() == StatusCode::kCollision ? Internal(s.message()) : s;
-  plan->max_deviation_rad = std::max(plan->max_deviation_rad, seg->trajectory.max_deviation_rad);
-  if (!config_.check_timed_samples || seg->trajectory.size() == 0) return Status::Ok();
-  const auto t_c = std::chrono::steady_clock::now();
-  s = CheckPolyline(seg->trajectory.q, true, rep);
-  plan->collision_ms += MsSince(t_c);
-  plan->configurations_checked += rep->num_configurations_checked;
-  if (!s.ok()) {
-    // The waypoint step k the colliding sample lies on: waypoint_t_s[k] <= t < [k + 1].
-    const double t = seg->trajectory.t_s[std::max(rep->segment_index, 0)];
-    const int n_wp = static_cast<int>(seg->trajectory.waypoint_t_s.size());
-    int k = 0;
-    while (k + 2 < n_wp && seg->trajectory.waypoint_t_s[k + 1] <= t) ++k;
-    *step = k;
-  }
-  return s;
-}
-
-Status MotionPlanner::Attempt(const std::vector<uint8_t>& free, const Vector6d& q_current,
-                              const TaskRequest& request, bool joint_pass, MotionPlan* plan,
-                              MotionFailure* failure) {
-  *failure = MotionFailure();
-  *plan = MotionPlan();
-  auto invalid = [&](const std::string& m) {
-    failure->kind = MotionFailure::Kind::kInvalidRequest;
-    failure->detail = m;
-    return InvalidArgument(m);
-  };
-  if (astar_ == nullptr || ik_ == nullptr || collision_ == nullptr || timer_ == nullptr) {
-    return invalid("motion planner built without A*, IK, collision checker or timer");
-  }
-  if (static_cast<int>(free.size()) != lattice_.num_cells()) return invalid("free mask has the wrong size");
-  if (!q_current.allFinite()) return invalid("joint state is not finite");
-  if (request.waypoints.empty()) return invalid("task has no waypoints");
-  for (const Waypoint& w : request.waypoints) {
-    if (!lattice_.in_bounds(w.cell)) return invalid("waypoint " + CellText(w.cell) + " is outside the lattice");
-    if (w.action != "" && w.action != "grasp" && w.action != "release") {
-      return invalid("unknown gripper action '" + w.action + "'");
-    }
-  }
-  if (request.exact_target_m && !Eigen::Vector3d::Map(request.exact_target_m->data()).allFinite()) return invalid("exact target is not finite");
-
-  // 1. Start cell from the measured TCP.
-  Eigen::Vector3d p_tcp;
-  Cell dummy;
-  Status s = CellOfJoints(q_current, &dummy, &p_tcp);
-  if (!s.ok()) return invalid(s.message());
-  s = FindStartCell(free, p_tcp, &plan->start_cell);
-  if (!s.ok()) {
-    failure->kind = MotionFailure::Kind::kStartNotFree;
-    failure->detail = s.message();
-    return s;
-  }
-
-  // 2. Lattice path: the model, A* for what it does not reach.
-  DecodeRequest dreq;
-  dreq.free = &free;
-  dreq.start = plan->start_cell;
-  for (const Waypoint& w : request.waypoints) {
-    if (free[lattice_.flat(w.cell)] == 0) {
-      failure->kind = MotionFailure::Kind::kUnreachableGoal;
-      failure->detail = "waypoint " + CellText(w.cell) + " is not a free workspace cell";
-      return NoSolution(failure->detail);
-    }
-    dreq.waypoints.push_back(w.cell);
-    dreq.phases.push_back(w.phase);
-  }
-  dreq.task = request.task_id;
-  std::vector<Cell> path;
-  if (decoder_ != nullptr) {
-    PlanResult pr;
-    s = PlanLattice(decoder_, astar_, dreq, &pr, retry_, config_.lattice);
-    plan->decode_ms = pr.decode.wall_ms + pr.retry_decode.wall_ms;
-    plan->used_retry = pr.used_retry;
-    plan->detour_retry = pr.detour_retry;
-    plan->detour_retry_kept = pr.detour_retry_kept;
-    plan->astar_ms = pr.astar_ms;
-    plan->used_fallback = pr.used_fallback;
-    plan->model_success = pr.model_success;
-    plan->model_prefix_len = pr.model_prefix_len;
-    path = std::move(pr.path);
-  } else {
-    const auto t0 = std::chrono::steady_clock::now();
-    s = astar_->PlanThrough(free, dreq.start, dreq.waypoints, &path);
-    plan->astar_ms = MsSince(t0);
-    plan->used_fallback = true;
-  }
-  if (!s.ok()) {
-    failure->kind = s.code() == StatusCode::kNoSolution ? MotionFailure::Kind::kUnreachableGoal
-                                                        : MotionFailure::Kind::kInvalidRequest;
-    failure->detail = "lattice planning: " + s.message();
-    return s.code() == StatusCode::kNoSolution ? NoSolution(failure->detail) : Status(s.code(), failure->detail);
-  }
-  plan->lattice_path.push_back(plan->start_cell);
-  plan->lattice_path.insert(plan->lattice_path.end(), path.begin(), path.end());
-
-  // 3. Where each task waypoint is reached along the path (in task order), and the phase of
-  // every cell (that of the waypoint it heads to; the start takes the first).
-  const int n_wp = static_cast<int>(request.waypoints.size());
-  std::vector<int> reached_at(n_wp, -1);
-  int wp = 0;
-  for (int i = 0; i < static_cast<int>(plan->lattice_path.size()); ++i) {
-    plan->lattice_phases.push_back(request.waypoints[std::min(wp, n_wp - 1)].phase);
-    while (wp < n_wp && plan->lattice_path[i] == request.waypoints[wp].cell) reached_at[wp++] = i;
-  }
-  if (wp < n_wp) {
-    failure->kind = MotionFailure::Kind::kUnreachableGoal;
-    failure->detail = "lattice path misses waypoint " + std::to_string(wp);
-    return Internal(failure->detail);
-  }
-
-  // 4. Cartesian waypoints with the cell index they belong to.
-  std::vector<Eigen::Vector3d> tcp{p_tcp};
-  std::vector<int> cell_of{0};
-  if ((CellCentre(plan->start_cell) - p_tcp).norm() > config_.start_snap_m) {
-    AppendLine(p_tcp, CellCentre(plan->start_cell), config_.exact_step_m, &tcp);
-    cell_of.resize(tcp.size(), 0);
-  }
-  const int n_cells = static_cast<int>(plan->lattice_path.size());
-  for (int i = 1; i < n_cells; ++i) {
-    tcp.push_back(CellCentre(plan->lattice_path[i]));
-    cell_of.push_back(i);
-  }
-  if (request.exact_target_m) {
-    // The last lattice step becomes a straight segment to the millimetre target.
-    const Eigen::Vector3d target = Eigen::Vector3d::Map(request.exact_target_m->data());
-    if (n_cells > 1) {
-      tcp.pop_back();
-      cell_of.pop_back();
-    }
-    const Eigen::Vector3d from = tcp.back();
-    if ((target - from).norm() > 1e-6) {
-      AppendLine(from, target, config_.exact_step_m, &tcp);
-      cell_of.resize(tcp.size(), n_cells - 1);
-    }
-  }
-
-  // 5. Joint waypoints: q_current itself, then IK seeded by the previous solution.
-  auto t_ik = std::chrono::steady_clock::now();
-  std::vector<Vector6d> q{q_current};
-  const std::vector<Eigen::Vector3d> to_solve(tcp.begin() + 1, tcp.end());
-  s = SolveChain(to_solve, q_current, 1, &q, &plan->max_tcp_error_m, failure);
-  plan->ik_ms = MsSince(t_ik);
-  if (!s.ok()) return s;
-
-  // 6. Segments: split at the waypoints that carry a gripper action, and at the end.
-  std::vector<std::pair<int, int>> splits;  // (last Cartesian index, task waypoint)
-  const int n_pts = static_cast<int>(tcp.size());
-  for (int k = 0; k < n_wp; ++k) {
-    const bool last = k == n_wp - 1;
-    if (request.waypoints[k].action.empty() && !last) continue;
-    int end = n_pts - 1;
-    if (!last) {
-      end = 0;
-      for (int i = 0; i < n_pts; ++i) {
-        if (cell_of[i] <= reached_at[k]) end = i;
-      }
-    }
-    if (!splits.empty() && end < splits.back().first) end = splits.back().first;
-    splits.emplace_back(end, k);
-  }
-  int begin = 0;
-  std::vector<int> seg_begin;
-  for (const auto& [end, k] : splits) {
-    seg_begin.push_back(begin);
-    MotionSegment seg;
-    for (int i = begin; i <= end; ++i) {
-      seg.tcp_m.push_back(tcp[i]);
-      seg.q.push_back(q[i]);
-      seg.cells.push_back(plan->lattice_path[cell_of[i]]);
-      seg.phases.push_back(plan->lattice_phases[cell_of[i]]);
-    }
-    seg.action = request.waypoints[k].action;
-    seg.task_waypoint = k;
-    plan->segments.push_back(std::move(seg));
-    begin = end;
-  }
-
-  // 7. Timing and the dense joint-space collision check, per segment. In the joint-space pass a
-  // segment that collides is re-planned by joint_ between its own end configurations.
-  for (int si = 0; si < static_cast<int>(plan->segments.size()); ++si) {
-    MotionSegment& seg = plan->segments[si];
-    if (seg.q.size() < 2) continue;
-    auto collision = [&](const PathReport& rep, int step, const std::string& what) {
-      failure->kind = MotionFailure::Kind::kCollision;
-      failure->index = si;
-      failure->detail = "collision on " + what + std::to_string(si) + " (step " + std::to_string(step) +
-                        "): " + rep.collision.ToString();
-      const int a = seg_begin[si] + std::max(step, 0);
-      failure->cells = {plan->lattice_path[cell_of[a]],
-                        plan->lattice_path[cell_of[std::min(a + 1, n_pts - 1)]]};
-      return CollisionError(failure->detail);
+    const bool collided = failure->kind == MotionFailure::Kind::kCollision;
+    const bool timing = failure->kind == MotionFailure::Kind::kTiming;
+    std::string line = std::string(MotionFailureName(failure->kind)) + ": " + failure->detail;
+    auto joint_fallback = [&](const char* why) {
+      log.push_back(line + ": " + why + "; joint-space pass");
+      joint_pass = true;
+      mask = &free;
     };
-    PathReport rep;
-    int step = -1;  // waypoint step of a collision
-    s = TimeAndCheck(&seg, plan, &rep, &step);
-    if (s.ok()) continue;
-    Status hit;
-    if (s.code() != StatusCode::kCollision) {
-      failure->kind = MotionFailure::Kind::kTiming;
-      failure->index = si;
-      failure->detail = "timing segment " + std::to_string(si) + ": " + s.message();
-      hit = Status(s.code(), failure->detail);
-    } else {
-      hit = collision(rep, step, config_.check_timed_samples ? "the timed segment " : "segment ");
+    if (joint_pass || (!collided && !timing)) {  // the joint-space pass failed too, or no repair applies
+      log.push_back(line);
+      plan->attempt_log = std::move(log);
+      return s;
     }
-    if (!joint_pass || joint_ == nullptr) return hit;
-    // RRTConnect is randomised: a path whose timed spline still touches something is re-planned
-    // (a new random tree), up to joint_fallback_tries times.
-    const Vector6d q_from = seg.q.front();
-    Vector6d q_to = seg.q.back();
-    if (collision_->InCollision(q_to)) {
-      Vector6d q_free;
-      if (FreeGoalConfiguration(q_from, q_to, &q_free).ok()) {
-        q_to = q_free;
-        if (si + 1 < static_cast<int>(plan->segments.size()) && !plan->segments[si + 1].q.empty()) {
-          plan->segments[si + 1].q.front() = q_free;  // checked and timed when its turn comes
-        }
+    if (!plan->lattice_path.empty()) {
+      path = plan->lattice_path;  // what the next attempt repairs (or the joint pass follows)
+      have_path = true;
+    }
+    auto last_resort = [&](const char* why) {
+      if (!can_fall_back) {
+        log.push_back(line + ": " + why);
+        plan->attempt_log = std::move(log);
+        return false;
+      }
+      joint_fallback(why);
+      return true;
+    };
+    if (timing || attempt >= config_.max_collision_repairs || !have_path) {
+      if (!last_resort(timing ? "the spline leaves the limits" : "repairs exhausted")) return s;
+      continue;
+    }
+    if (BlockAround(*failure, keep, plan->start_cell, free, &work) == 0) {
+      // The collision is at a waypoint itself: nothing to route around.
+      if (!last_resort("the collision is at a task waypoint")) return s;
+      continue;
+    }
+    mask = &work;
+    if (local_in_row >= config_.local_repairs_before_replan) {
+      // The stretch keeps colliding after its local repairs: the whole path once more on the
+      // blocked mask, by the model when its first path was a success (it keeps away from the
+      // blocked cells as from any obstacle), else by A*.
+      local_in_row = 0;
+      streak = 0;
+      streak_step = -1;
+      have_path = false;
+      decoder_ = model_first ? decoder : nullptr;
+      log.push_back(line + ": whole-path re-plan on the blocked mask");
+      continue;
+    }
+    const int step = failure->lattice_step;
+    streak = (streak_step >= 0 && std::abs(step - streak_step) <= config_.repair_window_cells) ? streak + 1 : 0;
+    streak_step = step;
+    const int width = config_.repair_window_cells << std::min(streak, 4);
+    std::vector<Cell> spliced;
+    int changed = 0;
+    const auto t_a = std::chrono::steady_clock::now();
+    Status r = step >= 0 ? SpliceAround(work, request, path, step, width, &spliced, &changed)
+                         : NoSolution("no step to repair");
+    if (r.ok()) {
+      totals.astar_ms += MsSince(t_a);
+      path = std::move(spliced);
+      model_prefix = std::min(model_prefix, std::max(0, changed - 1));
+      ++local_repairs;
+      ++local_in_row;
+      log.push_back(line + ": local repair, window " + std::to_string(width));
+      continue;
+    }
+    if (!global_astar_done) {
+      // No way around within the window: the whole lattice path by A* on the blocked mask.
+      global_astar_done = true;
+      std::vector<Cell> waypoints(keep);
+      std::vector<Cell> rest;
+      r = astar_->PlanThrough(work, plan->start_cell, waypoints, &rest);
+      totals.astar_ms += MsSince(t_a);
+      if (r.ok()) {
+        path.assign(1, plan->start_cell);
+        path.insert(path.end(), rest.begin(), rest.end());
+        model_prefix = 0;
+        local_in_row = 0;
+        log.push_back(line + ": no local way; lattice A* on the blocked mask");
+        continue;
       }
     }
-    const int phase = seg.phases.back();
-    Status last = hit;
-    for (int attempt = 0; attempt < std::max(1, config_.joint_fallback_tries); ++attempt) {
-      std::vector<Vector6d> q_joint;
-      const auto t_j = std::chrono::steady_clock::now();
-      last = joint_->Plan(tcp_region_ != nullptr ? *tcp_region_ : free, q_from, q_to, &q_joint);
-      plan->joint_ms += MsSince(t_j);
-      if (!last.ok()) break;  // no path at all: another tree is unlikely to help within the budget
-      seg.q = std::move(q_joint);
-      seg.tcp_m.clear();
-      seg.cells.clear();
-      seg.phases.assign(seg.q.size(), phase);
-      for (const Vector6d& q : seg.q) {
-        Cell c;
-        Eigen::Vector3d p;
-        if (!(s = CellOfJoints(q, &c, &p)).ok()) return s;
-        seg.tcp_m.push_back(p);
-        seg.cells.push_back(c);
-      }
-      last = TimeAndCheck(&seg, plan, &rep, &step);
-      if (last.ok()) break;
-    }
-    if (!last.ok()) {
-      failure->detail += "; joint-space fallback: " + last.message();
-      return Status(hit.code(), failure->detail);
-    }
-    *failure = MotionFailure();
-    ++plan->joint_fallback_segments;
-    plan->used_fallback = true;
+    totals.astar_ms += MsSince(t_a);
+    if (!last_resort("no lattice path around the blocked cells")) return s;
   }
-  if (plan->joint_fallback_segments > 0) {
-    // The lattice path of record follows the executed TCP: the segments' cells in order, gaps
-    // filled with unit steps (x, then y, then z), so it stays a chain of lattice neighbours.
-    std::vector<Cell> cells{plan->start_cell};
-    std::vector<int> phases{plan->lattice_phases.front()};
-    for (const MotionSegment& seg : plan->segments) {
-      for (std::size_t i = 0; i < seg.cells.size(); ++i) {
-        const Cell& c = seg.cells[i];
-        while (cells.back() != c) {
-          Cell n = cells.back();
-          int a = 0;
-          while (n[a] == c[a]) ++a;
-          n[a] += c[a] > n[a] ? 1 : -1;
-          cells.push_back(n);
-          phases.push_back(seg.phases[i]);
-        }
-      }
-    }
-    plan->lattice_path = std::move(cells);
-    plan->lattice_phases = std::move(phases);
-  }
-  return Status::Ok();
 }
 
 }  // namespace pathformer

@@ -371,6 +371,64 @@ TEST_F(MotionPlannerTest, JointSpaceFallbackRoutesAroundWhatTheLatticeMissed) {
   EXPECT_EQ(plan.lattice_path.size(), plan.lattice_phases.size());
 }
 
+// An obstacle the (stale) mask does not show, half-way along the place leg of a pick and place
+// (a 4 cm cube at the TCP): the colliding stretch alone is re-routed by A* around the blocked
+// cells (a local repair), the grasp segment before it keeps its timing and check, no joint-space
+// pass is needed, and the plan says what each failed attempt hit. (An obstacle in the forearm's
+// sweep can need the joint-space pass: JointSpaceFallbackRoutesAroundWhatTheLatticeMissed.)
+TEST_F(MotionPlannerTest, LocalRepairReroutesOnlyTheCollidingStretch) {
+  World& w = World::Get();
+  SetScene({{"cube", {0.22, -0.20, 0.025}, {0.045, 0.045, 0.05}},
+            {"container", {0.24, 0.16, 0.045}, {0.2, 0.16, 0.09}}});
+  const TaskRequest req = Build("pick cube > place in bin", q_home_);
+  MotionPlan before;
+  ASSERT_TRUE(planner_->Plan(free_, q_home_, req, &before).ok());
+  ASSERT_EQ(before.segments.size(), 3u);
+  const MotionSegment& place = before.segments[1];
+  const Eigen::Vector3d mid = place.tcp_m[place.tcp_m.size() / 2];
+  const std::vector<uint8_t> stale_free = free_;
+  SetScene({{"cube", {0.22, -0.20, 0.025}, {0.045, 0.045, 0.05}},
+            {"container", {0.24, 0.16, 0.045}, {0.2, 0.16, 0.09}},
+            {"box", mid, {0.04, 0.04, 0.04}}});
+  MotionPlanner planner(w.spec, w.decoder.get(), w.astar.get(), w.ik.get(), w.checker.get(), w.timer.get(),
+                        MotionPlanner::Config());
+  MotionPlan plan;
+  MotionFailure f;
+  const Status s = planner.Plan(stale_free, q_home_, req, &plan, &f);
+  for (const std::string& line : plan.attempt_log) std::printf("attempt: %s\n", line.c_str());
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  EXPECT_GE(plan.local_repairs, 1);
+  EXPECT_EQ(plan.collision_repairs, static_cast<int>(plan.attempt_log.size()));
+  EXPECT_EQ(plan.joint_fallback_segments, 0);
+  EXPECT_TRUE(plan.used_fallback);
+  EXPECT_FALSE(plan.model_success);
+  ASSERT_FALSE(plan.attempt_log.empty());
+  EXPECT_NE(plan.attempt_log.front().find("local repair"), std::string::npos) << plan.attempt_log.front();
+  // The grasp segment is timed and checked once, whatever the number of repairs after it.
+  EXPECT_GE(plan.segments_reused, plan.collision_repairs);
+  EXPECT_EQ(plan.segments[0].q, before.segments[0].q);
+  EXPECT_EQ(plan.lattice_path.front(), before.lattice_path.front());
+  EXPECT_EQ(plan.lattice_path.back(), before.lattice_path.back());
+  EXPECT_NE(plan.lattice_path, before.lattice_path);
+  for (std::size_t i = 0; i < plan.lattice_path.size(); ++i) {
+    EXPECT_TRUE(stale_free[w.spec.flat(plan.lattice_path[i])]) << "cell " << i;
+    if (i == 0) continue;
+    const Cell& a = plan.lattice_path[i - 1];
+    const Cell& b = plan.lattice_path[i];
+    EXPECT_EQ(std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2]), 1) << "cell " << i;
+  }
+  for (const MotionSegment& seg : plan.segments) {
+    EXPECT_TRUE(w.checker->CheckSampledPath(seg.trajectory.q).ok());
+  }
+  // A plan in a scene the mask describes needs no repair and logs nothing.
+  SetScene({{"cube", {0.22, -0.20, 0.025}, {0.045, 0.045, 0.05}},
+            {"container", {0.24, 0.16, 0.045}, {0.2, 0.16, 0.09}}});
+  MotionPlan clean;
+  ASSERT_TRUE(planner.Plan(free_, q_home_, req, &clean).ok());
+  EXPECT_EQ(clean.collision_repairs, 0);
+  EXPECT_TRUE(clean.attempt_log.empty());
+}
+
 // The joint-space pass must end a segment in a posture that does not collide: a box around the
 // elbow (link 3) of one tool-down posture at a TCP position makes that posture collide, and the
 // search finds another posture with the same TCP that does not. (The bench's seed-97 request 96

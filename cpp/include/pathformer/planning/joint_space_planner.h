@@ -41,9 +41,13 @@ class JointSpacePlanner {
   };
 
   struct Stats {
-    double plan_ms = 0.0;
+    double plan_ms = 0.0;      // the whole call
+    double solve_ms = 0.0;     // RRTConnect alone
+    double simplify_ms = 0.0;  // OMPL's path simplifier (shortcutting), when simplify_time_s > 0
+    double collision_ms = 0.0; // inside CollisionChecker::InCollision, solve and simplify together
     int states_checked = 0;
     int raw_waypoints = 0;
+    std::vector<Vector6d> raw_path;  // RRTConnect's path before simplification and resampling
   };
 
   // `model` and `checker` are borrowed and must outlive the planner. The checker's environment is

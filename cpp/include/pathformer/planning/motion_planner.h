@@ -41,6 +41,11 @@ struct MotionFailure {
   int index = -1;  // kNoIk: Cartesian waypoint index of the whole plan; kCollision/kTiming: segment
   std::string detail;
   std::vector<Cell> cells;  // kCollision: the lattice cells of the colliding step
+  int lattice_step = -1;    // kCollision: index into MotionPlan::lattice_path of cells[0]
+  // kCollision with an obstacle (octree, box) that reported a contact point: the lattice cells
+  // of a vertical cylinder under it (see Config::repair_contact_radius_m): the obstacle the
+  // mask did not show is there, and a tool-down TCP below it puts the same link into it.
+  std::vector<Cell> contact_cells;
 };
 const char* MotionFailureName(MotionFailure::Kind kind);
 
@@ -70,7 +75,12 @@ struct MotionPlan {
   int model_prefix_len = 0;
   double decode_ms = 0.0, astar_ms = 0.0, ik_ms = 0.0, collision_ms = 0.0, timing_ms = 0.0;
   double max_tcp_error_m = 0.0;     // largest IK position error over all waypoints
-  int collision_repairs = 0;        // lattice re-plans around arm collisions
+  int collision_repairs = 0;        // lattice repairs around arm collisions (local + whole-path)
+  int local_repairs = 0;            // ... of them local: the colliding stretch alone re-routed by A*
+  int segments_reused = 0;          // segments whose timing and check a repair kept (unchanged q)
+  // One line per failed attempt and what was done about it ("collision ...: local repair"), in
+  // order: why a plan needed repairs or the joint-space pass.
+  std::vector<std::string> attempt_log;
   int joint_fallback_segments = 0;  // segments planned by the joint-space fallback (RRTConnect)
   double joint_ms = 0.0;            // time in the joint-space fallback
   double max_deviation_rad = 0.0;   // largest spline deviation from the joint polyline
@@ -102,7 +112,14 @@ class MotionPlanner {
     // each costs more (docs/performance.md), so it is opt-in.
     bool bounded_collision_check = false;
     BoundedPathChecker::Config bounded_check;
-    int max_collision_repairs = 6;      // re-plans around cells where the arm body collides
+    // Repairs around cells where the arm body collides. Each blocks the colliding step's cells
+    // (and their neighbours within repair_radius_cells) and re-routes only the stretch of the
+    // path around them: A* between the path's cells repair_window_cells steps before and after
+    // the step (through any task waypoint between), the window doubling each time the same
+    // stretch collides again. The segments before it keep their timing and check. When a local
+    // repair finds no way, A* re-plans the whole lattice path on the blocked mask once.
+    int max_collision_repairs = 8;
+    int repair_window_cells = 3;
     // When the repairs do not give a collision-free plan (or the spline of a segment leaves the
     // joint limits): re-plan the model's path once more and replace each segment the arm cannot
     // follow by a joint-space path (SetJointFallback).
@@ -114,6 +131,15 @@ class MotionPlanner {
     // same TCP position; the one nearest q_from is used, and the next segment starts from it.
     int joint_fallback_goal_seeds = 24;
     int repair_radius_cells = 1;        // lateral neighbourhood blocked with a colliding step
+    // An obstacle collision (whichever link hit it) also blocks the cells under its contact
+    // point, from the contact's height down to the TCP's, within the horizontal distance the TCP
+    // had from the contact plus one cell, at most this radius: a TCP routed next to the blocked
+    // step would bring the gripper or the wrist into the same obstacle again.
+    double repair_contact_radius_m = 0.08;
+    // After this many local repairs in a row that did not give a collision-free plan, the whole
+    // lattice path is planned once more on the blocked mask (by the model when its first path
+    // succeeded, else by A*), and local repairs go on from that path.
+    int local_repairs_before_replan = 3;
     // When a successful greedy path is a detour, the retry decoder decodes it once more and a
     // shorter success replaces it (planning/planner.h; detour_ratio <= 0: off).
     PlanLatticeOptions lattice;
@@ -167,8 +193,24 @@ class MotionPlanner {
                   MotionPlan* plan, MotionFailure* failure);
   // One plan over `free`. joint_pass: hand segments that collide (or leave the joint limits when
   // timed) to joint_ instead of failing on them.
+  // given_path: the lattice path to follow (start cell first) instead of decoding one.
   Status Attempt(const std::vector<uint8_t>& free, const Vector6d& q_current, const TaskRequest& request,
-                 bool joint_pass, MotionPlan* plan, MotionFailure* failure);
+                 bool joint_pass, const std::vector<Cell>* given_path, MotionPlan* plan, MotionFailure* failure);
+  // The lattice part of Attempt: the decoder (or A*) through the request's waypoints.
+  Status LatticePath(const std::vector<uint8_t>& free, const TaskRequest& request, MotionPlan* plan,
+                     MotionFailure* failure);
+  // Blocks the cells of the colliding step and around its contact point in *work (from `free`
+  // on first use), sparing the start and the task waypoints; returns how many were blocked.
+  int BlockAround(const MotionFailure& failure, const std::vector<Cell>& keep, const Cell& start,
+                  const std::vector<uint8_t>& free, std::vector<uint8_t>* work) const;
+  // Local repair: path with the stretch [step - width, step + 1 + width] (widened to free cells
+  // of mask) replaced by A* on mask through the task waypoints in it. *first_changed: the
+  // first index of *out that differs from path's prefix.
+  Status SpliceAround(const std::vector<uint8_t>& mask, const TaskRequest& request, const std::vector<Cell>& path,
+                      int step, int width, std::vector<Cell>* out, int* first_changed);
+  // Timing and check of one segment, reused when its joint waypoints equal the last checked
+  // ones at the same index (a repair further down the path leaves them unchanged).
+  Status TimeAndCheckCached(int segment, MotionSegment* seg, MotionPlan* plan, PathReport* rep, int* step);
   // Times seg->q and checks it (the timed samples, or the polyline first; see Config). A
   // collision returns kCollision with *rep and the waypoint step *step; timing errors their own.
   Status TimeAndCheck(MotionSegment* seg, MotionPlan* plan, PathReport* rep, int* step);
@@ -190,6 +232,16 @@ class MotionPlanner {
   const std::vector<uint8_t>* tcp_region_ = nullptr;
   LatticeDecoder* retry_ = nullptr;
   std::unique_ptr<BoundedPathChecker> bounded_;
+  // Per segment index, within one Plan(): the last lattice segment timed and checked.
+  struct CheckedSegment {
+    std::vector<Vector6d> q;
+    TimedTrajectory trajectory;
+    Status status;
+    PathReport report;
+    int step = -1;
+    double max_deviation_rad = 0.0;
+  };
+  std::vector<CheckedSegment> checked_;
   Status init_status_;  // a bad Config::bounded_check, returned by every Plan()
 };
 
