@@ -232,13 +232,14 @@ Status MotionPlanner::PlanImpl(const std::vector<uint8_t>& free, const Vector6d&
   int streak = 0, streak_step = -1;  // consecutive local repairs around the same stretch
   int local_in_row = 0;              // local repairs since the last whole-path plan
   LatticeDecoder* const decoder = decoder_;
-  bool model_first = false;          // the first path was the model's alone
+  // The cells of the colliding steps alone (no contact cylinders): the mask tried when the
+  // cylinders seal a waypoint off.
+  std::vector<uint8_t> steps_only;
   for (int attempt = 0;; ++attempt) {
     Status s = Attempt(*mask, q_current, request, joint_pass, have_path ? &path : nullptr, plan, failure);
     decoder_ = decoder;
     if (attempt == 0) {
       model_prefix = plan->model_prefix_len;
-      model_first = plan->model_success;
     } else {
       // A repaired path is the model's up to its first re-routed cell; A* made the rest.
       plan->model_success = false;
@@ -291,6 +292,11 @@ Status MotionPlanner::PlanImpl(const std::vector<uint8_t>& free, const Vector6d&
       if (!last_resort(timing ? "the spline leaves the limits" : "repairs exhausted")) return s;
       continue;
     }
+    {
+      MotionFailure steps = *failure;
+      steps.contact_cells.clear();
+      BlockAround(steps, keep, plan->start_cell, free, &steps_only);
+    }
     if (BlockAround(*failure, keep, plan->start_cell, free, &work) == 0) {
       // The collision is at a waypoint itself: nothing to route around.
       if (!last_resort("the collision is at a task waypoint")) return s;
@@ -299,13 +305,13 @@ Status MotionPlanner::PlanImpl(const std::vector<uint8_t>& free, const Vector6d&
     mask = &work;
     if (local_in_row >= config_.local_repairs_before_replan) {
       // The stretch keeps colliding after its local repairs: the whole path once more on the
-      // blocked mask, by the model when its first path was a success (it keeps away from the
-      // blocked cells as from any obstacle), else by A*.
+      // blocked mask, by A* (the model on a repaired mask costs a decode, and a failed greedy
+      // decode there the retry beam: the plan's tail).
       local_in_row = 0;
       streak = 0;
       streak_step = -1;
       have_path = false;
-      decoder_ = model_first ? decoder : nullptr;
+      decoder_ = nullptr;
       log.push_back(line + ": whole-path re-plan on the blocked mask");
       continue;
     }
@@ -342,6 +348,17 @@ Status MotionPlanner::PlanImpl(const std::vector<uint8_t>& free, const Vector6d&
         log.push_back(line + ": no local way; lattice A* on the blocked mask");
         continue;
       }
+    }
+    if (step >= 0 && SpliceAround(steps_only, request, path, step, width, &spliced, &changed).ok()) {
+      // The contact cylinders sealed the way: around the colliding steps alone.
+      totals.astar_ms += MsSince(t_a);
+      work = steps_only;
+      path = std::move(spliced);
+      model_prefix = std::min(model_prefix, std::max(0, changed - 1));
+      ++local_repairs;
+      ++local_in_row;
+      log.push_back(line + ": local repair around the steps alone, window " + std::to_string(width));
+      continue;
     }
     totals.astar_ms += MsSince(t_a);
     if (!last_resort("no lattice path around the blocked cells")) return s;
