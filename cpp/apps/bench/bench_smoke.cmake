@@ -53,6 +53,10 @@ set(expected
   "peers astar success_rate#" "peers astar ms p50#" "peers astar greedy_decode_p50_over_astar_p50#"
   "peers ompl_rrtconnect success_rate#" "peers ompl_rrtconnect ms"
   "peers ompl_rrtconnect ours_over_ompl_p50" "peers ompl_rrtconnect ours_full_plan_success_rate#"
+  "peers ompl_rrtconnect simplified simplify_ms n#" "peers ompl_rrtconnect breakdown_ms_side_by_side ours decode n#"
+  "peers ompl_rrtconnect breakdown_ms_side_by_side ompl rrtconnect n#" "peers path_quality requests#"
+  "peers path_quality ours tcp_length_m n#" "peers path_quality ompl_simplified max_jerk_rad_s3 n#"
+  "peers cost_growth by_path_length" "peers cost_growth by_clutter" "full_plan local_repairs_successful n#"
   "auth sign_overhead_us p50#" "auth verify_overhead_us p50#" "auth verify_rejected#"
   "decode beam_width#" "wall_s#")
 foreach(entry IN LISTS expected)

@@ -118,7 +118,7 @@ class MotionPlanner {
     // the step (through any task waypoint between), the window doubling each time the same
     // stretch collides again. The segments before it keep their timing and check. When a local
     // repair finds no way, A* re-plans the whole lattice path on the blocked mask once.
-    int max_collision_repairs = 8;
+    int max_collision_repairs = 12;
     int repair_window_cells = 3;
     // When the repairs do not give a collision-free plan (or the spline of a segment leaves the
     // joint limits): re-plan the model's path once more and replace each segment the arm cannot
