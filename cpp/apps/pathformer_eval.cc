@@ -37,10 +37,12 @@ constexpr const char* kUsage =
     "                       [--model PATH] [--limit N] [--t-max N] [--value-weight W]\n"
     "                       [--turn-penalty T] [--rollout true|false]\n"
     "                       [--rollout-tau T] [--rollout-width N] [--leg-best true|false]\n"
-    "                       [--beam-prune X] --out OUT\n"
+    "                       [--beam-prune X] [--rollout-draft N] --out OUT\n"
     "Decodes every trajectory of the corpus split with the policy alone (no fallback) and writes\n"
     "OUT/predictions.jsonl and OUT/metrics.json like `pathformer eval`. Without --model the\n"
-    "embedded model is used. The beam options default to the model's exported decoder defaults.\n";
+    "embedded model is used. The beam options default to the model's exported decoder defaults;\n"
+    "--rollout-draft N: drafted moves a rollout verifies per policy call (0 = one move per call,\n"
+    "the reference; default LatticeDecoder::Config's).\n";
 
 struct Args {
   std::string corpus, split, decoder, model, out;
@@ -48,6 +50,7 @@ struct Args {
   int limit = 0;
   int t_max = 0;  // 0 = the model's
   int rollout_width = 0;  // 0 = the model's
+  std::optional<int> rollout_draft;  // LatticeDecoder::Config::rollout_speculative_draft; unset = its default
   // Beam options; unset = the model's exported defaults.
   std::optional<double> value_weight, turn_penalty, rollout_tau;
   std::optional<bool> rollout, leg_best;
@@ -79,7 +82,8 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
     static const char* known[] = {"--corpus", "--split", "--decoder", "--beam", "--model",
                                   "--limit", "--t-max", "--out", "--value-weight",
                                   "--turn-penalty", "--beam-prune", "--rollout",
-                                  "--rollout-tau", "--rollout-width", "--leg-best"};
+                                  "--rollout-tau", "--rollout-width", "--leg-best",
+                                  "--rollout-draft"};
     if (std::find(std::begin(known), std::end(known), flag) == std::end(known)) {
       return "unknown argument '" + flag + "'";
     }
@@ -113,6 +117,13 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
   if (kv.count("--rollout-width") &&
       (!ParseNonNegative(kv["--rollout-width"], &a->rollout_width) || a->rollout_width < 1 || a->rollout_width > 6)) {
     return "--rollout-width must be an integer in [1, 6], got '" + kv["--rollout-width"] + "'";
+  }
+  if (kv.count("--rollout-draft")) {
+    int d = 0;
+    if (!ParseNonNegative(kv["--rollout-draft"], &d) || d > 64) {
+      return "--rollout-draft must be an integer in [0, 64], got '" + kv["--rollout-draft"] + "'";
+    }
+    a->rollout_draft = d;
   }
   const std::pair<const char*, std::optional<double>*> reals[] = {
       {"--value-weight", &a->value_weight}, {"--turn-penalty", &a->turn_penalty}, {"--beam-prune", &a->beam_prune},
@@ -196,7 +207,8 @@ int main(int argc, char** argv) {
   }
 
   OnnxPolicy::Config pc;
-  pc.max_batch = args.decoder == "beam" ? args.beam : 1;
+  // A beam's drafted rollouts run their passes as rows of one call: room for two per hypothesis.
+  pc.max_batch = args.decoder == "beam" ? args.beam * std::max(2, args.rollout_width) : 1;
   pc.max_steps = args.t_max;
   pc.expected_lattice = corpus.lattice;  // the model must have been trained on the corpus's lattice
   std::unique_ptr<OnnxPolicy> policy;
@@ -221,6 +233,8 @@ int main(int argc, char** argv) {
   if (args.rollout_width > 0) dc.rollout_width = args.rollout_width;
   dc.leg_best = args.leg_best;
   dc.beam_prune = args.beam_prune.value_or(0.0);
+  if (args.rollout_draft) dc.rollout_speculative_draft = *args.rollout_draft;
+  if (const char* r = std::getenv("PATHFORMER_ROLLOUT_ROWS")) dc.rollout_draft_rows = std::atoi(r);  // tuning only
   LatticeDecoder decoder(policy.get(), dc);
 
   if (!MakeDirs(args.out)) return Fail("cannot create output directory " + args.out);
@@ -230,6 +244,7 @@ int main(int argc, char** argv) {
   std::vector<TrajectoryScore> scores;
   std::map<std::string, std::vector<TrajectoryScore>> by_density;
   std::vector<double> dt_ms, per_step_ms;
+  double calls = 0.0, tokens = 0.0;  // policy calls and step tokens fed, all requests
   const auto t0 = std::chrono::steady_clock::now();
   DecodeRequest req;
   DecodeResult res;
@@ -245,7 +260,9 @@ int main(int argc, char** argv) {
     }
     req.task = TaskId(t.task);
     if (req.task < 0) return Fail("trajectory " + t.id.dump() + ": unknown task '" + t.task + "'");
+    const std::int64_t tokens_before = policy->tokens_fed();
     s = decoder.Decode(req, &res);
+    tokens += static_cast<double>(policy->tokens_fed() - tokens_before);
     if (!s.ok()) return Fail("trajectory " + t.id.dump() + ": " + s.ToString());
     const TrajectoryScore sc = ScoreTrajectory(t.start, req.waypoints, res.path, t.path, req.free,
                                                corpus.lattice);
@@ -253,6 +270,7 @@ int main(int argc, char** argv) {
     auto d = corpus.density.find(t.scene);
     by_density[d == corpus.density.end() ? "unknown" : d->second].push_back(sc);
     dt_ms.push_back(res.wall_ms);
+    calls += res.steps;
     per_step_ms.push_back(res.wall_ms / std::max<std::size_t>(1, res.path.size()));
     Json line;
     line["id"] = t.id;
@@ -294,6 +312,7 @@ int main(int argc, char** argv) {
                         {"rollout_tau", decoder.rollout() ? decoder.rollout_tau() : 0.0},
                         {"rollout_width", decoder.rollout() ? decoder.rollout_width() : 1},
                         {"leg_best", decoder.leg_best()},
+                        {"rollout_draft", decoder.rollout() ? dc.rollout_speculative_draft : 0},
                         {"prune", args.decoder == "beam" ? dc.beam_prune : 0.0}};
   m["model_path"] = model_name;
   m["corpus"] = args.corpus;
@@ -305,6 +324,8 @@ int main(int argc, char** argv) {
   m["timing"] = {{"wall_s", wall_s},
                  {"workers", 1},
                  {"per_trajectory_ms_p50", Median(dt_ms)},
+                 {"policy_calls_mean", calls / static_cast<double>(dt_ms.size())},
+                 {"policy_tokens_mean", tokens / static_cast<double>(dt_ms.size())},
                  {"per_step_ms_mean", step_sum / per_step_ms.size()}};
   m["runtime"] = "cpp";
   std::ofstream mf(args.out + "/metrics.json");

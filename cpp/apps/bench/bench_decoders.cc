@@ -48,6 +48,13 @@ Status DecoderComparison::Measure(BenchRuntime& rt, const LatticeSpec& L, const 
     br_.Add(br, IsSuccessfulPath(d.start, br.path, d.waypoints, d.free, L), is_short, br_cpu);
     br_rollout_calls_ += br.rollout_calls;
     br_leg_restarts_ += br.leg_restarts;
+    DecodeResult rr;
+    sw.Restart();
+    if (!(s = rt.beam_rollout_ref->Decode(d, &rr)).ok()) return err("rollout beam, one move per call: ", s);
+    const double rr_cpu = sw.CpuMs();
+    brr_.Add(rr, IsSuccessfulPath(d.start, rr.path, d.waypoints, d.free, L), is_short, rr_cpu);
+    brr_rollout_calls_ += rr.rollout_calls;
+    br_same_ += br.path == rr.path && br.terminated == rr.terminated;
   }
   {
     struct Variant {
@@ -112,6 +119,11 @@ Json DecoderComparison::ToJson(const BenchRuntime& rt, const Args& args, const K
   dec["beam5_rollout"]["rollout_calls_per_request"] = br_.n > 0 ? static_cast<double>(br_rollout_calls_) / br_.n : 0.0;
   dec["beam5_rollout"]["leg_best"] = rt.beam_rollout->leg_best();
   dec["beam5_rollout"]["leg_restarts"] = br_leg_restarts_;
+  dec["beam5_rollout"]["rollout_draft"] = rt.beam_rollout->config().rollout_speculative_draft;
+  dec["beam5_rollout"]["paths_identical_to_one_move_rollouts"] = br_same_;
+  dec["beam5_rollout_one_move_per_call"] = brr_.ToJson();
+  dec["beam5_rollout_one_move_per_call"]["rollout_calls_per_request"] =
+      brr_.n > 0 ? static_cast<double>(brr_rollout_calls_) / brr_.n : 0.0;
   dec["beam5_speculative"] = bs_.ToJson();
   dec["beam5_speculative"]["draft"] = rt.bsc.beam_speculative_draft;
   dec["beam5_speculative"]["paths_identical_to_beam5"] = bs_same_;

@@ -30,6 +30,9 @@ class DecoderComparison {
   DecodeSamples g_, gs_, gss_, b_, bs_, bp_, bps_, bpso_, bpsf_;
   DecodeSamples br_;  // the rollout beam (the exported default)
   long br_rollout_calls_ = 0, br_leg_restarts_ = 0;
+  DecodeSamples brr_;  // the same with one rollout move per policy call (the reference)
+  long brr_rollout_calls_ = 0;
+  int br_same_ = 0;  // requests where the two return the same path
   int bs_same_ = 0, bp_same_ = 0, bps_same_ = 0;  // beam variants: paths identical to the exact beam
   int bpso_same_ = 0, bpsf_same_ = 0;
   int spec_same_path_ = 0;  // speculative greedy paths identical to one-token greedy

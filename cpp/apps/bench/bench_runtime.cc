@@ -22,7 +22,8 @@ Status BuildRuntime(const Args& args, const Workload& w, BenchRuntime* rt) {
 
   OnnxPolicy::Config& pc = rt->pc;
   pc.intra_op_threads = 1;
-  pc.max_batch = std::max(args.beam, kRetryBeamWidth);
+  // Two rows per hypothesis: the rollout beam's drafted rollouts run both passes in one call.
+  pc.max_batch = 2 * std::max(args.beam, kRetryBeamWidth);
   pc.expected_lattice = L;
   rt->draft = args.draft > 0 ? args.draft : LatticeDecoder::Config().speculative_draft;
   pc.max_tokens_per_step = std::max(pc.max_tokens_per_step, rt->draft + 1);
@@ -67,6 +68,9 @@ Status BuildRuntime(const Args& args, const Workload& w, BenchRuntime* rt) {
   bc.rollout = false;
   rt->beam = make(bc);
   rt->beam_rollout = make(brc);
+  LatticeDecoder::Config brrc = brc;  // its rollouts one move per call: the reference it must equal
+  brrc.rollout_speculative_draft = 0;
+  rt->beam_rollout_ref = make(brrc);
   // Beam variants against the exact one-token beam: speculative (exact), pruned, both.
   rt->bsc = bc;
   rt->bsc.beam_speculative_draft = rt->draft;

@@ -152,6 +152,22 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
     ro_logits_.resize(b * kNumLogits);
     ro_span_.reserve(b * t);
     ro_moves_.reserve(b * t * 4);
+    if (policy_ != nullptr && config.rollout_speculative_draft > 0) {
+      const int max_tok = policy_->config().max_tokens_per_step;
+      rollout_draft_max_ = std::max(0, std::min(config.rollout_speculative_draft, max_tok - 1));
+      const std::size_t q = static_cast<std::size_t>(std::max(policy_->max_batch(), 1));
+      rollout_draft_rows_ = std::clamp(config.rollout_draft_rows, 1, static_cast<int>(q));
+      for (auto* v : {&sro_moves_, &sro_draft_}) {
+        v->resize(q);
+        for (auto& m : *v) m.reserve(t + 1);
+      }
+      sro_cells_.resize(q);
+      for (auto& c : sro_cells_) c.reserve(t + 1);
+      for (auto* v : {&sro_status_, &sro_limit_, &sro_room_, &sro_ntok_, &sro_true_}) v->resize(q);
+      for (auto* v : {&sro_active_, &sro_keep_, &sro_parents_}) v->reserve(q);
+      sro_feeds_.resize(q * static_cast<std::size_t>(max_tok));
+      sro_logits_.resize(q * static_cast<std::size_t>(max_tok) * kNumLogits);
+    }
   }
   if (leg_best_ && policy_ != nullptr) {
     lb_future_.reserve(t);

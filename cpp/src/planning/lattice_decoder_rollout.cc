@@ -189,7 +189,21 @@ Status LatticeDecoder::RolloutValues(const DecodeRequest& req, int t, DecodeResu
   constexpr double kNegInf = -std::numeric_limits<double>::infinity();
   bool legal[kNumLogits];
   double z[kNumLogits];
+  // Drafted: as many passes per group of calls as the policy's rows hold.
+  const int group = rollout_draft_max_ > 0 ? std::max(1, policy_->max_batch() / n) : 1;
   for (int rank = 0; rank < rollout_width_; ++rank) {
+    if (rollout_draft_max_ > 0) {
+      const int r0 = rank - rank % group;
+      if (rank == r0) {
+        s = RolloutPassesDrafted(req, t, r0, std::min(rollout_width_, r0 + group), result);
+        if (!s.ok()) return s;
+      }
+      for (int j = 0; j < n; ++j) {
+        const int q = (rank - r0) * n + j;
+        ro_failed_[j] = sro_status_[q] == kRowFailed;
+        ro_future_[j].swap(sro_moves_[q]);
+      }
+    } else {
     if (rank > 0) {
       s = policy_->RestoreCache(ro_snapshot_);
       if (!s.ok()) return s;
@@ -278,6 +292,7 @@ Status LatticeDecoder::RolloutValues(const DecodeRequest& req, int t, DecodeResu
       ro_active_.swap(ro_next_);
       first = false;
       ++tt;
+    }
     }
     for (int j = 0; j < n; ++j) {  // the cheapest pass so far (the first of equal costs)
       if (ro_failed_[j]) continue;

@@ -376,6 +376,7 @@ Status OnnxPolicy::StepTokens(const StepFeatures* tokens, int batch, int n_token
   cache_len_ = p_out;
   cache_batch_ = batch;
   cur_ = nxt;
+  tokens_fed_ += rows;
   return Status::Ok();
 }
 

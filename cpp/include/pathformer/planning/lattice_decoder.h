@@ -168,6 +168,19 @@ class LatticeDecoder {
     // (The same rule for the one-row speculative greedy was measured slower at the 60-step p50,
     // 3.29-3.84 vs 2.87-3.57 ms, for 5.91 calls against 5.46, so greedy drafts in full.)
     bool beam_adaptive_draft = true;
+    // Rollout beam only: each rollout verifies up to this many drafted moves (kManhattan) per
+    // policy call instead of one move per call, and the rollout_width passes of all the states
+    // that need one run as rows of the same calls (as many as the policy's max_batch holds).
+    // Exact: every kept move is the rollout's own masked argmax of its state, so the rollouts,
+    // values, completions and paths are those of one token per call up to float rounding between
+    // one-token and multi-token calls. Rows share the cache's length, so after a call every row
+    // keeps the tokens all rows verified and re-feeds its further verified ones with its next
+    // draft. 0 = one token per call (the reference). Capped by max_tokens_per_step - 1.
+    int rollout_speculative_draft = 16;
+    // Drafted rollouts: rows per call (the rest wait for the next call group). Rows of one call
+    // share the cache's length, so the row that verifies the fewest moves holds the others back;
+    // 1 = every rollout verified on its own. Capped by the policy's max_batch.
+    int rollout_draft_rows = 1;
   };
 
   // `policy` is borrowed and must outlive the decoder. Its max_batch must cover the beam width
@@ -243,6 +256,12 @@ class LatticeDecoder {
   // rollout: overwrites remaining_[i] of every live_[i] with its rollout's cost, running the
   // rollouts it lacks (one batched policy call per move) from this step's logits and cache.
   Status RolloutValues(const DecodeRequest& req, int t, DecodeResult* result);
+  // Config::rollout_speculative_draft: the passes rank_begin..rank_end-1 of every ro_rows_ state
+  // as rows of drafted multi-token calls, from this step's logits and the cache (which it leaves
+  // holding the rollouts' rows); pass r of state j ends in sro_moves_[(r - rank_begin) * n + j]
+  // (n = ro_rows_.size()), or sro_status_ kRowFailed.
+  Status RolloutPassesDrafted(const DecodeRequest& req, int t, int rank_begin, int rank_end,
+                              DecodeResult* result);
   // rollout: the child of h by `move` on sub-goal wp keeps the rest of h's rollout when that is
   // the rollout's first move and the child is still on the leg (pathformer.decode._child_ro).
   void InheritRollout(const Hyp& h, int move, int wp, Hyp* child) const;
@@ -348,6 +367,16 @@ class LatticeDecoder {
   std::vector<StepFeatures> ro_feeds_;
   std::vector<float> ro_logits_;
   OnnxPolicy::CacheSnapshot ro_snapshot_;
+  // Drafted rollouts, per row q of a call group: the moves decided so far and the cells they
+  // reach, the drafted moves of the current call, its status, limit and verified tokens.
+  enum { kRowActive = 0, kRowDone = 1, kRowFailed = 2 };
+  int rollout_draft_max_ = 0;
+  int rollout_draft_rows_ = 1;
+  std::vector<std::vector<int>> sro_moves_, sro_draft_;
+  std::vector<std::vector<Cell>> sro_cells_;
+  std::vector<int> sro_status_, sro_limit_, sro_room_, sro_ntok_, sro_true_, sro_active_, sro_keep_, sro_parents_;
+  std::vector<StepFeatures> sro_feeds_;
+  std::vector<float> sro_logits_;
   // Append to *draft (after its first entry, the current state) up to max_moves drafted moves.
   void DraftStraight(const DecodeRequest& req, int t, int max_moves, std::vector<Hyp>* draft) const;
   void DraftManhattan(const DecodeRequest& req, int t, int max_moves, std::vector<Hyp>* draft) const;

@@ -194,6 +194,9 @@ class OnnxPolicy {
   // earlier call on this map), so calls feed it instead of recomputing it.
   bool coarse_grid_held() const { return coarse_valid_; }
 
+  // Step tokens fed since the policy was loaded (batch x tokens per call, padding included;
+  // the scene prefix not counted): with the call count, what a decoder costs.
+  std::int64_t tokens_fed() const { return tokens_fed_; }
   int cache_len() const { return cache_len_; }      // cached tokens per row (prefix + steps)
   int cache_batch() const { return cache_batch_; }  // rows in the cache
 
@@ -213,6 +216,7 @@ class OnnxPolicy {
   bool episode_open_ = false;
   int cache_len_ = 0;
   int cache_batch_ = 0;
+  std::int64_t tokens_fed_ = 0;
   // KV cache ping-pong: kv_[cur_] holds the cache [L, B, H, cache_len, dh] (contiguous prefix),
   // the step writes present into kv_[1 - cur_] and then flips cur_.
   std::array<std::vector<float>, 2> k_, v_;
