@@ -148,10 +148,13 @@ LatticeDecoder::LatticeDecoder(OnnxPolicy* policy, const Config& config)
     ro_best_cost_.resize(b);
     ro_best_.resize(b);
     for (auto& f : ro_best_) f.reserve(t);
+    ro_alt_.resize(b);
+    for (auto& f : ro_alt_) f.reserve(t);
+    ro_reuse_row_.resize(b);
     ro_feeds_.resize(b);
     ro_logits_.resize(b * kNumLogits);
     ro_span_.reserve(b * t);
-    ro_moves_.reserve(b * t * 4);
+    ro_moves_.reserve(b * t * 8);
     if (policy_ != nullptr && config.rollout_speculative_draft > 0) {
       const int max_tok = policy_->config().max_tokens_per_step;
       rollout_draft_max_ = std::max(0, std::min(config.rollout_speculative_draft, max_tok - 1));

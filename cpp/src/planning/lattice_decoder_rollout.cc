@@ -23,7 +23,13 @@ using decoder_internal::Neighbour;
 void LatticeDecoder::InheritRollout(const Hyp& h, int move, int wp, Hyp* child) const {
   child->ro = kRolloutUnknown;
   child->ro_pos = 0;
+  child->ro_alt = -1;
+  child->ro_reuse = -1;
   if (h.ro < 0 || wp != h.wp) return;
+  if (h.ro_alt >= 0 && ro_span_[h.ro_alt][1] - ro_span_[h.ro_alt][0] > 1 &&
+      ro_moves_[ro_span_[h.ro_alt][0]] == move) {
+    child->ro_reuse = h.ro_alt;
+  }
   const int at = ro_span_[h.ro][0] + h.ro_pos;
   if (ro_span_[h.ro][1] - at > 1 && ro_moves_[at] == move) {
     child->ro = h.ro;
@@ -133,6 +139,8 @@ Status LatticeDecoder::LegBest(const DecodeRequest& req, int* t, DecodeResult* r
   h.turns = lb_turns_;
   h.fresh = true;  // the completion ends on the leg's waypoint
   h.ro = kRolloutUnknown;
+  h.ro_alt = -1;
+  h.ro_reuse = -1;
   // The states before each of its moves, tokens 0..len-1 of one row from an empty cache, in
   // calls of up to max_tokens_per_step tokens (Python feeds them in one call: float rounding).
   Status s = policy_->BeginEpisode(req.free->data(), req.free->size());
@@ -183,6 +191,19 @@ Status LatticeDecoder::RolloutValues(const DecodeRequest& req, int t, DecodeResu
   for (int j = 0; j < n; ++j) {
     ro_best_cost_[j] = std::numeric_limits<double>::infinity();
     ro_best_[j].clear();
+    ro_alt_[j].clear();
+    // Drafted: a state whose move began its parent's other pass has that pass's rest as its
+    // first pass (the same history, the same argmax), unless the rest runs past its own limit.
+    ro_reuse_row_[j] = -1;
+    const Hyp& h = live_[ro_rows_[j]];
+    if (rollout_draft_max_ > 0 && h.ro_reuse >= 0) {
+      const Cell& g = req.waypoints[h.wp];
+      const int l1 = std::abs(h.cell[0] - g[0]) + std::abs(h.cell[1] - g[1]) + std::abs(h.cell[2] - g[2]);
+      const int limit = std::min(policy_->info().decode.rollout_slack_factor * l1 +
+                                     policy_->info().decode.rollout_slack_moves, t_max_ - t - 1);
+      const int rest = ro_span_[h.ro_reuse][1] - ro_span_[h.ro_reuse][0] - 1;
+      if (rest <= limit) ro_reuse_row_[j] = h.ro_reuse;
+    }
   }
   Status s = policy_->SaveCache(&ro_snapshot_);
   if (!s.ok()) return s;
@@ -301,8 +322,12 @@ Status LatticeDecoder::RolloutValues(const DecodeRequest& req, int t, DecodeResu
       const double c = MovesCost(h.fresh ? kNumMoves : h.prev, ro_future_[j].data(),
                                  static_cast<int>(ro_future_[j].size()));
       if (c < ro_best_cost_[j]) {
+        const bool had = std::isfinite(ro_best_cost_[j]);
         ro_best_cost_[j] = c;
         ro_best_[j].swap(ro_future_[j]);
+        if (had && rollout_draft_max_ > 0) ro_alt_[j].swap(ro_future_[j]);  // the former best
+      } else if (rollout_draft_max_ > 0) {
+        ro_alt_[j].swap(ro_future_[j]);
       }
     }
   }
@@ -320,6 +345,13 @@ Status LatticeDecoder::RolloutValues(const DecodeRequest& req, int t, DecodeResu
                         static_cast<int>(ro_moves_.size() + ro_best_[j].size())});
     ro_moves_.insert(ro_moves_.end(), ro_best_[j].begin(), ro_best_[j].end());
     remaining_[ro_rows_[j]] = static_cast<float>(ro_best_cost_[j]);
+    h.ro_alt = -1;
+    if (ro_alt_[j].size() > 1) {
+      h.ro_alt = static_cast<int>(ro_span_.size());
+      ro_span_.push_back({static_cast<int>(ro_moves_.size()),
+                          static_cast<int>(ro_moves_.size() + ro_alt_[j].size())});
+      ro_moves_.insert(ro_moves_.end(), ro_alt_[j].begin(), ro_alt_[j].end());
+    }
   }
   return Status::Ok();
 }

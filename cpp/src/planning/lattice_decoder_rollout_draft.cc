@@ -68,6 +68,12 @@ Status LatticeDecoder::RolloutPassesDrafted(const DecodeRequest& req, int t, int
     sro_cells_[q].clear();
     sro_status_[q] = kRowFailed;
     sro_room_[q] = rollout_draft_max_;
+    if (q < n && rank_begin == 0 && ro_reuse_row_[j] >= 0) {  // the rest of the parent's pass
+      const std::array<int, 2>& span = ro_span_[ro_reuse_row_[j]];
+      sro_moves_[q].assign(ro_moves_.begin() + span[0] + 1, ro_moves_.begin() + span[1]);
+      sro_status_[q] = kRowDone;
+      continue;
+    }
     const int rank = rank_begin + q / n;
     const int m = sro_limit_[q] > 0
         ? choose(logits_.data() + static_cast<std::size_t>(ro_rows_[j]) * kNumLogits, h.cell,
@@ -92,14 +98,16 @@ Status LatticeDecoder::RolloutPassesDrafted(const DecodeRequest& req, int t, int
   sro_parents_.clear();
   sro_active_.clear();
   for (int q = q0; q < q1; ++q) {
+    if (sro_status_[q] != kRowActive) continue;
     sro_parents_.push_back(ro_rows_[q % n]);
-    sro_active_.push_back(q);  // cache row q - q0 until the first call
+    sro_active_.push_back(q);  // cache row a until the first call
   }
-  s = policy_->ReorderCache(sro_parents_.data(), q1 - q0);
+  if (sro_active_.empty()) continue;
+  s = policy_->ReorderCache(sro_parents_.data(), static_cast<int>(sro_parents_.size()));
   if (!s.ok()) return s;
   const int base = policy_->cache_len();
   int fed = 0;
-  int cache_rows = q1 - q0;
+  int cache_rows = static_cast<int>(sro_active_.size());
   for (;;) {
     // Drop the rows that ended from the cache (cache row a = sro_active_[a]).
     sro_keep_.clear();

@@ -220,6 +220,11 @@ class LatticeDecoder {
     // kRolloutUnknown before one ran, kRolloutFailed when it failed (the head's value).
     int ro = -1;
     int ro_pos = 0;
+    // Drafted rollouts: ro_alt, a successful pass of this state other than the best (a span of
+    // ro_span_, or -1); ro_reuse, the parent's such pass that this state's move began (-1: none),
+    // whose rest is this state's first pass (greedy from the same history).
+    int ro_alt = -1;
+    int ro_reuse = -1;
   };
   static constexpr int kRolloutUnknown = -1;
   static constexpr int kRolloutFailed = -2;
@@ -364,6 +369,8 @@ class LatticeDecoder {
   std::vector<bool> ro_failed_;
   std::vector<double> ro_best_cost_;       // per rollout row: the cheapest pass's cost (inf: none)
   std::vector<std::vector<int>> ro_best_;  // and its moves
+  std::vector<std::vector<int>> ro_alt_;   // drafted: another successful pass (Hyp::ro_alt)
+  std::vector<int> ro_reuse_row_;          // drafted: per rollout row, Hyp::ro_reuse when it fits
   std::vector<StepFeatures> ro_feeds_;
   std::vector<float> ro_logits_;
   OnnxPolicy::CacheSnapshot ro_snapshot_;
