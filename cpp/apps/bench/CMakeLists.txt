@@ -3,7 +3,7 @@
 # OMPL is found at the top level (pathformer_core's joint-space fallback needs it too).
 add_executable(pathformer_bench
   pathformer_bench.cc bench_args.cc bench_auth.cc bench_collision.cc bench_decode_samples.cc bench_decoders.cc
-  bench_full_plan.cc bench_micro.cc bench_peers.cc bench_perception.cc bench_runtime.cc bench_selection.cc
+  bench_full_plan.cc bench_micro.cc bench_ort_options.cc bench_peers.cc bench_perception.cc bench_runtime.cc bench_selection.cc
   bench_stats.cc bench_workload.cc ompl_peer.cc)
 target_include_directories(pathformer_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_include_directories(pathformer_bench SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})

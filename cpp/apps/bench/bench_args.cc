@@ -23,6 +23,8 @@ const char* const kUsage =
     "                        --quick: 60)\n"
     "  --seed S              corpus generator seed (default 97)\n"
     "  --model PATH          ONNX policy (default: the embedded model)\n"
+    "  --ort-compare-model PATH  another graph of the same model (e.g. int8, pathformer.quantize)\n"
+    "                        timed per call beside the ONNX Runtime options (decode.ort_options)\n"
     "  --requests N          requests benchmarked: the corpus's first N whose start and waypoint IK\n"
     "                        solutions are collision free (default 100; --quick: 5)\n"
     "  --quick               a tiny workload (smoke test): 5 requests, 2 frames, 3 KV-cache repetitions\n"
@@ -66,7 +68,7 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
   std::map<std::string, std::string> kv;
   static const char* kValued[] = {"--corpus", "--n",      "--seed",   "--model",           "--requests",
                                   "--python", "--frames", "--cpu",    "--ompl-time-limit", "--beam-prune",
-                                  "--draft",  "--beam"};
+                                  "--draft",  "--beam",   "--ort-compare-model"};
   for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];
     if (flag == "-h" || flag == "--help") return "help";
@@ -124,6 +126,10 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
   }
   if (kv.count("--beam") && !ParseInt(kv["--beam"], 1, 64, &a->beam)) {
     return "--beam must be an integer in [1, 64], got '" + kv["--beam"] + "'";
+  }
+  if (kv.count("--ort-compare-model")) {
+    a->ort_compare_model = kv["--ort-compare-model"];
+    if (a->ort_compare_model.empty()) return "--ort-compare-model must not be empty";
   }
   if (kv.count("--model")) {
     a->model = kv["--model"];

@@ -10,7 +10,8 @@ namespace pathformer::bench {
 extern const char* const kUsage;
 
 struct Args {
-  std::string corpus, model, python;  // python defaults to the build's PATHFORMER_PYTHON
+  std::string corpus, model, python;
+  std::string ort_compare_model;  // --ort-compare-model: timed beside the ORT options  // python defaults to the build's PATHFORMER_PYTHON
   // seed 97: no shipped model was trained or tuned on it (training corpora 0-4, tuning 7, the
   // shipped-model test 11); seed 3 is a training corpus.
   int n = 300, seed = 97, requests = 100, frames = 30, kv_reps = 20, cpu = -1;

@@ -55,6 +55,13 @@ Status DecoderComparison::Measure(BenchRuntime& rt, const LatticeSpec& L, const 
     brr_.Add(rr, IsSuccessfulPath(d.start, rr.path, d.waypoints, d.free, L), is_short, rr_cpu);
     brr_rollout_calls_ += rr.rollout_calls;
     br_same_ += br.path == rr.path && br.terminated == rr.terminated;
+    DecodeResult rs;
+    sw.Restart();
+    if (!(s = rt.beam_rollout_shared->Decode(d, &rs)).ok()) return err("rollout beam, shared rollout rows: ", s);
+    const double rs_cpu = sw.CpuMs();
+    brs_.Add(rs, IsSuccessfulPath(d.start, rs.path, d.waypoints, d.free, L), is_short, rs_cpu);
+    brs_rollout_calls_ += rs.rollout_calls;
+    brs_same_ += rs.path == rr.path && rs.terminated == rr.terminated;
   }
   {
     struct Variant {
@@ -121,6 +128,12 @@ Json DecoderComparison::ToJson(const BenchRuntime& rt, const Args& args, const K
   dec["beam5_rollout"]["leg_restarts"] = br_leg_restarts_;
   dec["beam5_rollout"]["rollout_draft"] = rt.beam_rollout->config().rollout_speculative_draft;
   dec["beam5_rollout"]["paths_identical_to_one_move_rollouts"] = br_same_;
+  dec["beam5_rollout"]["rollout_draft_rows"] = rt.beam_rollout->config().rollout_draft_rows;
+  dec["beam5_rollout_shared_rows"] = brs_.ToJson();
+  dec["beam5_rollout_shared_rows"]["rollout_draft_rows"] = rt.beam_rollout_shared->config().rollout_draft_rows;
+  dec["beam5_rollout_shared_rows"]["rollout_calls_per_request"] =
+      brs_.n > 0 ? static_cast<double>(brs_rollout_calls_) / brs_.n : 0.0;
+  dec["beam5_rollout_shared_rows"]["paths_identical_to_one_move_rollouts"] = brs_same_;
   dec["beam5_rollout_one_move_per_call"] = brr_.ToJson();
   dec["beam5_rollout_one_move_per_call"]["rollout_calls_per_request"] =
       brr_.n > 0 ? static_cast<double>(brr_rollout_calls_) / brr_.n : 0.0;

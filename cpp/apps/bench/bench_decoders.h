@@ -33,6 +33,9 @@ class DecoderComparison {
   DecodeSamples brr_;  // the same with one rollout move per policy call (the reference)
   long brr_rollout_calls_ = 0;
   int br_same_ = 0;  // requests where the two return the same path
+  DecodeSamples brs_;  // drafted, every pass of a step as rows of shared calls
+  long brs_rollout_calls_ = 0;
+  int brs_same_ = 0;
   int bs_same_ = 0, bp_same_ = 0, bps_same_ = 0;  // beam variants: paths identical to the exact beam
   int bpso_same_ = 0, bpsf_same_ = 0;
   int spec_same_path_ = 0;  // speculative greedy paths identical to one-token greedy

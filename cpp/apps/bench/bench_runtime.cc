@@ -71,6 +71,9 @@ Status BuildRuntime(const Args& args, const Workload& w, BenchRuntime* rt) {
   LatticeDecoder::Config brrc = brc;  // its rollouts one move per call: the reference it must equal
   brrc.rollout_speculative_draft = 0;
   rt->beam_rollout_ref = make(brrc);
+  LatticeDecoder::Config brsc = brc;  // every pass of a step as rows of shared calls
+  brsc.rollout_draft_rows = pc.max_batch;
+  rt->beam_rollout_shared = make(brsc);
   // Beam variants against the exact one-token beam: speculative (exact), pruned, both.
   rt->bsc = bc;
   rt->bsc.beam_speculative_draft = rt->draft;

@@ -41,7 +41,7 @@ struct BenchRuntime {
   int draft = 0;  // speculative draft of every speculative decoder
   // Model-alone decoders, side by side.
   LatticeDecoder::Config sc, ssc, bsc, bpc, bpsc;  // reported configurations
-  std::unique_ptr<LatticeDecoder> greedy, greedy_spec, greedy_spec_straight, beam, beam_rollout, beam_rollout_ref, beam_spec,
+  std::unique_ptr<LatticeDecoder> greedy, greedy_spec, greedy_spec_straight, beam, beam_rollout, beam_rollout_ref, beam_rollout_shared, beam_spec,
       beam_pruned, beam_pruned_spec, beam_pruned_spec_open, beam_pruned_spec_fixed;
   // The runtime's decoders (speculative greedy, pruned speculative retry beam), cold and warm.
   std::unique_ptr<LatticeDecoder> plan_decoder, warm_decoder, plan_retry, warm_retry, plan_retry_loop;

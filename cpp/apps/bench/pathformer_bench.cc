@@ -18,6 +18,8 @@
 #include <algorithm>
 #include <array>
 #include <cstdio>
+#include <fstream>
+#include <iterator>
 #include <iostream>
 #include <map>
 #include <string>
@@ -29,12 +31,14 @@
 #include "bench_decoders.h"
 #include "bench_full_plan.h"
 #include "bench_micro.h"
+#include "bench_ort_options.h"
 #include "bench_peers.h"
 #include "bench_perception.h"
 #include "bench_runtime.h"
 #include "bench_selection.h"
 #include "bench_stats.h"
 #include "bench_workload.h"
+#include "pathformer/policy/embedded_model.h"
 
 #ifndef PATHFORMER_SOURCE_DIR
 #define PATHFORMER_SOURCE_DIR "."
@@ -181,6 +185,23 @@ int main(int argc, char** argv) {
     }
   }
 
+  // 5b. ONNX Runtime session options on the same graph, side by side.
+  Progress("ONNX Runtime options");
+  Json ort_options;
+  {
+    std::string bytes;
+    if (args.model.empty()) {
+      const EmbeddedBytes b = EmbeddedModelBytes();
+      bytes.assign(static_cast<const char*>(b.data), b.size);
+    } else {
+      std::ifstream in(args.model, std::ios::binary);
+      bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    }
+    if (!(s = OrtOptionsJson(bytes, args.ort_compare_model, rt.pc, w, 10 * args.kv_reps, &ort_options)).ok()) {
+      return Fail("ORT options: " + s.ToString());
+    }
+  }
+
   // 6. Perception.
   Progress("depth integration");
   Json perception;
@@ -222,6 +243,7 @@ int main(int argc, char** argv) {
                      {"skipped_not_arm_feasible", skipped},
                      {"selection", "start (IK from home) and waypoint IK solutions (chained) collision free"}};
   out["decode"] = decoders.ToJson(rt, args, kv_timings);
+  out["decode"]["ort_options"] = ort_options;
   out["ik"] = full_plan.IkJson();
   out["collision"] = collision.ToJson();
   out["full_plan"] = full_plan.ToJson(rt, n_bench);

@@ -79,6 +79,10 @@ Status OnnxPolicy::Create(const void* data, std::size_t size, const std::string*
   if (config.max_batch < 1) return InvalidArgument("max_batch must be >= 1");
   if (config.max_steps < 0) return InvalidArgument("max_steps must be >= 0");
   if (config.max_tokens_per_step < 1) return InvalidArgument("max_tokens_per_step must be >= 1");
+  if (config.graph_optimization_level != 0 && config.graph_optimization_level != 1 &&
+      config.graph_optimization_level != 2 && config.graph_optimization_level != 99) {
+    return InvalidArgument("graph_optimization_level must be 0, 1, 2 or 99");
+  }
   std::unique_ptr<OnnxPolicy> p(new OnnxPolicy());
   p->config_ = config;
   try {
@@ -87,7 +91,14 @@ Status OnnxPolicy::Create(const void* data, std::size_t size, const std::string*
     so.SetIntraOpNumThreads(config.intra_op_threads);
     so.SetInterOpNumThreads(1);
     so.SetExecutionMode(ORT_SEQUENTIAL);
-    so.SetGraphOptimizationLevel(GraphOptimizationLevel::ORT_ENABLE_ALL);
+    switch (config.graph_optimization_level) {
+      case 0: so.SetGraphOptimizationLevel(GraphOptimizationLevel::ORT_DISABLE_ALL); break;
+      case 1: so.SetGraphOptimizationLevel(GraphOptimizationLevel::ORT_ENABLE_BASIC); break;
+      case 2: so.SetGraphOptimizationLevel(GraphOptimizationLevel::ORT_ENABLE_EXTENDED); break;
+      default: so.SetGraphOptimizationLevel(GraphOptimizationLevel::ORT_ENABLE_ALL); break;
+    }
+    if (!config.cpu_mem_arena) so.DisableCpuMemArena();
+    if (!config.mem_pattern) so.DisableMemPattern();
     so.SetLogSeverityLevel(3);
     p->ort_->session = Ort::Session(p->ort_->env, data, size, so);
   } catch (const Ort::Exception& e) {

@@ -130,6 +130,12 @@ class OnnxPolicy {
     // starts from them instead of encoding the 81 prefix tokens again (~2.4 ms of ~7). The
     // prefix depends on the free mask only (the graph's prefix tokens see no step input).
     bool cache_scene_prefix = true;
+    // ONNX Runtime session options (pathformer_bench's ort_options section times each on the
+    // shipped graph): graph optimisation level 0 = none, 1 = basic, 2 = extended, 99 = all; the
+    // CPU arena allocator and the memory-pattern planner (ORT's defaults: on).
+    int graph_optimization_level = 99;
+    bool cpu_mem_arena = true;
+    bool mem_pattern = true;
     // Lattice the model must have been trained on; unset = DefaultLatticeSpec().
     std::optional<LatticeSpec> expected_lattice;
   };
