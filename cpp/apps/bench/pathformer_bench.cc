@@ -192,7 +192,7 @@ int main(int argc, char** argv) {
     std::string bytes;
     if (args.model.empty()) {
       const EmbeddedBytes b = EmbeddedModelBytes();
-      bytes.assign(static_cast<const char*>(b.data), b.size);
+      bytes.assign(reinterpret_cast<const char*>(b.data), b.size);
     } else {
       std::ifstream in(args.model, std::ios::binary);
       bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());

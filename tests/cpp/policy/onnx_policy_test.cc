@@ -9,6 +9,7 @@
 #include <fstream>
 #include <memory>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "golden_tiny.h"
@@ -219,6 +220,36 @@ TEST(OnnxPolicy, FirstStepsMatchGoldenLogits) {
     EXPECT_EQ(p->cache_len(), p->info().n_prefix + static_cast<int>(gc.greedy_logits.size()));
   }
   std::printf("max |logit - golden| over %zu cases: %.3g\n", g.cases.size(), worst);
+}
+
+// The session options (graph optimisation level, arena, memory pattern) change how ORT runs the
+// graph, not what it computes: every variant gives Python's golden logits; an unknown level is
+// refused at load.
+TEST(OnnxPolicy, SessionOptionsKeepTheLogits) {
+  const GoldenTiny& g = Golden();
+  ASSERT_FALSE(g.cases.empty());
+  for (const auto& [level, arena, pattern] : {std::tuple{0, true, true}, {1, true, true}, {2, true, true},
+                                              {99, false, true}, {99, true, false}}) {
+    OnnxPolicy::Config c;
+    c.graph_optimization_level = level;
+    c.cpu_mem_arena = arena;
+    c.mem_pattern = pattern;
+    auto p = LoadTiny(c);
+    ASSERT_TRUE(p);
+    const auto& gc = g.cases.front();
+    WalkGoldenGreedy(p.get(), g, gc, gc.greedy_logits.size(), false,
+                     [&](std::size_t t, const float* logits, float) {
+                       for (int a = 0; a < kNumLogits; ++a) {
+                         EXPECT_NEAR(logits[a], gc.greedy_logits[t][a], 1e-4) << "level " << level << " step " << t;
+                       }
+                     });
+  }
+  OnnxPolicy::Config bad;
+  bad.graph_optimization_level = 3;
+  std::unique_ptr<OnnxPolicy> p;
+  Status s = OnnxPolicy::LoadFromFile(TinyModelPath(), bad, &p);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << s.ToString();
+  EXPECT_NE(s.message().find("graph_optimization_level"), std::string::npos) << s.message();
 }
 
 // The shipped graph's `remaining` output (remaining-steps estimate, in steps) equals Python's
