@@ -37,12 +37,13 @@ constexpr const char* kUsage =
     "                       [--model PATH] [--limit N] [--t-max N] [--value-weight W]\n"
     "                       [--turn-penalty T] [--rollout true|false]\n"
     "                       [--rollout-tau T] [--rollout-width N] [--leg-best true|false]\n"
-    "                       [--beam-prune X] [--rollout-draft N] --out OUT\n"
+    "                       [--beam-prune X] [--rollout-draft N] [--rollout-rows N] --out OUT\n"
     "Decodes every trajectory of the corpus split with the policy alone (no fallback) and writes\n"
     "OUT/predictions.jsonl and OUT/metrics.json like `pathformer eval`. Without --model the\n"
     "embedded model is used. The beam options default to the model's exported decoder defaults;\n"
     "--rollout-draft N: drafted moves a rollout verifies per policy call (0 = one move per call,\n"
-    "the reference; default LatticeDecoder::Config's).\n";
+    "the reference; default LatticeDecoder::Config's); --rollout-rows N: rollouts per shared call\n"
+    "(capped by the policy's rows, beam x 2).\n";
 
 struct Args {
   std::string corpus, split, decoder, model, out;
@@ -51,6 +52,7 @@ struct Args {
   int t_max = 0;  // 0 = the model's
   int rollout_width = 0;  // 0 = the model's
   std::optional<int> rollout_draft;  // LatticeDecoder::Config::rollout_speculative_draft; unset = its default
+  int rollout_rows = 0;              // LatticeDecoder::Config::rollout_draft_rows; 0 = its default
   // Beam options; unset = the model's exported defaults.
   std::optional<double> value_weight, turn_penalty, rollout_tau;
   std::optional<bool> rollout, leg_best;
@@ -83,7 +85,7 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
                                   "--limit", "--t-max", "--out", "--value-weight",
                                   "--turn-penalty", "--beam-prune", "--rollout",
                                   "--rollout-tau", "--rollout-width", "--leg-best",
-                                  "--rollout-draft"};
+                                  "--rollout-draft", "--rollout-rows"};
     if (std::find(std::begin(known), std::end(known), flag) == std::end(known)) {
       return "unknown argument '" + flag + "'";
     }
@@ -124,6 +126,10 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
       return "--rollout-draft must be an integer in [0, 64], got '" + kv["--rollout-draft"] + "'";
     }
     a->rollout_draft = d;
+  }
+  if (kv.count("--rollout-rows") &&
+      (!ParseNonNegative(kv["--rollout-rows"], &a->rollout_rows) || a->rollout_rows < 1 || a->rollout_rows > 64)) {
+    return "--rollout-rows must be an integer in [1, 64], got '" + kv["--rollout-rows"] + "'";
   }
   const std::pair<const char*, std::optional<double>*> reals[] = {
       {"--value-weight", &a->value_weight}, {"--turn-penalty", &a->turn_penalty}, {"--beam-prune", &a->beam_prune},
@@ -234,7 +240,7 @@ int main(int argc, char** argv) {
   dc.leg_best = args.leg_best;
   dc.beam_prune = args.beam_prune.value_or(0.0);
   if (args.rollout_draft) dc.rollout_speculative_draft = *args.rollout_draft;
-  if (const char* r = std::getenv("PATHFORMER_ROLLOUT_ROWS")) dc.rollout_draft_rows = std::atoi(r);  // tuning only
+  if (args.rollout_rows > 0) dc.rollout_draft_rows = args.rollout_rows;
   LatticeDecoder decoder(policy.get(), dc);
 
   if (!MakeDirs(args.out)) return Fail("cannot create output directory " + args.out);
