@@ -21,6 +21,8 @@ for bad in -1 nan inf 1e999 0.1x ""; do
   refuse "--beam-prune must be a finite number >= 0" $base --beam-prune "$bad"
 done
 refuse "--leg-best must be true or false" $base --leg-best yes
+refuse "--rollout-draft must be an integer in [0, 64]" $base --rollout-draft 65
+refuse "--rollout-rows must be an integer in [1, 64]" $base --rollout-rows 0
 refuse "--value-weight given twice" $base --value-weight 0.1 --value-weight 0.2
 refuse "--turn-penalty needs a value" $base --turn-penalty
 refuse "unknown argument '--dominance'" $base --dominance true
@@ -30,11 +32,12 @@ refuse "unknown argument '--dominance'" $base --dominance true
 (cd "$SRC/python_train" && "$PY" -m pathformer.cli corpus --n 6 --seed 5 --quiet --out "$TMP/c") > "$TMP/c.log" 2>&1 \
   || { echo "FAIL: corpus generation, see:"; cat "$TMP/c.log"; exit 1; }
 "$EVAL" --corpus "$TMP/c" --split all --decoder beam --value-weight 0.25 --turn-penalty 0.75 \
-  --leg-best false --beam-prune 3.5 --out "$TMP/e" > "$TMP/e.log" 2>&1 || { echo "FAIL: eval, see:"; cat "$TMP/e.log"; exit 1; }
+  --leg-best false --beam-prune 3.5 --rollout-draft 8 --out "$TMP/e" > "$TMP/e.log" 2>&1 || { echo "FAIL: eval, see:"; cat "$TMP/e.log"; exit 1; }
 "$PY" - "$TMP/e/metrics.json" <<'PYEOF' || fail=1
 import json, sys
 d = json.load(open(sys.argv[1]))["decode_config"]
-want = {"value_weight": 0.25, "turn_penalty": 0.75, "leg_best": False, "merge": True, "prune": 3.5}
+want = {"value_weight": 0.25, "turn_penalty": 0.75, "leg_best": False, "merge": True, "prune": 3.5,
+        "rollout_draft": 8}
 bad = {k: d.get(k) for k, v in want.items() if d.get(k) != v}
 if bad:
     print("FAIL: decode_config", bad, "expected", want)
