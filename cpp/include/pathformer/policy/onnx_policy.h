@@ -130,6 +130,12 @@ class OnnxPolicy {
     // starts from them instead of encoding the 81 prefix tokens again (~2.4 ms of ~7). The
     // prefix depends on the free mask only (the graph's prefix tokens see no step input).
     bool cache_scene_prefix = true;
+    // ONNX Runtime session options (pathformer_bench's ort_options section times each on the
+    // shipped graph): graph optimisation level 0 = none, 1 = basic, 2 = extended, 99 = all; the
+    // CPU arena allocator and the memory-pattern planner (ORT's defaults: on).
+    int graph_optimization_level = 99;
+    bool cpu_mem_arena = true;
+    bool mem_pattern = true;
     // Lattice the model must have been trained on; unset = DefaultLatticeSpec().
     std::optional<LatticeSpec> expected_lattice;
   };
@@ -194,6 +200,9 @@ class OnnxPolicy {
   // earlier call on this map), so calls feed it instead of recomputing it.
   bool coarse_grid_held() const { return coarse_valid_; }
 
+  // Step tokens fed since the policy was loaded (batch x tokens per call, padding included;
+  // the scene prefix not counted): with the call count, what a decoder costs.
+  std::int64_t tokens_fed() const { return tokens_fed_; }
   int cache_len() const { return cache_len_; }      // cached tokens per row (prefix + steps)
   int cache_batch() const { return cache_batch_; }  // rows in the cache
 
@@ -213,6 +222,7 @@ class OnnxPolicy {
   bool episode_open_ = false;
   int cache_len_ = 0;
   int cache_batch_ = 0;
+  std::int64_t tokens_fed_ = 0;
   // KV cache ping-pong: kv_[cur_] holds the cache [L, B, H, cache_len, dh] (contiguous prefix),
   // the step writes present into kv_[1 - cur_] and then flips cur_.
   std::array<std::vector<float>, 2> k_, v_;
