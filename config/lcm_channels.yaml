@@ -1,6 +1,7 @@
-# The ONE definition of the PathFormer LCM bus: URL, channel names, rates, watchdog and queues.
-# Read by the Python twin (pathformer.sim.config) and the C++ daemon (yaml-cpp). Message types are
-# proto_lcm/*.lcm (package pathformer_lcm); see proto_lcm/README.md for the table.
+# The ONE definition of the PathFormer LCM bus: URL, channels and their message types, rates,
+# watchdog and queues. Read by the Python twin and view (pathformer.sim.config) and the C++ daemon
+# and tools (yaml-cpp, cpp/apps/rt/rt_config.cc). Message types are proto_lcm/*.lcm (package
+# pathformer_lcm); see proto_lcm/README.md for the table.
 # Every key is optional: a missing key takes the default shown here; an unknown key is an error.
 
 # ttl=0: multicast never leaves the host (tests also run inside a private network namespace).
@@ -8,16 +9,20 @@
 # ~0.4 MB at 320x240 and the default buffer (~200 kB) drops such messages.
 lcm_url: "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
 
+# Per channel: the LCM channel name and the LCM type it carries (a struct of proto_lcm/). The
+# daemon refuses a file whose type differs from the one its codecs are compiled against; the view
+# and the recorder decode each channel with this type. An override file may give just the name
+# (`plan: MY_PLAN`), keeping the type.
 channels:
-  depth_frame: PATHFORMER_DEPTH           # depth_frame_t    camera / twin -> daemon
-  joint_state: PATHFORMER_JOINT_STATE     # joint_state_t    robot / twin  -> daemon
-  joint_command: PATHFORMER_JOINT_COMMAND # joint_command_t  daemon -> robot / twin
-  task_request: PATHFORMER_TASK_REQUEST   # task_request_t   pathformer_cmd / UI -> daemon
-  detections: PATHFORMER_DETECTIONS       # detections_t     detector / twin -> daemon
-  perceived: PATHFORMER_PERCEIVED         # detections_t     daemon's own perception -> anyone (the arm adapter's gripper)
-  plan: PATHFORMER_PLAN                   # plan_t           daemon -> anyone (twin, logger, UI)
-  status: PATHFORMER_STATUS               # status_t         daemon -> anyone
-  estop: PATHFORMER_ESTOP                 # estop_t          anyone -> daemon (and the twin)
+  depth_frame:   {name: PATHFORMER_DEPTH,         type: depth_frame_t}    # camera / twin -> daemon
+  joint_state:   {name: PATHFORMER_JOINT_STATE,   type: joint_state_t}    # robot / twin  -> daemon
+  joint_command: {name: PATHFORMER_JOINT_COMMAND, type: joint_command_t}  # daemon -> robot / twin
+  task_request:  {name: PATHFORMER_TASK_REQUEST,  type: task_request_t}   # pathformer_cmd / UI -> daemon
+  detections:    {name: PATHFORMER_DETECTIONS,    type: detections_t}     # detector / twin -> daemon
+  perceived:     {name: PATHFORMER_PERCEIVED,     type: detections_t}     # daemon's own perception -> anyone (the arm adapter's gripper)
+  plan:          {name: PATHFORMER_PLAN,          type: plan_t}           # daemon -> anyone (twin, logger, UI)
+  status:        {name: PATHFORMER_STATUS,        type: status_t}         # daemon -> anyone
+  estop:         {name: PATHFORMER_ESTOP,         type: estop_t}          # anyone -> daemon (and the twin)
 
 rates:
   servo_hz: 100.0          # joint_command_t rate of the daemon while executing

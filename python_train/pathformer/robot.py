@@ -46,6 +46,7 @@ class Joint:
     lower: float
     upper: float
     velocity: float
+    child: str = ""       # the link this joint moves (its frame is the joint frame after the rotation)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -105,7 +106,7 @@ def load_chain(urdf_path: str | os.PathLike | None = None, tip: str = "tcp") -> 
         vel = float(lim.get("velocity", "0")) if lim is not None else 0.0
         child = j.find("child").get("link")
         parent = j.find("parent").get("link")
-        by_child[child] = Joint(j.get("name"), kind, T, axis, lower, upper, vel)
+        by_child[child] = Joint(j.get("name"), kind, T, axis, lower, upper, vel, child)
         parent_of[child] = parent
     if tip not in by_child:
         raise ValueError(f"URDF {path} has no joint leading to link '{tip}'")
@@ -143,6 +144,24 @@ def forward_kinematics(chain: Chain, q: np.ndarray):
             T = T @ R
             k += 1
     return T, np.stack(origins, axis=1), np.stack(axes, axis=1)
+
+
+def link_frames(chain: Chain, q: np.ndarray) -> list[tuple[str, np.ndarray]]:
+    """q [dof] -> [(link name, T_base_link 4x4)] of the root and every link of the chain, root first
+    (the same products as forward_kinematics, kept per link: the view draws each link's shapes)."""
+    q = np.asarray(q, dtype=np.float64).reshape(-1)
+    T = np.eye(4)
+    out = [(chain.root, T.copy())]
+    k = 0
+    for j in chain.joints:
+        T = T @ j.T_parent_joint
+        if j.kind != "fixed":
+            R = np.eye(4)
+            R[:3, :3] = _axis_rotation(j.axis, q[k:k + 1])[0]
+            T = T @ R
+            k += 1
+        out.append((j.child, T.copy()))
+    return out
 
 
 @dataclasses.dataclass(frozen=True)

@@ -30,7 +30,7 @@ def main() -> int:
     ap.add_argument("--seconds", type=float, default=90.0)
     a = ap.parse_args()
     cfg = load_config(None)
-    src = record.read_recording(a.source, cfg.channels)
+    src = record.read_recording(a.source, cfg)
     by = {}
     for _, k, d in src.messages:
         by.setdefault(k, []).append(d)
@@ -39,7 +39,7 @@ def main() -> int:
     t = lcm_types.load()
     rng = np.random.default_rng(0)
     out = Path(tempfile.mkdtemp()) / "nominal.mcap"
-    rec = record.Recorder(out, cfg.channels)
+    rec = record.Recorder(out, cfg)
     rates = {"joint_state": cfg.rates.joint_state_hz, "joint_command": cfg.rates.servo_hz,
              "depth_frame": cfg.rates.depth_hz, "detections": cfg.rates.detections_hz, "status": cfg.rates.status_hz}
     events = []

@@ -36,6 +36,30 @@ def test_config_rejects_typos_and_bad_values(tmp_path):
         load_config(tmp_path / "missing.yaml")
 
 
+def test_every_channel_names_its_lcm_type_and_each_is_a_struct_of_proto_lcm(tmp_path):
+    cfg = load_config(DEFAULT_CONFIG_PATH)
+    raw = __import__("yaml").safe_load(DEFAULT_CONFIG_PATH.read_text())["channels"]
+    t = lcm_types.load()
+    for key, (name, type_name) in cfg.channel_types().items():
+        assert raw[key] == {"name": name, "type": type_name}          # stated in the file, not derived
+        f = lcm_types.PROTO_DIR / f"{type_name}.lcm"
+        assert f"struct {type_name}" in f.read_text() and hasattr(t, type_name), key
+    assert cfg.types.perceived == "detections_t"                       # not `<key>_t`
+    p = tmp_path / "c.yaml"
+    p.write_text(cfg.to_yaml())
+    assert load_config(p) == cfg                                        # the dump reads back
+    p.write_text("channels: {plan: MY_PLAN}\n")                        # an override's short form keeps the type
+    assert load_config(p).channel_types()["plan"] == ("MY_PLAN", "plan_t")
+    for text, needle in [("channels: {plan: {name: P, type: status_t}}\n", "Python codecs carry 'plan_t'"),
+                         ("channels: {plan: {name: P, type: plan}}\n", "no LCM type 'plan'"),
+                         ("channels: {plan: {name: P, typ: plan_t}}\n", "unknown keys"),
+                         ("channels: {plan: {name: '', type: plan_t}}\n", "non-empty string"),
+                         ("channels: {plann: {name: P, type: plan_t}}\n", "unknown keys")]:
+        p.write_text(text)
+        with pytest.raises(ValueError, match=needle):
+            load_config(p)
+
+
 def test_generated_types_are_importable_and_regenerate_into_a_fresh_cache(tmp_path, monkeypatch):
     t = lcm_types.load()
     names = {f.stem for f in lcm_types.lcm_files()}

@@ -2,6 +2,7 @@
 real WebSocket clients): replay of a recording and of one cut short, malformed bus traffic, a
 client that drops its connection mid-stream, and the Foxglove bridge's messages with schemas."""
 import asyncio
+import collections
 import json
 import socket
 import struct
@@ -16,7 +17,7 @@ import websockets
 
 from pathformer.sim import lcm_types, messages
 from pathformer.sim.config import load_config
-from pathformer.view import lcm_json, record
+from pathformer.view import foxglove_std, lcm_json, record
 from pathformer.view.app import View
 
 
@@ -57,8 +58,7 @@ def serve():
 
 
 def _recording(path, n=300, cut=None):
-    ch = load_config(None).channels
-    rec = record.Recorder(path, ch, chunk_size=4096)
+    rec = record.Recorder(path, load_config(None), chunk_size=4096)
     for i in range(n):                                   # 3 s of joint states at 100 Hz
         rec.on_message("joint_state", _js(i), log_time_ns=10**18 + i * 10**7)
     rec.on_message("status", b"\x00garbage", log_time_ns=10**18 + n * 10**7)
@@ -148,24 +148,31 @@ def test_bad_bus_traffic_and_a_client_dropping_mid_stream_are_shown_and_the_view
     assert got.complete and sum(1 for _, k, _d in got.messages if k == "status") == 3   # garbage kept raw
 
 
-async def _foxglove_client(port, on_subscribed, want):
+async def _foxglove_collect(port, on_subscribed, done, timeout_s=30.0):
+    """A real Foxglove WebSocket client: subscribes to every advertised channel, then collects
+    (channel, payload) until done(collected) or the timeout."""
     async with websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"], max_size=None) as ws:
-        channels, got = {}, []
-        end = time.monotonic() + 20
-        while time.monotonic() < end and len(got) < want:
-            m = await asyncio.wait_for(ws.recv(), 20)
+        channels, subs, got = {}, {}, []
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end and not done(got):
+            try:
+                m = await asyncio.wait_for(ws.recv(), max(0.05, end - time.monotonic()))
+            except asyncio.TimeoutError:
+                break
             if isinstance(m, str):
                 j = json.loads(m)
                 if j.get("op") == "advertise":
-                    for c in j["channels"]:
+                    new = [c for c in j["channels"] if c["id"] not in channels]
+                    for c in new:
                         channels[c["id"]] = c
-                    subs = [{"id": i + 1, "channelId": cid} for i, cid in enumerate(sorted(channels))]
-                    await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+                    req = [{"id": len(subs) + i + 1, "channelId": c["id"]} for i, c in enumerate(new)]
+                    subs.update({r["id"]: channels[r["channelId"]] for r in req})
+                    await ws.send(json.dumps({"op": "subscribe", "subscriptions": req}))
                     await asyncio.sleep(0.3)
-                    on_subscribed()
+                    await asyncio.get_running_loop().run_in_executor(None, on_subscribed)
             elif m[0] == 1:            # message data: op, subscription id, log time, payload
                 sub_id, _t = struct.unpack_from("<IQ", m, 1)
-                got.append((sub_id, m[13:]))
+                got.append((subs[sub_id], m[13:]))
         return channels, got
 
 
@@ -178,18 +185,126 @@ def test_foxglove_bridge_publishes_the_bus_with_schemas(serve):
         for d in sent:
             v.lc.publish(ch.joint_state, d)
         v.lc.publish(ch.status, b"\x00garbage")
-    channels, got = asyncio.run(_foxglove_client(v.bridge.port, publish, want=6))
+    def done(got):
+        return sum(1 for c, _ in got if c["topic"] in (ch.joint_state, ch.status + record.UNDECODABLE_SUFFIX)) >= 6
+    channels, got = asyncio.run(_foxglove_collect(v.bridge.port, publish, done))
     by_topic = {c["topic"]: c for c in channels.values()}
     js = by_topic[ch.joint_state]
     assert js["encoding"] == "json" and js["schemaEncoding"] == "jsonschema"
     assert js["schemaName"] == "pathformer_lcm.joint_state_t"
     schema = json.loads(js["schema"])
     assert schema["x-lcm-fingerprint"] == lcm_types.load().joint_state_t._get_packed_fingerprint().hex()
-    assert len(by_topic) == 2 * len(record.channel_types(ch))   # each channel and its undecodable twin
-    subs = {i + 1: channels[cid] for i, cid in enumerate(sorted(channels))}
-    js_msgs = [json.loads(p) for s, p in got if subs[s]["topic"] == ch.joint_state]
+    # each channel and its undecodable twin, and the standard topics
+    assert len(by_topic) == 2 * len(record.channel_types(load_config(None))) + len(foxglove_std.topics())
+    js_msgs = [json.loads(p) for c, p in got if c["topic"] == ch.joint_state]
     for d in js_msgs:
         jsonschema.validate(d, schema)
     assert [lcm_json.from_json("joint_state_t", d).encode() for d in js_msgs] == sent
-    raw = [json.loads(p) for s, p in got if subs[s]["topic"] == ch.status + record.UNDECODABLE_SUFFIX]
+    raw = [json.loads(p) for c, p in got if c["topic"] == ch.status + record.UNDECODABLE_SUFFIX]
     assert len(raw) == 1 and raw[0]["data"] and "ValueError" in raw[0]["error"]
+
+
+def test_foxglove_bridge_publishes_the_standard_schemas_a_client_decodes_with_what_is_advertised(serve):
+    """SceneUpdate (arm, detections, plan, TCP trail), PointCloud, FrameTransform and Log, each
+    decoded with the protobuf schema the server advertised, and checked against what went on the bus."""
+    import base64
+
+    from pathformer import robot
+    v = serve(lcm_url="memq://", foxglove_port=0)
+    cfg = load_config(None)
+    ch = cfg.channels
+    t = lcm_types.load()
+    qs = [np.array([0.1 + 0.05 * i, -0.2, 0.3, 0.0, 0.5, -0.6]) for i in range(12)]
+    T_cam = np.eye(4)
+    T_cam[:3, 3] = (0.42, 0.05, 0.61)
+    q_cam = [0.0, float(np.sin(0.3)), 0.0, float(np.cos(0.3))]
+    depth = np.full((48, 64), 900, np.uint16)
+    found = [type("D", (), {"label": lbl, "position_m": [0.2 + 0.1 * i, 0.0, 0.02], "size_m": [0.04, 0.05, 0.06],
+                            "confidence": c})() for i, (lbl, c) in enumerate((("cube", 0.91), ("phone", 0.77),
+                                                                             ("box", 0.55)))]
+    plan = t.plan_t()
+    plan.utime, plan.request_id, plan.n_cells, plan.n_waypoints = 5, 9, 0, 3
+    plan.cells, plan.waypoints_m, plan.phases = [], [[0.2, 0.0, 0.1], [0.25, 0.05, 0.1], [0.3, 0.1, 0.05]], []
+    st = t.status_t()
+    st.utime, st.state, st.request_id, st.result, st.error_message, st.log = 6, 2, 9, 0, "", "executing: 3 waypoints"
+    es = t.estop_t()
+    es.utime, es.engage, es.source = 8, True, "operator"
+    es.auth.tag = bytes(32)
+
+    def publish():
+        for i, q in enumerate(qs):                 # 0.6 s of motion: several arm updates, a trail
+            v.lc.publish(ch.joint_state, messages.joint_state(q, [0.0] * 6, False, 0.03, "", utime=2_000_000 + i).encode())
+            time.sleep(0.06)
+        v.lc.publish(ch.depth_frame, messages.depth_frame(depth, 60.0, 60.0, 32.0, 24.0, T_cam, q_cam, utime=7).encode())
+        v.lc.publish(ch.detections, messages.detections(found, utime=8).encode())
+        v.lc.publish(ch.plan, plan.encode())
+        v.lc.publish(ch.status, st.encode())
+        v.lc.publish(ch.status, st.encode())       # a repeated line: logged once
+        v.lc.publish(ch.estop, es.encode())
+        v.lc.publish(ch.detections, b"\x00garbage")  # rejected: nothing converted, counted
+
+    def done(got):
+        return {c["topic"] for c, _ in got} >= set(foxglove_std.topics()) and \
+            sum(1 for c, _ in got if c["topic"] == foxglove_std.LOG_TOPIC) >= 2
+    channels, got = asyncio.run(_foxglove_collect(v.bridge.port, publish, done))
+    std = {c["topic"]: c for c in channels.values() if c["topic"] in foxglove_std.topics()}
+    assert set(std) == set(foxglove_std.topics())
+    decoded = collections.defaultdict(list)
+    for c, payload in got:
+        if c["topic"] in std:
+            assert c["encoding"] == "protobuf" and c["schemaEncoding"] == "protobuf"
+            cls = foxglove_std.protobuf_class(c["schemaName"], base64.b64decode(c["schema"]))
+            decoded[c["topic"]].append(cls.FromString(payload))
+    assert set(decoded) == set(foxglove_std.topics())
+    chain = robot.load_chain()
+    # The arm at a joint state that was on the bus (its utime in the entity's metadata), the TCP
+    # transform at the forward kinematics of that state.
+    arm = decoded[foxglove_std.ARM_TOPIC][-1].entities[0]
+    meta = {kv.key: kv.value for kv in arm.metadata}
+    q = qs[int(meta["utime"]) - 2_000_000]
+    assert (len(arm.cylinders), len(arm.cubes)) == (8, 1) and len(decoded[foxglove_std.ARM_TOPIC]) >= 2
+    T_tcp = robot.forward_kinematics(chain, q[None])[0][0]
+    box = arm.cubes[0].pose.position
+    assert np.allclose([box.x, box.y, box.z], T_tcp[:3, :3] @ [0, 0, 0.0225 - 0.07] + T_tcp[:3, 3], atol=1e-9)
+    tcp = [m for m in decoded[foxglove_std.TF_TOPIC] if m.child_frame_id == "tcp"]
+    by_utime = {m.timestamp.seconds * 10**6 + m.timestamp.nanos // 1000: m for m in tcp}
+    for utime, m in by_utime.items():
+        T = robot.forward_kinematics(chain, qs[utime - 2_000_000][None])[0][0]
+        assert np.allclose([m.translation.x, m.translation.y, m.translation.z], T[:3, 3], atol=1e-12)
+    # The camera transform equals the frame's extrinsics; the cloud has every 4th pixel, in base.
+    cam = [m for m in decoded[foxglove_std.TF_TOPIC] if m.child_frame_id == "camera"][-1]
+    assert cam.parent_frame_id == "base"
+    assert np.allclose([cam.translation.x, cam.translation.y, cam.translation.z], T_cam[:3, 3], atol=1e-12)
+    assert np.allclose([cam.rotation.x, cam.rotation.y, cam.rotation.z, cam.rotation.w], q_cam, atol=1e-12)
+    cloud = decoded[foxglove_std.CLOUD_TOPIC][-1]
+    assert cloud.frame_id == "base" and len(cloud.data) == cloud.point_stride * (48 // 4) * (64 // 4)
+    p = np.frombuffer(cloud.data, dtype=[("p", "<f4", 3), ("c", "u1", 4)])["p"]
+    # A pixel at the principal point, 0.9 m deep, lies 0.9 m along the camera's z axis from it.
+    R_cam = _rot_xyzw(q_cam)
+    assert np.allclose(p[(24 // 4) * (64 // 4) + 32 // 4], T_cam[:3, 3] + R_cam[:, 2] * 0.9, atol=1e-5)
+    # Detections: as many boxes (and labels) as detections on the bus, the garbage after them ignored.
+    dets = decoded[foxglove_std.DETECTIONS_TOPIC][-1].entities[0]
+    assert len(dets.cubes) == len(found) and [x.text for x in dets.texts] == ["cube 0.91", "phone 0.77", "box 0.55"]
+    assert [(c.pose.position.x, c.size.z) for c in dets.cubes] == [(pytest.approx(0.2 + 0.1 * i), pytest.approx(0.06))
+                                                                   for i in range(3)]
+    # The plan as a line strip through its waypoints; the trail through the TCP positions.
+    line = decoded[foxglove_std.PLAN_TOPIC][-1].entities[0].lines[0]
+    assert line.type == 0 and [[pt.x, pt.y, pt.z] for pt in line.points] == plan.waypoints_m   # 0 = LINE_STRIP
+    trail = max((m.entities[0] for m in decoded[foxglove_std.TRAIL_TOPIC]),
+                key=lambda e: len(e.lines[0].points) if e.lines else 0)
+    tcps = robot.forward_kinematics(chain, np.array(qs))[0][:, :3, 3]
+    assert trail.lines and len(trail.lines[0].points) >= 2
+    for pt in trail.lines[0].points:       # each trail point is the TCP of a joint state on the bus
+        assert np.min(np.linalg.norm(tcps - [pt.x, pt.y, pt.z], axis=1)) < 1e-9
+    # The status line as a log line (once), with its level; the e-stop as a warning.
+    logs = [(m.level, m.message, m.name) for m in decoded[foxglove_std.LOG_TOPIC]]
+    Log = type(decoded[foxglove_std.LOG_TOPIC][0])
+    assert logs == [(Log.INFO, "executing: 3 waypoints", "pathformer_rt"), (Log.WARNING, "e-stop engage from operator", "estop")]
+    assert _wait(lambda: v.bridge.std.errors == {"detections: wrong_type": 1}), v.bridge.std.errors
+
+
+def _rot_xyzw(q_xyzw):
+    x, y, z, w = q_xyzw
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])

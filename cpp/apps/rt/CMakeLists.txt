@@ -28,6 +28,14 @@ if(PATHFORMER_BUILD_TESTS)
            COMMAND ${CMAKE_COMMAND} -DRT=$<TARGET_FILE:pathformer_rt> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/rt_config_smoke
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/rt_config_smoke.cmake)
   set_tests_properties(rt_config_smoke PROPERTIES TIMEOUT 120)
+  # config/lcm_channels.yaml through both of its readers (this loader and pathformer.sim.config):
+  # the same channel names and LCM types, each a struct of proto_lcm/.
+  if(PATHFORMER_PYTHON)
+    add_test(NAME channel_types_agree
+             COMMAND ${PATHFORMER_PYTHON} ${PROJECT_SOURCE_DIR}/tests/cli/channel_types_agree.py $<TARGET_FILE:pathformer_rt>)
+    set_tests_properties(channel_types_agree PROPERTIES TIMEOUT 120
+                         ENVIRONMENT "PYTHONPATH=${PROJECT_SOURCE_DIR}/python_train")
+  endif()
   # The extrinsics file's refusals at start (missing, malformed, another camera).
   add_test(NAME rt_extrinsics_smoke
            COMMAND ${CMAKE_COMMAND} -DRT=$<TARGET_FILE:pathformer_rt> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/rt_extrinsics_smoke

@@ -7,6 +7,15 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "pathformer_lcm/depth_frame_t.hpp"
+#include "pathformer_lcm/detections_t.hpp"
+#include "pathformer_lcm/estop_t.hpp"
+#include "pathformer_lcm/joint_command_t.hpp"
+#include "pathformer_lcm/joint_state_t.hpp"
+#include "pathformer_lcm/plan_t.hpp"
+#include "pathformer_lcm/status_t.hpp"
+#include "pathformer_lcm/task_request_t.hpp"
+
 namespace pathformer::rt {
 namespace {
 
@@ -52,6 +61,55 @@ Status LoadYaml(const std::string& path, YAML::Node* root) {
     if (!_s.ok()) return _s;    \
   } while (0)
 
+// Every channel of the file: its key, where its name and type go, and the type this build's
+// codecs encode / decode on it (the generated struct's own name, not a copy of it).
+struct ChannelField {
+  const char* key;
+  std::string ChannelsConfig::*name;
+  std::string ChannelsConfig::*type;
+  const char* compiled_type;
+};
+const ChannelField kChannelFields[] = {
+    {"depth_frame", &ChannelsConfig::depth_frame, &ChannelsConfig::depth_frame_type,
+     pathformer_lcm::depth_frame_t::getTypeName()},
+    {"joint_state", &ChannelsConfig::joint_state, &ChannelsConfig::joint_state_type,
+     pathformer_lcm::joint_state_t::getTypeName()},
+    {"joint_command", &ChannelsConfig::joint_command, &ChannelsConfig::joint_command_type,
+     pathformer_lcm::joint_command_t::getTypeName()},
+    {"task_request", &ChannelsConfig::task_request, &ChannelsConfig::task_request_type,
+     pathformer_lcm::task_request_t::getTypeName()},
+    {"detections", &ChannelsConfig::detections, &ChannelsConfig::detections_type,
+     pathformer_lcm::detections_t::getTypeName()},
+    {"perceived", &ChannelsConfig::perceived, &ChannelsConfig::perceived_type,
+     pathformer_lcm::detections_t::getTypeName()},
+    {"plan", &ChannelsConfig::plan, &ChannelsConfig::plan_type, pathformer_lcm::plan_t::getTypeName()},
+    {"status", &ChannelsConfig::status, &ChannelsConfig::status_type, pathformer_lcm::status_t::getTypeName()},
+    {"estop", &ChannelsConfig::estop, &ChannelsConfig::estop_type, pathformer_lcm::estop_t::getTypeName()},
+};
+
+// channels.<key>: a channel name (an override file's short form) or {name, type}.
+Status ReadChannel(const YAML::Node& ch, const ChannelField& f, std::set<std::string>* known, ChannelsConfig* c,
+                   const std::string& path) {
+  known->insert(f.key);
+  const YAML::Node n = ch[f.key];
+  if (!n) return Status::Ok();
+  const std::string where = path + " channels." + f.key;
+  if (n.IsMap()) {
+    std::set<std::string> kn;
+    PF_TRY(Read(n, "name", &kn, &(c->*f.name), where));
+    PF_TRY(Read(n, "type", &kn, &(c->*f.type), where));
+    PF_TRY(CheckUnknown(n, kn, where));
+  } else {
+    PF_TRY(Read(ch, f.key, known, &(c->*f.name), path + " channels"));
+  }
+  if ((c->*f.name).empty()) return InvalidArgument(where + ": empty channel name");
+  if (c->*f.type != f.compiled_type) {
+    return InvalidArgument(where + ".type: '" + c->*f.type + "', but this build's codecs carry '" +
+                           f.compiled_type + "' on it");
+  }
+  return Status::Ok();
+}
+
 }  // namespace
 
 std::string ResolveCacheDir(const DaemonConfig& d) {
@@ -85,15 +143,8 @@ Status LoadChannelsConfigYaml(const std::string& path, ChannelsConfig* c) {
   std::set<std::string> kc, kr, kw, kq, ka;
   const YAML::Node ch = root["channels"], r = root["rates"], w = root["watchdog"], q = root["queue"], a = root["auth"];
   if (ch) {
-    PF_TRY(Read(ch, "depth_frame", &kc, &c->depth_frame, path));
-    PF_TRY(Read(ch, "joint_state", &kc, &c->joint_state, path));
-    PF_TRY(Read(ch, "joint_command", &kc, &c->joint_command, path));
-    PF_TRY(Read(ch, "task_request", &kc, &c->task_request, path));
-    PF_TRY(Read(ch, "detections", &kc, &c->detections, path));
-    PF_TRY(Read(ch, "perceived", &kc, &c->perceived, path));
-    PF_TRY(Read(ch, "plan", &kc, &c->plan, path));
-    PF_TRY(Read(ch, "status", &kc, &c->status, path));
-    PF_TRY(Read(ch, "estop", &kc, &c->estop, path));
+    if (!ch.IsMap() && !ch.IsNull()) return InvalidArgument(path + ": channels: not a mapping");
+    for (const ChannelField& f : kChannelFields) PF_TRY(ReadChannel(ch, f, &kc, c, path));
     PF_TRY(CheckUnknown(ch, kc, path + " channels"));
   }
   if (r) {
@@ -285,16 +336,12 @@ std::string DumpConfig(const RtConfig& cfg) {
   e << YAML::EndMap;
   e << YAML::Key << "bus" << YAML::Value << YAML::BeginMap;
   e << YAML::Key << "lcm_url" << YAML::Value << c.lcm_url;
-  e << YAML::Key << "channels" << YAML::Value << YAML::BeginMap
-    << YAML::Key << "depth_frame" << YAML::Value << c.depth_frame
-    << YAML::Key << "joint_state" << YAML::Value << c.joint_state
-    << YAML::Key << "joint_command" << YAML::Value << c.joint_command
-    << YAML::Key << "task_request" << YAML::Value << c.task_request
-    << YAML::Key << "detections" << YAML::Value << c.detections
-    << YAML::Key << "perceived" << YAML::Value << c.perceived
-    << YAML::Key << "plan" << YAML::Value << c.plan
-    << YAML::Key << "status" << YAML::Value << c.status
-    << YAML::Key << "estop" << YAML::Value << c.estop << YAML::EndMap;
+  e << YAML::Key << "channels" << YAML::Value << YAML::BeginMap;
+  for (const ChannelField& f : kChannelFields) {
+    e << YAML::Key << f.key << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "name" << YAML::Value
+      << c.*f.name << YAML::Key << "type" << YAML::Value << c.*f.type << YAML::EndMap;
+  }
+  e << YAML::EndMap;
   e << YAML::Key << "rates" << YAML::Value << YAML::BeginMap
     << YAML::Key << "servo_hz" << YAML::Value << c.servo_hz
     << YAML::Key << "joint_state_hz" << YAML::Value << c.joint_state_hz

@@ -22,6 +22,18 @@ struct ChannelsConfig {
   std::string plan = "PATHFORMER_PLAN";
   std::string status = "PATHFORMER_STATUS";
   std::string estop = "PATHFORMER_ESTOP";
+  // The LCM type each channel carries (channels.<key>.type of the file). This build's codecs are
+  // compiled against exactly these (pathformer_lcm::<type>::getTypeName()); the loader refuses a
+  // file that names another, so the file states the wire contract and cannot drift from it.
+  std::string depth_frame_type = "depth_frame_t";
+  std::string joint_state_type = "joint_state_t";
+  std::string joint_command_type = "joint_command_t";
+  std::string task_request_type = "task_request_t";
+  std::string detections_type = "detections_t";
+  std::string perceived_type = "detections_t";
+  std::string plan_type = "plan_t";
+  std::string status_type = "status_t";
+  std::string estop_type = "estop_t";
   double servo_hz = 100.0;
   double joint_state_hz = 200.0;
   double depth_hz = 10.0;

@@ -58,4 +58,29 @@ foreach(case IN LISTS bad_cases)
     message(FATAL_ERROR "pathformer_rt --config ${name}.yaml: stderr lacks '${want}': '${err}'")
   endif()
 endforeach()
+# The channels file: each channel's LCM type must be the one the codecs carry on it.
+set(bad_channel_cases
+  "type_other|channels:\n  plan: {name: PATHFORMER_PLAN, type: status_t}\n|channels.plan.type: 'status_t'"
+  "type_unknown|channels:\n  status: {name: S, type: nothing_t}\n|channels.status.type"
+  "type_typo|channels:\n  status: {name: S, typ: status_t}\n|unknown key 'typ'"
+  "name_empty|channels:\n  status: {name: '', type: status_t}\n|empty channel name"
+  "channels_scalar|channels: 5\n|channels: not a mapping")
+foreach(case IN LISTS bad_channel_cases)
+  string(REPLACE "|" ";" parts "${case}")
+  list(GET parts 0 name)
+  list(GET parts 1 text)
+  list(GET parts 2 want)
+  string(REPLACE "\\n" "\n" text "${text}")
+  set(f ${WORK}/channels_${name}.yaml)
+  file(WRITE ${f} "${text}")
+  execute_process(COMMAND ${RT} --channels ${f} --dump-config
+    RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err TIMEOUT 60)
+  if(NOT rc EQUAL 2)
+    message(FATAL_ERROR "pathformer_rt --channels channels_${name}.yaml: exit ${rc}, expected 2 (stdout '${out}')")
+  endif()
+  string(FIND "${err}" "${want}" at)
+  if(at EQUAL -1)
+    message(FATAL_ERROR "pathformer_rt --channels channels_${name}.yaml: stderr lacks '${want}': '${err}'")
+  endif()
+endforeach()
 message(STATUS "rt_config_smoke: ok")

@@ -63,7 +63,7 @@ class View:
         self._clients_lock = threading.Lock()
         if replay is not None:
             # A replay never touches the bus: no LCM, no commands, no recording.
-            self.recording = read_recording(replay, self.ch)
+            self.recording = read_recording(replay, self.cfg_lcm)
             print(f"pathformer-view: replay {self.recording.summary()}", file=sys.stderr, flush=True)
             self.player = Player(self.recording, lambda clock: ViewState(cfg, self.chain, clock=clock), self._swap_state)
             self.state = self.player.state
@@ -73,13 +73,15 @@ class View:
             self.state = ViewState(cfg, self.chain)
             self._handlers = handlers(self.state)
             self.lc = lcm.LCM(lcm_url or self.cfg_lcm.lcm_url)
-            for key, (name, _t) in channel_types(self.ch).items():
+            for key, (name, _t) in channel_types(self.cfg_lcm).items():
                 s = self.lc.subscribe(name, lambda _ch, data, key=key: self._on_lcm(key, data))
                 s.set_queue_capacity(self.cfg_lcm.queue.length * 4)
             if record is not None:
-                self.recorder = Recorder(record, self.ch, depth_max_hz=cfg.record_depth_max_hz)
+                self.recorder = Recorder(record, self.cfg_lcm, depth_max_hz=cfg.record_depth_max_hz,
+                                         chain=self.chain)
             if foxglove_port is not None:
-                self.bridge = FoxgloveBridge(self.ch, foxglove_host, foxglove_port, depth_max_hz=cfg.depth_max_hz)
+                self.bridge = FoxgloveBridge(self.cfg_lcm, foxglove_host, foxglove_port, depth_max_hz=cfg.depth_max_hz,
+                                             chain=self.chain, view_cfg=cfg)
         self.commander = Commander(self.lc, self.ch, key_id) if key_id else None
         self.stop = False
 
@@ -321,7 +323,9 @@ class View:
             extra.append(f"**recording** `{self.recorder.path}`: {n} messages"
                          + (f", ERROR {self.recorder.error}" if self.recorder.error else ""))
         if self.bridge is not None:
+            nstd = sum(self.bridge.std.errors.values())
             extra.append(f"**foxglove** ws://…:{self.bridge.port}: {sum(self.bridge.published.values())} published"
+                         + (f", {nstd} not converted to standard topics ({self.bridge.std.last_error})" if nstd else "")
                          + (f", ERROR {self.bridge.error}" if self.bridge.error else ""))
         self.md_bus.content = ("| channel | received | drawn | rejected |\n|---|---|---|---|\n" + "\n".join(rows) +
                                ("\n\n**rejected**: " + "; ".join(bad) if bad else "") + "\n\n" + "  \n".join(extra))

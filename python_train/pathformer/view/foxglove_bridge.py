@@ -7,9 +7,12 @@ The channels and schemas are those of a recording (record.py): topic = the LCM c
 message encoding `json`, schema encoding `jsonschema` from lcm_json (LCM fingerprint and .lcm
 definition inside), `<topic>/undecodable` for datagrams that did not decode. So a Foxglove layout
 made on a recording works live and the other way round. Loopback only unless configured.
+Beside them, the standard Foxglove topics of foxglove_std.py (SceneUpdate, PointCloud,
+FrameTransform, Log), which Foxglove's panels draw with no custom layout.
 
 Cost: a message is converted only when a client is subscribed to its channel; depth frames are
-passed at most depth_max_hz (the JSON of one RGB-D frame is about half a megabyte).
+passed at most depth_max_hz (the JSON of one RGB-D frame is about half a megabyte); the standard
+topics are converted only while a client subscribes to one of them.
 """
 from __future__ import annotations
 
@@ -20,7 +23,7 @@ import threading
 import time
 
 from ..sim import lcm_types
-from . import lcm_json
+from . import foxglove_std, lcm_json
 from .record import UNDECODABLE_SCHEMA, UNDECODABLE_SUFFIX, channel_types
 
 DEFAULT_PORT = 8765
@@ -29,9 +32,11 @@ DEFAULT_PORT = 8765
 class FoxgloveBridge:
     """on_message (from the LCM thread) is thread-safe and never raises."""
 
-    def __init__(self, channels, host: str = "127.0.0.1", port: int = DEFAULT_PORT, depth_max_hz: float = 2.0):
+    def __init__(self, cfg, host: str = "127.0.0.1", port: int = DEFAULT_PORT, depth_max_hz: float = 2.0,
+                 chain=None, view_cfg=None):
         import foxglove
-        self.types = channel_types(channels)
+        import foxglove.channels as fch
+        self.types = channel_types(cfg)
         self.ctx = foxglove.Context()
         self.server = foxglove.start_server(name="pathformer-view", host=host, port=port, context=self.ctx)
         self.port = self.server.port
@@ -46,6 +51,10 @@ class FoxgloveBridge:
                 metadata={"lcm_type": lcm_json.schema_name(t), "lcm_fingerprint": fp})
             self.raw[key] = foxglove.Channel(name + UNDECODABLE_SUFFIX, message_encoding="json", schema=raw_schema,
                                              context=self.ctx)
+        # The standard topics: one converter, its own rate limits (by receive time).
+        self.std = foxglove_std.StandardTopics(chain, view_cfg or foxglove_std.ViewConfig(), depth_max_hz=depth_max_hz)
+        self.std_chans = {topic: getattr(fch, cls.__name__ + "Channel")(topic, context=self.ctx)
+                          for topic, cls in foxglove_std.topics().items()}
         self.depth_min_period_s = 1.0 / depth_max_hz if depth_max_hz > 0 else 0.0
         self._last_depth = -1e9
         self._lock = threading.Lock()
@@ -57,6 +66,7 @@ class FoxgloveBridge:
         if ch is None:
             return
         try:
+            self._standard(key, data)
             t = self.types[key][1]
             if not (ch.has_sinks() or self.raw[key].has_sinks()):
                 return
@@ -79,6 +89,15 @@ class FoxgloveBridge:
                 self.published[out.topic()] += 1
         except Exception as e:     # never into the LCM thread
             self.error = f"{type(e).__name__}: {e}"[:200]
+
+    def _standard(self, key: str, data: bytes) -> None:
+        if not any(c.has_sinks() for c in self.std_chans.values()):
+            return
+        now = time.time_ns()
+        for topic, msg in self.std.convert(key, data, now):   # never raises; rejects are counted
+            self.std_chans[topic].log(msg, log_time=now)
+            with self._lock:
+                self.published[topic] += 1
 
     def stop(self) -> None:
         try:

@@ -11,6 +11,8 @@ garbage) goes to `<topic>/undecodable` with its bytes and the decode error, so t
 shows the same rejections as the live bus did. Depth frames are kept at most depth_max_hz (the
 view draws at most 2 per second; the others are counted in the file's `pathformer.recording`
 metadata). Foxglove and the `mcap` library open such a file with every channel's schema.
+Beside them, the standard Foxglove topics of foxglove_std.py (SceneUpdate, PointCloud,
+FrameTransform, Log; message and schema encoding `protobuf`), converted from what was recorded.
 
 Reading is tolerant: a file whose writer was killed has no footer and may end inside a chunk;
 read_recording returns every message before the damage and says where and why it stopped.
@@ -29,7 +31,7 @@ from pathlib import Path
 
 from ..sim import lcm_types
 from ..sim.config import load_config
-from . import lcm_json
+from . import foxglove_std, lcm_json
 
 UNDECODABLE_SUFFIX = "/undecodable"
 UNDECODABLE_SCHEMA = json.dumps({
@@ -40,33 +42,27 @@ UNDECODABLE_SCHEMA = json.dumps({
 RECORDING_METADATA = "pathformer.recording"
 
 
-# Channels whose type is not `<key>_t` (lcm_channels.yaml names each channel's type in a comment):
-# the daemon's own perception publishes the detections type.
-TYPE_OF_KEY = {"perceived": "detections_t"}
-
-
-def channel_types(channels) -> dict[str, tuple[str, str]]:
-    """{config key: (LCM channel name, LCM type name)}: a key's type is `<key>_t` unless TYPE_OF_KEY says."""
-    out = {}
-    for f in dataclasses.fields(channels):
-        t = TYPE_OF_KEY.get(f.name, f.name + "_t")
+def channel_types(cfg) -> dict[str, tuple[str, str]]:
+    """{config key: (LCM channel name, LCM type name)}: the types of config/lcm_channels.yaml."""
+    out = cfg.channel_types()
+    for key, (_name, t) in out.items():
         if t not in lcm_json.structs():
-            raise RuntimeError(f"channel {f.name}: no LCM type {t} in proto_lcm")
-        out[f.name] = (getattr(channels, f.name), t)
+            raise RuntimeError(f"channel {key}: no LCM type {t} in proto_lcm")
     return out
 
 
 class Recorder:
     """Writes LCM datagrams into an MCAP file; on_message is thread-safe and never raises."""
 
-    def __init__(self, path: Path, channels, depth_max_hz: float = 1.0, chunk_size: int = 1 << 20):
+    def __init__(self, path: Path, cfg, depth_max_hz: float = 1.0, chunk_size: int = 1 << 20, chain=None,
+                 standard: bool = True):
         from mcap.writer import CompressionType, Writer
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._f = open(self.path, "wb")
         self._w = Writer(self._f, chunk_size=chunk_size, compression=CompressionType.ZSTD)
         self._w.start(profile="", library="pathformer-view")
-        self.types = channel_types(channels)
+        self.types = channel_types(cfg)
         self.depth_min_period_ns = int(1e9 / depth_max_hz) if depth_max_hz > 0 else 0
         self._lock = threading.Lock()
         self._ids: dict[str, int] = {}
@@ -78,6 +74,17 @@ class Recorder:
             self._ids[key] = self._w.register_channel(name, "json", sid, {"lcm_type": lcm_json.schema_name(t),
                                                                           "lcm_fingerprint": fp})
             self._raw_ids[key] = self._w.register_channel(name + UNDECODABLE_SUFFIX, "json", raw_schema, {})
+        # Standard topics: converted from the messages recorded (depth is decimated above already).
+        self.std = foxglove_std.StandardTopics(chain, depth_max_hz=0.0) if standard else None
+        self._std_ids: dict[str, int] = {}
+        if self.std is not None:
+            schema_ids = {}
+            for topic, cls in foxglove_std.topics().items():
+                sc = cls.get_schema()
+                if sc.name not in schema_ids:
+                    schema_ids[sc.name] = self._w.register_schema(sc.name, sc.encoding, sc.data)
+                self._std_ids[topic] = self._w.register_channel(topic, sc.encoding, schema_ids[sc.name], {})
+        self.std_counts: dict[str, int] = {t: 0 for t in self._std_ids}
         self.counts = {k: {"received": 0, "recorded": 0, "skipped": 0, "undecodable": 0} for k in self.types}
         self._last_depth_ns = -1 << 62
         self._seq = 0
@@ -116,6 +123,11 @@ class Recorder:
                 self._w.add_message(self._ids[key], t_ns, json.dumps(payload, separators=(",", ":")).encode(),
                                     pub_ns, self._seq)
                 c["recorded"] += 1
+                if self.std is not None:
+                    for topic, msg in self.std.convert(key, data, t_ns):   # never raises
+                        self._seq += 1
+                        self._w.add_message(self._std_ids[topic], t_ns, msg.encode(), pub_ns, self._seq)
+                        self.std_counts[topic] += 1
             except Exception as e:     # a full disk: say so on the page, keep the view running
                 self.error = f"{type(e).__name__}: {e}"[:200]
 
@@ -126,7 +138,9 @@ class Recorder:
             self.closed = True
             try:
                 self._w.add_metadata(RECORDING_METADATA, {
-                    "counts": json.dumps(self.counts), "depth_max_hz": str(1e9 / self.depth_min_period_ns
+                    "counts": json.dumps(self.counts), "standard_counts": json.dumps(self.std_counts),
+                    "standard_rejected": json.dumps(dict(self.std.errors) if self.std else {}),
+                    "depth_max_hz": str(1e9 / self.depth_min_period_ns
                                                                            if self.depth_min_period_ns else 0)})
                 self._w.finish()
             finally:
@@ -159,14 +173,14 @@ class Recording:
         return s
 
 
-def read_recording(path: Path, channels=None) -> Recording:
+def read_recording(path: Path, cfg=None) -> Recording:
     """Every readable message of an MCAP recording, in log-time order; never raises on a damaged file."""
     from mcap import records as R
     from mcap.stream_reader import StreamReader
     path = Path(path)
-    channels = channels or load_config(None).channels
-    by_name = {name: (key, t) for key, (name, t) in channel_types(channels).items()}
+    by_name = {name: (key, t) for key, (name, t) in channel_types(cfg or load_config(None)).items()}
     rec = Recording(path, [], complete=False)
+    std_topics = set(foxglove_std.topics())
     topics: dict[int, tuple] = {}
     try:
         with open(path, "rb") as f:
@@ -177,6 +191,8 @@ def read_recording(path: Path, channels=None) -> Recording:
                     topic, _enc = topics.get(r.channel_id, ("", ""))
                     raw = topic.endswith(UNDECODABLE_SUFFIX)
                     hit = by_name.get(topic[:-len(UNDECODABLE_SUFFIX)] if raw else topic)
+                    if hit is None and topic in std_topics:
+                        continue         # Foxglove's standard topics: derived from the LCM channels here
                     if hit is None:
                         rec.unknown_topics += 1
                         continue
@@ -209,7 +225,7 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     import lcm
     cfg = load_config(None)
-    rec = Recorder(a.out, cfg.channels, a.depth_max_hz)
+    rec = Recorder(a.out, cfg, a.depth_max_hz)
     lc = lcm.LCM(a.lcm_url or cfg.lcm_url)
     for key, (name, _t) in rec.types.items():
         lc.subscribe(name, lambda _ch, data, key=key: rec.on_message(key, data)).set_queue_capacity(cfg.queue.length * 4)
