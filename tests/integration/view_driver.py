@@ -12,6 +12,14 @@ the page and the page keeps updating; the page's E-STOP stops the daemon's joint
 command period of the estop_t on the bus and the arm comes to rest; the page's clear releases it.
 Screenshots go to <out>/view_*.png, results to <out>/integration_view.json (with the view's CPU and
 memory while streaming).
+
+Timing: every wait is for an event (a status on the bus, a line on the page, a count in the page's
+own log of drawn poses, joint states arriving) with a generous deadline, never a sleep that
+assumes how fast the host is; the deadlines below are sized for a 2-core host at load 30. A check
+whose purpose is motion (the twin executes the task, the e-stop stops a streaming arm) fails when
+the daemon's watchdog refused every attempt, and says so (the trips, the host's load); a check
+that only needs the arm to move to be meaningful (the mid-task screenshot) is reported as not
+judged, with the reason, rather than failed. Nothing here widens a tolerance of what is asserted.
 """
 from __future__ import annotations
 
@@ -35,6 +43,10 @@ from driver import REPO, log
 PORT = 8080
 INSTRUCTION = "pick cube > place in container"
 PAGE_TIMEOUT_MS = 240_000   # software WebGL on a loaded 2-core host: over 2 min to the first frame at load 30
+PANEL_TIMEOUT_MS = 120_000  # a panel line / a count on a loaded page (pushed at 5 Hz; the browser runs niced)
+TASK_TIMEOUT_S = 300.0      # a pick-and-place to its result (about 20 s on a quiet host)
+BUS_TIMEOUT_S = 30.0        # a status / an e-stop on the bus after the event that causes it
+REST_STATES = 100           # joint states judged for "at rest" after the e-stop (0.5 s at 200 Hz)
 # The cube away from the page's default reach target (200, -230, 5) mm, so that the e-stop reach is free.
 SCENE = {
     "density": "custom",
@@ -117,14 +129,32 @@ def _rss_mb(pid: int) -> float:
     return -1.0
 
 
-def _wait_port(port: int, timeout: float) -> bool:
+def _wait_port(port: int, timeout: float, proc=None) -> bool:
+    """Until the port accepts, or `proc` exited (no point waiting for a dead server)."""
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         with socket.socket() as s:
             if s.connect_ex(("127.0.0.1", port)) == 0:
                 return True
+        if proc is not None and proc.poll() is not None:
+            log("server exited before serving", proc.returncode)
+            return False
         time.sleep(0.2)
     return False
+
+
+def _wait(pred, timeout_s: float, step_s: float = 0.01):
+    """pred() until truthy or the deadline: returns its last value."""
+    end = time.monotonic() + timeout_s
+    v = pred()
+    while not v and time.monotonic() < end:
+        time.sleep(step_s)
+        v = pred()
+    return v
+
+
+def _load() -> float:
+    return round(os.getloadavg()[0], 1)
 
 
 def _drawn(page):
@@ -171,6 +201,52 @@ def _pixels_vary(png: bytes) -> tuple[bool, int]:
     return bool(im.std(axis=0).max() > 2.0 and colours > 16), colours
 
 
+def _standard_topics_check(path: Path, t) -> dict:
+    """The session's Foxglove standard topics, each decoded with the schema the file carries: every
+    topic present, the camera transform equal to the extrinsics the twin's depth frames carried, the
+    last detections' box count equal to that message's detections, the TCP transform that of the
+    recorded joint state with its utime (forward kinematics)."""
+    from mcap.reader import make_reader
+
+    from pathformer import robot
+    from pathformer.view import foxglove_std
+    got, depth_pose, dets, js = {}, None, {}, {}
+    with open(path, "rb") as f:
+        for schema, channel, msg in make_reader(f).iter_messages():
+            if channel.topic in foxglove_std.topics():
+                m = foxglove_std.protobuf_class(schema.name, schema.data).FromString(msg.data)
+                got.setdefault(channel.topic, []).append(m)
+            elif schema.encoding == "jsonschema" and schema.name == "pathformer_lcm.depth_frame_t" and depth_pose is None:
+                d = json.loads(msg.data)
+                depth_pose = d["T_base_camera_position_m"] + d["T_base_camera_quaternion_xyzw"]
+            elif schema.name == "pathformer_lcm.detections_t" and channel.topic.endswith("DETECTIONS"):
+                d = json.loads(msg.data)
+                dets[d["utime"]] = d["n_detections"]
+            elif schema.name == "pathformer_lcm.joint_state_t":
+                d = json.loads(msg.data)
+                js[d["utime"]] = d["position_rad"]
+    missing = sorted(set(foxglove_std.topics()) - set(got))
+    cams = [m for m in got.get(foxglove_std.TF_TOPIC, []) if m.child_frame_id == "camera"]
+    tcps = [m for m in got.get(foxglove_std.TF_TOPIC, []) if m.child_frame_id == "tcp"]
+    cam_ok = bool(cams) and depth_pose is not None and np.allclose(
+        [cams[0].translation.x, cams[0].translation.y, cams[0].translation.z, cams[0].rotation.x, cams[0].rotation.y,
+         cams[0].rotation.z, cams[0].rotation.w], depth_pose, atol=1e-12)
+    det_pairs = [(len(m.entities[0].cubes), dets.get(m.entities[0].timestamp.seconds * 10**6
+                                                     + m.entities[0].timestamp.nanos // 1000))
+                 for m in got.get(foxglove_std.DETECTIONS_TOPIC, [])]
+    det_ok = bool(det_pairs) and all(n == want for n, want in det_pairs)
+    chain = robot.load_chain()
+    tcp_err = []
+    for m in tcps[:: max(1, len(tcps) // 50)]:
+        u = m.timestamp.seconds * 10**6 + m.timestamp.nanos // 1000
+        if u in js:
+            T = robot.forward_kinematics(chain, np.array(js[u])[None])[0][0]
+            tcp_err.append(float(np.max(np.abs(T[:3, 3] - [m.translation.x, m.translation.y, m.translation.z]))))
+    return {"ok": not missing and cam_ok and det_ok and len(tcp_err) >= 5 and max(tcp_err) < 1e-9,
+            "missing": missing, "counts": {k: len(v) for k, v in got.items()}, "camera_equals_extrinsics": cam_ok,
+            "detection_boxes_match": det_ok, "detection_scenes": len(det_pairs), "tcp_checked": len(tcp_err), "tcp_max_err_m": max(tcp_err, default=None)}
+
+
 def run(rig, args) -> dict:
     from playwright.sync_api import sync_playwright
     res: dict = {"checks": [], "figures": {}}
@@ -178,6 +254,14 @@ def run(rig, args) -> dict:
     def check(name, ok, **info):
         res["checks"].append({"name": name, "ok": bool(ok), **info})
         log("check", name, "ok" if ok else "FAIL", info)
+
+    def not_judged(name, reason, **info):
+        # Only for a check whose purpose is not motion and which the host's load left without
+        # motion to judge: listed with its reason, not counted as passed.
+        res.setdefault("not_judged", []).append({"name": name, "reason": reason, **info})
+        log("check", name, "NOT JUDGED", reason, info)
+
+    res["figures"]["load_at_start"] = _load()
 
     chromium = shutil.which("chromium")
     if chromium is None:
@@ -201,8 +285,8 @@ def run(rig, args) -> dict:
                             cwd=REPO / "python_train", env=rig.env, stdout=view_log, stderr=subprocess.STDOUT)
     console: list[tuple[str, str]] = []
     try:
-        check("view_serves", _wait_port(PORT, 180))
-        rig.wait_ready()
+        check("view_serves", _wait_port(PORT, 180, view))
+        rig.wait_ready(timeout=180.0)
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=str(wrapper), args=[
                 "--no-sandbox", "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"])
@@ -226,7 +310,7 @@ def run(rig, args) -> dict:
             # Waits for the count, not for the line (which reads "0 rejected" before they arrive).
             try:
                 page.wait_for_function("() => { const m = document.body.innerText.match(/bus: ([0-9]+) rejected/);"
-                                       " return m && Number(m[1]) >= 5; }", timeout=60_000)
+                                       " return m && Number(m[1]) >= 5; }", timeout=PANEL_TIMEOUT_MS)
             except Exception as e:      # reported as the check's failure below; the other checks still run
                 log("malformed count did not reach 5", type(e).__name__)
             n_rej = int(re.search(r"bus: (\d+) rejected", page.inner_text("body")).group(1))
@@ -237,20 +321,27 @@ def run(rig, args) -> dict:
             box.fill(INSTRUCTION)
             box.press("Enter")
             cpu0, t_cpu0 = _proc_cpu_s(view.pid), time.monotonic()
-            shot_saved, rids, final = False, [], None
+            shot_saved, rids, final, task_trips = False, [], None, 0
             for attempt in range(1 + driver.MAX_RESENDS):   # resent only after a stale-state trip (load)
+                t_send = time.monotonic()
                 page.get_by_role("button", name="Send task", exact=True).dispatch_event("click")
                 page.wait_for_function("(n) => (document.body.innerText.match(/sent task request [0-9]+/g) || [])"
                                        ".length > 0 && !document.body.innerText.includes('sent task request ' + n)",
-                                       arg=str(rids[-1]) if rids else "none", timeout=30_000)
+                                       arg=str(rids[-1]) if rids else "none", timeout=PANEL_TIMEOUT_MS)
                 rid = int(re.search(r"sent task request (\d+)", page.inner_text("body")).group(1))
                 rids.append(rid)
-                end = time.monotonic() + 120
+                end = time.monotonic() + TASK_TIMEOUT_S
                 final = None
                 while time.monotonic() < end:
                     st = [m for _, m in rig.bus.statuses_of(rid)]
                     if not shot_saved and any(m.state == 2 for m in st):
-                        time.sleep(1.0)
+                        # Mid-task: once the page has drawn a few poses of the moving arm (its own
+                        # log of drawn poses grows), not after a fixed delay.
+                        n = page.evaluate("window.__drawn.length")
+                        try:
+                            page.wait_for_function("(n) => window.__drawn.length >= n + 3", arg=n, timeout=20_000)
+                        except Exception:
+                            log("mid-task: the page drew fewer than 3 new poses in 20 s; screenshot anyway")
                         page.screenshot(path=str(rig.out / "view_midtask.png"), timeout=PAGE_TIMEOUT_MS)
                         shot_saved = True
                     final = next((m for m in st if m.result != 0), None)
@@ -259,13 +350,21 @@ def run(rig, args) -> dict:
                     time.sleep(0.05)
                 if final is None or final.result == 1 or "joint state" not in final.error_message:
                     break
-                rig.watchdog_trips.append({"task": INSTRUCTION, "attempt": attempt + 1, "last": final.error_message})
+                task_trips += 1
+                rig.watchdog_trips.append({"task": INSTRUCTION, "attempt": attempt + 1, "last": final.error_message,
+                                           "load": _load()})
                 log("watchdog trip, resending from the page", final.error_message)
-                time.sleep(1.0)
+                # The daemon leaves stopped_stale_state after fresh joint states: wait for idle.
+                rig.bus.wait_status(lambda m: m.state == 0, BUS_TIMEOUT_S, since=t_send)
             # Every pose the page said it drew (recorded in the page as the DOM changed, however late
-            # the browser got to it) against the joint state the twin published with that utime.
-            time.sleep(0.5)
+            # the browser got to it) against the joint state the twin published with that utime (the
+            # tap may get a state after the view did: wait until it has every drawn one, or 5 s).
             drawn = _drawn_log(page)
+
+            def _tapped():
+                with taps.lock:
+                    return all(u in taps.js for u, _ in drawn[-20:])
+            _wait(_tapped, 5.0)
             with taps.lock:
                 samples = [(u, q, taps.js.get(u)) for u, q in drawn]
             res["figures"]["view_cpu_percent_streaming"] = round(
@@ -277,8 +376,14 @@ def run(rig, args) -> dict:
             check("drawn_pose_is_a_published_joint_state", len(matched) >= 3 and len(exact) == len(matched)
                   and len(matched) >= 0.9 * len(samples),
                   samples=len(samples), matched=len(matched), exact=len(exact))
-            check("drawn_pose_follows_the_arm", distinct >= 3, distinct_poses=distinct)
-            check("midtask_screenshot", shot_saved and (rig.out / "view_midtask.png").stat().st_size > 10_000)
+            check("drawn_pose_follows_the_arm", distinct >= 3, distinct_poses=distinct, watchdog_trips=task_trips)
+            if shot_saved:
+                check("midtask_screenshot", (rig.out / "view_midtask.png").stat().st_size > 10_000)
+            elif task_trips == len(rids):
+                not_judged("midtask_screenshot", "the daemon's watchdog stopped every attempt before it executed",
+                           watchdog_trips=task_trips, load=_load())
+            else:
+                check("midtask_screenshot", False, reason="the task never reached executing")
             res["figures"]["task_attempts"] = len(rids)
             journal = cache / "journal.jsonl"
             recs = [json.loads(l) for l in journal.read_text().splitlines() if l.strip()] if journal.exists() else []
@@ -286,53 +391,69 @@ def run(rig, args) -> dict:
             check("daemon_admitted_signed_request", bool(got) and got[0].get("key_id") == "cmd"
                   and got[0].get("instruction") == INSTRUCTION, journal=got[:1])
             check("twin_executed_task", final is not None and final.result == 1,
-                  result=None if final is None else final.result, error=None if final is None else final.error_message)
+                  result=None if final is None else final.result, error=None if final is None else final.error_message,
+                  attempts=len(rids), watchdog_trips=task_trips, load=_load())
 
             # A second browser that goes away mid-stream: the view says so and keeps serving the first.
             page2 = browser.new_page(viewport={"width": 640, "height": 400})
             page2.goto(f"http://127.0.0.1:{PORT}", timeout=PAGE_TIMEOUT_MS)
             page2.wait_for_function("document.body.innerText.includes('measured (drawn) utime=')", timeout=PAGE_TIMEOUT_MS)
-            page.wait_for_function("document.body.textContent.includes('browsers: 2 connected')", timeout=30_000)
+            page.wait_for_function("document.body.textContent.includes('browsers: 2 connected')", timeout=PANEL_TIMEOUT_MS)
             page2.close()
             page.wait_for_function("document.body.textContent.includes('browsers: 1 connected, 1 disconnected')",
-                                   timeout=30_000)
+                                   timeout=PANEL_TIMEOUT_MS)
             n_drawn = page.evaluate("window.__drawn.length")
-            page.wait_for_function("(n) => window.__drawn.length > n + 3", arg=n_drawn, timeout=30_000)
+            page.wait_for_function("(n) => window.__drawn.length > n + 3", arg=n_drawn, timeout=PANEL_TIMEOUT_MS)
             check("browser_disconnect_shown_and_view_keeps_serving", view.poll() is None)
 
             # E-STOP mid-motion: the daemon's commands stop within one servo period of the estop_t.
             period_s = 1.0 / rig.cfg_servo_hz if hasattr(rig, "cfg_servo_hz") else 0.01
-            streamed = False
-            for attempt in range(3):   # a loaded host may refuse a reach for stale joint states
+            streamed, reach_trips, reach_last = False, 0, ""
+            for attempt in range(1 + driver.MAX_RESENDS):   # a loaded host may refuse a reach for stale joint states
                 with taps.lock:
                     n0 = len(taps.cmds)
+                t_click = time.monotonic()
                 page.get_by_role("button", name="Reach", exact=True).dispatch_event("click")
-                end = time.monotonic() + 20
+                # Until 30 commands streamed (0.3 s of motion), or the daemon ended the request.
+                end = time.monotonic() + TASK_TIMEOUT_S
+                ended = None
                 while time.monotonic() < end:
                     with taps.lock:
                         if len(taps.cmds) >= n0 + 30:
                             streamed = True
                             break
+                    with rig.bus.lock:
+                        ended = next((m for t, m in rig.bus.statuses if t >= t_click and m.result != 0
+                                      and m.request_id > max(rids)), None)
+                    if ended is not None:
+                        break
                     time.sleep(0.002)
                 if streamed:
                     break
-                time.sleep(1.0)
+                reach_last = ended.error_message if ended is not None else "no commands and no result"
+                if ended is None or "joint state" not in ended.error_message:
+                    break
+                reach_trips += 1
+                rig.watchdog_trips.append({"task": "reach (e-stop)", "attempt": attempt + 1, "last": reach_last,
+                                           "load": _load()})
+                rig.bus.wait_status(lambda m: m.state == 0, BUS_TIMEOUT_S, since=t_click)
             page.get_by_role("button", name="E-STOP", exact=True).dispatch_event("click")
-            end = time.monotonic() + 10
-            t_e = None
-            while time.monotonic() < end and t_e is None:
+
+            def _estop_seen():
                 with taps.lock:
-                    t_e = next((t for t, engage, src in taps.estops if engage and src == "pathformer-view"), None)
-                time.sleep(0.01)
+                    return next((t for t, engage, src in taps.estops if engage and src == "pathformer-view"), None)
+            t_e = _wait(_estop_seen, BUS_TIMEOUT_S)
             # The daemon's own time of handling the e-stop (its log line), against the utime it put on
             # its joint commands: independent of when this process or the browser got scheduled.
             daemon_log = rig.out / "view_daemon.log"
-            u_d = None
-            end = time.monotonic() + 10
-            while time.monotonic() < end and u_d is None:
-                u_d = _daemon_estop_utime(daemon_log)
-                time.sleep(0.05)
-            time.sleep(1.0)
+            u_d = _wait(lambda: _daemon_estop_utime(daemon_log), BUS_TIMEOUT_S, 0.05)
+
+            # Judged on REST_STATES joint states from 0.5 s after the e-stop reached the bus (and
+            # every command in flight has arrived by then), however long the host takes to send them.
+            def _rest_states():
+                with taps.lock:
+                    return sum(1 for t, _u in taps.js_order if t_e is not None and t > t_e + 0.5) >= REST_STATES
+            _wait(_rest_states, BUS_TIMEOUT_S, 0.05)
             with taps.lock:
                 cmd_u = list(taps.cmd_utimes)
                 js_after = [taps.js[u] for t, u in taps.js_order if t_e is not None and t > t_e + 0.5]
@@ -343,17 +464,19 @@ def run(rig, args) -> dict:
             check("estop_stops_commands_within_one_period", streamed and u_d is not None and bool(before)
                   and last_after_ms <= (period_s * 1e6 + log_res_us) / 1e3, last_command_after_ms=round(last_after_ms, 2),
                   command_period_ms=period_s * 1e3, commands_in_50ms_before=len(before),
-                  daemon_estop_utime=u_d)
+                  daemon_estop_utime=u_d, reach_streamed=streamed, watchdog_trips=reach_trips,
+                  **({} if streamed else {"reach_refused": reach_last, "load": _load()}))
             res["figures"]["estop_last_command_after_daemon_ms"] = round(last_after_ms, 2)
-            rest = float(np.max(np.ptp(np.array(js_after), axis=0))) if len(js_after) > 10 else None
-            check("arm_at_rest_after_estop", rest is not None and rest < 1e-3, joint_range_rad=rest)
-            st = rig.bus.wait_status(lambda m: m.state == 3, 5.0, since=t_e or 0.0)
+            rest = float(np.max(np.ptp(np.array(js_after), axis=0))) if len(js_after) >= REST_STATES else None
+            check("arm_at_rest_after_estop", rest is not None and rest < 1e-3, joint_range_rad=rest,
+                  states=len(js_after))
+            st = rig.bus.wait_status(lambda m: m.state == 3, BUS_TIMEOUT_S, since=t_e or 0.0)
             check("daemon_in_estop", st is not None)
-            page.wait_for_function("document.body.innerText.includes('e-stop: ENGAGED')", timeout=90_000)
+            page.wait_for_function("document.body.innerText.includes('e-stop: ENGAGED')", timeout=PANEL_TIMEOUT_MS)
             page.screenshot(path=str(rig.out / "view_estop.png"), timeout=PAGE_TIMEOUT_MS)
             t_c = time.monotonic()
             page.get_by_role("button", name="Clear e-stop", exact=True).dispatch_event("click")
-            st = rig.bus.wait_status(lambda m: m.state != 3, 10.0, since=t_c)
+            st = rig.bus.wait_status(lambda m: m.state != 3, BUS_TIMEOUT_S, since=t_c)
             check("clear_from_page_accepted", st is not None)
             check("view_alive", view.poll() is None)
             cpu_s = _proc_cpu_s(view.pid)
@@ -372,11 +495,12 @@ def run(rig, args) -> dict:
             res["figures"]["recording_mb"] = round(session_mcap.stat().st_size / 1e6, 2)
             res["figures"]["recording_s"] = round(rec.duration_s, 1)
             check("recording_complete", rec.complete and len(js_utimes) > 100, summary=rec.summary())
+            check("recording_standard_topics", **_standard_topics_check(session_mcap, rig.types))
             replay = subprocess.Popen([sys.executable, "-m", "pathformer.view", "--port", str(PORT + 1),
                                        "--replay", str(session_mcap)], cwd=REPO / "python_train", env=rig.env,
                                       stdout=view_log, stderr=subprocess.STDOUT)
             try:
-                check("replay_serves", _wait_port(PORT + 1, 180))
+                check("replay_serves", _wait_port(PORT + 1, 180, replay))
                 page3 = browser.new_page(viewport={"width": 960, "height": 600})
                 page3.on("console", lambda m: console.append((m.type, m.text)))
                 page3.on("pageerror", lambda e: console.append(("pageerror", str(e))))
@@ -384,7 +508,7 @@ def run(rig, args) -> dict:
                 page3.wait_for_function("document.body.innerText.includes('measured (drawn) utime=')",
                                         timeout=PAGE_TIMEOUT_MS)
                 page3.evaluate(OBSERVE_DRAWN)
-                page3.wait_for_function("window.__drawn.length >= 5", timeout=30_000)
+                page3.wait_for_function("window.__drawn.length >= 5", timeout=PANEL_TIMEOUT_MS)
                 replayed = _drawn_log(page3)
                 ok = [u for u, _q in replayed if u in js_utimes]
                 check("replay_draws_recorded_joint_states", len(ok) == len(replayed) >= 5
@@ -393,6 +517,7 @@ def run(rig, args) -> dict:
             finally:
                 replay.terminate()
                 replay.wait(timeout=20)
+            res["figures"]["load_at_end"] = _load()
             bad = [c for c in console if c[0] in ("error", "pageerror")]
             check("no_console_errors", not bad, errors=bad[:5])
             browser.close()

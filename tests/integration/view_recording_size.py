@@ -1,12 +1,13 @@
 """Benchmark (prints JSON): the size of a recording of a session at the twin's nominal rates.
 
-  python view_recording_size.py SOURCE.mcap [--seconds 90]
+  python view_recording_size.py SOURCE.mcap [--seconds 90] [--no-standard]
 
 A loaded host makes the twin publish below its rates, so a recorded session understates the
 size. This rebuilds one at the rates of config/lcm_channels.yaml from the real messages of
 SOURCE (a recording of the twin, e.g. out/demo-session.mcap: its depth frames, detections and a
 status cycled; joint states and, for 60 % of the time, joint commands at their rates along a
-smooth motion) through the same Recorder, and reports the file's size. Deterministic (seed 0).
+smooth motion) through the same Recorder, and reports the file's size, with Foxglove's standard
+topics (the default) or without them (--no-standard). Deterministic (seed 0).
 """
 from __future__ import annotations
 
@@ -28,6 +29,7 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("source", type=Path)
     ap.add_argument("--seconds", type=float, default=90.0)
+    ap.add_argument("--no-standard", action="store_true", help="only the JSON channels of the LCM types")
     a = ap.parse_args()
     cfg = load_config(None)
     src = record.read_recording(a.source, cfg)
@@ -39,7 +41,7 @@ def main() -> int:
     t = lcm_types.load()
     rng = np.random.default_rng(0)
     out = Path(tempfile.mkdtemp()) / "nominal.mcap"
-    rec = record.Recorder(out, cfg)
+    rec = record.Recorder(out, cfg, standard=not a.no_standard)
     rates = {"joint_state": cfg.rates.joint_state_hz, "joint_command": cfg.rates.servo_hz,
              "depth_frame": cfg.rates.depth_hz, "detections": cfg.rates.detections_hz, "status": cfg.rates.status_hz}
     events = []
@@ -70,7 +72,8 @@ def main() -> int:
     size = out.stat().st_size
     print(json.dumps({"seconds": a.seconds, "bytes": size, "mb": round(size / 1e6, 2),
                       "mb_per_minute": round(size / 1e6 / a.seconds * 60, 2),
-                      "source_depth_frames": len(by["depth_frame"]), "counts": rec.counts}))
+                      "standard_topics": not a.no_standard, "source_depth_frames": len(by["depth_frame"]),
+                      "counts": rec.counts, "standard_counts": rec.std_counts}))
     out.unlink()
     return 0
 

@@ -154,7 +154,8 @@ def test_recording_carries_the_foxglove_standard_topics_each_read_back_with_its_
     assert cloud.frame_id == "base" and cloud.point_stride == 16 and [f.name for f in cloud.fields][:3] == ["x", "y", "z"]
     m, z = messages.decode_depth_frame(samples["depth_frame"].encode())
     from pathformer.view.state import ViewConfig, depth_points
-    pts, rgb = depth_points(m, z, messages.color_of(m), ViewConfig().depth_stride_px, ViewConfig().depth_max_range_m)
+    pts, rgb = depth_points(m, z, messages.color_of(m), foxglove_std.RECORDING_CLOUD_STRIDE_PX,
+                            ViewConfig().depth_max_range_m)
     packed = np.frombuffer(cloud.data, dtype=[("p", "<f4", 3), ("c", "u1", 4)])
     assert len(packed) == len(pts) > 0 and np.array_equal(packed["p"], pts) and np.array_equal(packed["c"][:, :3], rgb)
     assert len(got[foxglove_std.CLOUD_TOPIC]) == rec.counts["depth_frame"]["recorded"]   # one cloud per frame kept

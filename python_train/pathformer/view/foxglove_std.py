@@ -14,8 +14,10 @@ Foxglove's 3D, Log and transform panels draw with no custom layout. The live bri
 Each message is checked with the view's decoders (state.py) first: what the page rejects is not
 converted either (it still goes to the JSON channel's `/undecodable` twin). Rates are bounded by
 the log time passed in, so a recording converts the same way on every run: the arm and the TCP
-transform at most ARM_MAX_HZ, the trail TRAIL_MAX_HZ, the cloud and camera transform depth_max_hz,
-unchanged detections once a second. convert() never raises; failures are counted in `errors`.
+transform at most arm_max_hz (20 live, 10 in a recording), the trail TRAIL_MAX_HZ (at most
+TRAIL_PUBLISH_POINTS points, evenly thinned), the cloud and camera transform depth_max_hz (every
+cloud_stride_px-th pixel: 4 live as on the page, 8 in a recording), unchanged detections once a
+second. convert() never raises; failures are counted in `errors`.
 """
 from __future__ import annotations
 
@@ -39,7 +41,10 @@ LOG_TOPIC = "/pathformer/log"
 BASE_FRAME, CAMERA_FRAME, TCP_FRAME = "base", "camera", "tcp"
 
 ARM_MAX_HZ = 20.0
-TRAIL_MAX_HZ = 5.0
+RECORDING_ARM_MAX_HZ = 10.0
+RECORDING_CLOUD_STRIDE_PX = 8   # 1,200 points of a 320 x 240 frame (19 kB): a recording's size
+TRAIL_MAX_HZ = 2.0
+TRAIL_PUBLISH_POINTS = 500
 DETECTIONS_REPEAT_S = 1.0     # unchanged detections are sent again this often (late joiners see them)
 TRAIL_MIN_STEP_M = 0.002
 TRAIL_MAX_POINTS = 4000
@@ -146,10 +151,12 @@ class StandardTopics:
     """LCM bytes of one channel -> [(topic, foxglove message)]; one caller thread at a time."""
 
     def __init__(self, chain=None, cfg: ViewConfig = ViewConfig(), depth_max_hz: float | None = None,
-                 urdf_path=None):
+                 urdf_path=None, arm_max_hz: float = ARM_MAX_HZ, cloud_stride_px: int | None = None):
         self.chain = chain or robot.load_chain(urdf_path)
         self.visuals = link_visuals(urdf_path)
         self.cfg = cfg
+        self.arm_period_ns = int(1e9 / arm_max_hz)
+        self.cloud_stride_px = cloud_stride_px or cfg.depth_stride_px
         rate = cfg.depth_max_hz if depth_max_hz is None else depth_max_hz
         self.depth_min_period_ns = int(1e9 / rate) if rate > 0 else 0
         self._last_ns = collections.defaultdict(lambda: -(1 << 62))
@@ -183,7 +190,7 @@ class StandardTopics:
 
     # ---- channels
     def _joint_state(self, data: bytes, t_ns: int) -> list:
-        if not self._due("arm", t_ns, int(1e9 / ARM_MAX_HZ)):
+        if not self._due("arm", t_ns, self.arm_period_ns):
             return []                          # before decoding: most of the 200 Hz stream costs nothing
         fm = _fm()
         m, q = decode_joint_state(data)
@@ -220,7 +227,11 @@ class StandardTopics:
             self._trail_dirty = True
         if self._trail_dirty and self._due("trail", t_ns, int(1e9 / TRAIL_MAX_HZ)):
             self._trail_dirty = False
-            out.append((TRAIL_TOPIC, _line_entity("tcp_trail", ts, list(self.trail), (0.86, 0.16, 0.63, 1.0), 3.0,
+            pts = list(self.trail)
+            if len(pts) > TRAIL_PUBLISH_POINTS:    # evenly thinned, the newest point always kept
+                idx = np.unique(np.linspace(len(pts) - 1, 0, TRAIL_PUBLISH_POINTS).round().astype(int))
+                pts = [pts[i] for i in idx]
+            out.append((TRAIL_TOPIC, _line_entity("tcp_trail", ts, pts, (0.86, 0.16, 0.63, 1.0), 3.0,
                                                   {"points": len(self.trail)})))
         return out
 
@@ -229,7 +240,7 @@ class StandardTopics:
             return []
         fm = _fm()
         m, z = messages.decode_depth_frame(data)
-        pts, rgb = depth_points(m, z, messages.color_of(m), self.cfg.depth_stride_px, self.cfg.depth_max_range_m)
+        pts, rgb = depth_points(m, z, messages.color_of(m), self.cloud_stride_px, self.cfg.depth_max_range_m)
         ts = _timestamp(m.utime, t_ns)
         packed = np.zeros(len(pts), dtype=[("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("r", "u1"), ("g", "u1"),
                                            ("b", "u1"), ("a", "u1")])

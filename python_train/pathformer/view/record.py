@@ -75,7 +75,9 @@ class Recorder:
                                                                           "lcm_fingerprint": fp})
             self._raw_ids[key] = self._w.register_channel(name + UNDECODABLE_SUFFIX, "json", raw_schema, {})
         # Standard topics: converted from the messages recorded (depth is decimated above already).
-        self.std = foxglove_std.StandardTopics(chain, depth_max_hz=0.0) if standard else None
+        self.std = foxglove_std.StandardTopics(chain, depth_max_hz=0.0, arm_max_hz=foxglove_std.RECORDING_ARM_MAX_HZ,
+                                               cloud_stride_px=foxglove_std.RECORDING_CLOUD_STRIDE_PX) \
+            if standard else None
         self._std_ids: dict[str, int] = {}
         if self.std is not None:
             schema_ids = {}
