@@ -2,7 +2,7 @@
 import numpy as np
 
 from pathformer.lattice import DEFAULT_SPEC as S
-from pathformer.robot import TOOL_DOWN_SEEDS, forward_kinematics, ik_tool_down, load_chain
+from pathformer.robot import TOOL_DOWN_SEEDS, forward_kinematics, ik_tool_down, link_frames, load_chain
 from pathformer.scenes import SceneObject, object_cells
 from pathformer.workspace import DEFAULT_WORKSPACE, free_cells, inflate_obstacles, omega_mask
 
@@ -13,6 +13,17 @@ def test_zero_pose_matches_the_published_flange_position():
     # flange at (87, 0, 154.2) mm pointing down; the TCP is 70 mm further along the tool axis
     np.testing.assert_allclose(T[0, :3, 3], [0.087, 0.0, 0.0842], atol=1e-6)
     np.testing.assert_allclose(T[0, :3, 2], [0, 0, -1], atol=1e-9)
+
+
+def test_link_frames_name_every_link_and_end_at_the_forward_kinematics():
+    chain = load_chain()
+    q = np.array([0.3, -0.5, 0.9, 0.2, -0.7, 1.1])
+    frames = link_frames(chain, q)
+    assert [n for n, _ in frames] == ["link_base", "link1", "link2", "link3", "link4", "link5", "link6", "gripper", "tcp"]
+    T, origins, _ = forward_kinematics(chain, q[None])
+    np.testing.assert_allclose(frames[-1][1], T[0], atol=1e-12)
+    # joint i's origin is the frame of link i (the rotation does not move it)
+    np.testing.assert_allclose([f[1][:3, 3] for f in frames[1:7]], origins[0], atol=1e-12)
 
 
 def test_ik_solutions_reproduce_the_target():
