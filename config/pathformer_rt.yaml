@@ -52,4 +52,9 @@ safety:
   # pace_min of real time at twice it), so a slow command path does not leave the arm behind; 0 = off.
   pace_lead_rad: 0.12
   pace_min: 0.25
+  # Arrival: where a move ends (grasp, release, end of a request) the arm must settle at the final
+  # set-point within 1 s, or be within these (contact holds it millimetres off); else the request
+  # fails naming the TCP and joint errors (a stream that was never executed ends here).
+  settle_max_tcp_error_m: 0.01
+  settle_max_joint_error_rad: 0.1
   dry_run: false                 # true: plan and publish plan_t, never a joint command (bring-up)

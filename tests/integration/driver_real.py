@@ -41,6 +41,8 @@ from driver import CLUTTER_SCENE, PICK_TASKS, REPO, log  # noqa: E402
 
 ADAPTER_CONFIG = HERE / "real_lite6_test.yaml"
 ADAPTER_PREFIX = "pathformer-xarm: "
+# After a fault, the next reach must put the TCP this close to its target (the stand-in's physics).
+REACH_TOLERANCE_MM = 10.0
 
 
 class RealRig(base.Rig):
@@ -237,8 +239,16 @@ def _next_reach(rig: RealRig, check, tag):
         if rc == 0 or "stale" not in last[0]:
             break
         time.sleep(1.0)
+    # Where the arm is, by the stand-in's physics (not the daemon's word): the reach's target
+    # within the reach tolerance. A stream dropped after a fault, whose short reach stays inside
+    # the tracking limit, is reported done by nobody now, but the arm is the proof.
+    time.sleep(0.3)
+    tcp = np.asarray(rig.ctl.send("stats")["tcp_m"])
+    err_mm = round(float(np.linalg.norm(tcp - np.asarray([float(v) for v in targets[0]]) / 1e3) * 1e3), 2)
     check(f"{tag}_next_reach_succeeds", rc == 0 and rig.daemon.poll() is None, last=last[0][-160:],
-          attempts=attempt + 1)
+          attempts=attempt + 1, tcp_error_mm=err_mm)
+    check(f"{tag}_next_reach_at_target", err_mm <= REACH_TOLERANCE_MM, tcp_error_mm=err_mm,
+          limit_mm=REACH_TOLERANCE_MM, last=last[0][-160:])
 
 
 def _fault_controller_error(rig, check, fig):

@@ -22,6 +22,7 @@ from pathformer.sim import config as simcfg, lcm_types  # noqa: E402
 from xarm_controller import ControlClient  # noqa: E402
 
 PY = sys.executable
+ADAPTER_PREFIX = "pathformer-xarm: "
 
 
 class Listener:
@@ -296,6 +297,30 @@ def main():
         time.sleep(0.3)
         s = ctl.send("stats")
         res["malformed_estop_stops"] = any(x >= t_m for x in s["state4_s"])
+
+        # 8. Dropped connection mid-stream: stop, reconnect, and then the first stream moves the
+        # arm (a stop that waited on the dead connection must not stop the readied controller).
+        bus.publish(ch.estop, estop(False))          # the malformed e-stop above engaged the stop
+        time.sleep(0.5)
+        th = threading.Thread(target=stream, args=(60, 0.001), kwargs={"pause": 0.0})
+        th.start()
+        time.sleep(0.25)
+        t_d = time.monotonic()
+        ctl.send("drop", down_s=1.0)
+        th.join()
+        back = bus.wait_status(ADAPTER_PREFIX + "connected:", 20, since=t_d)
+        res["reconnected_s"] = back and round(back[0] - t_d, 2)
+        armed = bus.wait_status(ADAPTER_PREFIX + "armed", 10, since=back[0]) if back else None
+        time.sleep(2.5)                  # past the SDK's 2 s timeout of a call stuck on the old connection
+        t_s = time.monotonic()
+        qa = bus.q()
+        stream(30, 0.002)
+        with bus.lock:
+            res["trip_after_reconnect"] = [m.log for ts, m in bus.st if ts >= t_s and m.log.startswith(ADAPTER_PREFIX)
+                                           and ("report_stale" in m.log or "servo_blocked" in m.log)]
+        res["moved_after_reconnect_rad"] = round(float(bus.q()[0] - qa[0]), 4)
+        s = ctl.send("stats")
+        res["state4_after_armed"] = sum(x >= armed[0] for x in s["state4_s"]) if armed else None
 
         p.send_signal(signal.SIGTERM)
         res["adapter_rc"] = p.wait(timeout=20)

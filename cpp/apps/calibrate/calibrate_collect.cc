@@ -109,22 +109,26 @@ Status CommandFrameSource::Capture(const std::string& path, cv::Mat* image) {
   return Status::Ok();
 }
 
-Status LoadReachTargets(const std::string& path, std::vector<std::array<double, 3>>* targets_mm) {
+Status LoadReachTargets(const std::string& path, std::vector<std::array<double, 5>>* targets_mm) {
   targets_mm->clear();
   try {
     const YAML::Node doc = YAML::LoadFile(path);
     const YAML::Node t = doc["targets_mm"];
     if (!t.IsSequence() || t.size() == 0) return InvalidArgument(path + ": needs a non-empty list 'targets_mm'");
     for (std::size_t i = 0; i < t.size(); ++i) {
-      std::array<double, 3> p{};
-      if (!t[i].IsSequence() || t[i].size() != 3) {
-        return InvalidArgument(path + ": targets_mm[" + std::to_string(i) + "] must be [x, y, z] (mm)");
+      std::array<double, 5> p{};
+      if (!t[i].IsSequence() || (t[i].size() != 3 && t[i].size() != 5)) {
+        return InvalidArgument(path + ": targets_mm[" + std::to_string(i) +
+                               "] must be [x, y, z] (mm) or [x, y, z, tilt_x_deg, tilt_y_deg]");
       }
-      for (int a = 0; a < 3; ++a) {
+      for (std::size_t a = 0; a < t[i].size(); ++a) {
         if (!t[i][a].IsScalar() || !YAML::convert<double>::decode(t[i][a], p[a]) || !std::isfinite(p[a])) {
           return InvalidArgument(path + ": targets_mm[" + std::to_string(i) + "][" + std::to_string(a) +
                                  "] is not a finite number");
         }
+      }
+      if (std::fabs(p[3]) > 45.0 || std::fabs(p[4]) > 45.0) {
+        return InvalidArgument(path + ": targets_mm[" + std::to_string(i) + "]: a tilt is at most 45 deg");
       }
       targets_mm->push_back(p);
     }
@@ -187,7 +191,7 @@ int Collect(const std::vector<std::string>& args) {
   if (Status s = ValidateIntrinsics(set.intrinsics); !s.ok()) return Usage(s.message());
   CharucoTarget target;
   if (Status s = CharucoTarget::Create(set.board, &target); !s.ok()) return Usage(s.message());
-  std::vector<std::array<double, 3>> targets;
+  std::vector<std::array<double, 5>> targets;
   if (!poses_path.empty()) {
     if (Status s = LoadReachTargets(poses_path, &targets); !s.ok()) return Fail(s);
   } else {
@@ -244,6 +248,13 @@ int Collect(const std::vector<std::string>& args) {
         task.request_id = next_id++;
         task.primitive = rt::kPrimReach;
         task.target_mm = Eigen::Vector3d(targets[i][0], targets[i][1], targets[i][2]);
+        if (targets[i][3] != 0.0 || targets[i][4] != 0.0) {  // a tilted reach: the daemon's text form
+          char text[160];
+          std::snprintf(text, sizeof(text), "reach %.3f %.3f %.3f tilt %.3f %.3f", targets[i][0], targets[i][1],
+                        targets[i][2], targets[i][3], targets[i][4]);
+          task.primitive = rt::kPrimParse;
+          task.instruction = text;
+        }
         std::vector<uint8_t> bytes;
         {
           std::lock_guard<std::mutex> lock(b.m);
@@ -325,7 +336,7 @@ int Collect(const std::vector<std::string>& args) {
     std::fprintf(stderr,
                  "pathformer_calibrate collect: warning: %zu views spreading %.1f / %.1f deg: solve will refuse "
                  "this set (need %d views and %.0f / %.0f deg; tool-down reach poses turn about one axis only, "
-                 "add tilted views with --manual)\n",
+                 "add tilted poses [x, y, z, tilt_x_deg, tilt_y_deg] or views with --manual)\n",
                  set.views.size(), spread[0], spread[1], limits.min_views, limits.min_rotation_spread_deg,
                  limits.min_second_axis_spread_deg);
     return 1;

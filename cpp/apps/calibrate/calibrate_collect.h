@@ -38,8 +38,12 @@ class CommandFrameSource : public FrameSource {
   std::string command_;
 };
 
-// Reach targets (TCP, base frame, millimetres) from a YAML file `targets_mm: [[x, y, z], ...]`.
-Status LoadReachTargets(const std::string& path, std::vector<std::array<double, 3>>* targets_mm);
+// Reach targets from a YAML file `targets_mm: [[x, y, z], [x, y, z, tilt_x_deg, tilt_y_deg], ...]`:
+// the TCP (base frame, millimetres) and, optionally, the tool's tilt from pointing down (degrees
+// about the base x, then y axis; at most 45), which the daemon's tilted reach executes
+// ("reach X Y Z tilt A B"). Tool-down poses turn the flange about the vertical only; hand-eye
+// needs the tilted ones. Each entry: {x, y, z, tilt_x_deg, tilt_y_deg} (tilt 0 when not given).
+Status LoadReachTargets(const std::string& path, std::vector<std::array<double, 5>>* targets);
 
 // The mode's main: arguments after "collect". Exit status 0 / 1 / 2 as the tool's.
 int Collect(const std::vector<std::string>& args);

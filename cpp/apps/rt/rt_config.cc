@@ -193,6 +193,8 @@ Status LoadDaemonConfigYaml(const std::string& path, DaemonConfig* c) {
     PF_TRY(Read(n, "tracking_grace_s", &ks, &c->tracking_grace_s, path));
     PF_TRY(Read(n, "pace_lead_rad", &ks, &c->pace_lead_rad, path));
     PF_TRY(Read(n, "pace_min", &ks, &c->pace_min, path));
+    PF_TRY(Read(n, "settle_max_tcp_error_m", &ks, &c->settle_max_tcp_error_m, path));
+    PF_TRY(Read(n, "settle_max_joint_error_rad", &ks, &c->settle_max_joint_error_rad, path));
     PF_TRY(Read(n, "dry_run", &ks, &c->dry_run, path));
     PF_TRY(CheckUnknown(n, ks, path + " safety"));
   }
@@ -206,6 +208,12 @@ Status LoadDaemonConfigYaml(const std::string& path, DaemonConfig* c) {
   if (c->depth_stride < 1 || c->depth_stride > 16) return InvalidArgument(path + ": depth_stride outside [1, 16]");
   if (!(c->velocity_limit_scale > 0 && c->velocity_limit_scale <= 1)) return InvalidArgument(path + ": velocity_limit_scale outside (0, 1]");
   if (c->resume_after_states < 1) return InvalidArgument(path + ": resume_after_states must be >= 1");
+  if (!(c->settle_max_tcp_error_m > 0 && c->settle_max_tcp_error_m <= 0.1)) {
+    return InvalidArgument(path + ": settle_max_tcp_error_m outside (0, 0.1]");
+  }
+  if (!(c->settle_max_joint_error_rad >= 0.003 && c->settle_max_joint_error_rad <= 1)) {
+    return InvalidArgument(path + ": settle_max_joint_error_rad outside [0.003, 1]");
+  }
   return Status::Ok();
 }
 
@@ -281,6 +289,8 @@ std::string DumpConfig(const RtConfig& cfg) {
     << YAML::Key << "tracking_grace_s" << YAML::Value << d.tracking_grace_s
     << YAML::Key << "pace_lead_rad" << YAML::Value << d.pace_lead_rad
     << YAML::Key << "pace_min" << YAML::Value << d.pace_min
+    << YAML::Key << "settle_max_tcp_error_m" << YAML::Value << d.settle_max_tcp_error_m
+    << YAML::Key << "settle_max_joint_error_rad" << YAML::Value << d.settle_max_joint_error_rad
     << YAML::Key << "dry_run" << YAML::Value << d.dry_run << YAML::EndMap;
   e << YAML::EndMap;
   e << YAML::Key << "bus" << YAML::Value << YAML::BeginMap;

@@ -97,6 +97,13 @@ struct DaemonConfig {
   // path that falls behind does not leave the arm behind its stream; 0 = off.
   double pace_lead_rad = 0.12;
   double pace_min = 0.25;
+  // Arrival (pathformer/trajectory/arrival_check.h): where a move must end (before a grasp, a
+  // release, the end of a request), the arm is held at the final set-point until it settles (1 s
+  // at most); then the TCP must be within settle_max_tcp_error_m of the set-point's TCP and every
+  // joint within settle_max_joint_error_rad, else the request fails naming both. Loose enough for
+  // contact (fingers on an object, a place pressed onto a surface: millimetres).
+  double settle_max_tcp_error_m = 0.01;
+  double settle_max_joint_error_rad = 0.1;
   // Dry run (bring-up): plan and publish plan_t, never a joint command. A task ends with result
   // ok and the log "dry run: ..." after its plan; SendCommand refuses every command as well.
   bool dry_run = false;

@@ -21,6 +21,7 @@
 #include "pathformer/planning/planner.h"
 #include "pathformer/policy/embedded_model.h"
 #include "pathformer/policy/onnx_policy.h"
+#include "pathformer/trajectory/arrival_check.h"
 #include "pathformer/trajectory/tracking_monitor.h"
 #include "pathformer/trajectory/trajectory_timer.h"
 
@@ -83,6 +84,11 @@ Status Daemon::Init(const RtConfig& config) {
   // acceleration limit at its velocity limit.
   kc.max_pace_rate_per_s = d.max_acceleration_rad_s2 / std::max(d.max_velocity_rad_s, 1e-3);
   if (!(s = TrackingMonitor::Create(kc, &tracker_)).ok()) return Status(s.code(), "safety: " + s.message());
+  ArrivalCheck::Config ac;
+  ac.max_tcp_error_m = d.settle_max_tcp_error_m;
+  ac.max_joint_error_rad = d.settle_max_joint_error_rad;
+  arrival_ = std::make_unique<ArrivalCheck>();
+  if (!(s = ArrivalCheck::Create(*model_, ac, arrival_.get())).ok()) return Status(s.code(), "safety: " + s.message());
 
   OnnxPolicy::Config pc;
   pc.max_batch = d.max_beam_width;

@@ -50,6 +50,7 @@ class IkSolver;
 class CollisionChecker;
 class TrajectoryTimer;
 class TrackingMonitor;
+class ArrivalCheck;
 class JointSpacePlanner;
 class OnnxPolicy;
 class LatticeDecoder;
@@ -122,10 +123,17 @@ class Daemon {
                        const Eigen::Vector2d* target_xy_m, uint64_t map_version, bool* interrupted,
                        std::string* why);
   Status Gripper(int command, bool want_closed, int64_t request_id);
-  // Holds the last command until the measured joints agree with it (the arm has arrived).
+  // Holds the last command until the measured joints agree with it (settled), at most max_s; then
+  // an error unless the arm has arrived there (ArrivalCheck: the TCP within
+  // safety.settle_max_tcp_error_m, every joint within settle_max_joint_error_rad), which names the
+  // TCP and joint errors. Contact holds the arm millimetres off and passes; a move that did not
+  // happen (a stream the adapter dropped) does not.
   Status Settle(double max_s);
   // Straight vertical TCP move by dz_m from the last command (IK chain, timed, streamed).
   Status MoveVertical(double dz_m, int64_t request_id);
+  // The end of a tilted reach: the tool turned about the TCP by tilt_rad (about the base x, then
+  // y axis) from the last command, a joint-space move checked against the newest map.
+  Status TiltTool(const std::array<double, 2>& tilt_rad, int64_t request_id);
   // utime: the time the set-point is meant for (the schedule, not the send time, so that the
   // receiver's implied speeds are exact under scheduling jitter). Strictly increasing.
   Status SendCommand(const Vec6& q, const Vec6& qd, int gripper, int64_t utime);
@@ -155,6 +163,7 @@ class Daemon {
   std::unique_ptr<CollisionChecker> checker_;
   std::unique_ptr<TrajectoryTimer> timer_;
   std::unique_ptr<TrackingMonitor> tracker_;  // worker: the set-points streamed for this request
+  std::unique_ptr<ArrivalCheck> arrival_;     // worker: Settle's verdict
   int64_t tracked_js_us_ = 0;                 // worker: receipt time of the last state checked
   std::unique_ptr<OnnxPolicy> policy_;
   std::map<int, std::unique_ptr<LatticeDecoder>> decoders_;  // 0 = greedy, w = beam width w

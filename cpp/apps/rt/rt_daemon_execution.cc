@@ -7,6 +7,9 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <vector>
+
+#include <Eigen/Geometry>
 #include <thread>
 
 #include "log.h"
@@ -14,6 +17,7 @@
 #include "pathformer/kinematics/ik_solver.h"
 #include "pathformer/kinematics/robot_model.h"
 #include "pathformer/perception/occupancy_map.h"
+#include "pathformer/trajectory/arrival_check.h"
 #include "pathformer/planning/motion_planner.h"
 #include "pathformer/tasks/instruction.h"
 #include "pathformer/trajectory/trajectory_timer.h"
@@ -28,8 +32,18 @@ Status Daemon::Settle(double max_s) {
     const Abort a = CurrentAbort();
     if (a != Abort::kNone) return FailedPrecondition(AbortReason(a));
     JointStateMsg js;
-    if (JointState(&js, nullptr) && (js.q - last_cmd_q_).cwiseAbs().maxCoeff() < 0.003) return Status::Ok();
-    if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > max_s) return Status::Ok();
+    const bool have = JointState(&js, nullptr);
+    const ArrivalCheck::Report r = have ? arrival_->Check(last_cmd_q_, js.q) : ArrivalCheck::Report();
+    if (r.settled) return Status::Ok();
+    const double waited_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (waited_s > max_s) {
+      if (!have) return FailedPrecondition("settle: no joint state");
+      LogLine(r.ok ? "info" : "error", r.ok ? "settle_within_bounds" : "not_arrived")
+          .kv("tcp_error_mm", r.tcp_error_m * 1e3).kv("joint", r.joint + 1).kv("joint_error_rad", r.joint_error_rad)
+          .kv("waited_s", waited_s);
+      if (r.ok) return Status::Ok();  // held off by contact, or still creeping in: arrived
+      return FailedPrecondition("settle: " + arrival_->Describe(r, waited_s));
+    }
     Status s = SendCommand(last_cmd_q_, Vec6::Zero(), 0, base_utime + static_cast<int64_t>(i * dt * 1e6));
     if (!s.ok() || !(s = CheckTracking()).ok()) return s;
     std::this_thread::sleep_until(t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
@@ -54,6 +68,41 @@ Status Daemon::MoveVertical(double dz_m, int64_t request_id) {
   }
   MotionSegment seg;
   if (!(s = timer_->Time(q, &seg.trajectory)).ok()) return s;
+  bool interrupted = false;
+  std::string why;
+  TaskRequest none;
+  return StreamSegment(seg, request_id, none, /*target_xy_m=*/nullptr, 0, &interrupted, &why);
+}
+
+Status Daemon::TiltTool(const std::array<double, 2>& tilt_rad, int64_t request_id) {
+  if (tilt_rad[0] == 0.0 && tilt_rad[1] == 0.0) return Status::Ok();
+  Eigen::Isometry3d T;
+  Status s = model_->Forward(last_cmd_q_, &T);
+  if (!s.ok()) return s;
+  // Extrinsic rotations about base axes, applied at the TCP: it stays where the reach ended.
+  Eigen::Isometry3d goal = T;
+  goal.linear() = (Eigen::AngleAxisd(tilt_rad[1], Eigen::Vector3d::UnitY()) *
+                   Eigen::AngleAxisd(tilt_rad[0], Eigen::Vector3d::UnitX())).toRotationMatrix() * T.linear();
+  Vector6d q_goal;
+  IkSolver::Report rep;
+  s = ik_->SolvePose(goal, last_cmd_q_, &q_goal, &rep);
+  if (!s.ok() || rep.pos_err_m > cfg_.daemon.tcp_tolerance_m) return NoSolution("no IK for the tilted tool here");
+  // A tilt of at most 45 deg is a wrist motion; a far IK branch (an elbow flip) is not a tilt.
+  const double span = (q_goal - last_cmd_q_).cwiseAbs().maxCoeff();
+  if (span > 1.6) return NoSolution("the tilted tool needs a " + std::to_string(span) + " rad joint motion here");
+  const int n = std::max(1, static_cast<int>(std::ceil(span / 0.02)));
+  std::vector<Vector6d> q;
+  for (int i = 0; i <= n; ++i) q.push_back(last_cmd_q_ + (q_goal - last_cmd_q_) * (static_cast<double>(i) / n));
+  const MapSnapshot snap = Snapshot();
+  if (!(s = checker_->SetEnvironment(snap.tree, map_->T_base_map())).ok()) return s;
+  PathReport path;
+  s = checker_->CheckSampledPath(q, &path);
+  if (s.code() == StatusCode::kCollision) return Status(s.code(), "the tilted tool would collide: " + s.message());
+  if (!s.ok()) return s;
+  MotionSegment seg;
+  if (!(s = timer_->Time(q, &seg.trajectory)).ok()) return s;
+  LogLine("info", "tilt").kv("request", request_id).kv("x_deg", tilt_rad[0] * 57.29577951308232)
+      .kv("y_deg", tilt_rad[1] * 57.29577951308232).kv("joint_span_rad", span);
   bool interrupted = false;
   std::string why;
   TaskRequest none;

@@ -205,7 +205,7 @@ Status StepParser::ParseCoordinates(std::array<double, 3>* target_m) {
       unit[axis] = UnitToMetres(Peek());
       ++i_;
       Accept(",");
-    } else if (!AtEnd() && std::isalpha(static_cast<unsigned char>(Peek()[0])) && !In(Peek(), {"x", "y", "z"})) {
+    } else if (!AtEnd() && std::isalpha(static_cast<unsigned char>(Peek()[0])) && !In(Peek(), {"x", "y", "z", "tilt"})) {
       return Error("unknown unit '" + Peek() + "' (mm, cm, m)");
     }
     if (n == 3 && !tagged) break;
@@ -242,6 +242,17 @@ Status StepParser::ParseReach(Primitive* p) {
   p->target_m = {0, 0, 0};
   Status s = ParseCoordinates(&p->target_m);
   if (!s.ok()) return s;
+  if (Accept("tilt")) {  // "tilt A B": degrees about the base x, then y axis
+    for (int k = 0; k < 2; ++k) {
+      double deg = 0;
+      if (AtEnd() || !ParseDecimal(Peek(), &deg)) return Error("tilt needs two angles in degrees ('tilt 20 -10')");
+      ++i_;
+      Accept("deg");
+      const double rad = deg * 3.14159265358979323846 / 180.0;
+      if (!std::isfinite(rad) || std::fabs(rad) > kMaxToolTiltRad + 1e-12) return Error("tilt out of range (at most 45 deg)");
+      p->tool_tilt_rad[k] = rad;
+    }
+  }
   if (!AtEnd()) return Error("did not understand '" + Join(w_, i_, w_.size()) + "' after the target");
   return Status::Ok();
 }
@@ -600,7 +611,14 @@ std::string DescribeInstruction(const Instruction& ins) {
             if (p.target_m[k] != 0) parts += (parts.empty() ? "" : " ") + std::string(names[k]) + "=" + Mm(p.target_m[k]);
           out += "reach(rel " + parts + ")";
         } else {
-          out += "reach(" + Mm(p.target_m[0]) + "," + Mm(p.target_m[1]) + "," + Mm(p.target_m[2]) + ")";
+          out += "reach(" + Mm(p.target_m[0]) + "," + Mm(p.target_m[1]) + "," + Mm(p.target_m[2]);
+          if (p.tool_tilt_rad[0] != 0 || p.tool_tilt_rad[1] != 0) {
+            char b[64];
+            std::snprintf(b, sizeof(b), " tilt %.1f,%.1f", p.tool_tilt_rad[0] * 180.0 / 3.14159265358979323846,
+                          p.tool_tilt_rad[1] * 180.0 / 3.14159265358979323846);
+            out += b;
+          }
+          out += ")";
         }
         break;
       case PrimitiveKind::kPick: out += "pick(" + DescribeRef(p.what) + ")"; break;

@@ -190,6 +190,7 @@ Status TaskBuilder::Build(const Instruction& ins, const std::vector<Detection>& 
       if (!Free(free, c)) return OutOfRange("reach target is outside the workspace or blocked");
       req.waypoints.push_back({c, kPhaseReach, ""});
       req.exact_target_m = target_m;
+      req.tool_tilt_rad = p.tool_tilt_rad;
       last = c;
     } else if (p.kind == PrimitiveKind::kPick) {
       const Detection* d = nullptr;

@@ -111,6 +111,16 @@ class XarmAdapter:
         self._next_rearm_s = 0.0        # after a failed readying, wait before the next try
         self._stop_ev = threading.Event()
         self._stop_reason = ""
+        # Connection epochs: a stop is requested for the connection of its time. One requested
+        # before a reconnect (its call may block on the dead connection for the SDK's 2 s) is
+        # superseded by the reconnect's own stop, never sent on the new connection afterwards,
+        # where it would stop a controller that was readied meanwhile.
+        self._conn_epoch = 0
+        self._stop_epoch = 0
+        self._stop_busy_epoch: int | None = None   # the epoch of the stop call in flight
+        self._latched_at_s = 0.0        # when the latch was set
+        self._cause_gone_s = 0.0        # when a stop's cause last went away (clear, reconnect, fresh reports)
+        self._stream_start_rx_s = -1e9  # arrival of the newest command that followed rearm_silence_ms of silence
         self._clear_ev = threading.Event()
         # Latch: None = armed; else why motion is stopped. Written by any thread (one assignment).
         self.latched: str | None = "starting"
@@ -151,9 +161,11 @@ class XarmAdapter:
     def _latch(self, reason: str, state: int, text: str, error: str = "", stop_controller: bool = True) -> None:
         """Stops the stream (and the controller, through the stop thread) and records why."""
         self.latched = reason
+        self._latched_at_s = time.monotonic()
         self.streaming = False
         if stop_controller:
             self._stop_reason = reason
+            self._stop_epoch = self._conn_epoch
             self._stop_ev.set()
         self._event(reason, state, text, error)
 
@@ -170,6 +182,8 @@ class XarmAdapter:
             if self.streaming and not e.reason.startswith("auth_"):
                 self._latch("command_rejected", STATE_ERROR, f"stream stopped: {e}", str(e), stop_controller=False)
             return
+        if now - self._last_rx_s >= self.acfg.rearm_silence_ms * 1e-3:
+            self._stream_start_rx_s = now       # a new stream: the sender paused before it
         self._last_rx_s = now
         with self._mail_lock:
             self._mail = c
@@ -183,6 +197,7 @@ class XarmAdapter:
             t_rx = time.monotonic()
             self.estop_engaged = True
             self.latched, self.streaming = "estop", False
+            self._latched_at_s = t_rx
             code = self._stop_controller(self.estop_arm)
             self.counters["stops"] += 1
             self.events.append({"t_mono": round(t_rx, 6), "event": "stop_sent", "reason": "estop", "code": code,
@@ -248,6 +263,7 @@ class XarmAdapter:
                                 f"{self.fresh.timeout_s * 1e3:.0f} ms)")
                 elif self._stale_tripped and self.fresh.fresh(now):
                     self._stale_tripped = False
+                    self._cause_gone_s = now
                     self._event("report_fresh", STATE_IDLE, "reports fresh again; waiting for a new command stream")
                 if self.inflight.blocked(now) and not self._block_tripped:
                     self._block_tripped = True
@@ -267,8 +283,20 @@ class XarmAdapter:
             if not self._stop_ev.wait(0.05):
                 continue
             self._stop_ev.clear()
+            epoch = self._stop_epoch
             t0 = time.monotonic()
-            code = self._stop_controller()
+            if epoch != self._conn_epoch:
+                # Requested on a connection that has since been replaced: the reconnect sent its
+                # own stop, and the controller may have been readied after it.
+                self.counters["stops_superseded"] += 1
+                self.events.append({"t_mono": round(t0, 6), "event": "stop_superseded", "reason": self._stop_reason,
+                                    "epoch": epoch, "now_epoch": self._conn_epoch})
+                continue
+            self._stop_busy_epoch = epoch
+            try:
+                code = self._stop_controller()
+            finally:
+                self._stop_busy_epoch = None
             self.counters["stops"] += 1
             if len(self.events) < 10_000:
                 self.events.append({"t_mono": round(t0, 6), "event": "stop_sent", "reason": self._stop_reason,
@@ -334,7 +362,18 @@ class XarmAdapter:
                 self.arm = self._open(enable_report=True)
                 self.stop_arm = self._open(enable_report=False)
                 self.estop_arm = self._open(enable_report=False)
+                self._conn_epoch += 1
+                if self.counters["connects"]:
+                    # The stop that the lost connection could not carry: whatever the controller
+                    # did meanwhile, it is stopped now, before anything is readied (servo thread,
+                    # the new main connection: the stop thread may still wait on the old one).
+                    t0 = time.monotonic()
+                    code = int(self.arm.set_state(STATE_STOP))
+                    self.counters["stops"] += 1
+                    self.events.append({"t_mono": round(t0, 6), "event": "stop_sent", "reason": "reconnect",
+                                        "code": code, "ms": round((time.monotonic() - t0) * 1e3, 2)})
                 self.connected = True
+                self._cause_gone_s = time.monotonic()
                 self.counters["connects"] += 1
                 self._event("connected", STATE_IDLE, f"{self.ip}, version {self.version!r}, attempt {attempt}; "
                                                      "waiting for a command stream")
@@ -376,6 +415,7 @@ class XarmAdapter:
             self.arm.clean_warn()
             code, ew = self.arm.get_err_warn_code()
             self.controller_error = int(ew[0]) if code == 0 else self.controller_error
+        self._cause_gone_s = time.monotonic()
         self._event("cleared", STATE_IDLE, "stop cleared; waiting for a new command stream" if not self.controller_error
                     else "clear requested but the controller still reports an error",
                     describe_error(self.controller_error) if self.controller_error else "")
@@ -387,15 +427,21 @@ class XarmAdapter:
             self._latch("controller_error", STATE_ERROR, "streaming stopped", describe_error(self.controller_error),
                         stop_controller=False)
 
-    def _try_rearm(self, now: float) -> bool:
+    def _try_rearm(self, now: float, stream_started: bool = False) -> bool:
         """Readies the controller again once the stop's cause is gone and the command stream has
-        been silent for rearm_silence_ms (the aborted trajectory is over). Called while no command
-        waits, so the next stream is not delayed by the readying calls (which take tens of ms and
-        would make its first commands stale). Readying is not motion: the arm moves only on the
-        next servo_j, which must start near the measured angles (guard: lead)."""
-        if now - self._last_rx_s < self.acfg.rearm_silence_ms * 1e-3 or now < self._next_rearm_s:
+        been silent for rearm_silence_ms (the aborted trajectory is over), or (stream_started) a
+        stream that began after that silence and after the cause went away is arriving. Called
+        while no command waits where it can, so that the next stream is not delayed by the
+        readying calls (tens of ms). Readying is not motion: the arm moves only on the next
+        servo_j, which must start near the measured angles (guard: lead). Never while a stop for
+        this connection is pending or in flight: it would undo the readying."""
+        if now < self._next_rearm_s:
+            return False
+        if not stream_started and now - self._last_rx_s < self.acfg.rearm_silence_ms * 1e-3:
             return False
         if self.estop_engaged or self.controller_error or not self.fresh.fresh(now) or self.inflight.since_s is not None:
+            return False
+        if self._stop_ev.is_set() or self._stop_busy_epoch == self._conn_epoch:
             return False
         why = self._ready()
         if why:
@@ -461,6 +507,7 @@ class XarmAdapter:
                 self.streaming = False
                 if self.latched is None:
                     self.latched = "connection_lost"
+                    self._latched_at_s = time.monotonic()
                 self._connect()
                 continue
             self._mail_ev.wait(period)
@@ -487,6 +534,13 @@ class XarmAdapter:
                     self._poll_error()
                 continue
             if self.latched is not None:
+                # A stream that began after the stop's cause went away (and after a silence of
+                # rearm_silence_ms): ready the controller now rather than drop the whole stream
+                # (a task right after a reconnect would otherwise go nowhere). This command is
+                # old by the readying's tens of ms; the stream's next one is the first servo_j.
+                started = self._stream_start_rx_s
+                if started > max(self._latched_at_s, self._cause_gone_s) and self._try_rearm(now, stream_started=True):
+                    self.counters["rearmed_on_stream_start"] += 1
                 self.counters["dropped_while_stopped"] += 1
                 continue
             self._servo_once(c)

@@ -1,5 +1,6 @@
 #include "pathformer/tasks/instruction.h"
 
+#include <cmath>
 #include <cstdio>
 
 #include <gtest/gtest.h>
@@ -97,6 +98,28 @@ TEST(Instruction, PhrasingTable) {
   EXPECT_GE(n[0] + n[1], 150);
   EXPECT_GE(n[1], 40);
   EXPECT_GE(ok[1], n[1] * 9 / 10);
+}
+
+// A tilted reach (calibration views): degrees about the base x, then y axis; at most 45 deg;
+// relative moves and other tasks take no tilt.
+TEST(Instruction, ATiltedReach) {
+  Instruction ins;
+  ASSERT_TRUE(ParseInstruction("reach 300 0 250 tilt 20 -10", &ins).ok());
+  ASSERT_EQ(ins.steps.size(), 1u);
+  EXPECT_DOUBLE_EQ(ins.steps[0].target_m[0], 0.3);
+  EXPECT_NEAR(ins.steps[0].tool_tilt_rad[0], 20 * M_PI / 180, 1e-12);
+  EXPECT_NEAR(ins.steps[0].tool_tilt_rad[1], -10 * M_PI / 180, 1e-12);
+  EXPECT_EQ(DescribeInstruction(ins), "reach(300,0,250 tilt 20.0,-10.0)");
+  ASSERT_TRUE(ParseInstruction("reach 300 0 250", &ins).ok());
+  EXPECT_EQ(ins.steps[0].tool_tilt_rad[0], 0.0);
+  EXPECT_EQ(DescribeInstruction(ins), "reach(300,0,250)");
+  for (const char* bad : {"reach 300 0 250 tilt 50 0", "reach 300 0 250 tilt 20", "reach 300 0 250 tilt x y",
+                          "reach 300 0 250 tilt 10 10 10", "move up 20 mm tilt 10 10", "pick the cup tilt 10 10"}) {
+    Status s = ParseInstruction(bad, &ins);
+    EXPECT_FALSE(s.ok()) << bad;
+  }
+  Status s = ParseInstruction("reach 300 0 250 tilt 50 0", &ins);
+  EXPECT_NE(s.message().find("45 deg"), std::string::npos) << s.message();
 }
 
 // Nothing a user can type crashes the parser or leaves a half-filled instruction.

@@ -25,6 +25,8 @@ namespace pathformer {
 
 enum class PrimitiveKind { kReach, kPick, kPlace };
 
+constexpr double kMaxToolTiltRad = 0.7854;  // 45 deg: a tilted reach (calibration views), no more
+
 // Directions are the speaker's (TaskBuilderConfig::viewer_forward_xy): front is towards the
 // speaker, back away from them, left / right as they see it. kNearest / kFarthest: from the robot.
 enum class Side { kNone, kLeft, kRight, kFront, kBack, kNearest, kFarthest };
@@ -48,6 +50,10 @@ struct Primitive {
   // speaker's frame from where the TCP is. kPlace kAt: the base-frame spot, metres.
   std::array<double, 3> target_m{{0, 0, 0}};
   bool relative = false;
+  // kReach, absolute targets only ("reach 300 0 250 tilt 20 -10", degrees): the tool is turned
+  // from pointing straight down by tool_tilt_rad[0] about the base x axis, then tool_tilt_rad[1]
+  // about the base y axis, about the TCP (it stays at the target). |tilt| <= kMaxToolTiltRad.
+  std::array<double, 2> tool_tilt_rad{{0, 0}};
   std::string object;        // kPick: what.label ("" for "an object")
   ObjectRef what;            // kPick: the object with its qualifiers
   // kPlace: "container", "table", "target" (kAt), an object label to place onto / into, or

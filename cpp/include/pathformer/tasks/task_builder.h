@@ -34,6 +34,7 @@ struct TaskRequest {
   int task_id = 0;
   std::vector<Waypoint> waypoints;
   std::optional<std::array<double, 3>> exact_target_m;  // reach: the millimetre target itself
+  std::array<double, 2> tool_tilt_rad{{0, 0}};          // reach: Primitive::tool_tilt_rad at the end
   std::string target_label;
   std::string destination;
   // The place spot chosen with an occupied mask has something under the carried object's
