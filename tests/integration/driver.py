@@ -779,6 +779,9 @@ def suite_events(rig: Rig) -> dict:
     return res
 
 
+TILTED_COLLECT_VIEWS = 12   # solve needs 10; two to spare for a pose the daemon refuses
+
+
 def suite_calibcollect(rig: Rig) -> dict:
     """pathformer_calibrate collect through the daemon: reach requests, the twin's joint states, and
     images rendered at those states by calib_render snapshot (eye-in-hand: the camera on the flange,
@@ -836,6 +839,40 @@ def suite_calibcollect(rig: Rig) -> dict:
                        capture_output=True, text=True, timeout=120)
     check("solve refuses the set as too similar and writes nothing",
           s.returncode == 1 and "too similar" in s.stderr and not (out / "ext.yaml").exists(), stderr=s.stderr.strip())
+    # Tilted poses (tests/data/calib_poses_eye_in_hand.yaml, made by pathformer.sim.calib_poses):
+    # the daemon's tilted reach ("reach X Y Z tilt A B"); this set solves and recovers the flange
+    # camera of the twin.
+    tilted = yaml.safe_load((REPO / "tests" / "data" / "calib_poses_eye_in_hand.yaml").read_text())["targets_mm"]
+    tilted = tilted[:TILTED_COLLECT_VIEWS]
+    (out / "tilted.yaml").write_text(json.dumps({"targets_mm": tilted}))
+    t0 = time.monotonic()
+    p2 = subprocess.run([str(cal), "collect", "--poses", str(out / "tilted.yaml"), "--out", str(out / "run_tilted"),
+                         *p.args[6:]], env=rig.env, capture_output=True, text=True, timeout=900)
+    log("collect tilted", f"exit {p2.returncode} in {time.monotonic() - t0:.1f}s", p2.stdout.strip(),
+        p2.stderr.strip()[-2000:])
+    vpath = out / "run_tilted" / "views.yaml"
+    views2 = yaml.safe_load(vpath.read_text())["views"] if vpath.exists() else []
+    tilt_err = []
+    for v in views2:   # the tool axis of each view's joint state against its pose's tilted "down"
+        T, _, _ = robot.forward_kinematics(chain, np.array(v["joints_rad"]))
+        best = min(tilted, key=lambda t: float(np.linalg.norm(T[0, :3, 3] * 1000.0 - np.array(t[:3]))))
+        a, b = np.radians(best[3]), np.radians(best[4])
+        want = np.array([-np.sin(b) * np.cos(a), np.sin(a), -np.cos(b) * np.cos(a)])   # Ry(b) Rx(a) (0, 0, -1)
+        tilt_err.append(float(np.degrees(np.arccos(np.clip(np.dot(T[0, :3, 2], want), -1.0, 1.0)))))
+    check("collect captured the tilted poses (>= 10 views, exit 0)", len(views2) >= 10 and p2.returncode == 0,
+          views=len(views2), rc=p2.returncode, stdout=p2.stdout.strip()[-300:])
+    check("each tilted view's tool axis is its pose's tilt (<= 1 deg)", bool(tilt_err) and max(tilt_err) <= 1.0,
+          tool_axis_error_deg=[round(e, 2) for e in tilt_err])
+    s2 = subprocess.run([str(cal), "solve", "--views", str(vpath), "--out", str(out / "ext_tilted.yaml")],
+                        capture_output=True, text=True, timeout=300)
+    truth = out / "truth_eye_in_hand.yaml"
+    truth.write_text(yaml.safe_dump({"setup": "eye_in_hand",
+                                     "T_flange_camera": calib_render._pose_dict(calib_render.flange_camera_pose(cfg))}))
+    cmp_ = calib_render.compare(truth, out / "ext_tilted.yaml") if s2.returncode == 0 else {}
+    check("solve accepts the tilted set and recovers the flange camera (2 mm, 0.2 deg)",
+          s2.returncode == 0 and cmp_.get("translation_error_mm", 1e9) <= 2.0 and cmp_.get("rotation_error_deg", 1e9) <= 0.2,
+          rc=s2.returncode, stderr=s2.stderr.strip()[-300:], compare=cmp_)
+    res["figures"] = {"tilted_views": len(views2), "tilted_compare": cmp_, "tilted_collect_s": round(time.monotonic() - t0, 1)}
     rig.stop_twin()
     return res
 

@@ -297,6 +297,7 @@ def test_adapter_against_the_standin_through_the_sdk(tmp_path):
     # Another arm type and garbage: refused with a reason, exit 3, not one servo_j.
     assert res["wrong_arm"]["rc"] == 3 and "not a Lite 6" in res["wrong_arm"]["error"], res
     assert res["garbage_version"]["rc"] == 3, res
+    assert res["old_firmware"]["rc"] == 3 and "older than the required 2.0.0" in res["old_firmware"]["error"], res
     assert res["servo_j_after_refusals"] == 0
     assert res["connected"]
     assert res["joint_state_hz"] >= 20, res                 # 100 Hz report; a loaded 2-core machine halves it
@@ -307,6 +308,8 @@ def test_adapter_against_the_standin_through_the_sdk(tmp_path):
                    "wrong_type"):
         assert res["counters"].get(f"rejected:{reason}", 0) >= 1, (reason, res["counters"])
     assert res["after_bad_moved_rad"] == pytest.approx(-0.06, abs=0.01), res
+    # LCM silence while streaming (every stream here pauses for 0.35 s): a hold, not a stop.
+    assert res["counters"].get("holds", 0) >= 3, res["counters"]
     # Commands without the daemon's key: none moved the arm, each kind counted by its reason.
     assert res["forged_commands_moved_rad"] < 1e-4, res
     for reason in ("unauthenticated", "unknown_key", "bad_tag", "replayed"):

@@ -122,7 +122,8 @@ def main():
     ctl = ControlClient(timeout_s=90)
     try:
         # 1. Another arm type, then garbage: refused, exit 3, a status that says why, no servo_j.
-        for name, text in (("wrong_arm", "6,3,XS1305A000001,AC1303A000001,v2.6.0"), ("garbage_version", "\x01\x02zz")):
+        for name, text in (("wrong_arm", "6,3,XS1305A000001,AC1303A000001,v2.6.0"), ("garbage_version", "\x01\x02zz"),
+                           ("old_firmware", "6,9,LI1006A000001,AC1303A000001,v1.9.9")):
             ctl.send("version", text=text)
             t0 = time.monotonic()
             p = adapter(out, name, "--duration-s", "30")

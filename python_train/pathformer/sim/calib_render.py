@@ -61,6 +61,11 @@ class RenderConfig:
     board_margin_px: int = 100          # the white border pathformer_calibrate board drew
     board_px_per_square: int = 200
     board_offset_m: float = 0.075       # eye_to_hand: board plane along link6 z (past the 0.07 m fingers)
+    # eye_to_hand: "tool" = the board's face along the flange z axis (the tool's direction); "back"
+    # = facing back along -z on a bracket board_side_offset_m beside the flange axis (seen from
+    # above while the tool points down or tilts: the tilted reach poses of calib_poses).
+    board_facing: str = "tool"
+    board_side_offset_m: float = 0.22
     board_centre_m: tuple[float, float, float] = (0.30, 0.0, 0.0005)  # eye_in_hand: on the table top
     # eye_in_hand: camera on link6, beside the gripper, looking along the flange z axis tilted 10 deg.
     flange_camera_m: tuple[float, float, float] = (0.0, -0.055, 0.03)
@@ -125,7 +130,12 @@ def build_model(cfg: RenderConfig, board_png: bytes, camera: CameraConfig):
     fovy = math.degrees(2.0 * math.atan((cfg.height / 2.0) / fx))
     if cfg.setup == "eye_to_hand":
         flange = next(b for b in root.iter("body") if b.get("name") == FLANGE_BODY)
-        ET.SubElement(flange, "geom", pos=_fmt([0, 0, cfg.board_offset_m]), **plane)
+        if cfg.board_facing == "back":
+            ET.SubElement(flange, "geom", pos=_fmt([cfg.board_side_offset_m, 0, 0]), quat="0 1 0 0", **plane)
+        elif cfg.board_facing == "tool":
+            ET.SubElement(flange, "geom", pos=_fmt([0, 0, cfg.board_offset_m]), **plane)
+        else:
+            raise ValueError(f"board_facing must be tool or back, not {cfg.board_facing!r}")
         R = look_at_rotation(camera.position_m, camera.look_at_m)
         ET.SubElement(world, "camera", name="calib_cam", pos=_fmt(camera.position_m),
                       quat=_fmt(_quat_wxyz(R @ _OPTICAL_TO_MJ)), fovy=repr(fovy))
@@ -228,8 +238,10 @@ class _Scene:
         return True
 
 
-def render(cfg: RenderConfig, board_png_path: Path, out: Path) -> dict:
-    """Renders cfg.views accepted views into `out`; returns the summary (also in truth.yaml)."""
+def render(cfg: RenderConfig, board_png_path: Path, out: Path, poses: list | None = None) -> dict:
+    """Renders cfg.views accepted views into `out` (or one per joint vector of `poses`, each of
+    which must pass the visibility test: calib_poses' tilted set); returns the summary (also in
+    truth.yaml)."""
     import mujoco
     import yaml
     from PIL import Image
@@ -248,13 +260,16 @@ def render(cfg: RenderConfig, board_png_path: Path, out: Path) -> dict:
     renderer = mujoco.Renderer(model, cfg.height, cfg.width)
     scene_opt = mujoco.MjvOption()
     views, draws = [], 0
-    while len(views) < cfg.views:
+    n_views = cfg.views if poses is None else len(poses)
+    while len(views) < n_views:
         draws += 1
         if draws > cfg.max_draws:
             raise RuntimeError(f"only {len(views)} acceptable views in {cfg.max_draws} draws")
-        q = rng.uniform(scene.lo, scene.hi)
+        q = rng.uniform(scene.lo, scene.hi) if poses is None else np.asarray(poses[len(views)], float)
         scene.set_q(q)
         if not scene.acceptable():
+            if poses is not None:
+                raise ValueError(f"pose {len(views)} does not show the board to the camera")
             continue
         renderer.update_scene(scene.d, camera=scene.cam, scene_option=scene_opt)
         rgb = renderer.render()
@@ -358,6 +373,7 @@ def main(argv=None) -> int:
     r = sub.add_parser("render", help="render calibration views of the twin")
     r.add_argument("--board", required=True, help="board PNG from `pathformer_calibrate board`")
     r.add_argument("--out", required=True)
+    r.add_argument("--poses", help="render these joint vectors (joints_rad of a calib_poses file) instead of random ones")
     for f in dataclasses.fields(RenderConfig):
         if f.type in ("int", "float", "str"):
             r.add_argument("--" + f.name.replace("_", "-"), type={"int": int, "float": float, "str": str}[f.type],
@@ -380,7 +396,11 @@ def main(argv=None) -> int:
         if args.cmd == "render":
             kw = {f.name: getattr(args, f.name) for f in dataclasses.fields(RenderConfig)
                   if f.type in ("int", "float", "str")}
-            truth = render(RenderConfig(**kw), Path(args.board), Path(args.out))
+            poses = None
+            if args.poses:
+                import yaml
+                poses = yaml.safe_load(Path(args.poses).read_text())["joints_rad"]
+            truth = render(RenderConfig(**kw), Path(args.board), Path(args.out), poses)
             print(json.dumps({"out": args.out, **truth}))
             return 0
         if args.cmd == "snapshot":
