@@ -26,6 +26,10 @@ printf 'targets_mm: [[200, 0, .nan]]\n' > "$WORK/nan.yaml"
 expect 1 "targets_mm\[0\]\[2\] is not a finite number" -- "$CAL" collect --poses "$WORK/nan.yaml" --out "$WORK/a" --capture-cmd true $K
 printf 'targets_mm: [[200, 0]]\n' > "$WORK/short.yaml"
 expect 1 "must be \[x, y, z\]" -- "$CAL" collect --poses "$WORK/short.yaml" --out "$WORK/a" --capture-cmd true $K
+printf 'targets_mm: [[200, 0, 150, 10]]\n' > "$WORK/four.yaml"
+expect 1 "or \[x, y, z, tilt_x_deg, tilt_y_deg\]" -- "$CAL" collect --poses "$WORK/four.yaml" --out "$WORK/a" --capture-cmd true $K
+printf 'targets_mm: [[200, 0, 150], [200, 0, 150, 50, 0]]\n' > "$WORK/steep.yaml"
+expect 1 "targets_mm\[1\]: a tilt is at most 45 deg" -- "$CAL" collect --poses "$WORK/steep.yaml" --out "$WORK/a" --capture-cmd true $K
 printf 'targets_mm: [[200, 0, 150]]\n' > "$WORK/one.yaml"
 expect 1 "key file .*cmd.key is missing" -- "$CAL" collect --poses "$WORK/one.yaml" --out "$WORK/a" --capture-cmd true \
     --timeout-s 1 $K
