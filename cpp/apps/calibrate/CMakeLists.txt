@@ -12,7 +12,7 @@ if(PATHFORMER_BUILD_TESTS AND PATHFORMER_PYTHON)
            COMMAND sh ${PROJECT_SOURCE_DIR}/tests/calibration/twin_calibration.sh
                    $<TARGET_FILE:pathformer_calibrate> ${PATHFORMER_PYTHON} ${PROJECT_SOURCE_DIR}
                    ${CMAKE_CURRENT_BINARY_DIR}/calibration_twin)
-  set_tests_properties(calibration_twin PROPERTIES TIMEOUT 180)
+  set_tests_properties(calibration_twin PROPERTIES TIMEOUT 300)  # four rendered sets: 96 s at load 8
 endif()
 
 # collect's input edge (no daemon needed: in-process LCM).
