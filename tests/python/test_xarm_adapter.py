@@ -323,14 +323,15 @@ def test_adapter_against_the_standin_through_the_sdk(tmp_path):
     assert res["estop_to_state4_ms"] is not None and res["estop_to_state4_ms"] < 100.0, res
     assert res["moved_while_estopped_rad"] < 1e-4, res
     assert res["moved_after_clear_rad"] == pytest.approx(0.04, abs=0.01), res
-    # A dropped connection: reconnected, and the first stream afterwards moves the arm (unless a
-    # report gap of the loaded machine stopped it, which the trip list shows); no stop reached the
-    # controller after it was readied again.
+    # A dropped connection: reconnected, the controller left stopped until a new stream starts,
+    # and that first stream moves the arm (unless a report gap of the loaded machine stopped it,
+    # which the trip list shows); no stop reached the controller during it.
     assert res["reconnected_s"] is not None and res["reconnected_s"] < 10, res
-    assert res["state4_after_armed"] == 0, res
+    assert res["state_before_next_stream"] == 4, res
     if not res["trip_after_reconnect"]:
         assert res["moved_after_reconnect_rad"] == pytest.approx(0.06, abs=0.01), res
-    assert res["counters"].get("stops_superseded", 0) + res["counters"].get("stops", 0) >= 1, res["counters"]
+        assert res["state4_during_next_stream"] == 0, res
+        assert res["counters"].get("rearmed_on_stream_start", 0) >= 1, res["counters"]
     assert res["nan_joint_states"] == 0
     assert res["malformed_estop_stops"]
     assert res["adapter_rc"] == 0

@@ -311,8 +311,8 @@ def main():
         th.join()
         back = bus.wait_status(ADAPTER_PREFIX + "connected:", 20, since=t_d)
         res["reconnected_s"] = back and round(back[0] - t_d, 2)
-        armed = bus.wait_status(ADAPTER_PREFIX + "armed", 10, since=back[0]) if back else None
         time.sleep(2.5)                  # past the SDK's 2 s timeout of a call stuck on the old connection
+        res["state_before_next_stream"] = ctl.send("stats")["state"]     # stopped: nothing asked for motion
         t_s = time.monotonic()
         qa = bus.q()
         stream(30, 0.002)
@@ -321,7 +321,7 @@ def main():
                                            and ("report_stale" in m.log or "servo_blocked" in m.log)]
         res["moved_after_reconnect_rad"] = round(float(bus.q()[0] - qa[0]), 4)
         s = ctl.send("stats")
-        res["state4_after_armed"] = sum(x >= armed[0] for x in s["state4_s"]) if armed else None
+        res["state4_during_next_stream"] = sum(x >= t_s for x in s["state4_s"])
 
         p.send_signal(signal.SIGTERM)
         res["adapter_rc"] = p.wait(timeout=20)

@@ -26,8 +26,10 @@ command, lost connection) no command reaches the arm until (a) the cause is gone
 controller error need a clear: estop_t engage=false, e.g. `pathformer_cmd clear`) and (b) the
 command stream has been silent for rearm_silence_ms (the aborted trajectory is over); then the
 controller is readied (state 0, no motion) and (c) the next stream must start within max_lead_rad
-of where the arm is. A reconnect never resumes motion by itself: commands of the trajectory that
-was interrupted are dropped until that trajectory has ended.
+of where the arm is. A reconnect never resumes motion by itself: it sends the stop the lost
+connection could not carry and leaves the controller stopped until a new stream starts (after
+rearm_silence_ms of silence), which readies it; commands of the trajectory that was interrupted
+are dropped until that trajectory has ended.
 LCM silence while streaming (command_timeout_ms of config/lcm_channels.yaml) -> hold: the arm
 stays at its last set-point (servo mode runs only the newest command); a hold is not a stop, the
 next command is checked as usual and continues the stream.
@@ -121,6 +123,9 @@ class XarmAdapter:
         self._latched_at_s = 0.0        # when the latch was set
         self._cause_gone_s = 0.0        # when a stop's cause last went away (clear, reconnect, fresh reports)
         self._stream_start_rx_s = -1e9  # arrival of the newest command that followed rearm_silence_ms of silence
+        # After a reconnect the controller stays stopped (state 4) until a new command stream
+        # starts; only then is it readied (never on silence alone: nothing asked for motion).
+        self._stopped_until_stream = False
         self._clear_ev = threading.Event()
         # Latch: None = armed; else why motion is stopped. Written by any thread (one assignment).
         self.latched: str | None = "starting"
@@ -372,6 +377,7 @@ class XarmAdapter:
                     self.counters["stops"] += 1
                     self.events.append({"t_mono": round(t0, 6), "event": "stop_sent", "reason": "reconnect",
                                         "code": code, "ms": round((time.monotonic() - t0) * 1e3, 2)})
+                    self._stopped_until_stream = True
                 self.connected = True
                 self._cause_gone_s = time.monotonic()
                 self.counters["connects"] += 1
@@ -437,7 +443,8 @@ class XarmAdapter:
         this connection is pending or in flight: it would undo the readying."""
         if now < self._next_rearm_s:
             return False
-        if not stream_started and now - self._last_rx_s < self.acfg.rearm_silence_ms * 1e-3:
+        if not stream_started and (self._stopped_until_stream or
+                                   now - self._last_rx_s < self.acfg.rearm_silence_ms * 1e-3):
             return False
         if self.estop_engaged or self.controller_error or not self.fresh.fresh(now) or self.inflight.since_s is not None:
             return False
@@ -450,6 +457,7 @@ class XarmAdapter:
             self._event("rearm_failed", STATE_ERROR, why)
             return False
         self.guard.new_stream()
+        self._stopped_until_stream = False
         self.latched = None
         self._stale_tripped = False
         self._event("armed", STATE_IDLE, "controller ready; waiting for a new command stream")
