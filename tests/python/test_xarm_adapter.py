@@ -327,11 +327,13 @@ def test_adapter_against_the_standin_through_the_sdk(tmp_path):
     # and that first stream moves the arm (unless a report gap of the loaded machine stopped it,
     # which the trip list shows); no stop reached the controller during it.
     assert res["reconnected_s"] is not None and res["reconnected_s"] < 10, res
-    assert res["state_before_next_stream"] == 4, res
+    if res["stream_ended_before_reconnect"]:
+        assert res["state_before_next_stream"] == 4, res
     if not res["trip_after_reconnect"]:
         assert res["moved_after_reconnect_rad"] == pytest.approx(0.06, abs=0.01), res
         assert res["state4_during_next_stream"] == 0, res
         assert res["counters"].get("rearmed_on_stream_start", 0) >= 1, res["counters"]
+    assert res["warning_status"] and res["warning_status"].startswith("controller warning W11"), res
     assert res["nan_joint_states"] == 0
     assert res["malformed_estop_stops"]
     assert res["adapter_rc"] == 0

@@ -284,6 +284,19 @@ def main():
         time.sleep(0.3)
         res["moved_after_clear_rad"] = robust_stream(20, 0.002)
 
+        # 5b. A controller warning during a stream: a status with the code and the SDK's text,
+        # and the stream goes on (a warning is not a stop).
+        th = threading.Thread(target=stream, args=(40, 0.001), kwargs={"pause": 0.0})
+        th.start()
+        time.sleep(0.1)
+        t_w = time.monotonic()
+        ctl.send("warn", code=11)
+        th.join()
+        w = bus.wait_status(ADAPTER_PREFIX + "controller_warning", 3.0, since=t_w)
+        res["warning_status"] = w and w[1].error_message
+        res["warning_status_ms"] = w and round((w[0] - t_w) * 1e3, 1)
+        ctl.send("warn", code=0)
+        time.sleep(0.3)
         # 6. A controller that sends garbage reports (NaN angles): no NaN state, a stale stop.
         t_g = time.monotonic()
         ctl.send("garbage_reports", on=1)
@@ -303,14 +316,18 @@ def main():
         # arm (a stop that waited on the dead connection must not stop the readied controller).
         bus.publish(ch.estop, estop(False))          # the malformed e-stop above engaged the stop
         time.sleep(0.5)
-        th = threading.Thread(target=stream, args=(60, 0.001), kwargs={"pause": 0.0})
+        th = threading.Thread(target=stream, args=(30, 0.001), kwargs={"pause": 0.0})
         th.start()
-        time.sleep(0.25)
+        time.sleep(0.1)
         t_d = time.monotonic()
         ctl.send("drop", down_s=1.0)
         th.join()
+        t_join = time.monotonic()
         back = bus.wait_status(ADAPTER_PREFIX + "connected:", 20, since=t_d)
         res["reconnected_s"] = back and round(back[0] - t_d, 2)
+        # This process's stream ended before the reconnect (else, on a starved machine, its late
+        # commands after a pause look like a new stream, which readies the controller by design).
+        res["stream_ended_before_reconnect"] = bool(back) and t_join < back[0]
         time.sleep(2.5)                  # past the SDK's 2 s timeout of a call stuck on the old connection
         res["state_before_next_stream"] = ctl.send("stats")["state"]     # stopped: nothing asked for motion
         t_s = time.monotonic()

@@ -26,6 +26,7 @@ monotonic time it took effect):
                                       restarted controller
   {"op": "version", "text": "..."}    what code 1 answers (another arm type, garbage)
   {"op": "garbage_reports", "on": 1}  report frames with NaN angles
+  {"op": "warn", "code": 11}          a controller warning (replies flagged 0x20; 0 clears it)
   {"op": "drag", "joint": 1, "scale": 0.0, "s": 2.0}
                                       joint (1-based) moves at scale x its speed limit for s
                                       seconds (0: stalled; a brake, a collision, a failing motor)
@@ -438,6 +439,8 @@ class Controller:
             self.drop(float(req.get("down_s", 1.0)))
         elif op == "version":
             self.version = str(req["text"])
+        elif op == "warn":
+            self.warn = int(req["code"]) & 0xFF
         elif op == "garbage_reports":
             self.garbage_reports = bool(req["on"])
         elif op == "drag":

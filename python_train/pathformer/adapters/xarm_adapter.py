@@ -251,10 +251,18 @@ class XarmAdapter:
                 self.cmd_to_report_ms.append((time.monotonic() - aw[0]) * 1e3)
 
     def _on_error_warn(self, item: dict) -> None:
+        # The SDK's error / warning callback: with the 'real' report (no error or warning fields)
+        # the only way a controller warning reaches the adapter.
         err = int(item.get("error_code", 0) or 0)
         if err and err != self.controller_error:
             self.controller_error = err
             self._latch("controller_error", STATE_ERROR, "streaming stopped", describe_error(err), stop_controller=False)
+        warn = int(item.get("warn_code", 0) or 0)
+        if warn != self.controller_warn:
+            self.controller_warn = warn
+            if warn:
+                self._event("controller_warning", STATE_EXECUTING if self.streaming else STATE_IDLE, "",
+                            describe_warning(warn))
 
     # ------------------------------------------------------------------ supervisor thread
     def _supervise(self) -> None:
