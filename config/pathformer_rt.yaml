@@ -57,4 +57,5 @@ safety:
   # fails naming the TCP and joint errors (a stream that was never executed ends here).
   settle_max_tcp_error_m: 0.01
   settle_max_joint_error_rad: 0.1
+  settle_final_tcp_error_m: 0.003  # at the end of a request (nothing touches the arm there)
   dry_run: false                 # true: plan and publish plan_t, never a joint command (bring-up)

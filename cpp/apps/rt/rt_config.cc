@@ -195,6 +195,7 @@ Status LoadDaemonConfigYaml(const std::string& path, DaemonConfig* c) {
     PF_TRY(Read(n, "pace_min", &ks, &c->pace_min, path));
     PF_TRY(Read(n, "settle_max_tcp_error_m", &ks, &c->settle_max_tcp_error_m, path));
     PF_TRY(Read(n, "settle_max_joint_error_rad", &ks, &c->settle_max_joint_error_rad, path));
+    PF_TRY(Read(n, "settle_final_tcp_error_m", &ks, &c->settle_final_tcp_error_m, path));
     PF_TRY(Read(n, "dry_run", &ks, &c->dry_run, path));
     PF_TRY(CheckUnknown(n, ks, path + " safety"));
   }
@@ -210,6 +211,9 @@ Status LoadDaemonConfigYaml(const std::string& path, DaemonConfig* c) {
   if (c->resume_after_states < 1) return InvalidArgument(path + ": resume_after_states must be >= 1");
   if (!(c->settle_max_tcp_error_m > 0 && c->settle_max_tcp_error_m <= 0.1)) {
     return InvalidArgument(path + ": settle_max_tcp_error_m outside (0, 0.1]");
+  }
+  if (!(c->settle_final_tcp_error_m > 0 && c->settle_final_tcp_error_m <= c->settle_max_tcp_error_m)) {
+    return InvalidArgument(path + ": settle_final_tcp_error_m outside (0, settle_max_tcp_error_m]");
   }
   if (!(c->settle_max_joint_error_rad >= 0.003 && c->settle_max_joint_error_rad <= 1)) {
     return InvalidArgument(path + ": settle_max_joint_error_rad outside [0.003, 1]");
@@ -291,6 +295,7 @@ std::string DumpConfig(const RtConfig& cfg) {
     << YAML::Key << "pace_min" << YAML::Value << d.pace_min
     << YAML::Key << "settle_max_tcp_error_m" << YAML::Value << d.settle_max_tcp_error_m
     << YAML::Key << "settle_max_joint_error_rad" << YAML::Value << d.settle_max_joint_error_rad
+    << YAML::Key << "settle_final_tcp_error_m" << YAML::Value << d.settle_final_tcp_error_m
     << YAML::Key << "dry_run" << YAML::Value << d.dry_run << YAML::EndMap;
   e << YAML::EndMap;
   e << YAML::Key << "bus" << YAML::Value << YAML::BeginMap;

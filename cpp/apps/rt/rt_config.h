@@ -103,6 +103,7 @@ struct DaemonConfig {
   // joint within settle_max_joint_error_rad, else the request fails naming both. Loose enough for
   // contact (fingers on an object, a place pressed onto a surface: millimetres).
   double settle_max_tcp_error_m = 0.01;
+  double settle_final_tcp_error_m = 0.003;  // the end of a request: no contact there
   double settle_max_joint_error_rad = 0.1;
   // Dry run (bring-up): plan and publish plan_t, never a joint command. A task ends with result
   // ok and the log "dry run: ..." after its plan; SendCommand refuses every command as well.

@@ -89,6 +89,9 @@ Status Daemon::Init(const RtConfig& config) {
   ac.max_joint_error_rad = d.settle_max_joint_error_rad;
   arrival_ = std::make_unique<ArrivalCheck>();
   if (!(s = ArrivalCheck::Create(*model_, ac, arrival_.get())).ok()) return Status(s.code(), "safety: " + s.message());
+  ac.max_tcp_error_m = d.settle_final_tcp_error_m;
+  arrival_final_ = std::make_unique<ArrivalCheck>();
+  if (!(s = ArrivalCheck::Create(*model_, ac, arrival_final_.get())).ok()) return Status(s.code(), "safety: " + s.message());
 
   OnnxPolicy::Config pc;
   pc.max_batch = d.max_beam_width;

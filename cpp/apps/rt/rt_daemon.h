@@ -128,7 +128,10 @@ class Daemon {
   // safety.settle_max_tcp_error_m, every joint within settle_max_joint_error_rad), which names the
   // TCP and joint errors. Contact holds the arm millimetres off and passes; a move that did not
   // happen (a stream the adapter dropped) does not.
-  Status Settle(double max_s);
+  // final: the end of a request, where nothing touches the arm: the tighter
+  // safety.settle_final_tcp_error_m applies (an adapter that stopped the arm a few millimetres
+  // short must not pass as done).
+  Status Settle(double max_s, bool final = false);
   // Straight vertical TCP move by dz_m from the last command (IK chain, timed, streamed).
   Status MoveVertical(double dz_m, int64_t request_id);
   // The end of a tilted reach: the tool turned about the TCP by tilt_rad (about the base x, then
@@ -163,7 +166,8 @@ class Daemon {
   std::unique_ptr<CollisionChecker> checker_;
   std::unique_ptr<TrajectoryTimer> timer_;
   std::unique_ptr<TrackingMonitor> tracker_;  // worker: the set-points streamed for this request
-  std::unique_ptr<ArrivalCheck> arrival_;     // worker: Settle's verdict
+  std::unique_ptr<ArrivalCheck> arrival_;     // worker: Settle's verdict where contact may hold the arm
+  std::unique_ptr<ArrivalCheck> arrival_final_;  // worker: at the end of a request
   int64_t tracked_js_us_ = 0;                 // worker: receipt time of the last state checked
   std::unique_ptr<OnnxPolicy> policy_;
   std::map<int, std::unique_ptr<LatticeDecoder>> decoders_;  // 0 = greedy, w = beam width w

@@ -24,7 +24,8 @@
 
 namespace pathformer::rt {
 
-Status Daemon::Settle(double max_s) {
+Status Daemon::Settle(double max_s, bool final) {
+  const ArrivalCheck& arrival = final ? *arrival_final_ : *arrival_;
   const double dt = 1.0 / cfg_.channels.servo_hz;
   const auto t0 = std::chrono::steady_clock::now();
   const int64_t base_utime = std::max(NowUtime(), last_cmd_utime_ + static_cast<int64_t>(dt * 1e6));
@@ -33,7 +34,7 @@ Status Daemon::Settle(double max_s) {
     if (a != Abort::kNone) return FailedPrecondition(AbortReason(a));
     JointStateMsg js;
     const bool have = JointState(&js, nullptr);
-    const ArrivalCheck::Report r = have ? arrival_->Check(last_cmd_q_, js.q) : ArrivalCheck::Report();
+    const ArrivalCheck::Report r = have ? arrival.Check(last_cmd_q_, js.q) : ArrivalCheck::Report();
     if (r.settled) return Status::Ok();
     const double waited_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (waited_s > max_s) {
@@ -42,7 +43,7 @@ Status Daemon::Settle(double max_s) {
           .kv("tcp_error_mm", r.tcp_error_m * 1e3).kv("joint", r.joint + 1).kv("joint_error_rad", r.joint_error_rad)
           .kv("waited_s", waited_s);
       if (r.ok) return Status::Ok();  // held off by contact, or still creeping in: arrived
-      return FailedPrecondition("settle: " + arrival_->Describe(r, waited_s));
+      return FailedPrecondition("settle: " + arrival.Describe(r, waited_s));
     }
     Status s = SendCommand(last_cmd_q_, Vec6::Zero(), 0, base_utime + static_cast<int64_t>(i * dt * 1e6));
     if (!s.ok() || !(s = CheckTracking()).ok()) return s;

@@ -228,7 +228,7 @@ void Daemon::HandleRequest(const TaskMsg& task) {
   if (!(s = TiltTool(req.tool_tilt_rad, id)).ok()) return fail("tilt: " + s.message());
   // Done only where the arm is: the end of the last segment (a reach's target) must be reached,
   // not only streamed (an adapter that dropped the stream without a word leaves the arm behind).
-  if (!(s = Settle(1.0)).ok()) return fail(s.message());
+  if (!(s = Settle(1.0, /*final=*/true)).ok()) return fail(s.message());
   counters_.done_ok++;
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   {
