@@ -37,6 +37,32 @@ def _vec(text: str | None, default: str) -> np.ndarray:
     return np.array([float(v) for v in (text or default).split()], dtype=np.float64)
 
 
+def origin_transform(el: ET.Element | None) -> np.ndarray:
+    """The 4x4 transform of a URDF <origin> element (identity when absent)."""
+    T = np.eye(4)
+    if el is None:
+        return T
+    T[:3, :3] = _rpy_to_matrix(*_vec(el.get("rpy"), "0 0 0"))
+    T[:3, 3] = _vec(el.get("xyz"), "0 0 0")
+    return T
+
+
+def geometry_shape(geometry: ET.Element | None) -> tuple[str, tuple[float, ...]] | None:
+    """(kind, size) of a URDF <geometry> element: box (x, y, z) full extents, cylinder (radius,
+    length), sphere (radius,); ("mesh", ()) or another tag for what is not a primitive; None when
+    the element is missing or empty."""
+    if geometry is None or len(geometry) == 0:
+        return None
+    shape = geometry[0]
+    if shape.tag == "box":
+        return "box", tuple(float(v) for v in shape.get("size").split())
+    if shape.tag == "cylinder":
+        return "cylinder", (float(shape.get("radius")), float(shape.get("length")))
+    if shape.tag == "sphere":
+        return "sphere", (float(shape.get("radius")),)
+    return shape.tag, ()
+
+
 @dataclasses.dataclass(frozen=True)
 class Joint:
     name: str

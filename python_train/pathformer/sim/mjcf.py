@@ -72,15 +72,6 @@ class UrdfModel:
         return [j for j in self.joints if j.parent == link]
 
 
-def _origin(el: ET.Element | None) -> np.ndarray:
-    T = np.eye(4)
-    if el is None:
-        return T
-    T[:3, :3] = robot_mod._rpy_to_matrix(*robot_mod._vec(el.get("rpy"), "0 0 0"))
-    T[:3, 3] = robot_mod._vec(el.get("xyz"), "0 0 0")
-    return T
-
-
 def parse_urdf(path: str | Path | None = None) -> UrdfModel:
     """The full link tree of a URDF (pathformer.robot only keeps the root -> tcp chain)."""
     path = Path(path) if path is not None else robot_mod.default_urdf_path()
@@ -96,23 +87,16 @@ def parse_urdf(path: str | Path | None = None) -> UrdfModel:
             i = ie.find("inertia")
             vals = tuple(float(i.get(k, "0")) if i is not None else 0.0
                          for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz"))
-            inertial = UrdfInertial(float(ie.find("mass").get("value")), _origin(ie.find("origin")), vals)
+            inertial = UrdfInertial(float(ie.find("mass").get("value")), robot_mod.origin_transform(ie.find("origin")), vals)
         geoms = []
         for c in l.findall("collision"):
-            g = c.find("geometry")
-            if g is None or len(g) == 0:
+            shape = robot_mod.geometry_shape(c.find("geometry"))
+            if shape is None:
                 continue
-            shape = g[0]
-            if shape.tag == "box":
-                size = tuple(float(v) for v in shape.get("size").split())
-            elif shape.tag == "cylinder":
-                size = (float(shape.get("radius")), float(shape.get("length")))
-            elif shape.tag == "sphere":
-                size = (float(shape.get("radius")),)
-            else:
-                raise ValueError(f"URDF {path}: link {l.get('name')}: collision <{shape.tag}> is not supported "
+            if shape[0] not in ("box", "cylinder", "sphere"):
+                raise ValueError(f"URDF {path}: link {l.get('name')}: collision <{shape[0]}> is not supported "
                                  "(the twin takes box, cylinder, sphere)")
-            geoms.append(UrdfGeom(shape.tag, size, _origin(c.find("origin"))))
+            geoms.append(UrdfGeom(shape[0], shape[1], robot_mod.origin_transform(c.find("origin"))))
         links[l.get("name")] = UrdfLink(l.get("name"), inertial, tuple(geoms))
     joints = []
     for j in root_el.findall("joint"):
@@ -121,7 +105,7 @@ def parse_urdf(path: str | Path | None = None) -> UrdfModel:
         axis = robot_mod._vec(axis_el.get("xyz") if axis_el is not None else None, "1 0 0")
         joints.append(UrdfJoint(
             j.get("name"), j.get("type", "fixed"), j.find("parent").get("link"), j.find("child").get("link"),
-            _origin(j.find("origin")), axis / np.linalg.norm(axis),
+            robot_mod.origin_transform(j.find("origin")), axis / np.linalg.norm(axis),
             float(lim.get("lower", "0")) if lim is not None else 0.0,
             float(lim.get("upper", "0")) if lim is not None else 0.0,
             float(lim.get("velocity", "0")) if lim is not None else 0.0))

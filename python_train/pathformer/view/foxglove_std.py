@@ -93,24 +93,11 @@ def link_visuals(urdf_path=None) -> dict[str, list[tuple[str, tuple, np.ndarray]
     out: dict[str, list] = {}
     for link in root.findall("link"):
         for vis in link.findall("visual"):
-            g = vis.find("geometry")
-            if g is None or len(g) == 0:
-                continue
-            shape = g[0]
-            if shape.tag == "box":
-                size = tuple(float(v) for v in shape.get("size").split())
-            elif shape.tag == "cylinder":
-                size = (float(shape.get("radius")), float(shape.get("length")))
-            elif shape.tag == "sphere":
-                size = (float(shape.get("radius")),)
-            else:
-                continue
-            o = vis.find("origin")
-            T = np.eye(4)
-            if o is not None:
-                T[:3, :3] = robot._rpy_to_matrix(*robot._vec(o.get("rpy"), "0 0 0"))
-                T[:3, 3] = robot._vec(o.get("xyz"), "0 0 0")
-            out.setdefault(link.get("name"), []).append((shape.tag, size, T))
+            shape = robot.geometry_shape(vis.find("geometry"))
+            if shape is None or shape[0] not in ("box", "cylinder", "sphere"):
+                continue          # meshes are not drawn
+            out.setdefault(link.get("name"), []).append(
+                (shape[0], shape[1], robot.origin_transform(vis.find("origin"))))
     return out
 
 
