@@ -71,6 +71,25 @@ def test_mjcf_collision_shapes_come_from_the_urdf():
                 np.testing.assert_allclose(m.geom_size[gid], np.asarray(g.size) / 2)
 
 
+def test_urdf_geometry_and_origin_parsing(tmp_path):
+    import xml.etree.ElementTree as ET
+    g = ET.fromstring('<geometry><cylinder radius="0.04" length="0.2"/></geometry>')
+    assert robot.geometry_shape(g) == ("cylinder", (0.04, 0.2))
+    assert robot.geometry_shape(ET.fromstring('<geometry><box size="0.1 0.2 0.3"/></geometry>')) == \
+        ("box", (0.1, 0.2, 0.3))
+    assert robot.geometry_shape(ET.fromstring('<geometry><mesh filename="a.stl"/></geometry>')) == ("mesh", ())
+    assert robot.geometry_shape(ET.fromstring("<geometry/>")) is None
+    T = robot.origin_transform(ET.fromstring('<origin xyz="1 2 3" rpy="0 0 1.5707963267948966"/>'))
+    np.testing.assert_allclose(T[:3, 3], [1, 2, 3])
+    np.testing.assert_allclose(T[:3, :3] @ [1, 0, 0], [0, 1, 0], atol=1e-12)
+    np.testing.assert_array_equal(robot.origin_transform(None), np.eye(4))
+    bad = tmp_path / "mesh.urdf"      # the twin refuses a collision mesh with a clear message
+    bad.write_text('<robot name="r"><link name="a"><collision><geometry><mesh filename="m.stl"/>'
+                   '</geometry></collision></link></robot>')
+    with pytest.raises(ValueError, match="collision <mesh> is not supported"):
+        parse_urdf(bad)
+
+
 def test_depth_sees_a_box_on_the_table_at_the_right_distance():
     box = SceneObject("box", "box", (0.3, 0.0), (0.1, 0.1, 0.1))
     cam = CameraConfig(position_m=(0.3, 0.0, 1.0), look_at_m=(0.3, 0.0, 0.0))
