@@ -80,6 +80,47 @@ def log(*a):
     print("[driver %.1f]" % time.monotonic(), *a, flush=True)
 
 
+class LcmTap:
+    """Some channels on a separate LCM handle, decoded and handled on its own thread, so that a
+    suite's observers never share a queue with the rig's Bus. A message that does not decode is
+    dropped: a tap watches, it does not judge. Handlers run under self.lock; a subclass sets up
+    its fields before calling this constructor (the thread starts here)."""
+
+    def __init__(self, rig, subscriptions):
+        """subscriptions: (channel key, LCM type name, handler(msg, data, t_monotonic),
+        unlimited_queue): True lifts LCM's queue limit (a burst of joint states is not dropped)."""
+        import lcm
+        self.t = rig.types
+        self.lc = lcm.LCM(rig.url)
+        self.lock = threading.Lock()
+        for key, type_name, handler, unlimited_queue in subscriptions:
+            sub = self.lc.subscribe(rig.ch[key], self._handler(getattr(self.t, type_name).decode, handler))
+            if unlimited_queue:
+                sub.set_queue_capacity(0)
+        self.stop = False
+        self.th = threading.Thread(target=self._run, daemon=True)
+        self.th.start()
+
+    def _handler(self, decode, handler):
+        def on(ch, data):
+            try:
+                m = decode(data)
+            except Exception:
+                return
+            now = time.monotonic()
+            with self.lock:
+                handler(m, data, now)
+        return on
+
+    def _run(self):
+        while not self.stop:
+            self.lc.handle_timeout(20)
+
+    def close(self):
+        self.stop = True
+        self.th.join(timeout=1)
+
+
 class Bus:
     """Listens to status / joint command / joint state with arrival times (monotonic)."""
 

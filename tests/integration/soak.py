@@ -51,44 +51,27 @@ AT_TARGET = "already at the target"
 PARK_MM = (200.0, 0.0, 200.0)   # the twin's home TCP position (tool down), above the table
 
 
-class StatusTap:
+class StatusTap(driver.LcmTap):
     """Every status on its own LCM handle: the terminal status per request id, the stops."""
 
     def __init__(self, rig):
-        import lcm
-        self.t = rig.types
-        self.lc = lcm.LCM(rig.url)
-        self.lock = threading.Lock()
         self.terminal: dict[int, tuple[float, int, str]] = {}   # rid -> (t, result, error)
         self.first: dict[int, dict[str, float]] = {}           # rid -> {first word of a log line: first time}
         self.stale_stops: list[tuple[float, str]] = []          # daemon state STOPPED_STALE_STATE
         self.malformed = 0
         self.last_state = None
-        self.lc.subscribe(rig.ch["status"], self._on).set_queue_capacity(0)
-        self.stop = False
-        self.th = threading.Thread(target=self._run, daemon=True)
-        self.th.start()
+        super().__init__(rig, [("status", "status_t", self._on, True)])
 
-    def _run(self):
-        while not self.stop:
-            self.lc.handle_timeout(20)
-
-    def _on(self, ch, data):
-        try:
-            m = self.t.status_t.decode(data)
-        except Exception:
-            return
-        now = time.monotonic()
-        with self.lock:
-            if m.state == 4 and self.last_state != 4:   # the cause, if this status states one
-                self.stale_stops.append((now, m.error_message if "joint state" in m.error_message else ""))
-            self.last_state = m.state
-            if m.result in TERMINAL and m.request_id not in self.terminal:
-                self.terminal[m.request_id] = (now, m.result, m.error_message)
-                if "malformed" in m.error_message:
-                    self.malformed += 1
-            if m.request_id >= LEGIT_BASE and m.log:
-                self.first.setdefault(m.request_id, {}).setdefault(m.log.split()[0], now)
+    def _on(self, m, data, now):
+        if m.state == 4 and self.last_state != 4:   # the cause, if this status states one
+            self.stale_stops.append((now, m.error_message if "joint state" in m.error_message else ""))
+        self.last_state = m.state
+        if m.result in TERMINAL and m.request_id not in self.terminal:
+            self.terminal[m.request_id] = (now, m.result, m.error_message)
+            if "malformed" in m.error_message:
+                self.malformed += 1
+        if m.request_id >= LEGIT_BASE and m.log:
+            self.first.setdefault(m.request_id, {}).setdefault(m.log.split()[0], now)
 
     def result(self, rid):
         with self.lock:
@@ -97,10 +80,6 @@ class StatusTap:
     def state(self):
         with self.lock:
             return self.last_state
-
-    def close(self):
-        self.stop = True
-        self.th.join(timeout=1)
 
 
 def proc_sample(pid: int) -> dict | None:

@@ -36,43 +36,22 @@ from driver import log
 SERVO_PERIOD_S = None  # set from the config in each suite
 
 
-class Taps:
+class Taps(driver.LcmTap):
     """Joint commands (seq, q, utime) and joint states (q) with arrival times, on a separate LCM handle."""
 
     def __init__(self, rig):
-        import lcm
-        self.t = rig.types
-        self.lc = lcm.LCM(rig.url)
-        self.lock = threading.Lock()
         self.cmds: list[tuple[float, int, np.ndarray, bytes]] = []
         self.js: list[tuple[float, np.ndarray]] = []
-        self.lc.subscribe(rig.ch["joint_command"], self._cmd).set_queue_capacity(0)
-        self.lc.subscribe(rig.ch["joint_state"], self._js).set_queue_capacity(0)
-        self.stop = False
-        self.th = threading.Thread(target=self._run, daemon=True)
-        self.th.start()
+        super().__init__(rig, [("joint_command", "joint_command_t", self._cmd, True),
+                               ("joint_state", "joint_state_t", self._js, True)])
 
-    def _run(self):
-        while not self.stop:
-            self.lc.handle_timeout(20)
+    def _cmd(self, m, data, now):
+        self.cmds.append((now, m.seq, np.array(m.position_rad), data))
+        del self.cmds[:-20000]
 
-    def _cmd(self, ch, data):
-        try:
-            m = self.t.joint_command_t.decode(data)
-        except Exception:
-            return
-        with self.lock:
-            self.cmds.append((time.monotonic(), m.seq, np.array(m.position_rad), data))
-            del self.cmds[:-20000]
-
-    def _js(self, ch, data):
-        try:
-            m = self.t.joint_state_t.decode(data)
-        except Exception:
-            return
-        with self.lock:
-            self.js.append((time.monotonic(), np.array(m.position_rad)))
-            del self.js[:-20000]
+    def _js(self, m, data, now):
+        self.js.append((now, np.array(m.position_rad)))
+        del self.js[:-20000]
 
     def last_cmd(self):
         with self.lock:
@@ -85,10 +64,6 @@ class Taps:
     def js_since(self, t0):
         with self.lock:
             return [(t, q) for t, q in self.js if t >= t0]
-
-    def close(self):
-        self.stop = True
-        self.th.join(timeout=1)
 
 
 def _check(res):

@@ -31,7 +31,6 @@ import shutil
 import socket
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -58,63 +57,33 @@ SCENE = {
 }
 
 
-class Taps:
+class Taps(driver.LcmTap):
     """Joint states by utime, joint-command and e-stop arrival times (a separate LCM handle)."""
 
     def __init__(self, rig):
-        import lcm
-        self.t = rig.types
-        self.lc = lcm.LCM(rig.url)
-        self.lock = threading.Lock()
         self.js: dict[int, np.ndarray] = {}
         self.js_order: list[tuple[float, int]] = []
         self.cmds: list[float] = []
         self.cmd_utimes: list[int] = []
         self.estops: list[tuple[float, bool, str]] = []
-        self.lc.subscribe(rig.ch["joint_state"], self._js).set_queue_capacity(0)
-        self.lc.subscribe(rig.ch["joint_command"], self._cmd).set_queue_capacity(0)
-        self.lc.subscribe(rig.ch["estop"], self._estop)
-        self.stop = False
-        self.th = threading.Thread(target=self._run, daemon=True)
-        self.th.start()
+        super().__init__(rig, [("joint_state", "joint_state_t", self._js, True),
+                               ("joint_command", "joint_command_t", self._cmd, True),
+                               ("estop", "estop_t", self._estop, False)])
 
-    def _run(self):
-        while not self.stop:
-            self.lc.handle_timeout(20)
+    def _js(self, m, data, now):
+        self.js[m.utime] = np.array(m.position_rad)
+        self.js_order.append((now, m.utime))
+        if len(self.js_order) > 60000:
+            for _, u in self.js_order[:30000]:
+                self.js.pop(u, None)
+            del self.js_order[:30000]
 
-    def _js(self, ch, data):
-        try:
-            m = self.t.joint_state_t.decode(data)
-        except Exception:
-            return
-        with self.lock:
-            self.js[m.utime] = np.array(m.position_rad)
-            self.js_order.append((time.monotonic(), m.utime))
-            if len(self.js_order) > 60000:
-                for _, u in self.js_order[:30000]:
-                    self.js.pop(u, None)
-                del self.js_order[:30000]
+    def _cmd(self, m, data, now):
+        self.cmds.append(now)
+        self.cmd_utimes.append(int(m.utime))
 
-    def _cmd(self, ch, data):
-        try:
-            u = self.t.joint_command_t.decode(data).utime
-        except Exception:
-            return
-        with self.lock:
-            self.cmds.append(time.monotonic())
-            self.cmd_utimes.append(int(u))
-
-    def _estop(self, ch, data):
-        try:
-            m = self.t.estop_t.decode(data)
-        except Exception:
-            return
-        with self.lock:
-            self.estops.append((time.monotonic(), bool(m.engage), m.source))
-
-    def close(self):
-        self.stop = True
-        self.th.join(timeout=1)
+    def _estop(self, m, data, now):
+        self.estops.append((now, bool(m.engage), m.source))
 
 
 def _proc_cpu_s(pid: int) -> float:

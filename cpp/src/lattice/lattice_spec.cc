@@ -61,4 +61,8 @@ bool ParseLatticeSpec(const std::string& json_text, LatticeSpec* spec, std::stri
   return true;
 }
 
+std::string CellText(const Cell& c) {
+  return "(" + std::to_string(c[0]) + ", " + std::to_string(c[1]) + ", " + std::to_string(c[2]) + ")";
+}
+
 }  // namespace pathformer

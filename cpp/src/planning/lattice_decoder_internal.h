@@ -3,15 +3,14 @@
 
 #include <chrono>
 
+#include "pathformer/common/stopwatch.h"
 #include "pathformer/lattice/lattice_spec.h"
 
 namespace pathformer::decoder_internal {
 
 using Clock = std::chrono::steady_clock;
 
-inline double MsSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
+using pathformer::MsSince;
 
 // The cell one lattice move away (kMoves order); no bounds check.
 inline Cell Neighbour(const Cell& c, int move) {

@@ -6,18 +6,9 @@
 #include <cmath>
 #include <limits>
 
+#include "pathformer/common/stopwatch.h"
+
 namespace pathformer {
-namespace {
-
-double MsSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
-
-std::string CellText(const Cell& c) {
-  return "(" + std::to_string(c[0]) + ", " + std::to_string(c[1]) + ", " + std::to_string(c[2]) + ")";
-}
-
-}  // namespace
 
 const char* MotionFailureName(MotionFailure::Kind kind) {
   switch (kind) {

@@ -5,20 +5,10 @@
 #include <cstdio>
 #include <cmath>
 
+#include "pathformer/common/stopwatch.h"
 #include "pathformer/planning/motion_planner.h"
 
 namespace pathformer {
-namespace {
-
-double MsSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
-
-std::string CellText(const Cell& c) {
-  return "(" + std::to_string(c[0]) + ", " + std::to_string(c[1]) + ", " + std::to_string(c[2]) + ")";
-}
-
-}  // namespace
 
 Status MotionPlanner::TimeAndCheck(MotionSegment* seg, MotionPlan* plan, PathReport* rep, int* step) {
   Status s;

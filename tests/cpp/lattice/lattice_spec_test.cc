@@ -84,5 +84,9 @@ TEST(LatticeSpec, RejectsMalformedSpecs) {
   EXPECT_NE(err.find("oversized"), std::string::npos);
 }
 
+TEST(LatticeSpecTest, CellTextNamesTheCell) {
+  EXPECT_EQ(CellText({3, -12, 0}), "(3, -12, 0)");
+}
+
 }  // namespace
 }  // namespace pathformer

@@ -64,4 +64,7 @@ inline LatticeSpec DefaultLatticeSpec() {
 // malformed input (missing keys, empty ranges, non-positive resolution, another move vocabulary).
 bool ParseLatticeSpec(const std::string& json_text, LatticeSpec* spec, std::string* error);
 
+// "(x, y, z)": a cell as error messages name it.
+std::string CellText(const Cell& c);
+
 }  // namespace pathformer
