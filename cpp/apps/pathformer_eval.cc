@@ -37,13 +37,15 @@ constexpr const char* kUsage =
     "                       [--model PATH] [--limit N] [--t-max N] [--value-weight W]\n"
     "                       [--turn-penalty T] [--rollout true|false]\n"
     "                       [--rollout-tau T] [--rollout-width N] [--leg-best true|false]\n"
-    "                       [--beam-prune X] [--rollout-draft N] [--rollout-rows N] --out OUT\n"
+    "                       [--beam-prune X] [--rollout-draft N] [--rollout-rows N]\n"
+    "                       [--beam-draft N] --out OUT\n"
     "Decodes every trajectory of the corpus split with the policy alone (no fallback) and writes\n"
     "OUT/predictions.jsonl and OUT/metrics.json like `pathformer eval`. Without --model the\n"
     "embedded model is used. The beam options default to the model's exported decoder defaults;\n"
     "--rollout-draft N: drafted moves a rollout verifies per policy call (0 = one move per call,\n"
     "the reference; default LatticeDecoder::Config's); --rollout-rows N: rollouts per shared call\n"
-    "(capped by the policy's rows, beam x 2).\n";
+    "(capped by the policy's rows, beam x 2); --beam-draft N: the speculative beam (value head,\n"
+    "no rollouts), up to N drafted moves per row and call (0 = one token per call, the default).\n";
 
 struct Args {
   std::string corpus, split, decoder, model, out;
@@ -53,6 +55,7 @@ struct Args {
   int rollout_width = 0;  // 0 = the model's
   std::optional<int> rollout_draft;  // LatticeDecoder::Config::rollout_speculative_draft; unset = its default
   int rollout_rows = 0;              // LatticeDecoder::Config::rollout_draft_rows; 0 = its default
+  int beam_draft = 0;                // LatticeDecoder::Config::beam_speculative_draft; 0 = one token per call
   // Beam options; unset = the model's exported defaults.
   std::optional<double> value_weight, turn_penalty, rollout_tau;
   std::optional<bool> rollout, leg_best;
@@ -85,7 +88,7 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
                                   "--limit", "--t-max", "--out", "--value-weight",
                                   "--turn-penalty", "--beam-prune", "--rollout",
                                   "--rollout-tau", "--rollout-width", "--leg-best",
-                                  "--rollout-draft", "--rollout-rows"};
+                                  "--rollout-draft", "--rollout-rows", "--beam-draft"};
     if (std::find(std::begin(known), std::end(known), flag) == std::end(known)) {
       return "unknown argument '" + flag + "'";
     }
@@ -126,6 +129,10 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
       return "--rollout-draft must be an integer in [0, 64], got '" + kv["--rollout-draft"] + "'";
     }
     a->rollout_draft = d;
+  }
+  if (kv.count("--beam-draft") &&
+      (!ParseNonNegative(kv["--beam-draft"], &a->beam_draft) || a->beam_draft > 64)) {
+    return "--beam-draft must be an integer in [0, 64], got '" + kv["--beam-draft"] + "'";
   }
   if (kv.count("--rollout-rows") &&
       (!ParseNonNegative(kv["--rollout-rows"], &a->rollout_rows) || a->rollout_rows < 1 || a->rollout_rows > 64)) {
@@ -241,6 +248,7 @@ int main(int argc, char** argv) {
   dc.beam_prune = args.beam_prune.value_or(0.0);
   if (args.rollout_draft) dc.rollout_speculative_draft = *args.rollout_draft;
   if (args.rollout_rows > 0) dc.rollout_draft_rows = args.rollout_rows;
+  dc.beam_speculative_draft = args.beam_draft;
   LatticeDecoder decoder(policy.get(), dc);
 
   if (!MakeDirs(args.out)) return Fail("cannot create output directory " + args.out);
@@ -249,7 +257,7 @@ int main(int argc, char** argv) {
 
   std::vector<TrajectoryScore> scores;
   std::map<std::string, std::vector<TrajectoryScore>> by_density;
-  std::vector<double> dt_ms, per_step_ms;
+  std::vector<double> dt_ms, per_step_ms, dt60_ms;  // dt60: decodes of 50-70 steps, the bench's ~60
   double calls = 0.0, tokens = 0.0;  // policy calls and step tokens fed, all requests
   const auto t0 = std::chrono::steady_clock::now();
   DecodeRequest req;
@@ -276,6 +284,7 @@ int main(int argc, char** argv) {
     auto d = corpus.density.find(t.scene);
     by_density[d == corpus.density.end() ? "unknown" : d->second].push_back(sc);
     dt_ms.push_back(res.wall_ms);
+    if (res.path.size() >= 50 && res.path.size() <= 70) dt60_ms.push_back(res.wall_ms);
     calls += res.steps;
     per_step_ms.push_back(res.wall_ms / std::max<std::size_t>(1, res.path.size()));
     Json line;
@@ -319,7 +328,8 @@ int main(int argc, char** argv) {
                         {"rollout_width", decoder.rollout() ? decoder.rollout_width() : 1},
                         {"leg_best", decoder.leg_best()},
                         {"rollout_draft", decoder.rollout() ? dc.rollout_speculative_draft : 0},
-                        {"prune", args.decoder == "beam" ? dc.beam_prune : 0.0}};
+                        {"prune", args.decoder == "beam" ? dc.beam_prune : 0.0},
+                        {"beam_draft", args.decoder == "beam" && !decoder.rollout() ? dc.beam_speculative_draft : 0}};
   m["model_path"] = model_name;
   m["corpus"] = args.corpus;
   m["corpus_seed"] = corpus.manifest.contains("seed") ? corpus.manifest["seed"] : nlohmann::json(nullptr);
@@ -330,6 +340,8 @@ int main(int argc, char** argv) {
   m["timing"] = {{"wall_s", wall_s},
                  {"workers", 1},
                  {"per_trajectory_ms_p50", Median(dt_ms)},
+                 {"steps_50_70_ms_p50", Median(dt60_ms)},
+                 {"steps_50_70_n", dt60_ms.size()},
                  {"policy_calls_mean", calls / static_cast<double>(dt_ms.size())},
                  {"policy_tokens_mean", tokens / static_cast<double>(dt_ms.size())},
                  {"per_step_ms_mean", step_sum / per_step_ms.size()}};

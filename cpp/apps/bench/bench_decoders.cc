@@ -85,6 +85,26 @@ Status DecoderComparison::Measure(BenchRuntime& rt, const LatticeSpec& L, const 
       *v.same += r.path == b.path && r.terminated == b.terminated;
     }
   }
+  {  // The wide beam against its one-token reference (same width and pruning).
+    DecodeResult w, wr;
+    sw.Restart();
+    if (!(s = rt.beam_wide->Decode(d, &w)).ok()) return err("wide beam: ", s);
+    const double w_cpu = sw.CpuMs();
+    bw_.Add(w, IsSuccessfulPath(d.start, w.path, d.waypoints, d.free, L), is_short, w_cpu);
+    sw.Restart();
+    if (!(s = rt.beam_wide_ref->Decode(d, &wr)).ok()) return err("wide beam, one token per call: ", s);
+    const double wr_cpu = sw.CpuMs();
+    bwr_.Add(wr, IsSuccessfulPath(d.start, wr.path, d.waypoints, d.free, L), is_short, wr_cpu);
+    bw_same_ += w.path == wr.path && w.terminated == wr.terminated;
+    bwf_.resize(rt.beam_wide_frontier.size());
+    for (std::size_t k = 0; k < rt.beam_wide_frontier.size(); ++k) {
+      DecodeResult f;
+      sw.Restart();
+      if (!(s = rt.beam_wide_frontier[k]->Decode(d, &f)).ok()) return err("wide beam frontier: ", s);
+      const double f_cpu = sw.CpuMs();
+      bwf_[k].Add(f, IsSuccessfulPath(d.start, f.path, d.waypoints, d.free, L), is_short, f_cpu);
+    }
+  }
   // Warm: the runtime's policy with the scene prefix of this map already cached (a decode over
   // it first), then the speculative greedy decode timed.
   {
@@ -140,6 +160,18 @@ Json DecoderComparison::ToJson(const BenchRuntime& rt, const Args& args, const K
   dec["beam5_speculative"] = bs_.ToJson();
   dec["beam5_speculative"]["draft"] = rt.bsc.beam_speculative_draft;
   dec["beam5_speculative"]["paths_identical_to_beam5"] = bs_same_;
+  dec["wide_beam"] = bw_.ToJson();
+  dec["wide_beam"]["beam_width"] = *rt.wbc.beam;
+  dec["wide_beam"]["prune_nats"] = rt.wbc.beam_prune;
+  dec["wide_beam"]["draft"] = rt.wbc.beam_speculative_draft;
+  dec["wide_beam"]["paths_identical_to_one_token"] = bw_same_;
+  dec["wide_beam_one_token_per_call"] = bwr_.ToJson();
+  dec["wide_beam_frontier"] = Json::array();
+  for (std::size_t k = 0; k < bwf_.size(); ++k) {
+    Json f = bwf_[k].ToJson();
+    f["beam_width"] = kWideFrontierWidths[k];
+    dec["wide_beam_frontier"].push_back(f);
+  }
   dec["beam5_pruned"] = bp_.ToJson();
   dec["beam5_pruned"]["prune_nats"] = rt.bpc.beam_prune;
   dec["beam5_pruned"]["paths_identical_to_beam5"] = bp_same_;

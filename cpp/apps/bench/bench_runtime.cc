@@ -23,7 +23,8 @@ Status BuildRuntime(const Args& args, const Workload& w, BenchRuntime* rt) {
   OnnxPolicy::Config& pc = rt->pc;
   pc.intra_op_threads = 1;
   // Two rows per hypothesis: the rollout beam's drafted rollouts run both passes in one call.
-  pc.max_batch = 2 * std::max(args.beam, kRetryBeamWidth);
+  pc.max_batch = std::max(2 * std::max(args.beam, kRetryBeamWidth), kWideBeamWidth);
+  for (int w : kWideFrontierWidths) pc.max_batch = std::max(pc.max_batch, w);
   pc.expected_lattice = L;
   rt->draft = args.draft > 0 ? args.draft : LatticeDecoder::Config().speculative_draft;
   pc.max_tokens_per_step = std::max(pc.max_tokens_per_step, rt->draft + 1);
@@ -90,6 +91,19 @@ Status BuildRuntime(const Args& args, const Workload& w, BenchRuntime* rt) {
   LatticeDecoder::Config bpsfc = rt->bpsc;  // the full draft every call, side by side
   bpsfc.beam_adaptive_draft = false;
   rt->beam_pruned_spec_fixed = make(bpsfc);
+  rt->wbc = WideBeamConfig();
+  rt->wbc.beam_speculative_draft = rt->draft;
+  rt->wbc.stop_at_dead_end = false;  // model-alone, like the other variants
+  rt->wbc.record_step_times = true;
+  rt->beam_wide = make(rt->wbc);
+  LatticeDecoder::Config wrc = rt->wbc;
+  wrc.beam_speculative_draft = 0;
+  rt->beam_wide_ref = make(wrc);
+  for (int width : kWideFrontierWidths) {
+    LatticeDecoder::Config fc = rt->wbc;
+    fc.beam = width;
+    rt->beam_wide_frontier.push_back(make(fc));
+  }
   // The runtime's: speculative greedy, no step timing.
   LatticeDecoder::Config plan_dc = RuntimeDecoderConfig(LatticeDecoder::Mode::kGreedy);
   plan_dc.speculative_draft = rt->draft;

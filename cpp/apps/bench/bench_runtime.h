@@ -24,6 +24,7 @@
 namespace pathformer::bench {
 
 constexpr int kRetryBeamWidth = 5;  // the runtime's retry beam (planning.retry_beam_width)
+constexpr int kWideFrontierWidths[] = {8, 16, 20};  // the wide beam's width, timed beside its own
 
 struct BenchRuntime {
   RobotModel model;
@@ -43,6 +44,12 @@ struct BenchRuntime {
   LatticeDecoder::Config sc, ssc, bsc, bpc, bpsc;  // reported configurations
   std::unique_ptr<LatticeDecoder> greedy, greedy_spec, greedy_spec_straight, beam, beam_rollout, beam_rollout_ref, beam_rollout_shared, beam_spec,
       beam_pruned, beam_pruned_spec, beam_pruned_spec_open, beam_pruned_spec_fixed;
+  // The wide beam (WideBeamConfig, speculative) and its one-token reference (same width and
+  // pruning, one token per row and call: the paths it must equal).
+  LatticeDecoder::Config wbc;
+  std::unique_ptr<LatticeDecoder> beam_wide, beam_wide_ref;
+  // The wide beam's frontier: the same rules at the widths of kWideFrontierWidths (speculative).
+  std::vector<std::unique_ptr<LatticeDecoder>> beam_wide_frontier;
   // The runtime's decoders (speculative greedy, pruned speculative retry beam), cold and warm.
   std::unique_ptr<LatticeDecoder> plan_decoder, warm_decoder, plan_retry, warm_retry, plan_retry_loop;
   std::unique_ptr<AStarPlanner> astar, plan_astar;

@@ -59,6 +59,17 @@ LatticeDecoder::Config RetryBeamConfig(int beam_width) {
   return c;
 }
 
+LatticeDecoder::Config WideBeamConfig(int beam_width, double prune_nats) {
+  LatticeDecoder::Config c;
+  c.mode = LatticeDecoder::Mode::kBeam;
+  c.beam = beam_width;
+  c.beam_prune = prune_nats;
+  c.beam_speculative_draft = c.speculative_draft;
+  c.stop_at_dead_end = true;
+  c.rollout = false;  // rollouts cannot draft with the beam; width stands in for them
+  return c;
+}
+
 LatticeDecoder::Config RuntimeDecoderConfig(LatticeDecoder::Mode mode, int beam_width) {
   LatticeDecoder::Config c;
   c.mode = mode;

@@ -3,9 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "../policy/golden_tiny.h"
 #include "pathformer/planning/path_metrics.h"
+#include "seeded_request.h"
 #include "shipped_open_reach.h"
 
 namespace pathformer {
@@ -268,6 +271,68 @@ TEST(PlanLattice, DetourRetryReplacesAGreedyDetourByTheShorterBeamPath) {
   ASSERT_TRUE(PlanLattice(&greedy, &astar, req, &o, &retry).ok());
   EXPECT_FALSE(o.detour_retry);
   EXPECT_EQ(o.path, o.decode.path);
+}
+
+// The wide beam on the shipped model: the speculative decode returns the paths of the one-token
+// beam with the same width and pruning (seeded cluttered requests and the open reach), every one
+// a successful path, in fewer policy calls; it is the head's value (no rollouts), stops at a dead
+// end and needs a policy whose rows hold its width.
+TEST(WideBeam, SpeculativeEqualsItsOneTokenReference) {
+  OnnxPolicy::Config pc;
+  pc.max_batch = kWideBeamWidth;
+  std::unique_ptr<OnnxPolicy> policy;
+  const EmbeddedBytes bytes = EmbeddedModelBytes();
+  ASSERT_TRUE(OnnxPolicy::LoadFromBytes(bytes.data, bytes.size, pc, &policy).ok());
+  const LatticeDecoder::Config c = WideBeamConfig();
+  EXPECT_EQ(c.beam, kWideBeamWidth);
+  EXPECT_EQ(c.beam_prune, kWideBeamPruneNats);
+  EXPECT_GT(c.beam_speculative_draft, 0);
+  EXPECT_EQ(c.rollout, false);
+  EXPECT_TRUE(c.stop_at_dead_end);
+  LatticeDecoder wide(policy.get(), c);
+  EXPECT_FALSE(wide.rollout());
+  EXPECT_GT(wide.value_weight(), 0.0);
+  LatticeDecoder::Config rc = c;
+  rc.beam_speculative_draft = 0;
+  LatticeDecoder reference(policy.get(), rc);
+
+  const LatticeSpec L = policy->info().lattice;
+  std::vector<std::unique_ptr<testing::SeededRequest>> seeded;
+  std::vector<DecodeRequest> requests;
+  for (unsigned seed = 1; seed <= 8; ++seed) {
+    seeded.push_back(std::make_unique<testing::SeededRequest>());
+    testing::MakeSeededRequest(L, seed, seeded.back().get());
+    requests.push_back(seeded.back()->request);
+  }
+  std::vector<std::uint8_t> open(L.num_cells(), 1);
+  DecodeRequest reach;
+  reach.free = &open;
+  reach.start = {12, -8, 12};
+  reach.waypoints = {{10, 10, 3}};
+  reach.phases = {PhaseId("reach")};
+  reach.task = TaskId("reach");
+  requests.push_back(reach);
+  long ref_calls = 0, wide_calls = 0;
+  for (std::size_t i = 0; i < requests.size(); ++i) {
+    SCOPED_TRACE("request " + std::to_string(i));
+    DecodeResult r, w;
+    ASSERT_TRUE(reference.Decode(requests[i], &r).ok());
+    ASSERT_TRUE(wide.Decode(requests[i], &w).ok());
+    EXPECT_EQ(w.path, r.path);
+    EXPECT_EQ(w.terminated, r.terminated);
+    EXPECT_TRUE(IsSuccessfulPath(requests[i].start, w.path, requests[i].waypoints, requests[i].free, L));
+    ref_calls += r.steps;
+    wide_calls += w.steps;
+  }
+  EXPECT_LT(2 * wide_calls, ref_calls);
+
+  OnnxPolicy::Config narrow;
+  narrow.max_batch = kWideBeamWidth - 1;
+  std::unique_ptr<OnnxPolicy> small;
+  ASSERT_TRUE(OnnxPolicy::LoadFromBytes(bytes.data, bytes.size, narrow, &small).ok());
+  LatticeDecoder too_wide(small.get(), c);
+  DecodeResult res;
+  EXPECT_FALSE(too_wide.Decode(reach, &res).ok());
 }
 
 }  // namespace

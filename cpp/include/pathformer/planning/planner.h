@@ -48,6 +48,17 @@ struct PlanResult {
 // Stops at a dead end (LatticeDecoder::Config::stop_at_dead_end), as every planner beam.
 LatticeDecoder::Config RetryBeamConfig(int beam_width);
 
+// The wide beam: the head's value (no rollouts), kWideBeamWidth hypotheses pruned at
+// kWideBeamPruneNats below the best live one, a speculative draft per row, stopped at a dead end.
+// Width buys accuracy (every rule kept) and pruning buys the time back: far-behind hypotheses
+// go, so the beam is often one or two rows whose drafts verify many moves a call (the unpruned
+// speculative beam rarely advances: every child must follow its row's draft). Tuned on the seed-7
+// corpus (docs/experiments.md); paths equal the one-token beam with the same width and pruning
+// up to float rounding (lattice_decoder_draft_test).
+constexpr int kWideBeamWidth = 12;
+constexpr double kWideBeamPruneNats = 8.0;
+LatticeDecoder::Config WideBeamConfig(int beam_width = kWideBeamWidth, double prune_nats = kWideBeamPruneNats);
+
 // The runtime planner's first decoder: `mode` with the model's exported defaults (beam_width
 // when kBeam) and the speculative greedy draft; a beam stops at a dead end (the planner falls
 // back at once instead of decoding the beam's way back to t_max).
