@@ -112,8 +112,11 @@ Status FromLcm(const pathformer_lcm::task_request_t& msg, TaskRequest* out, cons
     out->decoder = DecoderKind::kGreedy;
   } else if (msg.decoder == "beam") {
     out->decoder = DecoderKind::kBeam;
+  } else if (msg.decoder == "wide_beam") {
+    out->decoder = DecoderKind::kWideBeam;
   } else {
-    return InvalidArgument("task_request_t.decoder = \"" + msg.decoder.substr(0, 64) + "\" is not \"greedy\" or \"beam\"");
+    return InvalidArgument("task_request_t.decoder = \"" + msg.decoder.substr(0, 64) +
+                           "\" is not \"greedy\", \"beam\" or \"wide_beam\"");
   }
   out->utime = msg.utime;
   out->request_id = msg.request_id;
@@ -312,7 +315,7 @@ Status ToLcm(const TaskRequest& in, pathformer_lcm::task_request_t* msg, const C
   msg->instruction = in.instruction;
   msg->primitive = static_cast<int8_t>(in.primitive);
   for (int i = 0; i < 3; ++i) msg->target_mm[i] = in.target_mm[i];
-  msg->decoder = in.decoder == DecoderKind::kBeam ? "beam" : "greedy";
+  msg->decoder = in.decoder == DecoderKind::kBeam ? "beam" : in.decoder == DecoderKind::kWideBeam ? "wide_beam" : "greedy";
   msg->beam_width = in.beam_width;
   msg->preempt = in.preempt ? 1 : 0;
   ClearAuth(&msg->auth);

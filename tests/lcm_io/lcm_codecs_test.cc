@@ -182,6 +182,14 @@ TEST(LcmCodecs, TaskRequestRoundTripAndValidation) {
   TaskRequest d;
   msg.decoder = "sampling";
   EXPECT_FALSE(FromLcm(msg, &d).ok());
+  msg.decoder = "wide_beam";  // the runtime's wide beam: its own width, both ways
+  ASSERT_TRUE(FromLcm(msg, &d).ok());
+  EXPECT_EQ(d.decoder, DecoderKind::kWideBeam);
+  pathformer_lcm::task_request_t back;
+  ASSERT_TRUE(ToLcm(d, &back).ok());
+  EXPECT_EQ(back.decoder, "wide_beam");
+  d.decoder = static_cast<DecoderKind>(3);
+  EXPECT_FALSE(ToLcm(d, &back).ok());
   msg.decoder = "greedy";
   msg.primitive = 9;
   EXPECT_FALSE(FromLcm(msg, &d).ok());

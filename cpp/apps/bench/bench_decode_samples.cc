@@ -4,7 +4,10 @@ namespace pathformer::bench {
 
 void DecodeSamples::Add(const DecodeResult& r, bool ok, bool is_short, double cpu_ms) {
   const int len = static_cast<int>(r.path.size());
-  if (len >= 50 && len <= 70) traj_ms_60.push_back(r.wall_ms);
+  if (len >= 50 && len <= 70) {
+    traj_ms_60.push_back(r.wall_ms);
+    traj_cpu_ms_60.push_back(cpu_ms);
+  }
   moves += len;
   for (int c : {0, is_short ? 1 : 2}) {
     traj_ms[c].push_back(r.wall_ms);
@@ -27,6 +30,7 @@ Json DecodeSamples::ToJson() const {
   j["steps_mean"] = Round(n > 0 ? static_cast<double>(steps) / n : 0.0);
   j["moves_mean"] = Round(n > 0 ? static_cast<double>(moves) / n : 0.0);
   j["trajectory_ms_50_to_70_moves"] = Summary(traj_ms_60);
+  j["trajectory_cpu_ms_50_to_70_moves"] = Summary(traj_cpu_ms_60);
   const char* names[3] = {"all", "short", "long"};
   for (int c = 0; c < 3; ++c) {
     j["trajectory_ms"][names[c]] = Summary(traj_ms[c]);

@@ -96,6 +96,12 @@ Status DecoderComparison::Measure(BenchRuntime& rt, const LatticeSpec& L, const 
     const double wr_cpu = sw.CpuMs();
     bwr_.Add(wr, IsSuccessfulPath(d.start, wr.path, d.waypoints, d.free, L), is_short, wr_cpu);
     bw_same_ += w.path == wr.path && w.terminated == wr.terminated;
+    DecodeResult wc;
+    sw.Restart();
+    if (!(s = rt.beam_wide_capped->Decode(d, &wc)).ok()) return err("wide beam, tokens capped: ", s);
+    const double wc_cpu = sw.CpuMs();
+    bwc_.Add(wc, IsSuccessfulPath(d.start, wc.path, d.waypoints, d.free, L), is_short, wc_cpu);
+    bwc_same_ += wc.path == wr.path && wc.terminated == wr.terminated;
     bwf_.resize(rt.beam_wide_frontier.size());
     for (std::size_t k = 0; k < rt.beam_wide_frontier.size(); ++k) {
       DecodeResult f;
@@ -166,6 +172,9 @@ Json DecoderComparison::ToJson(const BenchRuntime& rt, const Args& args, const K
   dec["wide_beam"]["draft"] = rt.wbc.beam_speculative_draft;
   dec["wide_beam"]["paths_identical_to_one_token"] = bw_same_;
   dec["wide_beam_one_token_per_call"] = bwr_.ToJson();
+  dec["wide_beam_tokens_capped"] = bwc_.ToJson();
+  dec["wide_beam_tokens_capped"]["tokens_per_call"] = kWideCapTokens;
+  dec["wide_beam_tokens_capped"]["paths_identical_to_one_token"] = bwc_same_;
   dec["wide_beam_frontier"] = Json::array();
   for (std::size_t k = 0; k < bwf_.size(); ++k) {
     Json f = bwf_[k].ToJson();

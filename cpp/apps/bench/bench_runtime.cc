@@ -99,6 +99,9 @@ Status BuildRuntime(const Args& args, const Workload& w, BenchRuntime* rt) {
   LatticeDecoder::Config wrc = rt->wbc;
   wrc.beam_speculative_draft = 0;
   rt->beam_wide_ref = make(wrc);
+  LatticeDecoder::Config wcc = rt->wbc;
+  wcc.beam_draft_tokens = kWideCapTokens;
+  rt->beam_wide_capped = make(wcc);
   for (int width : kWideFrontierWidths) {
     LatticeDecoder::Config fc = rt->wbc;
     fc.beam = width;

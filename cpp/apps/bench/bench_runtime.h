@@ -24,7 +24,8 @@
 namespace pathformer::bench {
 
 constexpr int kRetryBeamWidth = 5;  // the runtime's retry beam (planning.retry_beam_width)
-constexpr int kWideFrontierWidths[] = {8, 16, 20};  // the wide beam's width, timed beside its own
+constexpr int kWideFrontierWidths[] = {8, 16, 20};
+constexpr int kWideCapTokens = 48;  // the wide beam's width, timed beside its own
 
 struct BenchRuntime {
   RobotModel model;
@@ -50,6 +51,8 @@ struct BenchRuntime {
   std::unique_ptr<LatticeDecoder> beam_wide, beam_wide_ref;
   // The wide beam's frontier: the same rules at the widths of kWideFrontierWidths (speculative).
   std::vector<std::unique_ptr<LatticeDecoder>> beam_wide_frontier;
+  // The wide beam with its tokens per call capped (Config::beam_draft_tokens = kWideCapTokens).
+  std::unique_ptr<LatticeDecoder> beam_wide_capped;
   // The runtime's decoders (speculative greedy, pruned speculative retry beam), cold and warm.
   std::unique_ptr<LatticeDecoder> plan_decoder, warm_decoder, plan_retry, warm_retry, plan_retry_loop;
   std::unique_ptr<AStarPlanner> astar, plan_astar;

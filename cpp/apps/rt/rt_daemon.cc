@@ -96,7 +96,7 @@ Status Daemon::Init(const RtConfig& config) {
   if (!(s = ArrivalCheck::Create(*model_, ac, arrival_final_.get())).ok()) return Status(s.code(), "safety: " + s.message());
 
   OnnxPolicy::Config pc;
-  pc.max_batch = d.max_beam_width;
+  pc.max_batch = std::max(d.max_beam_width, kWideBeamWidth);  // the wide beam's rows too
   if (d.model.empty()) {
     const EmbeddedBytes b = EmbeddedModelBytes();
     s = OnnxPolicy::LoadFromBytes(b.data, b.size, pc, &policy_);
@@ -105,6 +105,7 @@ Status Daemon::Init(const RtConfig& config) {
   }
   if (!s.ok()) return Status(s.code(), "model " + (d.model.empty() ? std::string(EmbeddedModelSource()) : d.model) + ": " + s.message());
   decoders_[0] = std::make_unique<LatticeDecoder>(policy_.get(), RuntimeDecoderConfig(LatticeDecoder::Mode::kGreedy));
+  wide_decoder_ = std::make_unique<LatticeDecoder>(policy_.get(), WideBeamConfig());
   if (d.retry_beam_width > 0) {
     retry_decoder_ = std::make_unique<LatticeDecoder>(policy_.get(), RetryBeamConfig(d.retry_beam_width));
   }

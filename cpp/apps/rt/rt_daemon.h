@@ -174,6 +174,7 @@ class Daemon {
   std::unique_ptr<OnnxPolicy> policy_;
   std::map<int, std::unique_ptr<LatticeDecoder>> decoders_;  // 0 = greedy, w = beam width w
   std::unique_ptr<LatticeDecoder> retry_decoder_;  // after a failed greedy decode (null = off)
+  std::unique_ptr<LatticeDecoder> wide_decoder_;   // decoder "wide_beam" (WideBeamConfig)
   std::unique_ptr<AStarPlanner> astar_;
   std::unique_ptr<JointSpacePlanner> joint_;  // last-resort joint-space fallback
   std::vector<uint8_t> omega_;

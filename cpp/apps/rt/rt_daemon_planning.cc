@@ -163,6 +163,8 @@ Status Daemon::PlanFrom(const std::vector<uint8_t>& free, const std::shared_ptr<
       slot = std::make_unique<LatticeDecoder>(policy_.get(), RuntimeDecoderConfig(LatticeDecoder::Mode::kBeam, w));
     }
     dec = slot.get();
+  } else if (task.wide_beam) {
+    dec = wide_decoder_.get();
   }
   Status s = checker_->SetEnvironment(tree, map_->T_base_map());
   if (!s.ok()) return s;

@@ -88,13 +88,16 @@ Status DecodeTask(const uint8_t* data, size_t size, TaskMsg* out) {
   for (double v : m.target_mm) {
     if (std::abs(v) > kLimits.max_abs_target_mm) return Bad(T, "target_mm beyond +-2000 mm");
   }
-  if (m.decoder != "greedy" && m.decoder != "beam") return Bad(T, "decoder must be greedy or beam, not '" + m.decoder + "'");
+  if (m.decoder != "greedy" && m.decoder != "beam" && m.decoder != "wide_beam") {
+    return Bad(T, "decoder must be greedy, beam or wide_beam, not '" + m.decoder + "'");
+  }
   if (m.beam_width < 1 || m.beam_width > kLimits.max_beam_width) return Bad(T, "beam_width out of range");
   out->request_id = m.request_id;
   out->instruction = m.instruction;
   out->primitive = m.primitive;
   out->target_mm = Eigen::Vector3d(m.target_mm[0], m.target_mm[1], m.target_mm[2]);
   out->beam = m.decoder == "beam";
+  out->wide_beam = m.decoder == "wide_beam";
   out->beam_width = m.beam_width;
   out->preempt = m.preempt;
   out->auth = AuthFieldsOf(m.auth);
@@ -271,7 +274,7 @@ Status EncodeTask(const TaskMsg& in, AuthSigner* signer, const std::string& chan
   m.instruction = in.instruction;
   m.primitive = static_cast<int8_t>(in.primitive);
   for (int a = 0; a < 3; ++a) m.target_mm[a] = in.target_mm[a];
-  m.decoder = in.beam ? "beam" : "greedy";
+  m.decoder = in.beam ? "beam" : in.wide_beam ? "wide_beam" : "greedy";
   m.beam_width = in.beam_width;
   m.preempt = in.preempt;
   Status s = SignLcm(&m, signer, channel, bytes);

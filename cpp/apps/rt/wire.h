@@ -38,6 +38,7 @@ struct TaskMsg {
   Eigen::Vector3d target_mm = Eigen::Vector3d::Zero();
   bool beam = false;
   int beam_width = 1;
+  bool wide_beam = false;  // decoder "wide_beam" (then beam is false)
   bool preempt = false;
   AuthFields auth;  // as received (decoders fill it; VerifyAuth judges it)
 };

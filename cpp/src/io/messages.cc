@@ -82,7 +82,7 @@ Status Validate(const TaskRequest& in, const MessageLimits& limits) {
                                  in.primitive == TaskPrimitive::kParse));
   PF_RETURN_IF_ERROR(CheckVec3("task_request_t.target_mm", in.target_mm, limits.max_abs_target_mm));
   const int d = static_cast<int>(in.decoder);
-  if (d < 0 || d > 1) return InvalidArgument("task_request_t.decoder is not greedy or beam");
+  if (d < 0 || d > 2) return InvalidArgument("task_request_t.decoder is not greedy, beam or wide_beam");
   if (in.beam_width < 1 || in.beam_width > limits.max_beam_width) {
     return InvalidArgument("task_request_t.beam_width = " + std::to_string(in.beam_width) + " is outside [1, " +
                            std::to_string(limits.max_beam_width) + "]");

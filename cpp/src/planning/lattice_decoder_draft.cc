@@ -123,11 +123,13 @@ Status LatticeDecoder::BeamSpeculative(const DecodeRequest& req, DecodeResult* r
     // Row i: the state of live_[i], then its drafted moves; all rows padded to n tokens with
     // their last state (causal attention keeps padding out of the real tokens' logits).
     const int rows = static_cast<int>(live_.size());
+    const int row_draft = config_.beam_draft_tokens > 0
+        ? std::clamp(config_.beam_draft_tokens / rows - 1, 1, draft) : draft;
     int n = 1;
     for (int i = 0; i < rows; ++i) {
       draft_.clear();
       draft_.push_back(live_[i]);
-      DraftManhattan(req, t, draft, &draft_);
+      DraftManhattan(req, t, row_draft, &draft_);
       row_len_[i] = static_cast<int>(draft_.size());
       std::copy(draft_.begin(), draft_.end(), row_tokens_.begin() + i * stride);
       n = std::max(n, row_len_[i]);

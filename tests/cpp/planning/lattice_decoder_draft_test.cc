@@ -59,17 +59,22 @@ TEST_F(LatticeDecoderTest, SpeculativeGreedyEqualsGreedy) {
 // Speculative beam advances through each row's drafted tokens while every selected hypothesis
 // is a drafted continuation: the same hypotheses as one token per call (the golden beam paths),
 // in no more policy calls, with a cache of true tokens only; with the full draft every call or
-// beam_adaptive_draft's shorter ones alike.
+// beam_adaptive_draft's shorter ones alike, and with the tokens per call capped
+// (beam_draft_tokens: fewer drafted moves per row when the beam has many rows).
 TEST_F(LatticeDecoderTest, SpeculativeBeamEqualsBeam) {
   LatticeDecoder plain(policy_.get(), Cfg(LatticeDecoder::Mode::kBeam));
   for (int draft : {1, 4, 15}) {
     for (bool adaptive : {false, true}) {
-      LatticeDecoder::Config c = Cfg(LatticeDecoder::Mode::kBeam);
-      c.beam_speculative_draft = draft;
-      c.beam_adaptive_draft = adaptive;
-      LatticeDecoder spec(policy_.get(), c);
-      ExpectGoldenPaths(*golden_, *policy_, &plain, &spec, /*beam=*/true,
-                        "draft " + std::to_string(draft) + (adaptive ? " adaptive" : " full"));
+      for (int cap : {0, 6}) {
+        LatticeDecoder::Config c = Cfg(LatticeDecoder::Mode::kBeam);
+        c.beam_speculative_draft = draft;
+        c.beam_adaptive_draft = adaptive;
+        c.beam_draft_tokens = cap;
+        LatticeDecoder spec(policy_.get(), c);
+        ExpectGoldenPaths(*golden_, *policy_, &plain, &spec, /*beam=*/true,
+                          "draft " + std::to_string(draft) + (adaptive ? " adaptive" : " full") +
+                              " cap " + std::to_string(cap));
+      }
     }
   }
 }

@@ -40,7 +40,8 @@ struct JointCommand {
 
 // Values equal the task_request_t PRIMITIVE_* constants.
 enum class TaskPrimitive : int8_t { kParse = 0, kReach = 1, kPick = 2, kPlace = 3, kPickPlace = 4 };
-enum class DecoderKind : int8_t { kGreedy = 0, kBeam = 1 };
+// kWideBeam: the runtime's wide beam (pathformer::WideBeamConfig), width its own.
+enum class DecoderKind : int8_t { kGreedy = 0, kBeam = 1, kWideBeam = 2 };
 
 struct TaskRequest {
   int64_t utime = 0;

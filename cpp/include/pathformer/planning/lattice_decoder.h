@@ -168,6 +168,10 @@ class LatticeDecoder {
     // (The same rule for the one-row speculative greedy was measured slower at the 60-step p50,
     // 3.29-3.84 vs 2.87-3.57 ms, for 5.91 calls against 5.46, so greedy drafts in full.)
     bool beam_adaptive_draft = true;
+    // Speculative beam: at most this many tokens per call over all rows (rows x (1 + draft));
+    // a wide beam whose rows spread drafts fewer moves per row instead of paying every row's
+    // full draft. At least one drafted move per row. 0 = no cap. Paths do not depend on it.
+    int beam_draft_tokens = 0;
     // Rollout beam only: each rollout verifies up to this many drafted moves (kManhattan) per
     // policy call instead of one move per call, and the rollout_width passes of all the states
     // that need one run as rows of the same calls (as many as the policy's max_batch holds).
