@@ -98,7 +98,7 @@ Status DecoderComparison::Measure(BenchRuntime& rt, const LatticeSpec& L, const 
     bw_same_ += w.path == wr.path && w.terminated == wr.terminated;
     DecodeResult wc;
     sw.Restart();
-    if (!(s = rt.beam_wide_capped->Decode(d, &wc)).ok()) return err("wide beam, tokens capped: ", s);
+    if (!(s = rt.beam_wide_uncapped->Decode(d, &wc)).ok()) return err("wide beam, tokens uncapped: ", s);
     const double wc_cpu = sw.CpuMs();
     bwc_.Add(wc, IsSuccessfulPath(d.start, wc.path, d.waypoints, d.free, L), is_short, wc_cpu);
     bwc_same_ += wc.path == wr.path && wc.terminated == wr.terminated;
@@ -172,13 +172,15 @@ Json DecoderComparison::ToJson(const BenchRuntime& rt, const Args& args, const K
   dec["wide_beam"]["draft"] = rt.wbc.beam_speculative_draft;
   dec["wide_beam"]["paths_identical_to_one_token"] = bw_same_;
   dec["wide_beam_one_token_per_call"] = bwr_.ToJson();
-  dec["wide_beam_tokens_capped"] = bwc_.ToJson();
-  dec["wide_beam_tokens_capped"]["tokens_per_call"] = kWideCapTokens;
-  dec["wide_beam_tokens_capped"]["paths_identical_to_one_token"] = bwc_same_;
+  dec["wide_beam"]["tokens_per_call"] = rt.wbc.beam_draft_tokens;
+  dec["wide_beam_tokens_uncapped"] = bwc_.ToJson();
+  dec["wide_beam_tokens_uncapped"]["tokens_per_call"] = kWideCapTokens;
+  dec["wide_beam_tokens_uncapped"]["paths_identical_to_one_token"] = bwc_same_;
   dec["wide_beam_frontier"] = Json::array();
   for (std::size_t k = 0; k < bwf_.size(); ++k) {
     Json f = bwf_[k].ToJson();
-    f["beam_width"] = kWideFrontierWidths[k];
+    f["beam_width"] = kWideFrontier[k].width;
+    f["tokens_per_call"] = kWideFrontier[k].tokens;
     dec["wide_beam_frontier"].push_back(f);
   }
   dec["beam5_pruned"] = bp_.ToJson();

@@ -38,7 +38,7 @@ class DecoderComparison {
   int brs_same_ = 0;
   int bs_same_ = 0, bp_same_ = 0, bps_same_ = 0;  // beam variants: paths identical to the exact beam
   int bpso_same_ = 0, bpsf_same_ = 0;
-  DecodeSamples bw_, bwr_, bwc_;  // bwc_: tokens per call capped  // the wide beam, speculative and one token per call
+  DecodeSamples bw_, bwr_, bwc_;  // bwc_: tokens per call not capped  // the wide beam, speculative and one token per call
   int bwc_same_ = 0;
   int bw_same_ = 0;         // requests where the two return the same path
   std::vector<DecodeSamples> bwf_;  // the frontier (BenchRuntime::beam_wide_frontier)

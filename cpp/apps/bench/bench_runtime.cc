@@ -24,7 +24,7 @@ Status BuildRuntime(const Args& args, const Workload& w, BenchRuntime* rt) {
   pc.intra_op_threads = 1;
   // Two rows per hypothesis: the rollout beam's drafted rollouts run both passes in one call.
   pc.max_batch = std::max(2 * std::max(args.beam, kRetryBeamWidth), kWideBeamWidth);
-  for (int w : kWideFrontierWidths) pc.max_batch = std::max(pc.max_batch, w);
+  for (const WideVariant& v : kWideFrontier) pc.max_batch = std::max(pc.max_batch, v.width);
   pc.expected_lattice = L;
   rt->draft = args.draft > 0 ? args.draft : LatticeDecoder::Config().speculative_draft;
   pc.max_tokens_per_step = std::max(pc.max_tokens_per_step, rt->draft + 1);
@@ -101,10 +101,11 @@ Status BuildRuntime(const Args& args, const Workload& w, BenchRuntime* rt) {
   rt->beam_wide_ref = make(wrc);
   LatticeDecoder::Config wcc = rt->wbc;
   wcc.beam_draft_tokens = kWideCapTokens;
-  rt->beam_wide_capped = make(wcc);
-  for (int width : kWideFrontierWidths) {
+  rt->beam_wide_uncapped = make(wcc);
+  for (const WideVariant& v : kWideFrontier) {
     LatticeDecoder::Config fc = rt->wbc;
-    fc.beam = width;
+    fc.beam = v.width;
+    fc.beam_draft_tokens = v.tokens;
     rt->beam_wide_frontier.push_back(make(fc));
   }
   // The runtime's: speculative greedy, no step timing.

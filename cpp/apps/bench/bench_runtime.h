@@ -24,8 +24,13 @@
 namespace pathformer::bench {
 
 constexpr int kRetryBeamWidth = 5;  // the runtime's retry beam (planning.retry_beam_width)
-constexpr int kWideFrontierWidths[] = {8, 16, 20};
-constexpr int kWideCapTokens = 48;  // the wide beam's width, timed beside its own
+// The wide beam's frontier: {width, tokens per call (0 = no cap)}, timed beside its own config.
+struct WideVariant {
+  int width;
+  int tokens;
+};
+constexpr WideVariant kWideFrontier[] = {{8, 0}, {8, 32}, {12, 24}, {12, 32}, {12, 64}, {16, 48}};
+constexpr int kWideCapTokens = 0;  // decode.wide_beam_tokens_uncapped: no cap, side by side  // the wide beam's width, timed beside its own
 
 struct BenchRuntime {
   RobotModel model;
@@ -49,10 +54,10 @@ struct BenchRuntime {
   // pruning, one token per row and call: the paths it must equal).
   LatticeDecoder::Config wbc;
   std::unique_ptr<LatticeDecoder> beam_wide, beam_wide_ref;
-  // The wide beam's frontier: the same rules at the widths of kWideFrontierWidths (speculative).
+  // The wide beam's frontier: the same rules at the widths and caps of kWideFrontier.
   std::vector<std::unique_ptr<LatticeDecoder>> beam_wide_frontier;
-  // The wide beam with its tokens per call capped (Config::beam_draft_tokens = kWideCapTokens).
-  std::unique_ptr<LatticeDecoder> beam_wide_capped;
+  // The wide beam without its cap on tokens per call (Config::beam_draft_tokens = kWideCapTokens).
+  std::unique_ptr<LatticeDecoder> beam_wide_uncapped;
   // The runtime's decoders (speculative greedy, pruned speculative retry beam), cold and warm.
   std::unique_ptr<LatticeDecoder> plan_decoder, warm_decoder, plan_retry, warm_retry, plan_retry_loop;
   std::unique_ptr<AStarPlanner> astar, plan_astar;

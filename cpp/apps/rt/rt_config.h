@@ -60,8 +60,9 @@ struct DaemonConfig {
   std::string omega_path;  // raw Omega dump (python -m pathformer.workspace --dump-omega); "" = compute + cache
   std::string cache_dir;   // "" = $PATHFORMER_CACHE or ~/.cache/pathformer
   std::string journal;     // request journal (JSON lines); "" = <cache dir>/journal.jsonl
-  // Planning. Each task request names its decoder (task_request_t.decoder: greedy, or beam of
-  // beam_width, clamped to max_beam_width); there is no daemon-wide default.
+  // Planning. Each task request names its decoder (task_request_t.decoder: greedy, beam of
+  // beam_width clamped to max_beam_width, or wide_beam: WideBeamConfig, its own width); there is
+  // no daemon-wide default.
   int max_beam_width = 8;
   // A greedy decode that fails (dead end, t_max, stops early) is decoded again by a beam of this
   // width (pruned, speculative: ~7 ms) before A* takes over; 0 = straight to A*.

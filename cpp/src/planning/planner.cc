@@ -65,6 +65,7 @@ LatticeDecoder::Config WideBeamConfig(int beam_width, double prune_nats) {
   c.beam = beam_width;
   c.beam_prune = prune_nats;
   c.beam_speculative_draft = c.speculative_draft;
+  c.beam_draft_tokens = kWideBeamDraftTokens;
   c.stop_at_dead_end = true;
   c.rollout = false;  // rollouts cannot draft with the beam; width stands in for them
   return c;

@@ -286,6 +286,7 @@ TEST(WideBeam, SpeculativeEqualsItsOneTokenReference) {
   const LatticeDecoder::Config c = WideBeamConfig();
   EXPECT_EQ(c.beam, kWideBeamWidth);
   EXPECT_EQ(c.beam_prune, kWideBeamPruneNats);
+  EXPECT_EQ(c.beam_draft_tokens, kWideBeamDraftTokens);
   EXPECT_GT(c.beam_speculative_draft, 0);
   EXPECT_EQ(c.rollout, false);
   EXPECT_TRUE(c.stop_at_dead_end);

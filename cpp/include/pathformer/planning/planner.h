@@ -54,9 +54,11 @@ LatticeDecoder::Config RetryBeamConfig(int beam_width);
 // go, so the beam is often one or two rows whose drafts verify many moves a call (the unpruned
 // speculative beam rarely advances: every child must follow its row's draft). Tuned on the seed-7
 // corpus (docs/experiments.md); paths equal the one-token beam with the same width and pruning
-// up to float rounding (lattice_decoder_draft_test).
+// up to float rounding (lattice_decoder_draft_test). At most kWideBeamDraftTokens tokens a call:
+// twelve rows of a full draft cost more than the calls they save (pathformer_bench decode.wide_beam*).
 constexpr int kWideBeamWidth = 12;
 constexpr double kWideBeamPruneNats = 8.0;
+constexpr int kWideBeamDraftTokens = 48;  // LatticeDecoder::Config::beam_draft_tokens
 LatticeDecoder::Config WideBeamConfig(int beam_width = kWideBeamWidth, double prune_nats = kWideBeamPruneNats);
 
 // The runtime planner's first decoder: `mode` with the model's exported defaults (beam_width
