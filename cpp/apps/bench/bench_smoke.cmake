@@ -62,7 +62,8 @@ set(expected
   "peers path_quality ours tcp_length_m n#" "peers path_quality ompl_simplified max_jerk_rad_s3 n#"
   "peers cost_growth by_path_length" "peers cost_growth by_clutter" "full_plan local_repairs_successful n#"
   "auth sign_overhead_us p50#" "auth verify_overhead_us p50#" "auth verify_rejected#"
-  "decode beam_width#" "wall_s#")
+  "decode beam_width#" "decode wide_beam trajectory_cpu_ms_50_to_70_moves" "decode wide_beam_frontier 0 beam_width#"
+  "decode wide_beam_one_token_per_call steps_mean#" "wall_s#")
 foreach(entry IN LISTS expected)
   set(want_number FALSE)
   if(entry MATCHES "#$")
@@ -81,6 +82,11 @@ endforeach()
 string(JSON requests GET "${json}" workload requests)
 if(NOT requests EQUAL 5)
   message(FATAL_ERROR "pathformer_bench --quick benchmarked ${requests} requests, not 5")
+endif()
+# The wide beam returns its one-token reference's paths (the same width and pruning).
+string(JSON wide_same GET "${json}" decode wide_beam paths_identical_to_one_token)
+if(NOT wide_same EQUAL 5)
+  message(FATAL_ERROR "pathformer_bench --quick: the wide beam equals its one-token reference on ${wide_same} / 5")
 endif()
 string(JSON width GET "${json}" decode beam_width)
 if(NOT width EQUAL 5)
