@@ -315,14 +315,34 @@ def test_inject_drift_slides_an_obstacle_onto_the_path_ahead_and_stays():
     # It appears beside the path, on the side away from the base, and slides straight onto it.
     assert np.linalg.norm(appeared - target) == pytest.approx(0.12, abs=0.01)
     assert np.linalg.norm(appeared) > np.linalg.norm(target)
-    assert _point_to_polyline_xy(target, w) < 1e-6
+    assert _point_to_polyline_xy(target, w) < 1e-3          # the event rounds to 1 mm
     assert np.linalg.norm(target - tcp[:2]) >= 0.1 and np.linalg.norm(target - w[-1, :2]) >= 0.1
     assert "bottle" in [d.label for d in sim.detections()]
     sim.step(int(0.6 / sim.cfg.timestep_s))
-    np.testing.assert_allclose(sim.object_pose(i)[:2, 3], target, atol=1e-6)
+    np.testing.assert_allclose(sim.object_pose(i)[:2, 3], target, atol=1e-3)
     sim.step(200)
-    np.testing.assert_allclose(sim.object_pose(i)[:2, 3], target, atol=1e-6)
+    np.testing.assert_allclose(sim.object_pose(i)[:2, 3], target, atol=1e-3)
     assert [e["event"] for e in sim.monitor.events] == ["inject_drift_start", "inject_drift_end"]
+    assert sim.monitor.n_collisions == 0
+
+
+def test_inject_drift_is_skipped_when_the_path_ahead_is_too_short():
+    # 6 cm of path left: no point is 10 cm from both the TCP and the goal. The obstacle would be
+    # driven onto the arm itself (what no planner can avoid), so it stays parked and the monitor
+    # says why.
+    inject = InjectConfig(events=("drift",), delay_s=0.1, drift_speed_m_s=0.3)
+    sim = TwinSim(Scene("empty", ()), TwinConfig(noise=False, inject=inject, seed=1))
+    i = sim.drift_index
+    sim.settle(0.2)
+    tcp = sim.tcp_pose()[:3, 3]
+    sim.set_plan(np.array([tcp, tcp + [0.03, 0.0, 0.0], tcp + [0.06, 0.0, 0.0]]))
+    sim.command(sim.q)
+    sim.step(int(0.8 / sim.cfg.timestep_s))
+    kinds = [e["event"] for e in sim.monitor.events]
+    assert kinds == ["inject_drift_skipped"]
+    assert sim.monitor.events[0]["remaining_path_m"] == pytest.approx(0.06, abs=0.005)
+    assert sim.object_pose(i)[2, 3] < -1.0
+    assert "bottle" not in [d.label for d in sim.detections()]
     assert sim.monitor.n_collisions == 0
 
 

@@ -63,6 +63,7 @@ class LatticeOccupancy;
 struct MotionPlan;
 struct MotionSegment;
 struct TaskRequest;
+class PayloadClearance;
 }  // namespace pathformer
 
 namespace pathformer::rt {
@@ -114,6 +115,10 @@ class Daemon {
   // columns carved free (what the plan must use).
   Status BuildTask(const TaskMsg& task, const MapSnapshot& map, const JointStateMsg& js, TaskRequest* out,
                    std::vector<DetectionMsg>* dets, std::vector<uint8_t>* carved_free);
+  // The payload clearance of a carry (payload_clearance.h) on `map`: its obstacles are the map's
+  // occupied cells and the detected boxes (not containers, whose inside the map shows, and not the
+  // object in the gripper); exempt are the task's grasp and release columns and the TCP's own.
+  Status SetPayload(const TaskRequest& req, const MapSnapshot& map, PayloadClearance* out);
   Status PlanFrom(const std::vector<uint8_t>& free, const std::shared_ptr<const octomap::OcTree>& tree,
                   const Vec6& q, const TaskRequest& req, int first_waypoint, const TaskMsg& task, MotionPlan* plan);
   // Streams one segment; returns Ok when it completed, or an error naming the abort reason.

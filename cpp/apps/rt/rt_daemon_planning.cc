@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <mutex>
 
 #include "log.h"
@@ -18,6 +19,7 @@
 #include "pathformer/planning/planner.h"
 #include "pathformer/policy/onnx_policy.h"
 #include "pathformer/tasks/instruction.h"
+#include "pathformer/tasks/payload_clearance.h"
 #include "pathformer/tasks/task_builder.h"
 #include "pathformer/trajectory/trajectory_timer.h"
 
@@ -150,6 +152,49 @@ Status Daemon::BuildTask(const TaskMsg& task, const MapSnapshot& map, const Join
   s = builder.Build(ins, dets, free, start, js.holding_label, out, map.occupied.get());
   if (s.ok()) *carved_free = std::move(free);
   return s;
+}
+
+Status Daemon::SetPayload(const TaskRequest& req, const MapSnapshot& map, PayloadClearance* out) {
+  if (!map.occupied) return FailedPrecondition("payload clearance: no map yet");
+  JointStateMsg js;
+  Eigen::Isometry3d T;
+  if (!JointState(&js, nullptr) || !model_->Forward(js.q, &T).ok()) return FailedPrecondition("payload clearance: no joint state");
+  const LatticeSpec& spec = policy_->info().lattice;
+  const double r = spec.resolution_m;
+  const Eigen::Vector2d tcp_xy = T.translation().head<2>();
+  std::vector<std::array<int, 2>> exempt{{static_cast<int>(std::lround(tcp_xy.x() / r)),
+                                          static_cast<int>(std::lround(tcp_xy.y() / r))}};
+  Eigen::Vector2d grasp_xy = Eigen::Vector2d::Constant(std::numeric_limits<double>::quiet_NaN());
+  for (const Waypoint& w : req.waypoints) {
+    if (w.action.empty()) continue;
+    exempt.push_back({w.cell[0], w.cell[1]});
+    if (w.action == "grasp") grasp_xy = r * Eigen::Vector2d(w.cell[0], w.cell[1]);
+  }
+  std::vector<uint8_t> obstacles = *map.occupied;
+  std::vector<DetectionMsg> dets;
+  {
+    std::lock_guard<std::mutex> lock(m_);
+    dets = dets_;
+  }
+  for (const DetectionMsg& d : dets) {
+    if (d.label == "container" || !(d.confidence >= TaskBuilderConfig().min_confidence)) continue;
+    const Eigen::Vector2d xy = d.position_m.head<2>();
+    // The carried object: in the gripper, or its track still kept where it stood.
+    if ((xy - tcp_xy).norm() < 0.08) continue;
+    if (!req.target_label.empty() && CanonicalLabel(d.label) == CanonicalLabel(req.target_label) &&
+        grasp_xy.allFinite() && (xy - grasp_xy).norm() < 0.05)
+      continue;
+    int lo[3], hi[3];
+    for (int k = 0; k < 3; ++k) {  // cells whose cube overlaps the box
+      lo[k] = static_cast<int>(std::floor((d.position_m[k] - d.size_m[k] / 2) / r + 0.5));
+      hi[k] = static_cast<int>(std::ceil((d.position_m[k] + d.size_m[k] / 2) / r - 0.5));
+    }
+    for (int x = lo[0]; x <= hi[0]; ++x)
+      for (int y = lo[1]; y <= hi[1]; ++y)
+        for (int z = std::max(lo[2], spec.z_min); z <= hi[2]; ++z)
+          if (spec.in_bounds({x, y, z})) obstacles[spec.flat({x, y, z})] = 1;
+  }
+  return out->Set(obstacles, req.payload, exempt);
 }
 
 Status Daemon::PlanFrom(const std::vector<uint8_t>& free, const std::shared_ptr<const octomap::OcTree>& tree,

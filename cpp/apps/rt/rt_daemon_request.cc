@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <deque>
 #include <limits>
+#include <optional>
 #include <thread>
 
 #include "log.h"
@@ -16,6 +17,7 @@
 #include "pathformer/planning/motion_planner.h"
 #include "pathformer/policy/onnx_policy.h"
 #include "pathformer/tasks/instruction.h"
+#include "pathformer/tasks/payload_clearance.h"
 #include "pathformer/tasks/task_builder.h"
 #include "pathformer/trajectory/tracking_monitor.h"
 
@@ -63,6 +65,17 @@ void Daemon::HandleRequest(const TaskMsg& task) {
   if (!s.ok()) return fail("task: " + s.message());
   if (req.payload_supported)  // no spot lets the object reach the table / container floor
     LogLine("info", "place_on_support").kv("request", id).str("destination", req.destination);
+  // While the gripper carries something, the plan keeps room for it below the TCP (the free mask
+  // only keeps room for the tool): set at the grasp, or here for an object already held.
+  std::optional<PayloadClearance> carrying;
+  if (!js.holding_label.empty() && req.payload.present()) {
+    carrying.emplace(policy_->info().lattice, PayloadClearanceConfig{});
+    if (SetPayload(req, map, &*carrying).ok()) {
+      carrying->Restrict(&carved);
+    } else {
+      carrying.reset();
+    }
+  }
   MotionPlan plan;
   s = PlanFrom(carved, map.tree, js.q, req, 0, task, &plan);
   if (!s.ok()) return fail("plan: " + s.message());
@@ -131,6 +144,11 @@ void Daemon::HandleRequest(const TaskMsg& task) {
             if (spec.in_bounds(c) && omega_[spec.flat(c)]) free[spec.flat(c)] = 1;
           }
     }
+    if (carrying) {
+      const int removed = carrying->Restrict(&free);
+      LogLine("info", "payload_clearance").kv("request", id).kv("cells_removed", removed)
+          .kv("payload_cells", carrying->payload().below_cells);
+    }
     Status st = PlanFrom(free, map.tree, last_cmd_q_, r, first_waypoint, task, &p);
     if (!st.ok()) return st;
     PublishPlan(id, p);
@@ -194,6 +212,10 @@ void Daemon::HandleRequest(const TaskMsg& task) {
       JointStateMsg now;
       JointState(&now, nullptr);
       if (now.holding_label.empty()) return fail("grasp missed: the gripper holds nothing");
+      if (req.payload.present()) {
+        carrying.emplace(policy_->info().lattice, PayloadClearanceConfig{});
+        if (!SetPayload(req, Snapshot(), &*carrying).ok()) carrying.reset();
+      }
       // Slip: the object sits off the TCP. Shift the remaining (place) waypoints so that the
       // object, not the TCP, ends where it was asked to go.
       std::this_thread::sleep_for(std::chrono::milliseconds(250));  // a fresh detection
@@ -219,10 +241,32 @@ void Daemon::HandleRequest(const TaskMsg& task) {
           LogLine("warn", "slip_not_compensated").kv("request", id);
         }
       }
+      // The carry as planned (before the grasp, with the tool's room only) against the payload:
+      // a transport cell whose payload box holds an obstacle is re-planned from here with those
+      // cells taken out, before the arm moves.
+      if (carrying) {
+        const LatticeSpec& spec = policy_->info().lattice;
+        std::vector<Cell> carry_cells;
+        for (const MotionSegment& m : segs) {
+          for (const Eigen::Vector3d& p : m.tcp_m)
+            carry_cells.push_back({static_cast<int>(std::lround(p.x() / spec.resolution_m)),
+                                   static_cast<int>(std::lround(p.y() / spec.resolution_m)),
+                                   static_cast<int>(std::lround(p.z() / spec.resolution_m))});
+          if (m.action == "release") break;
+        }
+        const int k = carrying->FirstBlocked(carry_cells);
+        if (k >= 0) {
+          LogLine("info", "payload_blocked").kv("request", id).kv("x", carry_cells[k][0]).kv("y", carry_cells[k][1])
+              .kv("z", carry_cells[k][2]).kv("payload_cells", carrying->payload().below_cells);
+          s = replan("payload_clearance", done_waypoint + 1, req);
+          if (!s.ok()) return fail("re-plan (payload_clearance): " + s.message());
+        }
+      }
     } else if (seg.action == "release") {
       if (!(s = Settle(1.0)).ok()) return fail(s.message());
       s = Gripper(1, false, id);
       if (!s.ok()) return fail(s.message());
+      carrying.reset();
     }
   }
   if (!(s = TiltTool(req.tool_tilt_rad, id)).ok()) return fail("tilt: " + s.message());

@@ -100,7 +100,7 @@ bool TaskBuilder::Beside(PlaceRelation relation, const Detection& a, int x, int 
     // Box-to-box gap: the larger of the per-axis gaps (0 when the boxes overlap on both axes).
     const double gx = std::fabs(vx) - (ax + hx), gy = std::fabs(vy) - (ay + hy);
     const double gap = std::max(gx, gy);
-    return gap >= config_.beside_min_gap_m && gap <= config_.beside_max_gap_m;
+    return gap >= config_.beside_min_gap_m + config_.anchor_margin_m && gap <= config_.beside_max_gap_m;
   }
   const Side side = relation == PlaceRelation::kLeftOf    ? Side::kLeft
                     : relation == PlaceRelation::kRightOf ? Side::kRight
@@ -113,7 +113,7 @@ bool TaskBuilder::Beside(PlaceRelation relation, const Detection& a, int x, int 
   const double a_along = std::fabs(d[0]) * ax + std::fabs(d[1]) * ay, a_across = std::fabs(q[0]) * ax + std::fabs(q[1]) * ay;
   const double p_along = std::fabs(d[0]) * hx + std::fabs(d[1]) * hy;
   const double gap = along - a_along - p_along;
-  return gap >= config_.beside_min_gap_m && gap <= config_.beside_max_gap_m &&
+  return gap >= config_.beside_min_gap_m + config_.anchor_margin_m && gap <= config_.beside_max_gap_m &&
          std::fabs(across) <= a_across + spec_.resolution_m;
 }
 
@@ -270,6 +270,9 @@ Status TaskBuilder::Build(const Instruction& ins, const std::vector<Detection>& 
             // A container's floor (10 mm) and its depth noise fill the first cell above the
             // table, where a payload at base_pz has its bottom anyway: not a support.
             const int support = support_top(x, y, spec_.z_min + (container ? 2 : 0), hover_of(base_pz) - 1);
+            // Beside another object means on the table: a spot whose footprint holds any other
+            // object (the map's cells or a detected box) is not one.
+            if (anchor != nullptr && occupied != nullptr && support >= spec_.z_min) continue;
             if (container && support < spec_.z_min) any_floor_spot = true;
             const int z = std::max(base_pz, support + 1 + held_cells);
             // From z - 1, the cell a later pick grasps the set-down object from: a spot the arm
@@ -325,6 +328,7 @@ Status TaskBuilder::Build(const Instruction& ins, const std::vector<Detection>& 
       last = req.waypoints.back().cell;
     }
   }
+  if (!req.target_label.empty() || !held_label.empty()) req.payload = Payload{held_cells, held_rx, held_ry};
   if (!req.waypoints.empty() && req.waypoints.front().cell == start && req.waypoints.size() == 1)
     return InvalidArgument("the TCP is already at the target");
   *out = std::move(req);

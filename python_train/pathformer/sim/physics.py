@@ -45,7 +45,8 @@ class InjectConfig:
     # drift: a tall obstacle appears drift_approach_m beside the remaining plan path (on the side
     # away from the robot base, so it never sweeps through the arm) and slides onto the path at
     # drift_speed_m_s; the point is the middle of the path still ahead of the TCP, kept at least
-    # drift_clearance_m from the TCP and from the path's end (the goal stays reachable).
+    # drift_clearance_m from the TCP and from the path's end (the goal stays reachable); skipped
+    # (and recorded) when no point of the path ahead is that far from both.
     drift_speed_m_s: float = 0.3
     drift_approach_m: float = 0.12
     drift_clearance_m: float = 0.10
@@ -340,6 +341,7 @@ class TwinSim:
         if "drift" in ev and self._injection_active() and not self._drift_done:
             if self._drift_target is None:
                 self._start_drift()
+        if "drift" in ev and self._drift_target is not None and not self._drift_done:
             # A mocap body: kinematic, pushes the objects in its way, ignores the table.
             pos = self.data.mocap_pos[self._drift_mocap]
             delta = self._drift_target[:2] - pos[:2]
@@ -386,16 +388,28 @@ class TwinSim:
         seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
         s = np.concatenate([[0.0], np.cumsum(seg)])
         L = float(s[-1])
+        if L > 0.0:   # every 1 cm along the path, not only its vertices (a plan may have few)
+            s_dense = np.union1d(np.linspace(0.0, L, max(2, int(np.ceil(L / 0.01)) + 1)), s)
+            path = np.stack([np.interp(s_dense, s, path[:, 0]), np.interp(s_dense, s, path[:, 1])], axis=1)
+            s = s_dense
         tcp_xy, end_xy = path[0], path[-1]
         r_obj = self.scene.objects[self.drift_index].footprint_radius_m
         # Middle of the remaining path, moved along it until it is clear of the TCP, of the goal (a
         # blocked goal would make the task unsolvable, not re-plannable) and of the other objects
         # (it would shove them).
         order = np.argsort(np.abs(s - L / 2))
-        k = next((int(j) for j in order
-                  if np.linalg.norm(path[j] - tcp_xy) >= cfg.drift_clearance_m
-                  and np.linalg.norm(path[j] - end_xy) >= cfg.drift_clearance_m
-                  and self._free_xy(path[j], r_obj + 0.01)), int(order[0]))
+        clear = [int(j) for j in order
+                 if np.linalg.norm(path[j] - tcp_xy) >= cfg.drift_clearance_m
+                 and np.linalg.norm(path[j] - end_xy) >= cfg.drift_clearance_m]
+        if not clear:
+            # No point of the path ahead is drift_clearance_m from both the TCP and the goal (a
+            # short carry, or the arm nearly there): an obstacle put there would be driven onto the
+            # arm itself, which no planner can avoid. No drift, and the monitor says why.
+            self._drift_done = True
+            self.monitor.event("inject_drift_skipped", self.time_s, remaining_path_m=round(L, 3),
+                               reason="no point of the remaining path is clear of the TCP and the goal")
+            return
+        k = next((j for j in clear if self._free_xy(path[j], r_obj + 0.01)), clear[0])
         target = path[k].copy()
         d = path[min(k + 1, len(path) - 1)] - path[max(k - 1, 0)]
         d = d / np.linalg.norm(d) if np.linalg.norm(d) > 1e-9 else np.array([1.0, 0.0])

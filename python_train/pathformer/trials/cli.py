@@ -33,6 +33,8 @@ def register(sub, commands: dict, positive_int, nonneg_int) -> None:
                    help="the generated LCM Python types (default: build/generated/python)")
     p.add_argument("--report-only", action="store_true", help="only rewrite the summary from DIR's records")
     p.add_argument("--limit", type=nonneg_int, default=0, help="run at most this many new trials (0: all)")
+    p.add_argument("--only", default="",
+                   help="run only these trial indices (comma-separated, e.g. 7 or 7,8): one trial again, alone")
     commands["trials"] = cmd_trials
 
 
@@ -49,8 +51,21 @@ def _check_dir(out: Path, suite: str, seed: int) -> None:
         cfg.write_text(json.dumps(want, sort_keys=True) + "\n")
 
 
+def parse_only(text: str) -> list[int]:
+    """'7' or '7,8' -> [7, 8]; a clear error for anything else."""
+    out = []
+    for part in text.split(","):
+        part = part.strip()
+        if not part.isdigit():
+            raise ValueError(f"--only {text!r}: expected trial indices such as 7 or 7,8")
+        out.append(int(part))
+    return out
+
+
 def cmd_trials(a) -> int:
     from . import report
+    if a.only:
+        parse_only(a.only)
     out = Path(a.out).resolve()
     _check_dir(out, a.suite, a.seed)
     rc = 0
@@ -66,7 +81,7 @@ def cmd_trials(a) -> int:
         cmd = ["bash", str(REPO / "tests" / "integration" / "netns_run.sh"), sys.executable, "-m", "pathformer.trials.runner",
                "--suite", a.suite, "--trials", str(a.trials), "--seed", str(a.seed), "--out", str(out),
                "--bin-dir", str(Path(a.bin_dir).resolve()), "--lcm-py", str(Path(a.lcm_py).resolve()),
-               "--limit", str(a.limit)] + (["--oracle"] if a.oracle else [])
+               "--limit", str(a.limit)] + (["--oracle"] if a.oracle else []) + (["--only", a.only] if a.only else [])
         rc = subprocess.run(cmd, env=env).returncode
         if rc != 0:
             print(f"pathformer trials: the runner exited with {rc}; the summary covers the records written",

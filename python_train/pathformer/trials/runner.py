@@ -56,6 +56,37 @@ def _append(path: Path, rec: dict) -> None:
         os.fsync(f.fileno())
 
 
+class _Perceived:
+    """The daemon's own detections (channels.perceived): the first set after the request and the
+    last one, as (label, colour, centre, size) in mm, for the failure files."""
+
+    def __init__(self, rig):
+        self.rig, self.at_task, self.last, self.armed = rig, None, None, False
+        ch = rig.cfg_channels_perceived if hasattr(rig, "cfg_channels_perceived") else None
+        if ch is None:
+            from pathformer.sim import config as simcfg
+            ch = simcfg.load_config(None).channels.perceived
+            rig.cfg_channels_perceived = ch
+        self.sub = rig.bus.lcm.subscribe(ch, self._on)
+
+    def _on(self, ch, data):
+        try:
+            m = self.rig.types.detections_t.decode(data)
+        except Exception:
+            return
+        boxes = [[d.label, d.colour, [round(v * 1e3, 1) for v in d.position_m], [round(v * 1e3, 1) for v in d.size_m]]
+                 for d in m.detections]
+        self.last = boxes
+        if self.armed and self.at_task is None:
+            self.at_task = boxes
+
+    def close(self):
+        try:
+            self.rig.bus.lcm.unsubscribe(self.sub)
+        except Exception:
+            pass
+
+
 def run_one(drv, rig, trial: dict, source: str, work: Path) -> tuple[dict, bool]:
     """One attempt: (record, stale) where stale says the watchdog stopped it (rerun)."""
     rig.name = f"{source}_{trial['key'].replace('/', '_')}"
@@ -64,11 +95,13 @@ def run_one(drv, rig, trial: dict, source: str, work: Path) -> tuple[dict, bool]
     t0 = time.monotonic()
     rig.start_twin(scene_json=trial["scene"], extra=("--seed", str(trial["seed"]), *trial["twin_args"]))
     rig.start_daemon()
-    rc, last, err, replans, fallback, logs = None, "", "", None, False, []
+    rc, last, err, replans, fallback, logs, plans = None, "", "", None, False, [], []
+    perceived = _Perceived(rig)
     try:
         rig.wait_ready(timeout=120.0, since=t0)
         t_ready = time.monotonic()
         time.sleep(WARM_UP_S)
+        perceived.armed = True
         rc, lines, dt = rig.cmd(*trial["command"], timeout=150.0)
         last = lines[0]
         rid = drv._rid(last)
@@ -80,6 +113,9 @@ def run_one(drv, rig, trial: dict, source: str, work: Path) -> tuple[dict, bool]
                 err = fin.error_message
             replans = drv._done_replans(fin.log) if fin is not None and fin.log else None
             fallback = bool(fin is not None and "fallback" in fin.log)
+            plans = [{"t": round(t - t0, 3), "used_fallback": bool(m.used_fallback),
+                      "waypoints_m": [[round(float(v), 4) for v in w] for w in m.waypoints_m]}
+                     for t, m in rig.bus.plans_of(rid)]
         if rc != 0 and not err:
             err = last
         task_s = round(dt, 2)
@@ -104,6 +140,10 @@ def run_one(drv, rig, trial: dict, source: str, work: Path) -> tuple[dict, bool]
     rec.pop("goal_ok", None)
     for k in ("grasp_ok", "placement_ok"):   # one schema for every suite (None: not asked of this task)
         rec.setdefault(k, None)
+    perceived.close()
+    if not rec["success"]:   # what the daemon planned and saw, to read a failure by
+        (work / f"{rig.name}_plans.json").write_text(json.dumps(
+            {"plans": plans, "perceived_at_task": perceived.at_task, "perceived_last": perceived.last}))
     if rec["success"] and not KEEP_LOGS_OF_SUCCESS:
         for p in work.glob(f"{rig.name}_*"):
             if p.suffix == ".log":
@@ -122,6 +162,7 @@ def main(argv=None) -> int:
     ap.add_argument("--bin-dir", required=True)
     ap.add_argument("--lcm-py", required=True)
     ap.add_argument("--limit", type=int, default=0, help="stop after this many new trials (0: all)")
+    ap.add_argument("--only", default="", help="only these trial indices (comma-separated)")
     a = ap.parse_args(argv)
     if os.environ.get("PATHFORMER_IN_NETNS") != "1":
         print("pathformer.trials.runner: run me through tests/integration/netns_run.sh", file=sys.stderr)
@@ -133,6 +174,10 @@ def main(argv=None) -> int:
     source = "oracle" if a.oracle else "perception"
     done = {(r["key"], r["detection_source"]) for r in load_records(records_path)}
     todo = [t for t in plan.trials(a.suite, a.trials, a.seed) if (t["key"], source) not in done]
+    if a.only:
+        from .cli import parse_only
+        want = set(parse_only(a.only))
+        todo = [t for t in todo if t["index"] in want]
     if a.limit:
         todo = todo[:a.limit]
     print(f"[trials] {a.suite} {source}: {len(todo)} to run ({len(done)} records already)", flush=True)

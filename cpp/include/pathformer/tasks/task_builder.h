@@ -16,6 +16,7 @@
 #include "pathformer/lattice/lattice_spec.h"
 #include "pathformer/tasks/grounding.h"
 #include "pathformer/tasks/instruction.h"
+#include "pathformer/tasks/payload_clearance.h"
 
 namespace pathformer {
 
@@ -40,6 +41,9 @@ struct TaskRequest {
   // The place spot chosen with an occupied mask has something under the carried object's
   // footprint (no spot reached the table / container floor): it is set down on top of that.
   bool payload_supported = false;
+  // What the gripper carries from the grasp (or holds at the start) to the release: its height and
+  // footprint in cells (payload_clearance.h); below_cells 0 when nothing is carried.
+  Payload payload;
 };
 
 struct TaskBuilderConfig {
@@ -54,6 +58,10 @@ struct TaskBuilderConfig {
   // object's box (at least the min, so it does not touch it; at most the max, so it is beside it).
   double beside_min_gap_m = 0.01;
   double beside_max_gap_m = 0.07;
+  // The anchor's box as perceived is off its true extent by the centre error (p95 5.6-7.6 mm on
+  // the trials' scenes, docs/perception-accuracy.md) and the fit: the minimum gap is kept from
+  // the box grown by this much on every side, so a spot beside it does not touch the real one.
+  double anchor_margin_m = 0.01;
 };
 
 class TaskBuilder {
