@@ -273,6 +273,37 @@ TEST_F(TaskBuilderTest, RelationalPlacesLandBesideTheReferenceObject) {
   EXPECT_EQ(s.message().rfind("cannot place: no free table spot next to the bottle", 0), 0u) << s.message();
 }
 
+// A spot beside an anchor keeps clear of its true extent when the perceived box is 5 mm short of
+// it on every side (the margin of anchor_margin_m), and a spot whose footprint holds another
+// object (here thin phones the map does not show) is never taken: with every spot beside the
+// anchor on a phone, a clear refusal instead of setting the box down on one.
+TEST_F(TaskBuilderTest, BesideKeepsAPerceptionMarginAndNoOtherObjectUnderTheFootprint) {
+  const Detection box{"box", {0.14, 0.30, 0.0515}, {0.099, 0.10, 0.103}, 0.9, "orange"};
+  const Detection cereal_true{"cereal", {-0.13, 0.36, 0.13}, {0.08, 0.197, 0.26}, 0.9, "orange"};
+  Detection cereal_seen = cereal_true;
+  cereal_seen.size_m = {0.07, 0.187, 0.25};
+  std::vector<uint8_t> occupied(spec_.num_cells(), 0);
+  OccupyBox(spec_, {-0.17, 0.26, 0.0}, {-0.09, 0.46, 0.26}, &occupied);
+  OccupyBox(spec_, {0.09, 0.25, 0.0}, {0.19, 0.35, 0.10}, &occupied);
+  Instruction ins;
+  ASSERT_TRUE(ParseInstruction("put the orange box beside the cereal box", &ins).ok());
+  TaskRequest req;
+  ASSERT_TRUE(builder_.Build(ins, {box, cereal_seen}, free_, {4, 0, 8}, "", &req, &occupied).ok());
+  const Cell p = req.waypoints[4].cell;
+  // The box's footprint (+-0.05 m as cells) against the true cereal box: at least 10 mm apart.
+  const double gx = std::abs(p[0] * 0.02 - cereal_true.position_m[0]) - cereal_true.size_m[0] / 2 - 0.05;
+  const double gy = std::abs(p[1] * 0.02 - cereal_true.position_m[1]) - cereal_true.size_m[1] / 2 - 0.05;
+  EXPECT_GE(std::max(gx, gy), 0.01 - 1e-9) << p[0] << "," << p[1];
+  // Phones all around the cereal box, 10 mm thick (under the map's table margin).
+  std::vector<Detection> dets = {box, cereal_seen};
+  for (double x = -0.40; x <= 0.14; x += 0.06)
+    for (double y = 0.10; y <= 0.62; y += 0.06)
+      if (std::abs(x + 0.13) > 0.06 || std::abs(y - 0.36) > 0.12) dets.push_back({"smartphone", {x, y, 0.005}, {0.05, 0.05, 0.01}, 0.9});
+  Status s = builder_.Build(ins, dets, free_, {4, 0, 8}, "", &req, &occupied);
+  EXPECT_EQ(s.code(), StatusCode::kNoSolution) << req.waypoints[4].cell[0] << "," << req.waypoints[4].cell[1];
+  EXPECT_EQ(s.message().rfind("cannot place: no free table spot next to the cereal", 0), 0u) << s.message();
+}
+
 TEST_F(TaskBuilderTest, AmbiguousReferencesAndAFullContainerAreRefused) {
   std::vector<Detection> dets = {{"cup", {0.20, -0.20, 0.045}, {0.08, 0.08, 0.09}, 0.9, "red"},
                                  {"cup", {0.20, 0.10, 0.045}, {0.08, 0.08, 0.09}, 0.9, "red"},
