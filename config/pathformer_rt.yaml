@@ -39,6 +39,7 @@ execution:
   reground_check_hz: 10.0
   max_replans: 6             # per task; an obstacle sliding onto the path can block each re-plan while it moves
   detection_move_cells: 1.0  # target_moved: the target is seen this many lattice cells from where it was grounded
+  blocked_wait_s: 3.0        # a blocked path with no way around: hold and re-plan on newer maps this long
 
 safety:
   resume_after_states: 3         # fresh joint states that end stopped_stale_state

@@ -207,3 +207,15 @@ def test_trial_frames_are_the_trials_own_twin():
     assert rec["destination"] == -1
     assert depth.shape == (rec["height"], rec["width"], 2) and rgb.shape == (rec["height"], rec["width"], 3)
     assert (depth != depth2).any(), "each frame draws its own depth noise"
+
+
+def test_only_picks_trial_indices_and_refuses_anything_else():
+    from pathformer.trials.cli import parse_only
+    assert parse_only("7") == [7]
+    assert parse_only("7, 8") == [7, 8]
+    for bad in ("", "x", "7,-1", "7;8"):
+        with pytest.raises(ValueError, match="--only"):
+            parse_only(bad)
+    # The indices are the plan's own: running one alone gives the same trial as the full run.
+    full = plan.trials("d3", 10, 0)
+    assert [t["index"] for t in full] == list(range(10))

@@ -234,6 +234,9 @@ Status LoadDaemonConfigYaml(const std::string& path, DaemonConfig* c) {
     PF_TRY(Read(n, "reground_check_hz", &kx, &c->reground_check_hz, path));
     PF_TRY(Read(n, "max_replans", &kx, &c->max_replans, path));
     PF_TRY(Read(n, "detection_move_cells", &kx, &c->detection_move_cells, path));
+    PF_TRY(Read(n, "blocked_wait_s", &kx, &c->blocked_wait_s, path));
+    if (!(c->blocked_wait_s >= 0.0 && c->blocked_wait_s <= 60.0))
+      return InvalidArgument(path + " execution: blocked_wait_s must be in [0, 60]");
     PF_TRY(CheckUnknown(n, kx, path + " execution"));
   }
   if (const YAML::Node n = root["safety"]) {
@@ -335,7 +338,8 @@ std::string DumpConfig(const RtConfig& cfg) {
     << YAML::Key << "reground" << YAML::Value << d.reground
     << YAML::Key << "reground_check_hz" << YAML::Value << d.reground_check_hz
     << YAML::Key << "max_replans" << YAML::Value << d.max_replans
-    << YAML::Key << "detection_move_cells" << YAML::Value << d.detection_move_cells << YAML::EndMap;
+    << YAML::Key << "detection_move_cells" << YAML::Value << d.detection_move_cells
+    << YAML::Key << "blocked_wait_s" << YAML::Value << d.blocked_wait_s << YAML::EndMap;
   e << YAML::Key << "safety" << YAML::Value << YAML::BeginMap
     << YAML::Key << "resume_after_states" << YAML::Value << d.resume_after_states
     << YAML::Key << "joint_limit_tolerance_rad" << YAML::Value << d.joint_limit_tolerance_rad

@@ -94,6 +94,10 @@ struct DaemonConfig {
   double reground_check_hz = 10.0;
   int max_replans = 6;  // per task: a sliding obstacle can block each re-plan while it moves (2-4 in the events suite)
   double detection_move_cells = 1.0;  // a target that moved more than this re-grounds
+  // A re-plan around a blocked path that finds no way (the arm's own cell blocked, e.g. by
+  // something next to the tool) holds still and tries again on newer maps for up to this long:
+  // an obstacle that passes (a hand, an occluder) does not end the task.
+  double blocked_wait_s = 3.0;
   // Safety.
   int resume_after_states = 3;        // fresh joint states needed to leave stopped_stale_state
   double joint_limit_tolerance_rad = 1e-6;

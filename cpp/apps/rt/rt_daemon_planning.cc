@@ -164,13 +164,27 @@ Status Daemon::SetPayload(const TaskRequest& req, const MapSnapshot& map, Payloa
   const Eigen::Vector2d tcp_xy = T.translation().head<2>();
   std::vector<std::array<int, 2>> exempt{{static_cast<int>(std::lround(tcp_xy.x() / r)),
                                           static_cast<int>(std::lround(tcp_xy.y() / r))}};
+  // Every task waypoint's column: the pick's (approach, grasp, lift; a slip shifts the ones after
+  // the grasp) and the place's (hover, release, retreat).
   Eigen::Vector2d grasp_xy = Eigen::Vector2d::Constant(std::numeric_limits<double>::quiet_NaN());
+  Cell grasp{};
   for (const Waypoint& w : req.waypoints) {
-    if (w.action.empty()) continue;
     exempt.push_back({w.cell[0], w.cell[1]});
-    if (w.action == "grasp") grasp_xy = r * Eigen::Vector2d(w.cell[0], w.cell[1]);
+    if (w.action == "grasp") {
+      grasp_xy = r * Eigen::Vector2d(w.cell[0], w.cell[1]);
+      grasp = w.cell;
+    }
   }
   std::vector<uint8_t> obstacles = *map.occupied;
+  if (grasp_xy.allFinite()) {
+    // Where the carried object stood: the map keeps those cells occupied while the gripper is
+    // over them (the held-object filter drops the returns there), but nothing is there now.
+    const Payload& pl = req.payload;
+    for (int x = grasp[0] - pl.rx_cells - 1; x <= grasp[0] + pl.rx_cells + 1; ++x)
+      for (int y = grasp[1] - pl.ry_cells - 1; y <= grasp[1] + pl.ry_cells + 1; ++y)
+        for (int z = spec.z_min; z < grasp[2]; ++z)
+          if (spec.in_bounds({x, y, z})) obstacles[spec.flat({x, y, z})] = 0;
+  }
   std::vector<DetectionMsg> dets;
   {
     std::lock_guard<std::mutex> lock(m_);

@@ -118,9 +118,12 @@ void Daemon::HandleRequest(const TaskMsg& task) {
   // base_free / at: a freshly grounded task brings its own carved mask and the map it was
   // grounded on; otherwise the newest map is taken.
   auto replan = [&](const std::string& why, int first_waypoint, const TaskRequest& r,
-                    const std::vector<uint8_t>* base_free = nullptr, const MapSnapshot* at = nullptr) -> Status {
-    if (++replans > cfg_.daemon.max_replans) return NoSolution("too many re-plans (" + why + ")");
-    counters_.replans++;
+                    const std::vector<uint8_t>* base_free = nullptr, const MapSnapshot* at = nullptr,
+                    bool retry = false) -> Status {
+    if (!retry) {
+      if (++replans > cfg_.daemon.max_replans) return NoSolution("too many re-plans (" + why + ")");
+      counters_.replans++;
+    }
     map = at != nullptr ? *at : Snapshot();
     MotionPlan p;
     LogLine("info", "reground").kv("request", id).kv("reason", why).kv("from_waypoint", first_waypoint);
@@ -184,6 +187,20 @@ void Daemon::HandleRequest(const TaskMsg& task) {
         continue;
       }
       s = replan(why, done_waypoint + 1, req);
+      // No way from here on this map: hold still and try again on newer ones for a while (what
+      // blocks the arm may pass); each try is the same re-plan, not another.
+      const auto hold_until = std::chrono::steady_clock::now() +
+                              std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                  std::chrono::duration<double>(cfg_.daemon.blocked_wait_s));
+      int tries = 0;
+      while (!s.ok() && replans <= cfg_.daemon.max_replans && std::chrono::steady_clock::now() < hold_until) {
+        const Status h = Settle(0.25);
+        if (!h.ok()) return fail(h.message());
+        std::this_thread::sleep_for(std::chrono::milliseconds(150));  // a newer map
+        ++tries;
+        s = replan(why, done_waypoint + 1, req, nullptr, nullptr, /*retry=*/true);
+      }
+      if (tries > 0) LogLine("info", "blocked_wait").kv("request", id).kv("tries", tries).kv("ok", s.ok());
       if (!s.ok()) return fail("re-plan (" + why + "): " + s.message());
       continue;
     }
