@@ -145,11 +145,12 @@ Status Daemon::Init(const RtConfig& config) {
     pc.tracker.min_confidence = TaskBuilderConfig().min_confidence;
     if (!(s = TabletopPerception::ValidateConfig(pc)).ok()) return s;
     tabletop_ = std::make_unique<TabletopPerception>(pc);
-    // A real camera sees the arm: its points at the measured joint state are not objects.
-    self_kinematics_ = std::make_unique<LinkKinematics>();
-    if (!(s = LinkKinematics::FromUrdfFile(urdf, self_kinematics_.get())).ok()) return s;
-    self_filter_ = std::make_unique<RobotSelfFilter>(*self_kinematics_);
   }
+  // The URDF's links: the self filter's (a real camera sees the arm: its points at the measured
+  // joint state are not objects) and the base's shapes, which no place spot may overlap.
+  self_kinematics_ = std::make_unique<LinkKinematics>();
+  if (!(s = LinkKinematics::FromUrdfFile(urdf, self_kinematics_.get())).ok()) return s;
+  if (tabletop_) self_filter_ = std::make_unique<RobotSelfFilter>(*self_kinematics_);
   LogLine("info", "detections").str("source", d.oracle_detections ? "oracle" : "perception");
   snapshot_.free = std::make_shared<const std::vector<uint8_t>>(omega_);
   snapshot_.version = 0;

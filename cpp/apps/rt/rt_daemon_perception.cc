@@ -3,6 +3,7 @@
 // publishes them as one snapshot; a held object is filtered out of the frame first.
 #include "rt_daemon.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -151,8 +152,28 @@ void Daemon::FilterHeldObject(DepthMsg* msg) {
   if (!JointState(&js, nullptr) || js.holding_label.empty()) return;
   Eigen::Isometry3d T;
   if (!model_->Forward(js.q, &T).ok()) return;
-  const Eigen::Vector3d lo = T.translation() - Eigen::Vector3d(0.10, 0.10, 0.22);
-  const Eigen::Vector3d hi = T.translation() + Eigen::Vector3d(0.10, 0.10, 0.06);
+  // At least 10 cm around the TCP and 22 cm below it; more for an object that reaches farther (a
+  // book's ends, seen beside the gripper, left a trail that blocked every re-plan of its carry):
+  // its perceived box, nearest the TCP, plus 4 cm (a slip shifts it up to 3 cm).
+  Eigen::Vector3d reach_lo(0.10, 0.10, 0.22), reach_hi(0.10, 0.10, 0.06);
+  {
+    DetectionMsg held;
+    std::vector<DetectionMsg> dets;
+    {
+      std::lock_guard<std::mutex> lock(m_);
+      dets = dets_;
+    }
+    if (NearestIn(dets, js.holding_label, T.translation().head<2>(), &held) < 0.10 && held.size_m.allFinite()) {
+      const Eigen::Vector3d c = held.position_m - T.translation();
+      for (int k = 0; k < 2; ++k) {
+        reach_lo[k] = std::clamp(-(c[k] - held.size_m[k] / 2) + 0.04, reach_lo[k], 0.25);
+        reach_hi[k] = std::clamp(c[k] + held.size_m[k] / 2 + 0.04, reach_hi[k], 0.25);
+      }
+      reach_lo[2] = std::clamp(-(c[2] - held.size_m[2] / 2) + 0.04, reach_lo[2], 0.40);
+    }
+  }
+  const Eigen::Vector3d lo = T.translation() - reach_lo;
+  const Eigen::Vector3d hi = T.translation() + reach_hi;
   const Eigen::Isometry3d& Tc = have_extrinsics_ ? T_base_camera_override_ : msg->T_base_camera;
   const int n = msg->width * msg->height;
   int dropped = 0;

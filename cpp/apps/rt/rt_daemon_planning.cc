@@ -12,6 +12,7 @@
 
 #include "log.h"
 #include "pathformer/collision/collision_checker.h"
+#include "pathformer/collision/link_kinematics.h"
 #include "pathformer/kinematics/ik_solver.h"
 #include "pathformer/kinematics/robot_model.h"
 #include "pathformer/perception/occupancy_map.h"
@@ -149,7 +150,32 @@ Status Daemon::BuildTask(const TaskMsg& task, const MapSnapshot& map, const Join
     if (!tc.ok()) return tc;
   }
   TaskBuilder builder(spec, builder_config);
-  s = builder.Build(ins, dets, free, start, js.holding_label, out, map.occupied.get());
+  // What a set-down object must not overlap also includes the arm's own base (the map never
+  // shows it: the camera's view of the arm is filtered, and Omega only keeps the TCP away).
+  std::vector<uint8_t> occupied;
+  if (map.occupied) {
+    occupied = *map.occupied;
+    if (self_kinematics_ && self_kinematics_->num_links() > 0) {
+      for (const LinkShape& sh : self_kinematics_->links()[0].shapes) {
+        Eigen::Vector3d half = sh.type == LinkShape::Type::kBox ? Eigen::Vector3d(sh.size_m / 2)
+                               : sh.type == LinkShape::Type::kCylinder
+                                   ? Eigen::Vector3d(sh.radius_m, sh.radius_m, sh.length_m / 2)
+                                   : Eigen::Vector3d::Constant(sh.radius_m);
+        half = sh.T_link_shape.linear().cwiseAbs() * half;  // the axis-aligned box around it
+        const Eigen::Vector3d c = sh.T_link_shape.translation();
+        int lo[3], hi[3];
+        for (int k = 0; k < 3; ++k) {  // cells whose cube overlaps it
+          lo[k] = static_cast<int>(std::floor((c[k] - half[k]) / res + 0.5));
+          hi[k] = static_cast<int>(std::ceil((c[k] + half[k]) / res - 0.5));
+        }
+        for (int x = lo[0]; x <= hi[0]; ++x)
+          for (int y = lo[1]; y <= hi[1]; ++y)
+            for (int z = std::max(lo[2], spec.z_min); z <= hi[2]; ++z)
+              if (spec.in_bounds({x, y, z})) occupied[spec.flat({x, y, z})] = 1;
+      }
+    }
+  }
+  s = builder.Build(ins, dets, free, start, js.holding_label, out, map.occupied ? &occupied : nullptr);
   if (s.ok()) *carved_free = std::move(free);
   return s;
 }

@@ -117,20 +117,36 @@ def _container_ok(scene: Scene, free: np.ndarray, b: SceneObject, held_cells: in
     return False
 
 
-def _beside_ok(free: np.ndarray, anchor: SceneObject, rel_dir, held_cells: int) -> bool:
-    """Some table column 40-80 mm beyond the anchor's footprint (on the named side, or any side
-    for next to / beside) is free from the payload's height to its hover."""
+def _half_xy(o: SceneObject) -> tuple[float, float]:
+    """Footprint half extents in x, y (the twin stands objects without a yaw)."""
+    if o.shape == "cylinder":
+        return float(o.size_m[0]), float(o.size_m[0])
+    return float(o.size_m[0]) / 2, float(o.size_m[1]) / 2
+
+
+def _beside_ok(objs, free: np.ndarray, k: int, rel_dir, held_cells: int) -> bool:
+    """Object objs[0] can stand beside objs[k]: its footprint 30-70 mm beyond the anchor's (on the
+    named side, or any side for next to / beside), with a free column there from the payload's
+    height to its hover, clear of the arm's base by BASE_CLEAR_M and of every other object by
+    1 cm. (A TCP column alone is not a place: a book's footprint there reached into the base.)"""
     spec, cfg = DEFAULT_SPEC, TaskConfig()
     res = spec.resolution_m
     pz = 1 + held_cells
+    anchor, held = objs[k], objs[0]
     ax, ay = anchor.centre_m
-    r = anchor.footprint_radius_m
+    (ahx, ahy), (hhx, hhy) = _half_xy(anchor), _half_xy(held)
     dirs = [rel_dir] if rel_dir is not None else [(1, 0), (-1, 0), (0, 1), (0, -1)]
     for dx, dy in dirs:
-        for d in (0.04, 0.06, 0.08):
-            x, y = ax + dx * (r + d), ay + dy * (r + d)
-            if _column_free(free, spec, int(round(x / res)), int(round(y / res)), pz - 1, pz + cfg.place_up_cells):
-                return True
+        for gap in (0.03, 0.05, 0.07):
+            x, y = ax + dx * (ahx + hhx + gap), ay + dy * (ahy + hhy + gap)
+            if not _column_free(free, spec, int(round(x / res)), int(round(y / res)), pz - 1, pz + cfg.place_up_cells):
+                continue
+            if float(np.hypot(x, y)) - held.footprint_radius_m < BASE_CLEAR_M:
+                continue
+            if any(abs(x - o.centre_m[0]) < hhx + _half_xy(o)[0] + 0.01 and abs(y - o.centre_m[1]) < hhy + _half_xy(o)[1] + 0.01
+                   for o in objs[1:]):
+                continue
+            return True
     return False
 
 
@@ -166,7 +182,7 @@ def d3_trial(seed: int, index: int) -> dict:
             rel = rels[int(rng.integers(len(rels)))]
             anchors = [k for k, o in enumerate(objs) if k > 0 and o.label in phrasing.NOUNS and
                        sum(p.label == o.label for p in objs) == 1 and
-                       _beside_ok(free, o, phrasing.RELATIONS[rel], held_cells)]
+                       _beside_ok(objs, free, k, phrasing.RELATIONS[rel], held_cells)]
             if not anchors:
                 continue
             dest.update(relation=rel, anchor=anchors[int(rng.integers(len(anchors)))])
