@@ -219,3 +219,22 @@ def test_only_picks_trial_indices_and_refuses_anything_else():
     # The indices are the plan's own: running one alone gives the same trial as the full run.
     full = plan.trials("d3", 10, 0)
     assert [t["index"] for t in full] == list(range(10))
+
+
+def test_beside_destination_needs_room_for_the_targets_footprint():
+    from pathformer.scenes import Scene, SceneObject
+    book = SceneObject("book", "box", (-0.35, 0.10), (0.159, 0.236, 0.035))
+    # A cereal box whose right side (-y) is free for a TCP column but not for the book: the
+    # book's footprint there would reach into the arm's base (the trial that hit link_base).
+    cereal = SceneObject("cereal", "box", (-0.11, 0.176), (0.062, 0.184, 0.283))
+    objs = [book, cereal]
+    free = plan._free_mask(Scene("medium", tuple(objs)))
+    held = 3
+    assert not plan._beside_ok(objs, free, 1, (0.0, -1.0), held)
+    # Behind it (+x) the book would reach into the base too; to its left (+y) there is room.
+    assert not plan._beside_ok(objs, free, 1, (1.0, 0.0), held)
+    assert plan._beside_ok(objs, free, 1, (0.0, 1.0), held)
+    # ... unless another object stands where the book would go (but not on the TCP's column).
+    can = SceneObject("can", "cylinder", (-0.05, 0.44), (0.033, 0.115))
+    objs2 = [book, cereal, can]
+    assert not plan._beside_ok(objs2, plan._free_mask(Scene("medium", tuple(objs2))), 1, (0.0, 1.0), held)
