@@ -276,6 +276,17 @@ void Daemon::HandleRequest(const TaskMsg& task) {
           LogLine("info", "payload_blocked").kv("request", id).kv("x", carry_cells[k][0]).kv("y", carry_cells[k][1])
               .kv("z", carry_cells[k][2]).kv("payload_cells", carrying->payload().below_cells);
           s = replan("payload_clearance", done_waypoint + 1, req);
+          if (!s.ok()) {
+            // No way with the margin around the footprint: the footprint itself is the floor.
+            PayloadClearanceConfig tight;
+            tight.margin_xy_cells = 0;
+            carrying.emplace(policy_->info().lattice, tight);
+            if (SetPayload(req, Snapshot(), &*carrying).ok()) {
+              // The plan as it stands (a failed re-plan keeps it) may clear the footprint itself.
+              s = carrying->FirstBlocked(carry_cells) < 0 ? Status::Ok()
+                                                          : replan("payload_clearance", done_waypoint + 1, req);
+            }
+          }
           if (!s.ok()) return fail("re-plan (payload_clearance): " + s.message());
         }
       }
