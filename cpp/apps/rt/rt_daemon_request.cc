@@ -287,6 +287,24 @@ void Daemon::HandleRequest(const TaskMsg& task) {
                                                           : replan("payload_clearance", done_waypoint + 1, req);
             }
           }
+          // Still no way: hold the object where it is and try on newer maps for a while, as for
+          // a blocked path (what is in the way may pass: a hand, an occluder and what the map
+          // fills in below it).
+          const auto hold_until = std::chrono::steady_clock::now() +
+                                  std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                      std::chrono::duration<double>(cfg_.daemon.blocked_wait_s));
+          int tries = 0;
+          while (!s.ok() && replans <= cfg_.daemon.max_replans && std::chrono::steady_clock::now() < hold_until) {
+            const Status h = Settle(0.25);
+            if (!h.ok()) return fail(h.message());
+            std::this_thread::sleep_for(std::chrono::milliseconds(150));  // a newer map
+            ++tries;
+            if (!SetPayload(req, Snapshot(), &*carrying).ok()) break;
+            s = carrying->FirstBlocked(carry_cells) < 0
+                    ? Status::Ok()
+                    : replan("payload_clearance", done_waypoint + 1, req, nullptr, nullptr, /*retry=*/true);
+          }
+          if (tries > 0) LogLine("info", "blocked_wait").kv("request", id).kv("tries", tries).kv("ok", s.ok());
           if (!s.ok()) return fail("re-plan (payload_clearance): " + s.message());
         }
       }
