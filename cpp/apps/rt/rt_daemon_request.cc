@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <deque>
 #include <limits>
+#include <optional>
 #include <thread>
 
 #include "log.h"
@@ -16,6 +17,7 @@
 #include "pathformer/planning/motion_planner.h"
 #include "pathformer/policy/onnx_policy.h"
 #include "pathformer/tasks/instruction.h"
+#include "pathformer/tasks/payload_clearance.h"
 #include "pathformer/tasks/task_builder.h"
 #include "pathformer/trajectory/tracking_monitor.h"
 
@@ -63,6 +65,17 @@ void Daemon::HandleRequest(const TaskMsg& task) {
   if (!s.ok()) return fail("task: " + s.message());
   if (req.payload_supported)  // no spot lets the object reach the table / container floor
     LogLine("info", "place_on_support").kv("request", id).str("destination", req.destination);
+  // While the gripper carries something, the plan keeps room for it below the TCP (the free mask
+  // only keeps room for the tool): set at the grasp, or here for an object already held.
+  std::optional<PayloadClearance> carrying;
+  if (!js.holding_label.empty() && req.payload.present()) {
+    carrying.emplace(policy_->info().lattice, PayloadClearanceConfig{});
+    if (SetPayload(req, map, &*carrying).ok()) {
+      carrying->Restrict(&carved);
+    } else {
+      carrying.reset();
+    }
+  }
   MotionPlan plan;
   s = PlanFrom(carved, map.tree, js.q, req, 0, task, &plan);
   if (!s.ok()) return fail("plan: " + s.message());
@@ -105,9 +118,12 @@ void Daemon::HandleRequest(const TaskMsg& task) {
   // base_free / at: a freshly grounded task brings its own carved mask and the map it was
   // grounded on; otherwise the newest map is taken.
   auto replan = [&](const std::string& why, int first_waypoint, const TaskRequest& r,
-                    const std::vector<uint8_t>* base_free = nullptr, const MapSnapshot* at = nullptr) -> Status {
-    if (++replans > cfg_.daemon.max_replans) return NoSolution("too many re-plans (" + why + ")");
-    counters_.replans++;
+                    const std::vector<uint8_t>* base_free = nullptr, const MapSnapshot* at = nullptr,
+                    bool retry = false) -> Status {
+    if (!retry) {
+      if (++replans > cfg_.daemon.max_replans) return NoSolution("too many re-plans (" + why + ")");
+      counters_.replans++;
+    }
     map = at != nullptr ? *at : Snapshot();
     MotionPlan p;
     LogLine("info", "reground").kv("request", id).kv("reason", why).kv("from_waypoint", first_waypoint);
@@ -130,6 +146,11 @@ void Daemon::HandleRequest(const TaskMsg& task) {
                          static_cast<int>(std::lround(c0.z())) + dz};
             if (spec.in_bounds(c) && omega_[spec.flat(c)]) free[spec.flat(c)] = 1;
           }
+    }
+    if (carrying) {
+      const int removed = carrying->Restrict(&free);
+      LogLine("info", "payload_clearance").kv("request", id).kv("cells_removed", removed)
+          .kv("payload_cells", carrying->payload().below_cells);
     }
     Status st = PlanFrom(free, map.tree, last_cmd_q_, r, first_waypoint, task, &p);
     if (!st.ok()) return st;
@@ -166,6 +187,20 @@ void Daemon::HandleRequest(const TaskMsg& task) {
         continue;
       }
       s = replan(why, done_waypoint + 1, req);
+      // No way from here on this map: hold still and try again on newer ones for a while (what
+      // blocks the arm may pass); each try is the same re-plan, not another.
+      const auto hold_until = std::chrono::steady_clock::now() +
+                              std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                  std::chrono::duration<double>(cfg_.daemon.blocked_wait_s));
+      int tries = 0;
+      while (!s.ok() && replans <= cfg_.daemon.max_replans && std::chrono::steady_clock::now() < hold_until) {
+        const Status h = Settle(0.25);
+        if (!h.ok()) return fail(h.message());
+        std::this_thread::sleep_for(std::chrono::milliseconds(150));  // a newer map
+        ++tries;
+        s = replan(why, done_waypoint + 1, req, nullptr, nullptr, /*retry=*/true);
+      }
+      if (tries > 0) LogLine("info", "blocked_wait").kv("request", id).kv("tries", tries).kv("ok", s.ok());
       if (!s.ok()) return fail("re-plan (" + why + "): " + s.message());
       continue;
     }
@@ -194,6 +229,10 @@ void Daemon::HandleRequest(const TaskMsg& task) {
       JointStateMsg now;
       JointState(&now, nullptr);
       if (now.holding_label.empty()) return fail("grasp missed: the gripper holds nothing");
+      if (req.payload.present()) {
+        carrying.emplace(policy_->info().lattice, PayloadClearanceConfig{});
+        if (!SetPayload(req, Snapshot(), &*carrying).ok()) carrying.reset();
+      }
       // Slip: the object sits off the TCP. Shift the remaining (place) waypoints so that the
       // object, not the TCP, ends where it was asked to go.
       std::this_thread::sleep_for(std::chrono::milliseconds(250));  // a fresh detection
@@ -219,10 +258,61 @@ void Daemon::HandleRequest(const TaskMsg& task) {
           LogLine("warn", "slip_not_compensated").kv("request", id);
         }
       }
+      // The carry as planned (before the grasp, with the tool's room only) against the payload:
+      // a transport cell whose payload box holds an obstacle is re-planned from here with those
+      // cells taken out, before the arm moves.
+      if (carrying) {
+        const LatticeSpec& spec = policy_->info().lattice;
+        std::vector<Cell> carry_cells;
+        for (const MotionSegment& m : segs) {
+          for (const Eigen::Vector3d& p : m.tcp_m)
+            carry_cells.push_back({static_cast<int>(std::lround(p.x() / spec.resolution_m)),
+                                   static_cast<int>(std::lround(p.y() / spec.resolution_m)),
+                                   static_cast<int>(std::lround(p.z() / spec.resolution_m))});
+          if (m.action == "release") break;
+        }
+        const int k = carrying->FirstBlocked(carry_cells);
+        if (k >= 0) {
+          LogLine("info", "payload_blocked").kv("request", id).kv("x", carry_cells[k][0]).kv("y", carry_cells[k][1])
+              .kv("z", carry_cells[k][2]).kv("payload_cells", carrying->payload().below_cells);
+          s = replan("payload_clearance", done_waypoint + 1, req);
+          if (!s.ok()) {
+            // No way with the margin around the footprint: the footprint itself is the floor.
+            PayloadClearanceConfig tight;
+            tight.margin_xy_cells = 0;
+            carrying.emplace(policy_->info().lattice, tight);
+            if (SetPayload(req, Snapshot(), &*carrying).ok()) {
+              // The plan as it stands (a failed re-plan keeps it) may clear the footprint itself.
+              s = carrying->FirstBlocked(carry_cells) < 0 ? Status::Ok()
+                                                          : replan("payload_clearance", done_waypoint + 1, req);
+            }
+          }
+          // Still no way: hold the object where it is and try on newer maps for a while, as for
+          // a blocked path (what is in the way may pass: a hand, an occluder and what the map
+          // fills in below it).
+          const auto hold_until = std::chrono::steady_clock::now() +
+                                  std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                      std::chrono::duration<double>(cfg_.daemon.blocked_wait_s));
+          int tries = 0;
+          while (!s.ok() && replans <= cfg_.daemon.max_replans && std::chrono::steady_clock::now() < hold_until) {
+            const Status h = Settle(0.25);
+            if (!h.ok()) return fail(h.message());
+            std::this_thread::sleep_for(std::chrono::milliseconds(150));  // a newer map
+            ++tries;
+            if (!SetPayload(req, Snapshot(), &*carrying).ok()) break;
+            s = carrying->FirstBlocked(carry_cells) < 0
+                    ? Status::Ok()
+                    : replan("payload_clearance", done_waypoint + 1, req, nullptr, nullptr, /*retry=*/true);
+          }
+          if (tries > 0) LogLine("info", "blocked_wait").kv("request", id).kv("tries", tries).kv("ok", s.ok());
+          if (!s.ok()) return fail("re-plan (payload_clearance): " + s.message());
+        }
+      }
     } else if (seg.action == "release") {
       if (!(s = Settle(1.0)).ok()) return fail(s.message());
       s = Gripper(1, false, id);
       if (!s.ok()) return fail(s.message());
+      carrying.reset();
     }
   }
   if (!(s = TiltTool(req.tool_tilt_rad, id)).ok()) return fail("tilt: " + s.message());
