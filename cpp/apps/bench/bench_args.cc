@@ -17,7 +17,7 @@ const char* const kUsage =
     "usage: pathformer_bench [--corpus DIR | --n N] [--seed S] [--model PATH] [--requests N]\n"
     "                        [--quick] [--python PATH] [--frames N] [--ompl-time-limit S] [--cpu K]\n"
     "                        [--beam B] [--beam-prune X] [--draft N]\n"
-    "                        [--no-broad-phase] [--ompl-simplify S] [--plan-log FILE]\n"
+    "                        [--no-broad-phase] [--no-arm-mask] [--ompl-simplify S] [--plan-log FILE]\n"
     "  --corpus DIR          an existing corpus (`pathformer corpus` output) instead of generating one\n"
     "  --n N                 trajectories to generate with the Python corpus generator (default 300;\n"
     "                        --quick: 60)\n"
@@ -41,6 +41,8 @@ const char* const kUsage =
     "  --cpu K               the core to pin to (default: the first core this process may use)\n"
     "  --no-broad-phase      FCL alone against the octree (CollisionChecker::Config::octree_broad_phase\n"
     "                        off), for our planner and the OMPL peer alike\n"
+    "  --no-arm-mask         the runtime's planners without the arm-aware lattice mask (ArmLatticeMask);\n"
+    "                        full_plan.without_arm_mask times that planner beside them either way\n"
     "Prints one JSON object on stdout.\n";
 
 namespace {
@@ -78,6 +80,11 @@ std::string ParseArgs(int argc, char** argv, Args* a) {
     if (flag == "--no-broad-phase") {
       if (!a->broad_phase) return "--no-broad-phase given twice";
       a->broad_phase = false;
+      continue;
+    }
+    if (flag == "--no-arm-mask") {
+      if (!a->arm_mask) return "--no-arm-mask given twice";
+      a->arm_mask = false;
       continue;
     }
     if (flag == "--quick") {

@@ -27,6 +27,7 @@ struct Args {
   int beam = 5;
   bool quick = false;
   bool broad_phase = true;  // the runtime's collision broad phase (both planners)
+  bool arm_mask = true;     // the runtime's planners plan on the arm-aware lattice mask
 };
 
 // "" on success, "help" for -h/--help, else the message for a bad flag or value.

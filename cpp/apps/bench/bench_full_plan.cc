@@ -44,6 +44,9 @@ void FullPlanMeasurement::Measure(BenchRuntime& rt, const Workload& w, const Sel
   // The full plan.
   MotionPlan plan;
   MotionFailure failure;
+  // The headline pays for the arm mask every plan (the daemon sets a new map before each); the
+  // variants after it find this map's verdicts cached.
+  if (rt.arm_mask) rt.arm_mask->Invalidate();
   sw.Restart();
   const bool planned = rt.planner->Plan(free, q_start, w.requests[i], &plan, &failure).ok();
   const double p_ms = sw.WallMs();
@@ -55,6 +58,10 @@ void FullPlanMeasurement::Measure(BenchRuntime& rt, const Workload& w, const Sel
   plan_retry_n_ += plan.used_retry ? 1 : 0;
   plan_retry_ok_ += plan.used_retry && plan.model_success ? 1 : 0;
   const std::size_t plan_cells = planned && plan.joint_fallback_segments == 0 ? plan.lattice_path.size() : 0;
+  first_path_collided_ += plan.first_path_collided ? 1 : 0;
+  arm_relaxed_ += plan.arm_mask_relaxed ? 1 : 0;
+  arm_mask_ms_.push_back(plan.arm_mask_ms);
+  arm_mask_checks_.push_back(plan.arm_mask_checks);
   if (planned) {
     ++plan_ok_;
     plan_ok_by_model_ += plan.model_success ? 1 : 0;
@@ -87,6 +94,17 @@ void FullPlanMeasurement::Measure(BenchRuntime& rt, const Workload& w, const Sel
     ++plan_failures_[MotionFailureName(failure.kind)];
     std::fprintf(stderr, "pathformer_bench: trajectory %s: no plan after %d repairs: %s\n", t.id.dump().c_str(),
                  plan.collision_repairs, failure.detail.c_str());
+  }
+
+  {  // The runtime's planner on the TCP mask alone (no ArmLatticeMask), side by side.
+    MotionPlan tplan;
+    sw.Restart();
+    const bool ok = rt.tcp_mask_planner->Plan(free, q_start, w.requests[i], &tplan).ok();
+    tcp_ms_.push_back(sw.WallMs());
+    tcp_ok_ += ok ? 1 : 0;
+    tcp_first_collided_ += tplan.first_path_collided ? 1 : 0;
+    tcp_joint_ += ok && tplan.joint_fallback_segments > 0 ? 1 : 0;
+    if (ok) tcp_repairs_.push_back(tplan.collision_repairs);
   }
 
   {  // The same plan with the bounded collision check (BoundedPathChecker).
@@ -238,6 +256,23 @@ Json FullPlanMeasurement::ToJson(const BenchRuntime& rt, int n_bench) const {
       {"kept", plan_detour_kept_},
       {"joint_fallback_rate", Rate(dt_joint_, n_bench)},
       {"lattice_cells_over_astar", Summary(dt_cells_over_astar_)}};
+  fp["arm_mask"] = {
+      {"source", rt.arm_mask ? "ArmLatticeMask: cells where the arm (every link, at the cell's tool-down IK "
+                               "posture) collides are refused to the decoder and A*, decided lazily as they meet "
+                               "them; the verdicts are made anew for every plan (their cost is inside ms)"
+                             : "off (--no-arm-mask)"},
+      {"prepare_ms", Round(rt.arm_mask_prepare_ms)},
+      {"ms", Summary(arm_mask_ms_)},
+      {"cells_checked_lazily", Summary(arm_mask_checks_)},
+      {"plans_relaxed_to_the_tcp_mask", arm_relaxed_},
+      {"first_path_collision_rate", Rate(first_path_collided_, n_bench)}};
+  fp["without_arm_mask"] = {
+      {"source", "the runtime's planner on the TCP mask alone (no ArmLatticeMask), the same requests, side by side"},
+      {"success_rate", Rate(tcp_ok_, n_bench)},
+      {"ms", Summary(tcp_ms_)},
+      {"collision_repairs_successful", Summary(tcp_repairs_)},
+      {"joint_fallback_rate", Rate(tcp_joint_, n_bench)},
+      {"first_path_collision_rate", Rate(tcp_first_collided_, n_bench)}};
   fp["decode_ms_all"] = Summary(plan_all_decode_ms_);
   fp["plans_with_a_cycle"] = plan_cycles_;  // lattice paths through a cell twice within a leg
   fp["astar_paths_instead_of_model"] = {{"success_rate", Rate(aplan_ok_, n_bench)}, {"ms", Summary(aplan_ms_)}};

@@ -70,6 +70,11 @@ class FullPlanMeasurement {
   int warm_plan_ok_ = 0;
   std::map<std::string, int> plan_failures_;
   std::vector<double> aplan_ms_;
+  // The arm-aware mask of the runtime's planner, and the same planner without it.
+  std::vector<double> arm_mask_ms_, arm_mask_checks_;
+  int first_path_collided_ = 0, arm_relaxed_ = 0;
+  std::vector<double> tcp_ms_, tcp_repairs_;
+  int tcp_ok_ = 0, tcp_first_collided_ = 0, tcp_joint_ = 0;
   int aplan_ok_ = 0;
 };
 

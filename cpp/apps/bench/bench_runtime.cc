@@ -1,5 +1,7 @@
 #include "bench_runtime.h"
 
+#include "bench_stats.h"
+
 #include <algorithm>
 
 #include "pathformer/planning/planner.h"
@@ -145,13 +147,28 @@ Status BuildRuntime(const Args& args, const Workload& w, BenchRuntime* rt) {
   for (const std::vector<uint8_t>& f : w.corpus.free) {
     for (std::size_t c = 0; c < f.size() && c < rt->tcp_region.size(); ++c) rt->tcp_region[c] |= f[c];
   }
+  rt->tcp_mask_planner = planner(rt->plan_decoder.get(), MotionPlanner::Config());
+  rt->tcp_mask_planner->SetRetryDecoder(rt->plan_retry.get());
   for (MotionPlanner* p : {rt->planner.get(), rt->warm_planner.get(), rt->loop_planner.get(), rt->detour_planner.get(),
-                           rt->astar_planner.get(), rt->bounded_planner.get()}) {
+                           rt->astar_planner.get(), rt->bounded_planner.get(), rt->tcp_mask_planner.get()}) {
     p->SetJointFallback(rt->joint.get(), &rt->tcp_region);
   }
   // Start states are solved from home, as a robot coming from home would be.
   if (!(s = ik->SolveToolDown({0.2, 0.0, 0.2}, Vector6d::Zero(), &rt->q_home)).ok()) {
     return Status(s.code(), "home IK: " + s.ToString());
+  }
+  if (args.arm_mask) {
+    ArmLatticeMask::Config mc;
+    mc.q_root = rt->q_home;
+    mc.tcp_tolerance_m = rt->planner->config().tcp_tolerance_m;
+    if (!(s = ArmLatticeMask::Create(L, ik, checker, mc, &rt->arm_mask)).ok()) return Status(s.code(), s.ToString());
+    Stopwatch sw;
+    if (!(s = rt->arm_mask->Prepare(rt->tcp_region)).ok()) return Status(s.code(), s.ToString());
+    rt->arm_mask_prepare_ms = sw.WallMs();
+    for (MotionPlanner* p : {rt->planner.get(), rt->warm_planner.get(), rt->loop_planner.get(),
+                             rt->detour_planner.get(), rt->astar_planner.get(), rt->bounded_planner.get()}) {
+      p->SetArmMask(rt->arm_mask.get());
+    }
   }
   return Status::Ok();
 }

@@ -54,6 +54,12 @@ struct BenchRuntime {
   std::unique_ptr<MotionPlanner> bounded_planner;
   // The bounded check on its own, for the collision section (the same checker).
   std::unique_ptr<BoundedPathChecker> bounded;
+  // The arm-aware lattice mask of the runtime's planners (null with --no-arm-mask), its IK sweep
+  // over the TCP region made once here (arm_mask_prepare_ms), and the runtime's planner without
+  // it, side by side.
+  std::unique_ptr<ArmLatticeMask> arm_mask;
+  double arm_mask_prepare_ms = 0.0;
+  std::unique_ptr<MotionPlanner> tcp_mask_planner;
   OmplPeer::Config oc;
   std::unique_ptr<OmplPeer> ompl;
   std::unique_ptr<JointSpacePlanner> joint;  // the runtime's last resort

@@ -184,6 +184,7 @@ Status CollisionChecker::Build() {
 Status CollisionChecker::SetEnvironment(std::shared_ptr<const octomap::OcTree> tree,
                                         const Eigen::Isometry3d& T_base_map) {
   if (!T_base_map.matrix().allFinite()) return InvalidArgument("SetEnvironment: non-finite T_base_map");
+  ++environment_version_;
   octree_object_.reset();
   tree_.reset();
   occ_sums_.reset();
@@ -336,10 +337,58 @@ Status CollisionChecker::AddBox(const std::string& name, const Eigen::Isometry3d
       std::make_shared<fcl::Boxd>(size_m.x(), size_m.y(), size_m.z()), T_base_box);
   slot.object->computeAABB();
   boxes_.push_back(std::move(slot));
+  ++environment_version_;
   return Status::Ok();
 }
 
-void CollisionChecker::ClearBoxes() { boxes_.clear(); }
+void CollisionChecker::ClearBoxes() {
+  boxes_.clear();
+  ++environment_version_;
+}
+
+void CollisionChecker::EnvironmentAabbs(const Vector6d& q, std::vector<Eigen::AlignedBox3d>* out) {
+  UpdateShapePoses(q);
+  std::size_t n = 0;
+  for (const ShapeSlot& slot : shapes_) n += slot.check_environment ? 1 : 0;
+  out->resize(n);
+  n = 0;
+  for (const ShapeSlot& slot : shapes_) {
+    if (!slot.check_environment) continue;
+    const fcl::AABBd& box = slot.env_object->getAABB();
+    (*out)[n++] = Eigen::AlignedBox3d(box.min_, box.max_);
+  }
+}
+
+bool CollisionChecker::EnvironmentMayTouch(const Eigen::Vector3d& lo_base, const Eigen::Vector3d& hi_base) const {
+  if (octree_object_ && MayTouchOctree(lo_base, hi_base)) return true;
+  for (const BoxSlot& box : boxes_) {
+    const fcl::AABBd& b = box.object->getAABB();
+    if ((lo_base.array() <= b.max_.array()).all() && (b.min_.array() <= hi_base.array()).all()) return true;
+  }
+  return false;
+}
+
+bool CollisionChecker::EnvironmentMayTouchAt(const Vector6d& q) {
+  if (!AllFinite(q)) return true;
+  UpdateShapePoses(q);
+  for (const ShapeSlot& slot : shapes_) {
+    if (!slot.check_environment) continue;
+    const fcl::AABBd& box = slot.env_object->getAABB();
+    if (!EnvironmentMayTouch(box.min_, box.max_)) continue;
+    if (!boxes_.empty() || !octree_object_ || !config_.octree_slices || SlicesMayTouchOctree(slot)) return true;
+  }
+  return false;
+}
+
+bool CollisionChecker::InStaticCollision(const Vector6d& q) {
+  if (!AllFinite(q)) return true;
+  try {
+    UpdateShapePoses(q);
+    return CheckCurrent(nullptr, false);
+  } catch (const std::exception&) {
+    return true;
+  }
+}
 
 std::vector<std::pair<std::string, std::string>> CollisionChecker::SelfCollisionPairs() const {
   std::vector<std::pair<std::string, std::string>> names;
@@ -372,7 +421,7 @@ void CollisionChecker::FillContactPoint(const fcl::CollisionObjectd* a, const fc
   }
 }
 
-bool CollisionChecker::CheckCurrent(CollisionReport* report) {
+bool CollisionChecker::CheckCurrent(CollisionReport* report, bool environment) {
   auto hit = [&](const ShapeSlot& slot, CollisionReport::Kind kind, const std::string& other,
                  const fcl::CollisionObjectd* a, const fcl::CollisionObjectd* b) {
     if (report != nullptr) {
@@ -412,6 +461,7 @@ bool CollisionChecker::CheckCurrent(CollisionReport* report) {
                  shapes_[a].self_object.get(), shapes_[b].self_object.get());
     }
   }
+  if (!environment) return false;
   for (const BoxSlot& box : boxes_) {
     for (const ShapeSlot& slot : shapes_) {
       if (!slot.check_environment) continue;

@@ -41,7 +41,7 @@ int AStarPlanner::Heuristic(int i, int j, int k, const Cell& goal_ijk) const {
 }
 
 Status AStarPlanner::Plan(const std::vector<std::uint8_t>& free, const Cell& start,
-                          const Cell& goal, std::vector<Cell>* path) {
+                          const Cell& goal, std::vector<Cell>* path, CellFilter* allowed) {
   if (path == nullptr) return InvalidArgument("null path");
   path->clear();
   expansions_ = 0;
@@ -107,6 +107,7 @@ Status AStarPlanner::Plan(const std::vector<std::uint8_t>& free, const Cell& sta
         n += kMoves[m][a] * strides[a];
       }
       if (!inside || !free[n]) continue;
+      if (allowed != nullptr && n != target && stamp_[n] != generation_ && !allowed->Allowed(n)) continue;
       if (stamp_[n] != generation_) {
         stamp_[n] = generation_;
         closed_[n] = 0;
@@ -135,12 +136,13 @@ Status AStarPlanner::Plan(const std::vector<std::uint8_t>& free, const Cell& sta
 }
 
 Status AStarPlanner::PlanThrough(const std::vector<std::uint8_t>& free, const Cell& start,
-                                 const std::vector<Cell>& waypoints, std::vector<Cell>* path) {
+                                 const std::vector<Cell>& waypoints, std::vector<Cell>* path,
+                                 CellFilter* allowed) {
   if (path == nullptr) return InvalidArgument("null path");
   path->clear();
   Cell from = start;
   for (std::size_t w = 0; w < waypoints.size(); ++w) {
-    Status s = Plan(free, from, waypoints[w], &leg_);
+    Status s = Plan(free, from, waypoints[w], &leg_, allowed);
     if (!s.ok()) {
       path->clear();
       return Status(s.code(), "waypoint " + std::to_string(w) + ": " + s.message());

@@ -215,7 +215,8 @@ bool LatticeDecoder::AtFinal(const DecodeRequest& req, const Hyp& h) const {
 void LatticeDecoder::MoveMask(const DecodeRequest& req, const Cell& cell, bool legal[kNumLogits]) const {
   for (int m = 0; m < kNumMoves; ++m) {
     const Cell v = Neighbour(cell, m);
-    legal[m] = lattice_.in_bounds(v) && (*req.free)[lattice_.flat(v)] != 0;
+    legal[m] = lattice_.in_bounds(v) && (*req.free)[lattice_.flat(v)] != 0 &&
+               (req.allowed == nullptr || req.allowed->Allowed(lattice_.flat(v)));
   }
   legal[kTerminal] = false;
 }

@@ -33,6 +33,7 @@ void LatticeDecoder::DraftStraight(const DecodeRequest& req, int t, int max_move
     if ((goal[axis] - d.cell[axis]) * kMoves[m][axis] <= 0) break;
     const Cell v = Neighbour(d.cell, m);
     if (!lattice_.in_bounds(v) || (*req.free)[lattice_.flat(v)] == 0) break;
+    if (req.allowed != nullptr && !req.allowed->Allowed(lattice_.flat(v))) break;
     d.cell = v;
     d.wp = AdvanceGoal(v, d.wp, req.waypoints);
     draft->push_back(d);
@@ -50,7 +51,8 @@ void LatticeDecoder::DraftManhattan(const DecodeRequest& req, int t, int max_mov
       while (kMoves[m][axis] == 0) ++axis;
       if ((goal[axis] - d.cell[axis]) * kMoves[m][axis] <= 0) return false;
       const Cell v = Neighbour(d.cell, m);
-      return lattice_.in_bounds(v) && (*req.free)[lattice_.flat(v)] != 0;
+      return lattice_.in_bounds(v) && (*req.free)[lattice_.flat(v)] != 0 &&
+             (req.allowed == nullptr || req.allowed->Allowed(lattice_.flat(v)));
     };
     int m = d.prev < kNumMoves && closes(d.prev) ? d.prev : -1;
     for (int c = 0; m < 0 && c < kNumMoves; ++c) {

@@ -210,6 +210,62 @@ Status MotionPlanner::PlanImpl(const std::vector<uint8_t>& free, const Vector6d&
     failure->detail = "motion planner: " + init_status_.message();
     return InvalidArgument(failure->detail);
   }
+  if (arm_mask_ == nullptr || static_cast<int>(free.size()) != lattice_.num_cells()) {
+    return PlanOnMask(free, q_current, request, plan, failure);
+  }
+  // The arm-aware mask: cells where the arm body collides are not offered to the decoder or A*
+  // (asked lazily, cell by cell, as they meet them). The task waypoints stay (a waypoint whose
+  // posture collides is the joint-space pass's to handle) and so does the start cell.
+  arm_filter_.mask = arm_mask_;
+  arm_filter_.keep.clear();
+  for (const Waypoint& w : request.waypoints) {
+    if (lattice_.in_bounds(w.cell)) arm_filter_.keep.push_back(lattice_.flat(w.cell));
+  }
+  {
+    Cell start;
+    Eigen::Vector3d p_tcp;
+    if (CellOfJoints(q_current, &start, &p_tcp).ok() && FindStartCell(free, p_tcp, &start).ok()) {
+      arm_filter_.keep.push_back(lattice_.flat(start));
+    }
+  }
+  arm_mask_->ResetCounters();
+  filter_ = &arm_filter_;
+  Status s = PlanOnMask(free, q_current, request, plan, failure);
+  filter_ = nullptr;
+  plan->arm_mask_ms = arm_mask_->lazy_ms();
+  plan->arm_mask_checks = arm_mask_->lazy_checks();
+  if (s.ok() || failure->kind == MotionFailure::Kind::kInvalidRequest) return s;
+  // The mask may be stricter than the arm needs (the posture along the path can differ from the
+  // cell's) or seal a waypoint off: the plan on the free mask alone, as without it.
+  MotionPlan masked = std::move(*plan);
+  s = PlanOnMask(free, q_current, request, plan, failure);
+  plan->attempt_log.insert(plan->attempt_log.begin(), masked.attempt_log.begin(), masked.attempt_log.end());
+  plan->attempt_log.insert(plan->attempt_log.begin() + static_cast<long>(masked.attempt_log.size()),
+                           "arm mask: no plan; planned on the free mask alone");
+  plan->arm_mask_ms = masked.arm_mask_ms;
+  plan->arm_mask_checks = masked.arm_mask_checks;
+  plan->arm_mask_relaxed = true;
+  plan->first_path_collided = masked.first_path_collided;
+  plan->decode_ms += masked.decode_ms;
+  plan->astar_ms += masked.astar_ms;
+  plan->ik_ms += masked.ik_ms;
+  plan->collision_ms += masked.collision_ms;
+  plan->timing_ms += masked.timing_ms;
+  plan->joint_ms += masked.joint_ms;
+  plan->configurations_checked += masked.configurations_checked;
+  plan->collision_repairs += masked.collision_repairs;
+  return s;
+}
+
+bool MotionPlanner::ArmFilter::Allowed(int flat) {
+  for (int k : keep) {
+    if (k == flat) return true;
+  }
+  return mask->CellAllowed(flat);
+}
+
+Status MotionPlanner::PlanOnMask(const std::vector<uint8_t>& free, const Vector6d& q_current,
+                                 const TaskRequest& request, MotionPlan* plan, MotionFailure* failure) {
   checked_.clear();  // the environment may have changed since the last plan
   // The lattice mask knows the TCP's clearance only, not the arm's body: when the check finds the
   // arm hitting something, the cells of that step are blocked and the stretch of the path around
@@ -249,6 +305,7 @@ Status MotionPlanner::PlanImpl(const std::vector<uint8_t>& free, const Vector6d&
     if (!s.ok() && failure->kind == MotionFailure::Kind::kCollision && first_collision.ok()) {
       first_collision = s;
       first_failure = *failure;
+      if (attempt == 0) totals.first_path_collided = true;
     }
     // Repairs that end without a path report the collision that started them.
     if (!s.ok() && failure->kind != MotionFailure::Kind::kCollision && !first_collision.ok()) {
@@ -257,6 +314,7 @@ Status MotionPlanner::PlanImpl(const std::vector<uint8_t>& free, const Vector6d&
     }
     Accumulate(&totals, plan);
     plan->collision_repairs = attempt - (joint_pass ? 1 : 0);
+    plan->first_path_collided = totals.first_path_collided;
     plan->local_repairs = local_repairs;
     if (s.ok()) {
       plan->attempt_log = std::move(log);
@@ -338,7 +396,7 @@ Status MotionPlanner::PlanImpl(const std::vector<uint8_t>& free, const Vector6d&
       global_astar_done = true;
       std::vector<Cell> waypoints(keep);
       std::vector<Cell> rest;
-      r = astar_->PlanThrough(work, plan->start_cell, waypoints, &rest);
+      r = astar_->PlanThrough(work, plan->start_cell, waypoints, &rest, filter_);
       totals.astar_ms += MsSince(t_a);
       if (r.ok()) {
         path.assign(1, plan->start_cell);

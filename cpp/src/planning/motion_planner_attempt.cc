@@ -87,6 +87,7 @@ Status MotionPlanner::LatticePath(const std::vector<uint8_t>& free, const TaskRe
     dreq.phases.push_back(w.phase);
   }
   dreq.task = request.task_id;
+  dreq.allowed = filter_;
   std::vector<Cell> path;
   Status s;
   if (decoder_ != nullptr) {
@@ -103,7 +104,7 @@ Status MotionPlanner::LatticePath(const std::vector<uint8_t>& free, const TaskRe
     path = std::move(pr.path);
   } else {
     const auto t0 = std::chrono::steady_clock::now();
-    s = astar_->PlanThrough(free, dreq.start, dreq.waypoints, &path);
+    s = astar_->PlanThrough(free, dreq.start, dreq.waypoints, &path, filter_);
     plan->astar_ms = MsSince(t0);
     plan->used_fallback = true;
   }

@@ -57,7 +57,7 @@ Status MotionPlanner::SpliceAround(const std::vector<uint8_t>& mask, const TaskR
   }
   targets.push_back(path[hi]);
   std::vector<Cell> mid;
-  const Status s = astar_->PlanThrough(mask, path[lo], targets, &mid);
+  const Status s = astar_->PlanThrough(mask, path[lo], targets, &mid, filter_);
   if (!s.ok()) return s;
   out->assign(path.begin(), path.begin() + lo + 1);
   out->insert(out->end(), mid.begin(), mid.end());

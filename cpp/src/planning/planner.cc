@@ -21,12 +21,23 @@ void ModelPrefix(const DecodeRequest& req, const std::vector<Cell>& model, const
     const Cell& c = model[t];
     const int d = std::abs(c[0] - prev[0]) + std::abs(c[1] - prev[1]) + std::abs(c[2] - prev[2]);
     if (d != 1 || !lattice.in_bounds(c) || !(*req.free)[lattice.flat(c)]) break;
+    if (req.allowed != nullptr && !req.allowed->Allowed(lattice.flat(c))) break;
     if (*reached < n_wp && c == req.waypoints[*reached]) {
       ++*reached;
       *keep = t + 1;
     }
     prev = c;
   }
+}
+
+// IsSuccessfulPath, and every cell allowed by req.allowed (when set).
+bool Successful(const DecodeRequest& req, const std::vector<Cell>& path, const LatticeSpec& lattice) {
+  if (!IsSuccessfulPath(req.start, path, req.waypoints, req.free, lattice)) return false;
+  if (req.allowed == nullptr) return true;
+  for (const Cell& c : path) {
+    if (!req.allowed->Allowed(lattice.flat(c))) return false;
+  }
+  return true;
 }
 
 }  // namespace
@@ -84,7 +95,7 @@ Status PlanLattice(LatticeDecoder* decoder, AStarPlanner* astar, const DecodeReq
     result->model_prefix_len = static_cast<int>(decoded.size());
     result->waypoints_by_model = n_wp;
   };
-  if (IsSuccessfulPath(req.start, result->decode.path, req.waypoints, req.free, lattice)) {
+  if (Successful(req, result->decode.path, lattice)) {
     take_whole(result->decode.path);
     if (retry != nullptr && IsDetour(req, result->decode.path.size(), options)) {
       result->detour_retry = true;
@@ -92,7 +103,7 @@ Status PlanLattice(LatticeDecoder* decoder, AStarPlanner* astar, const DecodeReq
       if (!s.ok()) return s;
       const std::vector<Cell>& second = result->retry_decode.path;
       if (second.size() < result->decode.path.size() &&
-          IsSuccessfulPath(req.start, second, req.waypoints, req.free, lattice)) {
+          Successful(req, second, lattice)) {
         take_whole(second);
         result->detour_retry_kept = true;
       }
@@ -108,7 +119,7 @@ Status PlanLattice(LatticeDecoder* decoder, AStarPlanner* astar, const DecodeReq
     s = retry->Decode(req, &result->retry_decode);
     if (!s.ok()) return s;
     const std::vector<Cell>& second = result->retry_decode.path;
-    if (IsSuccessfulPath(req.start, second, req.waypoints, req.free, lattice)) {
+    if (Successful(req, second, lattice)) {
       take_whole(second);
       return Status::Ok();
     }
@@ -128,7 +139,7 @@ Status PlanLattice(LatticeDecoder* decoder, AStarPlanner* astar, const DecodeReq
   const std::vector<Cell> rest(req.waypoints.begin() + reached, req.waypoints.end());
   std::vector<Cell> tail;
   const auto t0 = std::chrono::steady_clock::now();
-  s = astar->PlanThrough(*req.free, from, rest, &tail);
+  s = astar->PlanThrough(*req.free, from, rest, &tail, req.allowed);
   result->astar_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   result->used_fallback = true;

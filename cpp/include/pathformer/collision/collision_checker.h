@@ -7,6 +7,7 @@
 // Not thread-safe: InCollision/CheckPath reuse a preallocated workspace (one checker per thread).
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <utility>
@@ -171,6 +172,21 @@ class CollisionChecker {
   const std::vector<int>& shape_links() const { return shape_links_; }
   const std::vector<LinkShape>& shape_geometry() const { return shape_geometry_; }
   const std::vector<std::pair<int, int>>& self_pair_shapes() const { return self_pairs_; }
+  // Counts every change of what the arm must not touch (SetEnvironment, AddBox, ClearBoxes): a
+  // cache of verdicts (ArmLatticeMask) is valid while it is unchanged.
+  std::uint64_t environment_version() const { return environment_version_; }
+  // The padded AABBs (base frame) of the shapes checked against the octree and boxes, at q (the
+  // boxes CheckCurrent's broad phase tests), into *out (resized; no allocation once it has the
+  // size). Moves the checker's shapes to q, like InCollision.
+  void EnvironmentAabbs(const Vector6d& q, std::vector<Eigen::AlignedBox3d>* out);
+  // False only when the base-frame box [lo, hi] holds no obstacle: no occupied octree leaf (the
+  // broad phase's summed-volume table; true when the checker has none) and no box's AABB.
+  bool EnvironmentMayTouch(const Eigen::Vector3d& lo_base, const Eigen::Vector3d& hi_base) const;
+  // The broad phase alone at q: false only when no shape checked against the map can touch it
+  // (no occupied leaf in any padded shape's AABB, or else in any of its slices; no box AABB).
+  bool EnvironmentMayTouchAt(const Vector6d& q);
+  // The map-independent part of InCollision at q: the table and self collision only.
+  bool InStaticCollision(const Vector6d& q);
   // Link poses at the configuration last checked (InCollision, ClearanceAt, the path checks).
   const std::vector<Eigen::Isometry3d>& last_link_poses() const { return T_base_link_; }
   // FCL distance queries made by ClearanceAt since Create().
@@ -187,7 +203,8 @@ class CollisionChecker {
   CollisionChecker();
   Status Build();
   void UpdateShapePoses(const Vector6d& q);
-  bool CheckCurrent(CollisionReport* report);
+  // environment = false: the table and self collision only (InStaticCollision).
+  bool CheckCurrent(CollisionReport* report, bool environment = true);
   void FillContactPoint(const fcl::CollisionObject<double>* a, const fcl::CollisionObject<double>* b,
                         CollisionReport* report);
 
@@ -211,6 +228,7 @@ class CollisionChecker {
   std::unique_ptr<OccupancySums> occ_sums_;
   std::unique_ptr<fcl::CollisionObject<double>> voxel_object_;  // one occupied voxel, for ClearanceAt
   long octree_narrow_phase_calls_ = 0;
+  std::uint64_t environment_version_ = 0;
   Eigen::Isometry3d T_map_base_ = Eigen::Isometry3d::Identity();
   // True if the base-frame box [lo, hi] may touch an occupied leaf (always true without a table).
   bool MayTouchOctree(const Eigen::Vector3d& lo_base, const Eigen::Vector3d& hi_base) const;

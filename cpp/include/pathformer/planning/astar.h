@@ -9,6 +9,7 @@
 
 #include "pathformer/common/status.h"
 #include "pathformer/lattice/lattice_spec.h"
+#include "pathformer/planning/cell_filter.h"
 
 namespace pathformer {
 
@@ -24,13 +25,15 @@ class AStarPlanner {
   // Shortest path from start to goal through free cells. free: lattice.num_cells() bytes,
   // 1 = free, flat lattice order. path: start excluded, goal included (empty if start == goal).
   // Errors: OutOfRange for a start/goal outside the lattice or not free, NoSolution if the goal
-  // is unreachable.
+  // is unreachable. allowed (optional): cells it refuses are not entered either (the goal is
+  // always allowed).
   Status Plan(const std::vector<std::uint8_t>& free, const Cell& start, const Cell& goal,
-              std::vector<Cell>* path);
+              std::vector<Cell>* path, CellFilter* allowed = nullptr);
 
   // Shortest legs start -> waypoints[0] -> ... -> waypoints.back(), concatenated.
   Status PlanThrough(const std::vector<std::uint8_t>& free, const Cell& start,
-                     const std::vector<Cell>& waypoints, std::vector<Cell>* path);
+                     const std::vector<Cell>& waypoints, std::vector<Cell>* path,
+                     CellFilter* allowed = nullptr);
 
   int last_expansions() const { return expansions_; }
   const LatticeSpec& lattice() const { return lattice_; }

@@ -25,6 +25,7 @@
 
 #include "pathformer/common/status.h"
 #include "pathformer/lattice/lattice_spec.h"
+#include "pathformer/planning/cell_filter.h"
 #include "pathformer/policy/onnx_policy.h"
 
 namespace pathformer {
@@ -36,6 +37,9 @@ struct DecodeRequest {
   std::vector<Cell> waypoints;  // the task graph's waypoints in execution order
   std::vector<int> phases;      // phase id (kPhaseNames) per waypoint
   int task = 0;                 // task id (kTaskNames)
+  // Optional legality beyond `free` (the runtime's arm-aware mask): a move into a cell it refuses
+  // is illegal. The model's input stays `free`. Null (the default; every evaluation): free alone.
+  CellFilter* allowed = nullptr;
 };
 
 struct DecodeResult {

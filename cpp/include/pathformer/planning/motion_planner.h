@@ -27,6 +27,7 @@
 #include "pathformer/collision/collision_checker.h"
 #include "pathformer/common/status.h"
 #include "pathformer/kinematics/ik_solver.h"
+#include "pathformer/planning/arm_lattice_mask.h"
 #include "pathformer/planning/joint_space_planner.h"
 #include "pathformer/planning/planner.h"
 #include "pathformer/tasks/task_builder.h"
@@ -85,6 +86,12 @@ struct MotionPlan {
   double joint_ms = 0.0;            // time in the joint-space fallback
   double max_deviation_rad = 0.0;   // largest spline deviation from the joint polyline
   int configurations_checked = 0;   // by the collision checker, all attempts
+  // The arm-aware mask (SetArmMask): its cost in this plan (ms), the cells it decided (lazily),
+  // and whether the plan on it failed and the plan was made on the free mask alone instead.
+  double arm_mask_ms = 0.0;
+  int arm_mask_checks = 0;
+  bool arm_mask_relaxed = false;
+  bool first_path_collided = false; // the first attempt's path collided (repairs or joint pass followed)
   double duration_s() const;
   int num_samples() const;
   // All TCP waypoints in execution order (segment joints de-duplicated).
@@ -172,6 +179,13 @@ class MotionPlanner {
   // runtime pairs its greedy decoder with a beam, which is tried before A* (PlanLattice).
   void SetRetryDecoder(LatticeDecoder* retry) { retry_ = retry; }
 
+  // The arm-aware lattice mask (borrowed; null = none, the default): each Plan() decodes and runs
+  // A* with the cells where the arm collides refused (ArmLatticeMask::CellAllowed, asked lazily;
+  // the task waypoints and the start cell exempt), and plans once more on free alone when that
+  // plan fails. The model's input stays `free`.
+  void SetArmMask(ArmLatticeMask* mask) { arm_mask_ = mask; }
+  ArmLatticeMask* arm_mask() const { return arm_mask_; }
+
   // A collision-free tool-down configuration with the TCP of q_goal, nearest to q_from
   // (Config::joint_fallback_goal_seeds); kNoSolution when none is found. Used by the joint-space
   // pass when the configuration a segment must end in collides.
@@ -191,6 +205,9 @@ class MotionPlanner {
   Status CheckPolyline(const std::vector<Vector6d>& q, bool samples, PathReport* rep);
   Status PlanImpl(const std::vector<uint8_t>& free, const Vector6d& q_current, const TaskRequest& request,
                   MotionPlan* plan, MotionFailure* failure);
+  // The attempts and repairs over one mask (PlanImpl runs it on the arm mask, then on free).
+  Status PlanOnMask(const std::vector<uint8_t>& free, const Vector6d& q_current, const TaskRequest& request,
+                    MotionPlan* plan, MotionFailure* failure);
   // One plan over `free`. joint_pass: hand segments that collide (or leave the joint limits when
   // timed) to joint_ instead of failing on them.
   // given_path: the lattice path to follow (start cell first) instead of decoding one.
@@ -231,6 +248,16 @@ class MotionPlanner {
   JointSpacePlanner* joint_ = nullptr;
   const std::vector<uint8_t>* tcp_region_ = nullptr;
   LatticeDecoder* retry_ = nullptr;
+  ArmLatticeMask* arm_mask_ = nullptr;
+  // The arm mask as the decoder's and A*'s filter, with the plan's task waypoints and start cell
+  // exempt; filter_ points at it while a plan runs on it (null otherwise).
+  struct ArmFilter : CellFilter {
+    ArmLatticeMask* mask = nullptr;
+    std::vector<int> keep;
+    bool Allowed(int flat) override;
+  };
+  ArmFilter arm_filter_;
+  CellFilter* filter_ = nullptr;
   std::unique_ptr<BoundedPathChecker> bounded_;
   // Per segment index, within one Plan(): the last lattice segment timed and checked.
   struct CheckedSegment {
