@@ -18,6 +18,7 @@ planning:                    # the decoder is each request's (task_request_t.dec
   max_velocity_rad_s: 2.14   # trajectory timing limits (below the URDF's 3.14 rad/s)
   max_acceleration_rad_s2: 8.0
   collision_padding_m: 0.01
+  arm_mask: true             # refuse lattice cells where the arm's tool-down posture collides with the map
 
 requests:
   queue_length: 8            # queued while one executes; beyond -> status rejected

@@ -74,6 +74,10 @@ struct DaemonConfig {
   double max_velocity_rad_s = 2.14;
   double max_acceleration_rad_s2 = 8.0;
   double collision_padding_m = 0.01;
+  // Plan on the arm-aware lattice mask (ArmLatticeMask): cells where the arm's tool-down posture
+  // collides with the map are refused to the decoder and A* (the plan on the TCP mask alone when
+  // that fails). Its IK sweep over Omega runs once at start-up.
+  bool arm_mask = true;
   // Requests.
   int request_queue_length = 8;  // queued while one executes; more -> rejected
   bool preempt_by_default = false;

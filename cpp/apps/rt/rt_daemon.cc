@@ -127,6 +127,17 @@ Status Daemon::Init(const RtConfig& config) {
   omega_ = mask.flat();
   LogLine("info", "omega").kv("cells", mask.count()).kv("ms", std::chrono::duration<double, std::milli>(
                                                                std::chrono::steady_clock::now() - t0).count());
+  if (d.arm_mask) {
+    // The tool-down posture of every Omega cell, once (map-independent; the verdicts per map are
+    // made lazily while planning).
+    const auto t_arm = std::chrono::steady_clock::now();
+    ArmLatticeMask::Config amc;
+    amc.tcp_tolerance_m = d.tcp_tolerance_m;
+    if (!(s = ArmLatticeMask::Create(spec, ik_.get(), checker_.get(), amc, &arm_mask_)).ok()) return s;
+    if (!(s = arm_mask_->Prepare(omega_)).ok()) return s;
+    LogLine("info", "arm_mask").kv("cells", arm_mask_->solved_cells()).kv("ms", std::chrono::duration<double, std::milli>(
+                                                                       std::chrono::steady_clock::now() - t_arm).count());
+  }
 
   OccupancyMap::Config mc;
   mc.resolution_m = d.map_resolution_m;

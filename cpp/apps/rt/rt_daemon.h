@@ -48,6 +48,7 @@ namespace pathformer {
 class RobotModel;
 class IkSolver;
 class CollisionChecker;
+class ArmLatticeMask;
 class TrajectoryTimer;
 class TrackingMonitor;
 class ArrivalCheck;
@@ -166,6 +167,7 @@ class Daemon {
   std::unique_ptr<RobotModel> model_;
   std::unique_ptr<IkSolver> ik_;
   std::unique_ptr<CollisionChecker> checker_;
+  std::unique_ptr<ArmLatticeMask> arm_mask_;  // planning.arm_mask (null = off)
   std::unique_ptr<TrajectoryTimer> timer_;
   std::unique_ptr<TrackingMonitor> tracker_;  // worker: the set-points streamed for this request
   std::unique_ptr<ArrivalCheck> arrival_;     // worker: Settle's verdict where contact may hold the arm

@@ -172,6 +172,7 @@ Status Daemon::PlanFrom(const std::vector<uint8_t>& free, const std::shared_ptr<
   mc.lattice.detour_ratio = cfg_.daemon.detour_retry_ratio;
   MotionPlanner planner(policy_->info().lattice, dec, astar_.get(), ik_.get(), checker_.get(), timer_.get(), mc);
   planner.SetJointFallback(joint_.get(), &omega_);
+  planner.SetArmMask(arm_mask_.get());
   if (!task.beam) planner.SetRetryDecoder(retry_decoder_.get());
   MotionFailure f;
   s = first_waypoint == 0 ? planner.Plan(free, q, req, plan, &f) : planner.Replan(free, q, req, first_waypoint, plan, &f);

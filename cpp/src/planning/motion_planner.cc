@@ -217,6 +217,7 @@ Status MotionPlanner::PlanImpl(const std::vector<uint8_t>& free, const Vector6d&
   // (asked lazily, cell by cell, as they meet them). The task waypoints stay (a waypoint whose
   // posture collides is the joint-space pass's to handle) and so does the start cell.
   arm_filter_.mask = arm_mask_;
+  arm_filter_.max_checks = config_.arm_mask_max_checks;
   arm_filter_.keep.clear();
   for (const Waypoint& w : request.waypoints) {
     if (lattice_.in_bounds(w.cell)) arm_filter_.keep.push_back(lattice_.flat(w.cell));
@@ -261,7 +262,7 @@ bool MotionPlanner::ArmFilter::Allowed(int flat) {
   for (int k : keep) {
     if (k == flat) return true;
   }
-  return mask->CellAllowed(flat);
+  return mask->lazy_checks() < max_checks ? mask->CellAllowed(flat) : mask->CellAllowedIfKnown(flat);
 }
 
 Status MotionPlanner::PlanOnMask(const std::vector<uint8_t>& free, const Vector6d& q_current,

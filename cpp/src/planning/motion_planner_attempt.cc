@@ -92,7 +92,8 @@ Status MotionPlanner::LatticePath(const std::vector<uint8_t>& free, const TaskRe
   Status s;
   if (decoder_ != nullptr) {
     PlanResult pr;
-    s = PlanLattice(decoder_, astar_, dreq, &pr, retry_, config_.lattice);
+    LatticeDecoder* retry = filter_ != nullptr && !config_.arm_mask_retry_beam ? nullptr : retry_;
+    s = PlanLattice(decoder_, astar_, dreq, &pr, retry, config_.lattice);
     plan->decode_ms = pr.decode.wall_ms + pr.retry_decode.wall_ms;
     plan->used_retry = pr.used_retry;
     plan->detour_retry = pr.detour_retry;

@@ -74,6 +74,11 @@ class ArmLatticeMask {
   // configuration collides. Cells without a tool-down solution are allowed (the free mask's
   // business). Equal to Apply()'s output at free cells.
   bool CellAllowed(int flat);
+  // The cached verdict, without deciding: true when unknown (or allowed).
+  bool CellAllowedIfKnown(int flat) {
+    SyncVersion();
+    return flat < 0 || flat >= lattice_.num_cells() || verdict_[flat] != kHit;
+  }
   // Cells CellAllowed() decided since the last ResetCounters(), and the time that took, ms.
   int lazy_checks() const { return lazy_checks_; }
   double lazy_ms() const { return lazy_ms_; }

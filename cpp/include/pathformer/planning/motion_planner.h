@@ -150,6 +150,15 @@ class MotionPlanner {
     // When a successful greedy path is a detour, the retry decoder decodes it once more and a
     // shorter success replaces it (planning/planner.h; detour_ratio <= 0: off).
     PlanLatticeOptions lattice;
+    // With the arm mask (SetArmMask): at most this many cells decided per plan (each an IK
+    // posture's broad phase, sometimes a full check); beyond it, undecided cells are allowed and
+    // the collision check and repairs see to them. It bounds the mask's cost where A* floods a
+    // region sealed off by refused cells.
+    int arm_mask_max_checks = 4000;
+    // With the arm mask, a failed greedy decode goes to the retry beam (true) or straight to A*
+    // for the rest (false, the default): refused moves make the beam's hypotheses wander, and its
+    // decode was the masked plan's tail (docs/planning-speed.md).
+    bool arm_mask_retry_beam = false;
   };
 
   // All pointers borrowed. `decoder` may be null: A* only (reported as used_fallback).
@@ -254,6 +263,7 @@ class MotionPlanner {
   struct ArmFilter : CellFilter {
     ArmLatticeMask* mask = nullptr;
     std::vector<int> keep;
+    int max_checks = 0;
     bool Allowed(int flat) override;
   };
   ArmFilter arm_filter_;
