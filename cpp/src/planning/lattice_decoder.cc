@@ -336,7 +336,8 @@ Status LatticeDecoder::Greedy(const DecodeRequest& req, DecodeResult* result) {
   Hyp& h = live_[0];
   result->path.reserve(t_max_);
   bool legal[kNumLogits];
-  for (int t = 0; t < t_max_; ++t) {
+  const int t_end = req.max_steps > 0 ? std::min(t_max_, req.max_steps) : t_max_;
+  for (int t = 0; t < t_end; ++t) {
     Status s = RunStep(req, live_, t, /*as_tokens=*/false, result);
     if (!s.ok()) return s;
     if (config_.use_mask) {

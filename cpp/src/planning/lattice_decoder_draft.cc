@@ -71,7 +71,8 @@ Status LatticeDecoder::GreedySpeculative(const DecodeRequest& req, DecodeResult*
   result->path.reserve(t_max_);
   bool legal[kNumLogits];
   int t = 0;
-  while (t < t_max_) {
+  const int t_end = req.max_steps > 0 ? std::min(t_max_, req.max_steps) : t_max_;
+  while (t < t_end) {
     draft_.clear();
     draft_.push_back(h);
     if (config_.draft_source == Config::DraftSource::kManhattan) {

@@ -88,6 +88,10 @@ Status MotionPlanner::LatticePath(const std::vector<uint8_t>& free, const TaskRe
   }
   dreq.task = request.task_id;
   dreq.allowed = filter_;
+  // Under the arm mask a greedy decode that meets refused moves may wander to t_max (hundreds of
+  // policy calls); it stops at twice the waypoints' L1 length + arm_mask_greedy_extra_steps, and
+  // A* completes what it reached.
+  if (filter_ != nullptr) dreq.max_steps = 2 * WaypointL1Cells(dreq) + config_.arm_mask_greedy_extra_steps;
   std::vector<Cell> path;
   Status s;
   if (decoder_ != nullptr) {

@@ -40,6 +40,9 @@ struct DecodeRequest {
   // Optional legality beyond `free` (the runtime's arm-aware mask): a move into a cell it refuses
   // is illegal. The model's input stays `free`. Null (the default; every evaluation): free alone.
   CellFilter* allowed = nullptr;
+  // Greedy decodes only: > 0 stops after this many moves (a path not finished by then fails,
+  // and the planner's A* completes it); 0 (the default; every evaluation): the decoder's t_max.
+  int max_steps = 0;
 };
 
 struct DecodeResult {

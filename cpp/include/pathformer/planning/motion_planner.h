@@ -159,6 +159,7 @@ class MotionPlanner {
     // for the rest (false, the default): refused moves make the beam's hypotheses wander, and its
     // decode was the masked plan's tail (docs/planning-speed.md).
     bool arm_mask_retry_beam = false;
+    int arm_mask_greedy_extra_steps = 16;
   };
 
   // All pointers borrowed. `decoder` may be null: A* only (reported as used_fallback).
