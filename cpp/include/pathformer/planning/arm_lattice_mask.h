@@ -36,9 +36,9 @@ namespace pathformer {
 class ArmLatticeMask {
  public:
   struct Config {
-    // Where the breadth-first IK sweep starts: the cell of this configuration's TCP (the twin's
-    // home, tool down at (0.2, 0, 0.2) m, when left at zero joints the sweep starts at q = 0's
-    // TCP cell), seeded by it.
+    // Where the breadth-first IK sweep starts: the region cell nearest this configuration's TCP,
+    // solved from it as the seed (the bench passes the twin's tool-down home; zero joints start
+    // the sweep at q = 0's TCP).
     Vector6d q_root = Vector6d::Zero();
     double tcp_tolerance_m = 1e-3;  // an IK solution counts within this (MotionPlanner's)
     // true: cells whose shape boxes hold an obstacle get the full check (FCL); false: they are
