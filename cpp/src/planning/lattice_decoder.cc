@@ -215,7 +215,8 @@ bool LatticeDecoder::AtFinal(const DecodeRequest& req, const Hyp& h) const {
 void LatticeDecoder::MoveMask(const DecodeRequest& req, const Cell& cell, bool legal[kNumLogits]) const {
   for (int m = 0; m < kNumMoves; ++m) {
     const Cell v = Neighbour(cell, m);
-    legal[m] = lattice_.in_bounds(v) && (*req.free)[lattice_.flat(v)] != 0;
+    legal[m] = lattice_.in_bounds(v) && (*req.free)[lattice_.flat(v)] != 0 &&
+               (req.allowed == nullptr || req.allowed->Allowed(lattice_.flat(v)));
   }
   legal[kTerminal] = false;
 }
@@ -335,7 +336,8 @@ Status LatticeDecoder::Greedy(const DecodeRequest& req, DecodeResult* result) {
   Hyp& h = live_[0];
   result->path.reserve(t_max_);
   bool legal[kNumLogits];
-  for (int t = 0; t < t_max_; ++t) {
+  const int t_end = req.max_steps > 0 ? std::min(t_max_, req.max_steps) : t_max_;
+  for (int t = 0; t < t_end; ++t) {
     Status s = RunStep(req, live_, t, /*as_tokens=*/false, result);
     if (!s.ok()) return s;
     if (config_.use_mask) {

@@ -33,6 +33,7 @@ void LatticeDecoder::DraftStraight(const DecodeRequest& req, int t, int max_move
     if ((goal[axis] - d.cell[axis]) * kMoves[m][axis] <= 0) break;
     const Cell v = Neighbour(d.cell, m);
     if (!lattice_.in_bounds(v) || (*req.free)[lattice_.flat(v)] == 0) break;
+    if (req.allowed != nullptr && !req.allowed->Allowed(lattice_.flat(v))) break;
     d.cell = v;
     d.wp = AdvanceGoal(v, d.wp, req.waypoints);
     draft->push_back(d);
@@ -50,7 +51,8 @@ void LatticeDecoder::DraftManhattan(const DecodeRequest& req, int t, int max_mov
       while (kMoves[m][axis] == 0) ++axis;
       if ((goal[axis] - d.cell[axis]) * kMoves[m][axis] <= 0) return false;
       const Cell v = Neighbour(d.cell, m);
-      return lattice_.in_bounds(v) && (*req.free)[lattice_.flat(v)] != 0;
+      return lattice_.in_bounds(v) && (*req.free)[lattice_.flat(v)] != 0 &&
+             (req.allowed == nullptr || req.allowed->Allowed(lattice_.flat(v)));
     };
     int m = d.prev < kNumMoves && closes(d.prev) ? d.prev : -1;
     for (int c = 0; m < 0 && c < kNumMoves; ++c) {
@@ -69,7 +71,8 @@ Status LatticeDecoder::GreedySpeculative(const DecodeRequest& req, DecodeResult*
   result->path.reserve(t_max_);
   bool legal[kNumLogits];
   int t = 0;
-  while (t < t_max_) {
+  const int t_end = req.max_steps > 0 ? std::min(t_max_, req.max_steps) : t_max_;
+  while (t < t_end) {
     draft_.clear();
     draft_.push_back(h);
     if (config_.draft_source == Config::DraftSource::kManhattan) {

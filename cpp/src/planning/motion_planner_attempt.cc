@@ -77,11 +77,17 @@ Status MotionPlanner::LatticePath(const std::vector<uint8_t>& free, const TaskRe
     dreq.phases.push_back(w.phase);
   }
   dreq.task = request.task_id;
+  dreq.allowed = filter_;
+  // Under the arm mask a greedy decode that meets refused moves may wander to t_max (hundreds of
+  // policy calls); it stops at twice the waypoints' L1 length + arm_mask_greedy_extra_steps, and
+  // A* completes what it reached.
+  if (filter_ != nullptr) dreq.max_steps = 2 * WaypointL1Cells(dreq) + config_.arm_mask_greedy_extra_steps;
   std::vector<Cell> path;
   Status s;
   if (decoder_ != nullptr) {
     PlanResult pr;
-    s = PlanLattice(decoder_, astar_, dreq, &pr, retry_, config_.lattice);
+    LatticeDecoder* retry = filter_ != nullptr && !config_.arm_mask_retry_beam ? nullptr : retry_;
+    s = PlanLattice(decoder_, astar_, dreq, &pr, retry, config_.lattice);
     plan->decode_ms = pr.decode.wall_ms + pr.retry_decode.wall_ms;
     plan->used_retry = pr.used_retry;
     plan->detour_retry = pr.detour_retry;
@@ -93,7 +99,7 @@ Status MotionPlanner::LatticePath(const std::vector<uint8_t>& free, const TaskRe
     path = std::move(pr.path);
   } else {
     const auto t0 = std::chrono::steady_clock::now();
-    s = astar_->PlanThrough(free, dreq.start, dreq.waypoints, &path);
+    s = astar_->PlanThrough(free, dreq.start, dreq.waypoints, &path, filter_);
     plan->astar_ms = MsSince(t0);
     plan->used_fallback = true;
   }

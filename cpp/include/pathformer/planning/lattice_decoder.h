@@ -25,6 +25,7 @@
 
 #include "pathformer/common/status.h"
 #include "pathformer/lattice/lattice_spec.h"
+#include "pathformer/planning/cell_filter.h"
 #include "pathformer/policy/onnx_policy.h"
 
 namespace pathformer {
@@ -36,6 +37,12 @@ struct DecodeRequest {
   std::vector<Cell> waypoints;  // the task graph's waypoints in execution order
   std::vector<int> phases;      // phase id (kPhaseNames) per waypoint
   int task = 0;                 // task id (kTaskNames)
+  // Optional legality beyond `free` (the runtime's arm-aware mask): a move into a cell it refuses
+  // is illegal. The model's input stays `free`. Null (the default; every evaluation): free alone.
+  CellFilter* allowed = nullptr;
+  // Greedy decodes only: > 0 stops after this many moves (a path not finished by then fails,
+  // and the planner's A* completes it); 0 (the default; every evaluation): the decoder's t_max.
+  int max_steps = 0;
 };
 
 struct DecodeResult {
