@@ -409,11 +409,11 @@ def suite_reach(rig: Rig) -> dict:
     rig.wait_ready()
     rows = []
     for i, (name, p) in enumerate(reach_targets()):
-        # Every fourth reach asks for the wide beam (task_request_t.decoder "wide_beam").
-        flags = ["--wide-beam"] if i % 4 == 3 else []
+        # pathformer_cmd sends the wide beam by default; every fourth reach asks for greedy.
+        flags = ["--greedy"] if i % 4 == 3 else []
         rc, last, dt, attempts = rig.task(*flags, "reach", *map(str, p), timeout=60)
         rows.append({"range": name, "target_mm": p, "ok": rc == 0, "s": round(dt, 2), "attempts": attempts,
-                     "decoder": "wide_beam" if flags else "greedy", "last": last[0]})
+                     "decoder": "greedy" if flags else "wide_beam", "last": last[0]})
         log("reach", name, p, rows[-1]["decoder"], "ok" if rc == 0 else "FAIL", f"{dt:.1f}s", "" if rc == 0 else last[0])
     rig.stop_twin()
     return {"tasks": rows}

@@ -107,6 +107,21 @@ void FullPlanMeasurement::Measure(BenchRuntime& rt, const Workload& w, const Sel
     if (ok) tcp_repairs_.push_back(tplan.collision_repairs);
   }
 
+  {  // The runtime's planner with the wide beam as its first decoder (the default request).
+    MotionPlan wplan;
+    if (rt.arm_mask) rt.arm_mask->Invalidate();  // pays for the mask's verdicts as the headline does
+    sw.Restart();
+    const bool ok = rt.wide_planner->Plan(free, q_start, w.requests[i], &wplan).ok();
+    wide_ms_.push_back(sw.WallMs());
+    wide_cpu_ms_.push_back(sw.CpuMs());
+    wide_ok_ += ok ? 1 : 0;
+    wide_model_ok_ += wplan.model_success ? 1 : 0;
+    wide_first_collided_ += wplan.first_path_collided ? 1 : 0;
+    wide_joint_ += ok && wplan.joint_fallback_segments > 0 ? 1 : 0;
+    wide_decode_ms_.push_back(wplan.decode_ms);
+    if (ok) wide_repairs_.push_back(wplan.collision_repairs);
+  }
+
   {  // The same plan with the bounded collision check (BoundedPathChecker).
     MotionPlan bounded;
     sw.Restart();
@@ -273,6 +288,18 @@ Json FullPlanMeasurement::ToJson(const BenchRuntime& rt, int n_bench) const {
       {"collision_repairs_successful", Summary(tcp_repairs_)},
       {"joint_fallback_rate", Rate(tcp_joint_, n_bench)},
       {"first_path_collision_rate", Rate(tcp_first_collided_, n_bench)}};
+  fp["wide_beam_first"] = {
+      {"source", "the runtime's planner with the wide beam (WideBeamConfig) as its first decoder, as "
+                 "pathformer_cmd requests by default; retry beam, A*, joint-space pass as above; the same "
+                 "requests, side by side, the arm mask's verdicts made anew for every plan"},
+      {"success_rate", Rate(wide_ok_, n_bench)},
+      {"ms", Summary(wide_ms_)},
+      {"cpu_ms", Summary(wide_cpu_ms_)},
+      {"decode_ms", Summary(wide_decode_ms_)},
+      {"model_success_rate", Rate(wide_model_ok_, n_bench)},
+      {"first_path_collision_rate", Rate(wide_first_collided_, n_bench)},
+      {"collision_repairs_successful", Summary(wide_repairs_)},
+      {"joint_fallback_rate", Rate(wide_joint_, n_bench)}};
   fp["decode_ms_all"] = Summary(plan_all_decode_ms_);
   fp["plans_with_a_cycle"] = plan_cycles_;  // lattice paths through a cell twice within a leg
   fp["astar_paths_instead_of_model"] = {{"success_rate", Rate(aplan_ok_, n_bench)}, {"ms", Summary(aplan_ms_)}};

@@ -75,6 +75,9 @@ class FullPlanMeasurement {
   int first_path_collided_ = 0, arm_relaxed_ = 0;
   std::vector<double> tcp_ms_, tcp_repairs_;
   int tcp_ok_ = 0, tcp_first_collided_ = 0, tcp_joint_ = 0;
+  // The runtime's planner with the wide beam first (RuntimeBenchmark: side by side).
+  std::vector<double> wide_ms_, wide_cpu_ms_, wide_decode_ms_, wide_repairs_;
+  int wide_ok_ = 0, wide_model_ok_ = 0, wide_joint_ = 0, wide_first_collided_ = 0;
   int aplan_ok_ = 0;
 };
 

@@ -167,8 +167,14 @@ Status BuildRuntime(const Args& args, const Workload& w, BenchRuntime* rt) {
   }
   rt->tcp_mask_planner = planner(rt->plan_decoder.get(), MotionPlanner::Config());
   rt->tcp_mask_planner->SetRetryDecoder(rt->plan_retry.get());
+  LatticeDecoder::Config plan_wc = WideBeamConfig();  // as the daemon's wide decoder
+  plan_wc.beam_speculative_draft = rt->draft;
+  rt->plan_wide_decoder = make(plan_wc);
+  rt->wide_planner = planner(rt->plan_wide_decoder.get(), MotionPlanner::Config());
+  rt->wide_planner->SetRetryDecoder(rt->plan_retry.get());
   for (MotionPlanner* p : {rt->planner.get(), rt->warm_planner.get(), rt->loop_planner.get(), rt->detour_planner.get(),
-                           rt->astar_planner.get(), rt->bounded_planner.get(), rt->tcp_mask_planner.get()}) {
+                           rt->astar_planner.get(), rt->bounded_planner.get(), rt->tcp_mask_planner.get(),
+                           rt->wide_planner.get()}) {
     p->SetJointFallback(rt->joint.get(), &rt->tcp_region);
   }
   // Start states are solved from home, as a robot coming from home would be.
@@ -184,7 +190,8 @@ Status BuildRuntime(const Args& args, const Workload& w, BenchRuntime* rt) {
     if (!(s = rt->arm_mask->Prepare(rt->tcp_region)).ok()) return Status(s.code(), s.ToString());
     rt->arm_mask_prepare_ms = sw.WallMs();
     for (MotionPlanner* p : {rt->planner.get(), rt->warm_planner.get(), rt->loop_planner.get(),
-                             rt->detour_planner.get(), rt->astar_planner.get(), rt->bounded_planner.get()}) {
+                             rt->detour_planner.get(), rt->astar_planner.get(), rt->bounded_planner.get(),
+                             rt->wide_planner.get()}) {
       p->SetArmMask(rt->arm_mask.get());
     }
   }

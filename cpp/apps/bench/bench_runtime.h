@@ -75,6 +75,10 @@ struct BenchRuntime {
   std::unique_ptr<ArmLatticeMask> arm_mask;
   double arm_mask_prepare_ms = 0.0;
   std::unique_ptr<MotionPlanner> tcp_mask_planner;
+  // The runtime's planner with the wide beam as its first decoder (pathformer_cmd's default
+  // request), the same requests side by side.
+  std::unique_ptr<LatticeDecoder> plan_wide_decoder;
+  std::unique_ptr<MotionPlanner> wide_planner;
   OmplPeer::Config oc;
   std::unique_ptr<OmplPeer> ompl;
   std::unique_ptr<JointSpacePlanner> joint;  // the runtime's last resort

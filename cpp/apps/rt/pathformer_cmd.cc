@@ -4,7 +4,8 @@
 //   pathformer_cmd task "pick cube > place in bin"
 //   pathformer_cmd estop | clear | status | watch
 //   pathformer_cmd history [N]             (the daemon's request journal: the last N records, default 20)
-// Options: --timeout S (default 60), --channels FILE, --lcm-url URL, --beam W, --wide-beam, --preempt,
+// Options: --timeout S (default 60), --channels FILE, --lcm-url URL, --preempt, the decoder: --wide-beam
+//          (the default: the runtime's, docs/decoding.md), --greedy, --beam W,
 //          --key-id ID (default cmd: signs tasks and clears with <key dir>/ID.key), --key-dir DIR,
 //          --journal FILE (history; default: the daemon's, see config/pathformer_rt.yaml).
 // Tasks and clears are signed (docs/security.md); an e-stop is sent signed too, though the
@@ -35,7 +36,7 @@ void OnSignal(int) { g_stop = true; }
 int Usage(const std::string& why) {
   std::fprintf(stderr,
                "pathformer_cmd: %s\nusage: pathformer_cmd [--timeout S] [--channels FILE] [--lcm-url URL] "
-               "[--beam W | --wide-beam] [--preempt] [--key-id ID] [--key-dir DIR] [--journal FILE]\n"
+               "[--wide-beam | --greedy | --beam W] [--preempt] [--key-id ID] [--key-dir DIR] [--journal FILE]\n"
                "       reach X Y Z | task TEXT | estop | clear | status | watch | history [N]\n",
                why.c_str());
   return 2;
@@ -49,7 +50,7 @@ int main(int argc, char** argv) {
   if (const char* e = std::getenv("PATHFORMER_LCM_CONFIG")) channels_path = e;
   int beam = 0;
   bool preempt = false;
-  bool wide_beam = false;
+  bool greedy = false, wide_flag = false;
   std::string key_id = "cmd", key_dir, journal_path;
   std::vector<std::string> args;
   for (int i = 1; i < argc; ++i) {
@@ -63,7 +64,8 @@ int main(int argc, char** argv) {
     else if (a == "--lcm-url") url = argv[++i];
     else if (a == "--beam") beam = std::atoi(argv[++i]);
     else if (a == "--preempt") preempt = true;
-    else if (a == "--wide-beam") wide_beam = true;
+    else if (a == "--wide-beam") wide_flag = true;
+    else if (a == "--greedy") greedy = true;
     else if (a == "--key-id") key_id = argv[++i];
     else if (a == "--key-dir") key_dir = argv[++i];
     else if (a == "--journal") journal_path = argv[++i];
@@ -102,8 +104,8 @@ int main(int argc, char** argv) {
   task.request_id = (NowUtime() & ((int64_t(1) << 40) - 1)) * 16 + (std::rand() & 15) + 1;
   task.beam = beam > 0;
   task.beam_width = beam > 0 ? beam : 1;
-  if (wide_beam && beam > 0) return Usage("--beam and --wide-beam are exclusive");
-  task.wide_beam = wide_beam;
+  if (int(wide_flag) + int(greedy) + int(beam > 0) > 1) return Usage("--wide-beam, --greedy and --beam are exclusive");
+  task.wide_beam = !greedy && beam <= 0;  // the wide beam unless another decoder is asked for
   task.preempt = preempt;
   bool is_task = false;
   if (cmd == "reach") {

@@ -59,7 +59,8 @@ class Commander:
             if len(text.encode()) > MAX_INSTRUCTION_BYTES:
                 raise CommandError(f"the instruction is longer than {MAX_INSTRUCTION_BYTES} bytes")
             m.primitive, m.instruction, m.target_mm = t.PRIMITIVE_PARSE, text, [0.0, 0.0, 0.0]
-        m.decoder, m.beam_width, m.preempt = "greedy", 1, bool(preempt)
+        # the runtime's default decoder, as pathformer_cmd sends it (docs/decoding.md)
+        m.decoder, m.beam_width, m.preempt = "wide_beam", 1, bool(preempt)
         self._publish(self.ch.task_request, m)
         self.sent.append(("task", m.request_id))
         return m.request_id
