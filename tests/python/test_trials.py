@@ -210,7 +210,7 @@ def test_trial_frames_are_the_trials_own_twin():
 
 
 def test_only_picks_trial_indices_and_refuses_anything_else():
-    from pathformer.trials.cli import parse_only
+    from pathformer.trials.plan import parse_only
     assert parse_only("7") == [7]
     assert parse_only("7, 8") == [7, 8]
     for bad in ("", "x", "7,-1", "7;8"):

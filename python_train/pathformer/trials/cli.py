@@ -51,19 +51,9 @@ def _check_dir(out: Path, suite: str, seed: int) -> None:
         cfg.write_text(json.dumps(want, sort_keys=True) + "\n")
 
 
-def parse_only(text: str) -> list[int]:
-    """'7' or '7,8' -> [7, 8]; a clear error for anything else."""
-    out = []
-    for part in text.split(","):
-        part = part.strip()
-        if not part.isdigit():
-            raise ValueError(f"--only {text!r}: expected trial indices such as 7 or 7,8")
-        out.append(int(part))
-    return out
-
-
 def cmd_trials(a) -> int:
     from . import report
+    from .plan import parse_only
     if a.only:
         parse_only(a.only)
     out = Path(a.out).resolve()

@@ -212,3 +212,14 @@ def trials(suite: str, n: int, seed: int) -> list[dict]:
     if suite == "d3":
         return d3_trials(n, seed)
     raise ValueError(f"unknown suite {suite!r} (d2 or d3)")
+
+
+def parse_only(text: str) -> list[int]:
+    """'7' or '7,8' -> [7, 8]; a clear error for anything else."""
+    out = []
+    for part in text.split(","):
+        part = part.strip()
+        if not part.isdigit():
+            raise ValueError(f"--only {text!r}: expected trial indices such as 7 or 7,8")
+        out.append(int(part))
+    return out

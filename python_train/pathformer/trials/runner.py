@@ -175,8 +175,7 @@ def main(argv=None) -> int:
     done = {(r["key"], r["detection_source"]) for r in load_records(records_path)}
     todo = [t for t in plan.trials(a.suite, a.trials, a.seed) if (t["key"], source) not in done]
     if a.only:
-        from .cli import parse_only
-        want = set(parse_only(a.only))
+        want = set(plan.parse_only(a.only))
         todo = [t for t in todo if t["index"] in want]
     if a.limit:
         todo = todo[:a.limit]
