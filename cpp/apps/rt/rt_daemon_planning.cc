@@ -224,15 +224,8 @@ Status Daemon::SetPayload(const TaskRequest& req, const MapSnapshot& map, Payloa
     if (!req.target_label.empty() && CanonicalLabel(d.label) == CanonicalLabel(req.target_label) &&
         grasp_xy.allFinite() && (xy - grasp_xy).norm() < 0.05)
       continue;
-    int lo[3], hi[3];
-    for (int k = 0; k < 3; ++k) {  // cells whose cube overlaps the box
-      lo[k] = static_cast<int>(std::floor((d.position_m[k] - d.size_m[k] / 2) / r + 0.5));
-      hi[k] = static_cast<int>(std::ceil((d.position_m[k] + d.size_m[k] / 2) / r - 0.5));
-    }
-    for (int x = lo[0]; x <= hi[0]; ++x)
-      for (int y = lo[1]; y <= hi[1]; ++y)
-        for (int z = std::max(lo[2], spec.z_min); z <= hi[2]; ++z)
-          if (spec.in_bounds({x, y, z})) obstacles[spec.flat({x, y, z})] = 1;
+    MarkBoxCells({d.position_m.x(), d.position_m.y(), d.position_m.z()}, {d.size_m.x(), d.size_m.y(), d.size_m.z()}, spec,
+                 &obstacles);
   }
   return out->Set(obstacles, req.payload, exempt);
 }

@@ -150,19 +150,10 @@ Status TaskBuilder::Build(const Instruction& ins, const std::vector<Detection>& 
   auto mark_obstacles = [&](const std::string& carried) {
     if (occupied == nullptr || !obstacles.empty()) return;
     obstacles = *occupied;
-    const double r = spec_.resolution_m;
     for (const Detection& d : detections) {
       if (!(d.confidence >= config_.min_confidence) || d.label == "container") continue;
       if (!carried.empty() && CanonicalLabel(d.label) == CanonicalLabel(carried)) continue;
-      int lo[3], hi[3];
-      for (int k = 0; k < 3; ++k) {  // cells whose cube overlaps the box
-        lo[k] = static_cast<int>(std::floor((d.position_m[k] - d.size_m[k] / 2) / r + 0.5));
-        hi[k] = static_cast<int>(std::ceil((d.position_m[k] + d.size_m[k] / 2) / r - 0.5));
-      }
-      for (int x = lo[0]; x <= hi[0]; ++x)
-        for (int y = lo[1]; y <= hi[1]; ++y)
-          for (int z = std::max(lo[2], spec_.z_min); z <= hi[2]; ++z)
-            if (spec_.in_bounds({x, y, z})) obstacles[spec_.flat({x, y, z})] = 1;
+      MarkBoxCells(d.position_m, d.size_m, spec_, &obstacles);
     }
   };
   // Highest obstacle cell under the payload at (x, y) in [z_lo, z_hi], spec_.z_min - 1 if none (or
@@ -333,6 +324,20 @@ Status TaskBuilder::Build(const Instruction& ins, const std::vector<Detection>& 
     return InvalidArgument("the TCP is already at the target");
   *out = std::move(req);
   return Status::Ok();
+}
+
+void MarkBoxCells(const std::array<double, 3>& centre_m, const std::array<double, 3>& size_m, const LatticeSpec& spec,
+                  std::vector<uint8_t>* cells) {
+  const double r = spec.resolution_m;
+  int lo[3], hi[3];
+  for (int k = 0; k < 3; ++k) {  // cells whose cube overlaps the box
+    lo[k] = static_cast<int>(std::floor((centre_m[k] - size_m[k] / 2) / r + 0.5));
+    hi[k] = static_cast<int>(std::ceil((centre_m[k] + size_m[k] / 2) / r - 0.5));
+  }
+  for (int x = lo[0]; x <= hi[0]; ++x)
+    for (int y = lo[1]; y <= hi[1]; ++y)
+      for (int z = std::max(lo[2], spec.z_min); z <= hi[2]; ++z)
+        if (spec.in_bounds({x, y, z})) (*cells)[spec.flat({x, y, z})] = 1;
 }
 
 }  // namespace pathformer

@@ -105,4 +105,10 @@ class TaskBuilder {
   TaskBuilderConfig config_;
 };
 
+// Sets to 1 every cell of `cells` (spec.num_cells() entries) whose cube overlaps the axis-aligned
+// box (centre, full extents, base frame, m), from spec.z_min up: a detected object as an obstacle
+// where the map may not see all of it.
+void MarkBoxCells(const std::array<double, 3>& centre_m, const std::array<double, 3>& size_m, const LatticeSpec& spec,
+                  std::vector<uint8_t>* cells);
+
 }  // namespace pathformer
