@@ -175,7 +175,15 @@ Status Daemon::BuildTask(const TaskMsg& task, const MapSnapshot& map, const Join
       }
     }
   }
-  s = builder.Build(ins, dets, free, start, js.holding_label, out, map.occupied ? &occupied : nullptr);
+  // Place spots where the arm stands free on this map (the mask decides on the checker's map).
+  struct ArmCells : CellFilter {
+    ArmLatticeMask* mask = nullptr;
+    bool Allowed(int flat) override { return mask->CellAllowed(flat); }
+  } arm_cells;
+  arm_cells.mask = arm_mask_.get();
+  const bool arm_ok = arm_mask_ && map.tree && checker_->SetEnvironment(map.tree, map_->T_base_map()).ok();
+  s = builder.Build(ins, dets, free, start, js.holding_label, out, map.occupied ? &occupied : nullptr,
+                    arm_ok ? &arm_cells : nullptr);
   if (s.ok()) *carved_free = std::move(free);
   return s;
 }

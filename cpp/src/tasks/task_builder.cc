@@ -119,7 +119,7 @@ bool TaskBuilder::Beside(PlaceRelation relation, const Detection& a, int x, int 
 
 Status TaskBuilder::Build(const Instruction& ins, const std::vector<Detection>& detections,
                           const std::vector<uint8_t>& free, const Cell& start, const std::string& held_label,
-                          TaskRequest* out, const std::vector<uint8_t>* occupied) const {
+                          TaskRequest* out, const std::vector<uint8_t>* occupied, CellFilter* arm_allowed) const {
   if (static_cast<int>(free.size()) != spec_.num_cells()) return InvalidArgument("free mask has the wrong size");
   if (occupied != nullptr && static_cast<int>(occupied->size()) != spec_.num_cells())
     return InvalidArgument("occupied mask has the wrong size");
@@ -270,6 +270,9 @@ Status TaskBuilder::Build(const Instruction& ins, const std::vector<Detection>& 
             // can place on but not pick from again (e.g. far out, where Omega thins) is refused.
             const int top = hover_of(z);
             if (!ColumnFree(free, x, y, z - 1, top)) continue;
+            if (!container && arm_allowed != nullptr &&
+                !(arm_allowed->Allowed(spec_.flat({x, y, z - 1})) && arm_allowed->Allowed(spec_.flat({x, y, top}))))
+              continue;  // the arm would stand in an obstacle there, now or when it picks it again
             // Margin (runtime rule only): the object comes to rest up to a cell off this column
             // (grasp offset) and a later pick grounds it on a noisy detection, so it may look one
             // column over; prefer spots whose 4 neighbour columns can be picked from too (beside

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cstdlib>
 
 #include <gtest/gtest.h>
 
@@ -137,6 +138,44 @@ TEST_F(TaskBuilderTest, TablePlaceKeepsTheCarriedFootprintClearOfOtherObjects) {
         EXPECT_GE(HighestUnder(spec_, truth, x, y, 2, 2), 0) << x << "," << y;
   std::vector<uint8_t> short_mask(10, 0);
   EXPECT_EQ(builder_.Build(ins, dets, free_, {4, 0, 8}, "", &aware, &short_mask).code(), StatusCode::kInvalidArgument);
+}
+
+// The arm-aware cell test (the daemon's ArmLatticeMask) refuses the place spots where the arm
+// would stand in an obstacle: the spot chosen with it is one the filter allows at the set-down and
+// hover cells, and without it the same request takes a refused one.
+TEST_F(TaskBuilderTest, TablePlaceSkipsCellsTheArmCannotStandAt) {
+  Instruction ins;
+  ASSERT_TRUE(ParseInstruction("pick can > place on table", &ins).ok());
+  std::vector<Detection> dets = {{"can", {0.30, -0.08, 0.0575}, {0.066, 0.066, 0.115}, 0.9}};
+  std::vector<uint8_t> occupied(spec_.num_cells(), 0);
+  OccupyBox(spec_, {0.267, -0.113, 0.0}, {0.333, -0.047, 0.115}, &occupied);
+  TaskRequest plain;
+  ASSERT_TRUE(builder_.Build(ins, dets, free_, {4, 0, 8}, "", &plain, &occupied).ok());
+  const Cell p0 = plain.waypoints[4].cell;
+  // Refuse every cell within 3 columns of the spot the builder takes without the filter.
+  struct Refuse : CellFilter {
+    LatticeSpec spec;
+    Cell centre{};
+    int asked = 0;
+    bool Allowed(int flat) override {
+      ++asked;
+      const Cell c = spec.unflat(flat);
+      return std::abs(c[0] - centre[0]) > 3 || std::abs(c[1] - centre[1]) > 3;
+    }
+  } refuse;
+  refuse.spec = spec_;
+  refuse.centre = p0;
+  TaskRequest aware;
+  ASSERT_TRUE(builder_.Build(ins, dets, free_, {4, 0, 8}, "", &aware, &occupied, &refuse).ok());
+  const Cell p1 = aware.waypoints[4].cell;
+  EXPECT_GT(refuse.asked, 0);
+  EXPECT_TRUE(std::abs(p1[0] - p0[0]) > 3 || std::abs(p1[1] - p0[1]) > 3) << p1[0] << "," << p1[1];
+  EXPECT_EQ(p1[2], p0[2]);  // still set down on the table
+  // Nothing allowed anywhere: a clear refusal, not a guess.
+  struct None : CellFilter {
+    bool Allowed(int) override { return false; }
+  } none;
+  EXPECT_EQ(builder_.Build(ins, dets, free_, {4, 0, 8}, "", &aware, &occupied, &none).code(), StatusCode::kNoSolution);
 }
 
 // A set-down object rests up to a cell off its planned column and a later pick grounds it on a

@@ -14,6 +14,7 @@
 
 #include "pathformer/common/status.h"
 #include "pathformer/lattice/lattice_spec.h"
+#include "pathformer/planning/cell_filter.h"
 #include "pathformer/tasks/grounding.h"
 #include "pathformer/tasks/instruction.h"
 #include "pathformer/tasks/payload_clearance.h"
@@ -83,9 +84,13 @@ class TaskBuilder {
   // shove aside or land on and tip from. When no spot is clear, the one with the lowest obstacle
   // under the footprint, released just above it (payload_supported). Without the mask: the
   // corpus rule, the TCP column only.
+  // arm_allowed (or null): the arm-aware cell test (ArmLatticeMask). A table spot must be one the
+  // arm can stand at, at the set-down cell and the hover above it, or the planner refuses the
+  // goal and a later pick cannot reach the object there (container spots are not filtered).
   Status Build(const Instruction& instruction, const std::vector<Detection>& detections,
                const std::vector<uint8_t>& free, const Cell& start, const std::string& held_label,
-               TaskRequest* out, const std::vector<uint8_t>* occupied = nullptr) const;
+               TaskRequest* out, const std::vector<uint8_t>* occupied = nullptr,
+               CellFilter* arm_allowed = nullptr) const;
 
   int TopCellZ(double top_m) const;
   Cell CellOf(const std::array<double, 3>& p_m) const;
