@@ -48,7 +48,11 @@ def cmd_plot(a) -> int:
 
 def cmd_bench(a) -> int:
     from .bench import bench
-    print(json.dumps(bench(a.model, threads=a.threads, repeats=a.repeats, greedy_runs=a.greedy_runs)))
+    out = bench(a.model, threads=a.threads, repeats=a.repeats, greedy_runs=a.greedy_runs)
+    if a.profile:
+        from .ort_profile import profile
+        out["profile"] = profile(a.model, calls=a.profile_calls)
+    print(json.dumps(out))
     return 0
 
 
@@ -113,6 +117,9 @@ def register(sub, commands: dict) -> None:
     bn.add_argument("--threads", type=int, default=1, help="onnxruntime intra-op threads")
     bn.add_argument("--repeats", type=int, default=200, help="timed calls per step configuration")
     bn.add_argument("--greedy-runs", type=int, default=10, help="timed 60-step greedy decodes")
+    bn.add_argument("--profile", action="store_true",
+                    help="add ONNX Runtime's op-by-op profile of the runtime's call shapes")
+    bn.add_argument("--profile-calls", type=int, default=200, help="profiled calls per call shape")
     mi = sub.add_parser("misses", help="classify where decoded paths leave the expert's (one JSON object)")
     mi.add_argument("--corpus", required=True)
     mi.add_argument("--predictions", required=True, help="OUT/predictions.jsonl of pathformer eval")
