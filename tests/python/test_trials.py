@@ -238,3 +238,37 @@ def test_beside_destination_needs_room_for_the_targets_footprint():
     can = SceneObject("can", "cylinder", (-0.05, 0.44), (0.033, 0.115))
     objs2 = [book, cereal, can]
     assert not plan._beside_ok(objs2, plan._free_mask(Scene("medium", tuple(objs2))), 1, (0.0, 1.0), held)
+
+
+def test_arm_fits_refuses_a_pick_behind_a_tall_neighbour():
+    from pathformer.scenes import Scene, SceneObject
+    from pathformer.trials import arm_clear
+    # A cube behind the base with a cereal box between it and the base: the TCP column above
+    # the cube is free, but every tool-down posture at the grasp puts the forearm into the box's
+    # top (the D3 trial that the daemon refused with "the goal is in collision").
+    cube = SceneObject("cube", "box", (-0.314, 0.231), (0.047, 0.041, 0.044))
+    cereal = SceneObject("cereal", "box", (-0.263, 0.100), (0.07, 0.181, 0.267))
+    free = plan._free_mask(Scene("medium", (cube, cereal)))
+    wps = plan._pick_waypoints(cube, free, plan.DEFAULT_SPEC, plan.TaskConfig())
+    assert wps is not None  # what the harness checked before: the column alone
+    grasp = np.array(wps[1]["cell"], float) * plan.DEFAULT_SPEC.resolution_m
+    assert not arm_clear.arm_fits(grasp, [cereal])
+    assert not plan._arm_can_pick(Scene("medium", (cube, cereal)), 0, free)
+    # The same box beside the cube but off the arm's way (farther from the base), and no box.
+    aside = SceneObject("cereal", "box", (-0.40, 0.100), (0.07, 0.181, 0.267))
+    assert arm_clear.arm_fits(grasp, [aside])
+    assert arm_clear.arm_fits(grasp, [])
+    # The clearance is the planner's padding, read from the daemon's config.
+    assert 0.0 < arm_clear.collision_padding_m() <= 0.05
+
+
+def test_d3_targets_leave_room_for_the_whole_arm():
+    from pathformer.scenes import Scene, SceneObject
+    # Seed 0's trials 10, 11, 19 and 25 drew targets behind a kettle, a cereal box or a bottle
+    # as tall as the arm's path, whose columns were free: each is redrawn or still pickable.
+    for i in (10, 11, 19, 25):
+        t = plan.d3_trial(0, i)
+        objs = tuple(SceneObject(o["label"], o["shape"], tuple(o["centre_m"]), tuple(o["size_m"]))
+                     for o in t["scene"]["objects"])
+        scene = Scene(t["density"], objs)
+        assert plan._arm_can_pick(scene, 0, plan._free_mask(scene)), (i, t["instruction"])

@@ -7,7 +7,8 @@ mm, base frame). Reach: a TCP target drawn in the range, in a light-clutter scen
 keep clear of it. Pick: a small graspable object standing with its centre drawn in the range (x,
 y), the rest of a light-clutter scene away from it, asked in the paper's form ("pickup cube").
 D3: a medium or heavy clutter scene of the corpus generator, one graspable target the arm can
-pick (its column free in Omega on the scene's truth), a destination (the container, a table spot
+pick (its column free in Omega on the scene's truth, and a tool-down posture of the whole arm at
+its approach, grasp and lift cells clear of the other objects by the planner's padding), a destination (the container, a table spot
 beside another object, the table) and an instruction from phrasing.py; one injected event per
 trial or none.
 """
@@ -20,7 +21,7 @@ from ..lattice import DEFAULT_SPEC
 from ..scenes import GRASPABLE, Scene, SceneConfig, SceneObject, generate_scene
 from ..sim.color_camera import draw_colors
 from ..tasks import TaskConfig, _column_free, _pick_waypoints
-from . import phrasing
+from . import arm_clear, phrasing
 
 # The paper's D2 ranges (x, y, z), millimetres, base frame (its Table "rr_success").
 RANGES_MM = {
@@ -150,6 +151,17 @@ def _beside_ok(objs, free: np.ndarray, k: int, rel_dir, held_cells: int) -> bool
     return False
 
 
+def _arm_can_pick(scene: Scene, t: int, free: np.ndarray) -> bool:
+    """The whole arm, not only the TCP column, fits at the target's approach, grasp and lift cells
+    (trials/arm_clear.py): a tall neighbour between the base and the target can block every
+    tool-down posture there while the column stays free."""
+    wps = _pick_waypoints(scene.objects[t], free, DEFAULT_SPEC, TaskConfig())
+    if wps is None:
+        return False
+    tcps = np.array([w["cell"] for w in wps], float) * DEFAULT_SPEC.resolution_m
+    return arm_clear.arm_fits(tcps, [o for k, o in enumerate(scene.objects) if k != t])
+
+
 def d3_trial(seed: int, index: int) -> dict:
     """One D3 trial; redraws (deterministically) until the scene has a pickable target that can be
     named uniquely and a feasible destination."""
@@ -164,6 +176,8 @@ def d3_trial(seed: int, index: int) -> dict:
         if not cands:
             continue
         t = cands[int(rng.integers(len(cands)))]
+        if not _arm_can_pick(scene, t, free):
+            continue
         # The target first among the objects: the twin's occlusion event hides the first graspable one.
         order = [t] + [k for k in range(len(scene.objects)) if k != t]
         objs = [scene.objects[k] for k in order]
