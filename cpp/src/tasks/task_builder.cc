@@ -270,8 +270,11 @@ Status TaskBuilder::Build(const Instruction& ins, const std::vector<Detection>& 
             // can place on but not pick from again (e.g. far out, where Omega thins) is refused.
             const int top = hover_of(z);
             if (!ColumnFree(free, x, y, z - 1, top)) continue;
+            // The release cell z is where the place segment's plan ends (its goal posture), z - 1
+            // where a later pick grasps the object again, the hover above both: all three.
             if (!container && arm_allowed != nullptr &&
-                !(arm_allowed->Allowed(spec_.flat({x, y, z - 1})) && arm_allowed->Allowed(spec_.flat({x, y, top}))))
+                !(arm_allowed->Allowed(spec_.flat({x, y, z})) && arm_allowed->Allowed(spec_.flat({x, y, z - 1})) &&
+                  arm_allowed->Allowed(spec_.flat({x, y, top}))))
               continue;  // the arm would stand in an obstacle there, now or when it picks it again
             // Margin (runtime rule only): the object comes to rest up to a cell off this column
             // (grasp offset) and a later pick grounds it on a noisy detection, so it may look one

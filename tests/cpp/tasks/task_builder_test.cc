@@ -178,6 +178,33 @@ TEST_F(TaskBuilderTest, TablePlaceSkipsCellsTheArmCannotStandAt) {
   EXPECT_EQ(builder_.Build(ins, dets, free_, {4, 0, 8}, "", &aware, &occupied, &none).code(), StatusCode::kNoSolution);
 }
 
+// The release cell itself is the place segment's goal: a spot whose release posture collides
+// (beside a kettle, the wrist at the release height touching its rim while the cell below and
+// the hover are clear) was taken, and the planner refused the plan ("the goal is in collision").
+TEST_F(TaskBuilderTest, TablePlaceChecksTheArmAtTheReleaseCellToo) {
+  Instruction ins;
+  ASSERT_TRUE(ParseInstruction("pick can > place on table", &ins).ok());
+  std::vector<Detection> dets = {{"can", {0.30, -0.08, 0.0575}, {0.066, 0.066, 0.115}, 0.9}};
+  std::vector<uint8_t> occupied(spec_.num_cells(), 0);
+  OccupyBox(spec_, {0.267, -0.113, 0.0}, {0.333, -0.047, 0.115}, &occupied);
+  TaskRequest plain;
+  ASSERT_TRUE(builder_.Build(ins, dets, free_, {4, 0, 8}, "", &plain, &occupied).ok());
+  ASSERT_EQ(plain.waypoints.size(), 6u);
+  const Cell release = plain.waypoints[4].cell;
+  ASSERT_EQ(plain.waypoints[4].action, "release");
+  struct RefuseOne : CellFilter {
+    int flat = -1;
+    bool Allowed(int f) override { return f != flat; }
+  } refuse;
+  refuse.flat = spec_.flat(release);
+  TaskRequest aware;
+  ASSERT_TRUE(builder_.Build(ins, dets, free_, {4, 0, 8}, "", &aware, &occupied, &refuse).ok());
+  const Cell p1 = aware.waypoints[4].cell;
+  EXPECT_NE(p1, release);
+  EXPECT_TRUE(p1[0] != release[0] || p1[1] != release[1]) << "another column, not the same one higher";
+  for (const Waypoint& w : aware.waypoints) EXPECT_NE(w.cell, release);
+}
+
 // A set-down object rests up to a cell off its planned column and a later pick grounds it on a
 // noisy detection: the runtime rule prefers table spots whose 4 neighbour columns can be picked
 // from too (here beside a blocked region, as at the unreachable hole around the arm's base).

@@ -85,8 +85,9 @@ class TaskBuilder {
   // under the footprint, released just above it (payload_supported). Without the mask: the
   // corpus rule, the TCP column only.
   // arm_allowed (or null): the arm-aware cell test (ArmLatticeMask). A table spot must be one the
-  // arm can stand at, at the set-down cell and the hover above it, or the planner refuses the
-  // goal and a later pick cannot reach the object there (container spots are not filtered).
+  // arm can stand at, at the release cell, the cell below it (a later pick's grasp) and the hover
+  // above, or the planner refuses the goal and a later pick cannot reach the object there
+  // (container spots are not filtered).
   Status Build(const Instruction& instruction, const std::vector<Detection>& detections,
                const std::vector<uint8_t>& free, const Cell& start, const std::string& held_label,
                TaskRequest* out, const std::vector<uint8_t>* occupied = nullptr,
