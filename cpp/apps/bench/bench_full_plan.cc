@@ -81,6 +81,9 @@ void FullPlanMeasurement::Measure(BenchRuntime& rt, const Workload& w, const Sel
     plan_joint_plans_ += plan.joint_fallback_segments > 0 ? 1 : 0;
     if (plan.joint_fallback_segments > 0) plan_joint_ms_.push_back(plan.joint_ms);
     plan_segments_ += static_cast<int>(plan.segments.size());
+    plan_smooth_ms_.push_back(plan.smooth_ms);
+    plan_smoothed_legs_.push_back(plan.smoothed_legs);
+    plan_smooth_fallbacks_.push_back(plan.smoothing_fallbacks);
     collision->Measure(rt, plan, t.id.dump());
   }
   for (const std::string& line : plan.attempt_log) {
@@ -121,6 +124,11 @@ void FullPlanMeasurement::Measure(BenchRuntime& rt, const Workload& w, const Sel
     wide_decode_ms_.push_back(wplan.decode_ms);
     if (ok) wide_repairs_.push_back(wplan.collision_repairs);
   }
+
+  // Without the any-angle smoothing, and with its shortest-chain method (the arm mask's verdicts
+  // made anew for each, as for the headline).
+  MeasureVariant(rt, rt.unsmoothed_planner.get(), w, i, q_start, &unsmoothed_);
+  MeasureVariant(rt, rt.shortest_planner.get(), w, i, q_start, &shortest_);
 
   {  // The same plan with the bounded collision check (BoundedPathChecker).
     MotionPlan bounded;
@@ -185,6 +193,53 @@ void FullPlanMeasurement::Measure(BenchRuntime& rt, const Workload& w, const Sel
   *planned_out = planned;
   *plan_ms_out = p_ms;
   last_plan_ = std::move(plan);
+}
+
+void FullPlanMeasurement::MeasureVariant(BenchRuntime& rt, MotionPlanner* planner, const Workload& w, int i,
+                                         const Vector6d& q_start, Variant* v) {
+  const CorpusTrajectory& t = w.corpus.trajectories[i];
+  const std::vector<uint8_t>& free = w.corpus.free[t.scene];
+  if (rt.arm_mask) rt.arm_mask->Invalidate();
+  Stopwatch sw;
+  v->last = MotionPlan();
+  v->last_ok = planner->Plan(free, q_start, w.requests[i], &v->last).ok();
+  const double ms = sw.WallMs();
+  v->ms.push_back(ms);
+  if (!v->last_ok) return;
+  const MotionPlan& p = v->last;
+  ++v->ok;
+  v->joint += p.joint_fallback_segments > 0 ? 1 : 0;
+  v->ok_ms.push_back(ms);
+  v->smooth_ms.push_back(p.smooth_ms);
+  v->ik_ms.push_back(p.ik_ms);
+  v->collision_ms.push_back(p.collision_ms);
+  v->timing_ms.push_back(p.timing_ms);
+  v->configs.push_back(p.configurations_checked);
+  v->repairs.push_back(p.collision_repairs);
+  v->fallbacks.push_back(p.smoothing_fallbacks);
+  // What is executed, checked once more on its own (a planner bug if it collides).
+  PathReport rep;
+  bool in_collision = false;
+  for (const MotionSegment& seg : p.segments) {
+    if (seg.trajectory.size() > 0 && !rt.checker->CheckSampledPath(seg.trajectory.q, &rep).ok()) in_collision = true;
+  }
+  v->in_collision += in_collision ? 1 : 0;
+}
+
+Json FullPlanMeasurement::VariantJson(const Variant& v, int n_bench) {
+  return {{"success_rate", Rate(v.ok, n_bench)},
+          {"ms", Summary(v.ms)},
+          {"ms_p99", Round(Percentile(v.ms, 99.0))},
+          {"breakdown_ms_successful",
+           {{"smoothing", Summary(v.smooth_ms)},
+            {"ik", Summary(v.ik_ms)},
+            {"collision", Summary(v.collision_ms)},
+            {"timing", Summary(v.timing_ms)}}},
+          {"configurations_checked_successful", Summary(v.configs)},
+          {"collision_repairs_successful", Summary(v.repairs)},
+          {"smoothing_fallbacks_successful", Summary(v.fallbacks)},
+          {"joint_fallback_rate", Rate(v.joint, n_bench)},
+          {"returned_plans_in_collision", v.in_collision}};
 }
 
 Json FullPlanMeasurement::IkJson() const {
@@ -300,6 +355,19 @@ Json FullPlanMeasurement::ToJson(const BenchRuntime& rt, int n_bench) const {
       {"first_path_collision_rate", Rate(wide_first_collided_, n_bench)},
       {"collision_repairs_successful", Summary(wide_repairs_)},
       {"joint_fallback_rate", Rate(wide_joint_, n_bench)}};
+  fp["smoothing"] = {
+      {"source", std::string("MotionPlanner::Config::smooth_path (PathSmoother, ") +
+                     (pc.smooth_path ? "on" : "off") + " in the headline): each leg string-pulled into straight "
+                     "segments whose supercover cells are free and allowed by the arm mask, followed in Cartesian "
+                     "space; a smoothed leg that fails goes back to its cells. The same requests, side by side; "
+                     "path quality against OMPL in peers.path_quality*"},
+      {"headline",
+       {{"method", pc.smoother.method == PathSmoother::Config::Method::kGreedy ? "greedy" : "shortest"},
+        {"smoothing_ms_successful", Summary(plan_smooth_ms_)},
+        {"smoothed_legs_successful", Summary(plan_smoothed_legs_)},
+        {"smoothing_fallbacks_successful", Summary(plan_smooth_fallbacks_)}}},
+      {"without_smoothing", VariantJson(unsmoothed_, n_bench)},
+      {"shortest_chain", VariantJson(shortest_, n_bench)}};
   fp["decode_ms_all"] = Summary(plan_all_decode_ms_);
   fp["plans_with_a_cycle"] = plan_cycles_;  // lattice paths through a cell twice within a leg
   fp["astar_paths_instead_of_model"] = {{"success_rate", Rate(aplan_ok_, n_bench)}, {"ms", Summary(aplan_ms_)}};

@@ -78,6 +78,28 @@ class FullPlanMeasurement {
   // The runtime's planner with the wide beam first (RuntimeBenchmark: side by side).
   std::vector<double> wide_ms_, wide_cpu_ms_, wide_decode_ms_, wide_repairs_;
   int wide_ok_ = 0, wide_model_ok_ = 0, wide_joint_ = 0, wide_first_collided_ = 0;
+  // Any-angle smoothing: the headline's smoothed legs, fallbacks and cost; the planner without
+  // it and with the shortest-chain method, side by side (each with its last plan, for the path
+  // quality against OMPL; segments empty when it failed).
+  std::vector<double> plan_smooth_ms_, plan_smoothed_legs_, plan_smooth_fallbacks_;
+  struct Variant {
+    std::vector<double> ms, ok_ms, smooth_ms, ik_ms, collision_ms, timing_ms, configs, repairs, fallbacks;
+    int ok = 0, joint = 0, in_collision = 0;
+    MotionPlan last;
+    bool last_ok = false;
+  };
+  Variant unsmoothed_, shortest_;
+  void MeasureVariant(BenchRuntime& rt, MotionPlanner* planner, const Workload& w, int i, const Vector6d& q_start,
+                      Variant* v);
+  static Json VariantJson(const Variant& v, int n_bench);
+
+ public:
+  // The last plans of the variants without smoothing and with the shortest-chain smoothing (null
+  // when that plan failed).
+  const MotionPlan* last_unsmoothed() const { return unsmoothed_.last_ok ? &unsmoothed_.last : nullptr; }
+  const MotionPlan* last_shortest() const { return shortest_.last_ok ? &shortest_.last : nullptr; }
+
+ private:
   int aplan_ok_ = 0;
 };
 

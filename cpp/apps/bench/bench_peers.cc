@@ -68,13 +68,23 @@ Status PeerComparison::MeasureOmpl(BenchRuntime& rt, const Selected& sel, const 
   } else {
     ++ompl_failures_[orr.failure];
   }
+  auto quality = [&](const MotionPlan& p) {
+    PathQuality q;
+    for (const MotionSegment& seg : p.segments) {
+      if (seg.trajectory.size() == 0) continue;
+      AddSegmentQuality(rt.model, seg.q, seg.trajectory, rt.timer->config().servo_rate_hz, &q);
+    }
+    return q;
+  };
   PathQuality ours_q;
   if (ours.planned && ours.plan != nullptr) {
-    for (const MotionSegment& seg : ours.plan->segments) {
-      if (seg.trajectory.size() == 0) continue;
-      AddSegmentQuality(rt.model, seg.q, seg.trajectory, rt.timer->config().servo_rate_hz, &ours_q);
+    ours_q = quality(*ours.plan);
+    // The variants on the requests all three solved (the headline's pairs), side by side.
+    if (ompl_timed && ours.unsmoothed != nullptr && ours.shortest != nullptr) {
+      quality_.Add(ours_q, ompl_q);
+      quality_unsmoothed_.Add(quality(*ours.unsmoothed), ompl_q);
+      quality_shortest_.Add(quality(*ours.shortest), ompl_q);
     }
-    if (ompl_timed) quality_.Add(ours_q, ompl_q);
   }
   growth_.push_back({ours.expert_steps, ours.clutter_cells, ours.planned, orr.success, ours.plan_ms, orr.wall_ms});
   if (plan_log != nullptr && ours.plan != nullptr) {
@@ -211,6 +221,9 @@ Json PeerComparison::ToJson(const BenchRuntime& rt, const Args& args, const Deco
   om["ours_p99_over_ompl_p50"] = Ratio(Percentile(plan_ms, 99.0), P50(ompl_ms_));
   peers["ompl_rrtconnect"] = om;
   peers["path_quality"] = quality_.ToJson();
+  peers["path_quality"]["requests_note"] = "requests OMPL and all three smoothing variants of ours solved";
+  peers["path_quality_without_smoothing"] = quality_unsmoothed_.ToJson();
+  peers["path_quality_shortest_chain_smoothing"] = quality_shortest_.ToJson();
   peers["cost_growth"] = GrowthJson();
   return peers;
 }

@@ -24,6 +24,10 @@ struct OursOutcome {
   const MotionPlan* plan = nullptr;  // the plan (segments valid when planned)
   int expert_steps = 0;              // length of the corpus's expert path
   int clutter_cells = 0;             // occupied lattice cells of the scene
+  // The same request planned without the any-angle smoothing and with its shortest-chain
+  // method (null: that plan failed).
+  const MotionPlan* unsmoothed = nullptr;
+  const MotionPlan* shortest = nullptr;
 };
 
 class PeerComparison {
@@ -51,6 +55,7 @@ class PeerComparison {
   std::vector<double> ompl_simplified_ms_;  // RRTConnect + simplifier, per request
   int ompl_timing_failures_ = 0;
   QualityComparison quality_;
+  QualityComparison quality_unsmoothed_, quality_shortest_;  // the smoothing variants, same requests
   // Cost growth: per request, the expert path length, the scene's clutter, and both times.
   struct Growth {
     int steps, clutter;

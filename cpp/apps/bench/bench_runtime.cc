@@ -172,7 +172,16 @@ Status BuildRuntime(const Args& args, const Workload& w, BenchRuntime* rt) {
   rt->plan_wide_decoder = make(plan_wc);
   rt->wide_planner = planner(rt->plan_wide_decoder.get(), MotionPlanner::Config());
   rt->wide_planner->SetRetryDecoder(rt->plan_retry.get());
-  for (MotionPlanner* p : {rt->planner.get(), rt->warm_planner.get(), rt->loop_planner.get(), rt->detour_planner.get(),
+  MotionPlanner::Config unsmoothed_cfg;
+  unsmoothed_cfg.smooth_path = false;
+  rt->unsmoothed_planner = planner(rt->plan_decoder.get(), unsmoothed_cfg);
+  rt->unsmoothed_planner->SetRetryDecoder(rt->plan_retry.get());
+  MotionPlanner::Config shortest_cfg;
+  shortest_cfg.smooth_path = true;
+  shortest_cfg.smoother.method = PathSmoother::Config::Method::kShortest;
+  rt->shortest_planner = planner(rt->plan_decoder.get(), shortest_cfg);
+  rt->shortest_planner->SetRetryDecoder(rt->plan_retry.get());
+  for (MotionPlanner* p : {rt->unsmoothed_planner.get(), rt->shortest_planner.get(), rt->planner.get(), rt->warm_planner.get(), rt->loop_planner.get(), rt->detour_planner.get(),
                            rt->astar_planner.get(), rt->bounded_planner.get(), rt->tcp_mask_planner.get(),
                            rt->wide_planner.get()}) {
     p->SetJointFallback(rt->joint.get(), &rt->tcp_region);
@@ -191,7 +200,7 @@ Status BuildRuntime(const Args& args, const Workload& w, BenchRuntime* rt) {
     rt->arm_mask_prepare_ms = sw.WallMs();
     for (MotionPlanner* p : {rt->planner.get(), rt->warm_planner.get(), rt->loop_planner.get(),
                              rt->detour_planner.get(), rt->astar_planner.get(), rt->bounded_planner.get(),
-                             rt->wide_planner.get()}) {
+                             rt->wide_planner.get(), rt->unsmoothed_planner.get(), rt->shortest_planner.get()}) {
       p->SetArmMask(rt->arm_mask.get());
     }
   }

@@ -79,6 +79,9 @@ struct BenchRuntime {
   // request), the same requests side by side.
   std::unique_ptr<LatticeDecoder> plan_wide_decoder;
   std::unique_ptr<MotionPlanner> wide_planner;
+  // The runtime's planner without the any-angle smoothing, and with its shortest-chain method
+  // instead of the greedy one (MotionPlanner::Config::smooth_path / smoother), side by side.
+  std::unique_ptr<MotionPlanner> unsmoothed_planner, shortest_planner;
   OmplPeer::Config oc;
   std::unique_ptr<OmplPeer> ompl;
   std::unique_ptr<JointSpacePlanner> joint;  // the runtime's last resort

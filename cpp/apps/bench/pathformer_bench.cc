@@ -178,6 +178,8 @@ int main(int argc, char** argv) {
     OursOutcome ours;
     full_plan.Measure(rt, w, sel, &collision, &ours.planned, &ours.plan_ms);
     ours.plan = &full_plan.last_plan();
+    ours.unsmoothed = full_plan.last_unsmoothed();
+    ours.shortest = full_plan.last_shortest();
     ours.expert_steps = static_cast<int>(t.path.size());
     ours.clutter_cells = clutter[t.scene];
     if (!(s = peers.MeasureOmpl(rt, sel, t.id.dump(), ours, plan_log)).ok()) return Fail(s.message());

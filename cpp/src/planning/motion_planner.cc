@@ -47,7 +47,7 @@ MotionPlanner::MotionPlanner(const LatticeSpec& lattice, LatticeDecoder* decoder
                              IkSolver* ik, CollisionChecker* collision, const TrajectoryTimer* timer,
                              const Config& config)
     : lattice_(lattice), decoder_(decoder), astar_(astar), ik_(ik), collision_(collision),
-      timer_(timer), config_(config) {
+      timer_(timer), config_(config), smoother_(lattice, config.smoother) {
   if (config_.bounded_collision_check && collision_ != nullptr) {
     init_status_ = BoundedPathChecker::Create(collision_, config_.bounded_check, &bounded_);
   }
@@ -173,6 +173,8 @@ void Accumulate(MotionPlan* totals, MotionPlan* plan) {
   totals->configurations_checked += plan->configurations_checked;
   totals->joint_ms += plan->joint_ms;
   totals->segments_reused += plan->segments_reused;
+  totals->smoothing_fallbacks += plan->smoothing_fallbacks;
+  totals->smooth_ms += plan->smooth_ms;
   totals->used_retry = totals->used_retry || plan->used_retry;
   totals->detour_retry = totals->detour_retry || plan->detour_retry;
   totals->detour_retry_kept = totals->detour_retry_kept || plan->detour_retry_kept;
@@ -184,6 +186,8 @@ void Accumulate(MotionPlan* totals, MotionPlan* plan) {
   plan->configurations_checked = totals->configurations_checked;
   plan->joint_ms = totals->joint_ms;
   plan->segments_reused = totals->segments_reused;
+  plan->smoothing_fallbacks = totals->smoothing_fallbacks;
+  plan->smooth_ms = totals->smooth_ms;
   plan->used_retry = totals->used_retry;
   plan->detour_retry = totals->detour_retry;
   plan->detour_retry_kept = totals->detour_retry_kept;
@@ -245,6 +249,8 @@ Status MotionPlanner::PlanImpl(const std::vector<uint8_t>& free, const Vector6d&
   plan->timing_ms += masked.timing_ms;
   plan->joint_ms += masked.joint_ms;
   plan->configurations_checked += masked.configurations_checked;
+  plan->smoothing_fallbacks += masked.smoothing_fallbacks;
+  plan->smooth_ms += masked.smooth_ms;
   plan->collision_repairs += masked.collision_repairs;
   return s;
 }

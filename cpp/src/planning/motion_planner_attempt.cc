@@ -179,191 +179,288 @@ Status MotionPlanner::Attempt(const std::vector<uint8_t>& free, const Vector6d& 
     return Internal(failure->detail);
   }
 
-  // 4. Cartesian waypoints with the cell index they belong to.
-  std::vector<Eigen::Vector3d> tcp{p_tcp};
-  std::vector<int> cell_of{0};
-  if ((CellCentre(plan->start_cell) - p_tcp).norm() > config_.start_snap_m) {
-    AppendLine(p_tcp, CellCentre(plan->start_cell), config_.exact_step_m, &tcp);
-    cell_of.resize(tcp.size(), 0);
-  }
+  // 4. Legs: the lattice path between consecutive task waypoints (and, with an exact target, its
+  // last step apart: it becomes the straight segment to the target). Each leg is smoothed
+  // (Config::smooth_path) into straight segments between cells of the path, unless it failed
+  // smoothed in this attempt and went back to its cells (raw_leg).
   const int n_cells = static_cast<int>(plan->lattice_path.size());
-  for (int i = 1; i < n_cells; ++i) {
-    tcp.push_back(CellCentre(plan->lattice_path[i]));
-    cell_of.push_back(i);
-  }
-  if (request.exact_target_m) {
-    // The last lattice step becomes a straight segment to the millimetre target.
-    const Eigen::Vector3d target = Eigen::Vector3d::Map(request.exact_target_m->data());
-    if (n_cells > 1) {
-      tcp.pop_back();
-      cell_of.pop_back();
+  std::vector<int> bounds{0};
+  for (int r : reached_at) bounds.push_back(r);
+  if (request.exact_target_m && n_cells > 2) bounds.push_back(n_cells - 2);
+  bounds.push_back(n_cells - 1);
+  std::sort(bounds.begin(), bounds.end());
+  bounds.erase(std::unique(bounds.begin(), bounds.end()), bounds.end());
+  const int n_legs = static_cast<int>(bounds.size()) - 1;
+  std::vector<std::vector<int>> leg_corners(std::max(n_legs, 0));
+  std::vector<uint8_t> leg_smoothed(leg_corners.size(), 0), raw_leg(leg_corners.size(), 0);
+  if (config_.smooth_path) {
+    const auto t_sm = std::chrono::steady_clock::now();
+    for (int k = 0; k < n_legs; ++k) {
+      std::vector<int>& corners = leg_corners[k];
+      if (!smoother_.SmoothLeg(free, filter_, plan->lattice_path, bounds[k], bounds[k + 1], &corners).ok()) corners.clear();
+      leg_smoothed[k] = static_cast<uint8_t>(!corners.empty() && static_cast<int>(corners.size()) < bounds[k + 1] - bounds[k]);
     }
-    const Eigen::Vector3d from = tcp.back();
-    if ((target - from).norm() > 1e-6) {
-      AppendLine(from, target, config_.exact_step_m, &tcp);
-      cell_of.resize(tcp.size(), n_cells - 1);
-    }
+    plan->smooth_ms += MsSince(t_sm);
   }
+  const bool used_fallback_before = plan->used_fallback;
+  const double step_m = config_.smooth_step_m > 0.0 ? config_.smooth_step_m : lattice_.resolution_m;
+  for (;;) {
+    plan->segments.clear();
+    plan->joint_fallback_segments = 0;
+    plan->used_fallback = used_fallback_before;
+    plan->max_tcp_error_m = 0.0;
+    plan->smoothed_legs = 0;
+    *failure = MotionFailure();
+    // Reverts the smoothed legs of the Cartesian waypoints [from, to] to their lattice cells; true
+    // when there was one (the plan is then rebuilt from step 4).
+    std::vector<int> leg_of;  // per Cartesian waypoint: its leg (-1: the start connection)
+    auto revert = [&](int from, int to) {
+      bool any = false;
+      for (int i = std::max(from, 0); i <= to && i < static_cast<int>(leg_of.size()); ++i) {
+        const int k = leg_of[i];
+        if (k < 0 || !leg_smoothed[k] || raw_leg[k]) continue;
+        raw_leg[k] = 1;
+        ++plan->smoothing_fallbacks;
+        any = true;
+      }
+      return any;
+    };
 
-  // 5. Joint waypoints: q_current itself, then IK seeded by the previous solution.
-  auto t_ik = std::chrono::steady_clock::now();
-  std::vector<Vector6d> q{q_current};
-  const std::vector<Eigen::Vector3d> to_solve(tcp.begin() + 1, tcp.end());
-  s = SolveChain(to_solve, q_current, 1, &q, &plan->max_tcp_error_m, failure);
-  plan->ik_ms = MsSince(t_ik);
-  if (!s.ok()) return s;
-
-  // 6. Segments: split at the waypoints that carry a gripper action, and at the end.
-  std::vector<std::pair<int, int>> splits;  // (last Cartesian index, task waypoint)
-  const int n_pts = static_cast<int>(tcp.size());
-  for (int k = 0; k < n_wp; ++k) {
-    const bool last = k == n_wp - 1;
-    if (request.waypoints[k].action.empty() && !last) continue;
-    int end = n_pts - 1;
-    if (!last) {
-      end = 0;
-      for (int i = 0; i < n_pts; ++i) {
-        if (cell_of[i] <= reached_at[k]) end = i;
+    // 4b. Cartesian waypoints with the lattice path index they belong to (cell_of) and the cell
+    // they are in (cell_at). A straight segment between corners a < b is followed in Cartesian
+    // space, every step_m at most (each point its own IK, chained): the joint spline through them
+    // stays near the line whose cells were tested. Its points count as path index
+    // a + ceil((b - a) s / m), increasing to b, so the splits at task waypoints stay where they were.
+    std::vector<Eigen::Vector3d> tcp{p_tcp};
+    std::vector<int> cell_of{0};
+    std::vector<Cell> cell_at{plan->start_cell};
+    leg_of.assign(1, -1);
+    if ((CellCentre(plan->start_cell) - p_tcp).norm() > config_.start_snap_m) {
+      AppendLine(p_tcp, CellCentre(plan->start_cell), config_.exact_step_m, &tcp);
+      cell_of.resize(tcp.size(), 0);
+      cell_at.resize(tcp.size(), plan->start_cell);
+      leg_of.resize(tcp.size(), -1);
+    }
+    for (int k = 0; k < n_legs; ++k) {
+      const bool smooth = leg_smoothed[k] && !raw_leg[k];
+      plan->smoothed_legs += smooth ? 1 : 0;
+      int a = bounds[k];
+      const int n_corners = smooth ? static_cast<int>(leg_corners[k].size()) : bounds[k + 1] - bounds[k];
+      for (int c = 0; c < n_corners; ++c) {
+        const int b = smooth ? leg_corners[k][c] : bounds[k] + 1 + c;
+        const Cell& cb = plan->lattice_path[b];
+        if (b == a + 1) {
+          tcp.push_back(CellCentre(cb));
+          cell_of.push_back(b);
+          cell_at.push_back(cb);
+          leg_of.push_back(k);
+        } else {
+          const Eigen::Vector3d pa = CellCentre(plan->lattice_path[a]), pb = CellCentre(cb);
+          const int m = std::max(1, static_cast<int>(std::ceil((pb - pa).norm() / step_m - 1e-9)));
+          for (int s_i = 1; s_i <= m; ++s_i) {
+            const Eigen::Vector3d p = pa + (pb - pa) * (static_cast<double>(s_i) / m);
+            tcp.push_back(p);
+            cell_of.push_back(a + ((b - a) * s_i + m - 1) / m);
+            Cell in;
+            for (int ax = 0; ax < 3; ++ax) in[ax] = static_cast<int>(std::lround(p[ax] / lattice_.resolution_m));
+            cell_at.push_back(s_i == m ? cb : in);
+            leg_of.push_back(k);
+          }
+        }
+        a = b;
       }
     }
-    if (!splits.empty() && end < splits.back().first) end = splits.back().first;
-    splits.emplace_back(end, k);
-  }
-  int begin = 0;
-  std::vector<int> seg_begin;
-  for (const auto& [end, k] : splits) {
-    seg_begin.push_back(begin);
-    MotionSegment seg;
-    for (int i = begin; i <= end; ++i) {
-      seg.tcp_m.push_back(tcp[i]);
-      seg.q.push_back(q[i]);
-      seg.cells.push_back(plan->lattice_path[cell_of[i]]);
-      seg.phases.push_back(plan->lattice_phases[cell_of[i]]);
+    if (request.exact_target_m) {
+      // The last lattice step becomes a straight segment to the millimetre target.
+      const Eigen::Vector3d target = Eigen::Vector3d::Map(request.exact_target_m->data());
+      if (n_cells > 1) {
+        tcp.pop_back();
+        cell_of.pop_back();
+        cell_at.pop_back();
+        leg_of.pop_back();
+      }
+      const Eigen::Vector3d from = tcp.back();
+      if ((target - from).norm() > 1e-6) {
+        AppendLine(from, target, config_.exact_step_m, &tcp);
+        cell_of.resize(tcp.size(), n_cells - 1);
+        cell_at.resize(tcp.size(), plan->lattice_path.back());
+        leg_of.resize(tcp.size(), n_legs - 1);
+      }
     }
-    seg.action = request.waypoints[k].action;
-    seg.task_waypoint = k;
-    plan->segments.push_back(std::move(seg));
-    begin = end;
-  }
 
-  // 7. Timing and the dense joint-space collision check, per segment. In the joint-space pass a
-  // segment that collides is re-planned by joint_ between its own end configurations.
-  for (int si = 0; si < static_cast<int>(plan->segments.size()); ++si) {
-    MotionSegment& seg = plan->segments[si];
-    if (seg.q.size() < 2) continue;
-    auto collision = [&](const PathReport& rep, int step, const std::string& what) {
-      failure->kind = MotionFailure::Kind::kCollision;
-      failure->index = si;
-      failure->detail = "collision on " + what + std::to_string(si) + " (step " + std::to_string(step) +
-                        "): " + rep.collision.ToString();
-      const int a = seg_begin[si] + std::max(step, 0);
-      failure->cells = {plan->lattice_path[cell_of[a]],
-                        plan->lattice_path[cell_of[std::min(a + 1, n_pts - 1)]]};
-      failure->lattice_step = cell_of[a];
-      const CollisionReport::Kind kind = rep.collision.kind;
-      if (rep.collision.has_point && (kind == CollisionReport::Kind::kOctree || kind == CollisionReport::Kind::kBox)) {
-        // The obstacle the mask did not show is at the contact, and a tool-down arm carries its
-        // wrist and gripper above the TCP: every TCP cell below the contact, within the
-        // horizontal distance the TCP had from it (plus a cell, at most
-        // repair_contact_radius_m), would bring the same link into it again.
-        Eigen::Vector3d p_tcp_hit = rep.collision.point_base_m;
-        Cell unused;
-        CellOfJoints(rep.q_collision, &unused, &p_tcp_hit);
-        const Eigen::Vector3d& p_hit = rep.collision.point_base_m;
-        const double res = lattice_.resolution_m;
-        const double radius = std::min((p_hit - p_tcp_hit).head<2>().norm() + res, config_.repair_contact_radius_m);
-        const int r = static_cast<int>(std::ceil(radius / res));
-        const int z_lo = static_cast<int>(std::floor(std::min(p_tcp_hit.z(), p_hit.z()) / res)) - 1;
-        const int z_hi = static_cast<int>(std::ceil(p_hit.z() / res));
-        const int cx = static_cast<int>(std::lround(p_hit.x() / res)), cy = static_cast<int>(std::lround(p_hit.y() / res));
-        for (int dx = -r; dx <= r; ++dx) {
-          for (int dy = -r; dy <= r; ++dy) {
-            if (std::hypot(dx * res, dy * res) > radius) continue;
-            for (int z = z_lo; z <= z_hi; ++z) failure->contact_cells.push_back({cx + dx, cy + dy, z});
+    // 5. Joint waypoints: q_current itself, then IK seeded by the previous solution.
+    auto t_ik = std::chrono::steady_clock::now();
+    std::vector<Vector6d> q{q_current};
+    const std::vector<Eigen::Vector3d> to_solve(tcp.begin() + 1, tcp.end());
+    s = SolveChain(to_solve, q_current, 1, &q, &plan->max_tcp_error_m, failure);
+    plan->ik_ms += MsSince(t_ik);
+    if (!s.ok()) {
+      if (revert(failure->index, failure->index)) continue;  // a smoothed leg without IK
+      return s;
+    }
+
+    // 6. Segments: split at the waypoints that carry a gripper action, and at the end.
+    std::vector<std::pair<int, int>> splits;  // (last Cartesian index, task waypoint)
+    const int n_pts = static_cast<int>(tcp.size());
+    for (int k = 0; k < n_wp; ++k) {
+      const bool last = k == n_wp - 1;
+      if (request.waypoints[k].action.empty() && !last) continue;
+      int end = n_pts - 1;
+      if (!last) {
+        end = 0;
+        for (int i = 0; i < n_pts; ++i) {
+          if (cell_of[i] <= reached_at[k]) end = i;
+        }
+      }
+      if (!splits.empty() && end < splits.back().first) end = splits.back().first;
+      splits.emplace_back(end, k);
+    }
+    int begin = 0;
+    std::vector<int> seg_begin;
+    for (const auto& [end, k] : splits) {
+      seg_begin.push_back(begin);
+      MotionSegment seg;
+      for (int i = begin; i <= end; ++i) {
+        seg.tcp_m.push_back(tcp[i]);
+        seg.q.push_back(q[i]);
+        seg.cells.push_back(cell_at[i]);
+        seg.phases.push_back(plan->lattice_phases[cell_of[i]]);
+      }
+      seg.action = request.waypoints[k].action;
+      seg.task_waypoint = k;
+      plan->segments.push_back(std::move(seg));
+      begin = end;
+    }
+
+    // 7. Timing and the dense joint-space collision check, per segment. In the joint-space pass a
+    // segment that collides is re-planned by joint_ between its own end configurations.
+    bool rebuild = false;
+    for (int si = 0; si < static_cast<int>(plan->segments.size()); ++si) {
+      MotionSegment& seg = plan->segments[si];
+      if (seg.q.size() < 2) continue;
+      auto collision = [&](const PathReport& rep, int step, const std::string& what) {
+        failure->kind = MotionFailure::Kind::kCollision;
+        failure->index = si;
+        failure->detail = "collision on " + what + std::to_string(si) + " (step " + std::to_string(step) +
+                          "): " + rep.collision.ToString();
+        const int a = seg_begin[si] + std::max(step, 0);
+        failure->cells = {plan->lattice_path[cell_of[a]],
+                          plan->lattice_path[cell_of[std::min(a + 1, n_pts - 1)]]};
+        failure->lattice_step = cell_of[a];
+        const CollisionReport::Kind kind = rep.collision.kind;
+        if (rep.collision.has_point && (kind == CollisionReport::Kind::kOctree || kind == CollisionReport::Kind::kBox)) {
+          // The obstacle the mask did not show is at the contact, and a tool-down arm carries its
+          // wrist and gripper above the TCP: every TCP cell below the contact, within the
+          // horizontal distance the TCP had from it (plus a cell, at most
+          // repair_contact_radius_m), would bring the same link into it again.
+          Eigen::Vector3d p_tcp_hit = rep.collision.point_base_m;
+          Cell unused;
+          CellOfJoints(rep.q_collision, &unused, &p_tcp_hit);
+          const Eigen::Vector3d& p_hit = rep.collision.point_base_m;
+          const double res = lattice_.resolution_m;
+          const double radius = std::min((p_hit - p_tcp_hit).head<2>().norm() + res, config_.repair_contact_radius_m);
+          const int r = static_cast<int>(std::ceil(radius / res));
+          const int z_lo = static_cast<int>(std::floor(std::min(p_tcp_hit.z(), p_hit.z()) / res)) - 1;
+          const int z_hi = static_cast<int>(std::ceil(p_hit.z() / res));
+          const int cx = static_cast<int>(std::lround(p_hit.x() / res)), cy = static_cast<int>(std::lround(p_hit.y() / res));
+          for (int dx = -r; dx <= r; ++dx) {
+            for (int dy = -r; dy <= r; ++dy) {
+              if (std::hypot(dx * res, dy * res) > radius) continue;
+              for (int z = z_lo; z <= z_hi; ++z) failure->contact_cells.push_back({cx + dx, cy + dy, z});
+            }
+          }
+        }
+        return CollisionError(failure->detail);
+      };
+      PathReport rep;
+      int step = -1;  // waypoint step of a collision
+      s = TimeAndCheckCached(si, &seg, plan, &rep, &step);
+      if (s.ok()) continue;
+      Status hit;
+      if (s.code() != StatusCode::kCollision) {
+        failure->kind = MotionFailure::Kind::kTiming;
+        failure->index = si;
+        failure->detail = "timing segment " + std::to_string(si) + ": " + s.message();
+        hit = Status(s.code(), failure->detail);
+      } else {
+        hit = collision(rep, step, config_.check_timed_samples ? "the timed segment " : "segment ");
+      }
+      // A smoothed leg the arm cannot follow goes back to its lattice cells (that leg only; the
+      // segments before it keep their check) before any repair or joint-space pass.
+      const int a_hit = seg_begin[si] + std::max(step, 0);
+      const int seg_end = si + 1 < static_cast<int>(seg_begin.size()) ? seg_begin[si + 1] : n_pts - 1;
+      if (s.code() == StatusCode::kCollision ? revert(a_hit, a_hit + 1) : revert(seg_begin[si], seg_end)) {
+        rebuild = true;
+        break;
+      }
+      if (!joint_pass || joint_ == nullptr) return hit;
+      // RRTConnect is randomised: a path whose timed spline still touches something is re-planned
+      // (a new random tree), up to joint_fallback_tries times.
+      const Vector6d q_from = seg.q.front();
+      Vector6d q_to = seg.q.back();
+      if (collision_->InCollision(q_to)) {
+        Vector6d q_free;
+        if (FreeGoalConfiguration(q_from, q_to, &q_free).ok()) {
+          q_to = q_free;
+          if (si + 1 < static_cast<int>(plan->segments.size()) && !plan->segments[si + 1].q.empty()) {
+            plan->segments[si + 1].q.front() = q_free;  // checked and timed when its turn comes
           }
         }
       }
-      return CollisionError(failure->detail);
-    };
-    PathReport rep;
-    int step = -1;  // waypoint step of a collision
-    s = TimeAndCheckCached(si, &seg, plan, &rep, &step);
-    if (s.ok()) continue;
-    Status hit;
-    if (s.code() != StatusCode::kCollision) {
-      failure->kind = MotionFailure::Kind::kTiming;
-      failure->index = si;
-      failure->detail = "timing segment " + std::to_string(si) + ": " + s.message();
-      hit = Status(s.code(), failure->detail);
-    } else {
-      hit = collision(rep, step, config_.check_timed_samples ? "the timed segment " : "segment ");
+      const int phase = seg.phases.back();
+      Status last = hit;
+      for (int attempt = 0; attempt < std::max(1, config_.joint_fallback_tries); ++attempt) {
+        std::vector<Vector6d> q_joint;
+        const auto t_j = std::chrono::steady_clock::now();
+        last = joint_->Plan(tcp_region_ != nullptr ? *tcp_region_ : free, q_from, q_to, &q_joint);
+        plan->joint_ms += MsSince(t_j);
+        if (!last.ok()) break;  // no path at all: another tree is unlikely to help within the budget
+        seg.q = std::move(q_joint);
+        seg.tcp_m.clear();
+        seg.cells.clear();
+        seg.phases.assign(seg.q.size(), phase);
+        for (const Vector6d& q : seg.q) {
+          Cell c;
+          Eigen::Vector3d p;
+          if (!(s = CellOfJoints(q, &c, &p)).ok()) return s;
+          seg.tcp_m.push_back(p);
+          seg.cells.push_back(c);
+        }
+        last = TimeAndCheck(&seg, plan, &rep, &step);
+        if (last.ok()) break;
+      }
+      if (!last.ok()) {
+        failure->detail += "; joint-space fallback: " + last.message();
+        return Status(hit.code(), failure->detail);
+      }
+      *failure = MotionFailure();
+      ++plan->joint_fallback_segments;
+      plan->used_fallback = true;
     }
-    if (!joint_pass || joint_ == nullptr) return hit;
-    // RRTConnect is randomised: a path whose timed spline still touches something is re-planned
-    // (a new random tree), up to joint_fallback_tries times.
-    const Vector6d q_from = seg.q.front();
-    Vector6d q_to = seg.q.back();
-    if (collision_->InCollision(q_to)) {
-      Vector6d q_free;
-      if (FreeGoalConfiguration(q_from, q_to, &q_free).ok()) {
-        q_to = q_free;
-        if (si + 1 < static_cast<int>(plan->segments.size()) && !plan->segments[si + 1].q.empty()) {
-          plan->segments[si + 1].q.front() = q_free;  // checked and timed when its turn comes
+    if (rebuild) continue;
+    if (plan->joint_fallback_segments > 0) {
+      // The lattice path of record follows the executed TCP: the segments' cells in order, gaps
+      // filled with unit steps (x, then y, then z), so it stays a chain of lattice neighbours.
+      std::vector<Cell> cells{plan->start_cell};
+      std::vector<int> phases{plan->lattice_phases.front()};
+      for (const MotionSegment& seg : plan->segments) {
+        for (std::size_t i = 0; i < seg.cells.size(); ++i) {
+          const Cell& c = seg.cells[i];
+          while (cells.back() != c) {
+            Cell n = cells.back();
+            int a = 0;
+            while (n[a] == c[a]) ++a;
+            n[a] += c[a] > n[a] ? 1 : -1;
+            cells.push_back(n);
+            phases.push_back(seg.phases[i]);
+          }
         }
       }
+      plan->lattice_path = std::move(cells);
+      plan->lattice_phases = std::move(phases);
     }
-    const int phase = seg.phases.back();
-    Status last = hit;
-    for (int attempt = 0; attempt < std::max(1, config_.joint_fallback_tries); ++attempt) {
-      std::vector<Vector6d> q_joint;
-      const auto t_j = std::chrono::steady_clock::now();
-      last = joint_->Plan(tcp_region_ != nullptr ? *tcp_region_ : free, q_from, q_to, &q_joint);
-      plan->joint_ms += MsSince(t_j);
-      if (!last.ok()) break;  // no path at all: another tree is unlikely to help within the budget
-      seg.q = std::move(q_joint);
-      seg.tcp_m.clear();
-      seg.cells.clear();
-      seg.phases.assign(seg.q.size(), phase);
-      for (const Vector6d& q : seg.q) {
-        Cell c;
-        Eigen::Vector3d p;
-        if (!(s = CellOfJoints(q, &c, &p)).ok()) return s;
-        seg.tcp_m.push_back(p);
-        seg.cells.push_back(c);
-      }
-      last = TimeAndCheck(&seg, plan, &rep, &step);
-      if (last.ok()) break;
-    }
-    if (!last.ok()) {
-      failure->detail += "; joint-space fallback: " + last.message();
-      return Status(hit.code(), failure->detail);
-    }
-    *failure = MotionFailure();
-    ++plan->joint_fallback_segments;
-    plan->used_fallback = true;
+    return Status::Ok();
   }
-  if (plan->joint_fallback_segments > 0) {
-    // The lattice path of record follows the executed TCP: the segments' cells in order, gaps
-    // filled with unit steps (x, then y, then z), so it stays a chain of lattice neighbours.
-    std::vector<Cell> cells{plan->start_cell};
-    std::vector<int> phases{plan->lattice_phases.front()};
-    for (const MotionSegment& seg : plan->segments) {
-      for (std::size_t i = 0; i < seg.cells.size(); ++i) {
-        const Cell& c = seg.cells[i];
-        while (cells.back() != c) {
-          Cell n = cells.back();
-          int a = 0;
-          while (n[a] == c[a]) ++a;
-          n[a] += c[a] > n[a] ? 1 : -1;
-          cells.push_back(n);
-          phases.push_back(seg.phases[i]);
-        }
-      }
-    }
-    plan->lattice_path = std::move(cells);
-    plan->lattice_phases = std::move(phases);
-  }
-  return Status::Ok();
 }
 
 }  // namespace pathformer

@@ -338,6 +338,7 @@ TEST_F(MotionPlannerTest, JointSpaceFallbackRoutesAroundWhatTheLatticeMissed) {
   SetScene({{"box", {0.2, -0.12, 0.2}, {0.06, 0.06, 0.06}}});
   MotionPlanner::Config c;
   c.max_collision_repairs = 0;
+  c.smooth_path = false;  // the lattice path itself into the box (smoothing would cut past it)
   MotionPlanner no_fallback(w.spec, w.decoder.get(), w.astar.get(), w.ik.get(), w.checker.get(), w.timer.get(), c);
   MotionPlan plan;
   MotionFailure f;
@@ -381,6 +382,12 @@ TEST_F(MotionPlannerTest, LocalRepairReroutesOnlyTheCollidingStretch) {
   SetScene({{"cube", {0.22, -0.20, 0.025}, {0.045, 0.045, 0.05}},
             {"container", {0.24, 0.16, 0.045}, {0.2, 0.16, 0.09}}});
   const TaskRequest req = Build("pick cube > place in bin", q_home_);
+  // The lattice repairs alone (a smoothed leg into the box goes back to its cells first:
+  // ASmoothedLegThatCollidesGoesBackToItsCells).
+  MotionPlanner::Config lattice_only;
+  lattice_only.smooth_path = false;
+  planner_ = std::make_unique<MotionPlanner>(w.spec, w.decoder.get(), w.astar.get(), w.ik.get(), w.checker.get(),
+                                             w.timer.get(), lattice_only);
   MotionPlan before;
   ASSERT_TRUE(planner_->Plan(free_, q_home_, req, &before).ok());
   ASSERT_EQ(before.segments.size(), 3u);
@@ -391,7 +398,7 @@ TEST_F(MotionPlannerTest, LocalRepairReroutesOnlyTheCollidingStretch) {
             {"container", {0.24, 0.16, 0.045}, {0.2, 0.16, 0.09}},
             {"box", mid, {0.04, 0.04, 0.04}}});
   MotionPlanner planner(w.spec, w.decoder.get(), w.astar.get(), w.ik.get(), w.checker.get(), w.timer.get(),
-                        MotionPlanner::Config());
+                        lattice_only);
   MotionPlan plan;
   MotionFailure f;
   const Status s = planner.Plan(stale_free, q_home_, req, &plan, &f);
@@ -427,6 +434,109 @@ TEST_F(MotionPlannerTest, LocalRepairReroutesOnlyTheCollidingStretch) {
   ASSERT_TRUE(planner.Plan(free_, q_home_, req, &clean).ok());
   EXPECT_EQ(clean.collision_repairs, 0);
   EXPECT_TRUE(clean.attempt_log.empty());
+}
+
+double PolylineLength(const std::vector<Eigen::Vector3d>& p) {
+  double len = 0.0;
+  for (std::size_t i = 1; i < p.size(); ++i) len += (p[i] - p[i - 1]).norm();
+  return len;
+}
+
+// Any-angle smoothing: the same lattice path (the plan of record), a shorter TCP path through
+// free cells only, followed in Cartesian space (waypoints at most a lattice pitch apart, each
+// IK-solved), the task waypoints kept; with smooth_path off the TCP visits the cell centres.
+TEST_F(MotionPlannerTest, SmoothingShortensTheTcpPathAndKeepsTheLatticePath) {
+  World& w = World::Get();
+  MotionPlanner::Config off_cfg;
+  off_cfg.smooth_path = false;
+  MotionPlanner off(w.spec, w.decoder.get(), w.astar.get(), w.ik.get(), w.checker.get(), w.timer.get(), off_cfg);
+  ASSERT_TRUE(MotionPlanner::Config().smooth_path);  // the default
+  for (const char* text : {"reach 200 -230 5", "pick cube > place in bin"}) {
+    if (std::string(text) != "reach 200 -230 5") {
+      SetScene({{"cube", {0.22, -0.20, 0.025}, {0.045, 0.045, 0.05}},
+                {"container", {0.24, 0.16, 0.045}, {0.2, 0.16, 0.09}},
+                {"can", {0.28, -0.04, 0.06}, {0.07, 0.07, 0.12}}});
+    }
+    const TaskRequest req = Build(text, q_home_);
+    MotionPlan on_plan, off_plan;
+    ASSERT_TRUE(planner_->Plan(free_, q_home_, req, &on_plan).ok()) << text;
+    ASSERT_TRUE(off.Plan(free_, q_home_, req, &off_plan).ok()) << text;
+    ExpectExecutable(on_plan, q_home_);
+    ExpectExecutable(off_plan, q_home_);
+    EXPECT_EQ(on_plan.lattice_path, off_plan.lattice_path) << text;
+    EXPECT_GE(on_plan.smoothed_legs, 1) << text;
+    EXPECT_EQ(off_plan.smoothed_legs, 0);
+    EXPECT_EQ(on_plan.segments.size(), off_plan.segments.size());
+    const std::vector<Eigen::Vector3d> on_tcp = on_plan.TcpWaypoints(), off_tcp = off_plan.TcpWaypoints();
+    EXPECT_LT(PolylineLength(on_tcp), PolylineLength(off_tcp) - 0.01) << text;
+    EXPECT_LT(on_tcp.size(), off_tcp.size()) << text;
+    const double res = w.spec.resolution_m;
+    // (The first waypoint is the measured TCP, within start_snap_m of its cell's centre.)
+    for (std::size_t i = 1; i < on_tcp.size(); ++i) {
+      EXPECT_LE((on_tcp[i] - on_tcp[i - 1]).norm(),
+                std::max(res, planner_->config().exact_step_m) + planner_->config().start_snap_m) << i;
+    }
+    // Every TCP waypoint stands in a free cell, and so does every executed sample's TCP.
+    for (const MotionSegment& seg : on_plan.segments) {
+      ASSERT_EQ(seg.cells.size(), seg.tcp_m.size());
+      for (std::size_t i = 0; i < seg.tcp_m.size(); ++i) {
+        // (The straight segment to an exact target ends off the cell centres, as without smoothing.)
+        if (req.exact_target_m && (seg.tcp_m[i] - Eigen::Vector3d::Map(req.exact_target_m->data())).norm() < 1.5 * res) continue;
+        Cell c;
+        for (int ax = 0; ax < 3; ++ax) c[ax] = static_cast<int>(std::lround(seg.tcp_m[i][ax] / res));
+        EXPECT_EQ(c, seg.cells[i]);
+        EXPECT_TRUE(free_[w.spec.flat(c)]) << text << ": waypoint " << i << " in " << CellText(c);
+      }
+      EXPECT_EQ(seg.cells.back(), req.waypoints[seg.task_waypoint].cell);
+    }
+    // The task waypoints (but the exact target's, which replaces its cell) are TCP waypoints.
+    for (std::size_t k = 0; k < req.waypoints.size(); ++k) {
+      if (req.exact_target_m && k + 1 == req.waypoints.size()) continue;
+      const Cell& c = req.waypoints[k].cell;
+      const Eigen::Vector3d centre = res * Eigen::Vector3d(c[0], c[1], c[2]);
+      double nearest = 1.0;
+      for (const Eigen::Vector3d& p : on_tcp) nearest = std::min(nearest, (p - centre).norm());
+      EXPECT_LE(nearest, 1e-9) << text << ": waypoint " << k;
+    }
+    std::printf("%s: TCP waypoint polyline %.3f m smoothed, %.3f m on the cells; %d legs smoothed, %.3f ms\n", text,
+                PolylineLength(on_tcp), PolylineLength(off_tcp), on_plan.smoothed_legs, on_plan.smooth_ms);
+  }
+}
+
+// An obstacle the (stale) mask does not show, on a straight segment of the smoothed path where it
+// is farthest from the lattice cells: the smoothed leg collides and goes back to its cells (that
+// leg only), and the plan is collision free.
+TEST_F(MotionPlannerTest, ASmoothedLegThatCollidesGoesBackToItsCells) {
+  World& w = World::Get();
+  const TaskRequest req = Build("reach 200 -230 5", q_home_);
+  MotionPlan before;
+  ASSERT_TRUE(planner_->Plan(free_, q_home_, req, &before).ok());
+  ASSERT_GE(before.smoothed_legs, 1);
+  const double res = w.spec.resolution_m;
+  Eigen::Vector3d far = Eigen::Vector3d::Zero();
+  double far_d = -1.0;
+  for (const Eigen::Vector3d& p : before.TcpWaypoints()) {
+    double d = 1.0;
+    for (const Cell& c : before.lattice_path) d = std::min(d, (p - res * Eigen::Vector3d(c[0], c[1], c[2])).norm());
+    if (d > far_d) {
+      far_d = d;
+      far = p;
+    }
+  }
+  ASSERT_GE(far_d, 0.025) << "the smoothed path stays next to the cells";
+  const std::vector<uint8_t> stale_free = free_;
+  SetScene({{"box", far, {0.016, 0.016, 0.016}}});
+  MotionPlan plan;
+  MotionFailure f;
+  const Status s = planner_->Plan(stale_free, q_home_, req, &plan, &f);
+  for (const std::string& line : plan.attempt_log) std::printf("attempt: %s\n", line.c_str());
+  ASSERT_TRUE(s.ok()) << s.ToString();
+  EXPECT_GE(plan.smoothing_fallbacks, 1);
+  for (const MotionSegment& seg : plan.segments) {
+    EXPECT_TRUE(w.checker->CheckSampledPath(seg.trajectory.q).ok());
+  }
+  std::printf("box %.1f mm off the cells: %d smoothing fallbacks, %d repairs, %d legs still smoothed\n", far_d * 1e3,
+              plan.smoothing_fallbacks, plan.collision_repairs, plan.smoothed_legs);
 }
 
 // The joint-space pass must end a segment in a posture that does not collide: a box around the

@@ -29,6 +29,7 @@
 #include "pathformer/kinematics/ik_solver.h"
 #include "pathformer/planning/arm_lattice_mask.h"
 #include "pathformer/planning/joint_space_planner.h"
+#include "pathformer/planning/path_smoother.h"
 #include "pathformer/planning/planner.h"
 #include "pathformer/tasks/task_builder.h"
 #include "pathformer/trajectory/trajectory_timer.h"
@@ -92,6 +93,13 @@ struct MotionPlan {
   int arm_mask_checks = 0;
   bool arm_mask_relaxed = false;
   bool first_path_collided = false; // the first attempt's path collided (repairs or joint pass followed)
+  // Any-angle smoothing (Config::smooth_path): legs of the returned plan followed as straight
+  // segments, legs that went back to their lattice cells after a smoothed one failed (collision,
+  // IK, timing; all attempts), and the smoother's time (ms, all attempts). lattice_path stays
+  // the lattice path (what the model or A* planned); the segments' tcp_m follow the smoothed one.
+  int smoothed_legs = 0;
+  int smoothing_fallbacks = 0;
+  double smooth_ms = 0.0;
   double duration_s() const;
   int num_samples() const;
   // All TCP waypoints in execution order (segment joints de-duplicated).
@@ -160,6 +168,16 @@ class MotionPlanner {
     // decode was the masked plan's tail (docs/planning-speed.md).
     bool arm_mask_retry_beam = false;
     int arm_mask_greedy_extra_steps = 16;
+    // Any-angle smoothing: each leg of the lattice path between task waypoints string-pulled into
+    // straight segments whose every touched cell is free (and allowed by the arm mask when one is
+    // in use; PathSmoother), the TCP following them in Cartesian space every smooth_step_m (0: the
+    // lattice resolution). The timed samples are checked as always; a smoothed leg that collides,
+    // has no IK or leaves the timing limits goes back to its lattice cells (that leg only) before
+    // any repair. On by default: on the bench's requests it shortens the TCP path below OMPL's
+    // simplified one at the median for a fraction of a millisecond (docs/planning-speed.md).
+    bool smooth_path = true;
+    PathSmoother::Config smoother;
+    double smooth_step_m = 0.0;
   };
 
   // All pointers borrowed. `decoder` may be null: A* only (reported as used_fallback).
@@ -270,6 +288,7 @@ class MotionPlanner {
   ArmFilter arm_filter_;
   CellFilter* filter_ = nullptr;
   std::unique_ptr<BoundedPathChecker> bounded_;
+  PathSmoother smoother_;
   // Per segment index, within one Plan(): the last lattice segment timed and checked.
   struct CheckedSegment {
     std::vector<Vector6d> q;
