@@ -173,9 +173,14 @@ class MotionPlanner {
     // in use; PathSmoother), the TCP following them in Cartesian space every smooth_step_m (0: the
     // lattice resolution). The timed samples are checked as always; a smoothed leg that collides,
     // has no IK or leaves the timing limits goes back to its lattice cells (that leg only) before
-    // any repair. On by default: on the bench's requests it shortens the TCP path below OMPL's
-    // simplified one at the median for a fraction of a millisecond (docs/planning-speed.md).
+    // any repair. On by default: side by side on the bench's 100 requests it took our TCP path
+    // from 1.13 x OMPL's simplified one to 0.91 x (p50; no longer than OMPL's on 92 % of the
+    // requests instead of 42 %) and the joint path from 1.39 x to 1.07 x, with fewer configurations checked (p50 206
+    // against 247) and the same success, for 0.03 ms a plan (p50; docs/planning-speed.md).
     bool smooth_path = true;
+    // The greedy method by default: the shortest chain was 3 % shorter (TCP 0.87 x OMPL) but its
+    // all-pairs segment tests cost 3 x as much (p50 0.09 ms, p99 5.7 ms against 2.0 ms), and the
+    // tail is what the plan is short of.
     PathSmoother::Config smoother;
     double smooth_step_m = 0.0;
   };
