@@ -19,6 +19,7 @@ planning:                    # the decoder is each request's (task_request_t.dec
   max_acceleration_rad_s2: 8.0
   collision_padding_m: 0.01
   arm_mask: true             # refuse lattice cells where the arm's tool-down posture collides with the map
+  smooth_path: true          # straight TCP segments over usable cells instead of the lattice's axis staircase
 
 requests:
   queue_length: 8            # queued while one executes; beyond -> status rejected

@@ -211,6 +211,7 @@ Status LoadDaemonConfigYaml(const std::string& path, DaemonConfig* c) {
     PF_TRY(Read(n, "max_acceleration_rad_s2", &kp, &c->max_acceleration_rad_s2, path));
     PF_TRY(Read(n, "collision_padding_m", &kp, &c->collision_padding_m, path));
     PF_TRY(Read(n, "arm_mask", &kp, &c->arm_mask, path));
+    PF_TRY(Read(n, "smooth_path", &kp, &c->smooth_path, path));
     PF_TRY(CheckUnknown(n, kp, path + " planning"));
   }
   if (const YAML::Node n = root["requests"]) {
@@ -322,7 +323,8 @@ std::string DumpConfig(const RtConfig& cfg) {
     << YAML::Key << "max_velocity_rad_s" << YAML::Value << d.max_velocity_rad_s
     << YAML::Key << "max_acceleration_rad_s2" << YAML::Value << d.max_acceleration_rad_s2
     << YAML::Key << "collision_padding_m" << YAML::Value << d.collision_padding_m
-    << YAML::Key << "arm_mask" << YAML::Value << d.arm_mask << YAML::EndMap;
+    << YAML::Key << "arm_mask" << YAML::Value << d.arm_mask
+    << YAML::Key << "smooth_path" << YAML::Value << d.smooth_path << YAML::EndMap;
   e << YAML::Key << "requests" << YAML::Value << YAML::BeginMap
     << YAML::Key << "queue_length" << YAML::Value << d.request_queue_length
     << YAML::Key << "preempt_by_default" << YAML::Value << d.preempt_by_default

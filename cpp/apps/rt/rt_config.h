@@ -79,6 +79,9 @@ struct DaemonConfig {
   // collides with the map are refused to the decoder and A* (the plan on the TCP mask alone when
   // that fails). Its IK sweep over Omega runs once at start-up.
   bool arm_mask = true;
+  // Any-angle smoothing of each leg of the lattice path (MotionPlanner::Config::smooth_path): the
+  // TCP follows straight segments over usable cells instead of the 20 mm axis staircase.
+  bool smooth_path = true;
   // Requests.
   int request_queue_length = 8;  // queued while one executes; more -> rejected
   bool preempt_by_default = false;

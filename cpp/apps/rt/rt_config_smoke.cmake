@@ -14,7 +14,7 @@ execute_process(COMMAND ${RT} --dump-config RESULT_VARIABLE rc OUTPUT_VARIABLE o
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "pathformer_rt --dump-config failed (${rc}): ${err}")
 endif()
-foreach(want "max_beam_width: 8" "retry_beam_width: 5" "detour_retry_ratio: 0" "dry_run: false")
+foreach(want "max_beam_width: 8" "retry_beam_width: 5" "detour_retry_ratio: 0" "smooth_path: true" "dry_run: false")
   string(FIND "${out}" "${want}" at)
   if(at EQUAL -1)
     message(FATAL_ERROR "pathformer_rt --dump-config lacks '${want}':\n${out}")
@@ -36,6 +36,7 @@ set(bad_cases
   "detour_below_one|planning:\n  detour_retry_ratio: 0.5\n|detour_retry_ratio must be 0 (off) or in [1, 10]"
   "detour_nan|planning:\n  detour_retry_ratio: .nan\n|detour_retry_ratio"
   "dry_run_not_bool|safety:\n  dry_run: maybe\n|dry_run"
+  "smooth_not_bool|planning:\n  smooth_path: maybe\n|smooth_path"
   # Found by fuzzing: a group that is not a mapping threw out of the loader (abort at start).
   "group_scalar|planning: 5\n|group_scalar.yaml"
   "group_sequence|requests:\n  - 1\n  - 2\n|group_sequence.yaml"

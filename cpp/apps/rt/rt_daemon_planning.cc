@@ -258,6 +258,7 @@ Status Daemon::PlanFrom(const std::vector<uint8_t>& free, const std::shared_ptr<
   mc.tcp_tolerance_m = cfg_.daemon.tcp_tolerance_m;
   mc.exact_step_m = cfg_.daemon.exact_step_m;
   mc.lattice.detour_ratio = cfg_.daemon.detour_retry_ratio;
+  mc.smooth_path = cfg_.daemon.smooth_path;
   MotionPlanner planner(policy_->info().lattice, dec, astar_.get(), ik_.get(), checker_.get(), timer_.get(), mc);
   planner.SetJointFallback(joint_.get(), &omega_);
   planner.SetArmMask(arm_mask_.get());
