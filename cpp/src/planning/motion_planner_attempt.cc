@@ -179,114 +179,37 @@ Status MotionPlanner::Attempt(const std::vector<uint8_t>& free, const Vector6d& 
     return Internal(failure->detail);
   }
 
-  // 4. Legs: the lattice path between consecutive task waypoints (and, with an exact target, its
-  // last step apart: it becomes the straight segment to the target). Each leg is smoothed
-  // (Config::smooth_path) into straight segments between cells of the path, unless it failed
-  // smoothed in this attempt and went back to its cells (raw_leg).
-  const int n_cells = static_cast<int>(plan->lattice_path.size());
-  std::vector<int> bounds{0};
-  for (int r : reached_at) bounds.push_back(r);
-  if (request.exact_target_m && n_cells > 2) bounds.push_back(n_cells - 2);
-  bounds.push_back(n_cells - 1);
-  std::sort(bounds.begin(), bounds.end());
-  bounds.erase(std::unique(bounds.begin(), bounds.end()), bounds.end());
-  const int n_legs = static_cast<int>(bounds.size()) - 1;
-  std::vector<std::vector<int>> leg_corners(std::max(n_legs, 0));
-  std::vector<uint8_t> leg_smoothed(leg_corners.size(), 0), raw_leg(leg_corners.size(), 0);
-  if (config_.smooth_path) {
-    const auto t_sm = std::chrono::steady_clock::now();
-    for (int k = 0; k < n_legs; ++k) {
-      std::vector<int>& corners = leg_corners[k];
-      if (!smoother_.SmoothLeg(free, filter_, plan->lattice_path, bounds[k], bounds[k + 1], &corners).ok()) corners.clear();
-      leg_smoothed[k] = static_cast<uint8_t>(!corners.empty() && static_cast<int>(corners.size()) < bounds[k + 1] - bounds[k]);
-    }
-    plan->smooth_ms += MsSince(t_sm);
-  }
+  // 4. Legs: the lattice path between consecutive task waypoints, each smoothed (Config::
+  // smooth_path) unless it failed smoothed in this attempt and went back to its cells (legs.raw).
+  Legs legs;
+  SmoothLegs(free, request, reached_at, plan, &legs);
   const bool used_fallback_before = plan->used_fallback;
-  const double step_m = config_.smooth_step_m > 0.0 ? config_.smooth_step_m : lattice_.resolution_m;
+  CartesianPath cp;
   for (;;) {
     plan->segments.clear();
     plan->joint_fallback_segments = 0;
     plan->used_fallback = used_fallback_before;
     plan->max_tcp_error_m = 0.0;
-    plan->smoothed_legs = 0;
     *failure = MotionFailure();
     // Reverts the smoothed legs of the Cartesian waypoints [from, to] to their lattice cells; true
-    // when there was one (the plan is then rebuilt from step 4).
-    std::vector<int> leg_of;  // per Cartesian waypoint: its leg (-1: the start connection)
+    // when there was one (the plan is then rebuilt from step 4b).
     auto revert = [&](int from, int to) {
       bool any = false;
-      for (int i = std::max(from, 0); i <= to && i < static_cast<int>(leg_of.size()); ++i) {
-        const int k = leg_of[i];
-        if (k < 0 || !leg_smoothed[k] || raw_leg[k]) continue;
-        raw_leg[k] = 1;
+      for (int i = std::max(from, 0); i <= to && i < static_cast<int>(cp.leg_of.size()); ++i) {
+        const int k = cp.leg_of[i];
+        if (k < 0 || !legs.smoothed[k] || legs.raw[k]) continue;
+        legs.raw[k] = 1;
         ++plan->smoothing_fallbacks;
         any = true;
       }
       return any;
     };
 
-    // 4b. Cartesian waypoints with the lattice path index they belong to (cell_of) and the cell
-    // they are in (cell_at). A straight segment between corners a < b is followed in Cartesian
-    // space, every step_m at most (each point its own IK, chained): the joint spline through them
-    // stays near the line whose cells were tested. Its points count as path index
-    // a + ceil((b - a) s / m), increasing to b, so the splits at task waypoints stay where they were.
-    std::vector<Eigen::Vector3d> tcp{p_tcp};
-    std::vector<int> cell_of{0};
-    std::vector<Cell> cell_at{plan->start_cell};
-    leg_of.assign(1, -1);
-    if ((CellCentre(plan->start_cell) - p_tcp).norm() > config_.start_snap_m) {
-      AppendLine(p_tcp, CellCentre(plan->start_cell), config_.exact_step_m, &tcp);
-      cell_of.resize(tcp.size(), 0);
-      cell_at.resize(tcp.size(), plan->start_cell);
-      leg_of.resize(tcp.size(), -1);
-    }
-    for (int k = 0; k < n_legs; ++k) {
-      const bool smooth = leg_smoothed[k] && !raw_leg[k];
-      plan->smoothed_legs += smooth ? 1 : 0;
-      int a = bounds[k];
-      const int n_corners = smooth ? static_cast<int>(leg_corners[k].size()) : bounds[k + 1] - bounds[k];
-      for (int c = 0; c < n_corners; ++c) {
-        const int b = smooth ? leg_corners[k][c] : bounds[k] + 1 + c;
-        const Cell& cb = plan->lattice_path[b];
-        if (b == a + 1) {
-          tcp.push_back(CellCentre(cb));
-          cell_of.push_back(b);
-          cell_at.push_back(cb);
-          leg_of.push_back(k);
-        } else {
-          const Eigen::Vector3d pa = CellCentre(plan->lattice_path[a]), pb = CellCentre(cb);
-          const int m = std::max(1, static_cast<int>(std::ceil((pb - pa).norm() / step_m - 1e-9)));
-          for (int s_i = 1; s_i <= m; ++s_i) {
-            const Eigen::Vector3d p = pa + (pb - pa) * (static_cast<double>(s_i) / m);
-            tcp.push_back(p);
-            cell_of.push_back(a + ((b - a) * s_i + m - 1) / m);
-            Cell in;
-            for (int ax = 0; ax < 3; ++ax) in[ax] = static_cast<int>(std::lround(p[ax] / lattice_.resolution_m));
-            cell_at.push_back(s_i == m ? cb : in);
-            leg_of.push_back(k);
-          }
-        }
-        a = b;
-      }
-    }
-    if (request.exact_target_m) {
-      // The last lattice step becomes a straight segment to the millimetre target.
-      const Eigen::Vector3d target = Eigen::Vector3d::Map(request.exact_target_m->data());
-      if (n_cells > 1) {
-        tcp.pop_back();
-        cell_of.pop_back();
-        cell_at.pop_back();
-        leg_of.pop_back();
-      }
-      const Eigen::Vector3d from = tcp.back();
-      if ((target - from).norm() > 1e-6) {
-        AppendLine(from, target, config_.exact_step_m, &tcp);
-        cell_of.resize(tcp.size(), n_cells - 1);
-        cell_at.resize(tcp.size(), plan->lattice_path.back());
-        leg_of.resize(tcp.size(), n_legs - 1);
-      }
-    }
+    // 4b. Cartesian waypoints along the legs, smoothed or on their cells.
+    CartesianWaypoints(*plan, p_tcp, request, legs, &cp, &plan->smoothed_legs);
+    const std::vector<Eigen::Vector3d>& tcp = cp.tcp;
+    const std::vector<int>& cell_of = cp.cell_of;
+    const std::vector<Cell>& cell_at = cp.cell_at;
 
     // 5. Joint waypoints: q_current itself, then IK seeded by the previous solution.
     auto t_ik = std::chrono::steady_clock::now();

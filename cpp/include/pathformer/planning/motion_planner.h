@@ -270,6 +270,30 @@ class MotionPlanner {
                     std::vector<Vector6d>* q, double* max_err, MotionFailure* failure);
   static void AppendLine(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double step,
                          std::vector<Eigen::Vector3d>* out);  // (a, b], evenly spaced
+  // The legs of an attempt's lattice path (between task waypoints; with an exact target its last
+  // step apart): leg k is the path indices (bounds[k], bounds[k + 1]].
+  struct Legs {
+    std::vector<int> bounds;
+    std::vector<std::vector<int>> corners;  // per leg: PathSmoother's corners in (lo, hi]
+    std::vector<uint8_t> smoothed;          // the corners skip a cell (a straight segment)
+    std::vector<uint8_t> raw;               // failed smoothed in this attempt: on its cells again
+  };
+  // The Cartesian waypoints of an attempt: per waypoint the lattice path index it counts as
+  // (cell_of, nondecreasing), the cell it is in (cell_at) and its leg (leg_of; -1: the start
+  // connection).
+  struct CartesianPath {
+    std::vector<Eigen::Vector3d> tcp;
+    std::vector<int> cell_of, leg_of;
+    std::vector<Cell> cell_at;
+  };
+  // Smooths every leg of plan->lattice_path (Config::smooth_path; else none), on free and the
+  // arm filter in use (motion_planner_smooth.cc).
+  void SmoothLegs(const std::vector<uint8_t>& free, const TaskRequest& request, const std::vector<int>& reached_at,
+                  MotionPlan* plan, Legs* legs);
+  // The waypoints from p_tcp along the legs (smoothed ones as straight Cartesian segments every
+  // smooth_step_m) to the last cell or the exact target; *smoothed_legs: legs followed smoothed.
+  void CartesianWaypoints(const MotionPlan& plan, const Eigen::Vector3d& p_tcp, const TaskRequest& request,
+                          const Legs& legs, CartesianPath* out, int* smoothed_legs) const;
 
   LatticeSpec lattice_;
   LatticeDecoder* decoder_;
