@@ -29,6 +29,7 @@
 #include "pathformer/kinematics/ik_solver.h"
 #include "pathformer/planning/arm_lattice_mask.h"
 #include "pathformer/planning/joint_space_planner.h"
+#include "pathformer/planning/path_smoother.h"
 #include "pathformer/planning/planner.h"
 #include "pathformer/tasks/task_builder.h"
 #include "pathformer/trajectory/trajectory_timer.h"
@@ -92,6 +93,13 @@ struct MotionPlan {
   int arm_mask_checks = 0;
   bool arm_mask_relaxed = false;
   bool first_path_collided = false; // the first attempt's path collided (repairs or joint pass followed)
+  // Any-angle smoothing (Config::smooth_path): legs of the returned plan followed as straight
+  // segments, legs that went back to their lattice cells after a smoothed one failed (collision,
+  // IK, timing; all attempts), and the smoother's time (ms, all attempts). lattice_path stays
+  // the lattice path (what the model or A* planned); the segments' tcp_m follow the smoothed one.
+  int smoothed_legs = 0;
+  int smoothing_fallbacks = 0;
+  double smooth_ms = 0.0;
   double duration_s() const;
   int num_samples() const;
   // All TCP waypoints in execution order (segment joints de-duplicated).
@@ -160,6 +168,21 @@ class MotionPlanner {
     // decode was the masked plan's tail (docs/planning-speed.md).
     bool arm_mask_retry_beam = false;
     int arm_mask_greedy_extra_steps = 16;
+    // Any-angle smoothing: each leg of the lattice path between task waypoints string-pulled into
+    // straight segments whose every touched cell is free (and allowed by the arm mask when one is
+    // in use; PathSmoother), the TCP following them in Cartesian space every smooth_step_m (0: the
+    // lattice resolution). The timed samples are checked as always; a smoothed leg that collides,
+    // has no IK or leaves the timing limits goes back to its lattice cells (that leg only) before
+    // any repair. On by default: side by side on the bench's 100 requests it took our TCP path
+    // from 1.13 x OMPL's simplified one to 0.91 x (p50; no longer than OMPL's on 92 % of the
+    // requests instead of 42 %) and the joint path from 1.39 x to 1.07 x, with fewer configurations checked (p50 206
+    // against 247) and the same success, for 0.03 ms a plan (p50; docs/planning-speed.md).
+    bool smooth_path = true;
+    // The greedy method by default: the shortest chain was 3 % shorter (TCP 0.87 x OMPL) but its
+    // all-pairs segment tests cost 3 x as much (p50 0.09 ms, p99 5.7 ms against 2.0 ms), and the
+    // tail is what the plan is short of.
+    PathSmoother::Config smoother;
+    double smooth_step_m = 0.0;
   };
 
   // All pointers borrowed. `decoder` may be null: A* only (reported as used_fallback).
@@ -247,6 +270,30 @@ class MotionPlanner {
                     std::vector<Vector6d>* q, double* max_err, MotionFailure* failure);
   static void AppendLine(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double step,
                          std::vector<Eigen::Vector3d>* out);  // (a, b], evenly spaced
+  // The legs of an attempt's lattice path (between task waypoints; with an exact target its last
+  // step apart): leg k is the path indices (bounds[k], bounds[k + 1]].
+  struct Legs {
+    std::vector<int> bounds;
+    std::vector<std::vector<int>> corners;  // per leg: PathSmoother's corners in (lo, hi]
+    std::vector<uint8_t> smoothed;          // the corners skip a cell (a straight segment)
+    std::vector<uint8_t> raw;               // failed smoothed in this attempt: on its cells again
+  };
+  // The Cartesian waypoints of an attempt: per waypoint the lattice path index it counts as
+  // (cell_of, nondecreasing), the cell it is in (cell_at) and its leg (leg_of; -1: the start
+  // connection).
+  struct CartesianPath {
+    std::vector<Eigen::Vector3d> tcp;
+    std::vector<int> cell_of, leg_of;
+    std::vector<Cell> cell_at;
+  };
+  // Smooths every leg of plan->lattice_path (Config::smooth_path; else none), on free and the
+  // arm filter in use (motion_planner_smooth.cc).
+  void SmoothLegs(const std::vector<uint8_t>& free, const TaskRequest& request, const std::vector<int>& reached_at,
+                  MotionPlan* plan, Legs* legs);
+  // The waypoints from p_tcp along the legs (smoothed ones as straight Cartesian segments every
+  // smooth_step_m) to the last cell or the exact target; *smoothed_legs: legs followed smoothed.
+  void CartesianWaypoints(const MotionPlan& plan, const Eigen::Vector3d& p_tcp, const TaskRequest& request,
+                          const Legs& legs, CartesianPath* out, int* smoothed_legs) const;
 
   LatticeSpec lattice_;
   LatticeDecoder* decoder_;
@@ -270,6 +317,7 @@ class MotionPlanner {
   ArmFilter arm_filter_;
   CellFilter* filter_ = nullptr;
   std::unique_ptr<BoundedPathChecker> bounded_;
+  PathSmoother smoother_;
   // Per segment index, within one Plan(): the last lattice segment timed and checked.
   struct CheckedSegment {
     std::vector<Vector6d> q;
