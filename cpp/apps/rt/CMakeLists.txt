@@ -2,7 +2,7 @@
 # units live here (they are threads, timers and bus plumbing over pathformer_core).
 add_library(pathformer_rt_units STATIC
   lcm_bus.cc rt_config.cc wire.cc journal.cc command_gate.cc rt_daemon.cc rt_daemon_receive.cc
-  rt_daemon_perception.cc rt_daemon_safety.cc rt_daemon_planning.cc rt_daemon_execution.cc rt_daemon_request.cc)
+  rt_daemon_perception.cc rt_daemon_safety.cc rt_daemon_planning.cc rt_daemon_execution.cc rt_daemon_grasp.cc rt_daemon_request.cc)
 target_include_directories(pathformer_rt_units PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(pathformer_rt_units PUBLIC pathformer_lcm_io pathformer_core yaml-cpp nlohmann_json::nlohmann_json PkgConfig::LCM)
 find_package(Threads REQUIRED)

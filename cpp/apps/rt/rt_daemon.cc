@@ -157,13 +157,21 @@ Status Daemon::Init(const RtConfig& config) {
     pc.tracker.min_confidence = TaskBuilderConfig().min_confidence;
     if (!(s = TabletopPerception::ValidateConfig(pc)).ok()) return s;
     tabletop_ = std::make_unique<TabletopPerception>(pc);
+    // The grasp's outcome from the same tracks (grasp_monitor.h defaults; the check lift must
+    // reach its minimum lift).
+    GraspMonitor::Config gc;
+    if (!(s = GraspMonitor::ValidateConfig(gc)).ok()) return s;
+    if (!(d.grasp_check_lift_m >= gc.min_lift_m))
+      return InvalidArgument("execution.grasp_check_lift_m is below the grasp monitor's minimum lift");
+    grasp_ = std::make_unique<GraspMonitor>(gc);
   }
   // The URDF's links: the self filter's (a real camera sees the arm: its points at the measured
   // joint state are not objects) and the base's shapes, which no place spot may overlap.
   self_kinematics_ = std::make_unique<LinkKinematics>();
   if (!(s = LinkKinematics::FromUrdfFile(urdf, self_kinematics_.get())).ok()) return s;
   if (tabletop_) self_filter_ = std::make_unique<RobotSelfFilter>(*self_kinematics_);
-  LogLine("info", "detections").str("source", d.oracle_detections ? "oracle" : "perception");
+  LogLine("info", "detections").str("source", d.oracle_detections ? "oracle" : "perception")
+      .str("grasp_outcome", d.oracle_detections ? "oracle (holding_label)" : "perception");
   snapshot_.free = std::make_shared<const std::vector<uint8_t>>(omega_);
   snapshot_.version = 0;
 

@@ -19,8 +19,9 @@
 // Sources, one concept each: rt_daemon.cc (set-up, run loop), rt_daemon_receive.cc (receive thread,
 // request queue, status), rt_daemon_perception.cc, rt_daemon_safety.cc (watchdog, abort conditions,
 // command checks), rt_daemon_planning.cc (worker loop, grounding, planning), rt_daemon_execution.cc
-// (streaming with the re-grounding checks, gripper, final approach), rt_daemon_request.cc (one
-// request's lifecycle: plan, execute, re-plan).
+// (streaming with the re-grounding checks, gripper, final approach), rt_daemon_grasp.cc (did the
+// grasp hold: perception, or the oracle), rt_daemon_request.cc (one request's lifecycle: plan,
+// execute, re-plan, re-grasp).
 #pragma once
 
 #include <atomic>
@@ -36,6 +37,7 @@
 #include <vector>
 
 #include "command_gate.h"
+#include "pathformer/perception/grasp_monitor.h"
 #include "lcm_bus.h"
 #include "rt_config.h"
 #include "wire.h"
@@ -131,6 +133,21 @@ class Daemon {
                        const Eigen::Vector2d* target_xy_m, uint64_t map_version, bool* interrupted,
                        std::string* why);
   Status Gripper(int command, bool want_closed, int64_t request_id);
+  // After the gripper closed (the TCP back at the grasp cell): did it take the object? With the
+  // daemon's perception the GraspMonitor decides (the check lift, grasp_check_lift_m up, then back
+  // down); with oracle_detections the twin's holding_label. *held_label: what it holds ("" when
+  // *missed); *why: the evidence, for the log and the error. Error: the arm could not move.
+  Status JudgeGrasp(int64_t request_id, std::string* held_label, bool* missed, std::string* why);
+  // The gripper just closed (the TCP where it closed): the monitor takes the object under the TCP
+  // from the newest perceived frame (target_label names it when the vote has no label yet).
+  void GraspClosed(int64_t request_id, const std::string& target_label);
+  // The object in the gripper as the daemon believes it ("" = none): the twin's holding_label
+  // with oracle_detections, else the perceived grasp (closed on it and not seen missed or lost).
+  std::string HeldLabel() const;
+  // With the daemon's perception: the held object was seen away from the gripper (*why says
+  // where). Checked while streaming: a carry stops there.
+  bool GraspLost(std::string* why) const;
+  void GripperOpened();
   // Holds the last command until the measured joints agree with it (settled), at most max_s; then
   // an error unless the arm has arrived there (ArrivalCheck: the TCP within
   // safety.settle_max_tcp_error_m, every joint within settle_max_joint_error_rad), which names the
@@ -197,6 +214,14 @@ class Daemon {
   std::atomic<int> tabletop_frames_{0};  // frames perceived since start (saturates)
   static constexpr int kPerceptionWarmupFrames = 5;  // > the tracker's min_hits
   void PerceiveObjects(const DepthMsg& msg);
+  // The grasp's outcome from perception (null with oracle_detections): fed every perceived frame
+  // by the perception thread, armed and read by the worker; all under grasp_m_ (never held with m_).
+  mutable std::mutex grasp_m_;
+  std::unique_ptr<GraspMonitor> grasp_;
+  std::vector<GraspSighting> sightings_;  // the newest perceived frame's (grasp_m_)
+  int64_t sightings_utime_ = 0;
+  std::string grasp_label_;  // what the gripper closed on (grasp_m_)
+  uint64_t grasp_errors_ = 0;  // perception thread
   bool have_extrinsics_ = false;
   Eigen::Isometry3d T_base_camera_override_ = Eigen::Isometry3d::Identity();
 

@@ -187,6 +187,15 @@ Status Daemon::StreamSegment(const MotionSegment& seg, int64_t request_id, const
       return Status(s.code(), "safety: " + s.message());
     }
     if (!(s = CheckTracking()).ok()) return s;
+    // A held object the camera saw fall: the carry stops where it is (nothing is left to carry;
+    // the arm does not sweep on with a dropped object's task).
+    if (n % check_every == 0) {
+      std::string lost;
+      if (GraspLost(&lost)) {
+        LogLine("warn", "grasp_lost").kv("request", request_id).str("why", lost);
+        return FailedPrecondition("grasp lost: " + lost);
+      }
+    }
     // Checked from the segment's first sample on: a segment that starts after the map changed (an
     // obstacle that arrived while the gripper worked) must not run into it before the first check.
     if (has_cells && cfg_.daemon.reground && n % check_every == 0 && i + check_every < tr.size()) {
@@ -271,7 +280,6 @@ Status Daemon::StreamSegment(const MotionSegment& seg, int64_t request_id, const
     pace = StreamPace();
     tau = std::min(tau + pace * dt, t_end);
   }
-  (void)request_id;
   return Status::Ok();
 }
 

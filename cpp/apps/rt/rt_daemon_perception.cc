@@ -15,6 +15,7 @@
 #include "log.h"
 #include "pathformer/kinematics/robot_model.h"
 #include "pathformer/perception/depth_frame.h"
+#include "pathformer/perception/grasp_monitor.h"
 #include "pathformer/perception/lattice_occupancy.h"
 #include "pathformer/perception/occupancy_map.h"
 #include "pathformer/perception/robot_self_filter.h"
@@ -116,6 +117,27 @@ void Daemon::PerceiveObjects(const DepthMsg& msg) {
     return;
   }
   if (tabletop_frames_.load() < 1000000) ++tabletop_frames_;
+  if (grasp_) {
+    // The grasp's outcome from this frame's tracks and the TCP at the newest joint state (the
+    // frame is at most a camera period older; the monitor's bands allow for it).
+    std::vector<GraspSighting> sightings;
+    GraspSightings(tabletop_->tracks(), tabletop_->catalogue(), msg.utime, &sightings);
+    JointStateMsg js;
+    Eigen::Isometry3d T;
+    const bool have_tcp = JointState(&js, nullptr) && model_->Forward(js.q, &T).ok();
+    std::lock_guard<std::mutex> lock(grasp_m_);
+    if (have_tcp && msg.utime > sightings_utime_) {
+      const GraspVerdict before = grasp_->verdict();
+      const Status g = grasp_->Update(msg.utime, T, sightings);
+      if (!g.ok() && grasp_errors_++ % 100 == 0) LogLine("warn", "grasp_monitor").str("error", g.message());
+      if (grasp_->verdict() != before) {
+        LogLine("info", "grasp_verdict").str("verdict", GraspVerdictName(grasp_->verdict())).str("why", grasp_->why())
+            .kv("lift_mm", grasp_->lift_m() * 1e3);
+      }
+    }
+    sightings_ = std::move(sightings);
+    sightings_utime_ = msg.utime;
+  }
   std::vector<DetectionBox> boxes;
   ReportedBoxes(tabletop_->tracks(), tabletop_->catalogue(), &boxes);
   std::vector<DetectionMsg> dets;
@@ -148,8 +170,11 @@ void Daemon::PerceiveObjects(const DepthMsg& msg) {
 void Daemon::FilterHeldObject(DepthMsg* msg) {
   // A carried object would leave a trail of obstacles in the map (and block the very path it
   // travels): returns inside a box around the gripper are dropped while it holds something.
+  // Keyed on what the daemon believes is held (HeldLabel: its perceived grasp, or the oracle's).
   JointStateMsg js;
-  if (!JointState(&js, nullptr) || js.holding_label.empty()) return;
+  if (!JointState(&js, nullptr)) return;
+  const std::string held_label = HeldLabel();
+  if (held_label.empty()) return;
   Eigen::Isometry3d T;
   if (!model_->Forward(js.q, &T).ok()) return;
   // At least 10 cm around the TCP and 22 cm below it; more for an object that reaches farther (a
@@ -163,7 +188,7 @@ void Daemon::FilterHeldObject(DepthMsg* msg) {
       std::lock_guard<std::mutex> lock(m_);
       dets = dets_;
     }
-    if (NearestIn(dets, js.holding_label, T.translation().head<2>(), &held) < 0.10 && held.size_m.allFinite()) {
+    if (NearestIn(dets, held_label, T.translation().head<2>(), &held) < 0.10 && held.size_m.allFinite()) {
       const Eigen::Vector3d c = held.position_m - T.translation();
       for (int k = 0; k < 2; ++k) {
         reach_lo[k] = std::clamp(-(c[k] - held.size_m[k] / 2) + 0.04, reach_lo[k], 0.25);

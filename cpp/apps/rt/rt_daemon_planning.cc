@@ -182,7 +182,8 @@ Status Daemon::BuildTask(const TaskMsg& task, const MapSnapshot& map, const Join
   } arm_cells;
   arm_cells.mask = arm_mask_.get();
   const bool arm_ok = arm_mask_ && map.tree && checker_->SetEnvironment(map.tree, map_->T_base_map()).ok();
-  s = builder.Build(ins, dets, free, start, js.holding_label, out, map.occupied ? &occupied : nullptr,
+  // What the gripper holds as the daemon believes it (its perceived grasp, or the oracle's).
+  s = builder.Build(ins, dets, free, start, HeldLabel(), out, map.occupied ? &occupied : nullptr,
                     arm_ok ? &arm_cells : nullptr);
   if (s.ok()) *carved_free = std::move(free);
   return s;

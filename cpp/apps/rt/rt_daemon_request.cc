@@ -1,6 +1,6 @@
 // One request from start to end: wait for the first map, ground and plan, execute segment by
-// segment, re-ground and re-plan when the path is blocked, the target moved or the object
-// slipped in the gripper, and report the result.
+// segment, re-ground and re-plan when the path is blocked, the target moved, the grasp missed
+// (grasp again) or the object slipped in the gripper, and report the result.
 #include "rt_daemon.h"
 
 #include <algorithm>
@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <deque>
+#include <functional>
 #include <limits>
 #include <optional>
 #include <thread>
@@ -68,7 +69,7 @@ void Daemon::HandleRequest(const TaskMsg& task) {
   // While the gripper carries something, the plan keeps room for it below the TCP (the free mask
   // only keeps room for the tool): set at the grasp, or here for an object already held.
   std::optional<PayloadClearance> carrying;
-  if (!js.holding_label.empty() && req.payload.present()) {
+  if (!HeldLabel().empty() && req.payload.present()) {
     carrying.emplace(policy_->info().lattice, PayloadClearanceConfig{});
     if (SetPayload(req, map, &*carrying).ok()) {
       carrying->Restrict(&carved);
@@ -135,9 +136,8 @@ void Daemon::HandleRequest(const TaskMsg& task) {
       const Cell& c = r.waypoints[k].cell;
       if (spec.in_bounds(c) && omega_[spec.flat(c)]) free[spec.flat(c)] = 1;
     }
-    JointStateMsg now;
     Eigen::Isometry3d T;
-    if (JointState(&now, nullptr) && !now.holding_label.empty() && model_->Forward(last_cmd_q_, &T).ok()) {
+    if (!HeldLabel().empty() && model_->Forward(last_cmd_q_, &T).ok()) {
       const Eigen::Vector3d c0 = T.translation() / spec.resolution_m;
       for (int dx = -2; dx <= 2; ++dx)
         for (int dy = -2; dy <= 2; ++dy)
@@ -160,6 +160,46 @@ void Daemon::HandleRequest(const TaskMsg& task) {
     return Status::Ok();
   };
   int done_waypoint = -1;  // last task waypoint completed
+  // The task grounded again from here (the target moved, or a grasp missed it): the fresh task
+  // starts over from its first waypoint; done ones are not repeated for a pick (nothing is done
+  // before the grasp: target_moved is only checked before it, and a missed grasp took nothing).
+  auto reground_task = [&](const std::string& why) -> Status {
+    JointStateMsg now;
+    if (!JointState(&now, nullptr)) return FailedPrecondition("re-grounding: no joint state");
+    now.q = last_cmd_q_;  // the plan continues from the last command
+    std::vector<DetectionMsg> d2;
+    TaskRequest fresh;
+    std::vector<uint8_t> carved2;
+    const MapSnapshot at = Snapshot();
+    Status st = BuildTask(task, at, now, &fresh, &d2, &carved2);
+    if (!st.ok()) return Status(st.code(), "re-grounding: " + st.message());
+    st = replan(why, 0, fresh, &carved2, &at);
+    if (!st.ok()) return Status(st.code(), "re-plan (" + why + "): " + st.message());
+    req = fresh;
+    target_xy = target_ref(req, d2);
+    done_waypoint = -1;
+    return Status::Ok();
+  };
+  // No way from here on this map: hold still and try again on newer maps for up to
+  // blocked_wait_s (what blocks the arm may pass: a hand, an occluder and what the map fills in
+  // below it); each try is the same re-plan, not another. attempt(s) makes one try into *s and
+  // returns false to stop trying. Error: holding failed (an abort); the request must end.
+  auto hold_and_retry = [&](Status* st, const std::function<bool(Status*)>& attempt) -> Status {
+    const auto hold_until = std::chrono::steady_clock::now() +
+                            std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                std::chrono::duration<double>(cfg_.daemon.blocked_wait_s));
+    int tries = 0;
+    while (!st->ok() && replans <= cfg_.daemon.max_replans && std::chrono::steady_clock::now() < hold_until) {
+      const Status h = Settle(0.25);
+      if (!h.ok()) return h;
+      std::this_thread::sleep_for(std::chrono::milliseconds(150));  // a newer map
+      ++tries;
+      if (!attempt(st)) break;
+    }
+    if (tries > 0) LogLine("info", "blocked_wait").kv("request", id).kv("tries", tries).kv("ok", st->ok());
+    return Status::Ok();
+  };
+  int regrasps = 0;
   while (!segs.empty()) {
     const MotionSegment seg = segs.front();
     bool interrupted = false;
@@ -168,39 +208,15 @@ void Daemon::HandleRequest(const TaskMsg& task) {
     if (!s.ok()) return fail(s.message());
     if (interrupted) {
       if (why == "target_moved") {
-        JointStateMsg now;
-        if (!JointState(&now, nullptr)) return fail("re-grounding: no joint state");
-        now.q = last_cmd_q_;  // the plan continues from the last command
-        std::vector<DetectionMsg> d2;
-        TaskRequest fresh;
-        std::vector<uint8_t> carved2;
-        const MapSnapshot at = Snapshot();
-        s = BuildTask(task, at, now, &fresh, &d2, &carved2);
-        if (!s.ok()) return fail("re-grounding: " + s.message());
-        // The fresh task starts over from its first waypoint; done ones are not repeated for a
-        // pick (nothing is done before the grasp: target_moved is only checked before it).
-        s = replan(why, 0, fresh, &carved2, &at);
-        if (!s.ok()) return fail("re-plan (" + why + "): " + s.message());
-        req = fresh;
-        target_xy = target_ref(req, d2);
-        done_waypoint = -1;
+        if (!(s = reground_task(why)).ok()) return fail(s.message());
         continue;
       }
       s = replan(why, done_waypoint + 1, req);
-      // No way from here on this map: hold still and try again on newer ones for a while (what
-      // blocks the arm may pass); each try is the same re-plan, not another.
-      const auto hold_until = std::chrono::steady_clock::now() +
-                              std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                  std::chrono::duration<double>(cfg_.daemon.blocked_wait_s));
-      int tries = 0;
-      while (!s.ok() && replans <= cfg_.daemon.max_replans && std::chrono::steady_clock::now() < hold_until) {
-        const Status h = Settle(0.25);
-        if (!h.ok()) return fail(h.message());
-        std::this_thread::sleep_for(std::chrono::milliseconds(150));  // a newer map
-        ++tries;
-        s = replan(why, done_waypoint + 1, req, nullptr, nullptr, /*retry=*/true);
-      }
-      if (tries > 0) LogLine("info", "blocked_wait").kv("request", id).kv("tries", tries).kv("ok", s.ok());
+      const Status held = hold_and_retry(&s, [&](Status* st) {
+        *st = replan(why, done_waypoint + 1, req, nullptr, nullptr, /*retry=*/true);
+        return true;
+      });
+      if (!held.ok()) return fail(held.message());
       if (!s.ok()) return fail("re-plan (" + why + "): " + s.message());
       continue;
     }
@@ -225,10 +241,24 @@ void Daemon::HandleRequest(const TaskMsg& task) {
       if (!(s = Settle(0.5)).ok()) return fail(s.message());
       s = Gripper(2, true, id);
       if (!s.ok()) return fail(s.message());
+      GraspClosed(id, req.target_label);
       if (!(s = MoveVertical(-dz, id)).ok()) return fail("final approach: " + s.message());
-      JointStateMsg now;
-      JointState(&now, nullptr);
-      if (now.holding_label.empty()) return fail("grasp missed: the gripper holds nothing");
+      // Did it hold? The camera's verdict (or the oracle's holding_label); a miss opens the
+      // gripper and grasps again from a freshly grounded task, max_regrasps times.
+      std::string held_label, grasp_why;
+      bool missed = false;
+      if (!(s = JudgeGrasp(id, &held_label, &missed, &grasp_why)).ok()) return fail(s.message());
+      if (missed) {
+        LogLine("warn", "grasp_missed").kv("request", id).str("source", grasp_ ? "perception" : "oracle")
+            .str("why", grasp_why).kv("regrasps", regrasps);
+        if (regrasps >= cfg_.daemon.max_regrasps) return fail("grasp missed: " + grasp_why);
+        ++regrasps;
+        if (!(s = Gripper(1, false, id)).ok()) return fail(s.message());
+        GripperOpened();
+        PublishStatus(id, Result::kPending, "", "grasp missed (" + grasp_why + "): grasping again");
+        if (!(s = reground_task("grasp_missed")).ok()) return fail(s.message());
+        continue;
+      }
       if (req.payload.present()) {
         carrying.emplace(policy_->info().lattice, PayloadClearanceConfig{});
         if (!SetPayload(req, Snapshot(), &*carrying).ok()) carrying.reset();
@@ -240,7 +270,7 @@ void Daemon::HandleRequest(const TaskMsg& task) {
       model_->Forward(last_cmd_q_, &T);
       const LatticeSpec& spec = policy_->info().lattice;
       DetectionMsg held;
-      const double best = NearestDetection(now.holding_label, T.translation().head<2>(), &held);
+      const double best = NearestDetection(held_label, T.translation().head<2>(), &held);
       const Eigen::Vector2d offset = std::isfinite(best)
           ? Eigen::Vector2d(held.position_m.head<2>() - T.translation().head<2>()) : Eigen::Vector2d::Zero();
       const int dx = static_cast<int>(std::lround(offset.x() / spec.resolution_m));
@@ -288,23 +318,15 @@ void Daemon::HandleRequest(const TaskMsg& task) {
             }
           }
           // Still no way: hold the object where it is and try on newer maps for a while, as for
-          // a blocked path (what is in the way may pass: a hand, an occluder and what the map
-          // fills in below it).
-          const auto hold_until = std::chrono::steady_clock::now() +
-                                  std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                      std::chrono::duration<double>(cfg_.daemon.blocked_wait_s));
-          int tries = 0;
-          while (!s.ok() && replans <= cfg_.daemon.max_replans && std::chrono::steady_clock::now() < hold_until) {
-            const Status h = Settle(0.25);
-            if (!h.ok()) return fail(h.message());
-            std::this_thread::sleep_for(std::chrono::milliseconds(150));  // a newer map
-            ++tries;
-            if (!SetPayload(req, Snapshot(), &*carrying).ok()) break;
-            s = carrying->FirstBlocked(carry_cells) < 0
-                    ? Status::Ok()
-                    : replan("payload_clearance", done_waypoint + 1, req, nullptr, nullptr, /*retry=*/true);
-          }
-          if (tries > 0) LogLine("info", "blocked_wait").kv("request", id).kv("tries", tries).kv("ok", s.ok());
+          // a blocked path.
+          const Status held = hold_and_retry(&s, [&](Status* st) {
+            if (!SetPayload(req, Snapshot(), &*carrying).ok()) return false;
+            *st = carrying->FirstBlocked(carry_cells) < 0
+                      ? Status::Ok()
+                      : replan("payload_clearance", done_waypoint + 1, req, nullptr, nullptr, /*retry=*/true);
+            return true;
+          });
+          if (!held.ok()) return fail(held.message());
           if (!s.ok()) return fail("re-plan (payload_clearance): " + s.message());
         }
       }
@@ -312,6 +334,7 @@ void Daemon::HandleRequest(const TaskMsg& task) {
       if (!(s = Settle(1.0)).ok()) return fail(s.message());
       s = Gripper(1, false, id);
       if (!s.ok()) return fail(s.message());
+      GripperOpened();
       carrying.reset();
     }
   }

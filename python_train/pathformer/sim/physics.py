@@ -25,7 +25,7 @@ from .mjcf import MjcfConfig, arm_joint_names, build_mjcf, object_body_name
 from .monitor import Monitor, MonitorConfig
 
 GRIPPER_HOLD, GRIPPER_OPEN, GRIPPER_CLOSE = 0, 1, 2
-INJECTIONS = ("slip", "occlusion", "drift", "nudge")
+INJECTIONS = ("slip", "occlusion", "drift", "nudge", "miss")
 TRIGGERS = ("command", "plan", "grasp")
 DRIFTER_LABEL = "bottle"
 PARKED_M = (1.0, 1.0, -5.0)        # where the drifter waits, far below the table (unseen, no contacts)
@@ -35,7 +35,9 @@ PARKED_M = (1.0, 1.0, -5.0)        # where the drifter waits, far below the tabl
 class InjectConfig:
     """Injected events. Every timed event happens once, delay_s after the trigger:
     "command" the first accepted joint command, "plan" the first plan_t, "grasp" the gripper
-    closing on an object. slip happens at the first grasp whatever the trigger."""
+    closing on an object. slip happens at the first grasp whatever the trigger; miss at the first
+    close: the fingers close beside the object, which stays where it stands (a grasp that did not
+    hold, as a real gripper gives it: nothing held, no signal)."""
     events: tuple[str, ...] = ()
     trigger: str = "command"
     delay_s: float = 0.5
@@ -158,6 +160,7 @@ class TwinSim:
         self._drift_done = False
         self._nudged = False
         self._slipped = False
+        self._missed = False
         self._occluding = False
         self.set_joint_positions(self.q)
 
@@ -278,6 +281,11 @@ class TwinSim:
         self.gripper_closed = True
         i = self._grasp_candidate()
         if i < 0:
+            self.monitor.event("close_empty", self.time_s)
+            return
+        if "miss" in self.cfg.inject.events and not self._missed:
+            self._missed = True
+            self.monitor.event("inject_miss", self.time_s, object=self.scene.objects[i].label)
             self.monitor.event("close_empty", self.time_s)
             return
         T_tcp = self.tcp_pose()

@@ -17,6 +17,10 @@ the first joint command, the first plan, or the gripper closing on an object):
              onto it (0.3 m/s), then stays (use --inject-trigger grasp to block a carry)
   nudge      the pick target (the object under the plan's grasp cell) is pushed 4 cm before the
              grasp (use --inject-trigger plan); skipped if the gripper is already closed
+  miss       the first close misses: the fingers close, the object stays where it stands
+
+--no-grasp-signal publishes holding_label "" always, as the real Lite 6 gripper (no grasp sensing):
+the daemon must then judge each grasp from what its camera sees.
 
   python -m pathformer.sim.twin --scene-seed 3 --monitor-out out/monitor.json
   python -m pathformer.sim.twin --inject nudge --inject-trigger plan --inject-delay-s 0.4
@@ -99,6 +103,7 @@ class TwinNode:
         joint_state_t; physics, depth, detections and plans as usual."""
         import lcm
         self.arm_on_bus = arm_on_bus
+        self.grasp_signal = True   # False: holding_label always "" (a gripper that senses no grasp)
         self.sim = sim
         self.cfg = cfg
         self.lock = threading.Lock()
@@ -251,7 +256,8 @@ class TwinNode:
             return
         s = self.sim
         with self.lock:
-            m = messages.joint_state(s.q, s.qd, s.gripper_closed, s.gripper_width_m, s.held_label)
+            m = messages.joint_state(s.q, s.qd, s.gripper_closed, s.gripper_width_m,
+                                     s.held_label if self.grasp_signal else "")
         self.lc.publish(self.cfg.channels.joint_state, m.encode())
         self.published["joint_state"] += 1
 
@@ -472,7 +478,9 @@ def build_parser() -> argparse.ArgumentParser:
     g = ap.add_argument_group("events and monitor")
     g.add_argument("--inject", action="append", choices=INJECTIONS, default=[],
                    help="inject an event (repeatable): slip at grasp, occlusion of the camera, drift of an "
-                        "obstacle into the remaining path, nudge of the pick target (see above)")
+                        "obstacle into the remaining path, nudge of the pick target, miss of the first grasp (see above)")
+    g.add_argument("--no-grasp-signal", action="store_true",
+                   help="publish holding_label \"\" always, as the real Lite 6 gripper (which senses no grasp)")
     g.add_argument("--inject-trigger", choices=TRIGGERS, default=InjectConfig.trigger,
                    help="what --inject-delay-s counts from: the first joint command (default), the first "
                         "plan_t, or the gripper closing on an object")
@@ -564,6 +572,7 @@ def main(argv=None) -> int:
             sim.monitor.write(args.monitor_out, error=str(e), scene=sim.scene.to_dict())
         return 1
     node.oracle_detections = args.oracle_detections
+    node.grasp_signal = not args.no_grasp_signal
     stop.node = node
     node.stop = stop.requested
     t_start = time.monotonic()
