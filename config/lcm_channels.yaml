@@ -19,7 +19,7 @@ channels:
   joint_command: {name: PATHFORMER_JOINT_COMMAND, type: joint_command_t}  # daemon -> robot / twin
   task_request:  {name: PATHFORMER_TASK_REQUEST,  type: task_request_t}   # pathformer_cmd / UI -> daemon
   detections:    {name: PATHFORMER_DETECTIONS,    type: detections_t}     # detector / twin -> daemon
-  perceived:     {name: PATHFORMER_PERCEIVED,     type: detections_t}     # daemon's own perception -> anyone (the arm adapter's gripper)
+  perceived:     {name: PATHFORMER_PERCEIVED,     type: detections_t}     # daemon's own perception -> anyone (operator tools)
   plan:          {name: PATHFORMER_PLAN,          type: plan_t}           # daemon -> anyone (twin, logger, UI)
   status:        {name: PATHFORMER_STATUS,        type: status_t}         # daemon -> anyone
   estop:         {name: PATHFORMER_ESTOP,         type: estop_t}          # anyone -> daemon (and the twin)

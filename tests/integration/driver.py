@@ -10,7 +10,8 @@ Suites:
              malformed messages, unknown objects, unreachable targets, a 1,000 req/s flood (RSS bounded)
   events     a request queued behind a running one; a --preempt request stopping one; the pick
              target nudged 4 cm before the grasp (re-grounding: target_moved); an obstacle sliding
-             into the path of a carry (re-grounding: path_blocked)
+             into the path of a carry (re-grounding: path_blocked); a grasp that misses, with no
+             grasp signal from the twin (judged from perception, grasped again)
 Every suite runs the daemon with the real joint-state watchdog of config/lcm_channels.yaml (100 ms)
 and asserts zero collisions and zero joint-limit / velocity violations in the twin's monitor
 summary. A task refused because the watchdog tripped (stale joint states on a loaded machine) is
@@ -801,13 +802,58 @@ def _events_path_blocked(rig: Rig):
     return checks, fig, _stale(final)
 
 
+def _events_grasp_missed(rig: Rig):
+    """e. The twin's first grasp misses (the fingers close beside the cube, which stays) and it
+    publishes no grasp signal (holding_label always "", as the real Lite 6): the daemon sees the
+    cube still standing after its check lift, opens, grasps again and finishes the task."""
+    checks, fig = [], {}
+
+    def check(name, ok, **info):
+        checks.append({"name": name, "ok": bool(ok), **info})
+
+    oracle = getattr(rig.args, "oracle_detections", False)
+    # The oracle reads holding_label: there the twin keeps its grasp signal.
+    rig.start_twin(scene_json=EVENTS_SCENE, extra=("--inject", "miss", *(() if oracle else ("--no-grasp-signal",))))
+    rig.start_daemon()
+    rig.wait_ready()
+    rc, last, dt = rig.cmd("task", "pick cube > place in container", timeout=120)
+    st = rig.bus.statuses_of(_rid(last[0]))
+    t_again, again = _first(st, lambda m: m.log.startswith("grasp missed (") and m.log.endswith("grasping again"))
+    _, final = _final(st)
+    rig.stop_daemon()
+    daemon_log = Path(rig.daemon_log.name).read_text(errors="replace").splitlines()
+    mon_path = rig.monitors[-1]
+    rig.stop_twin()
+    mon = _monitor(mon_path)
+    events = mon.get("events", [])
+    misses = [e for e in events if e["event"] == "inject_miss"]
+    grasps = [e for e in events if e["event"] == "grasp"]
+    seen = [ln for ln in daemon_log if "grasp_missed" in ln]
+    source = "oracle" if oracle else "perception"
+    cube = next((o["position_m"] for o in mon.get("objects_final", []) if o["label"] == "cube"), None)
+    check("grasp_miss_injected_first", len(misses) == 1 and len(grasps) == 1 and misses[0]["t_s"] < grasps[0]["t_s"],
+          misses=len(misses), grasps=len(grasps))
+    check("grasp_missed_detected_from_" + source, len(seen) == 1 and f'source="{source}"' in seen[0]
+          and (oracle or "still standing" in seen[0]), log=seen[:2])
+    check("grasp_missed_grasps_again", again is not None, log=again and again.log[-160:])
+    check("grasp_missed_task_succeeds", rc == 0, last=last[0][-160:])
+    check("grasp_missed_cube_in_container", cube is not None and _in_container(cube, EVENTS_SCENE), cube_final_m=cube)
+    check("grasp_missed_no_collision", mon.get("collisions", {}).get("count", -1) == 0,
+          collisions=mon.get("collisions", {}).get("count"))
+    fig["grasp_missed"] = {"task_s": round(dt, 2), "replans": _done_replans(last[0]), "source": source,
+                           "grasp_signal": oracle, "cube_final_m": cube}
+    return checks, fig, _stale(final)
+
+
 def suite_events(rig: Rig) -> dict:
     """Queueing, preemption and the two re-grounding events, each scenario on a fresh twin and
     daemon. A scenario in which a request was stopped by the joint-state watchdog (load) is run
     again from the start (a fresh world), at most MAX_RESENDS times; the trips are counted."""
     res: dict = {"checks": [], "figures": {}, "attempts": {}}
     for name, fn in (("queue_preempt", _events_queue_preempt), ("target_moved", _events_target_moved),
-                     ("path_blocked", _events_path_blocked)):
+                     ("path_blocked", _events_path_blocked), ("grasp_missed", _events_grasp_missed)):
+        if rig.args.scenario and name not in rig.args.scenario:
+            continue
         for attempt in range(1 + MAX_RESENDS):
             checks, fig, stale = fn(rig)
             if not stale or attempt == MAX_RESENDS:
@@ -930,6 +976,9 @@ def main() -> int:
     ap.add_argument("--out", required=True)
     ap.add_argument("--oracle-detections", action="store_true",
                     help="the daemon plans from the twin's ground-truth detections instead of its own perception")
+    ap.add_argument("--scenario", action="append", default=[],
+                    help="events: run only this scenario (repeatable: queue_preempt, target_moved, path_blocked, "
+                         "grasp_missed)")
     args = ap.parse_args()
     if os.environ.get("PATHFORMER_IN_NETNS") != "1":
         print("driver.py: run me through netns_run.sh (private network namespace)", file=sys.stderr)

@@ -258,20 +258,22 @@ def test_error_text_comes_from_the_sdk():
     assert describe_warning(11).startswith("controller warning W11")
 
 
-def test_gripper_maps_to_tool_outputs_and_infers_the_held_object():
+def test_gripper_maps_to_tool_outputs_and_never_names_a_held_object():
+    # The Lite 6 gripper senses nothing: gripper_closed is the command written, holding_label is
+    # always "" (the daemon judges the grasp from its camera), whatever is under the TCP.
     g = GripperModel()
-    g.set_detections([("cube", np.array([0.22, -0.2, 0.02])), ("can", np.array([0.3, -0.06, 0.05]))])
     assert g.outputs_for(GRIPPER_OPEN) is None            # already open
     out = g.outputs_for(GRIPPER_CLOSE)
     assert out == (0, 1)
-    g.written(out, np.array([0.221, -0.199, 0.05]))
-    assert g.state() == (True, 0.0, "cube")
+    assert g.state() == (False, 0.08, "")                 # not written yet: still open
+    g.written(out)
+    assert g.state() == (True, 0.0, "")
+    assert g.outputs_for(GRIPPER_CLOSE) is None            # already closed
     out = g.outputs_for(GRIPPER_OPEN)
     assert out == (1, 0)
-    g.written(out, np.array([0.22, 0.3, 0.1]))
-    assert g.state()[0] is False and g.state()[2] == ""
-    g.written((0, 1), np.array([0.0, 0.3, 0.1]))           # nothing under the TCP
-    assert g.state()[2] == ""
+    g.written(out)
+    assert g.state() == (False, 0.08, "")
+    assert not hasattr(g, "set_detections")
 
 
 def test_freshness_and_inflight_timers():

@@ -159,8 +159,7 @@ void Daemon::PerceiveObjects(const DepthMsg& msg) {
     LogLine("info", "objects").kv("frames", tabletop_frames_.load()).kv("segments", static_cast<int>(out.objects.size()))
         .str("labels", labels);
   }
-  // What it perceived goes on the bus (channels.perceived): an arm whose gripper senses no grasp
-  // (the Lite 6's) names what it closed on from these; the operator's tools can show them.
+  // What it perceived goes on the bus (channels.perceived), for the operator's tools.
   std::vector<uint8_t> bytes;
   if (EncodeDetections(dets, msg.utime, &bytes).ok()) bus_.Publish(cfg_.channels.perceived, bytes);
   std::lock_guard<std::mutex> lock(m_);

@@ -58,7 +58,7 @@ from .lcm_edge import (LcmEdge, STATE_ERROR, STATE_EXECUTING, STATE_IDLE, STATE_
                        STATE_STOPPED_STALE_STATE)
 from .xarm_errors import describe_error, describe_warning
 from .xarm_freshness import Freshness, InFlight
-from .xarm_gripper import GRIPPER_CLOSE, OUTPUTS, GripperModel, STOP_OUTPUTS
+from .xarm_gripper import GripperModel, STOP_OUTPUTS
 from .xarm_guards import Command, CommandGuard, Rejected, make_verifiers
 
 LITE6_AXES, LITE6_TYPE = 6, 9
@@ -98,7 +98,7 @@ class XarmAdapter:
         self.fresh = Freshness(lcm_cfg.watchdog.joint_state_timeout_ms * 1e-3)
         self.inflight = InFlight(self.acfg.servo_block_ms * 1e-3)
         self.cmd_timeout_s = lcm_cfg.watchdog.command_timeout_ms * 1e-3
-        self.edge = LcmEdge(lcm_cfg, self._on_command_bytes, self._on_estop, self.gripper.set_detections, url=lcm_url,
+        self.edge = LcmEdge(lcm_cfg, self._on_command_bytes, self._on_estop, None, url=lcm_url,
                             verify_clear=verify_clear, estop_rt_priority=self.acfg.estop_rt_priority)
         self.arm = None                 # main connection (servo thread only)
         self.stop_arm = None            # stop connection (stop thread only)
@@ -486,10 +486,7 @@ class XarmAdapter:
             if any(codes):
                 self._latch("gripper_failed", STATE_ERROR, f"tool outputs {out} returned {codes}")
                 return
-            T, _, _ = robot_mod.forward_kinematics(self.chain, self.q_meas[None])
-            self.gripper.written(out, T[0, :3, 3])
-            if out == OUTPUTS[GRIPPER_CLOSE] and not self.gripper.state()[2]:
-                print(f"{LOG_PREFIX}gripper closed on nothing: {self.gripper.nearest_miss(T[0, :3, 3])}", flush=True)
+            self.gripper.written(out)
             self.counters["gripper_writes"] += 1
         t0 = time.monotonic()
         self.inflight.start()
