@@ -272,10 +272,14 @@ class Rig:
         suffix = "" if self.daemon_runs == 1 else f"_{self.daemon_runs}"
         self.daemon_log = open(self.out / f"{self.name}_daemon{suffix}.log", "w")
         oracle = ["--oracle-detections"] if getattr(self.args, "oracle_detections", False) else []
+        self.daemon_started = time.monotonic()
         self.daemon = subprocess.Popen([str(Path(self.args.bin_dir) / "pathformer_rt"), "--omega", str(self.omega), *oracle],
                                        env=self.env, stdout=self.daemon_log, stderr=subprocess.STDOUT)
 
-    def wait_ready(self, timeout=60.0, since=0.0):
+    def wait_ready(self, timeout=60.0, since=None):
+        # Ready means this daemon: a status of one stopped earlier (a scenario run again after a
+        # watchdog trip) does not count, or the task goes out before anyone listens.
+        since = getattr(self, "daemon_started", 0.0) if since is None else since
         r = self.bus.wait_status(lambda m: m.state == 0, timeout, since)
         if r is None:
             raise SystemExit(f"daemon not ready within {timeout} s (see {self.daemon_log.name})")
@@ -842,7 +846,8 @@ def _events_grasp_missed(rig: Rig):
           collisions=mon.get("collisions", {}).get("count"))
     fig["grasp_missed"] = {"task_s": round(dt, 2), "replans": _done_replans(last[0]), "source": source,
                            "grasp_signal": oracle, "cube_final_m": cube}
-    return checks, fig, _stale(final)
+    # The miss happens once per twin: a watchdog trip runs the scenario again from the start.
+    return checks, fig, _stale(final) or (last[0] if "stale" in last[0] else "")
 
 
 def suite_events(rig: Rig) -> dict:

@@ -251,10 +251,12 @@ void Daemon::HandleRequest(const TaskMsg& task) {
       if (missed) {
         LogLine("warn", "grasp_missed").kv("request", id).str("source", grasp_ ? "perception" : "oracle")
             .str("why", grasp_why).kv("regrasps", regrasps);
-        if (regrasps >= cfg_.daemon.max_regrasps) return fail("grasp missed: " + grasp_why);
-        ++regrasps;
+        // Nothing is held either way: the gripper opens (a closed gripper could not take the
+        // next grasp).
         if (!(s = Gripper(1, false, id)).ok()) return fail(s.message());
         GripperOpened();
+        if (regrasps >= cfg_.daemon.max_regrasps) return fail("grasp missed: " + grasp_why);
+        ++regrasps;
         PublishStatus(id, Result::kPending, "", "grasp missed (" + grasp_why + "): grasping again");
         if (!(s = reground_task("grasp_missed")).ok()) return fail(s.message());
         continue;
