@@ -41,8 +41,7 @@ execution:
   max_replans: 6             # per task; an obstacle sliding onto the path can block each re-plan while it moves
   detection_move_cells: 1.0  # target_moved: the target is seen this many lattice cells from where it was grounded
   blocked_wait_s: 3.0        # a blocked path with no way around: hold and re-plan on newer maps this long
-  grasp_check_lift_m: 0.04   # after closing, lift this far and let the camera judge the grasp (own perception)
-  max_regrasps: 1            # a grasp the camera saw miss is tried again this often, then the task fails
+  max_regrasps: 1            # a grasp seen to miss (the object left at its spot) is tried again this often
 
 safety:
   resume_after_states: 3         # fresh joint states that end stopped_stale_state

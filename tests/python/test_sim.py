@@ -285,6 +285,26 @@ def test_inject_slip_shifts_the_grasped_object():
     assert any(e["event"] == "inject_slip" for e in sim.monitor.events)
 
 
+def test_inject_miss_leaves_the_object_standing_once():
+    cube = SceneObject("cube", "box", (0.25, 0.1), (0.045, 0.045, 0.045))
+    sim = TwinSim(one_object_scene(cube), TwinConfig(noise=False, inject=InjectConfig(events=("miss",))))
+    sim.settle(0.3)
+    rest = sim.object_pose(0)[:3, 3].copy()
+    move_to(sim, ik([0.25, 0.1, 0.05]))
+    sim.command(sim.q_target, gripper=GRIPPER_CLOSE)
+    # The fingers closed, nothing held, no grasp to report; the lift leaves the cube where it was.
+    assert sim.gripper_closed and sim.held == -1 and sim.held_label == ""
+    move_to(sim, ik([0.25, 0.1, 0.12]))
+    np.testing.assert_allclose(sim.object_pose(0)[:3, 3], rest, atol=2e-3)
+    # Once: the next close on it holds.
+    sim.command(sim.q_target, gripper=GRIPPER_OPEN)
+    move_to(sim, ik([0.25, 0.1, 0.05]))
+    sim.command(sim.q_target, gripper=GRIPPER_CLOSE)
+    assert sim.held == 0
+    kinds = [e["event"] for e in sim.monitor.events]
+    assert kinds == ["inject_miss", "close_empty", "grasp"]
+
+
 def test_inject_occlusion_hides_the_target_for_a_while():
     cube = SceneObject("cube", "box", (0.25, 0.1), (0.045, 0.045, 0.045))
     inject = InjectConfig(events=("occlusion",), delay_s=0.2, duration_s=0.4)

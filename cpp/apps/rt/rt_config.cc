@@ -238,9 +238,6 @@ Status LoadDaemonConfigYaml(const std::string& path, DaemonConfig* c) {
     PF_TRY(Read(n, "blocked_wait_s", &kx, &c->blocked_wait_s, path));
     if (!(c->blocked_wait_s >= 0.0 && c->blocked_wait_s <= 60.0))
       return InvalidArgument(path + " execution: blocked_wait_s must be in [0, 60]");
-    PF_TRY(Read(n, "grasp_check_lift_m", &kx, &c->grasp_check_lift_m, path));
-    if (!(c->grasp_check_lift_m >= 0.03 && c->grasp_check_lift_m <= 0.10))
-      return InvalidArgument(path + " execution: grasp_check_lift_m must be in [0.03, 0.10] (the grasp monitor needs 3 cm)");
     PF_TRY(Read(n, "max_regrasps", &kx, &c->max_regrasps, path));
     if (!(c->max_regrasps >= 0 && c->max_regrasps <= 5))
       return InvalidArgument(path + " execution: max_regrasps must be in [0, 5]");
@@ -348,7 +345,6 @@ std::string DumpConfig(const RtConfig& cfg) {
     << YAML::Key << "max_replans" << YAML::Value << d.max_replans
     << YAML::Key << "detection_move_cells" << YAML::Value << d.detection_move_cells
     << YAML::Key << "blocked_wait_s" << YAML::Value << d.blocked_wait_s
-    << YAML::Key << "grasp_check_lift_m" << YAML::Value << d.grasp_check_lift_m
     << YAML::Key << "max_regrasps" << YAML::Value << d.max_regrasps << YAML::EndMap;
   e << YAML::Key << "safety" << YAML::Value << YAML::BeginMap
     << YAML::Key << "resume_after_states" << YAML::Value << d.resume_after_states

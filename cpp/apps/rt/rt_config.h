@@ -104,13 +104,9 @@ struct DaemonConfig {
   // an obstacle that passes (a hand, an occluder) does not end the task.
   double blocked_wait_s = 3.0;
   // The grasp's outcome (pathformer/perception/grasp_monitor.h) with the daemon's own perception:
-  // after closing, the TCP rises grasp_check_lift_m straight up and waits for the camera's verdict
-  // (held: on; missed: the gripper opens and the pick is grounded again, at most max_regrasps
-  // times, then the request fails; unknown: on, the carry watched for a drop), then goes back
-  // down to the grasp cell where the carry was planned from. 4 cm: > the monitor's 3 cm minimum
-  // lift, inside the 2-3 lattice cells of clearance the approach came down through. With
-  // oracle_detections the twin's holding_label decides, without the check lift.
-  double grasp_check_lift_m = 0.04;
+  // a grasp the camera saw miss (the object still at its spot as the carry lifts) stops the carry;
+  // the gripper opens and the pick is grounded again, at most max_regrasps times, then the request
+  // fails. With oracle_detections the twin's holding_label decides, at the close.
   int max_regrasps = 1;
   // Safety.
   int resume_after_states = 3;        // fresh joint states needed to leave stopped_stale_state

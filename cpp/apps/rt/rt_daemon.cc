@@ -157,12 +157,9 @@ Status Daemon::Init(const RtConfig& config) {
     pc.tracker.min_confidence = TaskBuilderConfig().min_confidence;
     if (!(s = TabletopPerception::ValidateConfig(pc)).ok()) return s;
     tabletop_ = std::make_unique<TabletopPerception>(pc);
-    // The grasp's outcome from the same tracks (grasp_monitor.h defaults; the check lift must
-    // reach its minimum lift).
+    // The grasp's outcome from the same tracks (grasp_monitor.h defaults).
     GraspMonitor::Config gc;
     if (!(s = GraspMonitor::ValidateConfig(gc)).ok()) return s;
-    if (!(d.grasp_check_lift_m >= gc.min_lift_m))
-      return InvalidArgument("execution.grasp_check_lift_m is below the grasp monitor's minimum lift");
     grasp_ = std::make_unique<GraspMonitor>(gc);
   }
   // The URDF's links: the self filter's (a real camera sees the arm: its points at the measured

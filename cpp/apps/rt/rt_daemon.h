@@ -133,11 +133,14 @@ class Daemon {
                        const Eigen::Vector2d* target_xy_m, uint64_t map_version, bool* interrupted,
                        std::string* why);
   Status Gripper(int command, bool want_closed, int64_t request_id);
-  // After the gripper closed (the TCP back at the grasp cell): did it take the object? With the
-  // daemon's perception the GraspMonitor decides (the check lift, grasp_check_lift_m up, then back
-  // down); with oracle_detections the twin's holding_label. *held_label: what it holds ("" when
-  // *missed); *why: the evidence, for the log and the error. Error: the arm could not move.
-  Status JudgeGrasp(int64_t request_id, std::string* held_label, bool* missed, std::string* why);
+  // Did the grasp take the object? With oracle_detections the twin's holding_label (at once);
+  // with the daemon's perception the GraspMonitor's verdict so far, after holding the arm still
+  // up to wait_s while it is pending (0: no wait; the carry itself lifts the object, and a
+  // verdict that comes during it interrupts the stream: GraspMissed). *held_label: what it holds
+  // ("" when *missed); *why: the evidence. Error: a dropped object (grasp lost), or an abort.
+  Status JudgeGrasp(int64_t request_id, double wait_s, std::string* held_label, bool* missed, std::string* why);
+  // With the daemon's perception: the camera saw the grasp miss (*why: the evidence).
+  bool GraspMissed(std::string* why) const;
   // The gripper just closed (the TCP where it closed): the monitor takes the object under the TCP
   // from the newest perceived frame (target_label names it when the vote has no label yet).
   void GraspClosed(int64_t request_id, const std::string& target_label);

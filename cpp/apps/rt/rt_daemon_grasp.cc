@@ -6,6 +6,7 @@
 
 #include "log.h"
 #include "pathformer/kinematics/robot_model.h"
+#include "pathformer/perception/grasp_monitor.h"
 #include "rt_daemon.h"
 
 namespace pathformer::rt {
@@ -25,7 +26,7 @@ void Daemon::GraspClosed(int64_t request_id, const std::string& target_label) {
       .kv("track", grasp_->object().track_id).str("status", s.ok() ? "ok" : s.message());
 }
 
-Status Daemon::JudgeGrasp(int64_t request_id, std::string* held_label, bool* missed, std::string* why) {
+Status Daemon::JudgeGrasp(int64_t request_id, double wait_s, std::string* held_label, bool* missed, std::string* why) {
   if (!grasp_) {
     // The oracle: what the twin's physics says it holds.
     JointStateMsg now;
@@ -35,15 +36,11 @@ Status Daemon::JudgeGrasp(int64_t request_id, std::string* held_label, bool* mis
     *why = *missed ? "the gripper holds nothing" : "the twin's holding_label: " + *held_label;
     return Status::Ok();
   }
-  // The check lift: straight up, where a held object must follow and a missed one stays.
-  const double lift_m = cfg_.daemon.grasp_check_lift_m;
-  Status s = MoveVertical(lift_m, request_id);
-  if (!s.ok()) return Status(s.code(), "grasp check lift: " + s.message());
-  // Wait for the verdict: the monitor's own timeout (in frame time) gives kUnknown; the wall
-  // clock bound covers a camera that stopped sending frames at all.
+  // Perception: the verdict so far; with wait_s, held still until the camera decides (the
+  // monitor's own timeout, in frame time, gives kUnknown; the wall clock bound covers a camera
+  // that stopped sending frames).
   const auto give_up = std::chrono::steady_clock::now() +
-                       std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                           std::chrono::duration<double>(GraspMonitor::Config().decide_timeout_s + 1.5));
+                       std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(wait_s));
   GraspVerdict v = GraspVerdict::kPending;
   for (;;) {
     {
@@ -52,27 +49,32 @@ Status Daemon::JudgeGrasp(int64_t request_id, std::string* held_label, bool* mis
       *why = grasp_->why();
       *held_label = grasp_label_;
     }
-    if (v != GraspVerdict::kPending || std::chrono::steady_clock::now() > give_up) break;
-    if (!(s = Settle(0.25)).ok()) return s;  // hold the lifted pose (a no-op once settled)
+    if (v != GraspVerdict::kPending || std::chrono::steady_clock::now() >= give_up) break;
+    const Status s = Settle(0.25);  // hold the pose (a no-op once settled)
+    if (!s.ok()) return s;
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
-  *missed = v == GraspVerdict::kMissed || v == GraspVerdict::kLost;
-  if (v == GraspVerdict::kPending) *why = "no perceived frame decided it in time";
-  LogLine(*missed ? "warn" : "info", "grasp_check").kv("request", request_id).str("verdict", GraspVerdictName(v))
-      .str("object", *held_label).str("why", *why);
-  if (*missed) {
-    held_label->clear();
-    return Status::Ok();  // the caller opens the gripper here, above the object, and grasps again
+  *missed = v == GraspVerdict::kMissed;
+  if (v == GraspVerdict::kLost) return FailedPrecondition("grasp lost: " + *held_label + " " + *why);
+  if (wait_s > 0.0) {
+    LogLine(*missed ? "warn" : "info", "grasp_check").kv("request", request_id).str("verdict", GraspVerdictName(v))
+        .str("object", *held_label).str("why", *why);
+    if (!*missed && v != GraspVerdict::kHeld) {
+      // The rule when the camera cannot tell: no evidence of a miss (a miss leaves the object in
+      // view at its spot), so the object counts as held.
+      LogLine("warn", "grasp_unverified").kv("request", request_id).str("object", *held_label);
+    }
   }
-  if (v != GraspVerdict::kHeld) {
-    // The rule when the camera cannot tell: no evidence of a miss (a miss leaves the object in
-    // view at its spot), so the carry goes on as held, watched for a drop.
-    LogLine("warn", "grasp_unverified").kv("request", request_id).str("object", *held_label);
-  }
-  // Back down to the grasp cell: the carry was planned from there.
-  s = MoveVertical(-lift_m, request_id);
-  if (!s.ok()) return Status(s.code(), "grasp check lift: " + s.message());
+  if (*missed) held_label->clear();
   return Status::Ok();
+}
+
+bool Daemon::GraspMissed(std::string* why) const {
+  if (!grasp_) return false;
+  std::lock_guard<std::mutex> lock(grasp_m_);
+  if (grasp_->verdict() != GraspVerdict::kMissed) return false;
+  *why = grasp_->why();
+  return true;
 }
 
 std::string Daemon::HeldLabel() const {

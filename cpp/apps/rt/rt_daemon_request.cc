@@ -199,7 +199,23 @@ void Daemon::HandleRequest(const TaskMsg& task) {
     if (tries > 0) LogLine("info", "blocked_wait").kv("request", id).kv("tries", tries).kv("ok", st->ok());
     return Status::Ok();
   };
+  // A grasp that took nothing (the oracle's holding_label, or the camera's verdict at the close,
+  // during the carry or before the release): the gripper opens (a closed gripper could not take
+  // the next grasp) and the pick is grounded again from here, max_regrasps times. Error: the
+  // request fails with it.
   int regrasps = 0;
+  auto regrasp = [&](const std::string& why) -> Status {
+    LogLine("warn", "grasp_missed").kv("request", id).str("source", grasp_ ? "perception" : "oracle")
+        .str("why", why).kv("regrasps", regrasps);
+    Status st = Gripper(1, false, id);
+    if (!st.ok()) return st;
+    GripperOpened();
+    carrying.reset();
+    if (regrasps >= cfg_.daemon.max_regrasps) return FailedPrecondition("grasp missed: " + why);
+    ++regrasps;
+    PublishStatus(id, Result::kPending, "", "grasp missed (" + why + "): grasping again");
+    return reground_task("grasp_missed");
+  };
   while (!segs.empty()) {
     const MotionSegment seg = segs.front();
     bool interrupted = false;
@@ -209,6 +225,12 @@ void Daemon::HandleRequest(const TaskMsg& task) {
     if (interrupted) {
       if (why == "target_moved") {
         if (!(s = reground_task(why)).ok()) return fail(s.message());
+        continue;
+      }
+      if (why == "grasp_missed") {
+        std::string evidence;
+        GraspMissed(&evidence);
+        if (!(s = regrasp(evidence)).ok()) return fail(s.message());
         continue;
       }
       s = replan(why, done_waypoint + 1, req);
@@ -243,22 +265,14 @@ void Daemon::HandleRequest(const TaskMsg& task) {
       if (!s.ok()) return fail(s.message());
       GraspClosed(id, req.target_label);
       if (!(s = MoveVertical(-dz, id)).ok()) return fail("final approach: " + s.message());
-      // Did it hold? The camera's verdict (or the oracle's holding_label); a miss opens the
-      // gripper and grasps again from a freshly grounded task, max_regrasps times.
+      // Did it hold? The oracle's holding_label says so now; the camera only once the carry
+      // has lifted the object (or found nothing under the TCP at the close): its verdict stops
+      // the carry (StreamSegment), and the release waits for it.
       std::string held_label, grasp_why;
       bool missed = false;
-      if (!(s = JudgeGrasp(id, &held_label, &missed, &grasp_why)).ok()) return fail(s.message());
+      if (!(s = JudgeGrasp(id, 0.0, &held_label, &missed, &grasp_why)).ok()) return fail(s.message());
       if (missed) {
-        LogLine("warn", "grasp_missed").kv("request", id).str("source", grasp_ ? "perception" : "oracle")
-            .str("why", grasp_why).kv("regrasps", regrasps);
-        // Nothing is held either way: the gripper opens (a closed gripper could not take the
-        // next grasp).
-        if (!(s = Gripper(1, false, id)).ok()) return fail(s.message());
-        GripperOpened();
-        if (regrasps >= cfg_.daemon.max_regrasps) return fail("grasp missed: " + grasp_why);
-        ++regrasps;
-        PublishStatus(id, Result::kPending, "", "grasp missed (" + grasp_why + "): grasping again");
-        if (!(s = reground_task("grasp_missed")).ok()) return fail(s.message());
+        if (!(s = regrasp(grasp_why)).ok()) return fail(s.message());
         continue;
       }
       if (req.payload.present()) {
@@ -334,6 +348,16 @@ void Daemon::HandleRequest(const TaskMsg& task) {
       }
     } else if (seg.action == "release") {
       if (!(s = Settle(1.0)).ok()) return fail(s.message());
+      // Before letting go: the camera's verdict, if the carry did not bring one (held, or
+      // unknown after its wait: the rule in grasp_monitor.h).
+      std::string held_label, grasp_why;
+      bool missed = false;
+      const double wait_s = GraspMonitor::Config().decide_timeout_s + 1.0;
+      if (!(s = JudgeGrasp(id, wait_s, &held_label, &missed, &grasp_why)).ok()) return fail(s.message());
+      if (missed && grasp_) {
+        if (!(s = regrasp(grasp_why)).ok()) return fail(s.message());
+        continue;
+      }
       s = Gripper(1, false, id);
       if (!s.ok()) return fail(s.message());
       GripperOpened();

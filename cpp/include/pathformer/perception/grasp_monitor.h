@@ -75,7 +75,8 @@ class GraspMonitor {
     double capture_below_m = 0.06;
     double capture_above_m = 0.02;  // a top above the TCP by more is not under the fingers
     // The lift that makes a miss visible: 3 cm is > 2 x the depth noise at 1 m (a few mm) plus
-    // the tracker's still_m, and below the 4 cm check lift the daemon makes.
+    // the tracker's still_m; more than the daemon's back-off after the close (<= 25 mm), so the
+    // verdict comes from the carry's rise.
     double min_lift_m = 0.03;
     // With the gripper: the object hangs below the fingers; a slip moves it up to 3 cm sideways
     // and 1 cm down, a box's centre may lie 4 cm off the TCP on a long side.
