@@ -832,7 +832,7 @@ def _events_grasp_missed(rig: Rig):
     events = mon.get("events", [])
     misses = [e for e in events if e["event"] == "inject_miss"]
     grasps = [e for e in events if e["event"] == "grasp"]
-    seen = [ln for ln in daemon_log if "grasp_missed" in ln]
+    seen = [ln for ln in daemon_log if "event=grasp_missed" in ln]
     source = "oracle" if oracle else "perception"
     cube = next((o["position_m"] for o in mon.get("objects_final", []) if o["label"] == "cube"), None)
     check("grasp_miss_injected_first", len(misses) == 1 and len(grasps) == 1 and misses[0]["t_s"] < grasps[0]["t_s"],
