@@ -11,7 +11,8 @@ Suites:
   events     a request queued behind a running one; a --preempt request stopping one; the pick
              target nudged 4 cm before the grasp (re-grounding: target_moved); an obstacle sliding
              into the path of a carry (re-grounding: path_blocked); a grasp that misses, with no
-             grasp signal from the twin (judged from perception, grasped again)
+             grasp signal from the twin (judged from perception, grasped again); the held object
+             dropped mid-carry (seen fallen, picked up again where it fell)
 Every suite runs the daemon with the real joint-state watchdog of config/lcm_channels.yaml (100 ms)
 and asserts zero collisions and zero joint-limit / velocity violations in the twin's monitor
 summary. A task refused because the watchdog tripped (stale joint states on a loaded machine) is
@@ -850,13 +851,57 @@ def _events_grasp_missed(rig: Rig):
     return checks, fig, _stale(final) or (last[0] if "stale" in last[0] else "")
 
 
+def _events_grasp_dropped(rig: Rig):
+    """f. The cube falls out of the closed gripper 1 s after the grasp, with no grasp signal from
+    the twin: the daemon sees it away from the gripper, stops the carry, opens, picks it up again
+    where it fell and finishes the task."""
+    checks, fig = [], {}
+
+    def check(name, ok, **info):
+        checks.append({"name": name, "ok": bool(ok), **info})
+
+    oracle = getattr(rig.args, "oracle_detections", False)
+    rig.start_twin(scene_json=EVENTS_SCENE, extra=("--inject", "drop", "--inject-trigger", "grasp", "--inject-delay-s",
+                                                   "1.0", *(() if oracle else ("--no-grasp-signal",))))
+    rig.start_daemon()
+    rig.wait_ready()
+    rc, last, dt = rig.cmd("task", "pick cube > place in container", timeout=120)
+    st = rig.bus.statuses_of(_rid(last[0]))
+    _, again = _first(st, lambda m: m.log.startswith("grasp lost (") and m.log.endswith("grasping again"))
+    _, final = _final(st)
+    rig.stop_daemon()
+    daemon_log = Path(rig.daemon_log.name).read_text(errors="replace").splitlines()
+    mon_path = rig.monitors[-1]
+    rig.stop_twin()
+    mon = _monitor(mon_path)
+    events = mon.get("events", [])
+    drops = [e for e in events if e["event"] == "inject_drop"]
+    grasps = [e for e in events if e["event"] == "grasp"]
+    lost = [ln for ln in daemon_log if "event=grasp_lost" in ln]
+    cube = next((o["position_m"] for o in mon.get("objects_final", []) if o["label"] == "cube"), None)
+    check("grasp_drop_injected" if oracle else "grasp_drop_injected_then_grasped_again",
+          len(drops) == 1 and len(grasps) == (1 if oracle else 2), drops=drops[:1], grasps=len(grasps))
+    if oracle:   # the oracle's holding_label is checked at the close only: the drop goes unseen
+        check("grasp_dropped_oracle_unseen", not lost, log=lost[:1])
+    else:
+        check("grasp_lost_seen_by_the_camera", bool(lost) and again is not None, log=lost[:1],
+              status=again and again.log[-200:])
+        check("grasp_lost_task_succeeds", rc == 0, last=last[0][-160:])
+        check("grasp_lost_cube_in_container", cube is not None and _in_container(cube, EVENTS_SCENE), cube_final_m=cube)
+    check("grasp_lost_no_collision", mon.get("collisions", {}).get("count", -1) == 0,
+          collisions=mon.get("collisions", {}).get("count"))
+    fig["grasp_dropped"] = {"task_s": round(dt, 2), "replans": _done_replans(last[0]), "cube_final_m": cube}
+    return checks, fig, _stale(final) or (last[0] if "stale" in last[0] else "")
+
+
 def suite_events(rig: Rig) -> dict:
     """Queueing, preemption and the two re-grounding events, each scenario on a fresh twin and
     daemon. A scenario in which a request was stopped by the joint-state watchdog (load) is run
     again from the start (a fresh world), at most MAX_RESENDS times; the trips are counted."""
     res: dict = {"checks": [], "figures": {}, "attempts": {}}
     for name, fn in (("queue_preempt", _events_queue_preempt), ("target_moved", _events_target_moved),
-                     ("path_blocked", _events_path_blocked), ("grasp_missed", _events_grasp_missed)):
+                     ("path_blocked", _events_path_blocked), ("grasp_missed", _events_grasp_missed),
+                     ("grasp_dropped", _events_grasp_dropped)):
         if rig.args.scenario and name not in rig.args.scenario:
             continue
         for attempt in range(1 + MAX_RESENDS):

@@ -305,6 +305,24 @@ def test_inject_miss_leaves_the_object_standing_once():
     assert kinds == ["inject_miss", "close_empty", "grasp"]
 
 
+def test_inject_drop_lets_the_held_object_fall_mid_carry():
+    cube = SceneObject("cube", "box", (0.25, 0.1), (0.045, 0.045, 0.045))
+    inject = InjectConfig(events=("drop",), trigger="grasp", delay_s=0.3)
+    sim = TwinSim(one_object_scene(cube), TwinConfig(noise=False, inject=inject))
+    sim.settle(0.3)
+    move_to(sim, ik([0.25, 0.1, 0.05]))
+    sim.command(sim.q_target, gripper=GRIPPER_CLOSE)
+    assert sim.held == 0
+    move_to(sim, ik([0.25, 0.0, 0.15]))      # the carry; the drop comes during it
+    sim.step(int(1.0 / sim.cfg.timestep_s))
+    # Fell out of the still closed gripper onto the table, off the TCP.
+    assert sim.gripper_closed and sim.held == -1 and sim.held_label == ""
+    p = sim.object_pose(0)[:3, 3]
+    assert p[2] == pytest.approx(0.0225, abs=5e-3)
+    assert np.linalg.norm(p - sim.tcp_pose()[:3, 3]) > 0.08
+    assert [e["event"] for e in sim.monitor.events] == ["grasp", "inject_drop"]
+
+
 def test_inject_occlusion_hides_the_target_for_a_while():
     cube = SceneObject("cube", "box", (0.25, 0.1), (0.045, 0.045, 0.045))
     inject = InjectConfig(events=("occlusion",), delay_s=0.2, duration_s=0.4)

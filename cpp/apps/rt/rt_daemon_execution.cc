@@ -189,15 +189,19 @@ Status Daemon::StreamSegment(const MotionSegment& seg, int64_t request_id, const
     if (!(s = CheckTracking()).ok()) return s;
     // A held object the camera saw fall: the carry stops where it is (nothing is left to carry;
     // the arm does not sweep on with a dropped object's task).
-    // A grasp the camera saw miss (the object still at its spot as the carry rises): a planned
-    // segment stops early and the caller grasps again (a plain move, which has no re-plan, ends).
+    // A grasp the camera saw miss (the object still at its spot as the carry rises) or lose (the
+    // object fell): a planned segment stops early and the caller grasps again; a plain move, which
+    // has no re-plan, ends with the error.
     if (n % check_every == 0) {
-      std::string lost;
-      if (GraspLost(&lost)) {
-        LogLine("warn", "grasp_lost").kv("request", request_id).str("why", lost);
-        return FailedPrecondition("grasp lost: " + lost);
+      std::string evidence;
+      if (GraspLost(&evidence)) {
+        LogLine("warn", "grasp_lost").kv("request", request_id).str("why", evidence);
+        if (!has_cells) return FailedPrecondition("grasp lost: " + evidence);
+        *interrupted = true;
+        *why = "grasp_lost";
+        return Status::Ok();
       }
-      if (has_cells && GraspMissed(&lost)) {
+      if (has_cells && GraspMissed(&evidence)) {
         *interrupted = true;
         *why = "grasp_missed";
         return Status::Ok();

@@ -200,21 +200,25 @@ void Daemon::HandleRequest(const TaskMsg& task) {
     return Status::Ok();
   };
   // A grasp that took nothing (the oracle's holding_label, or the camera's verdict at the close,
-  // during the carry or before the release): the gripper opens (a closed gripper could not take
-  // the next grasp) and the pick is grounded again from here, max_regrasps times. Error: the
-  // request fails with it.
+  // during the carry or before the release) or lost its object (seen fallen during the carry):
+  // the gripper opens (a closed gripper could not take the next grasp) and the pick is grounded
+  // again from here, where the object is now seen, max_regrasps times in all. Error: the request
+  // fails with it ("grasp missed: ..." / "grasp lost: ...").
   int regrasps = 0;
-  auto regrasp = [&](const std::string& why) -> Status {
-    LogLine("warn", "grasp_missed").kv("request", id).str("source", grasp_ ? "perception" : "oracle")
-        .str("why", why).kv("regrasps", regrasps);
+  auto regrasp = [&](bool lost, const std::string& why) -> Status {
+    const std::string what = lost ? "grasp lost" : "grasp missed";
+    if (!lost) {
+      LogLine("warn", "grasp_missed").kv("request", id).str("source", grasp_ ? "perception" : "oracle")
+          .str("why", why).kv("regrasps", regrasps);
+    }
     Status st = Gripper(1, false, id);
     if (!st.ok()) return st;
     GripperOpened();
     carrying.reset();
-    if (regrasps >= cfg_.daemon.max_regrasps) return FailedPrecondition("grasp missed: " + why);
+    if (regrasps >= cfg_.daemon.max_regrasps) return FailedPrecondition(what + ": " + why);
     ++regrasps;
-    PublishStatus(id, Result::kPending, "", "grasp missed (" + why + "): grasping again");
-    return reground_task("grasp_missed");
+    PublishStatus(id, Result::kPending, "", what + " (" + why + "): grasping again");
+    return reground_task(lost ? "grasp_lost" : "grasp_missed");
   };
   while (!segs.empty()) {
     const MotionSegment seg = segs.front();
@@ -227,10 +231,11 @@ void Daemon::HandleRequest(const TaskMsg& task) {
         if (!(s = reground_task(why)).ok()) return fail(s.message());
         continue;
       }
-      if (why == "grasp_missed") {
+      if (why == "grasp_missed" || why == "grasp_lost") {
         std::string evidence;
-        GraspMissed(&evidence);
-        if (!(s = regrasp(evidence)).ok()) return fail(s.message());
+        if (why == "grasp_lost") GraspLost(&evidence);
+        else GraspMissed(&evidence);
+        if (!(s = regrasp(why == "grasp_lost", evidence)).ok()) return fail(s.message());
         continue;
       }
       s = replan(why, done_waypoint + 1, req);
@@ -272,7 +277,7 @@ void Daemon::HandleRequest(const TaskMsg& task) {
       bool missed = false;
       if (!(s = JudgeGrasp(id, 0.0, &held_label, &missed, &grasp_why)).ok()) return fail(s.message());
       if (missed) {
-        if (!(s = regrasp(grasp_why)).ok()) return fail(s.message());
+        if (!(s = regrasp(false, grasp_why)).ok()) return fail(s.message());
         continue;
       }
       if (req.payload.present()) {
@@ -355,7 +360,7 @@ void Daemon::HandleRequest(const TaskMsg& task) {
       const double wait_s = GraspMonitor::Config().decide_timeout_s + 1.0;
       if (!(s = JudgeGrasp(id, wait_s, &held_label, &missed, &grasp_why)).ok()) return fail(s.message());
       if (missed && grasp_) {
-        if (!(s = regrasp(grasp_why)).ok()) return fail(s.message());
+        if (!(s = regrasp(false, grasp_why)).ok()) return fail(s.message());
         continue;
       }
       s = Gripper(1, false, id);

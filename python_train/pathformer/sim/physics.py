@@ -25,7 +25,7 @@ from .mjcf import MjcfConfig, arm_joint_names, build_mjcf, object_body_name
 from .monitor import Monitor, MonitorConfig
 
 GRIPPER_HOLD, GRIPPER_OPEN, GRIPPER_CLOSE = 0, 1, 2
-INJECTIONS = ("slip", "occlusion", "drift", "nudge", "miss")
+INJECTIONS = ("slip", "occlusion", "drift", "nudge", "miss", "drop")
 TRIGGERS = ("command", "plan", "grasp")
 DRIFTER_LABEL = "bottle"
 PARKED_M = (1.0, 1.0, -5.0)        # where the drifter waits, far below the table (unseen, no contacts)
@@ -37,7 +37,8 @@ class InjectConfig:
     "command" the first accepted joint command, "plan" the first plan_t, "grasp" the gripper
     closing on an object. slip happens at the first grasp whatever the trigger; miss at the first
     close: the fingers close beside the object, which stays where it stands (a grasp that did not
-    hold, as a real gripper gives it: nothing held, no signal)."""
+    hold, as a real gripper gives it: nothing held, no signal); drop: the held object falls out of
+    the still closed gripper delay_s after the trigger (use trigger "grasp": mid-carry)."""
     events: tuple[str, ...] = ()
     trigger: str = "command"
     delay_s: float = 0.5
@@ -161,6 +162,7 @@ class TwinSim:
         self._nudged = False
         self._slipped = False
         self._missed = False
+        self._dropped = False
         self._occluding = False
         self.set_joint_positions(self.q)
 
@@ -363,6 +365,16 @@ class TwinSim:
                 pos[:2] += delta * (step / dist)
         if "nudge" in ev and self._injection_active() and not self._nudged:
             self._nudge()
+        if "drop" in ev and self._injection_active() and not self._dropped and self.held >= 0:
+            # The fingers stay closed; the object falls from where it is (physics takes it back).
+            self._dropped = True
+            i = self.held
+            for g in self._obj_geoms[i]:
+                self.model.geom_contype[g] = 1
+            self.data.qvel[self._obj_dadr[i]:self._obj_dadr[i] + 6] = 0
+            self.held = -1
+            self.monitor.event("inject_drop", self.time_s, object=self.scene.objects[i].label,
+                               position_m=self.object_pose(i)[:3, 3].round(4).tolist())
 
     def _occlusion_target(self) -> np.ndarray:
         for i, o in enumerate(self.scene.objects):
@@ -495,7 +507,7 @@ class TwinSim:
             # Undo the integrator's effect on the kinematic parts (the arm is gravity-compensated but
             # feels contacts; the carried object feels gravity).
             self.data.qpos[self._qadr] = self.q
-            if T_held is not None:
+            if T_held is not None and self.held >= 0:   # (a drop injection may have let it go)
                 self._set_free_pose(self.held, T_held)
             self.monitor.check_contacts(self.data, self.time_s, self._obj_body[self.held] if self.held >= 0 else -1)
         mujoco.mj_kinematics(self.model, self.data)

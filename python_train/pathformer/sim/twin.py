@@ -18,6 +18,7 @@ the first joint command, the first plan, or the gripper closing on an object):
   nudge      the pick target (the object under the plan's grasp cell) is pushed 4 cm before the
              grasp (use --inject-trigger plan); skipped if the gripper is already closed
   miss       the first close misses: the fingers close, the object stays where it stands
+  drop       the held object falls out of the closed gripper (use --inject-trigger grasp: mid-carry)
 
 --no-grasp-signal publishes holding_label "" always, as the real Lite 6 gripper (no grasp sensing):
 the daemon must then judge each grasp from what its camera sees.
@@ -478,7 +479,7 @@ def build_parser() -> argparse.ArgumentParser:
     g = ap.add_argument_group("events and monitor")
     g.add_argument("--inject", action="append", choices=INJECTIONS, default=[],
                    help="inject an event (repeatable): slip at grasp, occlusion of the camera, drift of an "
-                        "obstacle into the remaining path, nudge of the pick target, miss of the first grasp (see above)")
+                        "obstacle into the remaining path, nudge of the pick target, miss of the first grasp, drop of the held object (see above)")
     g.add_argument("--no-grasp-signal", action="store_true",
                    help="publish holding_label \"\" always, as the real Lite 6 gripper (which senses no grasp)")
     g.add_argument("--inject-trigger", choices=TRIGGERS, default=InjectConfig.trigger,
