@@ -867,7 +867,9 @@ def _events_grasp_dropped(rig: Rig):
     rig.wait_ready()
     rc, last, dt = rig.cmd("task", "pick cube > place in container", timeout=120)
     st = rig.bus.statuses_of(_rid(last[0]))
-    _, again = _first(st, lambda m: m.log.startswith("grasp lost (") and m.log.endswith("grasping again"))
+    # Fallen after the camera confirmed the grasp: lost; before (a loaded machine perceives late),
+    # it stands at its spot again: missed. Either way the camera must catch it and pick again.
+    _, again = _first(st, lambda m: m.log.startswith(("grasp lost (", "grasp missed (")) and m.log.endswith("grasping again"))
     _, final = _final(st)
     rig.stop_daemon()
     daemon_log = Path(rig.daemon_log.name).read_text(errors="replace").splitlines()
@@ -877,7 +879,7 @@ def _events_grasp_dropped(rig: Rig):
     events = mon.get("events", [])
     drops = [e for e in events if e["event"] == "inject_drop"]
     grasps = [e for e in events if e["event"] == "grasp"]
-    lost = [ln for ln in daemon_log if "event=grasp_lost" in ln]
+    lost = [ln for ln in daemon_log if "event=grasp_lost" in ln or ("event=grasp_missed" in ln and "perception" in ln)]
     cube = next((o["position_m"] for o in mon.get("objects_final", []) if o["label"] == "cube"), None)
     check("grasp_drop_injected" if oracle else "grasp_drop_injected_then_grasped_again",
           len(drops) == 1 and len(grasps) == (1 if oracle else 2), drops=drops[:1], grasps=len(grasps))
@@ -890,7 +892,8 @@ def _events_grasp_dropped(rig: Rig):
         check("grasp_lost_cube_in_container", cube is not None and _in_container(cube, EVENTS_SCENE), cube_final_m=cube)
     check("grasp_lost_no_collision", mon.get("collisions", {}).get("count", -1) == 0,
           collisions=mon.get("collisions", {}).get("count"))
-    fig["grasp_dropped"] = {"task_s": round(dt, 2), "replans": _done_replans(last[0]), "cube_final_m": cube}
+    fig["grasp_dropped"] = {"task_s": round(dt, 2), "replans": _done_replans(last[0]), "cube_final_m": cube,
+                            "seen_as": again and again.log.split(" (")[0]}
     return checks, fig, _stale(final) or (last[0] if "stale" in last[0] else "")
 
 
