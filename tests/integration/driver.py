@@ -853,8 +853,8 @@ def _events_grasp_missed(rig: Rig):
 
 def _events_grasp_dropped(rig: Rig):
     """f. The cube falls out of the closed gripper 1 s after the grasp, with no grasp signal from
-    the twin: the daemon sees it away from the gripper, stops the carry, opens, picks it up again
-    where it fell and finishes the task."""
+    the twin: the daemon sees it away from the gripper (or back at its spot, if it fell before the
+    camera confirmed the grasp), stops the carry, opens, picks it up again and finishes the task."""
     checks, fig = [], {}
 
     def check(name, ok, **info):
