@@ -106,6 +106,11 @@ struct DaemonConfig {
   // something next to the tool) holds still and tries again on newer maps for up to this long:
   // an obstacle that passes (a hand, an occluder) does not end the task.
   double blocked_wait_s = 3.0;
+  // The grasp's outcome (pathformer/perception/grasp_monitor.h) with the daemon's own perception:
+  // a grasp the camera saw miss (the object still at its spot as the carry lifts) stops the carry;
+  // the gripper opens and the pick is grounded again, at most max_regrasps times, then the request
+  // fails. With oracle_detections the twin's holding_label decides, at the close.
+  int max_regrasps = 1;
   // Safety.
   int resume_after_states = 3;        // fresh joint states needed to leave stopped_stale_state
   double joint_limit_tolerance_rad = 1e-6;
