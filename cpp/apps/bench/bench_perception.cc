@@ -316,12 +316,12 @@ int RunPerceptionBench(int argc, char** argv) {
           }
           for (const FrameObject& o : out.objects) {
             const auto& g = o.geometry;
-            std::fprintf(stderr, "  seen %-10s %-9s (%6.3f %6.3f %5.3f) size (%5.3f %5.3f %5.3f) conf %.2f colour %s corners %.2f hull %.2f low %.2f\n",
+            std::fprintf(stderr, "  seen %-10s %-9s (%6.3f %6.3f %5.3f) size (%5.3f %5.3f %5.3f) conf %.2f colour %s corners %.2f hull %.2f low %.2f open %x\n",
                          o.label.class_index >= 0 ? cat.classes[o.label.class_index].label.c_str() : "unknown",
                          ObjectShapeName(g.shape), g.centre_base_m.x(), g.centre_base_m.y(), g.centre_base_m.z(),
                          g.size_m.x(), g.size_m.y(), g.size_m.z(), o.label.confidence,
                          o.label.color.index >= 0 ? cat.colors[o.label.color.index].name.c_str() : "-", g.corner_fill,
-                         g.hull_fill, g.low_inside_fraction);
+                         g.hull_fill, g.low_inside_fraction, static_cast<unsigned>(g.open_sides));
           }
         }
         if (r == 0) {

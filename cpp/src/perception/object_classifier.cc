@@ -32,12 +32,18 @@ double ObjectClassifier::Score(const ObjectGeometry& g, int ci, int color_index)
     s *= box_like ? config_.box_container_mismatch : config_.shape_mismatch;
   }
   const Ranges& r = ranges_[ci];
-  for (int k = 0; k < 3; ++k) {
+  if (!PlausiblePart(g, ci)) return 0.0;
+  // An open extent (cut off by an occluder) is a lower bound: only exceeding the range costs.
+  const bool open[3] = {g.long_open(), g.short_open(), false};
+  auto fit = [&](int k, int range) {
     const double v = g.size_m[k];
-    const double d = v < r.lo[k] ? r.lo[k] - v : (v > r.hi[k] ? v - r.hi[k] : 0.0);
+    const double d = v < r.lo[range] ? (open[k] ? 0.0 : r.lo[range] - v) : (v > r.hi[range] ? v - r.hi[range] : 0.0);
     const double tol = config_.size_tol_m + config_.size_tol_fraction * v;
-    s *= std::exp(-0.5 * (d / tol) * (d / tol));
-  }
+    return std::exp(-0.5 * (d / tol) * (d / tol));
+  };
+  double foot = fit(0, 0) * fit(1, 1);
+  if (g.open_sides != 0) foot = std::max(foot, fit(0, 1) * fit(1, 0));  // a long side cut below the short one
+  s *= foot * fit(2, 2);
   if (color_index >= 0) {
     const auto& p = palette_idx_[ci];
     if (std::find(p.begin(), p.end(), color_index) == p.end()) s *= config_.off_palette;
@@ -45,11 +51,22 @@ double ObjectClassifier::Score(const ObjectGeometry& g, int ci, int color_index)
   return s;
 }
 
+bool ObjectClassifier::PlausiblePart(const ObjectGeometry& g, int ci) const {
+  if (g.open_sides == 0) return true;
+  // A sliver is a part of almost anything: a class is only a candidate when the seen footprint
+  // is a fair share of the class's least one.
+  const Ranges& r = ranges_[ci];
+  return g.size_m.x() * g.size_m.y() >= config_.min_open_area_fraction * r.lo[0] * r.lo[1];
+}
+
 double ObjectClassifier::ShapeFactor(const ObjectGeometry& g, ObjectShape cls) const {
   // Box or disc from the hull's fill of its rectangle (a smooth step between the two clusters),
   // so a clear box is never taken for a cup because the cup's size range is narrower.
   const double p_box = 1.0 / (1.0 + std::exp(-(g.hull_fill - config_.hull_box_mid) / config_.hull_box_width));
-  const double floor = config_.shape_floor;
+  // A box seen in part may be cut along any line and look round; a disc cut anywhere never fills
+  // its rectangle like a box (a half disc pi/4, a thin cap 2/3), so only the box class is spared.
+  const double floor = g.open_sides != 0 && cls == ObjectShape::kBox ? std::max(config_.shape_floor, config_.open_shape_floor)
+                                                                      : config_.shape_floor;
   if (g.shape == ObjectShape::kContainer || cls == ObjectShape::kContainer) {
     if (g.shape == cls) return 1.0;
     const bool box_like = cls == ObjectShape::kBox || g.shape == ObjectShape::kBox;
@@ -63,15 +80,28 @@ double ObjectClassifier::Likelihood(const ObjectGeometry& g, int ci, int color_i
   const ObjectClass& c = catalogue_.classes[ci];
   double s = ShapeFactor(g, c.shape);
   const Ranges& r = ranges_[ci];
-  for (int k = 0; k < 3; ++k) {
+  if (!PlausiblePart(g, ci)) return 1e-300;
+  const bool open[3] = {g.long_open(), g.short_open(), false};
+  // The density of measuring extent k given that the class's extent `range` is uniform on
+  // [lo, hi]. Closed: measured with Gaussian error, (Phi((hi - v) / sigma) - Phi((lo - v) / sigma)) / (hi - lo).
+  // Open: either seen whole after all (weight open_whole_weight) or cut at a uniform fraction of
+  // the true extent x (density 1 / x for v <= x), which integrates to ln(hi / max(v, lo)) / (hi - lo).
+  auto density = [&](int k, int range) {
     const double v = g.size_m[k];
     const double sigma = config_.sigma_m[k] + config_.sigma_fraction * v;
-    // P(measure v | true extent uniform on [lo, hi]) = (Phi((hi - v) / sigma) - Phi((lo - v) / sigma)) / (hi - lo).
-    const double width = std::max(r.hi[k] - r.lo[k], 1e-4);
-    const double p = 0.5 * (std::erf((r.hi[k] - v) / (sigma * std::sqrt(2.0))) -
-                            std::erf((r.lo[k] - v) / (sigma * std::sqrt(2.0))));
-    s *= std::max(p, 1e-300) / width;
-  }
+    const double lo = r.lo[range], hi = r.hi[range];
+    const double width = std::max(hi - lo, 1e-4);
+    const double whole = 0.5 * (std::erf((hi - v) / (sigma * std::sqrt(2.0))) - std::erf((lo - v) / (sigma * std::sqrt(2.0)))) / width;
+    if (!open[k]) return std::max(whole, 1e-300);
+    const double cut = v < hi ? std::log(hi / std::max(v, lo)) / width : 0.0;
+    const double w = config_.open_whole_weight;
+    return std::max(w * whole + (1.0 - w) * cut, 1e-300);
+  };
+  double foot = density(0, 0) * density(1, 1);
+  // With a side open the footprint's orientation against the class is unknown: a long side cut
+  // below the short one swaps them. Both assignments, equally likely.
+  if (g.open_sides != 0) foot = 0.5 * (foot + density(0, 1) * density(1, 0));
+  s *= foot * density(2, 2);
   if (color_index >= 0) {
     const auto& p = palette_idx_[ci];
     if (std::find(p.begin(), p.end(), color_index) == p.end()) s *= config_.off_palette;

@@ -1,5 +1,6 @@
 #include "pathformer/perception/tabletop_perception.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <string>
@@ -20,7 +21,13 @@ TabletopPerception::TabletopPerception(const Config& config, const ObjectCatalog
       grid_(config.grid),
       fitter_(config.fit),
       classifier_(catalogue, config.classifier),
-      tracker_(static_cast<int>(catalogue.classes.size()), static_cast<int>(catalogue.colors.size()), config.tracker) {}
+      occluded_(config.occlusion),
+      tracker_(static_cast<int>(catalogue.classes.size()), static_cast<int>(catalogue.colors.size()), config.tracker) {
+  for (const ObjectClass& c : catalogue_.classes) {
+    max_footprint_m_ = std::max({max_footprint_m_, c.size_max_m[0], c.size_max_m[1]});
+  }
+  max_footprint_m_ += 0.02;  // measurement error
+}
 
 Status TabletopPerception::ValidateConfig(const Config& c) {
   if (c.stride < 1 || c.stride > 16) return InvalidArgument("perception: stride must be in [1, 16]");
@@ -150,11 +157,56 @@ Status TabletopPerception::Process(const RgbdView& f, PerceptionFrame* out) {
   // 4. Geometry, label and colour per segment.
   t1 = std::chrono::steady_clock::now();
   const std::vector<GridCell>& cells = grid_.cells();
-  for (const GridSegment& seg : segments_) {
+  DepthImageView image;
+  image.width = f.width;
+  image.height = f.height;
+  image.fx = f.fx;
+  image.fy = f.fy;
+  image.cx = f.cx;
+  image.cy = f.cy;
+  image.T_camera_base = f.T_base_camera.inverse();
+  image.depth_m = f.depth_m;
+  pieces_.clear();
+  for (int si = 0; si < static_cast<int>(segments_.size()); ++si) {
+    const GridSegment& seg = segments_[si];
     if (seg.touches_border) continue;  // may be cut off: its box would be wrong
+    Piece piece;
+    piece.segment = si;
+    if (!fitter_.Fit(cells.data() + seg.first_cell, seg.num_cells, grid_.cell_m(), pl, &piece.geometry).ok()) continue;
+    if (config_.partial_views) piece.geometry.open_sides = occluded_.OpenSides(image, pl, piece.geometry);
+    piece.root = static_cast<int>(pieces_.size());
+    pieces_.push_back(piece);
+  }
+  // Pieces of one object that something in front splits (open sides facing a hidden gap) are
+  // fitted as one, if the whole is no larger than the catalogue's largest object.
+  const int np = static_cast<int>(pieces_.size());
+  for (int i = 0; config_.partial_views && i < np; ++i) {
+    for (int j = i + 1; j < np; ++j) {
+      Piece& a = pieces_[i];
+      Piece& b = pieces_[j];
+      if (a.root != i || b.root != j) continue;  // one merge per piece: pairs, not chains
+      if (!occluded_.SameObjectBehind(image, pl, a.geometry, b.geometry)) continue;
+      const GridSegment& sa = segments_[a.segment];
+      const GridSegment& sb = segments_[b.segment];
+      merged_cells_.assign(cells.begin() + sa.first_cell, cells.begin() + sa.first_cell + sa.num_cells);
+      merged_cells_.insert(merged_cells_.end(), cells.begin() + sb.first_cell, cells.begin() + sb.first_cell + sb.num_cells);
+      ObjectGeometry g;
+      if (!fitter_.Fit(merged_cells_.data(), static_cast<int>(merged_cells_.size()), grid_.cell_m(), pl, &g).ok()) continue;
+      if (g.size_m.x() > max_footprint_m_) continue;
+      g.open_sides = occluded_.OpenSides(image, pl, g);
+      a.geometry = g;
+      b.root = i;
+      break;  // a's cells are now two segments': it takes no third
+    }
+  }
+  for (const Piece& piece : pieces_) {
+    if (piece.root != static_cast<int>(&piece - pieces_.data())) continue;  // merged into another
     FrameObject o;
-    if (!fitter_.Fit(cells.data() + seg.first_cell, seg.num_cells, grid_.cell_m(), pl, &o.geometry).ok()) continue;
+    o.geometry = piece.geometry;
     o.label = classifier_.Classify(o.geometry);
+    if (o.geometry.open_sides != 0 && o.label.class_index >= 0) {
+      OccludedExtent::Complete(catalogue_.classes[o.label.class_index], &o.geometry);
+    }
     out->objects.push_back(o);
   }
   out->timings.fit_ms = MsSince(t1);

@@ -8,7 +8,8 @@
 // a container) and a colour factor (off the class's palette). The confidence is that posterior times the square root of the class's
 // tolerant size fit (Score: 1 inside the ranges, a Gaussian fall-off with size_tol_m +
 // size_tol_fraction * extent outside), so an object between two classes, or unlike all (a merged
-// blob), comes out unsure. A best Score below min_score is "unknown".
+// blob), comes out unsure. A best Score below min_score is "unknown". A footprint extent across an
+// open side (seen in part: occluded_extent.h) is a lower bound, in both likelihood and Score.
 #pragma once
 
 #include <string>
@@ -43,6 +44,13 @@ class ObjectClassifier {
     // Box or cylinder in the posterior: P(box) is a logistic step in ObjectGeometry::hull_fill
     // (rendered frames: cylinders 0.79-0.86, boxes 0.94-1.0), never below shape_floor.
     double hull_box_mid = 0.895, hull_box_width = 0.02, shape_floor = 0.02;
+    // An extent across an open side (ObjectGeometry::open_sides: something in front may have cut
+    // it) is whole after all with this weight, else a lower bound on the class's extent.
+    double open_whole_weight = 0.5;
+    // and the class is a candidate only when the seen footprint covers at least this share of
+    // the class's least footprint (a sliver by a container's wall is no book).
+    double min_open_area_fraction = 0.25;
+    double open_shape_floor = 0.2;  // the box class's shape_floor for such a footprint (a cut box can look round)
   };
 
   explicit ObjectClassifier(const ObjectCatalogue& catalogue) : ObjectClassifier(catalogue, Config{}) {}
@@ -58,6 +66,7 @@ class ObjectClassifier {
 
  private:
   double ShapeFactor(const ObjectGeometry& g, ObjectShape class_shape) const;
+  bool PlausiblePart(const ObjectGeometry& g, int class_index) const;
   const ObjectCatalogue& catalogue_;
   Config config_;
   ColorNamer namer_;

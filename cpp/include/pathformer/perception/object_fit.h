@@ -11,6 +11,7 @@
 // cylinders report yaw 0 and (diameter, diameter, height).
 #pragma once
 
+#include <cstdint>
 #include <vector>
 
 #include <Eigen/Core>
@@ -33,6 +34,13 @@ struct ObjectGeometry {
   double low_inside_fraction = 0.0;  // cells below half height (a container's floor)
   float mean_rgb[3] = {0, 0, 0};  // mean colour of the upper cells' points; all 0 without colour
   bool has_color = false;
+  // Footprint sides that something in front (or the image's edge) may have cut off
+  // (occluded_extent.h): the extent across an open side is a lower bound. Sides: the long axis
+  // (along yaw) at +x / -x of the object, the short axis at +y / -y.
+  static constexpr std::uint8_t kOpenLongPlus = 1, kOpenLongMinus = 2, kOpenShortPlus = 4, kOpenShortMinus = 8;
+  std::uint8_t open_sides = 0;
+  bool long_open() const { return (open_sides & (kOpenLongPlus | kOpenLongMinus)) != 0; }
+  bool short_open() const { return (open_sides & (kOpenShortPlus | kOpenShortMinus)) != 0; }
 };
 
 class ObjectFitter {

@@ -20,6 +20,7 @@
 #include "pathformer/perception/object_classifier.h"
 #include "pathformer/perception/object_fit.h"
 #include "pathformer/perception/object_tracker.h"
+#include "pathformer/perception/occluded_extent.h"
 #include "pathformer/perception/robot_self_filter.h"
 #include "pathformer/perception/table_plane.h"
 
@@ -68,6 +69,11 @@ class TabletopPerception {
     // Link grid cells across the empty cells that sparse sampling leaves (far surfaces, a 320x240
     // camera), from the camera's pose and focal length (HeightGridSegmenter::SetSampling).
     bool sparse_linking = true;
+    // Objects seen in part: the footprint sides that something in front may have cut
+    // (occluded_extent.h) make those extents lower bounds for the label, and a labelled object
+    // is grown to its class's least size under the hidden part.
+    bool partial_views = true;
+    OccludedExtent::Config occlusion;
   };
 
   explicit TabletopPerception(const ObjectCatalogue& catalogue = ObjectCatalogue::Default())
@@ -93,10 +99,18 @@ class TabletopPerception {
   HeightGridSegmenter grid_;
   ObjectFitter fitter_;
   ObjectClassifier classifier_;
+  OccludedExtent occluded_;
   ObjectTracker tracker_;
   std::vector<Eigen::Vector3f> points_;
   std::vector<std::int32_t> pixel_;   // pixel index of each point
   std::vector<GridSegment> segments_;
+  struct Piece {  // a fitted segment; root: the piece it was merged into (itself if none)
+    ObjectGeometry geometry;
+    int segment = 0, root = 0;
+  };
+  std::vector<Piece> pieces_;
+  std::vector<GridCell> merged_cells_;
+  double max_footprint_m_ = 0.0;  // the catalogue's largest footprint side, plus error
 };
 
 }  // namespace pathformer
