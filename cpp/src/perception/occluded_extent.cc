@@ -128,6 +128,7 @@ void OccludedExtent::Complete(const ObjectClass& cls, ObjectGeometry* g) {
   const double vl = g->size_m.x(), vs = g->size_m.y();
   const bool ol = g->long_open(), os = g->short_open();
   constexpr double kTol = 0.01;
+  if (!Fits(g->size_m.z(), false, cls.size_min_m[2], cls.size_max_m[2], kTol)) return;  // the top is not cut
   // Which class side each measured axis is: as sorted, unless only the swap fits (a long side
   // cut shorter than the short one).
   double target_l, target_s;

@@ -1,7 +1,7 @@
 """The trials' own scenes as rendered RGB-D frames with truth, for measuring perception offline.
 
     python -m pathformer.trials.frames --suite d2|d3 --seed S --trials N --out DIR
-                                       [--frames-per-trial K] [--camera-sees-robot]
+                                       [--frames-per-trial K] [--camera-sees-robot] [--only I,J]
 
 Each trial of `pathformer trials --suite ... --seed S --trials N` (for d2 its pick trials only:
 reach does not name objects) is set up as that trial's twin is: the same scene, noise and palette
@@ -13,6 +13,7 @@ in order), "target" (index of the object the instruction picks), "destination" (
 or anchor it places into or beside, -1 for none), "instruction" and "q" (the arm's joint
 positions, radians, joint1..joint6: for the robot self-filter when --camera-sees-robot).
 Level names: "d2-pick", "d3-medium", "d3-heavy". No daemon and no bus are involved.
+--only I,J (d3): those trial indices alone, as `pathformer trials --only` runs them.
 """
 from __future__ import annotations
 
@@ -73,12 +74,24 @@ def main(argv=None) -> int:
     ap.add_argument("--trials", type=int, default=5, help="as pathformer trials --trials")
     ap.add_argument("--frames-per-trial", type=int, default=6)
     ap.add_argument("--camera-sees-robot", action="store_true", help="the arm in view (no ideal self-filter)")
+    ap.add_argument("--only", default=None, help="d3: these trial indices alone (e.g. 3,9)")
     ap.add_argument("--out", required=True)
     a = ap.parse_args(argv)
     if a.trials < 1 or a.frames_per_trial < 1:
         print("trials.frames: --trials and --frames-per-trial must be >= 1", file=sys.stderr)
         return 2
-    ts = plan.trials(a.suite, a.trials, a.seed)
+    if a.only is not None:
+        try:
+            only = plan.parse_only(a.only)
+        except ValueError as e:
+            print(f"trials.frames: {e}", file=sys.stderr)
+            return 2
+        if a.suite != "d3":
+            print("trials.frames: --only takes d3 trial indices", file=sys.stderr)
+            return 2
+        ts = [plan.d3_trial(a.seed, i) for i in only]
+    else:
+        ts = plan.trials(a.suite, a.trials, a.seed)
     if a.suite == "d2":
         ts = [t for t in ts if t["task"] == "pick"]
     out = Path(a.out)

@@ -112,5 +112,47 @@ TEST(ColorNamer, NamesEveryCatalogueColourUnderShading) {
   }
 }
 
+// The strips a trial's camera sees of objects partly behind others (bench perception --verbose on
+// the D3 trials' frames): cut extents are lower bounds once the fit marks the side open.
+TEST(ObjectClassifier, AnOpenExtentIsALowerBoundButASliverIsNoBook) {
+  const ObjectCatalogue& cat = ObjectCatalogue::Default();
+  ObjectClassifier clf(cat);
+  auto seen = [](double l, double w, double h, double hull) {
+    ObjectGeometry g;
+    g.shape = ObjectShape::kBox;
+    g.size_m = Eigen::Vector3d(l, w, h);
+    g.hull_fill = hull;
+    return g;
+  };
+  struct Case {
+    ObjectGeometry g;
+    std::uint8_t open;
+    const char* label;
+  };
+  const Case cases[] = {
+      {seen(0.163, 0.039, 0.014, 0.77), ObjectGeometry::kOpenShortPlus, "smartphone"},  // half hidden across
+      {seen(0.075, 0.070, 0.013, 0.85), ObjectGeometry::kOpenShortMinus, "smartphone"},  // half hidden along
+      {seen(0.064, 0.039, 0.113, 0.76), ObjectGeometry::kOpenShortPlus, "can"},          // a crescent of a can
+      {seen(0.076, 0.050, 0.086, 0.77), ObjectGeometry::kOpenShortPlus, "cup"},
+  };
+  for (const Case& c : cases) {
+    const ObjectLabel whole = clf.Classify(c.g);
+    EXPECT_TRUE(whole.class_index < 0 || whole.confidence < 0.5) << c.label << ": as if seen whole, it fits no class";
+    ObjectGeometry g = c.g;
+    g.open_sides = c.open;
+    const ObjectLabel part = clf.Classify(g);
+    ASSERT_GE(part.class_index, 0) << c.label;
+    EXPECT_EQ(cat.classes[part.class_index].label, c.label);
+    EXPECT_GE(part.confidence, 0.5) << c.label << ": above the planner's floor";
+  }
+  // A 44 x 17 mm sliver by a container's wall is 21 mm high like a book, but no fair share of one:
+  // not a book, and nothing the tracker would report.
+  ObjectGeometry sliver = seen(0.044, 0.017, 0.021, 0.68);
+  sliver.open_sides = ObjectGeometry::kOpenLongPlus | ObjectGeometry::kOpenShortPlus;
+  const ObjectLabel sl = clf.Classify(sliver);
+  EXPECT_TRUE(sl.class_index < 0 || (cat.classes[sl.class_index].label != "book" && sl.confidence < 0.5))
+      << (sl.class_index >= 0 ? cat.classes[sl.class_index].label : "") << " " << sl.confidence;
+}
+
 }  // namespace
 }  // namespace pathformer
