@@ -121,6 +121,7 @@ bool OccludedExtent::SameObjectBehind(const DepthImageView& im, const TablePlane
 
 void OccludedExtent::Complete(const ObjectClass& cls, ObjectGeometry* g) {
   if (g == nullptr || g->open_sides == 0 || cls.shape == ObjectShape::kContainer) return;
+  if (cls.shape == ObjectShape::kBox && g->shape == ObjectShape::kCylinder) return;  // axes unknown
   const double lo_long = std::max(cls.size_min_m[0], cls.size_min_m[1]);
   const double hi_long = std::max(cls.size_max_m[0], cls.size_max_m[1]);
   const double lo_short = std::min(cls.size_min_m[0], cls.size_min_m[1]);
@@ -132,12 +133,16 @@ void OccludedExtent::Complete(const ObjectClass& cls, ObjectGeometry* g) {
   // Which class side each measured axis is: as sorted, unless only the swap fits (a long side
   // cut shorter than the short one).
   double target_l, target_s;
+  const bool straight = Fits(vl, ol, lo_long, hi_long, kTol) && Fits(vs, os, lo_short, hi_short, kTol);
+  const bool swapped = Fits(vl, ol, lo_short, hi_short, kTol) && Fits(vs, os, lo_long, hi_long, kTol);
   if (cls.shape == ObjectShape::kCylinder) {
     target_l = target_s = std::max({vl, vs, lo_long});
-  } else if (Fits(vl, ol, lo_long, hi_long, kTol) && Fits(vs, os, lo_short, hi_short, kTol)) {
+  } else if (straight && swapped && ol && os) {
+    return;  // cut across both axes and either could be the long side: which way it goes is a guess
+  } else if (straight) {
     target_l = lo_long;
     target_s = lo_short;
-  } else if (Fits(vl, ol, lo_short, hi_short, kTol) && Fits(vs, os, lo_long, hi_long, kTol)) {
+  } else if (swapped) {
     target_l = lo_short;
     target_s = lo_long;
   } else {
@@ -184,6 +189,14 @@ void OccludedExtent::Complete(const ObjectClass& cls, ObjectGeometry* g) {
   }
   g->size_m.x() = new_l;
   g->size_m.y() = new_s;
+}
+
+void OccludedExtent::AsBox(ObjectGeometry* g) {
+  if (g == nullptr || g->shape != ObjectShape::kCylinder || !(g->rect_size_m.x() > 0.0)) return;
+  g->shape = ObjectShape::kBox;
+  g->size_m.x() = g->rect_size_m.x();
+  g->size_m.y() = g->rect_size_m.y();
+  g->yaw_rad = g->rect_yaw_rad;
 }
 
 }  // namespace pathformer

@@ -205,7 +205,13 @@ Status TabletopPerception::Process(const RgbdView& f, PerceptionFrame* out) {
     o.geometry = piece.geometry;
     o.label = classifier_.Classify(o.geometry);
     if (o.geometry.open_sides != 0 && o.label.class_index >= 0) {
-      OccludedExtent::Complete(catalogue_.classes[o.label.class_index], &o.geometry);
+      const ObjectClass& c = catalogue_.classes[o.label.class_index];
+      if (c.shape == ObjectShape::kBox && o.geometry.shape == ObjectShape::kCylinder) {
+        // A box's piece that looked round: its rectangle's axes, and the sides open along them.
+        OccludedExtent::AsBox(&o.geometry);
+        o.geometry.open_sides = occluded_.OpenSides(image, pl, o.geometry);
+      }
+      OccludedExtent::Complete(c, &o.geometry);
     }
     out->objects.push_back(o);
   }

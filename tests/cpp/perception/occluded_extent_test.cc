@@ -97,6 +97,26 @@ TEST(OccludedExtent, CompleteGrowsACutObjectToItsClassTowardsTheOpenSide) {
   EXPECT_NEAR(g.size_m.x(), 0.064, 1e-9);
   EXPECT_NEAR(g.size_m.y(), 0.064, 1e-9);
   EXPECT_NEAR(g.centre_base_m.y(), -0.0125, 1e-9);
+  // A phone's near-square piece whose fit looked round has the disc's axes, not the phone's:
+  // not completed as a box until it is one (AsBox: its fitted rectangle).
+  g = Box(-0.26, -0.20, 0.075, 0.075, 0.012);
+  g.shape = ObjectShape::kCylinder;
+  g.rect_size_m = Eigen::Vector2d(0.080, 0.070);
+  g.rect_yaw_rad = 0.3;
+  g.open_sides = ObjectGeometry::kOpenShortMinus;
+  OccludedExtent::Complete(phone, &g);
+  EXPECT_NEAR(g.centre_base_m.y(), -0.20, 1e-9);
+  OccludedExtent::AsBox(&g);
+  EXPECT_EQ(g.shape, ObjectShape::kBox);
+  EXPECT_NEAR(g.size_m.x(), 0.080, 1e-9);
+  EXPECT_NEAR(g.yaw_rad, 0.3, 1e-9);
+  // Cut across both axes, and either could be the phone's long side: which way it goes is a guess.
+  g = Box(-0.26, -0.20, 0.080, 0.070, 0.012);
+  g.open_sides = ObjectGeometry::kOpenLongPlus | ObjectGeometry::kOpenShortMinus;
+  OccludedExtent::Complete(phone, &g);
+  EXPECT_NEAR(g.size_m.x(), 0.080, 1e-9);
+  EXPECT_NEAR(g.centre_base_m.x(), -0.26, 1e-9);
+  EXPECT_NEAR(g.centre_base_m.y(), -0.20, 1e-9);
   // No open side, or a class that does not explain it: as seen.
   g = Box(0.0, 0.0, 0.064, 0.039, 0.113);
   OccludedExtent::Complete(can, &g);

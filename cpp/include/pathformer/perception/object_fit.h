@@ -28,6 +28,10 @@ struct ObjectGeometry {
   Eigen::Vector3d centre_base_m = Eigen::Vector3d::Zero();  // the solid's centre (half height up)
   Eigen::Vector3d size_m = Eigen::Vector3d::Zero();         // (long side, short side, height)
   double yaw_rad = 0.0;
+  // The minimum-area rectangle itself ((long, short) along rect_yaw_rad), kept for a cylinder too,
+  // whose yaw and size above are the disc's: a piece of a box can look round.
+  Eigen::Vector2d rect_size_m = Eigen::Vector2d::Zero();
+  double rect_yaw_rad = 0.0;
   double fill_fraction = 0.0;     // occupied cell area / rectangle area
   double corner_fill = 0.0;       // fraction of the 4 rectangle corners occupied
   double hull_fill = -1.0;        // convex hull area / its minimum-area rectangle (square 1, disc pi/4); -1 unmeasured

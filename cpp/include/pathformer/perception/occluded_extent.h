@@ -71,7 +71,10 @@ class OccludedExtent {
   // the class's long and short side as the measurement fits best) to that least extent, moving
   // the centre towards the open side (not at all when both ends of an axis are open). A cylinder
   // class makes g a cylinder of that diameter. Nothing changes without open sides.
+  // A box class's geometry must be a box (a cylinder fit's axes are the disc's, not the
+  // object's): nothing changes then. AsBox() turns a cylinder fit into its fitted rectangle.
   static void Complete(const ObjectClass& c, ObjectGeometry* g);
+  static void AsBox(ObjectGeometry* g);
 
  private:
   // A probe at the top's height above the plane at base (x, y): -1 no return, 0 seen, 1 hidden
