@@ -131,6 +131,7 @@ Status ObjectFitter::Fit(const GridCell* cells, int n, double cell_m, const Tabl
   } else {
     out->shape = ObjectShape::kBox;
   }
+  out->rect_centre_m = best_c;
   out->rect_size_m = Eigen::Vector2d(best_l, best_w);
   out->rect_yaw_rad = yaw;
   if (out->shape == ObjectShape::kCylinder) {

@@ -97,5 +97,32 @@ TEST(ObjectTracker, FollowsAMovingObjectWithinTheGate) {
   EXPECT_EQ(t.tracks().size(), 2u);
 }
 
+// A phone half hidden (D3 frames): some frames complete its seen part under the hidden half, some
+// cannot tell which way it goes. The seen part inside the track's footprint must not move it (the
+// daemon re-plans on every 2 cm move of its target).
+TEST(ObjectTracker, APartSeenInsideTheTrackLeavesItsPose) {
+  ObjectTracker t(4, 3);
+  std::int64_t utime = 0;
+  auto phone = [](double y, double len, bool open) {
+    FrameObject d = Det(-0.265, y, 1, 0.9);
+    d.geometry.size_m = Eigen::Vector3d(len, 0.075, 0.012);
+    d.geometry.yaw_rad = -1.5707963267948966;  // size_m.x() along base y
+    d.geometry.open_sides = open ? ObjectGeometry::kOpenLongMinus : 0;
+    d.geometry.rect_centre_m = Eigen::Vector2d(-0.265, -0.202);  // what the camera sees of it
+    d.geometry.rect_size_m = Eigen::Vector2d(0.075, 0.070);
+    d.geometry.rect_yaw_rad = 0.0;
+    return d;
+  };
+  for (int k = 0; k < 3; ++k) t.Update({phone(-0.237, 0.140, true)}, utime += 100000, kVisible);
+  ASSERT_EQ(Reported(t), 1);
+  const Eigen::Vector3d pose = t.tracks()[0].geometry.centre_base_m;
+  t.Update({phone(-0.202, 0.070, true)}, utime += 100000, kVisible);  // the part alone, not completed
+  EXPECT_LT((t.tracks()[0].geometry.centre_base_m - pose).norm(), 1e-9);
+  EXPECT_EQ(t.tracks()[0].hits, 4) << "still a sighting";
+  // Seen whole there, or its seen part outside the footprint: the object moved, the pose follows.
+  t.Update({phone(-0.202, 0.070, false)}, utime += 100000, kVisible);
+  EXPECT_NEAR(t.tracks()[0].geometry.centre_base_m.y(), -0.202, 1e-9);
+}
+
 }  // namespace
 }  // namespace pathformer

@@ -28,8 +28,10 @@ struct ObjectGeometry {
   Eigen::Vector3d centre_base_m = Eigen::Vector3d::Zero();  // the solid's centre (half height up)
   Eigen::Vector3d size_m = Eigen::Vector3d::Zero();         // (long side, short side, height)
   double yaw_rad = 0.0;
-  // The minimum-area rectangle itself ((long, short) along rect_yaw_rad), kept for a cylinder too,
-  // whose yaw and size above are the disc's: a piece of a box can look round.
+  // The minimum-area rectangle as seen ((long, short) along rect_yaw_rad, base x-y centre), kept
+  // for a cylinder, whose yaw and size above are the disc's (a piece of a box can look round), and
+  // when a part seen is completed (occluded_extent.h). rect_size_m zero: not from a fit.
+  Eigen::Vector2d rect_centre_m = Eigen::Vector2d::Zero();
   Eigen::Vector2d rect_size_m = Eigen::Vector2d::Zero();
   double rect_yaw_rad = 0.0;
   double fill_fraction = 0.0;     // occupied cell area / rectangle area

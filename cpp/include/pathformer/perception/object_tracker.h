@@ -3,7 +3,8 @@
 // Each frame's detections are matched to tracks greedily by footprint-centre distance (nearest
 // pairs first, within gate_m and a height gate). A matched track takes the detection's pose
 // (centre and size averaged while it stays within still_m, else the new pose; yaw the newest) and casts a vote for its label weighted by the
-// classifier's confidence; the track's label is the vote majority and its confidence the
+// classifier's confidence (a detection seen in part, inside the reported track's footprint, leaves
+// the pose as it is); the track's label is the vote majority and its confidence the
 // majority's share times the mean confidence of those votes. A track is reported only once it is
 // confirmed: seen in at least min_hits frames and in at least min_hit_ratio of the frames since it
 // appeared, with confidence >= min_confidence. An unmatched track whose spot the camera can see
