@@ -73,27 +73,9 @@ void ObjectTracker::Vote(Track* t, const FrameObject& d) {
 
 namespace {
 
-// Whether every corner of detection d's footprint as seen (its fitted rectangle, before any
-// completion) lies inside track footprint t grown by pad_m.
-bool FootprintInside(const ObjectGeometry& d, const ObjectGeometry& t, double pad_m) {
-  const bool fitted = d.rect_size_m.x() > 0.0;
-  const double yaw = fitted ? d.rect_yaw_rad : d.yaw_rad;
-  const Eigen::Vector2d centre = fitted ? d.rect_centre_m : Eigen::Vector2d(d.centre_base_m.head<2>());
-  const Eigen::Vector2d size = fitted ? d.rect_size_m : Eigen::Vector2d(d.size_m.head<2>());
-  const double cd = std::cos(yaw), sd = std::sin(yaw);
-  const double ct = std::cos(t.yaw_rad), st = std::sin(t.yaw_rad);
-  for (int sx = -1; sx <= 1; sx += 2) {
-    for (int sy = -1; sy <= 1; sy += 2) {
-      const double lx = 0.5 * sx * size.x(), ly = 0.5 * sy * size.y();
-      const double px = centre.x() + cd * lx - sd * ly - t.centre_base_m.x();
-      const double py = centre.y() + sd * lx + cd * ly - t.centre_base_m.y();
-      if (std::abs(ct * px + st * py) > 0.5 * t.size_m.x() + pad_m ||
-          std::abs(-st * px + ct * py) > 0.5 * t.size_m.y() + pad_m) {
-        return false;
-      }
-    }
-  }
-  return true;
+// Detection d's footprint centre as seen: its fitted rectangle's, before any completion.
+Eigen::Vector2d SeenCentre(const ObjectGeometry& d) {
+  return d.rect_size_m.x() > 0.0 ? d.rect_centre_m : Eigen::Vector2d(d.centre_base_m.head<2>());
 }
 
 }  // namespace
@@ -109,8 +91,13 @@ void ObjectTracker::Apply(const std::vector<FrameObject>& dets, std::int64_t uti
       // A part seen (open sides) within the footprint the track already has is no sign of motion:
       // the pose stays (the part's own centre and extent depend on what hides the rest, frame by
       // frame). A reported track only: a tentative one has no pose to trust yet.
-      const bool part_inside = g.open_sides != 0 && t.reported() && FootprintInside(g, t.geometry, config_.still_m);
-      if (!part_inside) {
+      const Eigen::Vector2d seen = SeenCentre(g);
+      const bool same_part = g.open_sides != 0 && t.reported() && t.seen_open &&
+                             (seen - t.seen_centre_m).norm() <= config_.part_still_m &&
+                             std::abs(g.size_m.z() - t.geometry.size_m.z()) <= config_.part_still_m;
+      t.seen_centre_m = seen;
+      t.seen_open = g.open_sides != 0;
+      if (!same_part) {
         // Smoothing only while the object stays put (noise); a moving one (carried, pushed) takes
         // the new pose at once so that the gate keeps following it.
         const bool still = (t.geometry.centre_base_m - g.centre_base_m).norm() <= config_.still_m;
@@ -160,6 +147,8 @@ void ObjectTracker::Apply(const std::vector<FrameObject>& dets, std::int64_t uti
     Track t;
     t.id = next_id_++;
     t.geometry = dets[k].geometry;
+    t.seen_centre_m = SeenCentre(t.geometry);
+    t.seen_open = t.geometry.open_sides != 0;
     t.frames = 1;
     t.hits = 1;
     t.first_utime = t.last_seen_utime = utime;

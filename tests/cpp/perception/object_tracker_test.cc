@@ -98,9 +98,9 @@ TEST(ObjectTracker, FollowsAMovingObjectWithinTheGate) {
 }
 
 // A phone half hidden (D3 frames): some frames complete its seen part under the hidden half, some
-// cannot tell which way it goes. The seen part inside the track's footprint must not move it (the
-// daemon re-plans on every 2 cm move of its target).
-TEST(ObjectTracker, APartSeenInsideTheTrackLeavesItsPose) {
+// cannot tell which way it goes. The same part seen again must not move it (the daemon re-plans on
+// every 2 cm move of its target); the part pushed or lifted must.
+TEST(ObjectTracker, TheSamePartSeenAgainLeavesThePose) {
   ObjectTracker t(4, 3);
   std::int64_t utime = 0;
   auto phone = [](double y, double len, bool open) {
@@ -119,9 +119,20 @@ TEST(ObjectTracker, APartSeenInsideTheTrackLeavesItsPose) {
   t.Update({phone(-0.202, 0.070, true)}, utime += 100000, kVisible);  // the part alone, not completed
   EXPECT_LT((t.tracks()[0].geometry.centre_base_m - pose).norm(), 1e-9);
   EXPECT_EQ(t.tracks()[0].hits, 4) << "still a sighting";
-  // Seen whole there, or its seen part outside the footprint: the object moved, the pose follows.
-  t.Update({phone(-0.202, 0.070, false)}, utime += 100000, kVisible);
-  EXPECT_NEAR(t.tracks()[0].geometry.centre_base_m.y(), -0.202, 1e-9);
+  // The part itself pushed 4 cm: the pose follows.
+  FrameObject pushed = phone(-0.277, 0.140, true);
+  pushed.geometry.rect_centre_m.y() -= 0.04;
+  t.Update({pushed}, utime += 100000, kVisible);
+  EXPECT_NEAR(t.tracks()[0].geometry.centre_base_m.y(), -0.277, 1e-9);
+  // Lifted (the top 3 cm higher): the pose follows.
+  FrameObject lifted = pushed;
+  lifted.geometry.size_m.z() += 0.03;
+  lifted.geometry.centre_base_m.z() += 0.03;
+  t.Update({lifted}, utime += 100000, kVisible);
+  EXPECT_NEAR(t.tracks()[0].geometry.centre_base_m.z(), lifted.geometry.centre_base_m.z(), 1e-9);
+  // Seen whole, 2 cm on: the pose follows.
+  t.Update({phone(-0.257, 0.140, false)}, utime += 100000, kVisible);
+  EXPECT_NEAR(t.tracks()[0].geometry.centre_base_m.y(), -0.257, 1e-9);
 }
 
 }  // namespace

@@ -3,8 +3,8 @@
 // Each frame's detections are matched to tracks greedily by footprint-centre distance (nearest
 // pairs first, within gate_m and a height gate). A matched track takes the detection's pose
 // (centre and size averaged while it stays within still_m, else the new pose; yaw the newest) and casts a vote for its label weighted by the
-// classifier's confidence (a detection seen in part, inside the reported track's footprint, leaves
-// the pose as it is); the track's label is the vote majority and its confidence the
+// classifier's confidence (the same part seen again, of an object partly hidden, leaves the pose as
+// it is); the track's label is the vote majority and its confidence the
 // majority's share times the mean confidence of those votes. A track is reported only once it is
 // confirmed: seen in at least min_hits frames and in at least min_hit_ratio of the frames since it
 // appeared, with confidence >= min_confidence. An unmatched track whose spot the camera can see
@@ -48,6 +48,10 @@ struct Track {
   std::vector<double> votes;       // per class: summed confidence
   std::vector<int> vote_counts;    // per class: frames
   std::vector<int> color_votes;    // per colour: frames
+  // The last detection as seen (its fitted rectangle's centre, before completion) and whether it
+  // was seen in part (open sides).
+  Eigen::Vector2d seen_centre_m = Eigen::Vector2d::Zero();
+  bool seen_open = false;
 
   bool reported() const { return state == TrackState::kConfirmed || state == TrackState::kOccluded; }
 };
@@ -59,6 +63,10 @@ class ObjectTracker {
     double height_gate_m = 0.04;    // plus 30 % of the taller height
     double smoothing = 0.5;         // weight of the new detection in the pose average
     double still_m = 0.01;          // moved more than this: no averaging, the new pose
+    // A reported object seen in part again, its seen part within this of the last one's centre
+    // (and its height): the pose stays. The part's completion under the hidden rest can differ
+    // from frame to frame (which side the probes find open); the part itself has not moved.
+    double part_still_m = 0.015;
     int min_hits = 3;
     double min_hit_ratio = 0.6;
     // The planner's floor (TaskBuilderConfig::min_confidence; the daemon sets it from there): a
