@@ -209,6 +209,16 @@ def test_trial_frames_are_the_trials_own_twin():
     assert (depth != depth2).any(), "each frame draws its own depth noise"
 
 
+def test_trial_frames_only_takes_d3_indices(tmp_path, capsys):
+    """trials.frames --only: d3 trial indices; anything else is a clear error and writes nothing."""
+    from pathformer.trials import frames as tf
+    assert tf.main(["--suite", "d2", "--only", "3", "--out", str(tmp_path / "a")]) == 2
+    assert "d3" in capsys.readouterr().err
+    assert tf.main(["--suite", "d3", "--only", "3;9", "--out", str(tmp_path / "b")]) == 2
+    assert "--only" in capsys.readouterr().err
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+
+
 def test_only_picks_trial_indices_and_refuses_anything_else():
     from pathformer.trials.plan import parse_only
     assert parse_only("7") == [7]
