@@ -71,6 +71,15 @@ void ObjectTracker::Vote(Track* t, const FrameObject& d) {
   t->color_index = bc;
 }
 
+namespace {
+
+// Detection d's footprint centre as seen: its fitted rectangle's, before any completion.
+Eigen::Vector2d SeenCentre(const ObjectGeometry& d) {
+  return d.rect_size_m.x() > 0.0 ? d.rect_centre_m : Eigen::Vector2d(d.centre_base_m.head<2>());
+}
+
+}  // namespace
+
 void ObjectTracker::Apply(const std::vector<FrameObject>& dets, std::int64_t utime) {
   const double a = config_.smoothing;
   for (size_t ti = 0; ti < tracks_.size(); ++ti) {
@@ -79,15 +88,26 @@ void ObjectTracker::Apply(const std::vector<FrameObject>& dets, std::int64_t uti
     const int k = track_match_[ti];
     if (k >= 0) {
       const ObjectGeometry& g = dets[k].geometry;
-      // Smoothing only while the object stays put (noise); a moving one (carried, pushed) takes
-      // the new pose at once so that the gate keeps following it.
-      const bool still = (t.geometry.centre_base_m - g.centre_base_m).norm() <= config_.still_m;
-      const Eigen::Vector3d c = still ? Eigen::Vector3d((1 - a) * t.geometry.centre_base_m + a * g.centre_base_m)
-                                      : g.centre_base_m;
-      const Eigen::Vector3d s = still ? Eigen::Vector3d((1 - a) * t.geometry.size_m + a * g.size_m) : g.size_m;
-      t.geometry = g;
-      t.geometry.centre_base_m = c;
-      t.geometry.size_m = s;
+      // A part seen (open sides) within the footprint the track already has is no sign of motion:
+      // the pose stays (the part's own centre and extent depend on what hides the rest, frame by
+      // frame). A reported track only: a tentative one has no pose to trust yet.
+      const Eigen::Vector2d seen = SeenCentre(g);
+      const bool same_part = g.open_sides != 0 && t.reported() && t.seen_open &&
+                             (seen - t.seen_centre_m).norm() <= config_.part_still_m &&
+                             std::abs(g.size_m.z() - t.geometry.size_m.z()) <= config_.part_still_m;
+      t.seen_centre_m = seen;
+      t.seen_open = g.open_sides != 0;
+      if (!same_part) {
+        // Smoothing only while the object stays put (noise); a moving one (carried, pushed) takes
+        // the new pose at once so that the gate keeps following it.
+        const bool still = (t.geometry.centre_base_m - g.centre_base_m).norm() <= config_.still_m;
+        const Eigen::Vector3d c = still ? Eigen::Vector3d((1 - a) * t.geometry.centre_base_m + a * g.centre_base_m)
+                                        : g.centre_base_m;
+        const Eigen::Vector3d s = still ? Eigen::Vector3d((1 - a) * t.geometry.size_m + a * g.size_m) : g.size_m;
+        t.geometry = g;
+        t.geometry.centre_base_m = c;
+        t.geometry.size_m = s;
+      }
       t.hits += 1;
       t.misses = 0;
       t.last_seen_utime = utime;
@@ -127,6 +147,8 @@ void ObjectTracker::Apply(const std::vector<FrameObject>& dets, std::int64_t uti
     Track t;
     t.id = next_id_++;
     t.geometry = dets[k].geometry;
+    t.seen_centre_m = SeenCentre(t.geometry);
+    t.seen_open = t.geometry.open_sides != 0;
     t.frames = 1;
     t.hits = 1;
     t.first_utime = t.last_seen_utime = utime;

@@ -11,6 +11,7 @@
 // cylinders report yaw 0 and (diameter, diameter, height).
 #pragma once
 
+#include <cstdint>
 #include <vector>
 
 #include <Eigen/Core>
@@ -27,12 +28,25 @@ struct ObjectGeometry {
   Eigen::Vector3d centre_base_m = Eigen::Vector3d::Zero();  // the solid's centre (half height up)
   Eigen::Vector3d size_m = Eigen::Vector3d::Zero();         // (long side, short side, height)
   double yaw_rad = 0.0;
+  // The minimum-area rectangle as seen ((long, short) along rect_yaw_rad, base x-y centre), kept
+  // for a cylinder, whose yaw and size above are the disc's (a piece of a box can look round), and
+  // when a part seen is completed (occluded_extent.h). rect_size_m zero: not from a fit.
+  Eigen::Vector2d rect_centre_m = Eigen::Vector2d::Zero();
+  Eigen::Vector2d rect_size_m = Eigen::Vector2d::Zero();
+  double rect_yaw_rad = 0.0;
   double fill_fraction = 0.0;     // occupied cell area / rectangle area
   double corner_fill = 0.0;       // fraction of the 4 rectangle corners occupied
   double hull_fill = -1.0;        // convex hull area / its minimum-area rectangle (square 1, disc pi/4); -1 unmeasured
   double low_inside_fraction = 0.0;  // cells below half height (a container's floor)
   float mean_rgb[3] = {0, 0, 0};  // mean colour of the upper cells' points; all 0 without colour
   bool has_color = false;
+  // Footprint sides that something in front (or the image's edge) may have cut off
+  // (occluded_extent.h): the extent across an open side is a lower bound. Sides: the long axis
+  // (along yaw) at +x / -x of the object, the short axis at +y / -y.
+  static constexpr std::uint8_t kOpenLongPlus = 1, kOpenLongMinus = 2, kOpenShortPlus = 4, kOpenShortMinus = 8;
+  std::uint8_t open_sides = 0;
+  bool long_open() const { return (open_sides & (kOpenLongPlus | kOpenLongMinus)) != 0; }
+  bool short_open() const { return (open_sides & (kOpenShortPlus | kOpenShortMinus)) != 0; }
 };
 
 class ObjectFitter {
