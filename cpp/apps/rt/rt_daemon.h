@@ -109,6 +109,11 @@ class Daemon {
 
   void PerceptionLoop();
   void FilterHeldObject(DepthMsg* msg);
+  // The held object's box around the TCP (metres below / above it), from its last sighting near
+  // the gripper: a held object the camera loses (a book in the arm's shadow) keeps its size, so its
+  // ends do not trail into the map. Perception thread only; cleared when nothing is held.
+  std::string held_box_label_;
+  Eigen::Vector3d held_box_lo_ = Eigen::Vector3d::Zero(), held_box_hi_ = Eigen::Vector3d::Zero();
   void WorkerLoop();
   void SafetyLoop();
 

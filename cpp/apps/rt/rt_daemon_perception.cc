@@ -173,7 +173,10 @@ void Daemon::FilterHeldObject(DepthMsg* msg) {
   JointStateMsg js;
   if (!JointState(&js, nullptr)) return;
   const std::string held_label = HeldLabel();
-  if (held_label.empty()) return;
+  if (held_label.empty()) {
+    held_box_label_.clear();
+    return;
+  }
   Eigen::Isometry3d T;
   if (!model_->Forward(js.q, &T).ok()) return;
   // At least 10 cm around the TCP and 22 cm below it; more for an object that reaches farther (a
@@ -194,6 +197,12 @@ void Daemon::FilterHeldObject(DepthMsg* msg) {
         reach_hi[k] = std::clamp(c[k] + held.size_m[k] / 2 + 0.04, reach_hi[k], 0.25);
       }
       reach_lo[2] = std::clamp(-(c[2] - held.size_m[2] / 2) + 0.04, reach_lo[2], 0.40);
+      held_box_label_ = held_label;
+      held_box_lo_ = reach_lo;
+      held_box_hi_ = reach_hi;
+    } else if (held_box_label_ == held_label) {
+      reach_lo = held_box_lo_;  // not seen this frame: it is still as big as when last seen
+      reach_hi = held_box_hi_;
     }
   }
   const Eigen::Vector3d lo = T.translation() - reach_lo;
