@@ -231,8 +231,11 @@ def test_only_picks_trial_indices_and_refuses_anything_else():
     assert [t["index"] for t in full] == list(range(10))
 
 
-def test_beside_destination_needs_room_for_the_targets_footprint():
+def test_beside_destination_needs_room_for_the_targets_footprint(monkeypatch):
     from pathformer.scenes import Scene, SceneObject
+    from pathformer.trials import arm_clear
+    # The footprint rule alone (the whole arm's is the next test's: beside this cereal box it refuses).
+    monkeypatch.setattr(arm_clear, "arm_fits", lambda *a, **k: True)
     book = SceneObject("book", "box", (-0.35, 0.10), (0.159, 0.236, 0.035))
     # A cereal box whose right side (-y) is free for a TCP column but not for the book: the
     # book's footprint there would reach into the arm's base (the trial that hit link_base).
@@ -282,3 +285,23 @@ def test_d3_targets_leave_room_for_the_whole_arm():
                      for o in t["scene"]["objects"])
         scene = Scene(t["density"], objs)
         assert plan._arm_can_pick(scene, 0, plan._free_mask(scene)), (i, t["instruction"])
+
+
+def test_beside_destination_needs_room_for_the_whole_arm(monkeypatch):
+    from pathformer.scenes import Scene, SceneObject
+    from pathformer.trials import arm_clear, phrasing
+    # Seed 0's trial 86 asked for the cube to the right of a bottle where every tool-down posture
+    # at the release puts the arm into the bottle (the daemon: "no free table spot ... within
+    # reach"). Without the arm check the plan draws it again; with it, that spot is refused.
+    with monkeypatch.context() as m:
+        m.setattr(arm_clear, "arm_fits", lambda *a, **k: True)
+        old = plan.d3_trial(0, 86)
+    assert old["destination"]["kind"] == "relation"
+    objs = [SceneObject(o["label"], o["shape"], tuple(o["centre_m"]), tuple(o["size_m"]))
+            for o in old["scene"]["objects"]]
+    free = plan._free_mask(Scene(old["density"], tuple(objs)))
+    held = plan.scenes_mod.top_cell_z(objs[0]) + 1
+    rel = phrasing.RELATIONS[old["destination"]["relation"]]
+    assert not plan._beside_ok(objs, free, old["destination"]["anchor"], rel, held)
+    new = plan.d3_trial(0, 86)
+    assert new["instruction"] != old["instruction"]

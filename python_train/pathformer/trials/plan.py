@@ -129,7 +129,8 @@ def _beside_ok(objs, free: np.ndarray, k: int, rel_dir, held_cells: int) -> bool
     """Object objs[0] can stand beside objs[k]: its footprint 30-70 mm beyond the anchor's (on the
     named side, or any side for next to / beside), with a free column there from the payload's
     height to its hover, clear of the arm's base by BASE_CLEAR_M and of every other object by
-    1 cm. (A TCP column alone is not a place: a book's footprint there reached into the base.)"""
+    1 cm, where the whole arm fits tool-down. (A TCP column alone is not a place: a book's
+    footprint there reached into the base.)"""
     spec, cfg = DEFAULT_SPEC, TaskConfig()
     res = spec.resolution_m
     pz = 1 + held_cells
@@ -146,6 +147,12 @@ def _beside_ok(objs, free: np.ndarray, k: int, rel_dir, held_cells: int) -> bool
                 continue
             if any(abs(x - o.centre_m[0]) < hhx + _half_xy(o)[0] + 0.01 and abs(y - o.centre_m[1]) < hhy + _half_xy(o)[1] + 0.01
                    for o in objs[1:]):
+                continue
+            # The whole arm must stand there too (as at the pick, trials/arm_clear.py): below the
+            # release (where a later pick grasps it), at the release and at the hover.
+            cx, cy = int(round(x / res)), int(round(y / res))
+            tcps = np.array([[cx, cy, z] for z in (pz - 1, pz, pz + cfg.place_up_cells)], float) * res
+            if not arm_clear.arm_fits(tcps, objs[1:]):
                 continue
             return True
     return False
