@@ -807,29 +807,36 @@ def _events_path_blocked(rig: Rig):
     return checks, fig, _stale(final)
 
 
-def _events_grasp_missed(rig: Rig):
-    """e. The twin's first grasp misses (the fingers close beside the cube, which stays) and it
-    publishes no grasp signal (holding_label always "", as the real Lite 6): the daemon sees the
-    cube still standing after its check lift, opens, grasps again and finishes the task."""
-    checks, fig = [], {}
-
-    def check(name, ok, **info):
-        checks.append({"name": name, "ok": bool(ok), **info})
-
+def _grasp_event_task(rig: Rig, inject: tuple):
+    """One pick-and-place of the events scene on a fresh twin (inject: its --inject arguments;
+    without the oracle the twin publishes no grasp signal, as the real Lite 6) and daemon:
+    (rc, last, dt, statuses, final status, daemon log lines, monitor summary, oracle)."""
     oracle = getattr(rig.args, "oracle_detections", False)
     # The oracle reads holding_label: there the twin keeps its grasp signal.
-    rig.start_twin(scene_json=EVENTS_SCENE, extra=("--inject", "miss", *(() if oracle else ("--no-grasp-signal",))))
+    rig.start_twin(scene_json=EVENTS_SCENE, extra=(*inject, *(() if oracle else ("--no-grasp-signal",))))
     rig.start_daemon()
     rig.wait_ready()
     rc, last, dt = rig.cmd("task", "pick cube > place in container", timeout=120)
     st = rig.bus.statuses_of(_rid(last[0]))
-    t_again, again = _first(st, lambda m: m.log.startswith("grasp missed (") and m.log.endswith("grasping again"))
     _, final = _final(st)
     rig.stop_daemon()
     daemon_log = Path(rig.daemon_log.name).read_text(errors="replace").splitlines()
     mon_path = rig.monitors[-1]
     rig.stop_twin()
-    mon = _monitor(mon_path)
+    return rc, last, dt, st, final, daemon_log, _monitor(mon_path), oracle
+
+
+def _events_grasp_missed(rig: Rig):
+    """e. The twin's first grasp misses (the fingers close beside the cube, which stays) and it
+    publishes no grasp signal (holding_label always "", as the real Lite 6): the daemon sees the
+    cube still standing once the carry has lifted, opens, grasps again and finishes the task."""
+    checks, fig = [], {}
+
+    def check(name, ok, **info):
+        checks.append({"name": name, "ok": bool(ok), **info})
+
+    rc, last, dt, st, final, daemon_log, mon, oracle = _grasp_event_task(rig, ("--inject", "miss"))
+    _, again = _first(st, lambda m: m.log.startswith("grasp missed (") and m.log.endswith("grasping again"))
     events = mon.get("events", [])
     misses = [e for e in events if e["event"] == "inject_miss"]
     grasps = [e for e in events if e["event"] == "grasp"]
@@ -860,22 +867,11 @@ def _events_grasp_dropped(rig: Rig):
     def check(name, ok, **info):
         checks.append({"name": name, "ok": bool(ok), **info})
 
-    oracle = getattr(rig.args, "oracle_detections", False)
-    rig.start_twin(scene_json=EVENTS_SCENE, extra=("--inject", "drop", "--inject-trigger", "grasp", "--inject-delay-s",
-                                                   "1.0", *(() if oracle else ("--no-grasp-signal",))))
-    rig.start_daemon()
-    rig.wait_ready()
-    rc, last, dt = rig.cmd("task", "pick cube > place in container", timeout=120)
-    st = rig.bus.statuses_of(_rid(last[0]))
+    rc, last, dt, st, final, daemon_log, mon, oracle = _grasp_event_task(
+        rig, ("--inject", "drop", "--inject-trigger", "grasp", "--inject-delay-s", "1.0"))
     # Fallen after the camera confirmed the grasp: lost; before (a loaded machine perceives late),
     # it stands at its spot again: missed. Either way the camera must catch it and pick again.
     _, again = _first(st, lambda m: m.log.startswith(("grasp lost (", "grasp missed (")) and m.log.endswith("grasping again"))
-    _, final = _final(st)
-    rig.stop_daemon()
-    daemon_log = Path(rig.daemon_log.name).read_text(errors="replace").splitlines()
-    mon_path = rig.monitors[-1]
-    rig.stop_twin()
-    mon = _monitor(mon_path)
     events = mon.get("events", [])
     drops = [e for e in events if e["event"] == "inject_drop"]
     grasps = [e for e in events if e["event"] == "grasp"]
