@@ -42,9 +42,7 @@ void GraspSightings(const std::vector<Track>& tracks, const ObjectCatalogue& cat
       s.label = catalogue.classes[t.class_index].label;
     }
     s.centre_m = t.geometry.centre_base_m;
-    const double c = std::abs(std::cos(t.geometry.yaw_rad)), sn = std::abs(std::sin(t.geometry.yaw_rad));
-    const double l = t.geometry.size_m.x(), w = t.geometry.size_m.y();
-    s.size_m = Eigen::Vector3d(c * l + sn * w, sn * l + c * w, t.geometry.size_m.z());
+    s.size_m = t.geometry.axis_aligned_size_m();
     s.seen = matched_now;
     out->push_back(std::move(s));
   }

@@ -16,9 +16,7 @@ void ReportedBoxes(const std::vector<Track>& tracks, const ObjectCatalogue& cata
       d.color = catalogue.colors[t.color_index].name;
     }
     d.position_m = t.geometry.centre_base_m;
-    const double c = std::abs(std::cos(t.geometry.yaw_rad)), s = std::abs(std::sin(t.geometry.yaw_rad));
-    const double l = t.geometry.size_m.x(), w = t.geometry.size_m.y();
-    d.size_m = Eigen::Vector3d(c * l + s * w, s * l + c * w, t.geometry.size_m.z());
+    d.size_m = t.geometry.axis_aligned_size_m();
     d.confidence = t.confidence;
     d.track_id = t.id;
     d.state = t.state;

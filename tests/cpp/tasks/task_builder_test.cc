@@ -97,6 +97,17 @@ void OccupyBox(const LatticeSpec& spec, std::array<double, 3> lo, std::array<dou
       }
 }
 
+// "pick can > place on table" with the can standing in the map (the arm-aware place tests).
+struct CanOnTable {
+  explicit CanOnTable(const LatticeSpec& spec) : occupied(spec.num_cells(), 0) {
+    EXPECT_TRUE(ParseInstruction("pick can > place on table", &ins).ok());
+    OccupyBox(spec, {0.267, -0.113, 0.0}, {0.333, -0.047, 0.115}, &occupied);
+  }
+  Instruction ins;
+  std::vector<Detection> dets = {{"can", {0.30, -0.08, 0.0575}, {0.066, 0.066, 0.115}, 0.9}};
+  std::vector<uint8_t> occupied;
+};
+
 // Largest occupied z under a footprint of half extents (rx, ry) cells at (x, y); -1 if none.
 int HighestUnder(const LatticeSpec& spec, const std::vector<uint8_t>& occupied, int x, int y, int rx, int ry) {
   int top = -1;
@@ -144,11 +155,10 @@ TEST_F(TaskBuilderTest, TablePlaceKeepsTheCarriedFootprintClearOfOtherObjects) {
 // would stand in an obstacle: the spot chosen with it is one the filter allows at the set-down and
 // hover cells, and without it the same request takes a refused one.
 TEST_F(TaskBuilderTest, TablePlaceSkipsCellsTheArmCannotStandAt) {
-  Instruction ins;
-  ASSERT_TRUE(ParseInstruction("pick can > place on table", &ins).ok());
-  std::vector<Detection> dets = {{"can", {0.30, -0.08, 0.0575}, {0.066, 0.066, 0.115}, 0.9}};
-  std::vector<uint8_t> occupied(spec_.num_cells(), 0);
-  OccupyBox(spec_, {0.267, -0.113, 0.0}, {0.333, -0.047, 0.115}, &occupied);
+  CanOnTable can(spec_);
+  const Instruction& ins = can.ins;
+  const std::vector<Detection>& dets = can.dets;
+  const std::vector<uint8_t>& occupied = can.occupied;
   TaskRequest plain;
   ASSERT_TRUE(builder_.Build(ins, dets, free_, {4, 0, 8}, "", &plain, &occupied).ok());
   const Cell p0 = plain.waypoints[4].cell;
@@ -182,11 +192,10 @@ TEST_F(TaskBuilderTest, TablePlaceSkipsCellsTheArmCannotStandAt) {
 // (beside a kettle, the wrist at the release height touching its rim while the cell below and
 // the hover are clear) was taken, and the planner refused the plan ("the goal is in collision").
 TEST_F(TaskBuilderTest, TablePlaceChecksTheArmAtTheReleaseCellToo) {
-  Instruction ins;
-  ASSERT_TRUE(ParseInstruction("pick can > place on table", &ins).ok());
-  std::vector<Detection> dets = {{"can", {0.30, -0.08, 0.0575}, {0.066, 0.066, 0.115}, 0.9}};
-  std::vector<uint8_t> occupied(spec_.num_cells(), 0);
-  OccupyBox(spec_, {0.267, -0.113, 0.0}, {0.333, -0.047, 0.115}, &occupied);
+  CanOnTable can(spec_);
+  const Instruction& ins = can.ins;
+  const std::vector<Detection>& dets = can.dets;
+  const std::vector<uint8_t>& occupied = can.occupied;
   TaskRequest plain;
   ASSERT_TRUE(builder_.Build(ins, dets, free_, {4, 0, 8}, "", &plain, &occupied).ok());
   ASSERT_EQ(plain.waypoints.size(), 6u);

@@ -11,6 +11,7 @@
 // cylinders report yaw 0 and (diameter, diameter, height).
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -47,6 +48,12 @@ struct ObjectGeometry {
   std::uint8_t open_sides = 0;
   bool long_open() const { return (open_sides & (kOpenLongPlus | kOpenLongMinus)) != 0; }
   bool short_open() const { return (open_sides & (kOpenShortPlus | kOpenShortMinus)) != 0; }
+  // The base-frame axis-aligned box of the yawed footprint (x, y extents) and the height:
+  // detection_t's convention.
+  Eigen::Vector3d axis_aligned_size_m() const {
+    const double c = std::abs(std::cos(yaw_rad)), s = std::abs(std::sin(yaw_rad));
+    return {c * size_m.x() + s * size_m.y(), s * size_m.x() + c * size_m.y(), size_m.z()};
+  }
 };
 
 class ObjectFitter {
